@@ -1,0 +1,626 @@
+//! From parsed tree files to a runnable [`Tree`].
+//!
+//! Everything that can be checked without ticking is checked here: node types, ports,
+//! literal types, entry types across SubTree remapping, child counts, subtree
+//! references and cycles. Problems are collected, not returned at the first one.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use bonsai_bt::{Behavior, BT};
+
+use crate::blackboard::{Binding, Blackboard, SlotId, SlotInfo};
+use crate::control::Control;
+use crate::diag::{nearest, Pos, Sources};
+use crate::format::yaml::{Key, Yaml, YamlKind};
+use crate::format::{TreeDef, TreeFile};
+use crate::node::{NodeInit, NodeKind, NodeSpec, PortSpec};
+use crate::outline::Outline;
+use crate::registry::{Builder, ControlKind, Registry};
+use crate::tree::{Body, Child, Core, EngineNode, NodeStats, Tree};
+use crate::value::{pose_from_parts, Value, ValueType};
+
+/// Trees deeper than this (counting SubTree expansion) are refused.
+pub const MAX_TREE_DEPTH: usize = 256;
+/// Trees with more nodes than this (after SubTree expansion) are refused.
+pub const MAX_TREE_NODES: usize = 1_000_000;
+
+pub(crate) struct Compiled {
+    pub tree: Tree,
+    pub outline: Outline,
+}
+
+pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> Option<Compiled> {
+    let root_file = files.last()?; // included files come first, the root last
+    let mut trees: HashMap<&str, &TreeDef> = HashMap::new();
+    for f in files {
+        for t in &f.trees {
+            if let Some(prev) = trees.get(t.name.as_str()) {
+                let at = src.location(prev.pos);
+                src.error(t.pos, format!("tree `{}` is defined twice (first at {at})", t.name));
+            } else {
+                trees.insert(&t.name, t);
+            }
+        }
+    }
+    let main = match &root_file.main {
+        Some((name, pos)) => {
+            if !trees.contains_key(name.as_str()) {
+                let hint = hint(name, trees.keys().copied());
+                src.error(*pos, format!("main tree `{name}` is not defined{hint}"));
+                return None;
+            }
+            name.clone()
+        }
+        None if root_file.trees.len() == 1 => root_file.trees[0].name.clone(),
+        None => {
+            let pos = Pos { file: root_file.file, line: 1, col: 1 };
+            if root_file.trees.is_empty() {
+                src.error(pos, "the file defines no trees (expected a `trees:` mapping)");
+            } else {
+                src.error(pos, "the file defines several trees; say which one runs with `main: NAME`");
+            }
+            return None;
+        }
+    };
+    let mut c = Compiler { reg, src, trees, nodes: Vec::new(), slots: Vec::new(), frames: vec![Frame::root()], expanding: vec![main.clone()], depth: 0 };
+    let def = c.trees[main.as_str()];
+    let built = c.node(NodeRef::Whole(&def.body), &main);
+    if c.src.has_errors() {
+        return None;
+    }
+    let (behavior, outline) = built?;
+    let outline = Outline { label: main.clone(), name: None, ports: vec![], children: vec![outline], path: main.clone() };
+    let root = c.child(behavior, 0);
+    let slots = c.slots.into_iter().map(|s| s.info).collect();
+    let trace = tracing::enabled!(target: "tines::node", tracing::Level::DEBUG);
+    let core = Core { nodes: c.nodes, bb: Blackboard::new(slots), now: Default::default(), failure: None, trace, halted_this_tick: 0 };
+    Some(Compiled { tree: Tree { core, root, ticks: 0, main }, outline })
+}
+
+struct SlotDef {
+    info: SlotInfo,
+    /// Where the entry's type was fixed, for mismatch messages.
+    typed_at: Option<Pos>,
+}
+
+/// One blackboard scope: the main tree's, or a SubTree instance's.
+struct Frame {
+    prefix: String,
+    entries: HashMap<String, Binding>,
+    autoremap: bool,
+}
+
+impl Frame {
+    fn root() -> Self {
+        Frame { prefix: String::new(), entries: HashMap::new(), autoremap: false }
+    }
+}
+
+struct Compiler<'a, 'f> {
+    reg: &'a Registry,
+    src: &'a mut Sources,
+    trees: HashMap<&'f str, &'f TreeDef>,
+    nodes: Vec<EngineNode>,
+    slots: Vec<SlotDef>,
+    frames: Vec<Frame>,
+    expanding: Vec<String>,
+    depth: usize,
+}
+
+type Built = (Behavior<u32>, Outline);
+
+/// The parts of a node entry `Type: body`.
+struct NodeParts<'y> {
+    ty: &'y str,
+    ty_pos: Pos,
+    name: Option<String>,
+    ports: Vec<(&'y str, Pos, &'y Yaml)>,
+    children: Vec<NodeRef<'y>>,
+}
+
+/// A child node: a whole `{Type: body}` mapping, or one entry of a decorator's mapping.
+#[derive(Clone, Copy)]
+enum NodeRef<'y> {
+    Whole(&'y Yaml),
+    Entry(&'y Key, &'y Yaml),
+}
+
+fn hint<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> String {
+    nearest(name, known).map(|n| format!("; did you mean `{n}`?")).unwrap_or_default()
+}
+
+impl<'a, 'f> Compiler<'a, 'f> {
+    fn node(&mut self, r: NodeRef<'_>, parent_path: &str) -> Option<Built> {
+        let pos = match r {
+            NodeRef::Whole(y) => y.pos,
+            NodeRef::Entry(k, _) => k.pos,
+        };
+        self.depth += 1;
+        let built = if self.depth > MAX_TREE_DEPTH {
+            self.src.error(pos, format!("tree is nested deeper than {MAX_TREE_DEPTH} levels"));
+            None
+        } else if self.nodes.len() > MAX_TREE_NODES {
+            self.src.error(pos, format!("tree has more than {MAX_TREE_NODES} nodes"));
+            None
+        } else {
+            match r {
+                NodeRef::Whole(y) => self.node_whole(y, parent_path),
+                NodeRef::Entry(k, body) => self.node_entry(k, body, parent_path),
+            }
+        };
+        self.depth -= 1;
+        built
+    }
+
+    fn node_whole(&mut self, y: &Yaml, parent_path: &str) -> Option<Built> {
+        match &y.kind {
+            YamlKind::Map(entries) if entries.len() == 1 => self.node_entry(&entries[0].0, &entries[0].1, parent_path),
+            YamlKind::Str(s) if self.reg.get(s).is_some() => {
+                // A bare `- AlwaysSuccess` is a node with no ports.
+                let parts = NodeParts { ty: s, ty_pos: y.pos, name: None, ports: vec![], children: vec![] };
+                self.build(parts, parent_path)
+            }
+            _ => {
+                self.src.error(y.pos, format!("expected a node, written `Type: {{ports}}` (a mapping with one key), but found {}", describe_node(y)));
+                None
+            }
+        }
+    }
+
+    fn node_entry(&mut self, key: &Key, body: &Yaml, parent_path: &str) -> Option<Built> {
+        let Some(reg) = self.reg.get(&key.name) else {
+            let h = hint(&key.name, self.reg.names());
+            self.src.error(key.pos, format!("unknown node type `{}`{h}", key.name));
+            return None;
+        };
+        let spec = &reg.spec;
+        let wants_children = matches!(spec.kind, NodeKind::Control | NodeKind::Decorator);
+        let mut parts = NodeParts { ty: &key.name, ty_pos: key.pos, name: None, ports: vec![], children: vec![] };
+        match &body.kind {
+            YamlKind::Null => {}
+            YamlKind::Seq(items) if spec.kind == NodeKind::Control => parts.children.extend(items.iter().map(NodeRef::Whole)),
+            YamlKind::Map(entries) => {
+                for (k, v) in entries {
+                    match k.name.as_str() {
+                        "name" => match v.as_str() {
+                            Some(s) => parts.name = Some(s.to_owned()),
+                            None => self.src.error(v.pos, format!("`name` is a string, not {}", v.describe())),
+                        },
+                        "children" if spec.kind == NodeKind::Control => match &v.kind {
+                            YamlKind::Seq(items) => parts.children.extend(items.iter().map(NodeRef::Whole)),
+                            _ => self.src.error(v.pos, format!("`children` is a list of nodes, not {}", v.describe())),
+                        },
+                        "child" if spec.kind == NodeKind::Decorator => parts.children.push(NodeRef::Whole(v)),
+                        p if spec.port(p).is_some() || matches!(reg.builder, Builder::Control(ControlKind::SubTree)) => {
+                            parts.ports.push((p, k.pos, v))
+                        }
+                        p if wants_children && self.reg.get(p).is_some() => {
+                            // `Decorator: { Child: {...} }`: an inline child node.
+                            parts.children.push(NodeRef::Entry(k, v));
+                        }
+                        p => {
+                            let names: Vec<&str> = spec.ports.iter().map(|s| s.name.as_str()).collect();
+                            let h = hint(p, names.iter().copied());
+                            let list = if names.is_empty() { "it has no ports".to_string() } else { format!("its ports are {}", names.join(", ")) };
+                            let extra = match spec.kind {
+                                NodeKind::Control => ", `children`",
+                                NodeKind::Decorator => ", `child`",
+                                _ => "",
+                            };
+                            self.src.error(k.pos, format!("unknown port `{p}` of {} ({list}; also `name`{extra}){h}", spec.name));
+                        }
+                    }
+                }
+            }
+            _ => {
+                let expect = match spec.kind {
+                    NodeKind::Control => "a list of children, or a mapping of ports with `children:`",
+                    NodeKind::Decorator => "a mapping of ports with its child node",
+                    _ => "a mapping of ports",
+                };
+                self.src.error(body.pos, format!("{} takes {expect}, but found {}", spec.name, body.describe()));
+                return None;
+            }
+        }
+        self.build(parts, parent_path)
+    }
+
+    fn build(&mut self, parts: NodeParts<'_>, parent_path: &str) -> Option<Built> {
+        let reg = self.reg.get(parts.ty).expect("checked by caller");
+        let spec = &reg.spec;
+        let label = parts.name.clone().unwrap_or_else(|| spec.name.clone());
+        let path = format!("{parent_path}/{label}");
+        if let Builder::Control(ControlKind::SubTree) = reg.builder {
+            return self.subtree(parts, path);
+        }
+        if !self.child_count_ok(spec, &parts) {
+            return None;
+        }
+        let bindings = self.bind_ports(spec, &parts.ports, parts.ty_pos)?;
+        let ports_shown = show_ports(spec, &parts.ports);
+        match &reg.builder {
+            Builder::Leaf(factory) => {
+                let init = NodeInit { spec, bindings: &bindings, path: &path };
+                let node = match factory(&init) {
+                    Ok(n) => n,
+                    Err(e) => {
+                        self.src.error(parts.ty_pos, format!("{}: {e}", spec.name));
+                        return None;
+                    }
+                };
+                let id = self.push_node(&path, &spec.name, bindings, Body::Leaf(node));
+                let outline = Outline { label: spec.name.clone(), name: parts.name, ports: ports_shown, children: vec![], path };
+                Some((Behavior::Action(id), outline))
+            }
+            Builder::Control(kind) => {
+                let kind = *kind;
+                // Engine control nodes take their id before their children: preorder.
+                let engine = Control::new(kind, Vec::new()).is_some();
+                let id = engine.then(|| self.push_node(&path, &spec.name, bindings, Body::Busy));
+                let mut kids = Vec::new();
+                let mut outlines = Vec::new();
+                let mut ok = true;
+                for (i, cy) in parts.children.iter().enumerate() {
+                    let lo = self.nodes.len() as u32;
+                    let child_path = if parts.children.len() > 1 { format!("{path}[{i}]") } else { path.clone() };
+                    match self.node(*cy, &child_path) {
+                        Some((b, o)) => {
+                            kids.push((b, lo));
+                            outlines.push(o);
+                        }
+                        None => ok = false,
+                    }
+                }
+                if !ok {
+                    return None;
+                }
+                let outline = Outline { label: spec.name.clone(), name: parts.name, ports: ports_shown, children: outlines, path };
+                let behavior = match id {
+                    Some(id) => {
+                        let children = kids.into_iter().map(|(b, lo)| self.child(b, lo)).collect();
+                        self.nodes[id as usize].body = Body::Control(Box::new(Control::new(kind, children).expect("engine control kind")));
+                        Behavior::Action(id)
+                    }
+                    None => self.native(kind, kids.into_iter().map(|(b, _)| b).collect(), &outline.path),
+                };
+                Some((behavior, outline))
+            }
+        }
+    }
+
+    /// Control nodes that bonsai-bt runs itself.
+    fn native(&mut self, kind: ControlKind, mut kids: Vec<Behavior<u32>>, path: &str) -> Behavior<u32> {
+        match kind {
+            ControlKind::Sequence => Behavior::Sequence(kids),
+            ControlKind::Fallback => Behavior::Select(kids),
+            ControlKind::Inverter => Behavior::Invert(Box::new(kids.remove(0))),
+            ControlKind::ForceSuccess => Behavior::AlwaysSucceed(Box::new(kids.remove(0))),
+            // bonsai has no AlwaysFail: invert an AlwaysSucceed, which keeps RUNNING as is.
+            ControlKind::ForceFailure => Behavior::Invert(Box::new(Behavior::AlwaysSucceed(Box::new(kids.remove(0))))),
+            ControlKind::IfThenElse => {
+                let else_branch = if kids.len() == 3 {
+                    kids.pop().expect("three children")
+                } else {
+                    // bonsai's If needs an else branch; BehaviorTree.CPP fails without one.
+                    let factory = match &self.reg.get("AlwaysFailure").expect("built-in").builder {
+                        Builder::Leaf(f) => f.clone(),
+                        Builder::Control(_) => unreachable!(),
+                    };
+                    let spec = &self.reg.get("AlwaysFailure").expect("built-in").spec;
+                    let p = format!("{path}/else");
+                    let node = factory(&NodeInit { spec, bindings: &[], path: &p }).expect("AlwaysFailure builds");
+                    Behavior::Action(self.push_node(&p, "AlwaysFailure", vec![], Body::Leaf(node)))
+                };
+                let then_branch = kids.pop().expect("two children");
+                let cond = kids.pop().expect("condition");
+                Behavior::If(Box::new(cond), Box::new(then_branch), Box::new(else_branch))
+            }
+            _ => unreachable!("{kind:?} is an engine control node"),
+        }
+    }
+
+    /// Wraps a compiled child for an engine control node; `lo` is its first node id.
+    fn child(&mut self, b: Behavior<u32>, lo: u32) -> Child {
+        match b {
+            Behavior::Action(id) => Child::Node(id),
+            other => Child::Tree { bt: Box::new(BT::new(other, ())), lo, hi: self.nodes.len() as u32, dirty: false },
+        }
+    }
+
+    fn push_node(&mut self, path: &str, ty: &str, bindings: Vec<Binding>, body: Body) -> u32 {
+        self.nodes.push(EngineNode { path: Arc::from(path), type_name: Arc::from(ty), bindings, running: false, body, stats: NodeStats::default() });
+        (self.nodes.len() - 1) as u32
+    }
+
+    fn child_count_ok(&mut self, spec: &NodeSpec, parts: &NodeParts<'_>) -> bool {
+        let n = parts.children.len();
+        let (ok, want) = match (spec.kind, spec.name.as_str()) {
+            (_, "IfThenElse" | "WhileDoElse") => (n == 2 || n == 3, "2 or 3 children"),
+            (NodeKind::Control, _) => (n >= 1, "at least one child"),
+            (NodeKind::Decorator, _) => (n == 1, "exactly one child"),
+            _ => (n == 0, "no children"),
+        };
+        if !ok {
+            self.src.error(parts.ty_pos, format!("{} takes {want}, but has {n}", spec.name));
+        }
+        ok
+    }
+
+    fn subtree(&mut self, parts: NodeParts<'_>, path: String) -> Option<Built> {
+        let mut tree_name = None;
+        let mut autoremap = false;
+        let mut remaps = Vec::new();
+        for (p, pos, v) in &parts.ports {
+            match *p {
+                "tree" | "ID" => match v.as_str() {
+                    Some(s) => tree_name = Some((s.to_owned(), v.pos)),
+                    None => self.src.error(v.pos, format!("`tree` names a tree, so it is a string, not {}", v.describe())),
+                },
+                "_autoremap" => match v.kind {
+                    YamlKind::Bool(b) => autoremap = b,
+                    _ => self.src.error(v.pos, format!("`_autoremap` is a bool, not {}", v.describe())),
+                },
+                _ => remaps.push((*p, *pos, *v)),
+            }
+        }
+        let Some((name, name_pos)) = tree_name else {
+            self.src.error(parts.ty_pos, "SubTree needs `tree: NAME`");
+            return None;
+        };
+        let Some(def) = self.trees.get(name.as_str()).copied() else {
+            let h = hint(&name, self.trees.keys().copied());
+            self.src.error(name_pos, format!("SubTree refers to tree `{name}`, which is not defined{h}"));
+            return None;
+        };
+        if self.expanding.contains(&name) {
+            let mut chain = self.expanding.clone();
+            chain.push(name.clone());
+            self.src.error(name_pos, format!("SubTree cycle: {}", chain.join(" -> ")));
+            return None;
+        }
+        // Remaps are resolved in the parent's scope, then become the child's entries.
+        let mut entries = HashMap::new();
+        let mut shown = Vec::new();
+        for (inner, _pos, v) in remaps {
+            shown.push((inner.to_owned(), show_yaml(v)));
+            let b = match entry_key(v, inner) {
+                Some(outer) => self.resolve(&outer, v.pos),
+                None => Binding::Literal(natural_literal(v, self.src)?),
+            };
+            entries.insert(inner.to_owned(), b);
+        }
+        self.frames.push(Frame { prefix: path.clone(), entries, autoremap });
+        self.expanding.push(name.clone());
+        let built = self.node(NodeRef::Whole(&def.body), &path);
+        self.expanding.pop();
+        self.frames.pop();
+        let (b, o) = built?;
+        let outline = Outline { label: "SubTree".into(), name: Some(name), ports: shown, children: vec![o], path };
+        Some((b, outline))
+    }
+
+    /// The binding of `{key}` in the current scope, creating the entry on first use.
+    fn resolve(&mut self, key: &str, pos: Pos) -> Binding {
+        let mut level = self.frames.len() - 1;
+        loop {
+            if let Some(b) = self.frames[level].entries.get(key) {
+                return b.clone();
+            }
+            if self.frames[level].autoremap && level > 0 {
+                level -= 1;
+                continue;
+            }
+            break;
+        }
+        let frame = &mut self.frames[level];
+        let name = if frame.prefix.is_empty() { key.to_owned() } else { format!("{}:{key}", frame.prefix) };
+        self.slots.push(SlotDef { info: SlotInfo { name, ty: ValueType::Any }, typed_at: None });
+        let b = Binding::Slot((self.slots.len() - 1) as SlotId);
+        let _ = pos;
+        self.frames[level].entries.insert(key.to_owned(), b.clone());
+        b
+    }
+
+    fn bind_ports(&mut self, spec: &NodeSpec, given: &[(&str, Pos, &Yaml)], node_pos: Pos) -> Option<Vec<Binding>> {
+        let mut out = Vec::with_capacity(spec.ports.len());
+        let mut ok = true;
+        for port in &spec.ports {
+            let Some((_, _, v)) = given.iter().find(|(n, _, _)| *n == port.name) else {
+                match (&port.default, port.required()) {
+                    (Some(d), _) => out.push(Binding::Literal(d.clone())),
+                    (None, false) => out.push(Binding::Unbound),
+                    (None, true) => {
+                        self.src.error(node_pos, format!("{} is missing required port `{}` ({}: {})", spec.name, port.name, port.ty, port.doc));
+                        ok = false;
+                        out.push(Binding::Unbound);
+                    }
+                }
+                continue;
+            };
+            match self.bind_one(spec, port, v) {
+                Some(b) => out.push(b),
+                None => {
+                    ok = false;
+                    out.push(Binding::Unbound);
+                }
+            }
+        }
+        if let (true, Some((o, i))) = (ok, spec.output_type_from) {
+            let ty = match &out[i] {
+                Binding::Literal(v) => v.ty(),
+                Binding::Slot(s) => self.slots[*s as usize].info.ty,
+                Binding::Unbound => ValueType::Any,
+            };
+            if let (Binding::Slot(s), Some((_, _, y))) = (&out[o], given.iter().find(|(n, _, _)| *n == spec.ports[o].name)) {
+                ok &= self.type_slot(*s, ty, y.pos, spec, &spec.ports[o]);
+            }
+        }
+        ok.then_some(out)
+    }
+
+    fn bind_one(&mut self, spec: &NodeSpec, port: &PortSpec, v: &Yaml) -> Option<Binding> {
+        if let Some(key) = entry_key(v, &port.name) {
+            let b = self.resolve(&key, v.pos);
+            return match &b {
+                Binding::Slot(s) => self.type_slot(*s, port.ty, v.pos, spec, port).then_some(b),
+                Binding::Literal(lit) if port.dir.writes() && port.dir != crate::node::PortDir::InOut => {
+                    self.src.error(v.pos, format!("port `{}` of {} writes `{{{key}}}`, but the SubTree remaps that entry to the literal {lit}", port.name, spec.name));
+                    None
+                }
+                Binding::Literal(lit) => match lit.clone().coerce(port.ty) {
+                    Ok(l) => Some(Binding::Literal(l)),
+                    Err(l) => {
+                        self.src.error(v.pos, format!("port `{}` of {} is {}, but `{{{key}}}` is remapped to the {} {l}", port.name, spec.name, port.ty, l.ty()));
+                        None
+                    }
+                },
+                Binding::Unbound => None,
+            };
+        }
+        if port.dir == crate::node::PortDir::Output {
+            self.src.error(v.pos, format!("port `{}` of {} is an output: write the entry to store it in, like \"{{{}}}\"", port.name, spec.name, port.name));
+            return None;
+        }
+        match literal(v, port.ty) {
+            Ok(val) => Some(Binding::Literal(val)),
+            Err(e) => {
+                self.src.error(v.pos, format!("port `{}` of {} is {}, but {e}", port.name, spec.name, port.ty));
+                None
+            }
+        }
+    }
+
+    /// Gives entry `s` type `ty`, or reports that it already has another.
+    fn type_slot(&mut self, s: SlotId, ty: ValueType, pos: Pos, spec: &NodeSpec, port: &PortSpec) -> bool {
+        if ty == ValueType::Any {
+            return true;
+        }
+        let slot = &mut self.slots[s as usize];
+        if slot.info.ty == ValueType::Any {
+            slot.info.ty = ty;
+            slot.typed_at = Some(pos);
+            return true;
+        }
+        let have = slot.info.ty;
+        let fits = if port.dir.writes() { ty.fits(have) } else { have.fits(ty) };
+        if fits {
+            return true;
+        }
+        let name = slot.info.name.clone();
+        let at = slot.typed_at.map(|p| format!(" (typed at {})", self.src.location(p))).unwrap_or_default();
+        self.src.error(pos, format!("type mismatch: port `{}` of {} is {ty}, but entry `{name}` is {have}{at}", port.name, spec.name));
+        false
+    }
+}
+
+/// `{key}` → `key`; `{=}` → the port's own name.
+fn entry_key(v: &Yaml, port: &str) -> Option<String> {
+    let s = v.as_str()?.trim();
+    let inner = s.strip_prefix('{')?.strip_suffix('}')?.trim();
+    if inner == "=" {
+        return Some(port.to_owned());
+    }
+    (!inner.is_empty() && !inner.contains(['{', '}'])).then(|| inner.to_owned())
+}
+
+fn describe_node(y: &Yaml) -> String {
+    match &y.kind {
+        YamlKind::Map(e) if e.is_empty() => "an empty mapping".into(),
+        YamlKind::Map(e) => format!("a mapping with {} keys ({})", e.len(), e.iter().map(|(k, _)| k.name.as_str()).collect::<Vec<_>>().join(", ")),
+        YamlKind::Str(s) => format!("the string `{s}`"),
+        _ => y.describe().into(),
+    }
+}
+
+fn show_ports(spec: &NodeSpec, given: &[(&str, Pos, &Yaml)]) -> Vec<(String, String)> {
+    spec.ports
+        .iter()
+        .filter_map(|p| given.iter().find(|(n, _, _)| *n == p.name).map(|(_, _, v)| (p.name.clone(), show_yaml(v))))
+        .collect()
+}
+
+fn show_yaml(v: &Yaml) -> String {
+    match &v.kind {
+        YamlKind::Null => "~".into(),
+        YamlKind::Bool(b) => b.to_string(),
+        YamlKind::Int(i) => i.to_string(),
+        YamlKind::Float(f) => f.to_string(),
+        YamlKind::Str(s) => s.clone(),
+        YamlKind::Seq(items) => format!("[{}]", items.iter().map(show_yaml).collect::<Vec<_>>().join(", ")),
+        YamlKind::Map(e) => format!("{{{}}}", e.iter().map(|(k, v)| format!("{}: {}", k.name, show_yaml(v))).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// A literal of whatever type it reads as (SubTree remaps, `any` ports).
+fn natural_literal(v: &Yaml, src: &mut Sources) -> Option<Value> {
+    match literal(v, ValueType::Any) {
+        Ok(x) => Some(x),
+        Err(e) => {
+            src.error(v.pos, e);
+            None
+        }
+    }
+}
+
+/// Converts a YAML literal to a value of type `ty`, or says what was wrong.
+pub(crate) fn literal(v: &Yaml, ty: ValueType) -> Result<Value, String> {
+    let wrong = || format!("found {} `{}`", v.describe(), show_yaml(v));
+    match (ty, &v.kind) {
+        (ValueType::Bool, YamlKind::Bool(b)) => Ok(Value::Bool(*b)),
+        (ValueType::Int, YamlKind::Int(i)) => Ok(Value::Int(*i)),
+        (ValueType::Float, YamlKind::Int(i)) => Ok(Value::Float(*i as f64)),
+        (ValueType::Float, YamlKind::Float(f)) => Ok(Value::Float(*f)),
+        (ValueType::String, YamlKind::Str(s)) => Ok(Value::string(s.as_str())),
+        (ValueType::String, YamlKind::Int(_) | YamlKind::Float(_) | YamlKind::Bool(_)) => Ok(Value::string(show_yaml(v))),
+        (ValueType::Pose, _) => pose_literal(v).map(Value::Pose),
+        (ValueType::Tensor, _) => Err(format!("tensor ports take an entry like {{image}}, not a literal; {}", wrong())),
+        (ValueType::List, YamlKind::Seq(items)) | (ValueType::Any, YamlKind::Seq(items)) => {
+            items.iter().map(|i| literal(i, ValueType::Any)).collect::<Result<Vec<_>, _>>().map(|l| Value::List(Arc::new(l)))
+        }
+        (ValueType::Any, YamlKind::Bool(b)) => Ok(Value::Bool(*b)),
+        (ValueType::Any, YamlKind::Int(i)) => Ok(Value::Int(*i)),
+        (ValueType::Any, YamlKind::Float(f)) => Ok(Value::Float(*f)),
+        (ValueType::Any, YamlKind::Str(s)) => Ok(Value::string(s.as_str())),
+        (ValueType::Any, YamlKind::Map(_)) => pose_literal(v).map(Value::Pose).map_err(|e| format!("a mapping literal is read as a pose: {e}")),
+        _ => Err(wrong()),
+    }
+}
+
+/// `{position: [x, y, z], orientation: [qx, qy, qz, qw]}` or `[x, y, z, qx, qy, qz, qw]`.
+fn pose_literal(v: &Yaml) -> Result<nalgebra::Isometry3<f64>, String> {
+    fn nums(y: &Yaml, n: usize, what: &str) -> Result<Vec<f64>, String> {
+        let YamlKind::Seq(items) = &y.kind else { return Err(format!("{what} is a list of {n} numbers, not {}", y.describe())) };
+        let v: Option<Vec<f64>> = items
+            .iter()
+            .map(|i| match i.kind {
+                YamlKind::Int(x) => Some(x as f64),
+                YamlKind::Float(x) => Some(x),
+                _ => None,
+            })
+            .collect();
+        match v {
+            Some(v) if v.len() == n => Ok(v),
+            _ => Err(format!("{what} is a list of {n} numbers")),
+        }
+    }
+    match &v.kind {
+        YamlKind::Seq(_) => {
+            let n = nums(v, 7, "a pose list [x, y, z, qx, qy, qz, qw]")?;
+            pose_from_parts([n[0], n[1], n[2]], [n[3], n[4], n[5], n[6]])
+        }
+        YamlKind::Map(entries) => {
+            let mut p = [0.0; 3];
+            let mut q = [0.0, 0.0, 0.0, 1.0];
+            for (k, val) in entries {
+                match k.name.as_str() {
+                    "position" => p.copy_from_slice(&nums(val, 3, "position")?),
+                    "orientation" => q.copy_from_slice(&nums(val, 4, "orientation [qx, qy, qz, qw]")?),
+                    other => return Err(format!("unknown pose field `{other}` (expected position, orientation)")),
+                }
+            }
+            pose_from_parts(p, q)
+        }
+        _ => Err(format!("a pose is [x, y, z, qx, qy, qz, qw] or {{position, orientation}}, not {}", v.describe())),
+    }
+}

@@ -1,0 +1,124 @@
+//! Load-time problems, each pinned to a file, line and column.
+//!
+//! The loader keeps going after the first problem so that `tines validate` can list
+//! every mistake in a tree at once, the way a compiler does.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A position in a source file; line and column start at 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct Pos {
+    pub file: u32,
+    pub line: u32,
+    pub col: u32,
+}
+
+/// One problem found while loading.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Diagnostic {
+    pub file: PathBuf,
+    pub line: u32,
+    pub col: u32,
+    pub message: String,
+}
+
+impl fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}:{}: {}", self.file.display(), self.line, self.col, self.message)
+    }
+}
+
+/// Every problem of one load, in the order found.
+#[derive(Clone, Debug, Default)]
+pub struct LoadError {
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+impl fmt::Display for LoadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, d) in self.diagnostics.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{d}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+/// The files of one load and the problems found in them.
+#[derive(Debug, Default)]
+pub struct Sources {
+    files: Vec<PathBuf>,
+    pub(crate) diags: Vec<Diagnostic>,
+}
+
+impl Sources {
+    pub fn add_file(&mut self, path: &Path) -> u32 {
+        self.files.push(path.to_path_buf());
+        (self.files.len() - 1) as u32
+    }
+
+    pub fn path(&self, file: u32) -> &Path {
+        &self.files[file as usize]
+    }
+
+    pub fn error(&mut self, pos: Pos, message: impl Into<String>) {
+        let file = self.files.get(pos.file as usize).cloned().unwrap_or_default();
+        self.diags.push(Diagnostic { file, line: pos.line.max(1), col: pos.col.max(1), message: message.into() });
+    }
+
+    pub fn has_errors(&self) -> bool {
+        !self.diags.is_empty()
+    }
+
+    pub fn into_error(self) -> LoadError {
+        LoadError { diagnostics: self.diags }
+    }
+
+    pub fn location(&self, pos: Pos) -> String {
+        format!("{}:{}:{}", self.path(pos.file).display(), pos.line, pos.col)
+    }
+}
+
+/// The known name closest to `name`, if it is close enough to be a likely typo.
+pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
+    let lower = name.to_ascii_lowercase();
+    known
+        .into_iter()
+        .map(|k| (edit_distance(&lower, &k.to_ascii_lowercase()), k))
+        .filter(|(d, k)| *d <= (k.len().max(name.len()) / 3).max(2))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, k)| k)
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let cur = row[j + 1];
+            row[j + 1] = (prev + usize::from(ca != *cb)).min(row[j] + 1).min(cur + 1);
+            prev = cur;
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn suggests_close_names_only() {
+        let known = ["Sequence", "Fallback", "RetryUntilSuccessful"];
+        assert_eq!(nearest("Sequnce", known), Some("Sequence"));
+        assert_eq!(nearest("retryuntilsuccesful", known), Some("RetryUntilSuccessful"));
+        assert_eq!(nearest("Banana", known), None);
+    }
+}

@@ -1,0 +1,192 @@
+//! Tree files: reading them, following `include:`, and splitting out the named trees.
+//!
+//! A tree file is a YAML mapping:
+//!
+//! ```yaml
+//! main: clear_plate          # which tree `tines run` ticks (optional if there is one)
+//! include: [common.yaml]     # more tree files, relative to this one
+//! plugins: [skills]          # plugin libraries the trees need (names or paths)
+//! trees:
+//!   clear_plate: { Sequence: [ ... ] }
+//! ```
+//!
+//! See `docs/format.md` for the node syntax.
+
+pub mod yaml;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use crate::diag::{nearest, Pos, Sources};
+use yaml::{Yaml, YamlKind};
+
+/// Tree files larger than this are refused before parsing.
+pub const MAX_FILE_BYTES: usize = 16 << 20;
+
+/// One parsed tree file.
+#[derive(Debug)]
+pub struct TreeFile {
+    pub file: u32,
+    pub path: PathBuf,
+    pub main: Option<(String, Pos)>,
+    pub plugins: Vec<(String, Pos)>,
+    pub trees: Vec<TreeDef>,
+}
+
+/// A named tree: its body is one node.
+#[derive(Debug, Clone)]
+pub struct TreeDef {
+    pub name: String,
+    pub pos: Pos,
+    pub body: Yaml,
+}
+
+const TOP_KEYS: [&str; 4] = ["main", "include", "plugins", "trees"];
+
+/// Reads `root` and everything it includes, depth first. Problems go to `sources`;
+/// files that could not be read are skipped so the rest can still be checked.
+pub fn load_files(root: &Path, sources: &mut Sources) -> Vec<TreeFile> {
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    let mut seen = HashMap::new();
+    load_one(root, None, sources, &mut out, &mut stack, &mut seen);
+    out
+}
+
+fn load_one(
+    path: &Path,
+    included_at: Option<Pos>,
+    sources: &mut Sources,
+    out: &mut Vec<TreeFile>,
+    stack: &mut Vec<PathBuf>,
+    seen: &mut HashMap<PathBuf, ()>,
+) {
+    let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if let Some(i) = stack.iter().position(|p| *p == canon) {
+        let chain: Vec<String> = stack[i..].iter().chain([&canon]).map(|p| p.display().to_string()).collect();
+        if let Some(at) = included_at {
+            sources.error(at, format!("include cycle: {}", chain.join(" -> ")));
+        }
+        return;
+    }
+    if seen.contains_key(&canon) {
+        return; // a diamond include: the file's trees are already in
+    }
+    seen.insert(canon.clone(), ());
+    let bytes = match std::fs::read(path) {
+        Ok(b) => b,
+        Err(e) => {
+            match included_at {
+                Some(at) => sources.error(at, format!("cannot read included file {}: {e}", path.display())),
+                None => {
+                    let f = sources.add_file(path);
+                    sources.error(Pos { file: f, line: 1, col: 1 }, format!("cannot read tree file: {e}"));
+                }
+            }
+            return;
+        }
+    };
+    let file = sources.add_file(path);
+    let Some(text) = check_text(&bytes, file, sources) else { return };
+    let doc = match yaml::parse(text, file) {
+        Ok(d) => d,
+        Err((pos, msg)) => {
+            sources.error(pos, msg);
+            return;
+        }
+    };
+    let Some(tf) = split_document(path, file, doc, sources, |inc_path, at, sources| {
+        stack.push(canon.clone());
+        load_one(&inc_path, Some(at), sources, out, stack, seen);
+        stack.pop();
+    }) else {
+        return;
+    };
+    out.push(tf);
+}
+
+/// Refuses oversized and non-UTF-8 input, pointing at the first bad byte.
+fn check_text<'a>(bytes: &'a [u8], file: u32, sources: &mut Sources) -> Option<&'a str> {
+    if bytes.len() > MAX_FILE_BYTES {
+        sources.error(Pos { file, line: 1, col: 1 }, format!("file is {} bytes; tree files are limited to {MAX_FILE_BYTES}", bytes.len()));
+        return None;
+    }
+    match std::str::from_utf8(bytes) {
+        Ok(t) => Some(t),
+        Err(e) => {
+            let good = &bytes[..e.valid_up_to()];
+            let line = good.iter().filter(|b| **b == b'\n').count() as u32 + 1;
+            let line_start = good.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
+            let col = String::from_utf8_lossy(&good[line_start..]).chars().count() as u32 + 1;
+            sources.error(
+                Pos { file, line, col },
+                format!("file is not valid UTF-8 (byte 0x{:02x} at offset {}); tree files must be UTF-8 text", bytes[e.valid_up_to()], e.valid_up_to()),
+            );
+            None
+        }
+    }
+}
+
+fn split_document(
+    path: &Path,
+    file: u32,
+    doc: Yaml,
+    sources: &mut Sources,
+    mut include: impl FnMut(PathBuf, Pos, &mut Sources),
+) -> Option<TreeFile> {
+    let YamlKind::Map(entries) = doc.kind else {
+        sources.error(doc.pos, format!("a tree file is a mapping with `trees:` (and optionally main, include, plugins), but this is {}", doc.describe()));
+        return None;
+    };
+    let mut tf = TreeFile { file, path: path.to_path_buf(), main: None, plugins: Vec::new(), trees: Vec::new() };
+    let base = path.parent().unwrap_or(Path::new("."));
+    for (key, value) in entries {
+        match key.name.as_str() {
+            "main" => match value.as_str() {
+                Some(s) => tf.main = Some((s.to_owned(), value.pos)),
+                None => sources.error(value.pos, format!("`main` names a tree, so it is a string, not {}", value.describe())),
+            },
+            "include" => {
+                for (name, pos) in string_list(&value, "include", sources) {
+                    include(base.join(name), pos, sources);
+                }
+            }
+            "plugins" => tf.plugins = string_list(&value, "plugins", sources),
+            "trees" => match value.kind {
+                YamlKind::Map(trees) => {
+                    for (k, body) in trees {
+                        tf.trees.push(TreeDef { name: k.name, pos: k.pos, body });
+                    }
+                }
+                _ => sources.error(value.pos, format!("`trees` maps tree names to their root node, but this is {}", value.describe())),
+            },
+            other => {
+                let hint = nearest(other, TOP_KEYS).map(|n| format!("; did you mean `{n}`?")).unwrap_or_default();
+                sources.error(key.pos, format!("unknown top-level key `{other}` (expected one of main, include, plugins, trees){hint}"));
+            }
+        }
+    }
+    Some(tf)
+}
+
+fn string_list(value: &Yaml, what: &str, sources: &mut Sources) -> Vec<(String, Pos)> {
+    let items: Vec<&Yaml> = match &value.kind {
+        YamlKind::Seq(items) => items.iter().collect(),
+        YamlKind::Str(_) => vec![value],
+        YamlKind::Null => vec![],
+        _ => {
+            sources.error(value.pos, format!("`{what}` is a list of strings, not {}", value.describe()));
+            return vec![];
+        }
+    };
+    items
+        .into_iter()
+        .filter_map(|i| match i.as_str() {
+            Some(s) => Some((s.to_owned(), i.pos)),
+            None => {
+                sources.error(i.pos, format!("`{what}` entries are strings, not {}", i.describe()));
+                None
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,193 @@
+//! YAML read into a position-carrying value tree.
+//!
+//! serde-saphyr parses (and bounds alias expansion and nesting through its budget);
+//! this module keeps each value's line and column, which serde's data model would drop,
+//! so every later check can point at the exact spot in the file.
+
+use serde::de::{Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
+use serde_saphyr::Spanned;
+
+use crate::diag::Pos;
+
+/// A YAML value with the position it was written at.
+#[derive(Clone, Debug)]
+pub struct Yaml {
+    pub pos: Pos,
+    pub kind: YamlKind,
+}
+
+#[derive(Clone, Debug)]
+pub enum YamlKind {
+    Null,
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Str(String),
+    Seq(Vec<Yaml>),
+    /// Keys in file order, each with its own position.
+    Map(Vec<(Key, Yaml)>),
+}
+
+#[derive(Clone, Debug)]
+pub struct Key {
+    pub pos: Pos,
+    pub name: String,
+}
+
+impl Yaml {
+    pub fn describe(&self) -> &'static str {
+        match self.kind {
+            YamlKind::Null => "nothing",
+            YamlKind::Bool(_) => "a bool",
+            YamlKind::Int(_) => "an int",
+            YamlKind::Float(_) => "a float",
+            YamlKind::Str(_) => "a string",
+            YamlKind::Seq(_) => "a list",
+            YamlKind::Map(_) => "a mapping",
+        }
+    }
+
+    pub fn as_str(&self) -> Option<&str> {
+        match &self.kind {
+            YamlKind::Str(s) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+/// Parses `text` of file number `file`; on failure returns the position and message.
+pub fn parse(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
+    let mut options = serde_saphyr::Options::default();
+    let mut budget = serde_saphyr::Budget::default();
+    budget.max_depth = MAX_DEPTH;
+    options.budget = Some(budget);
+    match serde_saphyr::from_str_with_options::<Spanned<Raw>>(text, options) {
+        Ok(v) => Ok(convert(v, file)),
+        Err(e) => {
+            let (line, col) = e.location().map(|l| (l.line() as u32, l.column() as u32)).unwrap_or((1, 1));
+            Err((Pos { file, line, col }, short_message(&e.to_string())))
+        }
+    }
+}
+
+/// Nesting deeper than this is refused; no sensible tree comes close.
+pub const MAX_DEPTH: usize = 200;
+
+/// serde-saphyr renders a source snippet; a diagnostic wants its one-line cause.
+fn short_message(full: &str) -> String {
+    let first = full.lines().next().unwrap_or(full).trim();
+    let first = first.strip_prefix("error: ").unwrap_or(first);
+    // Drop its own "line N column M: " since the diagnostic prints the position.
+    let msg = match first.split_once(": ") {
+        Some((head, rest)) if head.starts_with("line ") && head.contains(" column ") => rest,
+        _ => first,
+    };
+    format!("malformed YAML: {msg}")
+}
+
+fn pos_of<T>(s: &Spanned<T>, file: u32) -> Pos {
+    Pos { file, line: s.referenced.line() as u32, col: s.referenced.column() as u32 }
+}
+
+fn convert(v: Spanned<Raw>, file: u32) -> Yaml {
+    let pos = pos_of(&v, file);
+    let kind = match v.value {
+        Raw::Null => YamlKind::Null,
+        Raw::Bool(b) => YamlKind::Bool(b),
+        Raw::Int(i) => YamlKind::Int(i),
+        Raw::Float(f) => YamlKind::Float(f),
+        Raw::Str(s) => YamlKind::Str(s),
+        Raw::Seq(items) => YamlKind::Seq(items.into_iter().map(|i| convert(i, file)).collect()),
+        Raw::Map(entries) => YamlKind::Map(
+            entries
+                .into_iter()
+                .map(|(k, v)| {
+                    let kpos = pos_of(&k, file);
+                    (Key { pos: kpos, name: k.value.into_key() }, convert(v, file))
+                })
+                .collect(),
+        ),
+    };
+    Yaml { pos, kind }
+}
+
+/// What serde-saphyr hands us before positions are attached.
+enum Raw {
+    Null,
+    Bool(bool),
+    Int(i64),
+    Float(f64),
+    Str(String),
+    Seq(Vec<Spanned<Raw>>),
+    Map(Vec<(Spanned<Raw>, Spanned<Raw>)>),
+}
+
+impl Raw {
+    fn into_key(self) -> String {
+        match self {
+            Raw::Str(s) => s,
+            Raw::Int(i) => i.to_string(),
+            Raw::Float(f) => f.to_string(),
+            Raw::Bool(b) => b.to_string(),
+            Raw::Null => "~".into(),
+            Raw::Seq(_) | Raw::Map(_) => "<complex key>".into(),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Raw {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(RawVisitor)
+    }
+}
+
+struct RawVisitor;
+
+impl<'de> Visitor<'de> for RawVisitor {
+    type Value = Raw;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("any YAML value")
+    }
+    fn visit_unit<E>(self) -> Result<Raw, E> {
+        Ok(Raw::Null)
+    }
+    fn visit_none<E>(self) -> Result<Raw, E> {
+        Ok(Raw::Null)
+    }
+    fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Raw, D::Error> {
+        Raw::deserialize(d)
+    }
+    fn visit_bool<E>(self, v: bool) -> Result<Raw, E> {
+        Ok(Raw::Bool(v))
+    }
+    fn visit_i64<E>(self, v: i64) -> Result<Raw, E> {
+        Ok(Raw::Int(v))
+    }
+    fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Raw, E> {
+        i64::try_from(v).map(Raw::Int).map_err(|_| E::custom(format!("integer {v} does not fit in 64 bits")))
+    }
+    fn visit_f64<E>(self, v: f64) -> Result<Raw, E> {
+        Ok(Raw::Float(v))
+    }
+    fn visit_str<E>(self, v: &str) -> Result<Raw, E> {
+        Ok(Raw::Str(v.to_owned()))
+    }
+    fn visit_string<E>(self, v: String) -> Result<Raw, E> {
+        Ok(Raw::Str(v))
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Raw, A::Error> {
+        let mut v = Vec::new();
+        while let Some(x) = a.next_element()? {
+            v.push(x);
+        }
+        Ok(Raw::Seq(v))
+    }
+    fn visit_map<A: MapAccess<'de>>(self, mut a: A) -> Result<Raw, A::Error> {
+        let mut v = Vec::new();
+        while let Some(k) = a.next_key()? {
+            v.push((k, a.next_value()?));
+        }
+        Ok(Raw::Map(v))
+    }
+}

@@ -1,0 +1,104 @@
+//! # tines-engine
+//!
+//! The core of tines: behaviour trees written in YAML, checked when they load, compiled
+//! onto [bonsai-bt](https://docs.rs/bonsai-bt), and ticked with BehaviorTree.CPP v4
+//! semantics, halting included.
+//!
+//! The engine knows nothing about food or robots. Leaves are [`Node`]s made by
+//! factories in a [`Registry`]; the built-ins live here, everything else comes from
+//! plugins.
+//!
+//! ```no_run
+//! use tines_engine::{Registry, TreeSource};
+//! let registry = Registry::with_builtins();
+//! let source = TreeSource::read("trees/demo.yaml".as_ref());
+//! let mut loaded = source.compile(&registry).expect("tree loads");
+//! let status = loaded.tree.tick(std::time::Duration::ZERO);
+//! ```
+
+pub mod blackboard;
+mod builtin;
+mod compile;
+mod control;
+pub mod diag;
+pub mod format;
+pub mod node;
+pub mod outline;
+pub mod registry;
+pub mod run;
+mod status;
+mod tree;
+pub mod value;
+
+use std::path::{Path, PathBuf};
+
+pub use blackboard::{Binding, Blackboard, SlotId};
+pub use diag::{Diagnostic, LoadError};
+pub use node::{Node, NodeFactory, NodeInit, NodeKind, NodeSpec, PortDir, PortSpec, TickCtx};
+pub use outline::Outline;
+pub use registry::Registry;
+pub use status::Status;
+pub use tree::{NodeStats, Tree};
+pub use value::{Tensor, TensorData, Value, ValueType};
+
+/// Tree files read from disk, includes followed, not yet compiled: a caller can load
+/// the plugins they name before compiling against the resulting registry.
+pub struct TreeSource {
+    sources: diag::Sources,
+    files: Vec<format::TreeFile>,
+}
+
+/// A compiled tree and its outline.
+pub struct Loaded {
+    pub tree: Tree,
+    pub outline: Outline,
+}
+
+impl TreeSource {
+    pub fn read(path: &Path) -> Self {
+        let mut sources = diag::Sources::default();
+        let files = format::load_files(path, &mut sources);
+        TreeSource { sources, files }
+    }
+
+    /// Plugins named by the files' `plugins:` entries: (name or path, the directory of
+    /// the file that named it, where it was written).
+    pub fn plugins(&self) -> Vec<(String, PathBuf, String)> {
+        self.files
+            .iter()
+            .flat_map(|f| {
+                let dir = f.path.parent().map(Path::to_path_buf).unwrap_or_default();
+                f.plugins.iter().map(move |(p, pos)| (p.clone(), dir.clone(), self.sources.location(*pos)))
+            })
+            .collect()
+    }
+
+    /// Problems found while reading (before compiling).
+    pub fn read_errors(&self) -> &[Diagnostic] {
+        &self.sources.diags
+    }
+
+    /// Compiles against `registry`; every problem found is in the error.
+    pub fn compile(mut self, registry: &Registry) -> Result<Loaded, LoadError> {
+        if self.sources.has_errors() {
+            // Files that failed to parse are missing; compiling the rest would only add
+            // confusing follow-on errors such as undefined subtrees.
+            return Err(self.sources.into_error());
+        }
+        let compiled = compile::compile(&self.files, registry, &mut self.sources);
+        match compiled {
+            Some(c) if !self.sources.has_errors() => Ok(Loaded { tree: c.tree, outline: c.outline }),
+            _ => {
+                if !self.sources.has_errors() {
+                    self.sources.error(diag::Pos::default(), "tree could not be built");
+                }
+                Err(self.sources.into_error())
+            }
+        }
+    }
+}
+
+/// Reads and compiles `path` with the built-in node types only.
+pub fn load(path: &Path, registry: &Registry) -> Result<Loaded, LoadError> {
+    TreeSource::read(path).compile(registry)
+}

@@ -1,0 +1,154 @@
+//! Ticking a tree at a rate, in real or simulated time, until it finishes or is stopped.
+//!
+//! Real time paces ticks against absolute deadlines (so error does not accumulate),
+//! sleeping until shortly before each deadline and spinning the rest: an OS sleep alone
+//! overshoots by tens of microseconds, too much for a 1 kHz loop. Simulated time
+//! advances the clock by exactly one period per tick, so a run is reproducible and
+//! runs as fast as the nodes allow.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::status::Status;
+use crate::tree::Tree;
+
+/// How to run a tree.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Ticks per second (BehaviorTree.CPP-style trees and the paper's controller: 20 Hz).
+    pub rate_hz: f64,
+    pub max_ticks: Option<u64>,
+    pub simulated_time: bool,
+    /// How long before a deadline to stop sleeping and spin (real time only).
+    pub spin: Duration,
+    /// Set (e.g. by Ctrl-C) to halt the running nodes and stop.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions { rate_hz: 20.0, max_ticks: None, simulated_time: false, spin: Duration::from_micros(200), stop: None }
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunOutcome {
+    Finished(Status),
+    /// `max_ticks` reached with the tree still RUNNING; running nodes were halted.
+    TickLimit { halted: usize },
+    /// Stopped from outside; running nodes were halted.
+    Interrupted { halted: usize },
+}
+
+#[derive(Clone, Debug)]
+pub struct RunReport {
+    pub outcome: RunOutcome,
+    pub ticks: u64,
+    /// Time on the run's clock (simulated time when simulated).
+    pub clock: Duration,
+    pub wall: Duration,
+}
+
+/// The clock a run uses; also the source of `now` for the first tick.
+pub struct Pacer {
+    period: Duration,
+    simulated: bool,
+    spin: Duration,
+    start: Instant,
+    ticks: u64,
+}
+
+impl Pacer {
+    pub fn new(rate_hz: f64, simulated: bool, spin: Duration) -> Result<Self, String> {
+        if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 100_000.0) {
+            return Err(format!("tick rate must be between 0 and 100000 Hz, got {rate_hz}"));
+        }
+        Ok(Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), simulated, spin, start: Instant::now(), ticks: 0 })
+    }
+
+    /// Waits for the next tick's deadline (real time) and returns the tick's time.
+    pub fn next(&mut self) -> Duration {
+        let due = self.period * self.ticks as u32;
+        let due = if self.ticks > u32::MAX as u64 { self.period.mul_f64(self.ticks as f64) } else { due };
+        self.ticks += 1;
+        if self.simulated {
+            return due;
+        }
+        let deadline = self.start + due;
+        let now = Instant::now();
+        if deadline > now + self.spin {
+            std::thread::sleep(deadline - now - self.spin);
+        }
+        while Instant::now() < deadline {
+            std::hint::spin_loop();
+        }
+        self.start.elapsed()
+    }
+
+    /// Time of the last tick on this clock.
+    pub fn clock(&self) -> Duration {
+        if self.simulated {
+            self.period * self.ticks.saturating_sub(1) as u32
+        } else {
+            self.start.elapsed()
+        }
+    }
+
+    pub fn start(&self) -> Instant {
+        self.start
+    }
+
+    pub fn period(&self) -> Duration {
+        self.period
+    }
+}
+
+/// Ticks `tree` until it returns SUCCESS or FAILURE, the tick limit, or a stop request.
+pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
+    let mut pacer = Pacer::new(opts.rate_hz, opts.simulated_time, opts.spin)?;
+    let wall = Instant::now();
+    let stopped = || opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+    let mut ticks = 0;
+    let outcome = loop {
+        if stopped() {
+            break RunOutcome::Interrupted { halted: tree.halt() };
+        }
+        if opts.max_ticks.is_some_and(|m| ticks >= m) {
+            break RunOutcome::TickLimit { halted: tree.halt() };
+        }
+        let now = pacer.next();
+        ticks += 1;
+        let s = tree.tick(now);
+        if s != Status::Running {
+            break RunOutcome::Finished(s);
+        }
+    };
+    Ok(RunReport { outcome, ticks, clock: pacer.clock(), wall: wall.elapsed() })
+}
+
+/// Lateness of tick starts against their deadlines, in microseconds.
+#[derive(Clone, Debug)]
+pub struct Jitter {
+    pub ticks: usize,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
+}
+
+/// Runs an empty real-time loop at `rate_hz` for `seconds` and reports how late each
+/// tick started. This is the pacing a tree gets from [`run`].
+pub fn measure_jitter(rate_hz: f64, seconds: f64) -> Result<Jitter, String> {
+    let mut pacer = Pacer::new(rate_hz, false, RunOptions::default().spin)?;
+    let n = (rate_hz * seconds).round().max(1.0) as usize;
+    let mut late = Vec::with_capacity(n);
+    for i in 0..n {
+        let t = pacer.next();
+        let due = pacer.period().mul_f64(i as f64);
+        late.push(t.saturating_sub(due).as_secs_f64() * 1e6);
+    }
+    late.sort_by(f64::total_cmp);
+    let q = |p: f64| late[((late.len() - 1) as f64 * p).round() as usize];
+    Ok(Jitter { ticks: n, p50_us: q(0.5), p99_us: q(0.99), max_us: *late.last().unwrap_or(&0.0) })
+}

@@ -1,0 +1,20 @@
+//! `tines`: run, validate, show and list behaviour trees.
+//!
+//! Exit status: 0 success, 1 the tree returned FAILURE, 2 bad input or usage,
+//! 3 the tick limit was reached, 130 interrupted (Ctrl-C) after halting running nodes.
+
+mod args;
+mod commands;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    match commands::dispatch(&argv) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("tines: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
