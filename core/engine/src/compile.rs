@@ -17,11 +17,11 @@ use crate::format::{TreeDef, TreeFile};
 use crate::node::{NodeInit, NodeKind, NodeSpec, PortSpec};
 use crate::outline::Outline;
 use crate::registry::{Builder, ControlKind, Registry};
-use crate::tree::{Body, Child, Core, EngineNode, NodeStats, Tree};
+use crate::tree::{Body, BtSlot, Child, Core, EngineNode, Env, NodeInfo, NodeStats, Tree};
 use crate::value::{pose_from_parts, Value, ValueType};
 
 /// Trees deeper than this (counting SubTree expansion) are refused.
-pub const MAX_TREE_DEPTH: usize = 256;
+pub const MAX_TREE_DEPTH: usize = 64;
 /// Trees with more nodes than this (after SubTree expansion) are refused.
 pub const MAX_TREE_NODES: usize = 1_000_000;
 
@@ -63,7 +63,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
             return None;
         }
     };
-    let mut c = Compiler { reg, src, trees, nodes: Vec::new(), slots: Vec::new(), frames: vec![Frame::root()], expanding: vec![main.clone()], depth: 0 };
+    let mut c = Compiler { reg, src, trees, nodes: Vec::new(), bts: Vec::new(), slots: Vec::new(), frames: vec![Frame::root()], expanding: vec![main.clone()], depth: 0 };
     let def = c.trees[main.as_str()];
     let built = c.node(NodeRef::Whole(&def.body), &main);
     if c.src.has_errors() {
@@ -74,7 +74,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
     let root = c.child(behavior, 0);
     let slots = c.slots.into_iter().map(|s| s.info).collect();
     let trace = tracing::enabled!(target: "tines::node", tracing::Level::DEBUG);
-    let core = Core { nodes: c.nodes, bb: Blackboard::new(slots), now: Default::default(), failure: None, trace, halted_this_tick: 0 };
+    let core = Core { nodes: c.nodes, env: Env { bb: Blackboard::new(slots), now: Default::default(), failure: None }, trace, halted_this_tick: 0, bts: c.bts, stale: Vec::new() };
     Some(Compiled { tree: Tree { core, root, ticks: 0, main }, outline })
 }
 
@@ -102,6 +102,7 @@ struct Compiler<'a, 'f> {
     src: &'a mut Sources,
     trees: HashMap<&'f str, &'f TreeDef>,
     nodes: Vec<EngineNode>,
+    bts: Vec<BtSlot>,
     slots: Vec<SlotDef>,
     frames: Vec<Frame>,
     expanding: Vec<String>,
@@ -324,12 +325,15 @@ impl<'a, 'f> Compiler<'a, 'f> {
     fn child(&mut self, b: Behavior<u32>, lo: u32) -> Child {
         match b {
             Behavior::Action(id) => Child::Node(id),
-            other => Child::Tree { bt: Box::new(BT::new(other, ())), lo, hi: self.nodes.len() as u32, dirty: false },
+            other => {
+                self.bts.push(BtSlot::new(BT::new(other, ())));
+                Child::Tree { slot: (self.bts.len() - 1) as u32, lo, hi: self.nodes.len() as u32, dirty: false }
+            }
         }
     }
 
     fn push_node(&mut self, path: &str, ty: &str, bindings: Vec<Binding>, body: Body) -> u32 {
-        self.nodes.push(EngineNode { path: Arc::from(path), type_name: Arc::from(ty), bindings, running: false, body, stats: NodeStats::default() });
+        self.nodes.push(EngineNode { info: NodeInfo { path: Arc::from(path), type_name: Arc::from(ty), bindings }, running: false, body, stats: NodeStats::default() });
         (self.nodes.len() - 1) as u32
     }
 

@@ -224,8 +224,8 @@ impl Control {
                     Ok(m) => Duration::from_millis(m.max(0) as u64),
                     Err(e) => return fail(core, e),
                 };
-                let t0 = *started.get_or_insert(core.now);
-                if core.now.saturating_sub(t0) >= limit {
+                let t0 = *started.get_or_insert(core.env.now);
+                if core.env.now.saturating_sub(t0) >= limit {
                     self.children[0].halt(core);
                     self.reset_state();
                     return fail(core, format!("timed out after {} ms", limit.as_millis()));
@@ -242,8 +242,8 @@ impl Control {
                         Ok(m) => Duration::from_millis(m.max(0) as u64),
                         Err(e) => return fail(core, e),
                     };
-                    let t0 = *started.get_or_insert(core.now);
-                    if core.now.saturating_sub(t0) < delay {
+                    let t0 = *started.get_or_insert(core.env.now);
+                    if core.env.now.saturating_sub(t0) < delay {
                         return Status::Running;
                     }
                     *waited = true;
@@ -276,34 +276,30 @@ impl Control {
             (Ok(s), Ok(f)) => (threshold(s), threshold(f)),
             (Err(e), _) | (_, Err(e)) => return fail(core, e),
         };
+        let State::Parallel { done, successes, failures } = &mut self.state else { unreachable!() };
+        let mut done = std::mem::take(done);
+        let (mut ok, mut bad) = (*successes, *failures);
         let mut result = None;
-        for i in 0..self.children.len() {
-            let State::Parallel { done, .. } = &self.state else { unreachable!() };
-            if done[i] {
+        for (child, finished) in self.children.iter_mut().zip(done.iter_mut()) {
+            if *finished {
                 continue;
             }
-            let s = self.children[i].tick(core);
-            let State::Parallel { done, successes, failures } = &mut self.state else { unreachable!() };
-            match s {
-                Status::Running => {}
-                Status::Success => {
-                    done[i] = true;
-                    *successes += 1;
-                }
-                Status::Failure => {
-                    done[i] = true;
-                    *failures += 1;
-                }
+            match child.tick(core) {
+                Status::Running => continue,
+                Status::Success => ok += 1,
+                Status::Failure => bad += 1,
             }
-            if *successes >= need_success {
+            *finished = true;
+            if ok >= need_success {
                 result = Some(Status::Success);
-            } else if *failures >= need_failure || (n as usize) - *failures < need_success {
+            } else if bad >= need_failure || (n as usize) - bad < need_success {
                 result = Some(Status::Failure);
             }
             if result.is_some() {
                 break;
             }
         }
+        self.state = State::Parallel { done, successes: ok, failures: bad };
         match result {
             Some(r) => {
                 self.halt(core);
@@ -358,6 +354,6 @@ fn port_int(core: &Core, id: u32, port: usize) -> Result<i64, String> {
 }
 
 fn fail(core: &mut Core, reason: String) -> Status {
-    core.failure = Some(reason);
+    core.env.failure = Some(reason);
     Status::Failure
 }

@@ -89,7 +89,12 @@ pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Opti
     let lower = name.to_ascii_lowercase();
     known
         .into_iter()
-        .map(|k| (edit_distance(&lower, &k.to_ascii_lowercase()), k))
+        .map(|k| {
+            let kl = k.to_ascii_lowercase();
+            // A name cut short (`acquire` for `acquire_one`) is as likely as a typo.
+            let d = if kl.len() > lower.len() && kl.starts_with(&lower) && lower.len() >= 3 { 1 } else { edit_distance(&lower, &kl) };
+            (d, k)
+        })
         .filter(|(d, k)| *d <= (k.len().max(name.len()) / 3).max(2))
         .min_by_key(|(d, _)| *d)
         .map(|(_, k)| k)

@@ -7,7 +7,8 @@
 use std::sync::Arc;
 use std::time::Duration;
 
-use crate::blackboard::{Binding, Blackboard};
+use crate::blackboard::Binding;
+use crate::tree::{Env, NodeInfo};
 use crate::status::Status;
 use crate::value::{Tensor, Value, ValueType};
 
@@ -142,35 +143,34 @@ impl NodeInit<'_> {
 }
 
 /// Everything a node may touch during one tick or halt.
+///
+/// Two pointers, so that building one per node-tick costs next to nothing.
 pub struct TickCtx<'a> {
-    pub(crate) bindings: &'a [Binding],
-    pub(crate) bb: &'a mut Blackboard,
-    pub(crate) now: Duration,
-    pub(crate) path: &'a str,
-    pub(crate) failure: &'a mut Option<String>,
+    pub(crate) info: &'a NodeInfo,
+    pub(crate) env: &'a mut Env,
 }
 
 impl<'a> TickCtx<'a> {
     /// Time since the run started, from the engine's monotonic (or simulated) clock.
     pub fn now(&self) -> Duration {
-        self.now
+        self.env.now
     }
 
     pub fn path(&self) -> &str {
-        self.path
+        &self.info.path
     }
 
     /// The value feeding port `i`; `None` for an entry not yet written or an unbound port.
     pub fn input(&self, i: usize) -> Option<&Value> {
-        match self.bindings.get(i)? {
+        match self.info.bindings.get(i)? {
             Binding::Literal(v) => Some(v),
-            Binding::Slot(s) => self.bb.get(*s),
+            Binding::Slot(s) => self.env.bb.get(*s),
             Binding::Unbound => None,
         }
     }
 
     pub fn is_bound(&self, i: usize) -> bool {
-        !matches!(self.bindings.get(i), None | Some(Binding::Unbound))
+        !matches!(self.info.bindings.get(i), None | Some(Binding::Unbound))
     }
 
     pub fn f64(&self, i: usize) -> Result<f64, String> {
@@ -194,7 +194,7 @@ impl<'a> TickCtx<'a> {
     }
 
     fn missing(&self, i: usize, what: &str) -> String {
-        match self.bindings.get(i) {
+        match self.info.bindings.get(i) {
             Some(Binding::Slot(s)) => format!("port #{i} wants {what} from entry #{s}, which holds nothing yet"),
             _ => format!("port #{i} wants {what}, and none is bound"),
         }
@@ -203,8 +203,8 @@ impl<'a> TickCtx<'a> {
     /// Writes output port `i`. An unbound optional output is silently skipped: the tree
     /// chose not to keep it.
     pub fn set(&mut self, i: usize, v: Value) -> Result<(), String> {
-        match self.bindings.get(i) {
-            Some(Binding::Slot(s)) => self.bb.set(*s, v),
+        match self.info.bindings.get(i) {
+            Some(Binding::Slot(s)) => self.env.bb.set(*s, v),
             Some(Binding::Unbound) | None => Ok(()),
             Some(Binding::Literal(_)) => Err(format!("port #{i} is bound to a literal and cannot be written")),
         }
@@ -212,7 +212,7 @@ impl<'a> TickCtx<'a> {
 
     /// Records why the node failed and returns FAILURE, so `return ctx.fail(..)` reads well.
     pub fn fail(&mut self, reason: impl Into<String>) -> Status {
-        *self.failure = Some(reason.into());
+        self.env.failure = Some(reason.into());
         Status::Failure
     }
 }

@@ -121,6 +121,7 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
         let now = pacer.next();
         ticks += 1;
         let s = tree.tick(now);
+        tree.tidy();
         if s != Status::Running {
             break RunOutcome::Finished(s);
         }

@@ -25,29 +25,54 @@ pub(crate) type Bt = BT<u32, ()>;
 pub(crate) enum Child {
     /// A single engine node, ticked without a bonsai wrapper.
     Node(u32),
-    /// A subtree run by bonsai. `lo..hi` are the engine nodes inside it (ids are
-    /// assigned in preorder, so a subtree's nodes are contiguous and reverse order
-    /// visits the deepest first). `dirty` says its bonsai state may be non-initial.
-    Tree { bt: Box<Bt>, lo: u32, hi: u32, dirty: bool },
+    /// A subtree run by bonsai, kept in `Core::bts[slot]`. `lo..hi` are the engine
+    /// nodes inside it (ids are assigned in preorder, so a subtree's nodes are
+    /// contiguous and reverse order visits the deepest first). `dirty` says its bonsai
+    /// state may be non-initial.
+    Tree { slot: u32, lo: u32, hi: u32, dirty: bool },
+}
+
+/// A bonsai tree and a ready-made fresh copy of it.
+///
+/// bonsai restarts a tree by deep-cloning its `Behavior` (an allocation per composite),
+/// which costs as much as ticking it. So a restart swaps in the fresh copy, and the
+/// used one is reset later by [`Tree::tidy`], between ticks, where a real-time loop has
+/// slack; without a tidy the restart falls back to an in-place reset.
+pub(crate) struct BtSlot {
+    pub live: Option<Box<Bt>>,
+    pub spare: Option<Box<Bt>>,
+    pub stale: Option<Box<Bt>>,
+}
+
+impl BtSlot {
+    pub(crate) fn new(bt: Bt) -> Self {
+        let spare = Some(Box::new(bt.clone()));
+        BtSlot { live: Some(Box::new(bt)), spare, stale: None }
+    }
 }
 
 impl Child {
+    #[inline]
     pub(crate) fn tick(&mut self, core: &mut Core) -> Status {
         match self {
             Child::Node(id) => core.tick_node(*id),
-            Child::Tree { bt, dirty, .. } => {
-                // A finished bonsai tree must be reset before it can start over.
-                if bt.is_finished() {
-                    bt.reset_bt();
-                }
-                *dirty = true;
-                let ev = Event::zero_dt_args();
-                let (s, _) = bt
-                    .tick(&ev, &mut |args, _| (core.tick_node(*args.action).to_bonsai(), args.dt))
-                    .expect("bonsai tree was reset before ticking");
-                Status::from_bonsai(s)
-            }
+            Child::Tree { .. } => self.tick_tree(core),
         }
+    }
+
+    // Kept out of line so the single-node path above stays small enough to inline.
+    #[inline(never)]
+    fn tick_tree(&mut self, core: &mut Core) -> Status {
+        let Child::Tree { slot, dirty, .. } = self else { unreachable!() };
+        let mut bt = core.bts[*slot as usize].live.take().expect("a bonsai tree is ticked from inside itself");
+        if bt.is_finished() {
+            bt = core.fresh(*slot, bt);
+        }
+        *dirty = true;
+        let ev = Event::zero_dt_args();
+        let r = bt.tick(&ev, &mut |args, _| (core.tick_node(*args.action).to_bonsai(), args.dt));
+        core.bts[*slot as usize].live = Some(bt);
+        Status::from_bonsai(r.expect("bonsai tree was fresh before ticking").0)
     }
 
     /// Halts every RUNNING node in this child, deepest first, and returns the child to
@@ -55,13 +80,15 @@ impl Child {
     pub(crate) fn halt(&mut self, core: &mut Core) {
         match self {
             Child::Node(id) => core.halt_node(*id),
-            Child::Tree { bt, lo, hi, dirty } => {
+            Child::Tree { slot, lo, hi, dirty } => {
                 if *dirty {
                     for id in (*lo..*hi).rev() {
                         core.halt_node(id);
                     }
-                    // bonsai has no halt; dropping its state is its equivalent.
-                    bt.reset_bt();
+                    // bonsai has no halt; starting from a fresh state is its equivalent.
+                    let used = core.bts[*slot as usize].live.take().expect("halted from inside itself");
+                    let fresh = core.fresh(*slot, used);
+                    core.bts[*slot as usize].live = Some(fresh);
                     *dirty = false;
                 }
             }
@@ -78,6 +105,17 @@ pub struct NodeStats {
     pub halted: u64,
 }
 
+impl NodeStats {
+    #[inline]
+    fn count(&mut self, s: Status) {
+        match s {
+            Status::Success => self.success += 1,
+            Status::Failure => self.failure += 1,
+            Status::Running => self.running += 1,
+        }
+    }
+}
+
 pub(crate) enum Body {
     Leaf(Box<dyn Node>),
     Control(Box<Control>),
@@ -85,10 +123,22 @@ pub(crate) enum Body {
     Busy,
 }
 
+/// What a node's tick may read of the node itself.
+pub struct NodeInfo {
+    pub(crate) path: Arc<str>,
+    pub(crate) type_name: Arc<str>,
+    pub(crate) bindings: Vec<Binding>,
+}
+
+/// What a node's tick may touch outside itself.
+pub struct Env {
+    pub(crate) bb: Blackboard,
+    pub(crate) now: Duration,
+    pub(crate) failure: Option<String>,
+}
+
 pub(crate) struct EngineNode {
-    pub path: Arc<str>,
-    pub type_name: Arc<str>,
-    pub bindings: Vec<Binding>,
+    pub info: NodeInfo,
     pub running: bool,
     pub body: Body,
     pub stats: NodeStats,
@@ -97,54 +147,88 @@ pub(crate) struct EngineNode {
 /// Everything but the root: the node table, the blackboard and the current time.
 pub(crate) struct Core {
     pub nodes: Vec<EngineNode>,
-    pub bb: Blackboard,
-    pub now: Duration,
-    pub failure: Option<String>,
+    pub env: Env,
     pub trace: bool,
     pub halted_this_tick: usize,
+    pub bts: Vec<BtSlot>,
+    /// Slots whose used tree waits for [`Tree::tidy`].
+    pub stale: Vec<u32>,
 }
 
 impl Core {
+    /// A bonsai tree in its initial state to replace `used`.
+    fn fresh(&mut self, slot: u32, mut used: Box<Bt>) -> Box<Bt> {
+        let s = &mut self.bts[slot as usize];
+        match s.spare.take() {
+            Some(fresh) => {
+                s.stale = Some(used);
+                self.stale.push(slot);
+                fresh
+            }
+            None => {
+                used.reset_bt();
+                used
+            }
+        }
+    }
+
+    #[inline]
     pub(crate) fn tick_node(&mut self, id: u32) -> Status {
         if self.trace {
-            let n = &self.nodes[id as usize];
-            let span = tracing::debug_span!(target: "tines::node", "node", path = %n.path, node_type = %n.type_name, status = tracing::field::Empty);
-            let _enter = span.enter();
-            let s = self.tick_node_inner(id);
-            span.record("status", s.as_str());
-            s
+            self.tick_node_traced(id)
         } else {
             self.tick_node_inner(id)
         }
     }
 
+    #[inline(never)]
+    fn tick_node_traced(&mut self, id: u32) -> Status {
+        let n = &self.nodes[id as usize];
+        let span = tracing::debug_span!(target: "tines::node", "node", path = %n.info.path, node_type = %n.info.type_name, status = tracing::field::Empty);
+        let _enter = span.enter();
+        let s = self.tick_node_inner(id);
+        span.record("status", s.as_str());
+        s
+    }
+
     #[inline]
     fn tick_node_inner(&mut self, id: u32) -> Status {
         let n = &mut self.nodes[id as usize];
-        let s = match &mut n.body {
-            Body::Leaf(node) => {
-                let mut ctx = TickCtx { bindings: &n.bindings, bb: &mut self.bb, now: self.now, path: &n.path, failure: &mut self.failure };
-                node.tick(&mut ctx)
-            }
-            Body::Control(_) => {
-                let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else { unreachable!() };
-                let s = c.tick(self, id);
-                self.nodes[id as usize].body = Body::Control(c);
-                s
-            }
-            Body::Busy => unreachable!("a node is ticked from inside its own tick"),
+        let s = if let Body::Leaf(node) = &mut n.body {
+            let mut ctx = TickCtx { info: &n.info, env: &mut self.env };
+            node.tick(&mut ctx)
+        } else {
+            return self.tick_control(id);
         };
-        let n = &mut self.nodes[id as usize];
         n.running = s == Status::Running;
-        match s {
-            Status::Success => n.stats.success += 1,
-            Status::Running => n.stats.running += 1,
-            Status::Failure => {
-                n.stats.failure += 1;
-                if let Some(reason) = self.failure.take() {
-                    tracing::warn!(target: "tines::node", node = %n.path, "failed: {reason}");
-                }
-            }
+        n.stats.count(s);
+        if s == Status::Failure && self.env.failure.is_some() {
+            self.report_failure(id);
+        }
+        s
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn report_failure(&mut self, id: u32) {
+        if let Some(reason) = self.env.failure.take() {
+            tracing::warn!(target: "tines::node", node = %self.nodes[id as usize].info.path, "failed: {reason}");
+        }
+    }
+
+    #[inline(never)]
+    fn tick_control(&mut self, id: u32) -> Status {
+        let n = &mut self.nodes[id as usize];
+        let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else {
+            unreachable!("a node is ticked from inside its own tick")
+        };
+        let s = c.tick(self, id);
+        let n = &mut self.nodes[id as usize];
+        n.body = Body::Control(c);
+        n.running = s == Status::Running;
+        n.stats.count(s);
+        if s == Status::Failure && self.env.failure.is_some() {
+            self.report_failure(id);
         }
         s
     }
@@ -161,7 +245,7 @@ impl Core {
         self.halted_this_tick += 1;
         match &mut n.body {
             Body::Leaf(node) => {
-                let mut ctx = TickCtx { bindings: &n.bindings, bb: &mut self.bb, now: self.now, path: &n.path, failure: &mut self.failure };
+                let mut ctx = TickCtx { info: &n.info, env: &mut self.env };
                 node.halt(&mut ctx);
             }
             Body::Control(_) => {
@@ -171,21 +255,21 @@ impl Core {
             }
             Body::Busy => unreachable!("a node is halted from inside its own tick"),
         }
-        tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].path, "halted");
+        tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].info.path, "halted");
     }
 
     /// The value bound to port `port` of node `id` (a clone: control ports are small).
     pub(crate) fn input(&self, id: u32, port: usize) -> Option<Value> {
-        match self.nodes[id as usize].bindings.get(port)? {
+        match self.nodes[id as usize].info.bindings.get(port)? {
             Binding::Literal(v) => Some(v.clone()),
-            Binding::Slot(s) => self.bb.get(*s).cloned(),
+            Binding::Slot(s) => self.env.bb.get(*s).cloned(),
             Binding::Unbound => None,
         }
     }
 
     pub(crate) fn set_output(&mut self, id: u32, port: usize, v: Value) -> Result<(), String> {
-        match self.nodes[id as usize].bindings.get(port) {
-            Some(Binding::Slot(s)) => self.bb.set(*s, v),
+        match self.nodes[id as usize].info.bindings.get(port) {
+            Some(Binding::Slot(s)) => self.env.bb.set(*s, v),
             // An inout port fed a literal works on a private copy (Loop over a literal list).
             _ => Ok(()),
         }
@@ -203,7 +287,7 @@ pub struct Tree {
 impl Tree {
     /// Ticks the root once at time `now` (time since the run started).
     pub fn tick(&mut self, now: Duration) -> Status {
-        self.core.now = now;
+        self.core.env.now = now;
         self.core.halted_this_tick = 0;
         self.ticks += 1;
         if self.core.trace {
@@ -214,6 +298,18 @@ impl Tree {
             s
         } else {
             self.root.tick(&mut self.core)
+        }
+    }
+
+    /// Prepares fresh copies of the bonsai subtrees that restarted since the last call.
+    /// The run loop calls it after each tick, in the slack before the next deadline.
+    pub fn tidy(&mut self) {
+        for slot in self.core.stale.drain(..) {
+            let s = &mut self.core.bts[slot as usize];
+            if let Some(mut bt) = s.stale.take() {
+                bt.reset_bt();
+                s.spare = Some(bt);
+            }
         }
     }
 
@@ -230,11 +326,11 @@ impl Tree {
     }
 
     pub fn blackboard(&self) -> &Blackboard {
-        &self.core.bb
+        &self.core.env.bb
     }
 
     pub fn blackboard_mut(&mut self) -> &mut Blackboard {
-        &mut self.core.bb
+        &mut self.core.env.bb
     }
 
     pub fn ticks(&self) -> u64 {
@@ -247,12 +343,12 @@ impl Tree {
 
     /// Paths of the nodes that are RUNNING now.
     pub fn running_nodes(&self) -> Vec<&str> {
-        self.core.nodes.iter().filter(|n| n.running).map(|n| &*n.path).collect()
+        self.core.nodes.iter().filter(|n| n.running).map(|n| &*n.info.path).collect()
     }
 
     /// (path, type, counters) of every engine node (leaves and engine control nodes).
     pub fn node_stats(&self) -> impl Iterator<Item = (&str, &str, NodeStats)> {
-        self.core.nodes.iter().map(|n| (&*n.path, &*n.type_name, n.stats))
+        self.core.nodes.iter().map(|n| (&*n.info.path, &*n.info.type_name, n.stats))
     }
 
     /// Turns per-node tracing spans on or off (they are off unless a subscriber wants

@@ -56,11 +56,32 @@ impl Yaml {
 }
 
 /// Parses `text` of file number `file`; on failure returns the position and message.
+///
+/// The serde path recurses a dozen frames per YAML nesting level, so the parse runs on
+/// its own thread with a stack sized for [`MAX_DEPTH`] levels: the nesting bound, not
+/// the caller's stack, decides what is refused.
 pub fn parse(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
+    std::thread::scope(|scope| {
+        std::thread::Builder::new()
+            .name("tines-yaml".into())
+            .stack_size(PARSE_STACK_BYTES)
+            .spawn_scoped(scope, || parse_here(text, file))
+            .map_err(|e| (Pos { file, line: 1, col: 1 }, format!("cannot start the YAML parser thread: {e}")))?
+            .join()
+            .unwrap_or_else(|_| Err((Pos { file, line: 1, col: 1 }, "the YAML parser failed unexpectedly".into())))
+    })
+}
+
+const PARSE_STACK_BYTES: usize = 256 << 20;
+
+fn parse_here(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
     let mut options = serde_saphyr::Options::default();
     let mut budget = serde_saphyr::Budget::default();
     budget.max_depth = MAX_DEPTH;
     options.budget = Some(budget);
+    // YAML 1.2 booleans only: a node id `y` or a food called `no` stays a string.
+    options.strict_booleans = true;
+    options.duplicate_keys = serde_saphyr::DuplicateKeyPolicy::Error;
     match serde_saphyr::from_str_with_options::<Spanned<Raw>>(text, options) {
         Ok(v) => Ok(convert(v, file)),
         Err(e) => {
@@ -71,7 +92,7 @@ pub fn parse(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
 }
 
 /// Nesting deeper than this is refused; no sensible tree comes close.
-pub const MAX_DEPTH: usize = 200;
+pub const MAX_DEPTH: usize = 128;
 
 /// serde-saphyr renders a source snippet; a diagnostic wants its one-line cause.
 fn short_message(full: &str) -> String {
@@ -82,6 +103,12 @@ fn short_message(full: &str) -> String {
         Some((head, rest)) if head.starts_with("line ") && head.contains(" column ") => rest,
         _ => first,
     };
+    if msg.contains("budget breached: Depth") {
+        return format!("malformed YAML: nesting exceeds the limit of {MAX_DEPTH} levels");
+    }
+    if msg.contains("budget breached") {
+        return format!("malformed YAML: {msg} (the document expands past the parser's size budget, as an alias bomb does)");
+    }
     format!("malformed YAML: {msg}")
 }
 

@@ -1,0 +1,657 @@
+# tines food catalog: one entry per food type for the simulated feeding world (tines-sim).
+#
+# Fields (all required unless marked optional):
+#   name            unique snake_case id used by plate files.
+#   set             train_hard | train_soft | unseen  (the paper's training split, Sec. 3.5).
+#   shape           ellipsoid | slab | cylinder | stick | cube | floret | sphere | pod | irregular
+#                   (floret = head of soft florets plus a firm stem, lying on its side).
+#   size_mm         {x, y, z}: [mean, sd] in mm per axis; x = length, y = width, z = height /
+#                   thickness above the plate. Drawn per item, clipped at half the mean.
+#   colour          rgb: mean [R, G, B] 0-255; variation: per-item sd of each channel (0-255 units).
+#   texture         pattern: smooth | speckle | stripes | seeds | florets | fibrous | mottled | net;
+#                   scale_mm: feature size in mm; contrast: 0-1 strength of the pattern;
+#                   sheen: 0-1 specular strength (wet, oily or waxy surfaces);
+#                   accent (optional): [R, G, B] pattern colour (seeds, stripes, floret stem);
+#                   defaults to 0.6 x the base colour.
+#   stiffness       surface: effective contact stiffness of the outer layer, N/mm for the whole
+#                   fork (shared by its 4 tines); core (optional): N/mm below the layer
+#                   (defaults to surface); layer_mm (optional, default 0): layer thickness in mm.
+#                   A floret's layer exists only on its head; its stem is core.
+#   pierce_force_n  total force (N) at which the tines break the skin; after that the force
+#                   falls to a cutting level of 0.4 x pierce force.
+#   fragility       0-1, propensity to tear or break (drives the damage rates below).
+#   slipperiness    0-1, how easily the item slides on or off the tines (drives slip rates).
+#   mass_g          mass in grams (adds to the F/T reading while on the fork).
+#   frozen          (optional, default false) frozen solid.
+#   slip_on_probe   (optional, default 0) probability per contact that the fork skates on the
+#                   item while probing (item slides 3-7 mm, force drops and jitters).
+#   label           vertical | angled: the primitive an annotator chooses (hard -> vertical,
+#                   soft -> angled), judged without skewering.
+#   outcomes        vertical / angled: probabilities of each result of one attempt with a
+#                   well-centred four-tine insertion: success, miss, slip, unstable, damage,
+#                   fail_to_pierce (each 0-1, omitted = 0, must sum to 1).
+#                   The sim lowers success for off-centre insertions (x (1 - 0.6 e^2), e =
+#                   offset / half width), two-tine insertions (x 0.85) and plate modifiers
+#                   (slip_rate); fewer than 2 tines in is a miss (or fail_to_pierce when pressed).
+#                   Documented expectations, checked by the tests over 2000 draws per entry:
+#                   each sampled rate within +-0.04 of the value here; for every training food
+#                   the labelled primitive succeeds at least 0.2 more often than the other.
+#
+# Per-plate modifiers (plates name one with `modifier:`):
+#   slipperiness / sheen: added to every item's value; tint: RGB multiplier (1 = none);
+#   slip_rate: extra probability that a skewered item slips off (taken from success).
+
+modifiers:
+  sauce: {slipperiness: 0.3, sheen: 0.45, tint: [0.78, 0.62, 0.45], slip_rate: 0.18}
+  oil: {slipperiness: 0.15, sheen: 0.35, tint: [1.0, 0.97, 0.9], slip_rate: 0.08}
+
+foods:
+  # ---------------- training, hard (label vertical) ----------------
+  - name: raw_carrot
+    set: train_hard
+    shape: stick
+    size_mm: {x: [32, 4], y: [11, 1.5], z: [10, 1.2]}
+    colour: {rgb: [236, 118, 32], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 2.0, contrast: 0.25, sheen: 0.15}
+    stiffness: {surface: 6.0}
+    pierce_force_n: 12
+    fragility: 0.05
+    slipperiness: 0.1
+    mass_g: 5
+    label: vertical
+    outcomes:
+      vertical: {success: 0.88, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.03}
+      angled: {success: 0.45, miss: 0.03, slip: 0.12, unstable: 0.10, fail_to_pierce: 0.30}
+  - name: raw_broccoli
+    set: train_hard
+    shape: floret
+    size_mm: {x: [40, 5], y: [28, 3], z: [24, 3]}
+    colour: {rgb: [58, 118, 40], variation: 10}
+    texture: {pattern: florets, scale_mm: 1.6, contrast: 0.7, sheen: 0.05, accent: [150, 186, 98]}
+    stiffness: {surface: 0.3, core: 5.0, layer_mm: 10}
+    pierce_force_n: 7
+    fragility: 0.1
+    slipperiness: 0.1
+    mass_g: 8
+    label: vertical
+    outcomes:
+      vertical: {success: 0.80, miss: 0.04, slip: 0.05, unstable: 0.08, damage: 0.01, fail_to_pierce: 0.02}
+      angled: {success: 0.45, miss: 0.05, slip: 0.15, unstable: 0.20, damage: 0.05, fail_to_pierce: 0.10}
+  - name: raw_zucchini
+    set: train_hard
+    shape: slab
+    size_mm: {x: [28, 3], y: [28, 3], z: [9, 1.2]}
+    colour: {rgb: [214, 222, 160], variation: 8}
+    texture: {pattern: seeds, scale_mm: 3.5, contrast: 0.5, sheen: 0.2, accent: [190, 196, 132]}
+    stiffness: {surface: 4.0}
+    pierce_force_n: 8
+    fragility: 0.05
+    slipperiness: 0.15
+    mass_g: 6
+    label: vertical
+    outcomes:
+      vertical: {success: 0.88, miss: 0.02, slip: 0.05, unstable: 0.03, fail_to_pierce: 0.02}
+      angled: {success: 0.50, miss: 0.03, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.22}
+  - name: raw_butternut_squash
+    set: train_hard
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [16, 2]}
+    colour: {rgb: [242, 160, 52], variation: 8}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.1}
+    stiffness: {surface: 8.0}
+    pierce_force_n: 14
+    fragility: 0.03
+    slipperiness: 0.05
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.87, miss: 0.02, slip: 0.03, unstable: 0.03, fail_to_pierce: 0.05}
+      angled: {success: 0.40, miss: 0.03, slip: 0.10, unstable: 0.07, fail_to_pierce: 0.40}
+  - name: grape
+    set: train_hard
+    shape: sphere
+    size_mm: {x: [19, 1.5], y: [19, 1.5], z: [19, 1.5]}
+    colour: {rgb: [150, 180, 70], variation: 12}
+    texture: {pattern: smooth, scale_mm: 3.0, contrast: 0.25, sheen: 0.6}
+    stiffness: {surface: 2.5}
+    pierce_force_n: 4.5
+    fragility: 0.15
+    slipperiness: 0.4
+    mass_g: 5
+    label: vertical
+    outcomes:
+      vertical: {success: 0.80, miss: 0.06, slip: 0.06, unstable: 0.04, damage: 0.02, fail_to_pierce: 0.02}
+      angled: {success: 0.40, miss: 0.15, slip: 0.20, unstable: 0.10, damage: 0.03, fail_to_pierce: 0.12}
+  - name: cheddar
+    set: train_hard
+    shape: cube
+    size_mm: {x: [18, 2], y: [18, 2], z: [15, 2]}
+    colour: {rgb: [245, 190, 70], variation: 6}
+    texture: {pattern: smooth, scale_mm: 1.5, contrast: 0.15, sheen: 0.15}
+    stiffness: {surface: 5.0}
+    pierce_force_n: 9
+    fragility: 0.1
+    slipperiness: 0.05
+    mass_g: 5
+    label: vertical
+    outcomes:
+      vertical: {success: 0.88, miss: 0.02, slip: 0.02, unstable: 0.03, damage: 0.03, fail_to_pierce: 0.02}
+      angled: {success: 0.50, miss: 0.03, slip: 0.10, unstable: 0.10, damage: 0.05, fail_to_pierce: 0.22}
+  - name: celery
+    set: train_hard
+    shape: stick
+    size_mm: {x: [30, 4], y: [14, 2], z: [8, 1.2]}
+    colour: {rgb: [150, 196, 96], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 1.2, contrast: 0.5, sheen: 0.25, accent: [110, 160, 70]}
+    stiffness: {surface: 5.0}
+    pierce_force_n: 10
+    fragility: 0.05
+    slipperiness: 0.15
+    mass_g: 4
+    label: vertical
+    outcomes:
+      vertical: {success: 0.85, miss: 0.03, slip: 0.04, unstable: 0.04, fail_to_pierce: 0.04}
+      angled: {success: 0.45, miss: 0.04, slip: 0.12, unstable: 0.09, fail_to_pierce: 0.30}
+  # ---------------- training, soft (label angled) ----------------
+  - name: banana
+    set: train_soft
+    shape: slab
+    size_mm: {x: [27, 2], y: [27, 2], z: [4.0, 0.4]}
+    colour: {rgb: [242, 230, 178], variation: 8}
+    texture: {pattern: seeds, scale_mm: 2.5, contrast: 0.6, sheen: 0.2, accent: [160, 128, 80]}
+    stiffness: {surface: 0.25}
+    pierce_force_n: 0.6
+    fragility: 0.5
+    slipperiness: 0.5
+    mass_g: 3
+    label: angled
+    outcomes:
+      vertical: {success: 0.40, miss: 0.03, slip: 0.35, unstable: 0.12, damage: 0.10}
+      angled: {success: 0.85, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.02}
+  - name: kiwi
+    set: train_soft
+    shape: slab
+    size_mm: {x: [32, 3], y: [28, 3], z: [8, 1.2]}
+    colour: {rgb: [128, 170, 52], variation: 10}
+    texture: {pattern: seeds, scale_mm: 2.2, contrast: 0.9, sheen: 0.35, accent: [30, 24, 18]}
+    stiffness: {surface: 0.5}
+    pierce_force_n: 1.5
+    fragility: 0.4
+    slipperiness: 0.45
+    mass_g: 6
+    label: angled
+    outcomes:
+      vertical: {success: 0.45, miss: 0.03, slip: 0.30, unstable: 0.12, damage: 0.10}
+      angled: {success: 0.82, miss: 0.03, slip: 0.08, unstable: 0.04, damage: 0.03}
+  - name: ripe_mango
+    set: train_soft
+    shape: ellipsoid
+    size_mm: {x: [26, 3], y: [22, 3], z: [14, 2]}
+    colour: {rgb: [250, 170, 40], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 2.5, contrast: 0.15, sheen: 0.5}
+    stiffness: {surface: 0.4}
+    pierce_force_n: 1.0
+    fragility: 0.5
+    slipperiness: 0.55
+    mass_g: 8
+    label: angled
+    outcomes:
+      vertical: {success: 0.42, miss: 0.03, slip: 0.33, unstable: 0.10, damage: 0.12}
+      angled: {success: 0.82, miss: 0.03, slip: 0.08, unstable: 0.04, damage: 0.03}
+  - name: boiled_carrot
+    set: train_soft
+    shape: stick
+    size_mm: {x: [32, 4], y: [11, 1.5], z: [10, 1.2]}
+    colour: {rgb: [230, 112, 36], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 2.0, contrast: 0.18, sheen: 0.3}
+    stiffness: {surface: 0.5}
+    pierce_force_n: 1.5
+    fragility: 0.45
+    slipperiness: 0.3
+    mass_g: 5
+    label: angled
+    outcomes:
+      vertical: {success: 0.45, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.17}
+      angled: {success: 0.85, miss: 0.03, slip: 0.06, unstable: 0.03, damage: 0.03}
+  - name: boiled_broccoli
+    set: train_soft
+    shape: floret
+    size_mm: {x: [40, 5], y: [28, 3], z: [22, 3]}
+    colour: {rgb: [66, 126, 44], variation: 10}
+    texture: {pattern: florets, scale_mm: 1.8, contrast: 0.6, sheen: 0.18, accent: [160, 190, 104]}
+    stiffness: {surface: 0.2, core: 0.8, layer_mm: 9}
+    pierce_force_n: 1.5
+    fragility: 0.5
+    slipperiness: 0.2
+    mass_g: 8
+    label: angled
+    outcomes:
+      vertical: {success: 0.45, miss: 0.04, slip: 0.18, unstable: 0.13, damage: 0.20}
+      angled: {success: 0.80, miss: 0.04, slip: 0.07, unstable: 0.06, damage: 0.03}
+  - name: boiled_zucchini
+    set: train_soft
+    shape: slab
+    size_mm: {x: [28, 3], y: [28, 3], z: [8, 1.2]}
+    colour: {rgb: [206, 214, 150], variation: 8}
+    texture: {pattern: seeds, scale_mm: 3.5, contrast: 0.45, sheen: 0.35, accent: [180, 186, 124]}
+    stiffness: {surface: 0.45}
+    pierce_force_n: 1.2
+    fragility: 0.5
+    slipperiness: 0.35
+    mass_g: 6
+    label: angled
+    outcomes:
+      vertical: {success: 0.42, miss: 0.03, slip: 0.28, unstable: 0.10, damage: 0.17}
+      angled: {success: 0.83, miss: 0.03, slip: 0.07, unstable: 0.04, damage: 0.03}
+  - name: boiled_butternut_squash
+    set: train_soft
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [236, 150, 48], variation: 8}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.3}
+    stiffness: {surface: 0.6}
+    pierce_force_n: 1.8
+    fragility: 0.5
+    slipperiness: 0.25
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.45, miss: 0.03, slip: 0.22, unstable: 0.10, damage: 0.20}
+      angled: {success: 0.84, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.03}
+  - name: avocado
+    set: train_soft
+    shape: ellipsoid
+    size_mm: {x: [26, 3], y: [20, 2], z: [14, 2]}
+    colour: {rgb: [190, 200, 96], variation: 10}
+    texture: {pattern: mottled, scale_mm: 6.0, contrast: 0.4, sheen: 0.45, accent: [150, 170, 60]}
+    stiffness: {surface: 0.35}
+    pierce_force_n: 0.9
+    fragility: 0.6
+    slipperiness: 0.55
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.38, miss: 0.03, slip: 0.30, unstable: 0.09, damage: 0.20}
+      angled: {success: 0.80, miss: 0.03, slip: 0.09, unstable: 0.04, damage: 0.04}
+  - name: mozzarella
+    set: train_soft
+    shape: cube
+    size_mm: {x: [18, 2], y: [18, 2], z: [15, 2]}
+    colour: {rgb: [246, 242, 226], variation: 5}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.12, sheen: 0.35}
+    stiffness: {surface: 0.7}
+    pierce_force_n: 2.0
+    fragility: 0.3
+    slipperiness: 0.3
+    mass_g: 5
+    label: angled
+    outcomes:
+      vertical: {success: 0.50, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.12}
+      angled: {success: 0.84, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.03}
+  # ---------------- unseen ----------------
+  - name: raw_cucumber
+    set: unseen
+    shape: slab
+    size_mm: {x: [30, 3], y: [30, 3], z: [8, 1.0]}
+    colour: {rgb: [200, 226, 168], variation: 8}
+    texture: {pattern: seeds, scale_mm: 3.0, contrast: 0.4, sheen: 0.4, accent: [168, 196, 130]}
+    stiffness: {surface: 3.5}
+    pierce_force_n: 6
+    fragility: 0.08
+    slipperiness: 0.3
+    mass_g: 6
+    label: vertical
+    outcomes:
+      vertical: {success: 0.85, miss: 0.02, slip: 0.06, unstable: 0.04, fail_to_pierce: 0.03}
+      angled: {success: 0.50, miss: 0.03, slip: 0.17, unstable: 0.10, fail_to_pierce: 0.20}
+  - name: pineapple
+    set: unseen
+    shape: cube
+    size_mm: {x: [22, 3], y: [20, 3], z: [14, 2]}
+    colour: {rgb: [246, 214, 80], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 1.2, contrast: 0.45, sheen: 0.45, accent: [226, 186, 56]}
+    stiffness: {surface: 2.0}
+    pierce_force_n: 4
+    fragility: 0.15
+    slipperiness: 0.4
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.01, fail_to_pierce: 0.02}
+      angled: {success: 0.60, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.02, fail_to_pierce: 0.10}
+  - name: mango
+    set: unseen
+    shape: ellipsoid
+    size_mm: {x: [24, 3], y: [20, 3], z: [14, 2]}
+    colour: {rgb: [252, 178, 48], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 2.5, contrast: 0.12, sheen: 0.45}
+    stiffness: {surface: 0.9}
+    pierce_force_n: 2.0
+    fragility: 0.35
+    slipperiness: 0.5
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.55, miss: 0.03, slip: 0.25, unstable: 0.08, damage: 0.09}
+      angled: {success: 0.82, miss: 0.03, slip: 0.08, unstable: 0.04, damage: 0.03}
+  - name: dragonfruit
+    set: unseen
+    shape: cube
+    size_mm: {x: [22, 3], y: [22, 3], z: [16, 2]}
+    colour: {rgb: [236, 234, 228], variation: 6}
+    texture: {pattern: seeds, scale_mm: 1.8, contrast: 0.95, sheen: 0.3, accent: [20, 20, 22]}
+    stiffness: {surface: 0.5}
+    pierce_force_n: 1.2
+    fragility: 0.45
+    slipperiness: 0.4
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.50, miss: 0.03, slip: 0.25, unstable: 0.08, damage: 0.14}
+      angled: {success: 0.83, miss: 0.03, slip: 0.07, unstable: 0.04, damage: 0.03}
+  - name: cantaloupe
+    set: unseen
+    shape: cube
+    size_mm: {x: [24, 3], y: [22, 3], z: [16, 2]}
+    colour: {rgb: [250, 160, 90], variation: 10}
+    texture: {pattern: mottled, scale_mm: 4.0, contrast: 0.2, sheen: 0.4}
+    stiffness: {surface: 1.8}
+    pierce_force_n: 3.0
+    fragility: 0.2
+    slipperiness: 0.35
+    mass_g: 8
+    label: vertical
+    outcomes:
+      vertical: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.02, fail_to_pierce: 0.01}
+      angled: {success: 0.62, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.02, fail_to_pierce: 0.08}
+  - name: honeydew
+    set: unseen
+    shape: cube
+    size_mm: {x: [24, 3], y: [22, 3], z: [16, 2]}
+    colour: {rgb: [200, 226, 150], variation: 8}
+    texture: {pattern: mottled, scale_mm: 4.0, contrast: 0.15, sheen: 0.4}
+    stiffness: {surface: 2.2}
+    pierce_force_n: 3.5
+    fragility: 0.15
+    slipperiness: 0.35
+    mass_g: 8
+    label: vertical
+    outcomes:
+      vertical: {success: 0.84, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.01, fail_to_pierce: 0.02}
+      angled: {success: 0.60, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.02, fail_to_pierce: 0.10}
+  - name: pear
+    set: unseen
+    shape: ellipsoid
+    size_mm: {x: [26, 3], y: [20, 2], z: [14, 2]}
+    colour: {rgb: [240, 236, 200], variation: 8}
+    texture: {pattern: speckle, scale_mm: 1.0, contrast: 0.2, sheen: 0.35, accent: [210, 200, 150]}
+    stiffness: {surface: 3.0}
+    pierce_force_n: 5
+    fragility: 0.1
+    slipperiness: 0.35
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.85, miss: 0.03, slip: 0.05, unstable: 0.04, fail_to_pierce: 0.03}
+      angled: {success: 0.55, miss: 0.03, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.17}
+  - name: pasta
+    set: unseen
+    shape: stick
+    size_mm: {x: [30, 3], y: [10, 1], z: [9, 1]}
+    colour: {rgb: [240, 214, 150], variation: 6}
+    texture: {pattern: stripes, scale_mm: 1.5, contrast: 0.25, sheen: 0.3}
+    stiffness: {surface: 0.8}
+    pierce_force_n: 1.8
+    fragility: 0.3
+    slipperiness: 0.4
+    mass_g: 3
+    label: angled
+    outcomes:
+      vertical: {success: 0.50, miss: 0.08, slip: 0.22, unstable: 0.10, damage: 0.10}
+      angled: {success: 0.75, miss: 0.06, slip: 0.10, unstable: 0.06, damage: 0.03}
+  - name: dumpling
+    set: unseen
+    shape: irregular
+    size_mm: {x: [34, 3], y: [24, 2], z: [16, 2]}
+    colour: {rgb: [238, 228, 206], variation: 8}
+    texture: {pattern: smooth, scale_mm: 3.0, contrast: 0.25, sheen: 0.45}
+    stiffness: {surface: 0.6, core: 1.2, layer_mm: 2}
+    pierce_force_n: 2.5
+    fragility: 0.8
+    slipperiness: 0.45
+    mass_g: 15
+    label: angled
+    outcomes:
+      vertical: {success: 0.30, miss: 0.03, slip: 0.17, unstable: 0.10, damage: 0.40}
+      angled: {success: 0.62, miss: 0.03, slip: 0.10, unstable: 0.07, damage: 0.18}
+  - name: boiled_yam
+    set: unseen
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [238, 226, 190], variation: 8}
+    texture: {pattern: speckle, scale_mm: 1.5, contrast: 0.15, sheen: 0.25}
+    stiffness: {surface: 0.6}
+    pierce_force_n: 1.5
+    fragility: 0.5
+    slipperiness: 0.2
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.45, miss: 0.03, slip: 0.20, unstable: 0.12, damage: 0.20}
+      angled: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.03}
+  - name: raw_yam
+    set: unseen
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [244, 236, 206], variation: 8}
+    texture: {pattern: speckle, scale_mm: 1.5, contrast: 0.18, sheen: 0.15}
+    stiffness: {surface: 7.0}
+    pierce_force_n: 13
+    fragility: 0.03
+    slipperiness: 0.1
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.86, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.05}
+      angled: {success: 0.40, miss: 0.03, slip: 0.10, unstable: 0.07, fail_to_pierce: 0.40}
+  - name: boiled_sweet_potato
+    set: unseen
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [232, 128, 52], variation: 8}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.3}
+    stiffness: {surface: 0.55}
+    pierce_force_n: 1.4
+    fragility: 0.55
+    slipperiness: 0.2
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.43, miss: 0.03, slip: 0.20, unstable: 0.12, damage: 0.22}
+      angled: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.03}
+  - name: raw_sweet_potato
+    set: unseen
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [240, 140, 58], variation: 8}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.12}
+    stiffness: {surface: 7.5}
+    pierce_force_n: 14
+    fragility: 0.03
+    slipperiness: 0.08
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.86, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.05}
+      angled: {success: 0.40, miss: 0.03, slip: 0.10, unstable: 0.07, fail_to_pierce: 0.40}
+  - name: ice_cream_mochi
+    set: unseen
+    shape: ellipsoid
+    size_mm: {x: [34, 3], y: [34, 3], z: [22, 2]}
+    colour: {rgb: [246, 226, 232], variation: 10}
+    texture: {pattern: smooth, scale_mm: 4.0, contrast: 0.1, sheen: 0.2}
+    stiffness: {surface: 0.5, core: 3.0, layer_mm: 3}
+    pierce_force_n: 3.0
+    fragility: 0.4
+    slipperiness: 0.5
+    mass_g: 30
+    label: angled
+    outcomes:
+      vertical: {success: 0.40, miss: 0.05, slip: 0.25, unstable: 0.15, damage: 0.10, fail_to_pierce: 0.05}
+      angled: {success: 0.62, miss: 0.05, slip: 0.15, unstable: 0.10, damage: 0.05, fail_to_pierce: 0.03}
+  - name: snow_pea
+    set: unseen
+    shape: pod
+    size_mm: {x: [60, 6], y: [16, 2], z: [5, 0.8]}
+    colour: {rgb: [96, 170, 60], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 3.0, contrast: 0.2, sheen: 0.45}
+    stiffness: {surface: 3.0}
+    pierce_force_n: 9
+    fragility: 0.1
+    slipperiness: 0.45
+    mass_g: 3
+    label: vertical
+    outcomes:
+      vertical: {success: 0.55, miss: 0.08, slip: 0.08, unstable: 0.07, fail_to_pierce: 0.22}
+      angled: {success: 0.25, miss: 0.10, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.40}
+  - name: canned_peach
+    set: unseen
+    shape: irregular
+    size_mm: {x: [30, 3], y: [20, 2], z: [10, 1.5]}
+    colour: {rgb: [250, 180, 80], variation: 8}
+    texture: {pattern: smooth, scale_mm: 3.0, contrast: 0.2, sheen: 0.75}
+    stiffness: {surface: 0.5}
+    pierce_force_n: 1.2
+    fragility: 0.4
+    slipperiness: 0.75
+    mass_g: 10
+    label: angled
+    outcomes:
+      vertical: {success: 0.35, miss: 0.04, slip: 0.40, unstable: 0.11, damage: 0.10}
+      angled: {success: 0.60, miss: 0.04, slip: 0.25, unstable: 0.08, damage: 0.03}
+  - name: firm_tofu
+    set: unseen
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [244, 238, 220], variation: 5}
+    texture: {pattern: speckle, scale_mm: 0.8, contrast: 0.12, sheen: 0.2, accent: [228, 220, 196]}
+    stiffness: {surface: 2.0}
+    pierce_force_n: 3.5
+    fragility: 0.2
+    slipperiness: 0.25
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.84, miss: 0.03, slip: 0.05, unstable: 0.04, damage: 0.03, fail_to_pierce: 0.01}
+      angled: {success: 0.60, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.04, fail_to_pierce: 0.08}
+  - name: silken_tofu
+    set: unseen
+    shape: cube
+    size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
+    colour: {rgb: [244, 238, 220], variation: 5}
+    texture: {pattern: speckle, scale_mm: 0.8, contrast: 0.12, sheen: 0.22, accent: [228, 220, 196]}
+    stiffness: {surface: 0.15}
+    pierce_force_n: 0.4
+    fragility: 0.9
+    slipperiness: 0.5
+    mass_g: 7
+    label: angled
+    outcomes:
+      vertical: {success: 0.20, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.42}
+      angled: {success: 0.55, miss: 0.03, slip: 0.17, unstable: 0.08, damage: 0.17}
+  - name: frozen_mango
+    set: unseen
+    shape: irregular
+    size_mm: {x: [26, 3], y: [22, 3], z: [15, 2]}
+    colour: {rgb: [250, 196, 70], variation: 10}
+    texture: {pattern: speckle, scale_mm: 0.7, contrast: 0.3, sheen: 0.15, accent: [252, 232, 190]}
+    stiffness: {surface: 14.0}
+    pierce_force_n: 30
+    fragility: 0.02
+    slipperiness: 0.35
+    mass_g: 9
+    frozen: true
+    slip_on_probe: 0.35
+    label: vertical
+    outcomes:
+      vertical: {success: 0.80, miss: 0.04, slip: 0.06, unstable: 0.03, fail_to_pierce: 0.07}
+      angled: {success: 0.30, miss: 0.05, slip: 0.15, unstable: 0.05, fail_to_pierce: 0.45}
+  - name: frozen_pineapple
+    set: unseen
+    shape: irregular
+    size_mm: {x: [24, 3], y: [20, 3], z: [14, 2]}
+    colour: {rgb: [246, 222, 110], variation: 10}
+    texture: {pattern: fibrous, scale_mm: 1.2, contrast: 0.35, sheen: 0.1, accent: [252, 240, 200]}
+    stiffness: {surface: 15.0}
+    pierce_force_n: 32
+    fragility: 0.02
+    slipperiness: 0.35
+    mass_g: 8
+    frozen: true
+    slip_on_probe: 0.35
+    label: vertical
+    outcomes:
+      vertical: {success: 0.80, miss: 0.04, slip: 0.06, unstable: 0.03, fail_to_pierce: 0.07}
+      angled: {success: 0.30, miss: 0.05, slip: 0.15, unstable: 0.05, fail_to_pierce: 0.45}
+  - name: frozen_strawberry
+    set: unseen
+    shape: sphere
+    size_mm: {x: [26, 3], y: [24, 3], z: [24, 3]}
+    colour: {rgb: [200, 40, 48], variation: 12}
+    texture: {pattern: seeds, scale_mm: 2.5, contrast: 0.7, sheen: 0.1, accent: [240, 210, 170]}
+    stiffness: {surface: 13.0}
+    pierce_force_n: 28
+    fragility: 0.02
+    slipperiness: 0.4
+    mass_g: 14
+    frozen: true
+    slip_on_probe: 0.45
+    label: vertical
+    outcomes:
+      vertical: {success: 0.76, miss: 0.06, slip: 0.08, unstable: 0.03, fail_to_pierce: 0.07}
+      angled: {success: 0.28, miss: 0.07, slip: 0.15, unstable: 0.05, fail_to_pierce: 0.45}
+  - name: sauteed_carrot
+    set: unseen
+    shape: slab
+    size_mm: {x: [24, 3], y: [24, 3], z: [6, 1]}
+    colour: {rgb: [222, 110, 40], variation: 12}
+    texture: {pattern: mottled, scale_mm: 3.0, contrast: 0.25, sheen: 0.4, accent: [170, 80, 30]}
+    stiffness: {surface: 1.5}
+    pierce_force_n: 3.0
+    fragility: 0.25
+    slipperiness: 0.35
+    mass_g: 4
+    label: vertical
+    outcomes:
+      vertical: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.04, damage: 0.03, fail_to_pierce: 0.01}
+      angled: {success: 0.70, miss: 0.03, slip: 0.12, unstable: 0.07, damage: 0.02, fail_to_pierce: 0.06}
+  - name: sauteed_broccoli
+    set: unseen
+    shape: floret
+    size_mm: {x: [36, 4], y: [26, 3], z: [20, 3]}
+    colour: {rgb: [60, 112, 40], variation: 12}
+    texture: {pattern: florets, scale_mm: 1.6, contrast: 0.7, sheen: 0.3, accent: [140, 170, 88]}
+    stiffness: {surface: 0.25, core: 2.5, layer_mm: 9}
+    pierce_force_n: 4
+    fragility: 0.25
+    slipperiness: 0.3
+    mass_g: 7
+    label: vertical
+    outcomes:
+      vertical: {success: 0.78, miss: 0.04, slip: 0.07, unstable: 0.07, damage: 0.03, fail_to_pierce: 0.01}
+      angled: {success: 0.55, miss: 0.05, slip: 0.15, unstable: 0.15, damage: 0.05, fail_to_pierce: 0.05}
+  - name: sauteed_zucchini
+    set: unseen
+    shape: slab
+    size_mm: {x: [28, 3], y: [28, 3], z: [7, 1]}
+    colour: {rgb: [196, 200, 130], variation: 10}
+    texture: {pattern: seeds, scale_mm: 3.5, contrast: 0.4, sheen: 0.45, accent: [160, 160, 100]}
+    stiffness: {surface: 0.8}
+    pierce_force_n: 2.0
+    fragility: 0.35
+    slipperiness: 0.4
+    mass_g: 5
+    label: angled
+    outcomes:
+      vertical: {success: 0.55, miss: 0.03, slip: 0.22, unstable: 0.08, damage: 0.12}
+      angled: {success: 0.80, miss: 0.03, slip: 0.09, unstable: 0.05, damage: 0.03}

@@ -1,0 +1,129 @@
+//! The `tines` command as a user runs it: exit codes, output, Ctrl-C.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn tines() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
+    c.current_dir(root());
+    c
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tines-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn out(c: &mut Command) -> (i32, String, String) {
+    let o = c.output().unwrap();
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn run_demo_tree_succeeds() {
+    let (code, stdout, _) = out(tines().args(["run", "trees/demo.yaml", "--simulated-time"]));
+    assert_eq!(code, 0);
+    assert!(stdout.starts_with("demo: SUCCESS after "), "{stdout}");
+    assert_eq!(stdout.lines().count(), 1, "a one-line result: {stdout}");
+}
+
+#[test]
+fn run_exit_codes_follow_the_result() {
+    let f = write("fail.yaml", "trees:\n  t:\n    AlwaysFailure: {}\n");
+    let (code, stdout, _) = out(tines().arg("run").arg(&f));
+    assert_eq!(code, 1);
+    assert!(stdout.contains("t: FAILURE after 1 ticks"), "{stdout}");
+    let f = write("slow.yaml", "trees:\n  t:\n    Sleep: {msec: 100000}\n");
+    let (code, stdout, _) = out(tines().arg("run").arg(&f).args(["--max-ticks", "5", "--simulated-time"]));
+    assert_eq!(code, 3);
+    assert!(stdout.contains("still RUNNING at the tick limit") && stdout.contains("halted 1"), "{stdout}");
+}
+
+#[test]
+fn simulated_time_advances_one_period_per_tick() {
+    let f = write("sleep.yaml", "trees:\n  t:\n    Sleep: {msec: 1000}\n");
+    let start = Instant::now();
+    let (code, stdout, _) = out(tines().arg("run").arg(&f).args(["--simulated-time", "--rate", "10"]));
+    assert_eq!(code, 0);
+    assert!(stdout.contains("after 11 ticks (1.000 s simulated"), "{stdout}");
+    assert!(start.elapsed() < Duration::from_millis(900), "faster than real time");
+}
+
+#[test]
+fn validate_lists_every_problem() {
+    let f = write("bad.yaml", "trees:\n  t:\n    Sequence:\n      - Slep: {msec: 1}\n      - Sleep: {msec: x}\n");
+    let (code, stdout, stderr) = out(tines().arg("validate").arg(&f));
+    assert_eq!(code, 1, "{stdout}{stderr}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert!(lines[0].ends_with("bad.yaml:4:9: unknown node type `Slep`; did you mean `Sleep`?"), "{stderr}");
+    assert!(lines[1].contains("bad.yaml:5:23: port `msec` of Sleep is int"), "{stderr}");
+    assert!(lines[2].contains("2 problems"), "{stderr}");
+    let (code, stdout, _) = out(tines().args(["validate", "trees/demo.yaml"]));
+    assert_eq!(code, 0);
+    assert!(stdout.contains("ok"));
+}
+
+#[test]
+fn show_prints_text_dot_and_mermaid() {
+    let (code, text, _) = out(tines().args(["show", "trees/demo.yaml"]));
+    assert_eq!(code, 0);
+    assert!(text.contains("└─ Log message=demo finished"), "{text}");
+    assert!(text.contains("SubTree(visit) where={stop}"), "{text}");
+    let (_, dot, _) = out(tines().args(["show", "trees/demo.yaml", "--format", "dot"]));
+    assert!(dot.starts_with("digraph tree {") && dot.contains("->"), "{dot}");
+    let (_, mm, _) = out(tines().args(["show", "trees/demo.yaml", "--format", "mermaid"]));
+    assert!(mm.starts_with("graph TD") && mm.contains("-->"), "{mm}");
+    let (code, _, err) = out(tines().args(["show", "trees/demo.yaml", "--format", "svg"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown format"));
+}
+
+#[test]
+fn nodes_lists_types_with_ports() {
+    let (code, stdout, _) = out(tines().arg("nodes"));
+    assert_eq!(code, 0);
+    for name in ["Sequence", "ReactiveFallback", "Parallel", "RetryUntilSuccessful", "Timeout", "Loop", "SubTree", "Sleep", "Compare"] {
+        assert!(stdout.contains(&format!("{name} (")), "{name} missing");
+    }
+    assert!(stdout.contains("num_attempts") && stdout.contains("success_count") && stdout.contains("= -1"), "{stdout}");
+}
+
+#[test]
+fn bad_usage_is_a_clear_error() {
+    let (code, _, err) = out(tines().args(["run", "--rat", "3", "x.yaml"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown flag --rat"), "{err}");
+    let (code, _, err) = out(tines().args(["frobnicate"]));
+    assert_eq!(code, 2);
+    assert!(err.contains("unknown command"), "{err}");
+}
+
+#[test]
+fn ctrl_c_halts_running_nodes_before_exit() {
+    let f = write("long.yaml", "trees:\n  t:\n    Sequence:\n      - AlwaysSuccess: {}\n      - Sleep: {msec: 600000}\n");
+    let child = tines()
+        .arg("run")
+        .arg(&f)
+        .args(["--rate", "100", "--log", "tines=debug"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let ok = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(ok.success());
+    let o = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{stdout}{stderr}");
+    assert!(stdout.contains("interrupted") && stdout.contains("halted 1 running node(s)"), "{stdout}");
+    assert!(stderr.contains("halted") && stderr.contains("t/Sequence[1]/Sleep"), "{stderr}");
+}
