@@ -58,6 +58,7 @@ pub struct Pacer {
     spin: Duration,
     start: Instant,
     ticks: u64,
+    overruns: u64,
 }
 
 impl Pacer {
@@ -65,19 +66,29 @@ impl Pacer {
         if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 100_000.0) {
             return Err(format!("tick rate must be between 0 and 100000 Hz, got {rate_hz}"));
         }
-        Ok(Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), simulated, spin, start: Instant::now(), ticks: 0 })
+        Ok(Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), simulated, spin, start: Instant::now(), ticks: 0, overruns: 0 })
     }
 
     /// Waits for the next tick's deadline (real time) and returns the tick's time.
+    ///
+    /// A tick that starts more than a whole period late skips the deadlines it missed
+    /// (counted in [`Pacer::overruns`]) rather than firing a burst of catch-up ticks.
     pub fn next(&mut self) -> Duration {
-        let due = self.period * self.ticks as u32;
-        let due = if self.ticks > u32::MAX as u64 { self.period.mul_f64(self.ticks as f64) } else { due };
+        let mut due = self.period.mul_f64(self.ticks as f64);
         self.ticks += 1;
         if self.simulated {
             return due;
         }
+        let mut now = Instant::now();
+        let elapsed = now - self.start;
+        if elapsed > due + self.period {
+            let behind = ((elapsed - due).as_secs_f64() / self.period.as_secs_f64()).floor() as u64;
+            self.overruns += behind;
+            self.ticks += behind;
+            due = self.period.mul_f64((self.ticks - 1) as f64);
+            now = Instant::now();
+        }
         let deadline = self.start + due;
-        let now = Instant::now();
         if deadline > now + self.spin {
             std::thread::sleep(deadline - now - self.spin);
         }
@@ -87,10 +98,15 @@ impl Pacer {
         self.start.elapsed()
     }
 
+    /// Deadlines skipped because a tick ran more than a period late.
+    pub fn overruns(&self) -> u64 {
+        self.overruns
+    }
+
     /// Time of the last tick on this clock.
     pub fn clock(&self) -> Duration {
         if self.simulated {
-            self.period * self.ticks.saturating_sub(1) as u32
+            self.period.mul_f64(self.ticks.saturating_sub(1) as f64)
         } else {
             self.start.elapsed()
         }
@@ -133,6 +149,7 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
 #[derive(Clone, Debug)]
 pub struct Jitter {
     pub ticks: usize,
+    pub overruns: u64,
     pub p50_us: f64,
     pub p99_us: f64,
     pub max_us: f64,
@@ -144,12 +161,12 @@ pub fn measure_jitter(rate_hz: f64, seconds: f64) -> Result<Jitter, String> {
     let mut pacer = Pacer::new(rate_hz, false, RunOptions::default().spin)?;
     let n = (rate_hz * seconds).round().max(1.0) as usize;
     let mut late = Vec::with_capacity(n);
-    for i in 0..n {
+    for _ in 0..n {
         let t = pacer.next();
-        let due = pacer.period().mul_f64(i as f64);
+        let due = pacer.period().mul_f64((pacer.ticks - 1) as f64);
         late.push(t.saturating_sub(due).as_secs_f64() * 1e6);
     }
     late.sort_by(f64::total_cmp);
     let q = |p: f64| late[((late.len() - 1) as f64 * p).round() as usize];
-    Ok(Jitter { ticks: n, p50_us: q(0.5), p99_us: q(0.99), max_us: *late.last().unwrap_or(&0.0) })
+    Ok(Jitter { ticks: n, overruns: pacer.overruns(), p50_us: q(0.5), p99_us: q(0.99), max_us: *late.last().unwrap_or(&0.0) })
 }

@@ -168,8 +168,8 @@ fn cmd_bench(argv: &[String]) -> Result<u8, String> {
     let seconds: f64 = a.parsed("seconds")?.unwrap_or(10.0);
     let r = run::measure_jitter(rate, seconds)?;
     println!(
-        "tick-period jitter at {rate} Hz over {seconds} s ({} ticks): p50 {:.1} us, p99 {:.1} us, max {:.1} us (lateness against absolute deadlines)",
-        r.ticks, r.p50_us, r.p99_us, r.max_us
+        "tick-period jitter at {rate} Hz over {seconds} s ({} ticks): p50 {:.1} us, p99 {:.1} us, max {:.1} us late against absolute deadlines; {} deadlines skipped",
+        r.ticks, r.p50_us, r.p99_us, r.max_us, r.overruns
     );
     Ok(0)
 }
