@@ -61,16 +61,10 @@ impl TreeSource {
         TreeSource { sources, files }
     }
 
-    /// Plugins named by the files' `plugins:` entries: (name or path, the directory of
-    /// the file that named it, where it was written).
-    pub fn plugins(&self) -> Vec<(String, PathBuf, String)> {
-        self.files
-            .iter()
-            .flat_map(|f| {
-                let dir = f.path.parent().map(Path::to_path_buf).unwrap_or_default();
-                f.plugins.iter().map(move |(p, pos)| (p.clone(), dir.clone(), self.sources.location(*pos)))
-            })
-            .collect()
+    /// Plugins named by the files' `plugins:` entries, with the directory of the file
+    /// that named each (relative paths are relative to it) and where it was written.
+    pub fn plugins(&self) -> Vec<(format::PluginRef, PathBuf)> {
+        self.files.iter().flat_map(|f| f.plugins.iter().map(move |p| (p.clone(), f.path.clone()))).collect()
     }
 
     /// Problems found while reading (before compiling).

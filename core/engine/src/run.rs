@@ -6,7 +6,7 @@
 //! advances the clock by exactly one period per tick, so a run is reproducible and
 //! runs as fast as the nodes allow.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -24,11 +24,14 @@ pub struct RunOptions {
     pub spin: Duration,
     /// Set (e.g. by Ctrl-C) to halt the running nodes and stop.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Receives each tick's time in nanoseconds before the tick, for code outside the
+    /// tree (drivers, plugin services) that needs the engine clock.
+    pub clock: Option<Arc<AtomicU64>>,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { rate_hz: 20.0, max_ticks: None, simulated_time: false, spin: Duration::from_micros(200), stop: None }
+        RunOptions { rate_hz: 20.0, max_ticks: None, simulated_time: false, spin: Duration::from_micros(200), stop: None, clock: None }
     }
 }
 
@@ -135,6 +138,9 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
             break RunOutcome::TickLimit { halted: tree.halt() };
         }
         let now = pacer.next();
+        if let Some(c) = &opts.clock {
+            c.store(now.as_nanos() as u64, Ordering::Release);
+        }
         ticks += 1;
         let s = tree.tick(now);
         tree.tidy();

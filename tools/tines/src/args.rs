@@ -6,7 +6,7 @@ use std::collections::HashMap;
 
 pub struct Args {
     pub positional: Vec<String>,
-    values: HashMap<String, String>,
+    values: HashMap<String, Vec<String>>,
     switches: Vec<String>,
 }
 
@@ -26,7 +26,7 @@ impl Args {
                         Some(v) => v,
                         None => it.next().cloned().ok_or_else(|| format!("--{name} needs a value"))?,
                     };
-                    a.values.insert(name.to_string(), v);
+                    a.values.entry(name.to_string()).or_default().push(v);
                 } else if switches.contains(&name) {
                     a.switches.push(name.to_string());
                 } else {
@@ -41,8 +41,14 @@ impl Args {
         Ok(a)
     }
 
+    /// The last value given for `--name`.
     pub fn value(&self, name: &str) -> Option<&str> {
-        self.values.get(name).map(String::as_str)
+        self.values.get(name).and_then(|v| v.last()).map(String::as_str)
+    }
+
+    /// Every value given for a repeatable `--name`.
+    pub fn values(&self, name: &str) -> Vec<&str> {
+        self.values.get(name).map(|v| v.iter().map(String::as_str).collect()).unwrap_or_default()
     }
 
     pub fn switch(&self, name: &str) -> bool {

@@ -1,29 +1,50 @@
 //! The subcommands.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use tines_engine::run::{self, RunOptions, RunOutcome};
-use tines_engine::{Loaded, Registry, Status, TreeSource};
+use tines_engine::{LoadError, Loaded, Status, TreeSource};
+use tines_host::{Session, SessionOptions};
 
 use crate::args::Args;
+use crate::logging::{self, LogOptions};
 
 const USAGE: &str = "usage: tines <command> [options]
 
 commands:
   run TREE.yaml [--rate HZ] [--max-ticks N] [--simulated-time] [--log FILTER]
+                [--trace-json FILE] [--trace-chrome FILE]
                             tick the main tree until SUCCESS or FAILURE
   validate TREE.yaml        load without ticking; print every problem as file:line:col
   show TREE.yaml [--format text|dot|mermaid]
                             print the tree
-  nodes                     list every node type with its ports
+  nodes                     list every node type (built-in and plugin) with its ports
+  plugins                   list the plugins found, their files, nodes and services
   bench jitter [--rate HZ] [--seconds S]
-                            measure tick-period jitter of a real-time loop";
+                            measure tick-period jitter of a real-time loop
+
+plugin and service options (all commands but bench):
+  --config FILE             services, plugins and plugin_path (e.g. config/sim.yaml)
+  --plugin-path DIR         also look for plugins in DIR (repeatable via TINES_PLUGIN_PATH=a:b)";
+
+/// Prints a line to stdout; a closed pipe (`tines nodes | head`) ends the command
+/// quietly instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        if writeln!(std::io::stdout(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
+const SESSION_FLAGS: [&str; 2] = ["config", "plugin-path"];
 
 pub fn dispatch(argv: &[String]) -> Result<u8, String> {
     let Some((cmd, rest)) = argv.split_first() else {
-        println!("{USAGE}");
+        out!("{USAGE}");
         return Ok(2);
     };
     match cmd.as_str() {
@@ -31,47 +52,64 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "validate" => cmd_validate(rest),
         "show" => cmd_show(rest),
         "nodes" => cmd_nodes(rest),
+        "plugins" => cmd_plugins(rest),
         "bench" => cmd_bench(rest),
         "help" | "--help" | "-h" => {
-            println!("{USAGE}");
+            out!("{USAGE}");
             Ok(0)
         }
         other => Err(format!("unknown command `{other}`\n{USAGE}")),
     }
 }
 
-fn init_logging(filter: Option<&str>) {
-    use tracing_subscriber::EnvFilter;
-    let filter = match filter {
-        Some(f) => EnvFilter::try_new(f).unwrap_or_else(|e| {
-            eprintln!("tines: bad log filter `{f}` ({e}); using `info`");
-            EnvFilter::new("info")
-        }),
-        None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
-    };
-    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).with_target(false).try_init();
+fn flags<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v: Vec<&str> = SESSION_FLAGS.to_vec();
+    v.extend_from_slice(extra);
+    v
 }
 
-/// Loads a tree, printing every problem; `None` if there were any.
-fn load(path: &str) -> Option<Loaded> {
-    let registry = Registry::with_builtins();
-    match TreeSource::read(Path::new(path)).compile(&registry) {
-        Ok(l) => Some(l),
+fn session_options(a: &Args) -> SessionOptions {
+    SessionOptions { config: a.value("config").map(PathBuf::from), plugin_path: a.values("plugin-path").into_iter().map(PathBuf::from).collect(), extra_plugins: vec![] }
+}
+
+fn print_errors(e: &LoadError, what: &str) {
+    for d in &e.diagnostics {
+        eprintln!("{d}");
+    }
+    let n = e.diagnostics.len();
+    eprintln!("{n} problem{} in {what}", if n == 1 { "" } else { "s" });
+}
+
+/// Opens the session (config, plugins, services) and compiles the tree in it.
+fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
+    let source = TreeSource::read(Path::new(path));
+    if !source.read_errors().is_empty() {
+        print_errors(&LoadError { diagnostics: source.read_errors().to_vec() }, path);
+        return None;
+    }
+    let session = match Session::open(&session_options(a), Some(&source)) {
+        Ok(s) => s,
         Err(e) => {
-            for d in &e.diagnostics {
-                eprintln!("{d}");
-            }
-            eprintln!("{} problem{} in {path}", e.diagnostics.len(), if e.diagnostics.len() == 1 { "" } else { "s" });
+            print_errors(&e, path);
+            return None;
+        }
+    };
+    match session.compile(source) {
+        Ok(l) => Some((session, l)),
+        Err(e) => {
+            print_errors(&e, path);
             None
         }
     }
 }
 
 fn cmd_run(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &["rate", "max-ticks", "log"], &["simulated-time"])?;
+    let a = Args::parse(argv, &flags(&["rate", "max-ticks", "log", "trace-json", "trace-chrome"]), &["simulated-time"])?;
     let file = a.one_file("tree file")?;
-    init_logging(a.value("log"));
-    let Some(mut loaded) = load(file) else { return Ok(2) };
+    let json = a.value("trace-json").map(PathBuf::from);
+    let chrome = a.value("trace-chrome").map(PathBuf::from);
+    let _guards = logging::init(&LogOptions { filter: a.value("log"), trace_json: json.as_deref(), trace_chrome: chrome.as_deref() })?;
+    let Some((session, mut loaded)) = load(file, &a) else { return Ok(2) };
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -91,13 +129,13 @@ fn cmd_run(argv: &[String]) -> Result<u8, String> {
         stop: Some(stop),
         ..RunOptions::default()
     };
-    let report = run::run(&mut loaded.tree, &opts)?;
+    let report = session.run(&mut loaded.tree, &opts)?;
     let clock = if opts.simulated_time { "simulated" } else { "elapsed" };
     let when = format!("after {} ticks ({:.3} s {clock}, {:.3} s wall)", report.ticks, report.clock.as_secs_f64(), report.wall.as_secs_f64());
     let main = loaded.tree.main_tree().to_string();
-    Ok(match report.outcome {
+    let code = match report.outcome {
         RunOutcome::Finished(s) => {
-            println!("{main}: {s} {when}");
+            out!("{main}: {s} {when}");
             if s == Status::Success {
                 0
             } else {
@@ -105,22 +143,26 @@ fn cmd_run(argv: &[String]) -> Result<u8, String> {
             }
         }
         RunOutcome::TickLimit { halted } => {
-            println!("{main}: still RUNNING at the tick limit {when}; halted {halted} running node(s)");
+            out!("{main}: still RUNNING at the tick limit {when}; halted {halted} running node(s)");
             3
         }
         RunOutcome::Interrupted { halted } => {
-            println!("{main}: interrupted {when}; halted {halted} running node(s)");
+            out!("{main}: interrupted {when}; halted {halted} running node(s)");
             130
         }
-    })
+    };
+    // Nodes go before the services they use.
+    drop(loaded);
+    drop(session);
+    Ok(code)
 }
 
 fn cmd_validate(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &[], &[])?;
+    let a = Args::parse(argv, &flags(&[]), &[])?;
     let file = a.one_file("tree file")?;
-    Ok(match load(file) {
-        Some(l) => {
-            println!("{file}: ok (main tree `{}`)", l.tree.main_tree());
+    Ok(match load(file, &a) {
+        Some((_, l)) => {
+            out!("{file}: ok (main tree `{}`)", l.tree.main_tree());
             0
         }
         None => 1,
@@ -128,34 +170,72 @@ fn cmd_validate(argv: &[String]) -> Result<u8, String> {
 }
 
 fn cmd_show(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &["format"], &[])?;
+    let a = Args::parse(argv, &flags(&["format"]), &[])?;
     let file = a.one_file("tree file")?;
-    let Some(l) = load(file) else { return Ok(2) };
-    match a.value("format").unwrap_or("text") {
-        "text" => print!("{}", l.outline.to_text()),
-        "dot" => print!("{}", l.outline.to_dot()),
-        "mermaid" => print!("{}", l.outline.to_mermaid()),
-        other => return Err(format!("unknown format `{other}` (expected text, dot or mermaid)")),
+    let format = a.value("format").unwrap_or("text");
+    if !matches!(format, "text" | "dot" | "mermaid") {
+        return Err(format!("unknown format `{format}` (expected text, dot or mermaid)"));
+    }
+    let Some((_, l)) = load(file, &a) else { return Ok(2) };
+    match format {
+        "text" => out!("{}", l.outline.to_text().trim_end()),
+        "dot" => out!("{}", l.outline.to_dot().trim_end()),
+        _ => out!("{}", l.outline.to_mermaid().trim_end()),
     }
     Ok(0)
 }
 
+/// A session with every plugin on the search path loaded, for listing.
+fn everything(a: &Args) -> Result<(Session, Vec<String>), String> {
+    let mut opts = session_options(a);
+    let search = tines_host::SearchPath::new(&opts.plugin_path, &[]);
+    let (found, bad) = tines_host::scan(&search);
+    opts.extra_plugins = found.into_iter().map(|p| p.path.canonicalize().unwrap_or(p.path)).collect();
+    let s = Session::open(&opts, None).map_err(|e| e.to_string())?;
+    Ok((s, bad))
+}
+
 fn cmd_nodes(argv: &[String]) -> Result<u8, String> {
-    let _ = Args::parse(argv, &[], &[])?;
-    let registry = Registry::with_builtins();
-    for r in registry.iter() {
+    let a = Args::parse(argv, &flags(&[]), &[])?;
+    let (session, bad) = everything(&a)?;
+    for r in session.registry.iter() {
         let s = &r.spec;
-        println!("{} ({}, {}) — {}", s.name, s.kind.name(), r.origin, s.doc);
+        out!("{} ({}, {}) — {}", s.name, s.kind.name(), r.origin, s.doc);
         for p in &s.ports {
             let default = match (&p.default, p.required()) {
                 (Some(d), _) => format!(" = {d}"),
                 (None, true) => " (required)".into(),
                 (None, false) => " (optional)".into(),
             };
-            println!("    {:<4} {:<14} {:<7}{default}  {}", p.dir.name(), p.name, p.ty.name(), p.doc);
+            out!("    {:<5} {:<16} {:<7}{default}  {}", p.dir.name(), p.name, p.ty.name(), p.doc);
         }
     }
+    for b in bad {
+        eprintln!("warning: {b}");
+    }
     Ok(0)
+}
+
+fn cmd_plugins(argv: &[String]) -> Result<u8, String> {
+    let a = Args::parse(argv, &flags(&[]), &[])?;
+    let (session, bad) = everything(&a)?;
+    if session.plugins.is_empty() {
+        out!("no plugins found; searched:");
+        for (d, why) in &session.search.dirs {
+            out!("  {} ({why})", d.display());
+        }
+    }
+    for p in &session.plugins {
+        out!("{} {} — {}", p.name, p.version, p.path.display());
+        let nodes: Vec<&str> = p.nodes.iter().map(|n| n.spec.name.as_str()).collect();
+        out!("    nodes: {}", if nodes.is_empty() { "-".into() } else { nodes.join(", ") });
+        let svcs: Vec<String> = p.services.iter().map(|s| format!("{} ({})", s.name, s.interface)).collect();
+        out!("    services: {}", if svcs.is_empty() { "-".into() } else { svcs.join(", ") });
+    }
+    for b in &bad {
+        eprintln!("warning: {b}");
+    }
+    Ok(if bad.is_empty() { 0 } else { 1 })
 }
 
 fn cmd_bench(argv: &[String]) -> Result<u8, String> {
@@ -167,7 +247,7 @@ fn cmd_bench(argv: &[String]) -> Result<u8, String> {
     let rate: f64 = a.parsed("rate")?.unwrap_or(1000.0);
     let seconds: f64 = a.parsed("seconds")?.unwrap_or(10.0);
     let r = run::measure_jitter(rate, seconds)?;
-    println!(
+    out!(
         "tick-period jitter at {rate} Hz over {seconds} s ({} ticks): p50 {:.1} us, p99 {:.1} us, max {:.1} us late against absolute deadlines; {} deadlines skipped",
         r.ticks, r.p50_us, r.p99_us, r.max_us, r.overruns
     );

@@ -29,8 +29,16 @@ pub struct TreeFile {
     pub file: u32,
     pub path: PathBuf,
     pub main: Option<(String, Pos)>,
-    pub plugins: Vec<(String, Pos)>,
+    pub plugins: Vec<PluginRef>,
     pub trees: Vec<TreeDef>,
+}
+
+/// A plugin a tree file asks for: a name (or path), optionally pinned by sha256.
+#[derive(Debug, Clone)]
+pub struct PluginRef {
+    pub name: String,
+    pub sha256: Option<String>,
+    pub pos: Pos,
 }
 
 /// A named tree: its body is one node.
@@ -151,7 +159,7 @@ fn split_document(
                     include(base.join(name), pos, sources);
                 }
             }
-            "plugins" => tf.plugins = string_list(&value, "plugins", sources),
+            "plugins" => tf.plugins = plugin_list(&value, sources),
             "trees" => match value.kind {
                 YamlKind::Map(trees) => {
                     for (k, body) in trees {
@@ -167,6 +175,38 @@ fn split_document(
         }
     }
     Some(tf)
+}
+
+/// `plugins: [skills, {name: sim, sha256: "..."}]`.
+pub fn plugin_list(value: &Yaml, sources: &mut Sources) -> Vec<PluginRef> {
+    let items: Vec<&Yaml> = match &value.kind {
+        YamlKind::Seq(items) => items.iter().collect(),
+        YamlKind::Null => vec![],
+        _ => vec![value],
+    };
+    let mut out = Vec::new();
+    for i in items {
+        match &i.kind {
+            YamlKind::Str(s) => out.push(PluginRef { name: s.clone(), sha256: None, pos: i.pos }),
+            YamlKind::Map(entries) => {
+                let mut r = PluginRef { name: String::new(), sha256: None, pos: i.pos };
+                for (k, v) in entries {
+                    match (k.name.as_str(), v.as_str()) {
+                        ("name", Some(s)) => r.name = s.to_owned(),
+                        ("sha256", Some(s)) => r.sha256 = Some(s.to_ascii_lowercase()),
+                        _ => sources.error(k.pos, format!("a plugin entry has `name` and optionally `sha256`, both strings; `{}` is not one of them", k.name)),
+                    }
+                }
+                if r.name.is_empty() {
+                    sources.error(i.pos, "a plugin entry needs `name`");
+                } else {
+                    out.push(r);
+                }
+            }
+            _ => sources.error(i.pos, format!("a plugin is a name, or {{name, sha256}}, not {}", i.describe())),
+        }
+    }
+    out
 }
 
 fn string_list(value: &Yaml, what: &str, sources: &mut Sources) -> Vec<(String, Pos)> {

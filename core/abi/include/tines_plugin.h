@@ -1,0 +1,313 @@
+/*
+ * tines plugin ABI, version 1.
+ *
+ * A plugin is a shared library exporting one symbol,
+ *
+ *     const tines_plugin_descriptor *tines_plugin_entry(void);
+ *
+ * which returns a descriptor of static lifetime: the plugin's name and version, the node
+ * types it defines (with their ports) and the services (drivers) it provides. The host
+ * checks `abi_version` and the struct sizes before touching anything else, and refuses a
+ * mismatch naming the file and both versions.
+ *
+ * Everything crossing the boundary is a plain C type. Strings are UTF-8 (pointer,
+ * length), not NUL-terminated. Values the host hands to a plugin (port inputs, tensors)
+ * are views valid until the call returns; values a plugin hands to the host are copied
+ * by the host before the call returns. Nothing allocated on one side is freed on the
+ * other.
+ *
+ * Threads: node functions are called on the thread that ticks the tree. Host API
+ * functions that take no context (log, span_*, now, service lookup) may be called from
+ * any thread.
+ */
+#ifndef TINES_PLUGIN_H
+#define TINES_PLUGIN_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define TINES_ABI_VERSION 1u
+#define TINES_ENTRY_SYMBOL "tines_plugin_entry"
+
+/* ---- Basic types ------------------------------------------------------------------ */
+
+typedef struct tines_str {
+    const char *ptr; /* UTF-8, not NUL-terminated; may be NULL when len == 0 */
+    size_t len;
+} tines_str;
+
+typedef enum tines_status { TINES_SUCCESS = 0, TINES_FAILURE = 1, TINES_RUNNING = 2 } tines_status;
+
+typedef enum tines_type {
+    TINES_TYPE_BOOL = 0,
+    TINES_TYPE_INT = 1,
+    TINES_TYPE_FLOAT = 2,
+    TINES_TYPE_STRING = 3,
+    TINES_TYPE_POSE = 4,
+    TINES_TYPE_TENSOR = 5,
+    TINES_TYPE_LIST = 6,
+    TINES_TYPE_ANY = 7
+} tines_type;
+
+typedef enum tines_dir { TINES_DIR_IN = 0, TINES_DIR_OUT = 1, TINES_DIR_INOUT = 2 } tines_dir;
+
+typedef enum tines_kind { TINES_KIND_ACTION = 0, TINES_KIND_CONDITION = 1, TINES_KIND_DECORATOR = 2 } tines_kind;
+
+typedef enum tines_dtype { TINES_DTYPE_F32 = 0, TINES_DTYPE_U8 = 1 } tines_dtype;
+
+typedef enum tines_level {
+    TINES_LEVEL_ERROR = 0,
+    TINES_LEVEL_WARN = 1,
+    TINES_LEVEL_INFO = 2,
+    TINES_LEVEL_DEBUG = 3,
+    TINES_LEVEL_TRACE = 4
+} tines_level;
+
+/* Position in metres and unit quaternion (x, y, z, w). */
+typedef struct tines_pose {
+    double position[3];
+    double orientation[4];
+} tines_pose;
+
+/* A dense row-major tensor: images are H x W x C, force windows [N]. `data` holds
+ * `len` elements of `dtype`; the product of `shape` equals `len`. */
+typedef struct tines_tensor {
+    tines_dtype dtype;
+    const size_t *shape;
+    size_t ndim;
+    const void *data;
+    size_t len;
+} tines_tensor;
+
+struct tines_value;
+
+typedef struct tines_list {
+    const struct tines_value *items;
+    size_t len;
+} tines_list;
+
+typedef struct tines_value {
+    tines_type type; /* never TINES_TYPE_ANY in a value */
+    union {
+        bool b;
+        int64_t i;
+        double f;
+        tines_str s;
+        tines_pose pose;
+        tines_tensor tensor;
+        tines_list list;
+    } as;
+} tines_value;
+
+/* ---- The host API ----------------------------------------------------------------- */
+
+typedef struct tines_ctx tines_ctx;   /* one node's tick or halt */
+typedef struct tines_init tines_init; /* one node's or service's creation */
+
+typedef struct tines_service_ref {
+    const void *vtable; /* the interface's function table, e.g. tines_robot_vtable */
+    void *handle;       /* the service instance, first argument of every vtable call */
+} tines_service_ref;
+
+typedef struct tines_host_api {
+    uint32_t abi_version;
+    uint32_t struct_size;
+
+    /* Ports, during tick or halt. get_input returns false when the port is unbound or its
+     * entry holds nothing yet; the view is valid until the tick returns. */
+    bool (*get_input)(tines_ctx *ctx, uint32_t port, tines_value *out);
+    /* Writes an output port; the host copies the value. Returns false (and fills
+     * `error`, a view into host memory valid until the next host call) on a type error. */
+    bool (*set_output)(tines_ctx *ctx, uint32_t port, const tines_value *value, tines_str *error);
+    /* Why the node is about to return FAILURE; shown in the trace. */
+    void (*set_failure)(tines_ctx *ctx, tines_str reason);
+    /* Seconds since the run started, on the engine clock (simulated or monotonic). */
+    double (*ctx_now)(tines_ctx *ctx);
+    /* The node's tree path, e.g. "clear_plate/Sequence[1]/Probe". */
+    tines_str (*ctx_path)(tines_ctx *ctx);
+
+    /* Creation: literal port values (false when the port is an entry or unbound), the
+     * node's path, the service's JSON configuration, and errors. */
+    bool (*init_literal)(tines_init *init, uint32_t port, tines_value *out);
+    tines_str (*init_path)(tines_init *init);
+    tines_str (*init_config)(tines_init *init);
+    void (*init_error)(tines_init *init, tines_str message);
+
+    /* Looks up a configured service by name and interface ("Robot", "Camera",
+     * "ForceTorque", or a plugin-defined one). False if there is none. */
+    bool (*get_service)(tines_str name, tines_str interface, tines_service_ref *out);
+
+    /* Engine clock, from any thread. */
+    double (*now)(void);
+
+    /* Tracing. Events and spans land in the host's subscriber; emitted during a node's
+     * tick they nest under that node's span. `fields` is free text like "k=v k2=v2". */
+    void (*log)(tines_level level, tines_str target, tines_str message, tines_str fields);
+    uint64_t (*span_new)(tines_level level, tines_str target, tines_str name, tines_str fields);
+    void (*span_enter)(uint64_t span);
+    void (*span_exit)(uint64_t span);
+    void (*span_close)(uint64_t span);
+} tines_host_api;
+
+/* ---- Node types ------------------------------------------------------------------- */
+
+typedef struct tines_port_spec {
+    tines_str name;
+    tines_type type;
+    tines_dir dir;
+    const tines_value *default_value; /* NULL: none */
+    bool optional;                    /* an optional input may be left out without default */
+    tines_str doc;
+} tines_port_spec;
+
+typedef struct tines_node_type {
+    tines_str name;
+    tines_kind kind;
+    tines_str doc;
+    const tines_port_spec *ports;
+    size_t n_ports;
+    /* Returns the instance, or NULL after calling host->init_error. Called when the tree
+     * loads, so a bad model path or a missing service is a load-time error. */
+    void *(*create)(const tines_host_api *host, tines_init *init);
+    tines_status (*tick)(void *self, tines_ctx *ctx);
+    /* Called once when the tree stops caring about a RUNNING instance. */
+    void (*halt)(void *self, tines_ctx *ctx);
+    void (*destroy)(void *self);
+} tines_node_type;
+
+/* ---- Services --------------------------------------------------------------------- */
+
+typedef struct tines_service_type {
+    tines_str name;      /* the type named in config, e.g. "SimRobot" */
+    tines_str interface; /* the interface it implements, e.g. "Robot" */
+    tines_str doc;
+    /* Reads host->init_config (JSON) and returns the instance, or NULL after init_error. */
+    void *(*create)(const tines_host_api *host, tines_init *init);
+    const void *vtable; /* the interface's function table for this type */
+    void (*destroy)(void *self);
+} tines_service_type;
+
+/* Robot: Cartesian control of the fork tip. Angles in radians, speeds in m/s and rad/s.
+ * Calls return false and fill `error` (valid until the next call) on failure. */
+typedef struct tines_fork_pose {
+    double position[3]; /* fork tip, robot frame, z up */
+    double roll;        /* gamma: about the vertical */
+    double pitch;       /* beta: tilt of the tines from vertical */
+} tines_fork_pose;
+
+typedef enum tines_motion {
+    TINES_MOTION_IDLE = 0,
+    TINES_MOTION_MOVING = 1,
+    TINES_MOTION_REACHED = 2,
+    TINES_MOTION_GUARD_TRIPPED = 3,
+    TINES_MOTION_STOPPED = 4,
+    TINES_MOTION_FAULT = 5
+} tines_motion;
+
+typedef struct tines_robot_state {
+    double stamp; /* engine clock, seconds */
+    tines_fork_pose pose;
+    double linear_velocity[3];
+    tines_motion motion;
+    double guard_force; /* force that tripped the guard, N (when GUARD_TRIPPED) */
+    double workspace_min[3];
+    double workspace_max[3];
+    double max_speed;
+    double max_angular_speed;
+} tines_robot_state;
+
+typedef struct tines_robot_vtable {
+    uint32_t struct_size;
+    bool (*state)(void *self, tines_robot_state *out, tines_str *error);
+    /* Moves to `target`; stops within one control period when the sensed force exceeds
+     * force_limit (N, <= 0: no guard). Returns at once; watch `state`. */
+    bool (*move_to)(void *self, const tines_fork_pose *target, double max_speed, double max_angular_speed, double force_limit, tines_str *error);
+    /* Velocity command held for `duration` seconds, guarded likewise. */
+    bool (*move_velocity)(void *self, const double linear[3], double roll_rate, double pitch_rate, double duration, double force_limit, tines_str *error);
+    /* Stops immediately. */
+    bool (*stop)(void *self, tines_str *error);
+} tines_robot_vtable;
+
+/* Camera: frames with timestamps, intrinsics and extrinsics. A frame's tensors stay
+ * valid until release_frame. */
+typedef struct tines_intrinsics {
+    double fx, fy, cx, cy;
+    uint32_t width, height;
+} tines_intrinsics;
+
+typedef struct tines_frame {
+    double stamp;
+    tines_tensor rgb;   /* H x W x 3, u8 */
+    tines_tensor depth; /* H x W, f32 metres along the optical axis; len 0 if none */
+    tines_intrinsics intrinsics;
+    tines_pose camera_to_robot; /* OpenCV axes: x right, y down, z forward */
+    void *token;                /* passed back to release_frame */
+} tines_frame;
+
+typedef struct tines_camera_vtable {
+    uint32_t struct_size;
+    bool (*capture)(void *self, tines_frame *out, tines_str *error);
+    void (*release_frame)(void *self, void *token);
+} tines_camera_vtable;
+
+/* Force/torque: timestamped 6-axis samples, streamed by the driver's own thread. */
+typedef struct tines_ft_sample {
+    double stamp; /* engine clock, seconds */
+    double force[3];
+    double torque[3];
+} tines_ft_sample;
+
+typedef enum tines_ft_health { TINES_FT_HEALTHY = 0, TINES_FT_STALE = 1, TINES_FT_NOT_STARTED = 2, TINES_FT_FAULT = 3 } tines_ft_health;
+
+typedef struct tines_ft_vtable {
+    uint32_t struct_size;
+    /* Moves up to `capacity` samples not yet read into `out`, oldest first; returns how
+     * many. Waits up to `timeout` seconds for the first one (0: do not wait). */
+    size_t (*read)(void *self, tines_ft_sample *out, size_t capacity, double timeout);
+    bool (*tare)(void *self, tines_str *error);
+    tines_ft_health (*health)(void *self, tines_str *detail);
+    double (*rate_hz)(void *self);
+} tines_ft_vtable;
+
+/* ---- The descriptor --------------------------------------------------------------- */
+
+typedef struct tines_plugin_descriptor {
+    uint32_t abi_version;
+    /* sizeof of each struct as the plugin was compiled, checked by the host. */
+    uint32_t descriptor_size;
+    uint32_t node_type_size;
+    uint32_t port_spec_size;
+    uint32_t value_size;
+    uint32_t service_type_size;
+    uint32_t host_api_size;
+    tines_str name;
+    tines_str version;
+    const tines_node_type *nodes;
+    size_t n_nodes;
+    const tines_service_type *services;
+    size_t n_services;
+} tines_plugin_descriptor;
+
+#define TINES_DESCRIPTOR_SIZES                                                                              \
+    (uint32_t)sizeof(tines_plugin_descriptor), (uint32_t)sizeof(tines_node_type), (uint32_t)sizeof(tines_port_spec), \
+        (uint32_t)sizeof(tines_value), (uint32_t)sizeof(tines_service_type), (uint32_t)sizeof(tines_host_api)
+
+typedef const tines_plugin_descriptor *(*tines_plugin_entry_fn)(void);
+
+static inline tines_str tines_str_from(const char *s) {
+    size_t n = 0;
+    while (s && s[n]) n++;
+    tines_str r = {s, n};
+    return r;
+}
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TINES_PLUGIN_H */

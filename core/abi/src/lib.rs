@@ -1,0 +1,393 @@
+//! # tines-abi
+//!
+//! The plugin ABI as `#[repr(C)]` Rust types, one for one with
+//! `include/tines_plugin.h`, which is the reference. The host (`tines-host`) and the
+//! Rust SDK (`tines-sdk`) both use these; plugin authors use the SDK instead.
+//!
+//! A C ABI, not a Rust one, because robot and sensor SDKs are mostly C and C++, and
+//! because Rust has no stable ABI: a plugin built by another compiler version must
+//! still load. Layout is checked by a test that compiles the header.
+
+#![allow(non_camel_case_types)]
+
+use std::ffi::c_void;
+
+pub const TINES_ABI_VERSION: u32 = 1;
+pub const TINES_ENTRY_SYMBOL: &[u8] = b"tines_plugin_entry";
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_str {
+    pub ptr: *const u8,
+    pub len: usize,
+}
+
+impl tines_str {
+    pub const EMPTY: tines_str = tines_str { ptr: std::ptr::null(), len: 0 };
+
+    pub const fn from_static(s: &'static str) -> Self {
+        tines_str { ptr: s.as_ptr(), len: s.len() }
+    }
+
+    pub fn from_str(s: &str) -> Self {
+        tines_str { ptr: s.as_ptr(), len: s.len() }
+    }
+
+    /// # Safety
+    /// `ptr` must point at `len` readable bytes that outlive `'a`.
+    pub unsafe fn as_bytes<'a>(&self) -> &'a [u8] {
+        if self.ptr.is_null() || self.len == 0 {
+            &[]
+        } else {
+            std::slice::from_raw_parts(self.ptr, self.len)
+        }
+    }
+
+    /// Lossy UTF-8 view.
+    ///
+    /// # Safety
+    /// As [`tines_str::as_bytes`].
+    pub unsafe fn to_string_lossy(&self) -> String {
+        String::from_utf8_lossy(self.as_bytes()).into_owned()
+    }
+}
+
+// SAFETY: a tines_str is a view; the ABI's lifetime rules say who may read it when.
+unsafe impl Send for tines_str {}
+unsafe impl Sync for tines_str {}
+
+pub type tines_status = u32;
+pub const TINES_SUCCESS: tines_status = 0;
+pub const TINES_FAILURE: tines_status = 1;
+pub const TINES_RUNNING: tines_status = 2;
+
+pub type tines_type = u32;
+pub const TINES_TYPE_BOOL: tines_type = 0;
+pub const TINES_TYPE_INT: tines_type = 1;
+pub const TINES_TYPE_FLOAT: tines_type = 2;
+pub const TINES_TYPE_STRING: tines_type = 3;
+pub const TINES_TYPE_POSE: tines_type = 4;
+pub const TINES_TYPE_TENSOR: tines_type = 5;
+pub const TINES_TYPE_LIST: tines_type = 6;
+pub const TINES_TYPE_ANY: tines_type = 7;
+
+pub type tines_dir = u32;
+pub const TINES_DIR_IN: tines_dir = 0;
+pub const TINES_DIR_OUT: tines_dir = 1;
+pub const TINES_DIR_INOUT: tines_dir = 2;
+
+pub type tines_kind = u32;
+pub const TINES_KIND_ACTION: tines_kind = 0;
+pub const TINES_KIND_CONDITION: tines_kind = 1;
+pub const TINES_KIND_DECORATOR: tines_kind = 2;
+
+pub type tines_dtype = u32;
+pub const TINES_DTYPE_F32: tines_dtype = 0;
+pub const TINES_DTYPE_U8: tines_dtype = 1;
+
+pub type tines_level = u32;
+pub const TINES_LEVEL_ERROR: tines_level = 0;
+pub const TINES_LEVEL_WARN: tines_level = 1;
+pub const TINES_LEVEL_INFO: tines_level = 2;
+pub const TINES_LEVEL_DEBUG: tines_level = 3;
+pub const TINES_LEVEL_TRACE: tines_level = 4;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct tines_pose {
+    pub position: [f64; 3],
+    pub orientation: [f64; 4],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_tensor {
+    pub dtype: tines_dtype,
+    pub shape: *const usize,
+    pub ndim: usize,
+    pub data: *const c_void,
+    pub len: usize,
+}
+
+impl tines_tensor {
+    pub const EMPTY: tines_tensor = tines_tensor { dtype: TINES_DTYPE_U8, shape: std::ptr::null(), ndim: 0, data: std::ptr::null(), len: 0 };
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_list {
+    pub items: *const tines_value,
+    pub len: usize,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub union tines_value_as {
+    pub b: bool,
+    pub i: i64,
+    pub f: f64,
+    pub s: tines_str,
+    pub pose: tines_pose,
+    pub tensor: tines_tensor,
+    pub list: tines_list,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_value {
+    pub ty: tines_type,
+    pub as_: tines_value_as,
+}
+
+impl std::fmt::Debug for tines_value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "tines_value(type {})", self.ty)
+    }
+}
+
+impl tines_value {
+    pub const fn zeroed() -> Self {
+        tines_value { ty: TINES_TYPE_BOOL, as_: tines_value_as { i: 0 } }
+    }
+}
+
+#[repr(C)]
+pub struct tines_ctx {
+    _private: [u8; 0],
+}
+
+#[repr(C)]
+pub struct tines_init {
+    _private: [u8; 0],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_service_ref {
+    pub vtable: *const c_void,
+    pub handle: *mut c_void,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_host_api {
+    pub abi_version: u32,
+    pub struct_size: u32,
+    pub get_input: unsafe extern "C" fn(*mut tines_ctx, u32, *mut tines_value) -> bool,
+    pub set_output: unsafe extern "C" fn(*mut tines_ctx, u32, *const tines_value, *mut tines_str) -> bool,
+    pub set_failure: unsafe extern "C" fn(*mut tines_ctx, tines_str),
+    pub ctx_now: unsafe extern "C" fn(*mut tines_ctx) -> f64,
+    pub ctx_path: unsafe extern "C" fn(*mut tines_ctx) -> tines_str,
+    pub init_literal: unsafe extern "C" fn(*mut tines_init, u32, *mut tines_value) -> bool,
+    pub init_path: unsafe extern "C" fn(*mut tines_init) -> tines_str,
+    pub init_config: unsafe extern "C" fn(*mut tines_init) -> tines_str,
+    pub init_error: unsafe extern "C" fn(*mut tines_init, tines_str),
+    pub get_service: unsafe extern "C" fn(tines_str, tines_str, *mut tines_service_ref) -> bool,
+    pub now: unsafe extern "C" fn() -> f64,
+    pub log: unsafe extern "C" fn(tines_level, tines_str, tines_str, tines_str),
+    pub span_new: unsafe extern "C" fn(tines_level, tines_str, tines_str, tines_str) -> u64,
+    pub span_enter: unsafe extern "C" fn(u64),
+    pub span_exit: unsafe extern "C" fn(u64),
+    pub span_close: unsafe extern "C" fn(u64),
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_port_spec {
+    pub name: tines_str,
+    pub ty: tines_type,
+    pub dir: tines_dir,
+    pub default_value: *const tines_value,
+    pub optional: bool,
+    pub doc: tines_str,
+}
+
+unsafe impl Sync for tines_port_spec {}
+
+pub type CreateFn = unsafe extern "C" fn(*const tines_host_api, *mut tines_init) -> *mut c_void;
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_node_type {
+    pub name: tines_str,
+    pub kind: tines_kind,
+    pub doc: tines_str,
+    pub ports: *const tines_port_spec,
+    pub n_ports: usize,
+    pub create: CreateFn,
+    pub tick: unsafe extern "C" fn(*mut c_void, *mut tines_ctx) -> tines_status,
+    pub halt: unsafe extern "C" fn(*mut c_void, *mut tines_ctx),
+    pub destroy: unsafe extern "C" fn(*mut c_void),
+}
+
+unsafe impl Sync for tines_node_type {}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_service_type {
+    pub name: tines_str,
+    pub interface: tines_str,
+    pub doc: tines_str,
+    pub create: CreateFn,
+    pub vtable: *const c_void,
+    pub destroy: unsafe extern "C" fn(*mut c_void),
+}
+
+unsafe impl Sync for tines_service_type {}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct tines_fork_pose {
+    pub position: [f64; 3],
+    pub roll: f64,
+    pub pitch: f64,
+}
+
+pub type tines_motion = u32;
+pub const TINES_MOTION_IDLE: tines_motion = 0;
+pub const TINES_MOTION_MOVING: tines_motion = 1;
+pub const TINES_MOTION_REACHED: tines_motion = 2;
+pub const TINES_MOTION_GUARD_TRIPPED: tines_motion = 3;
+pub const TINES_MOTION_STOPPED: tines_motion = 4;
+pub const TINES_MOTION_FAULT: tines_motion = 5;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct tines_robot_state {
+    pub stamp: f64,
+    pub pose: tines_fork_pose,
+    pub linear_velocity: [f64; 3],
+    pub motion: tines_motion,
+    pub guard_force: f64,
+    pub workspace_min: [f64; 3],
+    pub workspace_max: [f64; 3],
+    pub max_speed: f64,
+    pub max_angular_speed: f64,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_robot_vtable {
+    pub struct_size: u32,
+    pub state: unsafe extern "C" fn(*mut c_void, *mut tines_robot_state, *mut tines_str) -> bool,
+    pub move_to: unsafe extern "C" fn(*mut c_void, *const tines_fork_pose, f64, f64, f64, *mut tines_str) -> bool,
+    pub move_velocity: unsafe extern "C" fn(*mut c_void, *const [f64; 3], f64, f64, f64, f64, *mut tines_str) -> bool,
+    pub stop: unsafe extern "C" fn(*mut c_void, *mut tines_str) -> bool,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct tines_intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_frame {
+    pub stamp: f64,
+    pub rgb: tines_tensor,
+    pub depth: tines_tensor,
+    pub intrinsics: tines_intrinsics,
+    pub camera_to_robot: tines_pose,
+    pub token: *mut c_void,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_camera_vtable {
+    pub struct_size: u32,
+    pub capture: unsafe extern "C" fn(*mut c_void, *mut tines_frame, *mut tines_str) -> bool,
+    pub release_frame: unsafe extern "C" fn(*mut c_void, *mut c_void),
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct tines_ft_sample {
+    pub stamp: f64,
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+}
+
+pub type tines_ft_health = u32;
+pub const TINES_FT_HEALTHY: tines_ft_health = 0;
+pub const TINES_FT_STALE: tines_ft_health = 1;
+pub const TINES_FT_NOT_STARTED: tines_ft_health = 2;
+pub const TINES_FT_FAULT: tines_ft_health = 3;
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_ft_vtable {
+    pub struct_size: u32,
+    pub read: unsafe extern "C" fn(*mut c_void, *mut tines_ft_sample, usize, f64) -> usize,
+    pub tare: unsafe extern "C" fn(*mut c_void, *mut tines_str) -> bool,
+    pub health: unsafe extern "C" fn(*mut c_void, *mut tines_str) -> tines_ft_health,
+    pub rate_hz: unsafe extern "C" fn(*mut c_void) -> f64,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct tines_plugin_descriptor {
+    pub abi_version: u32,
+    pub descriptor_size: u32,
+    pub node_type_size: u32,
+    pub port_spec_size: u32,
+    pub value_size: u32,
+    pub service_type_size: u32,
+    pub host_api_size: u32,
+    pub name: tines_str,
+    pub version: tines_str,
+    pub nodes: *const tines_node_type,
+    pub n_nodes: usize,
+    pub services: *const tines_service_type,
+    pub n_services: usize,
+}
+
+unsafe impl Sync for tines_plugin_descriptor {}
+
+pub type tines_plugin_entry_fn = unsafe extern "C" fn() -> *const tines_plugin_descriptor;
+
+/// The sizes a descriptor must carry, as this crate lays the structs out.
+pub const fn expected_sizes() -> [u32; 6] {
+    [
+        std::mem::size_of::<tines_plugin_descriptor>() as u32,
+        std::mem::size_of::<tines_node_type>() as u32,
+        std::mem::size_of::<tines_port_spec>() as u32,
+        std::mem::size_of::<tines_value>() as u32,
+        std::mem::size_of::<tines_service_type>() as u32,
+        std::mem::size_of::<tines_host_api>() as u32,
+    ]
+}
+
+/// Name and size of every struct, for the layout test against the C header.
+pub fn layout_table() -> Vec<(&'static str, usize)> {
+    use std::mem::size_of;
+    vec![
+        ("tines_str", size_of::<tines_str>()),
+        ("tines_pose", size_of::<tines_pose>()),
+        ("tines_tensor", size_of::<tines_tensor>()),
+        ("tines_list", size_of::<tines_list>()),
+        ("tines_value", size_of::<tines_value>()),
+        ("tines_service_ref", size_of::<tines_service_ref>()),
+        ("tines_host_api", size_of::<tines_host_api>()),
+        ("tines_port_spec", size_of::<tines_port_spec>()),
+        ("tines_node_type", size_of::<tines_node_type>()),
+        ("tines_service_type", size_of::<tines_service_type>()),
+        ("tines_fork_pose", size_of::<tines_fork_pose>()),
+        ("tines_robot_state", size_of::<tines_robot_state>()),
+        ("tines_robot_vtable", size_of::<tines_robot_vtable>()),
+        ("tines_intrinsics", size_of::<tines_intrinsics>()),
+        ("tines_frame", size_of::<tines_frame>()),
+        ("tines_camera_vtable", size_of::<tines_camera_vtable>()),
+        ("tines_ft_sample", size_of::<tines_ft_sample>()),
+        ("tines_ft_vtable", size_of::<tines_ft_vtable>()),
+        ("tines_plugin_descriptor", size_of::<tines_plugin_descriptor>()),
+    ]
+}
+
+/// Path of the C header, for build scripts and tests that compile C plugins.
+pub const HEADER_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/include");

@@ -1,0 +1,77 @@
+//! Plugin node types as engine node types: a factory per type, a [`Node`] per instance.
+
+use std::ffi::c_void;
+use std::sync::Arc;
+
+use libloading::Library;
+use tines_abi as abi;
+use tines_engine::{Node, NodeFactory, NodeInit, Status, TickCtx};
+
+use crate::api::{HostCtx, HostInit, HOST_API};
+
+struct PluginNode {
+    ty: *const abi::tines_node_type,
+    this: *mut c_void,
+    _lib: Arc<Library>,
+}
+
+// SAFETY: the ABI has node functions called only from the ticking thread; the instance
+// moves with its tree, never shared.
+unsafe impl Send for PluginNode {}
+
+impl PluginNode {
+    fn call(&mut self, ctx: &mut TickCtx<'_>, f: unsafe extern "C" fn(*mut c_void, *mut abi::tines_ctx) -> abi::tines_status) -> Status {
+        let mut hc = HostCtx { tick: ctx, scratch: Vec::new(), error: String::new() };
+        let s = unsafe { f(self.this, (&mut hc as *mut HostCtx).cast()) };
+        match s {
+            abi::TINES_SUCCESS => Status::Success,
+            abi::TINES_RUNNING => Status::Running,
+            abi::TINES_FAILURE => Status::Failure,
+            other => hc.tick.fail(format!("plugin returned an invalid status code {other}")),
+        }
+    }
+}
+
+impl Node for PluginNode {
+    #[inline]
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        let tick = unsafe { (*self.ty).tick };
+        self.call(ctx, tick)
+    }
+
+    fn halt(&mut self, ctx: &mut TickCtx<'_>) {
+        let halt = unsafe { (*self.ty).halt };
+        let mut hc = HostCtx { tick: ctx, scratch: Vec::new(), error: String::new() };
+        unsafe { halt(self.this, (&mut hc as *mut HostCtx).cast()) };
+    }
+}
+
+impl Drop for PluginNode {
+    fn drop(&mut self) {
+        unsafe { ((*self.ty).destroy)(self.this) };
+    }
+}
+
+struct TypeRef(*const abi::tines_node_type);
+unsafe impl Send for TypeRef {}
+unsafe impl Sync for TypeRef {}
+
+impl TypeRef {
+    fn get(&self) -> *const abi::tines_node_type {
+        self.0
+    }
+}
+
+/// The engine factory for one plugin node type.
+pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> NodeFactory {
+    let ty = TypeRef(ty);
+    Arc::new(move |init: &NodeInit<'_>| {
+        let mut hi = HostInit { node: Some(init as *const NodeInit<'_> as *const NodeInit<'static>), path: init.path().to_string(), config_json: "null".into(), error: None, scratch: Vec::new() };
+        let raw = ty.get();
+        let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
+        if this.is_null() {
+            return Err(hi.error.unwrap_or_else(|| "the plugin's create returned NULL without saying why".into()));
+        }
+        Ok(Box::new(PluginNode { ty: raw, this, _lib: lib.clone() }) as Box<dyn Node>)
+    })
+}

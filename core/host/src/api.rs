@@ -1,0 +1,162 @@
+//! The host API table handed to plugins, and the per-call contexts behind its pointers.
+//!
+//! Functions without a context (`now`, `get_service`) consult the session of the calling
+//! thread: each engine (and each eval job) ticks on its own thread, so several can live
+//! in one process without sharing a clock or a service table.
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use tines_abi as abi;
+use tines_engine::{NodeInit, TickCtx};
+
+use crate::convert::{value_from_abi, value_to_abi};
+use crate::services::ServiceTable;
+use crate::trace_bridge;
+
+/// Behind a `tines_ctx*`: one node's tick or halt.
+pub(crate) struct HostCtx<'a, 'b> {
+    pub tick: &'a mut TickCtx<'b>,
+    pub scratch: Vec<Box<[abi::tines_value]>>,
+    pub error: String,
+}
+
+/// Behind a `tines_init*`: one node's or service's creation.
+pub(crate) struct HostInit {
+    pub node: Option<*const NodeInit<'static>>,
+    pub path: String,
+    pub config_json: String,
+    pub error: Option<String>,
+    pub scratch: Vec<Box<[abi::tines_value]>>,
+}
+
+thread_local! {
+    static SESSION: RefCell<Option<Arc<ServiceTable>>> = const { RefCell::new(None) };
+}
+
+/// Makes `table` the calling thread's session while `f` runs.
+pub(crate) fn with_session<R>(table: &Arc<ServiceTable>, f: impl FnOnce() -> R) -> R {
+    let prev = SESSION.with(|s| s.replace(Some(table.clone())));
+    let r = f();
+    SESSION.with(|s| *s.borrow_mut() = prev);
+    r
+}
+
+/// Makes `table` the calling thread's session until replaced (for a run loop's thread).
+pub fn enter_session(table: &Arc<ServiceTable>) {
+    SESSION.with(|s| *s.borrow_mut() = Some(table.clone()));
+}
+
+fn current() -> Option<Arc<ServiceTable>> {
+    SESSION.with(|s| s.borrow().clone())
+}
+
+unsafe fn ctx<'x>(c: *mut abi::tines_ctx) -> &'x mut HostCtx<'x, 'x> {
+    &mut *(c as *mut HostCtx)
+}
+
+unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut HostInit {
+    &mut *(i as *mut HostInit)
+}
+
+unsafe extern "C" fn get_input(c: *mut abi::tines_ctx, port: u32, out: *mut abi::tines_value) -> bool {
+    let c = ctx(c);
+    let Some(v) = c.tick.input(port as usize) else { return false };
+    let v = value_to_abi(v, &mut c.scratch);
+    *out = v;
+    true
+}
+
+unsafe extern "C" fn set_output(c: *mut abi::tines_ctx, port: u32, value: *const abi::tines_value, error: *mut abi::tines_str) -> bool {
+    let c = ctx(c);
+    let r = match value.as_ref() {
+        None => Err("value is NULL".to_string()),
+        Some(v) => value_from_abi(v).and_then(|v| c.tick.set(port as usize, v)),
+    };
+    match r {
+        Ok(()) => true,
+        Err(e) => {
+            c.error = format!("output port #{port}: {e}");
+            if let Some(o) = error.as_mut() {
+                *o = abi::tines_str::from_str(&c.error);
+            }
+            false
+        }
+    }
+}
+
+unsafe extern "C" fn set_failure(c: *mut abi::tines_ctx, reason: abi::tines_str) {
+    let c = ctx(c);
+    let _ = c.tick.fail(reason.to_string_lossy());
+}
+
+unsafe extern "C" fn ctx_now(c: *mut abi::tines_ctx) -> f64 {
+    ctx(c).tick.now().as_secs_f64()
+}
+
+unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
+    abi::tines_str::from_str(ctx(c).tick.path())
+}
+
+unsafe extern "C" fn init_literal(i: *mut abi::tines_init, port: u32, out: *mut abi::tines_value) -> bool {
+    let i = init(i);
+    let Some(node) = i.node else { return false };
+    let Some(v) = (*node).literal(port as usize) else { return false };
+    *out = value_to_abi(v, &mut i.scratch);
+    true
+}
+
+unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::from_str(&init(i).path)
+}
+
+unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::from_str(&init(i).config_json)
+}
+
+unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {
+    init(i).error = Some(message.to_string_lossy());
+}
+
+unsafe extern "C" fn get_service(name: abi::tines_str, interface: abi::tines_str, out: *mut abi::tines_service_ref) -> bool {
+    let Some(table) = current() else { return false };
+    let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
+    match table.get(&name, &interface) {
+        Some(r) => {
+            if let Some(o) = out.as_mut() {
+                *o = r;
+            }
+            true
+        }
+        None => false,
+    }
+}
+
+unsafe extern "C" fn now() -> f64 {
+    match current() {
+        Some(t) => t.clock_seconds(),
+        None => crate::services::process_seconds(),
+    }
+}
+
+/// The table every plugin receives. It lives for the whole process.
+pub(crate) static HOST_API: abi::tines_host_api = abi::tines_host_api {
+    abi_version: abi::TINES_ABI_VERSION,
+    struct_size: std::mem::size_of::<abi::tines_host_api>() as u32,
+    get_input,
+    set_output,
+    set_failure,
+    ctx_now,
+    ctx_path,
+    init_literal,
+    init_path,
+    init_config,
+    init_error,
+    get_service,
+    now,
+    log: trace_bridge::log,
+    span_new: trace_bridge::span_new,
+    span_enter: trace_bridge::span_enter,
+    span_exit: trace_bridge::span_exit,
+    span_close: trace_bridge::span_close,
+};

@@ -1,0 +1,150 @@
+//! The config file: where plugins are, which to load, and which implementation serves
+//! each service name.
+//!
+//! ```yaml
+//! plugin_path: [../target/release]       # relative to this file
+//! plugins: [sim, {name: skills, sha256: "…"}]
+//! services:
+//!   robot: { type: SimRobot, config: { speed_limit: 0.3 } }
+//!   wrist_camera: { type: SimCamera, config: { camera: wrist } }
+//! ```
+//!
+//! Moving from simulation to hardware is a different config file (`config/real.yaml`),
+//! not different trees.
+
+use std::path::{Path, PathBuf};
+
+use tines_engine::diag::{Pos, Sources};
+use tines_engine::format::yaml::{self, Yaml, YamlKind};
+use tines_engine::format::{plugin_list, PluginRef};
+use tines_engine::LoadError;
+
+/// A parsed config file.
+#[derive(Debug, Default)]
+pub struct Config {
+    pub path: Option<PathBuf>,
+    pub plugin_path: Vec<PathBuf>,
+    pub plugins: Vec<PluginRef>,
+    pub services: Vec<ServiceConfig>,
+    /// Other top-level sections, for plugins and tools that read their own settings.
+    pub sections: Vec<(String, serde_json::Value)>,
+}
+
+#[derive(Debug, Clone)]
+pub struct ServiceConfig {
+    pub name: String,
+    pub type_name: String,
+    pub config: serde_json::Value,
+    pub pos: Pos,
+}
+
+impl Config {
+    /// Reads `path`; every problem is reported with file, line and column.
+    pub fn load(path: &Path) -> Result<(Config, Sources), LoadError> {
+        let mut src = Sources::default();
+        let file = src.add_file(path);
+        let text = match std::fs::read(path) {
+            Ok(b) => match String::from_utf8(b) {
+                Ok(t) => t,
+                Err(_) => {
+                    src.error(Pos { file, line: 1, col: 1 }, "config file is not valid UTF-8");
+                    return Err(src.into_error());
+                }
+            },
+            Err(e) => {
+                src.error(Pos { file, line: 1, col: 1 }, format!("cannot read config file: {e}"));
+                return Err(src.into_error());
+            }
+        };
+        let doc = match yaml::parse(&text, file) {
+            Ok(d) => d,
+            Err((pos, msg)) => {
+                src.error(pos, msg);
+                return Err(src.into_error());
+            }
+        };
+        let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let mut cfg = Config { path: Some(path.to_path_buf()), ..Config::default() };
+        match doc.kind {
+            YamlKind::Map(entries) => {
+                for (k, v) in entries {
+                    match k.name.as_str() {
+                        "plugin_path" => match &v.kind {
+                            YamlKind::Seq(items) => {
+                                for i in items {
+                                    match i.as_str() {
+                                        Some(s) => cfg.plugin_path.push(base.join(s)),
+                                        None => src.error(i.pos, "plugin_path entries are directory names (strings)"),
+                                    }
+                                }
+                            }
+                            YamlKind::Str(s) => cfg.plugin_path.push(base.join(s)),
+                            _ => src.error(v.pos, "plugin_path is a list of directories"),
+                        },
+                        "plugins" => cfg.plugins = plugin_list(&v, &mut src),
+                        "services" => cfg.services = services(&v, &mut src),
+                        other => cfg.sections.push((other.to_string(), to_json(&v))),
+                    }
+                }
+            }
+            YamlKind::Null => {}
+            _ => src.error(doc.pos, format!("a config file is a mapping (plugin_path, plugins, services, ...), not {}", doc.describe())),
+        }
+        if src.has_errors() {
+            Err(src.into_error())
+        } else {
+            Ok((cfg, src))
+        }
+    }
+
+    pub fn base_dir(&self) -> PathBuf {
+        self.path.as_ref().and_then(|p| p.parent().map(Path::to_path_buf)).unwrap_or_else(|| PathBuf::from("."))
+    }
+
+    /// A top-level section other than plugin_path, plugins and services.
+    pub fn section(&self, name: &str) -> Option<&serde_json::Value> {
+        self.sections.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+    }
+}
+
+fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {
+    let YamlKind::Map(entries) = &v.kind else {
+        src.error(v.pos, format!("`services` maps service names to {{type, config}}, not {}", v.describe()));
+        return vec![];
+    };
+    let mut out = Vec::new();
+    for (k, body) in entries {
+        let YamlKind::Map(fields) = &body.kind else {
+            src.error(body.pos, format!("service `{}` is a mapping with `type` (and optionally `config`), not {}", k.name, body.describe()));
+            continue;
+        };
+        let mut type_name = None;
+        let mut config = serde_json::Value::Null;
+        for (fk, fv) in fields {
+            match (fk.name.as_str(), &fv.kind) {
+                ("type", YamlKind::Str(s)) => type_name = Some(s.clone()),
+                ("config", _) => config = to_json(fv),
+                (other, _) => src.error(fk.pos, format!("service `{}`: unknown key `{other}` (expected type, config)", k.name)),
+            }
+        }
+        match type_name {
+            Some(t) => out.push(ServiceConfig { name: k.name.clone(), type_name: t, config, pos: k.pos }),
+            None => src.error(k.pos, format!("service `{}` needs `type: NAME` (a service type a plugin provides)", k.name)),
+        }
+    }
+    out
+}
+
+/// YAML as JSON, the form services receive their configuration in.
+pub fn to_json(v: &Yaml) -> serde_json::Value {
+    use serde_json::Value as J;
+    match &v.kind {
+        YamlKind::Null => J::Null,
+        YamlKind::Bool(b) => J::Bool(*b),
+        YamlKind::Int(i) => J::from(*i),
+        YamlKind::Float(f) => serde_json::Number::from_f64(*f).map(J::Number).unwrap_or(J::Null),
+        YamlKind::Str(s) => J::String(s.clone()),
+        YamlKind::Seq(items) => J::Array(items.iter().map(to_json).collect()),
+        YamlKind::Map(entries) => J::Object(entries.iter().map(|(k, v)| (k.name.clone(), to_json(v))).collect()),
+    }
+}

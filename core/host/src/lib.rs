@@ -1,0 +1,176 @@
+//! # tines-host
+//!
+//! Loads plugin libraries through the C ABI, turns their node types into engine node
+//! types, and creates the services (drivers) that config names. The engine itself knows
+//! nothing of libraries; this crate is the only place that does.
+//!
+//! A [`Session`] is one configuration of plugins and services; trees compile and run
+//! inside it.
+
+mod adapter;
+mod api;
+pub mod config;
+mod convert;
+pub mod discovery;
+pub mod loader;
+pub mod services;
+mod trace_bridge;
+pub mod trace_out;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use tines_engine::diag::Diagnostic;
+use tines_engine::format::PluginRef;
+use tines_engine::run::{RunOptions, RunReport};
+use tines_engine::{LoadError, Loaded, Registry, Tree, TreeSource};
+
+pub use api::enter_session;
+pub use config::Config;
+pub use discovery::SearchPath;
+pub use loader::Plugin;
+pub use services::ServiceTable;
+
+/// Where to find plugins and which config to use.
+#[derive(Clone, Debug, Default)]
+pub struct SessionOptions {
+    pub config: Option<PathBuf>,
+    pub plugin_path: Vec<PathBuf>,
+    /// Plugin files to load besides those the config and tree name (`tines plugins`).
+    pub extra_plugins: Vec<PathBuf>,
+}
+
+/// Loaded plugins, the registry of node types they add, and the configured services.
+pub struct Session {
+    pub search: SearchPath,
+    pub plugins: Vec<Arc<Plugin>>,
+    pub registry: Registry,
+    pub services: Arc<ServiceTable>,
+    pub config: Config,
+}
+
+fn diag(file: &Path, pos: tines_engine::diag::Pos, message: String) -> Diagnostic {
+    Diagnostic { file: file.to_path_buf(), line: pos.line.max(1), col: pos.col.max(1), message }
+}
+
+impl Session {
+    /// Reads the config, loads the plugins it and `tree` name, builds the registry, and
+    /// creates the configured services. Every problem is reported.
+    pub fn open(opts: &SessionOptions, tree: Option<&TreeSource>) -> Result<Session, LoadError> {
+        let (config, cfg_src) = match &opts.config {
+            Some(p) => {
+                let (c, s) = Config::load(p)?;
+                (c, Some(s))
+            }
+            None => (Config::default(), None),
+        };
+        let search = SearchPath::new(&opts.plugin_path, &config.plugin_path);
+        let mut diags = Vec::new();
+        let cfg_file = config.path.clone().unwrap_or_default();
+        let mut wanted: Vec<(PluginRef, PathBuf, PathBuf)> = config.plugins.iter().map(|p| (p.clone(), config.base_dir(), cfg_file.clone())).collect();
+        for p in &opts.extra_plugins {
+            wanted.push((PluginRef { name: p.display().to_string(), sha256: None, pos: Default::default() }, PathBuf::from("."), p.clone()));
+        }
+        if let Some(t) = tree {
+            for (p, file) in t.plugins() {
+                let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
+                wanted.push((p, dir, file));
+            }
+        }
+        let mut plugins: Vec<Arc<Plugin>> = Vec::new();
+        for (r, base, file) in &wanted {
+            let path = match search.resolve(&r.name, base) {
+                Ok(p) => p,
+                Err(e) => {
+                    diags.push(diag(file, r.pos, e));
+                    continue;
+                }
+            };
+            if let Some(pin) = &r.sha256 {
+                if let Err(e) = discovery::check_pin(&path, pin) {
+                    diags.push(diag(file, r.pos, e));
+                    continue;
+                }
+            }
+            let canon = path.canonicalize().unwrap_or(path.clone());
+            if plugins.iter().any(|p| p.path.canonicalize().unwrap_or(p.path.clone()) == canon) {
+                continue;
+            }
+            match loader::load(&path) {
+                Ok(p) => plugins.push(Arc::new(p)),
+                Err(e) => diags.push(diag(file, r.pos, e)),
+            }
+        }
+        let mut registry = Registry::with_builtins();
+        for p in &plugins {
+            let origin = p.path.display().to_string();
+            for n in &p.nodes {
+                if let Err(e) = registry.register_leaf(n.spec.clone(), adapter::factory(n.raw, p.lib.clone()), &origin) {
+                    diags.push(Diagnostic { file: p.path.clone(), line: 1, col: 1, message: e });
+                }
+            }
+        }
+        let services = ServiceTable::new();
+        if diags.is_empty() {
+            for s in &config.services {
+                let found: Vec<(&Arc<Plugin>, &loader::PluginServiceType)> =
+                    plugins.iter().flat_map(|p| p.services.iter().filter(|t| t.name == s.type_name).map(move |t| (p, t))).collect();
+                let r = match found.as_slice() {
+                    [(p, t)] => services.create(&s.name, t, p.lib.clone(), &p.path.display().to_string(), s.config.to_string()),
+                    [] => {
+                        let known: Vec<String> = plugins.iter().flat_map(|p| p.services.iter().map(|t| t.name.clone())).collect();
+                        Err(format!("unknown service type `{}` (loaded plugins provide: {})", s.type_name, if known.is_empty() { "none".into() } else { known.join(", ") }))
+                    }
+                    many => Err(format!("service type `{}` is provided by several plugins: {}", s.type_name, many.iter().map(|(p, _)| p.path.display().to_string()).collect::<Vec<_>>().join(", "))),
+                };
+                if let Err(e) = r {
+                    let file = cfg_src.as_ref().map(|src| src.path(s.pos.file).to_path_buf()).unwrap_or_default();
+                    diags.push(diag(&file, s.pos, format!("service `{}`: {e}", s.name)));
+                }
+            }
+        }
+        if !diags.is_empty() {
+            return Err(LoadError { diagnostics: diags });
+        }
+        Ok(Session { search, plugins, registry, services, config })
+    }
+
+    /// Compiles a tree against this session's node types; plugin nodes are created now,
+    /// so they can look services up and check their models.
+    pub fn compile(&self, source: TreeSource) -> Result<Loaded, LoadError> {
+        api::with_session(&self.services, || source.compile(&self.registry))
+    }
+
+    /// Runs `tree` on the calling thread, publishing the engine clock to services.
+    pub fn run(&self, tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
+        let mut opts = opts.clone();
+        opts.clock = Some(self.services.clock());
+        api::with_session(&self.services, || tines_engine::run::run(tree, &opts))
+    }
+
+    /// Ticks once at `now` within this session (for tests and embedding).
+    pub fn tick(&self, tree: &mut Tree, now: std::time::Duration) -> tines_engine::Status {
+        self.services.clock().store(now.as_nanos() as u64, std::sync::atomic::Ordering::Release);
+        api::with_session(&self.services, || tree.tick(now))
+    }
+
+    /// Halts a tree within this session.
+    pub fn halt(&self, tree: &mut Tree) -> usize {
+        api::with_session(&self.services, || tree.halt())
+    }
+}
+
+/// Every plugin library on the search path that loads, and the files that failed.
+pub fn scan(search: &SearchPath) -> (Vec<Plugin>, Vec<String>) {
+    let mut ok = Vec::new();
+    let mut bad = Vec::new();
+    for f in search.candidates() {
+        match loader::load(&f) {
+            Ok(p) => ok.push(p),
+            // Libraries that are not plugins at all are simply not listed.
+            Err(e) if e.contains("does not export") || e.contains("cannot load plugin library") => {}
+            Err(e) => bad.push(e),
+        }
+    }
+    (ok, bad)
+}

@@ -1,0 +1,263 @@
+//! Declaring node and service types, and the C trampolines that call them.
+//!
+//! Each trampoline catches panics: a panicking node returns FAILURE with the panic
+//! message as its reason, and the tree and the process go on.
+
+use std::any::Any;
+use std::ffi::c_void;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use tines_abi as abi;
+
+use crate::ctx::{Ctx, Init};
+use crate::value::{to_abi, OwnedValue, Status, Type};
+
+/// The kind a node type declares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Action,
+    Condition,
+}
+
+/// A node implementation.
+pub trait NodeImpl: Send + Sized + 'static {
+    /// Called when the tree loads: read literal ports, look services up, load models.
+    /// An error here is a load-time error naming the node.
+    fn create(init: &Init) -> Result<Self, String>;
+    /// Must not block: return RUNNING and finish later, e.g. on a [`crate::Task`].
+    fn tick(&mut self, ctx: &mut Ctx) -> Status;
+    /// The tree stopped caring about this RUNNING node: cancel what it started.
+    fn halt(&mut self, _ctx: &mut Ctx) {}
+}
+
+/// One port of a node type.
+pub struct PortDecl {
+    name: &'static str,
+    ty: Type,
+    dir: u32,
+    default: Option<OwnedValue>,
+    optional: bool,
+    doc: &'static str,
+}
+
+impl PortDecl {
+    pub fn input(name: &'static str, ty: Type, doc: &'static str) -> Self {
+        PortDecl { name, ty, dir: abi::TINES_DIR_IN, default: None, optional: false, doc }
+    }
+
+    pub fn output(name: &'static str, ty: Type, doc: &'static str) -> Self {
+        PortDecl { name, ty, dir: abi::TINES_DIR_OUT, default: None, optional: true, doc }
+    }
+
+    pub fn inout(name: &'static str, ty: Type, doc: &'static str) -> Self {
+        PortDecl { name, ty, dir: abi::TINES_DIR_INOUT, default: None, optional: false, doc }
+    }
+
+    pub fn default(mut self, v: impl Into<OwnedValue>) -> Self {
+        self.default = Some(v.into());
+        self
+    }
+
+    pub fn default_str(self, v: &str) -> Self {
+        self.default(OwnedValue::String(v.to_owned()))
+    }
+
+    pub fn optional(mut self) -> Self {
+        self.optional = true;
+        self
+    }
+}
+
+/// A node type: its manifest and its trampolines.
+pub struct NodeDecl {
+    name: &'static str,
+    kind: Kind,
+    doc: &'static str,
+    ports: Vec<PortDecl>,
+    create: abi::CreateFn,
+    tick: unsafe extern "C" fn(*mut c_void, *mut abi::tines_ctx) -> abi::tines_status,
+    halt: unsafe extern "C" fn(*mut c_void, *mut abi::tines_ctx),
+    destroy: unsafe extern "C" fn(*mut c_void),
+}
+
+impl NodeDecl {
+    pub fn new<T: NodeImpl>(name: &'static str, kind: Kind, doc: &'static str) -> Self {
+        NodeDecl { name, kind, doc, ports: Vec::new(), create: create_node::<T>, tick: tick_node::<T>, halt: halt_node::<T>, destroy: destroy_box::<T> }
+    }
+
+    pub fn port(mut self, p: PortDecl) -> Self {
+        self.ports.push(p);
+        self
+    }
+}
+
+/// A service type, made by one of the `services::*_service` functions.
+pub struct ServiceDecl {
+    pub(crate) name: &'static str,
+    pub(crate) interface: &'static str,
+    pub(crate) doc: &'static str,
+    pub(crate) create: abi::CreateFn,
+    pub(crate) vtable: *const c_void,
+    pub(crate) destroy: unsafe extern "C" fn(*mut c_void),
+}
+
+/// The descriptor and everything it points at, built once per process.
+pub struct Descriptor {
+    raw: abi::tines_plugin_descriptor,
+    _nodes: Vec<abi::tines_node_type>,
+    _ports: Vec<Vec<abi::tines_port_spec>>,
+    _defaults: Vec<Box<abi::tines_value>>,
+    _owned: Vec<OwnedValue>,
+    _keep: Vec<Box<[abi::tines_value]>>,
+    _services: Vec<abi::tines_service_type>,
+}
+
+// SAFETY: the descriptor is immutable once built and points only at data it owns or at
+// statics.
+unsafe impl Send for Descriptor {}
+unsafe impl Sync for Descriptor {}
+
+impl Descriptor {
+    pub fn build(name: &'static str, version: &'static str, nodes: Vec<NodeDecl>, services: Vec<ServiceDecl>) -> Self {
+        let mut owned: Vec<OwnedValue> = Vec::new();
+        for n in &nodes {
+            for p in &n.ports {
+                if let Some(d) = &p.default {
+                    owned.push(d.clone());
+                }
+            }
+        }
+        let mut keep = Vec::new();
+        let mut defaults: Vec<Box<abi::tines_value>> = owned.iter().map(|v| Box::new(to_abi(v, &mut keep))).collect();
+        let mut next_default = 0;
+        let mut ports_all = Vec::new();
+        let mut raw_nodes = Vec::new();
+        for n in &nodes {
+            let ports: Vec<abi::tines_port_spec> = n
+                .ports
+                .iter()
+                .map(|p| {
+                    let default_value = if p.default.is_some() {
+                        let ptr: *const abi::tines_value = &*defaults[next_default];
+                        next_default += 1;
+                        ptr
+                    } else {
+                        std::ptr::null()
+                    };
+                    abi::tines_port_spec { name: abi::tines_str::from_static(p.name), ty: p.ty.to_abi(), dir: p.dir, default_value, optional: p.optional, doc: abi::tines_str::from_static(p.doc) }
+                })
+                .collect();
+            raw_nodes.push(abi::tines_node_type {
+                name: abi::tines_str::from_static(n.name),
+                kind: match n.kind {
+                    Kind::Action => abi::TINES_KIND_ACTION,
+                    Kind::Condition => abi::TINES_KIND_CONDITION,
+                },
+                doc: abi::tines_str::from_static(n.doc),
+                ports: ports.as_ptr(),
+                n_ports: ports.len(),
+                create: n.create,
+                tick: n.tick,
+                halt: n.halt,
+                destroy: n.destroy,
+            });
+            ports_all.push(ports);
+        }
+        let raw_services: Vec<abi::tines_service_type> = services
+            .iter()
+            .map(|s| abi::tines_service_type {
+                name: abi::tines_str::from_static(s.name),
+                interface: abi::tines_str::from_static(s.interface),
+                doc: abi::tines_str::from_static(s.doc),
+                create: s.create,
+                vtable: s.vtable,
+                destroy: s.destroy,
+            })
+            .collect();
+        let [descriptor_size, node_type_size, port_spec_size, value_size, service_type_size, host_api_size] = abi::expected_sizes();
+        let raw = abi::tines_plugin_descriptor {
+            abi_version: abi::TINES_ABI_VERSION,
+            descriptor_size,
+            node_type_size,
+            port_spec_size,
+            value_size,
+            service_type_size,
+            host_api_size,
+            name: abi::tines_str::from_static(name),
+            version: abi::tines_str::from_static(version),
+            nodes: raw_nodes.as_ptr(),
+            n_nodes: raw_nodes.len(),
+            services: raw_services.as_ptr(),
+            n_services: raw_services.len(),
+        };
+        defaults.shrink_to_fit();
+        Descriptor { raw, _nodes: raw_nodes, _ports: ports_all, _defaults: defaults, _owned: owned, _keep: keep, _services: raw_services }
+    }
+
+    pub fn as_ptr(&self) -> *const abi::tines_plugin_descriptor {
+        &self.raw
+    }
+}
+
+pub(crate) fn panic_message(p: &(dyn Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic with a non-string payload".into()
+    }
+}
+
+/// Runs a constructor, turning an error or a panic into `init_error` and NULL.
+pub(crate) unsafe fn guarded_create<T>(host: *const abi::tines_host_api, init: *mut abi::tines_init, f: impl FnOnce(&Init) -> Result<T, String>) -> *mut c_void {
+    crate::host::install(host);
+    let Some(h) = host.as_ref() else { return std::ptr::null_mut() };
+    let init_ref = Init { host: &*(h as *const abi::tines_host_api), raw: init };
+    match catch_unwind(AssertUnwindSafe(|| f(&init_ref))) {
+        Ok(Ok(v)) => Box::into_raw(Box::new(v)).cast(),
+        Ok(Err(e)) => {
+            (h.init_error)(init, abi::tines_str::from_str(&e));
+            std::ptr::null_mut()
+        }
+        Err(p) => {
+            let msg = format!("panicked while creating: {}", panic_message(&*p));
+            (h.init_error)(init, abi::tines_str::from_str(&msg));
+            std::ptr::null_mut()
+        }
+    }
+}
+
+unsafe extern "C" fn create_node<T: NodeImpl>(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+    guarded_create(host, init, T::create)
+}
+
+unsafe extern "C" fn tick_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) -> abi::tines_status {
+    let Some(host) = crate::host::api() else { return abi::TINES_FAILURE };
+    let node = &mut *(this as *mut T);
+    let mut c = Ctx { host, raw: ctx };
+    match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
+        Ok(s) => s.to_abi(),
+        Err(p) => {
+            let msg = format!("panicked: {}", panic_message(&*p));
+            (host.set_failure)(ctx, abi::tines_str::from_str(&msg));
+            abi::TINES_FAILURE
+        }
+    }
+}
+
+unsafe extern "C" fn halt_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) {
+    let Some(host) = crate::host::api() else { return };
+    let node = &mut *(this as *mut T);
+    let mut c = Ctx { host, raw: ctx };
+    if let Err(p) = catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
+        let msg = format!("panicked while halting: {}", panic_message(&*p));
+        (host.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin"), abi::tines_str::from_str(&msg), abi::tines_str::EMPTY);
+    }
+}
+
+pub(crate) unsafe extern "C" fn destroy_box<T>(this: *mut c_void) {
+    if !this.is_null() {
+        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(this as *mut T))));
+    }
+}

@@ -1,0 +1,68 @@
+//! # tines-sdk
+//!
+//! Everything a Rust plugin needs, and nothing of the engine: a plugin sees tines only
+//! through the C ABI (`tines-abi`), which this crate wraps.
+//!
+//! ```ignore
+//! use tines_sdk::prelude::*;
+//!
+//! struct Hello;
+//! impl NodeImpl for Hello {
+//!     fn create(_: &Init) -> Result<Self, String> { Ok(Hello) }
+//!     fn tick(&mut self, ctx: &mut Ctx) -> Status {
+//!         tracing::info!(name = ctx.str(0).unwrap_or("?"), "hello");
+//!         Status::Success
+//!     }
+//! }
+//!
+//! tines_sdk::export_plugin! {
+//!     name: "hello",
+//!     version: env!("CARGO_PKG_VERSION"),
+//!     nodes: [ NodeDecl::new::<Hello>("Hello", Kind::Action, "Says hello.")
+//!                  .port(PortDecl::input("name", Type::String, "who").default_str("world")) ],
+//!     services: [],
+//! }
+//! ```
+//!
+//! What the SDK does for you:
+//! - catches panics at the boundary: the node returns FAILURE with the message as reason;
+//! - forwards `tracing` events and spans to the host, so they nest under the node's span
+//!   (a plugin has its own copy of tracing's globals, which would otherwise drop them);
+//! - runs long work on a worker thread ([`Task`]) that `halt` cancels;
+//! - wraps the core's service interfaces (`Robot`, `Camera`, `ForceTorque`) both ways.
+
+pub mod ctx;
+pub mod decl;
+pub mod host;
+pub mod services;
+pub mod task;
+pub mod trace;
+pub mod value;
+
+pub use ctx::{Ctx, Init};
+pub use decl::{Kind, NodeDecl, NodeImpl, PortDecl, ServiceDecl};
+pub use task::{CancelToken, Task};
+pub use value::{Status, TensorView, Type};
+
+#[doc(hidden)]
+pub use tines_abi as abi;
+
+pub mod prelude {
+    pub use crate::services::{Camera, CameraService, Frame, ForceTorque, ForceTorqueService, FtHealth, FtSample, ForkPose, Motion, Robot, RobotService, RobotState};
+    pub use crate::{Ctx, Init, Kind, NodeDecl, NodeImpl, PortDecl, ServiceDecl, Status, Task, TensorView, Type};
+    pub use nalgebra::Isometry3;
+}
+
+/// Declares the plugin's entry symbol. Give every node type and service type once.
+#[macro_export]
+macro_rules! export_plugin {
+    (name: $name:expr, version: $version:expr, nodes: [$($node:expr),* $(,)?], services: [$($svc:expr),* $(,)?] $(,)?) => {
+        #[no_mangle]
+        pub extern "C" fn tines_plugin_entry() -> *const $crate::abi::tines_plugin_descriptor {
+            static DESCRIPTOR: ::std::sync::OnceLock<$crate::decl::Descriptor> = ::std::sync::OnceLock::new();
+            DESCRIPTOR
+                .get_or_init(|| $crate::decl::Descriptor::build($name, $version, vec![$($node),*], vec![$($svc),*]))
+                .as_ptr()
+        }
+    };
+}

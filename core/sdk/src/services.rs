@@ -1,0 +1,490 @@
+//! The core's hardware interfaces, from both sides: a driver plugin implements
+//! [`RobotService`], [`CameraService`] or [`ForceTorqueService`]; any node of any plugin
+//! uses a configured service through [`Robot`], [`Camera`] or [`ForceTorque`], by name.
+//!
+//! Which implementation serves a name lives in config (`config/sim.yaml` against a
+//! lab's `config/real.yaml`), so moving to hardware changes config, not trees.
+
+use std::cell::RefCell;
+use std::ffi::c_void;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use nalgebra::Isometry3;
+use tines_abi as abi;
+
+use crate::ctx::Init;
+use crate::decl::{destroy_box, guarded_create, panic_message, ServiceDecl};
+use crate::value::{pose_from_abi, pose_to_abi, TensorView};
+
+pub type ForkPose = abi::tines_fork_pose;
+pub type FtSample = abi::tines_ft_sample;
+pub type Intrinsics = abi::tines_intrinsics;
+
+/// A service client type: what `Init::service` can look up.
+pub trait Service: Sized {
+    const INTERFACE: &'static str;
+    /// # Safety
+    /// `r` must come from the host for this interface.
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String>;
+}
+
+pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Result<S, String> {
+    let mut r = abi::tines_service_ref { vtable: std::ptr::null(), handle: std::ptr::null_mut() };
+    let found = unsafe { (host.get_service)(abi::tines_str::from_str(name), abi::tines_str::from_static(S::INTERFACE), &mut r) };
+    if !found {
+        return Err(format!("no service `{name}` implementing {} is configured", S::INTERFACE));
+    }
+    unsafe { S::from_ref(r) }
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
+}
+
+/// Stores `msg` where an `error` out-parameter can point until the next call.
+unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
+    LAST_ERROR.with(|e| {
+        *e.borrow_mut() = msg;
+        if let Some(o) = out.as_mut() {
+            *o = abi::tines_str::from_str(&e.borrow());
+        }
+    });
+}
+
+unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), String>) -> bool {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(())) => true,
+        Ok(Err(e)) => {
+            put_error(out, e);
+            false
+        }
+        Err(p) => {
+            put_error(out, format!("service panicked: {}", panic_message(&*p)));
+            false
+        }
+    }
+}
+
+fn take_error(e: abi::tines_str) -> String {
+    let s = unsafe { e.to_string_lossy() };
+    if s.is_empty() {
+        "the service reported an error without a message".into()
+    } else {
+        s
+    }
+}
+
+fn check_vtable(size: u32, want: usize, iface: &str) -> Result<(), String> {
+    if size as usize == want {
+        Ok(())
+    } else {
+        Err(format!("service implements {iface} with a function table of {size} bytes; this plugin expects {want}"))
+    }
+}
+
+// ---- Robot --------------------------------------------------------------------------
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Motion {
+    Idle,
+    Moving,
+    Reached,
+    GuardTripped,
+    Stopped,
+    Fault,
+}
+
+impl Motion {
+    pub fn from_abi(m: abi::tines_motion) -> Self {
+        match m {
+            abi::TINES_MOTION_IDLE => Motion::Idle,
+            abi::TINES_MOTION_MOVING => Motion::Moving,
+            abi::TINES_MOTION_REACHED => Motion::Reached,
+            abi::TINES_MOTION_GUARD_TRIPPED => Motion::GuardTripped,
+            abi::TINES_MOTION_STOPPED => Motion::Stopped,
+            _ => Motion::Fault,
+        }
+    }
+
+    pub fn to_abi(self) -> abi::tines_motion {
+        match self {
+            Motion::Idle => abi::TINES_MOTION_IDLE,
+            Motion::Moving => abi::TINES_MOTION_MOVING,
+            Motion::Reached => abi::TINES_MOTION_REACHED,
+            Motion::GuardTripped => abi::TINES_MOTION_GUARD_TRIPPED,
+            Motion::Stopped => abi::TINES_MOTION_STOPPED,
+            Motion::Fault => abi::TINES_MOTION_FAULT,
+        }
+    }
+}
+
+pub type RobotState = abi::tines_robot_state;
+
+/// Implemented by robot drivers.
+pub trait RobotService: Send + Sync + Sized + 'static {
+    fn create(init: &Init) -> Result<Self, String>;
+    fn state(&self) -> Result<RobotState, String>;
+    /// Starts a guarded move; `force_limit` None means unguarded.
+    fn move_to(&self, target: &ForkPose, max_speed: f64, max_angular_speed: f64, force_limit: Option<f64>) -> Result<(), String>;
+    fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, force_limit: Option<f64>) -> Result<(), String>;
+    fn stop(&self) -> Result<(), String>;
+}
+
+struct RobotVt<T>(std::marker::PhantomData<T>);
+
+impl<T: RobotService> RobotVt<T> {
+    const VTABLE: abi::tines_robot_vtable = abi::tines_robot_vtable {
+        struct_size: std::mem::size_of::<abi::tines_robot_vtable>() as u32,
+        state: Self::state,
+        move_to: Self::move_to,
+        move_velocity: Self::move_velocity,
+        stop: Self::stop,
+    };
+
+    unsafe extern "C" fn state(h: *mut c_void, out: *mut abi::tines_robot_state, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || {
+            *out = s.state()?;
+            Ok(())
+        })
+    }
+
+    unsafe extern "C" fn move_to(h: *mut c_void, target: *const abi::tines_fork_pose, v: f64, w: f64, f: f64, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+    }
+
+    unsafe extern "C" fn move_velocity(h: *mut c_void, lin: *const [f64; 3], rr: f64, pr: f64, d: f64, f: f64, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f)))
+    }
+
+    unsafe extern "C" fn stop(h: *mut c_void, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || s.stop())
+    }
+
+    unsafe extern "C" fn create(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+        guarded_create(host, init, T::create)
+    }
+}
+
+/// Declares a robot service type for `export_plugin!`.
+pub fn robot_service<T: RobotService>(name: &'static str, doc: &'static str) -> ServiceDecl {
+    ServiceDecl { name, interface: Robot::INTERFACE, doc, create: RobotVt::<T>::create, vtable: (&RobotVt::<T>::VTABLE as *const abi::tines_robot_vtable).cast(), destroy: destroy_box::<T> }
+}
+
+/// A configured robot, as nodes use it.
+#[derive(Clone, Copy)]
+pub struct Robot {
+    vt: &'static abi::tines_robot_vtable,
+    h: *mut c_void,
+}
+
+// SAFETY: services are required to be thread-safe (`RobotService: Send + Sync`, and the
+// ABI documents the same for C services); the handle lives as long as the host.
+unsafe impl Send for Robot {}
+unsafe impl Sync for Robot {}
+
+impl Service for Robot {
+    const INTERFACE: &'static str = "Robot";
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
+        let vt = &*(r.vtable as *const abi::tines_robot_vtable);
+        check_vtable(vt.struct_size, std::mem::size_of::<abi::tines_robot_vtable>(), Self::INTERFACE)?;
+        Ok(Robot { vt, h: r.handle })
+    }
+}
+
+impl Robot {
+    pub fn state(&self) -> Result<RobotState, String> {
+        let mut out = RobotState::default();
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.state)(self.h, &mut out, &mut e) } {
+            Ok(out)
+        } else {
+            Err(take_error(e))
+        }
+    }
+
+    pub fn move_to(&self, target: &ForkPose, max_speed: f64, max_angular_speed: f64, force_limit: Option<f64>) -> Result<(), String> {
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.move_to)(self.h, target, max_speed, max_angular_speed, force_limit.unwrap_or(0.0), &mut e) } {
+            Ok(())
+        } else {
+            Err(take_error(e))
+        }
+    }
+
+    pub fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, force_limit: Option<f64>) -> Result<(), String> {
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.move_velocity)(self.h, &linear, roll_rate, pitch_rate, duration, force_limit.unwrap_or(0.0), &mut e) } {
+            Ok(())
+        } else {
+            Err(take_error(e))
+        }
+    }
+
+    pub fn stop(&self) -> Result<(), String> {
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.stop)(self.h, &mut e) } {
+            Ok(())
+        } else {
+            Err(take_error(e))
+        }
+    }
+}
+
+// ---- Camera -------------------------------------------------------------------------
+
+/// A frame a camera driver produces.
+pub struct OwnedFrame {
+    pub stamp: f64,
+    pub width: usize,
+    pub height: usize,
+    pub rgb: Vec<u8>,
+    /// Metres along the optical axis, `width * height` values, or empty.
+    pub depth: Vec<f32>,
+    pub intrinsics: Intrinsics,
+    pub camera_to_robot: Isometry3<f64>,
+}
+
+struct FrameBox {
+    frame: OwnedFrame,
+    rgb_shape: [usize; 3],
+    depth_shape: [usize; 2],
+}
+
+/// Implemented by camera drivers.
+pub trait CameraService: Send + Sync + Sized + 'static {
+    fn create(init: &Init) -> Result<Self, String>;
+    fn capture(&self) -> Result<OwnedFrame, String>;
+}
+
+struct CameraVt<T>(std::marker::PhantomData<T>);
+
+impl<T: CameraService> CameraVt<T> {
+    const VTABLE: abi::tines_camera_vtable =
+        abi::tines_camera_vtable { struct_size: std::mem::size_of::<abi::tines_camera_vtable>() as u32, capture: Self::capture, release_frame: Self::release };
+
+    unsafe extern "C" fn capture(h: *mut c_void, out: *mut abi::tines_frame, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || {
+            let frame = s.capture()?;
+            let b = Box::new(FrameBox { rgb_shape: [frame.height, frame.width, 3], depth_shape: [frame.height, frame.width], frame });
+            let rgb = abi::tines_tensor { dtype: abi::TINES_DTYPE_U8, shape: b.rgb_shape.as_ptr(), ndim: 3, data: b.frame.rgb.as_ptr().cast(), len: b.frame.rgb.len() };
+            let depth = if b.frame.depth.is_empty() {
+                abi::tines_tensor::EMPTY
+            } else {
+                abi::tines_tensor { dtype: abi::TINES_DTYPE_F32, shape: b.depth_shape.as_ptr(), ndim: 2, data: b.frame.depth.as_ptr().cast(), len: b.frame.depth.len() }
+            };
+            let raw = abi::tines_frame { stamp: b.frame.stamp, rgb, depth, intrinsics: b.frame.intrinsics, camera_to_robot: pose_to_abi(&b.frame.camera_to_robot), token: std::ptr::null_mut() };
+            *out = raw;
+            (*out).token = Box::into_raw(b).cast();
+            Ok(())
+        })
+    }
+
+    unsafe extern "C" fn release(_h: *mut c_void, token: *mut c_void) {
+        if !token.is_null() {
+            drop(Box::from_raw(token as *mut FrameBox));
+        }
+    }
+
+    unsafe extern "C" fn create(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+        guarded_create(host, init, T::create)
+    }
+}
+
+pub fn camera_service<T: CameraService>(name: &'static str, doc: &'static str) -> ServiceDecl {
+    ServiceDecl { name, interface: Camera::INTERFACE, doc, create: CameraVt::<T>::create, vtable: (&CameraVt::<T>::VTABLE as *const abi::tines_camera_vtable).cast(), destroy: destroy_box::<T> }
+}
+
+#[derive(Clone, Copy)]
+pub struct Camera {
+    vt: &'static abi::tines_camera_vtable,
+    h: *mut c_void,
+}
+
+unsafe impl Send for Camera {}
+unsafe impl Sync for Camera {}
+
+impl Service for Camera {
+    const INTERFACE: &'static str = "Camera";
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
+        let vt = &*(r.vtable as *const abi::tines_camera_vtable);
+        check_vtable(vt.struct_size, std::mem::size_of::<abi::tines_camera_vtable>(), Self::INTERFACE)?;
+        Ok(Camera { vt, h: r.handle })
+    }
+}
+
+impl Camera {
+    pub fn capture(&self) -> Result<Frame, String> {
+        let mut raw = std::mem::MaybeUninit::<abi::tines_frame>::zeroed();
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.capture)(self.h, raw.as_mut_ptr(), &mut e) } {
+            Ok(Frame { raw: unsafe { raw.assume_init() }, cam: *self })
+        } else {
+            Err(take_error(e))
+        }
+    }
+}
+
+/// A captured frame; its pixels stay valid until it is dropped.
+pub struct Frame {
+    raw: abi::tines_frame,
+    cam: Camera,
+}
+
+impl Frame {
+    pub fn stamp(&self) -> f64 {
+        self.raw.stamp
+    }
+    pub fn rgb(&self) -> TensorView<'_> {
+        unsafe { TensorView::new(self.raw.rgb) }
+    }
+    pub fn depth(&self) -> Option<TensorView<'_>> {
+        (self.raw.depth.len > 0).then(|| unsafe { TensorView::new(self.raw.depth) })
+    }
+    pub fn intrinsics(&self) -> Intrinsics {
+        self.raw.intrinsics
+    }
+    pub fn camera_to_robot(&self) -> Isometry3<f64> {
+        pose_from_abi(&self.raw.camera_to_robot)
+    }
+}
+
+impl Drop for Frame {
+    fn drop(&mut self) {
+        unsafe { (self.cam.vt.release_frame)(self.cam.h, self.raw.token) };
+    }
+}
+
+// ---- Force/torque ---------------------------------------------------------------------
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FtHealth {
+    Healthy,
+    Stale,
+    NotStarted,
+    Fault,
+}
+
+/// Implemented by F/T drivers. A driver's own thread usually feeds a crossbeam channel;
+/// `read` drains it.
+pub trait ForceTorqueService: Send + Sync + Sized + 'static {
+    fn create(init: &Init) -> Result<Self, String>;
+    /// Moves up to `out.len()` unread samples into `out`, oldest first, waiting up to
+    /// `timeout` seconds for the first. Returns how many.
+    fn read(&self, out: &mut [FtSample], timeout: f64) -> usize;
+    fn tare(&self) -> Result<(), String>;
+    fn health(&self) -> (FtHealth, String);
+    fn rate_hz(&self) -> f64;
+}
+
+struct FtVt<T>(std::marker::PhantomData<T>);
+
+impl<T: ForceTorqueService> FtVt<T> {
+    const VTABLE: abi::tines_ft_vtable =
+        abi::tines_ft_vtable { struct_size: std::mem::size_of::<abi::tines_ft_vtable>() as u32, read: Self::read, tare: Self::tare, health: Self::health, rate_hz: Self::rate };
+
+    unsafe extern "C" fn read(h: *mut c_void, out: *mut abi::tines_ft_sample, cap: usize, timeout: f64) -> usize {
+        let s = &*(h as *const T);
+        if out.is_null() || cap == 0 {
+            return 0;
+        }
+        let buf = std::slice::from_raw_parts_mut(out, cap);
+        catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout))).unwrap_or(0).min(cap)
+    }
+
+    unsafe extern "C" fn tare(h: *mut c_void, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || s.tare())
+    }
+
+    unsafe extern "C" fn health(h: *mut c_void, detail: *mut abi::tines_str) -> abi::tines_ft_health {
+        let s = &*(h as *const T);
+        match catch_unwind(AssertUnwindSafe(|| s.health())) {
+            Ok((hl, d)) => {
+                put_error(detail, d);
+                match hl {
+                    FtHealth::Healthy => abi::TINES_FT_HEALTHY,
+                    FtHealth::Stale => abi::TINES_FT_STALE,
+                    FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
+                    FtHealth::Fault => abi::TINES_FT_FAULT,
+                }
+            }
+            Err(p) => {
+                put_error(detail, format!("service panicked: {}", panic_message(&*p)));
+                abi::TINES_FT_FAULT
+            }
+        }
+    }
+
+    unsafe extern "C" fn rate(h: *mut c_void) -> f64 {
+        let s = &*(h as *const T);
+        catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+    }
+
+    unsafe extern "C" fn create(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+        guarded_create(host, init, T::create)
+    }
+}
+
+pub fn force_torque_service<T: ForceTorqueService>(name: &'static str, doc: &'static str) -> ServiceDecl {
+    ServiceDecl { name, interface: ForceTorque::INTERFACE, doc, create: FtVt::<T>::create, vtable: (&FtVt::<T>::VTABLE as *const abi::tines_ft_vtable).cast(), destroy: destroy_box::<T> }
+}
+
+#[derive(Clone, Copy)]
+pub struct ForceTorque {
+    vt: &'static abi::tines_ft_vtable,
+    h: *mut c_void,
+}
+
+unsafe impl Send for ForceTorque {}
+unsafe impl Sync for ForceTorque {}
+
+impl Service for ForceTorque {
+    const INTERFACE: &'static str = "ForceTorque";
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
+        let vt = &*(r.vtable as *const abi::tines_ft_vtable);
+        check_vtable(vt.struct_size, std::mem::size_of::<abi::tines_ft_vtable>(), Self::INTERFACE)?;
+        Ok(ForceTorque { vt, h: r.handle })
+    }
+}
+
+impl ForceTorque {
+    /// Appends up to `max` unread samples to `out`; waits up to `timeout` s for the first.
+    pub fn read(&self, out: &mut Vec<FtSample>, max: usize, timeout: f64) -> usize {
+        let start = out.len();
+        out.resize(start + max, FtSample::default());
+        let n = unsafe { (self.vt.read)(self.h, out[start..].as_mut_ptr(), max, timeout) };
+        out.truncate(start + n.min(max));
+        n
+    }
+
+    pub fn tare(&self) -> Result<(), String> {
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.tare)(self.h, &mut e) } {
+            Ok(())
+        } else {
+            Err(take_error(e))
+        }
+    }
+
+    pub fn health(&self) -> (FtHealth, String) {
+        let mut d = abi::tines_str::EMPTY;
+        let h = unsafe { (self.vt.health)(self.h, &mut d) };
+        let detail = unsafe { d.to_string_lossy() };
+        let h = match h {
+            abi::TINES_FT_HEALTHY => FtHealth::Healthy,
+            abi::TINES_FT_STALE => FtHealth::Stale,
+            abi::TINES_FT_NOT_STARTED => FtHealth::NotStarted,
+            _ => FtHealth::Fault,
+        };
+        (h, detail)
+    }
+
+    pub fn rate_hz(&self) -> f64 {
+        unsafe { (self.vt.rate_hz)(self.h) }
+    }
+}
