@@ -140,9 +140,12 @@ impl Init {
         unsafe { (self.host.init_config)(self.raw).to_string_lossy() }
     }
 
-    /// Parses the configuration into `T`, with a message naming what was wrong.
+    /// Parses the configuration into `T`, with a message naming what was wrong. A
+    /// service configured without `config:` parses as an empty mapping, so a struct whose
+    /// fields all have defaults needs none.
     pub fn config<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
         let text = self.config_json();
+        let text = if text.trim() == "null" || text.trim().is_empty() { "{}".to_string() } else { text };
         serde_json_from_str(&text)
     }
 

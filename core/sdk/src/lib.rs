@@ -57,6 +57,8 @@ pub mod prelude {
 #[macro_export]
 macro_rules! export_plugin {
     (name: $name:expr, version: $version:expr, nodes: [$($node:expr),* $(,)?], services: [$($svc:expr),* $(,)?] $(,)?) => {
+        /// The plugin entry symbol: returns its descriptor (see `tines_plugin.h`).
+        #[allow(missing_docs)]
         #[no_mangle]
         pub extern "C" fn tines_plugin_entry() -> *const $crate::abi::tines_plugin_descriptor {
             static DESCRIPTOR: ::std::sync::OnceLock<$crate::decl::Descriptor> = ::std::sync::OnceLock::new();

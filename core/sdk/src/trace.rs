@@ -64,6 +64,13 @@ impl Visit for Fields {
     }
 }
 
+/// Host span ids with the number of live handles to each: tracing clones span handles
+/// freely, and the host span must close only when the last one goes.
+fn refs() -> &'static std::sync::Mutex<std::collections::HashMap<u64, usize>> {
+    static REFS: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<u64, usize>>> = std::sync::OnceLock::new();
+    REFS.get_or_init(Default::default)
+}
+
 struct Forward;
 
 impl Subscriber for Forward {
@@ -78,7 +85,19 @@ impl Subscriber for Forward {
         let id = crate::host::api()
             .map(|h| unsafe { (h.span_new)(level(meta.level()), abi::tines_str::from_str(meta.target()), abi::tines_str::from_str(meta.name()), abi::tines_str::from_str(&f.rest)) })
             .unwrap_or(0);
-        Id::from_u64(id.max(1))
+        // Id 0 is not a valid tracing id; u64::MAX stands for "the host has no span".
+        let id = if id == 0 { u64::MAX } else { id };
+        if id != u64::MAX {
+            refs().lock().unwrap_or_else(|e| e.into_inner()).insert(id, 1);
+        }
+        Id::from_u64(id)
+    }
+
+    fn clone_span(&self, id: &Id) -> Id {
+        if let Some(n) = refs().lock().unwrap_or_else(|e| e.into_inner()).get_mut(&id.into_u64()) {
+            *n += 1;
+        }
+        id.clone()
     }
 
     fn record(&self, _: &Id, _: &Record<'_>) {}
@@ -106,9 +125,26 @@ impl Subscriber for Forward {
     }
 
     fn try_close(&self, span: Id) -> bool {
-        if let Some(h) = crate::host::api() {
-            unsafe { (h.span_close)(span.into_u64()) };
+        let id = span.into_u64();
+        let last = {
+            let mut r = refs().lock().unwrap_or_else(|e| e.into_inner());
+            match r.get_mut(&id) {
+                Some(n) if *n > 1 => {
+                    *n -= 1;
+                    false
+                }
+                Some(_) => {
+                    r.remove(&id);
+                    true
+                }
+                None => false,
+            }
+        };
+        if last {
+            if let Some(h) = crate::host::api() {
+                unsafe { (h.span_close)(id) };
+            }
         }
-        true
+        last
     }
 }

@@ -52,6 +52,7 @@ mod error;
 #[cfg(feature = "fake-server")]
 pub mod fake;
 pub mod http;
+pub mod plugin;
 pub mod protocol;
 mod sample;
 mod sequence;

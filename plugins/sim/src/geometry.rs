@@ -103,7 +103,7 @@ impl ItemGeom {
         }
     }
 
-    fn floret_head(&self, u: f64, v: f64) -> Option<f64> {
+    pub(crate) fn floret_head(&self, u: f64, v: f64) -> Option<f64> {
         let rh = self.b;
         let cu = self.a - rh;
         let r2 = ((u - cu) / rh).powi(2) + (v / rh).powi(2);
@@ -113,7 +113,7 @@ impl ItemGeom {
         })
     }
 
-    fn floret_stem(&self, u: f64, v: f64) -> Option<f64> {
+    pub(crate) fn floret_stem(&self, u: f64, v: f64) -> Option<f64> {
         let rs = self.b * 0.38;
         if u < -self.a || u > self.a - self.b || v.abs() >= rs {
             return None;

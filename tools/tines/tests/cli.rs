@@ -127,3 +127,54 @@ fn ctrl_c_halts_running_nodes_before_exit() {
     assert!(stdout.contains("interrupted") && stdout.contains("halted 1 running node(s)"), "{stdout}");
     assert!(stderr.contains("halted") && stderr.contains("t/Sequence[1]/Sleep"), "{stderr}");
 }
+
+fn plugin_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_tines")).parent().unwrap().join("deps")
+}
+
+#[test]
+fn plugin_events_land_in_the_json_trace_under_their_node_span() {
+    let f = write("traced.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");
+    let trace = std::env::temp_dir().join(format!("tines-cli-{}/trace.jsonl", std::process::id()));
+    let chrome = std::env::temp_dir().join(format!("tines-cli-{}/trace.chrome.json", std::process::id()));
+    let (code, stdout, stderr) = out(tines().arg("run").arg(&f).arg("--plugin-path").arg(plugin_dir()).arg("--trace-json").arg(&trace).arg("--trace-chrome").arg(&chrome).arg("--simulated-time"));
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let event = text
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|v| v["fields"]["message"].as_str().is_some_and(|m| m.contains("plugin says world")))
+        .unwrap_or_else(|| panic!("no plugin event in:\n{text}"));
+    let spans = event["spans"].as_array().expect("span list");
+    let node = spans.iter().find(|s| s["name"] == "node").expect("inside a node span");
+    assert_eq!(node["node_type"], "Traced");
+    assert_eq!(node["path"], "t/Sequence[0]/Traced");
+    assert!(spans.iter().any(|s| s["name"] == "plugin_span" && s["name"] != "node"), "the plugin's own span is there too: {spans:?}");
+    assert!(event["fields"]["fields"].as_str().unwrap().contains("answer=42"));
+    // Node spans themselves are lines too, with their status.
+    assert!(text.lines().any(|l| l.contains("\"span\":{") && l.contains("\"status\":\"SUCCESS\"") && l.contains("Ping")), "{text}");
+    // The Chrome trace is valid JSON with begin/end events per node tick.
+    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
+    let evs = c["traceEvents"].as_array().unwrap();
+    assert!(evs.iter().any(|e| e["ph"] == "B" && e["name"] == "t/Sequence[0]/Traced"));
+    assert!(evs.iter().any(|e| e["ph"] == "E" && e["args"]["status"] == "SUCCESS"));
+}
+
+#[test]
+fn plugins_and_nodes_list_plugin_types() {
+    let (code, stdout, stderr) = out(tines().arg("plugins").arg("--plugin-path").arg(plugin_dir()));
+    assert!(code == 0 || code == 1, "{stderr}");
+    assert!(stdout.contains("test-rust") && stdout.contains("libtines_test_plugin") && stdout.contains("Ping") && stdout.contains("FakeRobot (Robot)"), "{stdout}");
+    let (code, stdout, _) = out(tines().arg("nodes").arg("--plugin-path").arg(plugin_dir()));
+    assert_eq!(code, 0);
+    assert!(stdout.contains("MakeTensor (action, ") && stdout.contains("libtines_test_plugin"), "{stdout}");
+}
+
+#[test]
+fn validate_checks_plugin_ports_without_ticking() {
+    let f = write("badplugin.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Ping: {idd: 3}\n      - MakeTensor: {n: many}\n");
+    let (code, _, stderr) = out(tines().arg("validate").arg(&f).arg("--plugin-path").arg(plugin_dir()));
+    assert_eq!(code, 1);
+    assert!(stderr.contains("badplugin.yaml:5:16: unknown port `idd` of Ping"), "{stderr}");
+    assert!(stderr.contains("badplugin.yaml:6:25: port `n` of MakeTensor is int"), "{stderr}");
+}

@@ -193,8 +193,10 @@ pub fn plugin_list(value: &Yaml, sources: &mut Sources) -> Vec<PluginRef> {
                 for (k, v) in entries {
                     match (k.name.as_str(), v.as_str()) {
                         ("name", Some(s)) => r.name = s.to_owned(),
-                        ("sha256", Some(s)) => r.sha256 = Some(s.to_ascii_lowercase()),
-                        _ => sources.error(k.pos, format!("a plugin entry has `name` and optionally `sha256`, both strings; `{}` is not one of them", k.name)),
+                        ("sha256", Some(s)) if s.len() == 64 && s.chars().all(|c| c.is_ascii_hexdigit()) => r.sha256 = Some(s.to_ascii_lowercase()),
+                        ("sha256", _) => sources.error(v.pos, "`sha256` is 64 hex digits, written as a quoted string"),
+                        ("name", None) => sources.error(v.pos, "a plugin `name` is a string"),
+                        (other, _) => sources.error(k.pos, format!("unknown key `{other}` in a plugin entry (expected name, sha256)")),
                     }
                 }
                 if r.name.is_empty() {

@@ -5,22 +5,55 @@
 //! simulation runs far faster than real time. The wrist camera hangs on the mount, not the
 //! fork, so when the fork shifts in its screw mount the tines move in the wrist image while
 //! the commanded pose does not change: that is what visual servoing must correct.
+//!
+//! How a frame is made (and why it is fast):
+//! - **Static layer**: the plate, the items resting on it, the table and the items' blob
+//!   shadows. The table and the plate's flat disc are intersected analytically per pixel;
+//!   only the plate rim and the items are rasterised. For the fixed overhead camera the
+//!   shaded layer is kept and reused until an item on the plate moves, changes or goes.
+//! - **Dynamic layer**: the fork, anything on it and the fork's own blob shadow, drawn over
+//!   the static layer inside their screen rectangle only. The result is the same as
+//!   drawing everything at once, so a cached and an uncached frame are bit-identical.
+//! - **Frame cache**: a camera asked again with nothing changed (same poses, same items)
+//!   gets the previous frame back with the new timestamp.
+//! - **Shading** is f32 with precomputed lookups: each item's procedural albedo is baked
+//!   once into a texture in its own (u, v) plane (0.25 mm texels, bilinear), the resting
+//!   items' shadows into a 1 mm shadow map over the plate (bilinear), and the table's
+//!   wood-grain noise lattice is tabulated once per process.
+//!
+//! Fidelity traded for speed (deliberately small): item albedo is the bilinear
+//! interpolation of 0.25 mm texels instead of the exact procedural value per pixel (a pixel
+//! covers about 0.7 mm on the plate in the overhead camera and 0.4-0.6 mm in the wrist
+//! camera, so seed dots and stripes keep their look, with slightly softer edges); the
+//! resting items' shadows are bilinear over 1 mm (they vary over centimetres); shading
+//! arithmetic is f32, so pixel values may differ by one level from f64. Determinism is
+//! unaffected: the same seed and commands give the same images on every run.
+//!
+//! Broccoli heads are their own mesh with smooth dome normals (the bumps stay in the
+//! geometry and the texture); see `mesh::floret_mesh`. The fork's handle end, seen from
+//! the overhead camera at the home pose, is drawn in a dark mount colour: in plain steel it
+//! was lit to near white and read as a bite-shaped notch in whatever item lay under it.
+//! A plate modifier (sauce, oil) tints the pattern's accent colour as well as the base, and
+//! its sheen is a sharp film highlight (`LightF::shade_glazed`) instead of widening the
+//! food's broad lobe, which had washed the sauce colour out of every flat top.
 
 pub mod mesh;
 pub mod raster;
 pub mod shade;
+pub(crate) mod texture;
 
 pub use shade::Lighting;
 
 use crate::image::{DepthImage, RgbImage};
 use crate::world::{ItemState, World};
-use mesh::{Material, Mesh};
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use raster::{GBuffer, Pinhole, MAT_ITEM0, MAT_METAL, MAT_NONE, MAT_PLATE, MAT_TABLE};
+use mesh::Mesh;
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use raster::{Pinhole, Rect, Target, MAT_ITEM0, MAT_METAL, MAT_NONE, MAT_PLATE};
 use serde::{Deserialize, Serialize};
-use shade::Blob;
+use shade::{Blob, LightF};
 use std::collections::BTreeMap;
 use std::time::Duration;
+use texture::{ItemTexture, ShadowMap, TableNoise};
 
 /// Pinhole intrinsics (OpenCV convention: pixel centres at integer coordinates).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -53,12 +86,40 @@ pub struct CameraFrame {
 
 /// The table top lies this far below the plate's eating surface, m.
 const TABLE_BELOW: f64 = 0.012;
+/// Material code of the fork's handle (dark mount plastic); internal to the renderer.
+const MAT_MOUNT: u16 = 4;
+const PLATE_ALBEDO: [f32; 3] = [236.0, 235.0, 229.0];
+const METAL_ALBEDO: [f32; 3] = [200.0, 203.0, 208.0];
+const MOUNT_ALBEDO: [f32; 3] = [52.0, 54.0, 60.0];
+const BACKGROUND: [u8; 3] = [30, 30, 34];
+
+/// One item's render assets, rebuilt when its geometry or damage changes.
+struct ItemVis {
+    key: [u64; 5],
+    mesh: Mesh,
+    tex: ItemTexture,
+}
+
+/// The overhead camera's shaded static layer and its G-buffer.
+struct StaticLayer {
+    key: Vec<u64>,
+    target: Target,
+    rgb: Vec<u8>,
+    depth: Vec<f32>,
+}
 
 #[derive(Default)]
 pub(crate) struct MeshCache {
-    items: BTreeMap<u32, Mesh>,
-    plate: Option<Mesh>,
-    fork: Option<Mesh>,
+    items: BTreeMap<u32, ItemVis>,
+    plate_rim: Option<Mesh>,
+    /// Fork steel (tines and neck) and handle.
+    fork: Option<(Mesh, Mesh)>,
+    shadow: Option<(Vec<u64>, ShadowMap)>,
+    overhead: Option<StaticLayer>,
+    /// Scratch G-buffers: [overhead dynamic, wrist static, wrist dynamic].
+    targets: [Option<Target>; 3],
+    /// Last frame per camera (overhead, wrist) with the scene key it was made for.
+    frames: [Option<(Vec<u64>, CameraFrame)>; 2],
 }
 
 impl MeshCache {
@@ -67,6 +128,125 @@ impl MeshCache {
     }
 }
 
+fn target(slot: &mut Option<Target>, w: usize, h: usize) -> &mut Target {
+    if slot.as_ref().is_none_or(|t| t.w != w || t.h != h) {
+        *slot = Some(Target::new(w, h));
+    }
+    slot.as_mut().expect("target")
+}
+
+fn push_iso(k: &mut Vec<u64>, iso: &Isometry3<f64>) {
+    let t = iso.translation.vector;
+    let q = iso.rotation.coords;
+    k.extend([t.x, t.y, t.z, q.x, q.y, q.z, q.w].map(f64::to_bits));
+}
+
+/// Everything the shader needs per pixel, in f32.
+struct Ctx<'a> {
+    w: usize,
+    cam: [f32; 3],
+    /// World ray through pixel (x, y): r0 + x * rx + y * ry (unit camera-z component).
+    r0: [f32; 3],
+    rx: [f32; 3],
+    ry: [f32; 3],
+    lf: LightF,
+    plate_c: [f32; 2],
+    plate_r2: f32,
+    zp: f32,
+    zt: f32,
+    shadow: &'a ShadowMap,
+    /// The fork's blob (x, y, 1/r^2, strength), when it is drawn in this pass.
+    fork_blob: Option<[f32; 4]>,
+    /// Per item index: texture, sheen and glaze (None: not drawn).
+    items: Vec<Option<(&'a ItemTexture, f32, f32)>>,
+    table: &'static TableNoise,
+}
+
+impl Ctx<'_> {
+    #[inline(always)]
+    fn shadow_at(&self, x: f32, y: f32) -> f32 {
+        let mut s = self.shadow.sample(x, y);
+        if let Some(b) = self.fork_blob {
+            let d2 = ((x - b[0]) * (x - b[0]) + (y - b[1]) * (y - b[1])) * b[2];
+            if d2 < 4.0 {
+                let t = 1.0 - d2 * 0.25;
+                s *= 1.0 - b[3] * t * t;
+            }
+        }
+        s
+    }
+
+    /// Shades the pixels of `r` into `rgb` / `depth`. With `analytic`, every pixel is
+    /// resolved (plate disc, table, background, or the G-buffer's surface); without, only
+    /// pixels `t` covers are written.
+    fn shade_rect(&self, t: &Target, r: Rect, rgb: &mut [u8], depth: &mut [f32], analytic: bool) {
+        let up = [0.0f32, 0.0, 1.0];
+        for py in r.y0..r.y1 {
+            let yf = py as f32;
+            let rowd = [self.r0[0] + yf * self.ry[0], self.r0[1] + yf * self.ry[1], self.r0[2] + yf * self.ry[2]];
+            for px in r.x0..r.x1 {
+                let i = py * self.w + px;
+                let m = t.mat[i];
+                if !analytic && m == MAT_NONE as u16 {
+                    continue;
+                }
+                let xf = px as f32;
+                let d = [rowd[0] + xf * self.rx[0], rowd[1] + xf * self.rx[1], rowd[2] + xf * self.rx[2]];
+                let dr = t.depth[i];
+                let il = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let view = [-d[0] * il, -d[1] * il, -d[2] * il];
+                let (px_rgb, z) = 'px: {
+                    if analytic && d[2] < 0.0 {
+                        let inv = 1.0 / d[2];
+                        let sp = (self.zp - self.cam[2]) * inv;
+                        let (hx, hy) = (self.cam[0] + sp * d[0], self.cam[1] + sp * d[1]);
+                        let (ex, ey) = (hx - self.plate_c[0], hy - self.plate_c[1]);
+                        if ex * ex + ey * ey < self.plate_r2 && sp < dr - 1e-5 {
+                            break 'px (self.lf.shade(PLATE_ALBEDO, up, view, 0.35, self.shadow_at(hx, hy)), sp);
+                        }
+                        if m == MAT_NONE as u16 {
+                            let st = (self.zt - self.cam[2]) * inv;
+                            if st <= 0.0 {
+                                break 'px (BACKGROUND, 0.0);
+                            }
+                            let (wx, wy) = (self.cam[0] + st * d[0], self.cam[1] + st * d[1]);
+                            let g = self.table.at(wx, wy);
+                            let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
+                            break 'px (self.lf.shade(a, up, view, 0.05, self.shadow_at(wx, wy)), st);
+                        }
+                    }
+                    if m == MAT_NONE as u16 {
+                        break 'px (BACKGROUND, 0.0);
+                    }
+                    let nn = t.nrm[i];
+                    let inn = 1.0 / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).max(1e-18).sqrt();
+                    let n = [nn[0] * inn, nn[1] * inn, nn[2] * inn];
+                    let c = match m {
+                        MAT_PLATE_U16 => {
+                            let (wx, wy) = (self.cam[0] + dr * d[0], self.cam[1] + dr * d[1]);
+                            self.lf.shade(PLATE_ALBEDO, n, view, 0.35, self.shadow_at(wx, wy))
+                        }
+                        MAT_METAL_U16 => self.lf.shade(METAL_ALBEDO, n, view, 1.2, 1.0),
+                        MAT_MOUNT => self.lf.shade(MOUNT_ALBEDO, n, view, 0.3, 1.0),
+                        _ => match self.items.get((m - MAT_ITEM0 as u16) as usize).copied().flatten() {
+                            Some((tex, sheen, glaze)) => {
+                                let uv = t.uv[i];
+                                self.lf.shade_glazed(tex.sample(uv[0], uv[1]), n, view, sheen, glaze, 1.0)
+                            }
+                            None => BACKGROUND,
+                        },
+                    };
+                    (c, dr)
+                };
+                rgb[i * 3..i * 3 + 3].copy_from_slice(&px_rgb);
+                depth[i] = z;
+            }
+        }
+    }
+}
+
+const MAT_PLATE_U16: u16 = MAT_PLATE as u16;
+const MAT_METAL_U16: u16 = MAT_METAL as u16;
 /// Camera pose from position / look-at / up (all in one frame).
 pub fn look_at(pos: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Isometry3<f64> {
     let p = Vector3::from(pos);
@@ -83,14 +263,14 @@ impl World {
     pub fn overhead_frame(&self) -> CameraFrame {
         let c = &self.cfg.overhead;
         let ext = look_at(c.position, c.look_at, c.up);
-        self.render(ext, c.width, c.height, Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy })
+        self.render(0, ext, c.width, c.height, Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy })
     }
 
     /// Wrist camera frame (sees the tines and whatever is under or on them).
     pub fn wrist_frame(&self) -> CameraFrame {
         let c = &self.cfg.wrist;
         let ext = self.nominal_iso() * look_at(c.position, c.look_at, c.up);
-        self.render(ext, c.width, c.height, Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy })
+        self.render(1, ext, c.width, c.height, Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy })
     }
 
     /// The post-contact image: `SimConfig::wrist_crop` = [x0, y0, size] of the wrist frame,
@@ -101,30 +281,34 @@ impl World {
         wrist_rgb.crop(x0, y0, s, s).resize(200, 200)
     }
 
-    fn render(&self, cam_to_robot: Isometry3<f64>, w: u32, h: u32, k: Pinhole) -> CameraFrame {
-        let view = cam_to_robot.inverse();
-        let mut gb = GBuffer::new(w as usize, h as usize);
-        let mut cache = self.mesh_cache.borrow_mut();
-        let cfg = &self.cfg;
-        let ident = Isometry3::identity();
-        // The table is not rasterised: uncovered pixels are intersected with its plane
-        // analytically in `shade`, which is cheaper and needs no near-plane clipping.
-        let plate = cache.plate.get_or_insert_with(|| mesh::plate_mesh(cfg.plate_center, cfg.plate_surface_z, cfg.plate_radius_m));
-        raster::draw(&mut gb, plate, &ident, &view, k, Material::Plate);
-        let fork = cache.fork.get_or_insert_with(mesh::fork_mesh);
-        raster::draw(&mut gb, fork, &self.fork_iso(), &view, k, Material::Metal);
-        for (i, it) in self.items.iter().enumerate() {
-            if it.state == ItemState::Removed {
-                continue;
+    /// What the static layer depends on: the items resting on the plate.
+    fn static_key(&self) -> Vec<u64> {
+        let mut k = Vec::with_capacity(self.items.len() * 8);
+        for it in &self.items {
+            if it.state == ItemState::OnPlate {
+                k.extend([it.id as u64, it.place.x.to_bits(), it.place.y.to_bits(), it.place.yaw.to_bits()]);
+                k.extend([it.geom.a.to_bits(), it.geom.b.to_bits(), it.geom.h.to_bits(), it.damaged as u64]);
             }
-            let m = cache.items.entry(it.id).or_insert_with(|| mesh::item_mesh(&it.geom));
-            raster::draw(&mut gb, m, &self.item_iso(it), &view, k, Material::Item(i as u32));
         }
-        drop(cache);
-        self.shade(&gb, &cam_to_robot, w, h, k)
+        k
     }
 
-    fn shadow_blobs(&self) -> Vec<Blob> {
+    /// `static_key` plus the fork, the camera mount and what is carried.
+    fn frame_key(&self, stat: &[u64]) -> Vec<u64> {
+        let mut k = stat.to_vec();
+        k.push(u64::MAX);
+        push_iso(&mut k, &self.nominal_iso());
+        push_iso(&mut k, &self.fork_iso());
+        for it in &self.items {
+            if let ItemState::OnFork { rel, .. } = &it.state {
+                k.extend([it.id as u64, it.geom.a.to_bits(), it.geom.b.to_bits(), it.geom.h.to_bits(), it.damaged as u64]);
+                push_iso(&mut k, rel);
+            }
+        }
+        k
+    }
+
+    fn item_blobs(&self) -> Vec<Blob> {
         let lt = &self.lighting;
         let (ox, oy) = (-lt.dir[0] / lt.dir[2], -lt.dir[1] / lt.dir[2]);
         let mut blobs = Vec::new();
@@ -136,73 +320,204 @@ impl World {
             let hh = it.geom.h * 0.6;
             blobs.push(Blob { x: it.place.x + ox * hh, y: it.place.y + oy * hh, inv_r2: 1.0 / (r * r), strength: 0.45 });
         }
-        let f = self.fork_iso();
-        let above = (f.translation.z - self.cfg.plate_surface_z).max(0.0);
-        if above < 0.15 {
-            let r = 0.008 + above * 0.15;
-            blobs.push(Blob { x: f.translation.x + ox * (above + 0.02), y: f.translation.y + oy * (above + 0.02), inv_r2: 1.0 / (r * r), strength: 0.3 * (1.0 - above / 0.15) });
-        }
         blobs
     }
 
-    fn shade(&self, gb: &GBuffer, cam_to_robot: &Isometry3<f64>, w: u32, h: u32, k: Pinhole) -> CameraFrame {
-        let blobs = self.shadow_blobs();
-        let cam = cam_to_robot.translation.vector;
+    fn fork_blob(&self) -> Option<Blob> {
         let lt = &self.lighting;
+        let (ox, oy) = (-lt.dir[0] / lt.dir[2], -lt.dir[1] / lt.dir[2]);
+        let f = self.fork_iso();
+        let above = (f.translation.z - self.cfg.plate_surface_z).max(0.0);
+        (above < 0.15).then(|| {
+            let r = 0.008 + above * 0.15;
+            Blob { x: f.translation.x + ox * (above + 0.02), y: f.translation.y + oy * (above + 0.02), inv_r2: 1.0 / (r * r), strength: 0.3 * (1.0 - above / 0.15) }
+        })
+    }
+
+    fn render(&self, cam_id: usize, cam_to_robot: Isometry3<f64>, w: u32, h: u32, k: Pinhole) -> CameraFrame {
+        let stat_key = self.static_key();
+        let key = self.frame_key(&stat_key);
+        let mut guard = self.mesh_cache.borrow_mut();
+        let cache = &mut *guard;
+        if let Some((fk, f)) = &cache.frames[cam_id] {
+            if *fk == key && f.rgb.width == w && f.rgb.height == h && f.extrinsics == cam_to_robot {
+                let mut f = f.clone();
+                f.t = self.time();
+                return f;
+            }
+        }
+        let frame = self.render_uncached(cache, &stat_key, cam_id, cam_to_robot, w as usize, h as usize, k);
+        cache.frames[cam_id] = Some((key, frame.clone()));
+        frame
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn render_uncached(&self, cache: &mut MeshCache, stat_key: &[u64], cam_id: usize, cam_to_robot: Isometry3<f64>, w: usize, h: usize, k: Pinhole) -> CameraFrame {
+        let cfg = &self.cfg;
+        let view = cam_to_robot.inverse();
+        let tint = self.modifier.as_ref().map(|m| m.1.tint).unwrap_or([1.0; 3]);
         let extra_sheen = self.modifier.as_ref().map(|m| m.1.sheen).unwrap_or(0.0);
-        let mut rgb = RgbImage::new(w, h);
-        let mut depth = DepthImage { width: w, height: h, data: vec![0.0; (w * h) as usize] };
-        for i in 0..gb.w * gb.h {
-            let m = gb.mat[i];
-            let (wx, wy, wz, n, m) = if m == MAT_NONE {
-                // Ray through the pixel against the table plane.
-                let (px, py) = ((i % gb.w) as f64, (i / gb.w) as f64);
-                let dir_c = Vector3::new((px - k.cx) / k.fx, (py - k.cy) / k.fy, 1.0);
-                let dir = cam_to_robot.rotation * dir_c;
-                let zt = self.cfg.plate_surface_z - TABLE_BELOW;
-                let s = (zt - cam.z) / dir.z;
-                if dir.z >= 0.0 || s <= 0.0 {
-                    rgb.data[i * 3..i * 3 + 3].copy_from_slice(&[30, 30, 34]);
-                    continue;
+        // Item assets (lazily, once per geometry).
+        for it in &self.items {
+            if it.state == ItemState::Removed {
+                continue;
+            }
+            let vkey = [it.geom.a.to_bits(), it.geom.b.to_bits(), it.geom.h.to_bits(), it.geom.seed, it.damaged as u64];
+            if cache.items.get(&it.id).is_none_or(|v| v.key != vkey) {
+                let food = &self.foods[it.food];
+                let mesh = mesh::item_mesh(&it.geom);
+                // The sauce coats the whole surface: the base colour was tinted at set-up,
+                // the pattern's accent colour is tinted here.
+                let acc = [food.accent[0] * tint[0], food.accent[1] * tint[1], food.accent[2] * tint[2]];
+                let tex = ItemTexture::bake(food, it.colour, acc, &it.geom, it.damaged, &mesh);
+                cache.items.insert(it.id, ItemVis { key: vkey, mesh, tex });
+            }
+        }
+        if cache.shadow.as_ref().is_none_or(|s| s.0 != stat_key) {
+            cache.shadow = Some((stat_key.to_vec(), ShadowMap::bake(&self.item_blobs())));
+        }
+        let MeshCache { items: vis, plate_rim, fork, shadow, overhead, targets, .. } = cache;
+        let plate_rim = plate_rim.get_or_insert_with(|| {
+            let mut m = mesh::plate_mesh(cfg.plate_center, cfg.plate_surface_z, cfg.plate_radius_m);
+            let (c, r2) = (cfg.plate_center, (cfg.plate_radius_m * 0.999).powi(2));
+            let inner = |p: &[f64; 3]| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) < r2;
+            let pos = m.pos.clone();
+            // The flat disc is intersected analytically; keep the rim only.
+            m.tris.retain(|t| t.iter().all(|&v| !inner(&pos[v as usize])));
+            m
+        });
+        let (steel, handle) = fork.get_or_insert_with(|| {
+            let all = mesh::fork_mesh();
+            let mut steel = all.clone();
+            let mut handle = all;
+            // The last box of `fork_mesh` (12 triangles) is the handle.
+            let n = steel.tris.len() - 12;
+            handle.tris.drain(..n);
+            steel.tris.truncate(n);
+            (steel, handle)
+        });
+        let shadow = &shadow.as_ref().expect("shadow map").1;
+        let rot = cam_to_robot.rotation.to_rotation_matrix();
+        let r = rot.matrix();
+        let col = |j: usize| [r[(0, j)], r[(1, j)], r[(2, j)]];
+        let (c0, c1, c2) = (col(0), col(1), col(2));
+        let f3 = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
+        let cam = cam_to_robot.translation.vector;
+        let mut items_ctx: Vec<Option<(&ItemTexture, f32, f32)>> = vec![None; self.items.len()];
+        for (i, it) in self.items.iter().enumerate() {
+            if it.state != ItemState::Removed {
+                // A modifier's sheen is a film on top (sharp lobe); a negative one dulls.
+                let sheen = (self.foods[it.food].sheen + extra_sheen.min(0.0)).max(0.0) as f32;
+                let glaze = extra_sheen.max(0.0) as f32;
+                items_ctx[i] = vis.get(&it.id).map(|v| (&v.tex, sheen, glaze));
+            }
+        }
+        let zp = cfg.plate_surface_z;
+        let mut ctx = Ctx {
+            w,
+            cam: f3([cam.x, cam.y, cam.z]),
+            r0: f3([0, 1, 2].map(|i| c2[i] - c0[i] * k.cx / k.fx - c1[i] * k.cy / k.fy)),
+            rx: f3(c0.map(|v| v / k.fx)),
+            ry: f3(c1.map(|v| v / k.fy)),
+            lf: LightF::new(&self.lighting),
+            plate_c: [cfg.plate_center[0] as f32, cfg.plate_center[1] as f32],
+            plate_r2: (cfg.plate_radius_m * cfg.plate_radius_m) as f32,
+            zp: zp as f32,
+            zt: (zp - TABLE_BELOW) as f32,
+            shadow,
+            fork_blob: None,
+            items: items_ctx,
+            table: TableNoise::get(),
+        };
+        let fork_blob = self.fork_blob().map(|b| [b.x as f32, b.y as f32, b.inv_r2 as f32, b.strength as f32]);
+        let ident = Isometry3::identity();
+        let draw_static = |t: &mut Target| {
+            t.clear(t.full(), None);
+            let full = t.full();
+            raster::draw_fast(t, full, plate_rim, &ident, &view, k, MAT_PLATE as u16);
+            for (i, it) in self.items.iter().enumerate() {
+                if it.state == ItemState::OnPlate {
+                    let m = &vis[&it.id].mesh;
+                    raster::draw_fast(t, full, m, &self.item_iso(it), &view, k, MAT_ITEM0 as u16 + i as u16);
                 }
-                depth.data[i] = s as f32; // dir_c has unit z, so s is the optical-axis depth
-                (cam.x + s * dir.x, cam.y + s * dir.y, zt, [0.0, 0.0, 1.0], MAT_TABLE)
-            } else {
-                depth.data[i] = gb.depth[i];
-                let wp = gb.world[i];
-                let nn = gb.normal[i];
-                (wp[0] as f64, wp[1] as f64, wp[2] as f64, [nn[0] as f64, nn[1] as f64, nn[2] as f64], m)
-            };
-            let vd = Vector3::new(cam.x - wx, cam.y - wy, cam.z - wz).normalize();
-            let view = [vd.x, vd.y, vd.z];
-            let px = match m {
-                MAT_TABLE => {
-                    let g = crate::geometry::value_noise(wx * 40.0, wy * 400.0, 5);
-                    let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
-                    shade::light(a, n, view, lt, 0.05, shade::shadow(&blobs, wx, wy))
+            }
+        };
+        let (mut rgb, mut depth);
+        if cam_id == 0 {
+            // Fixed camera: keep the shaded static layer (without the fork's shadow).
+            if overhead.as_ref().is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h) {
+                let mut t = Target::new(w, h);
+                draw_static(&mut t);
+                let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
+                ctx.shade_rect(&t, t.full(), &mut srgb, &mut sdepth, true);
+                *overhead = Some(StaticLayer { key: stat_key.to_vec(), target: t, rgb: srgb, depth: sdepth });
+            }
+            let layer = overhead.as_ref().expect("static layer");
+            rgb = layer.rgb.clone();
+            depth = layer.depth.clone();
+            let stat = &layer.target;
+            ctx.fork_blob = fork_blob;
+            if let Some(b) = fork_blob {
+                // Re-shade the static pixels the fork's shadow can reach (it is 1 outside).
+                let rr = 2.0 / (b[2] as f64).sqrt();
+                let (bx, by) = (b[0] as f64, b[1] as f64);
+                let mut lo = [f64::INFINITY; 2];
+                let mut hi = [f64::NEG_INFINITY; 2];
+                let mut behind = false;
+                for (dx, dy, z) in [(-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (-1.0, 1.0, 0.0), (1.0, 1.0, 0.0), (-1.0, -1.0, 1.0), (1.0, -1.0, 1.0), (-1.0, 1.0, 1.0), (1.0, 1.0, 1.0)] {
+                    let pz = if z > 0.0 { zp + 0.012 } else { zp - TABLE_BELOW - 0.001 };
+                    let c = view * Point3::new(bx + dx * rr, by + dy * rr, pz);
+                    if c.z <= 1e-3 {
+                        behind = true;
+                        break;
+                    }
+                    let (sx, sy) = (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy);
+                    lo = [lo[0].min(sx), lo[1].min(sy)];
+                    hi = [hi[0].max(sx), hi[1].max(sy)];
                 }
-                MAT_PLATE => shade::light([236.0, 235.0, 229.0], n, view, lt, 0.35, shade::shadow(&blobs, wx, wy)),
-                MAT_METAL => shade::light([200.0, 203.0, 208.0], n, view, lt, 1.2, 1.0),
-                _ => {
-                    let idx = (m - MAT_ITEM0) as usize;
-                    let it = &self.items[idx];
-                    let food = &self.foods[it.food];
-                    let l = gb.local[i];
-                    let local = [l[0] as f64, l[1] as f64, l[2] as f64];
-                    let layer = it.geom.layer_weight(local[0], local[1]);
-                    let a = shade::food_albedo(food, it.colour, it.geom.seed, local, layer, it.damaged);
-                    let sheen = (food.sheen + extra_sheen).max(0.0);
-                    shade::light(a, n, view, lt, sheen, 1.0)
-                }
-            };
-            rgb.data[i * 3..i * 3 + 3].copy_from_slice(&px);
+                let rect = if behind { stat.full() } else { raster::clip_rect(w, h, lo, hi) };
+                ctx.shade_rect(stat, rect, &mut rgb, &mut depth, true);
+            }
+        } else {
+            // Moving camera: the whole static layer, with the fork's shadow, every frame.
+            let t = target(&mut targets[1], w, h);
+            draw_static(t);
+            rgb = vec![0u8; w * h * 3];
+            depth = vec![0f32; w * h];
+            ctx.fork_blob = fork_blob;
+            ctx.shade_rect(t, t.full(), &mut rgb, &mut depth, true);
+        }
+        // Dynamic layer: the fork and what it carries, over the static depth.
+        let fork_iso = self.fork_iso();
+        let mut dynamic: Vec<(&Mesh, Isometry3<f64>, u16)> = vec![(steel, fork_iso, MAT_METAL as u16), (handle, fork_iso, MAT_MOUNT)];
+        for (i, it) in self.items.iter().enumerate() {
+            if let ItemState::OnFork { .. } = it.state {
+                dynamic.push((&vis[&it.id].mesh, self.item_iso(it), MAT_ITEM0 as u16 + i as u16));
+            }
+        }
+        let mut rect: Option<Rect> = None;
+        for (m, iso, _) in &dynamic {
+            let b = raster::screen_bounds(w, h, m, iso, &view, k).unwrap_or(Rect { x0: 0, y0: 0, x1: w, y1: h });
+            rect = Some(match rect {
+                None => b,
+                Some(a) => Rect { x0: a.x0.min(b.x0), y0: a.y0.min(b.y0), x1: a.x1.max(b.x1), y1: a.y1.max(b.y1) },
+            });
+        }
+        let rect = rect.unwrap_or(Rect { x0: 0, y0: 0, x1: 0, y1: 0 });
+        if !rect.is_empty() {
+            let dt = target(&mut targets[if cam_id == 0 { 0 } else { 2 }], w, h);
+            dt.clear(rect, Some(&depth));
+            for (m, iso, code) in &dynamic {
+                raster::draw_fast(dt, rect, m, iso, &view, k, *code);
+            }
+            ctx.shade_rect(dt, rect, &mut rgb, &mut depth, false);
         }
         CameraFrame {
             t: self.time(),
-            rgb,
-            depth,
-            intrinsics: Intrinsics { width: w, height: h, fx: k.fx, fy: k.fy, cx: k.cx, cy: k.cy },
-            extrinsics: *cam_to_robot,
+            rgb: RgbImage { width: w as u32, height: h as u32, data: rgb },
+            depth: DepthImage { width: w as u32, height: h as u32, data: depth },
+            intrinsics: Intrinsics { width: w as u32, height: h as u32, fx: k.fx, fy: k.fy, cx: k.cx, cy: k.cy },
+            extrinsics: cam_to_robot,
         }
     }
 }

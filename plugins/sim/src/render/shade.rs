@@ -63,10 +63,14 @@ fn fbm(x: f64, y: f64, seed: u64) -> f64 {
 
 /// Albedo (0-255 RGB) of an item's surface at local (u, v, w) (metres).
 pub fn food_albedo(food: &Food, base: [f64; 3], seed: u64, local: [f64; 3], layer: f64, damaged: bool) -> [f64; 3] {
+    food_albedo_accent(food, base, food.accent, seed, local, layer, damaged)
+}
+
+/// [`food_albedo`] with the accent colour given explicitly (a sauce tints it like the base).
+pub fn food_albedo_accent(food: &Food, base: [f64; 3], acc: [f64; 3], seed: u64, local: [f64; 3], layer: f64, damaged: bool) -> [f64; 3] {
     let s = food.texture_scale_mm * 1e-3;
     let (u, v, w) = (local[0], local[1], local[2]);
     let c = food.texture_contrast;
-    let acc = food.accent;
     let mix = |t: f64| -> [f64; 3] {
         let t = t.clamp(0.0, 1.0);
         [base[0] + (acc[0] - base[0]) * t, base[1] + (acc[1] - base[1]) * t, base[2] + (acc[2] - base[2]) * t]
@@ -163,4 +167,57 @@ pub fn light(albedo: [f64; 3], n: [f64; 3], view: [f64; 3], lt: &Lighting, sheen
         out[k] = (albedo[k] * diffuse * lt.tint[k] + spec).round().clamp(0.0, 255.0) as u8;
     }
     out
+}
+
+/// Lighting constants in the form the per-pixel shader uses (f32).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LightF {
+    pub dir: [f32; 3],
+    pub ambient: f32,
+    pub intensity: f32,
+    pub tint: [f32; 3],
+}
+
+impl LightF {
+    pub fn new(lt: &Lighting) -> Self {
+        let f = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
+        LightF { dir: f(lt.dir), ambient: lt.ambient as f32, intensity: lt.intensity as f32, tint: f(lt.tint) }
+    }
+
+    /// [`light`] in f32 for a unit normal `n` and unit view vector `view`.
+    #[inline(always)]
+    pub fn shade(&self, albedo: [f32; 3], n: [f32; 3], view: [f32; 3], sheen: f32, shade: f32) -> [u8; 3] {
+        self.shade_glazed(albedo, n, view, sheen, 0.0, shade)
+    }
+
+    /// As [`LightF::shade`], plus a glaze (sauce or oil film): a sharp highlight lobe
+    /// (exponent 256) of strength `glaze`. A film is smooth, so its sheen shows as small
+    /// bright spots on curved surfaces rather than a broad wash that bleaches the tint.
+    #[inline(always)]
+    pub fn shade_glazed(&self, albedo: [f32; 3], n: [f32; 3], view: [f32; 3], sheen: f32, glaze: f32, shade: f32) -> [u8; 3] {
+        let l = self.dir;
+        let ndl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
+        let diffuse = self.ambient + self.intensity * ndl * shade;
+        let mut spec = 0.0;
+        if sheen > 0.0 || glaze > 0.0 {
+            let h = [l[0] + view[0], l[1] + view[1], l[2] + view[2]];
+            let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+            let ndh = (n[0] * h[0] + n[1] * h[1] + n[2] * h[2]).max(0.0) / hh.max(1e-18).sqrt();
+            let p = ndh * ndh;
+            let p = p * p;
+            let p = p * p;
+            let p = p * p;
+            let p32 = p * p;
+            let p256 = p32 * p32;
+            let p256 = p256 * p256;
+            let p256 = p256 * p256;
+            spec = (sheen * p32 + glaze * p256) * 200.0 * shade;
+        }
+        // `as u8` saturates, so this is round-half-up clamped to 0..=255.
+        [
+            (albedo[0] * diffuse * self.tint[0] + spec + 0.5) as u8,
+            (albedo[1] * diffuse * self.tint[1] + spec + 0.5) as u8,
+            (albedo[2] * diffuse * self.tint[2] + spec + 0.5) as u8,
+        ]
+    }
 }
