@@ -119,7 +119,7 @@ fn alias_bomb_is_bounded() {
 fn very_deep_nesting_is_bounded() {
     let mut y = String::from("trees:\n  t:\n");
     let depth = 5000;
-    y.push_str(&"    ".repeat(1));
+    y.push_str("    ");
     for _ in 0..depth {
         y.push_str("{Inverter: ");
     }

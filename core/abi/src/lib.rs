@@ -29,7 +29,7 @@ impl tines_str {
         tines_str { ptr: s.as_ptr(), len: s.len() }
     }
 
-    pub fn from_str(s: &str) -> Self {
+    pub fn borrow(s: &str) -> Self {
         tines_str { ptr: s.as_ptr(), len: s.len() }
     }
 

@@ -76,7 +76,7 @@ impl Pacer {
     ///
     /// A tick that starts more than a whole period late skips the deadlines it missed
     /// (counted in [`Pacer::overruns`]) rather than firing a burst of catch-up ticks.
-    pub fn next(&mut self) -> Duration {
+    pub fn wait_next(&mut self) -> Duration {
         let mut due = self.period.mul_f64(self.ticks as f64);
         self.ticks += 1;
         if self.simulated {
@@ -137,7 +137,7 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
         if opts.max_ticks.is_some_and(|m| ticks >= m) {
             break RunOutcome::TickLimit { halted: tree.halt() };
         }
-        let now = pacer.next();
+        let now = pacer.wait_next();
         if let Some(c) = &opts.clock {
             c.store(now.as_nanos() as u64, Ordering::Release);
         }
@@ -168,7 +168,7 @@ pub fn measure_jitter(rate_hz: f64, seconds: f64) -> Result<Jitter, String> {
     let n = (rate_hz * seconds).round().max(1.0) as usize;
     let mut late = Vec::with_capacity(n);
     for _ in 0..n {
-        let t = pacer.next();
+        let t = pacer.wait_next();
         let due = pacer.period().mul_f64((pacer.ticks - 1) as f64);
         late.push(t.saturating_sub(due).as_secs_f64() * 1e6);
     }

@@ -11,7 +11,11 @@ use crate::api::{HostCtx, HostInit, HOST_API};
 
 struct PluginNode {
     ty: *const abi::tines_node_type,
+    /// Copied out of the type so a tick is one indirect call.
+    tick: unsafe extern "C" fn(*mut c_void, *mut abi::tines_ctx) -> abi::tines_status,
     this: *mut c_void,
+    /// Arrays behind list inputs handed to the plugin; kept until the next call.
+    scratch: Vec<Box<[abi::tines_value]>>,
     _lib: Arc<Library>,
 }
 
@@ -19,10 +23,14 @@ struct PluginNode {
 // moves with its tree, never shared.
 unsafe impl Send for PluginNode {}
 
-impl PluginNode {
-    fn call(&mut self, ctx: &mut TickCtx<'_>, f: unsafe extern "C" fn(*mut c_void, *mut abi::tines_ctx) -> abi::tines_status) -> Status {
-        let mut hc = HostCtx { tick: ctx, scratch: Vec::new(), error: String::new() };
-        let s = unsafe { f(self.this, (&mut hc as *mut HostCtx).cast()) };
+impl Node for PluginNode {
+    #[inline]
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        if !self.scratch.is_empty() {
+            self.scratch.clear();
+        }
+        let mut hc = HostCtx { tick: ctx, scratch: &mut self.scratch };
+        let s = unsafe { (self.tick)(self.this, (&mut hc as *mut HostCtx).cast()) };
         match s {
             abi::TINES_SUCCESS => Status::Success,
             abi::TINES_RUNNING => Status::Running,
@@ -30,18 +38,11 @@ impl PluginNode {
             other => hc.tick.fail(format!("plugin returned an invalid status code {other}")),
         }
     }
-}
-
-impl Node for PluginNode {
-    #[inline]
-    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
-        let tick = unsafe { (*self.ty).tick };
-        self.call(ctx, tick)
-    }
 
     fn halt(&mut self, ctx: &mut TickCtx<'_>) {
         let halt = unsafe { (*self.ty).halt };
-        let mut hc = HostCtx { tick: ctx, scratch: Vec::new(), error: String::new() };
+        self.scratch.clear();
+        let mut hc = HostCtx { tick: ctx, scratch: &mut self.scratch };
         unsafe { halt(self.this, (&mut hc as *mut HostCtx).cast()) };
     }
 }
@@ -66,12 +67,12 @@ impl TypeRef {
 pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> NodeFactory {
     let ty = TypeRef(ty);
     Arc::new(move |init: &NodeInit<'_>| {
-        let mut hi = HostInit { node: Some(init as *const NodeInit<'_> as *const NodeInit<'static>), path: init.path().to_string(), config_json: "null".into(), error: None, scratch: Vec::new() };
+        let mut hi = HostInit { node: Some(std::ptr::from_ref(init).cast::<NodeInit<'static>>()), path: init.path().to_string(), config_json: "null".into(), error: None, scratch: Vec::new() };
         let raw = ty.get();
         let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
         if this.is_null() {
             return Err(hi.error.unwrap_or_else(|| "the plugin's create returned NULL without saying why".into()));
         }
-        Ok(Box::new(PluginNode { ty: raw, this, _lib: lib.clone() }) as Box<dyn Node>)
+        Ok(Box::new(PluginNode { ty: raw, tick: unsafe { (*raw).tick }, this, scratch: Vec::new(), _lib: lib.clone() }) as Box<dyn Node>)
     })
 }

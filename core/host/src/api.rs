@@ -17,8 +17,7 @@ use crate::trace_bridge;
 /// Behind a `tines_ctx*`: one node's tick or halt.
 pub(crate) struct HostCtx<'a, 'b> {
     pub tick: &'a mut TickCtx<'b>,
-    pub scratch: Vec<Box<[abi::tines_value]>>,
-    pub error: String,
+    pub scratch: &'a mut Vec<Box<[abi::tines_value]>>,
 }
 
 /// Behind a `tines_init*`: one node's or service's creation.
@@ -31,6 +30,8 @@ pub(crate) struct HostInit {
 }
 
 thread_local! {
+    /// The message behind the last failed `set_output` on this thread.
+    static OUTPUT_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
     static SESSION: RefCell<Option<Arc<ServiceTable>>> = const { RefCell::new(None) };
 }
 
@@ -62,7 +63,7 @@ unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut HostInit {
 unsafe extern "C" fn get_input(c: *mut abi::tines_ctx, port: u32, out: *mut abi::tines_value) -> bool {
     let c = ctx(c);
     let Some(v) = c.tick.input(port as usize) else { return false };
-    let v = value_to_abi(v, &mut c.scratch);
+    let v = value_to_abi(v, c.scratch);
     *out = v;
     true
 }
@@ -76,10 +77,13 @@ unsafe extern "C" fn set_output(c: *mut abi::tines_ctx, port: u32, value: *const
     match r {
         Ok(()) => true,
         Err(e) => {
-            c.error = format!("output port #{port}: {e}");
-            if let Some(o) = error.as_mut() {
-                *o = abi::tines_str::from_str(&c.error);
-            }
+            OUTPUT_ERROR.with(|slot| {
+                let mut slot = slot.borrow_mut();
+                *slot = format!("output port #{port}: {e}");
+                if let Some(o) = error.as_mut() {
+                    *o = abi::tines_str::borrow(&slot);
+                }
+            });
             false
         }
     }
@@ -95,7 +99,7 @@ unsafe extern "C" fn ctx_now(c: *mut abi::tines_ctx) -> f64 {
 }
 
 unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
-    abi::tines_str::from_str(ctx(c).tick.path())
+    abi::tines_str::borrow(ctx(c).tick.path())
 }
 
 unsafe extern "C" fn init_literal(i: *mut abi::tines_init, port: u32, out: *mut abi::tines_value) -> bool {
@@ -107,11 +111,11 @@ unsafe extern "C" fn init_literal(i: *mut abi::tines_init, port: u32, out: *mut 
 }
 
 unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::from_str(&init(i).path)
+    abi::tines_str::borrow(&init(i).path)
 }
 
 unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::from_str(&init(i).config_json)
+    abi::tines_str::borrow(&init(i).config_json)
 }
 
 unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {

@@ -25,7 +25,7 @@ pub(crate) fn value_to_abi(v: &Value, scratch: &mut Vec<Box<[abi::tines_value]>>
         }
         Value::String(s) => {
             out.ty = abi::TINES_TYPE_STRING;
-            out.as_.s = abi::tines_str::from_str(s);
+            out.as_.s = abi::tines_str::borrow(s);
         }
         Value::Pose(p) => {
             let t = p.translation.vector;

@@ -161,11 +161,14 @@ impl Session {
 }
 
 /// Every plugin library on the search path that loads, and the files that failed.
+/// A plugin name found again later on the path (another build of it) is shadowed by
+/// the first, as a name lookup would resolve it.
 pub fn scan(search: &SearchPath) -> (Vec<Plugin>, Vec<String>) {
-    let mut ok = Vec::new();
+    let mut ok: Vec<Plugin> = Vec::new();
     let mut bad = Vec::new();
     for f in search.candidates() {
         match loader::load(&f) {
+            Ok(p) if ok.iter().any(|o| o.name == p.name) => {}
             Ok(p) => ok.push(p),
             // Libraries that are not plugins at all are simply not listed.
             Err(e) if e.contains("does not export") || e.contains("cannot load plugin library") => {}

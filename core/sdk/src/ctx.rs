@@ -78,7 +78,7 @@ impl Ctx {
     /// Says why the node fails and returns FAILURE: `return ctx.fail("no item")`.
     pub fn fail(&mut self, reason: impl AsRef<str>) -> crate::Status {
         let r = reason.as_ref();
-        unsafe { (self.host.set_failure)(self.raw, abi::tines_str::from_str(r)) };
+        unsafe { (self.host.set_failure)(self.raw, abi::tines_str::borrow(r)) };
         crate::Status::Failure
     }
 

@@ -82,7 +82,7 @@ pub struct NodeDecl {
 
 impl NodeDecl {
     pub fn new<T: NodeImpl>(name: &'static str, kind: Kind, doc: &'static str) -> Self {
-        NodeDecl { name, kind, doc, ports: Vec::new(), create: create_node::<T>, tick: tick_node::<T>, halt: halt_node::<T>, destroy: destroy_box::<T> }
+        NodeDecl { name, kind, doc, ports: Vec::new(), create: create_node::<T>, tick: tick_node::<T>, halt: halt_node::<T>, destroy: destroy_box::<NodeBox<T>> }
     }
 
     pub fn port(mut self, p: PortDecl) -> Self {
@@ -106,7 +106,7 @@ pub struct Descriptor {
     raw: abi::tines_plugin_descriptor,
     _nodes: Vec<abi::tines_node_type>,
     _ports: Vec<Vec<abi::tines_port_spec>>,
-    _defaults: Vec<Box<abi::tines_value>>,
+    _defaults: Vec<abi::tines_value>,
     _owned: Vec<OwnedValue>,
     _keep: Vec<Box<[abi::tines_value]>>,
     _services: Vec<abi::tines_service_type>,
@@ -128,7 +128,7 @@ impl Descriptor {
             }
         }
         let mut keep = Vec::new();
-        let mut defaults: Vec<Box<abi::tines_value>> = owned.iter().map(|v| Box::new(to_abi(v, &mut keep))).collect();
+        let defaults: Vec<abi::tines_value> = owned.iter().map(|v| to_abi(v, &mut keep)).collect();
         let mut next_default = 0;
         let mut ports_all = Vec::new();
         let mut raw_nodes = Vec::new();
@@ -138,7 +138,7 @@ impl Descriptor {
                 .iter()
                 .map(|p| {
                     let default_value = if p.default.is_some() {
-                        let ptr: *const abi::tines_value = &*defaults[next_default];
+                        let ptr: *const abi::tines_value = &defaults[next_default];
                         next_default += 1;
                         ptr
                     } else {
@@ -190,7 +190,6 @@ impl Descriptor {
             services: raw_services.as_ptr(),
             n_services: raw_services.len(),
         };
-        defaults.shrink_to_fit();
         Descriptor { raw, _nodes: raw_nodes, _ports: ports_all, _defaults: defaults, _owned: owned, _keep: keep, _services: raw_services }
     }
 
@@ -217,42 +216,51 @@ pub(crate) unsafe fn guarded_create<T>(host: *const abi::tines_host_api, init: *
     match catch_unwind(AssertUnwindSafe(|| f(&init_ref))) {
         Ok(Ok(v)) => Box::into_raw(Box::new(v)).cast(),
         Ok(Err(e)) => {
-            (h.init_error)(init, abi::tines_str::from_str(&e));
+            (h.init_error)(init, abi::tines_str::borrow(&e));
             std::ptr::null_mut()
         }
         Err(p) => {
             let msg = format!("panicked while creating: {}", panic_message(&*p));
-            (h.init_error)(init, abi::tines_str::from_str(&msg));
+            (h.init_error)(init, abi::tines_str::borrow(&msg));
             std::ptr::null_mut()
         }
     }
 }
 
+/// A node instance with the host table beside it, so a tick needs no global lookup.
+struct NodeBox<T> {
+    host: &'static abi::tines_host_api,
+    node: T,
+}
+
 unsafe extern "C" fn create_node<T: NodeImpl>(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
-    guarded_create(host, init, T::create)
+    let Some(h) = host.as_ref() else { return std::ptr::null_mut() };
+    // SAFETY: the host keeps its API table alive for the life of the process.
+    let h: &'static abi::tines_host_api = &*(h as *const abi::tines_host_api);
+    guarded_create(host, init, |i| T::create(i).map(|node| NodeBox { host: h, node }))
 }
 
 unsafe extern "C" fn tick_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) -> abi::tines_status {
-    let Some(host) = crate::host::api() else { return abi::TINES_FAILURE };
-    let node = &mut *(this as *mut T);
+    let b = &mut *(this as *mut NodeBox<T>);
+    let (host, node) = (b.host, &mut b.node);
     let mut c = Ctx { host, raw: ctx };
     match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
         Ok(s) => s.to_abi(),
         Err(p) => {
             let msg = format!("panicked: {}", panic_message(&*p));
-            (host.set_failure)(ctx, abi::tines_str::from_str(&msg));
+            (host.set_failure)(ctx, abi::tines_str::borrow(&msg));
             abi::TINES_FAILURE
         }
     }
 }
 
 unsafe extern "C" fn halt_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) {
-    let Some(host) = crate::host::api() else { return };
-    let node = &mut *(this as *mut T);
+    let b = &mut *(this as *mut NodeBox<T>);
+    let (host, node) = (b.host, &mut b.node);
     let mut c = Ctx { host, raw: ctx };
     if let Err(p) = catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
         let msg = format!("panicked while halting: {}", panic_message(&*p));
-        (host.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin"), abi::tines_str::from_str(&msg), abi::tines_str::EMPTY);
+        (host.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin"), abi::tines_str::borrow(&msg), abi::tines_str::EMPTY);
     }
 }
 

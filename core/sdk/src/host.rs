@@ -17,6 +17,7 @@ pub(crate) fn install(api: *const abi::tines_host_api) {
 }
 
 /// The host API, once any node or service has been created.
+#[inline]
 pub fn api() -> Option<&'static abi::tines_host_api> {
     let p = HOST.load(Ordering::Acquire);
     // SAFETY: the host keeps its API table alive for the life of the process.

@@ -33,6 +33,7 @@
 
 pub mod ctx;
 pub mod decl;
+pub mod geometry;
 pub mod host;
 pub mod services;
 pub mod task;
@@ -42,14 +43,15 @@ pub mod value;
 pub use ctx::{Ctx, Init};
 pub use decl::{Kind, NodeDecl, NodeImpl, PortDecl, ServiceDecl};
 pub use task::{CancelToken, Task};
-pub use value::{Status, TensorView, Type};
+pub use task::Poll;
+pub use value::{OwnedValue, Status, TensorView, Type};
 
 #[doc(hidden)]
 pub use tines_abi as abi;
 
 pub mod prelude {
     pub use crate::services::{Camera, CameraService, Frame, ForceTorque, ForceTorqueService, FtHealth, FtSample, ForkPose, Motion, Robot, RobotService, RobotState};
-    pub use crate::{Ctx, Init, Kind, NodeDecl, NodeImpl, PortDecl, ServiceDecl, Status, Task, TensorView, Type};
+    pub use crate::{Ctx, Init, Kind, NodeDecl, NodeImpl, OwnedValue, Poll, PortDecl, ServiceDecl, Status, Task, TensorView, Type};
     pub use nalgebra::Isometry3;
 }
 

@@ -30,7 +30,7 @@ pub trait Service: Sized {
 
 pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Result<S, String> {
     let mut r = abi::tines_service_ref { vtable: std::ptr::null(), handle: std::ptr::null_mut() };
-    let found = unsafe { (host.get_service)(abi::tines_str::from_str(name), abi::tines_str::from_static(S::INTERFACE), &mut r) };
+    let found = unsafe { (host.get_service)(abi::tines_str::borrow(name), abi::tines_str::from_static(S::INTERFACE), &mut r) };
     if !found {
         return Err(format!("no service `{name}` implementing {} is configured", S::INTERFACE));
     }
@@ -46,7 +46,7 @@ unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
     LAST_ERROR.with(|e| {
         *e.borrow_mut() = msg;
         if let Some(o) = out.as_mut() {
-            *o = abi::tines_str::from_str(&e.borrow());
+            *o = abi::tines_str::borrow(&e.borrow());
         }
     });
 }

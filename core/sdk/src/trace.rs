@@ -18,7 +18,7 @@ pub(crate) fn install_forwarding() {
     std::panic::set_hook(Box::new(|info| {
         if let Some(h) = crate::host::api() {
             let msg = info.to_string();
-            unsafe { (h.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin::panic"), abi::tines_str::from_str(&msg), abi::tines_str::EMPTY) };
+            unsafe { (h.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin::panic"), abi::tines_str::borrow(&msg), abi::tines_str::EMPTY) };
         }
     }));
 }
@@ -83,7 +83,7 @@ impl Subscriber for Forward {
         attrs.record(&mut f);
         let meta = attrs.metadata();
         let id = crate::host::api()
-            .map(|h| unsafe { (h.span_new)(level(meta.level()), abi::tines_str::from_str(meta.target()), abi::tines_str::from_str(meta.name()), abi::tines_str::from_str(&f.rest)) })
+            .map(|h| unsafe { (h.span_new)(level(meta.level()), abi::tines_str::borrow(meta.target()), abi::tines_str::borrow(meta.name()), abi::tines_str::borrow(&f.rest)) })
             .unwrap_or(0);
         // Id 0 is not a valid tracing id; u64::MAX stands for "the host has no span".
         let id = if id == 0 { u64::MAX } else { id };
@@ -109,7 +109,7 @@ impl Subscriber for Forward {
         let mut f = Fields::default();
         event.record(&mut f);
         let meta = event.metadata();
-        unsafe { (h.log)(level(meta.level()), abi::tines_str::from_str(meta.target()), abi::tines_str::from_str(&f.message), abi::tines_str::from_str(&f.rest)) };
+        unsafe { (h.log)(level(meta.level()), abi::tines_str::borrow(meta.target()), abi::tines_str::borrow(&f.message), abi::tines_str::borrow(&f.rest)) };
     }
 
     fn enter(&self, span: &Id) {

@@ -161,7 +161,7 @@ pub(crate) fn to_abi(v: &OwnedValue, keep: &mut Vec<Box<[abi::tines_value]>>) ->
         }
         OwnedValue::String(s) => {
             out.ty = abi::TINES_TYPE_STRING;
-            out.as_.s = abi::tines_str::from_str(s);
+            out.as_.s = abi::tines_str::borrow(s);
         }
         OwnedValue::Pose(p) => {
             out.ty = abi::TINES_TYPE_POSE;

@@ -338,6 +338,23 @@ impl RobotService for FakeRobot {
     }
 }
 
+/// Returns a fixed status: the benchmark's plugin leaves.
+struct Fixed<const S: u8>;
+
+impl<const S: u8> NodeImpl for Fixed<S> {
+    fn create(_: &Init) -> Result<Self, String> {
+        Ok(Fixed)
+    }
+
+    fn tick(&mut self, _: &mut Ctx) -> Status {
+        match S {
+            0 => Status::Success,
+            1 => Status::Failure,
+            _ => Status::Running,
+        }
+    }
+}
+
 tines_sdk::export_plugin! {
     name: "test-rust",
     version: env!("CARGO_PKG_VERSION"),
@@ -360,6 +377,9 @@ tines_sdk::export_plugin! {
             .port(PortDecl::input("label", Type::String, "shown in the span and the event").default_str("hello")),
         NodeDecl::new::<Slow>("Slow", Kind::Action, "RUNNING for `millis` ms of wall time, on a worker thread; halt cancels it.")
             .port(PortDecl::input("millis", Type::Int, "how long, in ms").default(200i64)),
+        NodeDecl::new::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
+        NodeDecl::new::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
+        NodeDecl::new::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
         NodeDecl::new::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x.")
             .port(PortDecl::input("robot", Type::String, "service name, a literal").default_str("robot"))
             .port(PortDecl::output("x", Type::Float, "fork tip x, metres")),
