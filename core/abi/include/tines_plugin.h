@@ -152,6 +152,10 @@ typedef struct tines_host_api {
     void (*span_enter)(uint64_t span);
     void (*span_exit)(uint64_t span);
     void (*span_close)(uint64_t span);
+
+    /* The directory of the file that configured this node (its tree file) or service
+     * (its config file): relative paths in ports and configuration are relative to it. */
+    tines_str (*init_base_dir)(tines_init *init);
 } tines_host_api;
 
 /* ---- Node types ------------------------------------------------------------------- */

@@ -189,6 +189,7 @@ pub struct tines_host_api {
     pub span_enter: unsafe extern "C" fn(u64),
     pub span_exit: unsafe extern "C" fn(u64),
     pub span_close: unsafe extern "C" fn(u64),
+    pub init_base_dir: unsafe extern "C" fn(*mut tines_init) -> tines_str,
 }
 
 #[repr(C)]

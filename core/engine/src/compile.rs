@@ -242,7 +242,8 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let ports_shown = show_ports(spec, &parts.ports);
         match &reg.builder {
             Builder::Leaf(factory) => {
-                let init = NodeInit { spec, bindings: &bindings, path: &path };
+                let base = self.src.path(parts.ty_pos.file).parent().map(std::path::Path::to_path_buf).unwrap_or_default();
+                let init = NodeInit { spec, bindings: &bindings, path: &path, base_dir: &base };
                 let node = match factory(&init) {
                     Ok(n) => n,
                     Err(e) => {
@@ -310,7 +311,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     };
                     let spec = &self.reg.get("AlwaysFailure").expect("built-in").spec;
                     let p = format!("{path}/else");
-                    let node = factory(&NodeInit { spec, bindings: &[], path: &p }).expect("AlwaysFailure builds");
+                    let node = factory(&NodeInit { spec, bindings: &[], path: &p, base_dir: std::path::Path::new(".") }).expect("AlwaysFailure builds");
                     Behavior::Action(self.push_node(&p, "AlwaysFailure", vec![], Body::Leaf(node)))
                 };
                 let then_branch = kids.pop().expect("two children");

@@ -121,6 +121,7 @@ pub struct NodeInit<'a> {
     pub(crate) spec: &'a NodeSpec,
     pub(crate) bindings: &'a [Binding],
     pub(crate) path: &'a str,
+    pub(crate) base_dir: &'a std::path::Path,
 }
 
 impl NodeInit<'_> {
@@ -134,6 +135,12 @@ impl NodeInit<'_> {
 
     pub fn spec(&self) -> &NodeSpec {
         self.spec
+    }
+
+    /// The directory of the tree file that wrote this node: relative paths in its ports
+    /// (model files, say) are relative to it.
+    pub fn base_dir(&self) -> &std::path::Path {
+        self.base_dir
     }
 
     /// Tree path of the instance, e.g. `clear_plate/Sequence[0]/Detect`.

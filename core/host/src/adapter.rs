@@ -67,7 +67,7 @@ impl TypeRef {
 pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> NodeFactory {
     let ty = TypeRef(ty);
     Arc::new(move |init: &NodeInit<'_>| {
-        let mut hi = HostInit { node: Some(std::ptr::from_ref(init).cast::<NodeInit<'static>>()), path: init.path().to_string(), config_json: "null".into(), error: None, scratch: Vec::new() };
+        let mut hi = HostInit { node: Some(std::ptr::from_ref(init).cast::<NodeInit<'static>>()), path: init.path().to_string(), config_json: "null".into(), base_dir: init.base_dir().display().to_string(), error: None, scratch: Vec::new() };
         let raw = ty.get();
         let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
         if this.is_null() {

@@ -25,6 +25,7 @@ pub(crate) struct HostInit {
     pub node: Option<*const NodeInit<'static>>,
     pub path: String,
     pub config_json: String,
+    pub base_dir: String,
     pub error: Option<String>,
     pub scratch: Vec<Box<[abi::tines_value]>>,
 }
@@ -118,6 +119,10 @@ unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
     abi::tines_str::borrow(&init(i).config_json)
 }
 
+unsafe extern "C" fn init_base_dir(i: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::borrow(&init(i).base_dir)
+}
+
 unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {
     init(i).error = Some(message.to_string_lossy());
 }
@@ -163,4 +168,5 @@ pub(crate) static HOST_API: abi::tines_host_api = abi::tines_host_api {
     span_enter: trace_bridge::span_enter,
     span_exit: trace_bridge::span_exit,
     span_close: trace_bridge::span_close,
+    init_base_dir,
 };

@@ -26,6 +26,9 @@ pub struct Config {
     pub plugin_path: Vec<PathBuf>,
     pub plugins: Vec<PluginRef>,
     pub services: Vec<ServiceConfig>,
+    /// Command-line flags the config declares, each naming the setting it overrides,
+    /// e.g. `plate: services.world.config.plate` makes `--plate FILE` work.
+    pub flags: Vec<(String, String)>,
     /// Other top-level sections, for plugins and tools that read their own settings.
     pub sections: Vec<(String, serde_json::Value)>,
 }
@@ -83,6 +86,17 @@ impl Config {
                         },
                         "plugins" => cfg.plugins = plugin_list(&v, &mut src),
                         "services" => cfg.services = services(&v, &mut src),
+                        "flags" => match &v.kind {
+                            YamlKind::Map(fl) => {
+                                for (fk, fv) in fl {
+                                    match fv.as_str() {
+                                        Some(target) => cfg.flags.push((fk.name.clone(), target.to_string())),
+                                        None => src.error(fv.pos, format!("flag `{}` names a setting like services.NAME.config.KEY", fk.name)),
+                                    }
+                                }
+                            }
+                            _ => src.error(v.pos, "`flags` maps flag names to the settings they override"),
+                        },
                         other => cfg.sections.push((other.to_string(), to_json(&v))),
                     }
                 }
@@ -146,5 +160,58 @@ pub fn to_json(v: &Yaml) -> serde_json::Value {
         YamlKind::Str(s) => J::String(s.clone()),
         YamlKind::Seq(items) => J::Array(items.iter().map(to_json).collect()),
         YamlKind::Map(entries) => J::Object(entries.iter().map(|(k, v)| (k.name.clone(), to_json(v))).collect()),
+    }
+}
+
+impl Config {
+    /// Applies `--NAME VALUE` (a flag the config declares) or `--set PATH=VALUE`
+    /// overrides. `PATH` is `services.NAME.config.KEY[.KEY...]`. A value is read as a
+    /// YAML scalar; a value naming an existing file or directory (relative to the working
+    /// directory) is made absolute, since the service resolves relative paths against the
+    /// config file instead.
+    pub fn apply_override(&mut self, key: &str, value: &str) -> Result<(), String> {
+        let path = match self.flags.iter().find(|(n, _)| n == key) {
+            Some((_, target)) => target.clone(),
+            None if key.starts_with("services.") => key.to_string(),
+            None => {
+                let known: Vec<&str> = self.flags.iter().map(|(n, _)| n.as_str()).collect();
+                return Err(format!("unknown flag --{key} (this config declares: {})", if known.is_empty() { "none".into() } else { known.join(", ") }));
+            }
+        };
+        let parts: Vec<&str> = path.split('.').collect();
+        let [_, name, "config", keys @ ..] = parts.as_slice() else {
+            return Err(format!("`{path}` is not a setting: expected services.NAME.config.KEY"));
+        };
+        if keys.is_empty() {
+            return Err(format!("`{path}` names no key under config"));
+        }
+        let svc = self.services.iter_mut().find(|s| s.name == *name).ok_or_else(|| format!("`{path}`: no service `{name}` in the config"))?;
+        let mut v = scalar(value);
+        if let serde_json::Value::String(s) = &v {
+            let p = Path::new(s);
+            if !p.is_absolute() && p.exists() {
+                if let Ok(abs) = p.canonicalize() {
+                    v = serde_json::Value::String(abs.display().to_string());
+                }
+            }
+        }
+        if svc.config.is_null() {
+            svc.config = serde_json::Value::Object(Default::default());
+        }
+        let mut node = &mut svc.config;
+        for k in &keys[..keys.len() - 1] {
+            let obj = node.as_object_mut().ok_or_else(|| format!("`{path}`: `{k}` is inside a value that is not a mapping"))?;
+            node = obj.entry(k.to_string()).or_insert_with(|| serde_json::Value::Object(Default::default()));
+        }
+        let obj = node.as_object_mut().ok_or_else(|| format!("`{path}`: the value above `{}` is not a mapping", keys[keys.len() - 1]))?;
+        obj.insert(keys[keys.len() - 1].to_string(), v);
+        Ok(())
+    }
+}
+
+fn scalar(text: &str) -> serde_json::Value {
+    match yaml::parse(text, 0) {
+        Ok(y) if !matches!(y.kind, YamlKind::Map(_) | YamlKind::Null) => to_json(&y),
+        _ => serde_json::Value::String(text.to_string()),
     }
 }

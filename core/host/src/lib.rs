@@ -38,6 +38,8 @@ pub struct SessionOptions {
     pub plugin_path: Vec<PathBuf>,
     /// Plugin files to load besides those the config and tree name (`tines plugins`).
     pub extra_plugins: Vec<PathBuf>,
+    /// `(flag or setting path, value)` overrides of the config (see [`Config::apply_override`]).
+    pub overrides: Vec<(String, String)>,
 }
 
 /// Loaded plugins, the registry of node types they add, and the configured services.
@@ -57,13 +59,18 @@ impl Session {
     /// Reads the config, loads the plugins it and `tree` name, builds the registry, and
     /// creates the configured services. Every problem is reported.
     pub fn open(opts: &SessionOptions, tree: Option<&TreeSource>) -> Result<Session, LoadError> {
-        let (config, cfg_src) = match &opts.config {
+        let (mut config, cfg_src) = match &opts.config {
             Some(p) => {
                 let (c, s) = Config::load(p)?;
                 (c, Some(s))
             }
             None => (Config::default(), None),
         };
+        for (k, v) in &opts.overrides {
+            config.apply_override(k, v).map_err(|e| LoadError {
+                diagnostics: vec![Diagnostic { file: config.path.clone().unwrap_or_else(|| PathBuf::from("<command line>")), line: 1, col: 1, message: e }],
+            })?;
+        }
         let search = SearchPath::new(&opts.plugin_path, &config.plugin_path);
         let mut diags = Vec::new();
         let cfg_file = config.path.clone().unwrap_or_default();
@@ -116,7 +123,7 @@ impl Session {
                 let found: Vec<(&Arc<Plugin>, &loader::PluginServiceType)> =
                     plugins.iter().flat_map(|p| p.services.iter().filter(|t| t.name == s.type_name).map(move |t| (p, t))).collect();
                 let r = match found.as_slice() {
-                    [(p, t)] => services.create(&s.name, t, p.lib.clone(), &p.path.display().to_string(), s.config.to_string()),
+                    [(p, t)] => services.create(&s.name, t, p.lib.clone(), &p.path.display().to_string(), s.config.to_string(), &config.base_dir()),
                     [] => {
                         let known: Vec<String> = plugins.iter().flat_map(|p| p.services.iter().map(|t| t.name.clone())).collect();
                         Err(format!("unknown service type `{}` (loaded plugins provide: {})", s.type_name, if known.is_empty() { "none".into() } else { known.join(", ") }))

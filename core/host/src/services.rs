@@ -64,12 +64,12 @@ impl ServiceTable {
 
     /// Creates service `name` of type `ty` with `config_json`; it can look up the
     /// services created before it.
-    pub(crate) fn create(self: &Arc<Self>, name: &str, ty: &PluginServiceType, lib: Arc<Library>, plugin: &str, config_json: String) -> Result<(), String> {
+    pub(crate) fn create(self: &Arc<Self>, name: &str, ty: &PluginServiceType, lib: Arc<Library>, plugin: &str, config_json: String, base_dir: &std::path::Path) -> Result<(), String> {
         if self.entries.read().unwrap_or_else(|e| e.into_inner()).iter().any(|s| s.name == name) {
             return Err(format!("service `{name}` is configured twice"));
         }
         let raw = unsafe { &*ty.raw };
-        let mut hi = HostInit { node: None, path: name.to_string(), config_json, error: None, scratch: Vec::new() };
+        let mut hi = HostInit { node: None, path: name.to_string(), config_json, base_dir: base_dir.display().to_string(), error: None, scratch: Vec::new() };
         let handle = with_session(self, || unsafe { (raw.create)(&HOST_API, (&mut hi as *mut HostInit).cast()) });
         if handle.is_null() {
             return Err(hi.error.unwrap_or_else(|| "the service's create returned NULL without saying why".into()));

@@ -135,6 +135,22 @@ impl Init {
         unsafe { (self.host.init_path)(self.raw).to_string_lossy() }
     }
 
+    /// The directory of the tree file (nodes) or config file (services) that set this
+    /// up: resolve relative paths against it.
+    pub fn base_dir(&self) -> std::path::PathBuf {
+        std::path::PathBuf::from(unsafe { (self.host.init_base_dir)(self.raw).to_string_lossy() })
+    }
+
+    /// `path` resolved against [`Init::base_dir`] unless it is absolute.
+    pub fn resolve_path(&self, path: &str) -> std::path::PathBuf {
+        let p = std::path::Path::new(path);
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir().join(p)
+        }
+    }
+
     /// A service's configuration (JSON text; `null` when none was given).
     pub fn config_json(&self) -> String {
         unsafe { (self.host.init_config)(self.raw).to_string_lossy() }

@@ -42,7 +42,10 @@ thread_local! {
 }
 
 /// Stores `msg` where an `error` out-parameter can point until the next call.
-unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
+///
+/// # Safety
+/// `out` must be NULL or point at writable memory.
+pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
     LAST_ERROR.with(|e| {
         *e.borrow_mut() = msg;
         if let Some(o) = out.as_mut() {
@@ -51,7 +54,12 @@ unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
     });
 }
 
-unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), String>) -> bool {
+/// Runs a service call for a C vtable: an error or a panic becomes `false` with the
+/// message in `out` (valid until the next call on this thread).
+///
+/// # Safety
+/// `out` must be NULL or point at writable memory.
+pub unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), String>) -> bool {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(Ok(())) => true,
         Ok(Err(e)) => {
@@ -65,7 +73,8 @@ unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), St
     }
 }
 
-fn take_error(e: abi::tines_str) -> String {
+/// The message a failed vtable call left in its `error` out-parameter.
+pub fn take_error(e: abi::tines_str) -> String {
     let s = unsafe { e.to_string_lossy() };
     if s.is_empty() {
         "the service reported an error without a message".into()
@@ -74,7 +83,8 @@ fn take_error(e: abi::tines_str) -> String {
     }
 }
 
-fn check_vtable(size: u32, want: usize, iface: &str) -> Result<(), String> {
+/// Refuses a vtable whose `struct_size` is not the one this plugin was built with.
+pub fn check_vtable(size: u32, want: usize, iface: &str) -> Result<(), String> {
     if size as usize == want {
         Ok(())
     } else {
@@ -487,4 +497,22 @@ impl ForceTorque {
     pub fn rate_hz(&self) -> f64 {
         unsafe { (self.vt.rate_hz)(self.h) }
     }
+}
+
+// ---- Interfaces defined by plugins -----------------------------------------------------
+
+/// A service type whose interface a plugin (or a crate shared by plugins) defines
+/// itself, with its own `#[repr(C)]` vtable.
+pub trait CustomService: Send + Sync + Sized + 'static {
+    fn create(init: &Init) -> Result<Self, String>;
+}
+
+unsafe extern "C" fn create_custom<T: CustomService>(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+    guarded_create(host, init, T::create)
+}
+
+/// Declares a service of a plugin-defined interface. `vtable` is that interface's
+/// function table for `T`; its functions receive a `*mut c_void` that is a `&T`.
+pub fn custom_service<T: CustomService, V: 'static>(name: &'static str, interface: &'static str, doc: &'static str, vtable: &'static V) -> ServiceDecl {
+    ServiceDecl { name, interface, doc, create: create_custom::<T>, vtable: (vtable as *const V).cast(), destroy: destroy_box::<T> }
 }

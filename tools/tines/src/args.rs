@@ -6,6 +6,8 @@ use std::collections::HashMap;
 
 pub struct Args {
     pub positional: Vec<String>,
+    /// `--NAME VALUE` flags not known to the command: config overrides, checked later.
+    pub extra: Vec<(String, String)>,
     values: HashMap<String, Vec<String>>,
     switches: Vec<String>,
 }
@@ -13,7 +15,7 @@ pub struct Args {
 impl Args {
     /// `valued` lists the flags that take a value; `switches` those that do not.
     pub fn parse(argv: &[String], valued: &[&str], switches: &[&str]) -> Result<Self, String> {
-        let mut a = Args { positional: vec![], values: HashMap::new(), switches: vec![] };
+        let mut a = Args { positional: vec![], extra: vec![], values: HashMap::new(), switches: vec![] };
         let mut it = argv.iter();
         while let Some(arg) = it.next() {
             if let Some(flag) = arg.strip_prefix("--") {
@@ -29,6 +31,14 @@ impl Args {
                     a.values.entry(name.to_string()).or_default().push(v);
                 } else if switches.contains(&name) {
                     a.switches.push(name.to_string());
+                } else if valued.contains(&"set") {
+                    // Commands that take config overrides accept `--NAME VALUE` for flags the
+                    // config declares; the session checks them against it.
+                    let v = match inline {
+                        Some(v) => v,
+                        None => it.next().cloned().ok_or_else(|| format!("--{name} needs a value (or is not a flag: see tines help)"))?,
+                    };
+                    a.extra.push((name.to_string(), v));
                 } else {
                     let mut known: Vec<String> = valued.iter().chain(switches).map(|f| format!("--{f}")).collect();
                     known.sort();

@@ -27,7 +27,10 @@ commands:
 
 plugin and service options (all commands but bench):
   --config FILE             services, plugins and plugin_path (e.g. config/sim.yaml)
-  --plugin-path DIR         also look for plugins in DIR (repeatable via TINES_PLUGIN_PATH=a:b)";
+  --plugin-path DIR         also look for plugins in DIR (repeatable; or TINES_PLUGIN_PATH=a:b)
+  --set services.NAME.config.KEY=VALUE
+                            override one service setting
+  --FLAG VALUE              a flag the config declares under `flags:` (e.g. --plate, --seed)";
 
 /// Prints a line to stdout; a closed pipe (`tines nodes | head`) ends the command
 /// quietly instead of panicking.
@@ -40,7 +43,7 @@ macro_rules! out {
     }};
 }
 
-const SESSION_FLAGS: [&str; 2] = ["config", "plugin-path"];
+const SESSION_FLAGS: [&str; 3] = ["config", "plugin-path", "set"];
 
 pub fn dispatch(argv: &[String]) -> Result<u8, String> {
     let Some((cmd, rest)) = argv.split_first() else {
@@ -69,7 +72,14 @@ fn flags<'a>(extra: &[&'a str]) -> Vec<&'a str> {
 }
 
 fn session_options(a: &Args) -> SessionOptions {
-    SessionOptions { config: a.value("config").map(PathBuf::from), plugin_path: a.values("plugin-path").into_iter().map(PathBuf::from).collect(), extra_plugins: vec![] }
+    let mut overrides: Vec<(String, String)> = a.values("set").into_iter().filter_map(|kv| kv.split_once('=').map(|(k, v)| (k.to_string(), v.to_string()))).collect();
+    overrides.extend(a.extra.iter().cloned());
+    SessionOptions {
+        config: a.value("config").map(PathBuf::from),
+        plugin_path: a.values("plugin-path").into_iter().map(PathBuf::from).collect(),
+        extra_plugins: vec![],
+        overrides,
+    }
 }
 
 fn print_errors(e: &LoadError, what: &str) {
@@ -82,6 +92,10 @@ fn print_errors(e: &LoadError, what: &str) {
 
 /// Opens the session (config, plugins, services) and compiles the tree in it.
 fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
+    if let (Some((flag, _)), None) = (a.extra.first(), a.value("config")) {
+        eprintln!("tines: unknown flag --{flag} (flags beyond the command's own come from a --config file's `flags:`)");
+        return None;
+    }
     let source = TreeSource::read(Path::new(path));
     if !source.read_errors().is_empty() {
         print_errors(&LoadError { diagnostics: source.read_errors().to_vec() }, path);

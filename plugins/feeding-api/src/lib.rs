@@ -1,0 +1,168 @@
+//! # tines-feeding
+//!
+//! Interfaces that feeding plugins share but the core does not define, because the
+//! core knows no food: the people of the paper's protocol.
+//!
+//! - **Operator** does what the human does in the paper: takes an acquired bite off the
+//!   fork, and removes an item from the plate after 3 failed attempts.
+//! - **Annotator** gives the label a person would give the item at a point (hard →
+//!   `vertical`, soft → `angled`), for recording datasets.
+//!
+//! A simulator serves them from its world; on hardware a small driver can ask a person
+//! at a console. They cross plugin boundaries as C vtables like the core's interfaces.
+
+use std::ffi::c_void;
+
+use tines_abi as abi;
+use tines_sdk::services::{check_vtable, guard_bool, put_error, take_error, Service};
+
+pub const OPERATOR: &str = "Operator";
+pub const ANNOTATOR: &str = "Annotator";
+
+/// C layout of the Operator interface.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct OperatorVtable {
+    pub struct_size: u32,
+    pub remove_from_fork: unsafe extern "C" fn(*mut c_void, *mut abi::tines_str) -> bool,
+    /// Removes the item nearest `point` (robot frame, m) from the plate.
+    pub remove_item_at: unsafe extern "C" fn(*mut c_void, *const [f64; 3], *mut abi::tines_str) -> bool,
+}
+
+/// C layout of the Annotator interface.
+#[repr(C)]
+#[derive(Clone, Copy)]
+pub struct AnnotatorVtable {
+    pub struct_size: u32,
+    /// Writes the label ("vertical" or "angled") of the item under `point`; false with
+    /// a message if there is none.
+    pub label_at: unsafe extern "C" fn(*mut c_void, *const [f64; 3], *mut abi::tines_str, *mut abi::tines_str) -> bool,
+}
+
+/// Implemented by whoever plays the operator.
+pub trait OperatorService: Send + Sync + Sized + 'static {
+    fn remove_from_fork(&self) -> Result<(), String>;
+    fn remove_item_at(&self, point: [f64; 3]) -> Result<(), String>;
+}
+
+/// Implemented by whoever plays the annotator.
+pub trait AnnotatorService: Send + Sync + Sized + 'static {
+    fn label_at(&self, point: [f64; 3]) -> Result<String, String>;
+}
+
+pub struct OperatorVt<T>(std::marker::PhantomData<T>);
+
+impl<T: OperatorService> OperatorVt<T> {
+    pub const VTABLE: OperatorVtable = OperatorVtable { struct_size: std::mem::size_of::<OperatorVtable>() as u32, remove_from_fork: Self::remove_from_fork, remove_item_at: Self::remove_item_at };
+
+    unsafe extern "C" fn remove_from_fork(h: *mut c_void, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || s.remove_from_fork())
+    }
+
+    unsafe extern "C" fn remove_item_at(h: *mut c_void, p: *const [f64; 3], err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        guard_bool(err, || s.remove_item_at(*p))
+    }
+}
+
+pub struct AnnotatorVt<T>(std::marker::PhantomData<T>);
+
+impl<T: AnnotatorService> AnnotatorVt<T> {
+    pub const VTABLE: AnnotatorVtable = AnnotatorVtable { struct_size: std::mem::size_of::<AnnotatorVtable>() as u32, label_at: Self::label_at };
+
+    unsafe extern "C" fn label_at(h: *mut c_void, p: *const [f64; 3], out: *mut abi::tines_str, err: *mut abi::tines_str) -> bool {
+        let s = &*(h as *const T);
+        let mut label = String::new();
+        let ok = guard_bool(err, || {
+            label = s.label_at(*p)?;
+            Ok(())
+        });
+        if ok {
+            put_error(out, label);
+        }
+        ok
+    }
+}
+
+/// Declares an Operator service type: `operator_service::<MyOperator>("SimOperator", "...")`.
+/// `T` must also implement `tines_sdk::services::CustomService` (its constructor).
+pub fn operator_service<T: OperatorService + tines_sdk::services::CustomService>(name: &'static str, doc: &'static str) -> tines_sdk::ServiceDecl {
+    tines_sdk::services::custom_service::<T, OperatorVtable>(name, OPERATOR, doc, &OperatorVt::<T>::VTABLE)
+}
+
+/// Declares an Annotator service type.
+pub fn annotator_service<T: AnnotatorService + tines_sdk::services::CustomService>(name: &'static str, doc: &'static str) -> tines_sdk::ServiceDecl {
+    tines_sdk::services::custom_service::<T, AnnotatorVtable>(name, ANNOTATOR, doc, &AnnotatorVt::<T>::VTABLE)
+}
+
+/// The configured operator, as nodes use it: `init.service::<Operator>("operator")`.
+#[derive(Clone, Copy)]
+pub struct Operator {
+    vt: &'static OperatorVtable,
+    h: *mut c_void,
+}
+
+// SAFETY: services are thread-safe by contract (`OperatorService: Send + Sync`).
+unsafe impl Send for Operator {}
+unsafe impl Sync for Operator {}
+
+impl Service for Operator {
+    const INTERFACE: &'static str = OPERATOR;
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
+        let vt = &*(r.vtable as *const OperatorVtable);
+        check_vtable(vt.struct_size, std::mem::size_of::<OperatorVtable>(), OPERATOR)?;
+        Ok(Operator { vt, h: r.handle })
+    }
+}
+
+impl Operator {
+    pub fn remove_from_fork(&self) -> Result<(), String> {
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.remove_from_fork)(self.h, &mut e) } {
+            Ok(())
+        } else {
+            Err(take_error(e))
+        }
+    }
+
+    pub fn remove_item_at(&self, point: [f64; 3]) -> Result<(), String> {
+        let mut e = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.remove_item_at)(self.h, &point, &mut e) } {
+            Ok(())
+        } else {
+            Err(take_error(e))
+        }
+    }
+}
+
+/// The configured annotator, as nodes use it.
+#[derive(Clone, Copy)]
+pub struct Annotator {
+    vt: &'static AnnotatorVtable,
+    h: *mut c_void,
+}
+
+unsafe impl Send for Annotator {}
+unsafe impl Sync for Annotator {}
+
+impl Service for Annotator {
+    const INTERFACE: &'static str = ANNOTATOR;
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
+        let vt = &*(r.vtable as *const AnnotatorVtable);
+        check_vtable(vt.struct_size, std::mem::size_of::<AnnotatorVtable>(), ANNOTATOR)?;
+        Ok(Annotator { vt, h: r.handle })
+    }
+}
+
+impl Annotator {
+    pub fn label_at(&self, point: [f64; 3]) -> Result<String, String> {
+        let mut e = abi::tines_str::EMPTY;
+        let mut out = abi::tines_str::EMPTY;
+        if unsafe { (self.vt.label_at)(self.h, &point, &mut out, &mut e) } {
+            Ok(unsafe { out.to_string_lossy() })
+        } else {
+            Err(take_error(e))
+        }
+    }
+}
