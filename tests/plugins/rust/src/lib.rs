@@ -338,6 +338,42 @@ impl RobotService for FakeRobot {
     }
 }
 
+/// Reads the F/T service `sensor`: waits up to 0.5 s for `n` samples and writes their
+/// mean force magnitude; fails when the sensor reports anything but healthy.
+struct ReadForce {
+    ft: tines_sdk::services::ForceTorque,
+    n: usize,
+}
+
+impl NodeImpl for ReadForce {
+    fn create(init: &Init) -> Result<Self, String> {
+        let name = init.literal_str(0).ok_or("`sensor` must be a literal")?;
+        let n = init.literal_int(1).unwrap_or(10).max(1) as usize;
+        Ok(ReadForce { ft: init.service(&name)?, n })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        let (health, detail) = self.ft.health();
+        if health != tines_sdk::services::FtHealth::Healthy {
+            return ctx.fail(format!("sensor is {health:?}: {detail}"));
+        }
+        let mut got = Vec::new();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_millis(500);
+        while got.len() < self.n && std::time::Instant::now() < deadline {
+            let want = self.n - got.len();
+            self.ft.read(&mut got, want, 0.05);
+        }
+        if got.len() < self.n {
+            return ctx.fail(format!("only {} of {} samples arrived", got.len(), self.n));
+        }
+        let mean = got.iter().map(|s| (s.force[0].powi(2) + s.force[1].powi(2) + s.force[2].powi(2)).sqrt()).sum::<f64>() / got.len() as f64;
+        if let Err(e) = ctx.set(2, mean) {
+            return ctx.fail(e);
+        }
+        Status::Success
+    }
+}
+
 /// Returns a fixed status: the benchmark's plugin leaves.
 struct Fixed<const S: u8>;
 
@@ -377,6 +413,10 @@ tines_sdk::export_plugin! {
             .port(PortDecl::input("label", Type::String, "shown in the span and the event").default_str("hello")),
         NodeDecl::new::<Slow>("Slow", Kind::Action, "RUNNING for `millis` ms of wall time, on a worker thread; halt cancels it.")
             .port(PortDecl::input("millis", Type::Int, "how long, in ms").default(200i64)),
+        NodeDecl::new::<ReadForce>("ReadForce", Kind::Action, "Reads `n` samples from the F/T service `sensor` and writes their mean force magnitude; fails unless the sensor is healthy.")
+            .port(PortDecl::input("sensor", Type::String, "service name, a literal").default_str("ft"))
+            .port(PortDecl::input("n", Type::Int, "samples to average").default(10i64))
+            .port(PortDecl::output("mean", Type::Float, "mean |F|, N")),
         NodeDecl::new::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
         NodeDecl::new::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
         NodeDecl::new::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
