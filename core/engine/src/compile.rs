@@ -196,7 +196,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         p if spec.port(p).is_some() || matches!(reg.builder, Builder::Control(ControlKind::SubTree)) => {
                             parts.ports.push((p, k.pos, v))
                         }
-                        p if wants_children && self.reg.get(p).is_some() => {
+                        // Ports are lower_case by convention, node types CamelCase: an
+                        // unknown CamelCase key is a child whose type is unknown.
+                        p if wants_children && (self.reg.get(p).is_some() || p.starts_with(|c: char| c.is_ascii_uppercase())) => {
                             // `Decorator: { Child: {...} }`: an inline child node.
                             parts.children.push(NodeRef::Entry(k, v));
                         }

@@ -36,8 +36,21 @@ thread_local! {
     static SESSION: RefCell<Option<Arc<ServiceTable>>> = const { RefCell::new(None) };
 }
 
+/// The session most recently entered on any thread: what `now()` answers on threads
+/// that have none (a node's worker, a driver's thread). Exact with one session per
+/// process, as `tines run` has; with several (eval jobs), workers should leave service
+/// calls to the tick.
+static LAST: std::sync::Mutex<Option<std::sync::Weak<ServiceTable>>> = std::sync::Mutex::new(None);
+
+fn remember(table: &Arc<ServiceTable>) {
+    if let Ok(mut l) = LAST.lock() {
+        *l = Some(Arc::downgrade(table));
+    }
+}
+
 /// Makes `table` the calling thread's session while `f` runs.
 pub(crate) fn with_session<R>(table: &Arc<ServiceTable>, f: impl FnOnce() -> R) -> R {
+    remember(table);
     let prev = SESSION.with(|s| s.replace(Some(table.clone())));
     let r = f();
     SESSION.with(|s| *s.borrow_mut() = prev);
@@ -46,6 +59,7 @@ pub(crate) fn with_session<R>(table: &Arc<ServiceTable>, f: impl FnOnce() -> R) 
 
 /// Makes `table` the calling thread's session until replaced (for a run loop's thread).
 pub fn enter_session(table: &Arc<ServiceTable>) {
+    remember(table);
     SESSION.with(|s| *s.borrow_mut() = Some(table.clone()));
 }
 
@@ -142,7 +156,10 @@ unsafe extern "C" fn get_service(name: abi::tines_str, interface: abi::tines_str
 }
 
 unsafe extern "C" fn now() -> f64 {
-    match current() {
+    if let Some(t) = current() {
+        return t.clock_seconds();
+    }
+    match LAST.lock().ok().and_then(|l| l.as_ref().and_then(std::sync::Weak::upgrade)) {
         Some(t) => t.clock_seconds(),
         None => crate::services::process_seconds(),
     }

@@ -12,6 +12,10 @@
 //! - **Human roles** (ground truth; never for perception or skills):
 //!   [`World::operator`] (clears fork and plate), [`World::annotator`] (labels, item truth),
 //!   [`World::experimenter_record`] (true outcomes of every attempt).
+//!
+//! The crate is also the tines plugin `sim` (`libtines_sim.so`, module [`plugin`]): it serves
+//! the sensor-level API through the core's Robot, Camera and ForceTorque interfaces and the
+//! human roles through `tines-feeding`'s Operator and Annotator, configured in `config/sim.yaml`.
 
 pub mod catalog;
 pub mod config;
@@ -27,6 +31,7 @@ pub mod render;
 pub mod rng;
 pub mod robot;
 pub mod world;
+pub mod plugin;
 
 pub use catalog::{Catalog, ConfigError, Food, Primitive, Shape};
 pub use config::{CameraConfig, SimConfig};

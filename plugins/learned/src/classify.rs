@@ -1,0 +1,361 @@
+//! `Classify`: HapticVisualNet (Sundaresan et al., CoRL 2022) through ONNX Runtime.
+//!
+//! From the probe's post-contact image and its first 26 ms of contact force, choose the
+//! skewering primitive: class 0 `vertical`, class 1 `angled`.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use ort::session::RunOptions;
+use tines_sdk::prelude::*;
+
+use crate::model::{Expect, Model};
+
+pub const SIDE: usize = 200;
+pub const HAPTIC_LEN: usize = 26;
+
+pub const IMAGE: Expect = Expect { name: "image", dims: &[3, SIDE as i64, SIDE as i64] };
+pub const HAPTIC: Expect = Expect { name: "haptic", dims: &[1, HAPTIC_LEN as i64] };
+pub const LOGITS: Expect = Expect { name: "logits", dims: &[2] };
+
+/// Which of the model's inputs carry data.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Inputs {
+    Both,
+    Haptic,
+    Vision,
+}
+
+impl Inputs {
+    pub fn parse(s: &str) -> Result<Inputs, String> {
+        match s {
+            "both" => Ok(Inputs::Both),
+            "haptic" => Ok(Inputs::Haptic),
+            "vision" => Ok(Inputs::Vision),
+            other => Err(format!("port `inputs` is `{other}`; expected `both`, `haptic` or `vision`")),
+        }
+    }
+}
+
+/// The channel order the model was trained on; the `image` input is always RGB.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ChannelOrder {
+    Rgb,
+    Bgr,
+}
+
+impl ChannelOrder {
+    pub fn parse(s: &str) -> Result<ChannelOrder, String> {
+        match s.to_ascii_lowercase().as_str() {
+            "rgb" => Ok(ChannelOrder::Rgb),
+            "bgr" => Ok(ChannelOrder::Bgr),
+            other => Err(format!("port `channel_order` is `{other}`; expected `bgr` or `rgb`")),
+        }
+    }
+}
+
+/// An H×W×3 RGB image (u8 0-255, or f32 already in [0, 1]) → the model's 3×H×W float
+/// planes in [0, 1], in `order` (BGR swaps the first and last planes). No mean/std
+/// normalisation, as in the public code (ToTensor only).
+pub fn image_to_chw(image: ImageData<'_>, order: ChannelOrder) -> Vec<f32> {
+    let n = SIDE * SIDE;
+    let mut out = vec![0.0f32; 3 * n];
+    let plane = |c: usize| match order {
+        ChannelOrder::Rgb => c,
+        ChannelOrder::Bgr => 2 - c,
+    };
+    let (p0, p1, p2) = (plane(0) * n, plane(1) * n, plane(2) * n);
+    match image {
+        ImageData::U8(px) => {
+            for (i, rgb) in px.chunks_exact(3).enumerate() {
+                out[p0 + i] = rgb[0] as f32 / 255.0;
+                out[p1 + i] = rgb[1] as f32 / 255.0;
+                out[p2 + i] = rgb[2] as f32 / 255.0;
+            }
+        }
+        ImageData::F32(px) => {
+            for (i, rgb) in px.chunks_exact(3).enumerate() {
+                out[p0 + i] = rgb[0];
+                out[p1 + i] = rgb[1];
+                out[p2 + i] = rgb[2];
+            }
+        }
+    }
+    out
+}
+
+/// Pixels of a `[200, 200, 3]` image.
+#[derive(Clone, Copy, Debug)]
+pub enum ImageData<'a> {
+    U8(&'a [u8]),
+    F32(&'a [f32]),
+}
+
+/// Softmax over two logits, numerically stable: `(p_vertical, p_angled)`.
+pub fn softmax2(l: [f32; 2]) -> (f64, f64) {
+    let (a, b) = (l[0] as f64, l[1] as f64);
+    let m = a.max(b);
+    let (ea, eb) = ((a - m).exp(), (b - m).exp());
+    (ea / (ea + eb), eb / (ea + eb))
+}
+
+/// Checks an `image` input: a u8 or f32 tensor of shape [200, 200, 3] (a leading 1 is
+/// allowed).
+pub fn image_of<'a>(t: &TensorView<'a>) -> Result<ImageData<'a>, String> {
+    let shape = t.shape();
+    let dims: &[usize] = if shape.len() == 4 && shape[0] == 1 { &shape[1..] } else { shape };
+    if dims != [SIDE, SIDE, 3] {
+        return Err(format!("input `image` has shape {shape:?}; expected [200, 200, 3] (H×W×C, RGB: the probe's post-contact crop resized to 200×200)"));
+    }
+    if let Some(px) = t.as_u8() {
+        Ok(ImageData::U8(px))
+    } else if let Some(px) = t.as_f32() {
+        Ok(ImageData::F32(px))
+    } else {
+        Err("input `image` must be a u8 (0-255) or f32 (0-1) tensor".into())
+    }
+}
+
+/// Checks a `haptic` input: 26 finite f32 force magnitudes ([26], [1, 26] or [1, 1, 26]).
+pub fn haptic_of(t: &TensorView<'_>) -> Result<Vec<f32>, String> {
+    let shape = t.shape();
+    let ok_shape = shape.iter().product::<usize>() == HAPTIC_LEN && shape.last() == Some(&HAPTIC_LEN);
+    let Some(data) = t.as_f32().filter(|_| ok_shape) else {
+        return Err(format!("input `haptic` must be an f32 tensor of shape [26] (the first 26 ms of contact force magnitudes, N); got {shape:?}"));
+    };
+    if data.iter().any(|v| !v.is_finite()) {
+        return Err("input `haptic` holds NaN or infinite values".into());
+    }
+    Ok(data.to_vec())
+}
+
+/// What one inference gives.
+#[derive(Clone, Copy, Debug)]
+pub struct Outcome {
+    pub p_vertical: f64,
+    pub p_angled: f64,
+    pub latency_ms: f64,
+}
+
+/// Runs the model on prepared inputs; `started` is when preprocessing began.
+fn infer(model: &Model, image: Option<Vec<f32>>, haptic: Option<Vec<f32>>, options: &RunOptions, started: Instant) -> Result<Outcome, String> {
+    let mut feeds = Vec::with_capacity(2);
+    if model.has_input(IMAGE.name) {
+        feeds.push((IMAGE.name, image.unwrap_or_else(|| vec![0.0; 3 * SIDE * SIDE])));
+    }
+    if model.has_input(HAPTIC.name) {
+        feeds.push((HAPTIC.name, haptic.unwrap_or_else(|| vec![0.0; HAPTIC_LEN])));
+    }
+    let logits = model.run(feeds, LOGITS.name, options)?;
+    let [a, b] = logits[..] else {
+        return Err(format!("model {}: `logits` held {} values for one example; expected 2", model.path.display(), logits.len()));
+    };
+    let (p_vertical, p_angled) = softmax2([a, b]);
+    Ok(Outcome { p_vertical, p_angled, latency_ms: started.elapsed().as_secs_f64() * 1e3 })
+}
+
+/// Preprocessed `(image, haptic)` inputs; `None` for one the node does not use.
+type Prepared = (Option<Vec<f32>>, Option<Vec<f32>>);
+
+struct Job {
+    task: Task<Result<Outcome, String>>,
+    options: Arc<RunOptions>,
+}
+
+pub struct Classify {
+    model: Arc<Model>,
+    inputs: Inputs,
+    order: ChannelOrder,
+    /// Inference runs inside the tick (the warm-up run was fast enough), else on a Task.
+    inline: bool,
+    job: Option<Job>,
+}
+
+impl Classify {
+    pub const IMAGE: u32 = 0;
+    pub const HAPTIC: u32 = 1;
+    pub const MODEL: u32 = 2;
+    pub const INPUTS: u32 = 3;
+    pub const CHANNEL_ORDER: u32 = 4;
+    pub const THREADS: u32 = 5;
+    pub const INLINE_BELOW_MS: u32 = 6;
+    pub const P_VERTICAL: u32 = 7;
+    pub const P_ANGLED: u32 = 8;
+    pub const PRIMITIVE: u32 = 9;
+    pub const LATENCY_MS: u32 = 10;
+
+    pub fn decl() -> NodeDecl {
+        NodeDecl::new::<Classify>(
+            "Classify",
+            Kind::Action,
+            "HapticVisualNet: classifies the probe's post-contact image and force window into the vertical or angled skewer (ONNX model, checked when the tree loads).",
+        )
+        .port(PortDecl::input("image", Type::Tensor, "post-contact wrist-camera crop, u8 [200,200,3] H×W×C RGB (f32 in [0,1] also accepted); not read with inputs: haptic").optional())
+        .port(PortDecl::input("haptic", Type::Tensor, "first 26 ms of contact: f32 [26] force magnitudes in N; not read with inputs: vision").optional())
+        .port(PortDecl::input("model", Type::String, "ONNX model file (image [N,3,200,200], haptic [N,1,26] → logits [N,2]), relative to the tree file"))
+        .port(PortDecl::input("inputs", Type::String, "both | haptic | vision: which inputs carry data; a model input not used is fed zeros").default_str("both"))
+        .port(PortDecl::input("channel_order", Type::String, "channel order the model was trained on: bgr (the public code reads images with OpenCV) or rgb; the image port is always RGB").default_str("bgr"))
+        .port(PortDecl::input("threads", Type::Int, "ONNX Runtime intra-op threads").default(1i64))
+        .port(PortDecl::input("inline_below_ms", Type::Float, "run inside the tick if the warm-up inference at load took less than this (ms), else on a worker thread (RUNNING until done); 0 = always a worker").default(2.0))
+        .port(PortDecl::output("p_vertical", Type::Float, "softmax probability of class 0, vertical skewer"))
+        .port(PortDecl::output("p_angled", Type::Float, "softmax probability of class 1, angled skewer"))
+        .port(PortDecl::output("primitive", Type::String, "the more likely: \"vertical\" or \"angled\""))
+        .port(PortDecl::output("latency_ms", Type::Float, "preprocessing + inference time, ms"))
+    }
+
+    fn literal_string(init: &Init, port: u32, name: &str, default: Option<&str>) -> Result<String, String> {
+        match init.literal_str(port) {
+            Some(s) => Ok(s),
+            None => default.map(str::to_string).ok_or_else(|| format!("port `{name}` must be a literal string (it is read when the tree loads)")),
+        }
+    }
+
+    fn finish(&mut self, ctx: &mut Ctx, r: Result<Outcome, String>) -> Status {
+        let o = match r {
+            Ok(o) => o,
+            Err(e) => return ctx.fail(e),
+        };
+        let primitive = if o.p_vertical >= o.p_angled { "vertical" } else { "angled" };
+        tracing::debug!(p_vertical = o.p_vertical, p_angled = o.p_angled, primitive, latency_ms = o.latency_ms, "classified");
+        let writes = [
+            ctx.set(Self::P_VERTICAL, o.p_vertical),
+            ctx.set(Self::P_ANGLED, o.p_angled),
+            ctx.set(Self::PRIMITIVE, primitive),
+            ctx.set(Self::LATENCY_MS, o.latency_ms),
+        ];
+        match writes.into_iter().find_map(Result::err) {
+            Some(e) => ctx.fail(e),
+            None => Status::Success,
+        }
+    }
+
+    /// Reads and converts the inputs this node uses; they are copied, so a worker can
+    /// use them after the tick.
+    fn read_inputs(&self, ctx: &Ctx) -> Result<Prepared, String> {
+        let image = if self.inputs != Inputs::Haptic {
+            let t = ctx.tensor(Self::IMAGE).ok_or("no `image` yet (the input is unbound or its entry is empty)")?;
+            Some(image_to_chw(image_of(&t)?, self.order))
+        } else {
+            None
+        };
+        let haptic = if self.inputs != Inputs::Vision {
+            let t = ctx.tensor(Self::HAPTIC).ok_or("no `haptic` yet (the input is unbound or its entry is empty)")?;
+            Some(haptic_of(&t)?)
+        } else {
+            None
+        };
+        Ok((image, haptic))
+    }
+}
+
+impl NodeImpl for Classify {
+    fn create(init: &Init) -> Result<Self, String> {
+        let model = Self::literal_string(init, Self::MODEL, "model", None)?;
+        let inputs = Inputs::parse(&Self::literal_string(init, Self::INPUTS, "inputs", Some("both"))?)?;
+        let order = ChannelOrder::parse(&Self::literal_string(init, Self::CHANNEL_ORDER, "channel_order", Some("bgr"))?)?;
+        let threads = init.literal_int(Self::THREADS).unwrap_or(1);
+        if !(1..=64).contains(&threads) {
+            return Err(format!("port `threads` is {threads}; expected 1 to 64"));
+        }
+        let inline_below = init.literal_f64(Self::INLINE_BELOW_MS).unwrap_or(2.0);
+        let path = init.resolve_path(&model);
+        let required: &[&str] = match inputs {
+            Inputs::Both => &["image", "haptic"],
+            Inputs::Haptic => &["haptic"],
+            Inputs::Vision => &["image"],
+        };
+        let hint = match inputs {
+            Inputs::Both => "; `inputs: both` needs both `image` and `haptic`: set `inputs: haptic` or `inputs: vision` for a one-input model",
+            Inputs::Haptic => "; `inputs: haptic` needs the `haptic` input",
+            Inputs::Vision => "; `inputs: vision` needs the `image` input",
+        };
+        let model = Arc::new(Model::load(&path, threads as usize, &[IMAGE, HAPTIC], required, hint, &[LOGITS])?);
+        // Warm up (the first run allocates) and time a second run to choose where
+        // inference runs; both also prove the model really runs on this contract.
+        let options = RunOptions::new().map_err(|e| e.to_string())?;
+        infer(&model, None, None, &options, Instant::now())?;
+        let warm = infer(&model, None, None, &options, Instant::now())?;
+        let inline = warm.latency_ms < inline_below;
+        tracing::info!(model = %path.display(), warm_ms = warm.latency_ms, inline, "Classify model loaded");
+        Ok(Classify { model, inputs, order, inline, job: None })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if self.job.is_none() {
+            let started = Instant::now();
+            let (image, haptic) = match self.read_inputs(ctx) {
+                Ok(v) => v,
+                Err(e) => return ctx.fail(e),
+            };
+            let options = match RunOptions::new() {
+                Ok(o) => Arc::new(o),
+                Err(e) => return ctx.fail(format!("ONNX Runtime: {e}")),
+            };
+            if self.inline {
+                let r = infer(&self.model, image, haptic, &options, started);
+                return self.finish(ctx, r);
+            }
+            let (model, opts) = (self.model.clone(), options.clone());
+            let task = Task::spawn("classify", move |_cancel| infer(&model, image, haptic, &opts, started));
+            self.job = Some(Job { task, options });
+            // Always RUNNING on the tick that starts a worker, however fast it is, so the
+            // node behaves the same from run to run; the result is read on a later tick.
+            return Status::Running;
+        }
+        let polled = self.job.as_mut().map(|j| j.task.poll());
+        match polled {
+            Some(Poll::Pending) => Status::Running,
+            Some(Poll::Ready(r)) => {
+                self.job = None;
+                self.finish(ctx, r)
+            }
+            Some(Poll::Panicked(m)) => {
+                self.job = None;
+                ctx.fail(format!("inference panicked: {m}"))
+            }
+            None => Status::Failure,
+        }
+    }
+
+    fn halt(&mut self, _ctx: &mut Ctx) {
+        if let Some(mut job) = self.job.take() {
+            // Ask ONNX Runtime to stop the run, and do not wait: the result is dropped.
+            let _ = job.options.terminate();
+            job.task.cancel();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bgr_swaps_the_first_and_last_planes() {
+        let mut px = vec![0u8; SIDE * SIDE * 3];
+        px[..3].copy_from_slice(&[10, 20, 30]); // pixel (0, 0): R 10, G 20, B 30
+        let n = SIDE * SIDE;
+        let bgr = image_to_chw(ImageData::U8(&px), ChannelOrder::Bgr);
+        assert_eq!([bgr[0], bgr[n], bgr[2 * n]], [30.0 / 255.0, 20.0 / 255.0, 10.0 / 255.0]);
+        let rgb = image_to_chw(ImageData::U8(&px), ChannelOrder::Rgb);
+        assert_eq!([rgb[0], rgb[n], rgb[2 * n]], [10.0 / 255.0, 20.0 / 255.0, 30.0 / 255.0]);
+        assert_eq!(rgb.len(), 3 * n);
+    }
+
+    #[test]
+    fn softmax_is_stable_and_sums_to_one() {
+        let (a, b) = softmax2([0.0, 0.0]);
+        assert_eq!((a, b), (0.5, 0.5));
+        let (a, b) = softmax2([1000.0, -1000.0]);
+        assert!(a == 1.0 && b == 0.0 && (a + b - 1.0).abs() < 1e-12);
+        let (a, b) = softmax2([1.0, 3.0]);
+        assert!((b - 1.0 / (1.0 + (-2.0f64).exp())).abs() < 1e-12 && (a + b - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn port_words_parse() {
+        assert_eq!(Inputs::parse("vision"), Ok(Inputs::Vision));
+        assert!(Inputs::parse("both ").is_err());
+        assert_eq!(ChannelOrder::parse("BGR"), Ok(ChannelOrder::Bgr));
+    }
+}

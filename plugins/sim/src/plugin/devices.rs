@@ -1,0 +1,280 @@
+//! `SimRobot`, `SimCamera`, `SimForceTorque`: the sensor-level side of the world, served
+//! through the core's Robot, Camera and ForceTorque interfaces exactly as a driver would.
+//!
+//! Why these and nothing more: a node that works against these services works against
+//! the cell. They report only what the hardware could measure (commanded pose and
+//! motion status, frames, noisy biased F/T samples); no call here returns ground truth.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use tines_sdk::prelude::*;
+use tines_sdk::services::{Intrinsics, OwnedFrame};
+
+use super::world::{advance, lookup_world, WorldState};
+use crate::{ForceGuard, ForkVelocity, MotionStatus};
+
+fn default_world() -> String {
+    "world".into()
+}
+
+/// Configuration of `SimRobot`, `SimOperator` and `SimAnnotator`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct DeviceConfig {
+    /// Name of the `SimWorld` service this device belongs to (default `world`).
+    pub world: String,
+}
+
+impl Default for DeviceConfig {
+    fn default() -> Self {
+        DeviceConfig { world: default_world() }
+    }
+}
+
+/// The `SimRobot` service (interface Robot): the world's fork robot.
+pub struct SimRobot {
+    world: Arc<Mutex<WorldState>>,
+}
+
+fn check_finite(what: &str, v: &[f64]) -> Result<(), String> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(format!("{what} must be finite numbers, got {v:?}"))
+    }
+}
+
+fn guard(force_limit: Option<f64>) -> Option<ForceGuard> {
+    force_limit.filter(|f| *f > 0.0 && f.is_finite()).map(|max_force_n| ForceGuard { max_force_n })
+}
+
+impl RobotService for SimRobot {
+    fn create(init: &Init) -> Result<Self, String> {
+        let cfg: DeviceConfig = init.config()?;
+        Ok(SimRobot { world: lookup_world(init, &cfg.world)? })
+    }
+
+    fn state(&self) -> Result<RobotState, String> {
+        let (g, now) = advance(&self.world);
+        let s = g.world.robot_state();
+        let (motion, guard_force) = match s.status {
+            MotionStatus::Idle => (Motion::Idle, 0.0),
+            MotionStatus::Moving => (Motion::Moving, 0.0),
+            MotionStatus::Reached => (Motion::Reached, 0.0),
+            MotionStatus::GuardTripped { force } => (Motion::GuardTripped, force),
+            MotionStatus::Stopped => (Motion::Stopped, 0.0),
+        };
+        Ok(RobotState {
+            stamp: now,
+            pose: ForkPose { position: s.pose.position, roll: s.pose.roll, pitch: s.pose.pitch },
+            linear_velocity: s.velocity.linear,
+            motion: motion.to_abi(),
+            guard_force,
+            workspace_min: s.limits.workspace_min,
+            workspace_max: s.limits.workspace_max,
+            max_speed: s.limits.max_speed_m_s,
+            max_angular_speed: s.limits.max_angular_speed_rad_s,
+        })
+    }
+
+    fn move_to(&self, target: &ForkPose, max_speed: f64, max_angular_speed: f64, force_limit: Option<f64>) -> Result<(), String> {
+        check_finite("move_to target", &[target.position[0], target.position[1], target.position[2], target.roll, target.pitch])?;
+        check_finite("move_to speeds", &[max_speed, max_angular_speed])?;
+        if max_speed <= 0.0 || max_angular_speed <= 0.0 {
+            return Err(format!("move_to needs positive speed limits, got {max_speed} m/s and {max_angular_speed} rad/s"));
+        }
+        let (mut g, _) = advance(&self.world);
+        let pose = crate::ForkPose { position: target.position, roll: target.roll, pitch: target.pitch };
+        g.world.move_to(pose, max_speed, max_angular_speed, guard(force_limit));
+        Ok(())
+    }
+
+    fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, force_limit: Option<f64>) -> Result<(), String> {
+        check_finite("move_velocity", &[linear[0], linear[1], linear[2], roll_rate, pitch_rate, duration])?;
+        if duration < 0.0 {
+            return Err(format!("move_velocity needs a duration >= 0 s, got {duration}"));
+        }
+        let (mut g, _) = advance(&self.world);
+        g.world.move_velocity(ForkVelocity { linear, roll_rate, pitch_rate }, Duration::from_secs_f64(duration), guard(force_limit));
+        Ok(())
+    }
+
+    fn stop(&self) -> Result<(), String> {
+        let (mut g, _) = advance(&self.world);
+        g.world.stop();
+        Ok(())
+    }
+}
+
+/// Which of the world's cameras a `SimCamera` serves.
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraChoice {
+    /// The fixed overhead RGB-D camera (default).
+    #[default]
+    Overhead,
+    /// The wrist camera on the fork mount.
+    Wrist,
+}
+
+/// Configuration of `SimCamera`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Name of the `SimWorld` service (default `world`).
+    pub world: String,
+    /// `overhead` (default) or `wrist`.
+    pub camera: CameraChoice,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig { world: default_world(), camera: CameraChoice::Overhead }
+    }
+}
+
+/// The `SimCamera` service (interface Camera): RGB (u8 H×W×3), depth (f32 H×W, metres
+/// along the optical axis, 0 = no return), intrinsics, and camera-to-robot (OpenCV axes:
+/// x right, y down, z forward).
+pub struct SimCamera {
+    world: Arc<Mutex<WorldState>>,
+    camera: CameraChoice,
+}
+
+impl CameraService for SimCamera {
+    fn create(init: &Init) -> Result<Self, String> {
+        let cfg: CameraConfig = init.config()?;
+        Ok(SimCamera { world: lookup_world(init, &cfg.world)?, camera: cfg.camera })
+    }
+
+    fn capture(&self) -> Result<OwnedFrame, String> {
+        let (g, now) = advance(&self.world);
+        let f = match self.camera {
+            CameraChoice::Overhead => g.world.overhead_frame(),
+            CameraChoice::Wrist => g.world.wrist_frame(),
+        };
+        drop(g);
+        let i = f.intrinsics;
+        Ok(OwnedFrame {
+            stamp: now,
+            width: f.rgb.width as usize,
+            height: f.rgb.height as usize,
+            rgb: f.rgb.data,
+            depth: f.depth.data,
+            intrinsics: Intrinsics { fx: i.fx, fy: i.fy, cx: i.cx, cy: i.cy, width: i.width, height: i.height },
+            camera_to_robot: f.extrinsics,
+        })
+    }
+}
+
+/// Configuration of `SimForceTorque`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct FtConfig {
+    /// Name of the `SimWorld` service (default `world`).
+    pub world: String,
+    /// `health()` reports Stale when the newest sample is older than this, in seconds of
+    /// engine time (default 0.1).
+    pub stale_after: f64,
+    /// Fault injection: from this engine time (s) on, no sample is delivered, as when a
+    /// Net F/T stream stalls; `health()` turns Stale `stale_after` later. Default: never.
+    pub stop_streaming_at: Option<f64>,
+}
+
+impl Default for FtConfig {
+    fn default() -> Self {
+        FtConfig { world: default_world(), stale_after: 0.1, stop_streaming_at: None }
+    }
+}
+
+struct FtBuffer {
+    unread: VecDeque<FtSample>,
+    /// Stamp of the newest sample delivered so far (0 before the first).
+    newest: f64,
+    started: bool,
+}
+
+/// The `SimForceTorque` service (interface ForceTorque): the world's samples, oldest
+/// first, stamped on the engine clock. One such service per world: it takes the world's
+/// samples as they are produced.
+pub struct SimForceTorque {
+    world: Arc<Mutex<WorldState>>,
+    cfg: FtConfig,
+    buf: Mutex<FtBuffer>,
+}
+
+/// Unread samples kept at most (60 s at 7 kHz, the Net F/T's top rate); older ones are dropped.
+const MAX_UNREAD: usize = 7000 * 60;
+
+impl SimForceTorque {
+    /// Steps the world and moves its new samples into the unread buffer; returns engine time.
+    fn pull(&self) -> (std::sync::MutexGuard<'_, FtBuffer>, f64) {
+        let (mut g, now) = advance(&self.world);
+        let samples = g.world.drain_ft_samples();
+        let mut b = self.buf.lock().unwrap_or_else(|e| e.into_inner());
+        drop(g);
+        for s in samples {
+            let stamp = s.t.as_secs_f64();
+            if self.cfg.stop_streaming_at.is_some_and(|t| stamp >= t) {
+                continue;
+            }
+            if b.unread.len() >= MAX_UNREAD {
+                b.unread.pop_front();
+            }
+            b.unread.push_back(FtSample { stamp, force: s.force, torque: s.torque });
+            b.newest = stamp;
+            b.started = true;
+        }
+        (b, now)
+    }
+}
+
+impl ForceTorqueService for SimForceTorque {
+    fn create(init: &Init) -> Result<Self, String> {
+        let cfg: FtConfig = init.config()?;
+        if !(cfg.stale_after > 0.0 && cfg.stale_after.is_finite()) {
+            return Err(format!("stale_after must be a positive number of seconds, got {}", cfg.stale_after));
+        }
+        let world = lookup_world(init, &cfg.world)?;
+        Ok(SimForceTorque { world, cfg, buf: Mutex::new(FtBuffer { unread: VecDeque::new(), newest: 0.0, started: false }) })
+    }
+
+    /// Never blocks: simulated time does not pass while a node waits inside a tick, so a
+    /// timeout could only delay the run. Returns what was produced up to the engine clock.
+    fn read(&self, out: &mut [FtSample], _timeout: f64) -> usize {
+        let (mut b, _) = self.pull();
+        let n = out.len().min(b.unread.len());
+        for (o, s) in out.iter_mut().zip(b.unread.drain(..n)) {
+            *o = s;
+        }
+        n
+    }
+
+    fn tare(&self) -> Result<(), String> {
+        // Samples produced before the tare keep their old offset, as on the real box.
+        let (b, _) = self.pull();
+        drop(b);
+        let mut g = self.world.lock().unwrap_or_else(|e| e.into_inner());
+        g.world.tare_ft();
+        Ok(())
+    }
+
+    fn health(&self) -> (FtHealth, String) {
+        let (b, now) = self.pull();
+        let age = now - b.newest;
+        if age > self.cfg.stale_after {
+            let what = if b.started { format!("newest sample {:.0} ms old", age * 1e3) } else { format!("no sample in {:.0} ms", age * 1e3) };
+            (FtHealth::Stale, format!("{what} (stale after {:.0} ms)", self.cfg.stale_after * 1e3))
+        } else {
+            (FtHealth::Healthy, format!("{} unread samples", b.unread.len()))
+        }
+    }
+
+    fn rate_hz(&self) -> f64 {
+        let g = self.world.lock().unwrap_or_else(|e| e.into_inner());
+        g.world.ft_rate_hz() as f64
+    }
+}

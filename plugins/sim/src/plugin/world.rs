@@ -1,0 +1,255 @@
+//! `SimWorld`: the one world that the other sim services share, and the experimenter's
+//! record file.
+//!
+//! Why a private service interface: the robot, cameras, sensor and people of one cell
+//! must act on the same world, but the world itself must not be reachable by nodes (it
+//! holds the ground truth). Its interface name, `tines-sim/World`, is known only to this
+//! plugin, and a handle is accepted only if its function table is this very library's,
+//! so even a node that guessed the name gets nothing it could use.
+
+use std::fs::File;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use tines_sdk::abi;
+use tines_sdk::services::{CustomService, Service};
+use tines_sdk::Init;
+
+use crate::{AttemptRecord, Catalog, Plate, SimConfig, World};
+
+/// The private interface name of `SimWorld`.
+pub const WORLD_INTERFACE: &str = "tines-sim/World";
+
+/// Configuration of a `SimWorld` service.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct WorldConfig {
+    /// Food catalog file (default `foods.yaml`); a relative path is resolved against the
+    /// config file's directory.
+    pub foods: String,
+    /// Plate file (default `plates/plate1.yaml`), resolved likewise.
+    pub plate: String,
+    /// Seed of everything random in the world: foods drawn, sizes, layout, lighting,
+    /// sensor noise, outcomes (default 0).
+    pub seed: u64,
+    /// Overrides of the simulation settings (`tines_sim::SimConfig`; unset fields keep
+    /// their defaults). Default: none.
+    pub sim: Option<SimConfig>,
+    /// The experimenter's record: a JSON-lines file, one line per judged attempt, written
+    /// and flushed as it happens (an interrupted run keeps what it did). Resolved against
+    /// the config file's directory when relative. Default: none.
+    pub record: Option<String>,
+    /// At shutdown, print a per-item summary of the experimenter's record and
+    /// `items acquired / total attempts` (the paper's Table 1) to stdout (default true).
+    pub print_summary: bool,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        WorldConfig { foods: "foods.yaml".into(), plate: "plates/plate1.yaml".into(), seed: 0, sim: None, record: None, print_summary: true }
+    }
+}
+
+/// One line of the record file: the attempt plus what identifies the run.
+#[derive(Serialize)]
+struct RecordLine<'a> {
+    plate: &'a str,
+    seed: u64,
+    #[serde(flatten)]
+    attempt: &'a AttemptRecord,
+}
+
+/// The world and its bookkeeping, behind the service's mutex.
+pub struct WorldState {
+    pub world: World,
+    plate_name: String,
+    /// Attempts of the world's record already written to the record file.
+    written: usize,
+    record: Option<(PathBuf, File)>,
+    record_error: Option<String>,
+}
+
+impl WorldState {
+    /// Steps the world to engine time `now` (seconds; never backwards) and writes any
+    /// attempt judged meanwhile to the record file.
+    pub fn advance_to(&mut self, now: f64) {
+        let ns = if now.is_finite() && now > 0.0 { (now * 1e9).round() as u64 } else { 0 };
+        let t = Duration::from_nanos(ns);
+        if t > self.world.time() {
+            self.world.step_to(t);
+        }
+        self.write_new_attempts();
+    }
+
+    fn write_new_attempts(&mut self) {
+        let attempts = &self.world.experimenter_record().attempts;
+        if self.written >= attempts.len() {
+            return;
+        }
+        if let Some((path, f)) = &mut self.record {
+            for a in &attempts[self.written..] {
+                let line = RecordLine { plate: &self.plate_name, seed: self.world.seed(), attempt: a };
+                let r = serde_json::to_string(&line).map_err(std::io::Error::other).and_then(|mut s| {
+                    s.push('\n');
+                    f.write_all(s.as_bytes())?;
+                    f.flush()
+                });
+                if let Err(e) = r {
+                    if self.record_error.is_none() {
+                        eprintln!("tines-sim: cannot write the record {}: {e}", path.display());
+                        self.record_error = Some(e.to_string());
+                    }
+                }
+            }
+        }
+        self.written = attempts.len();
+    }
+
+    /// The per-item summary printed at shutdown.
+    pub fn summary(&self) -> String {
+        use std::fmt::Write as _;
+        let w = &self.world;
+        let rec = w.experimenter_record();
+        let mut s = String::new();
+        let _ = writeln!(s, "tines-sim: plate {} seed {} at t = {:.2} s", self.plate_name, w.seed(), w.time().as_secs_f64());
+        for it in &w.items {
+            let tries: Vec<&AttemptRecord> = rec.attempts.iter().filter(|a| a.item == Some(it.id)).collect();
+            let results: Vec<String> = tries
+                .iter()
+                .map(|a| match a.failure {
+                    None => format!("success ({:?})", a.primitive).to_lowercase(),
+                    Some(m) => format!("{m:?} ({:?})", a.primitive).to_lowercase(),
+                })
+                .collect();
+            let acquired = tries.iter().any(|a| a.success);
+            let fate = match &it.state {
+                crate::world::ItemState::Removed if acquired => "acquired",
+                crate::world::ItemState::Removed => "removed by hand",
+                crate::world::ItemState::OnFork { .. } => "on the fork",
+                crate::world::ItemState::OnPlate if acquired => "acquired, back on the plate",
+                crate::world::ItemState::OnPlate => "on the plate",
+            };
+            let food = &w.foods[it.food].name;
+            let _ = writeln!(
+                s,
+                "  item {:2} {:<24} {} attempt{}: {}{}",
+                it.id,
+                food,
+                tries.len(),
+                if tries.len() == 1 { "" } else { "s" },
+                fate,
+                if results.is_empty() { String::new() } else { format!(" [{}]", results.join(", ")) }
+            );
+        }
+        let bare = rec.attempts.iter().filter(|a| a.item.is_none()).count();
+        if bare > 0 {
+            let _ = writeln!(s, "  {bare} attempt(s) on bare plate");
+        }
+        let (ok, n) = rec.summary();
+        let _ = writeln!(s, "  items acquired / total attempts: {ok}/{n}");
+        s
+    }
+}
+
+/// The `SimWorld` service: the world behind a mutex, shared by the other sim services.
+pub struct SimWorld {
+    state: Arc<Mutex<WorldState>>,
+    print_summary: bool,
+}
+
+impl SimWorld {
+    /// A shared handle on the world (what the device services keep).
+    pub fn shared(&self) -> Arc<Mutex<WorldState>> {
+        self.state.clone()
+    }
+}
+
+/// Locks the world after stepping it to the engine clock.
+pub fn advance(state: &Mutex<WorldState>) -> (MutexGuard<'_, WorldState>, f64) {
+    let now = tines_sdk::host::now();
+    let mut g = state.lock().unwrap_or_else(|e| e.into_inner());
+    g.advance_to(now);
+    (g, now)
+}
+
+fn load_error(what: &str, path: &std::path::Path, e: impl std::fmt::Display) -> String {
+    format!("cannot load the {what} {}: {e}", path.display())
+}
+
+impl CustomService for SimWorld {
+    fn create(init: &Init) -> Result<Self, String> {
+        let cfg: WorldConfig = init.config()?;
+        let foods = init.resolve_path(&cfg.foods);
+        let catalog = Catalog::load(&foods).map_err(|e| load_error("food catalog", &foods, e))?;
+        let plate_path = init.resolve_path(&cfg.plate);
+        let plate = Plate::load(&plate_path, &catalog).map_err(|e| load_error("plate", &plate_path, e))?;
+        let world = World::new(&catalog, &plate, cfg.seed, cfg.sim.clone().unwrap_or_default());
+        let record = match &cfg.record {
+            Some(r) => {
+                let p = init.resolve_path(r);
+                if let Some(dir) = p.parent() {
+                    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                }
+                let f = File::create(&p).map_err(|e| format!("cannot create the record {}: {e}", p.display()))?;
+                Some((p, f))
+            }
+            None => None,
+        };
+        // The world starts at time 0 and catches up with the engine clock on the first call.
+        let st = WorldState { world, plate_name: plate.name.clone(), written: 0, record, record_error: None };
+        Ok(SimWorld { state: Arc::new(Mutex::new(st)), print_summary: cfg.print_summary })
+    }
+}
+
+impl Drop for SimWorld {
+    fn drop(&mut self) {
+        let mut g = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        g.write_new_attempts();
+        if self.print_summary {
+            print!("{}", g.summary());
+            let _ = std::io::stdout().flush();
+        }
+    }
+}
+
+/// The `tines-sim/World` function table. It has no functions: the other sim services,
+/// built into the same library, use the handle directly; `identity` proves that a table
+/// is this library's.
+#[repr(C)]
+pub struct WorldVtable {
+    pub struct_size: u32,
+    pub identity: *const u8,
+}
+
+// SAFETY: the table is immutable; `identity` only points at a static.
+unsafe impl Sync for WorldVtable {}
+
+static IDENTITY: u8 = 0;
+
+pub(crate) static VTABLE: WorldVtable = WorldVtable { struct_size: std::mem::size_of::<WorldVtable>() as u32, identity: &IDENTITY };
+
+/// A looked-up `SimWorld`: `init.service::<WorldClient>("world")`.
+pub struct WorldClient {
+    pub state: Arc<Mutex<WorldState>>,
+}
+
+impl Service for WorldClient {
+    const INTERFACE: &'static str = WORLD_INTERFACE;
+    unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
+        let vt = r.vtable as *const WorldVtable;
+        if vt.is_null() || r.handle.is_null() || !std::ptr::eq(vt, &VTABLE) || !std::ptr::eq((*vt).identity, &IDENTITY) {
+            return Err(format!("the {WORLD_INTERFACE} service comes from another build of the sim plugin; configure the world and its devices from one library"));
+        }
+        // SAFETY: the table is ours, so the handle is a `SimWorld` this library created.
+        let w = &*(r.handle as *const SimWorld);
+        Ok(WorldClient { state: w.shared() })
+    }
+}
+
+/// Reads the `world: NAME` setting common to the device services and looks it up.
+pub(crate) fn lookup_world(init: &Init, name: &str) -> Result<Arc<Mutex<WorldState>>, String> {
+    init.service::<WorldClient>(name).map(|c| c.state).map_err(|e| format!("{e} (configure a SimWorld service named `{name}` before this one, or set `world:`)"))
+}

@@ -1,0 +1,200 @@
+//! # tines-skills
+//!
+//! The bite-acquisition skills of the HapticVisualNet pipeline (Sundaresan et al., CoRL
+//! 2022) and the SPANet baseline, as tines node types. The plugin sees only what a robot
+//! would: the `Robot`, `Camera` and `ForceTorque` services and the `Operator` of the
+//! paper's protocol. It never sees ground truth (and must not depend on `tines-sim`).
+//!
+//! Every service a node uses is a port with the conventional name as default (`robot`,
+//! `overhead_camera`, `wrist_camera`, `ft`, `operator`); every numeric parameter is a
+//! port whose default is the paper's value where it gives one, so trees and config
+//! change them without a rebuild. `tines nodes` lists them all.
+//!
+//! | node | kind | what |
+//! |---|---|---|
+//! | `Detect` | action | food items in the overhead frame → `items`, `count`; FAILURE when none |
+//! | `SkeweringPose` | action | skewering point and roll γ̂ of one item → `pose`, `roll`, `point`, `plate_z` |
+//! | `MoveTo` | action | guarded move to `height` above `pose` |
+//! | `Servo` | action | wrist-camera servoing until the tine midpoint is over the item |
+//! | `Probe` | action | contact probe: `force_window` f32 \[26\], `image` u8 \[200,200,3\], `contact_z` |
+//! | `VerticalSkewer`, `AngledSkewer`, `Skewer` | action | the skewering primitives |
+//! | `Scoop` | action | pitch to β = 80° and lift |
+//! | `SpanetChoose` | action | the open-loop baseline's choice of 6 primitives, from appearance |
+//! | `OnFork` | condition | after a 5 s hold, is food on the fork? |
+//! | `RemoveFromFork`, `RemoveItem` | action | the Operator takes the bite off / removes a failed item |
+//! | `TareSensor` | action | tares the F/T sensor |
+//!
+//! ## Detections
+//!
+//! `Detect` writes `items`, a list with one entry per item, each a list of 7 numbers
+//! `[u_min, v_min, u_max, v_max, score, cx, cy]`: the box in overhead-image pixels
+//! (`u_max`, `v_max` exclusive), a score in [0, 1], and the mask centroid. The classical
+//! detector (plate = largest bright low-saturation region; food = pixels on it more
+//! saturated than the plate, or standing above its surface in depth; pixels more than
+//! `max_height` above the plate, like the fork, are never food; 4-connected components
+//! of at least `min_area` px) scores an item by the fraction of its box it fills. Items
+//! that touch merge into one detection.
+//!
+//! **ONNX detector contract** (for a learned `DetectOnnx` with the same outputs): input
+//! `image` u8 `[H, W, 3]` RGB, the overhead frame as captured; outputs `boxes` f32 `[N, 4]`
+//! (u_min, v_min, u_max, v_max in input pixels) and `scores` f32 `[N]`; the node keeps
+//! boxes with score ≥ its `min_score` port, applies non-maximum suppression, and writes
+//! the same `items` (cx, cy the box centre) and `count`, failing when none remain.
+//!
+//! ## Skewering pose
+//!
+//! `SkeweringPose` re-segments the overhead RGB-D frame inside the item's box, takes the
+//! mask pixel nearest the mask centroid as keypoint, its median depth over a 5×5 window,
+//! and deprojects it to (x̂, ŷ, ẑ) in the robot frame (ẑ is the item's top). The major axis
+//! comes from the mask's second moments; γ̂ turns the fork's tine row (its y axis) onto
+//! it, wrapped to (−90°, 90°]. The output pose's orientation is the rotation γ̂ about z.
+//!
+//! ## Servo and the ServoNet contract
+//!
+//! The classical `Servo` finds the tine tips in the wrist RGB-D frame (steel-coloured
+//! pixels nearer than `fork_near`; the tips are the lowest rows, since the camera's up is
+//! the handle) and the item (points within `search_radius` of the skewering point, above
+//! the plate, below the fork), deprojects both, and moves the fork in x/y by the
+//! difference (at most `max_step` per iteration) until the tips, projected to the food's
+//! height, are within `tolerance_px` of the food centre. This corrects the fork's shift in
+//! its mount. **ServoNet contract** (for a learned variant): input f32 `[1, 3, 200, 200]`,
+//! the wrist crop as for `Probe` in [0, 1]; output f32 `[1, 2, 200, 200]` heatmaps,
+//! channel 0 the fork-tine midpoint, channel 1 the nearest food pixel; the argmax of each
+//! is the pixel, mapped back through the crop.
+//!
+//! ## Probe
+//!
+//! From `approach_height` (APPROACH_HEIGHT, 1 cm) above the item top the fork descends at
+//! `speed` (the sensor tared first); contact onset is the first of two successive tared
+//! force magnitudes above `contact_threshold`. Once `samples` (26) samples from onset are
+//! in, the robot is stopped: the fork stays still and in contact. The image is the wrist
+//! frame cropped to `[crop_x, crop_y, crop_size]` (default `[60, 20, 200]`, the sim's
+//! wrist crop) and resized to 200×200 (nearest neighbour), u8 H×W×3 RGB. The probe fails
+//! if the sensor is not healthy, if its newest sample is older than `stale_after`, if
+//! there is no contact by `press_depth` below the item top, or if the force guard trips.
+//!
+//! ## Primitives
+//!
+//! From where the fork is, down to `plate_z + clearance` (or `max_depth` below the item
+//! top): vertical = Δβ 0° at 0.17 m/s; angled = tilting gradually to 65° during insertion
+//! at 0.08 m/s. Both stop early at the force limit, which is not a failure
+//! (`stopped_by: force`). `Skewer` also takes SPANet's names: `vertical_0/90` (vertical),
+//! `tilted_vertical_0/90` (pitched to `tilt` first, then straight down at the vertical
+//! speed), `tilted_angled_0/90` (pitched to `tilt` first, then tilting on to 65° at the
+//! angled speed); `_0` keeps the roll γ̂ (tines along the major axis), `_90` adds 90°.
+//!
+//! ## SPANet baseline heuristic
+//!
+//! `SpanetChoose` uses the item's pixels in the pre-contact overhead frame: a textured
+//! item (brightness SD ≥ `texture_min`, e.g. broccoli florets) → `vertical`; otherwise a
+//! pale item (mean saturation < `pale_max`, e.g. banana, melon) → `tilted_angled`;
+//! otherwise → `tilted_vertical`. Roll `_0` for elongated items (axis ratio ≥
+//! `elongation_min`), `_90` for round ones, whose axis is arbitrary. A baseline, no more.
+//!
+//! ## Force guards
+//!
+//! Every motion passes its `force_limit` port (default 20 N, as ada_feeding's approach
+//! threshold) to the robot, which stops within a control period; MoveTo, Servo, Probe and
+//! Scoop's lift then fail with a reason naming the force. Long motions return RUNNING and
+//! poll `robot.state()`; `halt` calls `robot.stop()`.
+
+pub mod motion;
+pub mod perception;
+pub mod skills;
+pub mod vision;
+
+use tines_feeding::Operator;
+use tines_sdk::prelude::*;
+
+use perception::{numbers, service_name};
+
+// ---- TareSensor --------------------------------------------------------------------------
+
+pub struct TareSensor {
+    ft: ForceTorque,
+}
+
+impl NodeImpl for TareSensor {
+    fn create(init: &Init) -> Result<Self, String> {
+        Ok(TareSensor { ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))? })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        match self.ft.tare() {
+            Ok(()) => Status::Success,
+            Err(e) => ctx.fail(format!("tare failed: {e}")),
+        }
+    }
+}
+
+// ---- RemoveFromFork / RemoveItem ---------------------------------------------------------
+
+pub struct RemoveFromFork {
+    op: Operator,
+}
+
+impl NodeImpl for RemoveFromFork {
+    fn create(init: &Init) -> Result<Self, String> {
+        Ok(RemoveFromFork { op: init.service::<Operator>(&service_name(init, 0, "operator"))? })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        match self.op.remove_from_fork() {
+            Ok(()) => Status::Success,
+            Err(e) => ctx.fail(format!("operator could not remove the bite: {e}")),
+        }
+    }
+}
+
+pub struct RemoveItem {
+    op: Operator,
+}
+
+impl NodeImpl for RemoveItem {
+    fn create(init: &Init) -> Result<Self, String> {
+        Ok(RemoveItem { op: init.service::<Operator>(&service_name(init, 0, "operator"))? })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        let point = match (ctx.pose(1), numbers(ctx, 2)) {
+            (Some(p), _) => {
+                let t = p.translation.vector;
+                [t.x, t.y, t.z]
+            }
+            (None, Some(v)) if v.len() == 3 => [v[0], v[1], v[2]],
+            _ => return ctx.fail("no pose or point [x, y, z] given"),
+        };
+        tracing::info!(x = point[0], y = point[1], "operator removes the item");
+        match self.op.remove_item_at(point) {
+            Ok(()) => Status::Success,
+            Err(e) => ctx.fail(format!("operator could not remove the item: {e}")),
+        }
+    }
+}
+
+tines_sdk::export_plugin! {
+    name: "skills",
+    version: env!("CARGO_PKG_VERSION"),
+    nodes: [
+        perception::detect_decl(),
+        perception::skewering_pose_decl(),
+        skills::move_to_decl(),
+        skills::servo_decl(),
+        skills::probe_decl(),
+        skills::vertical_skewer_decl(),
+        skills::angled_skewer_decl(),
+        skills::skewer_decl(),
+        skills::scoop_decl(),
+        perception::spanet_choose_decl(),
+        perception::on_fork_decl(),
+        NodeDecl::new::<RemoveFromFork>("RemoveFromFork", Kind::Action, "The Operator takes the acquired bite off the fork.")
+            .port(PortDecl::input("operator", Type::String, "operator service").default_str("operator")),
+        NodeDecl::new::<RemoveItem>("RemoveItem", Kind::Action, "The Operator removes the item at `pose` (or `point`) from the plate, after 3 failed attempts.")
+            .port(PortDecl::input("operator", Type::String, "operator service").default_str("operator"))
+            .port(PortDecl::input("pose", Type::Pose, "the item's skewering pose").optional())
+            .port(PortDecl::input("point", Type::List, "or the point [x, y, z], m").optional()),
+        NodeDecl::new::<TareSensor>("TareSensor", Kind::Action, "Tares (zeroes) the force/torque sensor.")
+            .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
+    ],
+    services: [],
+}

@@ -1,0 +1,140 @@
+//! Guarded robot motions polled across ticks.
+//!
+//! A motion is started with one `Robot::move_to` call carrying the node's `force_limit`,
+//! so the robot itself stops within one control period when the tared force exceeds it;
+//! every later tick polls `Robot::state()`. A node that is halted calls [`Guarded::stop`].
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use tines_sdk::prelude::*;
+
+/// What a poll found.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    Running,
+    Reached,
+    /// The force guard stopped the motion; the force (N) the robot reports.
+    GuardTripped(f64),
+    Failed(String),
+}
+
+/// One guarded motion at a time.
+pub struct Guarded {
+    pub robot: Robot,
+    started: Option<f64>,
+    limit: Option<f64>,
+    timeout: f64,
+}
+
+impl Guarded {
+    pub fn new(robot: Robot) -> Self {
+        Guarded { robot, started: None, limit: None, timeout: 30.0 }
+    }
+
+    pub fn active(&self) -> bool {
+        self.started.is_some()
+    }
+
+    /// Starts a move to `target`; `force_limit` ≤ 0 means unguarded.
+    pub fn start(&mut self, now: f64, target: ForkPose, speed: f64, angular_speed: f64, force_limit: f64, timeout: f64) -> Result<(), String> {
+        let limit = (force_limit > 0.0).then_some(force_limit);
+        self.robot.move_to(&target, speed, angular_speed, limit).map_err(|e| format!("robot refused the move: {e}"))?;
+        self.started = Some(now);
+        self.limit = limit;
+        self.timeout = timeout;
+        Ok(())
+    }
+
+    /// Polls the motion started last; finished motions leave the helper idle.
+    pub fn poll(&mut self, now: f64) -> Step {
+        let Some(t0) = self.started else { return Step::Failed("no motion was started".into()) };
+        let st = match self.robot.state() {
+            Ok(s) => s,
+            Err(e) => {
+                self.started = None;
+                let _ = self.robot.stop();
+                return Step::Failed(format!("robot state unavailable: {e}"));
+            }
+        };
+        let step = match Motion::from_abi(st.motion) {
+            Motion::Moving => {
+                if now - t0 > self.timeout {
+                    let _ = self.robot.stop();
+                    Step::Failed(format!("motion did not finish within {:.1} s", self.timeout))
+                } else {
+                    return Step::Running;
+                }
+            }
+            // Idle right after the command: the robot has not picked it up yet.
+            Motion::Idle if now - t0 <= 0.0 => return Step::Running,
+            Motion::Idle => Step::Failed("robot went idle without reaching the target".into()),
+            Motion::Reached => Step::Reached,
+            Motion::GuardTripped => Step::GuardTripped(st.guard_force),
+            Motion::Stopped => Step::Failed("robot stopped before reaching the target".into()),
+            Motion::Fault => Step::Failed("robot reported a fault".into()),
+        };
+        self.started = None;
+        step
+    }
+
+    /// A reason naming the force for a guard trip.
+    pub fn guard_reason(&self, what: &str, force: f64, limit: f64) -> String {
+        format!("force guard tripped during {what}: {force:.1} N exceeds the {limit:.1} N limit")
+    }
+
+    pub fn stop(&mut self) {
+        if self.started.take().is_some() {
+            if let Err(e) = self.robot.stop() {
+                tracing::warn!(error = %e, "robot stop failed");
+            }
+        }
+    }
+
+    pub fn state(&self) -> Result<RobotState, String> {
+        self.robot.state()
+    }
+}
+
+pub fn fork_pose(p: [f64; 3], roll: f64, pitch: f64) -> ForkPose {
+    ForkPose { position: p, roll, pitch }
+}
+
+/// Roll γ encoded in a pose: its rotation about z.
+pub fn roll_of(p: &Isometry3<f64>) -> f64 {
+    p.rotation.euler_angles().2
+}
+
+/// A pose at `p` with roll γ about z.
+pub fn pose_with_roll(p: [f64; 3], roll: f64) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
+}
+
+/// Wraps an angle into (−π/2, π/2]: a fork roll and roll + π are the same tine row.
+pub fn wrap_half_turn(a: f64) -> f64 {
+    let pi = std::f64::consts::PI;
+    let mut a = a % pi;
+    if a <= -pi / 2.0 {
+        a += pi;
+    } else if a > pi / 2.0 {
+        a -= pi;
+    }
+    a
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roll_round_trips_through_a_pose() {
+        let p = pose_with_roll([0.5, 0.0, 0.03], 0.7);
+        assert!((roll_of(&p) - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn half_turns_wrap() {
+        use std::f64::consts::PI;
+        assert!((wrap_half_turn(PI) - 0.0).abs() < 1e-12);
+        assert!((wrap_half_turn(0.75 * PI) + 0.25 * PI).abs() < 1e-12);
+        assert!((wrap_half_turn(-0.75 * PI) - 0.25 * PI).abs() < 1e-12);
+    }
+}

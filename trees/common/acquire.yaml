@@ -1,0 +1,68 @@
+# Shared pieces of the bite-acquisition trees (HapticVisualNet pipeline, Sundaresan et al.,
+# CoRL 2022). Each strategy file includes this one and defines `attempt`: one skewering
+# attempt on the item in {item}. Entries shared through _autoremap: item (detection list),
+# pose (skewering pose), plate_z, force_window, image, primitive.
+trees:
+  # Until Detect finds nothing: detect, take the largest item, up to 3 attempts on it,
+  # then the operator removes it by hand (the paper's protocol).
+  clear_plate:
+    Sequence:
+      - TareSensor: {}
+      - ForceSuccess:
+          KeepRunningUntilFailure:
+            Sequence:
+              - SubTree: { tree: park, _autoremap: true }
+              - Detect: { items: "{items}", count: "{count}", first: "{item}" }
+              - Log: { message: "items on the plate", value: "{count}" }
+              - Fallback:
+                  - RetryUntilSuccessful:
+                      num_attempts: 3
+                      child:
+                        SubTree: { tree: attempt_logged, _autoremap: true }
+                  - Sequence:
+                      - Log: { message: "3 attempts failed; operator removes the item", value: "{item}" }
+                      - RemoveItem: { pose: "{pose}" }
+      - Log: { message: "plate empty", value: "done" }
+
+  # Lift off whatever was last worked on, and park the fork beside the plate, out of the
+  # overhead camera's view of the food. The first lift has no pose yet and is skipped.
+  park:
+    Sequence:
+      - ForceSuccess:
+          MoveTo: { pose: "{pose}", height: 0.08, speed: 0.1 }
+      - MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0, speed: 0.2 }
+
+  attempt_logged:
+    Fallback:
+      - Sequence:
+          - Log: { message: "attempt on item", value: "{item}" }
+          - SubTree: { tree: attempt, _autoremap: true }
+          - Log: { message: "outcome", value: "acquired" }
+      - Sequence:
+          - Log: { message: "outcome", value: "failed" }
+          - SubTree: { tree: lift, _autoremap: true }
+          - AlwaysFailure: {}
+
+  lift:
+    ForceSuccess:
+      MoveTo: { pose: "{pose}", height: 0.08, speed: 0.1 }
+
+  # Perception and probing: skewering pose, above the item, servo, probe.
+  prepare:
+    Sequence:
+      - SkeweringPose: { item: "{item}", pose: "{pose}", plate_z: "{plate_z}", roll: "{roll}" }
+      - MoveTo: { pose: "{pose}", height: 0.05 }
+      - Servo: { pose: "{pose}", plate_z: "{plate_z}" }
+
+  probe:
+    Probe: { pose: "{pose}", force_window: "{force_window}", image: "{image}", contact_z: "{contact_z}", peak_force: "{peak_force}" }
+
+  # Skewer with {primitive}, scoop, judge after 5 s, and hand the bite over.
+  execute:
+    Sequence:
+      - Log: { message: "decision", value: "{primitive}" }
+      - Skewer: { pose: "{pose}", plate_z: "{plate_z}", primitive: "{primitive}", stopped_by: "{stopped_by}" }
+      - Log: { message: "skewer stopped by", value: "{stopped_by}" }
+      - Scoop: {}
+      - OnFork: { fraction: "{on_fork_fraction}" }
+      - RemoveFromFork: {}

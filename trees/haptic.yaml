@@ -1,0 +1,21 @@
+# HapticVisualNet pipeline, classifier inputs: haptic. Run with the sim:
+#   tines run trees/haptic.yaml --config config/sim.yaml --simulated-time [--plate ...] [--seed N]
+main: clear_plate
+include: [common/acquire.yaml]
+plugins: [skills, learned]
+trees:
+  attempt:
+    Sequence:
+      - SubTree: { tree: prepare, _autoremap: true }
+      - SubTree: { tree: probe, _autoremap: true }
+      - Classify:
+          image: "{image}"
+          haptic: "{force_window}"
+          model: ../models/haptic_only.onnx
+          inputs: haptic
+          primitive: "{primitive}"
+          p_vertical: "{p_vertical}"
+          p_angled: "{p_angled}"
+      - Log: { message: "p_vertical", value: "{p_vertical}" }
+      - Log: { message: "p_angled", value: "{p_angled}" }
+      - SubTree: { tree: execute, _autoremap: true }
