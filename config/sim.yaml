@@ -12,7 +12,7 @@
 # Libraries to load besides those a tree names. Trees of the bite-acquisition strategy will
 # need `plugins: [sim, skills, learned]`; the skills and learned plugins do not exist yet, so
 # only the sim is loaded here (a tree that needs them names them itself).
-plugins: [sim]
+plugins: [sim]   # node plugins (skills, learned) are named by the trees themselves
 
 services:
   # The simulated world; every other sim service belongs to one (`world:`, default "world").

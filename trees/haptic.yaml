@@ -11,7 +11,7 @@ trees:
       - Classify:
           image: "{image}"
           haptic: "{force_window}"
-          model: ../models/haptic_only.onnx
+          model: ../models/test/haptic_only_tiny.onnx
           inputs: haptic
           primitive: "{primitive}"
           p_vertical: "{p_vertical}"

@@ -11,7 +11,7 @@ trees:
       - Classify:
           image: "{image}"
           haptic: "{force_window}"
-          model: ../models/hapticvisualnet.onnx
+          model: ../models/test/hapticvis_tiny.onnx
           inputs: both
           primitive: "{primitive}"
           p_vertical: "{p_vertical}"

@@ -11,7 +11,7 @@ trees:
       - Classify:
           image: "{image}"
           haptic: "{force_window}"
-          model: ../models/vision_only.onnx
+          model: ../models/test/vision_only_tiny.onnx
           inputs: vision
           primitive: "{primitive}"
           p_vertical: "{p_vertical}"

@@ -563,28 +563,46 @@ fn operator_and_annotator_work_through_the_feeding_interfaces() {
     assert!(sim.operator.remove_item_at([0.9, 0.9, 0.0]).is_err());
 }
 
-/// The learned and skills plugins must see the sim only through the service interfaces.
+/// The learned and skills plugins must see the sim only through the service interfaces:
+/// no normal or build dependency on tines-sim, and no code that names it. (A
+/// dev-dependency is allowed so that cargo builds the sim's cdylib for their tests, which
+/// load it through the host like any plugin.)
 #[test]
 fn skills_and_learned_do_not_depend_on_tines_sim() {
     for name in ["skills", "learned"] {
-        let p = root().join("plugins").join(name).join("Cargo.toml");
+        let dir = root().join("plugins").join(name);
+        let p = dir.join("Cargo.toml");
         let Ok(text) = std::fs::read_to_string(&p) else {
             println!("note: {} does not exist yet; nothing to check", p.display());
             continue;
         };
-        let mut in_deps = false;
+        let mut linked = false;
         for (n, raw) in text.lines().enumerate() {
             let line = raw.split('#').next().unwrap().trim();
             if line.starts_with('[') {
-                in_deps = line.contains("dependencies");
-                // `[dependencies.tines-sim]` style tables.
-                assert!(!(in_deps && (line.contains("tines-sim") || line.contains("tines_sim"))), "{}:{}: depends on tines-sim", p.display(), n + 1);
+                linked = line == "[dependencies]" || line == "[build-dependencies]" || line.starts_with("[dependencies.") || line.starts_with("[build-dependencies.");
+                assert!(!(linked && (line.contains("tines-sim") || line.contains("tines_sim"))), "{}:{}: depends on tines-sim", p.display(), n + 1);
                 continue;
             }
-            if in_deps {
+            if linked {
                 let key = line.split('=').next().unwrap().trim().trim_matches('"');
                 let bad = key == "tines-sim" || key == "tines_sim" || line.contains("plugins/sim") || line.contains("../sim\"") || line.contains("package = \"tines-sim\"");
                 assert!(!bad, "{}:{}: depends on tines-sim: {raw}", p.display(), n + 1);
+            }
+        }
+        for sub in ["src", "tests", "benches"] {
+            let mut stack = vec![dir.join(sub)];
+            while let Some(d) = stack.pop() {
+                let Ok(rd) = std::fs::read_dir(&d) else { continue };
+                for e in rd.flatten() {
+                    let f = e.path();
+                    if f.is_dir() {
+                        stack.push(f);
+                    } else if f.extension().is_some_and(|x| x == "rs") {
+                        let code = std::fs::read_to_string(&f).unwrap();
+                        assert!(!code.contains("tines_sim::") && !code.contains("use tines_sim"), "{} names the tines_sim crate", f.display());
+                    }
+                }
             }
         }
     }

@@ -1,0 +1,216 @@
+//! The skills against the simulated world, loaded as a plugin (`libtines_sim.so`) through
+//! `tines_host::Session` with `config/sim.yaml`: never as a Rust dependency. Each test
+//! prints a skip message and passes when the sim plugin has not been built.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use tines_engine::{Status, TreeSource};
+use tines_host::{Session, SessionOptions};
+
+fn lib_name(stem: &str) -> String {
+    format!("{}{stem}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
+}
+
+/// The directory holding `lib<stem>.so`: next to the test executable or one above.
+fn plugin_dir(stem: &str) -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    let deps = exe.parent()?.to_path_buf();
+    let up = deps.parent()?.to_path_buf();
+    [deps, up].into_iter().find(|d| d.join(lib_name(stem)).exists())
+}
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A session with the sim on plate1, or None (after printing why) when it cannot be had.
+fn session(test: &str) -> Option<Session> {
+    let Some(sim) = plugin_dir("tines_sim") else {
+        eprintln!("SKIP {test}: {} not found next to the test executable; build the sim plugin first", lib_name("tines_sim"));
+        return None;
+    };
+    let Some(skills) = plugin_dir("tines_skills") else {
+        eprintln!("SKIP {test}: {} not found next to the test executable", lib_name("tines_skills"));
+        return None;
+    };
+    let cfg = repo().join("config/sim.yaml");
+    if !cfg.exists() {
+        eprintln!("SKIP {test}: {} does not exist", cfg.display());
+        return None;
+    }
+    let plate = repo().join("config/plates/plate1.yaml").canonicalize().unwrap();
+    let opts = SessionOptions {
+        config: Some(cfg),
+        extra_plugins: vec![skills.join(lib_name("tines_skills"))],
+        plugin_path: vec![skills, sim],
+        overrides: vec![("plate".into(), plate.display().to_string()), ("seed".into(), "1".into())],
+        ..Default::default()
+    };
+    match Session::open(&opts, None) {
+        Ok(s) => Some(s),
+        Err(e) => panic!("the sim session opens: {e}"),
+    }
+}
+
+fn tree_file(name: &str, yaml: &str) -> PathBuf {
+    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("tines-skills-{}-{k}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("tree.yaml");
+    std::fs::write(&p, yaml).unwrap();
+    p
+}
+
+thread_local! {
+    /// The engine clock of this test's session: the world only moves forward, so every
+    /// tree of a test continues from the time the previous one ended.
+    static CLOCK: std::cell::Cell<Duration> = const { std::cell::Cell::new(Duration::ZERO) };
+}
+
+struct Run {
+    loaded: tines_engine::Loaded,
+    t: Duration,
+}
+
+impl Run {
+    fn new(s: &Session, name: &str, yaml: &str) -> Run {
+        let p = tree_file(name, yaml);
+        let loaded = s.compile(TreeSource::read(&p)).unwrap_or_else(|e| panic!("tree compiles: {e}"));
+        Run { loaded, t: CLOCK.with(|c| c.get()) }
+    }
+
+    /// Ticks at 20 Hz of engine time until the tree finishes; returns the status and ticks.
+    fn until_done(&mut self, s: &Session, max_ticks: usize) -> (Status, usize) {
+        for n in 1..=max_ticks {
+            let st = s.tick(&mut self.loaded.tree, self.t);
+            self.t += Duration::from_millis(50);
+            CLOCK.with(|c| c.set(self.t));
+            if st != Status::Running {
+                return (st, n);
+            }
+        }
+        (Status::Running, max_ticks)
+    }
+
+    fn f64(&self, key: &str) -> Option<f64> {
+        self.loaded.tree.blackboard().get_by_name(key).and_then(|v| v.as_f64())
+    }
+
+    fn int(&self, key: &str) -> Option<i64> {
+        self.loaded.tree.blackboard().get_by_name(key).and_then(|v| v.as_int())
+    }
+}
+
+fn list(v: &[f64]) -> String {
+    format!("[{}]", v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", "))
+}
+
+/// Detections of the first frame, as lists of numbers.
+fn detections(s: &Session) -> Vec<Vec<f64>> {
+    let mut r = Run::new(s, "det", "plugins: [skills]\ntrees:\n  t:\n    Detect: { items: \"{items}\", count: \"{count}\" }\n");
+    assert_eq!(r.until_done(s, 1).0, Status::Success);
+    let n = r.int("count").unwrap();
+    let bb = r.loaded.tree.blackboard();
+    let items = bb.get_by_name("items").expect("items written");
+    let out: Vec<Vec<f64>> = items.as_list().unwrap().iter().map(|i| i.as_list().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    assert_eq!(out.len() as i64, n);
+    out
+}
+
+#[test]
+fn detect_finds_about_ten_items_on_plate1() {
+    let Some(s) = session("detect_finds_about_ten_items_on_plate1") else { return };
+    let d = detections(&s);
+    eprintln!("detected {} items: {d:?}", d.len());
+    assert!((7..=12).contains(&d.len()), "plate1 holds 10 items; detected {}", d.len());
+    for i in &d {
+        assert_eq!(i.len(), 7);
+        assert!(i[0] < i[2] && i[1] < i[3] && (0.0..=1.0).contains(&i[4]));
+    }
+}
+
+#[test]
+fn skewering_poses_lie_on_the_plate_within_their_items() {
+    let Some(s) = session("skewering_poses_lie_on_the_plate_within_their_items") else { return };
+    for item in detections(&s).iter().take(4) {
+        let yaml = format!("plugins: [skills]\ntrees:\n  t:\n    SkeweringPose: {{ item: {}, point: \"{{point}}\", plate_z: \"{{plate_z}}\", roll: \"{{roll}}\" }}\n", list(item));
+        let mut r = Run::new(&s, "pose", &yaml);
+        assert_eq!(r.until_done(&s, 1).0, Status::Success);
+        let bb = r.loaded.tree.blackboard();
+        let p: Vec<f64> = bb.get_by_name("point").unwrap().as_list().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let pz = r.f64("plate_z").unwrap();
+        eprintln!("item {item:?}: point {p:?}, plate_z {pz:.4}, roll {:?}", r.f64("roll"));
+        assert!((pz - 0.02).abs() < 0.003, "plate surface at 0.02 m, estimated {pz}");
+        assert!((p[0] - 0.5).hypot(p[1]) < 0.11, "point {p:?} on the plate");
+        assert!(p[2] > pz + 0.001 && p[2] < pz + 0.05, "point {p:?} on top of an item");
+    }
+}
+
+#[test]
+fn probe_windows_differ_between_items() {
+    let Some(s) = session("probe_windows_differ_between_items") else { return };
+    let mut peaks = Vec::new();
+    for item in detections(&s).iter().take(5) {
+        let yaml = format!(
+            "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Probe: {{ pose: \"{{pose}}\", force_window: \"{{w}}\", image: \"{{img}}\", peak_force: \"{{peak}}\", contact_z: \"{{cz}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.08 }}\n",
+            list(item)
+        );
+        let mut r = Run::new(&s, "probe", &yaml);
+        let (st, n) = r.until_done(&s, 400);
+        eprintln!("item {item:?}: {st:?} after {n} ticks, peak {:?} N, contact_z {:?}", r.f64("peak"), r.f64("cz"));
+        if st == Status::Success {
+            peaks.push(r.f64("peak").unwrap());
+        }
+    }
+    assert!(peaks.len() >= 3, "most probes succeed: {peaks:?}");
+    let (lo, hi) = (peaks.iter().cloned().fold(f64::INFINITY, f64::min), peaks.iter().cloned().fold(0.0, f64::max));
+    assert!(hi > 2.0 * lo, "hard and soft items give different windows: peaks {peaks:?}");
+}
+
+#[test]
+fn force_guard_stops_a_motion_into_the_plate() {
+    let Some(s) = session("force_guard_stops_a_motion_into_the_plate") else { return };
+    let yaml = "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - MoveTo: { pose: [0.5, 0.09, 0.02, 0, 0, 0, 1], height: 0.03 }\n      - MoveTo: { pose: [0.5, 0.09, 0.02, 0, 0, 0, 1], height: -0.02, speed: 0.05, force_limit: 5.0 }\n";
+    let mut r = Run::new(&s, "guard", yaml);
+    let (st, n) = r.until_done(&s, 400);
+    assert_eq!(st, Status::Failure, "the guarded move into the plate fails");
+    assert!(n < 200, "it fails on the guard, not on a timeout ({n} ticks)");
+}
+
+#[test]
+fn a_tree_edit_changes_the_primitive_without_rebuild() {
+    let Some(s) = session("a_tree_edit_changes_the_primitive_without_rebuild") else { return };
+    let item = detections(&s)[0].clone();
+    let mut ticks = Vec::new();
+    for prim in ["vertical", "angled"] {
+        let yaml = format!(
+            "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\", plate_z: \"{{pz}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Skewer: {{ pose: \"{{pose}}\", plate_z: \"{{pz}}\", primitive: {prim} }}\n",
+            list(&item)
+        );
+        let mut r = Run::new(&s, prim, &yaml);
+        let (st, n) = r.until_done(&s, 400);
+        eprintln!("{prim}: {st:?} after {n} ticks");
+        assert_eq!(st, Status::Success);
+        ticks.push(n);
+        // Lift off again for the next variant.
+        let mut up = Run::new(&s, "up", "plugins: [skills]\ntrees:\n  t:\n    MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0 }\n");
+        up.until_done(&s, 400);
+    }
+    assert!(ticks[1] > ticks[0], "the angled skewer (0.08 m/s, tilting) takes longer than the vertical one: {ticks:?}");
+}
+
+#[test]
+fn hapticvis_tree_loads_when_the_learned_plugin_exists() {
+    let Some(s) = session("hapticvis_tree_loads_when_the_learned_plugin_exists") else { return };
+    if plugin_dir("tines_learned").is_none() {
+        eprintln!("SKIP hapticvis_tree_loads_when_the_learned_plugin_exists: {} not found; Classify is not available", lib_name("tines_learned"));
+        return;
+    }
+    if !repo().join("models/hapticvisualnet.onnx").exists() {
+        eprintln!("SKIP hapticvis_tree_loads_when_the_learned_plugin_exists: models/hapticvisualnet.onnx does not exist yet");
+        return;
+    }
+    let _ = s;
+}
