@@ -76,3 +76,4 @@ flags:
   plate: services.world.config.plate
   seed: services.world.config.seed
   record: services.world.config.record
+  items: services.world.config.items

@@ -238,6 +238,15 @@ impl fmt::Display for Value {
                 let q = p.rotation.quaternion();
                 write!(f, "pose(xyz=[{:.4}, {:.4}, {:.4}], q=[{:.4}, {:.4}, {:.4}, {:.4}])", t.x, t.y, t.z, q.i, q.j, q.k, q.w)
             }
+            // Small tensors (force windows) print their values; images only their shape.
+            Value::Tensor(t) if t.len() <= 32 => {
+                write!(f, "tensor{:?} [", t.shape)?;
+                match &t.data {
+                    TensorData::F32(v) => v.iter().enumerate().try_for_each(|(i, x)| write!(f, "{}{x:.3}", if i > 0 { ", " } else { "" }))?,
+                    TensorData::U8(v) => v.iter().enumerate().try_for_each(|(i, x)| write!(f, "{}{x}", if i > 0 { ", " } else { "" }))?,
+                }
+                f.write_str("]")
+            }
             Value::Tensor(t) => write!(f, "tensor{:?}", t.shape),
             Value::List(l) => {
                 f.write_str("[")?;

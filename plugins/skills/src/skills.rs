@@ -145,7 +145,7 @@ fn servo_measure(shot: &Shot, item: [f64; 3], plate_z: Option<f64>, radius: f64,
         return Err("the item is not in the wrist camera's view".into());
     }
     let floor = plate_z.unwrap_or_else(|| pts.iter().map(|q| q.z).fold(f64::INFINITY, f64::min));
-    let food: Vec<_> = pts.iter().filter(|q| q.z > floor + 0.002).collect();
+    let food: Vec<_> = pts.iter().filter(|q| q.z > floor + 0.001).collect();
     if food.is_empty() {
         return Err("no food above the plate near the item".into());
     }

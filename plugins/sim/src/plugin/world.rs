@@ -45,11 +45,14 @@ pub struct WorldConfig {
     /// At shutdown, print a per-item summary of the experimenter's record and
     /// `items acquired / total attempts` (the paper's Table 1) to stdout (default true).
     pub print_summary: bool,
+    /// Put this many items on the plate instead of the plate's own number (its counted
+    /// foods become weighted ones): short runs for tests and smoke checks. Default: none.
+    pub items: Option<usize>,
 }
 
 impl Default for WorldConfig {
     fn default() -> Self {
-        WorldConfig { foods: "foods.yaml".into(), plate: "plates/plate1.yaml".into(), seed: 0, sim: None, record: None, print_summary: true }
+        WorldConfig { foods: "foods.yaml".into(), plate: "plates/plate1.yaml".into(), seed: 0, sim: None, record: None, print_summary: true, items: None }
     }
 }
 
@@ -185,7 +188,15 @@ impl CustomService for SimWorld {
         let foods = init.resolve_path(&cfg.foods);
         let catalog = Catalog::load(&foods).map_err(|e| load_error("food catalog", &foods, e))?;
         let plate_path = init.resolve_path(&cfg.plate);
-        let plate = Plate::load(&plate_path, &catalog).map_err(|e| load_error("plate", &plate_path, e))?;
+        let mut plate = Plate::load(&plate_path, &catalog).map_err(|e| load_error("plate", &plate_path, e))?;
+        if let Some(n) = cfg.items {
+            plate.items = Some(n);
+            for e in &mut plate.entries {
+                if e.count.take().is_some() {
+                    e.weight = 1.0;
+                }
+            }
+        }
         let world = World::new(&catalog, &plate, cfg.seed, cfg.sim.clone().unwrap_or_default());
         let record = match &cfg.record {
             Some(r) => {
