@@ -26,25 +26,25 @@ fn repo() -> PathBuf {
 
 /// A session with the sim on plate1, or None (after printing why) when it cannot be had.
 fn session(test: &str) -> Option<Session> {
-    let Some(sim) = plugin_dir("tines_sim") else {
-        eprintln!("SKIP {test}: {} not found next to the test executable; build the sim plugin first", lib_name("tines_sim"));
-        return None;
-    };
-    let Some(skills) = plugin_dir("tines_skills") else {
-        eprintln!("SKIP {test}: {} not found next to the test executable", lib_name("tines_skills"));
-        return None;
-    };
+    session_with(test, &[])
+}
+
+/// Like [`session`], with more config overrides (e.g. `("items", "2")`).
+fn session_with(test: &str, extra: &[(&str, &str)]) -> Option<Session> {
+    // cargo builds both cdylibs for these tests (tines-sim is a dev-dependency for that
+    // reason alone), so a missing one is a build problem, not a reason to skip.
+    let sim = plugin_dir("tines_sim").unwrap_or_else(|| panic!("{test}: {} not found next to the test executable", lib_name("tines_sim")));
+    let skills = plugin_dir("tines_skills").unwrap_or_else(|| panic!("{test}: {} not found next to the test executable", lib_name("tines_skills")));
     let cfg = repo().join("config/sim.yaml");
-    if !cfg.exists() {
-        eprintln!("SKIP {test}: {} does not exist", cfg.display());
-        return None;
-    }
     let plate = repo().join("config/plates/plate1.yaml").canonicalize().unwrap();
     let opts = SessionOptions {
         config: Some(cfg),
         extra_plugins: vec![skills.join(lib_name("tines_skills"))],
         plugin_path: vec![skills, sim],
-        overrides: vec![("plate".into(), plate.display().to_string()), ("seed".into(), "1".into())],
+        overrides: [("plate".to_string(), plate.display().to_string()), ("seed".to_string(), "1".to_string())]
+            .into_iter()
+            .chain(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())))
+            .collect(),
         ..Default::default()
     };
     match Session::open(&opts, None) {
@@ -202,15 +202,52 @@ fn a_tree_edit_changes_the_primitive_without_rebuild() {
 }
 
 #[test]
-fn hapticvis_tree_loads_when_the_learned_plugin_exists() {
-    let Some(s) = session("hapticvis_tree_loads_when_the_learned_plugin_exists") else { return };
-    if plugin_dir("tines_learned").is_none() {
-        eprintln!("SKIP hapticvis_tree_loads_when_the_learned_plugin_exists: {} not found; Classify is not available", lib_name("tines_learned"));
-        return;
+fn servo_brings_the_tines_over_the_item() {
+    let Some(s) = session("servo_brings_the_tines_over_the_item") else { return };
+    let item = detections(&s)[0].clone();
+    let yaml = format!(
+        "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\", plate_z: \"{{pz}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Servo: {{ pose: \"{{pose}}\", plate_z: \"{{pz}}\", corrected: \"{{c}}\", error_px: \"{{e}}\", strict: true }}\n",
+        list(&item)
+    );
+    let mut r = Run::new(&s, "servo", &yaml);
+    let (st, n) = r.until_done(&s, 600);
+    assert_eq!(st, Status::Success, "servo converges (strict) after {n} ticks");
+    assert!(r.f64("e").unwrap() <= 3.0, "within the default 3 px tolerance: {:?}", r.f64("e"));
+}
+
+#[test]
+fn spanet_choose_picks_one_of_the_six_primitives() {
+    let Some(s) = session("spanet_choose_picks_one_of_the_six_primitives") else { return };
+    let six = ["vertical_0", "vertical_90", "tilted_vertical_0", "tilted_vertical_90", "tilted_angled_0", "tilted_angled_90"];
+    for item in detections(&s).iter().take(4) {
+        let yaml = format!("plugins: [skills]\ntrees:\n  t:\n    SpanetChoose: {{ item: {}, primitive: \"{{p}}\" }}\n", list(item));
+        let mut r = Run::new(&s, "spanet", &yaml);
+        assert_eq!(r.until_done(&s, 1).0, Status::Success);
+        let p = r.loaded.tree.blackboard().get_by_name("p").unwrap().as_str().unwrap().to_string();
+        assert!(six.contains(&p.as_str()), "{p}");
     }
-    if !repo().join("models/hapticvisualnet.onnx").exists() {
-        eprintln!("SKIP hapticvis_tree_loads_when_the_learned_plugin_exists: models/hapticvisualnet.onnx does not exist yet");
-        return;
-    }
-    let _ = s;
+}
+
+#[test]
+fn on_fork_sees_an_empty_fork_as_empty() {
+    let Some(s) = session("on_fork_sees_an_empty_fork_as_empty") else { return };
+    let mut r = Run::new(&s, "onfork", "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0 }\n      - OnFork: { hold: 1.0, fraction: \"{f}\" }\n");
+    let (st, n) = r.until_done(&s, 400);
+    assert_eq!(st, Status::Failure, "nothing on the fork ({n} ticks, share {:?})", r.f64("f"));
+    assert!(n >= 20, "the hold keeps it RUNNING for a second of engine time first ({n} ticks)");
+}
+
+#[test]
+fn remove_item_asks_the_operator_and_the_plate_has_one_item_less() {
+    let Some(s) = session_with("remove_item_asks_the_operator_and_the_plate_has_one_item_less", &[("items", "2")]) else { return };
+    let before = detections(&s);
+    assert_eq!(before.len(), 2, "two items on the plate: {before:?}");
+    let yaml = format!(
+        "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - TareSensor: {{}}\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\" }}\n      - RemoveItem: {{ pose: \"{{pose}}\" }}\n",
+        list(&before[0])
+    );
+    let mut r = Run::new(&s, "remove", &yaml);
+    assert_eq!(r.until_done(&s, 10).0, Status::Success);
+    let after = detections(&s);
+    assert_eq!(after.len(), 1, "the operator took one away: {after:?}");
 }
