@@ -10,7 +10,12 @@ use tines_host::{Session, SessionOptions};
 const TREES: [&str; 4] = ["hapticvis", "haptic", "vis", "spanet"];
 
 fn plates(root: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(root.join("config/plates")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "yaml")).collect();
+    // The paper's plates and stress tests; `train_*` plates are for recording datasets.
+    let mut v: Vec<PathBuf> = std::fs::read_dir(root.join("config/plates"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml") && !p.file_name().unwrap().to_string_lossy().starts_with("train_"))
+        .collect();
     v.sort();
     v
 }

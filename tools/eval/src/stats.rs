@@ -15,7 +15,10 @@ pub fn wilson(k: u64, n: u64, z: f64) -> (f64, f64) {
     let denom = 1.0 + z2 / n;
     let centre = p + z2 / (2.0 * n);
     let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    (((centre - half) / denom).max(0.0), ((centre + half) / denom).min(1.0))
+    (
+        ((centre - half) / denom).max(0.0),
+        ((centre + half) / denom).min(1.0),
+    )
 }
 
 /// `k/n` as a percentage (0 when `n == 0`).
@@ -33,7 +36,12 @@ pub fn rate_with_interval(k: u64, n: u64) -> String {
         return "-".into();
     }
     let (lo, hi) = wilson(k, n, Z95);
-    format!("{:.1}% [{:.1}, {:.1}]", percent(k, n), 100.0 * lo, 100.0 * hi)
+    format!(
+        "{:.1}% [{:.1}, {:.1}]",
+        percent(k, n),
+        100.0 * lo,
+        100.0 * hi
+    )
 }
 
 #[cfg(test)]

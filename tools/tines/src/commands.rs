@@ -24,6 +24,16 @@ commands:
   plugins                   list the plugins found, their files, nodes and services
   bench jitter [--rate HZ] [--seconds S]
                             measure tick-period jitter of a real-time loop
+  eval --trees A.yaml,B.yaml --plates DIR|FILE,... --seeds N --out DIR [--jobs N]
+       [--shard i/n] [--resume] [--max-ticks N] [--bench] [--no-report]
+                            every tree x plate x seed as its own session; results,
+                            records and traces per job under DIR; tables; report.html
+  eval merge DIR1 DIR2 ... --out DIR
+                            combine shard outputs (then tables and report)
+  eval report DIR           tables and report.html again from DIR's results
+  inspect RUN [--record FILE] [--export-chrome FILE]
+                            a run's trace (trace.jsonl, or an eval job folder): per-attempt
+                            timeline, per-node time and status counts, the tree with counts
 
 plugin and service options (all commands but bench):
   --config FILE             services, plugins and plugin_path (e.g. config/sim.yaml)
@@ -57,6 +67,8 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "nodes" => cmd_nodes(rest),
         "plugins" => cmd_plugins(rest),
         "bench" => cmd_bench(rest),
+        "eval" => cmd_eval(rest),
+        "inspect" => cmd_inspect(rest),
         "help" | "--help" | "-h" => {
             out!("{USAGE}");
             Ok(0)
@@ -265,5 +277,142 @@ fn cmd_bench(argv: &[String]) -> Result<u8, String> {
         "tick-period jitter at {rate} Hz over {seconds} s ({} ticks): p50 {:.1} us, p99 {:.1} us, max {:.1} us late against absolute deadlines; {} deadlines skipped",
         r.ticks, r.p50_us, r.p99_us, r.max_us, r.overruns
     );
+    Ok(0)
+}
+
+fn cmd_eval(argv: &[String]) -> Result<u8, String> {
+    match argv.first().map(String::as_str) {
+        Some("merge") => {
+            let a = Args::parse(&argv[1..], &["out"], &["no-report"])?;
+            let out = PathBuf::from(a.value("out").ok_or("eval merge: --out DIR is required")?);
+            let dirs: Vec<PathBuf> = a.positional.iter().map(PathBuf::from).collect();
+            if dirs.is_empty() {
+                return Err("eval merge: give the shard folders to merge".into());
+            }
+            let rs = tines_eval::eval::merge(&dirs, &out)?;
+            eprintln!(
+                "merged {} jobs from {} folders into {}",
+                rs.len(),
+                dirs.len(),
+                out.display()
+            );
+            eval_outputs(&out, !a.switch("no-report"))
+        }
+        Some("report") => {
+            let a = Args::parse(&argv[1..], &[], &[])?;
+            eval_outputs(Path::new(a.one_file("eval folder")?), true)
+        }
+        _ => {
+            let a = Args::parse(
+                argv,
+                &flags(&[
+                    "trees",
+                    "plates",
+                    "seeds",
+                    "jobs",
+                    "out",
+                    "shard",
+                    "max-ticks",
+                    "rate",
+                    "max-jobs",
+                ]),
+                &["resume", "bench", "no-report"],
+            )?;
+            let so = session_options(&a);
+            let trees: Vec<PathBuf> = a
+                .value("trees")
+                .ok_or("eval: --trees A.yaml,B.yaml is required")?
+                .split(',')
+                .filter(|s| !s.is_empty())
+                .map(PathBuf::from)
+                .collect();
+            let plates = tines_eval::eval::plate_files(
+                a.value("plates")
+                    .ok_or("eval: --plates DIR or FILE,... is required")?,
+            )?;
+            let jobs = match a.parsed::<usize>("jobs")? {
+                Some(n) => n,
+                None => std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1),
+            };
+            let stop = Arc::new(AtomicBool::new(false));
+            {
+                let stop = stop.clone();
+                ctrlc::set_handler(move || {
+                    if stop.swap(true, Ordering::SeqCst) {
+                        std::process::exit(130);
+                    }
+                })
+                .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+            }
+            let o = tines_eval::eval::EvalOptions {
+                trees,
+                plates,
+                seeds: a.parsed("seeds")?.unwrap_or(1),
+                jobs,
+                config: so.config,
+                plugin_path: so.plugin_path,
+                overrides: so.overrides,
+                out: PathBuf::from(a.value("out").ok_or("eval: --out DIR is required")?),
+                resume: a.switch("resume"),
+                shard: a
+                    .value("shard")
+                    .map(tines_eval::eval::parse_shard)
+                    .transpose()?,
+                max_ticks: a.parsed("max-ticks")?,
+                rate_hz: a.parsed("rate")?.unwrap_or(20.0),
+                max_jobs: a.parsed("max-jobs")?,
+                progress: true,
+                bench: a.switch("bench"),
+                stop: Some(stop),
+            };
+            let rep = tines_eval::eval::run(&o)?;
+            eprintln!(
+                "{} jobs run, {} already done, {} left",
+                rep.ran, rep.skipped, rep.remaining
+            );
+            for e in &rep.errors {
+                eprintln!("error: {e}");
+            }
+            let code = eval_outputs(&o.out, !a.switch("no-report"))?;
+            Ok(if !rep.errors.is_empty() {
+                1
+            } else if rep.interrupted {
+                130
+            } else {
+                code
+            })
+        }
+    }
+}
+
+/// Prints the tables and writes tables.txt and (unless told not to) the HTML report.
+fn eval_outputs(dir: &Path, report: bool) -> Result<u8, String> {
+    let rs = tines_eval::results::read(dir);
+    let t = tines_eval::tables::Tables::of(&rs);
+    let text = t.render();
+    out!("{}", text.trim_end());
+    std::fs::write(dir.join("tables.txt"), &text)
+        .map_err(|e| format!("cannot write tables.txt: {e}"))?;
+    if report {
+        let p = tines_eval::report::write(dir, &rs)?;
+        eprintln!("report: {}", p.display());
+    }
+    Ok(0)
+}
+
+fn cmd_inspect(argv: &[String]) -> Result<u8, String> {
+    let a = Args::parse(argv, &["record", "export-chrome"], &[])?;
+    let run = Path::new(a.one_file("trace file or job folder")?);
+    let text = tines_eval::inspect::inspect(run, a.value("record").map(Path::new))?;
+    out!("{}", text.trim_end());
+    if let Some(f) = a.value("export-chrome") {
+        let n = tines_eval::inspect::export_chrome(
+            &tines_eval::inspect::trace_file(run),
+            Path::new(f),
+        )?;
+        eprintln!("wrote {n} trace events to {f}");
+    }
     Ok(0)
 }

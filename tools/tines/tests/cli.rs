@@ -178,3 +178,38 @@ fn validate_checks_plugin_ports_without_ticking() {
     assert!(stderr.contains("badplugin.yaml:5:16: unknown port `idd` of Ping"), "{stderr}");
     assert!(stderr.contains("badplugin.yaml:6:25: port `n` of MakeTensor is int"), "{stderr}");
 }
+
+#[test]
+fn eval_and_inspect_are_wired_in() {
+    let (code, _, stderr) = out(tines().args([
+        "eval",
+        "--plates",
+        "config/plates/plate1.yaml",
+        "--out",
+        "/tmp/x",
+    ]));
+    assert_eq!(code, 2);
+    assert!(stderr.contains("--trees"), "{stderr}");
+    let (code, _, stderr) = out(tines().args(["eval", "merge", "--out", "/tmp/x"]));
+    assert_eq!(code, 2);
+    assert!(stderr.contains("shard folders"), "{stderr}");
+    // A run's own trace, inspected.
+    let dir = write("inspected.yaml", "trees:\n  t:\n    Sequence:\n      - Log: { message: \"attempt on item\", value: \"7\" }\n      - AlwaysSuccess: {}\n");
+    let trace = dir.with_extension("jsonl");
+    let (code, _, _) = out(tines().arg("run").arg(&dir).arg("--trace-json").arg(&trace));
+    assert_eq!(code, 0);
+    let chrome = dir.with_extension("chrome.json");
+    let (code, stdout, stderr) = out(tines()
+        .arg("inspect")
+        .arg(&trace)
+        .arg("--export-chrome")
+        .arg(&chrome));
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stdout.contains("1 attempts") && stdout.contains("AlwaysSuccess  ok 1 / fail 0"),
+        "{stdout}"
+    );
+    assert!(std::fs::read_to_string(&chrome)
+        .unwrap()
+        .contains("traceEvents"));
+}

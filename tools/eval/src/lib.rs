@@ -1,0 +1,21 @@
+//! # tines-eval
+//!
+//! Evaluation of bite-acquisition trees in the simulated cell, and inspection of runs:
+//!
+//! - [`eval`]: the job list (tree × plate × seed), one session and world per job on its
+//!   own worker thread, results streamed to disk (resumable, shardable, mergeable);
+//! - [`tables`]: the paper's Table 1, Wilson intervals, failure modes;
+//! - [`report`]: a self-contained HTML report with SVG plots (plotters);
+//! - [`inspect`]: a run's trace as a per-attempt timeline, node statistics, the tree
+//!   with success/failure counts, and Chrome/Perfetto export.
+//!
+//! What is known of the simulated world's record lives in [`sim_record`] alone.
+
+pub mod eval;
+pub mod inspect;
+pub mod report;
+pub mod results;
+pub mod sim_record;
+pub mod stats;
+pub mod tables;
+pub mod trace;

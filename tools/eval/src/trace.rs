@@ -1,0 +1,282 @@
+//! Reading a run's trace: the JSON lines `tines run --trace-json` writes (and eval keeps
+//! per job). Node spans carry `path`, `node_type` and `status`; their close lines carry
+//! `time.busy`; `Log` nodes write `"{message} {value}"` under target `tines::log`; plugin
+//! events arrive under `tines::plugin` with their fields as `k=v` text.
+//!
+//! The attempt timeline reads the messages the shipped bite-acquisition trees log
+//! (`attempt on item`, `p_vertical`, `p_angled`, `decision`, `skewer stopped by`,
+//! `outcome`) and the skills' `probe contact` event.
+
+use std::io::BufRead;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// Ticks and time of one node (by path).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NodeStat {
+    pub path: String,
+    pub node_type: String,
+    pub success: u64,
+    pub failure: u64,
+    pub running: u64,
+    /// Time inside the node's ticks (its children's included), ns.
+    pub busy_ns: u64,
+}
+
+impl NodeStat {
+    pub fn ticks(&self) -> u64 {
+        self.success + self.failure + self.running
+    }
+}
+
+/// The probe's contact event.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Probe {
+    pub peak_force: f64,
+    pub contact_z: f64,
+    pub onset_stamp: f64,
+}
+
+/// One attempt as the tree logged it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TraceAttempt {
+    /// The tick at which the attempt began.
+    pub tick: u64,
+    /// The value logged with `attempt on item` (the detection).
+    pub target: String,
+    pub probe: Option<Probe>,
+    pub p_vertical: Option<f64>,
+    pub p_angled: Option<f64>,
+    pub decision: Option<String>,
+    pub stopped_by: Option<String>,
+    /// `acquired` or `failed`, as logged.
+    pub outcome: Option<String>,
+    /// The first node failure inside the attempt: "NodeType: reason".
+    pub failed: Option<String>,
+}
+
+/// What the eval keeps of a trace.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TraceSummary {
+    pub ticks: u64,
+    pub nodes: Vec<NodeStat>,
+    pub attempts: Vec<TraceAttempt>,
+}
+
+/// "57.4µs", "1.20ms", "3.1s", "120ns" → ns.
+pub fn parse_duration_ns(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let split = s.find(|c: char| !(c.is_ascii_digit() || c == '.'))?;
+    let (num, unit) = s.split_at(split);
+    let v: f64 = num.parse().ok()?;
+    let mul = match unit {
+        "ns" => 1.0,
+        "µs" | "us" => 1e3,
+        "ms" => 1e6,
+        "s" => 1e9,
+        _ => return None,
+    };
+    Some((v * mul).round() as u64)
+}
+
+/// `k=v k2=v2` (as the host forwards plugin fields) → the value of `key`.
+pub fn field<'a>(fields: &'a str, key: &str) -> Option<&'a str> {
+    fields
+        .split_whitespace()
+        .find_map(|kv| kv.strip_prefix(key).and_then(|r| r.strip_prefix('=')))
+}
+
+fn unquote(s: &str) -> String {
+    s.trim().trim_matches('"').to_string()
+}
+
+/// The tick number a line belongs to (its outermost `tick` span).
+pub fn tick_of(v: &Value) -> Option<u64> {
+    if let Some(n) = v.pointer("/span/n").and_then(Value::as_u64) {
+        if v.pointer("/span/name").and_then(Value::as_str) == Some("tick") {
+            return Some(n);
+        }
+    }
+    v.get("spans")?
+        .as_array()?
+        .iter()
+        .find(|s| s.get("name").and_then(Value::as_str) == Some("tick"))?
+        .get("n")?
+        .as_u64()
+}
+
+/// Folds trace lines into a summary.
+#[derive(Default)]
+pub struct Reader {
+    pub summary: TraceSummary,
+    index: std::collections::HashMap<String, usize>,
+    tick: u64,
+}
+
+impl Reader {
+    pub fn line(&mut self, line: &str) {
+        let Ok(v) = serde_json::from_str::<Value>(line) else {
+            return;
+        };
+        self.value(&v);
+    }
+
+    pub fn value(&mut self, v: &Value) {
+        if let Some(t) = tick_of(v) {
+            self.tick = t;
+            self.summary.ticks = self.summary.ticks.max(t);
+        }
+        let target = v.get("target").and_then(Value::as_str).unwrap_or("");
+        let msg = v
+            .pointer("/fields/message")
+            .and_then(Value::as_str)
+            .unwrap_or("");
+        match (target, msg) {
+            ("tines::node", "close") => {
+                let (Some(path), Some(ty)) = (
+                    v.pointer("/span/path").and_then(Value::as_str),
+                    v.pointer("/span/node_type").and_then(Value::as_str),
+                ) else {
+                    return;
+                };
+                let i = *self.index.entry(path.to_string()).or_insert_with(|| {
+                    self.summary.nodes.push(NodeStat {
+                        path: path.to_string(),
+                        node_type: ty.to_string(),
+                        ..Default::default()
+                    });
+                    self.summary.nodes.len() - 1
+                });
+                let n = &mut self.summary.nodes[i];
+                match v.pointer("/span/status").and_then(Value::as_str) {
+                    Some("SUCCESS") => n.success += 1,
+                    Some("FAILURE") => n.failure += 1,
+                    Some("RUNNING") => n.running += 1,
+                    _ => {}
+                }
+                n.busy_ns += v
+                    .pointer("/fields/time.busy")
+                    .and_then(Value::as_str)
+                    .and_then(parse_duration_ns)
+                    .unwrap_or(0);
+            }
+            ("tines::log", m) => self.log(m),
+            ("tines::plugin", "probe contact") => {
+                let f = v
+                    .pointer("/fields/fields")
+                    .and_then(Value::as_str)
+                    .unwrap_or("");
+                let num = |k| field(f, k).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN);
+                if let Some(a) = self.summary.attempts.last_mut() {
+                    a.probe = Some(Probe {
+                        peak_force: num("peak_force"),
+                        contact_z: num("contact_z"),
+                        onset_stamp: num("onset_stamp"),
+                    });
+                }
+            }
+            (_, m)
+                if m.starts_with("failed: ")
+                    && v.get("level").and_then(Value::as_str) == Some("WARN") =>
+            {
+                let ty = v
+                    .pointer("/span/node_type")
+                    .and_then(Value::as_str)
+                    .unwrap_or("?");
+                if let Some(a) = self.summary.attempts.last_mut() {
+                    if a.failed.is_none() && a.outcome.is_none() {
+                        a.failed = Some(format!("{ty}: {}", &m[8..]));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn log(&mut self, m: &str) {
+        if let Some(t) = m.strip_prefix("attempt on item ") {
+            self.summary.attempts.push(TraceAttempt {
+                tick: self.tick,
+                target: t.to_string(),
+                ..Default::default()
+            });
+            return;
+        }
+        let Some(a) = self.summary.attempts.last_mut() else {
+            return;
+        };
+        if let Some(x) = m.strip_prefix("p_vertical ") {
+            a.p_vertical = x.trim().parse().ok();
+        } else if let Some(x) = m.strip_prefix("p_angled ") {
+            a.p_angled = x.trim().parse().ok();
+        } else if let Some(x) = m.strip_prefix("decision ") {
+            a.decision = Some(unquote(x));
+        } else if let Some(x) = m.strip_prefix("skewer stopped by ") {
+            a.stopped_by = Some(unquote(x));
+        } else if let Some(x) = m.strip_prefix("outcome ") {
+            if a.outcome.is_none() {
+                a.outcome = Some(unquote(x));
+            }
+        }
+    }
+}
+
+/// Reads a whole trace file.
+pub fn read(path: &Path) -> Result<TraceSummary, String> {
+    let f =
+        std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut r = Reader::default();
+    for line in std::io::BufReader::new(f).lines() {
+        let Ok(line) = line else { break };
+        r.line(&line);
+    }
+    Ok(r.summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations() {
+        assert_eq!(parse_duration_ns("57.4µs"), Some(57_400));
+        assert_eq!(parse_duration_ns("1.5ms"), Some(1_500_000));
+        assert_eq!(parse_duration_ns("2s"), Some(2_000_000_000));
+        assert_eq!(parse_duration_ns("120ns"), Some(120));
+        assert_eq!(parse_duration_ns("x"), None);
+    }
+
+    #[test]
+    fn reads_nodes_and_attempts() {
+        let lines = [
+            r#"{"level":"DEBUG","fields":{"message":"close","time.busy":"57.4µs","time.idle":"8.67µs"},"target":"tines::node","span":{"node_type":"TareSensor","path":"t/Sequence[0]/TareSensor","status":"SUCCESS","name":"node"},"spans":[{"n":1,"name":"tick"}]}"#,
+            r#"{"level":"INFO","fields":{"message":"attempt on item [1, 2]","node":"t/Log"},"target":"tines::log","spans":[{"n":3,"name":"tick"}]}"#,
+            r#"{"level":"INFO","fields":{"message":"probe contact","plugin_target":"tines_skills::skills","fields":"peak_force=0.31 contact_z=0.04 onset_stamp=5.9"},"target":"tines::plugin","spans":[{"n":5,"name":"tick"}]}"#,
+            r#"{"level":"INFO","fields":{"message":"p_vertical 0.25","node":"t/Log"},"target":"tines::log","spans":[{"n":5,"name":"tick"}]}"#,
+            r#"{"level":"INFO","fields":{"message":"decision \"angled\"","node":"t/Log"},"target":"tines::log","spans":[{"n":5,"name":"tick"}]}"#,
+            r#"{"level":"WARN","fields":{"message":"failed: no food on the fork","node":"t/OnFork"},"target":"tines::node","span":{"node_type":"OnFork","path":"t/OnFork","name":"node"},"spans":[{"n":9,"name":"tick"}]}"#,
+            r#"{"level":"INFO","fields":{"message":"outcome \"failed\"","node":"t/Log"},"target":"tines::log","spans":[{"n":9,"name":"tick"}]}"#,
+            r#"{"level":"DEBUG","fields":{"message":"close","time.busy":"1.00ms","time.idle":"1µs"},"target":"tines::node","span":{"node_type":"TareSensor","path":"t/Sequence[0]/TareSensor","status":"RUNNING","name":"node"},"spans":[{"n":10,"name":"tick"}]}"#,
+        ];
+        let mut r = Reader::default();
+        for l in lines {
+            r.line(l);
+        }
+        let s = r.summary;
+        assert_eq!(s.ticks, 10);
+        assert_eq!(s.nodes.len(), 1);
+        assert_eq!(
+            (s.nodes[0].success, s.nodes[0].running, s.nodes[0].busy_ns),
+            (1, 1, 1_057_400)
+        );
+        let a = &s.attempts[0];
+        assert_eq!(a.tick, 3);
+        assert_eq!(a.probe.as_ref().unwrap().peak_force, 0.31);
+        assert_eq!(a.p_vertical, Some(0.25));
+        assert_eq!(a.decision.as_deref(), Some("angled"));
+        assert_eq!(a.outcome.as_deref(), Some("failed"));
+        assert_eq!(a.failed.as_deref(), Some("OnFork: no food on the fork"));
+    }
+}

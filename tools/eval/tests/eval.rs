@@ -1,0 +1,210 @@
+//! Eval end to end on a two-item plate: resume after an interruption, shard + merge
+//! against an unsharded run, and the HTML report. Kept short: 2 trees × 1 plate × 2
+//! seeds, debug build.
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use tines_eval::eval::{self, EvalOptions};
+use tines_eval::results::{self, JobResult};
+use tines_eval::tables::Tables;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir()
+        .join(format!("tines-eval-test-{}", std::process::id()))
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn options(out: &Path) -> EvalOptions {
+    let r = root();
+    EvalOptions {
+        trees: vec![r.join("trees/hapticvis.yaml"), r.join("trees/spanet.yaml")],
+        plates: vec![r.join("tools/eval/tests/fixtures/tiny.yaml")],
+        seeds: 2,
+        jobs: 2,
+        config: Some(r.join("config/sim.yaml")),
+        out: out.to_path_buf(),
+        rate_hz: 20.0,
+        max_ticks: Some(4000),
+        ..EvalOptions::default()
+    }
+}
+
+/// What must agree between runs of the same jobs: identity, status and every count.
+/// Tick counts and simulated times may differ by a tick: Classify runs inline or on a
+/// worker thread depending on its wall-clock warm-up latency (`inline_below_ms`), which
+/// a loaded machine can push over the limit.
+fn comparable(rs: &[JobResult]) -> Vec<JobResult> {
+    let mut v: Vec<JobResult> = rs
+        .iter()
+        .map(|r| JobResult {
+            ticks: 0,
+            sim_s: 0.0,
+            ..r.comparable()
+        })
+        .collect();
+    v.sort_by_key(|r| r.index);
+    v
+}
+
+/// The unsharded, uninterrupted run everything else is compared with.
+fn baseline() -> &'static (PathBuf, Vec<JobResult>) {
+    static B: OnceLock<(PathBuf, Vec<JobResult>)> = OnceLock::new();
+    B.get_or_init(|| {
+        let out = scratch("full");
+        let rep = eval::run(&options(&out)).unwrap();
+        assert!(rep.errors.is_empty(), "{:?}", rep.errors);
+        assert_eq!((rep.ran, rep.skipped, rep.remaining), (4, 0, 0));
+        let rs = results::read(&out);
+        assert_eq!(rs.len(), 4);
+        assert!(
+            rs.iter()
+                .all(|r| r.summary.attempts > 0 && r.status == "SUCCESS"),
+            "{rs:?}"
+        );
+        (out, rs)
+    })
+}
+
+type Judged = (Option<u32>, String, String, Option<String>, Option<String>, bool);
+
+/// A job's record without judgement times (see [`comparable`]).
+fn record(dir: &Path, r: &JobResult) -> Vec<Judged> {
+    tines_eval::sim_record::read_record(&dir.join(&r.dir).join("record.jsonl"))
+        .into_iter()
+        .map(|a| (a.item, a.food, a.primitive, a.label, a.failure, a.success))
+        .collect()
+}
+
+#[test]
+fn interrupted_eval_resumes_without_losing_or_duplicating_jobs() {
+    let (full_dir, full) = baseline();
+    let out = scratch("resumed");
+    // The interruption: one job finished, a torn results line, and a half-written job
+    // folder of a job that never finished.
+    let rep = eval::run(&EvalOptions {
+        max_jobs: Some(1),
+        ..options(&out)
+    })
+    .unwrap();
+    assert_eq!((rep.ran, rep.remaining), (1, 3));
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(out.join("results.jsonl"))
+        .and_then(|mut f| std::io::Write::write_all(&mut f, br#"{"job":"spanet/ti"#))
+        .unwrap();
+    let stale = out.join("jobs/tiny/spanet-s1");
+    std::fs::create_dir_all(&stale).unwrap();
+    std::fs::write(stale.join("record.jsonl"), "{\"torn\n").unwrap();
+    // Without --resume the folder is refused.
+    assert!(eval::run(&options(&out)).unwrap_err().contains("--resume"));
+    let rep = eval::run(&EvalOptions {
+        resume: true,
+        ..options(&out)
+    })
+    .unwrap();
+    assert_eq!((rep.ran, rep.skipped, rep.remaining), (3, 1, 0));
+    let rs = results::read(&out);
+    let text = std::fs::read_to_string(out.join("results.jsonl")).unwrap();
+    assert_eq!(
+        text.lines()
+            .filter(|l| l.starts_with("{\"job\":\"") && l.ends_with('}'))
+            .count(),
+        4,
+        "no duplicate lines:\n{text}"
+    );
+    assert_eq!(comparable(&rs), comparable(full));
+    for r in &rs {
+        assert_eq!(record(&out, r), record(full_dir, r), "{}", r.job);
+    }
+    // Resuming a finished eval runs nothing.
+    let rep = eval::run(&EvalOptions {
+        resume: true,
+        ..options(&out)
+    })
+    .unwrap();
+    assert_eq!((rep.ran, rep.skipped), (0, 4));
+    assert_eq!(results::read(&out).len(), 4);
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_run() {
+    let (full_dir, full) = baseline();
+    let (a, b) = (scratch("shard1"), scratch("shard2"));
+    for (d, s) in [(&a, (1, 2)), (&b, (2, 2))] {
+        let rep = eval::run(&EvalOptions {
+            shard: Some(s),
+            jobs: 1,
+            ..options(d)
+        })
+        .unwrap();
+        assert_eq!(rep.ran, 2);
+    }
+    let ra = results::read(&a);
+    let rb = results::read(&b);
+    assert!(
+        ra.iter().all(|x| !rb.iter().any(|y| y.job == x.job)),
+        "disjoint shards"
+    );
+    let merged = scratch("merged");
+    let rs = eval::merge(&[a, b], &merged).unwrap();
+    assert_eq!(rs.len(), 4);
+    assert_eq!(comparable(&results::read(&merged)), comparable(full));
+    assert_eq!(
+        Tables::of(&results::read(&merged)).render(),
+        Tables::of(full).render()
+    );
+    for r in full {
+        assert_eq!(record(&merged, r), record(full_dir, r), "{}", r.job);
+        assert!(merged.join(&r.dir).join("trace.jsonl").is_file());
+    }
+}
+
+#[test]
+fn report_contains_every_plot_and_inspect_reads_a_job() {
+    let (dir, rs) = baseline();
+    let p = tines_eval::report::write(dir, rs).unwrap();
+    let html = std::fs::read_to_string(&p).unwrap();
+    assert!(html.contains("Table 1: items acquired / total attempts"));
+    for id in tines_eval::report::PLOTS {
+        assert!(html.contains(&format!("<figure id=\"{id}\">")), "{id}");
+        let svg = std::fs::read_to_string(dir.join("plots").join(format!("{id}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg") && svg.contains("</svg>"), "{id}");
+    }
+    assert_eq!(
+        html.matches("<svg").count(),
+        tines_eval::report::PLOTS.len()
+    );
+    assert!(!html.contains("src=\"http"), "self-contained");
+    // Every hapticvis probe made it into the probe data.
+    let data = tines_eval::report::collect(dir, rs);
+    assert!(data
+        .probes
+        .iter()
+        .any(|p| p.method == "hapticvis" && p.p_vertical.is_some() && p.label.is_some()));
+    assert!(data.node_time.contains_key("Probe"));
+    let hv = rs.iter().find(|r| r.method == "hapticvis").unwrap();
+    let text = tines_eval::inspect::inspect(&dir.join(&hv.dir), None).unwrap();
+    assert!(
+        text.contains("probe: peak")
+            && text.contains("decision:")
+            && text.contains("judged:")
+            && text.contains("└─ clear_plate"),
+        "{text}"
+    );
+    let chrome = dir.join("chrome.json");
+    let n = tines_eval::inspect::export_chrome(&dir.join(&hv.dir).join("trace.jsonl"), &chrome)
+        .unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
+    assert_eq!(v["traceEvents"].as_array().unwrap().len(), n);
+}
