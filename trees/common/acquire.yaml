@@ -55,7 +55,10 @@ trees:
       - Servo: { pose: "{pose}", plate_z: "{plate_z}" }
 
   probe:
-    Probe: { pose: "{pose}", force_window: "{force_window}", image: "{image}", contact_z: "{contact_z}", peak_force: "{peak_force}" }
+    Sequence:
+      - Probe: { pose: "{pose}", force_window: "{force_window}", image: "{image}", contact_z: "{contact_z}", peak_force: "{peak_force}" }
+      # The 26 force magnitudes go to the trace, for `tines eval`'s force-curve plots.
+      - Log: { message: "force window", value: "{force_window}" }
 
   # Skewer with {primitive}, scoop, judge after 5 s, and hand the bite over.
   execute:

@@ -27,6 +27,8 @@ type Res = Result<(), Box<dyn std::error::Error>>;
 pub struct ProbePoint {
     pub method: String,
     pub peak_force: f64,
+    /// The 26-sample force window (N), when the tree logged it.
+    pub window: Vec<f64>,
     pub p_vertical: Option<f64>,
     pub decision: Option<String>,
     /// The item's true class, from the experimenter's record (None when no judged attempt
@@ -89,6 +91,7 @@ pub fn collect(dir: &Path, results: &[JobResult]) -> ReportData {
                 d.probes.push(ProbePoint {
                     method: r.method.clone(),
                     peak_force: p.peak_force,
+                    window: a.force_window.clone(),
                     p_vertical: a.p_vertical,
                     decision: a.decision.clone(),
                     label: l,
@@ -268,6 +271,47 @@ pub fn plot_probes(probes: &[ProbePoint]) -> Result<String, String> {
     })
 }
 
+/// The probes' force windows over their 26 ms, coloured by the chosen primitive (left)
+/// and by the item's true class (right), on the paper's 0-12 N axis.
+pub fn plot_force_curves(probes: &[ProbePoint]) -> Result<String, String> {
+    svg(1000, 420, |root| {
+        let panels = root.split_evenly((1, 2));
+        for (k, area) in panels.iter().enumerate() {
+            let (title, key): (&str, fn(&ProbePoint) -> Option<String>) = if k == 0 {
+                ("by chosen primitive", |p| p.decision.clone())
+            } else {
+                ("by the item's true class", |p| p.label.clone())
+            };
+            let mut cats: Vec<String> = probes.iter().filter(|p| !p.window.is_empty()).filter_map(key).collect();
+            cats.sort();
+            cats.dedup();
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("Probe force windows, {title}"), ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(45)
+                .build_cartesian_2d(0f64..25f64, 0f64..12f64)?;
+            chart.configure_mesh().x_desc("time after contact (ms)").y_desc("force magnitude (N)").draw()?;
+            for (i, c) in cats.iter().enumerate() {
+                let col = colour(i);
+                let mut first = true;
+                for p in probes.iter().filter(|p| key(p).as_ref() == Some(c) && !p.window.is_empty()) {
+                    let line = LineSeries::new(p.window.iter().enumerate().map(|(t, f)| (t as f64, f.clamp(0.0, 12.0))), col.mix(0.35).stroke_width(1));
+                    let s = chart.draw_series(line)?;
+                    if first {
+                        s.label(c.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], col.stroke_width(2)));
+                        first = false;
+                    }
+                }
+            }
+            if !cats.is_empty() {
+                chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.85)).draw()?;
+            }
+        }
+        Ok(())
+    })
+}
+
 /// Confusion counts per method: (method, true classes, decisions, counts[decision][class]).
 /// One method's confusion: (method, true classes, decisions, counts[decision][class]).
 pub type Confusion = (String, Vec<String>, Vec<String>, Vec<Vec<u64>>);
@@ -406,7 +450,7 @@ fn esc(s: &str) -> String {
 }
 
 /// The plots' names (file stems and HTML ids), in report order.
-pub const PLOTS: [&str; 4] = ["success_by_plate", "probe_force", "confusion", "node_time"];
+pub const PLOTS: [&str; 5] = ["success_by_plate", "probe_curves", "probe_force", "confusion", "node_time"];
 
 /// Writes `report.html` and `plots/*.svg` under `dir`.
 pub fn write(dir: &Path, results: &[JobResult]) -> Result<PathBuf, String> {
@@ -416,6 +460,11 @@ pub fn write(dir: &Path, results: &[JobResult]) -> Result<PathBuf, String> {
             "success_by_plate",
             "Success by plate and method",
             plot_success(&d.tables)?,
+        ),
+        (
+            "probe_curves",
+            "Probe force curves, by chosen primitive and by true class",
+            plot_force_curves(&d.probes)?,
         ),
         (
             "probe_force",
@@ -458,7 +507,7 @@ pub fn write(dir: &Path, results: &[JobResult]) -> Result<PathBuf, String> {
                 .trim_start_matches("<?xml version=\"1.0\" encoding=\"UTF-8\"?>")
         ));
     }
-    html.push_str("<p>The traces carry each probe's peak force, contact height and onset, not its force window, so probe force is shown as its peak.</p>\n</body></html>\n");
+    html.push_str("</body></html>\n");
     let p = dir.join("report.html");
     std::fs::write(&p, html).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     Ok(p)

@@ -49,6 +49,9 @@ pub struct TraceAttempt {
     pub probe: Option<Probe>,
     pub p_vertical: Option<f64>,
     pub p_angled: Option<f64>,
+    /// The probe's 26-sample force window (N), as the tree logged it.
+    #[serde(default)]
+    pub force_window: Vec<f64>,
     pub decision: Option<String>,
     pub stopped_by: Option<String>,
     /// `acquired` or `failed`, as logged.
@@ -207,7 +210,12 @@ impl Reader {
         let Some(a) = self.summary.attempts.last_mut() else {
             return;
         };
-        if let Some(x) = m.strip_prefix("p_vertical ") {
+        if let Some(x) = m.strip_prefix("force window ") {
+            // `tensor[26] [0.120, 0.340, ...]`, the engine's print of a small tensor.
+            if let Some(body) = x.rsplit_once('[').map(|(_, b)| b.trim_end_matches(']')) {
+                a.force_window = body.split(',').filter_map(|v| v.trim().parse().ok()).collect();
+            }
+        } else if let Some(x) = m.strip_prefix("p_vertical ") {
             a.p_vertical = x.trim().parse().ok();
         } else if let Some(x) = m.strip_prefix("p_angled ") {
             a.p_angled = x.trim().parse().ok();
