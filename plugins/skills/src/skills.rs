@@ -252,6 +252,9 @@ pub struct Probe {
     phase: ProbePhase,
     samples: Vec<FtSample>,
     target_z: f64,
+    /// Since when (engine time) the sensor has given nothing: a sensor is allowed
+    /// `stale_after` seconds to deliver its first sample after a tare, not one tick.
+    waiting_since: Option<f64>,
 }
 
 impl Probe {
@@ -316,6 +319,7 @@ impl Probe {
     fn reset(&mut self) {
         self.phase = ProbePhase::Idle;
         self.samples.clear();
+        self.waiting_since = None;
     }
 
     fn fail(&mut self, ctx: &mut Ctx, why: impl AsRef<str>) -> Status {
@@ -339,8 +343,18 @@ impl Probe {
         let stale = ctx.f64(Self::STALE).unwrap_or(0.5);
         match self.samples.last() {
             Some(s) if ctx.now() - s.stamp > stale => Err(format!("F/T stream is stale: newest sample {:.3} s old", ctx.now() - s.stamp)),
-            None => Err("F/T sensor gives no samples".into()),
-            _ => Ok(()),
+            None => {
+                let since = *self.waiting_since.get_or_insert(ctx.now());
+                if ctx.now() - since > stale {
+                    Err(format!("F/T sensor gave no samples for {:.3} s", ctx.now() - since))
+                } else {
+                    Ok(())
+                }
+            }
+            _ => {
+                self.waiting_since = None;
+                Ok(())
+            }
         }
     }
 }
@@ -353,6 +367,7 @@ impl NodeImpl for Probe {
             cam: init.service::<Camera>(&service_name(init, 2, "wrist_camera"))?,
             phase: ProbePhase::Idle,
             samples: Vec::new(),
+            waiting_since: None,
             target_z: 0.0,
         })
     }
