@@ -27,6 +27,32 @@ Models written to models/test/:
 - bad_shapes.onnx: WRONG on purpose: `haptic` is [N, 26] (no time axis) and `logits` is
   [N, 3]; the node must refuse it at load time.
 
+The perception contracts (`DetectOnnx`, `SkeweringPoseOnnx`, `ServoNet`; see
+plugins/learned/src/{detect,pose,servo}.rs):
+
+    DetectOnnx         in  image    float32 [N, 3, H, W]  RGB in [0, 1] (H, W dynamic or fixed)
+                       out boxes    float32 [K, 4]        u_min, v_min, u_max, v_max (input px)
+                       out scores   float32 [K]
+    SkeweringPoseOnnx  in  image    float32 [N, 3, S, S]  crop around the item's box, S fixed
+                       out heatmap  float32 [N, 1, A, B]  argmax = skewering point
+                       out angle    float32 [N, 1]        major axis, rad from u towards v
+    ServoNet           in  image    float32 [N, 3, 200, 200]  wrist crop, as Probe's
+                       out heatmaps float32 [N, 2, 200, 200]  0: tine midpoint, 1: food
+
+- detector_tiny.onnx: input fixed at [1, 3, 480, 640] (the sim's overhead frame). Food =
+  pixels with saturation above 0.3 and value above 0.15 inside a disc of radius 165 px
+  around the image centre (the plate; the brown table is saturated too). Proposes three
+  boxes: the bounding box of all food pixels (score 0.9, 0 when there are none), the same
+  box shifted by 2 px (score 0.8: non-maximum suppression must drop it) and a fixed
+  [0, 0, 10, 10] (score 0.05: the score threshold must drop it). One item → its box.
+- skewering_pose_tiny.onnx: S = 64; heatmap [N, 1, 31, 31] peaking at cell (15, 15), which
+  maps to the crop's centre (the box centre); angle 0.5 rad. The image only feeds a zero.
+- servonet_tiny.onnx: channel 0 a Gaussian (sigma 8 px) at crop pixel (u 100, v 90), where
+  the sim's wrist camera sees the nominal tine midpoint (it ignores the fork's drift in
+  its mount); channel 1 the saturation (value above 0.15) averaged over 15x15 px and
+  weighted by a broad Gaussian (sigma 60 px) around that tine pixel: the nearest saturated
+  (food-coloured) blob.
+
 With --full, also .tines/models/hapticvisualnet_full.onnx (not committed, about 50 MB):
 the public code's architecture with random weights, for the latency benchmark only:
 ResNet-18 trunk (BatchNorm folded into the convolutions) on the image → 512,
@@ -134,6 +160,142 @@ def bad_shapes():
     )
 
 
+I64 = TensorProto.INT64
+
+
+def i64(name, values):
+    return numpy_helper.from_array(np.asarray(values, dtype=np.int64), name)
+
+
+def saturation(image, out, prefix):
+    """[N, 3, H, W] → ([N, 1, H, W] float saturation, [N, 1, H, W] bool value > 0.15)."""
+    mx, mn = prefix + "max", prefix + "min"
+    return [
+        helper.make_node("ReduceMax", [image], [mx], axes=[1], keepdims=1),
+        helper.make_node("ReduceMin", [image], [mn], axes=[1], keepdims=1),
+        helper.make_node("Sub", [mx, mn], [prefix + "range"]),
+        helper.make_node("Add", [mx, "eps"], [prefix + "den"]),
+        helper.make_node("Div", [prefix + "range", prefix + "den"], [out]),
+        helper.make_node("Greater", [mx, "v_min"], [out + "_lit"]),
+    ]
+
+
+def detector_tiny():
+    h, w = 480, 640
+    u = np.arange(w, dtype=np.float32)
+    v = np.arange(h, dtype=np.float32)
+    du2 = ((u + 0.5 - w / 2) ** 2).reshape(1, 1, 1, w)
+    dv2 = ((v + 0.5 - h / 2) ** 2).reshape(1, 1, h, 1)
+    nodes = saturation("image", "sat", "px_") + [
+        helper.make_node("Greater", ["sat", "s_min"], ["saturated"]),
+        helper.make_node("Add", ["du2", "dv2"], ["r2"]),
+        helper.make_node("Less", ["r2", "plate_r2"], ["on_plate"]),
+        helper.make_node("And", ["saturated", "sat_lit"], ["m0"]),
+        helper.make_node("And", ["m0", "on_plate"], ["food"]),
+        helper.make_node("Where", ["food", "u_idx", "big"], ["u_lo"]),
+        helper.make_node("Where", ["food", "v_idx", "big"], ["v_lo"]),
+        helper.make_node("Where", ["food", "u_idx1", "neg_big"], ["u_hi"]),
+        helper.make_node("Where", ["food", "v_idx1", "neg_big"], ["v_hi"]),
+        helper.make_node("ReduceMin", ["u_lo"], ["umin"], keepdims=0),
+        helper.make_node("ReduceMin", ["v_lo"], ["vmin"], keepdims=0),
+        helper.make_node("ReduceMax", ["u_hi"], ["umax"], keepdims=0),
+        helper.make_node("ReduceMax", ["v_hi"], ["vmax"], keepdims=0),
+    ]
+    for n in ["umin", "vmin", "umax", "vmax"]:
+        nodes.append(helper.make_node("Reshape", [n, "shape1"], [n + "_1"]))
+    nodes += [
+        helper.make_node("Concat", ["umin_1", "vmin_1", "umax_1", "vmax_1"], ["box_flat"], axis=0),
+        helper.make_node("Reshape", ["box_flat", "shape14"], ["box0"]),
+        helper.make_node("Add", ["box0", "shift"], ["box1"]),
+        helper.make_node("Concat", ["box0", "box1", "box_junk"], ["boxes"], axis=0),
+        helper.make_node("Cast", ["food"], ["food_f"], to=F32),
+        helper.make_node("ReduceMax", ["food_f"], ["any"], keepdims=0),
+        helper.make_node("Mul", ["any", "score0"], ["s0"]),
+        helper.make_node("Mul", ["any", "score1"], ["s1"]),
+        helper.make_node("Reshape", ["s0", "shape1"], ["s0_1"]),
+        helper.make_node("Reshape", ["s1", "shape1"], ["s1_1"]),
+        helper.make_node("Concat", ["s0_1", "s1_1", "score_junk"], ["scores"], axis=0),
+    ]
+    inits = [
+        const("eps", 1e-6), const("v_min", 0.15), const("s_min", 0.3),
+        const("du2", du2), const("dv2", dv2), const("plate_r2", 165.0 ** 2),
+        const("u_idx", u.reshape(1, 1, 1, w)), const("v_idx", v.reshape(1, 1, h, 1)),
+        const("u_idx1", (u + 1).reshape(1, 1, 1, w)), const("v_idx1", (v + 1).reshape(1, 1, h, 1)),
+        const("big", 1e6), const("neg_big", -1e6),
+        i64("shape1", [1]), i64("shape14", [1, 4]),
+        const("shift", [[2.0, 2.0, 2.0, 2.0]]), const("box_junk", [[0.0, 0.0, 10.0, 10.0]]),
+        const("score0", 0.9), const("score1", 0.8), const("score_junk", [0.05]),
+    ]
+    return model(
+        "detector_tiny", nodes,
+        [helper.make_tensor_value_info("image", F32, [1, 3, h, w])],
+        [helper.make_tensor_value_info("boxes", F32, ["K", 4]), helper.make_tensor_value_info("scores", F32, ["K"])],
+        inits,
+        "Test detector: bounding box of the saturated pixels on the plate, plus a duplicate and a junk box.",
+    )
+
+
+def zero_of_image(out):
+    """[N, 3, ...] image → [N, 1, 1, 1] zeros, so outputs carry the batch axis."""
+    return [
+        helper.make_node("ReduceMean", ["image"], [out + "_mean"], axes=[1, 2, 3], keepdims=1),
+        helper.make_node("Mul", [out + "_mean", "zero"], [out]),
+    ]
+
+
+def gaussian(n_rows, n_cols, row, col, sigma):
+    v = np.arange(n_rows, dtype=np.float64).reshape(-1, 1)
+    u = np.arange(n_cols, dtype=np.float64).reshape(1, -1)
+    return np.exp(-((u - col) ** 2 + (v - row) ** 2) / (2 * sigma ** 2))
+
+
+def skewering_pose_tiny():
+    side, cells = 64, 31
+    g = gaussian(cells, cells, 15, 15, 4.0).reshape(1, 1, cells, cells)
+    nodes = zero_of_image("z") + [
+        helper.make_node("Add", ["z", "peak"], ["heatmap"]),
+        helper.make_node("Flatten", ["z"], ["z2"], axis=1),
+        helper.make_node("Add", ["z2", "angle_value"], ["angle"]),
+    ]
+    return model(
+        "skewering_pose_tiny", nodes,
+        [helper.make_tensor_value_info("image", F32, ["N", 3, side, side])],
+        [helper.make_tensor_value_info("heatmap", F32, ["N", 1, cells, cells]), helper.make_tensor_value_info("angle", F32, ["N", 1])],
+        [const("zero", 0.0), const("peak", g), const("angle_value", [[0.5]])],
+        "Test SkeweringPoseNet: heatmap peaking at the crop centre, axis angle 0.5 rad.",
+    )
+
+
+def servonet_tiny():
+    side = 200
+    tine = (90, 100)  # (row v, column u) in the 200x200 crop
+    u = np.arange(side, dtype=np.float64)
+    du2 = ((u - tine[1]) ** 2).reshape(1, 1, 1, side)
+    dv2 = ((u - tine[0]) ** 2).reshape(1, 1, side, 1)
+    nodes = zero_of_image("z") + [
+        helper.make_node("Add", ["du2", "dv2"], ["d2"]),
+        helper.make_node("Mul", ["d2", "tine_k"], ["tine_e"]),
+        helper.make_node("Exp", ["tine_e"], ["tine_g"]),
+        helper.make_node("Add", ["z", "tine_g"], ["tine"]),
+    ] + saturation("image", "sat", "px_") + [
+        helper.make_node("Cast", ["sat_lit"], ["lit"], to=F32),
+        helper.make_node("Mul", ["sat", "lit"], ["food_sat"]),
+        helper.make_node("AveragePool", ["food_sat"], ["food_avg"], kernel_shape=[15, 15], pads=[7, 7, 7, 7]),
+        helper.make_node("Mul", ["d2", "prior_k"], ["prior_e"]),
+        helper.make_node("Exp", ["prior_e"], ["prior"]),
+        helper.make_node("Mul", ["food_avg", "prior"], ["food"]),
+        helper.make_node("Concat", ["tine", "food"], ["heatmaps"], axis=1),
+    ]
+    return model(
+        "servonet_tiny", nodes,
+        [helper.make_tensor_value_info("image", F32, ["N", 3, side, side])],
+        [helper.make_tensor_value_info("heatmaps", F32, ["N", 2, side, side])],
+        [const("zero", 0.0), const("eps", 1e-6), const("v_min", 0.15), const("du2", du2), const("dv2", dv2),
+         const("tine_k", -1.0 / (2 * 8.0 ** 2)), const("prior_k", -1.0 / (2 * 60.0 ** 2))],
+        "Test ServoNet: fixed tine-midpoint heatmap; food = pooled saturation near the tines.",
+    )
+
+
 def hapticvisualnet_full():
     """HapticVisualNet's shapes with random weights (seeded), for benchmarks."""
     rng = np.random.default_rng(2022)
@@ -217,6 +379,9 @@ def main():
         os.path.join(out, "haptic_only_tiny.onnx"): haptic_only_tiny,
         os.path.join(out, "vision_only_tiny.onnx"): vision_only_tiny,
         os.path.join(out, "bad_shapes.onnx"): bad_shapes,
+        os.path.join(out, "detector_tiny.onnx"): detector_tiny,
+        os.path.join(out, "skewering_pose_tiny.onnx"): skewering_pose_tiny,
+        os.path.join(out, "servonet_tiny.onnx"): servonet_tiny,
     }
     if args.full:
         wanted[os.path.join(ROOT, ".tines", "models", "hapticvisualnet_full.onnx")] = hapticvisualnet_full

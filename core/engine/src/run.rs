@@ -62,6 +62,8 @@ pub struct Pacer {
     start: Instant,
     ticks: u64,
     overruns: u64,
+    /// Decaying peak of how late sleeps wake; see [`Pacer::wait_next`].
+    oversleep: Duration,
 }
 
 impl Pacer {
@@ -69,7 +71,7 @@ impl Pacer {
         if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 100_000.0) {
             return Err(format!("tick rate must be between 0 and 100000 Hz, got {rate_hz}"));
         }
-        Ok(Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), simulated, spin, start: Instant::now(), ticks: 0, overruns: 0 })
+        Ok(Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), simulated, spin, start: Instant::now(), ticks: 0, overruns: 0, oversleep: Duration::ZERO })
     }
 
     /// Waits for the next tick's deadline (real time) and returns the tick's time.
@@ -92,8 +94,15 @@ impl Pacer {
             now = Instant::now();
         }
         let deadline = self.start + due;
-        if deadline > now + self.spin {
-            std::thread::sleep(deadline - now - self.spin);
+        let margin = self.spin.max(self.oversleep);
+        if deadline > now + margin {
+            let wake = deadline - margin;
+            std::thread::sleep(wake - now);
+            // How late the OS woke us, as a slowly decaying peak: the margin grows to cover
+            // this machine's sleep overshoot (virtual machines overshoot by far more than
+            // bare metal), capped below the period.
+            let late = Instant::now().saturating_duration_since(wake);
+            self.oversleep = late.max(self.oversleep.mul_f64(0.995)).min(self.period.mul_f64(0.9));
         }
         while Instant::now() < deadline {
             std::hint::spin_loop();
@@ -163,8 +172,8 @@ pub struct Jitter {
 
 /// Runs an empty real-time loop at `rate_hz` for `seconds` and reports how late each
 /// tick started. This is the pacing a tree gets from [`run`].
-pub fn measure_jitter(rate_hz: f64, seconds: f64) -> Result<Jitter, String> {
-    let mut pacer = Pacer::new(rate_hz, false, RunOptions::default().spin)?;
+pub fn measure_jitter(rate_hz: f64, seconds: f64, spin: Duration) -> Result<Jitter, String> {
+    let mut pacer = Pacer::new(rate_hz, false, spin)?;
     let n = (rate_hz * seconds).round().max(1.0) as usize;
     let mut late = Vec::with_capacity(n);
     for _ in 0..n {

@@ -9,14 +9,14 @@ use std::time::Instant;
 use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
-use crate::model::{Expect, Model};
+use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 200;
 pub const HAPTIC_LEN: usize = 26;
 
-pub const IMAGE: Expect = Expect { name: "image", dims: &[3, SIDE as i64, SIDE as i64] };
-pub const HAPTIC: Expect = Expect { name: "haptic", dims: &[1, HAPTIC_LEN as i64] };
-pub const LOGITS: Expect = Expect { name: "logits", dims: &[2] };
+pub const IMAGE: Expect = Expect { name: "image", dims: &[Dim::N, Dim::Fixed(3), Dim::Fixed(SIDE as i64), Dim::Fixed(SIDE as i64)] };
+pub const HAPTIC: Expect = Expect { name: "haptic", dims: &[Dim::N, Dim::Fixed(1), Dim::Fixed(HAPTIC_LEN as i64)] };
+pub const LOGITS: Expect = Expect { name: "logits", dims: &[Dim::N, Dim::Fixed(2)] };
 
 /// Which of the model's inputs carry data.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

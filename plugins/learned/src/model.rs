@@ -7,23 +7,59 @@ use ort::session::builder::GraphOptimizationLevel;
 use ort::session::{RunOptions, Session};
 use ort::value::{Outlet, Tensor, TensorElementType};
 
-/// One tensor the contract names: its name and shape; `None` for the batch axis, which
-/// may be dynamic (any symbolic or unknown size) or exactly 1.
+/// One axis of a contract's tensor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dim {
+    /// The batch axis: dynamic (any symbolic or unknown size) or exactly 1.
+    N,
+    /// Exactly this size.
+    Fixed(i64),
+    /// Any size, dynamic or fixed; the name is what the contract calls it (`K`, `H`, ...).
+    Any(&'static str),
+}
+
+impl Dim {
+    fn accepts(self, got: i64) -> bool {
+        match self {
+            Dim::N => got < 0 || got == 1,
+            Dim::Fixed(n) => got == n,
+            Dim::Any(_) => true,
+        }
+    }
+}
+
+/// One tensor the contract names: its name and its whole shape (all float32).
 #[derive(Clone, Copy, Debug)]
 pub struct Expect {
     pub name: &'static str,
-    /// Sizes after the batch axis.
-    pub dims: &'static [i64],
+    pub dims: &'static [Dim],
 }
 
 impl Expect {
     pub fn describe(&self) -> String {
-        let rest: Vec<String> = self.dims.iter().map(|d| d.to_string()).collect();
-        format!("`{}` float32 [N, {}] (N dynamic or 1)", self.name, rest.join(", "))
+        let parts: Vec<String> = self
+            .dims
+            .iter()
+            .map(|d| match d {
+                Dim::N => "N".to_string(),
+                Dim::Fixed(n) => n.to_string(),
+                Dim::Any(s) => s.to_string(),
+            })
+            .collect();
+        let mut notes = Vec::new();
+        if self.dims.contains(&Dim::N) {
+            notes.push("N dynamic or 1".to_string());
+        }
+        let any: Vec<&str> = self.dims.iter().filter_map(|d| if let Dim::Any(s) = d { Some(*s) } else { None }).collect();
+        if !any.is_empty() {
+            notes.push(format!("{} any size", any.join(", ")));
+        }
+        let tail = if notes.is_empty() { String::new() } else { format!(" ({})", notes.join("; ")) };
+        format!("`{}` float32 [{}]{tail}", self.name, parts.join(", "))
     }
 
     /// Checks one input or output against this expectation.
-    fn check(&self, o: &Outlet, what: &str, file: &Path) -> Result<(), String> {
+    fn check(&self, o: &Outlet, what: &str, file: &Path) -> Result<Vec<i64>, String> {
         let ty = o.dtype();
         let bad = |got: String| format!("model {}: {what} `{}` is {got}, expected {}", file.display(), self.name, self.describe());
         let Some(elem) = ty.tensor_type() else {
@@ -33,12 +69,24 @@ impl Expect {
         if elem != TensorElementType::Float32 {
             return Err(bad(format!("{elem:?} {}", show_shape(&shape))));
         }
-        let ok = shape.len() == self.dims.len() + 1 && (shape[0] < 0 || shape[0] == 1) && shape[1..] == *self.dims;
+        let ok = shape.len() == self.dims.len() && self.dims.iter().zip(&shape).all(|(d, &s)| d.accepts(s));
         if ok {
-            Ok(())
+            Ok(shape)
         } else {
             Err(bad(format!("float32 {}", show_shape(&shape))))
         }
+    }
+
+    /// The batch-1 shape of this tensor, for contracts whose sizes are all fixed but N.
+    pub fn batch1_shape(&self) -> Result<Vec<usize>, String> {
+        self.dims
+            .iter()
+            .map(|d| match d {
+                Dim::N => Ok(1),
+                Dim::Fixed(n) => Ok(*n as usize),
+                Dim::Any(s) => Err(format!("`{}`: axis {s} has no fixed size", self.name)),
+            })
+            .collect()
     }
 }
 
@@ -54,6 +102,10 @@ pub struct Model {
     session: Mutex<Session>,
     /// The contract's inputs that the model has, in the model's order.
     pub inputs: Vec<Expect>,
+    /// The model's declared shapes of those inputs (negative: dynamic).
+    pub input_shapes: Vec<Vec<i64>>,
+    /// The declared shapes of the contract's outputs, in the contract's order.
+    pub output_shapes: Vec<Vec<i64>>,
 }
 
 impl Model {
@@ -84,6 +136,7 @@ impl Model {
             .map_err(|e| format!("model {} does not load in ONNX Runtime: {e}", path.display()))?;
 
         let mut inputs = Vec::new();
+        let mut input_shapes = Vec::new();
         for i in session.inputs() {
             let Some(want) = allowed.iter().find(|a| a.name == i.name()) else {
                 let names: Vec<String> = allowed.iter().map(|a| a.describe()).collect();
@@ -95,7 +148,7 @@ impl Model {
                     names.join(" and ")
                 ));
             };
-            want.check(i, "input", path)?;
+            input_shapes.push(want.check(i, "input", path)?);
             inputs.push(*want);
         }
         for r in required {
@@ -109,39 +162,64 @@ impl Model {
                 ));
             }
         }
+        let mut output_shapes = Vec::new();
         for want in outputs {
             let Some(o) = session.outputs().iter().find(|o| o.name() == want.name) else {
                 let have: Vec<String> = session.outputs().iter().map(|o| format!("`{}`", o.name())).collect();
                 return Err(format!("model {}: missing output {} (the model's outputs: {})", path.display(), want.describe(), have.join(", ")));
             };
-            want.check(o, "output", path)?;
+            output_shapes.push(want.check(o, "output", path)?);
         }
-        Ok(Model { path: path.to_path_buf(), session: Mutex::new(session), inputs })
+        Ok(Model { path: path.to_path_buf(), session: Mutex::new(session), inputs, input_shapes, output_shapes })
     }
 
     pub fn has_input(&self, name: &str) -> bool {
         self.inputs.iter().any(|i| i.name == name)
     }
 
-    /// Runs the model on batch-1 inputs (`(name, data)`, each shaped `[1, dims...]`) and
-    /// returns output `output` as a flat vector. `options` lets another thread terminate
-    /// the run.
+    /// The model's declared shape of input `name` (negative sizes are dynamic).
+    pub fn input_shape(&self, name: &str) -> Option<&[i64]> {
+        self.inputs.iter().position(|i| i.name == name).map(|k| self.input_shapes[k].as_slice())
+    }
+
+    /// Runs the model on batch-1 inputs (`(name, data)`, each shaped as its contract with
+    /// N = 1) and returns output `output` as a flat vector. `options` lets another thread
+    /// terminate the run.
     pub fn run(&self, feeds: Vec<(&'static str, Vec<f32>)>, output: &str, options: &RunOptions) -> Result<Vec<f32>, String> {
-        let mut values = Vec::with_capacity(feeds.len());
+        let mut shaped = Vec::with_capacity(feeds.len());
         for (name, data) in feeds {
             let want = self.inputs.iter().find(|i| i.name == name).ok_or_else(|| format!("the model has no input `{name}`"))?;
-            let mut shape = vec![1usize];
-            shape.extend(want.dims.iter().map(|&d| d as usize));
+            shaped.push((name, want.batch1_shape()?, data));
+        }
+        let mut out = self.run_shaped(shaped, &[output], options)?;
+        Ok(out.pop().map(|(_, d)| d).unwrap_or_default())
+    }
+
+    /// Runs the model on inputs of explicit shapes and returns the named outputs, each as
+    /// (shape, flat data), in the order asked.
+    pub fn run_shaped(&self, feeds: Vec<(&'static str, Vec<usize>, Vec<f32>)>, outputs: &[&str], options: &RunOptions) -> Result<Vec<Output>, String> {
+        let mut values = Vec::with_capacity(feeds.len());
+        for (name, shape, data) in feeds {
+            if !self.has_input(name) {
+                return Err(format!("the model has no input `{name}`"));
+            }
             let t = Tensor::from_array((shape, data)).map_err(|e| format!("input `{name}`: {e}"))?;
             values.push((name, t));
         }
         let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
-        let outputs = session.run_with_options(values, options).map_err(|e| format!("inference with {} failed: {e}", self.path.display()))?;
-        let v = outputs.get(output).ok_or_else(|| format!("the model gave no output `{output}`"))?;
-        let (_, data) = v.try_extract_tensor::<f32>().map_err(|e| format!("output `{output}`: {e}"))?;
-        Ok(data.to_vec())
+        let results = session.run_with_options(values, options).map_err(|e| format!("inference with {} failed: {e}", self.path.display()))?;
+        let mut out = Vec::with_capacity(outputs.len());
+        for name in outputs {
+            let v = results.get(*name).ok_or_else(|| format!("the model gave no output `{name}`"))?;
+            let (shape, data) = v.try_extract_tensor::<f32>().map_err(|e| format!("output `{name}`: {e}"))?;
+            out.push((shape.iter().map(|&d| d.max(0) as usize).collect(), data.to_vec()));
+        }
+        Ok(out)
     }
 }
+
+/// One output of a run: its shape and flat data.
+pub type Output = (Vec<usize>, Vec<f32>);
 
 /// A shared handle to a model, for worker threads.
 pub type SharedModel = Arc<Model>;

@@ -23,6 +23,7 @@
 //! | `OnFork` | condition | after a 5 s hold, is food on the fork? |
 //! | `RemoveFromFork`, `RemoveItem` | action | the Operator takes the bite off / removes a failed item |
 //! | `TareSensor` | action | tares the F/T sensor |
+//! | `RecordSample` | action | annotator's label + probe data → dataset (see [`dataset`]) |
 //!
 //! ## Detections
 //!
@@ -98,6 +99,7 @@
 //! Scoop's lift then fail with a reason naming the force. Long motions return RUNNING and
 //! poll `robot.state()`; `halt` calls `robot.stop()`.
 
+pub mod dataset;
 pub mod motion;
 pub mod perception;
 pub mod skills;
@@ -195,6 +197,7 @@ tines_sdk::export_plugin! {
             .port(PortDecl::input("point", Type::List, "or the point [x, y, z], m").optional()),
         NodeDecl::new::<TareSensor>("TareSensor", Kind::Action, "Tares (zeroes) the force/torque sensor.")
             .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
+        dataset::record_sample_decl(),
     ],
     services: [],
 }

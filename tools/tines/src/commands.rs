@@ -22,7 +22,7 @@ commands:
                             print the tree
   nodes                     list every node type (built-in and plugin) with its ports
   plugins                   list the plugins found, their files, nodes and services
-  bench jitter [--rate HZ] [--seconds S]
+  bench jitter [--rate HZ] [--seconds S] [--spin-us US]
                             measure tick-period jitter of a real-time loop
   eval --trees A.yaml,B.yaml --plates DIR|FILE,... --seeds N --out DIR [--jobs N]
        [--shard i/n] [--resume] [--max-ticks N] [--bench] [--no-report]
@@ -269,10 +269,11 @@ fn cmd_bench(argv: &[String]) -> Result<u8, String> {
     if what != "jitter" {
         return Err(format!("unknown benchmark `{what}` (expected jitter)"));
     }
-    let a = Args::parse(rest, &["rate", "seconds"], &[])?;
+    let a = Args::parse(rest, &["rate", "seconds", "spin-us"], &[])?;
     let rate: f64 = a.parsed("rate")?.unwrap_or(1000.0);
     let seconds: f64 = a.parsed("seconds")?.unwrap_or(10.0);
-    let r = run::measure_jitter(rate, seconds)?;
+    let spin = a.parsed::<u64>("spin-us")?.map(std::time::Duration::from_micros).unwrap_or(RunOptions::default().spin);
+    let r = run::measure_jitter(rate, seconds, spin)?;
     out!(
         "tick-period jitter at {rate} Hz over {seconds} s ({} ticks): p50 {:.1} us, p99 {:.1} us, max {:.1} us late against absolute deadlines; {} deadlines skipped",
         r.ticks, r.p50_us, r.p99_us, r.max_us, r.overruns

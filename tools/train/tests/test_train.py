@@ -1,0 +1,133 @@
+"""tools/train end to end on a tiny synthetic dataset written in RecordSample's layout:
+load, train, export (parity with PyTorch), evaluate, and convert a public-layout
+checkpoint. Skipped when torch is not importable (install tools/train/requirements.txt).
+
+    .tines/venv/bin/python -m pytest tools/train/tests -q
+"""
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="torch is not installed: pip install -r tools/train/requirements.txt")
+ort = pytest.importorskip("onnxruntime", reason="onnxruntime is not installed")
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import convert  # noqa: E402
+import dataset as ds  # noqa: E402
+import evaluate  # noqa: E402
+import export  # noqa: E402
+import model as M  # noqa: E402
+import train  # noqa: E402
+from PIL import Image  # noqa: E402
+
+
+def npy_like_rust(path, arr):
+    np.save(path, arr)
+
+
+def write_dataset(root, n_train=12, n_test=6, seed=0):
+    """Hard items (vertical, label file 1): reddish, steep force; soft (angled, 2): bluish, flat."""
+    rng = np.random.default_rng(seed)
+    man = []
+    for split, n in (("train", n_train), ("test", n_test)):
+        for sub in ("images", "force", "labels"):
+            os.makedirs(os.path.join(root, split, sub), exist_ok=True)
+        for i in range(n):
+            c = i % 2
+            rgb = np.zeros((200, 200, 3), np.uint8)
+            rgb[..., 0 if c == 0 else 2] = 200
+            rgb = np.clip(rgb + rng.integers(0, 30, rgb.shape), 0, 255).astype(np.uint8)
+            Image.fromarray(rgb).save(os.path.join(root, split, "images", f"{i:05d}.jpg"), quality=95)
+            f = (np.arange(26) * (0.4 if c == 0 else 0.02) + 0.3).astype(np.float32)
+            npy_like_rust(os.path.join(root, split, "force", f"{i:05d}.npy"), f)
+            npy_like_rust(os.path.join(root, split, "labels", f"{i:05d}.npy"), np.array([c + 1], np.int64))
+            man.append({"index": i, "split": split, "label": ds.CLASSES[c], "class": c, "pose": [0] * 7})
+    with open(os.path.join(root, "manifest.jsonl"), "w") as fh:
+        for r in man:
+            fh.write(json.dumps(r) + "\n")
+        fh.write('{"index": 99, "split": "train"')  # a torn line: ignored
+    return root
+
+
+def test_dataset_reads_the_rust_layout(tmp_path):
+    root = write_dataset(str(tmp_path / "ds"))
+    items = ds.load_split(root, "train")
+    assert len(items) == 12
+    img, hap, y = items[1]
+    assert img.shape == (3, 200, 200) and img.dtype == np.float32 and 0.0 <= img.min() and img.max() <= 1.0
+    # BGR planes: item 1 is bluish in RGB, so plane 0 (B) is the bright one.
+    assert img[0].mean() > 0.6 and img[2].mean() < 0.2
+    assert hap.shape == (1, 26) and y == 1
+    assert items[0][2] == 0, "label files are 1-based; classes 0-based"
+    assert len(ds.load_split(root, "train", fraction=0.5, seed=1)) == 6
+    assert ds.fix_window([1.0, 2.0]).tolist() == [1.0] * 25 + [2.0]
+    assert ds.fix_window([np.nan] * 26) is None
+
+
+def test_augmentations_keep_shapes():
+    import random
+
+    rng = random.Random(0)
+    f = np.linspace(0, 5, 26, dtype=np.float32).reshape(1, 26)
+    g = ds.augment_haptic(f, rng)
+    assert g.shape == (1, 26) and (g >= 0).all()
+    img = np.random.default_rng(0).random((3, 200, 200), dtype=np.float32)
+    out = ds.augment_image(img, rng, torch)
+    assert out.shape == img.shape and 0.0 <= out.min() and out.max() <= 1.0
+
+
+@pytest.mark.parametrize("mode", M.MODES)
+def test_tiny_training_export_and_evaluate(tmp_path, mode):
+    root = write_dataset(str(tmp_path / "ds"))
+    args = train.parse(["--data", root, "--out", str(tmp_path / "m.pth"), "--mode", mode, "--width", "4", "--epochs", "3", "--aug", "2", "--lr", "3e-3", "--quiet", "--threads", "1"])
+    net, meta = train.train(args)
+    train.save(net, meta, args.out)
+    # --seed fixes the result.
+    net2, _ = train.train(args)
+    for (k, a), b in zip(net.state_dict().items(), net2.state_dict().values()):
+        assert torch.equal(a, b), k
+    loaded, meta2 = export.load_checkpoint(args.out)
+    assert meta2["mode"] == mode and meta2["width"] == 4
+    onnx_path = str(tmp_path / "m.onnx")
+    diff = export.export(loaded, onnx_path)
+    assert diff < 1e-4
+    sess = ort.InferenceSession(onnx_path, providers=["CPUExecutionProvider"])
+    assert [i.name for i in sess.get_inputs()] == ["image", "haptic"]
+    assert [o.name for o in sess.get_outputs()] == ["logits"]
+    shapes = {i.name: i.shape for i in sess.get_inputs()}
+    assert shapes["image"][1:] == [3, 200, 200] and shapes["haptic"][1:] == [1, 26]
+    assert not isinstance(shapes["image"][0], int), "dynamic batch"
+    assert not os.path.exists(onnx_path + ".data") and not [n for n in os.listdir(tmp_path) if n.endswith(".data")]
+    items = ds.load_split(root, "test")
+    inputs = {"both": "both", "haptic": "haptic", "vision": "vision"}[mode]
+    p = evaluate.predict_onnx(onnx_path, items, inputs)
+    o, v, a, cm = evaluate.scores([c[2] for c in items], p)
+    assert cm.sum() == len(items) and 0.0 <= o <= 1.0
+    if mode in ("both", "haptic"):
+        assert o == 1.0, f"the synthetic force is separable ({cm.tolist()})"
+    png = str(tmp_path / "cm.png")
+    evaluate.save_confusion_png(cm, png, "test")
+    assert os.path.getsize(png) > 0
+
+
+def test_convert_public_layout_checkpoint(tmp_path):
+    # A state_dict laid out like the public code's (resnet.N..., haptic_net.rnn/fc,
+    # linear with 3 outputs), saved under DataParallel's `module.` prefix.
+    src = M.HapticVisualNet("both", width=64)
+    sd = {"module." + k: v.clone() for k, v in src.state_dict().items()}
+    sd["module.linear.weight"] = torch.cat([sd["module.linear.weight"], torch.randn(1, 640)])
+    sd["module.linear.bias"] = torch.cat([sd["module.linear.bias"], torch.randn(1)])
+    net = convert.convert_state_dict(sd)
+    assert net.mode == "both"
+    image, haptic = torch.rand(2, 3, 200, 200), torch.rand(2, 1, 26)
+    src.eval()
+    with torch.no_grad():
+        assert torch.allclose(net(image, haptic), src(image, haptic))
+    out = str(tmp_path / "public.onnx")
+    assert export.export(net, out) < 1e-4
+    # haptic-only checkpoints are recognised from the head's size.
+    h = M.HapticVisualNet("haptic")
+    assert convert.convert_state_dict(h.state_dict()).mode == "haptic"

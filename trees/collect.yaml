@@ -1,0 +1,51 @@
+# Dataset collection: probe every item of the plate WITHOUT skewering, ask the Annotator
+# for its label (hard -> vertical, soft -> angled, as the paper's annotators judged), record
+# (post-contact image, 26-sample force window, label) with RecordSample, lift, and have the
+# operator clear the item so the next one is probed; until Detect finds nothing.
+#
+#   TINES_PLATE=train_hard_soft TINES_SEED=3 \
+#   tines run trees/collect.yaml --config config/sim.yaml \
+#       --plate config/plates/train_hard_soft.yaml --seed 3 --simulated-time
+#
+# Records go to ../.tines/datasets/sim_train (relative to this file; git-ignored), 80/20
+# train/test. TINES_PLATE / TINES_SEED only label the manifest lines (trees cannot read the
+# config's flags); tools/train/collect.sh sets them. A probe or recording that fails skips
+# the item (it is still removed).
+main: collect
+include: [common/acquire.yaml]
+plugins: [skills]
+trees:
+  collect:
+    Sequence:
+      - TareSensor: {}
+      - ForceSuccess:
+          KeepRunningUntilFailure:
+            Sequence:
+              - SubTree: { tree: park, _autoremap: true }
+              - Detect: { items: "{items}", count: "{count}", first: "{item}" }
+              - Log: { message: "items on the plate", value: "{count}" }
+              - SkeweringPose: { item: "{item}", pose: "{pose}", plate_z: "{plate_z}", roll: "{roll}" }
+              - ForceSuccess:
+                  Sequence:
+                    - MoveTo: { pose: "{pose}", height: 0.05 }
+                    - Servo: { pose: "{pose}", plate_z: "{plate_z}" }
+                    - SubTree: { tree: probe, _autoremap: true }
+                    - RecordSample:
+                        image: "{image}"
+                        force_window: "{force_window}"
+                        pose: "{pose}"
+                        peak_force: "{peak_force}"
+                        dataset: ../.tines/datasets/sim_train
+                        test_fraction: 0.2
+                        plate: $TINES_PLATE
+                        seed: $TINES_SEED
+                        label: "{label}"
+                        split_out: "{split}"
+                    - Log: { message: "recorded", value: "{label}" }
+              - SubTree: { tree: lift, _autoremap: true }
+              - RemoveItem: { pose: "{pose}" }
+      - Log: { message: "plate empty", value: "done" }
+
+  # acquire.yaml's clear_plate refers to an `attempt`; collection never skewers.
+  attempt:
+    AlwaysFailure: {}
