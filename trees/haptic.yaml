@@ -11,8 +11,11 @@ trees:
       - Classify:
           image: "{image}"
           haptic: "{force_window}"
-          model: ../models/test/haptic_only_tiny.onnx
+          model: ../models/haptic_only.onnx
           inputs: haptic
+          # Inference inside the tick: a simulated-time run stays reproducible (a worker's
+          # wall-clock time would decide how many ticks it spans). Lower it on a robot.
+          inline_below_ms: 1000.0
           primitive: "{primitive}"
           p_vertical: "{p_vertical}"
           p_angled: "{p_angled}"
