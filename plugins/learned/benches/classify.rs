@@ -93,6 +93,8 @@ fn main() {
     let tiny = root.join("models/test/hapticvis_tiny.onnx");
     case(&s, "tiny (hapticvis_tiny.onnx), threads 1", &tiny, "", 2000);
     case(&s, "tiny, forced onto a worker (inline_below_ms 0)", &tiny, ", inline_below_ms: 0", 1000);
+    let shipped = root.join("models/hapticvisualnet.onnx");
+    case(&s, "shipped hapticvisualnet.onnx (width 16), threads 1, inline", &shipped, ", inline_below_ms: 1000", 300);
     let full = root.join(".tines/models/hapticvisualnet_full.onnx");
     if full.is_file() {
         case(&s, "full HapticVisualNet shape, threads 1", &full, "", 40);

@@ -199,7 +199,10 @@ fn main() {
     let reps: u64 = std::env::var("PROBE_BENCH_REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
     let dir = std::env::temp_dir().join(format!("tines-probe-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut models = vec![("tiny", repo().join("models/test/hapticvis_tiny.onnx"), "")];
+    let mut models = vec![
+        ("tiny", repo().join("models/test/hapticvis_tiny.onnx"), ""),
+        ("shipped", repo().join("models/hapticvisualnet.onnx"), ", inline_below_ms: 1000"),
+    ];
     let full = repo().join(".tines/models/hapticvisualnet_full.onnx");
     if full.is_file() {
         models.push(("full", full.clone(), ""));
