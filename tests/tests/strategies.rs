@@ -80,18 +80,16 @@ fn editing_the_tree_changes_the_run_without_a_rebuild() {
     // One attempt per item instead of three: written as a tree edit, loaded as is.
     let root = tines_tests::workspace_root();
     let dir = tines_tests::scratch_dir("edit");
-    for f in ["hapticvis.yaml"] {
-        let text = std::fs::read_to_string(root.join("trees").join(f)).unwrap();
-        std::fs::write(dir.join(f), text.replace("include: [common/acquire.yaml]", &format!("include: [{:?}]", root.join("trees/common/acquire.yaml").display().to_string()))).unwrap();
-    }
+    let text = std::fs::read_to_string(root.join("trees/hapticvis.yaml")).unwrap();
+    std::fs::write(dir.join("hapticvis.yaml"), text.replace("include: [common/acquire.yaml]", &format!("include: [{:?}]", root.join("trees/common/acquire.yaml").display().to_string()))).unwrap();
     let acquire = std::fs::read_to_string(root.join("trees/common/acquire.yaml")).unwrap();
     assert!(acquire.contains("num_attempts: 3"), "the shared subtree retries 3 times");
     let edited = acquire.replace("num_attempts: 3", "num_attempts: 1");
     std::fs::write(dir.join("acquire.yaml"), edited).unwrap();
     let tree = std::fs::read_to_string(dir.join("hapticvis.yaml")).unwrap().replace(&format!("{:?}", root.join("trees/common/acquire.yaml").display().to_string()), "acquire.yaml");
     std::fs::write(dir.join("hapticvis.yaml"), tree).unwrap();
-    let model = root.join("models/test/hapticvis_tiny.onnx");
-    let t = std::fs::read_to_string(dir.join("hapticvis.yaml")).unwrap().replace("../models/test/hapticvis_tiny.onnx", &model.display().to_string());
+    let models = root.join("models");
+    let t = std::fs::read_to_string(dir.join("hapticvis.yaml")).unwrap().replace("../models/", &format!("{}/", models.display()));
     std::fs::write(dir.join("hapticvis.yaml"), t).unwrap();
     let exe_dir = std::env::current_exe().unwrap().parent().unwrap().to_path_buf();
     let mut counts = vec![];

@@ -144,7 +144,24 @@ impl Session {
 
     /// Compiles a tree against this session's node types; plugin nodes are created now,
     /// so they can look services up and check their models.
+    ///
+    /// The tree's `plugins:` must be among those the session loaded (open the session with
+    /// the tree, or name them in the config); otherwise its plugin nodes would read as
+    /// unknown types, so that is reported instead.
     pub fn compile(&self, source: TreeSource) -> Result<Loaded, LoadError> {
+        let loaded: Vec<PathBuf> = self.plugins.iter().map(|p| p.path.canonicalize().unwrap_or(p.path.clone())).collect();
+        let mut missing = Vec::new();
+        for (r, file) in source.plugins() {
+            let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+            let found = self.search.resolve(&r.name, &base).ok().map(|p| p.canonicalize().unwrap_or(p));
+            let by_name = self.plugins.iter().any(|p| p.name == r.name);
+            if !by_name && !found.is_some_and(|f| loaded.contains(&f)) {
+                missing.push(diag(&file, r.pos, format!("plugin `{}` is not loaded in this session: open the session with this tree (or list the plugin in the config)", r.name)));
+            }
+        }
+        if !missing.is_empty() {
+            return Err(LoadError { diagnostics: missing });
+        }
         api::with_session(&self.services, || source.compile(&self.registry))
     }
 

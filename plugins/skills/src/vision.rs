@@ -303,7 +303,7 @@ impl Detection {
 /// the box the item fills (a compact blob scores high, a stray sliver low).
 pub fn detect(scene: &Scene, min_area: usize) -> Vec<Detection> {
     let mut blobs = components(&scene.food, scene.w, scene.h, min_area);
-    blobs.sort_by(|a, b| b.area.cmp(&a.area));
+    blobs.sort_by_key(|b| std::cmp::Reverse(b.area));
     blobs
         .iter()
         .filter_map(|b| {

@@ -188,16 +188,18 @@ fn sim_session(items: &str) -> Session {
     let sim = plugin_dir("tines_sim").expect("libtines_sim next to the test executable");
     let skills = plugin_dir("tines_skills").expect("libtines_skills next to the test executable");
     let mut path = vec![skills.clone(), sim];
+    let mut extra = vec![skills.join(lib_name("tines_skills"))];
     if let Some(l) = plugin_dir("tines_learned") {
+        // Trees compiled in an open session use the plugins it loaded.
+        extra.push(l.join(lib_name("tines_learned")));
         path.push(l);
     }
     let plate = repo().join("config/plates/train_hard_soft.yaml");
     let opts = SessionOptions {
         config: Some(repo().join("config/sim.yaml")),
-        extra_plugins: vec![skills.join(lib_name("tines_skills"))],
+        extra_plugins: extra,
         plugin_path: path,
         overrides: [("plate", plate.display().to_string()), ("seed", "5".to_string()), ("items", items.to_string())].into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
-        ..Default::default()
     };
     Session::open(&opts, None).unwrap_or_else(|e| panic!("the sim session opens: {e}"))
 }
@@ -256,10 +258,7 @@ fn shipped_models_pass_the_classify_contract() {
         eprintln!("skipped: ONNX Runtime not set up (tools/setup-onnxruntime)");
         return;
     }
-    if plugin_dir("tines_learned").is_none() {
-        eprintln!("skipped: libtines_learned not built next to the tests");
-        return;
-    }
+    assert!(plugin_dir("tines_learned").is_some(), "libtines_learned is built next to the tests (a dev-dependency)");
     let s = sim_session("1");
     for (m, inputs) in models {
         let size = fs::metadata(repo().join("models").join(m)).unwrap().len();

@@ -45,7 +45,6 @@ fn session_with(test: &str, extra: &[(&str, &str)]) -> Option<Session> {
             .into_iter()
             .chain(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())))
             .collect(),
-        ..Default::default()
     };
     match Session::open(&opts, None) {
         Ok(s) => Some(s),
