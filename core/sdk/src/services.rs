@@ -339,6 +339,49 @@ impl Camera {
     }
 }
 
+/// A frame copied out of the camera's buffer, so the camera can reuse it and the pixels
+/// outlive the call: what perception nodes keep and work on.
+pub struct Snapshot {
+    pub w: usize,
+    pub h: usize,
+    /// Row-major H×W×3 RGB.
+    pub rgb: Vec<u8>,
+    /// Metres along the optical axis, H×W; `None` when the camera gives no depth.
+    pub depth: Option<Vec<f32>>,
+    pub k: Intrinsics,
+    pub cam_to_robot: Isometry3<f64>,
+    pub stamp: f64,
+}
+
+impl Snapshot {
+    /// The robot-frame point at pixel (u, v) (continuous coordinates) with depth z.
+    pub fn deproject(&self, u: f64, v: f64, z: f64) -> Option<nalgebra::Point3<f64>> {
+        crate::geometry::deproject(&self.k, &self.cam_to_robot, u, v, z)
+    }
+
+    /// The pixel (u, v) and depth at which a robot-frame point appears.
+    pub fn project(&self, p: &nalgebra::Point3<f64>) -> Option<(f64, f64, f64)> {
+        crate::geometry::project(&self.k, &self.cam_to_robot, p)
+    }
+}
+
+impl Camera {
+    /// Captures a frame and copies it out ([`Snapshot`]); refuses an RGB image that is not
+    /// u8 H×W×3, and drops a depth image of the wrong size.
+    pub fn snapshot(&self) -> Result<Snapshot, String> {
+        let f = self.capture().map_err(|e| format!("camera capture failed: {e}"))?;
+        let rgb = f.rgb();
+        let shape = rgb.shape();
+        if shape.len() != 3 || shape[2] != 3 {
+            return Err(format!("camera gave an RGB image of shape {shape:?}, expected [H, W, 3]"));
+        }
+        let (h, w) = (shape[0], shape[1]);
+        let data = rgb.as_u8().ok_or("camera RGB image is not u8")?.to_vec();
+        let depth = f.depth().and_then(|d| d.as_f32().map(|s| s.to_vec())).filter(|d| d.len() == w * h);
+        Ok(Snapshot { w, h, rgb: data, depth, k: f.intrinsics(), cam_to_robot: f.camera_to_robot(), stamp: f.stamp() })
+    }
+}
+
 /// A captured frame; its pixels stay valid until it is dropped.
 pub struct Frame {
     raw: abi::tines_frame,

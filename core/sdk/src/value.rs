@@ -112,6 +112,13 @@ pub enum OwnedValue {
     List(Vec<OwnedValue>),
 }
 
+impl OwnedValue {
+    /// A list of floats, e.g. a point or a detection box.
+    pub fn floats(v: &[f64]) -> Self {
+        OwnedValue::List(v.iter().map(|x| OwnedValue::Float(*x)).collect())
+    }
+}
+
 impl From<bool> for OwnedValue {
     fn from(v: bool) -> Self {
         OwnedValue::Bool(v)

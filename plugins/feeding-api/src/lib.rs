@@ -11,6 +11,8 @@
 //! A simulator serves them from its world; on hardware a small driver can ask a person
 //! at a console. They cross plugin boundaries as C vtables like the core's interfaces.
 
+pub mod servo;
+
 use std::ffi::c_void;
 
 use tines_abi as abi;

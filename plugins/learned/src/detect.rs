@@ -20,7 +20,7 @@ use std::sync::Arc;
 use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
-use crate::frame::{float_list, nms, region_to_chw, Shot};
+use crate::frame::{nms, region_to_chw};
 use crate::model::{Dim, Expect, Model};
 
 pub const IMAGE: Expect = Expect { name: "image", dims: &[Dim::N, Dim::Fixed(3), Dim::Any("H"), Dim::Any("W")] };
@@ -105,7 +105,7 @@ impl NodeImpl for DetectOnnx {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
@@ -122,12 +122,12 @@ impl NodeImpl for DetectOnnx {
         let kept = nms(&clipped, &scores, ctx.f64(Self::MIN_SCORE).unwrap_or(0.5), ctx.f64(Self::NMS_IOU).unwrap_or(0.5));
         let rows: Vec<Vec<f64>> = kept.iter().map(|(b, s)| vec![b[0], b[1], b[2], b[3], *s, (b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0]).collect();
         let n = rows.len() as i64;
-        let items = OwnedValue::List(rows.iter().map(|r| float_list(r)).collect());
+        let items = OwnedValue::List(rows.iter().map(|r| OwnedValue::floats(r)).collect());
         if let Err(e) = ctx.set(Self::ITEMS, items).and_then(|_| ctx.set(Self::COUNT, n)) {
             return ctx.fail(e);
         }
         if let Some(r) = rows.first() {
-            if let Err(e) = ctx.set(Self::FIRST, float_list(r)) {
+            if let Err(e) = ctx.set(Self::FIRST, OwnedValue::floats(r)) {
                 return ctx.fail(e);
             }
         }

@@ -1,47 +1,13 @@
 //! Camera frames and the pixel work shared by the ONNX perception nodes: copying a frame
 //! out of the camera, RGB → float CHW planes, square crops and resizes, heatmap argmax,
 //! non-maximum suppression, depth look-ups and the image-axis → fork-roll conversion.
-//! Pure functions on slices apart from [`Shot::take`], so they are unit-tested directly.
+//! Pure functions on slices, so they are unit-tested directly.
 
-use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
-use tines_sdk::prelude::*;
-use tines_sdk::services::Intrinsics;
 
-/// One captured frame, copied out of the camera's buffer.
-pub struct Shot {
-    pub w: usize,
-    pub h: usize,
-    /// Row-major H×W×3 RGB.
-    pub rgb: Vec<u8>,
-    /// Metres along the optical axis, H×W; 0 or non-finite where there is none.
-    pub depth: Option<Vec<f32>>,
-    pub k: Intrinsics,
-    pub cam_to_robot: Isometry3<f64>,
-}
-
-impl Shot {
-    pub fn take(cam: &Camera) -> Result<Shot, String> {
-        let f = cam.capture().map_err(|e| format!("camera capture failed: {e}"))?;
-        let rgb = f.rgb();
-        let shape = rgb.shape();
-        if shape.len() != 3 || shape[2] != 3 {
-            return Err(format!("camera gave an RGB image of shape {shape:?}, expected [H, W, 3]"));
-        }
-        let (h, w) = (shape[0], shape[1]);
-        let data = rgb.as_u8().ok_or("camera RGB image is not u8")?.to_vec();
-        let depth = f.depth().and_then(|d| d.as_f32().map(|s| s.to_vec())).filter(|d| d.len() == w * h);
-        Ok(Shot { w, h, rgb: data, depth, k: f.intrinsics(), cam_to_robot: f.camera_to_robot() })
-    }
-
-    /// The robot-frame point at pixel (u, v) (continuous coordinates) with depth z.
-    pub fn deproject(&self, u: f64, v: f64, z: f64) -> Option<Point3<f64>> {
-        tines_sdk::geometry::deproject(&self.k, &self.cam_to_robot, u, v, z)
-    }
-
-    pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64, f64)> {
-        tines_sdk::geometry::project(&self.k, &self.cam_to_robot, p)
-    }
-}
+/// A frame copied out of the camera (the SDK's [`Snapshot`](tines_sdk::services::Snapshot)).
+pub use tines_sdk::services::Snapshot as Shot;
+// One definition of the pose and list encodings for every plugin, in the SDK.
+pub use tines_sdk::geometry::{pose_with_roll, roll_of, wrap_half_turn};
 
 /// A square region of an image, in source pixels: left, top, side (may extend past the
 /// image; what lies outside reads as black).
@@ -153,18 +119,6 @@ pub fn depth_near(depth: &[f32], w: usize, h: usize, u: usize, v: usize, r: usiz
     Some(zs[zs.len() / 2])
 }
 
-/// Wraps an angle into (−π/2, π/2]: a fork roll and roll + π are the same tine row.
-pub fn wrap_half_turn(a: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let mut a = a % pi;
-    if a <= -pi / 2.0 {
-        a += pi;
-    } else if a > pi / 2.0 {
-        a -= pi;
-    }
-    a
-}
-
 /// The fork roll γ̂ that lays the tine row (the fork's y axis) along an item axis seen at
 /// `angle` (radians, from the image's u axis towards v) at pixel (u, v) with depth z:
 /// a point 5 px along the axis is deprojected, as the classical SkeweringPose does.
@@ -173,20 +127,6 @@ pub fn roll_from_image_axis(shot: &Shot, u: f64, v: f64, z: f64, angle: f64) -> 
     let q = shot.deproject(u + 5.0 * angle.cos(), v + 5.0 * angle.sin(), z)?;
     let theta = (q.y - p.y).atan2(q.x - p.x);
     Some(wrap_half_turn(theta - std::f64::consts::FRAC_PI_2))
-}
-
-/// A pose at `p` with roll γ about z (the encoding the skills use).
-pub fn pose_with_roll(p: [f64; 3], roll: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
-}
-
-/// Roll γ encoded in a pose: its rotation about z.
-pub fn roll_of(p: &Isometry3<f64>) -> f64 {
-    p.rotation.euler_angles().2
-}
-
-pub fn float_list(v: &[f64]) -> OwnedValue {
-    OwnedValue::List(v.iter().map(|x| OwnedValue::Float(*x)).collect())
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@ use tines_sdk::prelude::*;
 use tines_sdk::value::ValueRef;
 
 use crate::detect::load_model;
-use crate::frame::{argmax, depth_near, float_list, pose_with_roll, region_to_chw, roll_from_image_axis, Shot, Square};
+use crate::frame::{argmax, depth_near, pose_with_roll, region_to_chw, roll_from_image_axis, Square};
 use crate::model::{Dim, Expect, Model};
 
 pub const IMAGE: Expect = Expect { name: "image", dims: &[Dim::N, Dim::Fixed(3), Dim::Any("S"), Dim::Any("S")] };
@@ -123,7 +123,7 @@ impl NodeImpl for SkeweringPoseOnnx {
         if item.len() < 4 || item[..4].iter().any(|x| !x.is_finite()) || item[2] <= item[0] || item[3] <= item[1] {
             return ctx.fail(format!("a detection is [u_min, v_min, u_max, v_max, score, cx, cy] with a non-empty box; got {item:?}"));
         }
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
@@ -166,7 +166,7 @@ impl NodeImpl for SkeweringPoseOnnx {
         zs.sort_by(f64::total_cmp);
         let plate_z = zs.get(zs.len() / 2).copied();
         tracing::info!(x = p.x, y = p.y, z = p.z, roll, angle, "skewering pose (ONNX)");
-        let mut r = ctx.set(Self::POSE, pose_with_roll([p.x, p.y, p.z], roll)).and_then(|_| ctx.set(Self::ROLL, roll)).and_then(|_| ctx.set(Self::POINT, float_list(&[p.x, p.y, p.z])));
+        let mut r = ctx.set(Self::POSE, pose_with_roll([p.x, p.y, p.z], roll)).and_then(|_| ctx.set(Self::ROLL, roll)).and_then(|_| ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z])));
         if let (Ok(()), Some(pz)) = (&r, plate_z) {
             r = ctx.set(Self::PLATE_Z, pz);
         }

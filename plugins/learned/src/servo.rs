@@ -30,7 +30,9 @@ use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
 use crate::detect::load_model;
-use crate::frame::{argmax, depth_near, float_list, pose_with_roll, region_to_chw, roll_of, Shot, Square};
+use tines_feeding::servo::{self, ServoLimits, ServoStep};
+
+use crate::frame::{argmax, depth_near, pose_with_roll, region_to_chw, roll_of, Shot, Square};
 use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 200;
@@ -198,7 +200,7 @@ impl NodeImpl for ServoNet {
         }
         let Some(p) = ctx.pose(Self::POSE) else { return self.fail(ctx, "no pose given") };
         let t = p.translation.vector;
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return self.fail(ctx, e),
         };
@@ -227,28 +229,17 @@ impl NodeImpl for ServoNet {
         let (dx, dy, err) = (m.food.x - m.tip.x, m.food.y - m.tip.y, m.error_px);
         let _ = ctx.set(Self::ERROR, err);
         let _ = ctx.set(Self::OUT_POSE, pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)));
-        let _ = ctx.set(Self::TINE_PX, float_list(&[m.tine_px.0, m.tine_px.1]));
-        let _ = ctx.set(Self::FOOD_PX, float_list(&[m.food_px.0, m.food_px.1]));
-        let tol = ctx.f64(Self::TOL).unwrap_or(3.0);
-        let max_it = ctx.int(Self::MAX_IT).unwrap_or(5);
+        let _ = ctx.set(Self::TINE_PX, OwnedValue::floats(&[m.tine_px.0, m.tine_px.1]));
+        let _ = ctx.set(Self::FOOD_PX, OwnedValue::floats(&[m.food_px.0, m.food_px.1]));
         tracing::info!(iteration = self.iteration, error_px = err, dx_mm = dx * 1e3, dy_mm = dy * 1e3, "servo (ServoNet)");
-        if err <= tol {
-            self.iteration = 0;
-            return Status::Success;
-        }
-        if self.iteration >= max_it {
-            self.iteration = 0;
-            if ctx.bool(Self::STRICT).unwrap_or(false) {
-                return ctx.fail(format!("servo did not converge: {err:.1} px after {max_it} corrections"));
-            }
-            tracing::warn!(error_px = err, "servo stopped at max_iterations");
-            return Status::Success;
-        }
-        self.iteration += 1;
-        let step = ctx.f64(Self::MAX_STEP).unwrap_or(0.01);
-        let s = (step / dx.hypot(dy).max(1e-12)).min(1.0);
+        let limits = ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP);
+        let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &limits) {
+            ServoStep::Done => return Status::Success,
+            ServoStep::Failed(why) => return ctx.fail(why),
+            ServoStep::Move(mx, my) => (mx, my),
+        };
         let q = st.pose.position;
-        let target = ForkPose { position: [q[0] + dx * s, q[1] + dy * s, q[2]], roll: st.pose.roll, pitch: st.pose.pitch };
+        let target = ForkPose { position: [q[0] + mx, q[1] + my, q[2]], roll: st.pose.roll, pitch: st.pose.pitch };
         let guard = (limit > 0.0).then_some(limit);
         if let Err(e) = self.robot.move_to(&target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, guard) {
             return self.fail(ctx, format!("robot refused the move: {e}"));

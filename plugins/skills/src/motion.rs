@@ -4,7 +4,6 @@
 //! so the robot itself stops within one control period when the tared force exceeds it;
 //! every later tick polls `Robot::state()`. A node that is halted calls [`Guarded::stop`].
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use tines_sdk::prelude::*;
 
 /// What a poll found.
@@ -98,43 +97,5 @@ pub fn fork_pose(p: [f64; 3], roll: f64, pitch: f64) -> ForkPose {
     ForkPose { position: p, roll, pitch }
 }
 
-/// Roll γ encoded in a pose: its rotation about z.
-pub fn roll_of(p: &Isometry3<f64>) -> f64 {
-    p.rotation.euler_angles().2
-}
-
-/// A pose at `p` with roll γ about z.
-pub fn pose_with_roll(p: [f64; 3], roll: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
-}
-
-/// Wraps an angle into (−π/2, π/2]: a fork roll and roll + π are the same tine row.
-pub fn wrap_half_turn(a: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let mut a = a % pi;
-    if a <= -pi / 2.0 {
-        a += pi;
-    } else if a > pi / 2.0 {
-        a -= pi;
-    }
-    a
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn roll_round_trips_through_a_pose() {
-        let p = pose_with_roll([0.5, 0.0, 0.03], 0.7);
-        assert!((roll_of(&p) - 0.7).abs() < 1e-12);
-    }
-
-    #[test]
-    fn half_turns_wrap() {
-        use std::f64::consts::PI;
-        assert!((wrap_half_turn(PI) - 0.0).abs() < 1e-12);
-        assert!((wrap_half_turn(0.75 * PI) + 0.25 * PI).abs() < 1e-12);
-        assert!((wrap_half_turn(-0.75 * PI) - 0.25 * PI).abs() < 1e-12);
-    }
-}
+// The pose encoding is the SDK's, shared with the learned plugin.
+pub use tines_sdk::geometry::{pose_with_roll, roll_of, wrap_half_turn};

@@ -1,42 +1,26 @@
 //! Perception nodes: Detect, SkeweringPose, SpanetChoose, OnFork.
 
 use tines_sdk::prelude::*;
-use tines_sdk::services::Intrinsics;
 use tines_sdk::value::ValueRef;
 
 use crate::motion::{pose_with_roll, wrap_half_turn};
 use crate::vision::{self, Detection, Geometry, Rgb, SegParams};
 
-/// A captured frame, copied out of the camera's buffer.
-pub struct Shot {
-    pub w: usize,
-    pub h: usize,
-    pub rgb: Vec<u8>,
-    pub depth: Option<Vec<f32>>,
-    pub k: Intrinsics,
-    pub cam_to_robot: Isometry3<f64>,
-    pub stamp: f64,
+/// A frame copied out of the camera (the SDK's [`Snapshot`](tines_sdk::services::Snapshot)),
+/// with the views the classical vision code works on.
+pub use tines_sdk::services::Snapshot as Shot;
+
+pub trait ShotViews {
+    fn img(&self) -> Rgb<'_>;
+    fn geo(&self) -> Option<Geometry<'_>>;
 }
 
-impl Shot {
-    pub fn take(cam: &Camera) -> Result<Shot, String> {
-        let f = cam.capture().map_err(|e| format!("camera capture failed: {e}"))?;
-        let rgb = f.rgb();
-        let shape = rgb.shape();
-        if shape.len() != 3 || shape[2] != 3 {
-            return Err(format!("camera gave an RGB image of shape {shape:?}, expected [H, W, 3]"));
-        }
-        let (h, w) = (shape[0], shape[1]);
-        let data = rgb.as_u8().ok_or("camera RGB image is not u8")?.to_vec();
-        let depth = f.depth().and_then(|d| d.as_f32().map(|s| s.to_vec())).filter(|d| d.len() == w * h);
-        Ok(Shot { w, h, rgb: data, depth, k: f.intrinsics(), cam_to_robot: f.camera_to_robot(), stamp: f.stamp() })
-    }
-
-    pub fn img(&self) -> Rgb<'_> {
+impl ShotViews for Shot {
+    fn img(&self) -> Rgb<'_> {
         Rgb { w: self.w, h: self.h, data: &self.rgb }
     }
 
-    pub fn geo(&self) -> Option<Geometry<'_>> {
+    fn geo(&self) -> Option<Geometry<'_>> {
         self.depth.as_deref().map(|d| Geometry { depth: d, k: self.k, cam_to_robot: self.cam_to_robot })
     }
 }
@@ -53,10 +37,6 @@ pub fn numbers(ctx: &Ctx, i: u32) -> Option<Vec<f64>> {
         ValueRef::List(_) => Some(v.list_items().iter().filter_map(|x| x.as_f64()).collect()),
         _ => None,
     }
-}
-
-pub fn float_list(v: &[f64]) -> OwnedValue {
-    OwnedValue::List(v.iter().map(|x| OwnedValue::Float(*x)).collect())
 }
 
 fn seg_params(ctx: &Ctx, first: u32) -> SegParams {
@@ -114,7 +94,7 @@ impl NodeImpl for Detect {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
@@ -124,13 +104,13 @@ impl NodeImpl for Detect {
         };
         let min_area = seg_params(ctx, 1).min_area;
         let dets = vision::detect(&scene, min_area);
-        let items = OwnedValue::List(dets.iter().map(|d| float_list(&d.to_vec())).collect());
+        let items = OwnedValue::List(dets.iter().map(|d| OwnedValue::floats(&d.to_vec())).collect());
         let n = dets.len() as i64;
         if let Err(e) = ctx.set(Self::ITEMS, items).and_then(|_| ctx.set(Self::COUNT, n)) {
             return ctx.fail(e);
         }
         if let Some(d) = dets.first() {
-            if let Err(e) = ctx.set(Self::FIRST, float_list(&d.to_vec())) {
+            if let Err(e) = ctx.set(Self::FIRST, OwnedValue::floats(&d.to_vec())) {
                 return ctx.fail(e);
             }
         }
@@ -182,7 +162,7 @@ impl NodeImpl for SkeweringPose {
             Ok(d) => d,
             Err(e) => return ctx.fail(e),
         };
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
@@ -206,7 +186,7 @@ impl NodeImpl for SkeweringPose {
         let roll = wrap_half_turn(theta - std::f64::consts::FRAC_PI_2);
         let pose = pose_with_roll([p.x, p.y, p.z], roll);
         tracing::info!(x = p.x, y = p.y, z = p.z, roll, elongation = m.elongation, "skewering pose");
-        let mut r = ctx.set(Self::POSE, pose).and_then(|_| ctx.set(Self::ROLL, roll)).and_then(|_| ctx.set(Self::POINT, float_list(&[p.x, p.y, p.z])));
+        let mut r = ctx.set(Self::POSE, pose).and_then(|_| ctx.set(Self::ROLL, roll)).and_then(|_| ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z])));
         if let (Ok(()), Some(pz)) = (&r, scene.plate_z) {
             r = ctx.set(Self::PLATE_Z, pz);
         }
@@ -269,7 +249,7 @@ impl NodeImpl for SpanetChoose {
             Ok(d) => d,
             Err(e) => return ctx.fail(e),
         };
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
@@ -315,7 +295,7 @@ pub fn on_fork_decl() -> NodeDecl {
     )
     .port(PortDecl::input("camera", Type::String, "wrist camera service").default_str("wrist_camera"))
     .port(PortDecl::input("hold", Type::Float, "seconds to hold before judging (the paper's 5 s)").default(5.0))
-    .port(PortDecl::input("region", Type::List, "tine region of the wrist image, [u0, v0, u1, v1) px").default(float_list(&TINE_REGION)))
+    .port(PortDecl::input("region", Type::List, "tine region of the wrist image, [u0, v0, u1, v1) px").default(OwnedValue::floats(&TINE_REGION)))
     .port(PortDecl::input("near", Type::Float, "pixels nearer than this to the wrist camera are on the fork, m").default(0.16))
     .port(PortDecl::input("empty_fraction", Type::Float, "share of near pixels in the region with an empty fork (the tines themselves)").default(0.12))
     .port(PortDecl::input("margin", Type::Float, "food is seen when the share exceeds empty_fraction by this").default(0.1))
@@ -334,7 +314,7 @@ impl NodeImpl for OnFork {
             return Status::Running;
         }
         self.since = None;
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };

@@ -3,7 +3,8 @@
 use tines_sdk::prelude::*;
 
 use crate::motion::{fork_pose, pose_with_roll, roll_of, Guarded, Step};
-use crate::perception::{service_name, Shot};
+use crate::perception::{service_name, Shot, ShotViews};
+use tines_feeding::servo::{self, ServoLimits, ServoStep};
 use crate::vision;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -187,7 +188,7 @@ impl NodeImpl for Servo {
         }
         let Some(p) = ctx.pose(Self::POSE) else { return ctx.fail("no pose given") };
         let t = p.translation.vector;
-        let shot = match Shot::take(&self.cam) {
+        let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
@@ -204,26 +205,14 @@ impl NodeImpl for Servo {
         };
         let _ = ctx.set(Self::ERROR, err);
         let _ = ctx.set(Self::OUT_POSE, pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)));
-        let tol = ctx.f64(Self::TOL).unwrap_or(3.0);
-        let max_it = ctx.int(Self::MAX_IT).unwrap_or(5);
         tracing::info!(iteration = self.iteration, error_px = err, dx_mm = dx * 1e3, dy_mm = dy * 1e3, "servo");
-        if err <= tol {
-            self.iteration = 0;
-            return Status::Success;
-        }
-        if self.iteration >= max_it {
-            self.iteration = 0;
-            if ctx.bool(Self::STRICT).unwrap_or(false) {
-                return ctx.fail(format!("servo did not converge: {err:.1} px after {max_it} corrections"));
-            }
-            tracing::warn!(error_px = err, "servo stopped at max_iterations");
-            return Status::Success;
-        }
-        self.iteration += 1;
-        let step = ctx.f64(Self::MAX_STEP).unwrap_or(0.01);
-        let s = (step / dx.hypot(dy).max(1e-12)).min(1.0);
+        let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP)) {
+            ServoStep::Done => return Status::Success,
+            ServoStep::Failed(why) => return ctx.fail(why),
+            ServoStep::Move(mx, my) => (mx, my),
+        };
         let q = st.pose.position;
-        let target = fork_pose([q[0] + dx * s, q[1] + dy * s, q[2]], st.pose.roll, st.pose.pitch);
+        let target = fork_pose([q[0] + mx, q[1] + my, q[2]], st.pose.roll, st.pose.pitch);
         if let Err(e) = self.m.start(now, target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, limit, 10.0) {
             return ctx.fail(e);
         }
@@ -460,7 +449,7 @@ impl NodeImpl for Probe {
                 let peak = window.iter().cloned().fold(0.0f32, f32::max) as f64;
                 let speed = ctx.f64(Self::SPEED).unwrap_or(0.02);
                 let contact_z = (st.pose.position[2] + speed * (now - self.samples[o].stamp).max(0.0)).min(z_item + 0.05);
-                let shot = match Shot::take(&self.cam) {
+                let shot = match self.cam.snapshot() {
                     Ok(s) => s,
                     Err(e) => return self.fail(ctx, e),
                 };

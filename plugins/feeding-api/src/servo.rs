@@ -1,0 +1,81 @@
+//! The decision of one visual-servoing iteration, shared by every servo node (the
+//! classical one in `skills`, ServoNet in `learned`): they differ in how they measure the
+//! offset between the tines and the food, not in what they do with it.
+
+/// Limits of a servo loop, from the node's ports.
+#[derive(Clone, Copy, Debug)]
+pub struct ServoLimits {
+    /// Done when the measured error is at most this, px.
+    pub tolerance_px: f64,
+    /// Corrections before giving up.
+    pub max_iterations: i64,
+    /// Fail (rather than carry on with a warning) when not converged.
+    pub strict: bool,
+    /// Largest correction per iteration, m.
+    pub max_step: f64,
+}
+
+impl ServoLimits {
+    /// The limits from a node's ports (indices), with the defaults a servo node
+    /// declares: 3 px, 5 corrections, not strict, 1 cm steps.
+    pub fn from_ports(ctx: &tines_sdk::Ctx, tolerance_px: u32, max_iterations: u32, strict: u32, max_step: u32) -> Self {
+        ServoLimits {
+            tolerance_px: ctx.f64(tolerance_px).unwrap_or(3.0),
+            max_iterations: ctx.int(max_iterations).unwrap_or(5),
+            strict: ctx.bool(strict).unwrap_or(false),
+            max_step: ctx.f64(max_step).unwrap_or(0.01),
+        }
+    }
+}
+
+/// What to do after a measurement.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ServoStep {
+    /// Within tolerance (or out of iterations, not strict): the servo succeeds.
+    Done,
+    /// Out of iterations and strict: the servo fails with this reason.
+    Failed(String),
+    /// Move the fork by (dx, dy) m, at most `max_step` long.
+    Move(f64, f64),
+}
+
+/// Decides from the error `err_px` and the offset (dx, dy) m that would bring the tines
+/// over the food; `iteration` counts corrections and restarts at 0 when the loop ends.
+pub fn decide(iteration: &mut i64, err_px: f64, dx: f64, dy: f64, lim: &ServoLimits) -> ServoStep {
+    if err_px <= lim.tolerance_px {
+        *iteration = 0;
+        return ServoStep::Done;
+    }
+    if *iteration >= lim.max_iterations {
+        *iteration = 0;
+        if lim.strict {
+            return ServoStep::Failed(format!("servo did not converge: {err_px:.1} px after {} corrections", lim.max_iterations));
+        }
+        tracing::warn!(error_px = err_px, "servo stopped at max_iterations");
+        return ServoStep::Done;
+    }
+    *iteration += 1;
+    let s = (lim.max_step / dx.hypot(dy).max(1e-12)).min(1.0);
+    ServoStep::Move(dx * s, dy * s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LIM: ServoLimits = ServoLimits { tolerance_px: 3.0, max_iterations: 2, strict: true, max_step: 0.01 };
+
+    #[test]
+    fn converges_steps_and_gives_up() {
+        let mut it = 0;
+        assert_eq!(decide(&mut it, 2.0, 0.1, 0.0, &LIM), ServoStep::Done);
+        let ServoStep::Move(x, y) = decide(&mut it, 9.0, 0.03, 0.04, &LIM) else { panic!("a step") };
+        assert!((x - 0.006).abs() < 1e-12 && (y - 0.008).abs() < 1e-12, "clamped to max_step along the offset: {x} {y}");
+        assert_eq!(decide(&mut it, 9.0, 0.001, 0.0, &LIM), ServoStep::Move(0.001, 0.0), "a short offset is taken whole");
+        assert!(matches!(decide(&mut it, 9.0, 0.001, 0.0, &LIM), ServoStep::Failed(m) if m.contains("after 2 corrections")));
+        assert_eq!(it, 0, "the loop restarts");
+        let lax = ServoLimits { strict: false, ..LIM };
+        it = 2;
+        assert_eq!(decide(&mut it, 9.0, 0.001, 0.0, &lax), ServoStep::Done);
+    }
+}
