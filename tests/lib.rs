@@ -7,7 +7,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use tines_engine::{LoadError, Loaded, Node, NodeInit, NodeKind, NodeSpec, PortSpec, Registry, Status, TickCtx, TreeSource, Value, ValueType};
+use tines_engine::{
+    LoadError, Loaded, Node, NodeInit, NodeKind, NodeSpec, PortSpec, Registry, Status, TickCtx,
+    TreeSource, Value, ValueType,
+};
 
 /// What the scripted nodes do, and what they did.
 #[derive(Default)]
@@ -27,7 +30,12 @@ impl Script {
     }
 
     fn result(&self, id: &str) -> Status {
-        *self.results.lock().unwrap().get(id).unwrap_or(&Status::Success)
+        *self
+            .results
+            .lock()
+            .unwrap()
+            .get(id)
+            .unwrap_or(&Status::Success)
     }
 
     fn record(&self, event: String) {
@@ -40,7 +48,12 @@ impl Script {
     }
 
     pub fn count(&self, event: &str) -> usize {
-        self.log.lock().unwrap().iter().filter(|e| *e == event).count()
+        self.log
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|e| *e == event)
+            .count()
     }
 }
 
@@ -110,10 +123,22 @@ pub fn registry(script: &Arc<Script>) -> Registry {
     for (name, kind) in [("Leaf", NodeKind::Action), ("Cond", NodeKind::Condition)] {
         let s = script.clone();
         r.register_leaf(
-            NodeSpec::new(name, kind, "scripted test leaf", vec![PortSpec::input("id", ValueType::String, "script key")]),
+            NodeSpec::new(
+                name,
+                kind,
+                "scripted test leaf",
+                vec![PortSpec::input("id", ValueType::String, "script key")],
+            ),
             Arc::new(move |init: &NodeInit| {
-                let id = init.literal(0).and_then(|v| v.as_str()).unwrap_or_default().to_string();
-                Ok(Box::new(Leaf { id, script: s.clone() }) as Box<dyn Node>)
+                let id = init
+                    .literal(0)
+                    .and_then(|v| v.as_str())
+                    .unwrap_or_default()
+                    .to_string();
+                Ok(Box::new(Leaf {
+                    id,
+                    script: s.clone(),
+                }) as Box<dyn Node>)
             }),
             "tests",
         )
@@ -127,13 +152,23 @@ pub fn registry(script: &Arc<Script>) -> Registry {
             "RUNNING for `ticks` ticks, then `result`",
             vec![
                 PortSpec::input("id", ValueType::String, "script key"),
-                PortSpec::input("ticks", ValueType::Int, "ticks spent RUNNING").with_default(Value::Int(1)),
-                PortSpec::input("result", ValueType::String, "final status").with_default(Value::string("SUCCESS")),
+                PortSpec::input("ticks", ValueType::Int, "ticks spent RUNNING")
+                    .with_default(Value::Int(1)),
+                PortSpec::input("result", ValueType::String, "final status")
+                    .with_default(Value::string("SUCCESS")),
             ],
         ),
         Arc::new(move |init: &NodeInit| {
-            let id = init.literal(0).and_then(|v| v.as_str()).unwrap_or_default().to_string();
-            Ok(Box::new(Async { id, script: s.clone(), done: 0 }) as Box<dyn Node>)
+            let id = init
+                .literal(0)
+                .and_then(|v| v.as_str())
+                .unwrap_or_default()
+                .to_string();
+            Ok(Box::new(Async {
+                id,
+                script: s.clone(),
+                done: 0,
+            }) as Box<dyn Node>)
         }),
         "tests",
     )
@@ -143,7 +178,10 @@ pub fn registry(script: &Arc<Script>) -> Registry {
             "Emit",
             NodeKind::Action,
             "writes `value` to `out`",
-            vec![PortSpec::input("value", ValueType::Float, "what to write"), PortSpec::output("out", ValueType::Float, "where")],
+            vec![
+                PortSpec::input("value", ValueType::Float, "what to write"),
+                PortSpec::output("out", ValueType::Float, "where"),
+            ],
         ),
         Arc::new(|_: &NodeInit| Ok(Box::new(Emit) as Box<dyn Node>)),
         "tests",
@@ -197,7 +235,10 @@ pub struct Ticker {
 
 impl Ticker {
     pub fn new(yaml: &str, script: &Arc<Script>) -> Self {
-        Ticker { loaded: load(yaml, script), n: 0 }
+        Ticker {
+            loaded: load(yaml, script),
+            n: 0,
+        }
     }
 
     pub fn tick(&mut self) -> Status {

@@ -1,8 +1,8 @@
 //! Every class of bad input gets an error naming file, line and column, and says what
 //! was expected. None panics or hangs.
 
-use tines_tests::{registry, write_files, Script};
 use tines_engine::TreeSource;
+use tines_tests::{registry, write_files, Script};
 
 /// Loads the first of `files` and returns the diagnostics as `file:line:col: message`.
 fn errors(files: &[(&str, &[u8])]) -> Vec<String> {
@@ -10,7 +10,19 @@ fn errors(files: &[(&str, &[u8])]) -> Vec<String> {
     let s = Script::new();
     match TreeSource::read(&path).compile(&registry(&s)) {
         Ok(_) => panic!("expected errors"),
-        Err(e) => e.diagnostics.iter().map(|d| format!("{}:{}:{}: {}", d.file.file_name().unwrap().to_string_lossy(), d.line, d.col, d.message)).collect(),
+        Err(e) => e
+            .diagnostics
+            .iter()
+            .map(|d| {
+                format!(
+                    "{}:{}:{}: {}",
+                    d.file.file_name().unwrap().to_string_lossy(),
+                    d.line,
+                    d.col,
+                    d.message
+                )
+            })
+            .collect(),
     }
 }
 
@@ -30,31 +42,59 @@ fn assert_has(msg: &str, parts: &[&str]) {
 fn malformed_yaml() {
     let e = one("trees:\n  t:\n    Sequence: [AlwaysSuccess\n  u: 3\n");
     assert_has(&e, &["t.yaml:", "malformed YAML"]);
-    assert!(e.starts_with("t.yaml:3:") || e.starts_with("t.yaml:4:"), "{e}");
+    assert!(
+        e.starts_with("t.yaml:3:") || e.starts_with("t.yaml:4:"),
+        "{e}"
+    );
 }
 
 #[test]
 fn unknown_node_type_suggests_the_nearest() {
     let e = one("trees:\n  t:\n    Sequence:\n      - AlwaysSucess: {}\n");
-    assert_has(&e, &["t.yaml:4:9:", "unknown node type `AlwaysSucess`", "did you mean `AlwaysSuccess`?"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:4:9:",
+            "unknown node type `AlwaysSucess`",
+            "did you mean `AlwaysSuccess`?",
+        ],
+    );
 }
 
 #[test]
 fn unknown_port() {
     let e = one("trees:\n  t:\n    Sleep: {msec: 3, msecs: 4}\n");
-    assert_has(&e, &["t.yaml:3:22:", "unknown port `msecs` of Sleep", "its ports are msec", "did you mean `msec`?"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:3:22:",
+            "unknown port `msecs` of Sleep",
+            "its ports are msec",
+            "did you mean `msec`?",
+        ],
+    );
 }
 
 #[test]
 fn missing_required_port() {
     let e = one("trees:\n  t:\n    Sleep: {}\n");
-    assert_has(&e, &["t.yaml:3:5:", "Sleep is missing required port `msec`"]);
+    assert_has(
+        &e,
+        &["t.yaml:3:5:", "Sleep is missing required port `msec`"],
+    );
 }
 
 #[test]
 fn literal_of_the_wrong_type() {
     let e = one("trees:\n  t:\n    Sleep: {msec: soon}\n");
-    assert_has(&e, &["t.yaml:3:19:", "port `msec` of Sleep is int", "found a string `soon`"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:3:19:",
+            "port `msec` of Sleep is int",
+            "found a string `soon`",
+        ],
+    );
     let e = one("trees:\n  t:\n    RetryUntilSuccessful:\n      num_attempts: 2.5\n      child: {AlwaysSuccess: {}}\n");
     assert_has(&e, &["t.yaml:4:21:", "num_attempts", "is int", "a float"]);
 }
@@ -62,19 +102,42 @@ fn literal_of_the_wrong_type() {
 #[test]
 fn entry_type_mismatch_is_found_at_load() {
     let e = one("trees:\n  t:\n    Sequence:\n      - SetBlackboard: {value: hello, output_key: \"{x}\"}\n      - Sleep: {msec: \"{x}\"}\n");
-    assert_has(&e, &["t.yaml:5:23:", "type mismatch", "port `msec` of Sleep is int", "entry `x` is string", "typed at"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:5:23:",
+            "type mismatch",
+            "port `msec` of Sleep is int",
+            "entry `x` is string",
+            "typed at",
+        ],
+    );
 }
 
 #[test]
 fn entry_type_mismatch_across_subtree_remapping() {
     let e = one("main: a\ntrees:\n  a:\n    Sequence:\n      - SetBlackboard: {value: hello, output_key: \"{name}\"}\n      - SubTree: {tree: b, ms: \"{name}\"}\n  b:\n    Sleep: {msec: \"{ms}\"}\n");
-    assert_has(&e, &["t.yaml:8:19:", "port `msec` of Sleep is int", "entry `name` is string"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:8:19:",
+            "port `msec` of Sleep is int",
+            "entry `name` is string",
+        ],
+    );
 }
 
 #[test]
 fn reference_to_a_tree_that_does_not_exist() {
     let e = one("main: a\ntrees:\n  a:\n    SubTree: {tree: acquire}\n  acquire_one:\n    AlwaysSuccess: {}\n");
-    assert_has(&e, &["t.yaml:4:21:", "tree `acquire`, which is not defined", "did you mean `acquire_one`?"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:4:21:",
+            "tree `acquire`, which is not defined",
+            "did you mean `acquire_one`?",
+        ],
+    );
     let e = one("main: nope\ntrees:\n  a:\n    AlwaysSuccess: {}\n");
     assert_has(&e, &["t.yaml:1:7:", "main tree `nope` is not defined"]);
 }
@@ -88,17 +151,32 @@ fn subtree_cycle() {
 #[test]
 fn missing_include() {
     let e = one("include: [nothere.yaml]\ntrees:\n  a:\n    AlwaysSuccess: {}\n");
-    assert_has(&e, &["t.yaml:1:11:", "cannot read included file", "nothere.yaml"]);
+    assert_has(
+        &e,
+        &["t.yaml:1:11:", "cannot read included file", "nothere.yaml"],
+    );
 }
 
 #[test]
 fn cyclic_include() {
     let e = errors(&[
-        ("a.yaml", b"include: [b.yaml]\nmain: t\ntrees:\n  t:\n    AlwaysSuccess: {}\n"),
+        (
+            "a.yaml",
+            b"include: [b.yaml]\nmain: t\ntrees:\n  t:\n    AlwaysSuccess: {}\n",
+        ),
         ("b.yaml", b"include: [a.yaml]\ntrees: {}\n"),
     ]);
     assert_eq!(e.len(), 1, "{e:#?}");
-    assert_has(&e[0], &["b.yaml:1:11:", "include cycle", "a.yaml -> ", "b.yaml -> ", "a.yaml"]);
+    assert_has(
+        &e[0],
+        &[
+            "b.yaml:1:11:",
+            "include cycle",
+            "a.yaml -> ",
+            "b.yaml -> ",
+            "a.yaml",
+        ],
+    );
 }
 
 #[test]
@@ -147,8 +225,13 @@ fn very_deep_nesting_is_bounded() {
     let path = write_files("deep", &[("t.yaml", y.as_bytes())]);
     let s = Script::new();
     // 60 levels is within both bounds: it loads and ticks.
-    let mut l = TreeSource::read(&path).compile(&registry(&s)).expect("60 levels load");
-    assert_eq!(l.tree.tick(std::time::Duration::ZERO), tines_engine::Status::Success);
+    let mut l = TreeSource::read(&path)
+        .compile(&registry(&s))
+        .expect("60 levels load");
+    assert_eq!(
+        l.tree.tick(std::time::Duration::ZERO),
+        tines_engine::Status::Success
+    );
 }
 
 #[test]
@@ -166,31 +249,64 @@ fn one_bytes(b: &[u8]) -> String {
 #[test]
 fn wrong_child_counts_and_shapes() {
     let e = one("trees:\n  t:\n    Inverter:\n      child: {AlwaysSuccess: {}}\n      name: x\n      AlwaysFailure: {}\n");
-    assert_has(&e, &["t.yaml:3:5:", "Inverter takes exactly one child, but has 2"]);
+    assert_has(
+        &e,
+        &["t.yaml:3:5:", "Inverter takes exactly one child, but has 2"],
+    );
     let e = one("trees:\n  t:\n    Sequence: []\n");
     assert_has(&e, &["Sequence takes at least one child, but has 0"]);
-    let e = one("trees:\n  t:\n    Sequence:\n      - AlwaysSuccess: {}\n        AlwaysFailure: {}\n");
-    assert_has(&e, &["t.yaml:4:9:", "expected a node", "a mapping with 2 keys"]);
+    let e =
+        one("trees:\n  t:\n    Sequence:\n      - AlwaysSuccess: {}\n        AlwaysFailure: {}\n");
+    assert_has(
+        &e,
+        &["t.yaml:4:9:", "expected a node", "a mapping with 2 keys"],
+    );
     let e = one("trees:\n  t:\n    Sleep: 5\n");
-    assert_has(&e, &["t.yaml:3:12:", "Sleep takes a mapping of ports, but found an int"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:3:12:",
+            "Sleep takes a mapping of ports, but found an int",
+        ],
+    );
 }
 
 #[test]
 fn output_ports_need_an_entry() {
     let e = one("trees:\n  t:\n    Emit: {value: 1.0, out: 2.0}\n");
-    assert_has(&e, &["t.yaml:3:29:", "port `out` of Emit is an output", "{out}"]);
+    assert_has(
+        &e,
+        &["t.yaml:3:29:", "port `out` of Emit is an output", "{out}"],
+    );
 }
 
 #[test]
 fn unknown_top_level_key_and_duplicate_trees() {
     let e = one("mian: t\ntrees:\n  t:\n    AlwaysSuccess: {}\n");
-    assert_has(&e, &["t.yaml:1:1:", "unknown top-level key `mian`", "did you mean `main`?"]);
+    assert_has(
+        &e,
+        &[
+            "t.yaml:1:1:",
+            "unknown top-level key `mian`",
+            "did you mean `main`?",
+        ],
+    );
     let e = errors(&[
-        ("a.yaml", b"include: [b.yaml]\nmain: t\ntrees:\n  t:\n    AlwaysSuccess: {}\n"),
+        (
+            "a.yaml",
+            b"include: [b.yaml]\nmain: t\ntrees:\n  t:\n    AlwaysSuccess: {}\n",
+        ),
         ("b.yaml", b"trees:\n  t:\n    AlwaysFailure: {}\n"),
     ]);
     assert_eq!(e.len(), 1, "{e:#?}");
-    assert_has(&e[0], &["a.yaml:4:3:", "tree `t` is defined twice (first at", "b.yaml:2:3"]);
+    assert_has(
+        &e[0],
+        &[
+            "a.yaml:4:3:",
+            "tree `t` is defined twice (first at",
+            "b.yaml:2:3",
+        ],
+    );
 }
 
 #[test]
@@ -213,7 +329,14 @@ fn missing_file() {
     let e = errors(&[("other.yaml", b"")]);
     let _ = e;
     let s = Script::new();
-    let err = TreeSource::read(std::path::Path::new("/nonexistent/tree.yaml")).compile(&registry(&s)).err().unwrap();
+    let err = TreeSource::read(std::path::Path::new("/nonexistent/tree.yaml"))
+        .compile(&registry(&s))
+        .err()
+        .unwrap();
     let d = &err.diagnostics[0];
-    assert!(d.to_string().starts_with("/nonexistent/tree.yaml:1:1: cannot read tree file"), "{d}");
+    assert!(
+        d.to_string()
+            .starts_with("/nonexistent/tree.yaml:1:1: cannot read tree file"),
+        "{d}"
+    );
 }

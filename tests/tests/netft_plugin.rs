@@ -12,15 +12,26 @@ use tines_tests::write_files;
 
 fn lib(name: &str) -> PathBuf {
     let exe = std::env::current_exe().unwrap();
-    let file = format!("{}{name}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let file = format!(
+        "{}{name}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
     let dir = exe.parent().unwrap();
-    [dir.join(&file), dir.parent().unwrap().join(&file)].into_iter().find(|p| p.exists()).unwrap_or_else(|| panic!("{file} is built"))
+    [dir.join(&file), dir.parent().unwrap().join(&file)]
+        .into_iter()
+        .find(|p| p.exists())
+        .unwrap_or_else(|| panic!("{file} is built"))
 }
 
 #[test]
 fn probe_style_node_reads_the_fake_net_ft_and_fails_on_a_stall() {
     // 2 N along z, as a resting fork might read.
-    let fake = FakeNetFt::spawn(FakeConfig::default().with_rate(1000.0).with_signal(|_| [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]));
+    let fake = FakeNetFt::spawn(
+        FakeConfig::default()
+            .with_rate(1000.0)
+            .with_signal(|_| [0.0, 0.0, 2.0, 0.0, 0.0, 0.0]),
+    );
     let cfg = format!(
         "plugins:\n  - {:?}\n  - {:?}\nservices:\n  ft:\n    type: NetFt\n    config: {{ address: \"{}\", stall_timeout: \"100ms\" }}\n",
         lib("tines_netft").display().to_string(),
@@ -28,9 +39,24 @@ fn probe_style_node_reads_the_fake_net_ft_and_fails_on_a_stall() {
         fake.addr()
     );
     let cfg = write_files("netft", &[("netft.yaml", cfg.as_bytes())]);
-    let session = Session::open(&SessionOptions { config: Some(cfg), ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
-    let tree = write_files("netft-tree", &[("t.yaml", b"trees:\n  t:\n    ReadForce: {sensor: ft, n: 50, mean: \"{f}\"}\n")]);
-    let mut l = session.compile(TreeSource::read(&tree)).unwrap_or_else(|e| panic!("{e}"));
+    let session = Session::open(
+        &SessionOptions {
+            config: Some(cfg),
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let tree = write_files(
+        "netft-tree",
+        &[(
+            "t.yaml",
+            b"trees:\n  t:\n    ReadForce: {sensor: ft, n: 50, mean: \"{f}\"}\n",
+        )],
+    );
+    let mut l = session
+        .compile(TreeSource::read(&tree))
+        .unwrap_or_else(|e| panic!("{e}"));
     // Let the stream start (the driver retries start until data flows).
     let mut ok = false;
     for i in 0..20 {
@@ -41,11 +67,26 @@ fn probe_style_node_reads_the_fake_net_ft_and_fails_on_a_stall() {
         std::thread::sleep(Duration::from_millis(50));
     }
     assert!(ok, "samples arrive through the plugin");
-    let f = l.tree.blackboard().get_by_name("f").unwrap().as_f64().unwrap();
+    let f = l
+        .tree
+        .blackboard()
+        .get_by_name("f")
+        .unwrap()
+        .as_f64()
+        .unwrap();
     assert!((f - 2.0).abs() < 1e-3, "counts converted to newtons: {f}");
     fake.stall(Duration::from_millis(600));
     std::thread::sleep(Duration::from_millis(250));
-    assert_eq!(session.tick(&mut l.tree, Duration::from_secs(2)), Status::Failure, "a stalled sensor fails the node");
-    let stats = l.tree.node_stats().find(|(_, ty, _)| *ty == "ReadForce").unwrap().2;
+    assert_eq!(
+        session.tick(&mut l.tree, Duration::from_secs(2)),
+        Status::Failure,
+        "a stalled sensor fails the node"
+    );
+    let stats = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "ReadForce")
+        .unwrap()
+        .2;
     assert!(stats.failure >= 1);
 }

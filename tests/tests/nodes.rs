@@ -12,7 +12,9 @@ fn ticker(body: &str) -> (Ticker, std::sync::Arc<Script>) {
 }
 
 fn indent(text: &str, n: usize) -> String {
-    text.lines().map(|l| format!("{}{l}\n", " ".repeat(n))).collect()
+    text.lines()
+        .map(|l| format!("{}{l}\n", " ".repeat(n)))
+        .collect()
 }
 
 fn ev(list: &[&str]) -> Vec<String> {
@@ -23,7 +25,8 @@ fn ev(list: &[&str]) -> Vec<String> {
 
 #[test]
 fn sequence_ticks_in_order_and_resumes_the_running_child() {
-    let (mut t, s) = ticker("Sequence:\n  - Cond: {id: c}\n  - Async: {id: a, ticks: 2}\n  - Leaf: {id: b}");
+    let (mut t, s) =
+        ticker("Sequence:\n  - Cond: {id: c}\n  - Async: {id: a, ticks: 2}\n  - Leaf: {id: b}");
     assert_eq!(t.tick(), Running);
     assert_eq!(s.take(), ev(&["tick:c", "tick:a"]));
     // The condition before a RUNNING child is not re-ticked (non-reactive).
@@ -45,15 +48,24 @@ fn sequence_fails_at_first_failure_and_restarts_from_the_first_child() {
 
 #[test]
 fn sequence_with_memory_resumes_at_the_failed_child() {
-    let (mut t, s) = ticker("SequenceWithMemory:\n  - Leaf: {id: a}\n  - Leaf: {id: b}\n  - Leaf: {id: c}");
+    let (mut t, s) =
+        ticker("SequenceWithMemory:\n  - Leaf: {id: a}\n  - Leaf: {id: b}\n  - Leaf: {id: c}");
     s.set("b", Failure);
     assert_eq!(t.tick(), Failure);
     assert_eq!(s.take(), ev(&["tick:a", "tick:b"]));
     s.set("b", Success);
     assert_eq!(t.tick(), Success);
-    assert_eq!(s.take(), ev(&["tick:b", "tick:c"]), "a already succeeded and is not re-ticked");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:b", "tick:c"]),
+        "a already succeeded and is not re-ticked"
+    );
     assert_eq!(t.tick(), Success);
-    assert_eq!(s.take(), ev(&["tick:a", "tick:b", "tick:c"]), "after success it starts over");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:a", "tick:b", "tick:c"]),
+        "after success it starts over"
+    );
 }
 
 #[test]
@@ -61,10 +73,18 @@ fn reactive_sequence_halts_the_running_child_when_a_condition_fails() {
     let (mut t, s) = ticker("ReactiveSequence:\n  - Cond: {id: c}\n  - Async: {id: a, ticks: 5}");
     assert_eq!(t.tick(), Running);
     assert_eq!(t.tick(), Running);
-    assert_eq!(s.take(), ev(&["tick:c", "tick:a", "tick:c", "tick:a"]), "the condition is re-ticked every tick");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:c", "tick:a", "tick:c", "tick:a"]),
+        "the condition is re-ticked every tick"
+    );
     s.set("c", Failure);
     assert_eq!(t.tick(), Failure);
-    assert_eq!(s.take(), ev(&["tick:c", "halt:a"]), "halted in the same tick");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:c", "halt:a"]),
+        "halted in the same tick"
+    );
     assert_eq!(t.loaded.tree.halted_last(), 1);
     // A halted node starts over.
     s.set("c", Success);
@@ -81,19 +101,28 @@ fn reactive_sequence_halts_a_later_running_child_when_an_earlier_one_starts_runn
     assert_eq!(s.take(), ev(&["tick:c", "tick:d", "tick:y"]));
     s.set("d", Failure);
     assert_eq!(t.tick(), Running);
-    assert_eq!(s.take(), ev(&["tick:c", "tick:d", "tick:x", "halt:y"]), "y is halted once x runs before it");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:c", "tick:d", "tick:x", "halt:y"]),
+        "y is halted once x runs before it"
+    );
 }
 
 // ---- Fallback family -------------------------------------------------------------
 
 #[test]
 fn fallback_stops_at_first_success_and_resumes_running_child() {
-    let (mut t, s) = ticker("Fallback:\n  - Cond: {id: c}\n  - Async: {id: a, ticks: 1}\n  - Leaf: {id: b}");
+    let (mut t, s) =
+        ticker("Fallback:\n  - Cond: {id: c}\n  - Async: {id: a, ticks: 1}\n  - Leaf: {id: b}");
     s.set("c", Failure);
     assert_eq!(t.tick(), Running);
     assert_eq!(s.take(), ev(&["tick:c", "tick:a"]));
     assert_eq!(t.tick(), Success);
-    assert_eq!(s.take(), ev(&["tick:a"]), "the condition is not re-checked and b is never reached");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:a"]),
+        "the condition is not re-checked and b is never reached"
+    );
 }
 
 #[test]
@@ -107,7 +136,8 @@ fn fallback_fails_when_all_fail() {
 
 #[test]
 fn reactive_fallback_halts_the_running_child_when_a_condition_succeeds() {
-    let (mut t, s) = ticker("ReactiveFallback:\n  - Cond: {id: done}\n  - Async: {id: work, ticks: 5}");
+    let (mut t, s) =
+        ticker("ReactiveFallback:\n  - Cond: {id: done}\n  - Async: {id: work, ticks: 5}");
     s.set("done", Failure);
     assert_eq!(t.tick(), Running);
     assert_eq!(t.tick(), Running);
@@ -121,12 +151,17 @@ fn reactive_fallback_halts_the_running_child_when_a_condition_succeeds() {
 
 #[test]
 fn parallel_default_needs_all_successes() {
-    let (mut t, s) = ticker("Parallel:\n  - Async: {id: a, ticks: 1}\n  - Async: {id: b, ticks: 2}");
+    let (mut t, s) =
+        ticker("Parallel:\n  - Async: {id: a, ticks: 1}\n  - Async: {id: b, ticks: 2}");
     assert_eq!(t.tick(), Running);
     assert_eq!(t.tick(), Running);
     s.take();
     assert_eq!(t.tick(), Success);
-    assert_eq!(s.take(), ev(&["tick:b"]), "a finished already and is not re-ticked");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:b"]),
+        "a finished already and is not re-ticked"
+    );
 }
 
 #[test]
@@ -145,7 +180,11 @@ fn parallel_failure_count_and_impossible_success() {
     s.set("a", Failure);
     s.set("b", Failure);
     assert_eq!(t.tick(), Failure);
-    assert_eq!(s.take(), ev(&["tick:a", "tick:b"]), "fails at the second failure, before c is ticked");
+    assert_eq!(
+        s.take(),
+        ev(&["tick:a", "tick:b"]),
+        "fails at the second failure, before c is ticked"
+    );
     // success_count 3 of 3 is impossible after one failure.
     let (mut t, s) = ticker("Parallel:\n  success_count: 3\n  failure_count: 3\n  children:\n    - Async: {id: x, ticks: 9}\n    - Leaf: {id: y}\n    - Async: {id: z, ticks: 9}");
     s.set("y", Failure);
@@ -164,7 +203,9 @@ fn parallel_negative_counts_are_relative_to_children() {
 
 #[test]
 fn if_then_else_picks_a_branch_and_does_not_recheck_the_condition() {
-    let (mut t, s) = ticker("IfThenElse:\n  - Cond: {id: c}\n  - Async: {id: then, ticks: 1}\n  - Leaf: {id: else}");
+    let (mut t, s) = ticker(
+        "IfThenElse:\n  - Cond: {id: c}\n  - Async: {id: then, ticks: 1}\n  - Leaf: {id: else}",
+    );
     assert_eq!(t.tick(), Running);
     assert_eq!(s.take(), ev(&["tick:c", "tick:then"]));
     s.set("c", Failure);
@@ -217,7 +258,8 @@ fn inverter_force_success_force_failure() {
 
 #[test]
 fn retry_counts_attempts_within_one_tick() {
-    let (mut t, s) = ticker("RetryUntilSuccessful:\n  num_attempts: 3\n  child:\n    Leaf: {id: a}");
+    let (mut t, s) =
+        ticker("RetryUntilSuccessful:\n  num_attempts: 3\n  child:\n    Leaf: {id: a}");
     s.set("a", Failure);
     assert_eq!(t.tick(), Failure);
     assert_eq!(s.count("tick:a"), 3, "three attempts in all");
@@ -231,14 +273,19 @@ fn retry_counts_attempts_within_one_tick() {
 fn retry_with_async_child_keeps_running_and_then_succeeds() {
     let (mut t, s) = ticker("RetryUntilSuccessful:\n  num_attempts: 2\n  child:\n    Async: {id: a, ticks: 1, result: FAILURE}");
     assert_eq!(t.tick(), Running);
-    assert_eq!(t.tick(), Running, "first attempt failed; second started in the same tick");
+    assert_eq!(
+        t.tick(),
+        Running,
+        "first attempt failed; second started in the same tick"
+    );
     assert_eq!(t.tick(), Failure, "second attempt failed: gives up");
     assert_eq!(s.count("tick:a"), 4);
 }
 
 #[test]
 fn retry_forever_takes_one_attempt_per_tick_instead_of_hanging() {
-    let (mut t, s) = ticker("RetryUntilSuccessful:\n  num_attempts: -1\n  child:\n    Leaf: {id: a}");
+    let (mut t, s) =
+        ticker("RetryUntilSuccessful:\n  num_attempts: -1\n  child:\n    Leaf: {id: a}");
     s.set("a", Failure);
     for _ in 0..5 {
         assert_eq!(t.tick(), Running);
@@ -278,7 +325,11 @@ fn timeout_halts_a_slow_child_once_and_fails() {
     assert_eq!(t.tick(), Running); // 100
     assert_eq!(t.tick(), Failure); // 150 ≥ 120
     assert_eq!(s.count("halt:slow"), 1);
-    assert_eq!(s.count("tick:slow"), 3, "not ticked on the tick it timed out");
+    assert_eq!(
+        s.count("tick:slow"),
+        3,
+        "not ticked on the tick it timed out"
+    );
 }
 
 #[test]
@@ -321,12 +372,29 @@ fn loop_pops_each_element_into_the_output_port() {
     let mut seen = vec![];
     for _ in 0..3 {
         assert_eq!(t.tick(), Running);
-        seen.push(t.loaded.tree.blackboard().get_by_name("x").cloned().unwrap().as_int().unwrap());
+        seen.push(
+            t.loaded
+                .tree
+                .blackboard()
+                .get_by_name("x")
+                .cloned()
+                .unwrap()
+                .as_int()
+                .unwrap(),
+        );
     }
     assert_eq!(seen, vec![3, 1, 2]);
     assert_eq!(t.tick(), Success, "queue empty: if_empty = SUCCESS");
     assert_eq!(s.count("tick:body"), 3);
-    let q = t.loaded.tree.blackboard().get_by_name("q").unwrap().as_list().unwrap().len();
+    let q = t
+        .loaded
+        .tree
+        .blackboard()
+        .get_by_name("q")
+        .unwrap()
+        .as_list()
+        .unwrap()
+        .len();
     assert_eq!(q, 0, "the blackboard queue was consumed");
 }
 
@@ -337,7 +405,8 @@ fn loop_stops_on_child_failure_and_honours_if_empty() {
     assert_eq!(t.tick(), Running);
     assert_eq!(t.tick(), Failure, "empty with if_empty FAILURE");
     assert_eq!(s.count("tick:body"), 2);
-    let (mut t, s) = ticker("Loop:\n  queue: [a, b]\n  value: \"{x}\"\n  child:\n    Leaf: {id: body}");
+    let (mut t, s) =
+        ticker("Loop:\n  queue: [a, b]\n  value: \"{x}\"\n  child:\n    Leaf: {id: body}");
     s.set("body", Failure);
     assert_eq!(t.tick(), Failure);
 }
@@ -382,7 +451,15 @@ fn compare_numbers_and_strings() {
 fn set_blackboard_and_compare_entries() {
     let (mut t, _) = ticker("Sequence:\n  - SetBlackboard: {value: 7, output_key: \"{n}\"}\n  - SetBlackboard: {value: \"{n}\", output_key: \"{m}\"}\n  - Compare: {a: \"{m}\", op: equal, b: 7}");
     assert_eq!(t.tick(), Success);
-    assert_eq!(t.loaded.tree.blackboard().get_by_name("m").unwrap().as_int(), Some(7));
+    assert_eq!(
+        t.loaded
+            .tree
+            .blackboard()
+            .get_by_name("m")
+            .unwrap()
+            .as_int(),
+        Some(7)
+    );
 }
 
 // ---- SubTree -----------------------------------------------------------------------
@@ -408,8 +485,13 @@ trees:
     let bb = t.loaded.tree.blackboard();
     assert_eq!(bb.get_by_name("answer").unwrap().as_f64(), Some(2.5));
     assert_eq!(bb.get_by_name("other").unwrap().as_f64(), Some(4.0));
-    assert!(bb.get_by_name("private").is_none(), "a subtree's own entries do not leak into the parent");
-    assert!(bb.entries().any(|(name, _, v)| name.ends_with(":private") && v.is_some()));
+    assert!(
+        bb.get_by_name("private").is_none(),
+        "a subtree's own entries do not leak into the parent"
+    );
+    assert!(bb
+        .entries()
+        .any(|(name, _, v)| name.ends_with(":private") && v.is_some()));
 }
 
 #[test]
@@ -433,8 +515,18 @@ fn halting_is_deepest_first_and_exactly_once() {
     s.take();
     assert_eq!(t.tick(), Failure);
     let log = s.take();
-    assert_eq!(log, ev(&["halt:deep2", "halt:deep1"]), "later siblings' leaves first, each once");
-    let halted: Vec<_> = t.loaded.tree.node_stats().filter(|(_, _, st)| st.halted > 0).map(|(p, _, st)| (p.to_string(), st.halted)).collect();
+    assert_eq!(
+        log,
+        ev(&["halt:deep2", "halt:deep1"]),
+        "later siblings' leaves first, each once"
+    );
+    let halted: Vec<_> = t
+        .loaded
+        .tree
+        .node_stats()
+        .filter(|(_, _, st)| st.halted > 0)
+        .map(|(p, _, st)| (p.to_string(), st.halted))
+        .collect();
     // Each RUNNING node (two leaves, the ReactiveSequence's engine node, the Parallel) is halted once.
     assert!(halted.iter().all(|(_, n)| *n == 1), "{halted:?}");
     assert_eq!(halted.len(), 4, "{halted:?}");

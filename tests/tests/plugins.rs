@@ -14,7 +14,11 @@ use tines_tests::{scratch_dir, write_files};
 fn rust_plugin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let name = format!("{}tines_test_plugin{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let name = format!(
+        "{}tines_test_plugin{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
     for d in [deps, deps.parent().unwrap()] {
         let p = d.join(&name);
         if p.exists() {
@@ -31,11 +35,20 @@ fn c_plugin(defines: &[&str], file_name: &str) -> PathBuf {
     let src = tines_tests::workspace_root().join("tests/plugins/c/test_plugin.c");
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let mut c = Command::new(cc);
-    c.args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O2"]).arg("-I").arg(tines_abi::HEADER_DIR);
+    c.args([
+        "-std=c11", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O2",
+    ])
+    .arg("-I")
+    .arg(tines_abi::HEADER_DIR);
     for d in defines {
         c.arg(format!("-D{d}"));
     }
-    let st = c.arg(&src).arg("-o").arg(&out).status().expect("a C compiler (cc) on PATH");
+    let st = c
+        .arg(&src)
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .expect("a C compiler (cc) on PATH");
     assert!(st.success(), "the C plugin compiles warning-free");
     out
 }
@@ -47,12 +60,21 @@ fn session_with(plugins: &[&Path], services_yaml: &str) -> Result<Session, Strin
     }
     cfg.push_str(services_yaml);
     let cfg_path = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    Session::open(&SessionOptions { config: Some(cfg_path), ..Default::default() }, None).map_err(|e| e.to_string())
+    Session::open(
+        &SessionOptions {
+            config: Some(cfg_path),
+            ..Default::default()
+        },
+        None,
+    )
+    .map_err(|e| e.to_string())
 }
 
 fn compile(session: &Session, yaml: &str) -> Result<tines_engine::Loaded, String> {
     let p = write_files("tree", &[("tree.yaml", yaml.as_bytes())]);
-    session.compile(TreeSource::read(&p)).map_err(|e| e.to_string())
+    session
+        .compile(TreeSource::read(&p))
+        .map_err(|e| e.to_string())
 }
 
 #[test]
@@ -75,54 +97,112 @@ trees:
     let mut l = compile(&s, yaml).unwrap();
     assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
     let bb = l.tree.blackboard();
-    assert_eq!(bb.get_by_name("n").unwrap().as_int(), Some(1), "each Ping instance counts its own ticks");
+    assert_eq!(
+        bb.get_by_name("n").unwrap().as_int(),
+        Some(1),
+        "each Ping instance counts its own ticks"
+    );
     assert_eq!(bb.get_by_name("m").unwrap().as_int(), Some(1));
     assert_eq!(bb.get_by_name("sum").unwrap().as_f64(), Some(6.0));
     assert_eq!(bb.get_by_name("echo").unwrap().as_f64(), Some(6.0));
-    assert_eq!(s.tick(&mut l.tree, Duration::from_millis(50)), Status::Success);
-    assert_eq!(l.tree.blackboard().get_by_name("m").unwrap().as_int(), Some(2));
+    assert_eq!(
+        s.tick(&mut l.tree, Duration::from_millis(50)),
+        Status::Success
+    );
+    assert_eq!(
+        l.tree.blackboard().get_by_name("m").unwrap().as_int(),
+        Some(2)
+    );
     // The plugins' manifests are checked at load time like built-ins: wrong type, unknown port.
-    let e = compile(&s, "trees:\n  t:\n    CCompare: {value: high}\n").err().expect("expected an error");
+    let e = compile(&s, "trees:\n  t:\n    CCompare: {value: high}\n")
+        .err()
+        .expect("expected an error");
     assert!(e.contains("port `value` of CCompare is float"), "{e}");
-    let e = compile(&s, "trees:\n  t:\n    Ping: {idd: x}\n").err().expect("expected an error");
-    assert!(e.contains("unknown port `idd` of Ping") && e.contains("did you mean `id`?"), "{e}");
+    let e = compile(&s, "trees:\n  t:\n    Ping: {idd: x}\n")
+        .err()
+        .expect("expected an error");
+    assert!(
+        e.contains("unknown port `idd` of Ping") && e.contains("did you mean `id`?"),
+        "{e}"
+    );
 }
 
 #[test]
 fn a_panicking_plugin_node_fails_and_the_tree_goes_on() {
     let r = rust_plugin();
     let s = session_with(&[&r], "").unwrap();
-    let mut l = compile(&s, "trees:\n  t:\n    Fallback:\n      - Panicker: {}\n      - Ping: {count: \"{n}\"}\n").unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Fallback:\n      - Panicker: {}\n      - Ping: {count: \"{n}\"}\n",
+    )
+    .unwrap();
     assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
-    assert_eq!(l.tree.blackboard().get_by_name("n").unwrap().as_int(), Some(1));
-    let panicker = l.tree.node_stats().find(|(_, ty, _)| *ty == "Panicker").unwrap().2;
+    assert_eq!(
+        l.tree.blackboard().get_by_name("n").unwrap().as_int(),
+        Some(1)
+    );
+    let panicker = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Panicker")
+        .unwrap()
+        .2;
     assert_eq!(panicker.failure, 1);
     // And again: the node is still callable.
-    assert_eq!(s.tick(&mut l.tree, Duration::from_millis(50)), Status::Success);
+    assert_eq!(
+        s.tick(&mut l.tree, Duration::from_millis(50)),
+        Status::Success
+    );
 }
 
 #[test]
 fn wrong_abi_version_is_refused_naming_file_and_versions() {
     let c = c_plugin(&["TINES_TEST_WRONG_ABI"], "libwrong_abi.so");
     let e = session_with(&[&c], "").err().unwrap();
-    assert!(e.contains("libwrong_abi.so") && e.contains("ABI version 99") && e.contains("ABI version 1"), "{e}");
+    assert!(
+        e.contains("libwrong_abi.so")
+            && e.contains("ABI version 99")
+            && e.contains("ABI version 1"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_entry_symbol_is_refused() {
     let c = c_plugin(&["TINES_TEST_NO_ENTRY"], "libno_entry.so");
     let e = session_with(&[&c], "").err().unwrap();
-    assert!(e.contains("libno_entry.so") && e.contains("does not export `tines_plugin_entry`"), "{e}");
+    assert!(
+        e.contains("libno_entry.so") && e.contains("does not export `tines_plugin_entry`"),
+        "{e}"
+    );
 }
 
 #[test]
 fn missing_file_is_refused_with_where_it_looked() {
-    let e = session_with(&[Path::new("/nonexistent/libnothing.so")], "").err().unwrap();
-    assert!(e.contains("/nonexistent/libnothing.so") && e.contains("not found"), "{e}");
-    let p = write_files("tree", &[("tree.yaml", b"plugins: [no_such_plugin]\ntrees:\n  t:\n    AlwaysSuccess: {}\n")]);
+    let e = session_with(&[Path::new("/nonexistent/libnothing.so")], "")
+        .err()
+        .unwrap();
+    assert!(
+        e.contains("/nonexistent/libnothing.so") && e.contains("not found"),
+        "{e}"
+    );
+    let p = write_files(
+        "tree",
+        &[(
+            "tree.yaml",
+            b"plugins: [no_such_plugin]\ntrees:\n  t:\n    AlwaysSuccess: {}\n",
+        )],
+    );
     let src = TreeSource::read(&p);
-    let e = Session::open(&SessionOptions::default(), Some(&src)).err().unwrap().to_string();
-    assert!(e.contains("tree.yaml:1:11: plugin `no_such_plugin` not found") && e.contains("libtines_no_such_plugin.so"), "{e}");
+    let e = Session::open(&SessionOptions::default(), Some(&src))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("tree.yaml:1:11: plugin `no_such_plugin` not found")
+            && e.contains("libtines_no_such_plugin.so"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -130,48 +210,121 @@ fn duplicate_node_names_name_both_files() {
     let c = c_plugin(&["TINES_TEST_DUPLICATE"], "libdup.so");
     let r = rust_plugin();
     let e = session_with(&[&r, &c], "").err().unwrap();
-    assert!(e.contains("node type `Ping` is declared twice") && e.contains("libtines_test_plugin.so") && e.contains("libdup.so"), "{e}");
+    assert!(
+        e.contains("node type `Ping` is declared twice")
+            && e.contains("libtines_test_plugin.so")
+            && e.contains("libdup.so"),
+        "{e}"
+    );
 }
 
 #[test]
 fn pinned_hash_must_match() {
     let c = c_plugin(&[], "libpinned.so");
     let good = tines_host::discovery::sha256_hex(&c).unwrap();
-    let cfg = format!("plugins:\n  - {{name: {:?}, sha256: \"{good}\"}}\n", c.display().to_string());
+    let cfg = format!(
+        "plugins:\n  - {{name: {:?}, sha256: \"{good}\"}}\n",
+        c.display().to_string()
+    );
     let p = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    assert!(Session::open(&SessionOptions { config: Some(p), ..Default::default() }, None).is_ok());
+    assert!(Session::open(
+        &SessionOptions {
+            config: Some(p),
+            ..Default::default()
+        },
+        None
+    )
+    .is_ok());
     let bad = "0".repeat(64);
     // An unquoted or malformed hash is a config error, not a silent skip.
-    let cfg = format!("plugins:\n  - {{name: {:?}, sha256: 1234}}\n", c.display().to_string());
+    let cfg = format!(
+        "plugins:\n  - {{name: {:?}, sha256: 1234}}\n",
+        c.display().to_string()
+    );
     let p = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    let e = Session::open(&SessionOptions { config: Some(p), ..Default::default() }, None).err().unwrap().to_string();
+    let e = Session::open(
+        &SessionOptions {
+            config: Some(p),
+            ..Default::default()
+        },
+        None,
+    )
+    .err()
+    .unwrap()
+    .to_string();
     assert!(e.contains("`sha256` is 64 hex digits"), "{e}");
-    let cfg = format!("plugins:\n  - {{name: {:?}, sha256: \"{bad}\"}}\n", c.display().to_string());
+    let cfg = format!(
+        "plugins:\n  - {{name: {:?}, sha256: \"{bad}\"}}\n",
+        c.display().to_string()
+    );
     let p = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    let e = Session::open(&SessionOptions { config: Some(p), ..Default::default() }, None).err().unwrap().to_string();
-    assert!(e.contains("config.yaml:2:5:") && e.contains(&format!("sha256 is {good}")) && e.contains("refusing"), "{e}");
+    let e = Session::open(
+        &SessionOptions {
+            config: Some(p),
+            ..Default::default()
+        },
+        None,
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        e.contains("config.yaml:2:5:")
+            && e.contains(&format!("sha256 is {good}"))
+            && e.contains("refusing"),
+        "{e}"
+    );
 }
 
 #[test]
 fn services_are_configured_by_name_and_used_by_any_plugin() {
     let r = rust_plugin();
-    let s = session_with(&[&r], "services:\n  arm: {type: FakeRobot, config: {x: 0.4}}\n").unwrap();
-    let mut l = compile(&s, "trees:\n  t:\n    NeedsRobot: {robot: arm, x: \"{x}\"}\n").unwrap();
+    let s = session_with(
+        &[&r],
+        "services:\n  arm: {type: FakeRobot, config: {x: 0.4}}\n",
+    )
+    .unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    NeedsRobot: {robot: arm, x: \"{x}\"}\n",
+    )
+    .unwrap();
     assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
-    assert_eq!(l.tree.blackboard().get_by_name("x").unwrap().as_f64(), Some(0.4));
+    assert_eq!(
+        l.tree.blackboard().get_by_name("x").unwrap().as_f64(),
+        Some(0.4)
+    );
     // A node asking for a service that is not configured fails when the tree loads.
-    let e = compile(&s, "trees:\n  t:\n    NeedsRobot: {robot: nothere, x: \"{x}\"}\n").err().expect("expected an error");
-    assert!(e.contains("tree.yaml:3:5: NeedsRobot:") && e.contains("nothere"), "{e}");
+    let e = compile(
+        &s,
+        "trees:\n  t:\n    NeedsRobot: {robot: nothere, x: \"{x}\"}\n",
+    )
+    .err()
+    .expect("expected an error");
+    assert!(
+        e.contains("tree.yaml:3:5: NeedsRobot:") && e.contains("nothere"),
+        "{e}"
+    );
     // An unknown service type is a config error with its position.
-    let e = session_with(&[&r], "services:\n  arm: {type: NoSuchRobot}\n").err().unwrap();
-    assert!(e.contains("config.yaml:4:3: service `arm`: unknown service type `NoSuchRobot`") && e.contains("FakeRobot"), "{e}");
+    let e = session_with(&[&r], "services:\n  arm: {type: NoSuchRobot}\n")
+        .err()
+        .unwrap();
+    assert!(
+        e.contains("config.yaml:4:3: service `arm`: unknown service type `NoSuchRobot`")
+            && e.contains("FakeRobot"),
+        "{e}"
+    );
 }
 
 #[test]
 fn halting_a_plugin_task_cancels_its_worker() {
     let r = rust_plugin();
     let s = session_with(&[&r], "").unwrap();
-    let mut l = compile(&s, "trees:\n  t:\n    Timeout:\n      msec: 100\n      child:\n        Slow: {millis: 5000}\n").unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Timeout:\n      msec: 100\n      child:\n        Slow: {millis: 5000}\n",
+    )
+    .unwrap();
     let mut t = Duration::ZERO;
     let mut status = Status::Running;
     for _ in 0..10 {
@@ -183,6 +336,11 @@ fn halting_a_plugin_task_cancels_its_worker() {
         std::thread::sleep(Duration::from_millis(5));
     }
     assert_eq!(status, Status::Failure, "the Timeout fired");
-    let slow = l.tree.node_stats().find(|(_, ty, _)| *ty == "Slow").unwrap().2;
+    let slow = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Slow")
+        .unwrap()
+        .2;
     assert_eq!(slow.halted, 1);
 }

@@ -23,14 +23,23 @@ pub struct tines_str {
 }
 
 impl tines_str {
-    pub const EMPTY: tines_str = tines_str { ptr: std::ptr::null(), len: 0 };
+    pub const EMPTY: tines_str = tines_str {
+        ptr: std::ptr::null(),
+        len: 0,
+    };
 
     pub const fn from_static(s: &'static str) -> Self {
-        tines_str { ptr: s.as_ptr(), len: s.len() }
+        tines_str {
+            ptr: s.as_ptr(),
+            len: s.len(),
+        }
     }
 
     pub fn borrow(s: &str) -> Self {
-        tines_str { ptr: s.as_ptr(), len: s.len() }
+        tines_str {
+            ptr: s.as_ptr(),
+            len: s.len(),
+        }
     }
 
     /// # Safety
@@ -110,7 +119,13 @@ pub struct tines_tensor {
 }
 
 impl tines_tensor {
-    pub const EMPTY: tines_tensor = tines_tensor { dtype: TINES_DTYPE_U8, shape: std::ptr::null(), ndim: 0, data: std::ptr::null(), len: 0 };
+    pub const EMPTY: tines_tensor = tines_tensor {
+        dtype: TINES_DTYPE_U8,
+        shape: std::ptr::null(),
+        ndim: 0,
+        data: std::ptr::null(),
+        len: 0,
+    };
 }
 
 #[repr(C)]
@@ -147,7 +162,10 @@ impl std::fmt::Debug for tines_value {
 
 impl tines_value {
     pub const fn zeroed() -> Self {
-        tines_value { ty: TINES_TYPE_BOOL, as_: tines_value_as { i: 0 } }
+        tines_value {
+            ty: TINES_TYPE_BOOL,
+            as_: tines_value_as { i: 0 },
+        }
     }
 }
 
@@ -174,7 +192,8 @@ pub struct tines_host_api {
     pub abi_version: u32,
     pub struct_size: u32,
     pub get_input: unsafe extern "C" fn(*mut tines_ctx, u32, *mut tines_value) -> bool,
-    pub set_output: unsafe extern "C" fn(*mut tines_ctx, u32, *const tines_value, *mut tines_str) -> bool,
+    pub set_output:
+        unsafe extern "C" fn(*mut tines_ctx, u32, *const tines_value, *mut tines_str) -> bool,
     pub set_failure: unsafe extern "C" fn(*mut tines_ctx, tines_str),
     pub ctx_now: unsafe extern "C" fn(*mut tines_ctx) -> f64,
     pub ctx_path: unsafe extern "C" fn(*mut tines_ctx) -> tines_str,
@@ -271,8 +290,23 @@ pub struct tines_robot_state {
 pub struct tines_robot_vtable {
     pub struct_size: u32,
     pub state: unsafe extern "C" fn(*mut c_void, *mut tines_robot_state, *mut tines_str) -> bool,
-    pub move_to: unsafe extern "C" fn(*mut c_void, *const tines_fork_pose, f64, f64, f64, *mut tines_str) -> bool,
-    pub move_velocity: unsafe extern "C" fn(*mut c_void, *const [f64; 3], f64, f64, f64, f64, *mut tines_str) -> bool,
+    pub move_to: unsafe extern "C" fn(
+        *mut c_void,
+        *const tines_fork_pose,
+        f64,
+        f64,
+        f64,
+        *mut tines_str,
+    ) -> bool,
+    pub move_velocity: unsafe extern "C" fn(
+        *mut c_void,
+        *const [f64; 3],
+        f64,
+        f64,
+        f64,
+        f64,
+        *mut tines_str,
+    ) -> bool,
     pub stop: unsafe extern "C" fn(*mut c_void, *mut tines_str) -> bool,
 }
 
@@ -386,7 +420,10 @@ pub fn layout_table() -> Vec<(&'static str, usize)> {
         ("tines_camera_vtable", size_of::<tines_camera_vtable>()),
         ("tines_ft_sample", size_of::<tines_ft_sample>()),
         ("tines_ft_vtable", size_of::<tines_ft_vtable>()),
-        ("tines_plugin_descriptor", size_of::<tines_plugin_descriptor>()),
+        (
+            "tines_plugin_descriptor",
+            size_of::<tines_plugin_descriptor>(),
+        ),
     ]
 }
 

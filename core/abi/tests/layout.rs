@@ -10,14 +10,24 @@ fn rust_and_c_layouts_match() {
     std::fs::create_dir_all(&dir).unwrap();
     let mut c = String::from("#include <stdio.h>\n#include \"tines_plugin.h\"\nint main(void) {\n");
     for (name, _) in &table {
-        c.push_str(&format!("    printf(\"%s %zu\\n\", \"{name}\", sizeof({name}));\n"));
+        c.push_str(&format!(
+            "    printf(\"%s %zu\\n\", \"{name}\", sizeof({name}));\n"
+        ));
     }
     c.push_str("    return 0;\n}\n");
     let src = dir.join("layout.c");
     let exe = dir.join("layout");
     std::fs::write(&src, c).unwrap();
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let st = Command::new(&cc).arg("-std=c11").arg("-I").arg(tines_abi::HEADER_DIR).arg(&src).arg("-o").arg(&exe).status().expect("a C compiler (cc)");
+    let st = Command::new(&cc)
+        .arg("-std=c11")
+        .arg("-I")
+        .arg(tines_abi::HEADER_DIR)
+        .arg(&src)
+        .arg("-o")
+        .arg(&exe)
+        .status()
+        .expect("a C compiler (cc)");
     assert!(st.success(), "the header compiles");
     let out = Command::new(&exe).output().unwrap();
     let text = String::from_utf8(out.stdout).unwrap();

@@ -31,16 +31,29 @@ fn engine_tree(shape: char) -> tines_engine::Tree {
     let dir = std::env::temp_dir().join(format!("tines-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(format!("{shape}.yaml"));
-    std::fs::write(&p, shapes::yaml(shape, "AlwaysSuccess", "StayRunning", "AlwaysFailure")).unwrap();
+    std::fs::write(
+        &p,
+        shapes::yaml(shape, "AlwaysSuccess", "StayRunning", "AlwaysFailure"),
+    )
+    .unwrap();
     let mut r = Registry::with_builtins();
-    r.register_leaf(NodeSpec::new("StayRunning", NodeKind::Action, "RUNNING forever", vec![]), Arc::new(|_: &NodeInit| Ok(Box::new(StayRunning) as Box<dyn Node>)), "bench")
-        .unwrap();
-    TreeSource::read(&p).compile(&r).unwrap_or_else(|e| panic!("{e}")).tree
+    r.register_leaf(
+        NodeSpec::new("StayRunning", NodeKind::Action, "RUNNING forever", vec![]),
+        Arc::new(|_: &NodeInit| Ok(Box::new(StayRunning) as Box<dyn Node>)),
+        "bench",
+    )
+    .unwrap();
+    TreeSource::read(&p)
+        .compile(&r)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .tree
 }
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("node_tick");
-    g.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1)).sample_size(20);
+    g.measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1))
+        .sample_size(20);
     for shape in ['a', 'b', 'c'] {
         g.throughput(Throughput::Elements(shapes::node_ticks(shape)));
         shapes::bench_direct(&mut g, shape);

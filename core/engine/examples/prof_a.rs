@@ -13,13 +13,33 @@ fn main() {
     let p = std::env::temp_dir().join("prof.yaml");
     let mut y = String::from("trees:\n  t:\n");
     match shape.as_str() {
-        "a" => { y.push_str("    Sequence:\n"); for _ in 0..1000 { y.push_str("      - AlwaysSuccess\n"); } }
-        "b" => { y.push_str("    Parallel:\n"); for _ in 0..1000 { y.push_str("      - StayRunning\n"); } }
-        _ => { y.push_str("    Sequence:\n"); for _ in 0..100 { y.push_str("      - Fallback:\n          - Inverter: {AlwaysFailure: {}}\n          - AlwaysSuccess\n"); } }
+        "a" => {
+            y.push_str("    Sequence:\n");
+            for _ in 0..1000 {
+                y.push_str("      - AlwaysSuccess\n");
+            }
+        }
+        "b" => {
+            y.push_str("    Parallel:\n");
+            for _ in 0..1000 {
+                y.push_str("      - StayRunning\n");
+            }
+        }
+        _ => {
+            y.push_str("    Sequence:\n");
+            for _ in 0..100 {
+                y.push_str("      - Fallback:\n          - Inverter: {AlwaysFailure: {}}\n          - AlwaysSuccess\n");
+            }
+        }
     }
     std::fs::write(&p, y).unwrap();
     let mut r = Registry::with_builtins();
-    r.register_leaf(NodeSpec::new("StayRunning", NodeKind::Action, "", vec![]), Arc::new(|_: &NodeInit| Ok(Box::new(StayRunning) as Box<dyn Node>)), "prof").unwrap();
+    r.register_leaf(
+        NodeSpec::new("StayRunning", NodeKind::Action, "", vec![]),
+        Arc::new(|_: &NodeInit| Ok(Box::new(StayRunning) as Box<dyn Node>)),
+        "prof",
+    )
+    .unwrap();
     let mut t = tines_engine::load(&p, &r).unwrap().tree;
     let t0 = Instant::now();
     for i in 0..20000u64 {

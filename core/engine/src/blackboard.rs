@@ -35,7 +35,10 @@ pub struct Blackboard {
 
 impl Blackboard {
     pub(crate) fn new(info: Vec<SlotInfo>) -> Self {
-        Blackboard { values: vec![None; info.len()], info }
+        Blackboard {
+            values: vec![None; info.len()],
+            info,
+        }
     }
 
     pub fn get(&self, slot: SlotId) -> Option<&Value> {
@@ -52,7 +55,12 @@ impl Blackboard {
                 self.values[slot as usize] = Some(v);
                 Ok(())
             }
-            Err(v) => Err(format!("entry `{}` holds {} but a {} was written", info.name, info.ty, v.ty())),
+            Err(v) => Err(format!(
+                "entry `{}` holds {} but a {} was written",
+                info.name,
+                info.ty,
+                v.ty()
+            )),
         }
     }
 
@@ -62,7 +70,10 @@ impl Blackboard {
 
     /// Looks an entry up by its scoped name (root-tree entries have plain names).
     pub fn slot_by_name(&self, name: &str) -> Option<SlotId> {
-        self.info.iter().position(|i| i.name == name).map(|i| i as SlotId)
+        self.info
+            .iter()
+            .position(|i| i.name == name)
+            .map(|i| i as SlotId)
     }
 
     pub fn get_by_name(&self, name: &str) -> Option<&Value> {
@@ -70,12 +81,17 @@ impl Blackboard {
     }
 
     pub fn set_by_name(&mut self, name: &str, value: Value) -> Result<(), String> {
-        let slot = self.slot_by_name(name).ok_or_else(|| format!("no blackboard entry `{name}`"))?;
+        let slot = self
+            .slot_by_name(name)
+            .ok_or_else(|| format!("no blackboard entry `{name}`"))?;
         self.set(slot, value)
     }
 
     /// (name, type, value) of every entry, for printing.
     pub fn entries(&self) -> impl Iterator<Item = (&str, ValueType, Option<&Value>)> {
-        self.info.iter().zip(&self.values).map(|(i, v)| (i.name.as_str(), i.ty, v.as_ref()))
+        self.info
+            .iter()
+            .zip(&self.values)
+            .map(|(i, v)| (i.name.as_str(), i.ty, v.as_ref()))
     }
 }

@@ -15,7 +15,10 @@ pub(crate) fn leaves() -> Vec<(NodeSpec, NodeFactory)> {
         "Writes `value` (a literal or another entry) into the entry `output_key`.",
         vec![
             PortSpec::input("value", ValueType::Any, "what to write"),
-            PortSpec { optional: false, ..PortSpec::output("output_key", ValueType::Any, "the entry to write, as {key}") },
+            PortSpec {
+                optional: false,
+                ..PortSpec::output("output_key", ValueType::Any, "the entry to write, as {key}")
+            },
         ],
     );
     set_bb.output_type_from = Some((1, 0));
@@ -161,7 +164,9 @@ fn order(a: &Value, b: &Value) -> Result<Ordering, String> {
         (Value::Bool(x), Value::Bool(y)) => Ok(x.cmp(y)),
         (Value::Int(x), Value::Int(y)) => Ok(x.cmp(y)),
         _ => match (a.as_f64(), b.as_f64()) {
-            (Some(x), Some(y)) => x.partial_cmp(&y).ok_or_else(|| "cannot order NaN".to_string()),
+            (Some(x), Some(y)) => x
+                .partial_cmp(&y)
+                .ok_or_else(|| "cannot order NaN".to_string()),
             _ => Err(format!("cannot compare {} with {}", a.ty(), b.ty())),
         },
     }

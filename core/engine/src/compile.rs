@@ -37,7 +37,10 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         for t in &f.trees {
             if let Some(prev) = trees.get(t.name.as_str()) {
                 let at = src.location(prev.pos);
-                src.error(t.pos, format!("tree `{}` is defined twice (first at {at})", t.name));
+                src.error(
+                    t.pos,
+                    format!("tree `{}` is defined twice (first at {at})", t.name),
+                );
             } else {
                 trees.insert(&t.name, t);
             }
@@ -54,28 +57,73 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         }
         None if root_file.trees.len() == 1 => root_file.trees[0].name.clone(),
         None => {
-            let pos = Pos { file: root_file.file, line: 1, col: 1 };
+            let pos = Pos {
+                file: root_file.file,
+                line: 1,
+                col: 1,
+            };
             if root_file.trees.is_empty() {
-                src.error(pos, "the file defines no trees (expected a `trees:` mapping)");
+                src.error(
+                    pos,
+                    "the file defines no trees (expected a `trees:` mapping)",
+                );
             } else {
-                src.error(pos, "the file defines several trees; say which one runs with `main: NAME`");
+                src.error(
+                    pos,
+                    "the file defines several trees; say which one runs with `main: NAME`",
+                );
             }
             return None;
         }
     };
-    let mut c = Compiler { reg, src, trees, nodes: Vec::new(), bts: Vec::new(), slots: Vec::new(), frames: vec![Frame::root()], expanding: vec![main.clone()], depth: 0 };
+    let mut c = Compiler {
+        reg,
+        src,
+        trees,
+        nodes: Vec::new(),
+        bts: Vec::new(),
+        slots: Vec::new(),
+        frames: vec![Frame::root()],
+        expanding: vec![main.clone()],
+        depth: 0,
+    };
     let def = c.trees[main.as_str()];
     let built = c.node(NodeRef::Whole(&def.body), &main);
     if c.src.has_errors() {
         return None;
     }
     let (behavior, outline) = built?;
-    let outline = Outline { label: main.clone(), name: None, ports: vec![], children: vec![outline], path: main.clone() };
+    let outline = Outline {
+        label: main.clone(),
+        name: None,
+        ports: vec![],
+        children: vec![outline],
+        path: main.clone(),
+    };
     let root = c.child(behavior, 0);
     let slots = c.slots.into_iter().map(|s| s.info).collect();
     let trace = tracing::enabled!(target: "tines::node", tracing::Level::DEBUG);
-    let core = Core { nodes: c.nodes, env: Env { bb: Blackboard::new(slots), now: Default::default(), failure: None }, trace, halted_this_tick: 0, bts: c.bts, stale: Vec::new() };
-    Some(Compiled { tree: Tree { core, root, ticks: 0, main }, outline })
+    let core = Core {
+        nodes: c.nodes,
+        env: Env {
+            bb: Blackboard::new(slots),
+            now: Default::default(),
+            failure: None,
+        },
+        trace,
+        halted_this_tick: 0,
+        bts: c.bts,
+        stale: Vec::new(),
+    };
+    Some(Compiled {
+        tree: Tree {
+            core,
+            root,
+            ticks: 0,
+            main,
+        },
+        outline,
+    })
 }
 
 struct SlotDef {
@@ -93,7 +141,11 @@ struct Frame {
 
 impl Frame {
     fn root() -> Self {
-        Frame { prefix: String::new(), entries: HashMap::new(), autoremap: false }
+        Frame {
+            prefix: String::new(),
+            entries: HashMap::new(),
+            autoremap: false,
+        }
     }
 }
 
@@ -128,7 +180,9 @@ enum NodeRef<'y> {
 }
 
 fn hint<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> String {
-    nearest(name, known).map(|n| format!("; did you mean `{n}`?")).unwrap_or_default()
+    nearest(name, known)
+        .map(|n| format!("; did you mean `{n}`?"))
+        .unwrap_or_default()
 }
 
 impl<'a, 'f> Compiler<'a, 'f> {
@@ -139,10 +193,14 @@ impl<'a, 'f> Compiler<'a, 'f> {
         };
         self.depth += 1;
         let built = if self.depth > MAX_TREE_DEPTH {
-            self.src.error(pos, format!("tree is nested deeper than {MAX_TREE_DEPTH} levels"));
+            self.src.error(
+                pos,
+                format!("tree is nested deeper than {MAX_TREE_DEPTH} levels"),
+            );
             None
         } else if self.nodes.len() > MAX_TREE_NODES {
-            self.src.error(pos, format!("tree has more than {MAX_TREE_NODES} nodes"));
+            self.src
+                .error(pos, format!("tree has more than {MAX_TREE_NODES} nodes"));
             None
         } else {
             match r {
@@ -156,10 +214,18 @@ impl<'a, 'f> Compiler<'a, 'f> {
 
     fn node_whole(&mut self, y: &Yaml, parent_path: &str) -> Option<Built> {
         match &y.kind {
-            YamlKind::Map(entries) if entries.len() == 1 => self.node_entry(&entries[0].0, &entries[0].1, parent_path),
+            YamlKind::Map(entries) if entries.len() == 1 => {
+                self.node_entry(&entries[0].0, &entries[0].1, parent_path)
+            }
             YamlKind::Str(s) if self.reg.get(s).is_some() => {
                 // A bare `- AlwaysSuccess` is a node with no ports.
-                let parts = NodeParts { ty: s, ty_pos: y.pos, name: None, ports: vec![], children: vec![] };
+                let parts = NodeParts {
+                    ty: s,
+                    ty_pos: y.pos,
+                    name: None,
+                    ports: vec![],
+                    children: vec![],
+                };
                 self.build(parts, parent_path)
             }
             _ => {
@@ -172,57 +238,100 @@ impl<'a, 'f> Compiler<'a, 'f> {
     fn node_entry(&mut self, key: &Key, body: &Yaml, parent_path: &str) -> Option<Built> {
         let Some(reg) = self.reg.get(&key.name) else {
             let h = hint(&key.name, self.reg.names());
-            self.src.error(key.pos, format!("unknown node type `{}`{h}", key.name));
+            self.src
+                .error(key.pos, format!("unknown node type `{}`{h}", key.name));
             return None;
         };
         let spec = &reg.spec;
         let wants_children = matches!(spec.kind, NodeKind::Control | NodeKind::Decorator);
-        let mut parts = NodeParts { ty: &key.name, ty_pos: key.pos, name: None, ports: vec![], children: vec![] };
+        let mut parts = NodeParts {
+            ty: &key.name,
+            ty_pos: key.pos,
+            name: None,
+            ports: vec![],
+            children: vec![],
+        };
         match &body.kind {
             YamlKind::Null => {}
-            YamlKind::Seq(items) if spec.kind == NodeKind::Control => parts.children.extend(items.iter().map(NodeRef::Whole)),
+            YamlKind::Seq(items) if spec.kind == NodeKind::Control => {
+                parts.children.extend(items.iter().map(NodeRef::Whole))
+            }
             YamlKind::Map(entries) => {
                 for (k, v) in entries {
                     match k.name.as_str() {
                         "name" => match v.as_str() {
                             Some(s) => parts.name = Some(s.to_owned()),
-                            None => self.src.error(v.pos, format!("`name` is a string, not {}", v.describe())),
+                            None => self
+                                .src
+                                .error(v.pos, format!("`name` is a string, not {}", v.describe())),
                         },
                         "children" if spec.kind == NodeKind::Control => match &v.kind {
-                            YamlKind::Seq(items) => parts.children.extend(items.iter().map(NodeRef::Whole)),
-                            _ => self.src.error(v.pos, format!("`children` is a list of nodes, not {}", v.describe())),
+                            YamlKind::Seq(items) => {
+                                parts.children.extend(items.iter().map(NodeRef::Whole))
+                            }
+                            _ => self.src.error(
+                                v.pos,
+                                format!("`children` is a list of nodes, not {}", v.describe()),
+                            ),
                         },
-                        "child" if spec.kind == NodeKind::Decorator => parts.children.push(NodeRef::Whole(v)),
-                        p if spec.port(p).is_some() || matches!(reg.builder, Builder::Control(ControlKind::SubTree)) => {
+                        "child" if spec.kind == NodeKind::Decorator => {
+                            parts.children.push(NodeRef::Whole(v))
+                        }
+                        p if spec.port(p).is_some()
+                            || matches!(reg.builder, Builder::Control(ControlKind::SubTree)) =>
+                        {
                             parts.ports.push((p, k.pos, v))
                         }
                         // Ports are lower_case by convention, node types CamelCase: an
                         // unknown CamelCase key is a child whose type is unknown.
-                        p if wants_children && (self.reg.get(p).is_some() || p.starts_with(|c: char| c.is_ascii_uppercase())) => {
+                        p if wants_children
+                            && (self.reg.get(p).is_some()
+                                || p.starts_with(|c: char| c.is_ascii_uppercase())) =>
+                        {
                             // `Decorator: { Child: {...} }`: an inline child node.
                             parts.children.push(NodeRef::Entry(k, v));
                         }
                         p => {
-                            let names: Vec<&str> = spec.ports.iter().map(|s| s.name.as_str()).collect();
+                            let names: Vec<&str> =
+                                spec.ports.iter().map(|s| s.name.as_str()).collect();
                             let h = hint(p, names.iter().copied());
-                            let list = if names.is_empty() { "it has no ports".to_string() } else { format!("its ports are {}", names.join(", ")) };
+                            let list = if names.is_empty() {
+                                "it has no ports".to_string()
+                            } else {
+                                format!("its ports are {}", names.join(", "))
+                            };
                             let extra = match spec.kind {
                                 NodeKind::Control => ", `children`",
                                 NodeKind::Decorator => ", `child`",
                                 _ => "",
                             };
-                            self.src.error(k.pos, format!("unknown port `{p}` of {} ({list}; also `name`{extra}){h}", spec.name));
+                            self.src.error(
+                                k.pos,
+                                format!(
+                                    "unknown port `{p}` of {} ({list}; also `name`{extra}){h}",
+                                    spec.name
+                                ),
+                            );
                         }
                     }
                 }
             }
             _ => {
                 let expect = match spec.kind {
-                    NodeKind::Control => "a list of children, or a mapping of ports with `children:`",
+                    NodeKind::Control => {
+                        "a list of children, or a mapping of ports with `children:`"
+                    }
                     NodeKind::Decorator => "a mapping of ports with its child node",
                     _ => "a mapping of ports",
                 };
-                self.src.error(body.pos, format!("{} takes {expect}, but found {}", spec.name, body.describe()));
+                self.src.error(
+                    body.pos,
+                    format!(
+                        "{} takes {expect}, but found {}",
+                        spec.name,
+                        body.describe()
+                    ),
+                );
                 return None;
             }
         }
@@ -244,8 +353,18 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let ports_shown = show_ports(spec, &parts.ports);
         match &reg.builder {
             Builder::Leaf(factory) => {
-                let base = self.src.path(parts.ty_pos.file).parent().map(std::path::Path::to_path_buf).unwrap_or_default();
-                let init = NodeInit { spec, bindings: &bindings, path: &path, base_dir: &base };
+                let base = self
+                    .src
+                    .path(parts.ty_pos.file)
+                    .parent()
+                    .map(std::path::Path::to_path_buf)
+                    .unwrap_or_default();
+                let init = NodeInit {
+                    spec,
+                    bindings: &bindings,
+                    path: &path,
+                    base_dir: &base,
+                };
                 let node = match factory(&init) {
                     Ok(n) => n,
                     Err(e) => {
@@ -254,7 +373,13 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     }
                 };
                 let id = self.push_node(&path, &spec.name, bindings, Body::Leaf(node));
-                let outline = Outline { label: spec.name.clone(), name: parts.name, ports: ports_shown, children: vec![], path };
+                let outline = Outline {
+                    label: spec.name.clone(),
+                    name: parts.name,
+                    ports: ports_shown,
+                    children: vec![],
+                    path,
+                };
                 Some((Behavior::Action(id), outline))
             }
             Builder::Control(kind) => {
@@ -267,7 +392,11 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 let mut ok = true;
                 for (i, cy) in parts.children.iter().enumerate() {
                     let lo = self.nodes.len() as u32;
-                    let child_path = if parts.children.len() > 1 { format!("{path}[{i}]") } else { path.clone() };
+                    let child_path = if parts.children.len() > 1 {
+                        format!("{path}[{i}]")
+                    } else {
+                        path.clone()
+                    };
                     match self.node(*cy, &child_path) {
                         Some((b, o)) => {
                             kids.push((b, lo));
@@ -279,14 +408,26 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 if !ok {
                     return None;
                 }
-                let outline = Outline { label: spec.name.clone(), name: parts.name, ports: ports_shown, children: outlines, path };
+                let outline = Outline {
+                    label: spec.name.clone(),
+                    name: parts.name,
+                    ports: ports_shown,
+                    children: outlines,
+                    path,
+                };
                 let behavior = match id {
                     Some(id) => {
                         let children = kids.into_iter().map(|(b, lo)| self.child(b, lo)).collect();
-                        self.nodes[id as usize].body = Body::Control(Box::new(Control::new(kind, children).expect("engine control kind")));
+                        self.nodes[id as usize].body = Body::Control(Box::new(
+                            Control::new(kind, children).expect("engine control kind"),
+                        ));
                         Behavior::Action(id)
                     }
-                    None => self.native(kind, kids.into_iter().map(|(b, _)| b).collect(), &outline.path),
+                    None => self.native(
+                        kind,
+                        kids.into_iter().map(|(b, _)| b).collect(),
+                        &outline.path,
+                    ),
                 };
                 Some((behavior, outline))
             }
@@ -294,14 +435,21 @@ impl<'a, 'f> Compiler<'a, 'f> {
     }
 
     /// Control nodes that bonsai-bt runs itself.
-    fn native(&mut self, kind: ControlKind, mut kids: Vec<Behavior<u32>>, path: &str) -> Behavior<u32> {
+    fn native(
+        &mut self,
+        kind: ControlKind,
+        mut kids: Vec<Behavior<u32>>,
+        path: &str,
+    ) -> Behavior<u32> {
         match kind {
             ControlKind::Sequence => Behavior::Sequence(kids),
             ControlKind::Fallback => Behavior::Select(kids),
             ControlKind::Inverter => Behavior::Invert(Box::new(kids.remove(0))),
             ControlKind::ForceSuccess => Behavior::AlwaysSucceed(Box::new(kids.remove(0))),
             // bonsai has no AlwaysFail: invert an AlwaysSucceed, which keeps RUNNING as is.
-            ControlKind::ForceFailure => Behavior::Invert(Box::new(Behavior::AlwaysSucceed(Box::new(kids.remove(0))))),
+            ControlKind::ForceFailure => {
+                Behavior::Invert(Box::new(Behavior::AlwaysSucceed(Box::new(kids.remove(0)))))
+            }
             ControlKind::IfThenElse => {
                 let else_branch = if kids.len() == 3 {
                     kids.pop().expect("three children")
@@ -313,7 +461,13 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     };
                     let spec = &self.reg.get("AlwaysFailure").expect("built-in").spec;
                     let p = format!("{path}/else");
-                    let node = factory(&NodeInit { spec, bindings: &[], path: &p, base_dir: std::path::Path::new(".") }).expect("AlwaysFailure builds");
+                    let node = factory(&NodeInit {
+                        spec,
+                        bindings: &[],
+                        path: &p,
+                        base_dir: std::path::Path::new("."),
+                    })
+                    .expect("AlwaysFailure builds");
                     Behavior::Action(self.push_node(&p, "AlwaysFailure", vec![], Body::Leaf(node)))
                 };
                 let then_branch = kids.pop().expect("two children");
@@ -330,13 +484,27 @@ impl<'a, 'f> Compiler<'a, 'f> {
             Behavior::Action(id) => Child::Node(id),
             other => {
                 self.bts.push(BtSlot::new(BT::new(other, ())));
-                Child::Tree { slot: (self.bts.len() - 1) as u32, lo, hi: self.nodes.len() as u32, dirty: false }
+                Child::Tree {
+                    slot: (self.bts.len() - 1) as u32,
+                    lo,
+                    hi: self.nodes.len() as u32,
+                    dirty: false,
+                }
             }
         }
     }
 
     fn push_node(&mut self, path: &str, ty: &str, bindings: Vec<Binding>, body: Body) -> u32 {
-        self.nodes.push(EngineNode { info: NodeInfo { path: Arc::from(path), type_name: Arc::from(ty), bindings }, running: false, body, stats: NodeStats::default() });
+        self.nodes.push(EngineNode {
+            info: NodeInfo {
+                path: Arc::from(path),
+                type_name: Arc::from(ty),
+                bindings,
+            },
+            running: false,
+            body,
+            stats: NodeStats::default(),
+        });
         (self.nodes.len() - 1) as u32
     }
 
@@ -349,7 +517,10 @@ impl<'a, 'f> Compiler<'a, 'f> {
             _ => (n == 0, "no children"),
         };
         if !ok {
-            self.src.error(parts.ty_pos, format!("{} takes {want}, but has {n}", spec.name));
+            self.src.error(
+                parts.ty_pos,
+                format!("{} takes {want}, but has {n}", spec.name),
+            );
         }
         ok
     }
@@ -362,11 +533,20 @@ impl<'a, 'f> Compiler<'a, 'f> {
             match *p {
                 "tree" | "ID" => match v.as_str() {
                     Some(s) => tree_name = Some((s.to_owned(), v.pos)),
-                    None => self.src.error(v.pos, format!("`tree` names a tree, so it is a string, not {}", v.describe())),
+                    None => self.src.error(
+                        v.pos,
+                        format!(
+                            "`tree` names a tree, so it is a string, not {}",
+                            v.describe()
+                        ),
+                    ),
                 },
                 "_autoremap" => match v.kind {
                     YamlKind::Bool(b) => autoremap = b,
-                    _ => self.src.error(v.pos, format!("`_autoremap` is a bool, not {}", v.describe())),
+                    _ => self.src.error(
+                        v.pos,
+                        format!("`_autoremap` is a bool, not {}", v.describe()),
+                    ),
                 },
                 _ => remaps.push((*p, *pos, *v)),
             }
@@ -377,13 +557,17 @@ impl<'a, 'f> Compiler<'a, 'f> {
         };
         let Some(def) = self.trees.get(name.as_str()).copied() else {
             let h = hint(&name, self.trees.keys().copied());
-            self.src.error(name_pos, format!("SubTree refers to tree `{name}`, which is not defined{h}"));
+            self.src.error(
+                name_pos,
+                format!("SubTree refers to tree `{name}`, which is not defined{h}"),
+            );
             return None;
         };
         if self.expanding.contains(&name) {
             let mut chain = self.expanding.clone();
             chain.push(name.clone());
-            self.src.error(name_pos, format!("SubTree cycle: {}", chain.join(" -> ")));
+            self.src
+                .error(name_pos, format!("SubTree cycle: {}", chain.join(" -> ")));
             return None;
         }
         // Remaps are resolved in the parent's scope, then become the child's entries.
@@ -397,13 +581,23 @@ impl<'a, 'f> Compiler<'a, 'f> {
             };
             entries.insert(inner.to_owned(), b);
         }
-        self.frames.push(Frame { prefix: path.clone(), entries, autoremap });
+        self.frames.push(Frame {
+            prefix: path.clone(),
+            entries,
+            autoremap,
+        });
         self.expanding.push(name.clone());
         let built = self.node(NodeRef::Whole(&def.body), &path);
         self.expanding.pop();
         self.frames.pop();
         let (b, o) = built?;
-        let outline = Outline { label: "SubTree".into(), name: Some(name), ports: shown, children: vec![o], path };
+        let outline = Outline {
+            label: "SubTree".into(),
+            name: Some(name),
+            ports: shown,
+            children: vec![o],
+            path,
+        };
         Some((b, outline))
     }
 
@@ -421,15 +615,30 @@ impl<'a, 'f> Compiler<'a, 'f> {
             break;
         }
         let frame = &mut self.frames[level];
-        let name = if frame.prefix.is_empty() { key.to_owned() } else { format!("{}:{key}", frame.prefix) };
-        self.slots.push(SlotDef { info: SlotInfo { name, ty: ValueType::Any }, typed_at: None });
+        let name = if frame.prefix.is_empty() {
+            key.to_owned()
+        } else {
+            format!("{}:{key}", frame.prefix)
+        };
+        self.slots.push(SlotDef {
+            info: SlotInfo {
+                name,
+                ty: ValueType::Any,
+            },
+            typed_at: None,
+        });
         let b = Binding::Slot((self.slots.len() - 1) as SlotId);
         let _ = pos;
         self.frames[level].entries.insert(key.to_owned(), b.clone());
         b
     }
 
-    fn bind_ports(&mut self, spec: &NodeSpec, given: &[(&str, Pos, &Yaml)], node_pos: Pos) -> Option<Vec<Binding>> {
+    fn bind_ports(
+        &mut self,
+        spec: &NodeSpec,
+        given: &[(&str, Pos, &Yaml)],
+        node_pos: Pos,
+    ) -> Option<Vec<Binding>> {
         let mut out = Vec::with_capacity(spec.ports.len());
         let mut ok = true;
         for port in &spec.ports {
@@ -438,7 +647,13 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     (Some(d), _) => out.push(Binding::Literal(d.clone())),
                     (None, false) => out.push(Binding::Unbound),
                     (None, true) => {
-                        self.src.error(node_pos, format!("{} is missing required port `{}` ({}: {})", spec.name, port.name, port.ty, port.doc));
+                        self.src.error(
+                            node_pos,
+                            format!(
+                                "{} is missing required port `{}` ({}: {})",
+                                spec.name, port.name, port.ty, port.doc
+                            ),
+                        );
                         ok = false;
                         out.push(Binding::Unbound);
                     }
@@ -459,7 +674,10 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 Binding::Slot(s) => self.slots[*s as usize].info.ty,
                 Binding::Unbound => ValueType::Any,
             };
-            if let (Binding::Slot(s), Some((_, _, y))) = (&out[o], given.iter().find(|(n, _, _)| *n == spec.ports[o].name)) {
+            if let (Binding::Slot(s), Some((_, _, y))) = (
+                &out[o],
+                given.iter().find(|(n, _, _)| *n == spec.ports[o].name),
+            ) {
                 ok &= self.type_slot(*s, ty, y.pos, spec, &spec.ports[o]);
             }
         }
@@ -471,35 +689,58 @@ impl<'a, 'f> Compiler<'a, 'f> {
             let b = self.resolve(&key, v.pos);
             return match &b {
                 Binding::Slot(s) => self.type_slot(*s, port.ty, v.pos, spec, port).then_some(b),
-                Binding::Literal(lit) if port.dir.writes() && port.dir != crate::node::PortDir::InOut => {
+                Binding::Literal(lit)
+                    if port.dir.writes() && port.dir != crate::node::PortDir::InOut =>
+                {
                     self.src.error(v.pos, format!("port `{}` of {} writes `{{{key}}}`, but the SubTree remaps that entry to the literal {lit}", port.name, spec.name));
                     None
                 }
-                Binding::Literal(lit) => match lit.clone().coerce(port.ty) {
-                    Ok(l) => Some(Binding::Literal(l)),
-                    Err(l) => {
-                        self.src.error(v.pos, format!("port `{}` of {} is {}, but `{{{key}}}` is remapped to the {} {l}", port.name, spec.name, port.ty, l.ty()));
-                        None
+                Binding::Literal(lit) => {
+                    match lit.clone().coerce(port.ty) {
+                        Ok(l) => Some(Binding::Literal(l)),
+                        Err(l) => {
+                            self.src.error(v.pos, format!("port `{}` of {} is {}, but `{{{key}}}` is remapped to the {} {l}", port.name, spec.name, port.ty, l.ty()));
+                            None
+                        }
                     }
-                },
+                }
                 Binding::Unbound => None,
             };
         }
         if port.dir == crate::node::PortDir::Output {
-            self.src.error(v.pos, format!("port `{}` of {} is an output: write the entry to store it in, like \"{{{}}}\"", port.name, spec.name, port.name));
+            self.src.error(
+                v.pos,
+                format!(
+                    "port `{}` of {} is an output: write the entry to store it in, like \"{{{}}}\"",
+                    port.name, spec.name, port.name
+                ),
+            );
             return None;
         }
         match literal(v, port.ty) {
             Ok(val) => Some(Binding::Literal(val)),
             Err(e) => {
-                self.src.error(v.pos, format!("port `{}` of {} is {}, but {e}", port.name, spec.name, port.ty));
+                self.src.error(
+                    v.pos,
+                    format!(
+                        "port `{}` of {} is {}, but {e}",
+                        port.name, spec.name, port.ty
+                    ),
+                );
                 None
             }
         }
     }
 
     /// Gives entry `s` type `ty`, or reports that it already has another.
-    fn type_slot(&mut self, s: SlotId, ty: ValueType, pos: Pos, spec: &NodeSpec, port: &PortSpec) -> bool {
+    fn type_slot(
+        &mut self,
+        s: SlotId,
+        ty: ValueType,
+        pos: Pos,
+        spec: &NodeSpec,
+        port: &PortSpec,
+    ) -> bool {
         if ty == ValueType::Any {
             return true;
         }
@@ -510,13 +751,26 @@ impl<'a, 'f> Compiler<'a, 'f> {
             return true;
         }
         let have = slot.info.ty;
-        let fits = if port.dir.writes() { ty.fits(have) } else { have.fits(ty) };
+        let fits = if port.dir.writes() {
+            ty.fits(have)
+        } else {
+            have.fits(ty)
+        };
         if fits {
             return true;
         }
         let name = slot.info.name.clone();
-        let at = slot.typed_at.map(|p| format!(" (typed at {})", self.src.location(p))).unwrap_or_default();
-        self.src.error(pos, format!("type mismatch: port `{}` of {} is {ty}, but entry `{name}` is {have}{at}", port.name, spec.name));
+        let at = slot
+            .typed_at
+            .map(|p| format!(" (typed at {})", self.src.location(p)))
+            .unwrap_or_default();
+        self.src.error(
+            pos,
+            format!(
+                "type mismatch: port `{}` of {} is {ty}, but entry `{name}` is {have}{at}",
+                port.name, spec.name
+            ),
+        );
         false
     }
 }
@@ -534,7 +788,14 @@ fn entry_key(v: &Yaml, port: &str) -> Option<String> {
 fn describe_node(y: &Yaml) -> String {
     match &y.kind {
         YamlKind::Map(e) if e.is_empty() => "an empty mapping".into(),
-        YamlKind::Map(e) => format!("a mapping with {} keys ({})", e.len(), e.iter().map(|(k, _)| k.name.as_str()).collect::<Vec<_>>().join(", ")),
+        YamlKind::Map(e) => format!(
+            "a mapping with {} keys ({})",
+            e.len(),
+            e.iter()
+                .map(|(k, _)| k.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
         YamlKind::Str(s) => format!("the string `{s}`"),
         _ => y.describe().into(),
     }
@@ -543,7 +804,12 @@ fn describe_node(y: &Yaml) -> String {
 fn show_ports(spec: &NodeSpec, given: &[(&str, Pos, &Yaml)]) -> Vec<(String, String)> {
     spec.ports
         .iter()
-        .filter_map(|p| given.iter().find(|(n, _, _)| *n == p.name).map(|(_, _, v)| (p.name.clone(), show_yaml(v))))
+        .filter_map(|p| {
+            given
+                .iter()
+                .find(|(n, _, _)| *n == p.name)
+                .map(|(_, _, v)| (p.name.clone(), show_yaml(v)))
+        })
         .collect()
 }
 
@@ -554,8 +820,17 @@ fn show_yaml(v: &Yaml) -> String {
         YamlKind::Int(i) => i.to_string(),
         YamlKind::Float(f) => f.to_string(),
         YamlKind::Str(s) => s.clone(),
-        YamlKind::Seq(items) => format!("[{}]", items.iter().map(show_yaml).collect::<Vec<_>>().join(", ")),
-        YamlKind::Map(e) => format!("{{{}}}", e.iter().map(|(k, v)| format!("{}: {}", k.name, show_yaml(v))).collect::<Vec<_>>().join(", ")),
+        YamlKind::Seq(items) => format!(
+            "[{}]",
+            items.iter().map(show_yaml).collect::<Vec<_>>().join(", ")
+        ),
+        YamlKind::Map(e) => format!(
+            "{{{}}}",
+            e.iter()
+                .map(|(k, v)| format!("{}: {}", k.name, show_yaml(v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     }
 }
 
@@ -579,17 +854,26 @@ pub(crate) fn literal(v: &Yaml, ty: ValueType) -> Result<Value, String> {
         (ValueType::Float, YamlKind::Int(i)) => Ok(Value::Float(*i as f64)),
         (ValueType::Float, YamlKind::Float(f)) => Ok(Value::Float(*f)),
         (ValueType::String, YamlKind::Str(s)) => Ok(Value::string(s.as_str())),
-        (ValueType::String, YamlKind::Int(_) | YamlKind::Float(_) | YamlKind::Bool(_)) => Ok(Value::string(show_yaml(v))),
-        (ValueType::Pose, _) => pose_literal(v).map(Value::Pose),
-        (ValueType::Tensor, _) => Err(format!("tensor ports take an entry like {{image}}, not a literal; {}", wrong())),
-        (ValueType::List, YamlKind::Seq(items)) | (ValueType::Any, YamlKind::Seq(items)) => {
-            items.iter().map(|i| literal(i, ValueType::Any)).collect::<Result<Vec<_>, _>>().map(|l| Value::List(Arc::new(l)))
+        (ValueType::String, YamlKind::Int(_) | YamlKind::Float(_) | YamlKind::Bool(_)) => {
+            Ok(Value::string(show_yaml(v)))
         }
+        (ValueType::Pose, _) => pose_literal(v).map(Value::Pose),
+        (ValueType::Tensor, _) => Err(format!(
+            "tensor ports take an entry like {{image}}, not a literal; {}",
+            wrong()
+        )),
+        (ValueType::List, YamlKind::Seq(items)) | (ValueType::Any, YamlKind::Seq(items)) => items
+            .iter()
+            .map(|i| literal(i, ValueType::Any))
+            .collect::<Result<Vec<_>, _>>()
+            .map(|l| Value::List(Arc::new(l))),
         (ValueType::Any, YamlKind::Bool(b)) => Ok(Value::Bool(*b)),
         (ValueType::Any, YamlKind::Int(i)) => Ok(Value::Int(*i)),
         (ValueType::Any, YamlKind::Float(f)) => Ok(Value::Float(*f)),
         (ValueType::Any, YamlKind::Str(s)) => Ok(Value::string(s.as_str())),
-        (ValueType::Any, YamlKind::Map(_)) => pose_literal(v).map(Value::Pose).map_err(|e| format!("a mapping literal is read as a pose: {e}")),
+        (ValueType::Any, YamlKind::Map(_)) => pose_literal(v)
+            .map(Value::Pose)
+            .map_err(|e| format!("a mapping literal is read as a pose: {e}")),
         _ => Err(wrong()),
     }
 }
@@ -597,7 +881,12 @@ pub(crate) fn literal(v: &Yaml, ty: ValueType) -> Result<Value, String> {
 /// `{position: [x, y, z], orientation: [qx, qy, qz, qw]}` or `[x, y, z, qx, qy, qz, qw]`.
 fn pose_literal(v: &Yaml) -> Result<nalgebra::Isometry3<f64>, String> {
     fn nums(y: &Yaml, n: usize, what: &str) -> Result<Vec<f64>, String> {
-        let YamlKind::Seq(items) = &y.kind else { return Err(format!("{what} is a list of {n} numbers, not {}", y.describe())) };
+        let YamlKind::Seq(items) = &y.kind else {
+            return Err(format!(
+                "{what} is a list of {n} numbers, not {}",
+                y.describe()
+            ));
+        };
         let v: Option<Vec<f64>> = items
             .iter()
             .map(|i| match i.kind {
@@ -622,12 +911,21 @@ fn pose_literal(v: &Yaml) -> Result<nalgebra::Isometry3<f64>, String> {
             for (k, val) in entries {
                 match k.name.as_str() {
                     "position" => p.copy_from_slice(&nums(val, 3, "position")?),
-                    "orientation" => q.copy_from_slice(&nums(val, 4, "orientation [qx, qy, qz, qw]")?),
-                    other => return Err(format!("unknown pose field `{other}` (expected position, orientation)")),
+                    "orientation" => {
+                        q.copy_from_slice(&nums(val, 4, "orientation [qx, qy, qz, qw]")?)
+                    }
+                    other => {
+                        return Err(format!(
+                            "unknown pose field `{other}` (expected position, orientation)"
+                        ))
+                    }
                 }
             }
             pose_from_parts(p, q)
         }
-        _ => Err(format!("a pose is [x, y, z, qx, qy, qz, qw] or {{position, orientation}}, not {}", v.describe())),
+        _ => Err(format!(
+            "a pose is [x, y, z, qx, qy, qz, qw] or {{position, orientation}}, not {}",
+            v.describe()
+        )),
     }
 }

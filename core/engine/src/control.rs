@@ -19,17 +19,39 @@ pub(crate) struct Control {
 }
 
 enum State {
-    SequenceWithMemory { index: usize },
-    Reactive { fallback: bool },
-    Parallel { done: Vec<bool>, successes: usize, failures: usize },
+    SequenceWithMemory {
+        index: usize,
+    },
+    Reactive {
+        fallback: bool,
+    },
+    Parallel {
+        done: Vec<bool>,
+        successes: usize,
+        failures: usize,
+    },
     WhileDoElse,
-    Retry { tries: i64 },
-    Repeat { cycles: i64 },
+    Retry {
+        tries: i64,
+    },
+    Repeat {
+        cycles: i64,
+    },
     KeepRunningUntilFailure,
-    Timeout { started: Option<Duration> },
-    Delay { started: Option<Duration>, waited: bool },
-    RunOnce { result: Option<Status> },
-    Loop { queue: Option<VecDeque<Value>>, child_running: bool },
+    Timeout {
+        started: Option<Duration>,
+    },
+    Delay {
+        started: Option<Duration>,
+        waited: bool,
+    },
+    RunOnce {
+        result: Option<Status>,
+    },
+    Loop {
+        queue: Option<VecDeque<Value>>,
+        child_running: bool,
+    },
 }
 
 impl Control {
@@ -40,15 +62,25 @@ impl Control {
             ControlKind::SequenceWithMemory => State::SequenceWithMemory { index: 0 },
             ControlKind::ReactiveSequence => State::Reactive { fallback: false },
             ControlKind::ReactiveFallback => State::Reactive { fallback: true },
-            ControlKind::Parallel => State::Parallel { done: vec![false; n], successes: 0, failures: 0 },
+            ControlKind::Parallel => State::Parallel {
+                done: vec![false; n],
+                successes: 0,
+                failures: 0,
+            },
             ControlKind::WhileDoElse => State::WhileDoElse,
             ControlKind::RetryUntilSuccessful => State::Retry { tries: 0 },
             ControlKind::Repeat => State::Repeat { cycles: 0 },
             ControlKind::KeepRunningUntilFailure => State::KeepRunningUntilFailure,
             ControlKind::Timeout => State::Timeout { started: None },
-            ControlKind::Delay => State::Delay { started: None, waited: false },
+            ControlKind::Delay => State::Delay {
+                started: None,
+                waited: false,
+            },
             ControlKind::RunOnce => State::RunOnce { result: None },
-            ControlKind::Loop => State::Loop { queue: None, child_running: false },
+            ControlKind::Loop => State::Loop {
+                queue: None,
+                child_running: false,
+            },
             ControlKind::Sequence
             | ControlKind::Fallback
             | ControlKind::IfThenElse
@@ -84,8 +116,15 @@ impl Control {
 
     fn reset_state(&mut self) {
         match &mut self.state {
-            State::SequenceWithMemory { .. } | State::Reactive { .. } | State::WhileDoElse | State::KeepRunningUntilFailure => {}
-            State::Parallel { done, successes, failures } => {
+            State::SequenceWithMemory { .. }
+            | State::Reactive { .. }
+            | State::WhileDoElse
+            | State::KeepRunningUntilFailure => {}
+            State::Parallel {
+                done,
+                successes,
+                failures,
+            } => {
                 done.iter_mut().for_each(|d| *d = false);
                 *successes = 0;
                 *failures = 0;
@@ -98,7 +137,10 @@ impl Control {
                 *waited = false;
             }
             State::RunOnce { .. } => {}
-            State::Loop { queue, child_running } => {
+            State::Loop {
+                queue,
+                child_running,
+            } => {
                 *queue = None;
                 *child_running = false;
             }
@@ -120,7 +162,11 @@ impl Control {
                 Status::Success
             }
             State::Reactive { fallback } => {
-                let (short, pass) = if *fallback { (Status::Success, Status::Failure) } else { (Status::Failure, Status::Success) };
+                let (short, pass) = if *fallback {
+                    (Status::Success, Status::Failure)
+                } else {
+                    (Status::Failure, Status::Success)
+                };
                 for i in 0..self.children.len() {
                     match self.children[i].tick(core) {
                         Status::Running => {
@@ -276,7 +322,14 @@ impl Control {
             (Ok(s), Ok(f)) => (threshold(s), threshold(f)),
             (Err(e), _) | (_, Err(e)) => return fail(core, e),
         };
-        let State::Parallel { done, successes, failures } = &mut self.state else { unreachable!() };
+        let State::Parallel {
+            done,
+            successes,
+            failures,
+        } = &mut self.state
+        else {
+            unreachable!()
+        };
         let mut done = std::mem::take(done);
         let (mut ok, mut bad) = (*successes, *failures);
         let mut result = None;
@@ -299,7 +352,11 @@ impl Control {
                 break;
             }
         }
-        self.state = State::Parallel { done, successes: ok, failures: bad };
+        self.state = State::Parallel {
+            done,
+            successes: ok,
+            failures: bad,
+        };
         match result {
             Some(r) => {
                 self.halt(core);
@@ -310,7 +367,13 @@ impl Control {
     }
 
     fn tick_loop(&mut self, core: &mut Core, id: u32) -> Status {
-        let State::Loop { queue, child_running } = &mut self.state else { unreachable!() };
+        let State::Loop {
+            queue,
+            child_running,
+        } = &mut self.state
+        else {
+            unreachable!()
+        };
         if !*child_running {
             let q = queue.get_or_insert_with(|| match core.input(id, 0) {
                 Some(Value::List(l)) => l.iter().cloned().collect(),
@@ -320,7 +383,9 @@ impl Control {
                 Some(v) => {
                     let rest = Value::List(Arc::new(q.iter().cloned().collect()));
                     // The queue port is inout: a blackboard queue shrinks as it is consumed.
-                    let wrote = core.set_output(id, 0, rest).and_then(|_| core.set_output(id, 1, v));
+                    let wrote = core
+                        .set_output(id, 0, rest)
+                        .and_then(|_| core.set_output(id, 1, v));
                     if let Err(e) = wrote {
                         return fail(core, e);
                     }
@@ -335,7 +400,13 @@ impl Control {
             }
         }
         let s = self.children[0].tick(core);
-        let State::Loop { queue, child_running } = &mut self.state else { unreachable!() };
+        let State::Loop {
+            queue,
+            child_running,
+        } = &mut self.state
+        else {
+            unreachable!()
+        };
         *child_running = s == Status::Running;
         if s == Status::Failure {
             *queue = None;
@@ -349,7 +420,9 @@ fn port_int(core: &Core, id: u32, port: usize) -> Result<i64, String> {
     match core.input(id, port) {
         Some(Value::Int(i)) => Ok(i),
         Some(other) => Err(format!("port #{port} wants an int, found {}", other.ty())),
-        None => Err(format!("port #{port} reads an entry that holds nothing yet")),
+        None => Err(format!(
+            "port #{port} reads an entry that holds nothing yet"
+        )),
     }
 }
 

@@ -25,7 +25,14 @@ pub struct Diagnostic {
 
 impl fmt::Display for Diagnostic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: {}", self.file.display(), self.line, self.col, self.message)
+        write!(
+            f,
+            "{}:{}:{}: {}",
+            self.file.display(),
+            self.line,
+            self.col,
+            self.message
+        )
     }
 }
 
@@ -67,8 +74,17 @@ impl Sources {
     }
 
     pub fn error(&mut self, pos: Pos, message: impl Into<String>) {
-        let file = self.files.get(pos.file as usize).cloned().unwrap_or_default();
-        self.diags.push(Diagnostic { file, line: pos.line.max(1), col: pos.col.max(1), message: message.into() });
+        let file = self
+            .files
+            .get(pos.file as usize)
+            .cloned()
+            .unwrap_or_default();
+        self.diags.push(Diagnostic {
+            file,
+            line: pos.line.max(1),
+            col: pos.col.max(1),
+            message: message.into(),
+        });
     }
 
     pub fn has_errors(&self) -> bool {
@@ -76,7 +92,9 @@ impl Sources {
     }
 
     pub fn into_error(self) -> LoadError {
-        LoadError { diagnostics: self.diags }
+        LoadError {
+            diagnostics: self.diags,
+        }
     }
 
     pub fn location(&self, pos: Pos) -> String {
@@ -92,7 +110,11 @@ pub fn nearest<'a>(name: &str, known: impl IntoIterator<Item = &'a str>) -> Opti
         .map(|k| {
             let kl = k.to_ascii_lowercase();
             // A name cut short (`acquire` for `acquire_one`) is as likely as a typo.
-            let d = if kl.len() > lower.len() && kl.starts_with(&lower) && lower.len() >= 3 { 1 } else { edit_distance(&lower, &kl) };
+            let d = if kl.len() > lower.len() && kl.starts_with(&lower) && lower.len() >= 3 {
+                1
+            } else {
+                edit_distance(&lower, &kl)
+            };
             (d, k)
         })
         .filter(|(d, k)| *d <= (k.len().max(name.len()) / 3).max(2))
@@ -123,7 +145,10 @@ mod tests {
     fn suggests_close_names_only() {
         let known = ["Sequence", "Fallback", "RetryUntilSuccessful"];
         assert_eq!(nearest("Sequnce", known), Some("Sequence"));
-        assert_eq!(nearest("retryuntilsuccesful", known), Some("RetryUntilSuccessful"));
+        assert_eq!(
+            nearest("retryuntilsuccesful", known),
+            Some("RetryUntilSuccessful")
+        );
         assert_eq!(nearest("Banana", known), None);
     }
 }

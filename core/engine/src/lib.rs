@@ -64,7 +64,10 @@ impl TreeSource {
     /// Plugins named by the files' `plugins:` entries, with the directory of the file
     /// that named each (relative paths are relative to it) and where it was written.
     pub fn plugins(&self) -> Vec<(format::PluginRef, PathBuf)> {
-        self.files.iter().flat_map(|f| f.plugins.iter().map(move |p| (p.clone(), f.path.clone()))).collect()
+        self.files
+            .iter()
+            .flat_map(|f| f.plugins.iter().map(move |p| (p.clone(), f.path.clone())))
+            .collect()
     }
 
     /// Problems found while reading (before compiling).
@@ -81,10 +84,14 @@ impl TreeSource {
         }
         let compiled = compile::compile(&self.files, registry, &mut self.sources);
         match compiled {
-            Some(c) if !self.sources.has_errors() => Ok(Loaded { tree: c.tree, outline: c.outline }),
+            Some(c) if !self.sources.has_errors() => Ok(Loaded {
+                tree: c.tree,
+                outline: c.outline,
+            }),
             _ => {
                 if !self.sources.has_errors() {
-                    self.sources.error(diag::Pos::default(), "tree could not be built");
+                    self.sources
+                        .error(diag::Pos::default(), "tree could not be built");
                 }
                 Err(self.sources.into_error())
             }

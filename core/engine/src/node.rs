@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use crate::blackboard::Binding;
-use crate::tree::{Env, NodeInfo};
 use crate::status::Status;
+use crate::tree::{Env, NodeInfo};
 use crate::value::{Tensor, Value, ValueType};
 
 /// What a node type is, for `tines nodes`, for drawing, and for child-count checks.
@@ -68,15 +68,36 @@ pub struct PortSpec {
 
 impl PortSpec {
     pub fn input(name: &str, ty: ValueType, doc: &str) -> Self {
-        PortSpec { name: name.into(), ty, dir: PortDir::Input, default: None, optional: false, doc: doc.into() }
+        PortSpec {
+            name: name.into(),
+            ty,
+            dir: PortDir::Input,
+            default: None,
+            optional: false,
+            doc: doc.into(),
+        }
     }
 
     pub fn output(name: &str, ty: ValueType, doc: &str) -> Self {
-        PortSpec { name: name.into(), ty, dir: PortDir::Output, default: None, optional: true, doc: doc.into() }
+        PortSpec {
+            name: name.into(),
+            ty,
+            dir: PortDir::Output,
+            default: None,
+            optional: true,
+            doc: doc.into(),
+        }
     }
 
     pub fn inout(name: &str, ty: ValueType, doc: &str) -> Self {
-        PortSpec { name: name.into(), ty, dir: PortDir::InOut, default: None, optional: false, doc: doc.into() }
+        PortSpec {
+            name: name.into(),
+            ty,
+            dir: PortDir::InOut,
+            default: None,
+            optional: false,
+            doc: doc.into(),
+        }
     }
 
     pub fn with_default(mut self, v: Value) -> Self {
@@ -108,7 +129,13 @@ pub struct NodeSpec {
 
 impl NodeSpec {
     pub fn new(name: &str, kind: NodeKind, doc: &str, ports: Vec<PortSpec>) -> Self {
-        NodeSpec { name: name.into(), kind, ports, doc: doc.into(), output_type_from: None }
+        NodeSpec {
+            name: name.into(),
+            kind,
+            ports,
+            doc: doc.into(),
+            output_type_from: None,
+        }
     }
 
     pub fn port(&self, name: &str) -> Option<usize> {
@@ -181,28 +208,40 @@ impl<'a> TickCtx<'a> {
     }
 
     pub fn f64(&self, i: usize) -> Result<f64, String> {
-        self.input(i).and_then(Value::as_f64).ok_or_else(|| self.missing(i, "a number"))
+        self.input(i)
+            .and_then(Value::as_f64)
+            .ok_or_else(|| self.missing(i, "a number"))
     }
 
     pub fn int(&self, i: usize) -> Result<i64, String> {
-        self.input(i).and_then(Value::as_int).ok_or_else(|| self.missing(i, "an int"))
+        self.input(i)
+            .and_then(Value::as_int)
+            .ok_or_else(|| self.missing(i, "an int"))
     }
 
     pub fn bool(&self, i: usize) -> Result<bool, String> {
-        self.input(i).and_then(Value::as_bool).ok_or_else(|| self.missing(i, "a bool"))
+        self.input(i)
+            .and_then(Value::as_bool)
+            .ok_or_else(|| self.missing(i, "a bool"))
     }
 
     pub fn str(&self, i: usize) -> Result<&str, String> {
-        self.input(i).and_then(Value::as_str).ok_or_else(|| self.missing(i, "a string"))
+        self.input(i)
+            .and_then(Value::as_str)
+            .ok_or_else(|| self.missing(i, "a string"))
     }
 
     pub fn tensor(&self, i: usize) -> Result<&Arc<Tensor>, String> {
-        self.input(i).and_then(Value::as_tensor).ok_or_else(|| self.missing(i, "a tensor"))
+        self.input(i)
+            .and_then(Value::as_tensor)
+            .ok_or_else(|| self.missing(i, "a tensor"))
     }
 
     fn missing(&self, i: usize, what: &str) -> String {
         match self.info.bindings.get(i) {
-            Some(Binding::Slot(s)) => format!("port #{i} wants {what} from entry #{s}, which holds nothing yet"),
+            Some(Binding::Slot(s)) => {
+                format!("port #{i} wants {what} from entry #{s}, which holds nothing yet")
+            }
             _ => format!("port #{i} wants {what}, and none is bound"),
         }
     }
@@ -213,7 +252,9 @@ impl<'a> TickCtx<'a> {
         match self.info.bindings.get(i) {
             Some(Binding::Slot(s)) => self.env.bb.set(*s, v),
             Some(Binding::Unbound) | None => Ok(()),
-            Some(Binding::Literal(_)) => Err(format!("port #{i} is bound to a literal and cannot be written")),
+            Some(Binding::Literal(_)) => Err(format!(
+                "port #{i} is bound to a literal and cannot be written"
+            )),
         }
     }
 

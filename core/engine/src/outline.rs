@@ -40,8 +40,18 @@ impl Outline {
     fn text_children(&self, out: &mut String, indent: &str, annotate: &dyn Fn(&Outline) -> String) {
         for (i, c) in self.children.iter().enumerate() {
             let last = i + 1 == self.children.len();
-            let _ = writeln!(out, "{indent}{}{}{}", if last { "└─ " } else { "├─ " }, c.title(), annotate(c));
-            c.text_children(out, &format!("{indent}{}", if last { "   " } else { "│  " }), annotate);
+            let _ = writeln!(
+                out,
+                "{indent}{}{}{}",
+                if last { "└─ " } else { "├─ " },
+                c.title(),
+                annotate(c)
+            );
+            c.text_children(
+                out,
+                &format!("{indent}{}", if last { "   " } else { "│  " }),
+                annotate,
+            );
         }
     }
 
@@ -56,7 +66,11 @@ impl Outline {
     fn dot_node(&self, out: &mut String, n: &mut usize) -> usize {
         let me = *n;
         *n += 1;
-        let _ = writeln!(out, "  n{me} [label=\"{}\"];", self.title().replace('\\', "\\\\").replace('"', "\\\""));
+        let _ = writeln!(
+            out,
+            "  n{me} [label=\"{}\"];",
+            self.title().replace('\\', "\\\\").replace('"', "\\\"")
+        );
         for c in &self.children {
             let id = c.dot_node(out, n);
             let _ = writeln!(out, "  n{me} -> n{id};");

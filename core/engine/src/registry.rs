@@ -59,17 +59,36 @@ impl Registry {
     pub fn with_builtins() -> Self {
         let mut r = Registry::default();
         for (kind, spec) in control_specs() {
-            r.insert(Registered { spec, builder: Builder::Control(kind), origin: "built-in".into() }).expect("built-in names are unique");
+            r.insert(Registered {
+                spec,
+                builder: Builder::Control(kind),
+                origin: "built-in".into(),
+            })
+            .expect("built-in names are unique");
         }
         for (spec, factory) in builtin::leaves() {
-            r.insert(Registered { spec, builder: Builder::Leaf(factory), origin: "built-in".into() }).expect("built-in names are unique");
+            r.insert(Registered {
+                spec,
+                builder: Builder::Leaf(factory),
+                origin: "built-in".into(),
+            })
+            .expect("built-in names are unique");
         }
         r
     }
 
     /// Adds a leaf type. A name already taken is refused with both origins named.
-    pub fn register_leaf(&mut self, spec: NodeSpec, factory: NodeFactory, origin: &str) -> Result<(), String> {
-        self.insert(Registered { spec, builder: Builder::Leaf(factory), origin: origin.into() })
+    pub fn register_leaf(
+        &mut self,
+        spec: NodeSpec,
+        factory: NodeFactory,
+        origin: &str,
+    ) -> Result<(), String> {
+        self.insert(Registered {
+            spec,
+            builder: Builder::Leaf(factory),
+            origin: origin.into(),
+        })
     }
 
     fn insert(&mut self, reg: Registered) -> Result<(), String> {

@@ -31,7 +31,14 @@ pub struct RunOptions {
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { rate_hz: 20.0, max_ticks: None, simulated_time: false, spin: Duration::from_micros(200), stop: None, clock: None }
+        RunOptions {
+            rate_hz: 20.0,
+            max_ticks: None,
+            simulated_time: false,
+            spin: Duration::from_micros(200),
+            stop: None,
+            clock: None,
+        }
     }
 }
 
@@ -40,9 +47,13 @@ impl Default for RunOptions {
 pub enum RunOutcome {
     Finished(Status),
     /// `max_ticks` reached with the tree still RUNNING; running nodes were halted.
-    TickLimit { halted: usize },
+    TickLimit {
+        halted: usize,
+    },
     /// Stopped from outside; running nodes were halted.
-    Interrupted { halted: usize },
+    Interrupted {
+        halted: usize,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -69,9 +80,19 @@ pub struct Pacer {
 impl Pacer {
     pub fn new(rate_hz: f64, simulated: bool, spin: Duration) -> Result<Self, String> {
         if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 100_000.0) {
-            return Err(format!("tick rate must be between 0 and 100000 Hz, got {rate_hz}"));
+            return Err(format!(
+                "tick rate must be between 0 and 100000 Hz, got {rate_hz}"
+            ));
         }
-        Ok(Pacer { period: Duration::from_secs_f64(1.0 / rate_hz), simulated, spin, start: Instant::now(), ticks: 0, overruns: 0, oversleep: Duration::ZERO })
+        Ok(Pacer {
+            period: Duration::from_secs_f64(1.0 / rate_hz),
+            simulated,
+            spin,
+            start: Instant::now(),
+            ticks: 0,
+            overruns: 0,
+            oversleep: Duration::ZERO,
+        })
     }
 
     /// Waits for the next tick's deadline (real time) and returns the tick's time.
@@ -102,7 +123,9 @@ impl Pacer {
             // this machine's sleep overshoot (virtual machines overshoot by far more than
             // bare metal), capped below the period.
             let late = Instant::now().saturating_duration_since(wake);
-            self.oversleep = late.max(self.oversleep.mul_f64(0.995)).min(self.period.mul_f64(0.9));
+            self.oversleep = late
+                .max(self.oversleep.mul_f64(0.995))
+                .min(self.period.mul_f64(0.9));
         }
         while Instant::now() < deadline {
             std::hint::spin_loop();
@@ -141,10 +164,14 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
     let mut ticks = 0;
     let outcome = loop {
         if stopped() {
-            break RunOutcome::Interrupted { halted: tree.halt() };
+            break RunOutcome::Interrupted {
+                halted: tree.halt(),
+            };
         }
         if opts.max_ticks.is_some_and(|m| ticks >= m) {
-            break RunOutcome::TickLimit { halted: tree.halt() };
+            break RunOutcome::TickLimit {
+                halted: tree.halt(),
+            };
         }
         let now = pacer.wait_next();
         if let Some(c) = &opts.clock {
@@ -157,7 +184,12 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
             break RunOutcome::Finished(s);
         }
     };
-    Ok(RunReport { outcome, ticks, clock: pacer.clock(), wall: wall.elapsed() })
+    Ok(RunReport {
+        outcome,
+        ticks,
+        clock: pacer.clock(),
+        wall: wall.elapsed(),
+    })
 }
 
 /// Lateness of tick starts against their deadlines, in microseconds.
@@ -183,5 +215,11 @@ pub fn measure_jitter(rate_hz: f64, seconds: f64, spin: Duration) -> Result<Jitt
     }
     late.sort_by(f64::total_cmp);
     let q = |p: f64| late[((late.len() - 1) as f64 * p).round() as usize];
-    Ok(Jitter { ticks: n, overruns: pacer.overruns(), p50_us: q(0.5), p99_us: q(0.99), max_us: *late.last().unwrap_or(&0.0) })
+    Ok(Jitter {
+        ticks: n,
+        overruns: pacer.overruns(),
+        p50_us: q(0.5),
+        p99_us: q(0.99),
+        max_us: *late.last().unwrap_or(&0.0),
+    })
 }

@@ -29,7 +29,12 @@ pub(crate) enum Child {
     /// nodes inside it (ids are assigned in preorder, so a subtree's nodes are
     /// contiguous and reverse order visits the deepest first). `dirty` says its bonsai
     /// state may be non-initial.
-    Tree { slot: u32, lo: u32, hi: u32, dirty: bool },
+    Tree {
+        slot: u32,
+        lo: u32,
+        hi: u32,
+        dirty: bool,
+    },
 }
 
 /// A bonsai tree and a ready-made fresh copy of it.
@@ -47,7 +52,11 @@ pub(crate) struct BtSlot {
 impl BtSlot {
     pub(crate) fn new(bt: Bt) -> Self {
         let spare = Some(Box::new(bt.clone()));
-        BtSlot { live: Some(Box::new(bt)), spare, stale: None }
+        BtSlot {
+            live: Some(Box::new(bt)),
+            spare,
+            stale: None,
+        }
     }
 }
 
@@ -63,14 +72,21 @@ impl Child {
     // Kept out of line so the single-node path above stays small enough to inline.
     #[inline(never)]
     fn tick_tree(&mut self, core: &mut Core) -> Status {
-        let Child::Tree { slot, dirty, .. } = self else { unreachable!() };
-        let mut bt = core.bts[*slot as usize].live.take().expect("a bonsai tree is ticked from inside itself");
+        let Child::Tree { slot, dirty, .. } = self else {
+            unreachable!()
+        };
+        let mut bt = core.bts[*slot as usize]
+            .live
+            .take()
+            .expect("a bonsai tree is ticked from inside itself");
         if bt.is_finished() {
             bt = core.fresh(*slot, bt);
         }
         *dirty = true;
         let ev = Event::zero_dt_args();
-        let r = bt.tick(&ev, &mut |args, _| (core.tick_node(*args.action).to_bonsai(), args.dt));
+        let r = bt.tick(&ev, &mut |args, _| {
+            (core.tick_node(*args.action).to_bonsai(), args.dt)
+        });
         core.bts[*slot as usize].live = Some(bt);
         Status::from_bonsai(r.expect("bonsai tree was fresh before ticking").0)
     }
@@ -80,13 +96,21 @@ impl Child {
     pub(crate) fn halt(&mut self, core: &mut Core) {
         match self {
             Child::Node(id) => core.halt_node(*id),
-            Child::Tree { slot, lo, hi, dirty } => {
+            Child::Tree {
+                slot,
+                lo,
+                hi,
+                dirty,
+            } => {
                 if *dirty {
                     for id in (*lo..*hi).rev() {
                         core.halt_node(id);
                     }
                     // bonsai has no halt; starting from a fresh state is its equivalent.
-                    let used = core.bts[*slot as usize].live.take().expect("halted from inside itself");
+                    let used = core.bts[*slot as usize]
+                        .live
+                        .take()
+                        .expect("halted from inside itself");
                     let fresh = core.fresh(*slot, used);
                     core.bts[*slot as usize].live = Some(fresh);
                     *dirty = false;
@@ -195,7 +219,10 @@ impl Core {
     fn tick_node_inner(&mut self, id: u32) -> Status {
         let n = &mut self.nodes[id as usize];
         let s = if let Body::Leaf(node) = &mut n.body {
-            let mut ctx = TickCtx { info: &n.info, env: &mut self.env };
+            let mut ctx = TickCtx {
+                info: &n.info,
+                env: &mut self.env,
+            };
             node.tick(&mut ctx)
         } else {
             return self.tick_control(id);
@@ -245,11 +272,16 @@ impl Core {
         self.halted_this_tick += 1;
         match &mut n.body {
             Body::Leaf(node) => {
-                let mut ctx = TickCtx { info: &n.info, env: &mut self.env };
+                let mut ctx = TickCtx {
+                    info: &n.info,
+                    env: &mut self.env,
+                };
                 node.halt(&mut ctx);
             }
             Body::Control(_) => {
-                let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else { unreachable!() };
+                let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else {
+                    unreachable!()
+                };
                 c.halt(self);
                 self.nodes[id as usize].body = Body::Control(c);
             }
@@ -343,12 +375,20 @@ impl Tree {
 
     /// Paths of the nodes that are RUNNING now.
     pub fn running_nodes(&self) -> Vec<&str> {
-        self.core.nodes.iter().filter(|n| n.running).map(|n| &*n.info.path).collect()
+        self.core
+            .nodes
+            .iter()
+            .filter(|n| n.running)
+            .map(|n| &*n.info.path)
+            .collect()
     }
 
     /// (path, type, counters) of every engine node (leaves and engine control nodes).
     pub fn node_stats(&self) -> impl Iterator<Item = (&str, &str, NodeStats)> {
-        self.core.nodes.iter().map(|n| (&*n.info.path, &*n.info.type_name, n.stats))
+        self.core
+            .nodes
+            .iter()
+            .map(|n| (&*n.info.path, &*n.info.type_name, n.stats))
     }
 
     /// Turns per-node tracing spans on or off (they are off unless a subscriber wants

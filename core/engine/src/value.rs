@@ -54,7 +54,10 @@ impl ValueType {
     /// Whether a value of type `self` may be stored where `want` is expected.
     /// Ints widen to floats, as a lab writing `speed: 1` means 1.0.
     pub fn fits(self, want: ValueType) -> bool {
-        self == want || want == ValueType::Any || self == ValueType::Any || (self == ValueType::Int && want == ValueType::Float)
+        self == want
+            || want == ValueType::Any
+            || self == ValueType::Any
+            || (self == ValueType::Int && want == ValueType::Float)
     }
 }
 
@@ -81,12 +84,18 @@ pub struct Tensor {
 impl Tensor {
     pub fn f32(shape: Vec<usize>, data: Vec<f32>) -> Result<Self, String> {
         Self::check(&shape, data.len())?;
-        Ok(Tensor { shape, data: TensorData::F32(data) })
+        Ok(Tensor {
+            shape,
+            data: TensorData::F32(data),
+        })
     }
 
     pub fn u8(shape: Vec<usize>, data: Vec<u8>) -> Result<Self, String> {
         Self::check(&shape, data.len())?;
-        Ok(Tensor { shape, data: TensorData::U8(data) })
+        Ok(Tensor {
+            shape,
+            data: TensorData::U8(data),
+        })
     }
 
     fn check(shape: &[usize], len: usize) -> Result<(), String> {
@@ -94,7 +103,9 @@ impl Tensor {
         if n == len {
             Ok(())
         } else {
-            Err(format!("tensor shape {shape:?} holds {n} elements but {len} were given"))
+            Err(format!(
+                "tensor shape {shape:?} holds {n} elements but {len} were given"
+            ))
         }
     }
 
@@ -221,9 +232,14 @@ pub fn pose_from_parts(position: [f64; 3], quat_xyzw: [f64; 4]) -> Result<Isomet
     let q = Quaternion::new(w, x, y, z);
     let norm = q.norm();
     if !(norm.is_finite() && norm > 1e-9) {
-        return Err(format!("quaternion {quat_xyzw:?} has no direction (norm {norm})"));
+        return Err(format!(
+            "quaternion {quat_xyzw:?} has no direction (norm {norm})"
+        ));
     }
-    Ok(Isometry3::from_parts(Translation3::new(position[0], position[1], position[2]), UnitQuaternion::from_quaternion(q)))
+    Ok(Isometry3::from_parts(
+        Translation3::new(position[0], position[1], position[2]),
+        UnitQuaternion::from_quaternion(q),
+    ))
 }
 
 impl fmt::Display for Value {
@@ -236,14 +252,23 @@ impl fmt::Display for Value {
             Value::Pose(p) => {
                 let t = p.translation.vector;
                 let q = p.rotation.quaternion();
-                write!(f, "pose(xyz=[{:.4}, {:.4}, {:.4}], q=[{:.4}, {:.4}, {:.4}, {:.4}])", t.x, t.y, t.z, q.i, q.j, q.k, q.w)
+                write!(
+                    f,
+                    "pose(xyz=[{:.4}, {:.4}, {:.4}], q=[{:.4}, {:.4}, {:.4}, {:.4}])",
+                    t.x, t.y, t.z, q.i, q.j, q.k, q.w
+                )
             }
             // Small tensors (force windows) print their values; images only their shape.
             Value::Tensor(t) if t.len() <= 32 => {
                 write!(f, "tensor{:?} [", t.shape)?;
                 match &t.data {
-                    TensorData::F32(v) => v.iter().enumerate().try_for_each(|(i, x)| write!(f, "{}{x:.3}", if i > 0 { ", " } else { "" }))?,
-                    TensorData::U8(v) => v.iter().enumerate().try_for_each(|(i, x)| write!(f, "{}{x}", if i > 0 { ", " } else { "" }))?,
+                    TensorData::F32(v) => v.iter().enumerate().try_for_each(|(i, x)| {
+                        write!(f, "{}{x:.3}", if i > 0 { ", " } else { "" })
+                    })?,
+                    TensorData::U8(v) => v
+                        .iter()
+                        .enumerate()
+                        .try_for_each(|(i, x)| write!(f, "{}{x}", if i > 0 { ", " } else { "" }))?,
                 }
                 f.write_str("]")
             }

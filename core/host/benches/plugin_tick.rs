@@ -15,25 +15,52 @@ use tines_host::{Session, SessionOptions};
 
 fn plugin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
-    let name = format!("{}tines_test_plugin{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let name = format!(
+        "{}tines_test_plugin{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
     let dir = exe.parent().unwrap();
-    [dir.join(&name), dir.parent().unwrap().join(&name)].into_iter().find(|p| p.exists()).expect("the test plugin is built")
+    [dir.join(&name), dir.parent().unwrap().join(&name)]
+        .into_iter()
+        .find(|p| p.exists())
+        .expect("the test plugin is built")
 }
 
 fn bench(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("tines-plugin-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("config.yaml");
-    std::fs::write(&cfg, format!("plugins: [{:?}]\n", plugin().display().to_string())).unwrap();
-    let session = Session::open(&SessionOptions { config: Some(cfg), ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(
+        &cfg,
+        format!("plugins: [{:?}]\n", plugin().display().to_string()),
+    )
+    .unwrap();
+    let session = Session::open(
+        &SessionOptions {
+            config: Some(cfg),
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let mut g = c.benchmark_group("plugin_tick");
-    g.measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_secs(1)).sample_size(20);
+    g.measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_secs(1))
+        .sample_size(20);
     for shape in ['a', 'b', 'c'] {
         g.throughput(Throughput::Elements(shapes::node_ticks(shape)));
         shapes::bench_direct(&mut g, shape);
         let p = dir.join(format!("{shape}.yaml"));
-        std::fs::write(&p, shapes::yaml(shape, "PluginSuccess", "PluginRunning", "PluginFailure")).unwrap();
-        let mut tree = session.compile(TreeSource::read(&p)).unwrap_or_else(|e| panic!("{e}")).tree;
+        std::fs::write(
+            &p,
+            shapes::yaml(shape, "PluginSuccess", "PluginRunning", "PluginFailure"),
+        )
+        .unwrap();
+        let mut tree = session
+            .compile(TreeSource::read(&p))
+            .unwrap_or_else(|e| panic!("{e}"))
+            .tree;
         shapes::bench_tree(&mut g, format!("{shape}/engine_plugin"), &mut tree);
     }
     g.finish();

@@ -29,20 +29,28 @@ impl Node for PluginNode {
         if !self.scratch.is_empty() {
             self.scratch.clear();
         }
-        let mut hc = HostCtx { tick: ctx, scratch: &mut self.scratch };
+        let mut hc = HostCtx {
+            tick: ctx,
+            scratch: &mut self.scratch,
+        };
         let s = unsafe { (self.tick)(self.this, (&mut hc as *mut HostCtx).cast()) };
         match s {
             abi::TINES_SUCCESS => Status::Success,
             abi::TINES_RUNNING => Status::Running,
             abi::TINES_FAILURE => Status::Failure,
-            other => hc.tick.fail(format!("plugin returned an invalid status code {other}")),
+            other => hc
+                .tick
+                .fail(format!("plugin returned an invalid status code {other}")),
         }
     }
 
     fn halt(&mut self, ctx: &mut TickCtx<'_>) {
         let halt = unsafe { (*self.ty).halt };
         self.scratch.clear();
-        let mut hc = HostCtx { tick: ctx, scratch: &mut self.scratch };
+        let mut hc = HostCtx {
+            tick: ctx,
+            scratch: &mut self.scratch,
+        };
         unsafe { halt(self.this, (&mut hc as *mut HostCtx).cast()) };
     }
 }
@@ -67,12 +75,27 @@ impl TypeRef {
 pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> NodeFactory {
     let ty = TypeRef(ty);
     Arc::new(move |init: &NodeInit<'_>| {
-        let mut hi = HostInit { node: Some(std::ptr::from_ref(init).cast::<NodeInit<'static>>()), path: init.path().to_string(), config_json: "null".into(), base_dir: init.base_dir().display().to_string(), error: None, scratch: Vec::new() };
+        let mut hi = HostInit {
+            node: Some(std::ptr::from_ref(init).cast::<NodeInit<'static>>()),
+            path: init.path().to_string(),
+            config_json: "null".into(),
+            base_dir: init.base_dir().display().to_string(),
+            error: None,
+            scratch: Vec::new(),
+        };
         let raw = ty.get();
         let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
         if this.is_null() {
-            return Err(hi.error.unwrap_or_else(|| "the plugin's create returned NULL without saying why".into()));
+            return Err(hi
+                .error
+                .unwrap_or_else(|| "the plugin's create returned NULL without saying why".into()));
         }
-        Ok(Box::new(PluginNode { ty: raw, tick: unsafe { (*raw).tick }, this, scratch: Vec::new(), _lib: lib.clone() }) as Box<dyn Node>)
+        Ok(Box::new(PluginNode {
+            ty: raw,
+            tick: unsafe { (*raw).tick },
+            this,
+            scratch: Vec::new(),
+            _lib: lib.clone(),
+        }) as Box<dyn Node>)
     })
 }

@@ -75,15 +75,26 @@ unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut HostInit {
     &mut *(i as *mut HostInit)
 }
 
-unsafe extern "C" fn get_input(c: *mut abi::tines_ctx, port: u32, out: *mut abi::tines_value) -> bool {
+unsafe extern "C" fn get_input(
+    c: *mut abi::tines_ctx,
+    port: u32,
+    out: *mut abi::tines_value,
+) -> bool {
     let c = ctx(c);
-    let Some(v) = c.tick.input(port as usize) else { return false };
+    let Some(v) = c.tick.input(port as usize) else {
+        return false;
+    };
     let v = value_to_abi(v, c.scratch);
     *out = v;
     true
 }
 
-unsafe extern "C" fn set_output(c: *mut abi::tines_ctx, port: u32, value: *const abi::tines_value, error: *mut abi::tines_str) -> bool {
+unsafe extern "C" fn set_output(
+    c: *mut abi::tines_ctx,
+    port: u32,
+    value: *const abi::tines_value,
+    error: *mut abi::tines_str,
+) -> bool {
     let c = ctx(c);
     let r = match value.as_ref() {
         None => Err("value is NULL".to_string()),
@@ -117,10 +128,16 @@ unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
     abi::tines_str::borrow(ctx(c).tick.path())
 }
 
-unsafe extern "C" fn init_literal(i: *mut abi::tines_init, port: u32, out: *mut abi::tines_value) -> bool {
+unsafe extern "C" fn init_literal(
+    i: *mut abi::tines_init,
+    port: u32,
+    out: *mut abi::tines_value,
+) -> bool {
     let i = init(i);
     let Some(node) = i.node else { return false };
-    let Some(v) = (*node).literal(port as usize) else { return false };
+    let Some(v) = (*node).literal(port as usize) else {
+        return false;
+    };
     *out = value_to_abi(v, &mut i.scratch);
     true
 }
@@ -141,7 +158,11 @@ unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str
     init(i).error = Some(message.to_string_lossy());
 }
 
-unsafe extern "C" fn get_service(name: abi::tines_str, interface: abi::tines_str, out: *mut abi::tines_service_ref) -> bool {
+unsafe extern "C" fn get_service(
+    name: abi::tines_str,
+    interface: abi::tines_str,
+    out: *mut abi::tines_service_ref,
+) -> bool {
     let Some(table) = current() else { return false };
     let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
     match table.get(&name, &interface) {
@@ -159,7 +180,11 @@ unsafe extern "C" fn now() -> f64 {
     if let Some(t) = current() {
         return t.clock_seconds();
     }
-    match LAST.lock().ok().and_then(|l| l.as_ref().and_then(std::sync::Weak::upgrade)) {
+    match LAST
+        .lock()
+        .ok()
+        .and_then(|l| l.as_ref().and_then(std::sync::Weak::upgrade))
+    {
         Some(t) => t.clock_seconds(),
         None => crate::services::process_seconds(),
     }

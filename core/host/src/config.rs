@@ -50,12 +50,26 @@ impl Config {
             Ok(b) => match String::from_utf8(b) {
                 Ok(t) => t,
                 Err(_) => {
-                    src.error(Pos { file, line: 1, col: 1 }, "config file is not valid UTF-8");
+                    src.error(
+                        Pos {
+                            file,
+                            line: 1,
+                            col: 1,
+                        },
+                        "config file is not valid UTF-8",
+                    );
                     return Err(src.into_error());
                 }
             },
             Err(e) => {
-                src.error(Pos { file, line: 1, col: 1 }, format!("cannot read config file: {e}"));
+                src.error(
+                    Pos {
+                        file,
+                        line: 1,
+                        col: 1,
+                    },
+                    format!("cannot read config file: {e}"),
+                );
                 return Err(src.into_error());
             }
         };
@@ -67,7 +81,10 @@ impl Config {
             }
         };
         let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let mut cfg = Config { path: Some(path.to_path_buf()), ..Config::default() };
+        let mut cfg = Config {
+            path: Some(path.to_path_buf()),
+            ..Config::default()
+        };
         match doc.kind {
             YamlKind::Map(entries) => {
                 for (k, v) in entries {
@@ -77,7 +94,10 @@ impl Config {
                                 for i in items {
                                     match i.as_str() {
                                         Some(s) => cfg.plugin_path.push(base.join(s)),
-                                        None => src.error(i.pos, "plugin_path entries are directory names (strings)"),
+                                        None => src.error(
+                                            i.pos,
+                                            "plugin_path entries are directory names (strings)",
+                                        ),
                                     }
                                 }
                             }
@@ -95,14 +115,23 @@ impl Config {
                                     }
                                 }
                             }
-                            _ => src.error(v.pos, "`flags` maps flag names to the settings they override"),
+                            _ => src.error(
+                                v.pos,
+                                "`flags` maps flag names to the settings they override",
+                            ),
                         },
                         other => cfg.sections.push((other.to_string(), to_json(&v))),
                     }
                 }
             }
             YamlKind::Null => {}
-            _ => src.error(doc.pos, format!("a config file is a mapping (plugin_path, plugins, services, ...), not {}", doc.describe())),
+            _ => src.error(
+                doc.pos,
+                format!(
+                    "a config file is a mapping (plugin_path, plugins, services, ...), not {}",
+                    doc.describe()
+                ),
+            ),
         }
         if src.has_errors() {
             Err(src.into_error())
@@ -112,24 +141,43 @@ impl Config {
     }
 
     pub fn base_dir(&self) -> PathBuf {
-        self.path.as_ref().and_then(|p| p.parent().map(Path::to_path_buf)).unwrap_or_else(|| PathBuf::from("."))
+        self.path
+            .as_ref()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+            .unwrap_or_else(|| PathBuf::from("."))
     }
 
     /// A top-level section other than plugin_path, plugins and services.
     pub fn section(&self, name: &str) -> Option<&serde_json::Value> {
-        self.sections.iter().find(|(n, _)| n == name).map(|(_, v)| v)
+        self.sections
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| v)
     }
 }
 
 fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {
     let YamlKind::Map(entries) = &v.kind else {
-        src.error(v.pos, format!("`services` maps service names to {{type, config}}, not {}", v.describe()));
+        src.error(
+            v.pos,
+            format!(
+                "`services` maps service names to {{type, config}}, not {}",
+                v.describe()
+            ),
+        );
         return vec![];
     };
     let mut out = Vec::new();
     for (k, body) in entries {
         let YamlKind::Map(fields) = &body.kind else {
-            src.error(body.pos, format!("service `{}` is a mapping with `type` (and optionally `config`), not {}", k.name, body.describe()));
+            src.error(
+                body.pos,
+                format!(
+                    "service `{}` is a mapping with `type` (and optionally `config`), not {}",
+                    k.name,
+                    body.describe()
+                ),
+            );
             continue;
         };
         let mut type_name = None;
@@ -138,12 +186,29 @@ fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {
             match (fk.name.as_str(), &fv.kind) {
                 ("type", YamlKind::Str(s)) => type_name = Some(s.clone()),
                 ("config", _) => config = to_json(fv),
-                (other, _) => src.error(fk.pos, format!("service `{}`: unknown key `{other}` (expected type, config)", k.name)),
+                (other, _) => src.error(
+                    fk.pos,
+                    format!(
+                        "service `{}`: unknown key `{other}` (expected type, config)",
+                        k.name
+                    ),
+                ),
             }
         }
         match type_name {
-            Some(t) => out.push(ServiceConfig { name: k.name.clone(), type_name: t, config, pos: k.pos }),
-            None => src.error(k.pos, format!("service `{}` needs `type: NAME` (a service type a plugin provides)", k.name)),
+            Some(t) => out.push(ServiceConfig {
+                name: k.name.clone(),
+                type_name: t,
+                config,
+                pos: k.pos,
+            }),
+            None => src.error(
+                k.pos,
+                format!(
+                    "service `{}` needs `type: NAME` (a service type a plugin provides)",
+                    k.name
+                ),
+            ),
         }
     }
     out
@@ -156,10 +221,17 @@ pub fn to_json(v: &Yaml) -> serde_json::Value {
         YamlKind::Null => J::Null,
         YamlKind::Bool(b) => J::Bool(*b),
         YamlKind::Int(i) => J::from(*i),
-        YamlKind::Float(f) => serde_json::Number::from_f64(*f).map(J::Number).unwrap_or(J::Null),
+        YamlKind::Float(f) => serde_json::Number::from_f64(*f)
+            .map(J::Number)
+            .unwrap_or(J::Null),
         YamlKind::Str(s) => J::String(s.clone()),
         YamlKind::Seq(items) => J::Array(items.iter().map(to_json).collect()),
-        YamlKind::Map(entries) => J::Object(entries.iter().map(|(k, v)| (k.name.clone(), to_json(v))).collect()),
+        YamlKind::Map(entries) => J::Object(
+            entries
+                .iter()
+                .map(|(k, v)| (k.name.clone(), to_json(v)))
+                .collect(),
+        ),
     }
 }
 
@@ -175,17 +247,30 @@ impl Config {
             None if key.starts_with("services.") => key.to_string(),
             None => {
                 let known: Vec<&str> = self.flags.iter().map(|(n, _)| n.as_str()).collect();
-                return Err(format!("unknown flag --{key} (this config declares: {})", if known.is_empty() { "none".into() } else { known.join(", ") }));
+                return Err(format!(
+                    "unknown flag --{key} (this config declares: {})",
+                    if known.is_empty() {
+                        "none".into()
+                    } else {
+                        known.join(", ")
+                    }
+                ));
             }
         };
         let parts: Vec<&str> = path.split('.').collect();
         let [_, name, "config", keys @ ..] = parts.as_slice() else {
-            return Err(format!("`{path}` is not a setting: expected services.NAME.config.KEY"));
+            return Err(format!(
+                "`{path}` is not a setting: expected services.NAME.config.KEY"
+            ));
         };
         if keys.is_empty() {
             return Err(format!("`{path}` names no key under config"));
         }
-        let svc = self.services.iter_mut().find(|s| s.name == *name).ok_or_else(|| format!("`{path}`: no service `{name}` in the config"))?;
+        let svc = self
+            .services
+            .iter_mut()
+            .find(|s| s.name == *name)
+            .ok_or_else(|| format!("`{path}`: no service `{name}` in the config"))?;
         let mut v = scalar(value);
         if let serde_json::Value::String(s) = &v {
             let p = Path::new(s);
@@ -200,10 +285,19 @@ impl Config {
         }
         let mut node = &mut svc.config;
         for k in &keys[..keys.len() - 1] {
-            let obj = node.as_object_mut().ok_or_else(|| format!("`{path}`: `{k}` is inside a value that is not a mapping"))?;
-            node = obj.entry(k.to_string()).or_insert_with(|| serde_json::Value::Object(Default::default()));
+            let obj = node.as_object_mut().ok_or_else(|| {
+                format!("`{path}`: `{k}` is inside a value that is not a mapping")
+            })?;
+            node = obj
+                .entry(k.to_string())
+                .or_insert_with(|| serde_json::Value::Object(Default::default()));
         }
-        let obj = node.as_object_mut().ok_or_else(|| format!("`{path}`: the value above `{}` is not a mapping", keys[keys.len() - 1]))?;
+        let obj = node.as_object_mut().ok_or_else(|| {
+            format!(
+                "`{path}`: the value above `{}` is not a mapping",
+                keys[keys.len() - 1]
+            )
+        })?;
         obj.insert(keys[keys.len() - 1].to_string(), v);
         Ok(())
     }

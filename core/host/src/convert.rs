@@ -8,7 +8,10 @@ use tines_engine::{Tensor, TensorData, Value};
 
 /// A view of `v` for the plugin. Strings, tensors and shapes point into `v`; lists need
 /// an array of views, which is kept in `scratch` until the call returns.
-pub(crate) fn value_to_abi(v: &Value, scratch: &mut Vec<Box<[abi::tines_value]>>) -> abi::tines_value {
+pub(crate) fn value_to_abi(
+    v: &Value,
+    scratch: &mut Vec<Box<[abi::tines_value]>>,
+) -> abi::tines_value {
     let mut out = abi::tines_value::zeroed();
     match v {
         Value::Bool(b) => {
@@ -31,7 +34,10 @@ pub(crate) fn value_to_abi(v: &Value, scratch: &mut Vec<Box<[abi::tines_value]>>
             let t = p.translation.vector;
             let q = p.rotation.quaternion();
             out.ty = abi::TINES_TYPE_POSE;
-            out.as_.pose = abi::tines_pose { position: [t.x, t.y, t.z], orientation: [q.i, q.j, q.k, q.w] };
+            out.as_.pose = abi::tines_pose {
+                position: [t.x, t.y, t.z],
+                orientation: [q.i, q.j, q.k, q.w],
+            };
         }
         Value::Tensor(t) => {
             let (dtype, data, len) = match &t.data {
@@ -39,12 +45,22 @@ pub(crate) fn value_to_abi(v: &Value, scratch: &mut Vec<Box<[abi::tines_value]>>
                 TensorData::U8(d) => (abi::TINES_DTYPE_U8, d.as_ptr().cast(), d.len()),
             };
             out.ty = abi::TINES_TYPE_TENSOR;
-            out.as_.tensor = abi::tines_tensor { dtype, shape: t.shape.as_ptr(), ndim: t.shape.len(), data, len };
+            out.as_.tensor = abi::tines_tensor {
+                dtype,
+                shape: t.shape.as_ptr(),
+                ndim: t.shape.len(),
+                data,
+                len,
+            };
         }
         Value::List(items) => {
-            let arr: Box<[abi::tines_value]> = items.iter().map(|i| value_to_abi(i, scratch)).collect();
+            let arr: Box<[abi::tines_value]> =
+                items.iter().map(|i| value_to_abi(i, scratch)).collect();
             out.ty = abi::TINES_TYPE_LIST;
-            out.as_.list = abi::tines_list { items: arr.as_ptr(), len: arr.len() };
+            out.as_.list = abi::tines_list {
+                items: arr.as_ptr(),
+                len: arr.len(),
+            };
             scratch.push(arr);
         }
     }
@@ -61,7 +77,8 @@ pub(crate) unsafe fn value_from_abi(v: &abi::tines_value) -> Result<Value, Strin
         abi::TINES_TYPE_INT => Value::Int(v.as_.i),
         abi::TINES_TYPE_FLOAT => Value::Float(v.as_.f),
         abi::TINES_TYPE_STRING => {
-            let s = std::str::from_utf8(v.as_.s.as_bytes()).map_err(|_| "string is not UTF-8".to_string())?;
+            let s = std::str::from_utf8(v.as_.s.as_bytes())
+                .map_err(|_| "string is not UTF-8".to_string())?;
             Value::string(s)
         }
         abi::TINES_TYPE_POSE => {
@@ -70,21 +87,48 @@ pub(crate) unsafe fn value_from_abi(v: &abi::tines_value) -> Result<Value, Strin
         }
         abi::TINES_TYPE_TENSOR => {
             let t = v.as_.tensor;
-            let shape: Vec<usize> = if t.ndim == 0 { vec![] } else { std::slice::from_raw_parts(t.shape, t.ndim).to_vec() };
+            let shape: Vec<usize> = if t.ndim == 0 {
+                vec![]
+            } else {
+                std::slice::from_raw_parts(t.shape, t.ndim).to_vec()
+            };
             if t.len > 0 && t.data.is_null() {
                 return Err("tensor data is NULL".into());
             }
             let tensor = match t.dtype {
-                abi::TINES_DTYPE_F32 => Tensor::f32(shape, if t.len == 0 { vec![] } else { std::slice::from_raw_parts(t.data as *const f32, t.len).to_vec() })?,
-                abi::TINES_DTYPE_U8 => Tensor::u8(shape, if t.len == 0 { vec![] } else { std::slice::from_raw_parts(t.data as *const u8, t.len).to_vec() })?,
+                abi::TINES_DTYPE_F32 => Tensor::f32(
+                    shape,
+                    if t.len == 0 {
+                        vec![]
+                    } else {
+                        std::slice::from_raw_parts(t.data as *const f32, t.len).to_vec()
+                    },
+                )?,
+                abi::TINES_DTYPE_U8 => Tensor::u8(
+                    shape,
+                    if t.len == 0 {
+                        vec![]
+                    } else {
+                        std::slice::from_raw_parts(t.data as *const u8, t.len).to_vec()
+                    },
+                )?,
                 other => return Err(format!("unknown tensor dtype code {other}")),
             };
             Value::Tensor(Arc::new(tensor))
         }
         abi::TINES_TYPE_LIST => {
             let l = v.as_.list;
-            let items = if l.len == 0 { &[][..] } else { std::slice::from_raw_parts(l.items, l.len) };
-            Value::List(Arc::new(items.iter().map(|i| value_from_abi(i)).collect::<Result<_, _>>()?))
+            let items = if l.len == 0 {
+                &[][..]
+            } else {
+                std::slice::from_raw_parts(l.items, l.len)
+            };
+            Value::List(Arc::new(
+                items
+                    .iter()
+                    .map(|i| value_from_abi(i))
+                    .collect::<Result<_, _>>()?,
+            ))
         }
         other => return Err(format!("unknown value type code {other}")),
     })

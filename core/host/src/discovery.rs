@@ -59,11 +59,21 @@ impl SearchPath {
     /// Resolves a plugin named in a file in directory `base`.
     pub fn resolve(&self, name: &str, base: &Path) -> Result<PathBuf, String> {
         if name.contains('/') || name.ends_with(DLL_SUFFIX) {
-            let p = if Path::new(name).is_absolute() { PathBuf::from(name) } else { base.join(name) };
-            return if p.is_file() { Ok(p) } else { Err(format!("plugin file {} not found", p.display())) };
+            let p = if Path::new(name).is_absolute() {
+                PathBuf::from(name)
+            } else {
+                base.join(name)
+            };
+            return if p.is_file() {
+                Ok(p)
+            } else {
+                Err(format!("plugin file {} not found", p.display()))
+            };
         }
         let candidates = file_names(name);
-        let dirs: Vec<(&Path, &str)> = std::iter::once((base, "tree or config file")).chain(self.dirs.iter().map(|(d, w)| (d.as_path(), w.as_str()))).collect();
+        let dirs: Vec<(&Path, &str)> = std::iter::once((base, "tree or config file"))
+            .chain(self.dirs.iter().map(|(d, w)| (d.as_path(), w.as_str())))
+            .collect();
         for (d, _) in &dirs {
             for c in &candidates {
                 let p = d.join(c);
@@ -72,20 +82,35 @@ impl SearchPath {
                 }
             }
         }
-        let looked: Vec<String> = dirs.iter().map(|(d, w)| format!("{} ({w})", d.display())).collect();
-        Err(format!("plugin `{name}` not found: looked for {} in {}", candidates.join(", "), looked.join(", ")))
+        let looked: Vec<String> = dirs
+            .iter()
+            .map(|(d, w)| format!("{} ({w})", d.display()))
+            .collect();
+        Err(format!(
+            "plugin `{name}` not found: looked for {} in {}",
+            candidates.join(", "),
+            looked.join(", ")
+        ))
     }
 
     /// Every file in the search path that could be a plugin library.
     pub fn candidates(&self) -> Vec<PathBuf> {
         let mut out = Vec::new();
         for (d, _) in &self.dirs {
-            let Ok(rd) = std::fs::read_dir(d) else { continue };
-            let mut files: Vec<PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file() && p.to_string_lossy().ends_with(DLL_SUFFIX)).collect();
+            let Ok(rd) = std::fs::read_dir(d) else {
+                continue;
+            };
+            let mut files: Vec<PathBuf> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && p.to_string_lossy().ends_with(DLL_SUFFIX))
+                .collect();
             files.sort();
             for f in files {
                 let canon = f.canonicalize().unwrap_or(f.clone());
-                if !out.iter().any(|o: &PathBuf| o.canonicalize().unwrap_or(o.clone()) == canon) {
+                if !out
+                    .iter()
+                    .any(|o: &PathBuf| o.canonicalize().unwrap_or(o.clone()) == canon)
+                {
                     out.push(f);
                 }
             }
@@ -97,7 +122,11 @@ impl SearchPath {
 /// File names a plugin called `name` may have: `libtines_NAME.so`, `libNAME.so`, `NAME.so`.
 fn file_names(name: &str) -> Vec<String> {
     let u = name.replace('-', "_");
-    let mut v = vec![format!("{DLL_PREFIX}tines_{u}{DLL_SUFFIX}"), format!("{DLL_PREFIX}{u}{DLL_SUFFIX}"), format!("{u}{DLL_SUFFIX}")];
+    let mut v = vec![
+        format!("{DLL_PREFIX}tines_{u}{DLL_SUFFIX}"),
+        format!("{DLL_PREFIX}{u}{DLL_SUFFIX}"),
+        format!("{u}{DLL_SUFFIX}"),
+    ];
     v.dedup();
     v
 }
@@ -105,7 +134,10 @@ fn file_names(name: &str) -> Vec<String> {
 /// The file's sha256 as lowercase hex.
 pub fn sha256_hex(path: &Path) -> Result<String, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    Ok(Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect())
+    Ok(Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
 }
 
 /// Refuses `path` unless its sha256 is `want`.
@@ -114,6 +146,9 @@ pub fn check_pin(path: &Path, want: &str) -> Result<(), String> {
     if got.eq_ignore_ascii_case(want.trim()) {
         Ok(())
     } else {
-        Err(format!("{}: sha256 is {got}, but it is pinned to {want}; refusing to load it", path.display()))
+        Err(format!(
+            "{}: sha256 is {got}, but it is pinned to {want}; refusing to load it",
+            path.display()
+        ))
     }
 }

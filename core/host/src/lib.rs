@@ -52,7 +52,12 @@ pub struct Session {
 }
 
 fn diag(file: &Path, pos: tines_engine::diag::Pos, message: String) -> Diagnostic {
-    Diagnostic { file: file.to_path_buf(), line: pos.line.max(1), col: pos.col.max(1), message }
+    Diagnostic {
+        file: file.to_path_buf(),
+        line: pos.line.max(1),
+        col: pos.col.max(1),
+        message,
+    }
 }
 
 impl Session {
@@ -68,15 +73,35 @@ impl Session {
         };
         for (k, v) in &opts.overrides {
             config.apply_override(k, v).map_err(|e| LoadError {
-                diagnostics: vec![Diagnostic { file: config.path.clone().unwrap_or_else(|| PathBuf::from("<command line>")), line: 1, col: 1, message: e }],
+                diagnostics: vec![Diagnostic {
+                    file: config
+                        .path
+                        .clone()
+                        .unwrap_or_else(|| PathBuf::from("<command line>")),
+                    line: 1,
+                    col: 1,
+                    message: e,
+                }],
             })?;
         }
         let search = SearchPath::new(&opts.plugin_path, &config.plugin_path);
         let mut diags = Vec::new();
         let cfg_file = config.path.clone().unwrap_or_default();
-        let mut wanted: Vec<(PluginRef, PathBuf, PathBuf)> = config.plugins.iter().map(|p| (p.clone(), config.base_dir(), cfg_file.clone())).collect();
+        let mut wanted: Vec<(PluginRef, PathBuf, PathBuf)> = config
+            .plugins
+            .iter()
+            .map(|p| (p.clone(), config.base_dir(), cfg_file.clone()))
+            .collect();
         for p in &opts.extra_plugins {
-            wanted.push((PluginRef { name: p.display().to_string(), sha256: None, pos: Default::default() }, PathBuf::from("."), p.clone()));
+            wanted.push((
+                PluginRef {
+                    name: p.display().to_string(),
+                    sha256: None,
+                    pos: Default::default(),
+                },
+                PathBuf::from("."),
+                p.clone(),
+            ));
         }
         if let Some(t) = tree {
             for (p, file) in t.plugins() {
@@ -100,7 +125,10 @@ impl Session {
                 }
             }
             let canon = path.canonicalize().unwrap_or(path.clone());
-            if plugins.iter().any(|p| p.path.canonicalize().unwrap_or(p.path.clone()) == canon) {
+            if plugins
+                .iter()
+                .any(|p| p.path.canonicalize().unwrap_or(p.path.clone()) == canon)
+            {
                 continue;
             }
             match loader::load(&path) {
@@ -112,26 +140,70 @@ impl Session {
         for p in &plugins {
             let origin = p.path.display().to_string();
             for n in &p.nodes {
-                if let Err(e) = registry.register_leaf(n.spec.clone(), adapter::factory(n.raw, p.lib.clone()), &origin) {
-                    diags.push(Diagnostic { file: p.path.clone(), line: 1, col: 1, message: e });
+                if let Err(e) = registry.register_leaf(
+                    n.spec.clone(),
+                    adapter::factory(n.raw, p.lib.clone()),
+                    &origin,
+                ) {
+                    diags.push(Diagnostic {
+                        file: p.path.clone(),
+                        line: 1,
+                        col: 1,
+                        message: e,
+                    });
                 }
             }
         }
         let services = ServiceTable::new();
         if diags.is_empty() {
             for s in &config.services {
-                let found: Vec<(&Arc<Plugin>, &loader::PluginServiceType)> =
-                    plugins.iter().flat_map(|p| p.services.iter().filter(|t| t.name == s.type_name).map(move |t| (p, t))).collect();
+                let found: Vec<(&Arc<Plugin>, &loader::PluginServiceType)> = plugins
+                    .iter()
+                    .flat_map(|p| {
+                        p.services
+                            .iter()
+                            .filter(|t| t.name == s.type_name)
+                            .map(move |t| (p, t))
+                    })
+                    .collect();
                 let r = match found.as_slice() {
-                    [(p, t)] => services.create(&s.name, t, p.lib.clone(), &p.path.display().to_string(), s.config.to_string(), &config.base_dir()),
+                    [(p, t)] => services.create(
+                        &s.name,
+                        t,
+                        p.lib.clone(),
+                        &p.path.display().to_string(),
+                        s.config.to_string(),
+                        &config.base_dir(),
+                    ),
                     [] => {
-                        let known: Vec<String> = plugins.iter().flat_map(|p| p.services.iter().map(|t| t.name.clone())).collect();
-                        Err(format!("unknown service type `{}` (loaded plugins provide: {})", s.type_name, if known.is_empty() { "none".into() } else { known.join(", ") }))
+                        let known: Vec<String> = plugins
+                            .iter()
+                            .flat_map(|p| p.services.iter().map(|t| t.name.clone()))
+                            .collect();
+                        Err(format!(
+                            "unknown service type `{}` (loaded plugins provide: {})",
+                            s.type_name,
+                            if known.is_empty() {
+                                "none".into()
+                            } else {
+                                known.join(", ")
+                            }
+                        ))
                     }
-                    many => Err(format!("service type `{}` is provided by several plugins: {}", s.type_name, many.iter().map(|(p, _)| p.path.display().to_string()).collect::<Vec<_>>().join(", "))),
+                    many => Err(format!(
+                        "service type `{}` is provided by several plugins: {}",
+                        s.type_name,
+                        many.iter()
+                            .map(|(p, _)| p.path.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )),
                 };
                 if let Err(e) = r {
-                    let file = cfg_src.as_ref().map(|src| src.path(s.pos.file).to_path_buf()).unwrap_or_default();
+                    let file = cfg_src
+                        .as_ref()
+                        .map(|src| src.path(s.pos.file).to_path_buf())
+                        .unwrap_or_default();
                     diags.push(diag(&file, s.pos, format!("service `{}`: {e}", s.name)));
                 }
             }
@@ -139,7 +211,13 @@ impl Session {
         if !diags.is_empty() {
             return Err(LoadError { diagnostics: diags });
         }
-        Ok(Session { search, plugins, registry, services, config })
+        Ok(Session {
+            search,
+            plugins,
+            registry,
+            services,
+            config,
+        })
     }
 
     /// Compiles a tree against this session's node types; plugin nodes are created now,
@@ -149,18 +227,28 @@ impl Session {
     /// the tree, or name them in the config); otherwise its plugin nodes would read as
     /// unknown types, so that is reported instead.
     pub fn compile(&self, source: TreeSource) -> Result<Loaded, LoadError> {
-        let loaded: Vec<PathBuf> = self.plugins.iter().map(|p| p.path.canonicalize().unwrap_or(p.path.clone())).collect();
+        let loaded: Vec<PathBuf> = self
+            .plugins
+            .iter()
+            .map(|p| p.path.canonicalize().unwrap_or(p.path.clone()))
+            .collect();
         let mut missing = Vec::new();
         for (r, file) in source.plugins() {
             let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
-            let found = self.search.resolve(&r.name, &base).ok().map(|p| p.canonicalize().unwrap_or(p));
+            let found = self
+                .search
+                .resolve(&r.name, &base)
+                .ok()
+                .map(|p| p.canonicalize().unwrap_or(p));
             let by_name = self.plugins.iter().any(|p| p.name == r.name);
             if !by_name && !found.is_some_and(|f| loaded.contains(&f)) {
                 missing.push(diag(&file, r.pos, format!("plugin `{}` is not loaded in this session: open the session with this tree (or list the plugin in the config)", r.name)));
             }
         }
         if !missing.is_empty() {
-            return Err(LoadError { diagnostics: missing });
+            return Err(LoadError {
+                diagnostics: missing,
+            });
         }
         api::with_session(&self.services, || source.compile(&self.registry))
     }
@@ -174,7 +262,9 @@ impl Session {
 
     /// Ticks once at `now` within this session (for tests and embedding).
     pub fn tick(&self, tree: &mut Tree, now: std::time::Duration) -> tines_engine::Status {
-        self.services.clock().store(now.as_nanos() as u64, std::sync::atomic::Ordering::Release);
+        self.services
+            .clock()
+            .store(now.as_nanos() as u64, std::sync::atomic::Ordering::Release);
         api::with_session(&self.services, || tree.tick(now))
     }
 
@@ -195,7 +285,8 @@ pub fn scan(search: &SearchPath) -> (Vec<Plugin>, Vec<String>) {
             Ok(p) if ok.iter().any(|o| o.name == p.name) => {}
             Ok(p) => ok.push(p),
             // Libraries that are not plugins at all are simply not listed.
-            Err(e) if e.contains("does not export") || e.contains("cannot load plugin library") => {}
+            Err(e) if e.contains("does not export") || e.contains("cannot load plugin library") => {
+            }
             Err(e) => bad.push(e),
         }
     }

@@ -23,7 +23,6 @@ pub struct Plugin {
     pub services: Vec<PluginServiceType>,
 }
 
-
 pub struct PluginNodeType {
     pub spec: NodeSpec,
     pub(crate) raw: *const abi::tines_node_type,
@@ -48,15 +47,24 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
         return Err(format!("{shown}: plugin file not found"));
     }
     // SAFETY: loading a library runs its initialisers; that is what loading a plugin means.
-    let lib = unsafe { Library::new(path) }.map_err(|e| format!("{shown}: cannot load plugin library: {e}"))?;
+    let lib = unsafe { Library::new(path) }
+        .map_err(|e| format!("{shown}: cannot load plugin library: {e}"))?;
     let entry: libloading::Symbol<abi::tines_plugin_entry_fn> = unsafe { lib.get(abi::TINES_ENTRY_SYMBOL) }
         .map_err(|_| format!("{shown}: not a tines plugin: it does not export `tines_plugin_entry` (see core/abi/include/tines_plugin.h)"))?;
     let desc = unsafe { entry() };
-    let d = unsafe { desc.as_ref() }.ok_or_else(|| format!("{shown}: `tines_plugin_entry` returned NULL"))?;
+    let d = unsafe { desc.as_ref() }
+        .ok_or_else(|| format!("{shown}: `tines_plugin_entry` returned NULL"))?;
     if d.abi_version != abi::TINES_ABI_VERSION {
         return Err(format!("{shown}: plugin ABI version {} does not match this tines's ABI version {}; rebuild the plugin against this version's tines_plugin.h", d.abi_version, abi::TINES_ABI_VERSION));
     }
-    let got = [d.descriptor_size, d.node_type_size, d.port_spec_size, d.value_size, d.service_type_size, d.host_api_size];
+    let got = [
+        d.descriptor_size,
+        d.node_type_size,
+        d.port_spec_size,
+        d.value_size,
+        d.service_type_size,
+        d.host_api_size,
+    ];
     let want = abi::expected_sizes();
     if got != want {
         return Err(format!("{shown}: plugin struct sizes {got:?} do not match this tines's {want:?} (same ABI version {}, different header or compiler layout)", d.abi_version));
@@ -74,9 +82,21 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
     for i in 0..d.n_services {
         let raw = unsafe { d.services.add(i) };
         let s = unsafe { &*raw };
-        services.push(PluginServiceType { name: unsafe { str_of(s.name) }, interface: unsafe { str_of(s.interface) }, doc: unsafe { str_of(s.doc) }, raw });
+        services.push(PluginServiceType {
+            name: unsafe { str_of(s.name) },
+            interface: unsafe { str_of(s.interface) },
+            doc: unsafe { str_of(s.doc) },
+            raw,
+        });
     }
-    Ok(Plugin { path: path.to_path_buf(), name, version, lib, nodes, services })
+    Ok(Plugin {
+        path: path.to_path_buf(),
+        name,
+        version,
+        lib,
+        nodes,
+        services,
+    })
 }
 
 pub(crate) unsafe fn str_of(s: abi::tines_str) -> String {
@@ -103,7 +123,9 @@ unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
         abi::TINES_KIND_ACTION => NodeKind::Action,
         abi::TINES_KIND_CONDITION => NodeKind::Condition,
         // Plugin decorators would need a child-tick callback; the ABI reserves the code.
-        abi::TINES_KIND_DECORATOR => return Err(format!("node type `{name}` is a decorator; plugin decorators are not supported by this host")),
+        abi::TINES_KIND_DECORATOR => return Err(format!(
+            "node type `{name}` is a decorator; plugin decorators are not supported by this host"
+        )),
         other => return Err(format!("node type `{name}` has unknown kind code {other}")),
     };
     let mut ports = Vec::new();
@@ -115,13 +137,27 @@ unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
             abi::TINES_DIR_IN => PortDir::Input,
             abi::TINES_DIR_OUT => PortDir::Output,
             abi::TINES_DIR_INOUT => PortDir::InOut,
-            other => return Err(format!("port `{pname}` of `{name}` has unknown direction code {other}")),
+            other => {
+                return Err(format!(
+                    "port `{pname}` of `{name}` has unknown direction code {other}"
+                ))
+            }
         };
         let default: Option<Value> = match p.default_value.as_ref() {
-            Some(v) => Some(value_from_abi(v).map_err(|e| format!("default of port `{pname}` of `{name}`: {e}"))?),
+            Some(v) => Some(
+                value_from_abi(v)
+                    .map_err(|e| format!("default of port `{pname}` of `{name}`: {e}"))?,
+            ),
             None => None,
         };
-        ports.push(PortSpec { name: pname, ty, dir, default, optional: p.optional || dir == PortDir::Output, doc: str_of(p.doc) });
+        ports.push(PortSpec {
+            name: pname,
+            ty,
+            dir,
+            default,
+            optional: p.optional || dir == PortDir::Output,
+            doc: str_of(p.doc),
+        });
     }
     Ok(NodeSpec::new(&name, kind, &str_of(n.doc), ports))
 }

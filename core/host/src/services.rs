@@ -39,7 +39,10 @@ pub(crate) fn process_seconds() -> f64 {
 
 impl ServiceTable {
     pub fn new() -> Arc<Self> {
-        Arc::new(ServiceTable { entries: RwLock::new(Vec::new()), clock: Arc::new(AtomicU64::new(0)) })
+        Arc::new(ServiceTable {
+            entries: RwLock::new(Vec::new()),
+            clock: Arc::new(AtomicU64::new(0)),
+        })
     }
 
     /// The clock a run loop writes (nanoseconds) and services read.
@@ -53,37 +56,79 @@ impl ServiceTable {
 
     pub(crate) fn get(&self, name: &str, interface: &str) -> Option<abi::tines_service_ref> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
-        e.iter().find(|s| s.name == name && s.interface == interface).map(|s| abi::tines_service_ref { vtable: s.vtable, handle: s.handle })
+        e.iter()
+            .find(|s| s.name == name && s.interface == interface)
+            .map(|s| abi::tines_service_ref {
+                vtable: s.vtable,
+                handle: s.handle,
+            })
     }
 
     /// (name, interface, type, plugin file) of every service.
     pub fn list(&self) -> Vec<(String, String, String, String)> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
-        e.iter().map(|s| (s.name.clone(), s.interface.clone(), s.type_name.clone(), s.plugin.clone())).collect()
+        e.iter()
+            .map(|s| {
+                (
+                    s.name.clone(),
+                    s.interface.clone(),
+                    s.type_name.clone(),
+                    s.plugin.clone(),
+                )
+            })
+            .collect()
     }
 
     /// Creates service `name` of type `ty` with `config_json`; it can look up the
     /// services created before it.
-    pub(crate) fn create(self: &Arc<Self>, name: &str, ty: &PluginServiceType, lib: Arc<Library>, plugin: &str, config_json: String, base_dir: &std::path::Path) -> Result<(), String> {
-        if self.entries.read().unwrap_or_else(|e| e.into_inner()).iter().any(|s| s.name == name) {
+    pub(crate) fn create(
+        self: &Arc<Self>,
+        name: &str,
+        ty: &PluginServiceType,
+        lib: Arc<Library>,
+        plugin: &str,
+        config_json: String,
+        base_dir: &std::path::Path,
+    ) -> Result<(), String> {
+        if self
+            .entries
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .iter()
+            .any(|s| s.name == name)
+        {
             return Err(format!("service `{name}` is configured twice"));
         }
         let raw = unsafe { &*ty.raw };
-        let mut hi = HostInit { node: None, path: name.to_string(), config_json, base_dir: base_dir.display().to_string(), error: None, scratch: Vec::new() };
-        let handle = with_session(self, || unsafe { (raw.create)(&HOST_API, (&mut hi as *mut HostInit).cast()) });
-        if handle.is_null() {
-            return Err(hi.error.unwrap_or_else(|| "the service's create returned NULL without saying why".into()));
-        }
-        self.entries.write().unwrap_or_else(|e| e.into_inner()).push(Entry {
-            name: name.into(),
-            interface: ty.interface.clone(),
-            type_name: ty.name.clone(),
-            plugin: plugin.into(),
-            vtable: raw.vtable,
-            handle,
-            destroy: raw.destroy,
-            _lib: lib,
+        let mut hi = HostInit {
+            node: None,
+            path: name.to_string(),
+            config_json,
+            base_dir: base_dir.display().to_string(),
+            error: None,
+            scratch: Vec::new(),
+        };
+        let handle = with_session(self, || unsafe {
+            (raw.create)(&HOST_API, (&mut hi as *mut HostInit).cast())
         });
+        if handle.is_null() {
+            return Err(hi.error.unwrap_or_else(|| {
+                "the service's create returned NULL without saying why".into()
+            }));
+        }
+        self.entries
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(Entry {
+                name: name.into(),
+                interface: ty.interface.clone(),
+                type_name: ty.name.clone(),
+                plugin: plugin.into(),
+                vtable: raw.vtable,
+                handle,
+                destroy: raw.destroy,
+                _lib: lib,
+            });
         Ok(())
     }
 }

@@ -16,8 +16,17 @@ fn spans() -> &'static Mutex<HashMap<u64, Span>> {
 
 static NEXT: AtomicU64 = AtomicU64::new(1);
 
-pub(crate) unsafe extern "C" fn log(level: abi::tines_level, target: abi::tines_str, message: abi::tines_str, fields: abi::tines_str) {
-    let (t, m, f) = (target.to_string_lossy(), message.to_string_lossy(), fields.to_string_lossy());
+pub(crate) unsafe extern "C" fn log(
+    level: abi::tines_level,
+    target: abi::tines_str,
+    message: abi::tines_str,
+    fields: abi::tines_str,
+) {
+    let (t, m, f) = (
+        target.to_string_lossy(),
+        message.to_string_lossy(),
+        fields.to_string_lossy(),
+    );
     macro_rules! ev {
         ($lvl:expr) => {
             if f.is_empty() {
@@ -36,8 +45,17 @@ pub(crate) unsafe extern "C" fn log(level: abi::tines_level, target: abi::tines_
     }
 }
 
-pub(crate) unsafe extern "C" fn span_new(level: abi::tines_level, target: abi::tines_str, name: abi::tines_str, fields: abi::tines_str) -> u64 {
-    let (t, n, f) = (target.to_string_lossy(), name.to_string_lossy(), fields.to_string_lossy());
+pub(crate) unsafe extern "C" fn span_new(
+    level: abi::tines_level,
+    target: abi::tines_str,
+    name: abi::tines_str,
+    fields: abi::tines_str,
+) -> u64 {
+    let (t, n, f) = (
+        target.to_string_lossy(),
+        name.to_string_lossy(),
+        fields.to_string_lossy(),
+    );
     macro_rules! sp {
         ($lvl:expr) => {
             tracing::span!(target: "tines::plugin", $lvl, "plugin_span", name = %n, plugin_target = %t, fields = %f)
@@ -51,7 +69,10 @@ pub(crate) unsafe extern "C" fn span_new(level: abi::tines_level, target: abi::t
         _ => sp!(tracing::Level::TRACE),
     };
     let id = NEXT.fetch_add(1, Ordering::Relaxed);
-    spans().lock().unwrap_or_else(|e| e.into_inner()).insert(id, span);
+    spans()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(id, span);
     id
 }
 
@@ -72,5 +93,8 @@ pub(crate) unsafe extern "C" fn span_exit(id: u64) {
 }
 
 pub(crate) unsafe extern "C" fn span_close(id: u64) {
-    spans().lock().unwrap_or_else(|e| e.into_inner()).remove(&id);
+    spans()
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .remove(&id);
 }

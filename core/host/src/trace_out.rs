@@ -43,7 +43,13 @@ impl ChromeLayer {
         let mut w = BufWriter::new(File::create(path)?);
         w.write_all(b"{\"traceEvents\":[\n")?;
         let out = Arc::new(Mutex::new(ChromeWriter { w, first: true }));
-        Ok((ChromeLayer { out: out.clone(), start: Instant::now() }, ChromeGuard { out }))
+        Ok((
+            ChromeLayer {
+                out: out.clone(),
+                start: Instant::now(),
+            },
+            ChromeGuard { out },
+        ))
     }
 
     fn write(&self, ph: &str, name: &str, args: &str) {
@@ -87,7 +93,8 @@ impl tracing::field::Visit for ArgVisitor {
         if matches!(field.name(), "path" | "name") && self.title.is_none() {
             self.title = Some(v.clone());
         }
-        self.parts.push(format!("{}:{}", json_str(field.name()), json_str(&v)));
+        self.parts
+            .push(format!("{}:{}", json_str(field.name()), json_str(&v)));
     }
 }
 
@@ -96,8 +103,14 @@ impl<S: Subscriber + for<'a> LookupSpan<'a>> Layer<S> for ChromeLayer {
         let mut v = ArgVisitor::default();
         attrs.record(&mut v);
         if let Some(span) = ctx.span(id) {
-            let name = v.title.take().unwrap_or_else(|| attrs.metadata().name().to_string());
-            span.extensions_mut().insert(Label { name, args: v.parts.join(",") });
+            let name = v
+                .title
+                .take()
+                .unwrap_or_else(|| attrs.metadata().name().to_string());
+            span.extensions_mut().insert(Label {
+                name,
+                args: v.parts.join(","),
+            });
         }
     }
 

@@ -17,7 +17,11 @@ impl Ctx {
     pub fn input(&self, i: u32) -> Option<ValueRef<'_>> {
         let mut v = abi::tines_value::zeroed();
         // SAFETY: raw is the live context of this call; the view lives as long.
-        unsafe { (self.host.get_input)(self.raw, i, &mut v).then(|| view(&v)).flatten() }
+        unsafe {
+            (self.host.get_input)(self.raw, i, &mut v)
+                .then(|| view(&v))
+                .flatten()
+        }
     }
 
     pub fn f64(&self, i: u32) -> Option<f64> {
@@ -161,7 +165,11 @@ impl Init {
     /// fields all have defaults needs none.
     pub fn config<T: serde::de::DeserializeOwned>(&self) -> Result<T, String> {
         let text = self.config_json();
-        let text = if text.trim() == "null" || text.trim().is_empty() { "{}".to_string() } else { text };
+        let text = if text.trim() == "null" || text.trim().is_empty() {
+            "{}".to_string()
+        } else {
+            text
+        };
         serde_json_from_str(&text)
     }
 

@@ -42,15 +42,36 @@ pub struct PortDecl {
 
 impl PortDecl {
     pub fn input(name: &'static str, ty: Type, doc: &'static str) -> Self {
-        PortDecl { name, ty, dir: abi::TINES_DIR_IN, default: None, optional: false, doc }
+        PortDecl {
+            name,
+            ty,
+            dir: abi::TINES_DIR_IN,
+            default: None,
+            optional: false,
+            doc,
+        }
     }
 
     pub fn output(name: &'static str, ty: Type, doc: &'static str) -> Self {
-        PortDecl { name, ty, dir: abi::TINES_DIR_OUT, default: None, optional: true, doc }
+        PortDecl {
+            name,
+            ty,
+            dir: abi::TINES_DIR_OUT,
+            default: None,
+            optional: true,
+            doc,
+        }
     }
 
     pub fn inout(name: &'static str, ty: Type, doc: &'static str) -> Self {
-        PortDecl { name, ty, dir: abi::TINES_DIR_INOUT, default: None, optional: false, doc }
+        PortDecl {
+            name,
+            ty,
+            dir: abi::TINES_DIR_INOUT,
+            default: None,
+            optional: false,
+            doc,
+        }
     }
 
     pub fn default(mut self, v: impl Into<OwnedValue>) -> Self {
@@ -82,7 +103,16 @@ pub struct NodeDecl {
 
 impl NodeDecl {
     pub fn new<T: NodeImpl>(name: &'static str, kind: Kind, doc: &'static str) -> Self {
-        NodeDecl { name, kind, doc, ports: Vec::new(), create: create_node::<T>, tick: tick_node::<T>, halt: halt_node::<T>, destroy: destroy_box::<NodeBox<T>> }
+        NodeDecl {
+            name,
+            kind,
+            doc,
+            ports: Vec::new(),
+            create: create_node::<T>,
+            tick: tick_node::<T>,
+            halt: halt_node::<T>,
+            destroy: destroy_box::<NodeBox<T>>,
+        }
     }
 
     pub fn port(mut self, p: PortDecl) -> Self {
@@ -118,7 +148,12 @@ unsafe impl Send for Descriptor {}
 unsafe impl Sync for Descriptor {}
 
 impl Descriptor {
-    pub fn build(name: &'static str, version: &'static str, nodes: Vec<NodeDecl>, services: Vec<ServiceDecl>) -> Self {
+    pub fn build(
+        name: &'static str,
+        version: &'static str,
+        nodes: Vec<NodeDecl>,
+        services: Vec<ServiceDecl>,
+    ) -> Self {
         let mut owned: Vec<OwnedValue> = Vec::new();
         for n in &nodes {
             for p in &n.ports {
@@ -144,7 +179,14 @@ impl Descriptor {
                     } else {
                         std::ptr::null()
                     };
-                    abi::tines_port_spec { name: abi::tines_str::from_static(p.name), ty: p.ty.to_abi(), dir: p.dir, default_value, optional: p.optional, doc: abi::tines_str::from_static(p.doc) }
+                    abi::tines_port_spec {
+                        name: abi::tines_str::from_static(p.name),
+                        ty: p.ty.to_abi(),
+                        dir: p.dir,
+                        default_value,
+                        optional: p.optional,
+                        doc: abi::tines_str::from_static(p.doc),
+                    }
                 })
                 .collect();
             raw_nodes.push(abi::tines_node_type {
@@ -174,7 +216,8 @@ impl Descriptor {
                 destroy: s.destroy,
             })
             .collect();
-        let [descriptor_size, node_type_size, port_spec_size, value_size, service_type_size, host_api_size] = abi::expected_sizes();
+        let [descriptor_size, node_type_size, port_spec_size, value_size, service_type_size, host_api_size] =
+            abi::expected_sizes();
         let raw = abi::tines_plugin_descriptor {
             abi_version: abi::TINES_ABI_VERSION,
             descriptor_size,
@@ -190,7 +233,15 @@ impl Descriptor {
             services: raw_services.as_ptr(),
             n_services: raw_services.len(),
         };
-        Descriptor { raw, _nodes: raw_nodes, _ports: ports_all, _defaults: defaults, _owned: owned, _keep: keep, _services: raw_services }
+        Descriptor {
+            raw,
+            _nodes: raw_nodes,
+            _ports: ports_all,
+            _defaults: defaults,
+            _owned: owned,
+            _keep: keep,
+            _services: raw_services,
+        }
     }
 
     pub fn as_ptr(&self) -> *const abi::tines_plugin_descriptor {
@@ -209,10 +260,19 @@ pub(crate) fn panic_message(p: &(dyn Any + Send)) -> String {
 }
 
 /// Runs a constructor, turning an error or a panic into `init_error` and NULL.
-pub(crate) unsafe fn guarded_create<T>(host: *const abi::tines_host_api, init: *mut abi::tines_init, f: impl FnOnce(&Init) -> Result<T, String>) -> *mut c_void {
+pub(crate) unsafe fn guarded_create<T>(
+    host: *const abi::tines_host_api,
+    init: *mut abi::tines_init,
+    f: impl FnOnce(&Init) -> Result<T, String>,
+) -> *mut c_void {
     crate::host::install(host);
-    let Some(h) = host.as_ref() else { return std::ptr::null_mut() };
-    let init_ref = Init { host: &*(h as *const abi::tines_host_api), raw: init };
+    let Some(h) = host.as_ref() else {
+        return std::ptr::null_mut();
+    };
+    let init_ref = Init {
+        host: &*(h as *const abi::tines_host_api),
+        raw: init,
+    };
     match catch_unwind(AssertUnwindSafe(|| f(&init_ref))) {
         Ok(Ok(v)) => Box::into_raw(Box::new(v)).cast(),
         Ok(Err(e)) => {
@@ -233,14 +293,24 @@ struct NodeBox<T> {
     node: T,
 }
 
-unsafe extern "C" fn create_node<T: NodeImpl>(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
-    let Some(h) = host.as_ref() else { return std::ptr::null_mut() };
+unsafe extern "C" fn create_node<T: NodeImpl>(
+    host: *const abi::tines_host_api,
+    init: *mut abi::tines_init,
+) -> *mut c_void {
+    let Some(h) = host.as_ref() else {
+        return std::ptr::null_mut();
+    };
     // SAFETY: the host keeps its API table alive for the life of the process.
     let h: &'static abi::tines_host_api = &*(h as *const abi::tines_host_api);
-    guarded_create(host, init, |i| T::create(i).map(|node| NodeBox { host: h, node }))
+    guarded_create(host, init, |i| {
+        T::create(i).map(|node| NodeBox { host: h, node })
+    })
 }
 
-unsafe extern "C" fn tick_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) -> abi::tines_status {
+unsafe extern "C" fn tick_node<T: NodeImpl>(
+    this: *mut c_void,
+    ctx: *mut abi::tines_ctx,
+) -> abi::tines_status {
     let b = &mut *(this as *mut NodeBox<T>);
     let (host, node) = (b.host, &mut b.node);
     let mut c = Ctx { host, raw: ctx };
@@ -260,7 +330,12 @@ unsafe extern "C" fn halt_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::ti
     let mut c = Ctx { host, raw: ctx };
     if let Err(p) = catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
         let msg = format!("panicked while halting: {}", panic_message(&*p));
-        (host.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin"), abi::tines_str::borrow(&msg), abi::tines_str::EMPTY);
+        (host.log)(
+            abi::TINES_LEVEL_ERROR,
+            abi::tines_str::from_static("tines::plugin"),
+            abi::tines_str::borrow(&msg),
+            abi::tines_str::EMPTY,
+        );
     }
 }
 

@@ -8,7 +8,13 @@ use crate::services::Intrinsics;
 /// optical axis, for a pinhole camera with `intrinsics` and pose `camera_to_robot`
 /// (OpenCV axes: x right, y down, z forward). `None` for a non-positive or non-finite
 /// depth, which is how sensors mark missing data.
-pub fn deproject(intrinsics: &Intrinsics, camera_to_robot: &Isometry3<f64>, u: f64, v: f64, z: f64) -> Option<Point3<f64>> {
+pub fn deproject(
+    intrinsics: &Intrinsics,
+    camera_to_robot: &Isometry3<f64>,
+    u: f64,
+    v: f64,
+    z: f64,
+) -> Option<Point3<f64>> {
     if !(z.is_finite() && z > 0.0) || intrinsics.fx == 0.0 || intrinsics.fy == 0.0 {
         return None;
     }
@@ -19,15 +25,28 @@ pub fn deproject(intrinsics: &Intrinsics, camera_to_robot: &Isometry3<f64>, u: f
 
 /// The pixel (u, v) and depth at which a robot-frame point appears: the inverse of
 /// [`deproject`]. `None` behind the camera.
-pub fn project(intrinsics: &Intrinsics, camera_to_robot: &Isometry3<f64>, p: &Point3<f64>) -> Option<(f64, f64, f64)> {
+pub fn project(
+    intrinsics: &Intrinsics,
+    camera_to_robot: &Isometry3<f64>,
+    p: &Point3<f64>,
+) -> Option<(f64, f64, f64)> {
     let c = camera_to_robot.inverse_transform_point(p);
-    (c.z > 0.0).then(|| (intrinsics.fx * c.x / c.z + intrinsics.cx, intrinsics.fy * c.y / c.z + intrinsics.cy, c.z))
+    (c.z > 0.0).then(|| {
+        (
+            intrinsics.fx * c.x / c.z + intrinsics.cx,
+            intrinsics.fy * c.y / c.z + intrinsics.cy,
+            c.z,
+        )
+    })
 }
 
 /// A pose at `p` whose rotation is a roll γ about the vertical: how nodes pass a fork
 /// target (position plus tine-row direction) through a pose port.
 pub fn pose_with_roll(p: [f64; 3], roll: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(Translation3::new(p[0], p[1], p[2]), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll))
+    Isometry3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll),
+    )
 }
 
 /// The roll γ a pose encodes: its rotation about the vertical.
@@ -53,10 +72,20 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
     fn overhead() -> (Intrinsics, Isometry3<f64>) {
-        let k = Intrinsics { fx: 600.0, fy: 600.0, cx: 320.0, cy: 240.0, width: 640, height: 480 };
+        let k = Intrinsics {
+            fx: 600.0,
+            fy: 600.0,
+            cx: 320.0,
+            cy: 240.0,
+            width: 640,
+            height: 480,
+        };
         // 0.5 m above the origin, looking straight down: camera z is robot -z.
         let r = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
-        (k, Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.5), r))
+        (
+            k,
+            Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.5), r),
+        )
     }
 
     #[test]
@@ -71,7 +100,10 @@ mod tests {
         let (k, t) = overhead();
         let p = deproject(&k, &t, 380.0, 240.0, 0.4).unwrap();
         // 60 px right at 600 px focal length and 0.4 m: 4 cm along camera x = robot x.
-        assert!((p.x - 0.04).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - 0.1).abs() < 1e-12, "{p}");
+        assert!(
+            (p.x - 0.04).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - 0.1).abs() < 1e-12,
+            "{p}"
+        );
         let (u, v, z) = project(&k, &t, &p).unwrap();
         assert!((u - 380.0).abs() < 1e-9 && (v - 240.0).abs() < 1e-9 && (z - 0.4).abs() < 1e-12);
     }
@@ -81,8 +113,14 @@ mod tests {
         let p = pose_with_roll([0.1, 0.2, 0.3], 0.4);
         assert!((roll_of(&p) - 0.4).abs() < 1e-12);
         assert!(wrap_half_turn(std::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap_half_turn(0.75 * std::f64::consts::PI) + 0.25 * std::f64::consts::PI).abs() < 1e-12);
-        assert!((wrap_half_turn(-0.75 * std::f64::consts::PI) - 0.25 * std::f64::consts::PI).abs() < 1e-12);
+        assert!(
+            (wrap_half_turn(0.75 * std::f64::consts::PI) + 0.25 * std::f64::consts::PI).abs()
+                < 1e-12
+        );
+        assert!(
+            (wrap_half_turn(-0.75 * std::f64::consts::PI) - 0.25 * std::f64::consts::PI).abs()
+                < 1e-12
+        );
     }
 
     #[test]

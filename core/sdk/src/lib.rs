@@ -42,16 +42,22 @@ pub mod value;
 
 pub use ctx::{Ctx, Init};
 pub use decl::{Kind, NodeDecl, NodeImpl, PortDecl, ServiceDecl};
-pub use task::{CancelToken, Task};
 pub use task::Poll;
+pub use task::{CancelToken, Task};
 pub use value::{OwnedValue, Status, TensorView, Type};
 
 #[doc(hidden)]
 pub use tines_abi as abi;
 
 pub mod prelude {
-    pub use crate::services::{Camera, CameraService, Frame, ForceTorque, ForceTorqueService, FtHealth, FtSample, ForkPose, Motion, Robot, RobotService, RobotState};
-    pub use crate::{Ctx, Init, Kind, NodeDecl, NodeImpl, OwnedValue, Poll, PortDecl, ServiceDecl, Status, Task, TensorView, Type};
+    pub use crate::services::{
+        Camera, CameraService, ForceTorque, ForceTorqueService, ForkPose, Frame, FtHealth,
+        FtSample, Motion, Robot, RobotService, RobotState,
+    };
+    pub use crate::{
+        Ctx, Init, Kind, NodeDecl, NodeImpl, OwnedValue, Poll, PortDecl, ServiceDecl, Status, Task,
+        TensorView, Type,
+    };
     pub use nalgebra::Isometry3;
 }
 

@@ -29,10 +29,22 @@ pub trait Service: Sized {
 }
 
 pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Result<S, String> {
-    let mut r = abi::tines_service_ref { vtable: std::ptr::null(), handle: std::ptr::null_mut() };
-    let found = unsafe { (host.get_service)(abi::tines_str::borrow(name), abi::tines_str::from_static(S::INTERFACE), &mut r) };
+    let mut r = abi::tines_service_ref {
+        vtable: std::ptr::null(),
+        handle: std::ptr::null_mut(),
+    };
+    let found = unsafe {
+        (host.get_service)(
+            abi::tines_str::borrow(name),
+            abi::tines_str::from_static(S::INTERFACE),
+            &mut r,
+        )
+    };
     if !found {
-        return Err(format!("no service `{name}` implementing {} is configured", S::INTERFACE));
+        return Err(format!(
+            "no service `{name}` implementing {} is configured",
+            S::INTERFACE
+        ));
     }
     unsafe { S::from_ref(r) }
 }
@@ -135,8 +147,21 @@ pub trait RobotService: Send + Sync + Sized + 'static {
     fn create(init: &Init) -> Result<Self, String>;
     fn state(&self) -> Result<RobotState, String>;
     /// Starts a guarded move; `force_limit` None means unguarded.
-    fn move_to(&self, target: &ForkPose, max_speed: f64, max_angular_speed: f64, force_limit: Option<f64>) -> Result<(), String>;
-    fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, force_limit: Option<f64>) -> Result<(), String>;
+    fn move_to(
+        &self,
+        target: &ForkPose,
+        max_speed: f64,
+        max_angular_speed: f64,
+        force_limit: Option<f64>,
+    ) -> Result<(), String>;
+    fn move_velocity(
+        &self,
+        linear: [f64; 3],
+        roll_rate: f64,
+        pitch_rate: f64,
+        duration: f64,
+        force_limit: Option<f64>,
+    ) -> Result<(), String>;
     fn stop(&self) -> Result<(), String>;
 }
 
@@ -151,7 +176,11 @@ impl<T: RobotService> RobotVt<T> {
         stop: Self::stop,
     };
 
-    unsafe extern "C" fn state(h: *mut c_void, out: *mut abi::tines_robot_state, err: *mut abi::tines_str) -> bool {
+    unsafe extern "C" fn state(
+        h: *mut c_void,
+        out: *mut abi::tines_robot_state,
+        err: *mut abi::tines_str,
+    ) -> bool {
         let s = &*(h as *const T);
         guard_bool(err, || {
             *out = s.state()?;
@@ -159,14 +188,31 @@ impl<T: RobotService> RobotVt<T> {
         })
     }
 
-    unsafe extern "C" fn move_to(h: *mut c_void, target: *const abi::tines_fork_pose, v: f64, w: f64, f: f64, err: *mut abi::tines_str) -> bool {
+    unsafe extern "C" fn move_to(
+        h: *mut c_void,
+        target: *const abi::tines_fork_pose,
+        v: f64,
+        w: f64,
+        f: f64,
+        err: *mut abi::tines_str,
+    ) -> bool {
         let s = &*(h as *const T);
         guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
     }
 
-    unsafe extern "C" fn move_velocity(h: *mut c_void, lin: *const [f64; 3], rr: f64, pr: f64, d: f64, f: f64, err: *mut abi::tines_str) -> bool {
+    unsafe extern "C" fn move_velocity(
+        h: *mut c_void,
+        lin: *const [f64; 3],
+        rr: f64,
+        pr: f64,
+        d: f64,
+        f: f64,
+        err: *mut abi::tines_str,
+    ) -> bool {
         let s = &*(h as *const T);
-        guard_bool(err, || s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f)))
+        guard_bool(err, || {
+            s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
+        })
     }
 
     unsafe extern "C" fn stop(h: *mut c_void, err: *mut abi::tines_str) -> bool {
@@ -174,14 +220,24 @@ impl<T: RobotService> RobotVt<T> {
         guard_bool(err, || s.stop())
     }
 
-    unsafe extern "C" fn create(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+    unsafe extern "C" fn create(
+        host: *const abi::tines_host_api,
+        init: *mut abi::tines_init,
+    ) -> *mut c_void {
         guarded_create(host, init, T::create)
     }
 }
 
 /// Declares a robot service type for `export_plugin!`.
 pub fn robot_service<T: RobotService>(name: &'static str, doc: &'static str) -> ServiceDecl {
-    ServiceDecl { name, interface: Robot::INTERFACE, doc, create: RobotVt::<T>::create, vtable: (&RobotVt::<T>::VTABLE as *const abi::tines_robot_vtable).cast(), destroy: destroy_box::<T> }
+    ServiceDecl {
+        name,
+        interface: Robot::INTERFACE,
+        doc,
+        create: RobotVt::<T>::create,
+        vtable: (&RobotVt::<T>::VTABLE as *const abi::tines_robot_vtable).cast(),
+        destroy: destroy_box::<T>,
+    }
 }
 
 /// A configured robot, as nodes use it.
@@ -200,7 +256,11 @@ impl Service for Robot {
     const INTERFACE: &'static str = "Robot";
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = &*(r.vtable as *const abi::tines_robot_vtable);
-        check_vtable(vt.struct_size, std::mem::size_of::<abi::tines_robot_vtable>(), Self::INTERFACE)?;
+        check_vtable(
+            vt.struct_size,
+            std::mem::size_of::<abi::tines_robot_vtable>(),
+            Self::INTERFACE,
+        )?;
         Ok(Robot { vt, h: r.handle })
     }
 }
@@ -216,18 +276,50 @@ impl Robot {
         }
     }
 
-    pub fn move_to(&self, target: &ForkPose, max_speed: f64, max_angular_speed: f64, force_limit: Option<f64>) -> Result<(), String> {
+    pub fn move_to(
+        &self,
+        target: &ForkPose,
+        max_speed: f64,
+        max_angular_speed: f64,
+        force_limit: Option<f64>,
+    ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        if unsafe { (self.vt.move_to)(self.h, target, max_speed, max_angular_speed, force_limit.unwrap_or(0.0), &mut e) } {
+        if unsafe {
+            (self.vt.move_to)(
+                self.h,
+                target,
+                max_speed,
+                max_angular_speed,
+                force_limit.unwrap_or(0.0),
+                &mut e,
+            )
+        } {
             Ok(())
         } else {
             Err(take_error(e))
         }
     }
 
-    pub fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, force_limit: Option<f64>) -> Result<(), String> {
+    pub fn move_velocity(
+        &self,
+        linear: [f64; 3],
+        roll_rate: f64,
+        pitch_rate: f64,
+        duration: f64,
+        force_limit: Option<f64>,
+    ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        if unsafe { (self.vt.move_velocity)(self.h, &linear, roll_rate, pitch_rate, duration, force_limit.unwrap_or(0.0), &mut e) } {
+        if unsafe {
+            (self.vt.move_velocity)(
+                self.h,
+                &linear,
+                roll_rate,
+                pitch_rate,
+                duration,
+                force_limit.unwrap_or(0.0),
+                &mut e,
+            )
+        } {
             Ok(())
         } else {
             Err(take_error(e))
@@ -273,21 +365,51 @@ pub trait CameraService: Send + Sync + Sized + 'static {
 struct CameraVt<T>(std::marker::PhantomData<T>);
 
 impl<T: CameraService> CameraVt<T> {
-    const VTABLE: abi::tines_camera_vtable =
-        abi::tines_camera_vtable { struct_size: std::mem::size_of::<abi::tines_camera_vtable>() as u32, capture: Self::capture, release_frame: Self::release };
+    const VTABLE: abi::tines_camera_vtable = abi::tines_camera_vtable {
+        struct_size: std::mem::size_of::<abi::tines_camera_vtable>() as u32,
+        capture: Self::capture,
+        release_frame: Self::release,
+    };
 
-    unsafe extern "C" fn capture(h: *mut c_void, out: *mut abi::tines_frame, err: *mut abi::tines_str) -> bool {
+    unsafe extern "C" fn capture(
+        h: *mut c_void,
+        out: *mut abi::tines_frame,
+        err: *mut abi::tines_str,
+    ) -> bool {
         let s = &*(h as *const T);
         guard_bool(err, || {
             let frame = s.capture()?;
-            let b = Box::new(FrameBox { rgb_shape: [frame.height, frame.width, 3], depth_shape: [frame.height, frame.width], frame });
-            let rgb = abi::tines_tensor { dtype: abi::TINES_DTYPE_U8, shape: b.rgb_shape.as_ptr(), ndim: 3, data: b.frame.rgb.as_ptr().cast(), len: b.frame.rgb.len() };
+            let b = Box::new(FrameBox {
+                rgb_shape: [frame.height, frame.width, 3],
+                depth_shape: [frame.height, frame.width],
+                frame,
+            });
+            let rgb = abi::tines_tensor {
+                dtype: abi::TINES_DTYPE_U8,
+                shape: b.rgb_shape.as_ptr(),
+                ndim: 3,
+                data: b.frame.rgb.as_ptr().cast(),
+                len: b.frame.rgb.len(),
+            };
             let depth = if b.frame.depth.is_empty() {
                 abi::tines_tensor::EMPTY
             } else {
-                abi::tines_tensor { dtype: abi::TINES_DTYPE_F32, shape: b.depth_shape.as_ptr(), ndim: 2, data: b.frame.depth.as_ptr().cast(), len: b.frame.depth.len() }
+                abi::tines_tensor {
+                    dtype: abi::TINES_DTYPE_F32,
+                    shape: b.depth_shape.as_ptr(),
+                    ndim: 2,
+                    data: b.frame.depth.as_ptr().cast(),
+                    len: b.frame.depth.len(),
+                }
             };
-            let raw = abi::tines_frame { stamp: b.frame.stamp, rgb, depth, intrinsics: b.frame.intrinsics, camera_to_robot: pose_to_abi(&b.frame.camera_to_robot), token: std::ptr::null_mut() };
+            let raw = abi::tines_frame {
+                stamp: b.frame.stamp,
+                rgb,
+                depth,
+                intrinsics: b.frame.intrinsics,
+                camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
+                token: std::ptr::null_mut(),
+            };
             *out = raw;
             (*out).token = Box::into_raw(b).cast();
             Ok(())
@@ -300,13 +422,23 @@ impl<T: CameraService> CameraVt<T> {
         }
     }
 
-    unsafe extern "C" fn create(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+    unsafe extern "C" fn create(
+        host: *const abi::tines_host_api,
+        init: *mut abi::tines_init,
+    ) -> *mut c_void {
         guarded_create(host, init, T::create)
     }
 }
 
 pub fn camera_service<T: CameraService>(name: &'static str, doc: &'static str) -> ServiceDecl {
-    ServiceDecl { name, interface: Camera::INTERFACE, doc, create: CameraVt::<T>::create, vtable: (&CameraVt::<T>::VTABLE as *const abi::tines_camera_vtable).cast(), destroy: destroy_box::<T> }
+    ServiceDecl {
+        name,
+        interface: Camera::INTERFACE,
+        doc,
+        create: CameraVt::<T>::create,
+        vtable: (&CameraVt::<T>::VTABLE as *const abi::tines_camera_vtable).cast(),
+        destroy: destroy_box::<T>,
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -322,7 +454,11 @@ impl Service for Camera {
     const INTERFACE: &'static str = "Camera";
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = &*(r.vtable as *const abi::tines_camera_vtable);
-        check_vtable(vt.struct_size, std::mem::size_of::<abi::tines_camera_vtable>(), Self::INTERFACE)?;
+        check_vtable(
+            vt.struct_size,
+            std::mem::size_of::<abi::tines_camera_vtable>(),
+            Self::INTERFACE,
+        )?;
         Ok(Camera { vt, h: r.handle })
     }
 }
@@ -332,7 +468,10 @@ impl Camera {
         let mut raw = std::mem::MaybeUninit::<abi::tines_frame>::zeroed();
         let mut e = abi::tines_str::EMPTY;
         if unsafe { (self.vt.capture)(self.h, raw.as_mut_ptr(), &mut e) } {
-            Ok(Frame { raw: unsafe { raw.assume_init() }, cam: *self })
+            Ok(Frame {
+                raw: unsafe { raw.assume_init() },
+                cam: *self,
+            })
         } else {
             Err(take_error(e))
         }
@@ -369,16 +508,31 @@ impl Camera {
     /// Captures a frame and copies it out ([`Snapshot`]); refuses an RGB image that is not
     /// u8 H×W×3, and drops a depth image of the wrong size.
     pub fn snapshot(&self) -> Result<Snapshot, String> {
-        let f = self.capture().map_err(|e| format!("camera capture failed: {e}"))?;
+        let f = self
+            .capture()
+            .map_err(|e| format!("camera capture failed: {e}"))?;
         let rgb = f.rgb();
         let shape = rgb.shape();
         if shape.len() != 3 || shape[2] != 3 {
-            return Err(format!("camera gave an RGB image of shape {shape:?}, expected [H, W, 3]"));
+            return Err(format!(
+                "camera gave an RGB image of shape {shape:?}, expected [H, W, 3]"
+            ));
         }
         let (h, w) = (shape[0], shape[1]);
         let data = rgb.as_u8().ok_or("camera RGB image is not u8")?.to_vec();
-        let depth = f.depth().and_then(|d| d.as_f32().map(|s| s.to_vec())).filter(|d| d.len() == w * h);
-        Ok(Snapshot { w, h, rgb: data, depth, k: f.intrinsics(), cam_to_robot: f.camera_to_robot(), stamp: f.stamp() })
+        let depth = f
+            .depth()
+            .and_then(|d| d.as_f32().map(|s| s.to_vec()))
+            .filter(|d| d.len() == w * h);
+        Ok(Snapshot {
+            w,
+            h,
+            rgb: data,
+            depth,
+            k: f.intrinsics(),
+            cam_to_robot: f.camera_to_robot(),
+            stamp: f.stamp(),
+        })
     }
 }
 
@@ -437,16 +591,28 @@ pub trait ForceTorqueService: Send + Sync + Sized + 'static {
 struct FtVt<T>(std::marker::PhantomData<T>);
 
 impl<T: ForceTorqueService> FtVt<T> {
-    const VTABLE: abi::tines_ft_vtable =
-        abi::tines_ft_vtable { struct_size: std::mem::size_of::<abi::tines_ft_vtable>() as u32, read: Self::read, tare: Self::tare, health: Self::health, rate_hz: Self::rate };
+    const VTABLE: abi::tines_ft_vtable = abi::tines_ft_vtable {
+        struct_size: std::mem::size_of::<abi::tines_ft_vtable>() as u32,
+        read: Self::read,
+        tare: Self::tare,
+        health: Self::health,
+        rate_hz: Self::rate,
+    };
 
-    unsafe extern "C" fn read(h: *mut c_void, out: *mut abi::tines_ft_sample, cap: usize, timeout: f64) -> usize {
+    unsafe extern "C" fn read(
+        h: *mut c_void,
+        out: *mut abi::tines_ft_sample,
+        cap: usize,
+        timeout: f64,
+    ) -> usize {
         let s = &*(h as *const T);
         if out.is_null() || cap == 0 {
             return 0;
         }
         let buf = std::slice::from_raw_parts_mut(out, cap);
-        catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout))).unwrap_or(0).min(cap)
+        catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
+            .unwrap_or(0)
+            .min(cap)
     }
 
     unsafe extern "C" fn tare(h: *mut c_void, err: *mut abi::tines_str) -> bool {
@@ -454,7 +620,10 @@ impl<T: ForceTorqueService> FtVt<T> {
         guard_bool(err, || s.tare())
     }
 
-    unsafe extern "C" fn health(h: *mut c_void, detail: *mut abi::tines_str) -> abi::tines_ft_health {
+    unsafe extern "C" fn health(
+        h: *mut c_void,
+        detail: *mut abi::tines_str,
+    ) -> abi::tines_ft_health {
         let s = &*(h as *const T);
         match catch_unwind(AssertUnwindSafe(|| s.health())) {
             Ok((hl, d)) => {
@@ -478,13 +647,26 @@ impl<T: ForceTorqueService> FtVt<T> {
         catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
     }
 
-    unsafe extern "C" fn create(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+    unsafe extern "C" fn create(
+        host: *const abi::tines_host_api,
+        init: *mut abi::tines_init,
+    ) -> *mut c_void {
         guarded_create(host, init, T::create)
     }
 }
 
-pub fn force_torque_service<T: ForceTorqueService>(name: &'static str, doc: &'static str) -> ServiceDecl {
-    ServiceDecl { name, interface: ForceTorque::INTERFACE, doc, create: FtVt::<T>::create, vtable: (&FtVt::<T>::VTABLE as *const abi::tines_ft_vtable).cast(), destroy: destroy_box::<T> }
+pub fn force_torque_service<T: ForceTorqueService>(
+    name: &'static str,
+    doc: &'static str,
+) -> ServiceDecl {
+    ServiceDecl {
+        name,
+        interface: ForceTorque::INTERFACE,
+        doc,
+        create: FtVt::<T>::create,
+        vtable: (&FtVt::<T>::VTABLE as *const abi::tines_ft_vtable).cast(),
+        destroy: destroy_box::<T>,
+    }
 }
 
 #[derive(Clone, Copy)]
@@ -500,7 +682,11 @@ impl Service for ForceTorque {
     const INTERFACE: &'static str = "ForceTorque";
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = &*(r.vtable as *const abi::tines_ft_vtable);
-        check_vtable(vt.struct_size, std::mem::size_of::<abi::tines_ft_vtable>(), Self::INTERFACE)?;
+        check_vtable(
+            vt.struct_size,
+            std::mem::size_of::<abi::tines_ft_vtable>(),
+            Self::INTERFACE,
+        )?;
         Ok(ForceTorque { vt, h: r.handle })
     }
 }
@@ -550,12 +736,27 @@ pub trait CustomService: Send + Sync + Sized + 'static {
     fn create(init: &Init) -> Result<Self, String>;
 }
 
-unsafe extern "C" fn create_custom<T: CustomService>(host: *const abi::tines_host_api, init: *mut abi::tines_init) -> *mut c_void {
+unsafe extern "C" fn create_custom<T: CustomService>(
+    host: *const abi::tines_host_api,
+    init: *mut abi::tines_init,
+) -> *mut c_void {
     guarded_create(host, init, T::create)
 }
 
 /// Declares a service of a plugin-defined interface. `vtable` is that interface's
 /// function table for `T`; its functions receive a `*mut c_void` that is a `&T`.
-pub fn custom_service<T: CustomService, V: 'static>(name: &'static str, interface: &'static str, doc: &'static str, vtable: &'static V) -> ServiceDecl {
-    ServiceDecl { name, interface, doc, create: create_custom::<T>, vtable: (vtable as *const V).cast(), destroy: destroy_box::<T> }
+pub fn custom_service<T: CustomService, V: 'static>(
+    name: &'static str,
+    interface: &'static str,
+    doc: &'static str,
+    vtable: &'static V,
+) -> ServiceDecl {
+    ServiceDecl {
+        name,
+        interface,
+        doc,
+        create: create_custom::<T>,
+        vtable: (vtable as *const V).cast(),
+        destroy: destroy_box::<T>,
+    }
 }

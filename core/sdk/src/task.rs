@@ -50,7 +50,11 @@ impl<T: Send + 'static> Task<T> {
                 let _ = tx.send(r);
             })
             .expect("spawning a task thread");
-        Task { rx, cancel, handle: Some(handle) }
+        Task {
+            rx,
+            cancel,
+            handle: Some(handle),
+        }
     }
 
     pub fn poll(&mut self) -> Poll<T> {
@@ -64,7 +68,9 @@ impl<T: Send + 'static> Task<T> {
                 Poll::Panicked(crate::decl::panic_message(&*p))
             }
             Err(TryRecvError::Empty) => Poll::Pending,
-            Err(TryRecvError::Disconnected) => Poll::Panicked("the task ended without a result".into()),
+            Err(TryRecvError::Disconnected) => {
+                Poll::Panicked("the task ended without a result".into())
+            }
         }
     }
 

@@ -18,7 +18,14 @@ pub(crate) fn install_forwarding() {
     std::panic::set_hook(Box::new(|info| {
         if let Some(h) = crate::host::api() {
             let msg = info.to_string();
-            unsafe { (h.log)(abi::TINES_LEVEL_ERROR, abi::tines_str::from_static("tines::plugin::panic"), abi::tines_str::borrow(&msg), abi::tines_str::EMPTY) };
+            unsafe {
+                (h.log)(
+                    abi::TINES_LEVEL_ERROR,
+                    abi::tines_str::from_static("tines::plugin::panic"),
+                    abi::tines_str::borrow(&msg),
+                    abi::tines_str::EMPTY,
+                )
+            };
         }
     }));
 }
@@ -67,7 +74,8 @@ impl Visit for Fields {
 /// Host span ids with the number of live handles to each: tracing clones span handles
 /// freely, and the host span must close only when the last one goes.
 fn refs() -> &'static std::sync::Mutex<std::collections::HashMap<u64, usize>> {
-    static REFS: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<u64, usize>>> = std::sync::OnceLock::new();
+    static REFS: std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<u64, usize>>> =
+        std::sync::OnceLock::new();
     REFS.get_or_init(Default::default)
 }
 
@@ -83,18 +91,32 @@ impl Subscriber for Forward {
         attrs.record(&mut f);
         let meta = attrs.metadata();
         let id = crate::host::api()
-            .map(|h| unsafe { (h.span_new)(level(meta.level()), abi::tines_str::borrow(meta.target()), abi::tines_str::borrow(meta.name()), abi::tines_str::borrow(&f.rest)) })
+            .map(|h| unsafe {
+                (h.span_new)(
+                    level(meta.level()),
+                    abi::tines_str::borrow(meta.target()),
+                    abi::tines_str::borrow(meta.name()),
+                    abi::tines_str::borrow(&f.rest),
+                )
+            })
             .unwrap_or(0);
         // Id 0 is not a valid tracing id; u64::MAX stands for "the host has no span".
         let id = if id == 0 { u64::MAX } else { id };
         if id != u64::MAX {
-            refs().lock().unwrap_or_else(|e| e.into_inner()).insert(id, 1);
+            refs()
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .insert(id, 1);
         }
         Id::from_u64(id)
     }
 
     fn clone_span(&self, id: &Id) -> Id {
-        if let Some(n) = refs().lock().unwrap_or_else(|e| e.into_inner()).get_mut(&id.into_u64()) {
+        if let Some(n) = refs()
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get_mut(&id.into_u64())
+        {
             *n += 1;
         }
         id.clone()
@@ -109,7 +131,14 @@ impl Subscriber for Forward {
         let mut f = Fields::default();
         event.record(&mut f);
         let meta = event.metadata();
-        unsafe { (h.log)(level(meta.level()), abi::tines_str::borrow(meta.target()), abi::tines_str::borrow(&f.message), abi::tines_str::borrow(&f.rest)) };
+        unsafe {
+            (h.log)(
+                level(meta.level()),
+                abi::tines_str::borrow(meta.target()),
+                abi::tines_str::borrow(&f.message),
+                abi::tines_str::borrow(&f.rest),
+            )
+        };
     }
 
     fn enter(&self, span: &Id) {

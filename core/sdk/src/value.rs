@@ -60,7 +60,10 @@ impl<'a> TensorView<'a> {
     /// # Safety
     /// `raw` must describe memory valid for `'a`.
     pub(crate) unsafe fn new(raw: abi::tines_tensor) -> Self {
-        TensorView { raw, _life: PhantomData }
+        TensorView {
+            raw,
+            _life: PhantomData,
+        }
     }
 
     pub fn shape(&self) -> &'a [usize] {
@@ -176,16 +179,31 @@ pub(crate) fn to_abi(v: &OwnedValue, keep: &mut Vec<Box<[abi::tines_value]>>) ->
         }
         OwnedValue::TensorF32 { shape, data } => {
             out.ty = abi::TINES_TYPE_TENSOR;
-            out.as_.tensor = abi::tines_tensor { dtype: abi::TINES_DTYPE_F32, shape: shape.as_ptr(), ndim: shape.len(), data: data.as_ptr().cast(), len: data.len() };
+            out.as_.tensor = abi::tines_tensor {
+                dtype: abi::TINES_DTYPE_F32,
+                shape: shape.as_ptr(),
+                ndim: shape.len(),
+                data: data.as_ptr().cast(),
+                len: data.len(),
+            };
         }
         OwnedValue::TensorU8 { shape, data } => {
             out.ty = abi::TINES_TYPE_TENSOR;
-            out.as_.tensor = abi::tines_tensor { dtype: abi::TINES_DTYPE_U8, shape: shape.as_ptr(), ndim: shape.len(), data: data.as_ptr().cast(), len: data.len() };
+            out.as_.tensor = abi::tines_tensor {
+                dtype: abi::TINES_DTYPE_U8,
+                shape: shape.as_ptr(),
+                ndim: shape.len(),
+                data: data.as_ptr().cast(),
+                len: data.len(),
+            };
         }
         OwnedValue::List(items) => {
             let arr: Box<[abi::tines_value]> = items.iter().map(|i| to_abi(i, keep)).collect();
             out.ty = abi::TINES_TYPE_LIST;
-            out.as_.list = abi::tines_list { items: arr.as_ptr(), len: arr.len() };
+            out.as_.list = abi::tines_list {
+                items: arr.as_ptr(),
+                len: arr.len(),
+            };
             keep.push(arr);
         }
     }
@@ -195,13 +213,19 @@ pub(crate) fn to_abi(v: &OwnedValue, keep: &mut Vec<Box<[abi::tines_value]>>) ->
 pub fn pose_to_abi(p: &nalgebra::Isometry3<f64>) -> abi::tines_pose {
     let t = p.translation.vector;
     let q = p.rotation.quaternion();
-    abi::tines_pose { position: [t.x, t.y, t.z], orientation: [q.i, q.j, q.k, q.w] }
+    abi::tines_pose {
+        position: [t.x, t.y, t.z],
+        orientation: [q.i, q.j, q.k, q.w],
+    }
 }
 
 pub fn pose_from_abi(p: &abi::tines_pose) -> nalgebra::Isometry3<f64> {
     let [x, y, z, w] = p.orientation;
     let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z));
-    nalgebra::Isometry3::from_parts(nalgebra::Translation3::new(p.position[0], p.position[1], p.position[2]), q)
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(p.position[0], p.position[1], p.position[2]),
+        q,
+    )
 }
 
 /// A borrowed view of any input value.
@@ -228,7 +252,11 @@ pub(crate) unsafe fn view<'a>(v: &abi::tines_value) -> Option<ValueRef<'a>> {
         abi::TINES_TYPE_TENSOR => ValueRef::Tensor(TensorView::new(v.as_.tensor)),
         abi::TINES_TYPE_LIST => {
             let l = v.as_.list;
-            ValueRef::List(if l.len == 0 { &[] } else { std::slice::from_raw_parts(l.items, l.len) })
+            ValueRef::List(if l.len == 0 {
+                &[]
+            } else {
+                std::slice::from_raw_parts(l.items, l.len)
+            })
         }
         _ => return None,
     })

@@ -28,7 +28,8 @@ pub struct OperatorVtable {
     pub struct_size: u32,
     pub remove_from_fork: unsafe extern "C" fn(*mut c_void, *mut abi::tines_str) -> bool,
     /// Removes the item nearest `point` (robot frame, m) from the plate.
-    pub remove_item_at: unsafe extern "C" fn(*mut c_void, *const [f64; 3], *mut abi::tines_str) -> bool,
+    pub remove_item_at:
+        unsafe extern "C" fn(*mut c_void, *const [f64; 3], *mut abi::tines_str) -> bool,
 }
 
 /// C layout of the Annotator interface.
@@ -38,7 +39,12 @@ pub struct AnnotatorVtable {
     pub struct_size: u32,
     /// Writes the label ("vertical" or "angled") of the item under `point`; false with
     /// a message if there is none.
-    pub label_at: unsafe extern "C" fn(*mut c_void, *const [f64; 3], *mut abi::tines_str, *mut abi::tines_str) -> bool,
+    pub label_at: unsafe extern "C" fn(
+        *mut c_void,
+        *const [f64; 3],
+        *mut abi::tines_str,
+        *mut abi::tines_str,
+    ) -> bool,
 }
 
 /// Implemented by whoever plays the operator.
@@ -55,14 +61,22 @@ pub trait AnnotatorService: Send + Sync + Sized + 'static {
 pub struct OperatorVt<T>(std::marker::PhantomData<T>);
 
 impl<T: OperatorService> OperatorVt<T> {
-    pub const VTABLE: OperatorVtable = OperatorVtable { struct_size: std::mem::size_of::<OperatorVtable>() as u32, remove_from_fork: Self::remove_from_fork, remove_item_at: Self::remove_item_at };
+    pub const VTABLE: OperatorVtable = OperatorVtable {
+        struct_size: std::mem::size_of::<OperatorVtable>() as u32,
+        remove_from_fork: Self::remove_from_fork,
+        remove_item_at: Self::remove_item_at,
+    };
 
     unsafe extern "C" fn remove_from_fork(h: *mut c_void, err: *mut abi::tines_str) -> bool {
         let s = &*(h as *const T);
         guard_bool(err, || s.remove_from_fork())
     }
 
-    unsafe extern "C" fn remove_item_at(h: *mut c_void, p: *const [f64; 3], err: *mut abi::tines_str) -> bool {
+    unsafe extern "C" fn remove_item_at(
+        h: *mut c_void,
+        p: *const [f64; 3],
+        err: *mut abi::tines_str,
+    ) -> bool {
         let s = &*(h as *const T);
         guard_bool(err, || s.remove_item_at(*p))
     }
@@ -71,9 +85,17 @@ impl<T: OperatorService> OperatorVt<T> {
 pub struct AnnotatorVt<T>(std::marker::PhantomData<T>);
 
 impl<T: AnnotatorService> AnnotatorVt<T> {
-    pub const VTABLE: AnnotatorVtable = AnnotatorVtable { struct_size: std::mem::size_of::<AnnotatorVtable>() as u32, label_at: Self::label_at };
+    pub const VTABLE: AnnotatorVtable = AnnotatorVtable {
+        struct_size: std::mem::size_of::<AnnotatorVtable>() as u32,
+        label_at: Self::label_at,
+    };
 
-    unsafe extern "C" fn label_at(h: *mut c_void, p: *const [f64; 3], out: *mut abi::tines_str, err: *mut abi::tines_str) -> bool {
+    unsafe extern "C" fn label_at(
+        h: *mut c_void,
+        p: *const [f64; 3],
+        out: *mut abi::tines_str,
+        err: *mut abi::tines_str,
+    ) -> bool {
         let s = &*(h as *const T);
         let mut label = String::new();
         let ok = guard_bool(err, || {
@@ -89,13 +111,29 @@ impl<T: AnnotatorService> AnnotatorVt<T> {
 
 /// Declares an Operator service type: `operator_service::<MyOperator>("SimOperator", "...")`.
 /// `T` must also implement `tines_sdk::services::CustomService` (its constructor).
-pub fn operator_service<T: OperatorService + tines_sdk::services::CustomService>(name: &'static str, doc: &'static str) -> tines_sdk::ServiceDecl {
-    tines_sdk::services::custom_service::<T, OperatorVtable>(name, OPERATOR, doc, &OperatorVt::<T>::VTABLE)
+pub fn operator_service<T: OperatorService + tines_sdk::services::CustomService>(
+    name: &'static str,
+    doc: &'static str,
+) -> tines_sdk::ServiceDecl {
+    tines_sdk::services::custom_service::<T, OperatorVtable>(
+        name,
+        OPERATOR,
+        doc,
+        &OperatorVt::<T>::VTABLE,
+    )
 }
 
 /// Declares an Annotator service type.
-pub fn annotator_service<T: AnnotatorService + tines_sdk::services::CustomService>(name: &'static str, doc: &'static str) -> tines_sdk::ServiceDecl {
-    tines_sdk::services::custom_service::<T, AnnotatorVtable>(name, ANNOTATOR, doc, &AnnotatorVt::<T>::VTABLE)
+pub fn annotator_service<T: AnnotatorService + tines_sdk::services::CustomService>(
+    name: &'static str,
+    doc: &'static str,
+) -> tines_sdk::ServiceDecl {
+    tines_sdk::services::custom_service::<T, AnnotatorVtable>(
+        name,
+        ANNOTATOR,
+        doc,
+        &AnnotatorVt::<T>::VTABLE,
+    )
 }
 
 /// The configured operator, as nodes use it: `init.service::<Operator>("operator")`.
@@ -113,7 +151,11 @@ impl Service for Operator {
     const INTERFACE: &'static str = OPERATOR;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = &*(r.vtable as *const OperatorVtable);
-        check_vtable(vt.struct_size, std::mem::size_of::<OperatorVtable>(), OPERATOR)?;
+        check_vtable(
+            vt.struct_size,
+            std::mem::size_of::<OperatorVtable>(),
+            OPERATOR,
+        )?;
         Ok(Operator { vt, h: r.handle })
     }
 }
@@ -152,7 +194,11 @@ impl Service for Annotator {
     const INTERFACE: &'static str = ANNOTATOR;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = &*(r.vtable as *const AnnotatorVtable);
-        check_vtable(vt.struct_size, std::mem::size_of::<AnnotatorVtable>(), ANNOTATOR)?;
+        check_vtable(
+            vt.struct_size,
+            std::mem::size_of::<AnnotatorVtable>(),
+            ANNOTATOR,
+        )?;
         Ok(Annotator { vt, h: r.handle })
     }
 }

@@ -18,7 +18,13 @@ pub struct ServoLimits {
 impl ServoLimits {
     /// The limits from a node's ports (indices), with the defaults a servo node
     /// declares: 3 px, 5 corrections, not strict, 1 cm steps.
-    pub fn from_ports(ctx: &tines_sdk::Ctx, tolerance_px: u32, max_iterations: u32, strict: u32, max_step: u32) -> Self {
+    pub fn from_ports(
+        ctx: &tines_sdk::Ctx,
+        tolerance_px: u32,
+        max_iterations: u32,
+        strict: u32,
+        max_step: u32,
+    ) -> Self {
         ServoLimits {
             tolerance_px: ctx.f64(tolerance_px).unwrap_or(3.0),
             max_iterations: ctx.int(max_iterations).unwrap_or(5),
@@ -49,7 +55,10 @@ pub fn decide(iteration: &mut i64, err_px: f64, dx: f64, dy: f64, lim: &ServoLim
     if *iteration >= lim.max_iterations {
         *iteration = 0;
         if lim.strict {
-            return ServoStep::Failed(format!("servo did not converge: {err_px:.1} px after {} corrections", lim.max_iterations));
+            return ServoStep::Failed(format!(
+                "servo did not converge: {err_px:.1} px after {} corrections",
+                lim.max_iterations
+            ));
         }
         tracing::warn!(error_px = err_px, "servo stopped at max_iterations");
         return ServoStep::Done;
@@ -63,18 +72,37 @@ pub fn decide(iteration: &mut i64, err_px: f64, dx: f64, dy: f64, lim: &ServoLim
 mod tests {
     use super::*;
 
-    const LIM: ServoLimits = ServoLimits { tolerance_px: 3.0, max_iterations: 2, strict: true, max_step: 0.01 };
+    const LIM: ServoLimits = ServoLimits {
+        tolerance_px: 3.0,
+        max_iterations: 2,
+        strict: true,
+        max_step: 0.01,
+    };
 
     #[test]
     fn converges_steps_and_gives_up() {
         let mut it = 0;
         assert_eq!(decide(&mut it, 2.0, 0.1, 0.0, &LIM), ServoStep::Done);
-        let ServoStep::Move(x, y) = decide(&mut it, 9.0, 0.03, 0.04, &LIM) else { panic!("a step") };
-        assert!((x - 0.006).abs() < 1e-12 && (y - 0.008).abs() < 1e-12, "clamped to max_step along the offset: {x} {y}");
-        assert_eq!(decide(&mut it, 9.0, 0.001, 0.0, &LIM), ServoStep::Move(0.001, 0.0), "a short offset is taken whole");
-        assert!(matches!(decide(&mut it, 9.0, 0.001, 0.0, &LIM), ServoStep::Failed(m) if m.contains("after 2 corrections")));
+        let ServoStep::Move(x, y) = decide(&mut it, 9.0, 0.03, 0.04, &LIM) else {
+            panic!("a step")
+        };
+        assert!(
+            (x - 0.006).abs() < 1e-12 && (y - 0.008).abs() < 1e-12,
+            "clamped to max_step along the offset: {x} {y}"
+        );
+        assert_eq!(
+            decide(&mut it, 9.0, 0.001, 0.0, &LIM),
+            ServoStep::Move(0.001, 0.0),
+            "a short offset is taken whole"
+        );
+        assert!(
+            matches!(decide(&mut it, 9.0, 0.001, 0.0, &LIM), ServoStep::Failed(m) if m.contains("after 2 corrections"))
+        );
         assert_eq!(it, 0, "the loop restarts");
-        let lax = ServoLimits { strict: false, ..LIM };
+        let lax = ServoLimits {
+            strict: false,
+            ..LIM
+        };
         it = 2;
         assert_eq!(decide(&mut it, 9.0, 0.001, 0.0, &lax), ServoStep::Done);
     }

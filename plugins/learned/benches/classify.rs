@@ -22,8 +22,16 @@ use tines_host::{Session, SessionOptions};
 fn plugin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let name = format!("{}tines_learned{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
-    [deps, deps.parent().unwrap()].iter().map(|d| d.join(&name)).find(|p| p.exists()).unwrap_or_else(|| panic!("{name} not found next to {}", exe.display()))
+    let name = format!(
+        "{}tines_learned{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    [deps, deps.parent().unwrap()]
+        .iter()
+        .map(|d| d.join(&name))
+        .find(|p| p.exists())
+        .unwrap_or_else(|| panic!("{name} not found next to {}", exe.display()))
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -48,8 +56,18 @@ fn case(s: &Session, label: &str, model: &Path, extra: &str, runs: usize) {
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
     let img: Vec<u8> = (0..200 * 200 * 3).map(|i| (i * 7 % 251) as u8).collect();
     let bb = l.tree.blackboard_mut();
-    bb.set_by_name("img", Value::Tensor(Arc::new(Tensor::u8(vec![200, 200, 3], img).unwrap()))).unwrap();
-    bb.set_by_name("force", Value::Tensor(Arc::new(Tensor::f32(vec![26], (0..26).map(|i| i as f32 * 0.3).collect()).unwrap()))).unwrap();
+    bb.set_by_name(
+        "img",
+        Value::Tensor(Arc::new(Tensor::u8(vec![200, 200, 3], img).unwrap())),
+    )
+    .unwrap();
+    bb.set_by_name(
+        "force",
+        Value::Tensor(Arc::new(
+            Tensor::f32(vec![26], (0..26).map(|i| i as f32 * 0.3).collect()).unwrap(),
+        )),
+    )
+    .unwrap();
     let warmup = (runs / 10).max(3);
     let (mut wall, mut node, mut running_ticks) = (Vec::new(), Vec::new(), 0usize);
     for i in 0..warmup + runs {
@@ -69,13 +87,23 @@ fn case(s: &Session, label: &str, model: &Path, extra: &str, runs: usize) {
         assert_eq!(st, Status::Success);
         if i >= warmup {
             wall.push(ms);
-            node.push(l.tree.blackboard().get_by_name("lat").and_then(|v| v.as_f64()).unwrap());
+            node.push(
+                l.tree
+                    .blackboard()
+                    .get_by_name("lat")
+                    .and_then(|v| v.as_f64())
+                    .unwrap(),
+            );
             running_ticks += ticks - 1;
         }
     }
     wall.sort_by(f64::total_cmp);
     node.sort_by(f64::total_cmp);
-    let mode = if running_ticks == 0 { "inside the tick" } else { "on a worker" };
+    let mode = if running_ticks == 0 {
+        "inside the tick"
+    } else {
+        "on a worker"
+    };
     println!(
         "{label:<44} {mode:<16} tick→result median {:>8.3} ms  p95 {:>8.3} ms | latency_ms median {:>8.3}  p95 {:>8.3} | {runs} runs, load {load_ms:.0} ms",
         percentile(&wall, 0.5),
@@ -88,17 +116,47 @@ fn case(s: &Session, label: &str, model: &Path, extra: &str, runs: usize) {
 fn main() {
     // `cargo bench` passes `--bench`; a filter is not supported, every case runs.
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let s = Session::open(&SessionOptions { extra_plugins: vec![plugin()], ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"));
-    println!("Classify, batch 1, CPU ({} cores available)", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let s = Session::open(
+        &SessionOptions {
+            extra_plugins: vec![plugin()],
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    println!(
+        "Classify, batch 1, CPU ({} cores available)",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
     let tiny = root.join("models/test/hapticvis_tiny.onnx");
     case(&s, "tiny (hapticvis_tiny.onnx), threads 1", &tiny, "", 2000);
-    case(&s, "tiny, forced onto a worker (inline_below_ms 0)", &tiny, ", inline_below_ms: 0", 1000);
+    case(
+        &s,
+        "tiny, forced onto a worker (inline_below_ms 0)",
+        &tiny,
+        ", inline_below_ms: 0",
+        1000,
+    );
     let shipped = root.join("models/hapticvisualnet.onnx");
-    case(&s, "shipped hapticvisualnet.onnx (width 16), threads 1, inline", &shipped, ", inline_below_ms: 1000", 300);
+    case(
+        &s,
+        "shipped hapticvisualnet.onnx (width 16), threads 1, inline",
+        &shipped,
+        ", inline_below_ms: 1000",
+        300,
+    );
     let full = root.join(".tines/models/hapticvisualnet_full.onnx");
     if full.is_file() {
         case(&s, "full HapticVisualNet shape, threads 1", &full, "", 40);
-        case(&s, "full HapticVisualNet shape, threads 2", &full, ", threads: 2", 40);
+        case(
+            &s,
+            "full HapticVisualNet shape, threads 2",
+            &full,
+            ", threads: 2",
+            40,
+        );
     } else {
         println!("full-size model: skipped, {} not found (make it with `.tines/venv/bin/python tools/models/make_test_models.py --full`)", full.display());
     }

@@ -14,9 +14,23 @@ use crate::model::{Dim, Expect, Model};
 pub const SIDE: usize = 200;
 pub const HAPTIC_LEN: usize = 26;
 
-pub const IMAGE: Expect = Expect { name: "image", dims: &[Dim::N, Dim::Fixed(3), Dim::Fixed(SIDE as i64), Dim::Fixed(SIDE as i64)] };
-pub const HAPTIC: Expect = Expect { name: "haptic", dims: &[Dim::N, Dim::Fixed(1), Dim::Fixed(HAPTIC_LEN as i64)] };
-pub const LOGITS: Expect = Expect { name: "logits", dims: &[Dim::N, Dim::Fixed(2)] };
+pub const IMAGE: Expect = Expect {
+    name: "image",
+    dims: &[
+        Dim::N,
+        Dim::Fixed(3),
+        Dim::Fixed(SIDE as i64),
+        Dim::Fixed(SIDE as i64),
+    ],
+};
+pub const HAPTIC: Expect = Expect {
+    name: "haptic",
+    dims: &[Dim::N, Dim::Fixed(1), Dim::Fixed(HAPTIC_LEN as i64)],
+};
+pub const LOGITS: Expect = Expect {
+    name: "logits",
+    dims: &[Dim::N, Dim::Fixed(2)],
+};
 
 /// Which of the model's inputs carry data.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,7 +46,9 @@ impl Inputs {
             "both" => Ok(Inputs::Both),
             "haptic" => Ok(Inputs::Haptic),
             "vision" => Ok(Inputs::Vision),
-            other => Err(format!("port `inputs` is `{other}`; expected `both`, `haptic` or `vision`")),
+            other => Err(format!(
+                "port `inputs` is `{other}`; expected `both`, `haptic` or `vision`"
+            )),
         }
     }
 }
@@ -49,7 +65,9 @@ impl ChannelOrder {
         match s.to_ascii_lowercase().as_str() {
             "rgb" => Ok(ChannelOrder::Rgb),
             "bgr" => Ok(ChannelOrder::Bgr),
-            other => Err(format!("port `channel_order` is `{other}`; expected `bgr` or `rgb`")),
+            other => Err(format!(
+                "port `channel_order` is `{other}`; expected `bgr` or `rgb`"
+            )),
         }
     }
 }
@@ -103,7 +121,11 @@ pub fn softmax2(l: [f32; 2]) -> (f64, f64) {
 /// allowed).
 pub fn image_of<'a>(t: &TensorView<'a>) -> Result<ImageData<'a>, String> {
     let shape = t.shape();
-    let dims: &[usize] = if shape.len() == 4 && shape[0] == 1 { &shape[1..] } else { shape };
+    let dims: &[usize] = if shape.len() == 4 && shape[0] == 1 {
+        &shape[1..]
+    } else {
+        shape
+    };
     if dims != [SIDE, SIDE, 3] {
         return Err(format!("input `image` has shape {shape:?}; expected [200, 200, 3] (H×W×C, RGB: the probe's post-contact crop resized to 200×200)"));
     }
@@ -119,7 +141,8 @@ pub fn image_of<'a>(t: &TensorView<'a>) -> Result<ImageData<'a>, String> {
 /// Checks a `haptic` input: 26 finite f32 force magnitudes ([26], [1, 26] or [1, 1, 26]).
 pub fn haptic_of(t: &TensorView<'_>) -> Result<Vec<f32>, String> {
     let shape = t.shape();
-    let ok_shape = shape.iter().product::<usize>() == HAPTIC_LEN && shape.last() == Some(&HAPTIC_LEN);
+    let ok_shape =
+        shape.iter().product::<usize>() == HAPTIC_LEN && shape.last() == Some(&HAPTIC_LEN);
     let Some(data) = t.as_f32().filter(|_| ok_shape) else {
         return Err(format!("input `haptic` must be an f32 tensor of shape [26] (the first 26 ms of contact force magnitudes, N); got {shape:?}"));
     };
@@ -138,20 +161,37 @@ pub struct Outcome {
 }
 
 /// Runs the model on prepared inputs; `started` is when preprocessing began.
-fn infer(model: &Model, image: Option<Vec<f32>>, haptic: Option<Vec<f32>>, options: &RunOptions, started: Instant) -> Result<Outcome, String> {
+fn infer(
+    model: &Model,
+    image: Option<Vec<f32>>,
+    haptic: Option<Vec<f32>>,
+    options: &RunOptions,
+    started: Instant,
+) -> Result<Outcome, String> {
     let mut feeds = Vec::with_capacity(2);
     if model.has_input(IMAGE.name) {
-        feeds.push((IMAGE.name, image.unwrap_or_else(|| vec![0.0; 3 * SIDE * SIDE])));
+        feeds.push((
+            IMAGE.name,
+            image.unwrap_or_else(|| vec![0.0; 3 * SIDE * SIDE]),
+        ));
     }
     if model.has_input(HAPTIC.name) {
         feeds.push((HAPTIC.name, haptic.unwrap_or_else(|| vec![0.0; HAPTIC_LEN])));
     }
     let logits = model.run(feeds, LOGITS.name, options)?;
     let [a, b] = logits[..] else {
-        return Err(format!("model {}: `logits` held {} values for one example; expected 2", model.path.display(), logits.len()));
+        return Err(format!(
+            "model {}: `logits` held {} values for one example; expected 2",
+            model.path.display(),
+            logits.len()
+        ));
     };
     let (p_vertical, p_angled) = softmax2([a, b]);
-    Ok(Outcome { p_vertical, p_angled, latency_ms: started.elapsed().as_secs_f64() * 1e3 })
+    Ok(Outcome {
+        p_vertical,
+        p_angled,
+        latency_ms: started.elapsed().as_secs_f64() * 1e3,
+    })
 }
 
 /// Preprocessed `(image, haptic)` inputs; `None` for one the node does not use.
@@ -203,10 +243,17 @@ impl Classify {
         .port(PortDecl::output("latency_ms", Type::Float, "preprocessing + inference time, ms"))
     }
 
-    fn literal_string(init: &Init, port: u32, name: &str, default: Option<&str>) -> Result<String, String> {
+    fn literal_string(
+        init: &Init,
+        port: u32,
+        name: &str,
+        default: Option<&str>,
+    ) -> Result<String, String> {
         match init.literal_str(port) {
             Some(s) => Ok(s),
-            None => default.map(str::to_string).ok_or_else(|| format!("port `{name}` must be a literal string (it is read when the tree loads)")),
+            None => default.map(str::to_string).ok_or_else(|| {
+                format!("port `{name}` must be a literal string (it is read when the tree loads)")
+            }),
         }
     }
 
@@ -215,8 +262,18 @@ impl Classify {
             Ok(o) => o,
             Err(e) => return ctx.fail(e),
         };
-        let primitive = if o.p_vertical >= o.p_angled { "vertical" } else { "angled" };
-        tracing::debug!(p_vertical = o.p_vertical, p_angled = o.p_angled, primitive, latency_ms = o.latency_ms, "classified");
+        let primitive = if o.p_vertical >= o.p_angled {
+            "vertical"
+        } else {
+            "angled"
+        };
+        tracing::debug!(
+            p_vertical = o.p_vertical,
+            p_angled = o.p_angled,
+            primitive,
+            latency_ms = o.latency_ms,
+            "classified"
+        );
         let writes = [
             ctx.set(Self::P_VERTICAL, o.p_vertical),
             ctx.set(Self::P_ANGLED, o.p_angled),
@@ -233,13 +290,17 @@ impl Classify {
     /// use them after the tick.
     fn read_inputs(&self, ctx: &Ctx) -> Result<Prepared, String> {
         let image = if self.inputs != Inputs::Haptic {
-            let t = ctx.tensor(Self::IMAGE).ok_or("no `image` yet (the input is unbound or its entry is empty)")?;
+            let t = ctx
+                .tensor(Self::IMAGE)
+                .ok_or("no `image` yet (the input is unbound or its entry is empty)")?;
             Some(image_to_chw(image_of(&t)?, self.order))
         } else {
             None
         };
         let haptic = if self.inputs != Inputs::Vision {
-            let t = ctx.tensor(Self::HAPTIC).ok_or("no `haptic` yet (the input is unbound or its entry is empty)")?;
+            let t = ctx
+                .tensor(Self::HAPTIC)
+                .ok_or("no `haptic` yet (the input is unbound or its entry is empty)")?;
             Some(haptic_of(&t)?)
         } else {
             None
@@ -251,8 +312,18 @@ impl Classify {
 impl NodeImpl for Classify {
     fn create(init: &Init) -> Result<Self, String> {
         let model = Self::literal_string(init, Self::MODEL, "model", None)?;
-        let inputs = Inputs::parse(&Self::literal_string(init, Self::INPUTS, "inputs", Some("both"))?)?;
-        let order = ChannelOrder::parse(&Self::literal_string(init, Self::CHANNEL_ORDER, "channel_order", Some("bgr"))?)?;
+        let inputs = Inputs::parse(&Self::literal_string(
+            init,
+            Self::INPUTS,
+            "inputs",
+            Some("both"),
+        )?)?;
+        let order = ChannelOrder::parse(&Self::literal_string(
+            init,
+            Self::CHANNEL_ORDER,
+            "channel_order",
+            Some("bgr"),
+        )?)?;
         let threads = init.literal_int(Self::THREADS).unwrap_or(1);
         if !(1..=64).contains(&threads) {
             return Err(format!("port `threads` is {threads}; expected 1 to 64"));
@@ -269,7 +340,14 @@ impl NodeImpl for Classify {
             Inputs::Haptic => "; `inputs: haptic` needs the `haptic` input",
             Inputs::Vision => "; `inputs: vision` needs the `image` input",
         };
-        let model = Arc::new(Model::load(&path, threads as usize, &[IMAGE, HAPTIC], required, hint, &[LOGITS])?);
+        let model = Arc::new(Model::load(
+            &path,
+            threads as usize,
+            &[IMAGE, HAPTIC],
+            required,
+            hint,
+            &[LOGITS],
+        )?);
         // Warm up (the first run allocates) and time a second run to choose where
         // inference runs; both also prove the model really runs on this contract.
         let options = RunOptions::new().map_err(|e| e.to_string())?;
@@ -277,7 +355,13 @@ impl NodeImpl for Classify {
         let warm = infer(&model, None, None, &options, Instant::now())?;
         let inline = warm.latency_ms < inline_below;
         tracing::info!(model = %path.display(), warm_ms = warm.latency_ms, inline, "Classify model loaded");
-        Ok(Classify { model, inputs, order, inline, job: None })
+        Ok(Classify {
+            model,
+            inputs,
+            order,
+            inline,
+            job: None,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -296,7 +380,9 @@ impl NodeImpl for Classify {
                 return self.finish(ctx, r);
             }
             let (model, opts) = (self.model.clone(), options.clone());
-            let task = Task::spawn("classify", move |_cancel| infer(&model, image, haptic, &opts, started));
+            let task = Task::spawn("classify", move |_cancel| {
+                infer(&model, image, haptic, &opts, started)
+            });
             self.job = Some(Job { task, options });
             // Always RUNNING on the tick that starts a worker, however fast it is, so the
             // node behaves the same from run to run; the result is read on a later tick.
@@ -336,9 +422,15 @@ mod tests {
         px[..3].copy_from_slice(&[10, 20, 30]); // pixel (0, 0): R 10, G 20, B 30
         let n = SIDE * SIDE;
         let bgr = image_to_chw(ImageData::U8(&px), ChannelOrder::Bgr);
-        assert_eq!([bgr[0], bgr[n], bgr[2 * n]], [30.0 / 255.0, 20.0 / 255.0, 10.0 / 255.0]);
+        assert_eq!(
+            [bgr[0], bgr[n], bgr[2 * n]],
+            [30.0 / 255.0, 20.0 / 255.0, 10.0 / 255.0]
+        );
         let rgb = image_to_chw(ImageData::U8(&px), ChannelOrder::Rgb);
-        assert_eq!([rgb[0], rgb[n], rgb[2 * n]], [10.0 / 255.0, 20.0 / 255.0, 30.0 / 255.0]);
+        assert_eq!(
+            [rgb[0], rgb[n], rgb[2 * n]],
+            [10.0 / 255.0, 20.0 / 255.0, 30.0 / 255.0]
+        );
         assert_eq!(rgb.len(), 3 * n);
     }
 

@@ -23,21 +23,46 @@ use tines_sdk::prelude::*;
 use crate::frame::{nms, region_to_chw};
 use crate::model::{Dim, Expect, Model};
 
-pub const IMAGE: Expect = Expect { name: "image", dims: &[Dim::N, Dim::Fixed(3), Dim::Any("H"), Dim::Any("W")] };
-pub const BOXES: Expect = Expect { name: "boxes", dims: &[Dim::Any("K"), Dim::Fixed(4)] };
-pub const SCORES: Expect = Expect { name: "scores", dims: &[Dim::Any("K")] };
+pub const IMAGE: Expect = Expect {
+    name: "image",
+    dims: &[Dim::N, Dim::Fixed(3), Dim::Any("H"), Dim::Any("W")],
+};
+pub const BOXES: Expect = Expect {
+    name: "boxes",
+    dims: &[Dim::Any("K"), Dim::Fixed(4)],
+};
+pub const SCORES: Expect = Expect {
+    name: "scores",
+    dims: &[Dim::Any("K")],
+};
 
 /// Loads a node's model from its literal `model` port, relative to the tree file.
-pub fn load_model(init: &Init, model_port: u32, threads_port: u32, inputs: &[Expect], outputs: &[Expect]) -> Result<Arc<Model>, String> {
+pub fn load_model(
+    init: &Init,
+    model_port: u32,
+    threads_port: u32,
+    inputs: &[Expect],
+    outputs: &[Expect],
+) -> Result<Arc<Model>, String> {
     let Some(file) = init.literal_str(model_port) else {
-        return Err("port `model` must be a literal string (it is loaded and checked when the tree loads)".into());
+        return Err(
+            "port `model` must be a literal string (it is loaded and checked when the tree loads)"
+                .into(),
+        );
     };
     let threads = init.literal_int(threads_port).unwrap_or(1);
     if !(1..=64).contains(&threads) {
         return Err(format!("port `threads` is {threads}; expected 1 to 64"));
     }
     let required: Vec<&str> = inputs.iter().map(|i| i.name).collect();
-    Ok(Arc::new(Model::load(&init.resolve_path(&file), threads as usize, inputs, &required, "", outputs)?))
+    Ok(Arc::new(Model::load(
+        &init.resolve_path(&file),
+        threads as usize,
+        inputs,
+        &required,
+        "",
+        outputs,
+    )?))
 }
 
 /// The model's fixed input size (H, W), if it has one.
@@ -47,16 +72,41 @@ fn fixed_size(model: &Model) -> Option<(usize, usize)> {
 }
 
 /// Runs the detector on an RGB frame: boxes in frame pixels and scores, unfiltered.
-pub fn run_detector(model: &Model, rgb: &[u8], w: usize, h: usize, options: &RunOptions) -> Result<(Vec<[f64; 4]>, Vec<f64>), String> {
+pub fn run_detector(
+    model: &Model,
+    rgb: &[u8],
+    w: usize,
+    h: usize,
+    options: &RunOptions,
+) -> Result<(Vec<[f64; 4]>, Vec<f64>), String> {
     let (mh, mw) = fixed_size(model).unwrap_or((h, w));
     let planes = region_to_chw(rgb, w, h, 0.0, 0.0, w as f64, h as f64, mw, mh);
-    let out = model.run_shaped(vec![(IMAGE.name, vec![1, 3, mh, mw], planes)], &[BOXES.name, SCORES.name], options)?;
+    let out = model.run_shaped(
+        vec![(IMAGE.name, vec![1, 3, mh, mw], planes)],
+        &[BOXES.name, SCORES.name],
+        options,
+    )?;
     let (boxes, scores) = (&out[0].1, &out[1].1);
     if boxes.len() % 4 != 0 || boxes.len() / 4 != scores.len() {
-        return Err(format!("model {}: `boxes` holds {} values and `scores` {}; expected 4 K and K", model.path.display(), boxes.len(), scores.len()));
+        return Err(format!(
+            "model {}: `boxes` holds {} values and `scores` {}; expected 4 K and K",
+            model.path.display(),
+            boxes.len(),
+            scores.len()
+        ));
     }
     let (sx, sy) = (w as f64 / mw as f64, h as f64 / mh as f64);
-    let b = boxes.chunks_exact(4).map(|c| [c[0] as f64 * sx, c[1] as f64 * sy, c[2] as f64 * sx, c[3] as f64 * sy]).collect();
+    let b = boxes
+        .chunks_exact(4)
+        .map(|c| {
+            [
+                c[0] as f64 * sx,
+                c[1] as f64 * sy,
+                c[2] as f64 * sx,
+                c[3] as f64 * sy,
+            ]
+        })
+        .collect();
     Ok((b, scores.iter().map(|&s| s as f64).collect()))
 }
 
@@ -99,7 +149,11 @@ impl NodeImpl for DetectOnnx {
         let (h, w) = fixed_size(&model).unwrap_or((64, 64));
         let options = RunOptions::new().map_err(|e| e.to_string())?;
         run_detector(&model, &vec![0u8; w * h * 3], w, h, &options)?;
-        let cam = init.service::<Camera>(&init.literal_str(Self::CAMERA).unwrap_or_else(|| "overhead_camera".into()))?;
+        let cam = init.service::<Camera>(
+            &init
+                .literal_str(Self::CAMERA)
+                .unwrap_or_else(|| "overhead_camera".into()),
+        )?;
         tracing::info!(model = %model.path.display(), "DetectOnnx model loaded");
         Ok(DetectOnnx { cam, model })
     }
@@ -118,12 +172,43 @@ impl NodeImpl for DetectOnnx {
             Err(e) => return ctx.fail(e),
         };
         let (w, h) = (shot.w as f64, shot.h as f64);
-        let clipped: Vec<[f64; 4]> = boxes.iter().map(|b| [b[0].clamp(0.0, w), b[1].clamp(0.0, h), b[2].clamp(0.0, w), b[3].clamp(0.0, h)]).collect();
-        let kept = nms(&clipped, &scores, ctx.f64(Self::MIN_SCORE).unwrap_or(0.5), ctx.f64(Self::NMS_IOU).unwrap_or(0.5));
-        let rows: Vec<Vec<f64>> = kept.iter().map(|(b, s)| vec![b[0], b[1], b[2], b[3], *s, (b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0]).collect();
+        let clipped: Vec<[f64; 4]> = boxes
+            .iter()
+            .map(|b| {
+                [
+                    b[0].clamp(0.0, w),
+                    b[1].clamp(0.0, h),
+                    b[2].clamp(0.0, w),
+                    b[3].clamp(0.0, h),
+                ]
+            })
+            .collect();
+        let kept = nms(
+            &clipped,
+            &scores,
+            ctx.f64(Self::MIN_SCORE).unwrap_or(0.5),
+            ctx.f64(Self::NMS_IOU).unwrap_or(0.5),
+        );
+        let rows: Vec<Vec<f64>> = kept
+            .iter()
+            .map(|(b, s)| {
+                vec![
+                    b[0],
+                    b[1],
+                    b[2],
+                    b[3],
+                    *s,
+                    (b[0] + b[2]) / 2.0,
+                    (b[1] + b[3]) / 2.0,
+                ]
+            })
+            .collect();
         let n = rows.len() as i64;
         let items = OwnedValue::List(rows.iter().map(|r| OwnedValue::floats(r)).collect());
-        if let Err(e) = ctx.set(Self::ITEMS, items).and_then(|_| ctx.set(Self::COUNT, n)) {
+        if let Err(e) = ctx
+            .set(Self::ITEMS, items)
+            .and_then(|_| ctx.set(Self::COUNT, n))
+        {
             return ctx.fail(e);
         }
         if let Some(r) = rows.first() {
@@ -131,7 +216,11 @@ impl NodeImpl for DetectOnnx {
                 return ctx.fail(e);
             }
         }
-        tracing::info!(count = n, proposals = scores.len(), "detected food items (ONNX)");
+        tracing::info!(
+            count = n,
+            proposals = scores.len(),
+            "detected food items (ONNX)"
+        );
         if n == 0 {
             return ctx.fail("no food detected on the plate");
         }

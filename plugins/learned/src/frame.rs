@@ -3,7 +3,6 @@
 //! non-maximum suppression, depth look-ups and the image-axis → fork-roll conversion.
 //! Pure functions on slices, so they are unit-tested directly.
 
-
 /// A frame copied out of the camera (the SDK's [`Snapshot`](tines_sdk::services::Snapshot)).
 pub use tines_sdk::services::Snapshot as Shot;
 // One definition of the pose and list encodings for every plugin, in the SDK.
@@ -31,7 +30,17 @@ impl Square {
 /// `[x0, x0 + rw) × [y0, y0 + rh)` of an RGB image, as float planes `[3, out_h, out_w]` in
 /// [0, 1], RGB order. Pixels outside the image are 0.
 #[allow(clippy::too_many_arguments)]
-pub fn region_to_chw(rgb: &[u8], w: usize, h: usize, x0: f64, y0: f64, rw: f64, rh: f64, out_w: usize, out_h: usize) -> Vec<f32> {
+pub fn region_to_chw(
+    rgb: &[u8],
+    w: usize,
+    h: usize,
+    x0: f64,
+    y0: f64,
+    rw: f64,
+    rh: f64,
+    out_w: usize,
+    out_h: usize,
+) -> Vec<f32> {
     let n = out_w * out_h;
     let mut out = vec![0.0f32; 3 * n];
     let (sx, sy) = (rw / out_w as f64, rh / out_h as f64);
@@ -83,11 +92,22 @@ pub fn iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
 /// Greedy non-maximum suppression: boxes with `score ≥ min_score`, highest score first;
 /// a box overlapping a kept one by IoU above `max_iou` is dropped. Degenerate boxes
 /// (non-finite, or no area) are dropped. Returns `(box, score)`, best first.
-pub fn nms(boxes: &[[f64; 4]], scores: &[f64], min_score: f64, max_iou: f64) -> Vec<([f64; 4], f64)> {
+pub fn nms(
+    boxes: &[[f64; 4]],
+    scores: &[f64],
+    min_score: f64,
+    max_iou: f64,
+) -> Vec<([f64; 4], f64)> {
     let mut cand: Vec<([f64; 4], f64)> = boxes
         .iter()
         .zip(scores)
-        .filter(|(b, &s)| s.is_finite() && s >= min_score && b.iter().all(|x| x.is_finite()) && b[2] > b[0] && b[3] > b[1])
+        .filter(|(b, &s)| {
+            s.is_finite()
+                && s >= min_score
+                && b.iter().all(|x| x.is_finite())
+                && b[2] > b[0]
+                && b[3] > b[1]
+        })
         .map(|(b, &s)| (*b, s))
         .collect();
     cand.sort_by(|a, b| b.1.total_cmp(&a.1));
@@ -102,7 +122,15 @@ pub fn nms(boxes: &[[f64; 4]], scores: &[f64], min_score: f64, max_iou: f64) -> 
 
 /// Median of the valid depths (finite, > 0, and below `below` when given) in the
 /// (2r+1)² window around pixel (u, v).
-pub fn depth_near(depth: &[f32], w: usize, h: usize, u: usize, v: usize, r: usize, below: Option<f32>) -> Option<f64> {
+pub fn depth_near(
+    depth: &[f32],
+    w: usize,
+    h: usize,
+    u: usize,
+    v: usize,
+    r: usize,
+    below: Option<f32>,
+) -> Option<f64> {
     let mut zs = Vec::new();
     for y in v.saturating_sub(r)..(v + r + 1).min(h) {
         for x in u.saturating_sub(r)..(u + r + 1).min(w) {
@@ -135,7 +163,13 @@ mod tests {
 
     #[test]
     fn nms_thresholds_and_suppresses() {
-        let boxes = [[10.0, 10.0, 50.0, 50.0], [12.0, 12.0, 52.0, 52.0], [0.0, 0.0, 10.0, 10.0], [100.0, 100.0, 120.0, 130.0], [5.0, 5.0, 5.0, 9.0]];
+        let boxes = [
+            [10.0, 10.0, 50.0, 50.0],
+            [12.0, 12.0, 52.0, 52.0],
+            [0.0, 0.0, 10.0, 10.0],
+            [100.0, 100.0, 120.0, 130.0],
+            [5.0, 5.0, 5.0, 9.0],
+        ];
         let scores = [0.8, 0.9, 0.05, 0.6, 0.99];
         let kept = nms(&boxes, &scores, 0.5, 0.5);
         assert_eq!(kept.len(), 2);
@@ -163,11 +197,18 @@ mod tests {
         }
         // Region [2, 4) × [0, 2) to 2×2: exactly the right half.
         let p = region_to_chw(&rgb, w, h, 2.0, 0.0, 2.0, 2.0, 2, 2);
-        assert_eq!(&p[..4], &[20.0 / 255.0, 30.0 / 255.0, 21.0 / 255.0, 31.0 / 255.0]);
+        assert_eq!(
+            &p[..4],
+            &[20.0 / 255.0, 30.0 / 255.0, 21.0 / 255.0, 31.0 / 255.0]
+        );
         // Outside the image is black.
         let p = region_to_chw(&rgb, w, h, 3.0, 1.0, 2.0, 2.0, 2, 2);
         assert_eq!(&p[..4], &[31.0 / 255.0, 0.0, 0.0, 0.0]);
-        let sq = Square { x0: 10.0, y0: 20.0, side: 100.0 };
+        let sq = Square {
+            x0: 10.0,
+            y0: 20.0,
+            side: 100.0,
+        };
         assert_eq!(sq.to_source(0.0, 0.0, 50), (11.0, 21.0));
     }
 

@@ -24,7 +24,6 @@ pub mod pose;
 pub mod runtime;
 pub mod servo;
 
-
 tines_sdk::export_plugin! {
     name: "learned",
     version: env!("CARGO_PKG_VERSION"),

@@ -50,18 +50,33 @@ impl Expect {
         if self.dims.contains(&Dim::N) {
             notes.push("N dynamic or 1".to_string());
         }
-        let any: Vec<&str> = self.dims.iter().filter_map(|d| if let Dim::Any(s) = d { Some(*s) } else { None }).collect();
+        let any: Vec<&str> = self
+            .dims
+            .iter()
+            .filter_map(|d| if let Dim::Any(s) = d { Some(*s) } else { None })
+            .collect();
         if !any.is_empty() {
             notes.push(format!("{} any size", any.join(", ")));
         }
-        let tail = if notes.is_empty() { String::new() } else { format!(" ({})", notes.join("; ")) };
+        let tail = if notes.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", notes.join("; "))
+        };
         format!("`{}` float32 [{}]{tail}", self.name, parts.join(", "))
     }
 
     /// Checks one input or output against this expectation.
     fn check(&self, o: &Outlet, what: &str, file: &Path) -> Result<Vec<i64>, String> {
         let ty = o.dtype();
-        let bad = |got: String| format!("model {}: {what} `{}` is {got}, expected {}", file.display(), self.name, self.describe());
+        let bad = |got: String| {
+            format!(
+                "model {}: {what} `{}` is {got}, expected {}",
+                file.display(),
+                self.name,
+                self.describe()
+            )
+        };
         let Some(elem) = ty.tensor_type() else {
             return Err(bad(format!("not a tensor ({ty:?})")));
         };
@@ -69,7 +84,8 @@ impl Expect {
         if elem != TensorElementType::Float32 {
             return Err(bad(format!("{elem:?} {}", show_shape(&shape))));
         }
-        let ok = shape.len() == self.dims.len() && self.dims.iter().zip(&shape).all(|(d, &s)| d.accepts(s));
+        let ok = shape.len() == self.dims.len()
+            && self.dims.iter().zip(&shape).all(|(d, &s)| d.accepts(s));
         if ok {
             Ok(shape)
         } else {
@@ -92,7 +108,16 @@ impl Expect {
 
 /// A shape as ONNX Runtime reports it, unknown sizes as `?`.
 pub fn show_shape(shape: &[i64]) -> String {
-    let parts: Vec<String> = shape.iter().map(|&d| if d < 0 { "?".to_string() } else { d.to_string() }).collect();
+    let parts: Vec<String> = shape
+        .iter()
+        .map(|&d| {
+            if d < 0 {
+                "?".to_string()
+            } else {
+                d.to_string()
+            }
+        })
+        .collect();
     format!("[{}]", parts.join(", "))
 }
 
@@ -113,14 +138,31 @@ impl Model {
     /// in `required` must be present, and every output in `outputs` must exist with its
     /// shape. Each refusal names the file, the offending tensor and what was expected.
     /// `missing_hint` is appended to the message for a missing required input.
-    pub fn load(path: &Path, threads: usize, allowed: &[Expect], required: &[&str], missing_hint: &str, outputs: &[Expect]) -> Result<Model, String> {
+    pub fn load(
+        path: &Path,
+        threads: usize,
+        allowed: &[Expect],
+        required: &[&str],
+        missing_hint: &str,
+        outputs: &[Expect],
+    ) -> Result<Model, String> {
         if !path.is_file() {
             return Err(format!("model file {} does not exist", path.display()));
         }
         let env = crate::runtime::environment()?;
-        let oe = |e: ort::Error<ort::session::builder::SessionBuilder>| format!("cannot configure an ONNX Runtime session for {}: {e}", path.display());
+        let oe = |e: ort::Error<ort::session::builder::SessionBuilder>| {
+            format!(
+                "cannot configure an ONNX Runtime session for {}: {e}",
+                path.display()
+            )
+        };
         let session = Session::builder(&env)
-            .map_err(|e| format!("cannot create an ONNX Runtime session for {}: {e}", path.display()))?
+            .map_err(|e| {
+                format!(
+                    "cannot create an ONNX Runtime session for {}: {e}",
+                    path.display()
+                )
+            })?
             .with_optimization_level(GraphOptimizationLevel::All)
             .map_err(oe)?
             .with_intra_threads(threads.max(1))
@@ -133,7 +175,12 @@ impl Model {
             .with_inter_op_spinning(false)
             .map_err(oe)?
             .commit_from_file(path)
-            .map_err(|e| format!("model {} does not load in ONNX Runtime: {e}", path.display()))?;
+            .map_err(|e| {
+                format!(
+                    "model {} does not load in ONNX Runtime: {e}",
+                    path.display()
+                )
+            })?;
 
         let mut inputs = Vec::new();
         let mut input_shapes = Vec::new();
@@ -153,24 +200,51 @@ impl Model {
         }
         for r in required {
             if !inputs.iter().any(|i| i.name == *r) {
-                let want = allowed.iter().find(|a| a.name == *r).map(|a| a.describe()).unwrap_or_else(|| format!("`{r}`"));
-                let have: Vec<String> = session.inputs().iter().map(|i| format!("`{}`", i.name())).collect();
+                let want = allowed
+                    .iter()
+                    .find(|a| a.name == *r)
+                    .map(|a| a.describe())
+                    .unwrap_or_else(|| format!("`{r}`"));
+                let have: Vec<String> = session
+                    .inputs()
+                    .iter()
+                    .map(|i| format!("`{}`", i.name()))
+                    .collect();
                 return Err(format!(
                     "model {}: missing input {want} (the model's inputs: {}){missing_hint}",
                     path.display(),
-                    if have.is_empty() { "none".into() } else { have.join(", ") }
+                    if have.is_empty() {
+                        "none".into()
+                    } else {
+                        have.join(", ")
+                    }
                 ));
             }
         }
         let mut output_shapes = Vec::new();
         for want in outputs {
             let Some(o) = session.outputs().iter().find(|o| o.name() == want.name) else {
-                let have: Vec<String> = session.outputs().iter().map(|o| format!("`{}`", o.name())).collect();
-                return Err(format!("model {}: missing output {} (the model's outputs: {})", path.display(), want.describe(), have.join(", ")));
+                let have: Vec<String> = session
+                    .outputs()
+                    .iter()
+                    .map(|o| format!("`{}`", o.name()))
+                    .collect();
+                return Err(format!(
+                    "model {}: missing output {} (the model's outputs: {})",
+                    path.display(),
+                    want.describe(),
+                    have.join(", ")
+                ));
             };
             output_shapes.push(want.check(o, "output", path)?);
         }
-        Ok(Model { path: path.to_path_buf(), session: Mutex::new(session), inputs, input_shapes, output_shapes })
+        Ok(Model {
+            path: path.to_path_buf(),
+            session: Mutex::new(session),
+            inputs,
+            input_shapes,
+            output_shapes,
+        })
     }
 
     pub fn has_input(&self, name: &str) -> bool {
@@ -179,16 +253,28 @@ impl Model {
 
     /// The model's declared shape of input `name` (negative sizes are dynamic).
     pub fn input_shape(&self, name: &str) -> Option<&[i64]> {
-        self.inputs.iter().position(|i| i.name == name).map(|k| self.input_shapes[k].as_slice())
+        self.inputs
+            .iter()
+            .position(|i| i.name == name)
+            .map(|k| self.input_shapes[k].as_slice())
     }
 
     /// Runs the model on batch-1 inputs (`(name, data)`, each shaped as its contract with
     /// N = 1) and returns output `output` as a flat vector. `options` lets another thread
     /// terminate the run.
-    pub fn run(&self, feeds: Vec<(&'static str, Vec<f32>)>, output: &str, options: &RunOptions) -> Result<Vec<f32>, String> {
+    pub fn run(
+        &self,
+        feeds: Vec<(&'static str, Vec<f32>)>,
+        output: &str,
+        options: &RunOptions,
+    ) -> Result<Vec<f32>, String> {
         let mut shaped = Vec::with_capacity(feeds.len());
         for (name, data) in feeds {
-            let want = self.inputs.iter().find(|i| i.name == name).ok_or_else(|| format!("the model has no input `{name}`"))?;
+            let want = self
+                .inputs
+                .iter()
+                .find(|i| i.name == name)
+                .ok_or_else(|| format!("the model has no input `{name}`"))?;
             shaped.push((name, want.batch1_shape()?, data));
         }
         let mut out = self.run_shaped(shaped, &[output], options)?;
@@ -197,22 +283,37 @@ impl Model {
 
     /// Runs the model on inputs of explicit shapes and returns the named outputs, each as
     /// (shape, flat data), in the order asked.
-    pub fn run_shaped(&self, feeds: Vec<(&'static str, Vec<usize>, Vec<f32>)>, outputs: &[&str], options: &RunOptions) -> Result<Vec<Output>, String> {
+    pub fn run_shaped(
+        &self,
+        feeds: Vec<(&'static str, Vec<usize>, Vec<f32>)>,
+        outputs: &[&str],
+        options: &RunOptions,
+    ) -> Result<Vec<Output>, String> {
         let mut values = Vec::with_capacity(feeds.len());
         for (name, shape, data) in feeds {
             if !self.has_input(name) {
                 return Err(format!("the model has no input `{name}`"));
             }
-            let t = Tensor::from_array((shape, data)).map_err(|e| format!("input `{name}`: {e}"))?;
+            let t =
+                Tensor::from_array((shape, data)).map_err(|e| format!("input `{name}`: {e}"))?;
             values.push((name, t));
         }
         let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
-        let results = session.run_with_options(values, options).map_err(|e| format!("inference with {} failed: {e}", self.path.display()))?;
+        let results = session
+            .run_with_options(values, options)
+            .map_err(|e| format!("inference with {} failed: {e}", self.path.display()))?;
         let mut out = Vec::with_capacity(outputs.len());
         for name in outputs {
-            let v = results.get(*name).ok_or_else(|| format!("the model gave no output `{name}`"))?;
-            let (shape, data) = v.try_extract_tensor::<f32>().map_err(|e| format!("output `{name}`: {e}"))?;
-            out.push((shape.iter().map(|&d| d.max(0) as usize).collect(), data.to_vec()));
+            let v = results
+                .get(*name)
+                .ok_or_else(|| format!("the model gave no output `{name}`"))?;
+            let (shape, data) = v
+                .try_extract_tensor::<f32>()
+                .map_err(|e| format!("output `{name}`: {e}"))?;
+            out.push((
+                shape.iter().map(|&d| d.max(0) as usize).collect(),
+                data.to_vec(),
+            ));
         }
         Ok(out)
     }

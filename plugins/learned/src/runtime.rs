@@ -43,7 +43,12 @@ fn library_in(dir: &Path) -> Option<PathBuf> {
     let mut others: Vec<PathBuf> = std::fs::read_dir(dir)
         .ok()?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_file() && p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("libonnxruntime.so") && !n.ends_with(".part")))
+        .filter(|p| {
+            p.is_file()
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("libonnxruntime.so") && !n.ends_with(".part"))
+        })
         .collect();
     others.sort();
     others.pop()
@@ -86,7 +91,11 @@ pub fn default_starts() -> Vec<PathBuf> {
     if let Ok(cwd) = std::env::current_dir() {
         v.push(cwd);
     }
-    if let Some(dir) = std::env::current_exe().ok().and_then(|e| e.canonicalize().ok()).and_then(|e| e.parent().map(Path::to_path_buf)) {
+    if let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.canonicalize().ok())
+        .and_then(|e| e.parent().map(Path::to_path_buf))
+    {
         if !v.contains(&dir) {
             v.push(dir);
         }
@@ -108,12 +117,22 @@ pub fn environment() -> Result<Environment, String> {
         return Ok(env.clone());
     }
     let path = find_library(std::env::var_os("ORT_DYLIB_PATH"), &default_starts())?;
-    let builder = ort::init_from(&path).map_err(|e| format!("cannot load ONNX Runtime from {}: {e}; {SETUP_HINT}", path.display()))?;
+    let builder = ort::init_from(&path).map_err(|e| {
+        format!(
+            "cannot load ONNX Runtime from {}: {e}; {SETUP_HINT}",
+            path.display()
+        )
+    })?;
     let env = builder
         .with_name("tines")
         .with_telemetry(false)
         .build()
-        .map_err(|e| format!("cannot create the ONNX Runtime environment (library {}): {e}", path.display()))?;
+        .map_err(|e| {
+            format!(
+                "cannot create the ONNX Runtime environment (library {}): {e}",
+                path.display()
+            )
+        })?;
     tracing::info!(library = %path.display(), "loaded ONNX Runtime");
     *slot = Some(env.clone());
     Ok(env)

@@ -36,22 +36,47 @@ use crate::frame::{argmax, depth_near, pose_with_roll, region_to_chw, roll_of, S
 use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 200;
-pub const IMAGE: Expect = Expect { name: "image", dims: &[Dim::N, Dim::Fixed(3), Dim::Fixed(SIDE as i64), Dim::Fixed(SIDE as i64)] };
-pub const HEATMAPS: Expect = Expect { name: "heatmaps", dims: &[Dim::N, Dim::Fixed(2), Dim::Fixed(SIDE as i64), Dim::Fixed(SIDE as i64)] };
+pub const IMAGE: Expect = Expect {
+    name: "image",
+    dims: &[
+        Dim::N,
+        Dim::Fixed(3),
+        Dim::Fixed(SIDE as i64),
+        Dim::Fixed(SIDE as i64),
+    ],
+};
+pub const HEATMAPS: Expect = Expect {
+    name: "heatmaps",
+    dims: &[
+        Dim::N,
+        Dim::Fixed(2),
+        Dim::Fixed(SIDE as i64),
+        Dim::Fixed(SIDE as i64),
+    ],
+};
 
 /// A pixel position (u, v).
 pub type Pixel = (f64, f64);
 
 /// The two argmax pixels of ServoNet's heatmaps, in the 200×200 crop (continuous
 /// coordinates, pixel centres): (tine midpoint, food).
-pub fn run_servonet(model: &Model, planes: Vec<f32>, options: &RunOptions) -> Result<(Pixel, Pixel), String> {
+pub fn run_servonet(
+    model: &Model,
+    planes: Vec<f32>,
+    options: &RunOptions,
+) -> Result<(Pixel, Pixel), String> {
     let out = model.run(vec![(IMAGE.name, planes)], HEATMAPS.name, options)?;
     let n = SIDE * SIDE;
     if out.len() != 2 * n {
-        return Err(format!("model {}: `heatmaps` held {} values; expected 2 × 200 × 200", model.path.display(), out.len()));
+        return Err(format!(
+            "model {}: `heatmaps` held {} values; expected 2 × 200 × 200",
+            model.path.display(),
+            out.len()
+        ));
     }
     let px = |c: usize| -> Result<(f64, f64), String> {
-        let i = argmax(&out[c * n..(c + 1) * n]).ok_or(format!("heatmap channel {c} holds no finite value"))?;
+        let i = argmax(&out[c * n..(c + 1) * n])
+            .ok_or(format!("heatmap channel {c} holds no finite value"))?;
         Ok(((i % SIDE) as f64 + 0.5, (i / SIDE) as f64 + 0.5))
     };
     Ok((px(0)?, px(1)?))
@@ -68,27 +93,69 @@ pub struct Targets {
 }
 
 /// Runs ServoNet on a wrist frame cropped to `crop` and deprojects both pixels.
-pub fn measure(model: &Model, shot: &Shot, crop: Square, fork_near: f32, options: &RunOptions) -> Result<Targets, String> {
-    let depth = shot.depth.as_deref().ok_or("the wrist camera gave no depth image")?;
-    let planes = region_to_chw(&shot.rgb, shot.w, shot.h, crop.x0, crop.y0, crop.side, crop.side, SIDE, SIDE);
+pub fn measure(
+    model: &Model,
+    shot: &Shot,
+    crop: Square,
+    fork_near: f32,
+    options: &RunOptions,
+) -> Result<Targets, String> {
+    let depth = shot
+        .depth
+        .as_deref()
+        .ok_or("the wrist camera gave no depth image")?;
+    let planes = region_to_chw(
+        &shot.rgb, shot.w, shot.h, crop.x0, crop.y0, crop.side, crop.side, SIDE, SIDE,
+    );
     let (t, f) = run_servonet(model, planes, options)?;
     let s = crop.side / SIDE as f64;
     let tine_px = (crop.x0 + t.0 * s, crop.y0 + t.1 * s);
     let food_px = (crop.x0 + f.0 * s, crop.y0 + f.1 * s);
-    let inside = |p: (f64, f64)| p.0 >= 0.0 && p.1 >= 0.0 && p.0 < shot.w as f64 && p.1 < shot.h as f64;
+    let inside =
+        |p: (f64, f64)| p.0 >= 0.0 && p.1 >= 0.0 && p.0 < shot.w as f64 && p.1 < shot.h as f64;
     if !inside(tine_px) || !inside(food_px) {
-        return Err(format!("ServoNet's pixels {tine_px:?} / {food_px:?} are outside the wrist frame"));
+        return Err(format!(
+            "ServoNet's pixels {tine_px:?} / {food_px:?} are outside the wrist frame"
+        ));
     }
-    let tz = depth_near(depth, shot.w, shot.h, tine_px.0 as usize, tine_px.1 as usize, 4, Some(fork_near)).ok_or("no depth nearer than fork_near at ServoNet's tine midpoint")?;
-    let fz = depth_near(depth, shot.w, shot.h, food_px.0 as usize, food_px.1 as usize, 2, None).ok_or("no valid depth at ServoNet's food pixel")?;
-    let tip = shot.deproject(tine_px.0, tine_px.1, tz).ok_or("cannot deproject the tine midpoint")?;
-    let food = shot.deproject(food_px.0, food_px.1, fz).ok_or("cannot deproject the food pixel")?;
+    let tz = depth_near(
+        depth,
+        shot.w,
+        shot.h,
+        tine_px.0 as usize,
+        tine_px.1 as usize,
+        4,
+        Some(fork_near),
+    )
+    .ok_or("no depth nearer than fork_near at ServoNet's tine midpoint")?;
+    let fz = depth_near(
+        depth,
+        shot.w,
+        shot.h,
+        food_px.0 as usize,
+        food_px.1 as usize,
+        2,
+        None,
+    )
+    .ok_or("no valid depth at ServoNet's food pixel")?;
+    let tip = shot
+        .deproject(tine_px.0, tine_px.1, tz)
+        .ok_or("cannot deproject the tine midpoint")?;
+    let food = shot
+        .deproject(food_px.0, food_px.1, fz)
+        .ok_or("cannot deproject the food pixel")?;
     // Error in pixels: where the tips would land at the food's height vs the food pixel.
     let error_px = match shot.project(&Point3::new(tip.x, tip.y, food.z)) {
         Some(a) => (a.0 - food_px.0).hypot(a.1 - food_px.1),
         None => f64::INFINITY,
     };
-    Ok(Targets { tine_px, food_px, tip, food, error_px })
+    Ok(Targets {
+        tine_px,
+        food_px,
+        tip,
+        food,
+        error_px,
+    })
 }
 
 pub struct ServoNet {
@@ -169,10 +236,18 @@ impl NodeImpl for ServoNet {
         let model = load_model(init, Self::MODEL, Self::THREADS, &[IMAGE], &[HEATMAPS])?;
         let options = RunOptions::new().map_err(|e| e.to_string())?;
         run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
-        let robot = init.service::<Robot>(&init.literal_str(0).unwrap_or_else(|| "robot".into()))?;
-        let cam = init.service::<Camera>(&init.literal_str(1).unwrap_or_else(|| "wrist_camera".into()))?;
+        let robot =
+            init.service::<Robot>(&init.literal_str(0).unwrap_or_else(|| "robot".into()))?;
+        let cam =
+            init.service::<Camera>(&init.literal_str(1).unwrap_or_else(|| "wrist_camera".into()))?;
         tracing::info!(model = %model.path.display(), "ServoNet model loaded");
-        Ok(ServoNet { robot, cam, model, iteration: 0, moving_since: None })
+        Ok(ServoNet {
+            robot,
+            cam,
+            model,
+            iteration: 0,
+            moving_since: None,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -194,11 +269,16 @@ impl NodeImpl for ServoNet {
                 }
                 other => {
                     self.moving_since = None;
-                    return self.fail(ctx, format!("robot did not finish the correction ({other:?})"));
+                    return self.fail(
+                        ctx,
+                        format!("robot did not finish the correction ({other:?})"),
+                    );
                 }
             }
         }
-        let Some(p) = ctx.pose(Self::POSE) else { return self.fail(ctx, "no pose given") };
+        let Some(p) = ctx.pose(Self::POSE) else {
+            return self.fail(ctx, "no pose given");
+        };
         let t = p.translation.vector;
         let shot = match self.cam.snapshot() {
             Ok(s) => s,
@@ -213,7 +293,13 @@ impl NodeImpl for ServoNet {
             Ok(o) => o,
             Err(e) => return self.fail(ctx, format!("ONNX Runtime: {e}")),
         };
-        let m = match measure(&self.model, &shot, crop, ctx.f64(Self::NEAR).unwrap_or(0.15) as f32, &options) {
+        let m = match measure(
+            &self.model,
+            &shot,
+            crop,
+            ctx.f64(Self::NEAR).unwrap_or(0.15) as f32,
+            &options,
+        ) {
             Ok(m) => m,
             Err(e) => return self.fail(ctx, e),
         };
@@ -228,20 +314,43 @@ impl NodeImpl for ServoNet {
         };
         let (dx, dy, err) = (m.food.x - m.tip.x, m.food.y - m.tip.y, m.error_px);
         let _ = ctx.set(Self::ERROR, err);
-        let _ = ctx.set(Self::OUT_POSE, pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)));
-        let _ = ctx.set(Self::TINE_PX, OwnedValue::floats(&[m.tine_px.0, m.tine_px.1]));
-        let _ = ctx.set(Self::FOOD_PX, OwnedValue::floats(&[m.food_px.0, m.food_px.1]));
-        tracing::info!(iteration = self.iteration, error_px = err, dx_mm = dx * 1e3, dy_mm = dy * 1e3, "servo (ServoNet)");
-        let limits = ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP);
+        let _ = ctx.set(
+            Self::OUT_POSE,
+            pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)),
+        );
+        let _ = ctx.set(
+            Self::TINE_PX,
+            OwnedValue::floats(&[m.tine_px.0, m.tine_px.1]),
+        );
+        let _ = ctx.set(
+            Self::FOOD_PX,
+            OwnedValue::floats(&[m.food_px.0, m.food_px.1]),
+        );
+        tracing::info!(
+            iteration = self.iteration,
+            error_px = err,
+            dx_mm = dx * 1e3,
+            dy_mm = dy * 1e3,
+            "servo (ServoNet)"
+        );
+        let limits =
+            ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP);
         let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &limits) {
             ServoStep::Done => return Status::Success,
             ServoStep::Failed(why) => return ctx.fail(why),
             ServoStep::Move(mx, my) => (mx, my),
         };
         let q = st.pose.position;
-        let target = ForkPose { position: [q[0] + mx, q[1] + my, q[2]], roll: st.pose.roll, pitch: st.pose.pitch };
+        let target = ForkPose {
+            position: [q[0] + mx, q[1] + my, q[2]],
+            roll: st.pose.roll,
+            pitch: st.pose.pitch,
+        };
         let guard = (limit > 0.0).then_some(limit);
-        if let Err(e) = self.robot.move_to(&target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, guard) {
+        if let Err(e) =
+            self.robot
+                .move_to(&target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, guard)
+        {
             return self.fail(ctx, format!("robot refused the move: {e}"));
         }
         self.moving_since = Some(now);

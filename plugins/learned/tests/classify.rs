@@ -16,18 +16,28 @@ use tines_host::{Session, SessionOptions};
 use tines_learned::runtime;
 
 fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 fn model(name: &str) -> PathBuf {
     let p = repo_root().join("models/test").join(name);
-    assert!(p.is_file(), "{} is missing: run .tines/venv/bin/python tools/models/make_test_models.py", p.display());
+    assert!(
+        p.is_file(),
+        "{} is missing: run .tines/venv/bin/python tools/models/make_test_models.py",
+        p.display()
+    );
     p
 }
 
 /// Fails the test (does not skip it) when ONNX Runtime is not installed.
 fn require_runtime() {
-    if let Err(e) = runtime::find_library(std::env::var_os("ORT_DYLIB_PATH"), &runtime::default_starts()) {
+    if let Err(e) = runtime::find_library(
+        std::env::var_os("ORT_DYLIB_PATH"),
+        &runtime::default_starts(),
+    ) {
         panic!("ONNX Runtime is needed for this test and was not found; run `tools/setup-onnxruntime` first.\n{e}");
     }
 }
@@ -36,7 +46,11 @@ fn require_runtime() {
 fn plugin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let name = format!("{}tines_learned{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let name = format!(
+        "{}tines_learned{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
     for d in [deps, deps.parent().unwrap()] {
         let p = d.join(&name);
         if p.exists() {
@@ -48,14 +62,25 @@ fn plugin() -> PathBuf {
 
 fn scratch(tag: &str) -> PathBuf {
     static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!("tines-learned-{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+    let d = std::env::temp_dir().join(format!(
+        "tines-learned-{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
 fn session() -> Session {
-    Session::open(&SessionOptions { extra_plugins: vec![plugin()], ..Default::default() }, None).unwrap_or_else(|e| panic!("{e}"))
+    Session::open(
+        &SessionOptions {
+            extra_plugins: vec![plugin()],
+            ..Default::default()
+        },
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Compiles a tree whose main tree is one `Classify` with the given extra port text.
@@ -78,14 +103,20 @@ fn q(p: &Path) -> String {
 
 fn set_image(l: &mut Loaded, gray: u8) {
     let t = Tensor::u8(vec![200, 200, 3], vec![gray; 200 * 200 * 3]).unwrap();
-    l.tree.blackboard_mut().set_by_name("img", Value::Tensor(Arc::new(t))).unwrap();
+    l.tree
+        .blackboard_mut()
+        .set_by_name("img", Value::Tensor(Arc::new(t)))
+        .unwrap();
 }
 
 fn set_force(l: &mut Loaded, newtons: f32) {
     // A rising contact force averaging `newtons`.
     let data: Vec<f32> = (0..26).map(|i| newtons * (0.5 + i as f32 / 25.0)).collect();
     let t = Tensor::f32(vec![26], data).unwrap();
-    l.tree.blackboard_mut().set_by_name("force", Value::Tensor(Arc::new(t))).unwrap();
+    l.tree
+        .blackboard_mut()
+        .set_by_name("force", Value::Tensor(Arc::new(t)))
+        .unwrap();
 }
 
 /// Ticks until the tree is no longer RUNNING (at most 5 s).
@@ -97,7 +128,10 @@ fn run(s: &Session, l: &mut Loaded) -> Status {
         if st != Status::Running {
             return st;
         }
-        assert!(start.elapsed() < Duration::from_secs(5), "Classify still RUNNING after 5 s");
+        assert!(
+            start.elapsed() < Duration::from_secs(5),
+            "Classify still RUNNING after 5 s"
+        );
         std::thread::sleep(Duration::from_millis(2));
         now += Duration::from_millis(50);
     }
@@ -105,10 +139,22 @@ fn run(s: &Session, l: &mut Loaded) -> Status {
 
 fn outputs(l: &Loaded) -> (f64, f64, String, f64) {
     let bb = l.tree.blackboard();
-    let pv = bb.get_by_name("pv").and_then(|v| v.as_f64()).expect("p_vertical written");
-    let pa = bb.get_by_name("pa").and_then(|v| v.as_f64()).expect("p_angled written");
-    let prim = bb.get_by_name("prim").and_then(|v| v.as_str().map(str::to_string)).expect("primitive written");
-    let lat = bb.get_by_name("lat").and_then(|v| v.as_f64()).expect("latency_ms written");
+    let pv = bb
+        .get_by_name("pv")
+        .and_then(|v| v.as_f64())
+        .expect("p_vertical written");
+    let pa = bb
+        .get_by_name("pa")
+        .and_then(|v| v.as_f64())
+        .expect("p_angled written");
+    let prim = bb
+        .get_by_name("prim")
+        .and_then(|v| v.as_str().map(str::to_string))
+        .expect("primitive written");
+    let lat = bb
+        .get_by_name("lat")
+        .and_then(|v| v.as_f64())
+        .expect("latency_ms written");
     (pv, pa, prim, lat)
 }
 
@@ -123,16 +169,32 @@ fn classify(s: &Session, l: &mut Loaded, gray: u8, force: f32) -> (f64, f64, Str
 fn high_force_is_vertical_and_low_force_is_angled() {
     require_runtime();
     let s = session();
-    let mut l = compile(&s, &format!("image: \"{{img}}\", haptic: \"{{force}}\", model: {}", q(&model("hapticvis_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", haptic: \"{{force}}\", model: {}",
+            q(&model("hapticvis_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     let (pv, pa, prim, lat) = classify(&s, &mut l, 128, 8.0);
     assert_eq!(prim, "vertical", "p_vertical {pv}");
-    assert!(pv > 0.99, "8 N is far above the 3 N boundary: p_vertical {pv}");
-    assert!((pv + pa - 1.0).abs() < 1e-9, "probabilities sum to 1: {pv} + {pa}");
+    assert!(
+        pv > 0.99,
+        "8 N is far above the 3 N boundary: p_vertical {pv}"
+    );
+    assert!(
+        (pv + pa - 1.0).abs() < 1e-9,
+        "probabilities sum to 1: {pv} + {pa}"
+    );
     assert!((0.0..1000.0).contains(&lat), "latency {lat} ms");
     // The tiny model's logits are exact: f = 8 N, m = 128/255 → logit_v - logit_a = 2(f - 3) + (0.5 - m).
     let m = 128.0 / 255.0;
     let d: f64 = 2.0 * (8.0 - 3.0) + (0.5 - m);
-    assert!((pv - 1.0 / (1.0 + (-d).exp())).abs() < 1e-5, "p_vertical {pv} matches the fixed weights");
+    assert!(
+        (pv - 1.0 / (1.0 + (-d).exp())).abs() < 1e-5,
+        "p_vertical {pv} matches the fixed weights"
+    );
 
     let (pv, pa, prim, _) = classify(&s, &mut l, 128, 0.5);
     assert_eq!(prim, "angled", "p_vertical {pv}");
@@ -146,7 +208,12 @@ fn the_model_path_is_relative_to_the_tree_file() {
     let dir = scratch("relative");
     std::fs::create_dir_all(dir.join("nets")).unwrap();
     std::fs::copy(model("hapticvis_tiny.onnx"), dir.join("nets/hv.onnx")).unwrap();
-    let mut l = compile_in(&s, &dir, "image: \"{img}\", haptic: \"{force}\", model: nets/hv.onnx").unwrap();
+    let mut l = compile_in(
+        &s,
+        &dir,
+        "image: \"{img}\", haptic: \"{force}\", model: nets/hv.onnx",
+    )
+    .unwrap();
     assert_eq!(classify(&s, &mut l, 60, 6.0).2, "vertical");
 }
 
@@ -155,7 +222,14 @@ fn haptic_only_variants_run() {
     require_runtime();
     let s = session();
     // A model with only the haptic input: the image is neither read nor fed.
-    let mut l = compile(&s, &format!("haptic: \"{{force}}\", inputs: haptic, model: {}", q(&model("haptic_only_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "haptic: \"{{force}}\", inputs: haptic, model: {}",
+            q(&model("haptic_only_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     set_force(&mut l, 7.0);
     assert_eq!(run(&s, &mut l), Status::Success);
     let (pv, pa, prim, _) = outputs(&l);
@@ -166,7 +240,14 @@ fn haptic_only_variants_run() {
     assert_eq!(outputs(&l).2, "angled");
 
     // The two-input model used haptic-only: the image input is fed zeros (m = 0).
-    let mut l = compile(&s, &format!("haptic: \"{{force}}\", inputs: haptic, model: {}", q(&model("hapticvis_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "haptic: \"{{force}}\", inputs: haptic, model: {}",
+            q(&model("hapticvis_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     set_force(&mut l, 2.9);
     assert_eq!(run(&s, &mut l), Status::Success);
     // f = 2.9, m = 0: logit_v - logit_a = 2(-0.1) + 0.5 = 0.3 → vertical, only just.
@@ -179,7 +260,14 @@ fn haptic_only_variants_run() {
 fn vision_only_variants_run() {
     require_runtime();
     let s = session();
-    let mut l = compile(&s, &format!("image: \"{{img}}\", inputs: vision, model: {}", q(&model("vision_only_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", inputs: vision, model: {}",
+            q(&model("vision_only_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     set_image(&mut l, 20);
     assert_eq!(run(&s, &mut l), Status::Success);
     assert_eq!(outputs(&l).2, "vertical", "dark → vertical");
@@ -190,7 +278,14 @@ fn vision_only_variants_run() {
     assert!((pv + pa - 1.0).abs() < 1e-9);
 
     // The two-input model used vision-only: haptic fed zeros (f = 0 → angled).
-    let mut l = compile(&s, &format!("image: \"{{img}}\", inputs: vision, channel_order: rgb, model: {}", q(&model("hapticvis_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", inputs: vision, channel_order: rgb, model: {}",
+            q(&model("hapticvis_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     set_image(&mut l, 128);
     assert_eq!(run(&s, &mut l), Status::Success);
     assert_eq!(outputs(&l).2, "angled");
@@ -201,25 +296,60 @@ fn a_model_with_the_wrong_shapes_is_refused_at_load() {
     require_runtime();
     let s = session();
     let bad = model("bad_shapes.onnx");
-    let e = compile(&s, &format!("image: \"{{img}}\", haptic: \"{{force}}\", model: {}", q(&bad))).err().expect("bad_shapes.onnx must be refused");
+    let e = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", haptic: \"{{force}}\", model: {}",
+            q(&bad)
+        ),
+    )
+    .err()
+    .expect("bad_shapes.onnx must be refused");
     eprintln!("bad_shapes.onnx: {e}");
     assert!(e.contains("bad_shapes.onnx"), "names the file: {e}");
     assert!(e.contains("input `haptic`"), "names the input: {e}");
-    assert!(e.contains("[N, 1, 26]") && e.contains("[?, 26]"), "says what was expected and what it got: {e}");
+    assert!(
+        e.contains("[N, 1, 26]") && e.contains("[?, 26]"),
+        "says what was expected and what it got: {e}"
+    );
 
     // The wrong pairing of model and `inputs` is refused too, naming the missing input.
-    let e = compile(&s, &format!("haptic: \"{{force}}\", model: {}", q(&model("haptic_only_tiny.onnx")))).err().expect("refused");
+    let e = compile(
+        &s,
+        &format!(
+            "haptic: \"{{force}}\", model: {}",
+            q(&model("haptic_only_tiny.onnx"))
+        ),
+    )
+    .err()
+    .expect("refused");
     eprintln!("haptic_only_tiny.onnx with inputs: both: {e}");
-    assert!(e.contains("haptic_only_tiny.onnx") && e.contains("missing input `image`"), "{e}");
-    let e = compile(&s, &format!("image: \"{{img}}\", inputs: haptic, model: {}", q(&model("vision_only_tiny.onnx")))).err().expect("refused");
+    assert!(
+        e.contains("haptic_only_tiny.onnx") && e.contains("missing input `image`"),
+        "{e}"
+    );
+    let e = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", inputs: haptic, model: {}",
+            q(&model("vision_only_tiny.onnx"))
+        ),
+    )
+    .err()
+    .expect("refused");
     assert!(e.contains("missing input `haptic`"), "{e}");
 
     // A file that is not a model at all.
     let dir = scratch("junk");
     std::fs::write(dir.join("junk.onnx"), b"not a model").unwrap();
-    let e = compile_in(&s, &dir, "model: junk.onnx").err().expect("refused");
+    let e = compile_in(&s, &dir, "model: junk.onnx")
+        .err()
+        .expect("refused");
     eprintln!("junk.onnx: {e}");
-    assert!(e.contains("junk.onnx") && e.contains("does not load"), "{e}");
+    assert!(
+        e.contains("junk.onnx") && e.contains("does not load"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -227,9 +357,13 @@ fn bad_port_values_are_refused_at_load() {
     require_runtime();
     let s = session();
     let m = q(&model("hapticvis_tiny.onnx"));
-    let e = compile(&s, &format!("model: {m}, inputs: touch")).err().expect("refused");
+    let e = compile(&s, &format!("model: {m}, inputs: touch"))
+        .err()
+        .expect("refused");
     assert!(e.contains("`inputs` is `touch`"), "{e}");
-    let e = compile(&s, &format!("model: {m}, channel_order: hsv")).err().expect("refused");
+    let e = compile(&s, &format!("model: {m}, channel_order: hsv"))
+        .err()
+        .expect("refused");
     assert!(e.contains("`channel_order` is `hsv`"), "{e}");
     let e = compile(&s, "model: \"{path}\"").err().expect("refused");
     assert!(e.contains("port `model` must be a literal"), "{e}");
@@ -239,9 +373,14 @@ fn bad_port_values_are_refused_at_load() {
 fn a_missing_model_file_is_a_clear_load_error() {
     require_runtime();
     let s = session();
-    let e = compile(&s, "model: /nonexistent/hapticvisualnet.onnx").err().expect("refused");
+    let e = compile(&s, "model: /nonexistent/hapticvisualnet.onnx")
+        .err()
+        .expect("refused");
     eprintln!("missing model: {e}");
-    assert!(e.contains("model file /nonexistent/hapticvisualnet.onnx does not exist"), "{e}");
+    assert!(
+        e.contains("model file /nonexistent/hapticvisualnet.onnx does not exist"),
+        "{e}"
+    );
     assert!(e.contains("Classify"), "names the node: {e}");
 }
 
@@ -249,22 +388,41 @@ fn a_missing_model_file_is_a_clear_load_error() {
 fn bad_inputs_fail_the_tick_with_a_reason() {
     require_runtime();
     let s = session();
-    let mut l = compile(&s, &format!("image: \"{{img}}\", haptic: \"{{force}}\", model: {}", q(&model("hapticvis_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", haptic: \"{{force}}\", model: {}",
+            q(&model("hapticvis_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     set_force(&mut l, 5.0);
     // No image yet.
     assert_eq!(run(&s, &mut l), Status::Failure);
     // An image of the wrong size.
     let t = Tensor::u8(vec![100, 100, 3], vec![0; 100 * 100 * 3]).unwrap();
-    l.tree.blackboard_mut().set_by_name("img", Value::Tensor(Arc::new(t))).unwrap();
+    l.tree
+        .blackboard_mut()
+        .set_by_name("img", Value::Tensor(Arc::new(t)))
+        .unwrap();
     assert_eq!(run(&s, &mut l), Status::Failure);
     // A force window of the wrong length.
     set_image(&mut l, 0);
     let t = Tensor::f32(vec![10], vec![1.0; 10]).unwrap();
-    l.tree.blackboard_mut().set_by_name("force", Value::Tensor(Arc::new(t))).unwrap();
+    l.tree
+        .blackboard_mut()
+        .set_by_name("force", Value::Tensor(Arc::new(t)))
+        .unwrap();
     assert_eq!(run(&s, &mut l), Status::Failure);
     // And good inputs again.
     assert_eq!(classify(&s, &mut l, 0, 5.0).2, "vertical");
-    let fails = l.tree.node_stats().find(|(_, ty, _)| *ty == "Classify").unwrap().2.failure;
+    let fails = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Classify")
+        .unwrap()
+        .2
+        .failure;
     assert_eq!(fails, 3);
 }
 
@@ -272,10 +430,21 @@ fn bad_inputs_fail_the_tick_with_a_reason() {
 fn on_a_worker_it_runs_until_done_and_halts() {
     require_runtime();
     let s = session();
-    let mut l = compile(&s, &format!("image: \"{{img}}\", haptic: \"{{force}}\", inline_below_ms: 0, model: {}", q(&model("hapticvis_tiny.onnx")))).unwrap();
+    let mut l = compile(
+        &s,
+        &format!(
+            "image: \"{{img}}\", haptic: \"{{force}}\", inline_below_ms: 0, model: {}",
+            q(&model("hapticvis_tiny.onnx"))
+        ),
+    )
+    .unwrap();
     set_image(&mut l, 10);
     set_force(&mut l, 9.0);
-    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Running, "a worker run is RUNNING on its first tick");
+    assert_eq!(
+        s.tick(&mut l.tree, Duration::ZERO),
+        Status::Running,
+        "a worker run is RUNNING on its first tick"
+    );
     assert_eq!(run(&s, &mut l), Status::Success);
     assert_eq!(outputs(&l).2, "vertical");
     // Halt while RUNNING: the result is dropped and the next run starts over.
@@ -291,16 +460,32 @@ fn the_library_search_finds_the_install_dir_above_and_explains_a_miss() {
     let root = scratch("search");
     let nested = root.join("a/b/c");
     std::fs::create_dir_all(&nested).unwrap();
-    let e = runtime::find_library(None, std::slice::from_ref(&nested)).expect_err("nothing installed there");
-    assert!(e.contains("tools/setup-onnxruntime") && e.contains(".tines/onnxruntime"), "{e}");
+    let e = runtime::find_library(None, std::slice::from_ref(&nested))
+        .expect_err("nothing installed there");
+    assert!(
+        e.contains("tools/setup-onnxruntime") && e.contains(".tines/onnxruntime"),
+        "{e}"
+    );
     let lib_dir = root.join(".tines/onnxruntime");
     std::fs::create_dir_all(&lib_dir).unwrap();
-    std::fs::write(lib_dir.join(format!("libonnxruntime.so.{}", runtime::ORT_VERSION)), b"").unwrap();
+    std::fs::write(
+        lib_dir.join(format!("libonnxruntime.so.{}", runtime::ORT_VERSION)),
+        b"",
+    )
+    .unwrap();
     let found = runtime::find_library(None, std::slice::from_ref(&nested)).unwrap();
-    assert_eq!(found, lib_dir.join(format!("libonnxruntime.so.{}", runtime::ORT_VERSION)));
+    assert_eq!(
+        found,
+        lib_dir.join(format!("libonnxruntime.so.{}", runtime::ORT_VERSION))
+    );
     // ORT_DYLIB_PATH wins, and a wrong one is an error naming it.
-    let e = runtime::find_library(Some("/nonexistent/libonnxruntime.so".into()), &[nested]).unwrap_err();
-    assert!(e.contains("ORT_DYLIB_PATH is `/nonexistent/libonnxruntime.so`") && e.contains("tools/setup-onnxruntime"), "{e}");
+    let e = runtime::find_library(Some("/nonexistent/libonnxruntime.so".into()), &[nested])
+        .unwrap_err();
+    assert!(
+        e.contains("ORT_DYLIB_PATH is `/nonexistent/libonnxruntime.so`")
+            && e.contains("tools/setup-onnxruntime"),
+        "{e}"
+    );
 }
 
 /// Run in a child process by the test below, with ORT_DYLIB_PATH pointing nowhere.
@@ -310,10 +495,18 @@ fn child_missing_runtime() {
     if std::env::var_os("TINES_LEARNED_CHILD").is_none() {
         return; // run directly (e.g. --include-ignored): only meaningful as the child
     }
-    assert_eq!(std::env::var("ORT_DYLIB_PATH").as_deref(), Ok("/nonexistent/libonnxruntime.so"));
+    assert_eq!(
+        std::env::var("ORT_DYLIB_PATH").as_deref(),
+        Ok("/nonexistent/libonnxruntime.so")
+    );
     let s = session();
-    let e = compile(&s, &format!("model: {}", q(&model("hapticvis_tiny.onnx")))).err().expect("refused without ONNX Runtime");
-    assert!(e.contains("ONNX Runtime library not found") && e.contains("tools/setup-onnxruntime"), "{e}");
+    let e = compile(&s, &format!("model: {}", q(&model("hapticvis_tiny.onnx"))))
+        .err()
+        .expect("refused without ONNX Runtime");
+    assert!(
+        e.contains("ONNX Runtime library not found") && e.contains("tools/setup-onnxruntime"),
+        "{e}"
+    );
     assert!(e.contains("Classify"), "names the node: {e}");
     println!("CHILD-OK: {e}");
 }
@@ -321,11 +514,24 @@ fn child_missing_runtime() {
 #[test]
 fn a_missing_onnx_runtime_is_a_load_error_not_a_panic() {
     let out = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "child_missing_runtime", "--ignored", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "child_missing_runtime",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env("ORT_DYLIB_PATH", "/nonexistent/libonnxruntime.so")
         .env("TINES_LEARNED_CHILD", "1")
         .output()
         .unwrap();
-    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
-    assert!(out.status.success() && text.contains("CHILD-OK"), "child failed:\n{text}");
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success() && text.contains("CHILD-OK"),
+        "child failed:\n{text}"
+    );
 }

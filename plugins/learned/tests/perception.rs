@@ -15,23 +15,37 @@ use tines_host::{Session, SessionOptions};
 use tines_learned::runtime;
 
 fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 fn model(name: &str) -> String {
     let p = repo_root().join("models/test").join(name);
-    assert!(p.is_file(), "{} is missing: run .tines/venv/bin/python tools/models/make_test_models.py", p.display());
+    assert!(
+        p.is_file(),
+        "{} is missing: run .tines/venv/bin/python tools/models/make_test_models.py",
+        p.display()
+    );
     format!("{:?}", p.display().to_string())
 }
 
 fn require_runtime() {
-    if let Err(e) = runtime::find_library(std::env::var_os("ORT_DYLIB_PATH"), &runtime::default_starts()) {
+    if let Err(e) = runtime::find_library(
+        std::env::var_os("ORT_DYLIB_PATH"),
+        &runtime::default_starts(),
+    ) {
         panic!("ONNX Runtime is needed for this test and was not found; run `tools/setup-onnxruntime` first.\n{e}");
     }
 }
 
 fn lib_name(stem: &str) -> String {
-    format!("{}{stem}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
+    format!(
+        "{}{stem}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    )
 }
 
 /// `lib<stem>.so`, built by cargo next to this test's executable or one level up.
@@ -47,7 +61,11 @@ fn plugin(stem: &str) -> PathBuf {
 
 fn scratch(tag: &str) -> PathBuf {
     static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!("tines-learned-perc-{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+    let d = std::env::temp_dir().join(format!(
+        "tines-learned-perc-{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -64,7 +82,11 @@ fn session(items: usize, seed: u64) -> Session {
         config: Some(repo_root().join("config/sim.yaml")),
         plugin_path: vec![plugin("tines_sim").parent().unwrap().to_path_buf()],
         extra_plugins: vec![plugin("tines_skills"), plugin("tines_learned")],
-        overrides: vec![("plate".into(), plate.display().to_string()), ("seed".into(), seed.to_string()), ("services.world.config.print_summary".into(), "false".into())],
+        overrides: vec![
+            ("plate".into(), plate.display().to_string()),
+            ("seed".into(), seed.to_string()),
+            ("services.world.config.print_summary".into(), "false".into()),
+        ],
     };
     Session::open(&opts, None).unwrap_or_else(|e| panic!("the sim session opens: {e}"))
 }
@@ -77,7 +99,17 @@ fn compile(s: &Session, yaml: &str) -> Result<Loaded, String> {
 
 /// Runs a tree to the end in simulated time at 100 Hz.
 fn run(s: &Session, l: &mut Loaded) -> Status {
-    let r = s.run(&mut l.tree, &RunOptions { rate_hz: 100.0, simulated_time: true, max_ticks: Some(6000), ..Default::default() }).unwrap();
+    let r = s
+        .run(
+            &mut l.tree,
+            &RunOptions {
+                rate_hz: 100.0,
+                simulated_time: true,
+                max_ticks: Some(6000),
+                ..Default::default()
+            },
+        )
+        .unwrap();
     match r.outcome {
         RunOutcome::Finished(st) => st,
         other => panic!("tree did not finish: {other:?}"),
@@ -93,13 +125,26 @@ fn list(l: &Loaded, key: &str) -> Vec<f64> {
 
 fn items(l: &Loaded, key: &str) -> Vec<Vec<f64>> {
     match l.tree.blackboard().get_by_name(key) {
-        Some(Value::List(v)) => v.iter().map(|r| if let Value::List(r) = r { r.iter().filter_map(|x| x.as_f64()).collect() } else { panic!("{r:?}") }).collect(),
+        Some(Value::List(v)) => v
+            .iter()
+            .map(|r| {
+                if let Value::List(r) = r {
+                    r.iter().filter_map(|x| x.as_f64()).collect()
+                } else {
+                    panic!("{r:?}")
+                }
+            })
+            .collect(),
         other => panic!("`{key}` is not a list: {other:?}"),
     }
 }
 
 fn float(l: &Loaded, key: &str) -> f64 {
-    l.tree.blackboard().get_by_name(key).and_then(|v| v.as_f64()).unwrap_or_else(|| panic!("`{key}` not written"))
+    l.tree
+        .blackboard()
+        .get_by_name(key)
+        .and_then(|v| v.as_f64())
+        .unwrap_or_else(|| panic!("`{key}` not written"))
 }
 
 fn iou(a: &[f64], b: &[f64]) -> f64 {
@@ -114,10 +159,26 @@ fn models_that_break_a_contract_are_refused_when_the_tree_loads() {
     let s = session(1, 1);
     let cases = [
         // (node, model, what the message must say)
-        ("DetectOnnx", "hapticvis_tiny.onnx", "unexpected input `haptic`"),
-        ("SkeweringPoseOnnx", "servonet_tiny.onnx", "missing output `heatmap` float32 [N, 1, A, B]"),
-        ("SkeweringPoseOnnx", "detector_tiny.onnx", "missing output `heatmap`"),
-        ("ServoNet", "skewering_pose_tiny.onnx", "input `image` is float32 [?, 3, 64, 64], expected `image` float32 [N, 3, 200, 200]"),
+        (
+            "DetectOnnx",
+            "hapticvis_tiny.onnx",
+            "unexpected input `haptic`",
+        ),
+        (
+            "SkeweringPoseOnnx",
+            "servonet_tiny.onnx",
+            "missing output `heatmap` float32 [N, 1, A, B]",
+        ),
+        (
+            "SkeweringPoseOnnx",
+            "detector_tiny.onnx",
+            "missing output `heatmap`",
+        ),
+        (
+            "ServoNet",
+            "skewering_pose_tiny.onnx",
+            "input `image` is float32 [?, 3, 64, 64], expected `image` float32 [N, 3, 200, 200]",
+        ),
         ("DetectOnnx", "no_such_model.onnx", "does not exist"),
     ];
     for (node, file, want) in cases {
@@ -127,9 +188,17 @@ fn models_that_break_a_contract_are_refused_when_the_tree_loads() {
             "ServoNet" => ", pose: [0.5, 0, 0.03, 0, 0, 0, 1]",
             _ => "",
         };
-        let yaml = format!("trees:\n  main:\n    {node}: {{model: {:?}{extra}}}\n", path.display().to_string());
-        let e = compile(&s, &yaml).err().unwrap_or_else(|| panic!("{node} accepted {file}"));
-        assert!(e.contains(want) && e.contains(file), "{node} on {file}: {e}");
+        let yaml = format!(
+            "trees:\n  main:\n    {node}: {{model: {:?}{extra}}}\n",
+            path.display().to_string()
+        );
+        let e = compile(&s, &yaml)
+            .err()
+            .unwrap_or_else(|| panic!("{node} accepted {file}"));
+        assert!(
+            e.contains(want) && e.contains(file),
+            "{node} on {file}: {e}"
+        );
     }
     // A literal is required: the model is checked at load.
     let e = compile(&s, "trees:\n  main:\n    Sequence:\n      - SetBlackboard: { key: m, value: x.onnx }\n      - DetectOnnx: { model: \"{m}\" }\n").err().expect("refused");
@@ -146,19 +215,39 @@ fn detect_onnx_finds_the_item_classical_detect_finds() {
     let mut l = compile(&s, &yaml).unwrap();
     assert_eq!(run(&s, &mut l), Status::Success);
     let bb = l.tree.blackboard();
-    assert_eq!(bb.get_by_name("count").and_then(|v| v.as_f64()), Some(1.0), "the duplicate is suppressed and the junk box is below min_score");
+    assert_eq!(
+        bb.get_by_name("count").and_then(|v| v.as_f64()),
+        Some(1.0),
+        "the duplicate is suppressed and the junk box is below min_score"
+    );
     let (c, o) = (list(&l, "c_first"), list(&l, "first"));
     assert_eq!(o.len(), 7);
     assert!((o[4] - 0.9).abs() < 1e-6, "score {}", o[4]);
-    assert!((o[5] - (o[0] + o[2]) / 2.0).abs() < 1e-9 && (o[6] - (o[1] + o[3]) / 2.0).abs() < 1e-9, "cx, cy are the box centre: {o:?}");
-    assert!(iou(&c, &o) > 0.6, "classical {c:?} vs ONNX {o:?}: IoU {}", iou(&c, &o));
+    assert!(
+        (o[5] - (o[0] + o[2]) / 2.0).abs() < 1e-9 && (o[6] - (o[1] + o[3]) / 2.0).abs() < 1e-9,
+        "cx, cy are the box centre: {o:?}"
+    );
+    assert!(
+        iou(&c, &o) > 0.6,
+        "classical {c:?} vs ONNX {o:?}: IoU {}",
+        iou(&c, &o)
+    );
     assert_eq!(items(&l, "items"), vec![o.clone()]);
 
     // A high threshold leaves nothing: FAILURE with count 0, as Detect on an empty plate.
-    let yaml = format!("trees:\n  main:\n    DetectOnnx: {{ model: {}, min_score: 0.95, count: \"{{count}}\" }}\n", model("detector_tiny.onnx"));
+    let yaml = format!(
+        "trees:\n  main:\n    DetectOnnx: {{ model: {}, min_score: 0.95, count: \"{{count}}\" }}\n",
+        model("detector_tiny.onnx")
+    );
     let mut l = compile(&s, &yaml).unwrap();
     assert_eq!(run(&s, &mut l), Status::Failure);
-    assert_eq!(l.tree.blackboard().get_by_name("count").and_then(|v| v.as_f64()), Some(0.0));
+    assert_eq!(
+        l.tree
+            .blackboard()
+            .get_by_name("count")
+            .and_then(|v| v.as_f64()),
+        Some(0.0)
+    );
 }
 
 #[test]
@@ -172,13 +261,30 @@ fn skewering_pose_onnx_lands_on_the_item_like_the_classical_node() {
     assert_eq!(run(&s, &mut l), Status::Success);
     let (c, o) = (list(&l, "c_point"), list(&l, "point"));
     let d = ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt();
-    assert!(d < 0.012, "classical {c:?} vs ONNX {o:?}: {:.1} mm apart in x/y", d * 1e3);
+    assert!(
+        d < 0.012,
+        "classical {c:?} vs ONNX {o:?}: {:.1} mm apart in x/y",
+        d * 1e3
+    );
     assert!((c[2] - o[2]).abs() < 0.01, "item top {} vs {}", c[2], o[2]);
-    assert!((float(&l, "c_plate") - float(&l, "plate")).abs() < 0.004, "plate_z {} vs {}", float(&l, "c_plate"), float(&l, "plate"));
+    assert!(
+        (float(&l, "c_plate") - float(&l, "plate")).abs() < 0.004,
+        "plate_z {} vs {}",
+        float(&l, "c_plate"),
+        float(&l, "plate")
+    );
     let roll = float(&l, "roll");
-    assert!(roll > -std::f64::consts::FRAC_PI_2 && roll <= std::f64::consts::FRAC_PI_2, "roll {roll}");
-    let Some(Value::Pose(p)) = l.tree.blackboard().get_by_name("pose") else { panic!("no pose") };
-    assert!((p.translation.vector.x - o[0]).abs() < 1e-12 && (p.rotation.euler_angles().2 - roll).abs() < 1e-9);
+    assert!(
+        roll > -std::f64::consts::FRAC_PI_2 && roll <= std::f64::consts::FRAC_PI_2,
+        "roll {roll}"
+    );
+    let Some(Value::Pose(p)) = l.tree.blackboard().get_by_name("pose") else {
+        panic!("no pose")
+    };
+    assert!(
+        (p.translation.vector.x - o[0]).abs() < 1e-12
+            && (p.rotation.euler_angles().2 - roll).abs() < 1e-9
+    );
 }
 
 #[test]
@@ -213,11 +319,29 @@ fn the_onnx_pipeline_servos_probes_and_skewers() {
     // The tiny ServoNet puts the tine midpoint at crop (100.5, 90.5) → wrist (160.5, 110.5).
     assert_eq!(tine, vec![160.5, 110.5]);
     let food = list(&l, "food");
-    assert!(food[1] > tine[1], "the food is below the tines in the wrist image: {food:?}");
-    let Some(Value::Pose(c)) = l.tree.blackboard().get_by_name("corrected") else { panic!("no corrected pose") };
-    let Some(Value::Pose(p)) = l.tree.blackboard().get_by_name("pose") else { panic!("no pose") };
+    assert!(
+        food[1] > tine[1],
+        "the food is below the tines in the wrist image: {food:?}"
+    );
+    let Some(Value::Pose(c)) = l.tree.blackboard().get_by_name("corrected") else {
+        panic!("no corrected pose")
+    };
+    let Some(Value::Pose(p)) = l.tree.blackboard().get_by_name("pose") else {
+        panic!("no pose")
+    };
     let shift = (c.translation.vector - p.translation.vector).xy().norm();
-    assert!(shift < 0.015, "ServoNet moved the fork {:.1} mm from the pose", shift * 1e3);
-    let prim = l.tree.blackboard().get_by_name("primitive").and_then(|v| v.as_str().map(str::to_string));
-    assert!(matches!(prim.as_deref(), Some("vertical" | "angled")), "{prim:?}");
+    assert!(
+        shift < 0.015,
+        "ServoNet moved the fork {:.1} mm from the pose",
+        shift * 1e3
+    );
+    let prim = l
+        .tree
+        .blackboard()
+        .get_by_name("primitive")
+        .and_then(|v| v.as_str().map(str::to_string));
+    assert!(
+        matches!(prim.as_deref(), Some("vertical" | "angled")),
+        "{prim:?}"
+    );
 }

@@ -32,14 +32,22 @@ impl ForceTorqueService for NetFtService {
         let config: NetFtConfig = init.config()?;
         let driver = NetFtDriver::start(config).map_err(|e| e.to_string())?;
         let rx = driver.samples();
-        Ok(NetFtService { driver, rx, started: Instant::now() })
+        Ok(NetFtService {
+            driver,
+            rx,
+            started: Instant::now(),
+        })
     }
 
     fn read(&self, out: &mut [FtSample], timeout: f64) -> usize {
         let mut n = 0;
         let now_engine = tines_sdk::host::now();
         let stamp = |s: &crate::ForceSample| now_engine - s.stamp.elapsed().as_secs_f64();
-        let convert = |s: &crate::ForceSample| FtSample { stamp: stamp(s), force: s.force, torque: s.torque };
+        let convert = |s: &crate::ForceSample| FtSample {
+            stamp: stamp(s),
+            force: s.force,
+            torque: s.torque,
+        };
         if timeout > 0.0 && !out.is_empty() {
             match self.rx.recv_timeout(Duration::from_secs_f64(timeout)) {
                 Ok(s) => {
@@ -67,12 +75,24 @@ impl ForceTorqueService for NetFtService {
 
     fn health(&self) -> (FtHealth, String) {
         let stats = self.driver.stats();
-        let counters = format!("gaps {}, reordered {}, duplicates {}, bad status {}", stats.gaps, stats.reordered, stats.duplicates, stats.nonzero_status);
+        let counters = format!(
+            "gaps {}, reordered {}, duplicates {}, bad status {}",
+            stats.gaps, stats.reordered, stats.duplicates, stats.nonzero_status
+        );
         match self.driver.health() {
             Health::Healthy => (FtHealth::Healthy, counters),
-            Health::Stalled { since } => (FtHealth::Stale, format!("no sample for {:.0} ms; {counters}", since.elapsed().as_secs_f64() * 1e3)),
+            Health::Stalled { since } => (
+                FtHealth::Stale,
+                format!(
+                    "no sample for {:.0} ms; {counters}",
+                    since.elapsed().as_secs_f64() * 1e3
+                ),
+            ),
             Health::NotStarted => (FtHealth::NotStarted, "not streaming".into()),
-            Health::Faulted(status) => (FtHealth::Fault, format!("status word 0x{status:08x}; {counters}")),
+            Health::Faulted(status) => (
+                FtHealth::Fault,
+                format!("status word 0x{status:08x}; {counters}"),
+            ),
         }
     }
 

@@ -254,7 +254,11 @@ pub struct ConfigError {
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.message)
+        write!(
+            f,
+            "{}:{}:{}: {}",
+            self.file, self.line, self.column, self.message
+        )
     }
 }
 
@@ -269,7 +273,12 @@ impl ConfigError {
         // The library's Display may repeat the location and a snippet; keep the first line.
         let full = e.to_string();
         let message = full.lines().next().unwrap_or("invalid YAML").to_string();
-        ConfigError { file: file.to_string(), line, column, message }
+        ConfigError {
+            file: file.to_string(),
+            line,
+            column,
+            message,
+        }
     }
 
     pub(crate) fn at<T>(file: &str, s: &Spanned<T>, message: String) -> Self {
@@ -282,7 +291,12 @@ impl ConfigError {
     }
 
     pub(crate) fn io(file: &str, e: std::io::Error) -> Self {
-        ConfigError { file: file.to_string(), line: 0, column: 0, message: format!("cannot read: {e}") }
+        ConfigError {
+            file: file.to_string(),
+            line: 0,
+            column: 0,
+            message: format!("cannot read: {e}"),
+        }
     }
 }
 
@@ -301,27 +315,63 @@ impl Catalog {
         let mut foods = Vec::with_capacity(raw.foods.len());
         for f in raw.foods {
             if foods.iter().any(|g: &Food| g.name == f.name.value) {
-                return Err(ConfigError::at(file, &f.name, format!("duplicate food name `{}`", f.name.value)));
+                return Err(ConfigError::at(
+                    file,
+                    &f.name,
+                    format!("duplicate food name `{}`", f.name.value),
+                ));
             }
-            for (which, r) in [("vertical", &f.outcomes.vertical), ("angled", &f.outcomes.angled)] {
+            for (which, r) in [
+                ("vertical", &f.outcomes.vertical),
+                ("angled", &f.outcomes.angled),
+            ] {
                 let s = r.value.sum();
                 if (s - 1.0).abs() > 0.011 {
                     return Err(ConfigError::at(
                         file,
                         r,
-                        format!("outcome rates of `{}` ({which}) must sum to 1, got {s:.3}", f.name.value),
+                        format!(
+                            "outcome rates of `{}` ({which}) must sum to 1, got {s:.3}",
+                            f.name.value
+                        ),
                     ));
                 }
                 let v = &r.value;
-                if [v.success, v.miss, v.slip, v.unstable, v.damage, v.fail_to_pierce].iter().any(|x| *x < 0.0) {
-                    return Err(ConfigError::at(file, r, "outcome rates must be non-negative".into()));
+                if [
+                    v.success,
+                    v.miss,
+                    v.slip,
+                    v.unstable,
+                    v.damage,
+                    v.fail_to_pierce,
+                ]
+                .iter()
+                .any(|x| *x < 0.0)
+                {
+                    return Err(ConfigError::at(
+                        file,
+                        r,
+                        "outcome rates must be non-negative".into(),
+                    ));
                 }
             }
             let bad_num = |x: f64| !x.is_finite() || x < 0.0;
-            if bad_num(f.stiffness.surface) || bad_num(f.pierce_force_n) || bad_num(f.mass_g) || f.size_mm.z.0 <= 0.0 {
-                return Err(ConfigError::at(file, &f.name, format!("`{}`: physical parameters must be positive", f.name.value)));
+            if bad_num(f.stiffness.surface)
+                || bad_num(f.pierce_force_n)
+                || bad_num(f.mass_g)
+                || f.size_mm.z.0 <= 0.0
+            {
+                return Err(ConfigError::at(
+                    file,
+                    &f.name,
+                    format!("`{}`: physical parameters must be positive", f.name.value),
+                ));
             }
-            let accent = f.texture.accent.unwrap_or([f.colour.rgb[0] * 0.6, f.colour.rgb[1] * 0.6, f.colour.rgb[2] * 0.6]);
+            let accent = f.texture.accent.unwrap_or([
+                f.colour.rgb[0] * 0.6,
+                f.colour.rgb[1] * 0.6,
+                f.colour.rgb[2] * 0.6,
+            ]);
             foods.push(Food {
                 name: f.name.value.clone(),
                 set: f.set,
@@ -352,7 +402,10 @@ impl Catalog {
                 angled: f.outcomes.angled.value,
             });
         }
-        Ok(Catalog { foods, modifiers: raw.modifiers })
+        Ok(Catalog {
+            foods,
+            modifiers: raw.modifiers,
+        })
     }
 
     pub fn get(&self, name: &str) -> Option<&Food> {

@@ -54,7 +54,13 @@ pub struct TipInItem {
 /// Force on one tine (N, pushing the fork up) at `tip`; `plate_k` is the plate stiffness
 /// (N/mm, whole fork). Updates the tine's skin state; returns 0 and resets the state when
 /// the tine is out of the item.
-pub fn tine_force(food: &Food, geom: &ItemGeom, tip: TipInItem, plate_k: f64, st: &mut TineState) -> f64 {
+pub fn tine_force(
+    food: &Food,
+    geom: &ItemGeom,
+    tip: TipInItem,
+    plate_k: f64,
+    st: &mut TineState,
+) -> f64 {
     let TipInItem { u, v, d_mm, h_mm } = tip;
     if d_mm <= 0.0 {
         if d_mm < -0.5 {

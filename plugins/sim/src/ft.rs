@@ -45,14 +45,24 @@ pub(crate) struct FtSensor {
 }
 
 impl FtSensor {
-    pub fn new(rate_hz: f64, noise_n: f64, noise_nm: f64, bias_n: [f64; 3], bias_nm: [f64; 3], drift_sd: f64, seed: u64) -> Self {
+    pub fn new(
+        rate_hz: f64,
+        noise_n: f64,
+        noise_nm: f64,
+        bias_n: [f64; 3],
+        bias_nm: [f64; 3],
+        drift_sd: f64,
+        seed: u64,
+    ) -> Self {
         let rate_hz = rate_hz.round().clamp(1.0, 7000.0) as u64;
         FtSensor {
             rate_hz,
             next_index: 1,
             noise_n,
             noise_nm,
-            bias: [bias_n[0], bias_n[1], bias_n[2], bias_nm[0], bias_nm[1], bias_nm[2]],
+            bias: [
+                bias_n[0], bias_n[1], bias_n[2], bias_nm[0], bias_nm[1], bias_nm[2],
+            ],
             drift: [0.0; 6],
             drift_sd,
             tare: [0.0; 6],
@@ -103,16 +113,27 @@ impl FtSensor {
             if ts > t_ns {
                 break;
             }
-            let f = if t_ns == self.prev_t_ns { 1.0 } else { (ts - self.prev_t_ns) as f64 / (t_ns - self.prev_t_ns) as f64 };
+            let f = if t_ns == self.prev_t_ns {
+                1.0
+            } else {
+                (ts - self.prev_t_ns) as f64 / (t_ns - self.prev_t_ns) as f64
+            };
             let mut v = [0.0; 6];
             for (i, vi) in v.iter_mut().enumerate() {
                 let sd = if i < 3 { self.noise_n } else { self.noise_nm };
-                *vi = self.prev[i] + (wrench[i] - self.prev[i]) * f + self.offset(i) + sd * self.rng.gaussian();
+                *vi = self.prev[i]
+                    + (wrench[i] - self.prev[i]) * f
+                    + self.offset(i)
+                    + sd * self.rng.gaussian();
             }
             if self.buffer.len() >= self.cap {
                 self.buffer.pop_front();
             }
-            self.buffer.push_back(FtSample { t: Duration::from_nanos(ts), force: [v[0], v[1], v[2]], torque: [v[3], v[4], v[5]] });
+            self.buffer.push_back(FtSample {
+                t: Duration::from_nanos(ts),
+                force: [v[0], v[1], v[2]],
+                torque: [v[3], v[4], v[5]],
+            });
             self.next_index += 1;
         }
         self.prev = wrench;

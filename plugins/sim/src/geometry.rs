@@ -30,7 +30,10 @@ pub fn value_noise(x: f64, y: f64, seed: u64) -> f64 {
     let sy = fy * fy * (3.0 - 2.0 * fy);
     let (ix, iy) = (xi as i64, yi as i64);
     let lat = |i: i64, j: i64| -> f64 {
-        let h = hash64(seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (j as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
+        let h = hash64(
+            seed ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ (j as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F),
+        );
         (h >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0
     };
     let a = lat(ix, iy);
@@ -64,7 +67,11 @@ impl ItemGeom {
             }
             Shape::Slab | Shape::Cylinder => {
                 let r = ((u / a).powi(2) + (v / b).powi(2)).sqrt();
-                let edge = if self.shape == Shape::Slab { 0.15 } else { 0.06 };
+                let edge = if self.shape == Shape::Slab {
+                    0.15
+                } else {
+                    0.06
+                };
                 (r < 1.0).then(|| h * ((1.0 - r) / edge).min(1.0).sqrt())
             }
             Shape::Cube => {
@@ -85,7 +92,8 @@ impl ItemGeom {
             }
             Shape::Irregular => {
                 let ang = v.atan2(u);
-                let wob = 1.0 + 0.14 * value_noise(ang.cos() * 1.7 + 3.0, ang.sin() * 1.7 + 3.0, self.seed);
+                let wob = 1.0
+                    + 0.14 * value_noise(ang.cos() * 1.7 + 3.0, ang.sin() * 1.7 + 3.0, self.seed);
                 let r2 = (u / (a * wob)).powi(2) + (v / (b * wob)).powi(2);
                 (r2 < 1.0).then(|| {
                     let bump = 1.0 + 0.12 * value_noise(u / a * 1.5, v / b * 1.5, self.seed ^ 77);

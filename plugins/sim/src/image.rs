@@ -25,7 +25,11 @@ pub struct DepthImage {
 
 impl RgbImage {
     pub fn new(width: u32, height: u32) -> Self {
-        RgbImage { width, height, data: vec![0; (width * height * 3) as usize] }
+        RgbImage {
+            width,
+            height,
+            data: vec![0; (width * height * 3) as usize],
+        }
     }
 
     pub fn get(&self, x: u32, y: u32) -> [u8; 3] {
@@ -43,7 +47,8 @@ impl RgbImage {
         for y in 0..h {
             let src = (((y0 + y) * self.width + x0) * 3) as usize;
             let dst = (y * w * 3) as usize;
-            out.data[dst..dst + (w * 3) as usize].copy_from_slice(&self.data[src..src + (w * 3) as usize]);
+            out.data[dst..dst + (w * 3) as usize]
+                .copy_from_slice(&self.data[src..src + (w * 3) as usize]);
         }
         out
     }
@@ -66,7 +71,12 @@ impl RgbImage {
                 let x0 = fx.floor() as u32;
                 let x1 = (x0 + 1).min(self.width - 1);
                 let tx = fx - x0 as f64;
-                let (a, b, c, d) = (self.get(x0, y0), self.get(x1, y0), self.get(x0, y1), self.get(x1, y1));
+                let (a, b, c, d) = (
+                    self.get(x0, y0),
+                    self.get(x1, y0),
+                    self.get(x0, y1),
+                    self.get(x1, y1),
+                );
                 let o = ((y * w + x) * 3) as usize;
                 for k in 0..3 {
                     let top = a[k] as f64 * (1.0 - tx) + b[k] as f64 * tx;
@@ -84,7 +94,8 @@ impl RgbImage {
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut w = enc.write_header().map_err(std::io::Error::other)?;
-        w.write_image_data(&self.data).map_err(std::io::Error::other)
+        w.write_image_data(&self.data)
+            .map_err(std::io::Error::other)
     }
 
     /// FNV-1a hash of the pixels (for determinism checks).

@@ -26,12 +26,12 @@ pub mod image;
 pub mod operator;
 pub mod outcome;
 pub mod plate;
+pub mod plugin;
 pub mod record;
 pub mod render;
 pub mod rng;
 pub mod robot;
 pub mod world;
-pub mod plugin;
 
 pub use catalog::{Catalog, ConfigError, Food, Primitive, Shape};
 pub use config::{CameraConfig, SimConfig};

@@ -41,10 +41,19 @@ impl Operator<'_> {
     pub fn remove_from_fork(&mut self) -> Option<String> {
         let t_s = self.world.t_ns() as f64 * 1e-9;
         let w = &mut *self.world;
-        let i = w.items.iter().position(|it| matches!(it.state, ItemState::OnFork { .. }))?;
+        let i = w
+            .items
+            .iter()
+            .position(|it| matches!(it.state, ItemState::OnFork { .. }))?;
         w.items[i].state = ItemState::Removed;
         let food = w.foods[w.items[i].food].name.clone();
-        w.record.operator_events.push(OperatorEvent::RemovedFromFork { t_s, item: w.items[i].id, food: food.clone() });
+        w.record
+            .operator_events
+            .push(OperatorEvent::RemovedFromFork {
+                t_s,
+                item: w.items[i].id,
+                food: food.clone(),
+            });
         Some(food)
     }
 
@@ -57,7 +66,10 @@ impl Operator<'_> {
     /// Removes an item that has failed 3 or more times (the paper's rule). Returns its food.
     pub fn remove_failed_item(&mut self) -> Option<String> {
         let w = &*self.world;
-        let i = w.items.iter().position(|it| it.state == ItemState::OnPlate && it.failed >= 3)?;
+        let i = w
+            .items
+            .iter()
+            .position(|it| it.state == ItemState::OnPlate && it.failed >= 3)?;
         Some(self.remove(i))
     }
 
@@ -66,13 +78,23 @@ impl Operator<'_> {
         let w = &mut *self.world;
         w.items[i].state = ItemState::Removed;
         let food = w.foods[w.items[i].food].name.clone();
-        w.record.operator_events.push(OperatorEvent::RemovedFromPlate { t_s, item: w.items[i].id, food: food.clone(), failed_attempts: w.items[i].failed });
+        w.record
+            .operator_events
+            .push(OperatorEvent::RemovedFromPlate {
+                t_s,
+                item: w.items[i].id,
+                food: food.clone(),
+                failed_attempts: w.items[i].failed,
+            });
         food
     }
 
     /// Whether anything is on the fork (what the operator sees at a glance).
     pub fn fork_has_item(&self) -> bool {
-        self.world.items.iter().any(|it| matches!(it.state, ItemState::OnFork { .. }))
+        self.world
+            .items
+            .iter()
+            .any(|it| matches!(it.state, ItemState::OnFork { .. }))
     }
 }
 
@@ -112,7 +134,10 @@ impl Annotator<'_> {
 
     /// Every item not yet removed.
     pub fn items(&self) -> Vec<ItemTruth> {
-        (0..self.world.items.len()).filter(|&i| self.world.items[i].state != ItemState::Removed).map(|i| self.truth(i)).collect()
+        (0..self.world.items.len())
+            .filter(|&i| self.world.items[i].state != ItemState::Removed)
+            .map(|i| self.truth(i))
+            .collect()
     }
 
     /// Current shift of the fork in its mount (fork frame x, y), m.
@@ -126,7 +151,12 @@ impl Annotator<'_> {
         let iso = w.item_iso(it);
         let hmax = (0..=8)
             .flat_map(|a| (0..=8).map(move |b| (a, b)))
-            .filter_map(|(a, b)| it.geom.top(it.geom.a * (a as f64 / 4.0 - 1.0), it.geom.b * (b as f64 / 4.0 - 1.0)))
+            .filter_map(|(a, b)| {
+                it.geom.top(
+                    it.geom.a * (a as f64 / 4.0 - 1.0),
+                    it.geom.b * (b as f64 / 4.0 - 1.0),
+                )
+            })
             .fold(0.0, f64::max);
         ItemTruth {
             id: it.id,

@@ -51,14 +51,27 @@ pub struct AttemptFeatures {
 impl AttemptFeatures {
     /// A well-centred four-tine insertion with no modifier: the catalog's rates apply as is.
     pub fn ideal(primitive: Primitive) -> Self {
-        AttemptFeatures { primitive, tines_inserted: 4, lateral_error: 0.0, pressed: true, extra_slip: 0.0 }
+        AttemptFeatures {
+            primitive,
+            tines_inserted: 4,
+            lateral_error: 0.0,
+            pressed: true,
+            extra_slip: 0.0,
+        }
     }
 }
 
 /// Rates after modulation by the attempt's features (sum to 1).
 pub fn effective_rates(food: &Food, f: &AttemptFeatures) -> Rates {
     if f.tines_inserted == 0 {
-        let mut r = Rates { success: 0.0, miss: 0.0, slip: 0.0, unstable: 0.0, damage: 0.0, fail_to_pierce: 0.0 };
+        let mut r = Rates {
+            success: 0.0,
+            miss: 0.0,
+            slip: 0.0,
+            unstable: 0.0,
+            damage: 0.0,
+            fail_to_pierce: 0.0,
+        };
         if f.pressed {
             r.fail_to_pierce = 1.0;
         } else {
@@ -67,7 +80,14 @@ pub fn effective_rates(food: &Food, f: &AttemptFeatures) -> Rates {
         return r;
     }
     if f.tines_inserted == 1 {
-        return Rates { success: 0.0, miss: 0.7, slip: 0.0, unstable: 0.3, damage: 0.0, fail_to_pierce: 0.0 };
+        return Rates {
+            success: 0.0,
+            miss: 0.7,
+            slip: 0.0,
+            unstable: 0.3,
+            damage: 0.0,
+            fail_to_pierce: 0.0,
+        };
     }
     let mut r = *food.rates(f.primitive);
     // Off-centre insertions leave less material around the tines.
@@ -90,7 +110,14 @@ pub fn effective_rates(food: &Food, f: &AttemptFeatures) -> Rates {
 /// Draws the outcome of one attempt.
 pub fn sample_outcome(food: &Food, f: &AttemptFeatures, rng: &mut Rng) -> Outcome {
     let r = effective_rates(food, f);
-    let w = [r.success, r.miss, r.slip, r.unstable, r.damage, r.fail_to_pierce];
+    let w = [
+        r.success,
+        r.miss,
+        r.slip,
+        r.unstable,
+        r.damage,
+        r.fail_to_pierce,
+    ];
     match rng.weighted(&w) {
         0 => Outcome::Success,
         1 => Outcome::Failure(FailureMode::Miss),

@@ -65,27 +65,55 @@ impl Plate {
     }
 
     pub fn from_yaml_str(text: &str, file: &str, catalog: &Catalog) -> Result<Plate, ConfigError> {
-        let raw: PlateRaw = serde_saphyr::from_str(text).map_err(|e| ConfigError::from_yaml(file, &e))?;
+        let raw: PlateRaw =
+            serde_saphyr::from_str(text).map_err(|e| ConfigError::from_yaml(file, &e))?;
         if raw.foods.is_empty() {
-            return Err(ConfigError { file: file.into(), line: 1, column: 1, message: "plate lists no foods".into() });
+            return Err(ConfigError {
+                file: file.into(),
+                line: 1,
+                column: 1,
+                message: "plate lists no foods".into(),
+            });
         }
         let mut entries = Vec::new();
         for e in &raw.foods {
             let idx = catalog.index_of(&e.food.value).ok_or_else(|| {
-                ConfigError::at(file, &e.food, format!("unknown food `{}` (not in the catalog)", e.food.value))
+                ConfigError::at(
+                    file,
+                    &e.food,
+                    format!("unknown food `{}` (not in the catalog)", e.food.value),
+                )
             })?;
-            entries.push(PlateEntry { food: idx, weight: e.weight.unwrap_or(1.0).max(0.0), count: e.count });
+            entries.push(PlateEntry {
+                food: idx,
+                weight: e.weight.unwrap_or(1.0).max(0.0),
+                count: e.count,
+            });
         }
         let modifier = match &raw.modifier {
             None => None,
             Some(m) => {
                 let md = catalog.modifiers.get(&m.value).ok_or_else(|| {
-                    ConfigError::at(file, m, format!("unknown modifier `{}` (catalog has: {:?})", m.value, catalog.modifiers.keys().collect::<Vec<_>>()))
+                    ConfigError::at(
+                        file,
+                        m,
+                        format!(
+                            "unknown modifier `{}` (catalog has: {:?})",
+                            m.value,
+                            catalog.modifiers.keys().collect::<Vec<_>>()
+                        ),
+                    )
                 })?;
                 Some((m.value.clone(), md.clone()))
             }
         };
-        Ok(Plate { name: raw.name, description: raw.description, items: raw.items, entries, modifier })
+        Ok(Plate {
+            name: raw.name,
+            description: raw.description,
+            items: raw.items,
+            entries,
+            modifier,
+        })
     }
 
     /// Which foods (catalog indices) go on the plate, in placement order.
@@ -97,7 +125,8 @@ impl Plate {
                 out.extend(std::iter::repeat_n(e.food, c));
             }
         }
-        let weighted: Vec<&PlateEntry> = self.entries.iter().filter(|e| e.count.is_none()).collect();
+        let weighted: Vec<&PlateEntry> =
+            self.entries.iter().filter(|e| e.count.is_none()).collect();
         let weights: Vec<f64> = weighted.iter().map(|e| e.weight).collect();
         if !weighted.is_empty() {
             // Cycle through the weighted foods first so that each appears at least once
@@ -134,7 +163,11 @@ pub fn layout(geoms: &[ItemGeom], center: [f64; 2], radius: f64, rng: &mut Rng) 
             let rr = (radius - r * 0.9).max(0.005);
             let ang = rng.range(0.0, std::f64::consts::TAU);
             let dist = rr * rng.uniform().sqrt();
-            let p = Placement { x: center[0] + dist * ang.cos(), y: center[1] + dist * ang.sin(), yaw: rng.range(0.0, std::f64::consts::TAU) };
+            let p = Placement {
+                x: center[0] + dist * ang.cos(),
+                y: center[1] + dist * ang.sin(),
+                yaw: rng.range(0.0, std::f64::consts::TAU),
+            };
             // Worst normalised overlap with already placed items (<= 0 means clear).
             let overlap = out
                 .iter()

@@ -41,8 +41,17 @@ pub struct AttemptRecord {
 /// Something the operator did, kept in the record for completeness.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum OperatorEvent {
-    RemovedFromFork { t_s: f64, item: u32, food: String },
-    RemovedFromPlate { t_s: f64, item: u32, food: String, failed_attempts: u32 },
+    RemovedFromFork {
+        t_s: f64,
+        item: u32,
+        food: String,
+    },
+    RemovedFromPlate {
+        t_s: f64,
+        item: u32,
+        food: String,
+        failed_attempts: u32,
+    },
 }
 
 /// The complete ground-truth log of a run.
@@ -55,6 +64,9 @@ pub struct ExperimenterRecord {
 impl ExperimenterRecord {
     /// Items acquired / attempts, as in the paper's Table 1.
     pub fn summary(&self) -> (usize, usize) {
-        (self.attempts.iter().filter(|a| a.success).count(), self.attempts.len())
+        (
+            self.attempts.iter().filter(|a| a.success).count(),
+            self.attempts.len(),
+        )
     }
 }

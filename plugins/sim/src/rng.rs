@@ -108,10 +108,19 @@ mod tests {
     use super::*;
     #[test]
     fn reproducible_and_distinct() {
-        let a: Vec<u64> = (0..4).map(|_| 0).scan(Rng::new(7), |r, _: u64| Some(r.next_u64())).collect();
-        let b: Vec<u64> = (0..4).map(|_| 0).scan(Rng::new(7), |r, _: u64| Some(r.next_u64())).collect();
+        let a: Vec<u64> = (0..4)
+            .map(|_| 0)
+            .scan(Rng::new(7), |r, _: u64| Some(r.next_u64()))
+            .collect();
+        let b: Vec<u64> = (0..4)
+            .map(|_| 0)
+            .scan(Rng::new(7), |r, _: u64| Some(r.next_u64()))
+            .collect();
         assert_eq!(a, b);
-        assert_ne!(Rng::stream(7, "a").next_u64(), Rng::stream(7, "b").next_u64());
+        assert_ne!(
+            Rng::stream(7, "a").next_u64(),
+            Rng::stream(7, "b").next_u64()
+        );
         let mut r = Rng::new(1);
         let m: f64 = (0..20000).map(|_| r.gaussian()).sum::<f64>() / 20000.0;
         assert!(m.abs() < 0.05);

@@ -67,8 +67,16 @@ pub struct RobotState {
 #[derive(Clone, Debug)]
 pub(crate) enum Motion {
     None,
-    Linear { start: ForkPose, target: ForkPose, duration: f64, elapsed: f64 },
-    Velocity { vel: ForkVelocity, remaining: f64 },
+    Linear {
+        start: ForkPose,
+        target: ForkPose,
+        duration: f64,
+        elapsed: f64,
+    },
+    Velocity {
+        vel: ForkVelocity,
+        remaining: f64,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -85,23 +93,45 @@ pub(crate) struct Robot {
 }
 
 fn clamp3(p: [f64; 3], lo: [f64; 3], hi: [f64; 3]) -> [f64; 3] {
-    [p[0].clamp(lo[0], hi[0]), p[1].clamp(lo[1], hi[1]), p[2].clamp(lo[2], hi[2])]
+    [
+        p[0].clamp(lo[0], hi[0]),
+        p[1].clamp(lo[1], hi[1]),
+        p[2].clamp(lo[2], hi[2]),
+    ]
 }
 
 impl Robot {
     pub fn new(pose: ForkPose, limits: RobotLimits) -> Self {
-        Robot { pose, velocity: ForkVelocity::default(), status: MotionStatus::Idle, motion: Motion::None, guard: None, limits, angled_motion: false }
+        Robot {
+            pose,
+            velocity: ForkVelocity::default(),
+            status: MotionStatus::Idle,
+            motion: Motion::None,
+            guard: None,
+            limits,
+            angled_motion: false,
+        }
     }
 
     fn clamp_pose(&self, p: ForkPose) -> ForkPose {
         ForkPose {
-            position: clamp3(p.position, self.limits.workspace_min, self.limits.workspace_max),
+            position: clamp3(
+                p.position,
+                self.limits.workspace_min,
+                self.limits.workspace_max,
+            ),
             roll: p.roll,
             pitch: p.pitch.clamp(self.limits.pitch_min, self.limits.pitch_max),
         }
     }
 
-    pub fn move_to(&mut self, target: ForkPose, max_speed: f64, max_ang: f64, guard: Option<ForceGuard>) {
+    pub fn move_to(
+        &mut self,
+        target: ForkPose,
+        max_speed: f64,
+        max_ang: f64,
+        guard: Option<ForceGuard>,
+    ) {
         let target = self.clamp_pose(target);
         let v = max_speed.clamp(1e-6, self.limits.max_speed_m_s);
         let w = max_ang.clamp(1e-6, self.limits.max_angular_speed_rad_s);
@@ -110,14 +140,22 @@ impl Robot {
             + (target.position[1] - s.position[1]).powi(2)
             + (target.position[2] - s.position[2]).powi(2))
         .sqrt();
-        let da = (target.roll - s.roll).abs().max((target.pitch - s.pitch).abs());
+        let da = (target.roll - s.roll)
+            .abs()
+            .max((target.pitch - s.pitch).abs());
         let duration = (d / v).max(da / w);
         let lo = 30f64.to_radians();
         let hi = 70f64.to_radians();
-        self.angled_motion = target.pitch >= lo && (target.pitch < hi || target.position[2] < s.position[2] - 0.001);
+        self.angled_motion =
+            target.pitch >= lo && (target.pitch < hi || target.position[2] < s.position[2] - 0.001);
         self.guard = guard;
         self.status = MotionStatus::Moving;
-        self.motion = Motion::Linear { start: s, target, duration, elapsed: 0.0 };
+        self.motion = Motion::Linear {
+            start: s,
+            target,
+            duration,
+            elapsed: 0.0,
+        };
     }
 
     pub fn move_velocity(&mut self, vel: ForkVelocity, duration: f64, guard: Option<ForceGuard>) {
@@ -135,7 +173,10 @@ impl Robot {
         self.angled_motion = vel.pitch_rate > 0.0 && vel.linear[2] < 0.0;
         self.guard = guard;
         self.status = MotionStatus::Moving;
-        self.motion = Motion::Velocity { vel, remaining: duration.max(0.0) };
+        self.motion = Motion::Velocity {
+            vel,
+            remaining: duration.max(0.0),
+        };
     }
 
     pub fn stop(&mut self) {
@@ -158,9 +199,18 @@ impl Robot {
         let prev = self.pose;
         match &mut self.motion {
             Motion::None => {}
-            Motion::Linear { start, target, duration, elapsed } => {
+            Motion::Linear {
+                start,
+                target,
+                duration,
+                elapsed,
+            } => {
                 *elapsed += dt;
-                let f = if *duration <= 0.0 { 1.0 } else { (*elapsed / *duration).min(1.0) };
+                let f = if *duration <= 0.0 {
+                    1.0
+                } else {
+                    (*elapsed / *duration).min(1.0)
+                };
                 let lerp = |a: f64, b: f64| a + (b - a) * f;
                 self.pose = ForkPose {
                     position: [
@@ -181,7 +231,11 @@ impl Robot {
                 let h = dt.min(*remaining);
                 let p = self.pose;
                 let np = ForkPose {
-                    position: [p.position[0] + vel.linear[0] * h, p.position[1] + vel.linear[1] * h, p.position[2] + vel.linear[2] * h],
+                    position: [
+                        p.position[0] + vel.linear[0] * h,
+                        p.position[1] + vel.linear[1] * h,
+                        p.position[2] + vel.linear[2] * h,
+                    ],
                     roll: p.roll + vel.roll_rate * h,
                     pitch: p.pitch + vel.pitch_rate * h,
                 };
@@ -198,7 +252,11 @@ impl Robot {
                 self.pose = clamped;
                 if *remaining <= 1e-12 || hit_limit {
                     self.motion = Motion::None;
-                    self.status = if hit_limit { MotionStatus::Stopped } else { MotionStatus::Reached };
+                    self.status = if hit_limit {
+                        MotionStatus::Stopped
+                    } else {
+                        MotionStatus::Reached
+                    };
                 }
             }
         }

@@ -17,7 +17,9 @@ use crate::plate::{layout, Placement, Plate};
 use crate::record::{AttemptRecord, ExperimenterRecord};
 use crate::render::Lighting;
 use crate::rng::Rng;
-use crate::robot::{ForceGuard, ForkPose, ForkVelocity, MotionStatus, Robot, RobotLimits, RobotState};
+use crate::robot::{
+    ForceGuard, ForkPose, ForkVelocity, MotionStatus, Robot, RobotLimits, RobotState,
+};
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use std::time::Duration;
 
@@ -31,7 +33,10 @@ const ANGLED_PITCH: f64 = 30.0 * std::f64::consts::PI / 180.0;
 pub(crate) enum ItemState {
     OnPlate,
     /// Carried by the fork; `rel` is the item's pose in the physical fork frame.
-    OnFork { rel: Isometry3<f64>, drop_at_ns: Option<u64> },
+    OnFork {
+        rel: Isometry3<f64>,
+        drop_at_ns: Option<u64>,
+    },
     Removed,
 }
 
@@ -101,7 +106,8 @@ pub struct World {
 
 /// Rotation of the fork frame: roll about world z, then pitch about the fork's y axis.
 pub(crate) fn fork_rotation(roll: f64, pitch: f64) -> Rotation3<f64> {
-    Rotation3::from_axis_angle(&Vector3::z_axis(), roll) * Rotation3::from_axis_angle(&Vector3::y_axis(), pitch)
+    Rotation3::from_axis_angle(&Vector3::z_axis(), roll)
+        * Rotation3::from_axis_angle(&Vector3::y_axis(), pitch)
 }
 
 impl World {
@@ -112,23 +118,41 @@ impl World {
         let foods_on_plate = plate.draw_foods(config.default_items, &mut rng_layout);
         let mut geoms = Vec::new();
         let mut colours = Vec::new();
-        let tint = plate.modifier.as_ref().map(|m| m.1.tint).unwrap_or([1.0; 3]);
+        let tint = plate
+            .modifier
+            .as_ref()
+            .map(|m| m.1.tint)
+            .unwrap_or([1.0; 3]);
         for (k, &fi) in foods_on_plate.iter().enumerate() {
             let f = &catalog.foods[fi];
-            let draw = |rng: &mut Rng, ms: [f64; 2]| (rng.normal(ms[0], ms[1]).max(ms[0] * 0.5)) * 1e-3;
+            let draw =
+                |rng: &mut Rng, ms: [f64; 2]| (rng.normal(ms[0], ms[1]).max(ms[0] * 0.5)) * 1e-3;
             let sx = draw(&mut rng_layout, f.size_mm[0]);
             let sy = draw(&mut rng_layout, f.size_mm[1]);
             let sz = draw(&mut rng_layout, f.size_mm[2]);
-            let g = ItemGeom { shape: f.shape, a: 0.5 * sx.max(sy * 0.2), b: 0.5 * sy, h: sz, seed: crate::rng::hash64(seed ^ ((k as u64 + 1) * 7919)) };
+            let g = ItemGeom {
+                shape: f.shape,
+                a: 0.5 * sx.max(sy * 0.2),
+                b: 0.5 * sy,
+                h: sz,
+                seed: crate::rng::hash64(seed ^ ((k as u64 + 1) * 7919)),
+            };
             geoms.push(g);
             let mut c = [0.0; 3];
             let shade = rng_layout.normal(0.0, f.colour_variation * 0.5);
             for (i, ci) in c.iter_mut().enumerate() {
-                *ci = ((f.rgb[i] + shade + rng_layout.normal(0.0, f.colour_variation * 0.5)) * tint[i]).clamp(0.0, 255.0);
+                *ci = ((f.rgb[i] + shade + rng_layout.normal(0.0, f.colour_variation * 0.5))
+                    * tint[i])
+                    .clamp(0.0, 255.0);
             }
             colours.push(c);
         }
-        let places = layout(&geoms, config.plate_center, config.plate_radius_m, &mut rng_layout);
+        let places = layout(
+            &geoms,
+            config.plate_center,
+            config.plate_radius_m,
+            &mut rng_layout,
+        );
         let items = foods_on_plate
             .iter()
             .zip(geoms)
@@ -160,10 +184,29 @@ impl World {
             pitch_min: -0.2,
             pitch_max: 90f64.to_radians(),
         };
-        let home = ForkPose { position: [config.plate_center[0], config.plate_center[1], config.plate_surface_z + 0.15], roll: 0.0, pitch: 0.0 };
-        let ft = FtSensor::new(config.ft_rate_hz, config.ft_noise_n, config.ft_noise_nm, config.ft_bias_n, config.ft_bias_nm, config.ft_drift_n_per_sqrt_s, seed);
+        let home = ForkPose {
+            position: [
+                config.plate_center[0],
+                config.plate_center[1],
+                config.plate_surface_z + 0.15,
+            ],
+            roll: 0.0,
+            pitch: 0.0,
+        };
+        let ft = FtSensor::new(
+            config.ft_rate_hz,
+            config.ft_noise_n,
+            config.ft_noise_nm,
+            config.ft_bias_n,
+            config.ft_bias_nm,
+            config.ft_drift_n_per_sqrt_s,
+            seed,
+        );
         let step_ns = (1e9 / config.physics_hz.max(1.0)).round() as u64;
-        let lighting = Lighting::draw(&mut Rng::stream(seed, "lighting"), config.lighting_variation);
+        let lighting = Lighting::draw(
+            &mut Rng::stream(seed, "lighting"),
+            config.lighting_variation,
+        );
         let mut w = World {
             foods: catalog.foods.clone(),
             modifier: plate.modifier.clone(),
@@ -221,18 +264,37 @@ impl World {
     // ----- robot interface -----
 
     pub fn robot_state(&self) -> RobotState {
-        RobotState { t: self.time(), pose: self.robot.pose, velocity: self.robot.velocity, status: self.robot.status, limits: self.robot.limits }
+        RobotState {
+            t: self.time(),
+            pose: self.robot.pose,
+            velocity: self.robot.velocity,
+            status: self.robot.status,
+            limits: self.robot.limits,
+        }
     }
 
     /// Straight-line move of the tine-tip midpoint, with angles interpolated in step; speeds
     /// are clamped to the limits. The guard (if any) replaces the previous one.
-    pub fn move_to(&mut self, target: ForkPose, max_speed: f64, max_angular_speed: f64, guard: Option<ForceGuard>) {
-        self.robot.move_to(target, max_speed, max_angular_speed, guard);
+    pub fn move_to(
+        &mut self,
+        target: ForkPose,
+        max_speed: f64,
+        max_angular_speed: f64,
+        guard: Option<ForceGuard>,
+    ) {
+        self.robot
+            .move_to(target, max_speed, max_angular_speed, guard);
     }
 
     /// Constant-velocity motion for `duration` (clamped at the workspace limits).
-    pub fn move_velocity(&mut self, velocity: ForkVelocity, duration: Duration, guard: Option<ForceGuard>) {
-        self.robot.move_velocity(velocity, duration.as_secs_f64(), guard);
+    pub fn move_velocity(
+        &mut self,
+        velocity: ForkVelocity,
+        duration: Duration,
+        guard: Option<ForceGuard>,
+    ) {
+        self.robot
+            .move_velocity(velocity, duration.as_secs_f64(), guard);
     }
 
     /// Stops at once, in the current step.
@@ -281,13 +343,15 @@ impl World {
         self.t_ns
     }
 
-
     /// Physical fork frame (tine-tip midpoint including the mount shift) in the robot frame.
     pub(crate) fn fork_iso(&self) -> Isometry3<f64> {
         let p = self.robot.pose;
         let r = fork_rotation(p.roll, p.pitch);
         let tip = Vector3::from(p.position) + r * Vector3::new(self.drift[0], self.drift[1], 0.0);
-        Isometry3::from_parts(Translation3::from(tip), UnitQuaternion::from_rotation_matrix(&r))
+        Isometry3::from_parts(
+            Translation3::from(tip),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
     }
 
     /// Nominal fork frame (where the commanded pose says the tips are; the wrist camera
@@ -295,7 +359,10 @@ impl World {
     pub(crate) fn nominal_iso(&self) -> Isometry3<f64> {
         let p = self.robot.pose;
         let r = fork_rotation(p.roll, p.pitch);
-        Isometry3::from_parts(Translation3::from(Vector3::from(p.position)), UnitQuaternion::from_rotation_matrix(&r))
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(p.position)),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
     }
 
     pub(crate) fn item_iso(&self, it: &Item) -> Isometry3<f64> {
@@ -343,7 +410,10 @@ impl World {
         let sensor = nominal * Point3::new(0.0, 0.0, self.cfg.sensor_to_tip_m);
         let plate_z = self.cfg.plate_surface_z;
         let plate_k = self.cfg.plate_stiffness_n_per_mm;
-        let tips: Vec<Point3<f64>> = TINE_OFFSETS.iter().map(|o| fork * Point3::new(0.0, *o, 0.0)).collect();
+        let tips: Vec<Point3<f64>> = TINE_OFFSETS
+            .iter()
+            .map(|o| fork * Point3::new(0.0, *o, 0.0))
+            .collect();
         let mid = fork * Point3::origin();
 
         let mut f_world = Vector3::zeros();
@@ -383,7 +453,18 @@ impl World {
                     continue;
                 }
                 let food = &self.foods[it.food];
-                let mut fm = tine_force(food, &it.geom, TipInItem { u, v, d_mm, h_mm: top * 1e3 }, plate_k, &mut it.tines[j]);
+                let mut fm = tine_force(
+                    food,
+                    &it.geom,
+                    TipInItem {
+                        u,
+                        v,
+                        d_mm,
+                        h_mm: top * 1e3,
+                    },
+                    plate_k,
+                    &mut it.tines[j],
+                );
                 if fm <= 0.0 {
                     continue;
                 }
@@ -397,7 +478,8 @@ impl World {
                     Vector3::new(lateral[0], lateral[1], fm)
                 } else {
                     let n = it.geom.normal(u, v);
-                    let nw = Vector3::new(c * n[0] - s * n[1], s * n[0] + c * n[1], n[2]).normalize();
+                    let nw =
+                        Vector3::new(c * n[0] - s * n[1], s * n[0] + c * n[1], n[2]).normalize();
                     nw * fm + Vector3::new(lateral[0], lateral[1], 0.0)
                 };
                 per_item_force[ii] += fm;
@@ -413,7 +495,9 @@ impl World {
                     let dx = q.x - it.place.x;
                     let dy = q.y - it.place.y;
                     let (s, c) = it.place.yaw.sin_cos();
-                    it.geom.top(c * dx + s * dy, -s * dx + c * dy).is_some_and(|top| plate_z + top > q.z)
+                    it.geom
+                        .top(c * dx + s * dy, -s * dx + c * dy)
+                        .is_some_and(|top| plate_z + top > q.z)
                 });
                 if !inside {
                     it.ghost = false;
@@ -433,7 +517,10 @@ impl World {
             if it.slip_armed && per_item_force[ii] > 1.5 && !pierced && it.slip.is_none() {
                 it.slip_armed = false;
                 let ang = self.rng_slip.range(0.0, std::f64::consts::TAU);
-                it.slip = Some(SlipMotion { dir: [ang.cos(), ang.sin()], remaining_m: self.rng_slip.range(0.003, 0.007) });
+                it.slip = Some(SlipMotion {
+                    dir: [ang.cos(), ang.sin()],
+                    remaining_m: self.rng_slip.range(0.003, 0.007),
+                });
             }
             if let Some(sl) = &mut it.slip {
                 let d = sl.remaining_m.min(0.4 * dt);
@@ -446,7 +533,10 @@ impl World {
             }
         }
 
-        let wrench = self.wrench(&[f_world.x, f_world.y, f_world.z], &[t_world.x, t_world.y, t_world.z]);
+        let wrench = self.wrench(
+            &[f_world.x, f_world.y, f_world.z],
+            &[t_world.x, t_world.y, t_world.z],
+        );
         self.ft.advance(self.t_ns, wrench);
         self.last_wrench = wrench;
 
@@ -460,11 +550,24 @@ impl World {
             }
         }
 
-        self.track_episode(&per_item_force, f_world.norm(), plate_hit, any_item_contact, mid);
+        self.track_episode(
+            &per_item_force,
+            f_world.norm(),
+            plate_hit,
+            any_item_contact,
+            mid,
+        );
         self.drop_due_items();
     }
 
-    fn track_episode(&mut self, per_item: &[f64], total: f64, plate_hit: bool, any_contact: bool, mid: Point3<f64>) {
+    fn track_episode(
+        &mut self,
+        per_item: &[f64],
+        total: f64,
+        plate_hit: bool,
+        any_contact: bool,
+        mid: Point3<f64>,
+    ) {
         let pose = self.robot.pose;
         let tip_z = mid.z;
         let clear = !any_contact && !plate_hit && tip_z > self.cfg.plate_surface_z + 0.003;
@@ -491,7 +594,10 @@ impl World {
                 .map(|(i, _)| i);
         }
         ep.plate_hit |= plate_hit;
-        ep.min_z = Some(ep.min_z.map_or(pose.position[2], |z| z.min(pose.position[2])));
+        ep.min_z = Some(
+            ep.min_z
+                .map_or(pose.position[2], |z| z.min(pose.position[2])),
+        );
         if total > ep.peak_force {
             ep.peak_force = total;
             ep.pitch_at_peak = pose.pitch;
@@ -514,19 +620,27 @@ impl World {
             if engaged && vz < -0.002 {
                 ep.max_insert_pitch = ep.max_insert_pitch.max(pose.pitch);
             }
-            if engaged && self.robot.angled_motion && self.robot.status == MotionStatus::Moving && pose.pitch > 10f64.to_radians() {
+            if engaged
+                && self.robot.angled_motion
+                && self.robot.status == MotionStatus::Moving
+                && pose.pitch > 10f64.to_radians()
+            {
                 ep.angled = true;
             }
         }
         ep.pierced_max = ep.pierced_max.max(pierced);
         let scooped = pierced >= 2 && pose.pitch >= SCOOP_PITCH;
-        let lifted = pierced >= 2 && vz > 0.002 && ep.min_z.is_some_and(|z| pose.position[2] > z + 0.003);
+        let lifted =
+            pierced >= 2 && vz > 0.002 && ep.min_z.is_some_and(|z| pose.position[2] > z + 0.003);
         if scooped || lifted {
             self.finalize(ep, scooped);
             return;
         }
         if clear {
-            let pressed = ep.plate_hit || ep.item.is_some_and(|i| ep.peak_item_force >= 0.8 * self.foods[self.items[i].food].pierce_force_n);
+            let pressed = ep.plate_hit
+                || ep.item.is_some_and(|i| {
+                    ep.peak_item_force >= 0.8 * self.foods[self.items[i].food].pierce_force_n
+                });
             if ep.pierced_max >= 1 || pressed {
                 self.finalize(ep, false);
             }
@@ -537,9 +651,20 @@ impl World {
 
     fn finalize(&mut self, ep: Episode, scooped: bool) {
         let t_s = self.t_ns as f64 * 1e-9;
-        let pitch = if ep.pierced_max > 0 { ep.max_insert_pitch } else { ep.pitch_at_peak.max(ep.max_insert_pitch) };
-        let primitive = if ep.angled || pitch >= ANGLED_PITCH { Primitive::Angled } else { Primitive::Vertical };
-        let pressed = ep.plate_hit || ep.item.is_some_and(|i| ep.peak_item_force >= 0.8 * self.foods[self.items[i].food].pierce_force_n);
+        let pitch = if ep.pierced_max > 0 {
+            ep.max_insert_pitch
+        } else {
+            ep.pitch_at_peak.max(ep.max_insert_pitch)
+        };
+        let primitive = if ep.angled || pitch >= ANGLED_PITCH {
+            Primitive::Angled
+        } else {
+            Primitive::Vertical
+        };
+        let pressed = ep.plate_hit
+            || ep.item.is_some_and(|i| {
+                ep.peak_item_force >= 0.8 * self.foods[self.items[i].food].pierce_force_n
+            });
         let features = AttemptFeatures {
             primitive,
             tines_inserted: ep.pierced_max.min(TINES as u8),
@@ -554,12 +679,17 @@ impl World {
                 let (name, label) = (food.name.clone(), food.label);
                 let drop_delay = match o {
                     Outcome::Failure(FailureMode::Slip) => Some(self.rng_outcome.range(0.3, 4.5)),
-                    Outcome::Failure(FailureMode::Unstable) => Some(self.rng_outcome.range(0.5, 3.0)),
+                    Outcome::Failure(FailureMode::Unstable) => {
+                        Some(self.rng_outcome.range(0.5, 3.0))
+                    }
                     _ => None,
                 };
                 let fork = self.fork_iso();
                 let item_iso = self.item_iso(&self.items[i]);
-                let nudge = [self.rng_outcome.normal(0.0, 0.0015), self.rng_outcome.normal(0.0, 0.0015)];
+                let nudge = [
+                    self.rng_outcome.normal(0.0, 0.0015),
+                    self.rng_outcome.normal(0.0, 0.0015),
+                ];
                 let it = &mut self.items[i];
                 it.attempts += 1;
                 if o != Outcome::Success {
@@ -567,7 +697,9 @@ impl World {
                 }
                 it.tines = [TineState::default(); TINES];
                 match o {
-                    Outcome::Success | Outcome::Failure(FailureMode::Slip) | Outcome::Failure(FailureMode::Unstable) => {
+                    Outcome::Success
+                    | Outcome::Failure(FailureMode::Slip)
+                    | Outcome::Failure(FailureMode::Unstable) => {
                         let rel = fork.inverse() * item_iso;
                         let drop_at_ns = drop_delay.map(|d| self.t_ns + (d * 1e9) as u64);
                         it.state = ItemState::OnFork { rel, drop_at_ns };
@@ -630,7 +762,11 @@ impl World {
     fn drop_due_items(&mut self) {
         let now = self.t_ns;
         for i in 0..self.items.len() {
-            if let ItemState::OnFork { drop_at_ns: Some(d), .. } = self.items[i].state {
+            if let ItemState::OnFork {
+                drop_at_ns: Some(d),
+                ..
+            } = self.items[i].state
+            {
                 if d <= now {
                     self.drop_item(i);
                 }

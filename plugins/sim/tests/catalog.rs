@@ -3,11 +3,43 @@ use common::*;
 use tines_sim::{Catalog, Plate, Primitive};
 
 const REQUIRED: &[&str] = &[
-    "raw_carrot", "raw_broccoli", "raw_zucchini", "raw_butternut_squash", "grape", "cheddar", "celery",
-    "banana", "kiwi", "ripe_mango", "boiled_carrot", "boiled_broccoli", "boiled_zucchini", "boiled_butternut_squash", "avocado", "mozzarella",
-    "pineapple", "mango", "dragonfruit", "cantaloupe", "honeydew", "pear", "pasta", "dumpling", "boiled_yam", "raw_yam",
-    "boiled_sweet_potato", "raw_sweet_potato", "ice_cream_mochi", "snow_pea", "canned_peach", "firm_tofu", "silken_tofu",
-    "frozen_mango", "frozen_pineapple", "frozen_strawberry", "raw_cucumber",
+    "raw_carrot",
+    "raw_broccoli",
+    "raw_zucchini",
+    "raw_butternut_squash",
+    "grape",
+    "cheddar",
+    "celery",
+    "banana",
+    "kiwi",
+    "ripe_mango",
+    "boiled_carrot",
+    "boiled_broccoli",
+    "boiled_zucchini",
+    "boiled_butternut_squash",
+    "avocado",
+    "mozzarella",
+    "pineapple",
+    "mango",
+    "dragonfruit",
+    "cantaloupe",
+    "honeydew",
+    "pear",
+    "pasta",
+    "dumpling",
+    "boiled_yam",
+    "raw_yam",
+    "boiled_sweet_potato",
+    "raw_sweet_potato",
+    "ice_cream_mochi",
+    "snow_pea",
+    "canned_peach",
+    "firm_tofu",
+    "silken_tofu",
+    "frozen_mango",
+    "frozen_pineapple",
+    "frozen_strawberry",
+    "raw_cucumber",
 ];
 
 #[test]
@@ -16,18 +48,44 @@ fn catalog_covers_required_foods_with_paper_labels() {
     for name in REQUIRED {
         assert!(cat.get(name).is_some(), "missing {name}");
     }
-    for n in ["raw_carrot", "raw_broccoli", "raw_zucchini", "raw_butternut_squash", "grape", "cheddar", "celery"] {
+    for n in [
+        "raw_carrot",
+        "raw_broccoli",
+        "raw_zucchini",
+        "raw_butternut_squash",
+        "grape",
+        "cheddar",
+        "celery",
+    ] {
         assert_eq!(cat.get(n).unwrap().label, Primitive::Vertical, "{n}");
     }
-    for n in ["banana", "kiwi", "ripe_mango", "boiled_carrot", "boiled_broccoli", "boiled_zucchini", "boiled_butternut_squash", "avocado", "mozzarella"] {
+    for n in [
+        "banana",
+        "kiwi",
+        "ripe_mango",
+        "boiled_carrot",
+        "boiled_broccoli",
+        "boiled_zucchini",
+        "boiled_butternut_squash",
+        "avocado",
+        "mozzarella",
+    ] {
         assert_eq!(cat.get(n).unwrap().label, Primitive::Angled, "{n}");
     }
     assert!(cat.modifiers.contains_key("sauce") && cat.modifiers.contains_key("oil"));
     // Look-alikes differ only slightly in appearance.
-    let (a, b) = (cat.get("firm_tofu").unwrap(), cat.get("silken_tofu").unwrap());
+    let (a, b) = (
+        cat.get("firm_tofu").unwrap(),
+        cat.get("silken_tofu").unwrap(),
+    );
     assert_eq!(a.rgb, b.rgb);
     assert!(a.stiffness_surface > 5.0 * b.stiffness_surface);
-    for (raw, boiled) in [("raw_carrot", "boiled_carrot"), ("raw_butternut_squash", "boiled_butternut_squash"), ("raw_zucchini", "boiled_zucchini"), ("raw_broccoli", "boiled_broccoli")] {
+    for (raw, boiled) in [
+        ("raw_carrot", "boiled_carrot"),
+        ("raw_butternut_squash", "boiled_butternut_squash"),
+        ("raw_zucchini", "boiled_zucchini"),
+        ("raw_broccoli", "boiled_broccoli"),
+    ] {
         let (r, bo) = (cat.get(raw).unwrap(), cat.get(boiled).unwrap());
         let d: f64 = (0..3).map(|i| (r.rgb[i] - bo.rgb[i]).abs()).sum();
         assert!(d < 40.0, "{raw}/{boiled} colour differs by {d}");
@@ -39,11 +97,27 @@ fn catalog_covers_required_foods_with_paper_labels() {
 fn every_plate_file_loads_with_ten_items_by_default() {
     let cat = catalog();
     let dir = root().join("config/plates");
-    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     names.sort();
-    let expected = ["plate1", "plate2", "plate3", "plate4", "plate5", "plate6", "frozen_fruit", "sauteed", "sauteed_soy"];
+    let expected = [
+        "plate1",
+        "plate2",
+        "plate3",
+        "plate4",
+        "plate5",
+        "plate6",
+        "frozen_fruit",
+        "sauteed",
+        "sauteed_soy",
+    ];
     for e in expected {
-        assert!(names.iter().any(|p| p.file_stem().unwrap() == e), "missing plate {e}");
+        assert!(
+            names.iter().any(|p| p.file_stem().unwrap() == e),
+            "missing plate {e}"
+        );
     }
     for p in names {
         let plate = Plate::load(&p, &cat).unwrap_or_else(|e| panic!("{e}"));
@@ -53,8 +127,16 @@ fn every_plate_file_loads_with_ten_items_by_default() {
     }
     let p1 = plate("plate1", &cat);
     let w = tines_sim::World::new(&cat, &p1, 7, tines_sim::SimConfig::default());
-    let foods: std::collections::BTreeSet<String> = w.annotator().items().into_iter().map(|i| i.food).collect();
-    for f in ["banana", "raw_broccoli", "raw_zucchini", "raw_carrot", "grape", "raw_cucumber"] {
+    let foods: std::collections::BTreeSet<String> =
+        w.annotator().items().into_iter().map(|i| i.food).collect();
+    for f in [
+        "banana",
+        "raw_broccoli",
+        "raw_zucchini",
+        "raw_carrot",
+        "grape",
+        "raw_cucumber",
+    ] {
         assert!(foods.contains(f), "plate1 lacks {f}");
     }
     assert!(plate("sauteed_soy", &cat).modifier.is_some());
@@ -72,11 +154,21 @@ fn items_do_not_interpenetrate_deeply() {
             for (i, a) in items.iter().enumerate() {
                 let ra = a.size_m[0].max(a.size_m[1]) / 2.0;
                 let dc = ((a.position[0] - c[0]).powi(2) + (a.position[1] - c[1]).powi(2)).sqrt();
-                assert!(dc < w.config().plate_radius_m + 0.01, "{name} item off the plate");
+                assert!(
+                    dc < w.config().plate_radius_m + 0.01,
+                    "{name} item off the plate"
+                );
                 for b in &items[i + 1..] {
                     let rb = b.size_m[0].max(b.size_m[1]) / 2.0;
-                    let d = ((a.position[0] - b.position[0]).powi(2) + (a.position[1] - b.position[1]).powi(2)).sqrt();
-                    assert!(d > 0.5 * (ra + rb), "{name} seed {seed}: items {} and {} too deep", a.id, b.id);
+                    let d = ((a.position[0] - b.position[0]).powi(2)
+                        + (a.position[1] - b.position[1]).powi(2))
+                    .sqrt();
+                    assert!(
+                        d > 0.5 * (ra + rb),
+                        "{name} seed {seed}: items {} and {} too deep",
+                        a.id,
+                        b.id
+                    );
                 }
             }
         }
@@ -100,14 +192,23 @@ fn malformed_catalog_reports_line_and_column() {
 
     // Rates that do not sum to one point at the offending map.
     let good = std::fs::read_to_string(root().join("config/foods.yaml")).unwrap();
-    let bad = good.replacen("vertical: {success: 0.88, miss: 0.02, slip: 0.04", "vertical: {success: 0.98, miss: 0.02, slip: 0.04", 1);
-    let line = bad.lines().position(|l| l.contains("success: 0.98")).unwrap() as u64 + 1;
+    let bad = good.replacen(
+        "vertical: {success: 0.88, miss: 0.02, slip: 0.04",
+        "vertical: {success: 0.98, miss: 0.02, slip: 0.04",
+        1,
+    );
+    let line = bad
+        .lines()
+        .position(|l| l.contains("success: 0.98"))
+        .unwrap() as u64
+        + 1;
     let e = Catalog::from_yaml_str(&bad, "foods.yaml").unwrap_err();
     assert_eq!(e.line, line, "{e}");
     assert!(e.message.contains("sum to 1"));
 
     let cat = catalog();
-    let e = Plate::from_yaml_str("name: p\nfoods:\n  - {food: unicorn}\n", "p.yaml", &cat).unwrap_err();
+    let e =
+        Plate::from_yaml_str("name: p\nfoods:\n  - {food: unicorn}\n", "p.yaml", &cat).unwrap_err();
     assert_eq!(e.line, 3, "{e}");
     assert!(e.message.contains("unicorn"));
 }

@@ -25,15 +25,35 @@ fn sampled_rates_match_catalog_for_every_food_and_primitive() {
                 counts[k] += 1;
             }
             let r = food.rates(prim);
-            let want = [r.success, r.miss, r.slip, r.unstable, r.damage, r.fail_to_pierce];
+            let want = [
+                r.success,
+                r.miss,
+                r.slip,
+                r.unstable,
+                r.damage,
+                r.fail_to_pierce,
+            ];
             for k in 0..6 {
                 let got = counts[k] as f64 / n as f64;
-                assert!((got - want[k]).abs() <= 0.04, "{} {prim:?} category {k}: {got} vs {}", food.name, want[k]);
+                assert!(
+                    (got - want[k]).abs() <= 0.04,
+                    "{} {prim:?} category {k}: {got} vs {}",
+                    food.name,
+                    want[k]
+                );
             }
         }
         if food.set != FoodSet::Unseen {
-            let other = if food.label == Primitive::Vertical { Primitive::Angled } else { Primitive::Vertical };
-            assert!(food.rates(food.label).success >= food.rates(other).success + 0.2, "{}", food.name);
+            let other = if food.label == Primitive::Vertical {
+                Primitive::Angled
+            } else {
+                Primitive::Vertical
+            };
+            assert!(
+                food.rates(food.label).success >= food.rates(other).success + 0.2,
+                "{}",
+                food.name
+            );
         }
     }
 }
@@ -44,15 +64,59 @@ fn modulation_by_geometry_and_sauce() {
     let f = cat.get("raw_carrot").unwrap();
     let ideal = AttemptFeatures::ideal(Primitive::Vertical);
     let base = effective_rates(f, &ideal).success;
-    let off = effective_rates(f, &AttemptFeatures { lateral_error: 0.8, ..ideal }).success;
-    let two = effective_rates(f, &AttemptFeatures { tines_inserted: 2, ..ideal }).success;
-    let sauce = effective_rates(f, &AttemptFeatures { extra_slip: cat.modifiers["sauce"].slip_rate, ..ideal });
+    let off = effective_rates(
+        f,
+        &AttemptFeatures {
+            lateral_error: 0.8,
+            ..ideal
+        },
+    )
+    .success;
+    let two = effective_rates(
+        f,
+        &AttemptFeatures {
+            tines_inserted: 2,
+            ..ideal
+        },
+    )
+    .success;
+    let sauce = effective_rates(
+        f,
+        &AttemptFeatures {
+            extra_slip: cat.modifiers["sauce"].slip_rate,
+            ..ideal
+        },
+    );
     assert!(off < base - 0.2 && two < base && sauce.success < base && sauce.slip > f.vertical.slip);
-    let one = effective_rates(f, &AttemptFeatures { tines_inserted: 1, ..ideal });
+    let one = effective_rates(
+        f,
+        &AttemptFeatures {
+            tines_inserted: 1,
+            ..ideal
+        },
+    );
     assert_eq!(one.success, 0.0);
-    let none = effective_rates(f, &AttemptFeatures { tines_inserted: 0, pressed: true, ..ideal });
+    let none = effective_rates(
+        f,
+        &AttemptFeatures {
+            tines_inserted: 0,
+            pressed: true,
+            ..ideal
+        },
+    );
     assert_eq!(none.fail_to_pierce, 1.0);
-    for r in [effective_rates(f, &AttemptFeatures { lateral_error: 0.5, tines_inserted: 2, extra_slip: 0.2, ..ideal }), sauce] {
+    for r in [
+        effective_rates(
+            f,
+            &AttemptFeatures {
+                lateral_error: 0.5,
+                tines_inserted: 2,
+                extra_slip: 0.2,
+                ..ideal
+            },
+        ),
+        sauce,
+    ] {
         assert!((r.sum() - 1.0).abs() < 1e-9);
     }
     // Angled fails to pierce hard items more; vertical damages fragile ones more.

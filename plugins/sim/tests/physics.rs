@@ -40,7 +40,11 @@ fn thin_banana_slice_reads_hard() {
     for seed in [1, 2, 3, 4] {
         let banana = centre_probe("banana", seed);
         let soft = centre_probe("boiled_carrot", seed);
-        assert!(peak(&banana) > 6.0, "banana peak {} should look hard (tines reach the plate)", peak(&banana));
+        assert!(
+            peak(&banana) > 6.0,
+            "banana peak {} should look hard (tines reach the plate)",
+            peak(&banana)
+        );
         assert!(peak(&banana) > 3.0 * peak(&soft));
     }
 }
@@ -56,7 +60,11 @@ fn broccoli_head_reads_soft_stem_reads_harder() {
         let head = [it.position[0] + c * u, it.position[1] + s * u];
         let top = w.config().plate_surface_z + it.height_m;
         let win = top_probe(&mut w, head, top, PROBE_SPEED);
-        assert!(peak(&win) < 3.0, "broccoli head peak {} should read soft", peak(&win));
+        assert!(
+            peak(&win) < 3.0,
+            "broccoli head peak {} should read soft",
+            peak(&win)
+        );
         let hard = centre_probe("raw_carrot", seed);
         assert!(peak(&hard) > 2.5 * peak(&win));
     }
@@ -69,16 +77,31 @@ fn frozen_fruit_can_slip_on_probe() {
         let mut w = world_with("frozen_strawberry", seed);
         let it = w.annotator().items()[0].clone();
         let top = w.config().plate_surface_z + it.height_m;
-        let trace = descend(&mut w, [it.position[0], it.position[1]], top, top - 0.002, 0.05, Some(ForceGuard { max_force_n: 25.0 }));
+        let trace = descend(
+            &mut w,
+            [it.position[0], it.position[1]],
+            top,
+            top - 0.002,
+            0.05,
+            Some(ForceGuard { max_force_n: 25.0 }),
+        );
         let after = w.annotator().items()[0].clone();
-        let moved = ((after.position[0] - it.position[0]).powi(2) + (after.position[1] - it.position[1]).powi(2)).sqrt();
+        let moved = ((after.position[0] - it.position[0]).powi(2)
+            + (after.position[1] - it.position[1]).powi(2))
+        .sqrt();
         if moved > 0.002 {
             slips += 1;
             // The force does not rise monotonically: it drops while the item skates away.
             let k = trace.iter().position(|s| s.1 > 1.5).unwrap();
             let max_before = trace[..k + 5].iter().map(|s| s.1).fold(0.0, f64::max);
-            let min_after = trace[k..(k + 15).min(trace.len())].iter().map(|s| s.1).fold(f64::MAX, f64::min);
-            assert!(min_after < max_before * 0.8, "force should drop during a slip");
+            let min_after = trace[k..(k + 15).min(trace.len())]
+                .iter()
+                .map(|s| s.1)
+                .fold(f64::MAX, f64::min);
+            assert!(
+                min_after < max_before * 0.8,
+                "force should drop during a slip"
+            );
         }
     }
     assert!((2..=14).contains(&slips), "slips {slips}/16");
@@ -89,14 +112,27 @@ fn force_guard_trips_within_one_physics_step() {
     let mut w = world_with("raw_carrot", 5);
     let it = w.annotator().items()[0].clone();
     let top = w.config().plate_surface_z + it.height_m;
-    let start = ForkPose { position: [it.position[0], it.position[1], top + 0.01], roll: 0.0, pitch: 0.0 };
+    let start = ForkPose {
+        position: [it.position[0], it.position[1], top + 0.01],
+        roll: 0.0,
+        pitch: 0.0,
+    };
     w.move_to(start, 0.3, 2.0, None);
     w.step_for(Duration::from_secs(1));
     w.tare_ft();
     w.drain_ft_samples();
     let limit = 3.0;
-    let end = ForkPose { position: [it.position[0], it.position[1], top - 0.01], roll: 0.0, pitch: 0.0 };
-    w.move_to(end, PROBE_SPEED, 2.0, Some(ForceGuard { max_force_n: limit }));
+    let end = ForkPose {
+        position: [it.position[0], it.position[1], top - 0.01],
+        roll: 0.0,
+        pitch: 0.0,
+    };
+    w.move_to(
+        end,
+        PROBE_SPEED,
+        2.0,
+        Some(ForceGuard { max_force_n: limit }),
+    );
     let mut last_mag = 0.0;
     let mut tripped = None;
     for _ in 0..200 {
@@ -117,14 +153,21 @@ fn force_guard_trips_within_one_physics_step() {
     assert!(before < limit + 0.2, "previous sample {before}");
     assert!(at > limit - 0.2);
     w.step_for(Duration::from_millis(50));
-    assert_eq!(w.robot_state().pose, pose, "robot stays where the guard stopped it");
+    assert_eq!(
+        w.robot_state().pose,
+        pose,
+        "robot stays where the guard stopped it"
+    );
 }
 
 #[test]
 fn stop_acts_immediately() {
     let mut w = world_with("raw_carrot", 1);
     let p = w.robot_state().pose;
-    let target = ForkPose { position: [p.position[0] + 0.1, p.position[1], p.position[2]], ..p };
+    let target = ForkPose {
+        position: [p.position[0] + 0.1, p.position[1], p.position[2]],
+        ..p
+    };
     w.move_to(target, 0.1, 1.0, None);
     w.step_for(Duration::from_millis(100));
     w.stop();
@@ -144,17 +187,31 @@ fn overhead_depth_matches_geometry() {
     let project = |p: [f64; 3]| {
         let c = cam.inverse() * nalgebra::Point3::new(p[0], p[1], p[2]);
         let k = f.intrinsics;
-        ((k.fx * c.x / c.z + k.cx).round() as u32, (k.fy * c.y / c.z + k.cy).round() as u32, c.z)
+        (
+            (k.fx * c.x / c.z + k.cx).round() as u32,
+            (k.fy * c.y / c.z + k.cy).round() as u32,
+            c.z,
+        )
     };
     let pz = w.config().plate_surface_z;
     let (u, v, z) = project([it.position[0], it.position[1], pz + it.height_m]);
-    assert!((f.depth.get(u, v) as f64 - z).abs() < 0.0015, "item top depth {} vs {}", f.depth.get(u, v), z);
+    assert!(
+        (f.depth.get(u, v) as f64 - z).abs() < 0.0015,
+        "item top depth {} vs {}",
+        f.depth.get(u, v),
+        z
+    );
     // A bare plate point on the far side of the plate from the item.
     let c = w.config().plate_center;
     let dir = [c[0] - it.position[0], c[1] - it.position[1]];
     let n = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt().max(1e-9);
     let q = [c[0] + dir[0] / n * 0.07, c[1] + dir[1] / n * 0.07, pz];
     let (u, v, z) = project(q);
-    assert!((f.depth.get(u, v) as f64 - z).abs() < 0.001, "plate depth {} vs {}", f.depth.get(u, v), z);
+    assert!(
+        (f.depth.get(u, v) as f64 - z).abs() < 0.001,
+        "plate depth {} vs {}",
+        f.depth.get(u, v),
+        z
+    );
     let _ = &mut w;
 }

@@ -12,11 +12,16 @@ use tines_engine::TreeSource;
 use tines_feeding::{Annotator, Operator};
 use tines_host::{Session, SessionOptions};
 use tines_sdk::abi;
-use tines_sdk::services::{Camera, ForceTorque, ForkPose, FtHealth, FtSample, Motion, Robot, Service};
+use tines_sdk::services::{
+    Camera, ForceTorque, ForkPose, FtHealth, FtSample, Motion, Robot, Service,
+};
 use tines_sim::{Catalog, ItemTruth, Plate, SimConfig, World};
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 /// The plugin library cargo builds next to this test (this crate's cdylib, with the
@@ -24,19 +29,30 @@ fn root() -> PathBuf {
 fn sim_plugin() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let name = format!("{}tines_sim{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let name = format!(
+        "{}tines_sim{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
     for d in [deps, deps.parent().unwrap()] {
         let p = d.join(&name);
         if p.exists() {
             return p;
         }
     }
-    panic!("{name} not found next to {} (cargo builds this crate's cdylib alongside its tests)", exe.display());
+    panic!(
+        "{name} not found next to {} (cargo builds this crate's cdylib alongside its tests)",
+        exe.display()
+    );
 }
 
 fn scratch(tag: &str) -> PathBuf {
     static N: AtomicU32 = AtomicU32::new(0);
-    let d = std::env::temp_dir().join(format!("tines-sim-plugin-{}-{tag}-{}", std::process::id(), N.fetch_add(1, Ordering::Relaxed)));
+    let d = std::env::temp_dir().join(format!(
+        "tines-sim-plugin-{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -57,7 +73,14 @@ struct Opts {
 
 impl Opts {
     fn new(seed: u64) -> Self {
-        Opts { seed, foods: root().join("config/foods.yaml"), plate: root().join("config/plates/plate1.yaml"), record: None, sim: String::new(), ft: String::new() }
+        Opts {
+            seed,
+            foods: root().join("config/foods.yaml"),
+            plate: root().join("config/plates/plate1.yaml"),
+            record: None,
+            sim: String::new(),
+            ft: String::new(),
+        }
     }
 }
 
@@ -78,9 +101,21 @@ struct Sim {
 impl Sim {
     fn open(o: &Opts) -> Sim {
         let dir = scratch("cfg");
-        let record = o.record.as_ref().map(|p| format!(", record: {:?}", p.display().to_string())).unwrap_or_default();
-        let sim = if o.sim.is_empty() { String::new() } else { format!(", sim: {{{}}}", o.sim) };
-        let ft = if o.ft.is_empty() { String::new() } else { format!(", {}", o.ft) };
+        let record = o
+            .record
+            .as_ref()
+            .map(|p| format!(", record: {:?}", p.display().to_string()))
+            .unwrap_or_default();
+        let sim = if o.sim.is_empty() {
+            String::new()
+        } else {
+            format!(", sim: {{{}}}", o.sim)
+        };
+        let ft = if o.ft.is_empty() {
+            String::new()
+        } else {
+            format!(", {}", o.ft)
+        };
         let cfg = format!(
             "plugins: [{plugin:?}]\nservices:\n  world: {{type: SimWorld, config: {{foods: {foods:?}, plate: {plate:?}, seed: {seed}, print_summary: false{record}{sim}}}}}\n  robot: {{type: SimRobot}}\n  overhead_camera: {{type: SimCamera, config: {{camera: overhead}}}}\n  wrist_camera: {{type: SimCamera, config: {{world: world, camera: wrist}}}}\n  ft: {{type: SimForceTorque, config: {{world: world{ft}}}}}\n  operator: {{type: SimOperator}}\n  annotator: {{type: SimAnnotator, config: {{world: world}}}}\n",
             plugin = sim_plugin().display().to_string(),
@@ -90,19 +125,46 @@ impl Sim {
         );
         let cfg_path = dir.join("sim.yaml");
         std::fs::write(&cfg_path, cfg).unwrap();
-        let session = Session::open(&SessionOptions { config: Some(cfg_path), ..Default::default() }, None).unwrap_or_else(|e| panic!("session opens: {e}"));
+        let session = Session::open(
+            &SessionOptions {
+                config: Some(cfg_path),
+                ..Default::default()
+            },
+            None,
+        )
+        .unwrap_or_else(|e| panic!("session opens: {e}"));
         let tree = dir.join("refs.yaml");
         let mut yaml = String::from("trees:\n  refs:\n    Sequence:\n");
-        for (name, iface) in [("robot", "Robot"), ("ft", "ForceTorque"), ("overhead_camera", "Camera"), ("wrist_camera", "Camera"), ("operator", "Operator"), ("annotator", "Annotator")] {
+        for (name, iface) in [
+            ("robot", "Robot"),
+            ("ft", "ForceTorque"),
+            ("overhead_camera", "Camera"),
+            ("wrist_camera", "Camera"),
+            ("operator", "Operator"),
+            ("annotator", "Annotator"),
+        ] {
             yaml.push_str(&format!("      - SimTestServiceRef: {{service: {name}, interface: {iface}, vtable: \"{{{name}_vt}}\", handle: \"{{{name}_h}}\"}}\n"));
         }
         std::fs::write(&tree, yaml).unwrap();
-        let mut l = session.compile(TreeSource::read(&tree)).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(session.tick(&mut l.tree, Duration::ZERO), tines_engine::Status::Success);
+        let mut l = session
+            .compile(TreeSource::read(&tree))
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(
+            session.tick(&mut l.tree, Duration::ZERO),
+            tines_engine::Status::Success
+        );
         let bb = l.tree.blackboard();
         let r = |name: &str| abi::tines_service_ref {
-            vtable: bb.get_by_name(&format!("{name}_vt")).unwrap().as_int().unwrap() as *const std::ffi::c_void,
-            handle: bb.get_by_name(&format!("{name}_h")).unwrap().as_int().unwrap() as *mut std::ffi::c_void,
+            vtable: bb
+                .get_by_name(&format!("{name}_vt"))
+                .unwrap()
+                .as_int()
+                .unwrap() as *const std::ffi::c_void,
+            handle: bb
+                .get_by_name(&format!("{name}_h"))
+                .unwrap()
+                .as_int()
+                .unwrap() as *mut std::ffi::c_void,
         };
         // SAFETY: the references come from the host for these interfaces; the session
         // (and so the services) outlives the clients, which live in the same struct.
@@ -123,7 +185,18 @@ impl Sim {
         let world = World::new(&catalog, &plate, o.seed, SimConfig::default());
         let truth = world.annotator().items();
         let surface_z = world.config().plate_surface_z;
-        Sim { robot, ft, overhead, wrist, operator, annotator, session, truth, surface_z, t: 0.0 }
+        Sim {
+            robot,
+            ft,
+            overhead,
+            wrist,
+            operator,
+            annotator,
+            session,
+            truth,
+            surface_z,
+            t: 0.0,
+        }
     }
 
     /// Sets the engine clock, as the run loop does before a tick.
@@ -146,13 +219,20 @@ impl Sim {
     }
 
     /// Ticks until the robot's motion is no longer Moving; collects F/T samples meanwhile.
-    fn wait_motion(&mut self, samples: &mut Vec<FtSample>, max_s: f64) -> tines_sdk::services::RobotState {
+    fn wait_motion(
+        &mut self,
+        samples: &mut Vec<FtSample>,
+        max_s: f64,
+    ) -> tines_sdk::services::RobotState {
         let end = self.t + max_s;
         loop {
             self.tick();
             self.read_ft(samples);
             let s = self.robot.state().unwrap();
-            assert_eq!(s.stamp, self.t, "robot state is stamped on the engine clock");
+            assert_eq!(
+                s.stamp, self.t,
+                "robot state is stamped on the engine clock"
+            );
             if Motion::from_abi(s.motion) != Motion::Moving {
                 return s;
             }
@@ -201,7 +281,16 @@ struct Probe {
 }
 
 fn bits(s: &FtSample) -> [u64; 7] {
-    [s.stamp, s.force[0], s.force[1], s.force[2], s.torque[0], s.torque[1], s.torque[2]].map(f64::to_bits)
+    [
+        s.stamp,
+        s.force[0],
+        s.force[1],
+        s.force[2],
+        s.torque[0],
+        s.torque[1],
+        s.torque[2],
+    ]
+    .map(f64::to_bits)
 }
 
 const PROBE_LIMIT: f64 = 1.5;
@@ -214,14 +303,36 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
     assert_eq!(stamp, 0.0);
     let top = sim.surface_z + item.height_m;
     let [x, y, _] = item.position;
-    sim.robot.move_to(&ForkPose { position: [x, y, top + 0.01], roll: 0.0, pitch: 0.0 }, 0.2, 1.0, None).unwrap();
+    sim.robot
+        .move_to(
+            &ForkPose {
+                position: [x, y, top + 0.01],
+                roll: 0.0,
+                pitch: 0.0,
+            },
+            0.2,
+            1.0,
+            None,
+        )
+        .unwrap();
     let mut junk = Vec::new();
     let s = sim.wait_motion(&mut junk, 10.0);
     assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
     sim.tick();
     sim.ft.tare().unwrap();
     sim.read_ft(&mut junk);
-    sim.robot.move_to(&ForkPose { position: [x, y, sim.surface_z - 0.005], roll: 0.0, pitch: 0.0 }, 0.01, 1.0, Some(PROBE_LIMIT)).unwrap();
+    sim.robot
+        .move_to(
+            &ForkPose {
+                position: [x, y, sim.surface_z - 0.005],
+                roll: 0.0,
+                pitch: 0.0,
+            },
+            0.01,
+            1.0,
+            Some(PROBE_LIMIT),
+        )
+        .unwrap();
     let mut samples = Vec::new();
     let st = sim.wait_motion(&mut samples, 10.0);
     for _ in 0..2 {
@@ -229,10 +340,16 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
         sim.read_ft(&mut samples);
     }
     let after = sim.robot.state().unwrap();
-    assert_eq!(after.pose.position, st.pose.position, "the fork stays where the guard stopped it");
+    assert_eq!(
+        after.pose.position, st.pose.position,
+        "the fork stays where the guard stopped it"
+    );
     let (wrist, _) = frame_hash(&sim.wrist);
     let first = samples.iter().position(|s| mag(s) > 0.5).expect("contact");
-    let window = samples[first..first + 26].iter().map(|s| mag(s).to_bits()).collect();
+    let window = samples[first..first + 26]
+        .iter()
+        .map(|s| mag(s).to_bits())
+        .collect();
     let p = Probe {
         overhead,
         wrist,
@@ -249,9 +366,31 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
 fn skewer_and_lift(sim: &mut Sim, item: &ItemTruth) -> Vec<FtSample> {
     let [x, y, _] = item.position;
     let mut samples = Vec::new();
-    sim.robot.move_to(&ForkPose { position: [x, y, sim.surface_z + 0.001], roll: 0.0, pitch: 0.0 }, 0.017, 1.0, Some(40.0)).unwrap();
+    sim.robot
+        .move_to(
+            &ForkPose {
+                position: [x, y, sim.surface_z + 0.001],
+                roll: 0.0,
+                pitch: 0.0,
+            },
+            0.017,
+            1.0,
+            Some(40.0),
+        )
+        .unwrap();
     sim.wait_motion(&mut samples, 10.0);
-    sim.robot.move_to(&ForkPose { position: [x, y, sim.surface_z + 0.06], roll: 0.0, pitch: 0.0 }, 0.05, 1.0, None).unwrap();
+    sim.robot
+        .move_to(
+            &ForkPose {
+                position: [x, y, sim.surface_z + 0.06],
+                roll: 0.0,
+                pitch: 0.0,
+            },
+            0.05,
+            1.0,
+            None,
+        )
+        .unwrap();
     let s = sim.wait_motion(&mut samples, 10.0);
     assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
     for _ in 0..10 {
@@ -264,11 +403,17 @@ fn skewer_and_lift(sim: &mut Sim, item: &ItemTruth) -> Vec<FtSample> {
 #[test]
 fn the_cdylib_loads_and_serves_every_interface() {
     let sim = Sim::open(&Opts::new(0));
-    let p = sim.session.plugins.iter().find(|p| p.path == sim_plugin()).expect("the sim plugin is loaded");
+    let p = sim
+        .session
+        .plugins
+        .iter()
+        .find(|p| p.path == sim_plugin())
+        .expect("the sim plugin is loaded");
     assert_eq!(p.name, "sim");
     let mut list = sim.session.services.list();
     list.sort();
-    let got: Vec<(String, String, String)> = list.into_iter().map(|(n, i, t, _)| (n, i, t)).collect();
+    let got: Vec<(String, String, String)> =
+        list.into_iter().map(|(n, i, t, _)| (n, i, t)).collect();
     let want = [
         ("annotator", "Annotator", "SimAnnotator"),
         ("ft", "ForceTorque", "SimForceTorque"),
@@ -296,18 +441,41 @@ fn the_cdylib_loads_and_serves_every_interface() {
 #[test]
 fn the_shipped_config_opens_with_plate_and_seed_flags() {
     let dir = sim_plugin().parent().unwrap().to_path_buf();
-    let plate3 = root().join("config/plates/plate3.yaml").display().to_string();
+    let plate3 = root()
+        .join("config/plates/plate3.yaml")
+        .display()
+        .to_string();
     let opts = SessionOptions {
         config: Some(root().join("config/sim.yaml")),
         plugin_path: vec![dir],
-        overrides: vec![("plate".into(), plate3.clone()), ("seed".into(), "4".into()), ("services.world.config.print_summary".into(), "false".into())],
+        overrides: vec![
+            ("plate".into(), plate3.clone()),
+            ("seed".into(), "4".into()),
+            ("services.world.config.print_summary".into(), "false".into()),
+        ],
         ..Default::default()
     };
     let s = Session::open(&opts, None).unwrap_or_else(|e| panic!("{e}"));
     let mut names: Vec<String> = s.services.list().into_iter().map(|x| x.0).collect();
     names.sort();
-    assert_eq!(names, ["annotator", "ft", "operator", "overhead_camera", "robot", "world", "wrist_camera"]);
-    let w = s.config.services.iter().find(|x| x.name == "world").unwrap();
+    assert_eq!(
+        names,
+        [
+            "annotator",
+            "ft",
+            "operator",
+            "overhead_camera",
+            "robot",
+            "world",
+            "wrist_camera"
+        ]
+    );
+    let w = s
+        .config
+        .services
+        .iter()
+        .find(|x| x.name == "world")
+        .unwrap();
     assert_eq!(w.config["plate"], serde_json::Value::String(plate3));
     assert_eq!(w.config["seed"], serde_json::json!(4));
     // The smoke tree parses and names the plugins it needs (skills is not built yet).
@@ -329,7 +497,10 @@ fn same_seed_same_sensors_other_seed_differs() {
     assert_eq!(a, b, "two sessions with one seed see bit-identical sensors");
     assert_eq!(a.window.len(), 26);
     let c = run(4);
-    assert_ne!(a.overhead, c.overhead, "another seed lays out another plate");
+    assert_ne!(
+        a.overhead, c.overhead,
+        "another seed lays out another plate"
+    );
     assert_ne!(a.samples, c.samples);
 }
 
@@ -340,9 +511,17 @@ fn ft_stream_holds_its_rate_in_simulated_time_on_the_engine_clock() {
     let mut v = Vec::new();
     assert_eq!(sim.read_ft(&mut v), 0, "no sample before time passes");
     sim.at(1.0);
-    assert_eq!(sim.read_ft(&mut v), 1000, "1000 samples per simulated second");
+    assert_eq!(
+        sim.read_ft(&mut v),
+        1000,
+        "1000 samples per simulated second"
+    );
     for (k, s) in v.iter().enumerate() {
-        assert!((s.stamp - (k + 1) as f64 * 1e-3).abs() < 1e-9, "sample {k} at {}", s.stamp);
+        assert!(
+            (s.stamp - (k + 1) as f64 * 1e-3).abs() < 1e-9,
+            "sample {k} at {}",
+            s.stamp
+        );
     }
     // At 20 Hz ticks: 50 samples each, the newest at the tick's time; reads cap at `max`.
     for _ in 0..40 {
@@ -350,13 +529,19 @@ fn ft_stream_holds_its_rate_in_simulated_time_on_the_engine_clock() {
         let mut w = Vec::new();
         assert_eq!(sim.read_ft(&mut w), 50);
         assert!((w.last().unwrap().stamp - sim.t).abs() < 1e-9);
-        assert!(w.windows(2).all(|p| (p[1].stamp - p[0].stamp - 1e-3).abs() < 1e-9));
+        assert!(w
+            .windows(2)
+            .all(|p| (p[1].stamp - p[0].stamp - 1e-3).abs() < 1e-9));
         assert_eq!(sim.ft.health().0, FtHealth::Healthy);
     }
     sim.tick();
     let mut w = Vec::new();
     assert_eq!(sim.ft.read(&mut w, 20, 0.0), 20);
-    assert_eq!(sim.ft.read(&mut w, 100, 0.0), 30, "the rest stays unread, oldest first");
+    assert_eq!(
+        sim.ft.read(&mut w, 100, 0.0),
+        30,
+        "the rest stays unread, oldest first"
+    );
     assert!(w.windows(2).all(|p| p[1].stamp > p[0].stamp));
     // Sitting still, the fork's weight is read: about 0.06 kg * 9.81 plus bias, not zero.
     assert!(mag(&w[0]) > 0.3, "{:?}", w[0]);
@@ -370,7 +555,11 @@ fn a_stalled_stream_reads_stale() {
     sim.at(0.4);
     assert_eq!(sim.ft.health().0, FtHealth::Healthy);
     sim.at(0.55);
-    assert_eq!(sim.ft.health().0, FtHealth::Healthy, "51 ms old is fresh enough");
+    assert_eq!(
+        sim.ft.health().0,
+        FtHealth::Healthy,
+        "51 ms old is fresh enough"
+    );
     sim.at(0.7);
     let (h, detail) = sim.ft.health();
     assert_eq!(h, FtHealth::Stale, "{detail}");
@@ -387,20 +576,40 @@ fn a_force_guarded_move_stops_within_one_physics_step() {
     // A noise-free, drift-free sensor, so each sample is exactly what the guard compares.
     o.sim = "ft_noise_n: 0.0, ft_noise_nm: 0.0, ft_drift_n_per_sqrt_s: 0.0".into();
     let mut sim = Sim::open(&o);
-    let item = sim.truth.iter().find(|i| i.food == "raw_carrot" || i.food == "raw_zucchini").or(sim.truth.first()).unwrap().clone();
+    let item = sim
+        .truth
+        .iter()
+        .find(|i| i.food == "raw_carrot" || i.food == "raw_zucchini")
+        .or(sim.truth.first())
+        .unwrap()
+        .clone();
     let (p, samples) = probe(&mut sim, &item);
     assert_eq!(p.motion, Motion::GuardTripped);
     let guard_force = f64::from_bits(p.guard_force);
     assert!(guard_force > PROBE_LIMIT, "{guard_force}");
-    let j = samples.iter().position(|s| mag(s) > PROBE_LIMIT).expect("a sample over the limit");
+    let j = samples
+        .iter()
+        .position(|s| mag(s) > PROBE_LIMIT)
+        .expect("a sample over the limit");
     assert!(mag(&samples[j - 1]) <= PROBE_LIMIT);
-    assert!((mag(&samples[j]) - guard_force).abs() < 1e-9, "the guard tripped on the sample that first exceeded the limit: {} vs {guard_force}", mag(&samples[j]));
+    assert!(
+        (mag(&samples[j]) - guard_force).abs() < 1e-9,
+        "the guard tripped on the sample that first exceeded the limit: {} vs {guard_force}",
+        mag(&samples[j])
+    );
     // The fork stopped in that step: the force holds from then on (no further travel).
     for s in &samples[j..] {
-        assert!((mag(s) - guard_force).abs() < 1e-6, "force moved on after the trip: {} vs {guard_force}", mag(s));
+        assert!(
+            (mag(s) - guard_force).abs() < 1e-6,
+            "force moved on after the trip: {} vs {guard_force}",
+            mag(s)
+        );
     }
     let rise = mag(&samples[j]) - mag(&samples[j - 1]);
-    assert!(rise > 0.0 && rise < 0.5, "one physics step of travel at 1 cm/s: {rise} N");
+    assert!(
+        rise > 0.0 && rise < 0.5,
+        "one physics step of travel at 1 cm/s: {rise} N"
+    );
 }
 
 /// `config/foods.yaml` with every label swapped, or every outcome's rates replaced by `outcome`.
@@ -412,7 +621,10 @@ fn perturbed_foods(dir: &Path, swap_labels: bool, outcome: Option<&str>) -> Path
             line.replace("vertical", "angled")
         } else if swap_labels && line.trim() == "label: angled" {
             line.replace("angled", "vertical")
-        } else if let (Some(o), true) = (outcome, line.starts_with("      vertical: {") || line.starts_with("      angled: {")) {
+        } else if let (Some(o), true) = (
+            outcome,
+            line.starts_with("      vertical: {") || line.starts_with("      angled: {"),
+        ) {
             let key = line.trim_start().split(':').next().unwrap();
             format!("      {key}: {{{o}}}")
         } else {
@@ -427,7 +639,11 @@ fn perturbed_foods(dir: &Path, swap_labels: bool, outcome: Option<&str>) -> Path
 }
 
 fn record_lines(p: &Path) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(p).unwrap_or_default().lines().map(|l| serde_json::from_str(l).expect("each line is JSON")).collect()
+    std::fs::read_to_string(p)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each line is JSON"))
+        .collect()
 }
 
 /// Everything the sensors show over a probe, a skewer, a lift and a second of holding.
@@ -456,7 +672,10 @@ fn state_no_sensor_sees_does_not_change_what_the_sensors_show() {
     assert_eq!(sa, sb, "skewer and lift F/T are bit-identical");
     assert_eq!(wa, wb, "the wrist image is bit-identical");
     assert_eq!(ra.len(), 1, "{ra:?}");
-    assert_ne!(ra[0]["label"], rb[0]["label"], "the experimenter's record knows the label");
+    assert_ne!(
+        ra[0]["label"], rb[0]["label"],
+        "the experimenter's record knows the label"
+    );
     let strip = |v: &serde_json::Value| {
         let mut v = v.clone();
         v.as_object_mut().unwrap().remove("label");
@@ -473,14 +692,26 @@ fn state_no_sensor_sees_does_not_change_what_the_sensors_show() {
     d.record = Some(dir.join("d.jsonl"));
     let (pc, sc, _, rc) = full_run(&c);
     let (pd, sd, _, rd) = full_run(&d);
-    assert_eq!(pc, pd, "probe sensors are bit-identical whatever the outcome rates");
+    assert_eq!(
+        pc, pd,
+        "probe sensors are bit-identical whatever the outcome rates"
+    );
     assert_eq!(rc[0]["success"], serde_json::json!(true), "{rc:?}");
     assert_eq!(rd[0]["success"], serde_json::json!(false), "{rd:?}");
     let judged = rc[0]["t_s"].as_f64().unwrap();
     assert_eq!(judged, rd[0]["t_s"].as_f64().unwrap());
-    let before = |s: &[[u64; 7]]| s.iter().filter(|x| f64::from_bits(x[0]) < judged).cloned().collect::<Vec<_>>();
+    let before = |s: &[[u64; 7]]| {
+        s.iter()
+            .filter(|x| f64::from_bits(x[0]) < judged)
+            .cloned()
+            .collect::<Vec<_>>()
+    };
     assert!(!before(&sc).is_empty());
-    assert_eq!(before(&sc), before(&sd), "F/T bit-identical up to the moment the attempt is judged");
+    assert_eq!(
+        before(&sc),
+        before(&sd),
+        "F/T bit-identical up to the moment the attempt is judged"
+    );
     assert_ne!(sc, sd, "afterwards the acquired item's weight shows");
 }
 
@@ -500,11 +731,33 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         let top = sim.surface_z + item.height_m;
         let [x, y, _] = item.position;
         let mut junk = Vec::new();
-        sim.robot.move_to(&ForkPose { position: [x, y, top + 0.01], roll: 0.0, pitch: 0.0 }, 0.2, 1.0, None).unwrap();
+        sim.robot
+            .move_to(
+                &ForkPose {
+                    position: [x, y, top + 0.01],
+                    roll: 0.0,
+                    pitch: 0.0,
+                },
+                0.2,
+                1.0,
+                None,
+            )
+            .unwrap();
         sim.wait_motion(&mut junk, 10.0);
         sim.tick();
         sim.ft.tare().unwrap();
-        sim.robot.move_to(&ForkPose { position: [x, y, sim.surface_z - 0.005], roll: 0.0, pitch: 0.0 }, 0.01, 1.0, Some(PROBE_LIMIT)).unwrap();
+        sim.robot
+            .move_to(
+                &ForkPose {
+                    position: [x, y, sim.surface_z - 0.005],
+                    roll: 0.0,
+                    pitch: 0.0,
+                },
+                0.01,
+                1.0,
+                Some(PROBE_LIMIT),
+            )
+            .unwrap();
         sim.wait_motion(&mut junk, 10.0);
         skewer_and_lift(&mut sim, &item);
         // Read while the session is alive: the line is already on disk.
@@ -521,7 +774,18 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         if l["success"] == serde_json::json!(true) {
             sim.operator.remove_from_fork().unwrap();
         }
-        sim.robot.move_to(&ForkPose { position: [x, y, sim.surface_z + 0.1], roll: 0.0, pitch: 0.0 }, 0.2, 1.0, None).unwrap();
+        sim.robot
+            .move_to(
+                &ForkPose {
+                    position: [x, y, sim.surface_z + 0.1],
+                    roll: 0.0,
+                    pitch: 0.0,
+                },
+                0.2,
+                1.0,
+                None,
+            )
+            .unwrap();
         sim.wait_motion(&mut junk, 10.0);
     }
 }
@@ -540,7 +804,12 @@ fn operator_and_annotator_work_through_the_feeding_interfaces() {
             tines_sim::Primitive::Vertical => "vertical",
             tines_sim::Primitive::Angled => "angled",
         };
-        assert_eq!(sim.annotator.label_at(it.position).unwrap(), want, "{}", it.food);
+        assert_eq!(
+            sim.annotator.label_at(it.position).unwrap(),
+            want,
+            "{}",
+            it.food
+        );
     }
     let e = sim.annotator.label_at([0.9, 0.9, 0.0]).unwrap_err();
     assert!(e.contains("no item"), "{e}");
@@ -550,12 +819,18 @@ fn operator_and_annotator_work_through_the_feeding_interfaces() {
     let first = sim.truth[0].clone();
     probe(&mut sim, &first);
     skewer_and_lift(&mut sim, &first);
-    assert_eq!(record_lines(o.record.as_ref().unwrap())[0]["success"], serde_json::json!(true));
+    assert_eq!(
+        record_lines(o.record.as_ref().unwrap())[0]["success"],
+        serde_json::json!(true)
+    );
     let mut before = Vec::new();
     sim.tick();
     sim.read_ft(&mut before);
     sim.operator.remove_from_fork().unwrap();
-    assert!(sim.operator.remove_from_fork().is_err(), "only one item was on the fork");
+    assert!(
+        sim.operator.remove_from_fork().is_err(),
+        "only one item was on the fork"
+    );
     // Remove item 1 by hand: nothing is left to label there.
     let second = sim.truth[1].clone();
     sim.operator.remove_item_at(second.position).unwrap();
@@ -580,27 +855,50 @@ fn skills_and_learned_do_not_depend_on_tines_sim() {
         for (n, raw) in text.lines().enumerate() {
             let line = raw.split('#').next().unwrap().trim();
             if line.starts_with('[') {
-                linked = line == "[dependencies]" || line == "[build-dependencies]" || line.starts_with("[dependencies.") || line.starts_with("[build-dependencies.");
-                assert!(!(linked && (line.contains("tines-sim") || line.contains("tines_sim"))), "{}:{}: depends on tines-sim", p.display(), n + 1);
+                linked = line == "[dependencies]"
+                    || line == "[build-dependencies]"
+                    || line.starts_with("[dependencies.")
+                    || line.starts_with("[build-dependencies.");
+                assert!(
+                    !(linked && (line.contains("tines-sim") || line.contains("tines_sim"))),
+                    "{}:{}: depends on tines-sim",
+                    p.display(),
+                    n + 1
+                );
                 continue;
             }
             if linked {
                 let key = line.split('=').next().unwrap().trim().trim_matches('"');
-                let bad = key == "tines-sim" || key == "tines_sim" || line.contains("plugins/sim") || line.contains("../sim\"") || line.contains("package = \"tines-sim\"");
-                assert!(!bad, "{}:{}: depends on tines-sim: {raw}", p.display(), n + 1);
+                let bad = key == "tines-sim"
+                    || key == "tines_sim"
+                    || line.contains("plugins/sim")
+                    || line.contains("../sim\"")
+                    || line.contains("package = \"tines-sim\"");
+                assert!(
+                    !bad,
+                    "{}:{}: depends on tines-sim: {raw}",
+                    p.display(),
+                    n + 1
+                );
             }
         }
         for sub in ["src", "tests", "benches"] {
             let mut stack = vec![dir.join(sub)];
             while let Some(d) = stack.pop() {
-                let Ok(rd) = std::fs::read_dir(&d) else { continue };
+                let Ok(rd) = std::fs::read_dir(&d) else {
+                    continue;
+                };
                 for e in rd.flatten() {
                     let f = e.path();
                     if f.is_dir() {
                         stack.push(f);
                     } else if f.extension().is_some_and(|x| x == "rs") {
                         let code = std::fs::read_to_string(&f).unwrap();
-                        assert!(!code.contains("tines_sim::") && !code.contains("use tines_sim"), "{} names the tines_sim crate", f.display());
+                        assert!(
+                            !code.contains("tines_sim::") && !code.contains("use tines_sim"),
+                            "{} names the tines_sim crate",
+                            f.display()
+                        );
                     }
                 }
             }

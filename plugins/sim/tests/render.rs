@@ -6,7 +6,16 @@ use tines_sim::{ForkPose, SimConfig, World};
 fn lower_fork(w: &mut World) {
     let it = w.annotator().items()[0].clone();
     let z = w.config().plate_surface_z + it.height_m + 0.03;
-    w.move_to(ForkPose { position: [it.position[0] + 0.01, it.position[1], z], roll: 0.4, pitch: 0.2 }, 0.3, 2.0, None);
+    w.move_to(
+        ForkPose {
+            position: [it.position[0] + 0.01, it.position[1], z],
+            roll: 0.4,
+            pitch: 0.2,
+        },
+        0.3,
+        2.0,
+        None,
+    );
     w.step_for(Duration::from_secs(2));
 }
 
@@ -25,7 +34,10 @@ fn cached_frames_equal_fresh_frames() {
     let (ob, wb) = (b.overhead_frame(), b.wrist_frame());
     assert_eq!(oa, ob);
     assert_eq!(wa, wb);
-    assert_ne!(o0.rgb, oa.rgb, "the lowered fork and its shadow show in the overhead frame");
+    assert_ne!(
+        o0.rgb, oa.rgb,
+        "the lowered fork and its shadow show in the overhead frame"
+    );
     assert_ne!(w0.rgb, wa.rgb);
     // Asked again with nothing changed: same pixels, new time stamp.
     a.step_for(Duration::from_millis(100));

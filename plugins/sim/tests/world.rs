@@ -5,22 +5,51 @@ use tines_sim::{Catalog, ForceGuard, ForkPose, Plate, Primitive, SimConfig, Worl
 
 /// Probe, skewer with `prim`, scoop to 80 deg, lift, hold 5 s. Returns the probe trace.
 fn skewer(w: &mut World, xy: [f64; 2], top: f64, prim: Primitive) -> Vec<f64> {
-    let trace = descend(w, xy, top, top - 0.03, PROBE_SPEED, Some(ForceGuard { max_force_n: 1.0 }));
+    let trace = descend(
+        w,
+        xy,
+        top,
+        top - 0.03,
+        PROBE_SPEED,
+        Some(ForceGuard { max_force_n: 1.0 }),
+    );
     let pz = w.config().plate_surface_z;
     let (pitch, speed) = match prim {
         Primitive::Vertical => (0.0, 0.17),
         Primitive::Angled => (65f64.to_radians(), 0.08),
     };
-    let dur_to = |w: &World, z: f64, v: f64| Duration::from_secs_f64((w.robot_state().pose.position[2] - z).abs() / v + 0.3);
-    let down = ForkPose { position: [xy[0], xy[1], pz + 0.002], roll: 0.0, pitch };
+    let dur_to = |w: &World, z: f64, v: f64| {
+        Duration::from_secs_f64((w.robot_state().pose.position[2] - z).abs() / v + 0.3)
+    };
+    let down = ForkPose {
+        position: [xy[0], xy[1], pz + 0.002],
+        roll: 0.0,
+        pitch,
+    };
     let d = dur_to(w, pz + 0.002, speed);
     w.move_to(down, speed, 3.0, Some(ForceGuard { max_force_n: 30.0 }));
     w.step_for(d);
     let p = w.robot_state().pose;
-    w.move_to(ForkPose { pitch: 80f64.to_radians(), ..p }, 0.1, 2.0, None);
+    w.move_to(
+        ForkPose {
+            pitch: 80f64.to_radians(),
+            ..p
+        },
+        0.1,
+        2.0,
+        None,
+    );
     w.step_for(Duration::from_millis(800));
     let p = w.robot_state().pose;
-    w.move_to(ForkPose { position: [p.position[0], p.position[1], p.position[2] + 0.06], ..p }, 0.1, 2.0, None);
+    w.move_to(
+        ForkPose {
+            position: [p.position[0], p.position[1], p.position[2] + 0.06],
+            ..p
+        },
+        0.1,
+        2.0,
+        None,
+    );
     w.step_for(Duration::from_secs(5));
     trace.iter().map(|s| s.1).collect()
 }
@@ -50,10 +79,21 @@ fn skewer_attempts_are_judged_and_recorded() {
         if a.success {
             successes += 1;
             let with = w.wrist_frame().rgb;
-            assert_eq!(w.operator().remove_from_fork().as_deref(), Some("raw_carrot"));
+            assert_eq!(
+                w.operator().remove_from_fork().as_deref(),
+                Some("raw_carrot")
+            );
             let without = w.wrist_frame().rgb;
-            let diff = with.data.iter().zip(&without.data).filter(|(a, b)| a != b).count();
-            assert!(diff > 500, "an item on the fork is visible in the wrist camera ({diff} px)");
+            let diff = with
+                .data
+                .iter()
+                .zip(&without.data)
+                .filter(|(a, b)| a != b)
+                .count();
+            assert!(
+                diff > 500,
+                "an item on the fork is visible in the wrist camera ({diff} px)"
+            );
             assert!(w.annotator().items().is_empty());
         }
     }
@@ -73,9 +113,16 @@ fn failed_items_stay_and_operator_removes_after_three() {
     for seed in 0..40 {
         let mut w = World::new(&cat, &plate, seed, SimConfig::default());
         for _ in 0..3 {
-            let Some(it) = w.annotator().items().into_iter().find(|i| !i.on_fork) else { break };
+            let Some(it) = w.annotator().items().into_iter().find(|i| !i.on_fork) else {
+                break;
+            };
             let top = w.config().plate_surface_z + it.height_m;
-            skewer(&mut w, [it.position[0], it.position[1]], top, Primitive::Angled);
+            skewer(
+                &mut w,
+                [it.position[0], it.position[1]],
+                top,
+                Primitive::Angled,
+            );
             if w.operator().fork_has_item() {
                 break;
             }
@@ -84,12 +131,18 @@ fn failed_items_stay_and_operator_removes_after_three() {
         if items.len() == 1 && items[0].failed_attempts >= 3 {
             fails += 1;
             assert_eq!(w.experimenter_record().attempts.len(), 3);
-            assert_eq!(w.operator().remove_failed_item().as_deref(), Some("raw_butternut_squash"));
+            assert_eq!(
+                w.operator().remove_failed_item().as_deref(),
+                Some("raw_butternut_squash")
+            );
             assert!(w.annotator().items().is_empty());
             break;
         }
     }
-    assert!(fails >= 1, "angled on a hard item should fail three times for some seed");
+    assert!(
+        fails >= 1,
+        "angled on a hard item should fail three times for some seed"
+    );
 }
 
 #[test]
@@ -109,10 +162,23 @@ fn scripted(seed: u64) -> (Vec<tines_sim::FtSample>, u64, u64, String) {
     let mut w = World::new(&cat, &p, seed, SimConfig::default());
     let it = w.annotator().items()[0].clone();
     let top = w.config().plate_surface_z + it.height_m;
-    let _ = skewer(&mut w, [it.position[0], it.position[1]], top, Primitive::Vertical);
+    let _ = skewer(
+        &mut w,
+        [it.position[0], it.position[1]],
+        top,
+        Primitive::Vertical,
+    );
     let ft = {
         let p0 = w.robot_state().pose;
-        w.move_to(ForkPose { position: [p0.position[0], p0.position[1], p0.position[2] - 0.01], ..p0 }, 0.1, 1.0, None);
+        w.move_to(
+            ForkPose {
+                position: [p0.position[0], p0.position[1], p0.position[2] - 0.01],
+                ..p0
+            },
+            0.1,
+            1.0,
+            None,
+        );
         w.step_for(Duration::from_millis(300));
         w.drain_ft_samples()
     };
@@ -137,11 +203,18 @@ fn ft_stream_holds_its_rate() {
     for rate in [1000.0, 7000.0, 2500.0] {
         let cat = catalog();
         let p = plate("plate1", &cat);
-        let cfg = SimConfig { ft_rate_hz: rate, ..SimConfig::default() };
+        let cfg = SimConfig {
+            ft_rate_hz: rate,
+            ..SimConfig::default()
+        };
         let mut w = World::new(&cat, &p, 1, cfg);
         w.step_to(Duration::from_secs(1));
         let s = w.drain_ft_samples();
-        assert_eq!(s.len(), rate as usize, "samples in one simulated second at {rate} Hz");
+        assert_eq!(
+            s.len(),
+            rate as usize,
+            "samples in one simulated second at {rate} Hz"
+        );
         assert_eq!(w.ft_rate_hz(), rate as u64);
         let period = 1e9 / rate;
         for pair in s.windows(2) {
@@ -159,7 +232,10 @@ fn tare_zeroes_and_tilt_moves_tool_weight() {
     let mut w = world_with("grape", 1);
     w.step_for(Duration::from_millis(20));
     let raw = w.drain_ft_samples();
-    assert!(raw.last().unwrap().force_magnitude() > 0.3, "untared reading includes bias and tool weight");
+    assert!(
+        raw.last().unwrap().force_magnitude() > 0.3,
+        "untared reading includes bias and tool weight"
+    );
     w.tare_ft();
     w.step_for(Duration::from_millis(100));
     let s = w.drain_ft_samples();
@@ -171,12 +247,18 @@ fn tare_zeroes_and_tilt_moves_tool_weight() {
     w.drain_ft_samples();
     w.step_for(Duration::from_millis(50));
     let s = w.drain_ft_samples();
-    assert!(s.last().unwrap().force_magnitude() > 0.2, "tilting moves the tool weight between axes");
+    assert!(
+        s.last().unwrap().force_magnitude() > 0.2,
+        "tilting moves the tool weight between axes"
+    );
 }
 
 #[test]
 fn fork_shift_is_invisible_in_pose_but_visible_in_wrist_image() {
-    let cfg = SimConfig { fork_drift_mm: 2.0, ..SimConfig::default() };
+    let cfg = SimConfig {
+        fork_drift_mm: 2.0,
+        ..SimConfig::default()
+    };
     let cat: Catalog = catalog();
     let p: Plate = single_food_plate("raw_carrot", &cat, 1);
     let mut w = World::new(&cat, &p, 4, cfg);
@@ -184,7 +266,12 @@ fn fork_shift_is_invisible_in_pose_but_visible_in_wrist_image() {
     let pose0 = w.robot_state().pose;
     let it = w.annotator().items()[0].clone();
     let top = w.config().plate_surface_z + it.height_m;
-    skewer(&mut w, [it.position[0], it.position[1]], top, Primitive::Vertical);
+    skewer(
+        &mut w,
+        [it.position[0], it.position[1]],
+        top,
+        Primitive::Vertical,
+    );
     w.operator().remove_from_fork();
     w.move_to(pose0, 0.3, 2.0, None);
     w.step_for(Duration::from_secs(2));
@@ -192,6 +279,10 @@ fn fork_shift_is_invisible_in_pose_but_visible_in_wrist_image() {
     let shift = w.annotator().fork_shift();
     assert!(shift[0].abs() + shift[1].abs() > 0.0);
     let after = w.wrist_frame().rgb;
-    assert_ne!(before.hash(), after.hash(), "the tines moved in the wrist image");
+    assert_ne!(
+        before.hash(),
+        after.hash(),
+        "the tines moved in the wrist image"
+    );
     assert_eq!(w.post_contact_image(&after).width, 200);
 }

@@ -58,7 +58,15 @@ struct Shared {
     stop: Mutex<Option<Arc<AtomicBool>>>,
 }
 
-static SHARED: Shared = Shared { marks: Mutex::new(Marks { contact: None, skewer: None, last_warning: None }), clock: Mutex::new(None), stop: Mutex::new(None) };
+static SHARED: Shared = Shared {
+    marks: Mutex::new(Marks {
+        contact: None,
+        skewer: None,
+        last_warning: None,
+    }),
+    clock: Mutex::new(None),
+    stop: Mutex::new(None),
+};
 
 #[derive(Default)]
 struct Text {
@@ -94,8 +102,19 @@ impl<S: tracing::Subscriber> Layer<S> for Stamp {
         event.record(&mut t);
         match t.message.as_str() {
             "probe contact" => {
-                let engine = SHARED.clock.lock().unwrap().as_ref().map(|c| c.load(Ordering::Acquire) as f64 * 1e-9).unwrap_or(f64::NAN);
-                let onset = t.fields.split_whitespace().find_map(|kv| kv.strip_prefix("onset_stamp=")).and_then(|v| v.parse::<f64>().ok()).unwrap_or(f64::NAN);
+                let engine = SHARED
+                    .clock
+                    .lock()
+                    .unwrap()
+                    .as_ref()
+                    .map(|c| c.load(Ordering::Acquire) as f64 * 1e-9)
+                    .unwrap_or(f64::NAN);
+                let onset = t
+                    .fields
+                    .split_whitespace()
+                    .find_map(|kv| kv.strip_prefix("onset_stamp="))
+                    .and_then(|v| v.parse::<f64>().ok())
+                    .unwrap_or(f64::NAN);
                 SHARED.marks.lock().unwrap().contact = Some((now, engine, onset));
             }
             "skewer" => {
@@ -108,7 +127,8 @@ impl<S: tracing::Subscriber> Layer<S> for Stamp {
                 }
             }
             _ if *event.metadata().level() <= tracing::Level::WARN => {
-                SHARED.marks.lock().unwrap().last_warning = Some(format!("{} {}", t.message, t.fields));
+                SHARED.marks.lock().unwrap().last_warning =
+                    Some(format!("{} {}", t.message, t.fields));
             }
             _ => {}
         }
@@ -116,14 +136,25 @@ impl<S: tracing::Subscriber> Layer<S> for Stamp {
 }
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 fn lib(stem: &str) -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();
-    let name = format!("{}{stem}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
-    [deps, deps.parent().unwrap()].iter().map(|d| d.join(&name)).find(|p| p.exists()).unwrap_or_else(|| panic!("{name} not found next to {}", exe.display()))
+    let name = format!(
+        "{}{stem}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    [deps, deps.parent().unwrap()]
+        .iter()
+        .map(|d| d.join(&name))
+        .find(|p| p.exists())
+        .unwrap_or_else(|| panic!("{name} not found next to {}", exe.display()))
 }
 
 fn pct(v: &[f64], p: f64) -> f64 {
@@ -145,7 +176,13 @@ fn one(model: &Path, extra: &str, seed: u64, dir: &Path) -> Result<Rep, String> 
         plugin_path: vec![lib("tines_sim").parent().unwrap().to_path_buf()],
         extra_plugins: vec![lib("tines_skills"), lib("tines_learned")],
         overrides: vec![
-            ("plate".into(), repo().join("config/plates/plate1.yaml").display().to_string()),
+            (
+                "plate".into(),
+                repo()
+                    .join("config/plates/plate1.yaml")
+                    .display()
+                    .to_string(),
+            ),
             ("seed".into(), seed.to_string()),
             ("services.world.config.print_summary".into(), "false".into()),
         ],
@@ -170,48 +207,92 @@ fn one(model: &Path, extra: &str, seed: u64, dir: &Path) -> Result<Rep, String> 
         ),
     )
     .unwrap();
-    let mut l = s.compile(TreeSource::read(&tree)).map_err(|e| e.to_string())?;
+    let mut l = s
+        .compile(TreeSource::read(&tree))
+        .map_err(|e| e.to_string())?;
     let stop = Arc::new(AtomicBool::new(false));
     *SHARED.marks.lock().unwrap() = Marks::default();
     *SHARED.clock.lock().unwrap() = Some(s.services.clock());
     *SHARED.stop.lock().unwrap() = Some(stop.clone());
-    let r = s.run(&mut l.tree, &RunOptions { rate_hz: 1000.0, simulated_time: false, max_ticks: Some(30_000), stop: Some(stop), ..Default::default() })?;
+    let r = s.run(
+        &mut l.tree,
+        &RunOptions {
+            rate_hz: 1000.0,
+            simulated_time: false,
+            max_ticks: Some(30_000),
+            stop: Some(stop),
+            ..Default::default()
+        },
+    )?;
     *SHARED.stop.lock().unwrap() = None;
     let m = std::mem::take(&mut *SHARED.marks.lock().unwrap());
     let (Some((tc, engine, onset)), Some(ts)) = (m.contact, m.skewer) else {
-        return Err(format!("the tree ended ({:?}) without both a probe contact and a skewer; last warning: {}", r.outcome, m.last_warning.as_deref().unwrap_or("none")));
+        return Err(format!(
+            "the tree ended ({:?}) without both a probe contact and a skewer; last warning: {}",
+            r.outcome,
+            m.last_warning.as_deref().unwrap_or("none")
+        ));
     };
     if !matches!(r.outcome, RunOutcome::Interrupted { .. }) {
         return Err(format!("unexpected end {:?}", r.outcome));
     }
-    let classify_ms = l.tree.blackboard().get_by_name("classify_ms").and_then(|v| v.as_f64()).unwrap_or(f64::NAN);
+    let classify_ms = l
+        .tree
+        .blackboard()
+        .get_by_name("classify_ms")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(f64::NAN);
     let window = ts.duration_since(tc).as_secs_f64() * 1e3;
     let lag = (engine - onset) * 1e3;
-    Ok(Rep { onset_to_skewer_ms: window + lag, window_to_skewer_ms: window, contact_lag_ms: lag, classify_ms })
+    Ok(Rep {
+        onset_to_skewer_ms: window + lag,
+        window_to_skewer_ms: window,
+        contact_lag_ms: lag,
+        classify_ms,
+    })
 }
 
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let subscriber = tracing_subscriber::registry().with(Stamp.with_filter(tracing_subscriber::filter::LevelFilter::INFO));
+    let subscriber = tracing_subscriber::registry()
+        .with(Stamp.with_filter(tracing_subscriber::filter::LevelFilter::INFO));
     tracing::subscriber::set_global_default(subscriber).expect("a tracing subscriber");
-    let reps: u64 = std::env::var("PROBE_BENCH_REPS").ok().and_then(|v| v.parse().ok()).unwrap_or(20);
+    let reps: u64 = std::env::var("PROBE_BENCH_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20);
     let dir = std::env::temp_dir().join(format!("tines-probe-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut models = vec![
         ("tiny", repo().join("models/test/hapticvis_tiny.onnx"), ""),
-        ("shipped", repo().join("models/hapticvisualnet.onnx"), ", inline_below_ms: 1000"),
+        (
+            "shipped",
+            repo().join("models/hapticvisualnet.onnx"),
+            ", inline_below_ms: 1000",
+        ),
     ];
     let full = repo().join(".tines/models/hapticvisualnet_full.onnx");
     if full.is_file() {
         models.push(("full", full.clone(), ""));
         models.push(("full/2t", full, ", threads: 2"));
     } else {
-        println!("(no {}: run make_test_models.py --full for the full-size model)", full.display());
+        println!(
+            "(no {}: run make_test_models.py --full for the full-size model)",
+            full.display()
+        );
     }
     println!("probe-to-decision, real time at 1 kHz, {reps} repetitions per model (plate1, seeds 0..{reps})");
-    println!("{:<7} {:>3} | {:>22} | {:>22} | {:>18} | {:>18}", "model", "n", "onset→skewer ms p50/p95", "window→skewer p50/p95", "contact lag p50/p95", "Classify ms p50/p95");
+    println!(
+        "{:<7} {:>3} | {:>22} | {:>22} | {:>18} | {:>18}",
+        "model",
+        "n",
+        "onset→skewer ms p50/p95",
+        "window→skewer p50/p95",
+        "contact lag p50/p95",
+        "Classify ms p50/p95"
+    );
     for (label, model, extra) in &models {
         let mut v = Vec::new();
         let mut failed = Vec::new();
@@ -239,7 +320,11 @@ fn main() {
             col(|r| r.classify_ms)
         );
         let over = v.iter().filter(|r| r.onset_to_skewer_ms >= 41.0).count();
-        println!("       target < 26 + 15 = 41 ms: {} of {} repetitions over", over, v.len());
+        println!(
+            "       target < 26 + 15 = 41 ms: {} of {} repetitions over",
+            over,
+            v.len()
+        );
         for f in &failed {
             println!("       skipped {f}");
         }

@@ -110,7 +110,11 @@ fn file_name(index: u64, ext: &str) -> String {
 /// Paths of record `index` in `split`: (image, force, label).
 pub fn record_paths(root: &Path, split: &str, index: u64) -> (PathBuf, PathBuf, PathBuf) {
     let s = root.join(split);
-    (s.join("images").join(file_name(index, "jpg")), s.join("force").join(file_name(index, "npy")), s.join("labels").join(file_name(index, "npy")))
+    (
+        s.join("images").join(file_name(index, "jpg")),
+        s.join("force").join(file_name(index, "npy")),
+        s.join("labels").join(file_name(index, "npy")),
+    )
 }
 
 // ---- .npy ----------------------------------------------------------------------------------
@@ -120,9 +124,17 @@ pub fn npy_bytes(descr: &str, shape: &[usize], data: &[u8]) -> Vec<u8> {
     let shape_txt = match shape.len() {
         0 => "()".to_string(),
         1 => format!("({},)", shape[0]),
-        _ => format!("({})", shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
-    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_txt}, }}");
+    let mut header =
+        format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape_txt}, }}");
     // 6 magic + 2 version + 2 length + header + '\n' ≡ 0 (mod 64).
     let unpadded = 10 + header.len() + 1;
     header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
@@ -163,25 +175,54 @@ impl Npy {
             2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
             v => return Err(format!(".npy version {v} not supported")),
         };
-        let header = std::str::from_utf8(b.get(start..start + hlen).ok_or("truncated .npy header")?).map_err(|_| "header is not text")?;
+        let header =
+            std::str::from_utf8(b.get(start..start + hlen).ok_or("truncated .npy header")?)
+                .map_err(|_| "header is not text")?;
         let field = |key: &str| -> Result<&str, String> {
-            let at = header.find(&format!("'{key}'")).ok_or(format!("header lacks '{key}'"))?;
-            let rest = header[at + key.len() + 2..].trim_start().strip_prefix(':').ok_or("bad header")?.trim_start();
+            let at = header
+                .find(&format!("'{key}'"))
+                .ok_or(format!("header lacks '{key}'"))?;
+            let rest = header[at + key.len() + 2..]
+                .trim_start()
+                .strip_prefix(':')
+                .ok_or("bad header")?
+                .trim_start();
             Ok(rest)
         };
         let descr_rest = field("descr")?;
-        let descr = descr_rest.strip_prefix('\'').and_then(|r| r.split('\'').next()).ok_or("bad descr")?.to_string();
+        let descr = descr_rest
+            .strip_prefix('\'')
+            .and_then(|r| r.split('\'').next())
+            .ok_or("bad descr")?
+            .to_string();
         if field("fortran_order")?.starts_with("True") {
             return Err("Fortran order not supported".into());
         }
         let shape_rest = field("shape")?;
-        let inner = shape_rest.strip_prefix('(').and_then(|r| r.split(')').next()).ok_or("bad shape")?;
-        let shape = inner.split(',').map(str::trim).filter(|s| !s.is_empty()).map(|s| s.parse::<usize>().map_err(|_| format!("bad shape entry `{s}`"))).collect::<Result<Vec<_>, _>>()?;
+        let inner = shape_rest
+            .strip_prefix('(')
+            .and_then(|r| r.split(')').next())
+            .ok_or("bad shape")?;
+        let shape = inner
+            .split(',')
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(|s| {
+                s.parse::<usize>()
+                    .map_err(|_| format!("bad shape entry `{s}`"))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let data = b[start + hlen..].to_vec();
-        let itemsize: usize = descr.get(2..).and_then(|s| s.parse().ok()).ok_or(format!("unsupported dtype {descr}"))?;
+        let itemsize: usize = descr
+            .get(2..)
+            .and_then(|s| s.parse().ok())
+            .ok_or(format!("unsupported dtype {descr}"))?;
         let want = shape.iter().product::<usize>() * itemsize;
         if data.len() != want {
-            return Err(format!("data is {} bytes; shape {shape:?} of {descr} needs {want}", data.len()));
+            return Err(format!(
+                "data is {} bytes; shape {shape:?} of {descr} needs {want}",
+                data.len()
+            ));
         }
         Ok(Npy { descr, shape, data })
     }
@@ -193,16 +234,32 @@ impl Npy {
 
     pub fn to_f32(&self) -> Result<Vec<f32>, String> {
         match self.descr.as_str() {
-            "<f4" => Ok(self.data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()),
-            "<f8" => Ok(self.data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap()) as f32).collect()),
+            "<f4" => Ok(self
+                .data
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect()),
+            "<f8" => Ok(self
+                .data
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap()) as f32)
+                .collect()),
             d => Err(format!("dtype {d} is not float")),
         }
     }
 
     pub fn to_i64(&self) -> Result<Vec<i64>, String> {
         match self.descr.as_str() {
-            "<i8" => Ok(self.data.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect()),
-            "<i4" => Ok(self.data.chunks_exact(4).map(|c| i32::from_le_bytes(c.try_into().unwrap()) as i64).collect()),
+            "<i8" => Ok(self
+                .data
+                .chunks_exact(8)
+                .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
+                .collect()),
+            "<i4" => Ok(self
+                .data
+                .chunks_exact(4)
+                .map(|c| i32::from_le_bytes(c.try_into().unwrap()) as i64)
+                .collect()),
             d => Err(format!("dtype {d} is not integer")),
         }
     }
@@ -210,12 +267,27 @@ impl Npy {
 
 // ---- JPEG ----------------------------------------------------------------------------------
 
-pub fn encode_jpeg(rgb: &[u8], width: usize, height: usize, quality: u8) -> Result<Vec<u8>, String> {
+pub fn encode_jpeg(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    quality: u8,
+) -> Result<Vec<u8>, String> {
     if rgb.len() != width * height * 3 {
-        return Err(format!("image is {} bytes, not {width}×{height}×3", rgb.len()));
+        return Err(format!(
+            "image is {} bytes, not {width}×{height}×3",
+            rgb.len()
+        ));
     }
     let mut out = Vec::new();
-    jpeg_encoder::Encoder::new(&mut out, quality).encode(rgb, width as u16, height as u16, jpeg_encoder::ColorType::Rgb).map_err(|e| format!("JPEG encoding: {e}"))?;
+    jpeg_encoder::Encoder::new(&mut out, quality)
+        .encode(
+            rgb,
+            width as u16,
+            height as u16,
+            jpeg_encoder::ColorType::Rgb,
+        )
+        .map_err(|e| format!("JPEG encoding: {e}"))?;
     Ok(out)
 }
 
@@ -236,7 +308,10 @@ pub fn decode_jpeg(bytes: &[u8]) -> Result<(Vec<u8>, usize, usize), String> {
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let name = path.file_name().and_then(|n| n.to_str()).ok_or("bad file name")?;
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or("bad file name")?;
     let tmp = path.with_file_name(format!(".{name}.tmp"));
     let io = |e: std::io::Error| format!("{}: {e}", tmp.display());
     let mut f = File::create(&tmp).map_err(io)?;
@@ -254,14 +329,19 @@ fn read_manifest(root: &Path) -> Result<(Vec<Record>, u64), String> {
     match File::open(&p) {
         Ok(mut f) => {
             let mut raw = Vec::new();
-            f.read_to_end(&mut raw).map_err(|e| format!("{}: {e}", p.display()))?;
+            f.read_to_end(&mut raw)
+                .map_err(|e| format!("{}: {e}", p.display()))?;
             text = String::from_utf8_lossy(&raw).into_owned();
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return Err(format!("{}: {e}", p.display())),
     }
     let complete = text.rfind('\n').map(|k| k + 1).unwrap_or(0);
-    let records = text[..complete].lines().filter(|l| !l.trim().is_empty()).filter_map(|l| serde_json::from_str::<Record>(l).ok()).collect();
+    let records = text[..complete]
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .filter_map(|l| serde_json::from_str::<Record>(l).ok())
+        .collect();
     Ok((records, complete as u64))
 }
 
@@ -293,17 +373,30 @@ impl DatasetWriter {
         }
         let (records, complete) = read_manifest(root)?;
         let mp = root.join(MANIFEST);
-        let manifest = OpenOptions::new().create(true).read(true).write(true).truncate(false).open(&mp).map_err(|e| format!("{}: {e}", mp.display()))?;
+        let manifest = OpenOptions::new()
+            .create(true)
+            .read(true)
+            .write(true)
+            .truncate(false)
+            .open(&mp)
+            .map_err(|e| format!("{}: {e}", mp.display()))?;
         // Drop a torn last line so the next one starts on a line of its own.
         if manifest.metadata().map(|m| m.len()).unwrap_or(0) != complete {
-            manifest.set_len(complete).map_err(|e| format!("{}: {e}", mp.display()))?;
+            manifest
+                .set_len(complete)
+                .map_err(|e| format!("{}: {e}", mp.display()))?;
         }
         let mut next: BTreeMap<String, u64> = SPLITS.iter().map(|s| (s.to_string(), 0)).collect();
         for r in &records {
             let n = next.entry(r.split.clone()).or_insert(0);
             *n = (*n).max(r.index + 1);
         }
-        Ok(DatasetWriter { root: root.to_path_buf(), next, manifest, written: 0 })
+        Ok(DatasetWriter {
+            root: root.to_path_buf(),
+            next,
+            manifest,
+            written: 0,
+        })
     }
 
     pub fn root(&self) -> &Path {
@@ -325,7 +418,8 @@ impl DatasetWriter {
         if !SPLITS.contains(&rec.split.as_str()) {
             return Err(format!("split `{}`; expected train or test", rec.split));
         }
-        rec.class = class_of(&rec.label).ok_or_else(|| format!("label `{}`; expected vertical or angled", rec.label))?;
+        rec.class = class_of(&rec.label)
+            .ok_or_else(|| format!("label `{}`; expected vertical or angled", rec.label))?;
         rec.index = self.next_index(&rec.split);
         let (img, force, label) = record_paths(&self.root, &rec.split, rec.index);
         write_atomic(&img, &encode_jpeg(s.rgb, s.width, s.height, 95)?)?;
@@ -335,8 +429,13 @@ impl DatasetWriter {
         line.push('\n');
         // One write call for the whole line, appended at the end.
         use std::io::Seek;
-        self.manifest.seek(std::io::SeekFrom::End(0)).map_err(|e| e.to_string())?;
-        self.manifest.write_all(line.as_bytes()).and_then(|_| self.manifest.flush()).map_err(|e| format!("{}: {e}", self.root.join(MANIFEST).display()))?;
+        self.manifest
+            .seek(std::io::SeekFrom::End(0))
+            .map_err(|e| e.to_string())?;
+        self.manifest
+            .write_all(line.as_bytes())
+            .and_then(|_| self.manifest.flush())
+            .map_err(|e| format!("{}: {e}", self.root.join(MANIFEST).display()))?;
         self.next.insert(rec.split.clone(), rec.index + 1);
         self.written += 1;
         Ok(rec)
@@ -379,7 +478,10 @@ impl DatasetReader {
                 }
             }
         }
-        Ok(DatasetReader { root: root.to_path_buf(), records })
+        Ok(DatasetReader {
+            root: root.to_path_buf(),
+            records,
+        })
     }
 
     pub fn split(&self, split: &str) -> impl Iterator<Item = &Record> {
@@ -388,16 +490,29 @@ impl DatasetReader {
     }
 
     pub fn find(&self, split: &str, index: u64) -> Option<&Record> {
-        self.records.iter().find(|r| r.split == split && r.index == index)
+        self.records
+            .iter()
+            .find(|r| r.split == split && r.index == index)
     }
 
     pub fn load(&self, rec: &Record) -> Result<Loaded, String> {
         let (img, force, label) = record_paths(&self.root, &rec.split, rec.index);
         let jpg = fs::read(&img).map_err(|e| format!("{}: {e}", img.display()))?;
-        let (rgb, width, height) = decode_jpeg(&jpg).map_err(|e| format!("{}: {e}", img.display()))?;
+        let (rgb, width, height) =
+            decode_jpeg(&jpg).map_err(|e| format!("{}: {e}", img.display()))?;
         let force = Npy::read(&force)?.to_f32()?;
-        let label_file = *Npy::read(&label)?.to_i64()?.first().ok_or("empty label file")?;
-        Ok(Loaded { record: rec.clone(), rgb, width, height, force, label_file })
+        let label_file = *Npy::read(&label)?
+            .to_i64()?
+            .first()
+            .ok_or("empty label file")?;
+        Ok(Loaded {
+            record: rec.clone(),
+            rgb,
+            width,
+            height,
+            force,
+            label_file,
+        })
     }
 }
 
@@ -462,7 +577,8 @@ impl RecordSample {
 
 impl NodeImpl for RecordSample {
     fn create(init: &Init) -> Result<Self, String> {
-        let dir = Self::meta(init, Self::DATASET).ok_or("port `dataset` must be a literal directory (or $VAR)")?;
+        let dir = Self::meta(init, Self::DATASET)
+            .ok_or("port `dataset` must be a literal directory (or $VAR)")?;
         let root = init.resolve_path(&dir);
         let writer = DatasetWriter::open(&root)?;
         let split = Self::meta(init, Self::SPLIT);
@@ -475,7 +591,11 @@ impl NodeImpl for RecordSample {
         if !(0.0..=1.0).contains(&test_fraction) {
             return Err(format!("test_fraction {test_fraction} is not in [0, 1]"));
         }
-        let annotator = init.service::<Annotator>(&init.literal_str(Self::ANNOTATOR).unwrap_or_else(|| "annotator".into()))?;
+        let annotator = init.service::<Annotator>(
+            &init
+                .literal_str(Self::ANNOTATOR)
+                .unwrap_or_else(|| "annotator".into()),
+        )?;
         tracing::info!(dataset = %root.display(), next_train = writer.next_index("train"), next_test = writer.next_index("test"), "recording");
         Ok(RecordSample {
             writer,
@@ -491,18 +611,31 @@ impl NodeImpl for RecordSample {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(img) = ctx.tensor(Self::IMAGE) else { return ctx.fail("no image") };
+        let Some(img) = ctx.tensor(Self::IMAGE) else {
+            return ctx.fail("no image");
+        };
         let shape = img.shape().to_vec();
-        let Some(rgb) = img.as_u8().map(|s| s.to_vec()) else { return ctx.fail("image is not a u8 tensor") };
+        let Some(rgb) = img.as_u8().map(|s| s.to_vec()) else {
+            return ctx.fail("image is not a u8 tensor");
+        };
         if shape.len() != 3 || shape[2] != 3 {
             return ctx.fail(format!("image shape {shape:?}; expected [H, W, 3]"));
         }
-        let Some(fw) = ctx.tensor(Self::FORCE) else { return ctx.fail("no force_window") };
-        let Some(force) = fw.as_f32().map(|s| s.to_vec()) else { return ctx.fail("force_window is not an f32 tensor") };
+        let Some(fw) = ctx.tensor(Self::FORCE) else {
+            return ctx.fail("no force_window");
+        };
+        let Some(force) = fw.as_f32().map(|s| s.to_vec()) else {
+            return ctx.fail("force_window is not an f32 tensor");
+        };
         if fw.shape().len() != 1 || force.iter().any(|v| !v.is_finite()) {
-            return ctx.fail(format!("force_window shape {:?} or values not finite (the public code drops such traces)", fw.shape()));
+            return ctx.fail(format!(
+                "force_window shape {:?} or values not finite (the public code drops such traces)",
+                fw.shape()
+            ));
         }
-        let Some(pose) = ctx.pose(Self::POSE) else { return ctx.fail("no pose") };
+        let Some(pose) = ctx.pose(Self::POSE) else {
+            return ctx.fail("no pose");
+        };
         let t = pose.translation.vector;
         let q = pose.rotation.coords; // i, j, k, w
         let point = [t.x, t.y, t.z];
@@ -513,7 +646,13 @@ impl NodeImpl for RecordSample {
         let split = match &self.split {
             Some(s) => s.clone(),
             None => {
-                let test = choose_test(self.split_seed, self.plate.as_deref().unwrap_or(""), self.seed.as_deref().unwrap_or(""), self.n, self.test_fraction);
+                let test = choose_test(
+                    self.split_seed,
+                    self.plate.as_deref().unwrap_or(""),
+                    self.seed.as_deref().unwrap_or(""),
+                    self.n,
+                    self.test_fraction,
+                );
                 (if test { "test" } else { "train" }).to_string()
             }
         };
@@ -526,11 +665,18 @@ impl NodeImpl for RecordSample {
             plate: self.plate.clone(),
             seed: self.seed.clone(),
             pose: vec![t.x, t.y, t.z, q[0], q[1], q[2], q[3]],
-            peak_force: ctx.f64(Self::PEAK).or_else(|| Some(force.iter().cloned().fold(0.0f32, f32::max) as f64)),
+            peak_force: ctx
+                .f64(Self::PEAK)
+                .or_else(|| Some(force.iter().cloned().fold(0.0f32, f32::max) as f64)),
             time: Some(ctx.now()),
             food: self.food.clone(),
         };
-        let sample = Sample { rgb: &rgb, width: shape[1], height: shape[0], force: &force };
+        let sample = Sample {
+            rgb: &rgb,
+            width: shape[1],
+            height: shape[0],
+            force: &force,
+        };
         match self.writer.write(rec, &sample) {
             Ok(r) => {
                 tracing::info!(split = %r.split, index = r.index, label = %r.label, "recorded sample");

@@ -118,7 +118,9 @@ pub struct TareSensor {
 
 impl NodeImpl for TareSensor {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(TareSensor { ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))? })
+        Ok(TareSensor {
+            ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))?,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -137,7 +139,9 @@ pub struct RemoveFromFork {
 
 impl NodeImpl for RemoveFromFork {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(RemoveFromFork { op: init.service::<Operator>(&service_name(init, 0, "operator"))? })
+        Ok(RemoveFromFork {
+            op: init.service::<Operator>(&service_name(init, 0, "operator"))?,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -154,7 +158,9 @@ pub struct RemoveItem {
 
 impl NodeImpl for RemoveItem {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(RemoveItem { op: init.service::<Operator>(&service_name(init, 0, "operator"))? })
+        Ok(RemoveItem {
+            op: init.service::<Operator>(&service_name(init, 0, "operator"))?,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {

@@ -26,7 +26,12 @@ pub struct Guarded {
 
 impl Guarded {
     pub fn new(robot: Robot) -> Self {
-        Guarded { robot, started: None, limit: None, timeout: 30.0 }
+        Guarded {
+            robot,
+            started: None,
+            limit: None,
+            timeout: 30.0,
+        }
     }
 
     pub fn active(&self) -> bool {
@@ -34,9 +39,19 @@ impl Guarded {
     }
 
     /// Starts a move to `target`; `force_limit` ≤ 0 means unguarded.
-    pub fn start(&mut self, now: f64, target: ForkPose, speed: f64, angular_speed: f64, force_limit: f64, timeout: f64) -> Result<(), String> {
+    pub fn start(
+        &mut self,
+        now: f64,
+        target: ForkPose,
+        speed: f64,
+        angular_speed: f64,
+        force_limit: f64,
+        timeout: f64,
+    ) -> Result<(), String> {
         let limit = (force_limit > 0.0).then_some(force_limit);
-        self.robot.move_to(&target, speed, angular_speed, limit).map_err(|e| format!("robot refused the move: {e}"))?;
+        self.robot
+            .move_to(&target, speed, angular_speed, limit)
+            .map_err(|e| format!("robot refused the move: {e}"))?;
         self.started = Some(now);
         self.limit = limit;
         self.timeout = timeout;
@@ -45,7 +60,9 @@ impl Guarded {
 
     /// Polls the motion started last; finished motions leave the helper idle.
     pub fn poll(&mut self, now: f64) -> Step {
-        let Some(t0) = self.started else { return Step::Failed("no motion was started".into()) };
+        let Some(t0) = self.started else {
+            return Step::Failed("no motion was started".into());
+        };
         let st = match self.robot.state() {
             Ok(s) => s,
             Err(e) => {
@@ -58,7 +75,10 @@ impl Guarded {
             Motion::Moving => {
                 if now - t0 > self.timeout {
                     let _ = self.robot.stop();
-                    Step::Failed(format!("motion did not finish within {:.1} s", self.timeout))
+                    Step::Failed(format!(
+                        "motion did not finish within {:.1} s",
+                        self.timeout
+                    ))
                 } else {
                     return Step::Running;
                 }
@@ -94,7 +114,11 @@ impl Guarded {
 }
 
 pub fn fork_pose(p: [f64; 3], roll: f64, pitch: f64) -> ForkPose {
-    ForkPose { position: p, roll, pitch }
+    ForkPose {
+        position: p,
+        roll,
+        pitch,
+    }
 }
 
 // The pose encoding is the SDK's, shared with the learned plugin.

@@ -17,11 +17,19 @@ pub trait ShotViews {
 
 impl ShotViews for Shot {
     fn img(&self) -> Rgb<'_> {
-        Rgb { w: self.w, h: self.h, data: &self.rgb }
+        Rgb {
+            w: self.w,
+            h: self.h,
+            data: &self.rgb,
+        }
     }
 
     fn geo(&self) -> Option<Geometry<'_>> {
-        self.depth.as_deref().map(|d| Geometry { depth: d, k: self.k, cam_to_robot: self.cam_to_robot })
+        self.depth.as_deref().map(|d| Geometry {
+            depth: d,
+            k: self.k,
+            cam_to_robot: self.cam_to_robot,
+        })
     }
 }
 
@@ -42,9 +50,18 @@ pub fn numbers(ctx: &Ctx, i: u32) -> Option<Vec<f64>> {
 fn seg_params(ctx: &Ctx, first: u32) -> SegParams {
     let d = SegParams::default();
     SegParams {
-        min_area: ctx.int(first).map(|v| v.max(1) as usize).unwrap_or(d.min_area),
-        plate_s_max: ctx.f64(first + 1).map(|v| v as f32).unwrap_or(d.plate_s_max),
-        food_s_margin: ctx.f64(first + 2).map(|v| v as f32).unwrap_or(d.food_s_margin),
+        min_area: ctx
+            .int(first)
+            .map(|v| v.max(1) as usize)
+            .unwrap_or(d.min_area),
+        plate_s_max: ctx
+            .f64(first + 1)
+            .map(|v| v as f32)
+            .unwrap_or(d.plate_s_max),
+        food_s_margin: ctx
+            .f64(first + 2)
+            .map(|v| v as f32)
+            .unwrap_or(d.food_s_margin),
         min_height: ctx.f64(first + 3).unwrap_or(d.min_height),
         max_height: ctx.f64(first + 4).unwrap_or(d.max_height),
         ..d
@@ -53,12 +70,49 @@ fn seg_params(ctx: &Ctx, first: u32) -> SegParams {
 
 fn seg_ports(d: NodeDecl) -> NodeDecl {
     let p = SegParams::default();
-    d.port(PortDecl::input("min_area", Type::Int, "smallest item, pixels").default(p.min_area as i64))
-        .port(PortDecl::input("plate_s_max", Type::Float, "plate pixels: saturation at most this (with value ≥ 0.55)").default(p.plate_s_max as f64))
-        .port(PortDecl::input("food_s_margin", Type::Float, "food by colour: saturation above the plate's median plus this").default(p.food_s_margin as f64))
-        .port(PortDecl::input("min_height", Type::Float, "food by depth: at least this high above the plate surface, m").default(p.min_height))
-        .port(PortDecl::input("max_height", Type::Float, "anything higher above the plate than this (the fork) is not food, m").default(p.max_height))
-        .port(PortDecl::input("use_depth", Type::Bool, "use the depth image (plate height, white foods, ignoring the fork)").default(true))
+    d.port(
+        PortDecl::input("min_area", Type::Int, "smallest item, pixels").default(p.min_area as i64),
+    )
+    .port(
+        PortDecl::input(
+            "plate_s_max",
+            Type::Float,
+            "plate pixels: saturation at most this (with value ≥ 0.55)",
+        )
+        .default(p.plate_s_max as f64),
+    )
+    .port(
+        PortDecl::input(
+            "food_s_margin",
+            Type::Float,
+            "food by colour: saturation above the plate's median plus this",
+        )
+        .default(p.food_s_margin as f64),
+    )
+    .port(
+        PortDecl::input(
+            "min_height",
+            Type::Float,
+            "food by depth: at least this high above the plate surface, m",
+        )
+        .default(p.min_height),
+    )
+    .port(
+        PortDecl::input(
+            "max_height",
+            Type::Float,
+            "anything higher above the plate than this (the fork) is not food, m",
+        )
+        .default(p.max_height),
+    )
+    .port(
+        PortDecl::input(
+            "use_depth",
+            Type::Bool,
+            "use the depth image (plate height, white foods, ignoring the fork)",
+        )
+        .default(true),
+    )
 }
 
 fn segment(shot: &Shot, ctx: &Ctx, first: u32) -> Result<vision::Scene, String> {
@@ -80,17 +134,34 @@ impl Detect {
 }
 
 pub fn detect_decl() -> NodeDecl {
-    let d = NodeDecl::new::<Detect>("Detect", Kind::Action, "Classical food detection in the overhead RGB-D frame; FAILURE when the plate is empty.")
-        .port(PortDecl::input("camera", Type::String, "overhead camera service").default_str("overhead_camera"));
+    let d = NodeDecl::new::<Detect>(
+        "Detect",
+        Kind::Action,
+        "Classical food detection in the overhead RGB-D frame; FAILURE when the plate is empty.",
+    )
+    .port(
+        PortDecl::input("camera", Type::String, "overhead camera service")
+            .default_str("overhead_camera"),
+    );
     seg_ports(d)
-        .port(PortDecl::output("items", Type::List, "one [u_min, v_min, u_max, v_max, score, cx, cy] per item, largest first"))
+        .port(PortDecl::output(
+            "items",
+            Type::List,
+            "one [u_min, v_min, u_max, v_max, score, cx, cy] per item, largest first",
+        ))
         .port(PortDecl::output("count", Type::Int, "number of items"))
-        .port(PortDecl::output("first", Type::List, "the first (largest) item, [u_min, v_min, u_max, v_max, score, cx, cy]"))
+        .port(PortDecl::output(
+            "first",
+            Type::List,
+            "the first (largest) item, [u_min, v_min, u_max, v_max, score, cx, cy]",
+        ))
 }
 
 impl NodeImpl for Detect {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(Detect { cam: init.service::<Camera>(&service_name(init, 0, "overhead_camera"))? })
+        Ok(Detect {
+            cam: init.service::<Camera>(&service_name(init, 0, "overhead_camera"))?,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -104,9 +175,16 @@ impl NodeImpl for Detect {
         };
         let min_area = seg_params(ctx, 1).min_area;
         let dets = vision::detect(&scene, min_area);
-        let items = OwnedValue::List(dets.iter().map(|d| OwnedValue::floats(&d.to_vec())).collect());
+        let items = OwnedValue::List(
+            dets.iter()
+                .map(|d| OwnedValue::floats(&d.to_vec()))
+                .collect(),
+        );
         let n = dets.len() as i64;
-        if let Err(e) = ctx.set(Self::ITEMS, items).and_then(|_| ctx.set(Self::COUNT, n)) {
+        if let Err(e) = ctx
+            .set(Self::ITEMS, items)
+            .and_then(|_| ctx.set(Self::COUNT, n))
+        {
             return ctx.fail(e);
         }
         if let Some(d) = dets.first() {
@@ -145,19 +223,39 @@ pub fn skewering_pose_decl() -> NodeDecl {
     .port(PortDecl::input("camera", Type::String, "overhead RGB-D camera service").default_str("overhead_camera"))
     .port(PortDecl::input("item", Type::List, "one detection [u_min, v_min, u_max, v_max, score, cx, cy]"));
     seg_ports(d)
-        .port(PortDecl::output("pose", Type::Pose, "skewering point (x̂, ŷ, ẑ = item top) in the robot frame; orientation = roll γ̂ about z"))
-        .port(PortDecl::output("roll", Type::Float, "fork roll γ̂, rad: the tine row along the item's major axis"))
-        .port(PortDecl::output("point", Type::List, "[x, y, z] of the skewering point"))
-        .port(PortDecl::output("plate_z", Type::Float, "plate surface height, m"))
+        .port(PortDecl::output(
+            "pose",
+            Type::Pose,
+            "skewering point (x̂, ŷ, ẑ = item top) in the robot frame; orientation = roll γ̂ about z",
+        ))
+        .port(PortDecl::output(
+            "roll",
+            Type::Float,
+            "fork roll γ̂, rad: the tine row along the item's major axis",
+        ))
+        .port(PortDecl::output(
+            "point",
+            Type::List,
+            "[x, y, z] of the skewering point",
+        ))
+        .port(PortDecl::output(
+            "plate_z",
+            Type::Float,
+            "plate surface height, m",
+        ))
 }
 
 impl NodeImpl for SkeweringPose {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(SkeweringPose { cam: init.service::<Camera>(&service_name(init, 0, "overhead_camera"))? })
+        Ok(SkeweringPose {
+            cam: init.service::<Camera>(&service_name(init, 0, "overhead_camera"))?,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(item) = numbers(ctx, Self::ITEM) else { return ctx.fail("no item given") };
+        let Some(item) = numbers(ctx, Self::ITEM) else {
+            return ctx.fail("no item given");
+        };
         let det = match Detection::from_slice(&item) {
             Ok(d) => d,
             Err(e) => return ctx.fail(e),
@@ -166,27 +264,52 @@ impl NodeImpl for SkeweringPose {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
-        let Some(geo) = shot.geo() else { return ctx.fail("the overhead camera gave no depth image") };
+        let Some(geo) = shot.geo() else {
+            return ctx.fail("the overhead camera gave no depth image");
+        };
         let scene = match segment(&shot, ctx, 2) {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
         let px = vision::item_pixels(&scene, &det);
-        let Some(m) = vision::moments(&px, shot.w) else { return ctx.fail("no food pixels inside the item's box (the item moved or went)") };
-        let Some(key) = vision::nearest_pixel(&px, shot.w, m.cu, m.cv) else { return ctx.fail("empty item mask") };
+        let Some(m) = vision::moments(&px, shot.w) else {
+            return ctx.fail("no food pixels inside the item's box (the item moved or went)");
+        };
+        let Some(key) = vision::nearest_pixel(&px, shot.w, m.cu, m.cv) else {
+            return ctx.fail("empty item mask");
+        };
         let mask = &scene.food;
-        let Some(z) = vision::depth_around(geo.depth, shot.w, shot.h, key as usize, 2, Some(mask)) else { return ctx.fail("no valid depth at the skewering point") };
-        let (ku, kv) = ((key as usize % shot.w) as f64 + 0.5, (key as usize / shot.w) as f64 + 0.5);
-        let Some(p) = tines_sdk::geometry::deproject(&geo.k, &geo.cam_to_robot, ku, kv, z) else { return ctx.fail("cannot deproject the skewering point") };
+        let Some(z) = vision::depth_around(geo.depth, shot.w, shot.h, key as usize, 2, Some(mask))
+        else {
+            return ctx.fail("no valid depth at the skewering point");
+        };
+        let (ku, kv) = (
+            (key as usize % shot.w) as f64 + 0.5,
+            (key as usize / shot.w) as f64 + 0.5,
+        );
+        let Some(p) = tines_sdk::geometry::deproject(&geo.k, &geo.cam_to_robot, ku, kv, z) else {
+            return ctx.fail("cannot deproject the skewering point");
+        };
         // The major axis in the robot frame: deproject a point one step along it.
         let (du, dv) = (m.angle.cos() * 5.0, m.angle.sin() * 5.0);
-        let axis = tines_sdk::geometry::deproject(&geo.k, &geo.cam_to_robot, ku + du, kv + dv, z).map(|q| (q.x - p.x, q.y - p.y));
+        let axis = tines_sdk::geometry::deproject(&geo.k, &geo.cam_to_robot, ku + du, kv + dv, z)
+            .map(|q| (q.x - p.x, q.y - p.y));
         let theta = axis.map(|(ax, ay)| ay.atan2(ax)).unwrap_or(0.0);
         // The fork's tine row is its y axis; roll γ turns it onto the major axis.
         let roll = wrap_half_turn(theta - std::f64::consts::FRAC_PI_2);
         let pose = pose_with_roll([p.x, p.y, p.z], roll);
-        tracing::info!(x = p.x, y = p.y, z = p.z, roll, elongation = m.elongation, "skewering pose");
-        let mut r = ctx.set(Self::POSE, pose).and_then(|_| ctx.set(Self::ROLL, roll)).and_then(|_| ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z])));
+        tracing::info!(
+            x = p.x,
+            y = p.y,
+            z = p.z,
+            roll,
+            elongation = m.elongation,
+            "skewering pose"
+        );
+        let mut r = ctx
+            .set(Self::POSE, pose)
+            .and_then(|_| ctx.set(Self::ROLL, roll))
+            .and_then(|_| ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z])));
         if let (Ok(()), Some(pz)) = (&r, scene.plate_z) {
             r = ctx.set(Self::PLATE_Z, pz);
         }
@@ -226,7 +349,12 @@ pub fn spanet_choose_decl() -> NodeDecl {
 }
 
 /// The baseline's rule; see the crate docs.
-pub fn spanet_rule(a: &vision::Appearance, texture_min: f64, pale_max: f64, elongation_min: f64) -> String {
+pub fn spanet_rule(
+    a: &vision::Appearance,
+    texture_min: f64,
+    pale_max: f64,
+    elongation_min: f64,
+) -> String {
     let family = if a.texture >= texture_min {
         "vertical"
     } else if a.saturation < pale_max {
@@ -234,17 +362,25 @@ pub fn spanet_rule(a: &vision::Appearance, texture_min: f64, pale_max: f64, elon
     } else {
         "tilted_vertical"
     };
-    let roll = if a.elongation >= elongation_min { "0" } else { "90" };
+    let roll = if a.elongation >= elongation_min {
+        "0"
+    } else {
+        "90"
+    };
     format!("{family}_{roll}")
 }
 
 impl NodeImpl for SpanetChoose {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(SpanetChoose { cam: init.service::<Camera>(&service_name(init, 0, "overhead_camera"))? })
+        Ok(SpanetChoose {
+            cam: init.service::<Camera>(&service_name(init, 0, "overhead_camera"))?,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(item) = numbers(ctx, Self::ITEM) else { return ctx.fail("no item given") };
+        let Some(item) = numbers(ctx, Self::ITEM) else {
+            return ctx.fail("no item given");
+        };
         let det = match Detection::from_slice(&item) {
             Ok(d) => d,
             Err(e) => return ctx.fail(e),
@@ -258,8 +394,15 @@ impl NodeImpl for SpanetChoose {
             Err(e) => return ctx.fail(e),
         };
         let px = vision::item_pixels(&scene, &det);
-        let Some(a) = vision::appearance(&shot.img(), &px) else { return ctx.fail("no food pixels inside the item's box") };
-        let prim = spanet_rule(&a, ctx.f64(Self::TEXTURE).unwrap_or(0.12), ctx.f64(Self::PALE).unwrap_or(0.35), ctx.f64(Self::ELONG).unwrap_or(1.6));
+        let Some(a) = vision::appearance(&shot.img(), &px) else {
+            return ctx.fail("no food pixels inside the item's box");
+        };
+        let prim = spanet_rule(
+            &a,
+            ctx.f64(Self::TEXTURE).unwrap_or(0.12),
+            ctx.f64(Self::PALE).unwrap_or(0.35),
+            ctx.f64(Self::ELONG).unwrap_or(1.6),
+        );
         tracing::info!(primitive = %prim, saturation = a.saturation, texture = a.texture, elongation = a.elongation, "SPANet baseline choice");
         match ctx.set(Self::PRIMITIVE, prim) {
             Ok(()) => Status::Success,
@@ -304,7 +447,10 @@ pub fn on_fork_decl() -> NodeDecl {
 
 impl NodeImpl for OnFork {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(OnFork { cam: init.service::<Camera>(&service_name(init, 0, "wrist_camera"))?, since: None })
+        Ok(OnFork {
+            cam: init.service::<Camera>(&service_name(init, 0, "wrist_camera"))?,
+            since: None,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -318,17 +464,39 @@ impl NodeImpl for OnFork {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
-        let Some(depth) = shot.depth.as_deref() else { return ctx.fail("the wrist camera gave no depth image") };
-        let r = numbers(ctx, Self::REGION).filter(|r| r.len() == 4).unwrap_or(TINE_REGION.to_vec());
-        let region = [r[0].max(0.0) as usize, r[1].max(0.0) as usize, r[2].max(0.0) as usize, r[3].max(0.0) as usize];
-        let frac = vision::near_fraction(depth, shot.w, shot.h, region, ctx.f64(Self::NEAR).unwrap_or(0.16) as f32);
+        let Some(depth) = shot.depth.as_deref() else {
+            return ctx.fail("the wrist camera gave no depth image");
+        };
+        let r = numbers(ctx, Self::REGION)
+            .filter(|r| r.len() == 4)
+            .unwrap_or(TINE_REGION.to_vec());
+        let region = [
+            r[0].max(0.0) as usize,
+            r[1].max(0.0) as usize,
+            r[2].max(0.0) as usize,
+            r[3].max(0.0) as usize,
+        ];
+        let frac = vision::near_fraction(
+            depth,
+            shot.w,
+            shot.h,
+            region,
+            ctx.f64(Self::NEAR).unwrap_or(0.16) as f32,
+        );
         let _ = ctx.set(Self::FRACTION, frac);
         let want = ctx.f64(Self::EMPTY).unwrap_or(0.12) + ctx.f64(Self::MARGIN).unwrap_or(0.1);
-        tracing::info!(fraction = frac, threshold = want, on_fork = frac > want, "food on fork?");
+        tracing::info!(
+            fraction = frac,
+            threshold = want,
+            on_fork = frac > want,
+            "food on fork?"
+        );
         if frac > want {
             Status::Success
         } else {
-            ctx.fail(format!("no food on the fork (near share {frac:.2} ≤ {want:.2})"))
+            ctx.fail(format!(
+                "no food on the fork (near share {frac:.2} ≤ {want:.2})"
+            ))
         }
     }
 

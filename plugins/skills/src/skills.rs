@@ -4,17 +4,26 @@ use tines_sdk::prelude::*;
 
 use crate::motion::{fork_pose, pose_with_roll, roll_of, Guarded, Step};
 use crate::perception::{service_name, Shot, ShotViews};
-use tines_feeding::servo::{self, ServoLimits, ServoStep};
 use crate::vision;
+use tines_feeding::servo::{self, ServoLimits, ServoStep};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 fn robot(init: &Init, i: u32) -> Result<Guarded, String> {
-    Ok(Guarded::new(init.service::<Robot>(&service_name(init, i, "robot"))?))
+    Ok(Guarded::new(
+        init.service::<Robot>(&service_name(init, i, "robot"))?,
+    ))
 }
 
 fn force_port(d: NodeDecl) -> NodeDecl {
-    d.port(PortDecl::input("force_limit", Type::Float, "force guard passed to the robot, N (≤ 0: unguarded)").default(20.0))
+    d.port(
+        PortDecl::input(
+            "force_limit",
+            Type::Float,
+            "force guard passed to the robot, N (≤ 0: unguarded)",
+        )
+        .default(20.0),
+    )
 }
 
 // ---- MoveTo ------------------------------------------------------------------------------
@@ -55,10 +64,23 @@ impl NodeImpl for MoveTo {
         let now = ctx.now();
         let limit = ctx.f64(Self::FORCE).unwrap_or(20.0);
         if !self.m.active() {
-            let Some(p) = ctx.pose(Self::POSE) else { return ctx.fail("no pose given") };
+            let Some(p) = ctx.pose(Self::POSE) else {
+                return ctx.fail("no pose given");
+            };
             let t = p.translation.vector;
-            let target = fork_pose([t.x, t.y, t.z + ctx.f64(Self::HEIGHT).unwrap_or(0.05)], roll_of(&p), ctx.f64(Self::PITCH).unwrap_or(0.0) * DEG);
-            let r = self.m.start(now, target, ctx.f64(Self::SPEED).unwrap_or(0.1), ctx.f64(Self::ANG).unwrap_or(1.0), limit, ctx.f64(Self::TIMEOUT).unwrap_or(20.0));
+            let target = fork_pose(
+                [t.x, t.y, t.z + ctx.f64(Self::HEIGHT).unwrap_or(0.05)],
+                roll_of(&p),
+                ctx.f64(Self::PITCH).unwrap_or(0.0) * DEG,
+            );
+            let r = self.m.start(
+                now,
+                target,
+                ctx.f64(Self::SPEED).unwrap_or(0.1),
+                ctx.f64(Self::ANG).unwrap_or(1.0),
+                limit,
+                ctx.f64(Self::TIMEOUT).unwrap_or(20.0),
+            );
             if let Err(e) = r {
                 return ctx.fail(e);
             }
@@ -128,11 +150,19 @@ pub fn servo_decl() -> NodeDecl {
 
 /// One measurement: the correction (dx, dy) in m that brings the tine tips over the item,
 /// and the error in wrist-image pixels.
-fn servo_measure(shot: &Shot, item: [f64; 3], plate_z: Option<f64>, radius: f64, near: f32) -> Result<(f64, f64, f64), String> {
+fn servo_measure(
+    shot: &Shot,
+    item: [f64; 3],
+    plate_z: Option<f64>,
+    radius: f64,
+    near: f32,
+) -> Result<(f64, f64, f64), String> {
     let geo = shot.geo().ok_or("the wrist camera gave no depth image")?;
     let img = shot.img();
-    let (tu, tv, tz) = vision::tine_tips(&img, geo.depth, near, 0.15).ok_or("tine tips not found in the wrist image")?;
-    let tip = tines_sdk::geometry::deproject(&geo.k, &geo.cam_to_robot, tu, tv, tz).ok_or("cannot deproject the tine tips")?;
+    let (tu, tv, tz) = vision::tine_tips(&img, geo.depth, near, 0.15)
+        .ok_or("tine tips not found in the wrist image")?;
+    let tip = tines_sdk::geometry::deproject(&geo.k, &geo.cam_to_robot, tu, tv, tz)
+        .ok_or("cannot deproject the tine tips")?;
     // Food pixels near the expected item, above the plate and well below the fork.
     let mut pts = Vec::new();
     for i in 0..shot.w * shot.h {
@@ -151,7 +181,11 @@ fn servo_measure(shot: &Shot, item: [f64; 3], plate_z: Option<f64>, radius: f64,
         return Err("no food above the plate near the item".into());
     }
     let n = food.len() as f64;
-    let (fx, fy, fz) = (food.iter().map(|q| q.x).sum::<f64>() / n, food.iter().map(|q| q.y).sum::<f64>() / n, food.iter().map(|q| q.z).sum::<f64>() / n);
+    let (fx, fy, fz) = (
+        food.iter().map(|q| q.x).sum::<f64>() / n,
+        food.iter().map(|q| q.y).sum::<f64>() / n,
+        food.iter().map(|q| q.z).sum::<f64>() / n,
+    );
     let (dx, dy) = (fx - tip.x, fy - tip.y);
     // Error in pixels: where the tips would land on the food's height vs the food centre.
     let below = nalgebra::Point3::new(tip.x, tip.y, fz);
@@ -165,7 +199,11 @@ fn servo_measure(shot: &Shot, item: [f64; 3], plate_z: Option<f64>, radius: f64,
 
 impl NodeImpl for Servo {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(Servo { m: robot(init, 0)?, cam: init.service::<Camera>(&service_name(init, 1, "wrist_camera"))?, iteration: 0 })
+        Ok(Servo {
+            m: robot(init, 0)?,
+            cam: init.service::<Camera>(&service_name(init, 1, "wrist_camera"))?,
+            iteration: 0,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -186,13 +224,21 @@ impl NodeImpl for Servo {
                 }
             }
         }
-        let Some(p) = ctx.pose(Self::POSE) else { return ctx.fail("no pose given") };
+        let Some(p) = ctx.pose(Self::POSE) else {
+            return ctx.fail("no pose given");
+        };
         let t = p.translation.vector;
         let shot = match self.cam.snapshot() {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
-        let (dx, dy, err) = match servo_measure(&shot, [t.x, t.y, t.z], ctx.f64(Self::PLATE_Z), ctx.f64(Self::RADIUS).unwrap_or(0.02), ctx.f64(Self::NEAR).unwrap_or(0.15) as f32) {
+        let (dx, dy, err) = match servo_measure(
+            &shot,
+            [t.x, t.y, t.z],
+            ctx.f64(Self::PLATE_Z),
+            ctx.f64(Self::RADIUS).unwrap_or(0.02),
+            ctx.f64(Self::NEAR).unwrap_or(0.15) as f32,
+        ) {
             Ok(v) => v,
             Err(e) => {
                 self.iteration = 0;
@@ -204,16 +250,38 @@ impl NodeImpl for Servo {
             Err(e) => return ctx.fail(e),
         };
         let _ = ctx.set(Self::ERROR, err);
-        let _ = ctx.set(Self::OUT_POSE, pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)));
-        tracing::info!(iteration = self.iteration, error_px = err, dx_mm = dx * 1e3, dy_mm = dy * 1e3, "servo");
-        let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP)) {
+        let _ = ctx.set(
+            Self::OUT_POSE,
+            pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)),
+        );
+        tracing::info!(
+            iteration = self.iteration,
+            error_px = err,
+            dx_mm = dx * 1e3,
+            dy_mm = dy * 1e3,
+            "servo"
+        );
+        let (mx, my) = match servo::decide(
+            &mut self.iteration,
+            err,
+            dx,
+            dy,
+            &ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP),
+        ) {
             ServoStep::Done => return Status::Success,
             ServoStep::Failed(why) => return ctx.fail(why),
             ServoStep::Move(mx, my) => (mx, my),
         };
         let q = st.pose.position;
         let target = fork_pose([q[0] + mx, q[1] + my, q[2]], st.pose.roll, st.pose.pitch);
-        if let Err(e) = self.m.start(now, target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, limit, 10.0) {
+        if let Err(e) = self.m.start(
+            now,
+            target,
+            ctx.f64(Self::SPEED).unwrap_or(0.05),
+            1.0,
+            limit,
+            10.0,
+        ) {
             return ctx.fail(e);
         }
         Status::Running
@@ -301,7 +369,8 @@ fn magnitude(s: &FtSample) -> f64 {
 
 /// Index of contact onset: the first of two successive samples above `threshold`.
 pub fn contact_onset(mags: &[f64], threshold: f64) -> Option<usize> {
-    mags.windows(2).position(|w| w[0] > threshold && w[1] > threshold)
+    mags.windows(2)
+        .position(|w| w[0] > threshold && w[1] > threshold)
 }
 
 impl Probe {
@@ -331,11 +400,17 @@ impl Probe {
         }
         let stale = ctx.f64(Self::STALE).unwrap_or(0.5);
         match self.samples.last() {
-            Some(s) if ctx.now() - s.stamp > stale => Err(format!("F/T stream is stale: newest sample {:.3} s old", ctx.now() - s.stamp)),
+            Some(s) if ctx.now() - s.stamp > stale => Err(format!(
+                "F/T stream is stale: newest sample {:.3} s old",
+                ctx.now() - s.stamp
+            )),
             None => {
                 let since = *self.waiting_since.get_or_insert(ctx.now());
                 if ctx.now() - since > stale {
-                    Err(format!("F/T sensor gave no samples for {:.3} s", ctx.now() - since))
+                    Err(format!(
+                        "F/T sensor gave no samples for {:.3} s",
+                        ctx.now() - since
+                    ))
                 } else {
                     Ok(())
                 }
@@ -364,7 +439,9 @@ impl NodeImpl for Probe {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         let now = ctx.now();
         let limit = ctx.f64(Self::FORCE).unwrap_or(20.0);
-        let Some(p) = ctx.pose(Self::POSE) else { return self.fail(ctx, "no pose given") };
+        let Some(p) = ctx.pose(Self::POSE) else {
+            return self.fail(ctx, "no pose given");
+        };
         let z_item = p.translation.vector.z;
         let st = match self.m.state() {
             Ok(s) => s,
@@ -377,8 +454,19 @@ impl NodeImpl for Probe {
                     return self.fail(ctx, format!("F/T sensor unhealthy ({h:?}): {detail}"));
                 }
                 let q = st.pose.position;
-                let start = fork_pose([q[0], q[1], z_item + ctx.f64(Self::APPROACH).unwrap_or(0.01)], roll_of(&p), 0.0);
-                if let Err(e) = self.m.start(now, start, ctx.f64(Self::APPROACH_SPEED).unwrap_or(0.05), 1.0, limit, 20.0) {
+                let start = fork_pose(
+                    [q[0], q[1], z_item + ctx.f64(Self::APPROACH).unwrap_or(0.01)],
+                    roll_of(&p),
+                    0.0,
+                );
+                if let Err(e) = self.m.start(
+                    now,
+                    start,
+                    ctx.f64(Self::APPROACH_SPEED).unwrap_or(0.05),
+                    1.0,
+                    limit,
+                    20.0,
+                ) {
                     return self.fail(ctx, e);
                 }
                 self.phase = ProbePhase::Approach;
@@ -399,8 +487,16 @@ impl NodeImpl for Probe {
                     self.samples.clear();
                     self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.005);
                     let q = st.pose.position;
-                    let target = fork_pose([q[0], q[1], self.target_z], st.pose.roll, st.pose.pitch);
-                    if let Err(e) = self.m.start(now, target, ctx.f64(Self::SPEED).unwrap_or(0.02), 1.0, limit, 10.0) {
+                    let target =
+                        fork_pose([q[0], q[1], self.target_z], st.pose.roll, st.pose.pitch);
+                    if let Err(e) = self.m.start(
+                        now,
+                        target,
+                        ctx.f64(Self::SPEED).unwrap_or(0.02),
+                        1.0,
+                        limit,
+                        10.0,
+                    ) {
                         return self.fail(ctx, e);
                     }
                     self.phase = ProbePhase::Descend;
@@ -423,7 +519,15 @@ impl NodeImpl for Probe {
                 if full.is_none() {
                     match self.m.poll(now) {
                         Step::Running => return Status::Running,
-                        Step::Reached => return self.fail(ctx, format!("no contact within travel (down to z = {:.3} m)", self.target_z)),
+                        Step::Reached => {
+                            return self.fail(
+                                ctx,
+                                format!(
+                                    "no contact within travel (down to z = {:.3} m)",
+                                    self.target_z
+                                ),
+                            )
+                        }
                         Step::GuardTripped(f) => {
                             let r = self.m.guard_reason("Probe", f, limit);
                             return self.fail(ctx, r);
@@ -448,18 +552,43 @@ impl NodeImpl for Probe {
                 let window: Vec<f32> = mags[o..o + n].iter().map(|&m| m as f32).collect();
                 let peak = window.iter().cloned().fold(0.0f32, f32::max) as f64;
                 let speed = ctx.f64(Self::SPEED).unwrap_or(0.02);
-                let contact_z = (st.pose.position[2] + speed * (now - self.samples[o].stamp).max(0.0)).min(z_item + 0.05);
+                let contact_z = (st.pose.position[2]
+                    + speed * (now - self.samples[o].stamp).max(0.0))
+                .min(z_item + 0.05);
                 let shot = match self.cam.snapshot() {
                     Ok(s) => s,
                     Err(e) => return self.fail(ctx, e),
                 };
-                let (cx, cy, cs) = (ctx.int(Self::CROP_X).unwrap_or(60).max(0) as usize, ctx.int(Self::CROP_Y).unwrap_or(20).max(0) as usize, ctx.int(Self::CROP_SIZE).unwrap_or(200).max(1) as usize);
+                let (cx, cy, cs) = (
+                    ctx.int(Self::CROP_X).unwrap_or(60).max(0) as usize,
+                    ctx.int(Self::CROP_Y).unwrap_or(20).max(0) as usize,
+                    ctx.int(Self::CROP_SIZE).unwrap_or(200).max(1) as usize,
+                );
                 let image = vision::crop_resize(&shot.img(), cx, cy, cs, 200);
-                tracing::info!(peak_force = peak, contact_z, onset_stamp = self.samples[o].stamp, "probe contact");
+                tracing::info!(
+                    peak_force = peak,
+                    contact_z,
+                    onset_stamp = self.samples[o].stamp,
+                    "probe contact"
+                );
                 self.reset();
                 let r = ctx
-                    .set(Self::WINDOW, OwnedValue::TensorF32 { shape: vec![n], data: window })
-                    .and_then(|_| ctx.set(Self::IMAGE, OwnedValue::TensorU8 { shape: vec![200, 200, 3], data: image }))
+                    .set(
+                        Self::WINDOW,
+                        OwnedValue::TensorF32 {
+                            shape: vec![n],
+                            data: window,
+                        },
+                    )
+                    .and_then(|_| {
+                        ctx.set(
+                            Self::IMAGE,
+                            OwnedValue::TensorU8 {
+                                shape: vec![200, 200, 3],
+                                data: image,
+                            },
+                        )
+                    })
                     .and_then(|_| ctx.set(Self::CONTACT_Z, contact_z))
                     .and_then(|_| ctx.set(Self::PEAK, peak));
                 match r {
@@ -489,7 +618,13 @@ pub struct Primitive {
 }
 
 /// The primitive a name means, with the node's speeds and angles (radians).
-pub fn primitive(name: &str, vertical_speed: f64, angled_speed: f64, angled_pitch: f64, tilt: f64) -> Result<Primitive, String> {
+pub fn primitive(
+    name: &str,
+    vertical_speed: f64,
+    angled_speed: f64,
+    angled_pitch: f64,
+    tilt: f64,
+) -> Result<Primitive, String> {
     let n = name.trim().to_ascii_lowercase().replace('-', "_");
     let (family, roll) = match n.rsplit_once('_') {
         Some((f, "0")) => (f.to_string(), 0.0),
@@ -553,20 +688,70 @@ const SK_TILT: u32 = 13;
 fn skewer_common(d: NodeDecl) -> NodeDecl {
     force_port(
         d.port(PortDecl::input("robot", Type::String, "robot service").default_str("robot"))
-            .port(PortDecl::input("pose", Type::Pose, "skewering pose (ẑ item top, roll γ̂); x/y are where the fork is"))
-            .port(PortDecl::input("plate_z", Type::Float, "plate surface height, m (default: pose z − max_depth)").optional())
-            .port(PortDecl::input("clearance", Type::Float, "stop this far above the plate, m").default(0.002))
-            .port(PortDecl::input("max_depth", Type::Float, "insertion depth below the item top when plate_z is not given, m").default(0.03))
-            .port(PortDecl::input("angular_speed", Type::Float, "rotation speed of an in-place tilt, rad/s").default(1.0))
-            .port(PortDecl::input("timeout", Type::Float, "fail if not finished within this, s").default(10.0)),
+            .port(PortDecl::input(
+                "pose",
+                Type::Pose,
+                "skewering pose (ẑ item top, roll γ̂); x/y are where the fork is",
+            ))
+            .port(
+                PortDecl::input(
+                    "plate_z",
+                    Type::Float,
+                    "plate surface height, m (default: pose z − max_depth)",
+                )
+                .optional(),
+            )
+            .port(
+                PortDecl::input("clearance", Type::Float, "stop this far above the plate, m")
+                    .default(0.002),
+            )
+            .port(
+                PortDecl::input(
+                    "max_depth",
+                    Type::Float,
+                    "insertion depth below the item top when plate_z is not given, m",
+                )
+                .default(0.03),
+            )
+            .port(
+                PortDecl::input(
+                    "angular_speed",
+                    Type::Float,
+                    "rotation speed of an in-place tilt, rad/s",
+                )
+                .default(1.0),
+            )
+            .port(
+                PortDecl::input(
+                    "timeout",
+                    Type::Float,
+                    "fail if not finished within this, s",
+                )
+                .default(10.0),
+            ),
     )
-    .port(PortDecl::output("stopped_by", Type::String, "`plate` (reached plate height) or `force` (the force limit stopped it early)"))
+    .port(PortDecl::output(
+        "stopped_by",
+        Type::String,
+        "`plate` (reached plate height) or `force` (the force limit stopped it early)",
+    ))
 }
 
 pub fn vertical_skewer_decl() -> NodeDecl {
-    skewer_common(NodeDecl::new::<VerticalSkewer>("VerticalSkewer", Kind::Action, "Vertical skewer: Δβ = 0°, down at 0.17 m/s to the plate or the force limit."))
-        .port(PortDecl::input("speed", Type::Float, "insertion speed, m/s").default(0.17))
-        .port(PortDecl::input("pitch", Type::Float, "pitch at the end of insertion, degrees").default(0.0))
+    skewer_common(NodeDecl::new::<VerticalSkewer>(
+        "VerticalSkewer",
+        Kind::Action,
+        "Vertical skewer: Δβ = 0°, down at 0.17 m/s to the plate or the force limit.",
+    ))
+    .port(PortDecl::input("speed", Type::Float, "insertion speed, m/s").default(0.17))
+    .port(
+        PortDecl::input(
+            "pitch",
+            Type::Float,
+            "pitch at the end of insertion, degrees",
+        )
+        .default(0.0),
+    )
 }
 
 pub fn angled_skewer_decl() -> NodeDecl {
@@ -590,7 +775,12 @@ pub fn skewer_decl() -> NodeDecl {
 
 impl SkewerCore {
     fn new(init: &Init, kind: SkKind) -> Result<Self, String> {
-        let core = SkewerCore { m: robot(init, 0)?, phase: SkPhase::Idle, kind, prim: None };
+        let core = SkewerCore {
+            m: robot(init, 0)?,
+            phase: SkPhase::Idle,
+            kind,
+            prim: None,
+        };
         if kind == SkKind::Dispatch {
             if let Some(name) = init.literal_str(SK_PRIMITIVE) {
                 primitive(&name, 0.17, 0.08, 1.0, 0.4)?;
@@ -601,10 +791,23 @@ impl SkewerCore {
 
     fn choose(&self, ctx: &Ctx) -> Result<Primitive, String> {
         match self.kind {
-            SkKind::Vertical => Ok(Primitive { start_pitch: 0.0, end_pitch: ctx.f64(SK_PITCH).unwrap_or(0.0) * DEG, speed: ctx.f64(SK_SPEED).unwrap_or(0.17), roll_offset: 0.0 }),
-            SkKind::Angled => Ok(Primitive { start_pitch: 0.0, end_pitch: ctx.f64(SK_PITCH).unwrap_or(65.0) * DEG, speed: ctx.f64(SK_SPEED).unwrap_or(0.08), roll_offset: 0.0 }),
+            SkKind::Vertical => Ok(Primitive {
+                start_pitch: 0.0,
+                end_pitch: ctx.f64(SK_PITCH).unwrap_or(0.0) * DEG,
+                speed: ctx.f64(SK_SPEED).unwrap_or(0.17),
+                roll_offset: 0.0,
+            }),
+            SkKind::Angled => Ok(Primitive {
+                start_pitch: 0.0,
+                end_pitch: ctx.f64(SK_PITCH).unwrap_or(65.0) * DEG,
+                speed: ctx.f64(SK_SPEED).unwrap_or(0.08),
+                roll_offset: 0.0,
+            }),
             SkKind::Dispatch => {
-                let name = ctx.str(SK_PRIMITIVE).ok_or("no primitive given")?.to_string();
+                let name = ctx
+                    .str(SK_PRIMITIVE)
+                    .ok_or("no primitive given")?
+                    .to_string();
                 primitive(
                     &name,
                     ctx.f64(SK_VSPEED).unwrap_or(0.17),
@@ -623,7 +826,9 @@ impl SkewerCore {
     }
 
     fn insert(&mut self, ctx: &mut Ctx, prim: &Primitive) -> Status {
-        let Some(p) = ctx.pose(SK_POSE) else { return self.fail(ctx, "no pose given") };
+        let Some(p) = ctx.pose(SK_POSE) else {
+            return self.fail(ctx, "no pose given");
+        };
         let st = match self.m.state() {
             Ok(s) => s,
             Err(e) => return self.fail(ctx, e),
@@ -636,9 +841,20 @@ impl SkewerCore {
         let dist = (q[2] - floor).max(1e-4);
         // Synchronise the tilt with the descent: the fork tilts gradually as it goes in.
         let dpitch = (prim.end_pitch - st.pose.pitch).abs();
-        let ang = if dpitch > 1e-6 { dpitch * prim.speed / dist } else { 1.0 };
+        let ang = if dpitch > 1e-6 {
+            dpitch * prim.speed / dist
+        } else {
+            1.0
+        };
         let target = fork_pose([q[0], q[1], floor], st.pose.roll, prim.end_pitch);
-        if let Err(e) = self.m.start(ctx.now(), target, prim.speed, ang, ctx.f64(SK_FORCE).unwrap_or(20.0), ctx.f64(SK_TIMEOUT).unwrap_or(10.0)) {
+        if let Err(e) = self.m.start(
+            ctx.now(),
+            target,
+            prim.speed,
+            ang,
+            ctx.f64(SK_FORCE).unwrap_or(20.0),
+            ctx.f64(SK_TIMEOUT).unwrap_or(10.0),
+        ) {
             return self.fail(ctx, e);
         }
         self.phase = SkPhase::Insert;
@@ -655,17 +871,27 @@ impl SkewerCore {
                     Err(e) => return self.fail(ctx, e),
                 };
                 self.prim = Some(prim);
-                let Some(p) = ctx.pose(SK_POSE) else { return self.fail(ctx, "no pose given") };
+                let Some(p) = ctx.pose(SK_POSE) else {
+                    return self.fail(ctx, "no pose given");
+                };
                 let st = match self.m.state() {
                     Ok(s) => s,
                     Err(e) => return self.fail(ctx, e),
                 };
                 let roll = roll_of(&p) + prim.roll_offset;
-                let needs_turn = (st.pose.pitch - prim.start_pitch).abs() > 1.0 * DEG || (st.pose.roll - roll).abs() > 1.0 * DEG;
+                let needs_turn = (st.pose.pitch - prim.start_pitch).abs() > 1.0 * DEG
+                    || (st.pose.roll - roll).abs() > 1.0 * DEG;
                 tracing::info!(?prim, kind = ?self.kind, "skewer");
                 if needs_turn {
                     let target = fork_pose(st.pose.position, roll, prim.start_pitch);
-                    if let Err(e) = self.m.start(now, target, 0.05, ctx.f64(SK_ANG).unwrap_or(1.0), limit, ctx.f64(SK_TIMEOUT).unwrap_or(10.0)) {
+                    if let Err(e) = self.m.start(
+                        now,
+                        target,
+                        0.05,
+                        ctx.f64(SK_ANG).unwrap_or(1.0),
+                        limit,
+                        ctx.f64(SK_TIMEOUT).unwrap_or(10.0),
+                    ) {
                         return self.fail(ctx, e);
                     }
                     self.phase = SkPhase::Tilt;
@@ -763,7 +989,10 @@ pub fn scoop_decl() -> NodeDecl {
 
 impl NodeImpl for Scoop {
     fn create(init: &Init) -> Result<Self, String> {
-        Ok(Scoop { m: robot(init, 0)?, phase: 0 })
+        Ok(Scoop {
+            m: robot(init, 0)?,
+            phase: 0,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -777,21 +1006,35 @@ impl NodeImpl for Scoop {
             }
         };
         let q = st.pose.position;
-        let start = |m: &mut Guarded, target: ForkPose, v: f64, w: f64| m.start(now, target, v, w, limit, 15.0);
+        let start = |m: &mut Guarded, target: ForkPose, v: f64, w: f64| {
+            m.start(now, target, v, w, limit, 15.0)
+        };
         let r = match self.phase {
             0 => {
                 let pitch = ctx.f64(Self::PITCH).unwrap_or(80.0) * DEG;
                 let rise = ctx.f64(Self::RISE).unwrap_or(0.005);
                 let w = ctx.f64(Self::ANG).unwrap_or(1.0);
                 let dur = ((pitch - st.pose.pitch).abs() / w.max(1e-3)).max(0.05);
-                start(&mut self.m, fork_pose([q[0], q[1], q[2] + rise], st.pose.roll, pitch), (rise / dur).max(1e-3), w).map(|_| 1)
+                start(
+                    &mut self.m,
+                    fork_pose([q[0], q[1], q[2] + rise], st.pose.roll, pitch),
+                    (rise / dur).max(1e-3),
+                    w,
+                )
+                .map(|_| 1)
             }
             1 => match self.m.poll(now) {
                 Step::Running => return Status::Running,
                 Step::Reached | Step::GuardTripped(_) => {
                     // A guard trip while rotating against the plate ends the rotation early.
                     let lift = ctx.f64(Self::LIFT).unwrap_or(0.05);
-                    start(&mut self.m, fork_pose([q[0], q[1], q[2] + lift], st.pose.roll, st.pose.pitch), ctx.f64(Self::LIFT_SPEED).unwrap_or(0.05), 1.0).map(|_| 2)
+                    start(
+                        &mut self.m,
+                        fork_pose([q[0], q[1], q[2] + lift], st.pose.roll, st.pose.pitch),
+                        ctx.f64(Self::LIFT_SPEED).unwrap_or(0.05),
+                        1.0,
+                    )
+                    .map(|_| 2)
                 }
                 Step::Failed(e) => Err(e),
             },
@@ -831,15 +1074,34 @@ mod tests {
     #[test]
     fn primitive_names_parse() {
         let p = primitive("tilted-angled_90", 0.17, 0.08, 65.0 * DEG, 25.0 * DEG).unwrap();
-        assert_eq!(p, Primitive { start_pitch: 25.0 * DEG, end_pitch: 65.0 * DEG, speed: 0.08, roll_offset: 90.0 * DEG });
-        assert_eq!(primitive("vertical", 0.17, 0.08, 1.0, 0.4).unwrap().end_pitch, 0.0);
-        assert_eq!(primitive("angled", 0.17, 0.08, 1.0, 0.4).unwrap().speed, 0.08);
+        assert_eq!(
+            p,
+            Primitive {
+                start_pitch: 25.0 * DEG,
+                end_pitch: 65.0 * DEG,
+                speed: 0.08,
+                roll_offset: 90.0 * DEG
+            }
+        );
+        assert_eq!(
+            primitive("vertical", 0.17, 0.08, 1.0, 0.4)
+                .unwrap()
+                .end_pitch,
+            0.0
+        );
+        assert_eq!(
+            primitive("angled", 0.17, 0.08, 1.0, 0.4).unwrap().speed,
+            0.08
+        );
         assert!(primitive("sideways", 0.17, 0.08, 1.0, 0.4).is_err());
     }
 
     #[test]
     fn onset_needs_two_samples() {
-        assert_eq!(contact_onset(&[0.1, 0.4, 0.1, 0.3, 0.5, 2.0], 0.25), Some(3));
+        assert_eq!(
+            contact_onset(&[0.1, 0.4, 0.1, 0.3, 0.5, 2.0], 0.25),
+            Some(3)
+        );
         assert_eq!(contact_onset(&[0.1, 0.2], 0.25), None);
     }
 }

@@ -20,7 +20,11 @@ pub struct Rgb<'a> {
 impl<'a> Rgb<'a> {
     pub fn new(w: usize, h: usize, data: &'a [u8]) -> Result<Self, String> {
         if data.len() != w * h * 3 {
-            return Err(format!("RGB image of {w}x{h} needs {} bytes, got {}", w * h * 3, data.len()));
+            return Err(format!(
+                "RGB image of {w}x{h} needs {} bytes, got {}",
+                w * h * 3,
+                data.len()
+            ));
         }
         Ok(Rgb { w, h, data })
     }
@@ -74,7 +78,13 @@ impl Geometry<'_> {
     /// The robot-frame point at pixel index `i` (of a `w`-wide image), if depth is valid.
     pub fn point(&self, i: usize, w: usize) -> Option<Point3<f64>> {
         let z = *self.depth.get(i)? as f64;
-        deproject(&self.k, &self.cam_to_robot, (i % w) as f64 + 0.5, (i / w) as f64 + 0.5, z)
+        deproject(
+            &self.k,
+            &self.cam_to_robot,
+            (i % w) as f64 + 0.5,
+            (i / w) as f64 + 0.5,
+            z,
+        )
     }
 
     pub fn project(&self, p: &Point3<f64>) -> Option<(f64, f64, f64)> {
@@ -105,7 +115,16 @@ pub struct SegParams {
 
 impl Default for SegParams {
     fn default() -> Self {
-        SegParams { plate_v_min: 0.55, plate_s_max: 0.12, food_s_margin: 0.1, min_height: 0.003, max_height: 0.06, search_fraction: 0.95, flat_fraction: 0.76, min_area: 60 }
+        SegParams {
+            plate_v_min: 0.55,
+            plate_s_max: 0.12,
+            food_s_margin: 0.1,
+            min_height: 0.003,
+            max_height: 0.06,
+            search_fraction: 0.95,
+            flat_fraction: 0.76,
+            min_area: 60,
+        }
     }
 }
 
@@ -134,9 +153,14 @@ pub fn segment(img: &Rgb, geo: Option<&Geometry>, p: &SegParams) -> Result<Scene
         plate_like[i] = v >= p.plate_v_min && s <= p.plate_s_max;
     }
     let comps = components(&plate_like, w, h, 1);
-    let Some(plate) = comps.iter().max_by_key(|c| c.area) else { return Err("no plate in view (no bright low-saturation region)".into()) };
+    let Some(plate) = comps.iter().max_by_key(|c| c.area) else {
+        return Err("no plate in view (no bright low-saturation region)".into());
+    };
     if plate.area < n / 50 {
-        return Err(format!("no plate in view: the largest bright low-saturation region has only {} px", plate.area));
+        return Err(format!(
+            "no plate in view: the largest bright low-saturation region has only {} px",
+            plate.area
+        ));
     }
     let [u0, v0, u1, v1] = plate.bbox;
     let (pcu, pcv) = ((u0 + u1) as f64 / 2.0 + 0.5, (v0 + v1) as f64 / 2.0 + 0.5);
@@ -159,7 +183,10 @@ pub fn segment(img: &Rgb, geo: Option<&Geometry>, p: &SegParams) -> Result<Scene
         median_f64(&mut zs)
     });
     let mut food = vec![false; n];
-    let (rs2, rf2) = ((p.search_fraction * pr).powi(2), (p.flat_fraction * pr).powi(2));
+    let (rs2, rf2) = (
+        (p.search_fraction * pr).powi(2),
+        (p.flat_fraction * pr).powi(2),
+    );
     for (i, f) in food.iter_mut().enumerate() {
         let (du, dv) = ((i % w) as f64 + 0.5 - pcu, (i / w) as f64 + 0.5 - pcv);
         let r2 = du * du + dv * dv;
@@ -180,7 +207,13 @@ pub fn segment(img: &Rgb, geo: Option<&Geometry>, p: &SegParams) -> Result<Scene
         }
         *f = is_food;
     }
-    Ok(Scene { w, h, food, plate_px: (pcu, pcv, pr), plate_z })
+    Ok(Scene {
+        w,
+        h,
+        food,
+        plate_px: (pcu, pcv, pr),
+        plate_z,
+    })
 }
 
 /// One connected region.
@@ -209,7 +242,12 @@ pub fn components(mask: &[bool], w: usize, h: usize, min_area: usize) -> Vec<Blo
         while let Some(i) = stack.pop() {
             pixels.push(i as u32);
             let (u, v) = (i % w, i / w);
-            bbox = [bbox[0].min(u), bbox[1].min(v), bbox[2].max(u), bbox[3].max(v)];
+            bbox = [
+                bbox[0].min(u),
+                bbox[1].min(v),
+                bbox[2].max(u),
+                bbox[3].max(v),
+            ];
             let mut visit = |j: usize| {
                 if mask[j] && !seen[j] {
                     seen[j] = true;
@@ -230,7 +268,11 @@ pub fn components(mask: &[bool], w: usize, h: usize, min_area: usize) -> Vec<Blo
             }
         }
         if pixels.len() >= min_area {
-            out.push(Blob { area: pixels.len(), pixels, bbox });
+            out.push(Blob {
+                area: pixels.len(),
+                pixels,
+                bbox,
+            });
         }
     }
     out
@@ -270,7 +312,12 @@ pub fn moments(pixels: &[u32], w: usize) -> Option<Moments> {
     let tr = a + c;
     let disc = ((a - c) * (a - c) / 4.0 + b * b).sqrt();
     let (l1, l2) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(1e-9));
-    Some(Moments { cu, cv, angle, elongation: (l1 / l2).sqrt() })
+    Some(Moments {
+        cu,
+        cv,
+        angle,
+        elongation: (l1 / l2).sqrt(),
+    })
 }
 
 /// A detection as Detect writes it: see the crate docs for the list layout.
@@ -284,18 +331,34 @@ pub struct Detection {
 
 impl Detection {
     pub fn to_vec(&self) -> Vec<f64> {
-        vec![self.bbox[0], self.bbox[1], self.bbox[2], self.bbox[3], self.score, self.cx, self.cy]
+        vec![
+            self.bbox[0],
+            self.bbox[1],
+            self.bbox[2],
+            self.bbox[3],
+            self.score,
+            self.cx,
+            self.cy,
+        ]
     }
 
     pub fn from_slice(v: &[f64]) -> Result<Self, String> {
         if v.len() < 4 {
-            return Err(format!("a detection is [u_min, v_min, u_max, v_max, score, cx, cy]; got {} numbers", v.len()));
+            return Err(format!(
+                "a detection is [u_min, v_min, u_max, v_max, score, cx, cy]; got {} numbers",
+                v.len()
+            ));
         }
         let bbox = [v[0], v[1], v[2], v[3]];
         let score = v.get(4).copied().unwrap_or(1.0);
         let cx = v.get(5).copied().unwrap_or((v[0] + v[2]) / 2.0);
         let cy = v.get(6).copied().unwrap_or((v[1] + v[3]) / 2.0);
-        Ok(Detection { bbox, score, cx, cy })
+        Ok(Detection {
+            bbox,
+            score,
+            cx,
+            cy,
+        })
     }
 }
 
@@ -310,7 +373,12 @@ pub fn detect(scene: &Scene, min_area: usize) -> Vec<Detection> {
             let m = moments(&b.pixels, scene.w)?;
             let [u0, v0, u1, v1] = b.bbox;
             let box_area = ((u1 - u0 + 1) * (v1 - v0 + 1)) as f64;
-            Some(Detection { bbox: [u0 as f64, v0 as f64, u1 as f64 + 1.0, v1 as f64 + 1.0], score: (b.area as f64 / box_area).min(1.0), cx: m.cu, cy: m.cv })
+            Some(Detection {
+                bbox: [u0 as f64, v0 as f64, u1 as f64 + 1.0, v1 as f64 + 1.0],
+                score: (b.area as f64 / box_area).min(1.0),
+                cx: m.cu,
+                cy: m.cv,
+            })
         })
         .collect()
 }
@@ -329,19 +397,33 @@ pub fn item_pixels(scene: &Scene, det: &Detection) -> Vec<u32> {
         }
     }
     let blobs = components(&mask, w, scene.h, 1);
-    blobs.into_iter().max_by_key(|b| b.area).map(|b| b.pixels).unwrap_or_default()
+    blobs
+        .into_iter()
+        .max_by_key(|b| b.area)
+        .map(|b| b.pixels)
+        .unwrap_or_default()
 }
 
 /// The pixel of `pixels` nearest (u, v).
 pub fn nearest_pixel(pixels: &[u32], w: usize, u: f64, v: f64) -> Option<u32> {
     pixels.iter().copied().min_by(|&a, &b| {
-        let d = |i: u32| ((i as usize % w) as f64 + 0.5 - u).powi(2) + ((i as usize / w) as f64 + 0.5 - v).powi(2);
+        let d = |i: u32| {
+            ((i as usize % w) as f64 + 0.5 - u).powi(2)
+                + ((i as usize / w) as f64 + 0.5 - v).powi(2)
+        };
         d(a).total_cmp(&d(b))
     })
 }
 
 /// Median of the valid depths in a (2r+1)² window around pixel i that are also in `keep`.
-pub fn depth_around(depth: &[f32], w: usize, h: usize, i: usize, r: usize, keep: Option<&[bool]>) -> Option<f64> {
+pub fn depth_around(
+    depth: &[f32],
+    w: usize,
+    h: usize,
+    i: usize,
+    r: usize,
+    keep: Option<&[bool]>,
+) -> Option<f64> {
     let (u, v) = (i % w, i / w);
     let mut zs = Vec::new();
     for y in v.saturating_sub(r)..(v + r + 1).min(h) {
@@ -403,16 +485,33 @@ pub fn tine_tips(img: &Rgb, depth: &[f32], near: f32, steel_s_max: f32) -> Optio
     let blobs = components(&mask, img.w, img.h, 20);
     let pixels: Vec<u32> = blobs.into_iter().flat_map(|b| b.pixels).collect();
     let vmax = pixels.iter().map(|&i| i as usize / img.w).max()?;
-    let tips: Vec<u32> = pixels.iter().copied().filter(|&i| i as usize / img.w + 3 >= vmax).collect();
-    let u = tips.iter().map(|&i| (i as usize % img.w) as f64 + 0.5).sum::<f64>() / tips.len() as f64;
-    let v = tips.iter().map(|&i| (i as usize / img.w) as f64 + 0.5).sum::<f64>() / tips.len() as f64;
+    let tips: Vec<u32> = pixels
+        .iter()
+        .copied()
+        .filter(|&i| i as usize / img.w + 3 >= vmax)
+        .collect();
+    let u = tips
+        .iter()
+        .map(|&i| (i as usize % img.w) as f64 + 0.5)
+        .sum::<f64>()
+        / tips.len() as f64;
+    let v = tips
+        .iter()
+        .map(|&i| (i as usize / img.w) as f64 + 0.5)
+        .sum::<f64>()
+        / tips.len() as f64;
     let mut zs: Vec<f64> = tips.iter().map(|&i| depth[i as usize] as f64).collect();
     Some((u, v, median_f64(&mut zs)?))
 }
 
 /// Fraction of the pixels in `region` ([u0, v0, u1, v1), clipped) nearer than `near` m.
 pub fn near_fraction(depth: &[f32], w: usize, h: usize, region: [usize; 4], near: f32) -> f64 {
-    let (u0, v0, u1, v1) = (region[0].min(w), region[1].min(h), region[2].min(w), region[3].min(h));
+    let (u0, v0, u1, v1) = (
+        region[0].min(w),
+        region[1].min(h),
+        region[2].min(w),
+        region[3].min(h),
+    );
     let (mut k, mut n) = (0usize, 0usize);
     for v in v0..v1 {
         for u in u0..u1 {
@@ -433,12 +532,19 @@ pub fn near_fraction(depth: &[f32], w: usize, h: usize, region: [usize; 4], near
 /// Fraction of the pixels in `region` that differ from the reference image by more
 /// than `tol` (sum of absolute channel differences).
 pub fn changed_fraction(img: &Rgb, reference: &[u8], region: [usize; 4], tol: u32) -> f64 {
-    let (u0, v0, u1, v1) = (region[0].min(img.w), region[1].min(img.h), region[2].min(img.w), region[3].min(img.h));
+    let (u0, v0, u1, v1) = (
+        region[0].min(img.w),
+        region[1].min(img.h),
+        region[2].min(img.w),
+        region[3].min(img.h),
+    );
     let (mut k, mut n) = (0usize, 0usize);
     for v in v0..v1 {
         for u in u0..u1 {
             let i = 3 * (v * img.w + u);
-            let d: u32 = (0..3).map(|c| (img.data[i + c] as i32 - reference[i + c] as i32).unsigned_abs()).sum();
+            let d: u32 = (0..3)
+                .map(|c| (img.data[i + c] as i32 - reference[i + c] as i32).unsigned_abs())
+                .sum();
             n += 1;
             if d > tol {
                 k += 1;
@@ -477,7 +583,13 @@ pub fn appearance(img: &Rgb, pixels: &[u32]) -> Option<Appearance> {
         sv2 += (v * v) as f64;
     }
     let mv = sv / n;
-    Some(Appearance { saturation: ss / n, value: mv, texture: (sv2 / n - mv * mv).max(0.0).sqrt(), elongation: m.elongation, area: pixels.len() })
+    Some(Appearance {
+        saturation: ss / n,
+        value: mv,
+        texture: (sv2 / n - mv * mv).max(0.0).sqrt(),
+        elongation: m.elongation,
+        area: pixels.len(),
+    })
 }
 
 #[cfg(test)]
@@ -511,8 +623,20 @@ mod tests {
     fn segments_two_items_on_a_plate() {
         let (w, h, d) = picture();
         let img = Rgb::new(w, h, &d).unwrap();
-        let s = segment(&img, None, &SegParams { min_area: 10, ..Default::default() }).unwrap();
-        assert!((s.plate_px.0 - 50.0).abs() < 2.0 && (s.plate_px.2 - 35.0).abs() < 2.0, "{:?}", s.plate_px);
+        let s = segment(
+            &img,
+            None,
+            &SegParams {
+                min_area: 10,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert!(
+            (s.plate_px.0 - 50.0).abs() < 2.0 && (s.plate_px.2 - 35.0).abs() < 2.0,
+            "{:?}",
+            s.plate_px
+        );
         let dets = detect(&s, 10);
         assert_eq!(dets.len(), 2, "{dets:?}");
         assert_eq!(dets[0].bbox, [30.0, 30.0, 50.0, 36.0]);
@@ -526,7 +650,10 @@ mod tests {
         let w = 20;
         let px: Vec<u32> = (0..10).map(|k| (k * w + k) as u32).collect();
         let m = moments(&px, w).unwrap();
-        assert!((m.angle - std::f64::consts::FRAC_PI_4).abs() < 1e-9, "{m:?}");
+        assert!(
+            (m.angle - std::f64::consts::FRAC_PI_4).abs() < 1e-9,
+            "{m:?}"
+        );
     }
 
     #[test]
@@ -540,7 +667,12 @@ mod tests {
 
     #[test]
     fn detection_round_trips_through_a_list() {
-        let d = Detection { bbox: [1.0, 2.0, 3.0, 4.0], score: 0.5, cx: 2.0, cy: 3.0 };
+        let d = Detection {
+            bbox: [1.0, 2.0, 3.0, 4.0],
+            score: 0.5,
+            cx: 2.0,
+            cy: 3.0,
+        };
         assert_eq!(Detection::from_slice(&d.to_vec()).unwrap(), d);
         assert!(Detection::from_slice(&[1.0]).is_err());
     }

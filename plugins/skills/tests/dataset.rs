@@ -8,7 +8,10 @@ use std::time::Duration;
 
 use tines_engine::{Status, TreeSource};
 use tines_host::{Session, SessionOptions};
-use tines_skills::dataset::{choose_test, npy_f32, npy_i64, record_paths, DatasetReader, DatasetWriter, Npy, Record, Sample, MANIFEST};
+use tines_skills::dataset::{
+    choose_test, npy_f32, npy_i64, record_paths, DatasetReader, DatasetWriter, Npy, Record, Sample,
+    MANIFEST,
+};
 
 fn tmp(name: &str) -> PathBuf {
     static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
@@ -23,7 +26,11 @@ fn synthetic(seed: u32) -> (Vec<u8>, Vec<f32>) {
     let mut px = Vec::with_capacity(200 * 200 * 3);
     for y in 0..200u32 {
         for x in 0..200u32 {
-            px.extend_from_slice(&[(x + seed * 10) as u8, (y / 2 + 40) as u8, (200 - x / 2 - y / 4) as u8]);
+            px.extend_from_slice(&[
+                (x + seed * 10) as u8,
+                (y / 2 + 40) as u8,
+                (200 - x / 2 - y / 4) as u8,
+            ]);
         }
     }
     let f = (0..26).map(|i| i as f32 * 0.25 + seed as f32).collect();
@@ -31,12 +38,32 @@ fn synthetic(seed: u32) -> (Vec<u8>, Vec<f32>) {
 }
 
 fn record(split: &str, label: &str) -> Record {
-    Record { index: 0, split: split.into(), label: label.into(), class: 0, plate: Some("p".into()), seed: Some("1".into()), pose: vec![0.5, 0.0, 0.03, 0.0, 0.0, 0.0, 1.0], peak_force: None, time: None, food: None }
+    Record {
+        index: 0,
+        split: split.into(),
+        label: label.into(),
+        class: 0,
+        plate: Some("p".into()),
+        seed: Some("1".into()),
+        pose: vec![0.5, 0.0, 0.03, 0.0, 0.0, 0.0, 1.0],
+        peak_force: None,
+        time: None,
+        food: None,
+    }
 }
 
 fn write(w: &mut DatasetWriter, split: &str, label: &str, seed: u32) -> Record {
     let (px, f) = synthetic(seed);
-    w.write(record(split, label), &Sample { rgb: &px, width: 200, height: 200, force: &f }).unwrap()
+    w.write(
+        record(split, label),
+        &Sample {
+            rgb: &px,
+            width: 200,
+            height: 200,
+            force: &f,
+        },
+    )
+    .unwrap()
 }
 
 #[test]
@@ -46,11 +73,17 @@ fn npy_header_is_v1_and_aligned() {
     let hlen = u16::from_le_bytes([b[8], b[9]]) as usize;
     assert_eq!((10 + hlen) % 64, 0, "header padded to 64 bytes");
     let header = std::str::from_utf8(&b[10..10 + hlen]).unwrap();
-    assert!(header.starts_with("{'descr': '<f4', 'fortran_order': False, 'shape': (26,), }"), "{header}");
+    assert!(
+        header.starts_with("{'descr': '<f4', 'fortran_order': False, 'shape': (26,), }"),
+        "{header}"
+    );
     assert!(header.ends_with('\n'));
     assert_eq!(b.len(), 10 + hlen + 26 * 4);
     let n = Npy::parse(&b).unwrap();
-    assert_eq!((n.descr.as_str(), n.shape.as_slice()), ("<f4", &[26usize][..]));
+    assert_eq!(
+        (n.descr.as_str(), n.shape.as_slice()),
+        ("<f4", &[26usize][..])
+    );
     assert_eq!(n.to_f32().unwrap(), vec![1.5; 26]);
     let l = Npy::parse(&npy_i64(&[1], &[2])).unwrap();
     assert_eq!(l.to_i64().unwrap(), vec![2]);
@@ -66,10 +99,34 @@ fn writer_reader_round_trip() {
     let a = write(&mut w, "train", "vertical", 1);
     let b = write(&mut w, "train", "angled", 2);
     let c = write(&mut w, "test", "angled", 3);
-    assert_eq!((a.index, b.index, c.index), (0, 1, 0), "numbering is per split");
+    assert_eq!(
+        (a.index, b.index, c.index),
+        (0, 1, 0),
+        "numbering is per split"
+    );
     assert_eq!((a.class, b.class), (0, 1));
-    assert!(w.write(record("val", "angled"), &Sample { rgb: &[0; 12], width: 2, height: 2, force: &[0.0] }).is_err());
-    assert!(w.write(record("train", "soft"), &Sample { rgb: &[0; 12], width: 2, height: 2, force: &[0.0] }).is_err());
+    assert!(w
+        .write(
+            record("val", "angled"),
+            &Sample {
+                rgb: &[0; 12],
+                width: 2,
+                height: 2,
+                force: &[0.0]
+            }
+        )
+        .is_err());
+    assert!(w
+        .write(
+            record("train", "soft"),
+            &Sample {
+                rgb: &[0; 12],
+                width: 2,
+                height: 2,
+                force: &[0.0]
+            }
+        )
+        .is_err());
     drop(w);
 
     for s in ["train", "test"] {
@@ -89,7 +146,13 @@ fn writer_reader_round_trip() {
     let (px, f) = synthetic(2);
     assert_eq!(l.force, f, "force window read back exactly");
     assert_eq!((l.width, l.height), (200, 200));
-    let mad = l.rgb.iter().zip(&px).map(|(a, b)| (*a as f64 - *b as f64).abs()).sum::<f64>() / px.len() as f64;
+    let mad = l
+        .rgb
+        .iter()
+        .zip(&px)
+        .map(|(a, b)| (*a as f64 - *b as f64).abs())
+        .sum::<f64>()
+        / px.len() as f64;
     assert!(mad < 3.0, "JPEG keeps the image (mean abs diff {mad:.2})");
     // RGB order survives: channel means of the decoded image match the source's.
     for ch in 0..3 {
@@ -114,9 +177,13 @@ fn a_killed_record_is_ignored_and_numbering_resumes() {
     fs::write(&img, b"garbage, half a jpeg").unwrap();
     fs::write(force.with_file_name(".00002.npy.tmp"), b"\x93NUMPY").unwrap();
     assert!(!label.exists());
-    let mut m = fs::OpenOptions::new().append(true).open(root.join(MANIFEST)).unwrap();
+    let mut m = fs::OpenOptions::new()
+        .append(true)
+        .open(root.join(MANIFEST))
+        .unwrap();
     use std::io::Write;
-    m.write_all(br#"{"index":2,"split":"train","label":"ang"#).unwrap();
+    m.write_all(br#"{"index":2,"split":"train","label":"ang"#)
+        .unwrap();
     drop(m);
 
     // The reader sees only the complete records.
@@ -130,9 +197,15 @@ fn a_killed_record_is_ignored_and_numbering_resumes() {
     // A resumed writer continues after the last complete record and overwrites the leftovers.
     let mut w = DatasetWriter::open(&root).unwrap();
     assert_eq!((w.next_index("train"), w.next_index("test")), (2, 1));
-    assert!(!force.with_file_name(".00002.npy.tmp").exists(), "temporaries cleaned up");
+    assert!(
+        !force.with_file_name(".00002.npy.tmp").exists(),
+        "temporaries cleaned up"
+    );
     let text = fs::read_to_string(root.join(MANIFEST)).unwrap();
-    assert!(text.ends_with('\n') && text.lines().count() == 3, "torn line dropped: {text:?}");
+    assert!(
+        text.ends_with('\n') && text.lines().count() == 3,
+        "torn line dropped: {text:?}"
+    );
     let rec = write(&mut w, "train", "angled", 4);
     assert_eq!(rec.index, 2);
     write(&mut w, "test", "angled", 5);
@@ -156,12 +229,18 @@ fn a_killed_record_is_ignored_and_numbering_resumes() {
 
 #[test]
 fn split_choice_is_deterministic_and_near_the_fraction() {
-    let draws: Vec<bool> = (0..5000).map(|n| choose_test(0, "plate", "3", n, 0.2)).collect();
-    let again: Vec<bool> = (0..5000).map(|n| choose_test(0, "plate", "3", n, 0.2)).collect();
+    let draws: Vec<bool> = (0..5000)
+        .map(|n| choose_test(0, "plate", "3", n, 0.2))
+        .collect();
+    let again: Vec<bool> = (0..5000)
+        .map(|n| choose_test(0, "plate", "3", n, 0.2))
+        .collect();
     assert_eq!(draws, again);
     let frac = draws.iter().filter(|t| **t).count() as f64 / 5000.0;
     assert!((frac - 0.2).abs() < 0.03, "test fraction {frac}");
-    let other: Vec<bool> = (0..5000).map(|n| choose_test(0, "plate", "4", n, 0.2)).collect();
+    let other: Vec<bool> = (0..5000)
+        .map(|n| choose_test(0, "plate", "4", n, 0.2))
+        .collect();
     assert_ne!(draws, other, "another seed, another split");
     assert!((0..100).all(|n| !choose_test(0, "p", "s", n, 0.0)));
     assert!((0..100).all(|n| choose_test(0, "p", "s", n, 1.0)));
@@ -170,18 +249,27 @@ fn split_choice_is_deterministic_and_near_the_fraction() {
 // ---- through the host, with the sim ---------------------------------------------------------
 
 fn lib_name(stem: &str) -> String {
-    format!("{}{stem}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
+    format!(
+        "{}{stem}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    )
 }
 
 fn plugin_dir(stem: &str) -> Option<PathBuf> {
     let exe = std::env::current_exe().ok()?;
     let deps = exe.parent()?.to_path_buf();
     let up = deps.parent()?.to_path_buf();
-    [deps, up].into_iter().find(|d| d.join(lib_name(stem)).exists())
+    [deps, up]
+        .into_iter()
+        .find(|d| d.join(lib_name(stem)).exists())
 }
 
 fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
 }
 
 fn sim_session(items: &str) -> Session {
@@ -199,7 +287,14 @@ fn sim_session(items: &str) -> Session {
         config: Some(repo().join("config/sim.yaml")),
         extra_plugins: extra,
         plugin_path: path,
-        overrides: [("plate", plate.display().to_string()), ("seed", "5".to_string()), ("items", items.to_string())].into_iter().map(|(k, v)| (k.to_string(), v)).collect(),
+        overrides: [
+            ("plate", plate.display().to_string()),
+            ("seed", "5".to_string()),
+            ("items", items.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect(),
     };
     Session::open(&opts, None).unwrap_or_else(|e| panic!("the sim session opens: {e}"))
 }
@@ -208,7 +303,9 @@ fn run_tree(s: &Session, dir: &Path, yaml: &str, max_ticks: usize) -> Status {
     fs::create_dir_all(dir).unwrap();
     let p = dir.join("tree.yaml");
     fs::write(&p, yaml).unwrap();
-    let mut loaded = s.compile(TreeSource::read(&p)).unwrap_or_else(|e| panic!("tree compiles: {e}"));
+    let mut loaded = s
+        .compile(TreeSource::read(&p))
+        .unwrap_or_else(|e| panic!("tree compiles: {e}"));
     let mut t = Duration::ZERO;
     for _ in 0..max_ticks {
         let st = s.tick(&mut loaded.tree, t);
@@ -229,10 +326,24 @@ fn collect_tree_records_every_item_of_a_small_plate() {
     let ds = dir.join("ds");
     let yaml = yaml
         .replace("../.tines/datasets/sim_train", &ds.display().to_string())
-        .replace("include: [common/acquire.yaml]", &format!("include: [{}]", repo().join("trees/common/acquire.yaml").display()));
-    assert_eq!(run_tree(&s, &dir, &yaml, 4000), Status::Success, "collection clears the plate");
+        .replace(
+            "include: [common/acquire.yaml]",
+            &format!(
+                "include: [{}]",
+                repo().join("trees/common/acquire.yaml").display()
+            ),
+        );
+    assert_eq!(
+        run_tree(&s, &dir, &yaml, 4000),
+        Status::Success,
+        "collection clears the plate"
+    );
     let r = DatasetReader::open(&ds).unwrap();
-    assert!((2..=3).contains(&r.records.len()), "one record per probed item: {}", r.records.len());
+    assert!(
+        (2..=3).contains(&r.records.len()),
+        "one record per probed item: {}",
+        r.records.len()
+    );
     for rec in &r.records {
         let l = r.load(rec).unwrap();
         assert_eq!(l.force.len(), 26);
@@ -249,7 +360,14 @@ fn collect_tree_records_every_item_of_a_small_plate() {
 /// Runtime is not set up (tools/setup-onnxruntime).
 #[test]
 fn shipped_models_pass_the_classify_contract() {
-    let models: Vec<(&str, &str)> = [("hapticvisualnet.onnx", "both"), ("haptic_only.onnx", "haptic"), ("vision_only.onnx", "vision")].into_iter().filter(|(m, _)| repo().join("models").join(m).exists()).collect();
+    let models: Vec<(&str, &str)> = [
+        ("hapticvisualnet.onnx", "both"),
+        ("haptic_only.onnx", "haptic"),
+        ("vision_only.onnx", "vision"),
+    ]
+    .into_iter()
+    .filter(|(m, _)| repo().join("models").join(m).exists())
+    .collect();
     if models.is_empty() {
         eprintln!("skipped: no trained model in models/");
         return;
@@ -258,7 +376,10 @@ fn shipped_models_pass_the_classify_contract() {
         eprintln!("skipped: ONNX Runtime not set up (tools/setup-onnxruntime)");
         return;
     }
-    assert!(plugin_dir("tines_learned").is_some(), "libtines_learned is built next to the tests (a dev-dependency)");
+    assert!(
+        plugin_dir("tines_learned").is_some(),
+        "libtines_learned is built next to the tests (a dev-dependency)"
+    );
     let s = sim_session("1");
     for (m, inputs) in models {
         let size = fs::metadata(repo().join("models").join(m)).unwrap().len();

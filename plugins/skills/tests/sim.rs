@@ -9,7 +9,11 @@ use tines_engine::{Status, TreeSource};
 use tines_host::{Session, SessionOptions};
 
 fn lib_name(stem: &str) -> String {
-    format!("{}{stem}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
+    format!(
+        "{}{stem}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    )
 }
 
 /// The directory holding `lib<stem>.so`: next to the test executable or one above.
@@ -17,7 +21,9 @@ fn plugin_dir(stem: &str) -> Option<PathBuf> {
     let exe = std::env::current_exe().ok()?;
     let deps = exe.parent()?.to_path_buf();
     let up = deps.parent()?.to_path_buf();
-    [deps, up].into_iter().find(|d| d.join(lib_name(stem)).exists())
+    [deps, up]
+        .into_iter()
+        .find(|d| d.join(lib_name(stem)).exists())
 }
 
 fn repo() -> PathBuf {
@@ -33,18 +39,34 @@ fn session(test: &str) -> Option<Session> {
 fn session_with(test: &str, extra: &[(&str, &str)]) -> Option<Session> {
     // cargo builds both cdylibs for these tests (tines-sim is a dev-dependency for that
     // reason alone), so a missing one is a build problem, not a reason to skip.
-    let sim = plugin_dir("tines_sim").unwrap_or_else(|| panic!("{test}: {} not found next to the test executable", lib_name("tines_sim")));
-    let skills = plugin_dir("tines_skills").unwrap_or_else(|| panic!("{test}: {} not found next to the test executable", lib_name("tines_skills")));
+    let sim = plugin_dir("tines_sim").unwrap_or_else(|| {
+        panic!(
+            "{test}: {} not found next to the test executable",
+            lib_name("tines_sim")
+        )
+    });
+    let skills = plugin_dir("tines_skills").unwrap_or_else(|| {
+        panic!(
+            "{test}: {} not found next to the test executable",
+            lib_name("tines_skills")
+        )
+    });
     let cfg = repo().join("config/sim.yaml");
-    let plate = repo().join("config/plates/plate1.yaml").canonicalize().unwrap();
+    let plate = repo()
+        .join("config/plates/plate1.yaml")
+        .canonicalize()
+        .unwrap();
     let opts = SessionOptions {
         config: Some(cfg),
         extra_plugins: vec![skills.join(lib_name("tines_skills"))],
         plugin_path: vec![skills, sim],
-        overrides: [("plate".to_string(), plate.display().to_string()), ("seed".to_string(), "1".to_string())]
-            .into_iter()
-            .chain(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())))
-            .collect(),
+        overrides: [
+            ("plate".to_string(), plate.display().to_string()),
+            ("seed".to_string(), "1".to_string()),
+        ]
+        .into_iter()
+        .chain(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())))
+        .collect(),
     };
     match Session::open(&opts, None) {
         Ok(s) => Some(s),
@@ -76,8 +98,13 @@ struct Run {
 impl Run {
     fn new(s: &Session, name: &str, yaml: &str) -> Run {
         let p = tree_file(name, yaml);
-        let loaded = s.compile(TreeSource::read(&p)).unwrap_or_else(|e| panic!("tree compiles: {e}"));
-        Run { loaded, t: CLOCK.with(|c| c.get()) }
+        let loaded = s
+            .compile(TreeSource::read(&p))
+            .unwrap_or_else(|e| panic!("tree compiles: {e}"));
+        Run {
+            loaded,
+            t: CLOCK.with(|c| c.get()),
+        }
     }
 
     /// Ticks at 20 Hz of engine time until the tree finishes; returns the status and ticks.
@@ -94,36 +121,71 @@ impl Run {
     }
 
     fn f64(&self, key: &str) -> Option<f64> {
-        self.loaded.tree.blackboard().get_by_name(key).and_then(|v| v.as_f64())
+        self.loaded
+            .tree
+            .blackboard()
+            .get_by_name(key)
+            .and_then(|v| v.as_f64())
     }
 
     fn int(&self, key: &str) -> Option<i64> {
-        self.loaded.tree.blackboard().get_by_name(key).and_then(|v| v.as_int())
+        self.loaded
+            .tree
+            .blackboard()
+            .get_by_name(key)
+            .and_then(|v| v.as_int())
     }
 }
 
 fn list(v: &[f64]) -> String {
-    format!("[{}]", v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", "))
+    format!(
+        "[{}]",
+        v.iter()
+            .map(|x| format!("{x}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )
 }
 
 /// Detections of the first frame, as lists of numbers.
 fn detections(s: &Session) -> Vec<Vec<f64>> {
-    let mut r = Run::new(s, "det", "plugins: [skills]\ntrees:\n  t:\n    Detect: { items: \"{items}\", count: \"{count}\" }\n");
+    let mut r = Run::new(
+        s,
+        "det",
+        "plugins: [skills]\ntrees:\n  t:\n    Detect: { items: \"{items}\", count: \"{count}\" }\n",
+    );
     assert_eq!(r.until_done(s, 1).0, Status::Success);
     let n = r.int("count").unwrap();
     let bb = r.loaded.tree.blackboard();
     let items = bb.get_by_name("items").expect("items written");
-    let out: Vec<Vec<f64>> = items.as_list().unwrap().iter().map(|i| i.as_list().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    let out: Vec<Vec<f64>> = items
+        .as_list()
+        .unwrap()
+        .iter()
+        .map(|i| {
+            i.as_list()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
     assert_eq!(out.len() as i64, n);
     out
 }
 
 #[test]
 fn detect_finds_about_ten_items_on_plate1() {
-    let Some(s) = session("detect_finds_about_ten_items_on_plate1") else { return };
+    let Some(s) = session("detect_finds_about_ten_items_on_plate1") else {
+        return;
+    };
     let d = detections(&s);
     eprintln!("detected {} items: {d:?}", d.len());
-    assert!((7..=12).contains(&d.len()), "plate1 holds 10 items; detected {}", d.len());
+    assert!(
+        (7..=12).contains(&d.len()),
+        "plate1 holds 10 items; detected {}",
+        d.len()
+    );
     for i in &d {
         assert_eq!(i.len(), 7);
         assert!(i[0] < i[2] && i[1] < i[3] && (0.0..=1.0).contains(&i[4]));
@@ -132,24 +194,44 @@ fn detect_finds_about_ten_items_on_plate1() {
 
 #[test]
 fn skewering_poses_lie_on_the_plate_within_their_items() {
-    let Some(s) = session("skewering_poses_lie_on_the_plate_within_their_items") else { return };
+    let Some(s) = session("skewering_poses_lie_on_the_plate_within_their_items") else {
+        return;
+    };
     for item in detections(&s).iter().take(4) {
         let yaml = format!("plugins: [skills]\ntrees:\n  t:\n    SkeweringPose: {{ item: {}, point: \"{{point}}\", plate_z: \"{{plate_z}}\", roll: \"{{roll}}\" }}\n", list(item));
         let mut r = Run::new(&s, "pose", &yaml);
         assert_eq!(r.until_done(&s, 1).0, Status::Success);
         let bb = r.loaded.tree.blackboard();
-        let p: Vec<f64> = bb.get_by_name("point").unwrap().as_list().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let p: Vec<f64> = bb
+            .get_by_name("point")
+            .unwrap()
+            .as_list()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         let pz = r.f64("plate_z").unwrap();
-        eprintln!("item {item:?}: point {p:?}, plate_z {pz:.4}, roll {:?}", r.f64("roll"));
-        assert!((pz - 0.02).abs() < 0.003, "plate surface at 0.02 m, estimated {pz}");
+        eprintln!(
+            "item {item:?}: point {p:?}, plate_z {pz:.4}, roll {:?}",
+            r.f64("roll")
+        );
+        assert!(
+            (pz - 0.02).abs() < 0.003,
+            "plate surface at 0.02 m, estimated {pz}"
+        );
         assert!((p[0] - 0.5).hypot(p[1]) < 0.11, "point {p:?} on the plate");
-        assert!(p[2] > pz + 0.001 && p[2] < pz + 0.05, "point {p:?} on top of an item");
+        assert!(
+            p[2] > pz + 0.001 && p[2] < pz + 0.05,
+            "point {p:?} on top of an item"
+        );
     }
 }
 
 #[test]
 fn probe_windows_differ_between_items() {
-    let Some(s) = session("probe_windows_differ_between_items") else { return };
+    let Some(s) = session("probe_windows_differ_between_items") else {
+        return;
+    };
     let mut peaks = Vec::new();
     for item in detections(&s).iter().take(5) {
         let yaml = format!(
@@ -158,29 +240,46 @@ fn probe_windows_differ_between_items() {
         );
         let mut r = Run::new(&s, "probe", &yaml);
         let (st, n) = r.until_done(&s, 400);
-        eprintln!("item {item:?}: {st:?} after {n} ticks, peak {:?} N, contact_z {:?}", r.f64("peak"), r.f64("cz"));
+        eprintln!(
+            "item {item:?}: {st:?} after {n} ticks, peak {:?} N, contact_z {:?}",
+            r.f64("peak"),
+            r.f64("cz")
+        );
         if st == Status::Success {
             peaks.push(r.f64("peak").unwrap());
         }
     }
     assert!(peaks.len() >= 3, "most probes succeed: {peaks:?}");
-    let (lo, hi) = (peaks.iter().cloned().fold(f64::INFINITY, f64::min), peaks.iter().cloned().fold(0.0, f64::max));
-    assert!(hi > 2.0 * lo, "hard and soft items give different windows: peaks {peaks:?}");
+    let (lo, hi) = (
+        peaks.iter().cloned().fold(f64::INFINITY, f64::min),
+        peaks.iter().cloned().fold(0.0, f64::max),
+    );
+    assert!(
+        hi > 2.0 * lo,
+        "hard and soft items give different windows: peaks {peaks:?}"
+    );
 }
 
 #[test]
 fn force_guard_stops_a_motion_into_the_plate() {
-    let Some(s) = session("force_guard_stops_a_motion_into_the_plate") else { return };
+    let Some(s) = session("force_guard_stops_a_motion_into_the_plate") else {
+        return;
+    };
     let yaml = "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - MoveTo: { pose: [0.5, 0.09, 0.02, 0, 0, 0, 1], height: 0.03 }\n      - MoveTo: { pose: [0.5, 0.09, 0.02, 0, 0, 0, 1], height: -0.02, speed: 0.05, force_limit: 5.0 }\n";
     let mut r = Run::new(&s, "guard", yaml);
     let (st, n) = r.until_done(&s, 400);
     assert_eq!(st, Status::Failure, "the guarded move into the plate fails");
-    assert!(n < 200, "it fails on the guard, not on a timeout ({n} ticks)");
+    assert!(
+        n < 200,
+        "it fails on the guard, not on a timeout ({n} ticks)"
+    );
 }
 
 #[test]
 fn a_tree_edit_changes_the_primitive_without_rebuild() {
-    let Some(s) = session("a_tree_edit_changes_the_primitive_without_rebuild") else { return };
+    let Some(s) = session("a_tree_edit_changes_the_primitive_without_rebuild") else {
+        return;
+    };
     let item = detections(&s)[0].clone();
     let mut ticks = Vec::new();
     for prim in ["vertical", "angled"] {
@@ -197,12 +296,17 @@ fn a_tree_edit_changes_the_primitive_without_rebuild() {
         let mut up = Run::new(&s, "up", "plugins: [skills]\ntrees:\n  t:\n    MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0 }\n");
         up.until_done(&s, 400);
     }
-    assert!(ticks[1] > ticks[0], "the angled skewer (0.08 m/s, tilting) takes longer than the vertical one: {ticks:?}");
+    assert!(
+        ticks[1] > ticks[0],
+        "the angled skewer (0.08 m/s, tilting) takes longer than the vertical one: {ticks:?}"
+    );
 }
 
 #[test]
 fn servo_brings_the_tines_over_the_item() {
-    let Some(s) = session("servo_brings_the_tines_over_the_item") else { return };
+    let Some(s) = session("servo_brings_the_tines_over_the_item") else {
+        return;
+    };
     let item = detections(&s)[0].clone();
     let yaml = format!(
         "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\", plate_z: \"{{pz}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Servo: {{ pose: \"{{pose}}\", plate_z: \"{{pz}}\", corrected: \"{{c}}\", error_px: \"{{e}}\", strict: true }}\n",
@@ -210,35 +314,75 @@ fn servo_brings_the_tines_over_the_item() {
     );
     let mut r = Run::new(&s, "servo", &yaml);
     let (st, n) = r.until_done(&s, 600);
-    assert_eq!(st, Status::Success, "servo converges (strict) after {n} ticks");
-    assert!(r.f64("e").unwrap() <= 3.0, "within the default 3 px tolerance: {:?}", r.f64("e"));
+    assert_eq!(
+        st,
+        Status::Success,
+        "servo converges (strict) after {n} ticks"
+    );
+    assert!(
+        r.f64("e").unwrap() <= 3.0,
+        "within the default 3 px tolerance: {:?}",
+        r.f64("e")
+    );
 }
 
 #[test]
 fn spanet_choose_picks_one_of_the_six_primitives() {
-    let Some(s) = session("spanet_choose_picks_one_of_the_six_primitives") else { return };
-    let six = ["vertical_0", "vertical_90", "tilted_vertical_0", "tilted_vertical_90", "tilted_angled_0", "tilted_angled_90"];
+    let Some(s) = session("spanet_choose_picks_one_of_the_six_primitives") else {
+        return;
+    };
+    let six = [
+        "vertical_0",
+        "vertical_90",
+        "tilted_vertical_0",
+        "tilted_vertical_90",
+        "tilted_angled_0",
+        "tilted_angled_90",
+    ];
     for item in detections(&s).iter().take(4) {
         let yaml = format!("plugins: [skills]\ntrees:\n  t:\n    SpanetChoose: {{ item: {}, primitive: \"{{p}}\" }}\n", list(item));
         let mut r = Run::new(&s, "spanet", &yaml);
         assert_eq!(r.until_done(&s, 1).0, Status::Success);
-        let p = r.loaded.tree.blackboard().get_by_name("p").unwrap().as_str().unwrap().to_string();
+        let p = r
+            .loaded
+            .tree
+            .blackboard()
+            .get_by_name("p")
+            .unwrap()
+            .as_str()
+            .unwrap()
+            .to_string();
         assert!(six.contains(&p.as_str()), "{p}");
     }
 }
 
 #[test]
 fn on_fork_sees_an_empty_fork_as_empty() {
-    let Some(s) = session("on_fork_sees_an_empty_fork_as_empty") else { return };
+    let Some(s) = session("on_fork_sees_an_empty_fork_as_empty") else {
+        return;
+    };
     let mut r = Run::new(&s, "onfork", "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0 }\n      - OnFork: { hold: 1.0, fraction: \"{f}\" }\n");
     let (st, n) = r.until_done(&s, 400);
-    assert_eq!(st, Status::Failure, "nothing on the fork ({n} ticks, share {:?})", r.f64("f"));
-    assert!(n >= 20, "the hold keeps it RUNNING for a second of engine time first ({n} ticks)");
+    assert_eq!(
+        st,
+        Status::Failure,
+        "nothing on the fork ({n} ticks, share {:?})",
+        r.f64("f")
+    );
+    assert!(
+        n >= 20,
+        "the hold keeps it RUNNING for a second of engine time first ({n} ticks)"
+    );
 }
 
 #[test]
 fn remove_item_asks_the_operator_and_the_plate_has_one_item_less() {
-    let Some(s) = session_with("remove_item_asks_the_operator_and_the_plate_has_one_item_less", &[("items", "2")]) else { return };
+    let Some(s) = session_with(
+        "remove_item_asks_the_operator_and_the_plate_has_one_item_less",
+        &[("items", "2")],
+    ) else {
+        return;
+    };
     let before = detections(&s);
     assert_eq!(before.len(), 2, "two items on the plate: {before:?}");
     let yaml = format!(

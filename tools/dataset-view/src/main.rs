@@ -26,7 +26,11 @@ struct Canvas {
 
 impl Canvas {
     fn new(w: usize, h: usize) -> Canvas {
-        Canvas { w, h, px: vec![255; w * h * 3] }
+        Canvas {
+            w,
+            h,
+            px: vec![255; w * h * 3],
+        }
     }
 
     fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
@@ -88,7 +92,9 @@ impl Canvas {
             ('.', [0, 0, 0, 0, 2]),
         ];
         for (k, ch) in txt.chars().enumerate() {
-            let Some((_, rows)) = GLYPHS.iter().find(|(g, _)| *g == ch) else { continue };
+            let Some((_, rows)) = GLYPHS.iter().find(|(g, _)| *g == ch) else {
+                continue;
+            };
             for (r, bits) in rows.iter().enumerate() {
                 for col in 0..3 {
                     if bits & (4 >> col) != 0 {
@@ -115,13 +121,21 @@ fn draw(rgb: &[u8], iw: usize, ih: usize, force: &[f32], label: &str) -> Canvas 
     let h = img_h + BAR + 2 * MARGIN;
     let w = MARGIN + img_w + MARGIN + PLOT_W + MARGIN;
     let mut c = Canvas::new(w, h);
-    let colour = if label == "vertical" { [40, 160, 60] } else { [230, 130, 20] };
+    let colour = if label == "vertical" {
+        [40, 160, 60]
+    } else {
+        [230, 130, 20]
+    };
     c.rect(MARGIN, MARGIN, img_w, BAR - 4, colour);
     let top = MARGIN + BAR;
     for y in 0..img_h {
         for x in 0..img_w {
             let k = ((y / SCALE) * iw + x / SCALE) * 3;
-            c.set((MARGIN + x) as i64, (top + y) as i64, [rgb[k], rgb[k + 1], rgb[k + 2]]);
+            c.set(
+                (MARGIN + x) as i64,
+                (top + y) as i64,
+                [rgb[k], rgb[k + 1], rgb[k + 2]],
+            );
         }
     }
     // Plot area.
@@ -145,13 +159,32 @@ fn draw(rgb: &[u8], iw: usize, ih: usize, force: &[f32], label: &str) -> Canvas 
         c.line((x, py0 as f32), (x, (py0 + ph) as f32), 1, grey);
         c.text(x as usize - 3, py0 + ph + 6, 2, &format!("{i}"), black);
     }
-    c.line((px0 as f32, py0 as f32), (px0 as f32, (py0 + ph) as f32), 2, black);
-    c.line((px0 as f32, (py0 + ph) as f32), ((px0 + pw) as f32, (py0 + ph) as f32), 2, black);
+    c.line(
+        (px0 as f32, py0 as f32),
+        (px0 as f32, (py0 + ph) as f32),
+        2,
+        black,
+    );
+    c.line(
+        (px0 as f32, (py0 + ph) as f32),
+        ((px0 + pw) as f32, (py0 + ph) as f32),
+        2,
+        black,
+    );
     for i in 1..force.len() {
-        c.line((xof(i - 1), yof(force[i - 1])), (xof(i), yof(force[i])), 3, [30, 80, 200]);
+        c.line(
+            (xof(i - 1), yof(force[i - 1])),
+            (xof(i), yof(force[i])),
+            3,
+            [30, 80, 200],
+        );
     }
     for (i, f) in force.iter().enumerate() {
-        let col = if *f > Y_MAX { [220, 0, 0] } else { [30, 80, 200] };
+        let col = if *f > Y_MAX {
+            [220, 0, 0]
+        } else {
+            [30, 80, 200]
+        };
         let (x, y) = (xof(i) as i64, yof(*f) as i64);
         for o in -3..=3 {
             c.set(x + o, y, col);
@@ -169,7 +202,11 @@ fn run() -> Result<(), String> {
         let mut val = |what: &str| args.next().ok_or(format!("{what} needs a value"));
         match a.as_str() {
             "--split" => split = val("--split")?,
-            "--index" => index = val("--index")?.parse().map_err(|_| "--index takes a number")?,
+            "--index" => {
+                index = val("--index")?
+                    .parse()
+                    .map_err(|_| "--index takes a number")?
+            }
             "--out" => out = PathBuf::from(val("--out")?),
             "-h" | "--help" => {
                 println!("usage: tines-dataset-view DATASET [--split train|test] [--index N] [--out rec.png]");
@@ -179,12 +216,27 @@ fn run() -> Result<(), String> {
             s => dataset = Some(PathBuf::from(s)),
         }
     }
-    let dataset = dataset.ok_or("usage: tines-dataset-view DATASET [--split train|test] [--index N] [--out rec.png]")?;
+    let dataset = dataset.ok_or(
+        "usage: tines-dataset-view DATASET [--split train|test] [--index N] [--out rec.png]",
+    )?;
     let r = DatasetReader::open(&dataset)?;
-    let rec = r.find(&split, index).ok_or_else(|| format!("no complete record {split}/{index:05} in {} ({} in {split})", dataset.display(), r.split(&split).count()))?;
+    let rec = r.find(&split, index).ok_or_else(|| {
+        format!(
+            "no complete record {split}/{index:05} in {} ({} in {split})",
+            dataset.display(),
+            r.split(&split).count()
+        )
+    })?;
     let l = r.load(rec)?;
     println!("{}", serde_line(rec));
-    println!("force (N): {}", l.force.iter().map(|f| format!("{f:.2}")).collect::<Vec<_>>().join(" "));
+    println!(
+        "force (N): {}",
+        l.force
+            .iter()
+            .map(|f| format!("{f:.2}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
     println!("label file: {} (1-based)", l.label_file);
     draw(&l.rgb, l.width, l.height, &l.force, &rec.label).save(&out)?;
     println!("wrote {}", out.display());
@@ -192,7 +244,19 @@ fn run() -> Result<(), String> {
 }
 
 fn serde_line(r: &tines_skills::dataset::Record) -> String {
-    format!("{}/{:05}: label {} (class {}), plate {}, seed {}, pose {:?}", r.split, r.index, r.label, r.class, r.plate.as_deref().unwrap_or("-"), r.seed.as_deref().unwrap_or("-"), r.pose.iter().map(|v| (v * 1e4).round() / 1e4).collect::<Vec<_>>())
+    format!(
+        "{}/{:05}: label {} (class {}), plate {}, seed {}, pose {:?}",
+        r.split,
+        r.index,
+        r.label,
+        r.class,
+        r.plate.as_deref().unwrap_or("-"),
+        r.seed.as_deref().unwrap_or("-"),
+        r.pose
+            .iter()
+            .map(|v| (v * 1e4).round() / 1e4)
+            .collect::<Vec<_>>()
+    )
 }
 
 fn main() -> ExitCode {

@@ -282,7 +282,11 @@ pub fn plot_force_curves(probes: &[ProbePoint]) -> Result<String, String> {
             } else {
                 ("by the item's true class", |p| p.label.clone())
             };
-            let mut cats: Vec<String> = probes.iter().filter(|p| !p.window.is_empty()).filter_map(key).collect();
+            let mut cats: Vec<String> = probes
+                .iter()
+                .filter(|p| !p.window.is_empty())
+                .filter_map(key)
+                .collect();
             cats.sort();
             cats.dedup();
             let mut chart = ChartBuilder::on(area)
@@ -291,21 +295,40 @@ pub fn plot_force_curves(probes: &[ProbePoint]) -> Result<String, String> {
                 .x_label_area_size(40)
                 .y_label_area_size(45)
                 .build_cartesian_2d(0f64..25f64, 0f64..12f64)?;
-            chart.configure_mesh().x_desc("time after contact (ms)").y_desc("force magnitude (N)").draw()?;
+            chart
+                .configure_mesh()
+                .x_desc("time after contact (ms)")
+                .y_desc("force magnitude (N)")
+                .draw()?;
             for (i, c) in cats.iter().enumerate() {
                 let col = colour(i);
                 let mut first = true;
-                for p in probes.iter().filter(|p| key(p).as_ref() == Some(c) && !p.window.is_empty()) {
-                    let line = LineSeries::new(p.window.iter().enumerate().map(|(t, f)| (t as f64, f.clamp(0.0, 12.0))), col.mix(0.35).stroke_width(1));
+                for p in probes
+                    .iter()
+                    .filter(|p| key(p).as_ref() == Some(c) && !p.window.is_empty())
+                {
+                    let line = LineSeries::new(
+                        p.window
+                            .iter()
+                            .enumerate()
+                            .map(|(t, f)| (t as f64, f.clamp(0.0, 12.0))),
+                        col.mix(0.35).stroke_width(1),
+                    );
                     let s = chart.draw_series(line)?;
                     if first {
-                        s.label(c.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 12, y)], col.stroke_width(2)));
+                        s.label(c.clone()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 12, y)], col.stroke_width(2))
+                        });
                         first = false;
                     }
                 }
             }
             if !cats.is_empty() {
-                chart.configure_series_labels().border_style(BLACK).background_style(WHITE.mix(0.85)).draw()?;
+                chart
+                    .configure_series_labels()
+                    .border_style(BLACK)
+                    .background_style(WHITE.mix(0.85))
+                    .draw()?;
             }
         }
         Ok(())
@@ -450,7 +473,13 @@ fn esc(s: &str) -> String {
 }
 
 /// The plots' names (file stems and HTML ids), in report order.
-pub const PLOTS: [&str; 5] = ["success_by_plate", "probe_curves", "probe_force", "confusion", "node_time"];
+pub const PLOTS: [&str; 5] = [
+    "success_by_plate",
+    "probe_curves",
+    "probe_force",
+    "confusion",
+    "node_time",
+];
 
 /// Writes `report.html` and `plots/*.svg` under `dir`.
 pub fn write(dir: &Path, results: &[JobResult]) -> Result<PathBuf, String> {

@@ -213,7 +213,10 @@ impl Reader {
         if let Some(x) = m.strip_prefix("force window ") {
             // `tensor[26] [0.120, 0.340, ...]`, the engine's print of a small tensor.
             if let Some(body) = x.rsplit_once('[').map(|(_, b)| b.trim_end_matches(']')) {
-                a.force_window = body.split(',').filter_map(|v| v.trim().parse().ok()).collect();
+                a.force_window = body
+                    .split(',')
+                    .filter_map(|v| v.trim().parse().ok())
+                    .collect();
             }
         } else if let Some(x) = m.strip_prefix("p_vertical ") {
             a.p_vertical = x.trim().parse().ok();

@@ -75,7 +75,14 @@ fn baseline() -> &'static (PathBuf, Vec<JobResult>) {
     })
 }
 
-type Judged = (Option<u32>, String, String, Option<String>, Option<String>, bool);
+type Judged = (
+    Option<u32>,
+    String,
+    String,
+    Option<String>,
+    Option<String>,
+    bool,
+);
 
 /// A job's record without judgement times (see [`comparable`]).
 fn record(dir: &Path, r: &JobResult) -> Vec<Judged> {
@@ -192,7 +199,10 @@ fn report_contains_every_plot_and_inspect_reads_a_job() {
         .iter()
         .any(|p| p.method == "hapticvis" && p.p_vertical.is_some() && p.label.is_some()));
     assert!(data.node_time.contains_key("Probe"));
-    assert!(data.probes.iter().any(|p| p.window.len() == 26), "probe force windows reach the report from the trace");
+    assert!(
+        data.probes.iter().any(|p| p.window.len() == 26),
+        "probe force windows reach the report from the trace"
+    );
     let hv = rs.iter().find(|r| r.method == "hapticvis").unwrap();
     let text = tines_eval::inspect::inspect(&dir.join(&hv.dir), None).unwrap();
     assert!(

@@ -15,7 +15,12 @@ pub struct Args {
 impl Args {
     /// `valued` lists the flags that take a value; `switches` those that do not.
     pub fn parse(argv: &[String], valued: &[&str], switches: &[&str]) -> Result<Self, String> {
-        let mut a = Args { positional: vec![], extra: vec![], values: HashMap::new(), switches: vec![] };
+        let mut a = Args {
+            positional: vec![],
+            extra: vec![],
+            values: HashMap::new(),
+            switches: vec![],
+        };
         let mut it = argv.iter();
         while let Some(arg) = it.next() {
             if let Some(flag) = arg.strip_prefix("--") {
@@ -26,7 +31,10 @@ impl Args {
                 if valued.contains(&name) {
                     let v = match inline {
                         Some(v) => v,
-                        None => it.next().cloned().ok_or_else(|| format!("--{name} needs a value"))?,
+                        None => it
+                            .next()
+                            .cloned()
+                            .ok_or_else(|| format!("--{name} needs a value"))?,
                     };
                     a.values.entry(name.to_string()).or_default().push(v);
                 } else if switches.contains(&name) {
@@ -36,13 +44,22 @@ impl Args {
                     // config declares; the session checks them against it.
                     let v = match inline {
                         Some(v) => v,
-                        None => it.next().cloned().ok_or_else(|| format!("--{name} needs a value (or is not a flag: see tines help)"))?,
+                        None => it.next().cloned().ok_or_else(|| {
+                            format!("--{name} needs a value (or is not a flag: see tines help)")
+                        })?,
                     };
                     a.extra.push((name.to_string(), v));
                 } else {
-                    let mut known: Vec<String> = valued.iter().chain(switches).map(|f| format!("--{f}")).collect();
+                    let mut known: Vec<String> = valued
+                        .iter()
+                        .chain(switches)
+                        .map(|f| format!("--{f}"))
+                        .collect();
                     known.sort();
-                    return Err(format!("unknown flag --{name} (known: {})", known.join(", ")));
+                    return Err(format!(
+                        "unknown flag --{name} (known: {})",
+                        known.join(", ")
+                    ));
                 }
             } else {
                 a.positional.push(arg.clone());
@@ -53,12 +70,18 @@ impl Args {
 
     /// The last value given for `--name`.
     pub fn value(&self, name: &str) -> Option<&str> {
-        self.values.get(name).and_then(|v| v.last()).map(String::as_str)
+        self.values
+            .get(name)
+            .and_then(|v| v.last())
+            .map(String::as_str)
     }
 
     /// Every value given for a repeatable `--name`.
     pub fn values(&self, name: &str) -> Vec<&str> {
-        self.values.get(name).map(|v| v.iter().map(String::as_str).collect()).unwrap_or_default()
+        self.values
+            .get(name)
+            .map(|v| v.iter().map(String::as_str).collect())
+            .unwrap_or_default()
     }
 
     pub fn switch(&self, name: &str) -> bool {
@@ -68,7 +91,10 @@ impl Args {
     pub fn parsed<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
         match self.value(name) {
             None => Ok(None),
-            Some(v) => v.parse().map(Some).map_err(|_| format!("--{name}: cannot read `{v}`")),
+            Some(v) => v
+                .parse()
+                .map(Some)
+                .map_err(|_| format!("--{name}: cannot read `{v}`")),
         }
     }
 
@@ -76,7 +102,10 @@ impl Args {
         match self.positional.as_slice() {
             [f] => Ok(f),
             [] => Err(format!("missing {what}")),
-            _ => Err(format!("expected one {what}, got {}", self.positional.len())),
+            _ => Err(format!(
+                "expected one {what}, got {}",
+                self.positional.len()
+            )),
         }
     }
 }

@@ -84,11 +84,22 @@ fn flags<'a>(extra: &[&'a str]) -> Vec<&'a str> {
 }
 
 fn session_options(a: &Args) -> SessionOptions {
-    let mut overrides: Vec<(String, String)> = a.values("set").into_iter().filter_map(|kv| kv.split_once('=').map(|(k, v)| (k.to_string(), v.to_string()))).collect();
+    let mut overrides: Vec<(String, String)> = a
+        .values("set")
+        .into_iter()
+        .filter_map(|kv| {
+            kv.split_once('=')
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+        })
+        .collect();
     overrides.extend(a.extra.iter().cloned());
     SessionOptions {
         config: a.value("config").map(PathBuf::from),
-        plugin_path: a.values("plugin-path").into_iter().map(PathBuf::from).collect(),
+        plugin_path: a
+            .values("plugin-path")
+            .into_iter()
+            .map(PathBuf::from)
+            .collect(),
         extra_plugins: vec![],
         overrides,
     }
@@ -110,7 +121,12 @@ fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
     }
     let source = TreeSource::read(Path::new(path));
     if !source.read_errors().is_empty() {
-        print_errors(&LoadError { diagnostics: source.read_errors().to_vec() }, path);
+        print_errors(
+            &LoadError {
+                diagnostics: source.read_errors().to_vec(),
+            },
+            path,
+        );
         return None;
     }
     let session = match Session::open(&session_options(a), Some(&source)) {
@@ -130,12 +146,22 @@ fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
 }
 
 fn cmd_run(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &flags(&["rate", "max-ticks", "log", "trace-json", "trace-chrome"]), &["simulated-time"])?;
+    let a = Args::parse(
+        argv,
+        &flags(&["rate", "max-ticks", "log", "trace-json", "trace-chrome"]),
+        &["simulated-time"],
+    )?;
     let file = a.one_file("tree file")?;
     let json = a.value("trace-json").map(PathBuf::from);
     let chrome = a.value("trace-chrome").map(PathBuf::from);
-    let _guards = logging::init(&LogOptions { filter: a.value("log"), trace_json: json.as_deref(), trace_chrome: chrome.as_deref() })?;
-    let Some((session, mut loaded)) = load(file, &a) else { return Ok(2) };
+    let _guards = logging::init(&LogOptions {
+        filter: a.value("log"),
+        trace_json: json.as_deref(),
+        trace_chrome: chrome.as_deref(),
+    })?;
+    let Some((session, mut loaded)) = load(file, &a) else {
+        return Ok(2);
+    };
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -156,8 +182,17 @@ fn cmd_run(argv: &[String]) -> Result<u8, String> {
         ..RunOptions::default()
     };
     let report = session.run(&mut loaded.tree, &opts)?;
-    let clock = if opts.simulated_time { "simulated" } else { "elapsed" };
-    let when = format!("after {} ticks ({:.3} s {clock}, {:.3} s wall)", report.ticks, report.clock.as_secs_f64(), report.wall.as_secs_f64());
+    let clock = if opts.simulated_time {
+        "simulated"
+    } else {
+        "elapsed"
+    };
+    let when = format!(
+        "after {} ticks ({:.3} s {clock}, {:.3} s wall)",
+        report.ticks,
+        report.clock.as_secs_f64(),
+        report.wall.as_secs_f64()
+    );
     let main = loaded.tree.main_tree().to_string();
     let code = match report.outcome {
         RunOutcome::Finished(s) => {
@@ -200,9 +235,13 @@ fn cmd_show(argv: &[String]) -> Result<u8, String> {
     let file = a.one_file("tree file")?;
     let format = a.value("format").unwrap_or("text");
     if !matches!(format, "text" | "dot" | "mermaid") {
-        return Err(format!("unknown format `{format}` (expected text, dot or mermaid)"));
+        return Err(format!(
+            "unknown format `{format}` (expected text, dot or mermaid)"
+        ));
     }
-    let Some((_, l)) = load(file, &a) else { return Ok(2) };
+    let Some((_, l)) = load(file, &a) else {
+        return Ok(2);
+    };
     match format {
         "text" => out!("{}", l.outline.to_text().trim_end()),
         "dot" => out!("{}", l.outline.to_dot().trim_end()),
@@ -216,7 +255,10 @@ fn everything(a: &Args) -> Result<(Session, Vec<String>), String> {
     let mut opts = session_options(a);
     let search = tines_host::SearchPath::new(&opts.plugin_path, &[]);
     let (found, bad) = tines_host::scan(&search);
-    opts.extra_plugins = found.into_iter().map(|p| p.path.canonicalize().unwrap_or(p.path)).collect();
+    opts.extra_plugins = found
+        .into_iter()
+        .map(|p| p.path.canonicalize().unwrap_or(p.path))
+        .collect();
     let s = Session::open(&opts, None).map_err(|e| e.to_string())?;
     Ok((s, bad))
 }
@@ -233,7 +275,13 @@ fn cmd_nodes(argv: &[String]) -> Result<u8, String> {
                 (None, true) => " (required)".into(),
                 (None, false) => " (optional)".into(),
             };
-            out!("    {:<5} {:<16} {:<7}{default}  {}", p.dir.name(), p.name, p.ty.name(), p.doc);
+            out!(
+                "    {:<5} {:<16} {:<7}{default}  {}",
+                p.dir.name(),
+                p.name,
+                p.ty.name(),
+                p.doc
+            );
         }
     }
     for b in bad {
@@ -254,9 +302,27 @@ fn cmd_plugins(argv: &[String]) -> Result<u8, String> {
     for p in &session.plugins {
         out!("{} {} — {}", p.name, p.version, p.path.display());
         let nodes: Vec<&str> = p.nodes.iter().map(|n| n.spec.name.as_str()).collect();
-        out!("    nodes: {}", if nodes.is_empty() { "-".into() } else { nodes.join(", ") });
-        let svcs: Vec<String> = p.services.iter().map(|s| format!("{} ({})", s.name, s.interface)).collect();
-        out!("    services: {}", if svcs.is_empty() { "-".into() } else { svcs.join(", ") });
+        out!(
+            "    nodes: {}",
+            if nodes.is_empty() {
+                "-".into()
+            } else {
+                nodes.join(", ")
+            }
+        );
+        let svcs: Vec<String> = p
+            .services
+            .iter()
+            .map(|s| format!("{} ({})", s.name, s.interface))
+            .collect();
+        out!(
+            "    services: {}",
+            if svcs.is_empty() {
+                "-".into()
+            } else {
+                svcs.join(", ")
+            }
+        );
     }
     for b in &bad {
         eprintln!("warning: {b}");
@@ -265,14 +331,19 @@ fn cmd_plugins(argv: &[String]) -> Result<u8, String> {
 }
 
 fn cmd_bench(argv: &[String]) -> Result<u8, String> {
-    let Some((what, rest)) = argv.split_first() else { return Err("usage: tines bench jitter [--rate HZ] [--seconds S]".into()) };
+    let Some((what, rest)) = argv.split_first() else {
+        return Err("usage: tines bench jitter [--rate HZ] [--seconds S]".into());
+    };
     if what != "jitter" {
         return Err(format!("unknown benchmark `{what}` (expected jitter)"));
     }
     let a = Args::parse(rest, &["rate", "seconds", "spin-us"], &[])?;
     let rate: f64 = a.parsed("rate")?.unwrap_or(1000.0);
     let seconds: f64 = a.parsed("seconds")?.unwrap_or(10.0);
-    let spin = a.parsed::<u64>("spin-us")?.map(std::time::Duration::from_micros).unwrap_or(RunOptions::default().spin);
+    let spin = a
+        .parsed::<u64>("spin-us")?
+        .map(std::time::Duration::from_micros)
+        .unwrap_or(RunOptions::default().spin);
     let r = run::measure_jitter(rate, seconds, spin)?;
     out!(
         "tick-period jitter at {rate} Hz over {seconds} s ({} ticks): p50 {:.1} us, p99 {:.1} us, max {:.1} us late against absolute deadlines; {} deadlines skipped",

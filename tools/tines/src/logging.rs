@@ -25,7 +25,9 @@ pub struct LogOptions<'a> {
 }
 
 fn trace_targets() -> Targets {
-    Targets::new().with_default(LevelFilter::INFO).with_target("tines", LevelFilter::DEBUG)
+    Targets::new()
+        .with_default(LevelFilter::INFO)
+        .with_target("tines", LevelFilter::DEBUG)
 }
 
 pub fn init(o: &LogOptions) -> Result<LogGuards, String> {
@@ -33,10 +35,14 @@ pub fn init(o: &LogOptions) -> Result<LogGuards, String> {
         Some(f) => EnvFilter::try_new(f).map_err(|e| format!("bad log filter `{f}`: {e}"))?,
         None => EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info")),
     };
-    let stderr = tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_target(false).with_filter(filter);
+    let stderr = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .with_filter(filter);
     let json = match o.trace_json {
         Some(p) => {
-            let f = std::fs::File::create(p).map_err(|e| format!("cannot create {}: {e}", p.display()))?;
+            let f = std::fs::File::create(p)
+                .map_err(|e| format!("cannot create {}: {e}", p.display()))?;
             // Unbuffered: each line is written as it happens, so an interrupted run keeps its trace.
             Some(
                 tracing_subscriber::fmt::layer()
@@ -52,11 +58,17 @@ pub fn init(o: &LogOptions) -> Result<LogGuards, String> {
     };
     let (chrome, guard) = match o.trace_chrome {
         Some(p) => {
-            let (l, g) = ChromeLayer::create(p).map_err(|e| format!("cannot create {}: {e}", p.display()))?;
+            let (l, g) = ChromeLayer::create(p)
+                .map_err(|e| format!("cannot create {}: {e}", p.display()))?;
             (Some(l.with_filter(trace_targets())), Some(g))
         }
         None => (None, None),
     };
-    tracing_subscriber::registry().with(stderr).with(json).with(chrome).try_init().map_err(|e| format!("cannot install the log subscriber: {e}"))?;
+    tracing_subscriber::registry()
+        .with(stderr)
+        .with(json)
+        .with(chrome)
+        .try_init()
+        .map_err(|e| format!("cannot install the log subscriber: {e}"))?;
     Ok(LogGuards { _chrome: guard })
 }

@@ -24,7 +24,11 @@ fn write(name: &str, text: &str) -> PathBuf {
 
 fn out(c: &mut Command) -> (i32, String, String) {
     let o = c.output().unwrap();
-    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -42,29 +46,55 @@ fn run_exit_codes_follow_the_result() {
     assert_eq!(code, 1);
     assert!(stdout.contains("t: FAILURE after 1 ticks"), "{stdout}");
     let f = write("slow.yaml", "trees:\n  t:\n    Sleep: {msec: 100000}\n");
-    let (code, stdout, _) = out(tines().arg("run").arg(&f).args(["--max-ticks", "5", "--simulated-time"]));
+    let (code, stdout, _) =
+        out(tines()
+            .arg("run")
+            .arg(&f)
+            .args(["--max-ticks", "5", "--simulated-time"]));
     assert_eq!(code, 3);
-    assert!(stdout.contains("still RUNNING at the tick limit") && stdout.contains("halted 1"), "{stdout}");
+    assert!(
+        stdout.contains("still RUNNING at the tick limit") && stdout.contains("halted 1"),
+        "{stdout}"
+    );
 }
 
 #[test]
 fn simulated_time_advances_one_period_per_tick() {
     let f = write("sleep.yaml", "trees:\n  t:\n    Sleep: {msec: 1000}\n");
     let start = Instant::now();
-    let (code, stdout, _) = out(tines().arg("run").arg(&f).args(["--simulated-time", "--rate", "10"]));
+    let (code, stdout, _) =
+        out(tines()
+            .arg("run")
+            .arg(&f)
+            .args(["--simulated-time", "--rate", "10"]));
     assert_eq!(code, 0);
-    assert!(stdout.contains("after 11 ticks (1.000 s simulated"), "{stdout}");
-    assert!(start.elapsed() < Duration::from_millis(900), "faster than real time");
+    assert!(
+        stdout.contains("after 11 ticks (1.000 s simulated"),
+        "{stdout}"
+    );
+    assert!(
+        start.elapsed() < Duration::from_millis(900),
+        "faster than real time"
+    );
 }
 
 #[test]
 fn validate_lists_every_problem() {
-    let f = write("bad.yaml", "trees:\n  t:\n    Sequence:\n      - Slep: {msec: 1}\n      - Sleep: {msec: x}\n");
+    let f = write(
+        "bad.yaml",
+        "trees:\n  t:\n    Sequence:\n      - Slep: {msec: 1}\n      - Sleep: {msec: x}\n",
+    );
     let (code, stdout, stderr) = out(tines().arg("validate").arg(&f));
     assert_eq!(code, 1, "{stdout}{stderr}");
     let lines: Vec<&str> = stderr.lines().collect();
-    assert!(lines[0].ends_with("bad.yaml:4:9: unknown node type `Slep`; did you mean `Sleep`?"), "{stderr}");
-    assert!(lines[1].contains("bad.yaml:5:23: port `msec` of Sleep is int"), "{stderr}");
+    assert!(
+        lines[0].ends_with("bad.yaml:4:9: unknown node type `Slep`; did you mean `Sleep`?"),
+        "{stderr}"
+    );
+    assert!(
+        lines[1].contains("bad.yaml:5:23: port `msec` of Sleep is int"),
+        "{stderr}"
+    );
     assert!(lines[2].contains("2 problems"), "{stderr}");
     let (code, stdout, _) = out(tines().args(["validate", "trees/demo.yaml"]));
     assert_eq!(code, 0);
@@ -78,7 +108,10 @@ fn show_prints_text_dot_and_mermaid() {
     assert!(text.contains("└─ Log message=demo finished"), "{text}");
     assert!(text.contains("SubTree(visit) where={stop}"), "{text}");
     let (_, dot, _) = out(tines().args(["show", "trees/demo.yaml", "--format", "dot"]));
-    assert!(dot.starts_with("digraph tree {") && dot.contains("->"), "{dot}");
+    assert!(
+        dot.starts_with("digraph tree {") && dot.contains("->"),
+        "{dot}"
+    );
     let (_, mm, _) = out(tines().args(["show", "trees/demo.yaml", "--format", "mermaid"]));
     assert!(mm.starts_with("graph TD") && mm.contains("-->"), "{mm}");
     let (code, _, err) = out(tines().args(["show", "trees/demo.yaml", "--format", "svg"]));
@@ -90,10 +123,25 @@ fn show_prints_text_dot_and_mermaid() {
 fn nodes_lists_types_with_ports() {
     let (code, stdout, _) = out(tines().arg("nodes"));
     assert_eq!(code, 0);
-    for name in ["Sequence", "ReactiveFallback", "Parallel", "RetryUntilSuccessful", "Timeout", "Loop", "SubTree", "Sleep", "Compare"] {
+    for name in [
+        "Sequence",
+        "ReactiveFallback",
+        "Parallel",
+        "RetryUntilSuccessful",
+        "Timeout",
+        "Loop",
+        "SubTree",
+        "Sleep",
+        "Compare",
+    ] {
         assert!(stdout.contains(&format!("{name} (")), "{name} missing");
     }
-    assert!(stdout.contains("num_attempts") && stdout.contains("success_count") && stdout.contains("= -1"), "{stdout}");
+    assert!(
+        stdout.contains("num_attempts")
+            && stdout.contains("success_count")
+            && stdout.contains("= -1"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -108,7 +156,10 @@ fn bad_usage_is_a_clear_error() {
 
 #[test]
 fn ctrl_c_halts_running_nodes_before_exit() {
-    let f = write("long.yaml", "trees:\n  t:\n    Sequence:\n      - AlwaysSuccess: {}\n      - Sleep: {msec: 600000}\n");
+    let f = write(
+        "long.yaml",
+        "trees:\n  t:\n    Sequence:\n      - AlwaysSuccess: {}\n      - Sleep: {msec: 600000}\n",
+    );
     let child = tines()
         .arg("run")
         .arg(&f)
@@ -118,65 +169,136 @@ fn ctrl_c_halts_running_nodes_before_exit() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(700));
-    let ok = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let ok = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(ok.success());
     let o = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{stdout}{stderr}");
-    assert!(stdout.contains("interrupted") && stdout.contains("halted 1 running node(s)"), "{stdout}");
-    assert!(stderr.contains("halted") && stderr.contains("t/Sequence[1]/Sleep"), "{stderr}");
+    assert!(
+        stdout.contains("interrupted") && stdout.contains("halted 1 running node(s)"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("halted") && stderr.contains("t/Sequence[1]/Sleep"),
+        "{stderr}"
+    );
 }
 
 fn plugin_dir() -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_tines")).parent().unwrap().join("deps")
+    Path::new(env!("CARGO_BIN_EXE_tines"))
+        .parent()
+        .unwrap()
+        .join("deps")
 }
 
 #[test]
 fn plugin_events_land_in_the_json_trace_under_their_node_span() {
     let f = write("traced.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");
     let trace = std::env::temp_dir().join(format!("tines-cli-{}/trace.jsonl", std::process::id()));
-    let chrome = std::env::temp_dir().join(format!("tines-cli-{}/trace.chrome.json", std::process::id()));
-    let (code, stdout, stderr) = out(tines().arg("run").arg(&f).arg("--plugin-path").arg(plugin_dir()).arg("--trace-json").arg(&trace).arg("--trace-chrome").arg(&chrome).arg("--simulated-time"));
+    let chrome = std::env::temp_dir().join(format!(
+        "tines-cli-{}/trace.chrome.json",
+        std::process::id()
+    ));
+    let (code, stdout, stderr) = out(tines()
+        .arg("run")
+        .arg(&f)
+        .arg("--plugin-path")
+        .arg(plugin_dir())
+        .arg("--trace-json")
+        .arg(&trace)
+        .arg("--trace-chrome")
+        .arg(&chrome)
+        .arg("--simulated-time"));
     assert_eq!(code, 0, "{stdout}{stderr}");
     let text = std::fs::read_to_string(&trace).unwrap();
     let event = text
         .lines()
         .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
-        .find(|v| v["fields"]["message"].as_str().is_some_and(|m| m.contains("plugin says world")))
+        .find(|v| {
+            v["fields"]["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("plugin says world"))
+        })
         .unwrap_or_else(|| panic!("no plugin event in:\n{text}"));
     let spans = event["spans"].as_array().expect("span list");
-    let node = spans.iter().find(|s| s["name"] == "node").expect("inside a node span");
+    let node = spans
+        .iter()
+        .find(|s| s["name"] == "node")
+        .expect("inside a node span");
     assert_eq!(node["node_type"], "Traced");
     assert_eq!(node["path"], "t/Sequence[0]/Traced");
-    assert!(spans.iter().any(|s| s["name"] == "plugin_span" && s["name"] != "node"), "the plugin's own span is there too: {spans:?}");
-    assert!(event["fields"]["fields"].as_str().unwrap().contains("answer=42"));
+    assert!(
+        spans
+            .iter()
+            .any(|s| s["name"] == "plugin_span" && s["name"] != "node"),
+        "the plugin's own span is there too: {spans:?}"
+    );
+    assert!(event["fields"]["fields"]
+        .as_str()
+        .unwrap()
+        .contains("answer=42"));
     // Node spans themselves are lines too, with their status.
-    assert!(text.lines().any(|l| l.contains("\"span\":{") && l.contains("\"status\":\"SUCCESS\"") && l.contains("Ping")), "{text}");
+    assert!(
+        text.lines().any(|l| l.contains("\"span\":{")
+            && l.contains("\"status\":\"SUCCESS\"")
+            && l.contains("Ping")),
+        "{text}"
+    );
     // The Chrome trace is valid JSON with begin/end events per node tick.
-    let c: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
     let evs = c["traceEvents"].as_array().unwrap();
-    assert!(evs.iter().any(|e| e["ph"] == "B" && e["name"] == "t/Sequence[0]/Traced"));
-    assert!(evs.iter().any(|e| e["ph"] == "E" && e["args"]["status"] == "SUCCESS"));
+    assert!(evs
+        .iter()
+        .any(|e| e["ph"] == "B" && e["name"] == "t/Sequence[0]/Traced"));
+    assert!(evs
+        .iter()
+        .any(|e| e["ph"] == "E" && e["args"]["status"] == "SUCCESS"));
 }
 
 #[test]
 fn plugins_and_nodes_list_plugin_types() {
-    let (code, stdout, stderr) = out(tines().arg("plugins").arg("--plugin-path").arg(plugin_dir()));
+    let (code, stdout, stderr) = out(tines()
+        .arg("plugins")
+        .arg("--plugin-path")
+        .arg(plugin_dir()));
     assert!(code == 0 || code == 1, "{stderr}");
-    assert!(stdout.contains("test-rust") && stdout.contains("libtines_test_plugin") && stdout.contains("Ping") && stdout.contains("FakeRobot (Robot)"), "{stdout}");
+    assert!(
+        stdout.contains("test-rust")
+            && stdout.contains("libtines_test_plugin")
+            && stdout.contains("Ping")
+            && stdout.contains("FakeRobot (Robot)"),
+        "{stdout}"
+    );
     let (code, stdout, _) = out(tines().arg("nodes").arg("--plugin-path").arg(plugin_dir()));
     assert_eq!(code, 0);
-    assert!(stdout.contains("MakeTensor (action, ") && stdout.contains("libtines_test_plugin"), "{stdout}");
+    assert!(
+        stdout.contains("MakeTensor (action, ") && stdout.contains("libtines_test_plugin"),
+        "{stdout}"
+    );
 }
 
 #[test]
 fn validate_checks_plugin_ports_without_ticking() {
     let f = write("badplugin.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Ping: {idd: 3}\n      - MakeTensor: {n: many}\n");
-    let (code, _, stderr) = out(tines().arg("validate").arg(&f).arg("--plugin-path").arg(plugin_dir()));
+    let (code, _, stderr) = out(tines()
+        .arg("validate")
+        .arg(&f)
+        .arg("--plugin-path")
+        .arg(plugin_dir()));
     assert_eq!(code, 1);
-    assert!(stderr.contains("badplugin.yaml:5:16: unknown port `idd` of Ping"), "{stderr}");
-    assert!(stderr.contains("badplugin.yaml:6:25: port `n` of MakeTensor is int"), "{stderr}");
+    assert!(
+        stderr.contains("badplugin.yaml:5:16: unknown port `idd` of Ping"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains("badplugin.yaml:6:25: port `n` of MakeTensor is int"),
+        "{stderr}"
+    );
 }
 
 #[test]

@@ -34,7 +34,10 @@ fn direct(shape: char) -> Behavior<Leaf> {
         'a' => Behavior::Sequence(vec![Behavior::Action(Leaf::Succeed); N]),
         'b' => Behavior::WhenAll(vec![Behavior::Action(Leaf::Run); N]),
         _ => {
-            let pair = Behavior::Select(vec![Behavior::Invert(Box::new(Behavior::Action(Leaf::Fail))), Behavior::Action(Leaf::Succeed)]);
+            let pair = Behavior::Select(vec![
+                Behavior::Invert(Box::new(Behavior::Action(Leaf::Fail))),
+                Behavior::Action(Leaf::Succeed),
+            ]);
             Behavior::Sequence(vec![pair; PAIRS])
         }
     }
@@ -94,7 +97,11 @@ pub fn bench_direct(g: &mut BenchmarkGroup<'_, WallTime>, shape: char) {
 
 /// An engine tree ticked once per iteration; its run loop's `tidy` (re-preparing a
 /// restarted bonsai subtree) runs between ticks, outside the timed region.
-pub fn bench_tree(g: &mut BenchmarkGroup<'_, WallTime>, name: String, tree: &mut tines_engine::Tree) {
+pub fn bench_tree(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    name: String,
+    tree: &mut tines_engine::Tree,
+) {
     g.bench_function(name, |b| {
         let mut n = 0u64;
         b.iter_custom(|iters| {

@@ -71,7 +71,11 @@ fn load_one(
 ) {
     let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
     if let Some(i) = stack.iter().position(|p| *p == canon) {
-        let chain: Vec<String> = stack[i..].iter().chain([&canon]).map(|p| p.display().to_string()).collect();
+        let chain: Vec<String> = stack[i..]
+            .iter()
+            .chain([&canon])
+            .map(|p| p.display().to_string())
+            .collect();
         if let Some(at) = included_at {
             sources.error(at, format!("include cycle: {}", chain.join(" -> ")));
         }
@@ -85,17 +89,29 @@ fn load_one(
         Ok(b) => b,
         Err(e) => {
             match included_at {
-                Some(at) => sources.error(at, format!("cannot read included file {}: {e}", path.display())),
+                Some(at) => sources.error(
+                    at,
+                    format!("cannot read included file {}: {e}", path.display()),
+                ),
                 None => {
                     let f = sources.add_file(path);
-                    sources.error(Pos { file: f, line: 1, col: 1 }, format!("cannot read tree file: {e}"));
+                    sources.error(
+                        Pos {
+                            file: f,
+                            line: 1,
+                            col: 1,
+                        },
+                        format!("cannot read tree file: {e}"),
+                    );
                 }
             }
             return;
         }
     };
     let file = sources.add_file(path);
-    let Some(text) = check_text(&bytes, file, sources) else { return };
+    let Some(text) = check_text(&bytes, file, sources) else {
+        return;
+    };
     let doc = match yaml::parse(text, file) {
         Ok(d) => d,
         Err((pos, msg)) => {
@@ -116,7 +132,17 @@ fn load_one(
 /// Refuses oversized and non-UTF-8 input, pointing at the first bad byte.
 fn check_text<'a>(bytes: &'a [u8], file: u32, sources: &mut Sources) -> Option<&'a str> {
     if bytes.len() > MAX_FILE_BYTES {
-        sources.error(Pos { file, line: 1, col: 1 }, format!("file is {} bytes; tree files are limited to {MAX_FILE_BYTES}", bytes.len()));
+        sources.error(
+            Pos {
+                file,
+                line: 1,
+                col: 1,
+            },
+            format!(
+                "file is {} bytes; tree files are limited to {MAX_FILE_BYTES}",
+                bytes.len()
+            ),
+        );
         return None;
     }
     match std::str::from_utf8(bytes) {
@@ -146,13 +172,25 @@ fn split_document(
         sources.error(doc.pos, format!("a tree file is a mapping with `trees:` (and optionally main, include, plugins), but this is {}", doc.describe()));
         return None;
     };
-    let mut tf = TreeFile { file, path: path.to_path_buf(), main: None, plugins: Vec::new(), trees: Vec::new() };
+    let mut tf = TreeFile {
+        file,
+        path: path.to_path_buf(),
+        main: None,
+        plugins: Vec::new(),
+        trees: Vec::new(),
+    };
     let base = path.parent().unwrap_or(Path::new("."));
     for (key, value) in entries {
         match key.name.as_str() {
             "main" => match value.as_str() {
                 Some(s) => tf.main = Some((s.to_owned(), value.pos)),
-                None => sources.error(value.pos, format!("`main` names a tree, so it is a string, not {}", value.describe())),
+                None => sources.error(
+                    value.pos,
+                    format!(
+                        "`main` names a tree, so it is a string, not {}",
+                        value.describe()
+                    ),
+                ),
             },
             "include" => {
                 for (name, pos) in string_list(&value, "include", sources) {
@@ -163,13 +201,25 @@ fn split_document(
             "trees" => match value.kind {
                 YamlKind::Map(trees) => {
                     for (k, body) in trees {
-                        tf.trees.push(TreeDef { name: k.name, pos: k.pos, body });
+                        tf.trees.push(TreeDef {
+                            name: k.name,
+                            pos: k.pos,
+                            body,
+                        });
                     }
                 }
-                _ => sources.error(value.pos, format!("`trees` maps tree names to their root node, but this is {}", value.describe())),
+                _ => sources.error(
+                    value.pos,
+                    format!(
+                        "`trees` maps tree names to their root node, but this is {}",
+                        value.describe()
+                    ),
+                ),
             },
             other => {
-                let hint = nearest(other, TOP_KEYS).map(|n| format!("; did you mean `{n}`?")).unwrap_or_default();
+                let hint = nearest(other, TOP_KEYS)
+                    .map(|n| format!("; did you mean `{n}`?"))
+                    .unwrap_or_default();
                 sources.error(key.pos, format!("unknown top-level key `{other}` (expected one of main, include, plugins, trees){hint}"));
             }
         }
@@ -187,16 +237,36 @@ pub fn plugin_list(value: &Yaml, sources: &mut Sources) -> Vec<PluginRef> {
     let mut out = Vec::new();
     for i in items {
         match &i.kind {
-            YamlKind::Str(s) => out.push(PluginRef { name: s.clone(), sha256: None, pos: i.pos }),
+            YamlKind::Str(s) => out.push(PluginRef {
+                name: s.clone(),
+                sha256: None,
+                pos: i.pos,
+            }),
             YamlKind::Map(entries) => {
-                let mut r = PluginRef { name: String::new(), sha256: None, pos: i.pos };
+                let mut r = PluginRef {
+                    name: String::new(),
+                    sha256: None,
+                    pos: i.pos,
+                };
                 for (k, v) in entries {
                     match (k.name.as_str(), v.as_str()) {
                         ("name", Some(s)) => r.name = s.to_owned(),
-                        ("sha256", Some(s)) if s.len() == 64 && s.chars().all(|c| c.is_ascii_hexdigit()) => r.sha256 = Some(s.to_ascii_lowercase()),
-                        ("sha256", _) => sources.error(v.pos, "`sha256` is 64 hex digits, written as a quoted string"),
+                        ("sha256", Some(s))
+                            if s.len() == 64 && s.chars().all(|c| c.is_ascii_hexdigit()) =>
+                        {
+                            r.sha256 = Some(s.to_ascii_lowercase())
+                        }
+                        ("sha256", _) => sources.error(
+                            v.pos,
+                            "`sha256` is 64 hex digits, written as a quoted string",
+                        ),
                         ("name", None) => sources.error(v.pos, "a plugin `name` is a string"),
-                        (other, _) => sources.error(k.pos, format!("unknown key `{other}` in a plugin entry (expected name, sha256)")),
+                        (other, _) => sources.error(
+                            k.pos,
+                            format!(
+                                "unknown key `{other}` in a plugin entry (expected name, sha256)"
+                            ),
+                        ),
                     }
                 }
                 if r.name.is_empty() {
@@ -205,7 +275,13 @@ pub fn plugin_list(value: &Yaml, sources: &mut Sources) -> Vec<PluginRef> {
                     out.push(r);
                 }
             }
-            _ => sources.error(i.pos, format!("a plugin is a name, or {{name, sha256}}, not {}", i.describe())),
+            _ => sources.error(
+                i.pos,
+                format!(
+                    "a plugin is a name, or {{name, sha256}}, not {}",
+                    i.describe()
+                ),
+            ),
         }
     }
     out
@@ -217,7 +293,10 @@ fn string_list(value: &Yaml, what: &str, sources: &mut Sources) -> Vec<(String, 
         YamlKind::Str(_) => vec![value],
         YamlKind::Null => vec![],
         _ => {
-            sources.error(value.pos, format!("`{what}` is a list of strings, not {}", value.describe()));
+            sources.error(
+                value.pos,
+                format!("`{what}` is a list of strings, not {}", value.describe()),
+            );
             return vec![];
         }
     };
@@ -226,7 +305,10 @@ fn string_list(value: &Yaml, what: &str, sources: &mut Sources) -> Vec<(String, 
         .filter_map(|i| match i.as_str() {
             Some(s) => Some((s.to_owned(), i.pos)),
             None => {
-                sources.error(i.pos, format!("`{what}` entries are strings, not {}", i.describe()));
+                sources.error(
+                    i.pos,
+                    format!("`{what}` entries are strings, not {}", i.describe()),
+                );
                 None
             }
         })

@@ -66,9 +66,27 @@ pub fn parse(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
             .name("tines-yaml".into())
             .stack_size(PARSE_STACK_BYTES)
             .spawn_scoped(scope, || parse_here(text, file))
-            .map_err(|e| (Pos { file, line: 1, col: 1 }, format!("cannot start the YAML parser thread: {e}")))?
+            .map_err(|e| {
+                (
+                    Pos {
+                        file,
+                        line: 1,
+                        col: 1,
+                    },
+                    format!("cannot start the YAML parser thread: {e}"),
+                )
+            })?
             .join()
-            .unwrap_or_else(|_| Err((Pos { file, line: 1, col: 1 }, "the YAML parser failed unexpectedly".into())))
+            .unwrap_or_else(|_| {
+                Err((
+                    Pos {
+                        file,
+                        line: 1,
+                        col: 1,
+                    },
+                    "the YAML parser failed unexpectedly".into(),
+                ))
+            })
     })
 }
 
@@ -85,7 +103,10 @@ fn parse_here(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
     match serde_saphyr::from_str_with_options::<Spanned<Raw>>(text, options) {
         Ok(v) => Ok(convert(v, file)),
         Err(e) => {
-            let (line, col) = e.location().map(|l| (l.line() as u32, l.column() as u32)).unwrap_or((1, 1));
+            let (line, col) = e
+                .location()
+                .map(|l| (l.line() as u32, l.column() as u32))
+                .unwrap_or((1, 1));
             Err((Pos { file, line, col }, short_message(&e.to_string())))
         }
     }
@@ -113,7 +134,11 @@ fn short_message(full: &str) -> String {
 }
 
 fn pos_of<T>(s: &Spanned<T>, file: u32) -> Pos {
-    Pos { file, line: s.referenced.line() as u32, col: s.referenced.column() as u32 }
+    Pos {
+        file,
+        line: s.referenced.line() as u32,
+        col: s.referenced.column() as u32,
+    }
 }
 
 fn convert(v: Spanned<Raw>, file: u32) -> Yaml {
@@ -130,7 +155,13 @@ fn convert(v: Spanned<Raw>, file: u32) -> Yaml {
                 .into_iter()
                 .map(|(k, v)| {
                     let kpos = pos_of(&k, file);
-                    (Key { pos: kpos, name: k.value.into_key() }, convert(v, file))
+                    (
+                        Key {
+                            pos: kpos,
+                            name: k.value.into_key(),
+                        },
+                        convert(v, file),
+                    )
                 })
                 .collect(),
         ),
@@ -192,7 +223,9 @@ impl<'de> Visitor<'de> for RawVisitor {
         Ok(Raw::Int(v))
     }
     fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Raw, E> {
-        i64::try_from(v).map(Raw::Int).map_err(|_| E::custom(format!("integer {v} does not fit in 64 bits")))
+        i64::try_from(v)
+            .map(Raw::Int)
+            .map_err(|_| E::custom(format!("integer {v} does not fit in 64 bits")))
     }
     fn visit_f64<E>(self, v: f64) -> Result<Raw, E> {
         Ok(Raw::Float(v))

@@ -35,7 +35,9 @@ fn main() -> ExitCode {
             _ => return usage(),
         }
     }
-    let (Some(plate), Some(out)) = (plate, out) else { return usage() };
+    let (Some(plate), Some(out)) = (plate, out) else {
+        return usage();
+    };
     let catalog = match Catalog::load(&foods) {
         Ok(c) => c,
         Err(e) => {
@@ -60,7 +62,16 @@ fn main() -> ExitCode {
     let items = world.annotator().items();
     if let Some(first) = items.first() {
         let z = world.config().plate_surface_z + first.height_m + 0.04;
-        world.move_to(ForkPose { position: [first.position[0], first.position[1], z], roll: 0.3, pitch: 0.0 }, 0.3, 1.0, None);
+        world.move_to(
+            ForkPose {
+                position: [first.position[0], first.position[1], z],
+                roll: 0.3,
+                pitch: 0.0,
+            },
+            0.3,
+            1.0,
+            None,
+        );
         world.step_for(std::time::Duration::from_secs(2));
     }
     let wrist = world.wrist_frame();
@@ -68,8 +79,12 @@ fn main() -> ExitCode {
     let res = (|| -> std::io::Result<()> {
         over.rgb.write_png(out.join("overhead_rgb.png"))?;
         over.depth.write_png_mm(out.join("overhead_depth_mm.png"))?;
-        let far = world.config().overhead.position[2] as f32 - world.config().plate_surface_z as f32 + 0.015;
-        over.depth.colourise(far - 0.06, far).write_png(out.join("overhead_depth_colour.png"))?;
+        let far = world.config().overhead.position[2] as f32
+            - world.config().plate_surface_z as f32
+            + 0.015;
+        over.depth
+            .colourise(far - 0.06, far)
+            .write_png(out.join("overhead_depth_colour.png"))?;
         wrist.rgb.write_png(out.join("wrist_rgb.png"))?;
         post.write_png(out.join("wrist_post_contact_200.png"))?;
         Ok(())
@@ -79,7 +94,10 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     for it in &items {
-        println!("item {:2} {:<24} label={:?} at ({:.3}, {:.3})", it.id, it.food, it.label, it.position[0], it.position[1]);
+        println!(
+            "item {:2} {:<24} label={:?} at ({:.3}, {:.3})",
+            it.id, it.food, it.label, it.position[0], it.position[1]
+        );
     }
     println!("wrote {}", out.display());
     ExitCode::SUCCESS

@@ -30,7 +30,9 @@ pub struct DeviceConfig {
 
 impl Default for DeviceConfig {
     fn default() -> Self {
-        DeviceConfig { world: default_world() }
+        DeviceConfig {
+            world: default_world(),
+        }
     }
 }
 
@@ -48,13 +50,17 @@ fn check_finite(what: &str, v: &[f64]) -> Result<(), String> {
 }
 
 fn guard(force_limit: Option<f64>) -> Option<ForceGuard> {
-    force_limit.filter(|f| *f > 0.0 && f.is_finite()).map(|max_force_n| ForceGuard { max_force_n })
+    force_limit
+        .filter(|f| *f > 0.0 && f.is_finite())
+        .map(|max_force_n| ForceGuard { max_force_n })
 }
 
 impl RobotService for SimRobot {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: DeviceConfig = init.config()?;
-        Ok(SimRobot { world: lookup_world(init, &cfg.world)? })
+        Ok(SimRobot {
+            world: lookup_world(init, &cfg.world)?,
+        })
     }
 
     fn state(&self) -> Result<RobotState, String> {
@@ -69,7 +75,11 @@ impl RobotService for SimRobot {
         };
         Ok(RobotState {
             stamp: now,
-            pose: ForkPose { position: s.pose.position, roll: s.pose.roll, pitch: s.pose.pitch },
+            pose: ForkPose {
+                position: s.pose.position,
+                roll: s.pose.roll,
+                pitch: s.pose.pitch,
+            },
             linear_velocity: s.velocity.linear,
             motion: motion.to_abi(),
             guard_force,
@@ -80,25 +90,67 @@ impl RobotService for SimRobot {
         })
     }
 
-    fn move_to(&self, target: &ForkPose, max_speed: f64, max_angular_speed: f64, force_limit: Option<f64>) -> Result<(), String> {
-        check_finite("move_to target", &[target.position[0], target.position[1], target.position[2], target.roll, target.pitch])?;
+    fn move_to(
+        &self,
+        target: &ForkPose,
+        max_speed: f64,
+        max_angular_speed: f64,
+        force_limit: Option<f64>,
+    ) -> Result<(), String> {
+        check_finite(
+            "move_to target",
+            &[
+                target.position[0],
+                target.position[1],
+                target.position[2],
+                target.roll,
+                target.pitch,
+            ],
+        )?;
         check_finite("move_to speeds", &[max_speed, max_angular_speed])?;
         if max_speed <= 0.0 || max_angular_speed <= 0.0 {
             return Err(format!("move_to needs positive speed limits, got {max_speed} m/s and {max_angular_speed} rad/s"));
         }
         let (mut g, _) = advance(&self.world);
-        let pose = crate::ForkPose { position: target.position, roll: target.roll, pitch: target.pitch };
-        g.world.move_to(pose, max_speed, max_angular_speed, guard(force_limit));
+        let pose = crate::ForkPose {
+            position: target.position,
+            roll: target.roll,
+            pitch: target.pitch,
+        };
+        g.world
+            .move_to(pose, max_speed, max_angular_speed, guard(force_limit));
         Ok(())
     }
 
-    fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, force_limit: Option<f64>) -> Result<(), String> {
-        check_finite("move_velocity", &[linear[0], linear[1], linear[2], roll_rate, pitch_rate, duration])?;
+    fn move_velocity(
+        &self,
+        linear: [f64; 3],
+        roll_rate: f64,
+        pitch_rate: f64,
+        duration: f64,
+        force_limit: Option<f64>,
+    ) -> Result<(), String> {
+        check_finite(
+            "move_velocity",
+            &[
+                linear[0], linear[1], linear[2], roll_rate, pitch_rate, duration,
+            ],
+        )?;
         if duration < 0.0 {
-            return Err(format!("move_velocity needs a duration >= 0 s, got {duration}"));
+            return Err(format!(
+                "move_velocity needs a duration >= 0 s, got {duration}"
+            ));
         }
         let (mut g, _) = advance(&self.world);
-        g.world.move_velocity(ForkVelocity { linear, roll_rate, pitch_rate }, Duration::from_secs_f64(duration), guard(force_limit));
+        g.world.move_velocity(
+            ForkVelocity {
+                linear,
+                roll_rate,
+                pitch_rate,
+            },
+            Duration::from_secs_f64(duration),
+            guard(force_limit),
+        );
         Ok(())
     }
 
@@ -132,7 +184,10 @@ pub struct CameraConfig {
 
 impl Default for CameraConfig {
     fn default() -> Self {
-        CameraConfig { world: default_world(), camera: CameraChoice::Overhead }
+        CameraConfig {
+            world: default_world(),
+            camera: CameraChoice::Overhead,
+        }
     }
 }
 
@@ -147,7 +202,10 @@ pub struct SimCamera {
 impl CameraService for SimCamera {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: CameraConfig = init.config()?;
-        Ok(SimCamera { world: lookup_world(init, &cfg.world)?, camera: cfg.camera })
+        Ok(SimCamera {
+            world: lookup_world(init, &cfg.world)?,
+            camera: cfg.camera,
+        })
     }
 
     fn capture(&self) -> Result<OwnedFrame, String> {
@@ -164,7 +222,14 @@ impl CameraService for SimCamera {
             height: f.rgb.height as usize,
             rgb: f.rgb.data,
             depth: f.depth.data,
-            intrinsics: Intrinsics { fx: i.fx, fy: i.fy, cx: i.cx, cy: i.cy, width: i.width, height: i.height },
+            intrinsics: Intrinsics {
+                fx: i.fx,
+                fy: i.fy,
+                cx: i.cx,
+                cy: i.cy,
+                width: i.width,
+                height: i.height,
+            },
             camera_to_robot: f.extrinsics,
         })
     }
@@ -186,7 +251,11 @@ pub struct FtConfig {
 
 impl Default for FtConfig {
     fn default() -> Self {
-        FtConfig { world: default_world(), stale_after: 0.1, stop_streaming_at: None }
+        FtConfig {
+            world: default_world(),
+            stale_after: 0.1,
+            stop_streaming_at: None,
+        }
     }
 }
 
@@ -224,7 +293,11 @@ impl SimForceTorque {
             if b.unread.len() >= MAX_UNREAD {
                 b.unread.pop_front();
             }
-            b.unread.push_back(FtSample { stamp, force: s.force, torque: s.torque });
+            b.unread.push_back(FtSample {
+                stamp,
+                force: s.force,
+                torque: s.torque,
+            });
             b.newest = stamp;
             b.started = true;
         }
@@ -236,10 +309,21 @@ impl ForceTorqueService for SimForceTorque {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: FtConfig = init.config()?;
         if !(cfg.stale_after > 0.0 && cfg.stale_after.is_finite()) {
-            return Err(format!("stale_after must be a positive number of seconds, got {}", cfg.stale_after));
+            return Err(format!(
+                "stale_after must be a positive number of seconds, got {}",
+                cfg.stale_after
+            ));
         }
         let world = lookup_world(init, &cfg.world)?;
-        Ok(SimForceTorque { world, cfg, buf: Mutex::new(FtBuffer { unread: VecDeque::new(), newest: 0.0, started: false }) })
+        Ok(SimForceTorque {
+            world,
+            cfg,
+            buf: Mutex::new(FtBuffer {
+                unread: VecDeque::new(),
+                newest: 0.0,
+                started: false,
+            }),
+        })
     }
 
     /// Never blocks: simulated time does not pass while a node waits inside a tick, so a
@@ -266,10 +350,20 @@ impl ForceTorqueService for SimForceTorque {
         let (b, now) = self.pull();
         let age = now - b.newest;
         if age > self.cfg.stale_after {
-            let what = if b.started { format!("newest sample {:.0} ms old", age * 1e3) } else { format!("no sample in {:.0} ms", age * 1e3) };
-            (FtHealth::Stale, format!("{what} (stale after {:.0} ms)", self.cfg.stale_after * 1e3))
+            let what = if b.started {
+                format!("newest sample {:.0} ms old", age * 1e3)
+            } else {
+                format!("no sample in {:.0} ms", age * 1e3)
+            };
+            (
+                FtHealth::Stale,
+                format!("{what} (stale after {:.0} ms)", self.cfg.stale_after * 1e3),
+            )
         } else {
-            (FtHealth::Healthy, format!("{} unread samples", b.unread.len()))
+            (
+                FtHealth::Healthy,
+                format!("{} unread samples", b.unread.len()),
+            )
         }
     }
 

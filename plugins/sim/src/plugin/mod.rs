@@ -30,7 +30,9 @@ mod people;
 mod test_nodes;
 mod world;
 
-pub use devices::{CameraChoice, CameraConfig, DeviceConfig, FtConfig, SimCamera, SimForceTorque, SimRobot};
+pub use devices::{
+    CameraChoice, CameraConfig, DeviceConfig, FtConfig, SimCamera, SimForceTorque, SimRobot,
+};
 pub use people::{SimAnnotator, SimOperator};
 pub use world::{SimWorld, WorldClient, WorldConfig, WORLD_INTERFACE};
 

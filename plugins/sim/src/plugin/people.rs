@@ -24,26 +24,39 @@ pub struct SimOperator {
 impl CustomService for SimOperator {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: DeviceConfig = init.config()?;
-        Ok(SimOperator { world: lookup_world(init, &cfg.world)? })
+        Ok(SimOperator {
+            world: lookup_world(init, &cfg.world)?,
+        })
     }
 }
 
 impl OperatorService for SimOperator {
     fn remove_from_fork(&self) -> Result<(), String> {
         let (mut g, _) = advance(&self.world);
-        g.world.operator().remove_from_fork().map(|_| ()).ok_or_else(|| "the operator finds nothing on the fork".to_string())
+        g.world
+            .operator()
+            .remove_from_fork()
+            .map(|_| ())
+            .ok_or_else(|| "the operator finds nothing on the fork".to_string())
     }
 
     fn remove_item_at(&self, point: [f64; 3]) -> Result<(), String> {
         if !point.iter().all(|v| v.is_finite()) {
-            return Err(format!("remove_item_at needs a finite point, got {point:?}"));
+            return Err(format!(
+                "remove_item_at needs a finite point, got {point:?}"
+            ));
         }
         let (mut g, _) = advance(&self.world);
         g.world
             .operator()
             .remove_item_at(point)
             .map(|_| ())
-            .ok_or_else(|| format!("the operator finds no item on the plate at ({:.3}, {:.3})", point[0], point[1]))
+            .ok_or_else(|| {
+                format!(
+                    "the operator finds no item on the plate at ({:.3}, {:.3})",
+                    point[0], point[1]
+                )
+            })
     }
 }
 
@@ -55,7 +68,9 @@ pub struct SimAnnotator {
 impl CustomService for SimAnnotator {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: DeviceConfig = init.config()?;
-        Ok(SimAnnotator { world: lookup_world(init, &cfg.world)? })
+        Ok(SimAnnotator {
+            world: lookup_world(init, &cfg.world)?,
+        })
     }
 }
 
@@ -68,7 +83,10 @@ impl AnnotatorService for SimAnnotator {
         match g.world.annotator().annotate_at(point) {
             Some(Primitive::Vertical) => Ok("vertical".into()),
             Some(Primitive::Angled) => Ok("angled".into()),
-            None => Err(format!("no item on the plate at ({:.3}, {:.3})", point[0], point[1])),
+            None => Err(format!(
+                "no item on the plate at ({:.3}, {:.3})",
+                point[0], point[1]
+            )),
         }
     }
 }

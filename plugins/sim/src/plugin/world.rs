@@ -52,7 +52,15 @@ pub struct WorldConfig {
 
 impl Default for WorldConfig {
     fn default() -> Self {
-        WorldConfig { foods: "foods.yaml".into(), plate: "plates/plate1.yaml".into(), seed: 0, sim: None, record: None, print_summary: true, items: None }
+        WorldConfig {
+            foods: "foods.yaml".into(),
+            plate: "plates/plate1.yaml".into(),
+            seed: 0,
+            sim: None,
+            record: None,
+            print_summary: true,
+            items: None,
+        }
     }
 }
 
@@ -79,7 +87,11 @@ impl WorldState {
     /// Steps the world to engine time `now` (seconds; never backwards) and writes any
     /// attempt judged meanwhile to the record file.
     pub fn advance_to(&mut self, now: f64) {
-        let ns = if now.is_finite() && now > 0.0 { (now * 1e9).round() as u64 } else { 0 };
+        let ns = if now.is_finite() && now > 0.0 {
+            (now * 1e9).round() as u64
+        } else {
+            0
+        };
         let t = Duration::from_nanos(ns);
         if t > self.world.time() {
             self.world.step_to(t);
@@ -94,12 +106,18 @@ impl WorldState {
         }
         if let Some((path, f)) = &mut self.record {
             for a in &attempts[self.written..] {
-                let line = RecordLine { plate: &self.plate_name, seed: self.world.seed(), attempt: a };
-                let r = serde_json::to_string(&line).map_err(std::io::Error::other).and_then(|mut s| {
-                    s.push('\n');
-                    f.write_all(s.as_bytes())?;
-                    f.flush()
-                });
+                let line = RecordLine {
+                    plate: &self.plate_name,
+                    seed: self.world.seed(),
+                    attempt: a,
+                };
+                let r = serde_json::to_string(&line)
+                    .map_err(std::io::Error::other)
+                    .and_then(|mut s| {
+                        s.push('\n');
+                        f.write_all(s.as_bytes())?;
+                        f.flush()
+                    });
                 if let Err(e) = r {
                     if self.record_error.is_none() {
                         eprintln!("tines-sim: cannot write the record {}: {e}", path.display());
@@ -117,9 +135,19 @@ impl WorldState {
         let w = &self.world;
         let rec = w.experimenter_record();
         let mut s = String::new();
-        let _ = writeln!(s, "tines-sim: plate {} seed {} at t = {:.2} s", self.plate_name, w.seed(), w.time().as_secs_f64());
+        let _ = writeln!(
+            s,
+            "tines-sim: plate {} seed {} at t = {:.2} s",
+            self.plate_name,
+            w.seed(),
+            w.time().as_secs_f64()
+        );
         for it in &w.items {
-            let tries: Vec<&AttemptRecord> = rec.attempts.iter().filter(|a| a.item == Some(it.id)).collect();
+            let tries: Vec<&AttemptRecord> = rec
+                .attempts
+                .iter()
+                .filter(|a| a.item == Some(it.id))
+                .collect();
             let results: Vec<String> = tries
                 .iter()
                 .map(|a| match a.failure {
@@ -144,7 +172,11 @@ impl WorldState {
                 tries.len(),
                 if tries.len() == 1 { "" } else { "s" },
                 fate,
-                if results.is_empty() { String::new() } else { format!(" [{}]", results.join(", ")) }
+                if results.is_empty() {
+                    String::new()
+                } else {
+                    format!(" [{}]", results.join(", "))
+                }
             );
         }
         let bare = rec.attempts.iter().filter(|a| a.item.is_none()).count();
@@ -188,7 +220,8 @@ impl CustomService for SimWorld {
         let foods = init.resolve_path(&cfg.foods);
         let catalog = Catalog::load(&foods).map_err(|e| load_error("food catalog", &foods, e))?;
         let plate_path = init.resolve_path(&cfg.plate);
-        let mut plate = Plate::load(&plate_path, &catalog).map_err(|e| load_error("plate", &plate_path, e))?;
+        let mut plate =
+            Plate::load(&plate_path, &catalog).map_err(|e| load_error("plate", &plate_path, e))?;
         if let Some(n) = cfg.items {
             plate.items = Some(n);
             for e in &mut plate.entries {
@@ -197,21 +230,37 @@ impl CustomService for SimWorld {
                 }
             }
         }
-        let world = World::new(&catalog, &plate, cfg.seed, cfg.sim.clone().unwrap_or_default());
+        let world = World::new(
+            &catalog,
+            &plate,
+            cfg.seed,
+            cfg.sim.clone().unwrap_or_default(),
+        );
         let record = match &cfg.record {
             Some(r) => {
                 let p = init.resolve_path(r);
                 if let Some(dir) = p.parent() {
-                    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
                 }
-                let f = File::create(&p).map_err(|e| format!("cannot create the record {}: {e}", p.display()))?;
+                let f = File::create(&p)
+                    .map_err(|e| format!("cannot create the record {}: {e}", p.display()))?;
                 Some((p, f))
             }
             None => None,
         };
         // The world starts at time 0 and catches up with the engine clock on the first call.
-        let st = WorldState { world, plate_name: plate.name.clone(), written: 0, record, record_error: None };
-        Ok(SimWorld { state: Arc::new(Mutex::new(st)), print_summary: cfg.print_summary })
+        let st = WorldState {
+            world,
+            plate_name: plate.name.clone(),
+            written: 0,
+            record,
+            record_error: None,
+        };
+        Ok(SimWorld {
+            state: Arc::new(Mutex::new(st)),
+            print_summary: cfg.print_summary,
+        })
     }
 }
 
@@ -240,7 +289,10 @@ unsafe impl Sync for WorldVtable {}
 
 static IDENTITY: u8 = 0;
 
-pub(crate) static VTABLE: WorldVtable = WorldVtable { struct_size: std::mem::size_of::<WorldVtable>() as u32, identity: &IDENTITY };
+pub(crate) static VTABLE: WorldVtable = WorldVtable {
+    struct_size: std::mem::size_of::<WorldVtable>() as u32,
+    identity: &IDENTITY,
+};
 
 /// A looked-up `SimWorld`: `init.service::<WorldClient>("world")`.
 pub struct WorldClient {
@@ -251,7 +303,11 @@ impl Service for WorldClient {
     const INTERFACE: &'static str = WORLD_INTERFACE;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = r.vtable as *const WorldVtable;
-        if vt.is_null() || r.handle.is_null() || !std::ptr::eq(vt, &VTABLE) || !std::ptr::eq((*vt).identity, &IDENTITY) {
+        if vt.is_null()
+            || r.handle.is_null()
+            || !std::ptr::eq(vt, &VTABLE)
+            || !std::ptr::eq((*vt).identity, &IDENTITY)
+        {
             return Err(format!("the {WORLD_INTERFACE} service comes from another build of the sim plugin; configure the world and its devices from one library"));
         }
         // SAFETY: the table is ours, so the handle is a `SimWorld` this library created.

@@ -4,8 +4,8 @@
 //! reports over an item must be the surface the tines meet, so there is one source of
 //! geometry. Polar grids suit star-shaped food footprints and give ~300 triangles per item.
 
-use crate::contact::{TINE_LENGTH, TINE_OFFSETS};
 use crate::catalog::Shape;
+use crate::contact::{TINE_LENGTH, TINE_OFFSETS};
 use crate::geometry::ItemGeom;
 
 /// Material of a mesh; items carry their index in `World::items`.
@@ -35,7 +35,9 @@ pub fn item_mesh(g: &ItemGeom) -> Mesh {
         return floret_mesh(g);
     }
     let mut m = Mesh::default();
-    let bounds: Vec<f64> = (0..SEGMENTS).map(|s| g.boundary(s as f64 * std::f64::consts::TAU / SEGMENTS as f64)).collect();
+    let bounds: Vec<f64> = (0..SEGMENTS)
+        .map(|s| g.boundary(s as f64 * std::f64::consts::TAU / SEGMENTS as f64))
+        .collect();
     let centre_h = g.top(0.0, 0.0).unwrap_or(g.h * 0.5);
     m.pos.push([0.0, 0.0, centre_h]);
     m.nrm.push(unit(g.normal(0.0, 0.0)));
@@ -54,7 +56,11 @@ pub fn item_mesh(g: &ItemGeom) -> Mesh {
                 m.pos.push([u, v, h]);
                 let n = unit(g.normal(u, v));
                 // Blend towards horizontal at the rim so the side wall shades smoothly.
-                m.nrm.push(if ri == RINGS.len() - 2 { unit([n[0] + cs, n[1] + sn, n[2]]) } else { n });
+                m.nrm.push(if ri == RINGS.len() - 2 {
+                    unit([n[0] + cs, n[1] + sn, n[2]])
+                } else {
+                    n
+                });
             }
         }
     }
@@ -112,7 +118,11 @@ fn floret_mesh(g: &ItemGeom) -> Mesh {
             } else {
                 m.pos.push([u, v, g.floret_head(u, v).unwrap_or(0.0)]);
                 let n = dome(u, v);
-                m.nrm.push(if ri == HR.len() - 2 { unit([n[0] + cs, n[1] + sn, n[2]]) } else { n });
+                m.nrm.push(if ri == HR.len() - 2 {
+                    unit([n[0] + cs, n[1] + sn, n[2]])
+                } else {
+                    n
+                });
             }
         }
     }
@@ -169,7 +179,9 @@ fn floret_mesh(g: &ItemGeom) -> Mesh {
         }
     };
     for (j, ny) in [(0u32, -1.0), (nv, 1.0)] {
-        let top = (0..=nu).map(|i| m.pos[(base + i * row + j) as usize]).collect();
+        let top = (0..=nu)
+            .map(|i| m.pos[(base + i * row + j) as usize])
+            .collect();
         wall(&mut m, top, [0.0, ny, 0.0]);
     }
     let end = (0..=nv).map(|j| m.pos[(base + j) as usize]).collect();
@@ -202,7 +214,8 @@ pub fn plate_mesh(center: [f64; 2], z: f64, r: f64) -> Mesh {
         for s in 0..n {
             let ang = s as f64 * std::f64::consts::TAU / n as f64;
             let (sn, cs) = ang.sin_cos();
-            m.pos.push([center[0] + pr * cs, center[1] + pr * sn, z + ph]);
+            m.pos
+                .push([center[0] + pr * cs, center[1] + pr * sn, z + ph]);
             m.nrm.push(unit([nr * cs, nr * sn, nz]));
         }
     }
@@ -223,12 +236,60 @@ pub fn plate_mesh(center: [f64; 2], z: f64, r: f64) -> Mesh {
 
 fn push_box(m: &mut Mesh, lo: [f64; 3], hi: [f64; 3]) {
     let faces: [([f64; 3], [[f64; 3]; 4]); 6] = [
-        ([1.0, 0.0, 0.0], [[hi[0], lo[1], lo[2]], [hi[0], hi[1], lo[2]], [hi[0], hi[1], hi[2]], [hi[0], lo[1], hi[2]]]),
-        ([-1.0, 0.0, 0.0], [[lo[0], lo[1], lo[2]], [lo[0], lo[1], hi[2]], [lo[0], hi[1], hi[2]], [lo[0], hi[1], lo[2]]]),
-        ([0.0, 1.0, 0.0], [[lo[0], hi[1], lo[2]], [lo[0], hi[1], hi[2]], [hi[0], hi[1], hi[2]], [hi[0], hi[1], lo[2]]]),
-        ([0.0, -1.0, 0.0], [[lo[0], lo[1], lo[2]], [hi[0], lo[1], lo[2]], [hi[0], lo[1], hi[2]], [lo[0], lo[1], hi[2]]]),
-        ([0.0, 0.0, 1.0], [[lo[0], lo[1], hi[2]], [hi[0], lo[1], hi[2]], [hi[0], hi[1], hi[2]], [lo[0], hi[1], hi[2]]]),
-        ([0.0, 0.0, -1.0], [[lo[0], lo[1], lo[2]], [lo[0], hi[1], lo[2]], [hi[0], hi[1], lo[2]], [hi[0], lo[1], lo[2]]]),
+        (
+            [1.0, 0.0, 0.0],
+            [
+                [hi[0], lo[1], lo[2]],
+                [hi[0], hi[1], lo[2]],
+                [hi[0], hi[1], hi[2]],
+                [hi[0], lo[1], hi[2]],
+            ],
+        ),
+        (
+            [-1.0, 0.0, 0.0],
+            [
+                [lo[0], lo[1], lo[2]],
+                [lo[0], lo[1], hi[2]],
+                [lo[0], hi[1], hi[2]],
+                [lo[0], hi[1], lo[2]],
+            ],
+        ),
+        (
+            [0.0, 1.0, 0.0],
+            [
+                [lo[0], hi[1], lo[2]],
+                [lo[0], hi[1], hi[2]],
+                [hi[0], hi[1], hi[2]],
+                [hi[0], hi[1], lo[2]],
+            ],
+        ),
+        (
+            [0.0, -1.0, 0.0],
+            [
+                [lo[0], lo[1], lo[2]],
+                [hi[0], lo[1], lo[2]],
+                [hi[0], lo[1], hi[2]],
+                [lo[0], lo[1], hi[2]],
+            ],
+        ),
+        (
+            [0.0, 0.0, 1.0],
+            [
+                [lo[0], lo[1], hi[2]],
+                [hi[0], lo[1], hi[2]],
+                [hi[0], hi[1], hi[2]],
+                [lo[0], hi[1], hi[2]],
+            ],
+        ),
+        (
+            [0.0, 0.0, -1.0],
+            [
+                [lo[0], lo[1], lo[2]],
+                [lo[0], hi[1], lo[2]],
+                [hi[0], hi[1], lo[2]],
+                [hi[0], lo[1], lo[2]],
+            ],
+        ),
     ];
     for (n, q) in faces {
         let b = m.pos.len() as u32;
@@ -245,9 +306,21 @@ fn push_box(m: &mut Mesh, lo: [f64; 3], hi: [f64; 3]) {
 pub fn fork_mesh() -> Mesh {
     let mut m = Mesh::default();
     for o in TINE_OFFSETS {
-        push_box(&mut m, [-0.0005, o - 0.0007, 0.0], [0.0005, o + 0.0007, TINE_LENGTH]);
+        push_box(
+            &mut m,
+            [-0.0005, o - 0.0007, 0.0],
+            [0.0005, o + 0.0007, TINE_LENGTH],
+        );
     }
-    push_box(&mut m, [-0.001, -0.0088, TINE_LENGTH], [0.001, 0.0088, TINE_LENGTH + 0.012]);
-    push_box(&mut m, [-0.0015, -0.004, TINE_LENGTH + 0.012], [0.0015, 0.004, 0.17]);
+    push_box(
+        &mut m,
+        [-0.001, -0.0088, TINE_LENGTH],
+        [0.001, 0.0088, TINE_LENGTH + 0.012],
+    );
+    push_box(
+        &mut m,
+        [-0.0015, -0.004, TINE_LENGTH + 0.012],
+        [0.0015, 0.004, 0.17],
+    );
     m
 }

@@ -183,7 +183,11 @@ impl Ctx<'_> {
         let up = [0.0f32, 0.0, 1.0];
         for py in r.y0..r.y1 {
             let yf = py as f32;
-            let rowd = [self.r0[0] + yf * self.ry[0], self.r0[1] + yf * self.ry[1], self.r0[2] + yf * self.ry[2]];
+            let rowd = [
+                self.r0[0] + yf * self.ry[0],
+                self.r0[1] + yf * self.ry[1],
+                self.r0[2] + yf * self.ry[2],
+            ];
             for px in r.x0..r.x1 {
                 let i = py * self.w + px;
                 let m = t.mat[i];
@@ -191,7 +195,11 @@ impl Ctx<'_> {
                     continue;
                 }
                 let xf = px as f32;
-                let d = [rowd[0] + xf * self.rx[0], rowd[1] + xf * self.rx[1], rowd[2] + xf * self.rx[2]];
+                let d = [
+                    rowd[0] + xf * self.rx[0],
+                    rowd[1] + xf * self.rx[1],
+                    rowd[2] + xf * self.rx[2],
+                ];
                 let dr = t.depth[i];
                 let il = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
                 let view = [-d[0] * il, -d[1] * il, -d[2] * il];
@@ -202,7 +210,11 @@ impl Ctx<'_> {
                         let (hx, hy) = (self.cam[0] + sp * d[0], self.cam[1] + sp * d[1]);
                         let (ex, ey) = (hx - self.plate_c[0], hy - self.plate_c[1]);
                         if ex * ex + ey * ey < self.plate_r2 && sp < dr - 1e-5 {
-                            break 'px (self.lf.shade(PLATE_ALBEDO, up, view, 0.35, self.shadow_at(hx, hy)), sp);
+                            break 'px (
+                                self.lf
+                                    .shade(PLATE_ALBEDO, up, view, 0.35, self.shadow_at(hx, hy)),
+                                sp,
+                            );
                         }
                         if m == MAT_NONE as u16 {
                             let st = (self.zt - self.cam[2]) * inv;
@@ -212,26 +224,45 @@ impl Ctx<'_> {
                             let (wx, wy) = (self.cam[0] + st * d[0], self.cam[1] + st * d[1]);
                             let g = self.table.at(wx, wy);
                             let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
-                            break 'px (self.lf.shade(a, up, view, 0.05, self.shadow_at(wx, wy)), st);
+                            break 'px (
+                                self.lf.shade(a, up, view, 0.05, self.shadow_at(wx, wy)),
+                                st,
+                            );
                         }
                     }
                     if m == MAT_NONE as u16 {
                         break 'px (BACKGROUND, 0.0);
                     }
                     let nn = t.nrm[i];
-                    let inn = 1.0 / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2]).max(1e-18).sqrt();
+                    let inn = 1.0
+                        / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2])
+                            .max(1e-18)
+                            .sqrt();
                     let n = [nn[0] * inn, nn[1] * inn, nn[2] * inn];
                     let c = match m {
                         MAT_PLATE_U16 => {
                             let (wx, wy) = (self.cam[0] + dr * d[0], self.cam[1] + dr * d[1]);
-                            self.lf.shade(PLATE_ALBEDO, n, view, 0.35, self.shadow_at(wx, wy))
+                            self.lf
+                                .shade(PLATE_ALBEDO, n, view, 0.35, self.shadow_at(wx, wy))
                         }
                         MAT_METAL_U16 => self.lf.shade(METAL_ALBEDO, n, view, 1.2, 1.0),
                         MAT_MOUNT => self.lf.shade(MOUNT_ALBEDO, n, view, 0.3, 1.0),
-                        _ => match self.items.get((m - MAT_ITEM0 as u16) as usize).copied().flatten() {
+                        _ => match self
+                            .items
+                            .get((m - MAT_ITEM0 as u16) as usize)
+                            .copied()
+                            .flatten()
+                        {
                             Some((tex, sheen, glaze)) => {
                                 let uv = t.uv[i];
-                                self.lf.shade_glazed(tex.sample(uv[0], uv[1]), n, view, sheen, glaze, 1.0)
+                                self.lf.shade_glazed(
+                                    tex.sample(uv[0], uv[1]),
+                                    n,
+                                    view,
+                                    sheen,
+                                    glaze,
+                                    1.0,
+                                )
                             }
                             None => BACKGROUND,
                         },
@@ -255,7 +286,10 @@ pub fn look_at(pos: [f64; 3], target: [f64; 3], up: [f64; 3]) -> Isometry3<f64> 
     let y = -(u - z * u.dot(&z)).normalize();
     let x = y.cross(&z);
     let rot = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    Isometry3::from_parts(Translation3::from(p), UnitQuaternion::from_rotation_matrix(&rot))
+    Isometry3::from_parts(
+        Translation3::from(p),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    )
 }
 
 impl World {
@@ -263,14 +297,36 @@ impl World {
     pub fn overhead_frame(&self) -> CameraFrame {
         let c = &self.cfg.overhead;
         let ext = look_at(c.position, c.look_at, c.up);
-        self.render(0, ext, c.width, c.height, Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy })
+        self.render(
+            0,
+            ext,
+            c.width,
+            c.height,
+            Pinhole {
+                fx: c.fx,
+                fy: c.fy,
+                cx: c.cx,
+                cy: c.cy,
+            },
+        )
     }
 
     /// Wrist camera frame (sees the tines and whatever is under or on them).
     pub fn wrist_frame(&self) -> CameraFrame {
         let c = &self.cfg.wrist;
         let ext = self.nominal_iso() * look_at(c.position, c.look_at, c.up);
-        self.render(1, ext, c.width, c.height, Pinhole { fx: c.fx, fy: c.fy, cx: c.cx, cy: c.cy })
+        self.render(
+            1,
+            ext,
+            c.width,
+            c.height,
+            Pinhole {
+                fx: c.fx,
+                fy: c.fy,
+                cx: c.cx,
+                cy: c.cy,
+            },
+        )
     }
 
     /// The post-contact image: `SimConfig::wrist_crop` = [x0, y0, size] of the wrist frame,
@@ -286,8 +342,18 @@ impl World {
         let mut k = Vec::with_capacity(self.items.len() * 8);
         for it in &self.items {
             if it.state == ItemState::OnPlate {
-                k.extend([it.id as u64, it.place.x.to_bits(), it.place.y.to_bits(), it.place.yaw.to_bits()]);
-                k.extend([it.geom.a.to_bits(), it.geom.b.to_bits(), it.geom.h.to_bits(), it.damaged as u64]);
+                k.extend([
+                    it.id as u64,
+                    it.place.x.to_bits(),
+                    it.place.y.to_bits(),
+                    it.place.yaw.to_bits(),
+                ]);
+                k.extend([
+                    it.geom.a.to_bits(),
+                    it.geom.b.to_bits(),
+                    it.geom.h.to_bits(),
+                    it.damaged as u64,
+                ]);
             }
         }
         k
@@ -301,7 +367,13 @@ impl World {
         push_iso(&mut k, &self.fork_iso());
         for it in &self.items {
             if let ItemState::OnFork { rel, .. } = &it.state {
-                k.extend([it.id as u64, it.geom.a.to_bits(), it.geom.b.to_bits(), it.geom.h.to_bits(), it.damaged as u64]);
+                k.extend([
+                    it.id as u64,
+                    it.geom.a.to_bits(),
+                    it.geom.b.to_bits(),
+                    it.geom.h.to_bits(),
+                    it.damaged as u64,
+                ]);
                 push_iso(&mut k, rel);
             }
         }
@@ -318,7 +390,12 @@ impl World {
             }
             let r = it.geom.a.min(it.geom.b) * 0.6 + it.geom.bound_radius() * 0.4;
             let hh = it.geom.h * 0.6;
-            blobs.push(Blob { x: it.place.x + ox * hh, y: it.place.y + oy * hh, inv_r2: 1.0 / (r * r), strength: 0.45 });
+            blobs.push(Blob {
+                x: it.place.x + ox * hh,
+                y: it.place.y + oy * hh,
+                inv_r2: 1.0 / (r * r),
+                strength: 0.45,
+            });
         }
         blobs
     }
@@ -330,11 +407,23 @@ impl World {
         let above = (f.translation.z - self.cfg.plate_surface_z).max(0.0);
         (above < 0.15).then(|| {
             let r = 0.008 + above * 0.15;
-            Blob { x: f.translation.x + ox * (above + 0.02), y: f.translation.y + oy * (above + 0.02), inv_r2: 1.0 / (r * r), strength: 0.3 * (1.0 - above / 0.15) }
+            Blob {
+                x: f.translation.x + ox * (above + 0.02),
+                y: f.translation.y + oy * (above + 0.02),
+                inv_r2: 1.0 / (r * r),
+                strength: 0.3 * (1.0 - above / 0.15),
+            }
         })
     }
 
-    fn render(&self, cam_id: usize, cam_to_robot: Isometry3<f64>, w: u32, h: u32, k: Pinhole) -> CameraFrame {
+    fn render(
+        &self,
+        cam_id: usize,
+        cam_to_robot: Isometry3<f64>,
+        w: u32,
+        h: u32,
+        k: Pinhole,
+    ) -> CameraFrame {
         let stat_key = self.static_key();
         let key = self.frame_key(&stat_key);
         let mut guard = self.mesh_cache.borrow_mut();
@@ -346,13 +435,30 @@ impl World {
                 return f;
             }
         }
-        let frame = self.render_uncached(cache, &stat_key, cam_id, cam_to_robot, w as usize, h as usize, k);
+        let frame = self.render_uncached(
+            cache,
+            &stat_key,
+            cam_id,
+            cam_to_robot,
+            w as usize,
+            h as usize,
+            k,
+        );
         cache.frames[cam_id] = Some((key, frame.clone()));
         frame
     }
 
     #[allow(clippy::too_many_arguments)]
-    fn render_uncached(&self, cache: &mut MeshCache, stat_key: &[u64], cam_id: usize, cam_to_robot: Isometry3<f64>, w: usize, h: usize, k: Pinhole) -> CameraFrame {
+    fn render_uncached(
+        &self,
+        cache: &mut MeshCache,
+        stat_key: &[u64],
+        cam_id: usize,
+        cam_to_robot: Isometry3<f64>,
+        w: usize,
+        h: usize,
+        k: Pinhole,
+    ) -> CameraFrame {
         let cfg = &self.cfg;
         let view = cam_to_robot.inverse();
         let tint = self.modifier.as_ref().map(|m| m.1.tint).unwrap_or([1.0; 3]);
@@ -362,28 +468,54 @@ impl World {
             if it.state == ItemState::Removed {
                 continue;
             }
-            let vkey = [it.geom.a.to_bits(), it.geom.b.to_bits(), it.geom.h.to_bits(), it.geom.seed, it.damaged as u64];
+            let vkey = [
+                it.geom.a.to_bits(),
+                it.geom.b.to_bits(),
+                it.geom.h.to_bits(),
+                it.geom.seed,
+                it.damaged as u64,
+            ];
             if cache.items.get(&it.id).is_none_or(|v| v.key != vkey) {
                 let food = &self.foods[it.food];
                 let mesh = mesh::item_mesh(&it.geom);
                 // The sauce coats the whole surface: the base colour was tinted at set-up,
                 // the pattern's accent colour is tinted here.
-                let acc = [food.accent[0] * tint[0], food.accent[1] * tint[1], food.accent[2] * tint[2]];
+                let acc = [
+                    food.accent[0] * tint[0],
+                    food.accent[1] * tint[1],
+                    food.accent[2] * tint[2],
+                ];
                 let tex = ItemTexture::bake(food, it.colour, acc, &it.geom, it.damaged, &mesh);
-                cache.items.insert(it.id, ItemVis { key: vkey, mesh, tex });
+                cache.items.insert(
+                    it.id,
+                    ItemVis {
+                        key: vkey,
+                        mesh,
+                        tex,
+                    },
+                );
             }
         }
         if cache.shadow.as_ref().is_none_or(|s| s.0 != stat_key) {
             cache.shadow = Some((stat_key.to_vec(), ShadowMap::bake(&self.item_blobs())));
         }
-        let MeshCache { items: vis, plate_rim, fork, shadow, overhead, targets, .. } = cache;
+        let MeshCache {
+            items: vis,
+            plate_rim,
+            fork,
+            shadow,
+            overhead,
+            targets,
+            ..
+        } = cache;
         let plate_rim = plate_rim.get_or_insert_with(|| {
             let mut m = mesh::plate_mesh(cfg.plate_center, cfg.plate_surface_z, cfg.plate_radius_m);
             let (c, r2) = (cfg.plate_center, (cfg.plate_radius_m * 0.999).powi(2));
             let inner = |p: &[f64; 3]| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) < r2;
             let pos = m.pos.clone();
             // The flat disc is intersected analytically; keep the rim only.
-            m.tris.retain(|t| t.iter().all(|&v| !inner(&pos[v as usize])));
+            m.tris
+                .retain(|t| t.iter().all(|&v| !inner(&pos[v as usize])));
             m
         });
         let (steel, handle) = fork.get_or_insert_with(|| {
@@ -429,7 +561,9 @@ impl World {
             items: items_ctx,
             table: TableNoise::get(),
         };
-        let fork_blob = self.fork_blob().map(|b| [b.x as f32, b.y as f32, b.inv_r2 as f32, b.strength as f32]);
+        let fork_blob = self
+            .fork_blob()
+            .map(|b| [b.x as f32, b.y as f32, b.inv_r2 as f32, b.strength as f32]);
         let ident = Isometry3::identity();
         let draw_static = |t: &mut Target| {
             t.clear(t.full(), None);
@@ -438,19 +572,35 @@ impl World {
             for (i, it) in self.items.iter().enumerate() {
                 if it.state == ItemState::OnPlate {
                     let m = &vis[&it.id].mesh;
-                    raster::draw_fast(t, full, m, &self.item_iso(it), &view, k, MAT_ITEM0 as u16 + i as u16);
+                    raster::draw_fast(
+                        t,
+                        full,
+                        m,
+                        &self.item_iso(it),
+                        &view,
+                        k,
+                        MAT_ITEM0 as u16 + i as u16,
+                    );
                 }
             }
         };
         let (mut rgb, mut depth);
         if cam_id == 0 {
             // Fixed camera: keep the shaded static layer (without the fork's shadow).
-            if overhead.as_ref().is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h) {
+            if overhead
+                .as_ref()
+                .is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h)
+            {
                 let mut t = Target::new(w, h);
                 draw_static(&mut t);
                 let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
                 ctx.shade_rect(&t, t.full(), &mut srgb, &mut sdepth, true);
-                *overhead = Some(StaticLayer { key: stat_key.to_vec(), target: t, rgb: srgb, depth: sdepth });
+                *overhead = Some(StaticLayer {
+                    key: stat_key.to_vec(),
+                    target: t,
+                    rgb: srgb,
+                    depth: sdepth,
+                });
             }
             let layer = overhead.as_ref().expect("static layer");
             rgb = layer.rgb.clone();
@@ -464,8 +614,21 @@ impl World {
                 let mut lo = [f64::INFINITY; 2];
                 let mut hi = [f64::NEG_INFINITY; 2];
                 let mut behind = false;
-                for (dx, dy, z) in [(-1.0, -1.0, 0.0), (1.0, -1.0, 0.0), (-1.0, 1.0, 0.0), (1.0, 1.0, 0.0), (-1.0, -1.0, 1.0), (1.0, -1.0, 1.0), (-1.0, 1.0, 1.0), (1.0, 1.0, 1.0)] {
-                    let pz = if z > 0.0 { zp + 0.012 } else { zp - TABLE_BELOW - 0.001 };
+                for (dx, dy, z) in [
+                    (-1.0, -1.0, 0.0),
+                    (1.0, -1.0, 0.0),
+                    (-1.0, 1.0, 0.0),
+                    (1.0, 1.0, 0.0),
+                    (-1.0, -1.0, 1.0),
+                    (1.0, -1.0, 1.0),
+                    (-1.0, 1.0, 1.0),
+                    (1.0, 1.0, 1.0),
+                ] {
+                    let pz = if z > 0.0 {
+                        zp + 0.012
+                    } else {
+                        zp - TABLE_BELOW - 0.001
+                    };
                     let c = view * Point3::new(bx + dx * rr, by + dy * rr, pz);
                     if c.z <= 1e-3 {
                         behind = true;
@@ -475,7 +638,11 @@ impl World {
                     lo = [lo[0].min(sx), lo[1].min(sy)];
                     hi = [hi[0].max(sx), hi[1].max(sy)];
                 }
-                let rect = if behind { stat.full() } else { raster::clip_rect(w, h, lo, hi) };
+                let rect = if behind {
+                    stat.full()
+                } else {
+                    raster::clip_rect(w, h, lo, hi)
+                };
                 ctx.shade_rect(stat, rect, &mut rgb, &mut depth, true);
             }
         } else {
@@ -489,21 +656,43 @@ impl World {
         }
         // Dynamic layer: the fork and what it carries, over the static depth.
         let fork_iso = self.fork_iso();
-        let mut dynamic: Vec<(&Mesh, Isometry3<f64>, u16)> = vec![(steel, fork_iso, MAT_METAL as u16), (handle, fork_iso, MAT_MOUNT)];
+        let mut dynamic: Vec<(&Mesh, Isometry3<f64>, u16)> = vec![
+            (steel, fork_iso, MAT_METAL as u16),
+            (handle, fork_iso, MAT_MOUNT),
+        ];
         for (i, it) in self.items.iter().enumerate() {
             if let ItemState::OnFork { .. } = it.state {
-                dynamic.push((&vis[&it.id].mesh, self.item_iso(it), MAT_ITEM0 as u16 + i as u16));
+                dynamic.push((
+                    &vis[&it.id].mesh,
+                    self.item_iso(it),
+                    MAT_ITEM0 as u16 + i as u16,
+                ));
             }
         }
         let mut rect: Option<Rect> = None;
         for (m, iso, _) in &dynamic {
-            let b = raster::screen_bounds(w, h, m, iso, &view, k).unwrap_or(Rect { x0: 0, y0: 0, x1: w, y1: h });
+            let b = raster::screen_bounds(w, h, m, iso, &view, k).unwrap_or(Rect {
+                x0: 0,
+                y0: 0,
+                x1: w,
+                y1: h,
+            });
             rect = Some(match rect {
                 None => b,
-                Some(a) => Rect { x0: a.x0.min(b.x0), y0: a.y0.min(b.y0), x1: a.x1.max(b.x1), y1: a.y1.max(b.y1) },
+                Some(a) => Rect {
+                    x0: a.x0.min(b.x0),
+                    y0: a.y0.min(b.y0),
+                    x1: a.x1.max(b.x1),
+                    y1: a.y1.max(b.y1),
+                },
             });
         }
-        let rect = rect.unwrap_or(Rect { x0: 0, y0: 0, x1: 0, y1: 0 });
+        let rect = rect.unwrap_or(Rect {
+            x0: 0,
+            y0: 0,
+            x1: 0,
+            y1: 0,
+        });
         if !rect.is_empty() {
             let dt = target(&mut targets[if cam_id == 0 { 0 } else { 2 }], w, h);
             dt.clear(rect, Some(&depth));
@@ -514,9 +703,24 @@ impl World {
         }
         CameraFrame {
             t: self.time(),
-            rgb: RgbImage { width: w as u32, height: h as u32, data: rgb },
-            depth: DepthImage { width: w as u32, height: h as u32, data: depth },
-            intrinsics: Intrinsics { width: w as u32, height: h as u32, fx: k.fx, fy: k.fy, cx: k.cx, cy: k.cy },
+            rgb: RgbImage {
+                width: w as u32,
+                height: h as u32,
+                data: rgb,
+            },
+            depth: DepthImage {
+                width: w as u32,
+                height: h as u32,
+                data: depth,
+            },
+            intrinsics: Intrinsics {
+                width: w as u32,
+                height: h as u32,
+                fx: k.fx,
+                fy: k.fy,
+                cx: k.cx,
+                cy: k.cy,
+            },
             extrinsics: cam_to_robot,
         }
     }

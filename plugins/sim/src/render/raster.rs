@@ -37,7 +37,15 @@ pub struct GBuffer {
 impl GBuffer {
     pub fn new(w: usize, h: usize) -> Self {
         let n = w * h;
-        GBuffer { w, h, depth: vec![f32::INFINITY; n], mat: vec![MAT_NONE; n], local: vec![[0.0; 3]; n], normal: vec![[0.0, 0.0, 1.0]; n], world: vec![[0.0; 3]; n] }
+        GBuffer {
+            w,
+            h,
+            depth: vec![f32::INFINITY; n],
+            mat: vec![MAT_NONE; n],
+            local: vec![[0.0; 3]; n],
+            normal: vec![[0.0, 0.0, 1.0]; n],
+            world: vec![[0.0; 3]; n],
+        }
     }
 }
 
@@ -63,7 +71,14 @@ const NEAR: f64 = 0.005;
 
 /// Draws `mesh` placed by `model` (mesh frame -> robot frame) as seen by a camera whose
 /// robot->camera transform is `view`.
-pub fn draw(gb: &mut GBuffer, mesh: &Mesh, model: &Isometry3<f64>, view: &Isometry3<f64>, k: Pinhole, mat: Material) {
+pub fn draw(
+    gb: &mut GBuffer,
+    mesh: &Mesh,
+    model: &Isometry3<f64>,
+    view: &Isometry3<f64>,
+    k: Pinhole,
+    mat: Material,
+) {
     let code = mat_code(mat);
     let mv = view * model;
     let vs: Vec<V> = mesh
@@ -77,7 +92,15 @@ pub fn draw(gb: &mut GBuffer, mesh: &Mesh, model: &Isometry3<f64>, view: &Isomet
             let nw = model.rotation * nalgebra::Vector3::new(n[0], n[1], n[2]);
             let z = c.z;
             let iz = if z > NEAR { 1.0 / z } else { 0.0 };
-            V { sx: k.fx * c.x * iz + k.cx, sy: k.fy * c.y * iz + k.cy, iz, z, local: *p, normal: [nw.x, nw.y, nw.z], world: [w.x, w.y, w.z] }
+            V {
+                sx: k.fx * c.x * iz + k.cx,
+                sy: k.fy * c.y * iz + k.cy,
+                iz,
+                z,
+                local: *p,
+                normal: [nw.x, nw.y, nw.z],
+                world: [w.x, w.y, w.z],
+            }
         })
         .collect();
     let (wf, hf) = (gb.w as f64, gb.h as f64);
@@ -119,7 +142,11 @@ pub fn draw(gb: &mut GBuffer, mesh: &Mesh, model: &Isometry3<f64>, view: &Isomet
                 // Perspective-correct weights.
                 let (p0, p1, p2) = (w0 * a.iz * z, w1 * b.iz * z, w2 * c.iz * z);
                 let lerp = |u: &[f64; 3], v: &[f64; 3], s: &[f64; 3]| -> [f32; 3] {
-                    [(p0 * u[0] + p1 * v[0] + p2 * s[0]) as f32, (p0 * u[1] + p1 * v[1] + p2 * s[1]) as f32, (p0 * u[2] + p1 * v[2] + p2 * s[2]) as f32]
+                    [
+                        (p0 * u[0] + p1 * v[0] + p2 * s[0]) as f32,
+                        (p0 * u[1] + p1 * v[1] + p2 * s[1]) as f32,
+                        (p0 * u[2] + p1 * v[2] + p2 * s[2]) as f32,
+                    ]
                 };
                 gb.local[idx] = lerp(&a.local, &b.local, &c.local);
                 gb.normal[idx] = lerp(&a.normal, &b.normal, &c.normal);
@@ -158,11 +185,23 @@ pub(crate) struct Target {
 impl Target {
     pub fn new(w: usize, h: usize) -> Self {
         let n = w * h;
-        Target { w, h, depth: vec![f32::INFINITY; n], mat: vec![MAT_NONE as u16; n], uv: vec![[0.0; 2]; n], nrm: vec![[0.0, 0.0, 1.0]; n] }
+        Target {
+            w,
+            h,
+            depth: vec![f32::INFINITY; n],
+            mat: vec![MAT_NONE as u16; n],
+            uv: vec![[0.0; 2]; n],
+            nrm: vec![[0.0, 0.0, 1.0]; n],
+        }
     }
 
     pub fn full(&self) -> Rect {
-        Rect { x0: 0, y0: 0, x1: self.w, y1: self.h }
+        Rect {
+            x0: 0,
+            y0: 0,
+            x1: self.w,
+            y1: self.h,
+        }
     }
 
     /// Clears `r`; depth is taken from `depth` (0 = nothing) when given, else infinity.
@@ -194,7 +233,14 @@ struct SV {
 
 /// Screen-space bounding rectangle of `mesh`'s vertices (all of them in front of the
 /// camera), clipped to the image; `None` if any vertex is behind the near plane.
-pub(crate) fn screen_bounds(w: usize, h: usize, mesh: &Mesh, model: &Isometry3<f64>, view: &Isometry3<f64>, k: Pinhole) -> Option<Rect> {
+pub(crate) fn screen_bounds(
+    w: usize,
+    h: usize,
+    mesh: &Mesh,
+    model: &Isometry3<f64>,
+    view: &Isometry3<f64>,
+    k: Pinhole,
+) -> Option<Rect> {
     let mv = view * model;
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for p in &mesh.pos {
@@ -211,13 +257,26 @@ pub(crate) fn screen_bounds(w: usize, h: usize, mesh: &Mesh, model: &Isometry3<f
 
 pub(crate) fn clip_rect(w: usize, h: usize, lo: [f64; 2], hi: [f64; 2]) -> Rect {
     let c = |v: f64, m: usize| v.clamp(0.0, m as f64) as usize;
-    Rect { x0: c(lo[0].floor() - 1.0, w), y0: c(lo[1].floor() - 1.0, h), x1: c(hi[0].ceil() + 2.0, w), y1: c(hi[1].ceil() + 2.0, h) }
+    Rect {
+        x0: c(lo[0].floor() - 1.0, w),
+        y0: c(lo[1].floor() - 1.0, h),
+        x1: c(hi[0].ceil() + 2.0, w),
+        y1: c(hi[1].ceil() + 2.0, h),
+    }
 }
 
 /// Rasterises `mesh` into `t` inside `clip` with a strict less-than depth test, writing
 /// material `code`, the world normal and, for items (`code >= MAT_ITEM0`), the mesh-frame
 /// (x, y) as texture coordinates. Coverage: pixel centres inside the triangle (same rule as [`draw`]).
-pub(crate) fn draw_fast(t: &mut Target, clip: Rect, mesh: &Mesh, model: &Isometry3<f64>, view: &Isometry3<f64>, k: Pinhole, code: u16) {
+pub(crate) fn draw_fast(
+    t: &mut Target,
+    clip: Rect,
+    mesh: &Mesh,
+    model: &Isometry3<f64>,
+    view: &Isometry3<f64>,
+    k: Pinhole,
+    code: u16,
+) {
     let uv = code >= MAT_ITEM0 as u16;
     if clip.is_empty() {
         return;
@@ -238,13 +297,29 @@ pub(crate) fn draw_fast(t: &mut Target, clip: Rect, mesh: &Mesh, model: &Isometr
                 r[(1, 0)] * n[0] + r[(1, 1)] * n[1] + r[(1, 2)] * n[2],
                 r[(2, 0)] * n[0] + r[(2, 1)] * n[1] + r[(2, 2)] * n[2],
             ];
-            SV { sx: k.fx * c.x * iz + k.cx, sy: k.fy * c.y * iz + k.cy, iz, ok, uv: [p[0] * iz, p[1] * iz], n: [nw[0] * iz, nw[1] * iz, nw[2] * iz] }
+            SV {
+                sx: k.fx * c.x * iz + k.cx,
+                sy: k.fy * c.y * iz + k.cy,
+                iz,
+                ok,
+                uv: [p[0] * iz, p[1] * iz],
+                n: [nw[0] * iz, nw[1] * iz, nw[2] * iz],
+            }
         })
         .collect();
-    let (cx0, cy0, cx1, cy1) = (clip.x0 as f64, clip.y0 as f64, (clip.x1 - 1) as f64, (clip.y1 - 1) as f64);
+    let (cx0, cy0, cx1, cy1) = (
+        clip.x0 as f64,
+        clip.y0 as f64,
+        (clip.x1 - 1) as f64,
+        (clip.y1 - 1) as f64,
+    );
     const EPS: f64 = 1e-7;
     for tri in &mesh.tris {
-        let (a, b, c) = (&vs[tri[0] as usize], &vs[tri[1] as usize], &vs[tri[2] as usize]);
+        let (a, b, c) = (
+            &vs[tri[0] as usize],
+            &vs[tri[1] as usize],
+            &vs[tri[2] as usize],
+        );
         if !(a.ok && b.ok && c.ok) {
             continue;
         }
@@ -261,7 +336,13 @@ pub(crate) fn draw_fast(t: &mut Target, clip: Rect, mesh: &Mesh, model: &Isometr
         }
         let ia = 1.0 / area;
         // Normalised barycentrics as affine functions of the pixel: w = ex * x + ey * y + e0.
-        let e = |p: &SV, q: &SV| -> [f64; 3] { [(p.sy - q.sy) * ia, (q.sx - p.sx) * ia, (p.sx * q.sy - p.sy * q.sx) * ia] };
+        let e = |p: &SV, q: &SV| -> [f64; 3] {
+            [
+                (p.sy - q.sy) * ia,
+                (q.sx - p.sx) * ia,
+                (p.sx * q.sy - p.sy * q.sx) * ia,
+            ]
+        };
         let e0 = e(b, c);
         let e1 = e(c, a);
         for py in miny as usize..=maxy as usize {
@@ -309,7 +390,10 @@ pub(crate) fn draw_fast(t: &mut Target, clip: Rect, mesh: &Mesh, model: &Isometr
                     (p0 * a.n[2] + p1 * b.n[2] + p2 * c.n[2]) as f32,
                 ];
                 if uv {
-                    t.uv[idx] = [(p0 * a.uv[0] + p1 * b.uv[0] + p2 * c.uv[0]) as f32, (p0 * a.uv[1] + p1 * b.uv[1] + p2 * c.uv[1]) as f32];
+                    t.uv[idx] = [
+                        (p0 * a.uv[0] + p1 * b.uv[0] + p2 * c.uv[0]) as f32,
+                        (p0 * a.uv[1] + p1 * b.uv[1] + p2 * c.uv[1]) as f32,
+                    ];
                 }
             }
         }

@@ -58,22 +58,42 @@ pub fn shadow(blobs: &[Blob], x: f64, y: f64) -> f64 {
 }
 
 fn fbm(x: f64, y: f64, seed: u64) -> f64 {
-    0.65 * value_noise(x, y, seed) + 0.35 * value_noise(x * 2.3 + 17.0, y * 2.3 - 5.0, seed ^ 0xABCD)
+    0.65 * value_noise(x, y, seed)
+        + 0.35 * value_noise(x * 2.3 + 17.0, y * 2.3 - 5.0, seed ^ 0xABCD)
 }
 
 /// Albedo (0-255 RGB) of an item's surface at local (u, v, w) (metres).
-pub fn food_albedo(food: &Food, base: [f64; 3], seed: u64, local: [f64; 3], layer: f64, damaged: bool) -> [f64; 3] {
+pub fn food_albedo(
+    food: &Food,
+    base: [f64; 3],
+    seed: u64,
+    local: [f64; 3],
+    layer: f64,
+    damaged: bool,
+) -> [f64; 3] {
     food_albedo_accent(food, base, food.accent, seed, local, layer, damaged)
 }
 
 /// [`food_albedo`] with the accent colour given explicitly (a sauce tints it like the base).
-pub fn food_albedo_accent(food: &Food, base: [f64; 3], acc: [f64; 3], seed: u64, local: [f64; 3], layer: f64, damaged: bool) -> [f64; 3] {
+pub fn food_albedo_accent(
+    food: &Food,
+    base: [f64; 3],
+    acc: [f64; 3],
+    seed: u64,
+    local: [f64; 3],
+    layer: f64,
+    damaged: bool,
+) -> [f64; 3] {
     let s = food.texture_scale_mm * 1e-3;
     let (u, v, w) = (local[0], local[1], local[2]);
     let c = food.texture_contrast;
     let mix = |t: f64| -> [f64; 3] {
         let t = t.clamp(0.0, 1.0);
-        [base[0] + (acc[0] - base[0]) * t, base[1] + (acc[1] - base[1]) * t, base[2] + (acc[2] - base[2]) * t]
+        [
+            base[0] + (acc[0] - base[0]) * t,
+            base[1] + (acc[1] - base[1]) * t,
+            base[2] + (acc[2] - base[2]) * t,
+        ]
     };
     let mut col = match food.pattern {
         Pattern::Smooth => {
@@ -98,7 +118,10 @@ pub fn food_albedo_accent(food: &Food, base: [f64; 3], acc: [f64; 3], seed: u64,
         Pattern::Seeds => {
             let gx = (u / s).floor();
             let gy = (v / s).floor();
-            let h = hash64(seed ^ ((gx as i64 as u64).wrapping_mul(73_856_093)) ^ ((gy as i64 as u64).wrapping_mul(19_349_663)));
+            let h = hash64(
+                seed ^ ((gx as i64 as u64).wrapping_mul(73_856_093))
+                    ^ ((gy as i64 as u64).wrapping_mul(19_349_663)),
+            );
             let present = (h & 0xFF) < 90;
             let jx = ((h >> 8) & 0xFF) as f64 / 255.0 * 0.5 + 0.25;
             let jy = ((h >> 16) & 0xFF) as f64 / 255.0 * 0.5 + 0.25;
@@ -146,14 +169,25 @@ pub fn food_albedo_accent(food: &Food, base: [f64; 3], acc: [f64; 3], seed: u64,
 }
 
 /// Final pixel colour from albedo, normal, view direction and lighting.
-pub fn light(albedo: [f64; 3], n: [f64; 3], view: [f64; 3], lt: &Lighting, sheen: f64, shade: f64) -> [u8; 3] {
+pub fn light(
+    albedo: [f64; 3],
+    n: [f64; 3],
+    view: [f64; 3],
+    lt: &Lighting,
+    sheen: f64,
+    shade: f64,
+) -> [u8; 3] {
     let nn = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-9);
     let n = [n[0] / nn, n[1] / nn, n[2] / nn];
     let ndl = (n[0] * lt.dir[0] + n[1] * lt.dir[1] + n[2] * lt.dir[2]).max(0.0);
     let diffuse = lt.ambient + lt.intensity * ndl * shade;
     let mut spec = 0.0;
     if sheen > 0.0 {
-        let h = [lt.dir[0] + view[0], lt.dir[1] + view[1], lt.dir[2] + view[2]];
+        let h = [
+            lt.dir[0] + view[0],
+            lt.dir[1] + view[1],
+            lt.dir[2] + view[2],
+        ];
         let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt().max(1e-9);
         let ndh = ((n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hn).max(0.0);
         let p = ndh * ndh;
@@ -164,7 +198,9 @@ pub fn light(albedo: [f64; 3], n: [f64; 3], view: [f64; 3], lt: &Lighting, sheen
     }
     let mut out = [0u8; 3];
     for k in 0..3 {
-        out[k] = (albedo[k] * diffuse * lt.tint[k] + spec).round().clamp(0.0, 255.0) as u8;
+        out[k] = (albedo[k] * diffuse * lt.tint[k] + spec)
+            .round()
+            .clamp(0.0, 255.0) as u8;
     }
     out
 }
@@ -181,12 +217,24 @@ pub(crate) struct LightF {
 impl LightF {
     pub fn new(lt: &Lighting) -> Self {
         let f = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
-        LightF { dir: f(lt.dir), ambient: lt.ambient as f32, intensity: lt.intensity as f32, tint: f(lt.tint) }
+        LightF {
+            dir: f(lt.dir),
+            ambient: lt.ambient as f32,
+            intensity: lt.intensity as f32,
+            tint: f(lt.tint),
+        }
     }
 
     /// [`light`] in f32 for a unit normal `n` and unit view vector `view`.
     #[inline(always)]
-    pub fn shade(&self, albedo: [f32; 3], n: [f32; 3], view: [f32; 3], sheen: f32, shade: f32) -> [u8; 3] {
+    pub fn shade(
+        &self,
+        albedo: [f32; 3],
+        n: [f32; 3],
+        view: [f32; 3],
+        sheen: f32,
+        shade: f32,
+    ) -> [u8; 3] {
         self.shade_glazed(albedo, n, view, sheen, 0.0, shade)
     }
 
@@ -194,7 +242,15 @@ impl LightF {
     /// (exponent 256) of strength `glaze`. A film is smooth, so its sheen shows as small
     /// bright spots on curved surfaces rather than a broad wash that bleaches the tint.
     #[inline(always)]
-    pub fn shade_glazed(&self, albedo: [f32; 3], n: [f32; 3], view: [f32; 3], sheen: f32, glaze: f32, shade: f32) -> [u8; 3] {
+    pub fn shade_glazed(
+        &self,
+        albedo: [f32; 3],
+        n: [f32; 3],
+        view: [f32; 3],
+        sheen: f32,
+        glaze: f32,
+        shade: f32,
+    ) -> [u8; 3] {
         let l = self.dir;
         let ndl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
         let diffuse = self.ambient + self.intensity * ndl * shade;

@@ -31,7 +31,14 @@ pub struct ItemTexture {
 
 impl ItemTexture {
     /// Bakes `food_albedo` over the bounding rectangle of `mesh` (plus one texel).
-    pub fn bake(food: &Food, base: [f64; 3], accent: [f64; 3], geom: &ItemGeom, damaged: bool, mesh: &Mesh) -> ItemTexture {
+    pub fn bake(
+        food: &Food,
+        base: [f64; 3],
+        accent: [f64; 3],
+        geom: &ItemGeom,
+        damaged: bool,
+        mesh: &Mesh,
+    ) -> ItemTexture {
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
         for p in &mesh.pos {
             for k in 0..2 {
@@ -49,11 +56,19 @@ impl ItemTexture {
             for i in 0..w {
                 let u = u0 + i as f64 * t;
                 let layer = geom.layer_weight(u, v);
-                let a = food_albedo_accent(food, base, accent, geom.seed, [u, v, 0.0], layer, damaged);
+                let a =
+                    food_albedo_accent(food, base, accent, geom.seed, [u, v, 0.0], layer, damaged);
                 data.push([a[0] as f32, a[1] as f32, a[2] as f32]);
             }
         }
-        ItemTexture { u0: u0 as f32, v0: v0 as f32, inv: (1.0 / t) as f32, w, h, data }
+        ItemTexture {
+            u0: u0 as f32,
+            v0: v0 as f32,
+            inv: (1.0 / t) as f32,
+            w,
+            h,
+            data,
+        }
     }
 
     /// Bilinear albedo at local (u, v) (clamped to the baked rectangle).
@@ -64,7 +79,12 @@ impl ItemTexture {
         let (xi, yi) = (x as usize, y as usize);
         let (fx, fy) = (x - xi as f32, y - yi as f32);
         let i = yi * self.w + xi;
-        let (a, b, c, d) = (self.data[i], self.data[i + 1], self.data[i + self.w], self.data[i + self.w + 1]);
+        let (a, b, c, d) = (
+            self.data[i],
+            self.data[i + 1],
+            self.data[i + self.w],
+            self.data[i + self.w + 1],
+        );
         let mut out = [0.0; 3];
         for k in 0..3 {
             let top = a[k] + (b[k] - a[k]) * fx;
@@ -88,7 +108,14 @@ pub struct ShadowMap {
 impl ShadowMap {
     pub fn bake(blobs: &[Blob]) -> ShadowMap {
         if blobs.is_empty() {
-            return ShadowMap { x0: 0.0, y0: 0.0, inv: 1.0, w: 0, h: 0, data: Vec::new() };
+            return ShadowMap {
+                x0: 0.0,
+                y0: 0.0,
+                inv: 1.0,
+                w: 0,
+                h: 0,
+                data: Vec::new(),
+            };
         }
         let t = SHADOW_TEXEL_M;
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -116,20 +143,36 @@ impl ShadowMap {
                 }
             }
         }
-        ShadowMap { x0: x0 as f32, y0: y0 as f32, inv: (1.0 / t) as f32, w, h, data }
+        ShadowMap {
+            x0: x0 as f32,
+            y0: y0 as f32,
+            inv: (1.0 / t) as f32,
+            w,
+            h,
+            data,
+        }
     }
 
     #[inline(always)]
     pub fn sample(&self, x: f32, y: f32) -> f32 {
         let fx = (x - self.x0) * self.inv;
         let fy = (y - self.y0) * self.inv;
-        if !(fx >= 0.0 && fy >= 0.0 && fx < self.w.saturating_sub(1) as f32 && fy < self.h.saturating_sub(1) as f32) {
+        if !(fx >= 0.0
+            && fy >= 0.0
+            && fx < self.w.saturating_sub(1) as f32
+            && fy < self.h.saturating_sub(1) as f32)
+        {
             return 1.0;
         }
         let (xi, yi) = (fx as usize, fy as usize);
         let (tx, ty) = (fx - xi as f32, fy - yi as f32);
         let i = yi * self.w + xi;
-        let (a, b, c, d) = (self.data[i], self.data[i + 1], self.data[i + self.w], self.data[i + self.w + 1]);
+        let (a, b, c, d) = (
+            self.data[i],
+            self.data[i + 1],
+            self.data[i + self.w],
+            self.data[i + self.w + 1],
+        );
         let top = a + (b - a) * tx;
         let bot = c + (d - c) * tx;
         top + (bot - top) * ty
@@ -149,7 +192,11 @@ const TN_IY0: i64 = -600; // y in [-1.5, 1.5) m
 const TN_NY: usize = 1200;
 
 fn lattice(i: i64, j: i64) -> f32 {
-    let h = hash64(TN_SEED ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (j as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
+    let h = hash64(
+        TN_SEED
+            ^ (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (j as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F),
+    );
     ((h >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0) as f32
 }
 
@@ -174,7 +221,11 @@ impl TableNoise {
         // floor() without the libm call (|x|, |y| are far below 2^31 on any table point).
         let fl = |v: f32| -> f32 {
             let t = v as i32 as f32;
-            if t > v { t - 1.0 } else { t }
+            if t > v {
+                t - 1.0
+            } else {
+                t
+            }
         };
         let (xf, yf) = (fl(x), fl(y));
         let (fx, fy) = (x - xf, y - yf);
@@ -182,12 +233,23 @@ impl TableNoise {
         let sy = fy * fy * (3.0 - 2.0 * fy);
         let (ix, iy) = (xf as i64, yf as i64);
         let (li, lj) = (ix - TN_IX0, iy - TN_IY0);
-        let (a, b, c, d) = if li >= 0 && lj >= 0 && (li as usize) < TN_NX - 1 && (lj as usize) < TN_NY - 1 {
-            let k = lj as usize * TN_NX + li as usize;
-            (self.lat[k], self.lat[k + 1], self.lat[k + TN_NX], self.lat[k + TN_NX + 1])
-        } else {
-            (lattice(ix, iy), lattice(ix + 1, iy), lattice(ix, iy + 1), lattice(ix + 1, iy + 1))
-        };
+        let (a, b, c, d) =
+            if li >= 0 && lj >= 0 && (li as usize) < TN_NX - 1 && (lj as usize) < TN_NY - 1 {
+                let k = lj as usize * TN_NX + li as usize;
+                (
+                    self.lat[k],
+                    self.lat[k + 1],
+                    self.lat[k + TN_NX],
+                    self.lat[k + TN_NX + 1],
+                )
+            } else {
+                (
+                    lattice(ix, iy),
+                    lattice(ix + 1, iy),
+                    lattice(ix, iy + 1),
+                    lattice(ix + 1, iy + 1),
+                )
+            };
         let top = a + (b - a) * sx;
         let bot = c + (d - c) * sx;
         top + (bot - top) * sy

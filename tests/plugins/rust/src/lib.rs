@@ -27,7 +27,9 @@ fn set_or_fail(ctx: &mut Ctx, port: u32, value: impl Into<OwnedValue>, ok: Statu
 
 /// An input that has a default: the host must always supply it.
 fn missing(ctx: &mut Ctx, port: &str) -> Status {
-    ctx.fail(format!("input `{port}` has a default but the host supplied no value"))
+    ctx.fail(format!(
+        "input `{port}` has a default but the host supplied no value"
+    ))
 }
 
 // ---- Ping ---------------------------------------------------------------------------
@@ -49,7 +51,11 @@ impl NodeImpl for Ping {
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         self.count += 1;
-        tracing::debug!(id = ctx.str(Self::ID).unwrap_or(""), count = self.count, "ping");
+        tracing::debug!(
+            id = ctx.str(Self::ID).unwrap_or(""),
+            count = self.count,
+            "ping"
+        );
         set_or_fail(ctx, Self::COUNT, self.count, Status::Success)
     }
 }
@@ -95,11 +101,19 @@ impl NodeImpl for TensorSum {
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         // The view borrows `ctx`; take what we need from it before writing outputs.
         let sum = {
-            let Some(view) = ctx.tensor(Self::TENSOR) else { return ctx.fail("input `tensor` holds no tensor") };
-            let Some(data) = view.as_f32() else { return ctx.fail("input `tensor` is not f32") };
+            let Some(view) = ctx.tensor(Self::TENSOR) else {
+                return ctx.fail("input `tensor` holds no tensor");
+            };
+            let Some(data) = view.as_f32() else {
+                return ctx.fail("input `tensor` is not f32");
+            };
             data.iter().map(|&x| f64::from(x)).sum::<f64>()
         };
-        let status = if sum > 0.0 { Status::Success } else { Status::Failure };
+        let status = if sum > 0.0 {
+            Status::Success
+        } else {
+            Status::Failure
+        };
         set_or_fail(ctx, Self::SUM, sum, status)
     }
 }
@@ -121,10 +135,19 @@ impl NodeImpl for MakeTensor {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(n) = ctx.int(Self::N) else { return missing(ctx, "n") };
-        let Some(fill) = ctx.f64(Self::FILL) else { return missing(ctx, "fill") };
-        let Ok(n) = usize::try_from(n) else { return ctx.fail(format!("`n` must not be negative, got {n}")) };
-        let t = OwnedValue::TensorF32 { shape: vec![n], data: vec![fill as f32; n] };
+        let Some(n) = ctx.int(Self::N) else {
+            return missing(ctx, "n");
+        };
+        let Some(fill) = ctx.f64(Self::FILL) else {
+            return missing(ctx, "fill");
+        };
+        let Ok(n) = usize::try_from(n) else {
+            return ctx.fail(format!("`n` must not be negative, got {n}"));
+        };
+        let t = OwnedValue::TensorF32 {
+            shape: vec![n],
+            data: vec![fill as f32; n],
+        };
         set_or_fail(ctx, Self::TENSOR, t, Status::Success)
     }
 }
@@ -159,7 +182,9 @@ impl NodeImpl for Traced {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(label) = ctx.str(Self::LABEL) else { return missing(ctx, "label") };
+        let Some(label) = ctx.str(Self::LABEL) else {
+            return missing(ctx, "label");
+        };
         let span = tracing::info_span!("plugin_work", label = label);
         let _entered = span.enter();
         tracing::info!(answer = 42, "plugin says {}", label);
@@ -188,7 +213,9 @@ impl NodeImpl for Slow {
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
         if self.task.is_none() {
-            let Some(millis) = ctx.int(Self::MILLIS) else { return missing(ctx, "millis") };
+            let Some(millis) = ctx.int(Self::MILLIS) else {
+                return missing(ctx, "millis");
+            };
             let total = Duration::from_millis(millis.max(0) as u64);
             // Returns true when the time ran out, false when cancelled first.
             self.task = Some(Task::spawn("slow", move |cancel| {
@@ -249,7 +276,9 @@ impl NeedsRobot {
 
 impl NodeImpl for NeedsRobot {
     fn create(init: &Init) -> Result<Self, String> {
-        let name = init.literal_str(Self::ROBOT).ok_or("port `robot` must be a literal service name")?;
+        let name = init
+            .literal_str(Self::ROBOT)
+            .ok_or("port `robot` must be a literal service name")?;
         let robot = init.service::<Robot>(&name)?;
         Ok(NeedsRobot { robot })
     }
@@ -291,9 +320,15 @@ impl FakeRobot {
 impl RobotService for FakeRobot {
     fn create(init: &Init) -> Result<Self, String> {
         // The host passes `null` when the service has no `config`.
-        let cfg = init.config::<Option<FakeRobotConfig>>()?.unwrap_or_default();
+        let cfg = init
+            .config::<Option<FakeRobotConfig>>()?
+            .unwrap_or_default();
         let state = RobotState {
-            pose: ForkPose { position: [cfg.x, 0.0, 0.1], roll: 0.0, pitch: 0.0 },
+            pose: ForkPose {
+                position: [cfg.x, 0.0, 0.1],
+                roll: 0.0,
+                pitch: 0.0,
+            },
             motion: Motion::Idle.to_abi(),
             workspace_min: [-1.0, -1.0, 0.0],
             workspace_max: [1.0, 1.0, 1.0],
@@ -301,7 +336,9 @@ impl RobotService for FakeRobot {
             max_angular_speed: 1.0,
             ..RobotState::default()
         };
-        Ok(FakeRobot { state: Mutex::new(state) })
+        Ok(FakeRobot {
+            state: Mutex::new(state),
+        })
     }
 
     fn state(&self) -> Result<RobotState, String> {
@@ -310,7 +347,13 @@ impl RobotService for FakeRobot {
         Ok(s)
     }
 
-    fn move_to(&self, target: &ForkPose, _max_speed: f64, _max_angular_speed: f64, _force_limit: Option<f64>) -> Result<(), String> {
+    fn move_to(
+        &self,
+        target: &ForkPose,
+        _max_speed: f64,
+        _max_angular_speed: f64,
+        _force_limit: Option<f64>,
+    ) -> Result<(), String> {
         let mut s = self.lock();
         s.pose = *target;
         s.linear_velocity = [0.0; 3];
@@ -318,7 +361,14 @@ impl RobotService for FakeRobot {
         Ok(())
     }
 
-    fn move_velocity(&self, linear: [f64; 3], roll_rate: f64, pitch_rate: f64, duration: f64, _force_limit: Option<f64>) -> Result<(), String> {
+    fn move_velocity(
+        &self,
+        linear: [f64; 3],
+        roll_rate: f64,
+        pitch_rate: f64,
+        duration: f64,
+        _force_limit: Option<f64>,
+    ) -> Result<(), String> {
         let mut s = self.lock();
         for (p, v) in s.pose.position.iter_mut().zip(linear) {
             *p += v * duration;
@@ -349,7 +399,10 @@ impl NodeImpl for ReadForce {
     fn create(init: &Init) -> Result<Self, String> {
         let name = init.literal_str(0).ok_or("`sensor` must be a literal")?;
         let n = init.literal_int(1).unwrap_or(10).max(1) as usize;
-        Ok(ReadForce { ft: init.service(&name)?, n })
+        Ok(ReadForce {
+            ft: init.service(&name)?,
+            n,
+        })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
@@ -366,7 +419,11 @@ impl NodeImpl for ReadForce {
         if got.len() < self.n {
             return ctx.fail(format!("only {} of {} samples arrived", got.len(), self.n));
         }
-        let mean = got.iter().map(|s| (s.force[0].powi(2) + s.force[1].powi(2) + s.force[2].powi(2)).sqrt()).sum::<f64>() / got.len() as f64;
+        let mean = got
+            .iter()
+            .map(|s| (s.force[0].powi(2) + s.force[1].powi(2) + s.force[2].powi(2)).sqrt())
+            .sum::<f64>()
+            / got.len() as f64;
         if let Err(e) = ctx.set(2, mean) {
             return ctx.fail(e);
         }
