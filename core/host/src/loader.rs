@@ -123,9 +123,11 @@ unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
         abi::TINES_KIND_ACTION => NodeKind::Action,
         abi::TINES_KIND_CONDITION => NodeKind::Condition,
         // Plugin decorators would need a child-tick callback; the ABI reserves the code.
-        abi::TINES_KIND_DECORATOR => return Err(format!(
+        abi::TINES_KIND_DECORATOR => {
+            return Err(format!(
             "node type `{name}` is a decorator; plugin decorators are not supported by this host"
-        )),
+        ))
+        }
         other => return Err(format!("node type `{name}` has unknown kind code {other}")),
     };
     let mut ports = Vec::new();
