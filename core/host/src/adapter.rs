@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use libloading::Library;
 use tines_abi as abi;
-use tines_engine::{Node, NodeFactory, NodeInit, Status, TickCtx};
+use tines_engine::{Node, NodeFactory, NodeInit, PortDir, Status, TickCtx};
 
 use crate::api::{HostCtx, HostInit, HOST_API};
 
@@ -16,6 +16,8 @@ struct PluginNode {
     this: *mut c_void,
     /// Arrays behind list inputs handed to the plugin; kept until the next call.
     scratch: Vec<Box<[abi::tines_value]>>,
+    /// Direction and name of each port, for the host API's checks.
+    ports: Arc<[(PortDir, String)]>,
     _lib: Arc<Library>,
 }
 
@@ -32,6 +34,7 @@ impl Node for PluginNode {
         let mut hc = HostCtx {
             tick: ctx,
             scratch: &mut self.scratch,
+            ports: &self.ports,
         };
         let s = unsafe { (self.tick)(self.this, (&mut hc as *mut HostCtx).cast()) };
         match s {
@@ -50,6 +53,7 @@ impl Node for PluginNode {
         let mut hc = HostCtx {
             tick: ctx,
             scratch: &mut self.scratch,
+            ports: &self.ports,
         };
         unsafe { halt(self.this, (&mut hc as *mut HostCtx).cast()) };
     }
@@ -79,11 +83,19 @@ pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> Nod
             node: Some(std::ptr::from_ref(init).cast::<NodeInit<'static>>()),
             path: init.path().to_string(),
             config_json: "null".into(),
-            base_dir: init.base_dir().display().to_string(),
+            base_dir: crate::discovery::absolute(init.base_dir())
+                .display()
+                .to_string(),
             error: None,
             scratch: Vec::new(),
         };
         let raw = ty.get();
+        let ports: Arc<[(PortDir, String)]> = init
+            .spec()
+            .ports
+            .iter()
+            .map(|p| (p.dir, p.name.clone()))
+            .collect();
         let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
         if this.is_null() {
             return Err(hi
@@ -95,6 +107,7 @@ pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> Nod
             tick: unsafe { (*raw).tick },
             this,
             scratch: Vec::new(),
+            ports: ports.clone(),
             _lib: lib.clone(),
         }) as Box<dyn Node>)
     })

@@ -8,7 +8,7 @@ use std::cell::RefCell;
 use std::sync::Arc;
 
 use tines_abi as abi;
-use tines_engine::{NodeInit, TickCtx};
+use tines_engine::{NodeInit, PortDir, TickCtx};
 
 use crate::convert::{value_from_abi, value_to_abi};
 use crate::services::ServiceTable;
@@ -18,6 +18,8 @@ use crate::trace_bridge;
 pub(crate) struct HostCtx<'a, 'b> {
     pub tick: &'a mut TickCtx<'b>,
     pub scratch: &'a mut Vec<Box<[abi::tines_value]>>,
+    /// The node type's ports, by index: what `get_input` and `set_output` may touch.
+    pub ports: &'a [(PortDir, String)],
 }
 
 /// Behind a `tines_init*`: one node's or service's creation.
@@ -81,6 +83,16 @@ unsafe extern "C" fn get_input(
     out: *mut abi::tines_value,
 ) -> bool {
     let c = ctx(c);
+    // An output-only port or an index past the manifest reads as nothing: the node sees
+    // `false`, as for an unbound input, and never another node's entry.
+    if out.is_null()
+        || !matches!(
+            c.ports.get(port as usize),
+            Some((PortDir::Input | PortDir::InOut, _))
+        )
+    {
+        return false;
+    }
     let Some(v) = c.tick.input(port as usize) else {
         return false;
     };
@@ -96,16 +108,28 @@ unsafe extern "C" fn set_output(
     error: *mut abi::tines_str,
 ) -> bool {
     let c = ctx(c);
-    let r = match value.as_ref() {
-        None => Err("value is NULL".to_string()),
-        Some(v) => value_from_abi(v).and_then(|v| c.tick.set(port as usize, v)),
+    let r = match (c.ports.get(port as usize), value.as_ref()) {
+        (None, _) => Err(format!(
+            "no such port: this node type has {} ports (#0 to #{})",
+            c.ports.len(),
+            c.ports.len().saturating_sub(1)
+        )),
+        // Writing an input would overwrite the entry it reads, which belongs to whoever
+        // wrote it.
+        (Some((PortDir::Input, name)), _) => {
+            Err(format!("`{name}` is an input port and cannot be written"))
+        }
+        (_, None) => Err("value is NULL".to_string()),
+        (Some((_, name)), Some(v)) => value_from_abi(v)
+            .and_then(|v| c.tick.set(port as usize, v))
+            .map_err(|e| format!("`{name}`: {e}")),
     };
     match r {
         Ok(()) => true,
         Err(e) => {
             OUTPUT_ERROR.with(|slot| {
                 let mut slot = slot.borrow_mut();
-                *slot = format!("output port #{port}: {e}");
+                *slot = format!("port #{port}: {e}");
                 if let Some(o) = error.as_mut() {
                     *o = abi::tines_str::borrow(&slot);
                 }

@@ -143,8 +143,8 @@ impl Config {
     pub fn base_dir(&self) -> PathBuf {
         self.path
             .as_ref()
-            .and_then(|p| p.parent().map(Path::to_path_buf))
-            .unwrap_or_else(|| PathBuf::from("."))
+            .map(|p| crate::discovery::dir_of(p))
+            .unwrap_or_else(|| crate::discovery::absolute(Path::new(".")))
     }
 
     /// A top-level section other than plugin_path, plugins and services.

@@ -73,10 +73,15 @@ pub(crate) fn value_to_abi(
 /// `v` must be a valid value whose pointers are readable for the call.
 pub(crate) unsafe fn value_from_abi(v: &abi::tines_value) -> Result<Value, String> {
     Ok(match v.ty {
-        abi::TINES_TYPE_BOOL => Value::Bool(v.as_.b),
+        // Read as a byte: a C plugin may leave any value in it, and a Rust bool must be
+        // 0 or 1.
+        abi::TINES_TYPE_BOOL => Value::Bool(std::ptr::addr_of!(v.as_).cast::<u8>().read() != 0),
         abi::TINES_TYPE_INT => Value::Int(v.as_.i),
         abi::TINES_TYPE_FLOAT => Value::Float(v.as_.f),
         abi::TINES_TYPE_STRING => {
+            if v.as_.s.ptr.is_null() && v.as_.s.len > 0 {
+                return Err(format!("string is NULL with length {}", v.as_.s.len));
+            }
             let s = std::str::from_utf8(v.as_.s.as_bytes())
                 .map_err(|_| "string is not UTF-8".to_string())?;
             Value::string(s)
@@ -87,6 +92,9 @@ pub(crate) unsafe fn value_from_abi(v: &abi::tines_value) -> Result<Value, Strin
         }
         abi::TINES_TYPE_TENSOR => {
             let t = v.as_.tensor;
+            if t.ndim > 0 && t.shape.is_null() {
+                return Err(format!("tensor shape is NULL with {} dimensions", t.ndim));
+            }
             let shape: Vec<usize> = if t.ndim == 0 {
                 vec![]
             } else {
@@ -118,6 +126,9 @@ pub(crate) unsafe fn value_from_abi(v: &abi::tines_value) -> Result<Value, Strin
         }
         abi::TINES_TYPE_LIST => {
             let l = v.as_.list;
+            if l.len > 0 && l.items.is_null() {
+                return Err(format!("list items are NULL with length {}", l.len));
+            }
             let items = if l.len == 0 {
                 &[][..]
             } else {

@@ -50,7 +50,26 @@ impl SearchPath {
         s
     }
 
+    /// Refuses `--plugin-path` entries that name a missing folder or a file: a typo there
+    /// would otherwise make the plugin "not found" with the real cause hidden.
+    pub fn check_flag_dirs(flag_dirs: &[PathBuf]) -> Result<(), String> {
+        for d in flag_dirs {
+            match std::fs::metadata(d) {
+                Ok(m) if m.is_dir() => {}
+                Ok(_) => return Err(format!(
+                    "--plugin-path {}: is a file, not a directory (name the folder that holds the plugin, or list the file under `plugins:`)",
+                    d.display()
+                )),
+                Err(e) => return Err(format!("--plugin-path {}: {}", d.display(), io_reason(&e))),
+            }
+        }
+        Ok(())
+    }
+
     fn push(&mut self, d: PathBuf, why: &str) {
+        // Absolute, so that a plugin found here is opened by a path with a `/` whatever
+        // the working directory, and messages show where the search really went.
+        let d = absolute(&d);
         if !self.dirs.iter().any(|(x, _)| *x == d) {
             self.dirs.push((d, why.to_string()));
         }
@@ -58,6 +77,7 @@ impl SearchPath {
 
     /// Resolves a plugin named in a file in directory `base`.
     pub fn resolve(&self, name: &str, base: &Path) -> Result<PathBuf, String> {
+        let base = &absolute(base);
         if name.contains('/') || name.ends_with(DLL_SUFFIX) {
             let p = if Path::new(name).is_absolute() {
                 PathBuf::from(name)
@@ -71,7 +91,7 @@ impl SearchPath {
             };
         }
         let candidates = file_names(name);
-        let dirs: Vec<(&Path, &str)> = std::iter::once((base, "tree or config file"))
+        let dirs: Vec<(&Path, &str)> = std::iter::once((base.as_path(), "tree or config file"))
             .chain(self.dirs.iter().map(|(d, w)| (d.as_path(), w.as_str())))
             .collect();
         for (d, _) in &dirs {
@@ -116,6 +136,32 @@ impl SearchPath {
             }
         }
         out
+    }
+}
+
+/// `d` made absolute against the working directory, with an empty path read as `.`
+/// (the parent of a bare `tree.yaml` is the empty path).
+pub fn absolute(d: &Path) -> PathBuf {
+    let d = if d.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        d
+    };
+    let abs = std::path::absolute(d).unwrap_or_else(|_| d.to_path_buf());
+    // Drop `.` components (`/work/dir/.` reads badly in messages).
+    abs.components().collect()
+}
+
+/// The directory of `file`, for resolving what it names: `.` for a bare file name.
+pub fn dir_of(file: &Path) -> PathBuf {
+    absolute(file.parent().unwrap_or(Path::new(".")))
+}
+
+fn io_reason(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::NotFound => "no such directory".into(),
+        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
+        _ => e.to_string(),
     }
 }
 

@@ -12,6 +12,7 @@ mod api;
 pub mod config;
 mod convert;
 pub mod discovery;
+mod elf;
 pub mod loader;
 pub mod services;
 mod trace_bridge;
@@ -84,6 +85,14 @@ impl Session {
                 }],
             })?;
         }
+        SearchPath::check_flag_dirs(&opts.plugin_path).map_err(|message| LoadError {
+            diagnostics: vec![Diagnostic {
+                file: PathBuf::from("<command line>"),
+                line: 1,
+                col: 1,
+                message,
+            }],
+        })?;
         let search = SearchPath::new(&opts.plugin_path, &config.plugin_path);
         let mut diags = Vec::new();
         let cfg_file = config.path.clone().unwrap_or_default();
@@ -105,7 +114,7 @@ impl Session {
         }
         if let Some(t) = tree {
             for (p, file) in t.plugins() {
-                let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
+                let dir = discovery::dir_of(&file);
                 wanted.push((p, dir, file));
             }
         }
@@ -234,7 +243,7 @@ impl Session {
             .collect();
         let mut missing = Vec::new();
         for (r, file) in source.plugins() {
-            let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+            let base = discovery::dir_of(&file);
             let found = self
                 .search
                 .resolve(&r.name, &base)
@@ -284,9 +293,10 @@ pub fn scan(search: &SearchPath) -> (Vec<Plugin>, Vec<String>) {
         match loader::load(&f) {
             Ok(p) if ok.iter().any(|o| o.name == p.name) => {}
             Ok(p) => ok.push(p),
-            // Libraries that are not plugins at all are simply not listed.
-            Err(e) if e.contains("does not export") || e.contains("cannot load plugin library") => {
-            }
+            // Libraries that are not plugins at all are simply not listed; anything else
+            // (random bytes, a truncated copy, a library dlopen refuses, a bad
+            // descriptor) is reported.
+            Err(e) if e.contains("does not export `tines_plugin_entry`") => {}
             Err(e) => bad.push(e),
         }
     }

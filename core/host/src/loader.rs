@@ -1,8 +1,12 @@
 //! Opening a plugin library and reading its descriptor.
 //!
-//! Nothing in a library is trusted until its ABI version and struct sizes match ours;
-//! a mismatch is refused with the file and both versions named.
+//! Nothing in a library is trusted: the file is checked before `dlopen` (see [`crate::elf`]),
+//! the ABI version and struct sizes before anything else in the descriptor, and then every
+//! field the host will use: tables behind non-zero counts, required function pointers,
+//! names (present, UTF-8, usable in a tree file), port types, directions and defaults.
+//! Each refusal names the file, and the node type and port where there is one.
 
+use std::ffi::c_void;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -40,18 +44,38 @@ unsafe impl Sync for PluginNodeType {}
 unsafe impl Send for PluginServiceType {}
 unsafe impl Sync for PluginServiceType {}
 
+/// Longest string the host reads out of a descriptor; anything longer is a garbage length.
+const MAX_TEXT: usize = 1 << 20;
+/// More node types, services or ports than any real plugin declares; a larger count is
+/// garbage and would have the host walk off the end of a table.
+const MAX_ENTRIES: usize = 1 << 16;
+
 /// Opens `path` and checks it is a tines plugin of our ABI.
 pub fn load(path: &Path) -> Result<Plugin, String> {
     let shown = path.display();
     if !path.exists() {
         return Err(format!("{shown}: plugin file not found"));
     }
-    // SAFETY: loading a library runs its initialisers; that is what loading a plugin means.
-    let lib = unsafe { Library::new(path) }
-        .map_err(|e| format!("{shown}: cannot load plugin library: {e}"))?;
+    crate::elf::check(path).map_err(|e| format!("{shown}: cannot load plugin library: {e}"))?;
+    // dlopen searches the system's library path for a name without a slash: hand it an
+    // absolute path so that it opens this file and no other.
+    let open_at = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    // SAFETY: loading a library runs its initialisers; that is what loading a plugin
+    // means. The file was checked above, so the loader maps no segment past its end.
+    let lib = unsafe { Library::new(&open_at) }
+        .map_err(|e| format!("{shown}: cannot load plugin library: {}", dl_reason(&e)))?;
+    // SAFETY: the symbol's type is the one the ABI defines for it.
     let entry: libloading::Symbol<abi::tines_plugin_entry_fn> = unsafe { lib.get(abi::TINES_ENTRY_SYMBOL) }
         .map_err(|_| format!("{shown}: not a tines plugin: it does not export `tines_plugin_entry` (see core/abi/include/tines_plugin.h)"))?;
+    // SAFETY: the entry point takes nothing and returns a pointer, checked next.
     let desc = unsafe { entry() };
+    if !desc.is_null() && !desc.is_aligned() {
+        return Err(format!(
+            "{shown}: `tines_plugin_entry` returned a misaligned pointer"
+        ));
+    }
+    // SAFETY: non-NULL and aligned; the descriptor holds only integers and data pointers,
+    // so any bit pattern is a valid value of it.
     let d = unsafe { desc.as_ref() }
         .ok_or_else(|| format!("{shown}: `tines_plugin_entry` returned NULL"))?;
     if d.abi_version != abi::TINES_ABI_VERSION {
@@ -69,25 +93,39 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
     if got != want {
         return Err(format!("{shown}: plugin struct sizes {got:?} do not match this tines's {want:?} (same ABI version {}, different header or compiler layout)", d.abi_version));
     }
-    let name = unsafe { str_of(d.name) };
-    let version = unsafe { str_of(d.version) };
+    // SAFETY (this and the reads below): the descriptor's pointers are checked for NULL
+    // against their counts before any element is read; beyond that the ABI says they
+    // point at static tables of the plugin.
+    let name = unsafe { text(d.name) }.map_err(|e| format!("{shown}: plugin name {e}"))?;
+    check_label(&name).map_err(|e| format!("{shown}: plugin name {e}"))?;
+    let version =
+        unsafe { text(d.version) }.map_err(|e| format!("{shown}: plugin `{name}`: version {e}"))?;
+    let nodes_raw = unsafe { table(d.nodes, d.n_nodes) }
+        .map_err(|e| format!("{shown}: plugin `{name}`: node table {e}"))?;
+    let services_raw = unsafe { table(d.services, d.n_services) }
+        .map_err(|e| format!("{shown}: plugin `{name}`: service table {e}"))?;
     let lib = Arc::new(lib);
-    let mut nodes = Vec::new();
-    for i in 0..d.n_nodes {
-        let raw = unsafe { d.nodes.add(i) };
-        let spec = unsafe { node_spec(&*raw) }.map_err(|e| format!("{shown}: {e}"))?;
+    let mut nodes: Vec<PluginNodeType> = Vec::new();
+    for (i, raw) in nodes_raw.enumerate() {
+        let spec = unsafe { node_spec(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
+        if nodes.iter().any(|n| n.spec.name == spec.name) {
+            return Err(format!(
+                "{shown}: node type `{}` is declared twice in this plugin",
+                spec.name
+            ));
+        }
         nodes.push(PluginNodeType { spec, raw });
     }
-    let mut services = Vec::new();
-    for i in 0..d.n_services {
-        let raw = unsafe { d.services.add(i) };
-        let s = unsafe { &*raw };
-        services.push(PluginServiceType {
-            name: unsafe { str_of(s.name) },
-            interface: unsafe { str_of(s.interface) },
-            doc: unsafe { str_of(s.doc) },
-            raw,
-        });
+    let mut services: Vec<PluginServiceType> = Vec::new();
+    for (i, raw) in services_raw.enumerate() {
+        let s = unsafe { service_type(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
+        if services.iter().any(|o| o.name == s.name) {
+            return Err(format!(
+                "{shown}: service type `{}` is declared twice in this plugin",
+                s.name
+            ));
+        }
+        services.push(s);
     }
     Ok(Plugin {
         path: path.to_path_buf(),
@@ -99,8 +137,93 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
     })
 }
 
-pub(crate) unsafe fn str_of(s: abi::tines_str) -> String {
-    s.to_string_lossy()
+/// dlerror's own words ("invalid ELF header", "undefined symbol: foo"), which libloading
+/// keeps as the error's source rather than in its message.
+fn dl_reason(e: &libloading::Error) -> String {
+    use std::error::Error;
+    match e.source() {
+        Some(s) => s.to_string(),
+        None => e.to_string(),
+    }
+}
+
+/// A string of the descriptor, refused when NULL with a length, absurdly long, or not
+/// UTF-8. Used for every name and doc the host reads.
+unsafe fn text(s: abi::tines_str) -> Result<String, String> {
+    if s.len == 0 {
+        return Ok(String::new());
+    }
+    if s.ptr.is_null() {
+        return Err(format!("is NULL with length {}", s.len));
+    }
+    if s.len > MAX_TEXT {
+        return Err(format!(
+            "has length {}, more than the {MAX_TEXT} bytes allowed (an uninitialised field?)",
+            s.len
+        ));
+    }
+    match std::str::from_utf8(s.as_bytes()) {
+        Ok(t) => Ok(t.to_string()),
+        Err(e) => Err(format!(
+            "is not UTF-8 (invalid byte at offset {})",
+            e.valid_up_to()
+        )),
+    }
+}
+
+/// A name written in tree files (node types, ports, services): a letter or `_`, then
+/// letters, digits and `_`.
+fn check_identifier(name: &str) -> Result<(), String> {
+    let mut chars = name.chars();
+    match chars.next() {
+        None => Err("is empty".into()),
+        Some(c) if !(c.is_ascii_alphabetic() || c == '_') => Err(format!(
+            "`{}` must start with a letter or `_`",
+            name.escape_debug()
+        )),
+        _ if chars.all(|c| c.is_ascii_alphanumeric() || c == '_') => Ok(()),
+        _ => Err(format!(
+            "`{}` may hold only letters, digits and `_`",
+            name.escape_debug()
+        )),
+    }
+}
+
+/// A plugin's own name: shown, not parsed, so anything printable without spaces.
+fn check_label(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        Err("is empty".into())
+    } else if name.chars().any(|c| c.is_control() || c.is_whitespace()) {
+        Err(format!(
+            "`{}` holds spaces or control characters",
+            name.escape_debug()
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// The elements of a descriptor table, refused when NULL (or misaligned) with a count.
+unsafe fn table<T>(ptr: *const T, n: usize) -> Result<impl Iterator<Item = *const T>, String> {
+    if n > MAX_ENTRIES {
+        return Err(format!(
+            "claims {n} entries, more than the {MAX_ENTRIES} allowed (an uninitialised count?)"
+        ));
+    }
+    if n > 0 && ptr.is_null() {
+        return Err(format!("is NULL but its count is {n}"));
+    }
+    if n > 0 && !ptr.is_aligned() {
+        return Err("is a misaligned pointer".into());
+    }
+    Ok((0..n).map(move |i| ptr.add(i)))
+}
+
+/// Whether a function pointer field, read as the address it holds, is NULL. The fields
+/// are non-nullable in Rust's types, so they are read as plain addresses before any
+/// reference to the struct is made.
+unsafe fn null_fn<F>(field: *const F) -> bool {
+    field.cast::<*const c_void>().read().is_null()
 }
 
 fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
@@ -117,8 +240,24 @@ fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
     })
 }
 
-unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
-    let name = str_of(n.name);
+unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<NodeSpec, String> {
+    use std::ptr::addr_of;
+    let name =
+        text(addr_of!((*raw).name).read()).map_err(|e| format!("node type #{index}: name {e}"))?;
+    check_identifier(&name).map_err(|e| format!("node type #{index}: name {e}"))?;
+    for (missing, field) in [
+        (null_fn(addr_of!((*raw).create)), "create"),
+        (null_fn(addr_of!((*raw).tick)), "tick"),
+        (null_fn(addr_of!((*raw).halt)), "halt"),
+        (null_fn(addr_of!((*raw).destroy)), "destroy"),
+    ] {
+        if missing {
+            return Err(format!("node type `{name}`: `{field}` is NULL; create, tick, halt and destroy are all required (an empty halt will do)"));
+        }
+    }
+    // SAFETY: every function pointer was checked non-NULL, so the struct is a valid value.
+    let n = &*raw;
+    let doc = text(n.doc).map_err(|e| format!("node type `{name}`: doc {e}"))?;
     let kind = match n.kind {
         abi::TINES_KIND_ACTION => NodeKind::Action,
         abi::TINES_KIND_CONDITION => NodeKind::Condition,
@@ -130,26 +269,42 @@ unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
         }
         other => return Err(format!("node type `{name}` has unknown kind code {other}")),
     };
-    let mut ports = Vec::new();
-    for i in 0..n.n_ports {
-        let p = &*n.ports.add(i);
-        let pname = str_of(p.name);
-        let ty = value_type(p.ty).map_err(|e| format!("port `{pname}` of `{name}`: {e}"))?;
+    let mut ports: Vec<PortSpec> = Vec::new();
+    for (i, p) in table(n.ports, n.n_ports)
+        .map_err(|e| format!("node type `{name}`: port table {e}"))?
+        .enumerate()
+    {
+        let p = &*p;
+        let pname = text(p.name).map_err(|e| format!("node type `{name}`: port #{i}: name {e}"))?;
+        check_identifier(&pname).map_err(|e| format!("node type `{name}`: port #{i}: name {e}"))?;
+        let here = format!("port `{pname}` of `{name}`");
+        if ports.iter().any(|q| q.name == pname) {
+            return Err(format!("{here} is declared twice"));
+        }
+        let ty = value_type(p.ty).map_err(|e| format!("{here}: {e}"))?;
         let dir = match p.dir {
             abi::TINES_DIR_IN => PortDir::Input,
             abi::TINES_DIR_OUT => PortDir::Output,
             abi::TINES_DIR_INOUT => PortDir::InOut,
-            other => {
-                return Err(format!(
-                    "port `{pname}` of `{name}` has unknown direction code {other}"
-                ))
-            }
+            other => return Err(format!("{here} has unknown direction code {other}")),
         };
         let default: Option<Value> = match p.default_value.as_ref() {
-            Some(v) => Some(
-                value_from_abi(v)
-                    .map_err(|e| format!("default of port `{pname}` of `{name}`: {e}"))?,
-            ),
+            Some(_) if dir == PortDir::Output => {
+                return Err(format!(
+                    "{here} is an output with a default value; only inputs have defaults"
+                ))
+            }
+            Some(v) => {
+                let v = value_from_abi(v).map_err(|e| format!("default of {here}: {e}"))?;
+                if !v.ty().fits(ty) {
+                    return Err(format!(
+                        "default of {here} is {}, but the port is {}",
+                        v.ty(),
+                        ty
+                    ));
+                }
+                Some(v)
+            }
             None => None,
         };
         ports.push(PortSpec {
@@ -158,8 +313,80 @@ unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
             dir,
             default,
             optional: p.optional || dir == PortDir::Output,
-            doc: str_of(p.doc),
+            doc: text(p.doc).map_err(|e| format!("{here}: doc {e}"))?,
         });
     }
-    Ok(NodeSpec::new(&name, kind, &str_of(n.doc), ports))
+    Ok(NodeSpec::new(&name, kind, &doc, ports))
+}
+
+unsafe fn service_type(
+    raw: *const abi::tines_service_type,
+    index: usize,
+) -> Result<PluginServiceType, String> {
+    use std::ptr::addr_of;
+    let name = text(addr_of!((*raw).name).read())
+        .map_err(|e| format!("service type #{index}: name {e}"))?;
+    check_identifier(&name).map_err(|e| format!("service type #{index}: name {e}"))?;
+    let here = format!("service type `{name}`");
+    for (missing, field) in [
+        (null_fn(addr_of!((*raw).create)), "create"),
+        (null_fn(addr_of!((*raw).destroy)), "destroy"),
+    ] {
+        if missing {
+            return Err(format!("{here}: `{field}` is NULL"));
+        }
+    }
+    // SAFETY: both function pointers were checked non-NULL.
+    let s = &*raw;
+    let interface = text(s.interface).map_err(|e| format!("{here}: interface {e}"))?;
+    check_identifier(&interface).map_err(|e| format!("{here}: interface {e}"))?;
+    let doc = text(s.doc).map_err(|e| format!("{here}: doc {e}"))?;
+    check_vtable(&interface, s.vtable).map_err(|e| format!("{here}: {e}"))?;
+    Ok(PluginServiceType {
+        name,
+        interface,
+        doc,
+        raw,
+    })
+}
+
+/// The function table of a service of a standard interface: its size and every entry.
+/// A plugin-defined interface is checked only for a table being there.
+unsafe fn check_vtable(interface: &str, vtable: *const c_void) -> Result<(), String> {
+    use std::mem::size_of;
+    if vtable.is_null() {
+        return Err("vtable is NULL".into());
+    }
+    let (size, fn_names): (usize, &[&str]) = match interface {
+        "Robot" => (
+            size_of::<abi::tines_robot_vtable>(),
+            &["state", "move_to", "move_velocity", "stop"],
+        ),
+        "Camera" => (
+            size_of::<abi::tines_camera_vtable>(),
+            &["capture", "release_frame"],
+        ),
+        "ForceTorque" => (
+            size_of::<abi::tines_ft_vtable>(),
+            &["read", "tare", "health", "rate_hz"],
+        ),
+        _ => return Ok(()),
+    };
+    let got = vtable.cast::<u32>().read();
+    if got as usize != size {
+        return Err(format!(
+            "{interface} vtable has struct_size {got}, expected {size}"
+        ));
+    }
+    // Every one of these tables is a u32 size followed by function pointers.
+    let fns = vtable
+        .cast::<u8>()
+        .add(size_of::<usize>())
+        .cast::<*const c_void>();
+    for (i, f) in fn_names.iter().enumerate() {
+        if fns.add(i).read().is_null() {
+            return Err(format!("{interface} vtable: `{f}` is NULL"));
+        }
+    }
+    Ok(())
 }

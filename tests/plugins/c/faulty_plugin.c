@@ -1,0 +1,216 @@
+/*
+ * faulty: a plugin with one fault per compile-time switch, for the loader's tests. Built
+ * with no switch it is a valid plugin ("faulty", node types Writer and Fine, service
+ * FaultyRobot); each -DFAULT_... breaks one field of its descriptor the way a careless or
+ * half-finished C plugin would.
+ *
+ *   cc -std=c11 -shared -fPIC -I core/abi/include -DFAULT_NULL_TICK \
+ *      tests/plugins/c/faulty_plugin.c -o libfaulty.so
+ *
+ * Writer (action) misuses the host API at run time, as its `mode` input says:
+ *   "input"  writes its input port `src`;        "range"  writes port #99;
+ *   "read"   reads port #99 and its output port; "good"   writes `dst` = src.
+ * It records whether the host accepted the call in `ok` and the host's message in
+ * `error`, and always returns SUCCESS, so the test can look at what the host did.
+ */
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "tines_plugin.h"
+
+#define LIT(s) { (s), sizeof(s) - 1 }
+
+enum { W_SRC = 0, W_MODE = 1, W_DST = 2, W_OK = 3, W_ERROR = 4 };
+
+static const tines_host_api *HOST;
+
+static void *create(const tines_host_api *host, tines_init *init) {
+    (void)init;
+    HOST = host;
+    return malloc(1);
+}
+
+static void destroy(void *self) { free(self); }
+static void halt(void *self, tines_ctx *ctx) { (void)self; (void)ctx; }
+
+static tines_status writer_tick(void *self, tines_ctx *ctx) {
+    (void)self;
+    tines_value mode;
+    if (!HOST->get_input(ctx, W_MODE, &mode) || mode.type != TINES_TYPE_STRING) return TINES_FAILURE;
+    tines_value v = { .type = TINES_TYPE_FLOAT, .as.f = 99.0 };
+    tines_str error = { NULL, 0 };
+    bool ok = true;
+    if (mode.as.s.len == 5 && memcmp(mode.as.s.ptr, "input", 5) == 0) {
+        ok = HOST->set_output(ctx, W_SRC, &v, &error);
+    } else if (mode.as.s.len == 5 && memcmp(mode.as.s.ptr, "range", 5) == 0) {
+        ok = HOST->set_output(ctx, 99, &v, &error);
+    } else if (mode.as.s.len == 4 && memcmp(mode.as.s.ptr, "read", 4) == 0) {
+        tines_value r;
+        ok = HOST->get_input(ctx, 99, &r) || HOST->get_input(ctx, W_DST, &r);
+        error = tines_str_from("read");
+    } else {
+        tines_value src;
+        if (!HOST->get_input(ctx, W_SRC, &src)) return TINES_FAILURE;
+        ok = HOST->set_output(ctx, W_DST, &src, &error);
+    }
+    /* Copy the message first: it is valid only until the next host call. */
+    char msg[256];
+    size_t n = error.len < sizeof msg ? error.len : sizeof msg;
+    if (n) memcpy(msg, error.ptr, n);
+    tines_value okv = { .type = TINES_TYPE_BOOL, .as.b = ok };
+    tines_value ev = { .type = TINES_TYPE_STRING, .as.s = { msg, n } };
+    tines_str ignored;
+    HOST->set_output(ctx, W_OK, &okv, &ignored);
+    HOST->set_output(ctx, W_ERROR, &ev, &ignored);
+    return TINES_SUCCESS;
+}
+
+static tines_status fine_tick(void *self, tines_ctx *ctx) {
+    (void)self;
+    (void)ctx;
+    return TINES_SUCCESS;
+}
+
+#ifdef FAULT_STRING_DEFAULT
+static const tines_value src_default = { .type = TINES_TYPE_STRING, .as.s = LIT("fast") };
+#else
+static const tines_value src_default = { .type = TINES_TYPE_FLOAT, .as.f = 1.5 };
+#endif
+
+#if defined(FAULT_NULL_PORT_NAME)
+#define SRC_NAME { NULL, 3 }
+#elif defined(FAULT_DUPLICATE_PORT)
+#define SRC_NAME LIT("mode")
+#elif defined(FAULT_SPACE_PORT_NAME)
+#define SRC_NAME LIT("my src")
+#else
+#define SRC_NAME LIT("src")
+#endif
+
+static const tines_port_spec writer_ports[] = {
+    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = &src_default,
+                .doc = LIT("a number") },
+    [W_MODE] = { .name = LIT("mode"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .doc = LIT("what to misuse") },
+    [W_DST] = { .name = LIT("dst"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("copy") },
+    [W_OK] = { .name = LIT("ok"), .type = TINES_TYPE_BOOL, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("accepted?") },
+    [W_ERROR] = { .name = LIT("error"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_OUT, .optional = true,
+                  .doc = LIT("the host's message") },
+};
+
+#if defined(FAULT_NULL_NODE_NAME)
+#define WRITER_NAME { NULL, 6 }
+#elif defined(FAULT_EMPTY_NODE_NAME)
+#define WRITER_NAME { "", 0 }
+#elif defined(FAULT_UTF8_NODE_NAME)
+#define WRITER_NAME LIT("Wr\xff\xfeter")
+#else
+#define WRITER_NAME LIT("Writer")
+#endif
+
+#ifdef FAULT_NULL_PORTS
+#define WRITER_PORTS NULL
+#else
+#define WRITER_PORTS writer_ports
+#endif
+
+#ifdef FAULT_NULL_TICK
+#define WRITER_TICK NULL
+#else
+#define WRITER_TICK writer_tick
+#endif
+
+#ifdef FAULT_NULL_HALT
+#define WRITER_HALT NULL
+#else
+#define WRITER_HALT halt
+#endif
+
+static const tines_node_type nodes[] = {
+    { .name = WRITER_NAME, .kind = TINES_KIND_ACTION, .doc = LIT("misuses the host API on purpose"),
+      .ports = WRITER_PORTS, .n_ports = sizeof writer_ports / sizeof writer_ports[0], .create = create,
+      .tick = WRITER_TICK, .halt = WRITER_HALT, .destroy = destroy },
+#ifdef FAULT_DUPLICATE_NODE
+    { .name = LIT("Writer"), .kind = TINES_KIND_ACTION, .doc = LIT("again"), .create = create, .tick = fine_tick,
+      .halt = halt, .destroy = destroy },
+#else
+    { .name = LIT("Fine"), .kind = TINES_KIND_ACTION, .doc = LIT("SUCCESS"), .create = create, .tick = fine_tick,
+      .halt = halt, .destroy = destroy },
+#endif
+};
+
+/* A robot whose functions do nothing; the loader only checks the table. */
+static bool r_state(void *s, tines_robot_state *o, tines_str *e) { (void)s; (void)e; memset(o, 0, sizeof *o); return true; }
+static bool r_move(void *s, const tines_fork_pose *t, double a, double b, double c, tines_str *e) {
+    (void)s; (void)t; (void)a; (void)b; (void)c; (void)e; return true;
+}
+static bool r_vel(void *s, const double l[3], double a, double b, double c, double d, tines_str *e) {
+    (void)s; (void)l; (void)a; (void)b; (void)c; (void)d; (void)e; return true;
+}
+static bool r_stop(void *s, tines_str *e) { (void)s; (void)e; return true; }
+
+static const tines_robot_vtable robot_vtable = {
+    .struct_size = sizeof(tines_robot_vtable),
+    .state = r_state,
+#ifdef FAULT_ROBOT_NULL_FN
+    .move_to = NULL,
+#else
+    .move_to = r_move,
+#endif
+    .move_velocity = r_vel,
+    .stop = r_stop,
+};
+
+static void *svc_create(const tines_host_api *host, tines_init *init) {
+    (void)host;
+    (void)init;
+    return malloc(1);
+}
+
+static const tines_service_type services[] = {
+#ifdef FAULT_NULL_VTABLE
+    { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("no table"), .create = svc_create,
+      .vtable = NULL, .destroy = destroy },
+#else
+    { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("does nothing"), .create = svc_create,
+      .vtable = &robot_vtable, .destroy = destroy },
+#endif
+};
+
+#if defined(FAULT_NULL_PLUGIN_NAME)
+#define PLUGIN_NAME { NULL, 6 }
+#elif defined(FAULT_EMPTY_PLUGIN_NAME)
+#define PLUGIN_NAME { "", 0 }
+#elif defined(FAULT_UTF8_PLUGIN_NAME)
+#define PLUGIN_NAME LIT("fa\xc3\x28ulty")
+#else
+#define PLUGIN_NAME LIT("faulty")
+#endif
+
+static const tines_plugin_descriptor descriptor = {
+    TINES_ABI_VERSION,
+    TINES_DESCRIPTOR_SIZES,
+    .name = PLUGIN_NAME,
+    .version = LIT("0.1.0"),
+#ifdef FAULT_NULL_NODES
+    .nodes = NULL,
+#else
+    .nodes = nodes,
+#endif
+    .n_nodes = sizeof nodes / sizeof nodes[0],
+#ifdef FAULT_NULL_SERVICES
+    .services = NULL,
+#else
+    .services = services,
+#endif
+    .n_services = sizeof services / sizeof services[0],
+};
+
+const tines_plugin_descriptor *tines_plugin_entry(void);
+const tines_plugin_descriptor *tines_plugin_entry(void) {
+#ifdef FAULT_NULL_DESCRIPTOR
+    return NULL;
+#else
+    return &descriptor;
+#endif
+}
