@@ -3,7 +3,7 @@
 //!
 //! ```yaml
 //! plugin_path: [../target/release]       # relative to this file
-//! plugins: [sim, {name: skills, sha256: "…"}]
+//! plugins: [sim, {name: skills, sha256: "…"}, {name: vendor, isolate: process, timeout_ms: 500}]
 //! services:
 //!   robot: { type: SimRobot, config: { speed_limit: 0.3 } }
 //!   wrist_camera: { type: SimCamera, config: { camera: wrist } }
@@ -25,6 +25,9 @@ pub struct Config {
     pub path: Option<PathBuf>,
     pub plugin_path: Vec<PathBuf>,
     pub plugins: Vec<PluginRef>,
+    /// The plugins to run in a child process (`isolate: process`), by the position of
+    /// their entry in `plugins`.
+    pub isolated: Vec<(Pos, crate::isolate::Isolation)>,
     pub services: Vec<ServiceConfig>,
     /// Command-line flags the config declares, each naming the setting it overrides,
     /// e.g. `plate: services.world.config.plate` makes `--plate FILE` work.
@@ -104,7 +107,11 @@ impl Config {
                             YamlKind::Str(s) => cfg.plugin_path.push(base.join(s)),
                             _ => src.error(v.pos, "plugin_path is a list of directories"),
                         },
-                        "plugins" => cfg.plugins = plugin_list(&v, &mut src),
+                        "plugins" => {
+                            let (plain, isolated) = isolation(&v, &mut src);
+                            cfg.plugins = plugin_list(&plain, &mut src);
+                            cfg.isolated = isolated;
+                        }
                         "services" => cfg.services = services(&v, &mut src),
                         "flags" => match &v.kind {
                             YamlKind::Map(fl) => {
@@ -154,6 +161,66 @@ impl Config {
             .find(|(n, _)| n == name)
             .map(|(_, v)| v)
     }
+}
+
+/// Takes `isolate` and `timeout_ms` out of the plugin entries (the tree format's plugin
+/// list knows neither), checking them; returns the rest and the isolated entries.
+fn isolation(v: &Yaml, src: &mut Sources) -> (Yaml, Vec<(Pos, crate::isolate::Isolation)>) {
+    let mut plain = v.clone();
+    let mut out = Vec::new();
+    let items: Vec<&mut Yaml> = match &mut plain.kind {
+        YamlKind::Seq(items) => items.iter_mut().collect(),
+        YamlKind::Map(_) => vec![&mut plain],
+        _ => vec![],
+    };
+    for item in items {
+        let pos = item.pos;
+        let YamlKind::Map(entries) = &mut item.kind else {
+            continue;
+        };
+        let mut iso: Option<crate::isolate::Isolation> = None;
+        let mut timeout: Option<(Pos, std::time::Duration)> = None;
+        entries.retain(|(k, val)| match k.name.as_str() {
+            "isolate" => {
+                match val.as_str() {
+                    Some("process") => iso = Some(Default::default()),
+                    Some("none") => {}
+                    _ => src.error(
+                        val.pos,
+                        "`isolate` is `process` (run the plugin's nodes in a child process) or `none`",
+                    ),
+                }
+                false
+            }
+            "timeout_ms" => {
+                match val.kind {
+                    YamlKind::Int(ms) if (1..=3_600_000).contains(&ms) => {
+                        timeout = Some((val.pos, std::time::Duration::from_millis(ms as u64)))
+                    }
+                    _ => src.error(
+                        val.pos,
+                        "`timeout_ms` is a whole number of milliseconds from 1 to 3600000",
+                    ),
+                }
+                false
+            }
+            _ => true,
+        });
+        match (iso, timeout) {
+            (Some(mut i), t) => {
+                if let Some((_, d)) = t {
+                    i.timeout = d;
+                }
+                out.push((pos, i));
+            }
+            (None, Some((tpos, _))) => src.error(
+                tpos,
+                "`timeout_ms` applies to an isolated plugin: add `isolate: process`",
+            ),
+            (None, None) => {}
+        }
+    }
+    (plain, out)
 }
 
 fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {

@@ -13,6 +13,7 @@ pub mod config;
 mod convert;
 pub mod discovery;
 mod elf;
+pub mod isolate;
 pub mod loader;
 pub mod services;
 mod trace_bridge;
@@ -140,7 +141,16 @@ impl Session {
             {
                 continue;
             }
-            match loader::load(&path) {
+            let isolated = config
+                .isolated
+                .iter()
+                .find(|(pos, _)| *pos == r.pos && file == &cfg_file)
+                .map(|(_, i)| *i);
+            let opened = match isolated {
+                Some(iso) => isolate::open(&path, iso),
+                None => loader::load(&path),
+            };
+            match opened {
                 Ok(p) => plugins.push(Arc::new(p)),
                 Err(e) => diags.push(diag(file, r.pos, e)),
             }
@@ -148,12 +158,12 @@ impl Session {
         let mut registry = Registry::with_builtins();
         for p in &plugins {
             let origin = p.path.display().to_string();
-            for n in &p.nodes {
-                if let Err(e) = registry.register_leaf(
-                    n.spec.clone(),
-                    adapter::factory(n.raw, p.lib.clone()),
-                    &origin,
-                ) {
+            for (i, n) in p.nodes.iter().enumerate() {
+                let factory = match &p.backend {
+                    loader::Backend::InProcess(lib) => adapter::factory(n.raw, lib.clone()),
+                    loader::Backend::Isolated(iso) => isolate::factory(iso.clone(), i as u32),
+                };
+                if let Err(e) = registry.register_leaf(n.spec.clone(), factory, &origin) {
                     diags.push(Diagnostic {
                         file: p.path.clone(),
                         line: 1,
@@ -176,14 +186,20 @@ impl Session {
                     })
                     .collect();
                 let r = match found.as_slice() {
-                    [(p, t)] => services.create(
-                        &s.name,
-                        t,
-                        p.lib.clone(),
-                        &p.path.display().to_string(),
-                        s.config.to_string(),
-                        &config.base_dir(),
-                    ),
+                    [(p, t)] => match &p.backend {
+                        loader::Backend::InProcess(lib) => services.create(
+                            &s.name,
+                            t,
+                            lib.clone(),
+                            &p.path.display().to_string(),
+                            s.config.to_string(),
+                            &config.base_dir(),
+                        ),
+                        loader::Backend::Isolated(_) => Err(format!(
+                            "service type `{}` comes from plugin `{}`, which is isolated (`isolate: process`); services cannot run in an isolated plugin's process: drop `isolate` for it, or move the service into a plugin of its own",
+                            s.type_name, p.name
+                        )),
+                    },
                     [] => {
                         let known: Vec<String> = plugins
                             .iter()

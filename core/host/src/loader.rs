@@ -22,9 +22,24 @@ pub struct Plugin {
     pub path: PathBuf,
     pub name: String,
     pub version: String,
-    pub lib: Arc<Library>,
+    pub(crate) backend: Backend,
     pub nodes: Vec<PluginNodeType>,
     pub services: Vec<PluginServiceType>,
+}
+
+/// Where a plugin's code runs.
+pub(crate) enum Backend {
+    /// Loaded into this process.
+    InProcess(Arc<Library>),
+    /// In a child process (`isolate: process`).
+    Isolated(Arc<crate::isolate::Isolated>),
+}
+
+impl Plugin {
+    /// Whether the plugin runs in a child process.
+    pub fn is_isolated(&self) -> bool {
+        matches!(self.backend, Backend::Isolated(_))
+    }
 }
 
 pub struct PluginNodeType {
@@ -131,7 +146,7 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
         path: path.to_path_buf(),
         name,
         version,
-        lib,
+        backend: Backend::InProcess(lib),
         nodes,
         services,
     })
@@ -226,7 +241,7 @@ unsafe fn null_fn<F>(field: *const F) -> bool {
     field.cast::<*const c_void>().read().is_null()
 }
 
-fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
+pub(crate) fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
     Ok(match t {
         abi::TINES_TYPE_BOOL => ValueType::Bool,
         abi::TINES_TYPE_INT => ValueType::Int,

@@ -1,0 +1,479 @@
+//! The plugin's side of an isolated plugin: the `tines-plugin-host` program.
+//!
+//! It loads one plugin (with the same checks as the host's loader), serves the host's
+//! requests one at a time on its stdin and stdout, and gives the plugin a host API of
+//! its own: inputs come from the request, outputs and the failure reason go back in the
+//! reply, tensors are views into the shared region. If the plugin crashes, only this
+//! process dies; the host sees the pipe close and reports it.
+
+use std::collections::HashMap;
+use std::ffi::c_void;
+use std::fs::File;
+use std::io::ErrorKind;
+use std::os::fd::FromRawFd;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+
+use tines_abi as abi;
+use tines_engine::{PortDir, ValueType};
+
+use super::shm::Shm;
+use super::wire::{self, Arena, In, LogRecord, Out};
+use crate::loader::{self, Plugin};
+
+/// The engine clock as of the last request, for `now()` and `ctx_now`.
+static NOW: AtomicU64 = AtomicU64::new(0);
+/// Log records emitted since the last reply, from any of the plugin's threads.
+static LOGS: Mutex<Vec<LogRecord>> = Mutex::new(Vec::new());
+/// Records kept between replies at most; a plugin logging in a tight loop on its own
+/// thread must not grow the child without bound.
+const MAX_LOGS: usize = 10_000;
+
+struct Instance {
+    ty: *const abi::tines_node_type,
+    this: *mut c_void,
+    path: String,
+    ports: Vec<(PortDir, ValueType, String)>,
+}
+
+/// Behind a `tines_ctx*` in the child.
+struct ChildCtx<'a> {
+    inputs: Vec<Option<abi::tines_value>>,
+    ports: &'a [(PortDir, ValueType, String)],
+    path: &'a str,
+    now: f64,
+    shm: &'a Shm,
+    cursor: usize,
+    outputs: Out,
+    n_outputs: u32,
+    failure: Option<String>,
+    error: String,
+}
+
+/// Behind a `tines_init*` in the child.
+struct ChildInit {
+    literals: Vec<Option<abi::tines_value>>,
+    path: String,
+    base_dir: String,
+    error: Option<String>,
+}
+
+/// Runs the child: serves requests until the host closes the pipe. Never returns.
+pub fn main() -> ! {
+    let code = match serve() {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("tines-plugin-host: {e}");
+            1
+        }
+    };
+    std::process::exit(code)
+}
+
+/// The protocol's two ends, moved off stdin and stdout so that a plugin printing to
+/// stdout (or reading stdin) cannot corrupt it: its output goes to stderr instead.
+fn protocol_files() -> Result<(File, File), String> {
+    // SAFETY: dup and dup2 on the standard descriptors; results checked.
+    unsafe {
+        let rx = libc::dup(0);
+        let tx = libc::dup(1);
+        if rx < 0 || tx < 0 {
+            return Err("cannot duplicate the protocol descriptors".into());
+        }
+        let null = libc::open(c"/dev/null".as_ptr(), libc::O_RDONLY);
+        if null >= 0 {
+            libc::dup2(null, 0);
+            libc::close(null);
+        }
+        libc::dup2(2, 1);
+        Ok((File::from_raw_fd(rx), File::from_raw_fd(tx)))
+    }
+}
+
+fn serve() -> Result<(), String> {
+    let shm = Shm::inherited()?;
+    let (mut rx, mut tx) = protocol_files()?;
+    let mut plugin: Option<Plugin> = None;
+    let mut instances: HashMap<u64, Instance> = HashMap::new();
+    loop {
+        let msg = match wire::read_frame(&mut rx) {
+            Ok(m) => m,
+            Err(e) if e.kind() == ErrorKind::UnexpectedEof => return Ok(()),
+            Err(e) => return Err(format!("reading a request: {e}")),
+        };
+        let mut r = In::new(&msg);
+        let reply = match r.u8()? {
+            wire::LOAD => {
+                let path = r.str()?;
+                match loader::load(std::path::Path::new(&path)) {
+                    Ok(p) => {
+                        let reply = loaded(&p, &shm)?;
+                        plugin = Some(p);
+                        reply
+                    }
+                    Err(e) => error(&e),
+                }
+            }
+            wire::CREATE => {
+                let p = plugin.as_ref().ok_or("CREATE before LOAD")?;
+                match create(p, &mut r, &shm) {
+                    Ok((id, inst)) => {
+                        instances.insert(id, inst);
+                        with_logs(wire::CREATED)
+                    }
+                    Err(e) => error(&e),
+                }
+            }
+            tag @ (wire::TICK | wire::HALT) => {
+                let id = r.u64()?;
+                let inst = instances
+                    .get(&id)
+                    .ok_or_else(|| format!("no instance #{id}"))?;
+                call(inst, tag == wire::HALT, &mut r, &shm)?
+            }
+            wire::DESTROY => {
+                let id = r.u64()?;
+                if let Some(inst) = instances.remove(&id) {
+                    // SAFETY: the instance was made by this type's create and is
+                    // destroyed once.
+                    unsafe { ((*inst.ty).destroy)(inst.this) };
+                }
+                continue;
+            }
+            other => return Err(format!("unknown request {other}")),
+        };
+        wire::write_frame(&mut tx, &reply.buf).map_err(|e| format!("writing a reply: {e}"))?;
+    }
+}
+
+/// A reply of `tag` that starts with the pending log records.
+fn with_logs(tag: u8) -> Out {
+    let mut o = Out::new(tag);
+    let logs = std::mem::take(&mut *LOGS.lock().unwrap_or_else(|e| e.into_inner()));
+    o.u32(logs.len() as u32);
+    for l in &logs {
+        o.u32(l.level).str(&l.target).str(&l.message).str(&l.fields);
+    }
+    o
+}
+
+fn error(message: &str) -> Out {
+    let mut o = with_logs(wire::ERROR);
+    o.str(message);
+    o
+}
+
+fn loaded(p: &Plugin, shm: &Shm) -> Result<Out, String> {
+    let mut o = with_logs(wire::LOADED);
+    o.str(&p.name).str(&p.version).u32(p.nodes.len() as u32);
+    let mut cursor = 0;
+    for n in &p.nodes {
+        let s = &n.spec;
+        o.str(&s.name)
+            .u8(match s.kind {
+                tines_engine::NodeKind::Condition => 1,
+                _ => 0,
+            })
+            .str(&s.doc)
+            .u32(s.ports.len() as u32);
+        for port in &s.ports {
+            o.str(&port.name)
+                .u32(super::type_code(port.ty))
+                .u8(match port.dir {
+                    PortDir::Input => 0,
+                    PortDir::Output => 1,
+                    PortDir::InOut => 2,
+                })
+                .u8(port.optional as u8)
+                .str(&port.doc);
+            match &port.default {
+                None => {
+                    o.none();
+                }
+                Some(v) => {
+                    let mut scratch = Vec::new();
+                    let view = crate::convert::value_to_abi(v, &mut scratch);
+                    // SAFETY: a view of a value we own, alive for the call.
+                    unsafe { o.value(&view, shm, &mut cursor) }?;
+                }
+            }
+        }
+    }
+    o.u32(p.services.len() as u32);
+    for s in &p.services {
+        o.str(&s.name).str(&s.interface).str(&s.doc);
+    }
+    Ok(o)
+}
+
+fn create(p: &Plugin, r: &mut In<'_>, shm: &Shm) -> Result<(u64, Instance), String> {
+    let id = r.u64()?;
+    let index = r.u32()? as usize;
+    let path = r.str()?;
+    let base_dir = r.str()?;
+    let n = r.u32()? as usize;
+    let mut arena = Arena::default();
+    let literals = (0..n)
+        .map(|_| r.value(shm, &mut arena))
+        .collect::<Result<Vec<_>, _>>()?;
+    let ty = p
+        .nodes
+        .get(index)
+        .ok_or_else(|| format!("no node type #{index}"))?;
+    let ports = ty
+        .spec
+        .ports
+        .iter()
+        .map(|p| (p.dir, p.ty, p.name.clone()))
+        .collect();
+    let mut init = ChildInit {
+        literals,
+        path: path.clone(),
+        base_dir,
+        error: None,
+    };
+    // SAFETY: the loader checked the type's function pointers; init outlives the call.
+    let this = unsafe { ((*ty.raw).create)(&CHILD_API, (&mut init as *mut ChildInit).cast()) };
+    if this.is_null() {
+        return Err(init
+            .error
+            .unwrap_or_else(|| "the plugin's create returned NULL without saying why".into()));
+    }
+    Ok((
+        id,
+        Instance {
+            ty: ty.raw,
+            this,
+            path,
+            ports,
+        },
+    ))
+}
+
+fn call(inst: &Instance, halt: bool, r: &mut In<'_>, shm: &Shm) -> Result<Out, String> {
+    let now = r.f64()?;
+    NOW.store(now.to_bits(), Ordering::Release);
+    let cursor = r.u64()? as usize;
+    let n = r.u32()? as usize;
+    let mut arena = Arena::default();
+    let inputs = (0..n)
+        .map(|_| r.value(shm, &mut arena))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut ctx = ChildCtx {
+        inputs,
+        ports: &inst.ports,
+        path: &inst.path,
+        now,
+        shm,
+        cursor,
+        outputs: Out { buf: Vec::new() },
+        n_outputs: 0,
+        failure: None,
+        error: String::new(),
+    };
+    let c = (&mut ctx as *mut ChildCtx).cast();
+    // SAFETY: functions checked by the loader; the instance is live; ctx outlives the call.
+    let status = unsafe {
+        if halt {
+            ((*inst.ty).halt)(inst.this, c);
+            abi::TINES_SUCCESS
+        } else {
+            ((*inst.ty).tick)(inst.this, c)
+        }
+    };
+    let mut o = with_logs(wire::DONE);
+    o.u32(status);
+    match &ctx.failure {
+        Some(f) => o.u8(1).str(f),
+        None => o.u8(0),
+    };
+    o.u32(ctx.n_outputs);
+    o.buf.extend_from_slice(&ctx.outputs.buf);
+    Ok(o)
+}
+
+// ---- The host API as the plugin sees it inside the child ----------------------------
+
+unsafe fn ctx<'x>(c: *mut abi::tines_ctx) -> &'x mut ChildCtx<'x> {
+    &mut *(c as *mut ChildCtx)
+}
+
+unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut ChildInit {
+    &mut *(i as *mut ChildInit)
+}
+
+unsafe extern "C" fn get_input(
+    c: *mut abi::tines_ctx,
+    port: u32,
+    out: *mut abi::tines_value,
+) -> bool {
+    let c = ctx(c);
+    if out.is_null()
+        || !matches!(
+            c.ports.get(port as usize),
+            Some((PortDir::Input | PortDir::InOut, _, _))
+        )
+    {
+        return false;
+    }
+    match c.inputs.get(port as usize) {
+        Some(Some(v)) => {
+            *out = *v;
+            true
+        }
+        _ => false,
+    }
+}
+
+unsafe extern "C" fn set_output(
+    c: *mut abi::tines_ctx,
+    port: u32,
+    value: *const abi::tines_value,
+    error: *mut abi::tines_str,
+) -> bool {
+    let c = ctx(c);
+    let r = match (c.ports.get(port as usize), value.as_ref()) {
+        (None, _) => Err(format!(
+            "no such port: this node type has {} ports",
+            c.ports.len()
+        )),
+        (Some((PortDir::Input, _, name)), _) => {
+            Err(format!("`{name}` is an input port and cannot be written"))
+        }
+        (_, None) => Err("value is NULL".to_string()),
+        (Some((_, want, name)), Some(v)) => match loader::value_type(v.ty) {
+            Ok(ValueType::Any) | Err(_) => {
+                Err(format!("`{name}`: unknown value type code {}", v.ty))
+            }
+            Ok(got) if !got.fits(*want) => Err(format!("`{name}` is {want}, not {got}")),
+            Ok(_) => {
+                let mut one = Out { buf: Vec::new() };
+                one.u32(port);
+                match one.value(v, c.shm, &mut c.cursor) {
+                    Ok(()) => {
+                        c.outputs.buf.extend_from_slice(&one.buf);
+                        c.n_outputs += 1;
+                        Ok(())
+                    }
+                    Err(e) => Err(format!("`{name}`: {e}")),
+                }
+            }
+        },
+    };
+    match r {
+        Ok(()) => true,
+        Err(e) => {
+            c.error = format!("port #{port}: {e}");
+            if let Some(o) = error.as_mut() {
+                *o = abi::tines_str::borrow(&c.error);
+            }
+            false
+        }
+    }
+}
+
+unsafe extern "C" fn set_failure(c: *mut abi::tines_ctx, reason: abi::tines_str) {
+    ctx(c).failure = Some(reason.to_string_lossy());
+}
+
+unsafe extern "C" fn ctx_now(c: *mut abi::tines_ctx) -> f64 {
+    ctx(c).now
+}
+
+unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
+    abi::tines_str::borrow(ctx(c).path)
+}
+
+unsafe extern "C" fn init_literal(
+    i: *mut abi::tines_init,
+    port: u32,
+    out: *mut abi::tines_value,
+) -> bool {
+    match (init(i).literals.get(port as usize), out.is_null()) {
+        (Some(Some(v)), false) => {
+            *out = *v;
+            true
+        }
+        _ => false,
+    }
+}
+
+unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::borrow(&init(i).path)
+}
+
+unsafe extern "C" fn init_config(_: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::from_static("null")
+}
+
+unsafe extern "C" fn init_base_dir(i: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::borrow(&init(i).base_dir)
+}
+
+unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {
+    init(i).error = Some(message.to_string_lossy());
+}
+
+/// Services live in the host's address space, out of reach of an isolated plugin.
+unsafe extern "C" fn get_service(
+    _: abi::tines_str,
+    _: abi::tines_str,
+    _: *mut abi::tines_service_ref,
+) -> bool {
+    false
+}
+
+unsafe extern "C" fn now() -> f64 {
+    f64::from_bits(NOW.load(Ordering::Acquire))
+}
+
+unsafe extern "C" fn log(
+    level: abi::tines_level,
+    target: abi::tines_str,
+    message: abi::tines_str,
+    fields: abi::tines_str,
+) {
+    let mut logs = LOGS.lock().unwrap_or_else(|e| e.into_inner());
+    if logs.len() < MAX_LOGS {
+        logs.push(LogRecord {
+            level,
+            target: target.to_string_lossy(),
+            message: message.to_string_lossy(),
+            fields: fields.to_string_lossy(),
+        });
+    }
+}
+
+/// Spans are not carried across: the node's own span in the host covers the call.
+unsafe extern "C" fn span_new(
+    _: abi::tines_level,
+    _: abi::tines_str,
+    _: abi::tines_str,
+    _: abi::tines_str,
+) -> u64 {
+    0
+}
+
+unsafe extern "C" fn span_noop(_: u64) {}
+
+static CHILD_API: abi::tines_host_api = abi::tines_host_api {
+    abi_version: abi::TINES_ABI_VERSION,
+    struct_size: std::mem::size_of::<abi::tines_host_api>() as u32,
+    get_input,
+    set_output,
+    set_failure,
+    ctx_now,
+    ctx_path,
+    init_literal,
+    init_path,
+    init_config,
+    init_error,
+    get_service,
+    now,
+    log,
+    span_new,
+    span_enter: span_noop,
+    span_exit: span_noop,
+    span_close: span_noop,
+    init_base_dir,
+};

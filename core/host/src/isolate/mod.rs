@@ -1,0 +1,720 @@
+//! `isolate: process`: a plugin whose nodes run in a child process.
+//!
+//! A plugin listed in the config as `{name: P, isolate: process}` is not opened by the
+//! host at all. The host spawns `tines-plugin-host` (built from this crate), which loads
+//! the plugin with the same checks and serves the host's requests over its stdin and
+//! stdout (see [`wire`]): create an instance, tick it, halt it, destroy it. Each tick
+//! sends the node's inputs and gets back its status, failure reason, outputs and log
+//! records; tensors travel through a shared memory region ([`shm`]), not the pipe.
+//!
+//! When the child dies inside a call (segfault, abort, `exit`) or does not answer within
+//! the plugin's timeout (it is then killed), the node being ticked fails with a reason
+//! that says what happened, and the next call spawns a fresh child. Instances are created
+//! again in the new child when next ticked; one that was RUNNING when its process died
+//! fails once, since its progress is gone.
+//!
+//! What an isolated plugin cannot do: use services (they live in the host's address
+//! space, so `get_service` answers false in the child), provide services (the config
+//! refuses them), or nest spans (events are forwarded, spans are not).
+
+mod child;
+mod shm;
+mod wire;
+
+use std::io::ErrorKind;
+use std::os::fd::AsRawFd;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use tines_abi as abi;
+use tines_engine::{
+    Node, NodeFactory, NodeInit, NodeKind, NodeSpec, PortDir, PortSpec, Status, TickCtx, Value,
+    ValueType,
+};
+
+use crate::convert::{value_from_abi, value_to_abi};
+use crate::loader::{Plugin, PluginNodeType, PluginServiceType};
+use shm::Shm;
+use wire::{Arena, In, Out};
+
+pub use child::main as child_main;
+
+/// The child program's name; found next to the running executable (see [`program`]).
+pub const PROGRAM: &str = "tines-plugin-host";
+
+/// How long a tick or halt may take before the child is taken to hang, by default.
+pub const DEFAULT_TIMEOUT: Duration = Duration::from_millis(1000);
+/// Loading the plugin and creating nodes may read models: at least this long.
+const SLOW_CALL_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// A plugin's isolation settings, from its entry in the config.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Isolation {
+    /// How long one tick or halt may take before the child is killed.
+    pub timeout: Duration,
+}
+
+impl Default for Isolation {
+    fn default() -> Self {
+        Isolation {
+            timeout: DEFAULT_TIMEOUT,
+        }
+    }
+}
+
+pub(crate) fn type_code(t: ValueType) -> u32 {
+    match t {
+        ValueType::Bool => abi::TINES_TYPE_BOOL,
+        ValueType::Int => abi::TINES_TYPE_INT,
+        ValueType::Float => abi::TINES_TYPE_FLOAT,
+        ValueType::String => abi::TINES_TYPE_STRING,
+        ValueType::Pose => abi::TINES_TYPE_POSE,
+        ValueType::Tensor => abi::TINES_TYPE_TENSOR,
+        ValueType::List => abi::TINES_TYPE_LIST,
+        ValueType::Any => abi::TINES_TYPE_ANY,
+    }
+}
+
+/// Where `tines-plugin-host` is: `TINES_PLUGIN_HOST`, else beside the running
+/// executable (or one folder up, for test binaries in `target/<profile>/deps`).
+pub fn program() -> Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("TINES_PLUGIN_HOST") {
+        let p = PathBuf::from(p);
+        return if p.is_file() {
+            Ok(p)
+        } else {
+            Err(format!(
+                "TINES_PLUGIN_HOST names {}, which is not a file",
+                p.display()
+            ))
+        };
+    }
+    let mut looked = Vec::new();
+    if let Ok(exe) = std::env::current_exe() {
+        let mut dir = exe.parent();
+        for _ in 0..2 {
+            let Some(d) = dir else { break };
+            let p = d.join(PROGRAM);
+            if p.is_file() {
+                return Ok(p);
+            }
+            looked.push(d.display().to_string());
+            dir = d.parent();
+        }
+    }
+    Err(format!(
+        "`isolate: process` needs the {PROGRAM} program, which is not in {} (build it with `cargo build -p tines-host`, or set TINES_PLUGIN_HOST)",
+        looked.join(" or ")
+    ))
+}
+
+/// One isolated plugin: its child process (when running) and the shared region.
+pub struct Isolated {
+    path: PathBuf,
+    /// The plugin's own name, once its child has said it.
+    name: std::sync::OnceLock<String>,
+    program: PathBuf,
+    timeout: Duration,
+    inner: Mutex<Inner>,
+}
+
+struct Inner {
+    proc: Option<Proc>,
+    /// Counts spawns: an instance made in an earlier child must be made again.
+    generation: u64,
+    next_id: u64,
+    shm: Shm,
+    restarts: u64,
+}
+
+struct Proc {
+    child: Child,
+    tx: Option<ChildStdin>,
+    rx: ChildStdout,
+    buf: Vec<u8>,
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        // Closing its stdin ends the child; one that does not go is killed.
+        drop(self.tx.take());
+        let until = Instant::now() + Duration::from_millis(200);
+        while Instant::now() < until {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Why a call into the child did not return normally.
+enum Fault {
+    /// The child died or broke the protocol; `what` says how.
+    Died(String),
+    /// The child's answer was an error (a failed create, a refused load).
+    Refused(String),
+}
+
+fn signal_name(sig: i32) -> String {
+    let name = match sig {
+        libc::SIGSEGV => "SIGSEGV",
+        libc::SIGABRT => "SIGABRT",
+        libc::SIGBUS => "SIGBUS",
+        libc::SIGFPE => "SIGFPE",
+        libc::SIGILL => "SIGILL",
+        libc::SIGKILL => "SIGKILL",
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGTRAP => "SIGTRAP",
+        _ => return format!("signal {sig}"),
+    };
+    format!("{name} (signal {sig})")
+}
+
+impl Isolated {
+    fn lock(&self) -> MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Starts a child and loads the plugin in it; returns the LOADED reply's body.
+    fn spawn(&self, inner: &mut Inner) -> Result<Vec<u8>, Fault> {
+        inner.proc = None;
+        let fd = inner.shm.raw_fd();
+        let mut cmd = Command::new(&self.program);
+        cmd.stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit());
+        // SAFETY: between fork and exec only async-signal-safe calls: dup2, fcntl, prctl.
+        unsafe {
+            cmd.pre_exec(move || {
+                if fd == shm::CHILD_FD {
+                    libc::fcntl(fd, libc::F_SETFD, 0);
+                } else if libc::dup2(fd, shm::CHILD_FD) < 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                // The child goes when the host does, however the host ends.
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                Ok(())
+            });
+        }
+        let mut child = cmd
+            .spawn()
+            .map_err(|e| Fault::Died(format!("cannot start {}: {e}", self.program.display())))?;
+        let (Some(tx), Some(rx)) = (child.stdin.take(), child.stdout.take()) else {
+            return Err(Fault::Died("the child has no pipes".into()));
+        };
+        inner.proc = Some(Proc {
+            child,
+            tx: Some(tx),
+            rx,
+            buf: Vec::new(),
+        });
+        inner.generation += 1;
+        let mut o = Out::new(wire::LOAD);
+        o.str(&self.path.display().to_string());
+        let reply = self.request(
+            inner,
+            &o.buf,
+            self.timeout.max(SLOW_CALL_TIMEOUT),
+            "loading",
+        )?;
+        Ok(reply)
+    }
+
+    /// Sends one request and waits up to `timeout` for its reply, whose log records are
+    /// emitted here; returns the reply from its tag on, or how the child failed (and the
+    /// child is then gone).
+    fn request(
+        &self,
+        inner: &mut Inner,
+        msg: &[u8],
+        timeout: Duration,
+        during: &str,
+    ) -> Result<Vec<u8>, Fault> {
+        let Some(p) = inner.proc.as_mut() else {
+            return Err(Fault::Died("is not running".into()));
+        };
+        let sent = match p.tx.as_mut() {
+            Some(tx) => wire::write_frame(tx, msg),
+            None => Err(std::io::Error::from(ErrorKind::BrokenPipe)),
+        };
+        let got = match sent {
+            Ok(()) => read_reply(p, Instant::now() + timeout),
+            Err(e) => Err(ReadError::Io(e)),
+        };
+        let reply = match got {
+            Ok(r) => r,
+            Err(e) => {
+                let how = self.bury(inner, e, timeout);
+                inner.restarts += 1;
+                return Err(Fault::Died(format!("{how} during {during}")));
+            }
+        };
+        let mut r = In::new(&reply);
+        let parsed = (|| -> Result<usize, String> {
+            let _tag = r.u8()?;
+            let n = r.u32()?;
+            for _ in 0..n {
+                let level = r.u32()?;
+                let (target, message, fields) = (r.str()?, r.str()?, r.str()?);
+                // SAFETY: views of strings alive for the call.
+                unsafe {
+                    crate::trace_bridge::log(
+                        level,
+                        abi::tines_str::borrow(&target),
+                        abi::tines_str::borrow(&message),
+                        abi::tines_str::borrow(&fields),
+                    )
+                };
+            }
+            Ok(r.at())
+        })();
+        match parsed {
+            Ok(at) => {
+                let mut body = vec![reply[0]];
+                body.extend_from_slice(&reply[at..]);
+                if reply[0] == wire::ERROR {
+                    let msg = In::new(&body[1..]).str().unwrap_or_default();
+                    return Err(Fault::Refused(msg));
+                }
+                Ok(body)
+            }
+            Err(e) => {
+                inner.proc = None;
+                Err(Fault::Died(format!(
+                    "sent a malformed reply ({e}) during {during}"
+                )))
+            }
+        }
+    }
+
+    /// Ends a child that failed a call and says how it went.
+    fn bury(&self, inner: &mut Inner, e: ReadError, timeout: Duration) -> String {
+        let Some(mut p) = inner.proc.take() else {
+            return "was gone".into();
+        };
+        let hung = matches!(e, ReadError::Timeout);
+        if hung {
+            let _ = p.child.kill();
+        }
+        // A child whose pipe closed is exiting: give it a moment to be reaped.
+        let until = Instant::now() + Duration::from_millis(500);
+        let status = loop {
+            match p.child.try_wait() {
+                Ok(Some(s)) => break Some(s),
+                Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(1)),
+                _ => {
+                    let _ = p.child.kill();
+                    break p.child.wait().ok();
+                }
+            }
+        };
+        if hung {
+            return format!(
+                "did not answer within {} ms and was killed",
+                timeout.as_millis()
+            );
+        }
+        match status {
+            Some(s) if s.signal().is_some() => {
+                format!("died of {}", signal_name(s.signal().unwrap_or(0)))
+            }
+            Some(s) if s.code().is_some() => {
+                format!("exited with status {}", s.code().unwrap_or(0))
+            }
+            _ => match e {
+                ReadError::Io(e) => format!("broke the pipe ({e})"),
+                _ => "closed the pipe".into(),
+            },
+        }
+    }
+
+    fn name(&self) -> &str {
+        self.name.get().map(String::as_str).unwrap_or("?")
+    }
+
+    fn fault_message(&self, what: &str) -> String {
+        format!(
+            "isolated plugin `{}` ({}): its process {what}; a fresh one is started for the next call",
+            self.name(),
+            self.path.display()
+        )
+    }
+}
+
+enum ReadError {
+    Timeout,
+    Eof,
+    Io(std::io::Error),
+}
+
+/// Reads one frame from the child, waiting at most until `deadline`.
+fn read_reply(p: &mut Proc, deadline: Instant) -> Result<Vec<u8>, ReadError> {
+    use std::io::Read;
+    loop {
+        if p.buf.len() >= 4 {
+            let len = wire::frame_len(p.buf[..4].try_into().unwrap_or_default())
+                .map_err(ReadError::Io)?;
+            if p.buf.len() >= 4 + len {
+                let frame = p.buf[4..4 + len].to_vec();
+                p.buf.drain(..4 + len);
+                return Ok(frame);
+            }
+        }
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(ReadError::Timeout);
+        }
+        let mut pfd = libc::pollfd {
+            fd: p.rx.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ms = left.as_millis().clamp(1, i32::MAX as u128) as i32;
+        // SAFETY: poll on one descriptor we own.
+        let n = unsafe { libc::poll(&mut pfd, 1, ms) };
+        if n < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == ErrorKind::Interrupted {
+                continue;
+            }
+            return Err(ReadError::Io(e));
+        }
+        if n == 0 {
+            continue;
+        }
+        let mut chunk = [0u8; 64 * 1024];
+        match p.rx.read(&mut chunk) {
+            Ok(0) => return Err(ReadError::Eof),
+            Ok(k) => p.buf.extend_from_slice(&chunk[..k]),
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) => return Err(ReadError::Io(e)),
+        }
+    }
+}
+
+/// Starts `path` isolated and reads its descriptor from the child.
+pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
+    let shown = path.display();
+    if !path.exists() {
+        return Err(format!("{shown}: plugin file not found"));
+    }
+    crate::elf::check(path).map_err(|e| format!("{shown}: cannot load plugin library: {e}"))?;
+    let program = program().map_err(|e| format!("{shown}: {e}"))?;
+    let shm = Shm::create().map_err(|e| format!("{shown}: {e}"))?;
+    let isolated = Arc::new(Isolated {
+        path: std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf()),
+        name: std::sync::OnceLock::new(),
+        program,
+        timeout: iso.timeout,
+        inner: Mutex::new(Inner {
+            proc: None,
+            generation: 0,
+            next_id: 1,
+            shm,
+            restarts: 0,
+        }),
+    });
+    let (name, version, specs, services) = {
+        let mut inner = isolated.lock();
+        let body = match isolated.spawn(&mut inner) {
+            Ok(b) => b,
+            // The child's loader names the file already.
+            Err(Fault::Refused(m)) => return Err(m),
+            Err(Fault::Died(m)) => {
+                return Err(format!("{shown}: the isolated plugin's process {m}"))
+            }
+        };
+        parse_loaded(&body, &inner.shm).map_err(|e| format!("{shown}: {e}"))?
+    };
+    let _ = isolated.name.set(name.clone());
+    Ok(Plugin {
+        path: path.to_path_buf(),
+        name,
+        version,
+        backend: crate::loader::Backend::Isolated(isolated),
+        nodes: specs
+            .into_iter()
+            .map(|spec| PluginNodeType {
+                spec,
+                raw: std::ptr::null(),
+            })
+            .collect(),
+        services: services
+            .into_iter()
+            .map(|(name, interface, doc)| PluginServiceType {
+                name,
+                interface,
+                doc,
+                raw: std::ptr::null(),
+            })
+            .collect(),
+    })
+}
+
+type Loaded = (String, String, Vec<NodeSpec>, Vec<(String, String, String)>);
+
+fn parse_loaded(body: &[u8], shm: &Shm) -> Result<Loaded, String> {
+    let mut r = In::new(&body[1..]);
+    let name = r.str()?;
+    let version = r.str()?;
+    let n = r.u32()?;
+    let mut specs = Vec::new();
+    for _ in 0..n {
+        let node = r.str()?;
+        let kind = if r.u8()? == 1 {
+            NodeKind::Condition
+        } else {
+            NodeKind::Action
+        };
+        let doc = r.str()?;
+        let np = r.u32()?;
+        let mut ports = Vec::new();
+        for _ in 0..np {
+            let pname = r.str()?;
+            let ty = crate::loader::value_type(r.u32()?)?;
+            let dir = match r.u8()? {
+                0 => PortDir::Input,
+                1 => PortDir::Output,
+                _ => PortDir::InOut,
+            };
+            let optional = r.u8()? != 0;
+            let pdoc = r.str()?;
+            let mut arena = Arena::default();
+            let default = match r.value(shm, &mut arena)? {
+                // SAFETY: a view decoded just now into `arena` and `shm`.
+                Some(v) => Some(unsafe { value_from_abi(&v) }?),
+                None => None,
+            };
+            ports.push(PortSpec {
+                name: pname,
+                ty,
+                dir,
+                default,
+                optional,
+                doc: pdoc,
+            });
+        }
+        specs.push(NodeSpec::new(&node, kind, &doc, ports));
+    }
+    let ns = r.u32()?;
+    let mut services = Vec::new();
+    for _ in 0..ns {
+        services.push((r.str()?, r.str()?, r.str()?));
+    }
+    Ok((name, version, specs, services))
+}
+
+/// The engine factory for node type `index` of an isolated plugin.
+pub(crate) fn factory(plugin: Arc<Isolated>, index: u32) -> NodeFactory {
+    Arc::new(move |init: &NodeInit<'_>| {
+        let ports: Arc<[PortSpec]> = init.spec().ports.clone().into();
+        let mut node = IsolatedNode {
+            plugin: plugin.clone(),
+            id: 0,
+            index,
+            literals: (0..ports.len()).map(|i| init.literal(i).cloned()).collect(),
+            ports,
+            path: init.path().to_string(),
+            base_dir: crate::discovery::absolute(init.base_dir())
+                .display()
+                .to_string(),
+            generation: 0,
+            running: false,
+        };
+        let mut inner = plugin.lock();
+        node.id = inner.next_id;
+        inner.next_id += 1;
+        node.create(&mut inner).map_err(|f| match f {
+            Fault::Refused(m) => m,
+            Fault::Died(m) => plugin.fault_message(&m),
+        })?;
+        drop(inner);
+        Ok(Box::new(node) as Box<dyn Node>)
+    })
+}
+
+struct IsolatedNode {
+    plugin: Arc<Isolated>,
+    id: u64,
+    index: u32,
+    ports: Arc<[PortSpec]>,
+    literals: Vec<Option<Value>>,
+    path: String,
+    base_dir: String,
+    /// The child generation this instance exists in.
+    generation: u64,
+    /// The last tick returned RUNNING.
+    running: bool,
+}
+
+impl IsolatedNode {
+    /// Makes the instance in the current child, starting one if there is none.
+    fn create(&mut self, inner: &mut Inner) -> Result<(), Fault> {
+        if inner.proc.is_none() {
+            self.plugin.spawn(inner)?;
+        }
+        let mut o = Out::new(wire::CREATE);
+        o.u64(self.id)
+            .u32(self.index)
+            .str(&self.path)
+            .str(&self.base_dir)
+            .u32(self.literals.len() as u32);
+        let mut cursor = 0;
+        let mut scratch = Vec::new();
+        for l in &self.literals {
+            match l {
+                Some(v) => {
+                    let view = value_to_abi(v, &mut scratch);
+                    // SAFETY: a view of a value we own, alive for the call.
+                    unsafe { o.value(&view, &inner.shm, &mut cursor) }.map_err(Fault::Refused)?;
+                }
+                None => {
+                    o.none();
+                }
+            }
+        }
+        let during = format!("the creation of {}", self.path);
+        let timeout = self.plugin.timeout.max(SLOW_CALL_TIMEOUT);
+        self.plugin.request(inner, &o.buf, timeout, &during)?;
+        self.generation = inner.generation;
+        Ok(())
+    }
+
+    /// One tick or halt in the child; the status, or why there is none.
+    fn call(&mut self, ctx: &mut TickCtx<'_>, tag: u8) -> Result<Status, String> {
+        let plugin = self.plugin.clone();
+        let mut inner = plugin.lock();
+        let died = |m: Fault| match m {
+            Fault::Died(m) | Fault::Refused(m) => plugin.fault_message(&m),
+        };
+        if self.generation != inner.generation || inner.proc.is_none() {
+            let was_running = self.running;
+            self.running = false;
+            if tag == wire::HALT {
+                // Nothing runs in a child that is gone.
+                return Ok(Status::Failure);
+            }
+            self.create(&mut inner).map_err(died)?;
+            if was_running {
+                return Err(format!(
+                    "isolated plugin `{}`: its process was restarted while this node was RUNNING; its progress is lost",
+                    plugin.name()
+                ));
+            }
+        }
+        let mut o = Out::new(tag);
+        o.u64(self.id).f64(ctx.now().as_secs_f64());
+        let mut inputs = Out { buf: Vec::new() };
+        let mut cursor = 0;
+        let mut scratch = Vec::new();
+        for (i, p) in self.ports.iter().enumerate() {
+            match (p.dir, ctx.input(i)) {
+                (PortDir::Input | PortDir::InOut, Some(v)) => {
+                    let view = value_to_abi(v, &mut scratch);
+                    // SAFETY: a view of the engine's value, alive for the call.
+                    unsafe { inputs.value(&view, &inner.shm, &mut cursor) }
+                        .map_err(|e| format!("input `{}`: {e}", p.name))?;
+                }
+                _ => {
+                    inputs.none();
+                }
+            }
+        }
+        o.u64(cursor as u64).u32(self.ports.len() as u32);
+        o.buf.extend_from_slice(&inputs.buf);
+        let during = format!(
+            "the {} of {}",
+            if tag == wire::HALT { "halt" } else { "tick" },
+            self.path
+        );
+        let reply = plugin
+            .request(&mut inner, &o.buf, plugin.timeout, &during)
+            .map_err(died)?;
+        let mut r = In::new(&reply[1..]);
+        let parsed = (|| -> Result<(u32, Option<String>), String> {
+            let status = r.u32()?;
+            let failure = if r.u8()? == 1 { Some(r.str()?) } else { None };
+            let n = r.u32()?;
+            for _ in 0..n {
+                let port = r.u32()? as usize;
+                let mut arena = Arena::default();
+                let v = r
+                    .value(&inner.shm, &mut arena)?
+                    .ok_or("an output without a value")?;
+                let name = self.ports.get(port).map(|p| p.name.as_str()).unwrap_or("?");
+                // SAFETY: a view decoded just now into `arena` and the shared region.
+                let v =
+                    unsafe { value_from_abi(&v) }.map_err(|e| format!("output `{name}`: {e}"))?;
+                ctx.set(port, v)
+                    .map_err(|e| format!("output `{name}`: {e}"))?;
+            }
+            Ok((status, failure))
+        })();
+        drop(inner);
+        let (status, failure) = parsed?;
+        let s = match status {
+            abi::TINES_SUCCESS => Status::Success,
+            abi::TINES_RUNNING => Status::Running,
+            abi::TINES_FAILURE => {
+                if let Some(f) = failure {
+                    return Err(f);
+                }
+                Status::Failure
+            }
+            other => return Err(format!("plugin returned an invalid status code {other}")),
+        };
+        Ok(s)
+    }
+}
+
+impl Node for IsolatedNode {
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        match self.call(ctx, wire::TICK) {
+            Ok(s) => {
+                self.running = s == Status::Running;
+                s
+            }
+            Err(reason) => {
+                self.running = false;
+                if reason.starts_with("isolated plugin") {
+                    tracing::error!(node = %ctx.path(), "{reason}");
+                }
+                ctx.fail(reason)
+            }
+        }
+    }
+
+    fn halt(&mut self, ctx: &mut TickCtx<'_>) {
+        if let Err(reason) = self.call(ctx, wire::HALT) {
+            tracing::error!(node = %ctx.path(), "halt: {reason}");
+        }
+        self.running = false;
+    }
+}
+
+impl Drop for IsolatedNode {
+    fn drop(&mut self) {
+        let mut inner = self.plugin.lock();
+        if inner.generation != self.generation {
+            return;
+        }
+        let mut o = Out::new(wire::DESTROY);
+        o.u64(self.id);
+        if let Some(tx) = inner.proc.as_mut().and_then(|p| p.tx.as_mut()) {
+            let _ = wire::write_frame(tx, &o.buf);
+        }
+    }
+}
+
+impl Isolated {
+    /// How many times the child died or hung and was replaced.
+    pub fn restarts(&self) -> u64 {
+        self.lock().restarts
+    }
+}

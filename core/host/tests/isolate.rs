@@ -1,0 +1,349 @@
+//! `isolate: process`: a plugin that segfaults, aborts, exits or hangs inside its tick
+//! fails that node with the reason, its process is restarted, and the host goes on;
+//! tensors cross through shared memory; what isolation cannot do is refused.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use tines_engine::{Status, TreeSource};
+use tines_host::{Session, SessionOptions};
+
+fn scratch(tag: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let d = std::env::temp_dir().join(format!(
+        "tines-isolate-{}-{tag}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::SeqCst)
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Compiles a C plugin of `tests/plugins/c`.
+fn c_plugin(source: &str, defines: &[&str], name: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = scratch("cc").join(name);
+    let mut c = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()));
+    c.args(["-std=c11", "-Wall", "-Wextra", "-shared", "-fPIC", "-O1"])
+        .arg("-I")
+        .arg(tines_abi::HEADER_DIR);
+    if defines.is_empty() {
+        // A fault switch may leave a function unused; the clean builds stay warning-free.
+        c.arg("-Werror");
+    }
+    for d in defines {
+        c.arg(format!("-D{d}"));
+    }
+    let st = c
+        .arg(root.join("tests/plugins/c").join(source))
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .expect("a C compiler (cc) on PATH");
+    assert!(st.success(), "{source} compiles");
+    out
+}
+
+fn crashy() -> PathBuf {
+    c_plugin("crashy_plugin.c", &[], "libcrashy.so")
+}
+
+fn rust_plugin() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let name = "libtines_test_plugin.so";
+    let dir = exe.parent().unwrap();
+    [dir.join(name), dir.parent().unwrap().join(name)]
+        .into_iter()
+        .find(|p| p.exists())
+        .expect("the test plugin is built")
+}
+
+/// A session whose config lists `entries` (YAML flow items) under `plugins:`.
+fn session(entries: &[String], rest: &str) -> Result<Session, String> {
+    let dir = scratch("cfg");
+    let mut cfg = String::from("plugins:\n");
+    for e in entries {
+        cfg.push_str(&format!("  - {e}\n"));
+    }
+    cfg.push_str(rest);
+    let p = dir.join("config.yaml");
+    std::fs::write(&p, cfg).unwrap();
+    Session::open(
+        &SessionOptions {
+            config: Some(p),
+            ..Default::default()
+        },
+        None,
+    )
+    .map_err(|e| e.to_string())
+}
+
+fn isolated(p: &Path, timeout_ms: Option<u64>) -> String {
+    match timeout_ms {
+        Some(t) => format!(
+            "{{name: {:?}, isolate: process, timeout_ms: {t}}}",
+            p.display().to_string()
+        ),
+        None => format!("{{name: {:?}, isolate: process}}", p.display().to_string()),
+    }
+}
+
+fn compile(s: &Session, yaml: &str) -> tines_engine::Loaded {
+    let p = scratch("tree").join("tree.yaml");
+    std::fs::write(&p, yaml).unwrap();
+    s.compile(TreeSource::read(&p))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Everything the host logged while `f` ran, as text.
+fn logged<R>(f: impl FnOnce() -> R) -> (R, String) {
+    #[derive(Clone)]
+    struct Buf(Arc<Mutex<Vec<u8>>>);
+    impl Write for Buf {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let buf = Buf(Arc::new(Mutex::new(Vec::new())));
+    let w = buf.clone();
+    let sub = tracing_subscriber::fmt()
+        .with_writer(move || w.clone())
+        .with_ansi(false)
+        .with_max_level(tracing::Level::INFO)
+        .finish();
+    let r = tracing::subscriber::with_default(sub, f);
+    let text = String::from_utf8_lossy(&buf.0.lock().unwrap()).into_owned();
+    (r, text)
+}
+
+/// A tree whose first child misbehaves as `how` says and whose second, from the same
+/// plugin, counts its ticks into `{n}`.
+fn crash_then_count(how: &str) -> String {
+    format!(
+        "trees:\n  t:\n    Fallback:\n      - Crash: {{how: {how}}}\n      - Crash: {{how: none, ticks: \"{{n}}\"}}\n"
+    )
+}
+
+fn survives(how: &str, timeout_ms: Option<u64>, want: &str) {
+    let s = session(&[isolated(&crashy(), timeout_ms)], "").unwrap();
+    let mut l = compile(&s, &crash_then_count(how));
+    for round in 0..3u64 {
+        let started = Instant::now();
+        let (status, log) = logged(|| s.tick(&mut l.tree, Duration::from_millis(50 * round)));
+        assert_eq!(
+            status,
+            Status::Success,
+            "{how}: the Fallback's second child ran in a fresh process (round {round})\n{log}"
+        );
+        assert!(
+            log.contains("isolated plugin `crashy`") && log.contains(want),
+            "{how}: the reason says what happened (round {round}): {log}"
+        );
+        assert!(
+            log.contains("crash tick"),
+            "plugin logs reach the host: {log}"
+        );
+        if let Some(t) = timeout_ms {
+            assert!(
+                started.elapsed() < Duration::from_millis(t * 10 + 2000),
+                "the hang is cut at its timeout"
+            );
+        }
+        assert_eq!(
+            l.tree.blackboard().get_by_name("n").unwrap().as_int(),
+            Some(1),
+            "the counting node was made again in the new process"
+        );
+    }
+    let crashes = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Crash")
+        .map(|(_, _, st)| st.failure);
+    assert_eq!(crashes, Some(3), "each crash is a FAILURE of the node");
+}
+
+#[test]
+fn a_segfault_in_tick_fails_the_node_and_the_host_goes_on() {
+    survives(
+        "segv",
+        None,
+        "died of SIGSEGV (signal 11) during the tick of",
+    );
+}
+
+#[test]
+fn an_abort_in_tick_fails_the_node() {
+    survives("abort", None, "died of SIGABRT (signal 6)");
+}
+
+#[test]
+fn an_exit_in_tick_fails_the_node() {
+    survives("exit", None, "exited with status 7");
+}
+
+#[test]
+fn a_hang_in_tick_is_cut_at_the_timeout() {
+    survives(
+        "hang",
+        Some(150),
+        "did not answer within 150 ms and was killed",
+    );
+}
+
+#[test]
+fn a_plain_failure_keeps_its_reason_and_the_process() {
+    let s = session(&[isolated(&crashy(), None)], "").unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    Crash: {how: fail, ticks: \"{n}\"}\n");
+    for i in 0..3 {
+        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+        assert_eq!(st, Status::Failure);
+        assert!(log.contains("crashy failed on purpose"), "{log}");
+        assert_eq!(
+            l.tree.blackboard().get_by_name("n").unwrap().as_int(),
+            Some(i + 1),
+            "the node's state lives on in the same process"
+        );
+    }
+}
+
+#[test]
+fn a_node_running_when_its_process_dies_fails_once_then_starts_over() {
+    let s = session(&[isolated(&crashy(), None)], "").unwrap();
+    // Two trees over one plugin process: one node RUNNING in the first, a crash in the
+    // second.
+    let mut a = compile(
+        &s,
+        "trees:\n  t:\n    Crash: {how: running, ticks: \"{r}\"}\n",
+    );
+    let mut b = compile(&s, "trees:\n  t:\n    Crash: {how: segv}\n");
+    assert_eq!(s.tick(&mut a.tree, Duration::ZERO), Status::Running);
+    assert_eq!(s.tick(&mut a.tree, Duration::ZERO), Status::Running);
+    assert_eq!(
+        a.tree.blackboard().get_by_name("r").unwrap().as_int(),
+        Some(2)
+    );
+    let (st, log) = logged(|| s.tick(&mut b.tree, Duration::ZERO));
+    assert_eq!(st, Status::Failure);
+    assert!(log.contains("SIGSEGV"), "{log}");
+    let (st, log) = logged(|| s.tick(&mut a.tree, Duration::ZERO));
+    assert_eq!(st, Status::Failure, "its progress is gone: {log}");
+    assert!(
+        log.contains("restarted while this node was RUNNING"),
+        "{log}"
+    );
+    assert_eq!(s.tick(&mut a.tree, Duration::ZERO), Status::Running);
+    assert_eq!(
+        a.tree.blackboard().get_by_name("r").unwrap().as_int(),
+        Some(1),
+        "then it starts over in the new process"
+    );
+}
+
+#[test]
+fn halting_an_isolated_node_reaches_the_plugin() {
+    let s = session(&[isolated(&crashy(), None)], "").unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Crash: {how: running, ticks: \"{r}\"}\n",
+    );
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Running);
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Running);
+    assert_eq!(s.halt(&mut l.tree), 1);
+    // The plugin's halt reset its count, in the same process.
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Running);
+    assert_eq!(
+        l.tree.blackboard().get_by_name("r").unwrap().as_int(),
+        Some(1)
+    );
+}
+
+#[test]
+fn tensors_cross_through_shared_memory() {
+    let s = session(
+        &[
+            format!("{:?}", rust_plugin().display().to_string()),
+            isolated(&crashy(), None),
+        ],
+        "",
+    )
+    .unwrap();
+    // 1.5 M floats: 6 MB, more than the region's first size, so it grows.
+    for n in [3i64, 1_500_000] {
+        let mut l = compile(
+            &s,
+            &format!("trees:\n  t:\n    Sequence:\n      - MakeTensor: {{n: {n}, fill: 1.5, tensor: \"{{a}}\"}}\n      - Double: {{input: \"{{a}}\", output: \"{{b}}\"}}\n      - TensorSum: {{tensor: \"{{b}}\", sum: \"{{sum}}\"}}\n"),
+        );
+        assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+        let sum = l
+            .tree
+            .blackboard()
+            .get_by_name("sum")
+            .unwrap()
+            .as_f64()
+            .unwrap();
+        assert!(
+            (sum - 3.0 * n as f64).abs() < 1e-3 * n as f64,
+            "n {n}: sum {sum}"
+        );
+    }
+}
+
+#[test]
+fn isolated_plugins_cannot_serve_services() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let e = session(
+        &[isolated(&faulty, None)],
+        "services:\n  arm: {type: FaultyRobot}\n",
+    )
+    .err()
+    .unwrap();
+    assert!(
+        e.contains("service `arm`") && e.contains("isolated") && e.contains("FaultyRobot"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_faulty_descriptor_is_refused_under_isolation_too() {
+    let bad = c_plugin("faulty_plugin.c", &["FAULT_NULL_TICK"], "libnulltick.so");
+    let e = session(&[isolated(&bad, None)], "").err().unwrap();
+    assert!(
+        e.contains("libnulltick.so") && e.contains("`tick` is NULL"),
+        "{e}"
+    );
+}
+
+#[test]
+fn isolation_settings_are_checked() {
+    let p = crashy();
+    for (entry, want) in [
+        (
+            format!("{{name: {:?}, isolate: thread}}", p.display().to_string()),
+            "`isolate` is `process`",
+        ),
+        (
+            format!(
+                "{{name: {:?}, isolate: process, timeout_ms: 0}}",
+                p.display().to_string()
+            ),
+            "`timeout_ms` is a whole number of milliseconds",
+        ),
+        (
+            format!("{{name: {:?}, timeout_ms: 20}}", p.display().to_string()),
+            "add `isolate: process`",
+        ),
+    ] {
+        let e = session(&[entry], "").err().unwrap();
+        assert!(e.contains("config.yaml:2:") && e.contains(want), "{e}");
+    }
+}

@@ -1,0 +1,140 @@
+/*
+ * crashy: a plugin that fails the worst ways a plugin can, for the isolation tests
+ * (`isolate: process`).
+ *
+ *   cc -std=c11 -shared -fPIC -I core/abi/include tests/plugins/c/crashy_plugin.c -o libcrashy.so
+ *
+ * Crash  (action)  in how: string = "none"; in after: int = 1; out ticks: int.
+ *                  Counts its ticks and writes the count; from the `after`-th tick on it
+ *                  does what `how` says: "segv" writes through NULL, "abort" aborts,
+ *                  "exit" calls exit(7), "hang" never returns, "running" returns
+ *                  RUNNING, "fail" fails with a reason, "none" succeeds. Logs each tick.
+ * Double (action)  in input: tensor (f32); out output: tensor. output = 2 * input.
+ */
+#define _POSIX_C_SOURCE 200809L
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "tines_plugin.h"
+
+#define LIT(s) { (s), sizeof(s) - 1 }
+
+static const tines_host_api *HOST;
+
+typedef struct crash {
+    long long ticks;
+} crash;
+
+static void *crash_create(const tines_host_api *host, tines_init *init) {
+    (void)init;
+    HOST = host;
+    crash *self = calloc(1, sizeof *self);
+    if (!self) host->init_error(init, tines_str_from("out of memory"));
+    return self;
+}
+
+static bool is(tines_str s, const char *lit) { return s.len == strlen(lit) && memcmp(s.ptr, lit, s.len) == 0; }
+
+static tines_status crash_tick(void *p, tines_ctx *ctx) {
+    crash *self = p;
+    self->ticks++;
+    tines_value out = { .type = TINES_TYPE_INT, .as.i = self->ticks };
+    tines_str err;
+    HOST->set_output(ctx, 2, &out, &err);
+    HOST->log(TINES_LEVEL_INFO, tines_str_from("crashy"), tines_str_from("crash tick"), tines_str_from("isolated=yes"));
+    tines_value how, after;
+    if (!HOST->get_input(ctx, 0, &how) || how.type != TINES_TYPE_STRING) return TINES_FAILURE;
+    if (!HOST->get_input(ctx, 1, &after) || after.type != TINES_TYPE_INT) return TINES_FAILURE;
+    if (self->ticks < after.as.i) return TINES_SUCCESS;
+    if (is(how.as.s, "segv")) {
+        volatile int *nowhere = NULL;
+        *nowhere = 1;
+    } else if (is(how.as.s, "abort")) {
+        abort();
+    } else if (is(how.as.s, "exit")) {
+        exit(7);
+    } else if (is(how.as.s, "hang")) {
+        for (;;) {
+            struct timespec t = { 1, 0 };
+            nanosleep(&t, NULL);
+        }
+    } else if (is(how.as.s, "running")) {
+        return TINES_RUNNING;
+    } else if (is(how.as.s, "fail")) {
+        HOST->set_failure(ctx, tines_str_from("crashy failed on purpose"));
+        return TINES_FAILURE;
+    }
+    return TINES_SUCCESS;
+}
+
+static void crash_halt(void *p, tines_ctx *ctx) {
+    (void)ctx;
+    ((crash *)p)->ticks = 0;
+}
+
+static void destroy(void *p) { free(p); }
+static void no_halt(void *p, tines_ctx *ctx) { (void)p; (void)ctx; }
+
+static tines_status double_tick(void *p, tines_ctx *ctx) {
+    (void)p;
+    tines_value in;
+    if (!HOST->get_input(ctx, 0, &in) || in.type != TINES_TYPE_TENSOR || in.as.tensor.dtype != TINES_DTYPE_F32) {
+        HOST->set_failure(ctx, tines_str_from("input is not an f32 tensor"));
+        return TINES_FAILURE;
+    }
+    size_t n = in.as.tensor.len;
+    float *data = malloc(n ? n * sizeof(float) : 1);
+    if (!data) return TINES_FAILURE;
+    const float *src = in.as.tensor.data;
+    for (size_t i = 0; i < n; i++) data[i] = 2.0f * src[i];
+    tines_value out = { .type = TINES_TYPE_TENSOR,
+                        .as.tensor = { .dtype = TINES_DTYPE_F32, .shape = in.as.tensor.shape, .ndim = in.as.tensor.ndim,
+                                       .data = data, .len = n } };
+    tines_str err = { NULL, 0 };
+    bool ok = HOST->set_output(ctx, 1, &out, &err);
+    free(data); /* the host copied it */
+    if (!ok) {
+        HOST->set_failure(ctx, err);
+        return TINES_FAILURE;
+    }
+    return TINES_SUCCESS;
+}
+
+static void *double_create(const tines_host_api *host, tines_init *init) {
+    (void)init;
+    HOST = host;
+    return malloc(1);
+}
+
+static const tines_value how_default = { .type = TINES_TYPE_STRING, .as.s = LIT("none") };
+static const tines_value after_default = { .type = TINES_TYPE_INT, .as.i = 1 };
+
+static const tines_port_spec crash_ports[] = {
+    { .name = LIT("how"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .default_value = &how_default,
+      .doc = LIT("segv, abort, exit, hang, running, fail or none") },
+    { .name = LIT("after"), .type = TINES_TYPE_INT, .dir = TINES_DIR_IN, .default_value = &after_default,
+      .doc = LIT("the tick from which it misbehaves") },
+    { .name = LIT("ticks"), .type = TINES_TYPE_INT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("ticks so far") },
+};
+
+static const tines_port_spec double_ports[] = {
+    { .name = LIT("input"), .type = TINES_TYPE_TENSOR, .dir = TINES_DIR_IN, .doc = LIT("f32 tensor") },
+    { .name = LIT("output"), .type = TINES_TYPE_TENSOR, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("2 * input") },
+};
+
+static const tines_node_type nodes[] = {
+    { .name = LIT("Crash"), .kind = TINES_KIND_ACTION, .doc = LIT("misbehaves as told"), .ports = crash_ports,
+      .n_ports = 3, .create = crash_create, .tick = crash_tick, .halt = crash_halt, .destroy = destroy },
+    { .name = LIT("Double"), .kind = TINES_KIND_ACTION, .doc = LIT("output = 2 * input"), .ports = double_ports,
+      .n_ports = 2, .create = double_create, .tick = double_tick, .halt = no_halt, .destroy = destroy },
+};
+
+static const tines_plugin_descriptor descriptor = {
+    TINES_ABI_VERSION, TINES_DESCRIPTOR_SIZES, .name = LIT("crashy"), .version = LIT("0.1.0"),
+    .nodes = nodes, .n_nodes = 2, .services = NULL, .n_services = 0,
+};
+
+const tines_plugin_descriptor *tines_plugin_entry(void);
+const tines_plugin_descriptor *tines_plugin_entry(void) { return &descriptor; }
