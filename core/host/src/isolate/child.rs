@@ -90,7 +90,23 @@ fn protocol_files() -> Result<(File, File), String> {
     }
 }
 
+/// Ends the child when the host is gone, even while the plugin hangs in a call (a
+/// closed pipe only ends it between calls).
+fn watch_parent() {
+    // SAFETY: getppid has no preconditions.
+    let parent = unsafe { libc::getppid() };
+    std::thread::spawn(move || loop {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        // SAFETY: as above; _exit ends the process without running the plugin's atexit
+        // handlers from this thread.
+        if unsafe { libc::getppid() } != parent {
+            unsafe { libc::_exit(1) };
+        }
+    });
+}
+
 fn serve() -> Result<(), String> {
+    watch_parent();
     let shm = Shm::inherited()?;
     let (mut rx, mut tx) = protocol_files()?;
     let mut plugin: Option<Plugin> = None;

@@ -189,7 +189,7 @@ impl Isolated {
         cmd.stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit());
-        // SAFETY: between fork and exec only async-signal-safe calls: dup2, fcntl, prctl.
+        // SAFETY: between fork and exec only async-signal-safe calls: dup2, fcntl, setpgid.
         unsafe {
             cmd.pre_exec(move || {
                 if fd == shm::CHILD_FD {
@@ -197,8 +197,9 @@ impl Isolated {
                 } else if libc::dup2(fd, shm::CHILD_FD) < 0 {
                     return Err(std::io::Error::last_os_error());
                 }
-                // The child goes when the host does, however the host ends.
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+                // Its own process group: Ctrl-C at a terminal reaches the host, which
+                // halts the tree (the plugin's halt included) and then ends the child.
+                libc::setpgid(0, 0);
                 Ok(())
             });
         }
