@@ -114,6 +114,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         halted_this_tick: 0,
         bts: c.bts,
         stale: Vec::new(),
+        current: Default::default(),
     };
     Some(Compiled {
         tree: Tree {

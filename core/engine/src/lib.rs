@@ -38,7 +38,7 @@ pub use node::{Node, NodeFactory, NodeInit, NodeKind, NodeSpec, PortDir, PortSpe
 pub use outline::Outline;
 pub use registry::Registry;
 pub use status::Status;
-pub use tree::{NodeStats, Tree};
+pub use tree::{Activity, NodeStats, Tree};
 pub use value::{Tensor, TensorData, Value, ValueType};
 
 /// Tree files read from disk, includes followed, not yet compiled: a caller can load

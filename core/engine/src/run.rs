@@ -27,6 +27,59 @@ pub struct RunOptions {
     /// Receives each tick's time in nanoseconds before the tick, for code outside the
     /// tree (drivers, plugin services) that needs the engine clock.
     pub clock: Option<Arc<AtomicU64>>,
+    /// Watches each tick against a wall-clock deadline (see [`Watchdog`]).
+    pub watchdog: Option<Watchdog>,
+}
+
+/// A per-tick deadline, checked from a thread of its own so that a node whose tick
+/// never returns is still noticed (and a stop request is still answered).
+#[derive(Clone)]
+pub struct Watchdog {
+    /// Longest a tick (or the final halt) may take, in wall time, before it overruns.
+    pub deadline: Duration,
+    /// How long after an overrun, or after a stop request made during a tick, the tick
+    /// may still take to return before it is given up on.
+    pub grace: Duration,
+    /// Called on the watchdog's thread when a tick overruns, while it still runs, with
+    /// the path of the leaf ticking and the time so far: stop motion here. If the tick
+    /// then returns, the run ends as interrupted with [`RunReport::overrun`] set.
+    pub on_overrun: OverrunHook,
+    /// Called on the watchdog's thread when the tick is given up on: the run cannot end
+    /// normally, so this ends the process.
+    pub on_stuck: StuckHook,
+}
+
+/// See [`Watchdog::on_overrun`]: (leaf path, time the tick has run).
+pub type OverrunHook = Arc<dyn Fn(&str, Duration) + Send + Sync>;
+/// See [`Watchdog::on_stuck`].
+pub type StuckHook = Arc<dyn Fn(Stuck<'_>) + Send + Sync>;
+
+impl std::fmt::Debug for Watchdog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Watchdog")
+            .field("deadline", &self.deadline)
+            .field("grace", &self.grace)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A tick that did not return in time.
+#[derive(Clone, Copy, Debug)]
+pub struct Stuck<'a> {
+    /// Path of the leaf that is ticking (or halting).
+    pub node: &'a str,
+    /// How long the tick has run.
+    pub elapsed: Duration,
+    /// True when a stop request went unanswered; false for a deadline overrun.
+    pub stop_requested: bool,
+}
+
+/// A tick that overran the watchdog's deadline but returned.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Overrun {
+    pub node: String,
+    pub tick: u64,
+    pub elapsed: Duration,
 }
 
 impl Default for RunOptions {
@@ -38,6 +91,7 @@ impl Default for RunOptions {
             spin: Duration::from_micros(200),
             stop: None,
             clock: None,
+            watchdog: None,
         }
     }
 }
@@ -63,6 +117,8 @@ pub struct RunReport {
     /// Time on the run's clock (simulated time when simulated).
     pub clock: Duration,
     pub wall: Duration,
+    /// Set when the run ended because a tick overran the watchdog's deadline.
+    pub overrun: Option<Overrun>,
 }
 
 /// The clock a run uses; also the source of `now` for the first tick.
@@ -158,38 +214,167 @@ impl Pacer {
 
 /// Ticks `tree` until it returns SUCCESS or FAILURE, the tick limit, or a stop request.
 pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
-    let mut pacer = Pacer::new(opts.rate_hz, opts.simulated_time, opts.spin)?;
+    let pacer = Pacer::new(opts.rate_hz, opts.simulated_time, opts.spin)?;
+    match &opts.watchdog {
+        None => Ok(run_loop(tree, opts, pacer, None)),
+        Some(w) => {
+            if w.deadline.is_zero() {
+                return Err("the tick deadline must be longer than 0 s".into());
+            }
+            let watch = Watch::default();
+            let activity = tree.activity();
+            std::thread::scope(|scope| {
+                let watcher = std::thread::Builder::new()
+                    .name("tines-watchdog".into())
+                    .spawn_scoped(scope, || watch.guard(w, &activity, opts.stop.as_deref()))
+                    .map_err(|e| format!("cannot start the tick watchdog: {e}"))?;
+                let report = run_loop(tree, opts, pacer, Some(&watch));
+                watch.finished.store(true, Ordering::SeqCst);
+                watcher.thread().unpark();
+                let _ = watcher.join();
+                Ok(report)
+            })
+        }
+    }
+}
+
+/// What the run loop shares with its watchdog.
+#[derive(Default)]
+struct Watch {
+    /// Wall time (ns since `epoch`) the current tick or halt began; 0 when none runs.
+    busy_since: AtomicU64,
+    /// Bumped at every tick, so the watchdog reports each overrun once.
+    tick: AtomicU64,
+    /// The tick the watchdog reported as overrun, and how long it had taken (ns).
+    overrun_tick: AtomicU64,
+    overrun_ns: AtomicU64,
+    finished: AtomicBool,
+    epoch: std::sync::OnceLock<Instant>,
+}
+
+impl Watch {
+    fn now_ns(&self) -> u64 {
+        (self.epoch.get_or_init(Instant::now).elapsed().as_nanos() as u64).max(1)
+    }
+
+    fn enter(&self) {
+        self.tick.fetch_add(1, Ordering::SeqCst);
+        self.busy_since.store(self.now_ns(), Ordering::SeqCst);
+    }
+
+    fn leave(&self) {
+        self.busy_since.store(0, Ordering::SeqCst);
+    }
+
+    /// The watchdog thread's loop.
+    fn guard(&self, w: &Watchdog, activity: &crate::tree::Activity, stop: Option<&AtomicBool>) {
+        let poll = (w.deadline / 4).clamp(Duration::from_millis(1), Duration::from_millis(20));
+        let mut reported: Option<(u64, u64)> = None; // (tick, when)
+        let mut stop_seen: Option<(u64, u64)> = None;
+        while !self.finished.load(Ordering::SeqCst) {
+            std::thread::park_timeout(poll);
+            let since = self.busy_since.load(Ordering::SeqCst);
+            if since == 0 {
+                continue;
+            }
+            let tick = self.tick.load(Ordering::SeqCst);
+            let now = self.now_ns();
+            let elapsed = Duration::from_nanos(now.saturating_sub(since));
+            let grace = w.grace.as_nanos() as u64;
+            if elapsed > w.deadline && reported.is_none_or(|(t, _)| t != tick) {
+                self.overrun_ns
+                    .store(elapsed.as_nanos() as u64, Ordering::SeqCst);
+                self.overrun_tick.store(tick, Ordering::SeqCst);
+                reported = Some((tick, now));
+                (w.on_overrun)(activity.node(), elapsed);
+            }
+            if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+                if stop_seen.is_none_or(|(t, _)| t != tick) {
+                    stop_seen = Some((tick, now));
+                }
+            } else {
+                stop_seen = None;
+            }
+            let stuck_after_overrun = reported.is_some_and(|(t, at)| t == tick && now - at > grace);
+            let stuck_after_stop = stop_seen.is_some_and(|(t, at)| t == tick && now - at > grace);
+            if stuck_after_overrun || stuck_after_stop {
+                (w.on_stuck)(Stuck {
+                    node: activity.node(),
+                    elapsed,
+                    stop_requested: stuck_after_stop && !stuck_after_overrun,
+                });
+                return;
+            }
+        }
+    }
+
+    /// The overrun of the tick that just returned, if the watchdog saw one.
+    fn overrun_of_last_tick(&self, activity: &crate::tree::Activity) -> Option<Overrun> {
+        let t = self.tick.load(Ordering::SeqCst);
+        (self.overrun_tick.load(Ordering::SeqCst) == t && t > 0).then(|| Overrun {
+            node: activity.node().to_string(),
+            tick: t,
+            elapsed: Duration::from_nanos(self.overrun_ns.load(Ordering::SeqCst)),
+        })
+    }
+}
+
+fn run_loop(
+    tree: &mut Tree,
+    opts: &RunOptions,
+    mut pacer: Pacer,
+    watch: Option<&Watch>,
+) -> RunReport {
     let wall = Instant::now();
     let stopped = || opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
+    let activity = watch.map(|_| tree.activity());
+    let halt = |tree: &mut Tree| {
+        if let Some(w) = watch {
+            w.enter();
+        }
+        let n = tree.halt();
+        if let Some(w) = watch {
+            w.leave();
+        }
+        n
+    };
     let mut ticks = 0;
+    let mut overrun = None;
     let outcome = loop {
         if stopped() {
-            break RunOutcome::Interrupted {
-                halted: tree.halt(),
-            };
+            break RunOutcome::Interrupted { halted: halt(tree) };
         }
         if opts.max_ticks.is_some_and(|m| ticks >= m) {
-            break RunOutcome::TickLimit {
-                halted: tree.halt(),
-            };
+            break RunOutcome::TickLimit { halted: halt(tree) };
         }
         let now = pacer.wait_next();
         if let Some(c) = &opts.clock {
             c.store(now.as_nanos() as u64, Ordering::Release);
         }
         ticks += 1;
+        if let Some(w) = watch {
+            w.enter();
+        }
         let s = tree.tick(now);
+        if let (Some(w), Some(a)) = (watch, &activity) {
+            w.leave();
+            overrun = w.overrun_of_last_tick(a);
+        }
         tree.tidy();
+        if overrun.is_some() {
+            break RunOutcome::Interrupted { halted: halt(tree) };
+        }
         if s != Status::Running {
             break RunOutcome::Finished(s);
         }
     };
-    Ok(RunReport {
+    RunReport {
         outcome,
         ticks,
         clock: pacer.clock(),
         wall: wall.elapsed(),
-    })
+        overrun,
+    }
 }
 
 /// Lateness of tick starts against their deadlines, in microseconds.

@@ -8,6 +8,7 @@
 //! abandon a RUNNING child, so every abandonment goes through an engine control node,
 //! which halts what it abandons at that moment, deepest first.
 
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -177,6 +178,9 @@ pub(crate) struct Core {
     pub bts: Vec<BtSlot>,
     /// Slots whose used tree waits for [`Tree::tidy`].
     pub stale: Vec<u32>,
+    /// The leaf whose tick or halt runs now (or ran last): what a watchdog names when a
+    /// tick overruns its deadline. Only leaves run foreign code, so only they can hang.
+    pub current: Arc<AtomicU32>,
 }
 
 impl Core {
@@ -219,6 +223,7 @@ impl Core {
     fn tick_node_inner(&mut self, id: u32) -> Status {
         let n = &mut self.nodes[id as usize];
         let s = if let Body::Leaf(node) = &mut n.body {
+            self.current.store(id, Ordering::Relaxed);
             let mut ctx = TickCtx {
                 info: &n.info,
                 env: &mut self.env,
@@ -272,6 +277,7 @@ impl Core {
         self.halted_this_tick += 1;
         match &mut n.body {
             Body::Leaf(node) => {
+                self.current.store(id, Ordering::Relaxed);
                 let mut ctx = TickCtx {
                     info: &n.info,
                     env: &mut self.env,
@@ -391,9 +397,38 @@ impl Tree {
             .map(|n| (&*n.info.path, &*n.info.type_name, n.stats))
     }
 
+    /// A handle another thread can ask which leaf is ticking (see [`Activity`]).
+    pub fn activity(&self) -> Activity {
+        Activity {
+            current: self.core.current.clone(),
+            paths: self
+                .core
+                .nodes
+                .iter()
+                .map(|n| n.info.path.clone())
+                .collect(),
+        }
+    }
+
     /// Turns per-node tracing spans on or off (they are off unless a subscriber wants
     /// `tines::node` at debug level when the tree is built).
     pub fn set_node_tracing(&mut self, on: bool) {
         self.core.trace = on;
+    }
+}
+
+/// Which leaf of a tree is ticking, readable from another thread while the tick runs
+/// (a watchdog naming the node that overran the tick deadline).
+#[derive(Clone)]
+pub struct Activity {
+    current: Arc<AtomicU32>,
+    paths: Vec<Arc<str>>,
+}
+
+impl Activity {
+    /// Path of the leaf ticking now, or of the last one ticked.
+    pub fn node(&self) -> &str {
+        let id = self.current.load(Ordering::Relaxed) as usize;
+        self.paths.get(id).map_or("?", |p| p)
     }
 }

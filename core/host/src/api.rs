@@ -34,6 +34,14 @@ thread_local! {
     /// The message behind the last failed `set_output` on this thread.
     static OUTPUT_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
     static SESSION: RefCell<Option<Arc<ServiceTable>>> = const { RefCell::new(None) };
+    /// Service names looked up on this thread and not found, since the last
+    /// [`take_missed_lookups`]: tells a service that failed because another did not start.
+    static MISSED: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The service names looked up and not found on this thread since the last call.
+pub(crate) fn take_missed_lookups() -> Vec<String> {
+    MISSED.with(|m| std::mem::take(&mut *m.borrow_mut()))
 }
 
 /// The session most recently entered on any thread: what `now()` answers on threads
@@ -172,7 +180,10 @@ unsafe extern "C" fn get_service(
             }
             true
         }
-        None => false,
+        None => {
+            MISSED.with(|m| m.borrow_mut().push(name));
+            false
+        }
     }
 }
 

@@ -14,10 +14,13 @@
 
 use std::path::{Path, PathBuf};
 
-use tines_engine::diag::{Pos, Sources};
+use tines_engine::diag::{nearest, Pos, Sources};
 use tines_engine::format::yaml::{self, Yaml, YamlKind};
 use tines_engine::format::{plugin_list, PluginRef};
 use tines_engine::LoadError;
+
+/// Config files larger than this are refused while reading.
+pub const MAX_CONFIG_BYTES: usize = tines_engine::format::MAX_FILE_BYTES;
 
 /// A parsed config file.
 #[derive(Debug, Default)]
@@ -31,6 +34,71 @@ pub struct Config {
     pub flags: Vec<(String, String)>,
     /// Other top-level sections, for plugins and tools that read their own settings.
     pub sections: Vec<(String, serde_json::Value)>,
+    /// The `engine:` section: settings of the run loop.
+    pub engine: EngineSettings,
+}
+
+/// `engine: { tick_deadline_s: 5 }`.
+#[derive(Debug, Default, Clone)]
+pub struct EngineSettings {
+    /// Longest one tick may take (wall time) before the run is stopped; where it was set.
+    pub tick_deadline_s: Option<(f64, Pos)>,
+}
+
+/// The top-level keys a config file has (any other becomes a section for tools).
+pub const TOP_KEYS: [&str; 5] = ["plugin_path", "plugins", "services", "flags", "engine"];
+
+/// Bounds of `engine.tick_deadline_s` and `--tick-deadline`, seconds.
+pub const TICK_DEADLINE_RANGE: (f64, f64) = (0.001, 86_400.0);
+
+fn engine_settings(v: &Yaml, src: &mut Sources) -> EngineSettings {
+    let mut e = EngineSettings::default();
+    let YamlKind::Map(entries) = &v.kind else {
+        src.error(
+            v.pos,
+            format!(
+                "`engine` is a mapping (tick_deadline_s), not {}",
+                v.describe()
+            ),
+        );
+        return e;
+    };
+    for (k, val) in entries {
+        match k.name.as_str() {
+            "tick_deadline_s" => {
+                let x = match val.kind {
+                    YamlKind::Int(i) => Some(i as f64),
+                    YamlKind::Float(f) => Some(f),
+                    _ => None,
+                };
+                let (lo, hi) = TICK_DEADLINE_RANGE;
+                match x {
+                    Some(x) if (lo..=hi).contains(&x) => e.tick_deadline_s = Some((x, val.pos)),
+                    Some(x) => src.error(
+                        val.pos,
+                        format!("`tick_deadline_s` is between {lo} and {hi} seconds, got {x}"),
+                    ),
+                    None => src.error(
+                        val.pos,
+                        format!(
+                            "`tick_deadline_s` is a number of seconds, not {}",
+                            val.describe()
+                        ),
+                    ),
+                }
+            }
+            other => {
+                let hint = nearest(other, ["tick_deadline_s"])
+                    .map(|n| format!("; did you mean `{n}`?"))
+                    .unwrap_or_default();
+                src.error(
+                    k.pos,
+                    format!("unknown key `{other}` in `engine` (expected tick_deadline_s){hint}"),
+                )
+            }
+        }
+    }
+    e
 }
 
 #[derive(Debug, Clone)]
@@ -39,6 +107,26 @@ pub struct ServiceConfig {
     pub type_name: String,
     pub config: serde_json::Value,
     pub pos: Pos,
+    /// Where each key under `config:` was written, by dotted path (`sim.physics_hz`),
+    /// so an error a service reports about a key points at it.
+    pub key_pos: Vec<(String, Pos)>,
+    /// Keys set from the command line, by dotted path, with the flag that set them
+    /// (`--seed`, or `--set services.world.config.seed`).
+    pub overridden: Vec<(String, String)>,
+}
+
+impl ServiceConfig {
+    /// Where the user wrote key `key` (a dotted path under `config:`): the flag that
+    /// overrode it, or its position in the config file; `None` when neither is known.
+    pub fn origin_of(&self, key: &str) -> Option<Result<String, Pos>> {
+        if let Some((_, flag)) = self.overridden.iter().rev().find(|(k, _)| k == key) {
+            return Some(Ok(flag.clone()));
+        }
+        self.key_pos
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, p)| Err(*p))
+    }
 }
 
 impl Config {
@@ -46,7 +134,7 @@ impl Config {
     pub fn load(path: &Path) -> Result<(Config, Sources), LoadError> {
         let mut src = Sources::default();
         let file = src.add_file(path);
-        let text = match std::fs::read(path) {
+        let text = match tines_engine::format::read_source(path, MAX_CONFIG_BYTES) {
             Ok(b) => match String::from_utf8(b) {
                 Ok(t) => t,
                 Err(_) => {
@@ -120,7 +208,15 @@ impl Config {
                                 "`flags` maps flag names to the settings they override",
                             ),
                         },
-                        other => cfg.sections.push((other.to_string(), to_json(&v))),
+                        "engine" => cfg.engine = engine_settings(&v, &mut src),
+                        other => match nearest(other, TOP_KEYS) {
+                            // A near miss of a known key is a typo, not a new section.
+                            Some(n) => src.error(
+                                k.pos,
+                                format!("unknown top-level key `{other}`; did you mean `{n}`? (known: {})", TOP_KEYS.join(", ")),
+                            ),
+                            None => cfg.sections.push((other.to_string(), to_json(&v))),
+                        },
                     }
                 }
             }
@@ -180,19 +276,43 @@ fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {
             );
             continue;
         };
+        if matches!(k.name.as_str(), "~" | "" | "<complex key>") {
+            src.error(
+                k.pos,
+                "a service needs a name: write `NAME: {type: TYPE, config: {...}}`",
+            );
+            continue;
+        }
         let mut type_name = None;
         let mut config = serde_json::Value::Null;
+        let mut key_pos = Vec::new();
         for (fk, fv) in fields {
             match (fk.name.as_str(), &fv.kind) {
                 ("type", YamlKind::Str(s)) => type_name = Some(s.clone()),
-                ("config", _) => config = to_json(fv),
-                (other, _) => src.error(
-                    fk.pos,
+                ("config", _) => {
+                    config = to_json(fv);
+                    collect_key_pos(fv, "", &mut key_pos);
+                }
+                ("type", _) => src.error(
+                    fv.pos,
                     format!(
-                        "service `{}`: unknown key `{other}` (expected type, config)",
-                        k.name
+                        "service `{}`: `type` names a service type (a string), not {}",
+                        k.name,
+                        fv.describe()
                     ),
                 ),
+                (other, _) => {
+                    let hint = nearest(other, ["type", "config"])
+                        .map(|n| format!("; did you mean `{n}`?"))
+                        .unwrap_or_default();
+                    src.error(
+                        fk.pos,
+                        format!(
+                            "service `{}`: unknown key `{other}` (expected type, config){hint}",
+                            k.name
+                        ),
+                    )
+                }
             }
         }
         match type_name {
@@ -201,6 +321,8 @@ fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {
                 type_name: t,
                 config,
                 pos: k.pos,
+                key_pos,
+                overridden: Vec::new(),
             }),
             None => src.error(
                 k.pos,
@@ -212,6 +334,20 @@ fn services(v: &Yaml, src: &mut Sources) -> Vec<ServiceConfig> {
         }
     }
     out
+}
+
+fn collect_key_pos(v: &Yaml, prefix: &str, out: &mut Vec<(String, Pos)>) {
+    if let YamlKind::Map(entries) = &v.kind {
+        for (k, child) in entries {
+            let path = if prefix.is_empty() {
+                k.name.clone()
+            } else {
+                format!("{prefix}.{}", k.name)
+            };
+            out.push((path.clone(), k.pos));
+            collect_key_pos(child, &path, out);
+        }
+    }
 }
 
 /// YAML as JSON, the form services receive their configuration in.
@@ -242,9 +378,9 @@ impl Config {
     /// directory) is made absolute, since the service resolves relative paths against the
     /// config file instead.
     pub fn apply_override(&mut self, key: &str, value: &str) -> Result<(), String> {
-        let path = match self.flags.iter().find(|(n, _)| n == key) {
-            Some((_, target)) => target.clone(),
-            None if key.starts_with("services.") => key.to_string(),
+        let (path, flag) = match self.flags.iter().find(|(n, _)| n == key) {
+            Some((_, target)) => (target.clone(), format!("--{key}")),
+            None if key.starts_with("services.") => (key.to_string(), format!("--set {key}")),
             None => {
                 let known: Vec<&str> = self.flags.iter().map(|(n, _)| n.as_str()).collect();
                 return Err(format!(
@@ -299,6 +435,7 @@ impl Config {
             )
         })?;
         obj.insert(keys[keys.len() - 1].to_string(), v);
+        svc.overridden.push((keys.join("."), flag));
         Ok(())
     }
 }

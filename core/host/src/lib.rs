@@ -14,6 +14,7 @@ mod convert;
 pub mod discovery;
 pub mod loader;
 pub mod services;
+mod startup;
 mod trace_bridge;
 pub mod trace_out;
 
@@ -64,6 +65,24 @@ impl Session {
     /// Reads the config, loads the plugins it and `tree` name, builds the registry, and
     /// creates the configured services. Every problem is reported.
     pub fn open(opts: &SessionOptions, tree: Option<&TreeSource>) -> Result<Session, LoadError> {
+        Self::open_with(opts, tree, true)
+    }
+
+    /// As [`Session::open`], but the services are only checked (their types exist, once
+    /// each) and declared, never created: nothing is opened or started. For `tines
+    /// validate`, `nodes` and `plugins`; a tree compiles against it but cannot run.
+    pub fn open_unstarted(
+        opts: &SessionOptions,
+        tree: Option<&TreeSource>,
+    ) -> Result<Session, LoadError> {
+        Self::open_with(opts, tree, false)
+    }
+
+    fn open_with(
+        opts: &SessionOptions,
+        tree: Option<&TreeSource>,
+        start: bool,
+    ) -> Result<Session, LoadError> {
         let (mut config, cfg_src) = match &opts.config {
             Some(p) => {
                 let (c, s) = Config::load(p)?;
@@ -71,18 +90,27 @@ impl Session {
             }
             None => (Config::default(), None),
         };
+        let mut flag_errors = Vec::new();
         for (k, v) in &opts.overrides {
-            config.apply_override(k, v).map_err(|e| LoadError {
-                diagnostics: vec![Diagnostic {
-                    file: config
-                        .path
-                        .clone()
-                        .unwrap_or_else(|| PathBuf::from("<command line>")),
-                    line: 1,
-                    col: 1,
+            if let Err(e) = config.apply_override(k, v) {
+                // Named by the flag, not by a place in the config file.
+                let flag = if k.starts_with("services.") {
+                    format!("--set {k}")
+                } else {
+                    format!("--{k}")
+                };
+                flag_errors.push(Diagnostic {
+                    file: PathBuf::from(flag),
+                    line: 0,
+                    col: 0,
                     message: e,
-                }],
-            })?;
+                });
+            }
+        }
+        if !flag_errors.is_empty() {
+            return Err(LoadError {
+                diagnostics: flag_errors,
+            });
         }
         let search = SearchPath::new(&opts.plugin_path, &config.plugin_path);
         let mut diags = Vec::new();
@@ -156,57 +184,14 @@ impl Session {
         }
         let services = ServiceTable::new();
         if diags.is_empty() {
-            for s in &config.services {
-                let found: Vec<(&Arc<Plugin>, &loader::PluginServiceType)> = plugins
-                    .iter()
-                    .flat_map(|p| {
-                        p.services
-                            .iter()
-                            .filter(|t| t.name == s.type_name)
-                            .map(move |t| (p, t))
-                    })
-                    .collect();
-                let r = match found.as_slice() {
-                    [(p, t)] => services.create(
-                        &s.name,
-                        t,
-                        p.lib.clone(),
-                        &p.path.display().to_string(),
-                        s.config.to_string(),
-                        &config.base_dir(),
-                    ),
-                    [] => {
-                        let known: Vec<String> = plugins
-                            .iter()
-                            .flat_map(|p| p.services.iter().map(|t| t.name.clone()))
-                            .collect();
-                        Err(format!(
-                            "unknown service type `{}` (loaded plugins provide: {})",
-                            s.type_name,
-                            if known.is_empty() {
-                                "none".into()
-                            } else {
-                                known.join(", ")
-                            }
-                        ))
-                    }
-                    many => Err(format!(
-                        "service type `{}` is provided by several plugins: {}",
-                        s.type_name,
-                        many.iter()
-                            .map(|(p, _)| p.path.display().to_string())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )),
-                };
-                if let Err(e) = r {
-                    let file = cfg_src
-                        .as_ref()
-                        .map(|src| src.path(s.pos.file).to_path_buf())
-                        .unwrap_or_default();
-                    diags.push(diag(&file, s.pos, format!("service `{}`: {e}", s.name)));
-                }
-            }
+            startup::services(
+                &config,
+                cfg_src.as_ref(),
+                &plugins,
+                &services,
+                start,
+                &mut diags,
+            );
         }
         if !diags.is_empty() {
             return Err(LoadError { diagnostics: diags });
@@ -266,6 +251,12 @@ impl Session {
             .clock()
             .store(now.as_nanos() as u64, std::sync::atomic::Ordering::Release);
         api::with_session(&self.services, || tree.tick(now))
+    }
+
+    /// Tells every Robot service to stop now (callable from any thread, e.g. a signal
+    /// handler's or a watchdog's); returns `(service, error)` for those that refused.
+    pub fn stop_robots(&self) -> Vec<(String, String)> {
+        self.services.stop_robots()
     }
 
     /// Halts a tree within this session.

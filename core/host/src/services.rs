@@ -133,12 +133,179 @@ impl ServiceTable {
     }
 }
 
-impl Drop for ServiceTable {
-    fn drop(&mut self) {
-        let entries = std::mem::take(self.entries.get_mut().unwrap_or_else(|e| e.into_inner()));
+impl ServiceTable {
+    /// Records service `name` of type `ty` without creating it (`tines validate`, `nodes`,
+    /// `plugins`): nodes can look it up by name and interface, so a tree is checked
+    /// against the config, but nothing is opened. Robot, Camera and ForceTorque lookups
+    /// get a table whose every call fails with "not started"; other interfaces get the
+    /// plugin's own table with a NULL handle, so a node must not call a service while it
+    /// is being created (the plugin API says services are for ticks).
+    pub(crate) fn declare(
+        &self,
+        name: &str,
+        ty: &PluginServiceType,
+        lib: Arc<Library>,
+        plugin: &str,
+    ) -> Result<(), String> {
+        let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
+        if entries.iter().any(|s| s.name == name) {
+            return Err(format!("service `{name}` is configured twice"));
+        }
+        // SAFETY: `ty.raw` points into the loaded library's descriptor, kept alive by `lib`.
+        let raw = unsafe { &*ty.raw };
+        let vtable = match ty.interface.as_str() {
+            "Robot" => (&unstarted::ROBOT as *const abi::tines_robot_vtable).cast(),
+            "Camera" => (&unstarted::CAMERA as *const abi::tines_camera_vtable).cast(),
+            "ForceTorque" => (&unstarted::FT as *const abi::tines_ft_vtable).cast(),
+            _ => raw.vtable,
+        };
+        entries.push(Entry {
+            name: name.into(),
+            interface: ty.interface.clone(),
+            type_name: ty.name.clone(),
+            plugin: plugin.into(),
+            vtable,
+            handle: std::ptr::null_mut(),
+            destroy: raw.destroy,
+            _lib: lib,
+        });
+        Ok(())
+    }
+
+    /// Tells every started Robot service to stop, now, from any thread (services are
+    /// thread-safe by the ABI's contract). Returns `(name, error)` of those that refused.
+    pub fn stop_robots(&self) -> Vec<(String, String)> {
+        let entries = self.entries.read().unwrap_or_else(|e| e.into_inner());
+        let mut failed = Vec::new();
+        for e in entries
+            .iter()
+            .filter(|e| e.interface == "Robot" && !e.handle.is_null())
+        {
+            let vt = e.vtable as *const abi::tines_robot_vtable;
+            let mut err = abi::tines_str::EMPTY;
+            // SAFETY: a Robot service's vtable is a tines_robot_vtable (the plugin declared
+            // the interface), and `handle` is the live service it created.
+            let ok = unsafe { ((*vt).stop)(e.handle, &mut err) };
+            if !ok {
+                failed.push((e.name.clone(), unsafe { err.to_string_lossy() }));
+            }
+        }
+        failed
+    }
+
+    /// Destroys every service now, last created first (drivers stop: a Net F/T stops
+    /// streaming). Later lookups find nothing.
+    pub fn shut_down(&self) {
+        let entries = std::mem::take(&mut *self.entries.write().unwrap_or_else(|e| e.into_inner()));
         // Later services may use earlier ones: destroy in reverse order.
         for e in entries.into_iter().rev() {
-            unsafe { (e.destroy)(e.handle) };
+            if !e.handle.is_null() {
+                // SAFETY: the handle came from this type's create and is destroyed once.
+                unsafe { (e.destroy)(e.handle) };
+            }
         }
     }
+}
+
+impl Drop for ServiceTable {
+    fn drop(&mut self) {
+        self.shut_down();
+    }
+}
+
+/// The tables behind services that `declare` recorded but did not start.
+mod unstarted {
+    use std::ffi::c_void;
+    use tines_abi as abi;
+
+    const WHY: &str = "the service is not started (tines validate, nodes and plugins check the config without opening drivers)";
+
+    unsafe fn say(e: *mut abi::tines_str) {
+        if let Some(e) = e.as_mut() {
+            *e = abi::tines_str::from_static(WHY);
+        }
+    }
+    unsafe extern "C" fn state(
+        _: *mut c_void,
+        _: *mut abi::tines_robot_state,
+        e: *mut abi::tines_str,
+    ) -> bool {
+        say(e);
+        false
+    }
+    unsafe extern "C" fn move_to(
+        _: *mut c_void,
+        _: *const abi::tines_fork_pose,
+        _: f64,
+        _: f64,
+        _: f64,
+        e: *mut abi::tines_str,
+    ) -> bool {
+        say(e);
+        false
+    }
+    unsafe extern "C" fn move_velocity(
+        _: *mut c_void,
+        _: *const [f64; 3],
+        _: f64,
+        _: f64,
+        _: f64,
+        _: f64,
+        e: *mut abi::tines_str,
+    ) -> bool {
+        say(e);
+        false
+    }
+    unsafe extern "C" fn stop(_: *mut c_void, e: *mut abi::tines_str) -> bool {
+        say(e);
+        false
+    }
+    unsafe extern "C" fn capture(
+        _: *mut c_void,
+        _: *mut abi::tines_frame,
+        e: *mut abi::tines_str,
+    ) -> bool {
+        say(e);
+        false
+    }
+    unsafe extern "C" fn release_frame(_: *mut c_void, _: *mut c_void) {}
+    unsafe extern "C" fn read(
+        _: *mut c_void,
+        _: *mut abi::tines_ft_sample,
+        _: usize,
+        _: f64,
+    ) -> usize {
+        0
+    }
+    unsafe extern "C" fn tare(_: *mut c_void, e: *mut abi::tines_str) -> bool {
+        say(e);
+        false
+    }
+    unsafe extern "C" fn health(_: *mut c_void, e: *mut abi::tines_str) -> abi::tines_ft_health {
+        say(e);
+        abi::TINES_FT_NOT_STARTED
+    }
+    unsafe extern "C" fn rate_hz(_: *mut c_void) -> f64 {
+        0.0
+    }
+
+    pub static ROBOT: abi::tines_robot_vtable = abi::tines_robot_vtable {
+        struct_size: std::mem::size_of::<abi::tines_robot_vtable>() as u32,
+        state,
+        move_to,
+        move_velocity,
+        stop,
+    };
+    pub static CAMERA: abi::tines_camera_vtable = abi::tines_camera_vtable {
+        struct_size: std::mem::size_of::<abi::tines_camera_vtable>() as u32,
+        capture,
+        release_frame,
+    };
+    pub static FT: abi::tines_ft_vtable = abi::tines_ft_vtable {
+        struct_size: std::mem::size_of::<abi::tines_ft_vtable>() as u32,
+        read,
+        tare,
+        health,
+        rate_hz,
+    };
 }

@@ -1,8 +1,11 @@
 //! Trace files: JSON lines (`--trace-json`) and Chrome trace-event JSON
 //! (`--trace-chrome`, which Perfetto and chrome://tracing open).
+//!
+//! Both stay valid after any interruption: JSON lines are written one record per write,
+//! unbuffered; the Chrome trace is rewritten in place so that it always ends in `]}`.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::os::unix::fs::FileExt;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -19,46 +22,72 @@ pub struct ChromeLayer {
     start: Instant,
 }
 
+/// The file is valid JSON after every write, so a run killed at any moment (kill -9
+/// included) leaves a trace that parses: the closing `]}` is always on disk, and each
+/// event is written over it, followed by a fresh `]}`, in one positioned write. A
+/// single `pwrite` to a regular file is not torn by a signal, so the file is either
+/// before or after the event, never between.
 struct ChromeWriter {
-    w: BufWriter<File>,
+    file: File,
+    /// Where the trailer starts: the next event goes here.
+    at: u64,
     first: bool,
+    buf: String,
 }
 
-/// Flushes and closes the Chrome trace when dropped (keep it alive for the run).
+const CHROME_HEAD: &str = "{\"traceEvents\":[\n";
+const CHROME_TRAILER: &str = "\n]}\n";
+
+/// Keeps the Chrome trace writer alive for the run. Nothing is buffered, so dropping
+/// it (or never dropping it, as after kill -9) leaves a complete file.
 pub struct ChromeGuard {
-    out: Arc<Mutex<ChromeWriter>>,
-}
-
-impl Drop for ChromeGuard {
-    fn drop(&mut self) {
-        if let Ok(mut o) = self.out.lock() {
-            let _ = o.w.write_all(b"\n]}\n");
-            let _ = o.w.flush();
-        }
-    }
+    _out: Arc<Mutex<ChromeWriter>>,
 }
 
 impl ChromeLayer {
     pub fn create(path: &Path) -> std::io::Result<(Self, ChromeGuard)> {
-        let mut w = BufWriter::new(File::create(path)?);
-        w.write_all(b"{\"traceEvents\":[\n")?;
-        let out = Arc::new(Mutex::new(ChromeWriter { w, first: true }));
+        let file = File::create(path)?;
+        file.write_all_at(format!("{CHROME_HEAD}{CHROME_TRAILER}").as_bytes(), 0)?;
+        let out = Arc::new(Mutex::new(ChromeWriter {
+            file,
+            at: CHROME_HEAD.len() as u64,
+            first: true,
+            buf: String::new(),
+        }));
         Ok((
             ChromeLayer {
                 out: out.clone(),
                 start: Instant::now(),
             },
-            ChromeGuard { out },
+            ChromeGuard { _out: out },
         ))
     }
 
     fn write(&self, ph: &str, name: &str, args: &str) {
+        use std::fmt::Write as _;
         let ts = self.start.elapsed().as_nanos() as f64 / 1000.0;
         let tid = thread_id();
         if let Ok(mut o) = self.out.lock() {
-            let sep = if o.first { "" } else { ",\n" };
-            o.first = false;
-            let _ = write!(o.w, "{sep}{{\"name\":{},\"ph\":\"{ph}\",\"ts\":{ts:.3},\"pid\":1,\"tid\":{tid},\"args\":{{{args}}}}}", json_str(name));
+            let o = &mut *o;
+            if o.at == u64::MAX {
+                return;
+            }
+            o.buf.clear();
+            if !o.first {
+                o.buf.push_str(",\n");
+            }
+            let _ = write!(o.buf, "{{\"name\":{},\"ph\":\"{ph}\",\"ts\":{ts:.3},\"pid\":1,\"tid\":{tid},\"args\":{{{args}}}}}", json_str(name));
+            let event_len = o.buf.len() as u64;
+            o.buf.push_str(CHROME_TRAILER);
+            // One write of event + trailer; on failure (disk full) the old trailer stays
+            // valid only if nothing landed, so stop writing rather than risk a torn file.
+            match o.file.write_at(o.buf.as_bytes(), o.at) {
+                Ok(n) if n == o.buf.len() => {
+                    o.at += event_len;
+                    o.first = false;
+                }
+                _ => o.at = u64::MAX,
+            }
         }
     }
 }

@@ -1,111 +1,343 @@
-//! A small flag parser: `--flag VALUE`, `--flag=VALUE`, `--switch`, positionals.
-//! The command needs a handful of flags; a parser crate would cost more build time
-//! on a 2-core machine than it saves.
+//! The command line: clap's builder API (no derive, no colour: a fraction of the build
+//! time), plus the flags a config file declares (`--plate`, `--seed`), which clap cannot
+//! know in advance and which are split off before it parses.
 
-use std::collections::HashMap;
+use clap::{value_parser, Arg, ArgAction, ArgMatches, Command};
 
-pub struct Args {
-    pub positional: Vec<String>,
-    /// `--NAME VALUE` flags not known to the command: config overrides, checked later.
-    pub extra: Vec<(String, String)>,
-    values: HashMap<String, Vec<String>>,
-    switches: Vec<String>,
+pub const ABOUT: &str = "Run, check and list behaviour trees of the tines framework.
+
+Exit status: 0 the tree succeeded (or the command did its job), 1 the tree returned FAILURE
+(or validate found problems), 2 bad input or usage, 3 the tick limit was reached, 4 a tick
+overran the tick deadline, 128+N stopped by signal N after halting running nodes (130
+SIGINT/Ctrl-C, 143 SIGTERM, 129 SIGHUP).";
+
+/// `--config`, `--plugin-path`, `--set`: every command that opens a session has them.
+fn session_args(c: Command) -> Command {
+    c.arg(
+        Arg::new("config")
+            .long("config")
+            .value_name("FILE")
+            .help("Services, plugins and plugin_path (e.g. config/sim.yaml)"),
+    )
+    .arg(
+        Arg::new("plugin-path")
+            .long("plugin-path")
+            .value_name("DIR")
+            .action(ArgAction::Append)
+            .help("Also look for plugins in DIR (repeatable; or TINES_PLUGIN_PATH=a:b)"),
+    )
+    .arg(
+        Arg::new("set")
+            .long("set")
+            .value_name("KEY=VALUE")
+            .action(ArgAction::Append)
+            .allow_hyphen_values(true)
+            .help("Override one setting: services.NAME.config.KEY=VALUE (repeatable)"),
+    )
+    .after_help(
+        "Flags the --config file declares under `flags:` work too, e.g. --plate FILE, --seed N.",
+    )
 }
 
-impl Args {
-    /// `valued` lists the flags that take a value; `switches` those that do not.
-    pub fn parse(argv: &[String], valued: &[&str], switches: &[&str]) -> Result<Self, String> {
-        let mut a = Args {
-            positional: vec![],
-            extra: vec![],
-            values: HashMap::new(),
-            switches: vec![],
+fn tree_arg() -> Arg {
+    Arg::new("tree")
+        .value_name("TREE.yaml")
+        .required(true)
+        .help("The tree file")
+}
+
+fn run_args(c: Command) -> Command {
+    c.arg(
+        Arg::new("rate")
+            .long("rate")
+            .value_name("HZ")
+            .value_parser(value_parser!(f64))
+            .allow_negative_numbers(true)
+            .help("Ticks per second [default: 20]"),
+    )
+    .arg(
+        Arg::new("max-ticks")
+            .long("max-ticks")
+            .value_name("N")
+            .value_parser(value_parser!(u64))
+            .allow_negative_numbers(true)
+            .help("Stop (halting running nodes) after N ticks"),
+    )
+}
+
+pub fn cli() -> Command {
+    Command::new("tines")
+        .about(ABOUT)
+        .subcommand_required(true)
+        .arg_required_else_help(true)
+        .subcommand(session_args(run_args(
+            Command::new("run")
+                .about("Tick the main tree until SUCCESS or FAILURE")
+                .arg(tree_arg())
+                .arg(
+                    Arg::new("simulated-time")
+                        .long("simulated-time")
+                        .action(ArgAction::SetTrue)
+                        .help("Advance the clock one period per tick instead of waiting"),
+                )
+                .arg(
+                    Arg::new("tick-deadline")
+                        .long("tick-deadline")
+                        .value_name("SECONDS")
+                        .value_parser(value_parser!(f64))
+                        .allow_negative_numbers(true)
+                        .help("Longest one tick may take before the robot is stopped and the run ends [default: the config's engine.tick_deadline_s, else 5]"),
+                )
+                .arg(
+                    Arg::new("log")
+                        .long("log")
+                        .value_name("FILTER")
+                        .help("Log filter for stderr, e.g. info or tines=debug (or RUST_LOG)"),
+                )
+                .arg(
+                    Arg::new("trace-json")
+                        .long("trace-json")
+                        .value_name("FILE")
+                        .help("Write node spans and events as JSON lines"),
+                )
+                .arg(
+                    Arg::new("trace-chrome")
+                        .long("trace-chrome")
+                        .value_name("FILE")
+                        .help("Write a Chrome trace (Perfetto, chrome://tracing)"),
+                ),
+        )))
+        .subcommand(session_args(
+            Command::new("validate")
+                .about("Load without ticking or starting services; print every problem as file:line:col")
+                .arg(tree_arg()),
+        ))
+        .subcommand(session_args(
+            Command::new("show")
+                .about("Print the tree")
+                .arg(tree_arg())
+                .arg(
+                    Arg::new("format")
+                        .long("format")
+                        .value_parser(["text", "dot", "mermaid"])
+                        .default_value("text")
+                        .help("Output format"),
+                ),
+        ))
+        .subcommand(session_args(Command::new("nodes").about(
+            "List every node type (built-in and plugin) with its ports; starts no service",
+        )))
+        .subcommand(session_args(Command::new("plugins").about(
+            "List the plugins found, their files, nodes and services; starts no service",
+        )))
+        .subcommand(
+            Command::new("bench")
+                .about("Measurements of the engine")
+                .subcommand_required(true)
+                .subcommand(
+                    Command::new("jitter")
+                        .about("Measure tick-period jitter of a real-time loop")
+                        .arg(
+                            Arg::new("rate")
+                                .long("rate")
+                                .value_name("HZ")
+                                .value_parser(value_parser!(f64))
+            .allow_negative_numbers(true)
+                                .default_value("1000"),
+                        )
+                        .arg(
+                            Arg::new("seconds")
+                                .long("seconds")
+                                .value_name("S")
+                                .value_parser(value_parser!(f64))
+            .allow_negative_numbers(true)
+                                .default_value("10"),
+                        )
+                        .arg(
+                            Arg::new("spin-us")
+                                .long("spin-us")
+                                .value_name("US")
+                                .value_parser(value_parser!(u64))
+            .allow_negative_numbers(true)
+                                .help("Spin this long before each deadline instead of sleeping"),
+                        ),
+                ),
+        )
+        .subcommand(eval_command())
+        .subcommand(
+            Command::new("inspect")
+                .about("A run's trace: per-attempt timeline, per-node time and status counts")
+                .arg(
+                    Arg::new("run")
+                        .value_name("RUN")
+                        .required(true)
+                        .help("trace.jsonl, or an eval job folder"),
+                )
+                .arg(Arg::new("record").long("record").value_name("FILE"))
+                .arg(
+                    Arg::new("export-chrome")
+                        .long("export-chrome")
+                        .value_name("FILE")
+                        .help("Also write the trace as a Chrome trace"),
+                ),
+        )
+        .subcommand(
+            Command::new("completions")
+                .about("Print a shell completion script: tines completions bash > /etc/bash_completion.d/tines")
+                .arg(
+                    Arg::new("shell")
+                        .required(true)
+                        .value_parser(value_parser!(clap_complete::Shell)),
+                ),
+        )
+}
+
+fn eval_command() -> Command {
+    let no_report = || {
+        Arg::new("no-report")
+            .long("no-report")
+            .action(ArgAction::SetTrue)
+            .help("Skip report.html")
+    };
+    let out = || Arg::new("out").long("out").value_name("DIR").required(true);
+    session_args(run_args(
+        Command::new("eval")
+            .about("Every tree x plate x seed as its own session; results, records, traces per job; tables; report.html")
+            .args_conflicts_with_subcommands(true)
+            .subcommand_negates_reqs(true)
+            .subcommand(
+                Command::new("merge")
+                    .about("Combine shard outputs (then tables and report)")
+                    .arg(Arg::new("dirs").value_name("SHARD_DIR").num_args(1..).required(true))
+                    .arg(out())
+                    .arg(no_report()),
+            )
+            .subcommand(
+                Command::new("report")
+                    .about("Tables and report.html again from DIR's results")
+                    .arg(Arg::new("dir").value_name("DIR").required(true)),
+            )
+            .arg(
+                Arg::new("trees")
+                    .long("trees")
+                    .value_name("A.yaml,B.yaml")
+                    .required(true),
+            )
+            .arg(
+                Arg::new("plates")
+                    .long("plates")
+                    .value_name("DIR|FILE,...")
+                    .required(true),
+            )
+            .arg(
+                Arg::new("seeds")
+                    .long("seeds")
+                    .value_name("N")
+                    .value_parser(value_parser!(u64))
+            .allow_negative_numbers(true)
+                    .default_value("1"),
+            )
+            .arg(
+                Arg::new("jobs")
+                    .long("jobs")
+                    .value_name("N")
+                    .value_parser(value_parser!(usize))
+            .allow_negative_numbers(true),
+            )
+            .arg(out())
+            .arg(Arg::new("shard").long("shard").value_name("i/n"))
+            .arg(
+                Arg::new("max-jobs")
+                    .long("max-jobs")
+                    .value_name("N")
+                    .value_parser(value_parser!(usize))
+            .allow_negative_numbers(true),
+            )
+            .arg(Arg::new("resume").long("resume").action(ArgAction::SetTrue))
+            .arg(Arg::new("bench").long("bench").action(ArgAction::SetTrue))
+            .arg(no_report()),
+    ))
+}
+
+/// What the command line said: clap's matches, and the `--NAME VALUE` flags it does not
+/// know, which a config's `flags:` may declare.
+pub struct Parsed {
+    pub matches: ArgMatches,
+    pub extra: Vec<(String, String)>,
+}
+
+/// Parses `argv` (without the program name). Unknown `--NAME[=VALUE]` flags of a
+/// command that opens a session are set aside with their value (the next word, even if
+/// it starts with `-`, so `--seed -1` reaches the config's check).
+pub fn parse(argv: &[String]) -> Result<Parsed, clap::Error> {
+    let mut cmd = cli();
+    let sub = argv.iter().find(|a| !a.starts_with('-'));
+    let known: Option<Vec<String>> = sub
+        .and_then(|s| cmd.find_subcommand(s))
+        .filter(|c| c.get_arguments().any(|a| a.get_id() == "set"))
+        .map(|c| {
+            c.get_arguments()
+                .filter_map(|a| a.get_long().map(str::to_string))
+                .chain(["help".to_string()])
+                .collect()
+        });
+    let mut kept = vec!["tines".to_string()];
+    let mut extra = Vec::new();
+    let mut it = argv.iter().peekable();
+    let mut seen_sub = false;
+    while let Some(a) = it.next() {
+        if a == "--" {
+            kept.push(a.clone());
+            kept.extend(it.by_ref().cloned());
+            break;
+        }
+        if !seen_sub {
+            seen_sub = Some(a) == sub;
+            kept.push(a.clone());
+            continue;
+        }
+        let Some(known) = &known else {
+            kept.push(a.clone());
+            continue;
         };
-        let mut it = argv.iter();
-        while let Some(arg) = it.next() {
-            if let Some(flag) = arg.strip_prefix("--") {
-                let (name, inline) = match flag.split_once('=') {
-                    Some((n, v)) => (n, Some(v.to_string())),
-                    None => (flag, None),
-                };
-                if valued.contains(&name) {
-                    let v = match inline {
-                        Some(v) => v,
-                        None => it
-                            .next()
-                            .cloned()
-                            .ok_or_else(|| format!("--{name} needs a value"))?,
-                    };
-                    a.values.entry(name.to_string()).or_default().push(v);
-                } else if switches.contains(&name) {
-                    a.switches.push(name.to_string());
-                } else if valued.contains(&"set") {
-                    // Commands that take config overrides accept `--NAME VALUE` for flags the
-                    // config declares; the session checks them against it.
-                    let v = match inline {
-                        Some(v) => v,
-                        None => it.next().cloned().ok_or_else(|| {
-                            format!("--{name} needs a value (or is not a flag: see tines help)")
-                        })?,
-                    };
-                    a.extra.push((name.to_string(), v));
-                } else {
-                    let mut known: Vec<String> = valued
-                        .iter()
-                        .chain(switches)
-                        .map(|f| format!("--{f}"))
-                        .collect();
-                    known.sort();
-                    return Err(format!(
-                        "unknown flag --{name} (known: {})",
-                        known.join(", ")
-                    ));
+        let Some(flag) = a.strip_prefix("--") else {
+            kept.push(a.clone());
+            continue;
+        };
+        let (name, inline) = match flag.split_once('=') {
+            Some((n, v)) => (n, Some(v.to_string())),
+            None => (flag, None),
+        };
+        if name.is_empty() || known.iter().any(|k| k == name) {
+            kept.push(a.clone());
+            continue;
+        }
+        let value = match inline {
+            Some(v) => v,
+            None => match it.next() {
+                Some(v) => v.clone(),
+                None => {
+                    return Err(cmd.error(
+                        clap::error::ErrorKind::InvalidValue,
+                        format!("--{name} needs a value (flags beyond the command's own come from the --config file's `flags:`)"),
+                    ))
                 }
-            } else {
-                a.positional.push(arg.clone());
-            }
-        }
-        Ok(a)
+            },
+        };
+        extra.push((name.to_string(), value));
     }
+    let matches = cmd.try_get_matches_from_mut(kept)?;
+    Ok(Parsed { matches, extra })
+}
 
-    /// The last value given for `--name`.
-    pub fn value(&self, name: &str) -> Option<&str> {
-        self.values
-            .get(name)
-            .and_then(|v| v.last())
-            .map(String::as_str)
-    }
-
-    /// Every value given for a repeatable `--name`.
-    pub fn values(&self, name: &str) -> Vec<&str> {
-        self.values
-            .get(name)
-            .map(|v| v.iter().map(String::as_str).collect())
-            .unwrap_or_default()
-    }
-
-    pub fn switch(&self, name: &str) -> bool {
-        self.switches.iter().any(|s| s == name)
-    }
-
-    pub fn parsed<T: std::str::FromStr>(&self, name: &str) -> Result<Option<T>, String> {
-        match self.value(name) {
-            None => Ok(None),
-            Some(v) => v
-                .parse()
-                .map(Some)
-                .map_err(|_| format!("--{name}: cannot read `{v}`")),
-        }
-    }
-
-    pub fn one_file(&self, what: &str) -> Result<&str, String> {
-        match self.positional.as_slice() {
-            [f] => Ok(f),
-            [] => Err(format!("missing {what}")),
-            _ => Err(format!(
-                "expected one {what}, got {}",
-                self.positional.len()
-            )),
-        }
-    }
+/// The `--NAME` flags a subcommand knows (for suggestions).
+pub fn known_flags(sub: &str) -> Vec<String> {
+    cli()
+        .find_subcommand(sub)
+        .map(|c| {
+            c.get_arguments()
+                .filter_map(|a| a.get_long().map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default()
 }

@@ -1,46 +1,17 @@
 //! The subcommands.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+use std::time::Duration;
 
-use tines_engine::run::{self, RunOptions, RunOutcome};
+use tines_engine::run::{self, RunOptions, RunOutcome, Stuck, Watchdog};
 use tines_engine::{LoadError, Loaded, Status, TreeSource};
 use tines_host::{Session, SessionOptions};
 
-use crate::args::Args;
+use crate::args;
 use crate::logging::{self, LogOptions};
-
-const USAGE: &str = "usage: tines <command> [options]
-
-commands:
-  run TREE.yaml [--rate HZ] [--max-ticks N] [--simulated-time] [--log FILTER]
-                [--trace-json FILE] [--trace-chrome FILE]
-                            tick the main tree until SUCCESS or FAILURE
-  validate TREE.yaml        load without ticking; print every problem as file:line:col
-  show TREE.yaml [--format text|dot|mermaid]
-                            print the tree
-  nodes                     list every node type (built-in and plugin) with its ports
-  plugins                   list the plugins found, their files, nodes and services
-  bench jitter [--rate HZ] [--seconds S] [--spin-us US]
-                            measure tick-period jitter of a real-time loop
-  eval --trees A.yaml,B.yaml --plates DIR|FILE,... --seeds N --out DIR [--jobs N]
-       [--shard i/n] [--resume] [--max-ticks N] [--bench] [--no-report]
-                            every tree x plate x seed as its own session; results,
-                            records and traces per job under DIR; tables; report.html
-  eval merge DIR1 DIR2 ... --out DIR
-                            combine shard outputs (then tables and report)
-  eval report DIR           tables and report.html again from DIR's results
-  inspect RUN [--record FILE] [--export-chrome FILE]
-                            a run's trace (trace.jsonl, or an eval job folder): per-attempt
-                            timeline, per-node time and status counts, the tree with counts
-
-plugin and service options (all commands but bench):
-  --config FILE             services, plugins and plugin_path (e.g. config/sim.yaml)
-  --plugin-path DIR         also look for plugins in DIR (repeatable; or TINES_PLUGIN_PATH=a:b)
-  --set services.NAME.config.KEY=VALUE
-                            override one service setting
-  --FLAG VALUE              a flag the config declares under `flags:` (e.g. --plate, --seed)";
+use crate::signals;
 
 /// Prints a line to stdout; a closed pipe (`tines nodes | head`) ends the command
 /// quietly instead of panicking.
@@ -53,55 +24,139 @@ macro_rules! out {
     }};
 }
 
-const SESSION_FLAGS: [&str; 3] = ["config", "plugin-path", "set"];
+/// Default of `--tick-deadline` / `engine.tick_deadline_s`: far beyond any sane tick
+/// (model inference included), short enough that a hung driver call stops the robot.
+pub const DEFAULT_TICK_DEADLINE_S: f64 = 5.0;
+
+/// Exit status when a tick overran the deadline.
+pub const EXIT_DEADLINE: u8 = 4;
 
 pub fn dispatch(argv: &[String]) -> Result<u8, String> {
-    let Some((cmd, rest)) = argv.split_first() else {
-        out!("{USAGE}");
-        return Ok(2);
+    let parsed = match args::parse(argv) {
+        Ok(p) => p,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            let code = match e.kind() {
+                ErrorKind::DisplayHelp
+                | ErrorKind::DisplayVersion
+                | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+                    if !argv.is_empty() =>
+                {
+                    0
+                }
+                _ => 2,
+            };
+            let _ = e.print();
+            return Ok(code);
+        }
     };
-    match cmd.as_str() {
-        "run" => cmd_run(rest),
-        "validate" => cmd_validate(rest),
-        "show" => cmd_show(rest),
-        "nodes" => cmd_nodes(rest),
-        "plugins" => cmd_plugins(rest),
-        "bench" => cmd_bench(rest),
-        "eval" => cmd_eval(rest),
-        "inspect" => cmd_inspect(rest),
-        "help" | "--help" | "-h" => {
-            out!("{USAGE}");
+    let (cmd, m) = parsed
+        .matches
+        .subcommand()
+        .ok_or("a command is required (see tines --help)")?;
+    let a = Cmd {
+        name: cmd,
+        m,
+        extra: &parsed.extra,
+    };
+    if cmd != "completions" {
+        a.check_extra()?;
+    }
+    match cmd {
+        "run" => cmd_run(&a),
+        "validate" => cmd_validate(&a),
+        "show" => cmd_show(&a),
+        "nodes" => cmd_nodes(&a),
+        "plugins" => cmd_plugins(&a),
+        "bench" => cmd_bench(m),
+        "eval" => cmd_eval(&a),
+        "inspect" => cmd_inspect(m),
+        "completions" => {
+            let shell = *m
+                .get_one::<clap_complete::Shell>("shell")
+                .ok_or("which shell?")?;
+            clap_complete::generate(shell, &mut args::cli(), "tines", &mut std::io::stdout());
             Ok(0)
         }
-        other => Err(format!("unknown command `{other}`\n{USAGE}")),
+        other => Err(format!("unknown command `{other}`")),
     }
 }
 
-fn flags<'a>(extra: &[&'a str]) -> Vec<&'a str> {
-    let mut v: Vec<&str> = SESSION_FLAGS.to_vec();
-    v.extend_from_slice(extra);
-    v
+/// One subcommand's matches and the config-declared flags beside them.
+struct Cmd<'a> {
+    name: &'a str,
+    m: &'a clap::ArgMatches,
+    extra: &'a [(String, String)],
 }
 
-fn session_options(a: &Args) -> SessionOptions {
-    let mut overrides: Vec<(String, String)> = a
-        .values("set")
-        .into_iter()
-        .filter_map(|kv| {
-            kv.split_once('=')
-                .map(|(k, v)| (k.to_string(), v.to_string()))
-        })
-        .collect();
-    overrides.extend(a.extra.iter().cloned());
-    SessionOptions {
-        config: a.value("config").map(PathBuf::from),
-        plugin_path: a
-            .values("plugin-path")
+impl Cmd<'_> {
+    fn value(&self, id: &str) -> Option<&str> {
+        self.m
+            .try_get_one::<String>(id)
+            .ok()
+            .flatten()
+            .map(String::as_str)
+    }
+
+    fn values(&self, id: &str) -> Vec<&str> {
+        self.m
+            .try_get_many::<String>(id)
+            .ok()
+            .flatten()
+            .map(|v| v.map(String::as_str).collect())
+            .unwrap_or_default()
+    }
+
+    fn get<T: Clone + Send + Sync + 'static>(&self, id: &str) -> Option<T> {
+        self.m.try_get_one::<T>(id).ok().flatten().cloned()
+    }
+
+    fn switch(&self, id: &str) -> bool {
+        self.m.try_get_one::<bool>(id).ok().flatten() == Some(&true)
+    }
+
+    /// Flags beyond the command's own need a config that declares them; `--set` needs `=`.
+    fn check_extra(&self) -> Result<(), String> {
+        for kv in self.values("set") {
+            match kv.split_once('=') {
+                Some((k, _)) if !k.is_empty() => {}
+                _ => {
+                    return Err(format!(
+                        "--set `{kv}`: expected KEY=VALUE, e.g. --set services.world.config.seed=3"
+                    ))
+                }
+            }
+        }
+        if let (Some((flag, _)), None) = (self.extra.first(), self.value("config")) {
+            let known = args::known_flags(self.name);
+            let hint = tines_engine::diag::nearest(flag, known.iter().map(String::as_str))
+                .map(|n| format!("; did you mean --{n}?"))
+                .unwrap_or_default();
+            return Err(format!("unknown flag --{flag}{hint} (flags beyond the command's own come from a --config file's `flags:`; see tines {} --help)", self.name));
+        }
+        Ok(())
+    }
+
+    fn session_options(&self) -> SessionOptions {
+        let mut overrides: Vec<(String, String)> = self
+            .values("set")
             .into_iter()
-            .map(PathBuf::from)
-            .collect(),
-        extra_plugins: vec![],
-        overrides,
+            .filter_map(|kv| {
+                kv.split_once('=')
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+            })
+            .collect();
+        overrides.extend(self.extra.iter().cloned());
+        SessionOptions {
+            config: self.value("config").map(PathBuf::from),
+            plugin_path: self
+                .values("plugin-path")
+                .into_iter()
+                .map(PathBuf::from)
+                .collect(),
+            extra_plugins: vec![],
+            overrides,
+        }
     }
 }
 
@@ -113,12 +168,9 @@ fn print_errors(e: &LoadError, what: &str) {
     eprintln!("{n} problem{} in {what}", if n == 1 { "" } else { "s" });
 }
 
-/// Opens the session (config, plugins, services) and compiles the tree in it.
-fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
-    if let (Some((flag, _)), None) = (a.extra.first(), a.value("config")) {
-        eprintln!("tines: unknown flag --{flag} (flags beyond the command's own come from a --config file's `flags:`)");
-        return None;
-    }
+/// Opens the session (config, plugins, and the services: started for `run`, only
+/// checked otherwise) and compiles the tree in it.
+fn load(path: &str, a: &Cmd, start: bool) -> Option<(Session, Loaded)> {
     let source = TreeSource::read(Path::new(path));
     if !source.read_errors().is_empty() {
         print_errors(
@@ -129,7 +181,12 @@ fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
         );
         return None;
     }
-    let session = match Session::open(&session_options(a), Some(&source)) {
+    let opened = if start {
+        Session::open(&a.session_options(), Some(&source))
+    } else {
+        Session::open_unstarted(&a.session_options(), Some(&source))
+    };
+    let session = match opened {
         Ok(s) => s,
         Err(e) => {
             print_errors(&e, path);
@@ -145,13 +202,33 @@ fn load(path: &str, a: &Args) -> Option<(Session, Loaded)> {
     }
 }
 
-fn cmd_run(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(
-        argv,
-        &flags(&["rate", "max-ticks", "log", "trace-json", "trace-chrome"]),
-        &["simulated-time"],
-    )?;
-    let file = a.one_file("tree file")?;
+/// The tick deadline: the flag, else the config's `engine.tick_deadline_s`, else the default.
+fn tick_deadline(a: &Cmd, session: &Session) -> Result<Duration, String> {
+    let (lo, hi) = tines_host::config::TICK_DEADLINE_RANGE;
+    let s = match a.get::<f64>("tick-deadline") {
+        Some(s) if (lo..=hi).contains(&s) => s,
+        Some(s) => {
+            return Err(format!(
+                "--tick-deadline: expected between {lo} and {hi} seconds, got {s}"
+            ))
+        }
+        None => session
+            .config
+            .engine
+            .tick_deadline_s
+            .map_or(DEFAULT_TICK_DEADLINE_S, |(s, _)| s),
+    };
+    Ok(Duration::from_secs_f64(s))
+}
+
+fn cmd_run(a: &Cmd) -> Result<u8, String> {
+    let file = a.value("tree").ok_or("missing tree file")?;
+    let rate = a.get::<f64>("rate").unwrap_or(20.0);
+    if !(rate.is_finite() && rate > 0.0 && rate <= 100_000.0) {
+        return Err(format!(
+            "--rate: expected between 0 and 100000 Hz, got {rate}"
+        ));
+    }
     let json = a.value("trace-json").map(PathBuf::from);
     let chrome = a.value("trace-chrome").map(PathBuf::from);
     let _guards = logging::init(&LogOptions {
@@ -159,26 +236,25 @@ fn cmd_run(argv: &[String]) -> Result<u8, String> {
         trace_json: json.as_deref(),
         trace_chrome: chrome.as_deref(),
     })?;
-    let Some((session, mut loaded)) = load(file, &a) else {
+    // Installed before loading: a signal during a long model load still stops the run
+    // before its first tick.
+    let stop = Arc::new(AtomicBool::new(false));
+    signals::install(
+        stop.clone(),
+        "halting the running nodes, then stopping the robot and the drivers",
+    )?;
+    let Some((session, mut loaded)) = load(file, a, true) else {
         return Ok(2);
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // Ctrl-C asks the loop to halt running nodes at the next tick boundary; a second
-        // Ctrl-C exits at once, in case a node's tick itself hangs.
-        ctrlc::set_handler(move || {
-            if stop.swap(true, Ordering::SeqCst) {
-                std::process::exit(130);
-            }
-        })
-        .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
-    }
+    signals::guard_services(&session.services);
+    let deadline = tick_deadline(a, &session)?;
+    let main = loaded.tree.main_tree().to_string();
     let opts = RunOptions {
-        rate_hz: a.parsed("rate")?.unwrap_or(20.0),
-        max_ticks: a.parsed("max-ticks")?,
+        rate_hz: rate,
+        max_ticks: a.get("max-ticks"),
         simulated_time: a.switch("simulated-time"),
         stop: Some(stop),
+        watchdog: Some(watchdog(deadline, &session, &main)),
         ..RunOptions::default()
     };
     let report = session.run(&mut loaded.tree, &opts)?;
@@ -193,35 +269,111 @@ fn cmd_run(argv: &[String]) -> Result<u8, String> {
         report.clock.as_secs_f64(),
         report.wall.as_secs_f64()
     );
-    let main = loaded.tree.main_tree().to_string();
-    let code = match report.outcome {
-        RunOutcome::Finished(s) => {
+    let code = match (&report.outcome, &report.overrun) {
+        (RunOutcome::Interrupted { halted }, Some(o)) => {
+            out!("{main}: tick deadline overrun: `{}` took {:.3} s in tick {} (deadline {:.3} s) {when}; halted {halted} running node(s)", o.node, o.elapsed.as_secs_f64(), o.tick, deadline.as_secs_f64());
+            EXIT_DEADLINE
+        }
+        (RunOutcome::Finished(s), _) => {
             out!("{main}: {s} {when}");
-            if s == Status::Success {
+            if *s == Status::Success {
                 0
             } else {
                 1
             }
         }
-        RunOutcome::TickLimit { halted } => {
+        (RunOutcome::TickLimit { halted }, _) => {
             out!("{main}: still RUNNING at the tick limit {when}; halted {halted} running node(s)");
             3
         }
-        RunOutcome::Interrupted { halted } => {
-            out!("{main}: interrupted {when}; halted {halted} running node(s)");
-            130
+        (RunOutcome::Interrupted { halted }, None) => {
+            let sig = signals::received().unwrap_or(2);
+            out!(
+                "{main}: interrupted by {} {when}; halted {halted} running node(s)",
+                signals::name(sig)
+            );
+            (128 + sig) as u8
         }
     };
-    // Nodes go before the services they use.
+    if code >= EXIT_DEADLINE {
+        for (name, e) in session.stop_robots() {
+            eprintln!("tines: robot `{name}` did not accept stop: {e}");
+        }
+    }
+    // Nodes go before the services they use; dropping the services stops the drivers
+    // (a Net F/T stops streaming) and prints the world's summary.
     drop(loaded);
     drop(session);
     Ok(code)
 }
 
-fn cmd_validate(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &flags(&[]), &[])?;
-    let file = a.one_file("tree file")?;
-    Ok(match load(file, &a) {
+/// The tick watchdog of `tines run`: an overrun stops the robot at once; a tick that
+/// still does not return (or ignores a stop request) ends the process.
+fn watchdog(deadline: Duration, session: &Session, main: &str) -> Watchdog {
+    // Weak: the closures live in the run options, and must not keep the services alive
+    // past the session's normal shutdown (which stops the drivers).
+    let services = Arc::downgrade(&session.services);
+    let on_overrun = move |node: &str, elapsed: Duration| {
+        let Some(services) = services.upgrade() else {
+            return;
+        };
+        tracing::error!(target: "tines::run", node, "tick deadline overrun");
+        eprintln!(
+            "tines: tick deadline overrun: `{node}` has run {:.3} s (deadline {:.3} s); stopping the robot",
+            elapsed.as_secs_f64(),
+            deadline.as_secs_f64()
+        );
+        for (name, e) in services.stop_robots() {
+            eprintln!("tines: robot `{name}` did not accept stop: {e}");
+        }
+    };
+    let services = Arc::downgrade(&session.services);
+    let main = main.to_string();
+    let on_stuck = move |s: Stuck<'_>| {
+        let Some(services) = services.upgrade() else {
+            return;
+        };
+        let (why, code) = match signals::received() {
+            Some(sig) if s.stop_requested => {
+                (format!("{} received", signals::name(sig)), 128 + sig)
+            }
+            _ => ("tick deadline overrun".to_string(), EXIT_DEADLINE as i32),
+        };
+        out!(
+            "{main}: {why}: `{}` has not returned from its tick after {:.3} s; exiting without halting it",
+            s.node,
+            s.elapsed.as_secs_f64()
+        );
+        tracing::error!(target: "tines::run", node = s.node, "tick never returned; exiting");
+        for (name, e) in services.stop_robots() {
+            eprintln!("tines: robot `{name}` did not accept stop: {e}");
+        }
+        // Stop the drivers too (a Net F/T stops streaming), unless that hangs as well:
+        // the stuck tick may hold a lock a driver's shutdown needs.
+        let (done_tx, done_rx) = std::sync::mpsc::channel();
+        let svc = services.clone();
+        let _ = std::thread::Builder::new()
+            .name("tines-shutdown".into())
+            .spawn(move || {
+                svc.shut_down();
+                let _ = done_tx.send(());
+            });
+        if done_rx.recv_timeout(Duration::from_secs(2)).is_err() {
+            eprintln!("tines: the services did not shut down within 2 s");
+        }
+        std::process::exit(code);
+    };
+    Watchdog {
+        deadline,
+        grace: Duration::from_secs(1),
+        on_overrun: Arc::new(on_overrun),
+        on_stuck: Arc::new(on_stuck),
+    }
+}
+
+fn cmd_validate(a: &Cmd) -> Result<u8, String> {
+    let file = a.value("tree").ok_or("missing tree file")?;
+    Ok(match load(file, a, false) {
         Some((_, l)) => {
             out!("{file}: ok (main tree `{}`)", l.tree.main_tree());
             0
@@ -230,16 +382,10 @@ fn cmd_validate(argv: &[String]) -> Result<u8, String> {
     })
 }
 
-fn cmd_show(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &flags(&["format"]), &[])?;
-    let file = a.one_file("tree file")?;
+fn cmd_show(a: &Cmd) -> Result<u8, String> {
+    let file = a.value("tree").ok_or("missing tree file")?;
     let format = a.value("format").unwrap_or("text");
-    if !matches!(format, "text" | "dot" | "mermaid") {
-        return Err(format!(
-            "unknown format `{format}` (expected text, dot or mermaid)"
-        ));
-    }
-    let Some((_, l)) = load(file, &a) else {
+    let Some((_, l)) = load(file, a, false) else {
         return Ok(2);
     };
     match format {
@@ -250,22 +396,22 @@ fn cmd_show(argv: &[String]) -> Result<u8, String> {
     Ok(0)
 }
 
-/// A session with every plugin on the search path loaded, for listing.
-fn everything(a: &Args) -> Result<(Session, Vec<String>), String> {
-    let mut opts = session_options(a);
+/// A session with every plugin on the search path loaded, for listing; its services are
+/// checked against the config but never started.
+fn everything(a: &Cmd) -> Result<(Session, Vec<String>), String> {
+    let mut opts = a.session_options();
     let search = tines_host::SearchPath::new(&opts.plugin_path, &[]);
     let (found, bad) = tines_host::scan(&search);
     opts.extra_plugins = found
         .into_iter()
         .map(|p| p.path.canonicalize().unwrap_or(p.path))
         .collect();
-    let s = Session::open(&opts, None).map_err(|e| e.to_string())?;
+    let s = Session::open_unstarted(&opts, None).map_err(|e| e.to_string())?;
     Ok((s, bad))
 }
 
-fn cmd_nodes(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &flags(&[]), &[])?;
-    let (session, bad) = everything(&a)?;
+fn cmd_nodes(a: &Cmd) -> Result<u8, String> {
+    let (session, bad) = everything(a)?;
     for r in session.registry.iter() {
         let s = &r.spec;
         out!("{} ({}, {}) — {}", s.name, s.kind.name(), r.origin, s.doc);
@@ -290,9 +436,8 @@ fn cmd_nodes(argv: &[String]) -> Result<u8, String> {
     Ok(0)
 }
 
-fn cmd_plugins(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &flags(&[]), &[])?;
-    let (session, bad) = everything(&a)?;
+fn cmd_plugins(a: &Cmd) -> Result<u8, String> {
+    let (session, bad) = everything(a)?;
     if session.plugins.is_empty() {
         out!("no plugins found; searched:");
         for (d, why) in &session.search.dirs {
@@ -330,19 +475,20 @@ fn cmd_plugins(argv: &[String]) -> Result<u8, String> {
     Ok(if bad.is_empty() { 0 } else { 1 })
 }
 
-fn cmd_bench(argv: &[String]) -> Result<u8, String> {
-    let Some((what, rest)) = argv.split_first() else {
+fn cmd_bench(m: &clap::ArgMatches) -> Result<u8, String> {
+    let Some(("jitter", m)) = m.subcommand() else {
         return Err("usage: tines bench jitter [--rate HZ] [--seconds S]".into());
     };
-    if what != "jitter" {
-        return Err(format!("unknown benchmark `{what}` (expected jitter)"));
+    let rate = *m.get_one::<f64>("rate").unwrap_or(&1000.0);
+    let seconds = *m.get_one::<f64>("seconds").unwrap_or(&10.0);
+    if !(seconds.is_finite() && seconds > 0.0 && seconds <= 86_400.0) {
+        return Err(format!(
+            "--seconds: expected between 0 and 86400, got {seconds}"
+        ));
     }
-    let a = Args::parse(rest, &["rate", "seconds", "spin-us"], &[])?;
-    let rate: f64 = a.parsed("rate")?.unwrap_or(1000.0);
-    let seconds: f64 = a.parsed("seconds")?.unwrap_or(10.0);
-    let spin = a
-        .parsed::<u64>("spin-us")?
-        .map(std::time::Duration::from_micros)
+    let spin = m
+        .get_one::<u64>("spin-us")
+        .map(|us| Duration::from_micros(*us))
         .unwrap_or(RunOptions::default().spin);
     let r = run::measure_jitter(rate, seconds, spin)?;
     out!(
@@ -352,15 +498,17 @@ fn cmd_bench(argv: &[String]) -> Result<u8, String> {
     Ok(0)
 }
 
-fn cmd_eval(argv: &[String]) -> Result<u8, String> {
-    match argv.first().map(String::as_str) {
-        Some("merge") => {
-            let a = Args::parse(&argv[1..], &["out"], &["no-report"])?;
-            let out = PathBuf::from(a.value("out").ok_or("eval merge: --out DIR is required")?);
-            let dirs: Vec<PathBuf> = a.positional.iter().map(PathBuf::from).collect();
-            if dirs.is_empty() {
-                return Err("eval merge: give the shard folders to merge".into());
-            }
+fn cmd_eval(a: &Cmd) -> Result<u8, String> {
+    match a.m.subcommand() {
+        Some(("merge", m)) => {
+            let out = PathBuf::from(
+                m.get_one::<String>("out")
+                    .ok_or("eval merge: --out DIR is required")?,
+            );
+            let dirs: Vec<PathBuf> = m
+                .get_many::<String>("dirs")
+                .map(|d| d.map(PathBuf::from).collect())
+                .unwrap_or_default();
             let rs = tines_eval::eval::merge(&dirs, &out)?;
             eprintln!(
                 "merged {} jobs from {} folders into {}",
@@ -368,29 +516,16 @@ fn cmd_eval(argv: &[String]) -> Result<u8, String> {
                 dirs.len(),
                 out.display()
             );
-            eval_outputs(&out, !a.switch("no-report"))
+            eval_outputs(&out, !m.get_flag("no-report"))
         }
-        Some("report") => {
-            let a = Args::parse(&argv[1..], &[], &[])?;
-            eval_outputs(Path::new(a.one_file("eval folder")?), true)
+        Some(("report", m)) => {
+            let dir = m
+                .get_one::<String>("dir")
+                .ok_or("eval report: DIR is required")?;
+            eval_outputs(Path::new(dir), true)
         }
         _ => {
-            let a = Args::parse(
-                argv,
-                &flags(&[
-                    "trees",
-                    "plates",
-                    "seeds",
-                    "jobs",
-                    "out",
-                    "shard",
-                    "max-ticks",
-                    "rate",
-                    "max-jobs",
-                ]),
-                &["resume", "bench", "no-report"],
-            )?;
-            let so = session_options(&a);
+            let so = a.session_options();
             let trees: Vec<PathBuf> = a
                 .value("trees")
                 .ok_or("eval: --trees A.yaml,B.yaml is required")?
@@ -402,26 +537,21 @@ fn cmd_eval(argv: &[String]) -> Result<u8, String> {
                 a.value("plates")
                     .ok_or("eval: --plates DIR or FILE,... is required")?,
             )?;
-            let jobs = match a.parsed::<usize>("jobs")? {
+            let jobs = match a.get::<usize>("jobs") {
                 Some(n) => n,
                 None => std::thread::available_parallelism()
                     .map(|n| n.get())
                     .unwrap_or(1),
             };
             let stop = Arc::new(AtomicBool::new(false));
-            {
-                let stop = stop.clone();
-                ctrlc::set_handler(move || {
-                    if stop.swap(true, Ordering::SeqCst) {
-                        std::process::exit(130);
-                    }
-                })
-                .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
-            }
+            signals::install(
+                stop.clone(),
+                "finishing the running jobs' halts and stopping; `--resume` continues",
+            )?;
             let o = tines_eval::eval::EvalOptions {
                 trees,
                 plates,
-                seeds: a.parsed("seeds")?.unwrap_or(1),
+                seeds: a.get("seeds").unwrap_or(1),
                 jobs,
                 config: so.config,
                 plugin_path: so.plugin_path,
@@ -432,9 +562,9 @@ fn cmd_eval(argv: &[String]) -> Result<u8, String> {
                     .value("shard")
                     .map(tines_eval::eval::parse_shard)
                     .transpose()?,
-                max_ticks: a.parsed("max-ticks")?,
-                rate_hz: a.parsed("rate")?.unwrap_or(20.0),
-                max_jobs: a.parsed("max-jobs")?,
+                max_ticks: a.get("max-ticks"),
+                rate_hz: a.get("rate").unwrap_or(20.0),
+                max_jobs: a.get("max-jobs"),
                 progress: true,
                 bench: a.switch("bench"),
                 stop: Some(stop),
@@ -451,7 +581,7 @@ fn cmd_eval(argv: &[String]) -> Result<u8, String> {
             Ok(if !rep.errors.is_empty() {
                 1
             } else if rep.interrupted {
-                130
+                (128 + signals::received().unwrap_or(2)) as u8
             } else {
                 code
             })
@@ -474,12 +604,15 @@ fn eval_outputs(dir: &Path, report: bool) -> Result<u8, String> {
     Ok(0)
 }
 
-fn cmd_inspect(argv: &[String]) -> Result<u8, String> {
-    let a = Args::parse(argv, &["record", "export-chrome"], &[])?;
-    let run = Path::new(a.one_file("trace file or job folder")?);
-    let text = tines_eval::inspect::inspect(run, a.value("record").map(Path::new))?;
+fn cmd_inspect(m: &clap::ArgMatches) -> Result<u8, String> {
+    let run = Path::new(
+        m.get_one::<String>("run")
+            .ok_or("inspect: RUN is required")?,
+    );
+    let record = m.get_one::<String>("record").map(Path::new);
+    let text = tines_eval::inspect::inspect(run, record)?;
     out!("{}", text.trim_end());
-    if let Some(f) = a.value("export-chrome") {
+    if let Some(f) = m.get_one::<String>("export-chrome") {
         let n = tines_eval::inspect::export_chrome(
             &tines_eval::inspect::trace_file(run),
             Path::new(f),

@@ -1,11 +1,13 @@
 //! `tines`: run, validate, show and list behaviour trees.
 //!
 //! Exit status: 0 success, 1 the tree returned FAILURE, 2 bad input or usage,
-//! 3 the tick limit was reached, 130 interrupted (Ctrl-C) after halting running nodes.
+//! 3 the tick limit was reached, 4 a tick overran the tick deadline, 128+N stopped by
+//! signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP) after halting running nodes.
 
 mod args;
 mod commands;
 mod logging;
+mod signals;
 
 use std::process::ExitCode;
 

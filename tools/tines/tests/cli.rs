@@ -116,7 +116,7 @@ fn show_prints_text_dot_and_mermaid() {
     assert!(mm.starts_with("graph TD") && mm.contains("-->"), "{mm}");
     let (code, _, err) = out(tines().args(["show", "trees/demo.yaml", "--format", "svg"]));
     assert_eq!(code, 2);
-    assert!(err.contains("unknown format"));
+    assert!(err.contains("invalid value 'svg' for '--format"), "{err}");
 }
 
 #[test]
@@ -151,7 +151,7 @@ fn bad_usage_is_a_clear_error() {
     assert!(err.contains("unknown flag --rat"), "{err}");
     let (code, _, err) = out(tines().args(["frobnicate"]));
     assert_eq!(code, 2);
-    assert!(err.contains("unknown command"), "{err}");
+    assert!(err.contains("unrecognized subcommand"), "{err}");
 }
 
 #[test]
@@ -314,7 +314,7 @@ fn eval_and_inspect_are_wired_in() {
     assert!(stderr.contains("--trees"), "{stderr}");
     let (code, _, stderr) = out(tines().args(["eval", "merge", "--out", "/tmp/x"]));
     assert_eq!(code, 2);
-    assert!(stderr.contains("shard folders"), "{stderr}");
+    assert!(stderr.contains("<SHARD_DIR>"), "{stderr}");
     // A run's own trace, inspected.
     let dir = write("inspected.yaml", "trees:\n  t:\n    Sequence:\n      - Log: { message: \"attempt on item\", value: \"7\" }\n      - AlwaysSuccess: {}\n");
     let trace = dir.with_extension("jsonl");

@@ -23,6 +23,47 @@ use yaml::{Yaml, YamlKind};
 /// Tree files larger than this are refused before parsing.
 pub const MAX_FILE_BYTES: usize = 16 << 20;
 
+/// Reads a tree or config file of at most `limit` bytes. The limit holds while reading
+/// (a file that grows, or `/dev/zero`, is cut off at once), and anything but a regular
+/// file is refused before it is opened: opening a FIFO would block until a writer came.
+pub fn read_source(path: &Path, limit: usize) -> Result<Vec<u8>, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    let ft = meta.file_type();
+    if !ft.is_file() {
+        use std::os::unix::fs::FileTypeExt;
+        let what = if ft.is_dir() {
+            "a directory"
+        } else if ft.is_fifo() {
+            "a FIFO (named pipe)"
+        } else if ft.is_char_device() || ft.is_block_device() {
+            "a device"
+        } else if ft.is_socket() {
+            "a socket"
+        } else {
+            "not a regular file"
+        };
+        return Err(format!("it is {what}, not a regular file"));
+    }
+    if meta.len() > limit as u64 {
+        return Err(format!(
+            "it is {} bytes; the limit is {limit} bytes",
+            meta.len()
+        ));
+    }
+    let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    f.take(limit as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| e.to_string())?;
+    if bytes.len() > limit {
+        return Err(format!(
+            "it grew past the limit of {limit} bytes while being read"
+        ));
+    }
+    Ok(bytes)
+}
+
 /// One parsed tree file.
 #[derive(Debug)]
 pub struct TreeFile {
@@ -85,7 +126,7 @@ fn load_one(
         return; // a diamond include: the file's trees are already in
     }
     seen.insert(canon.clone(), ());
-    let bytes = match std::fs::read(path) {
+    let bytes = match read_source(path, MAX_FILE_BYTES) {
         Ok(b) => b,
         Err(e) => {
             match included_at {

@@ -167,6 +167,21 @@ impl NodeImpl for Panicker {
     }
 }
 
+/// A tick that never returns (a plugin stuck in a driver call): for the tick deadline.
+struct Hang;
+
+impl NodeImpl for Hang {
+    fn create(_: &Init) -> Result<Self, String> {
+        Ok(Hang)
+    }
+
+    fn tick(&mut self, _: &mut Ctx) -> Status {
+        loop {
+            std::thread::sleep(std::time::Duration::from_secs(3600));
+        }
+    }
+}
+
 // ---- Traced -------------------------------------------------------------------------
 
 /// Emits a span and an event inside it, to check that tracing reaches the host.
@@ -381,6 +396,8 @@ impl RobotService for FakeRobot {
     }
 
     fn stop(&self) -> Result<(), String> {
+        // Said on stderr so the command-line tests can see that a stop reached the robot.
+        eprintln!("FakeRobot: stop");
         let mut s = self.lock();
         s.linear_velocity = [0.0; 3];
         s.motion = Motion::Stopped.to_abi();
@@ -466,6 +483,7 @@ tines_sdk::export_plugin! {
             .port(PortDecl::input("fill", Type::Float, "value of every element").default(1.0f64))
             .port(PortDecl::output("tensor", Type::Tensor, "the tensor")),
         NodeDecl::new::<Panicker>("Panicker", Kind::Action, "Panics when ticked."),
+        NodeDecl::new::<Hang>("Hang", Kind::Action, "Never returns from its tick."),
         NodeDecl::new::<Traced>("Traced", Kind::Action, "Emits a `plugin_work` span holding an event with answer=42.")
             .port(PortDecl::input("label", Type::String, "shown in the span and the event").default_str("hello")),
         NodeDecl::new::<Slow>("Slow", Kind::Action, "RUNNING for `millis` ms of wall time, on a worker thread; halt cancels it.")

@@ -1,0 +1,290 @@
+//! How a run ends when it is told to, or when a node hangs: SIGTERM and SIGHUP as
+//! Ctrl-C, the per-tick deadline, trace files that stay valid after kill -9, and the
+//! argument parser's contract (help everywhere, completions, `--set` checks).
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn tines() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
+    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    c.env("NO_COLOR", "1");
+    c
+}
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tines-stops-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let p = dir().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn plugin_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_tines"))
+        .parent()
+        .unwrap()
+        .join("deps")
+}
+
+fn out(c: &mut Command) -> (i32, String, String) {
+    let o = c.output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A config with the test plugin's FakeRobot as `robot` (it says "FakeRobot: stop" on
+/// stderr when told to stop).
+fn robot_config(extra: &str) -> PathBuf {
+    write(
+        &format!("robot{}.yaml", extra.len()),
+        &format!("plugins: [test_plugin]\nservices:\n  robot: {{type: FakeRobot}}\n{extra}"),
+    )
+}
+
+fn spawn(args: &[&str], tree: &Path, config: &Path) -> Child {
+    tines()
+        .arg("run")
+        .arg(tree)
+        .arg("--config")
+        .arg(config)
+        .arg("--plugin-path")
+        .arg(plugin_dir())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn signal(child: &Child, sig: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{sig}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+}
+
+fn finish(child: Child, within: Duration) -> (i32, String, String) {
+    let start = Instant::now();
+    let mut child = child;
+    loop {
+        if let Some(_s) = child.try_wait().unwrap() {
+            break;
+        }
+        if start.elapsed() > within {
+            let _ = child.kill();
+            panic!("the run did not end within {within:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let o = child.wait_with_output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+const LONG: &str = "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - NeedsRobot: {}\n      - Sleep: {msec: 600000}\n";
+const HANG: &str =
+    "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - NeedsRobot: {}\n      - Hang: {}\n";
+
+#[test]
+fn sigterm_and_sighup_halt_stop_the_robot_and_exit_128_plus_the_signal() {
+    let tree = write("long.yaml", LONG);
+    let cfg = robot_config("");
+    for (sig, code) in [("TERM", 143), ("HUP", 129), ("INT", 130)] {
+        let child = spawn(&["--rate", "100", "--log", "tines=debug"], &tree, &cfg);
+        std::thread::sleep(Duration::from_millis(800));
+        signal(&child, sig);
+        let (c, stdout, stderr) = finish(child, Duration::from_secs(10));
+        assert_eq!(c, code, "SIG{sig}: {stdout}{stderr}");
+        assert!(
+            stdout.contains(&format!("interrupted by SIG{sig}"))
+                && stdout.contains("halted 1 running node(s)"),
+            "SIG{sig}: {stdout}"
+        );
+        assert!(
+            stderr.contains(&format!("SIG{sig} received: halting the running nodes"))
+                && stderr.contains("send it again to exit at once"),
+            "the first signal says what it does: {stderr}"
+        );
+        assert!(
+            stderr.contains("halted") && stderr.contains("t/Sequence[1]/Sleep"),
+            "{stderr}"
+        );
+        assert!(
+            stderr.contains("FakeRobot: stop"),
+            "the robot is told to stop: {stderr}"
+        );
+    }
+}
+
+#[test]
+fn a_tick_that_never_returns_is_reported_and_the_run_ends_with_exit_4() {
+    let tree = write("hang.yaml", HANG);
+    // The deadline from the config; --max-ticks alone could never end this run.
+    let cfg = robot_config("engine: {tick_deadline_s: 0.3}\n");
+    let start = Instant::now();
+    let child = spawn(&["--max-ticks", "3"], &tree, &cfg);
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(20));
+    assert_eq!(code, 4, "{stdout}{stderr}");
+    assert!(start.elapsed() < Duration::from_secs(10));
+    assert!(
+        stderr.contains("tick deadline overrun: `t/Sequence[1]/Hang`")
+            && stderr.contains("deadline 0.300 s"),
+        "the overrun names the node: {stderr}"
+    );
+    assert!(stderr.contains("FakeRobot: stop"), "{stderr}");
+    assert!(
+        stdout.contains("`t/Sequence[1]/Hang` has not returned from its tick"),
+        "{stdout}"
+    );
+    // The flag overrides the config, and is range-checked by name.
+    let (code, _, err) = out(tines()
+        .arg("run")
+        .arg(&tree)
+        .args(["--tick-deadline", "-1", "--config"])
+        .arg(&cfg)
+        .arg("--plugin-path")
+        .arg(plugin_dir()));
+    assert_eq!(code, 2);
+    assert!(err.contains("--tick-deadline: expected between"), "{err}");
+}
+
+#[test]
+fn sigterm_still_ends_a_run_whose_tick_hangs() {
+    let tree = write("hang2.yaml", HANG);
+    let cfg = robot_config("");
+    let child = spawn(&["--tick-deadline", "600"], &tree, &cfg);
+    std::thread::sleep(Duration::from_millis(800));
+    signal(&child, "TERM");
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(10));
+    assert_eq!(code, 143, "{stdout}{stderr}");
+    assert!(
+        stdout.contains("SIGTERM received: `t/Sequence[1]/Hang` has not returned"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("FakeRobot: stop"), "{stderr}");
+    // A second signal exits at once.
+    let child = spawn(&["--tick-deadline", "600"], &tree, &cfg);
+    std::thread::sleep(Duration::from_millis(800));
+    signal(&child, "INT");
+    std::thread::sleep(Duration::from_millis(100));
+    signal(&child, "INT");
+    let start = Instant::now();
+    let (code, _, stderr) = finish(child, Duration::from_secs(10));
+    assert_eq!(code, 130, "{stderr}");
+    assert!(start.elapsed() < Duration::from_millis(900), "at once");
+    assert!(stderr.contains("received again"), "{stderr}");
+}
+
+/// Kills runs with -9 at random moments and parses both trace files each time.
+#[test]
+fn both_trace_files_parse_after_kill_9_at_random_moments() {
+    let tree = write(
+        "busy.yaml",
+        "trees:\n  t:\n    Repeat:\n      num_cycles: -1\n      child:\n        Sequence: [AlwaysSuccess: {}, Sleep: {msec: 1}]\n",
+    );
+    // A small xorshift: the moments differ run to run, the test stays deterministic in spirit.
+    let mut x = (std::process::id() as u64) << 17 | 0x9e37;
+    let mut events = 0;
+    for i in 0..12 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let wait = Duration::from_millis(x % 400);
+        let json = dir().join(format!("k{i}.jsonl"));
+        let chrome = dir().join(format!("k{i}.json"));
+        let child = tines()
+            .arg("run")
+            .arg(&tree)
+            .args(["--rate", "2000", "--trace-json"])
+            .arg(&json)
+            .arg("--trace-chrome")
+            .arg(&chrome)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(wait);
+        signal(&child, "KILL");
+        let _ = finish(child, Duration::from_secs(5));
+        if let Ok(mut f) = std::fs::File::open(&chrome) {
+            let mut text = String::new();
+            f.read_to_string(&mut text).unwrap();
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| {
+                panic!("chrome trace after kill -9 at {wait:?} does not parse: {e}")
+            });
+            events += v["traceEvents"].as_array().unwrap().len();
+        }
+        if let Ok(text) = std::fs::read_to_string(&json) {
+            for l in text.lines() {
+                serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| {
+                    panic!("json trace line after kill -9 at {wait:?} does not parse: {e}: {l}")
+                });
+            }
+        }
+    }
+    assert!(events > 0, "some runs got far enough to trace");
+}
+
+#[test]
+fn every_subcommand_has_help_and_completions_exist() {
+    for sub in [
+        "run",
+        "validate",
+        "show",
+        "nodes",
+        "plugins",
+        "bench",
+        "eval",
+        "inspect",
+        "completions",
+    ] {
+        let (code, stdout, stderr) = out(tines().args([sub, "--help"]));
+        assert_eq!(code, 0, "{sub} --help: {stderr}");
+        assert!(stdout.contains("Usage: tines"), "{sub}: {stdout}");
+        assert!(!stdout.contains('\x1b'), "no colour off a terminal");
+    }
+    for shell in ["bash", "zsh", "fish"] {
+        let (code, stdout, _) = out(tines().args(["completions", shell]));
+        assert_eq!(code, 0);
+        assert!(
+            stdout.contains("validate") && stdout.contains("trace-chrome"),
+            "{shell}"
+        );
+    }
+}
+
+#[test]
+fn set_without_equals_and_unknown_flags_are_named() {
+    let (code, _, err) = out(tines().args(["validate", "trees/demo.yaml", "--set", "services.x"]));
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--set `services.x`: expected KEY=VALUE"),
+        "{err}"
+    );
+    let (code, _, err) = out(tines().args(["run", "trees/demo.yaml", "--max-tick", "3"]));
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("unknown flag --max-tick; did you mean --max-ticks?"),
+        "{err}"
+    );
+    let (code, _, err) = out(tines().args(["run", "trees/demo.yaml", "--max-ticks", "-1"]));
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("invalid value '-1' for '--max-ticks <N>'"),
+        "{err}"
+    );
+}
