@@ -51,16 +51,22 @@ fn sequence_with_memory_resumes_at_the_failed_child() {
     let (mut t, s) =
         ticker("SequenceWithMemory:\n  - Leaf: {id: a}\n  - Leaf: {id: b}\n  - Leaf: {id: c}");
     s.set("b", Failure);
-    assert_eq!(t.tick(), Failure);
+    assert_eq!(t.tick_once(), Failure);
     assert_eq!(s.take(), ev(&["tick:a", "tick:b"]));
     s.set("b", Success);
-    assert_eq!(t.tick(), Success);
+    assert_eq!(t.tick_once(), Success);
     assert_eq!(
         s.take(),
         ev(&["tick:b", "tick:c"]),
         "a already succeeded and is not re-ticked"
     );
-    assert_eq!(t.tick(), Success);
+    assert_eq!(
+        t.tick(),
+        Running,
+        "a wake-up after each child that succeeds at once"
+    );
+    assert!(t.loaded.tree.wake_requested());
+    assert_eq!(t.tick_once(), Success);
     assert_eq!(
         s.take(),
         ev(&["tick:a", "tick:b", "tick:c"]),
@@ -257,15 +263,19 @@ fn inverter_force_success_force_failure() {
 }
 
 #[test]
-fn retry_counts_attempts_within_one_tick() {
+fn retry_counts_attempts_with_a_wake_up_between_them() {
     let (mut t, s) =
         ticker("RetryUntilSuccessful:\n  num_attempts: 3\n  child:\n    Leaf: {id: a}");
     s.set("a", Failure);
-    assert_eq!(t.tick(), Failure);
-    assert_eq!(s.count("tick:a"), 3, "three attempts in all");
+    // One attempt per root tick, each asking for an immediate re-tick.
+    assert_eq!(t.tick(), Running);
+    assert!(t.loaded.tree.wake_requested());
+    assert_eq!(s.take(), ev(&["tick:a"]));
+    assert_eq!(t.tick_once(), Failure);
+    assert_eq!(s.count("tick:a"), 2, "three attempts in all");
     s.take();
-    // Success on a later attempt stops retrying, and the count starts over next time.
-    assert_eq!(t.tick(), Failure);
+    // The count starts over next time.
+    assert_eq!(t.tick_once(), Failure);
     assert_eq!(s.take().len(), 3);
 }
 
@@ -298,7 +308,7 @@ fn retry_forever_takes_one_attempt_per_tick_instead_of_hanging() {
 #[test]
 fn repeat_runs_the_child_num_cycles_times() {
     let (mut t, s) = ticker("Repeat:\n  num_cycles: 3\n  child:\n    Leaf: {id: a}");
-    assert_eq!(t.tick(), Success);
+    assert_eq!(t.tick_once(), Success);
     assert_eq!(s.count("tick:a"), 3);
     s.take();
     s.set("a", Failure);
@@ -355,7 +365,7 @@ fn run_once_skips_after_the_first_completion() {
     let (mut t, s) = ticker("RunOnce:\n  Leaf: {id: a}");
     s.set("a", Failure);
     assert_eq!(t.tick(), Failure);
-    assert_eq!(t.tick(), Success, "then_skip defaults to true");
+    assert_eq!(t.tick(), Status::Skipped, "then_skip defaults to true");
     assert_eq!(s.count("tick:a"), 1);
     let (mut t, s) = ticker("RunOnce:\n  then_skip: false\n  child:\n    Leaf: {id: a}");
     s.set("a", Failure);
@@ -517,8 +527,8 @@ fn halting_is_deepest_first_and_exactly_once() {
     let log = s.take();
     assert_eq!(
         log,
-        ev(&["halt:deep2", "halt:deep1"]),
-        "later siblings' leaves first, each once"
+        ev(&["halt:deep1", "halt:deep2"]),
+        "siblings in index order, each once"
     );
     let halted: Vec<_> = t
         .loaded

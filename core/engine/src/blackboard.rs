@@ -30,6 +30,8 @@ pub(crate) struct SlotInfo {
 #[derive(Debug, Default)]
 pub struct Blackboard {
     values: Vec<Option<Value>>,
+    /// Writes so far, per entry: what WasEntryUpdated and SkipUnlessUpdated compare.
+    writes: Vec<u64>,
     info: Vec<SlotInfo>,
 }
 
@@ -37,6 +39,7 @@ impl Blackboard {
     pub(crate) fn new(info: Vec<SlotInfo>) -> Self {
         Blackboard {
             values: vec![None; info.len()],
+            writes: vec![0; info.len()],
             info,
         }
     }
@@ -53,6 +56,7 @@ impl Blackboard {
         match value.coerce(info.ty) {
             Ok(v) => {
                 self.values[slot as usize] = Some(v);
+                self.writes[slot as usize] += 1;
                 Ok(())
             }
             Err(v) => Err(format!(
@@ -64,8 +68,15 @@ impl Blackboard {
         }
     }
 
+    /// Empties an entry (UnsetBlackboard): it reads as never written.
     pub fn clear(&mut self, slot: SlotId) {
         self.values[slot as usize] = None;
+    }
+
+    /// How many times entry `slot` was written; `None` while it holds nothing.
+    pub fn sequence(&self, slot: SlotId) -> Option<u64> {
+        self.get(slot)?;
+        Some(self.writes[slot as usize])
     }
 
     /// Looks an entry up by its scoped name (root-tree entries have plain names).

@@ -14,9 +14,9 @@ use crate::control::Control;
 use crate::diag::{nearest, Pos, Sources};
 use crate::format::yaml::{Key, Yaml, YamlKind};
 use crate::format::{TreeDef, TreeFile};
-use crate::node::{NodeInit, NodeKind, NodeSpec, PortSpec};
+use crate::node::{Condition, NodeHooks, NodeInit, NodeKind, NodeSpec, PortSpec};
 use crate::outline::Outline;
-use crate::registry::{Builder, ControlKind, Registry};
+use crate::registry::{Builder, ControlKind, Enums, Registry};
 use crate::tree::{Body, BtSlot, Child, Core, EngineNode, Env, NodeInfo, NodeStats, Tree};
 use crate::value::{pose_from_parts, Value, ValueType};
 
@@ -24,6 +24,19 @@ use crate::value::{pose_from_parts, Value, ValueType};
 pub const MAX_TREE_DEPTH: usize = 64;
 /// Trees with more nodes than this (after SubTree expansion) are refused.
 pub const MAX_TREE_NODES: usize = 1_000_000;
+
+/// BehaviorTree.CPP's pre- and post-condition ports, which any node may have; the
+/// scripting language (see [`crate::registry::Scripting`]) compiles them.
+pub const CONDITION_PORTS: [&str; 8] = [
+    "_failureIf",
+    "_successIf",
+    "_skipIf",
+    "_while",
+    "_onSuccess",
+    "_onFailure",
+    "_onHalted",
+    "_post",
+];
 
 pub(crate) struct Compiled {
     pub tree: Tree,
@@ -92,7 +105,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
     if c.src.has_errors() {
         return None;
     }
-    let (behavior, outline) = built?;
+    let (behavior, outline, _) = built?;
     let outline = Outline {
         label: main.clone(),
         name: None,
@@ -100,7 +113,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         children: vec![outline],
         path: main.clone(),
     };
-    let root = c.child(behavior, 0);
+    let root = c.child(behavior);
     let slots = c.slots.into_iter().map(|s| s.info).collect();
     let trace = tracing::enabled!(target: "tines::node", tracing::Level::DEBUG);
     let core = Core {
@@ -114,6 +127,8 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         halted_this_tick: 0,
         bts: c.bts,
         stale: Vec::new(),
+        wake: false,
+        enums: reg.enums().clone(),
     };
     Some(Compiled {
         tree: Tree {
@@ -161,7 +176,8 @@ struct Compiler<'a, 'f> {
     depth: usize,
 }
 
-type Built = (Behavior<u32>, Outline);
+/// A compiled node, its outline, and whether it may return SKIPPED.
+type Built = (Behavior<u32>, Outline, bool);
 
 /// The parts of a node entry `Type: body`.
 struct NodeParts<'y> {
@@ -170,6 +186,18 @@ struct NodeParts<'y> {
     name: Option<String>,
     ports: Vec<(&'y str, Pos, &'y Yaml)>,
     children: Vec<NodeRef<'y>>,
+    /// `_skipIf` and the other condition ports.
+    conditions: Vec<ScriptPort<'y>>,
+}
+
+/// One script in a tree file: a condition port or a script-valued port, as written.
+#[derive(Clone, Copy)]
+pub struct ScriptPort<'y> {
+    pub name: &'y str,
+    /// Where the port's key is written.
+    pub key_pos: Pos,
+    /// The script itself; `value.pos` is where it starts.
+    pub value: &'y Yaml,
 }
 
 /// A child node: a whole `{Type: body}` mapping, or one entry of a decorator's mapping.
@@ -225,6 +253,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     name: None,
                     ports: vec![],
                     children: vec![],
+                    conditions: vec![],
                 };
                 self.build(parts, parent_path)
             }
@@ -250,6 +279,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
             name: None,
             ports: vec![],
             children: vec![],
+            conditions: vec![],
         };
         match &body.kind {
             YamlKind::Null => {}
@@ -277,6 +307,11 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         "child" if spec.kind == NodeKind::Decorator => {
                             parts.children.push(NodeRef::Whole(v))
                         }
+                        p if CONDITION_PORTS.contains(&p) => parts.conditions.push(ScriptPort {
+                            name: p,
+                            key_pos: k.pos,
+                            value: v,
+                        }),
                         p if spec.port(p).is_some()
                             || matches!(reg.builder, Builder::Control(ControlKind::SubTree)) =>
                         {
@@ -350,9 +385,14 @@ impl<'a, 'f> Compiler<'a, 'f> {
             return None;
         }
         let bindings = self.bind_ports(spec, &parts.ports, parts.ty_pos)?;
+        let hooks = self.hooks(&parts.conditions)?;
+        let hooks_skip = hooks.as_ref().is_some_and(|h| h.may_skip());
         let ports_shown = show_ports(spec, &parts.ports);
         match &reg.builder {
             Builder::Leaf(factory) => {
+                if !self.check_leaf(spec, &bindings, &parts) {
+                    return None;
+                }
                 let base = self
                     .src
                     .path(parts.ty_pos.file)
@@ -373,6 +413,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     }
                 };
                 let id = self.push_node(&path, &spec.name, bindings, Body::Leaf(node));
+                self.nodes[id as usize].hooks = hooks;
                 let outline = Outline {
                     label: spec.name.clone(),
                     name: parts.name,
@@ -380,27 +421,39 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     children: vec![],
                     path,
                 };
-                Some((Behavior::Action(id), outline))
+                Some((Behavior::Action(id), outline, hooks_skip))
             }
             Builder::Control(kind) => {
                 let kind = *kind;
-                // Engine control nodes take their id before their children: preorder.
-                let engine = Control::new(kind, Vec::new()).is_some();
-                let id = engine.then(|| self.push_node(&path, &spec.name, bindings, Body::Busy));
+                if !self.check_control(kind, spec, &bindings, &parts) {
+                    return None;
+                }
+                let cond = match kind {
+                    ControlKind::Precondition => Some(self.precondition(&parts)?),
+                    _ => None,
+                };
+                // Engine control nodes take their id before their children (preorder)
+                // where that is known now; a bonsai-capable composite that turns out to
+                // need the engine (a child may be skipped) takes it after them. Halting
+                // does not depend on id order.
+                let early = !kind.bonsai_native() || hooks.is_some();
+                let id =
+                    early.then(|| self.push_node(&path, &spec.name, bindings.clone(), Body::Busy));
                 let mut kids = Vec::new();
                 let mut outlines = Vec::new();
+                let mut skips = Vec::new();
                 let mut ok = true;
                 for (i, cy) in parts.children.iter().enumerate() {
-                    let lo = self.nodes.len() as u32;
                     let child_path = if parts.children.len() > 1 {
                         format!("{path}[{i}]")
                     } else {
                         path.clone()
                     };
                     match self.node(*cy, &child_path) {
-                        Some((b, o)) => {
-                            kids.push((b, lo));
+                        Some((b, o, sk)) => {
+                            kids.push(b);
                             outlines.push(o);
+                            skips.push(sk);
                         }
                         None => ok = false,
                     }
@@ -408,6 +461,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 if !ok {
                     return None;
                 }
+                let may_skip = hooks_skip || may_skip(kind, &skips, &bindings);
                 let outline = Outline {
                     label: spec.name.clone(),
                     name: parts.name,
@@ -415,22 +469,196 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     children: outlines,
                     path,
                 };
-                let behavior = match id {
-                    Some(id) => {
-                        let children = kids.into_iter().map(|(b, lo)| self.child(b, lo)).collect();
-                        self.nodes[id as usize].body = Body::Control(Box::new(
-                            Control::new(kind, children).expect("engine control kind"),
-                        ));
-                        Behavior::Action(id)
-                    }
-                    None => self.native(
-                        kind,
-                        kids.into_iter().map(|(b, _)| b).collect(),
-                        &outline.path,
-                    ),
+                let behavior = if early || skips.contains(&true) {
+                    let id = match id {
+                        Some(id) => id,
+                        None => self.push_node(&outline.path, &spec.name, bindings, Body::Busy),
+                    };
+                    let children = kids.into_iter().map(|b| self.child(b)).collect();
+                    let n = &mut self.nodes[id as usize];
+                    n.body = Body::Control(Box::new(Control::new(kind, children, cond)));
+                    n.hooks = hooks;
+                    Behavior::Action(id)
+                } else {
+                    self.native(kind, kids, &outline.path)
                 };
-                Some((behavior, outline))
+                Some((behavior, outline, may_skip))
             }
+        }
+    }
+
+    /// The hooks of a node's condition ports; `Some(None)` when it has none, `None`
+    /// after an error.
+    fn hooks(&mut self, conditions: &[ScriptPort<'_>]) -> Option<Option<Box<dyn NodeHooks>>> {
+        let Some(first) = conditions.first() else {
+            return Some(None);
+        };
+        let Some(scripting) = self.reg.scripting().cloned() else {
+            self.src.error(
+                first.key_pos,
+                format!(
+                    "`{}` is a script, and this build has no scripting language",
+                    first.name
+                ),
+            );
+            return None;
+        };
+        let errors = self.src.error_count();
+        let hooks = scripting.conditions(&mut Scope { c: self }, conditions);
+        match hooks {
+            Some(h) if self.src.error_count() == errors => Some(Some(h)),
+            _ => None,
+        }
+    }
+
+    /// Precondition's `if`, compiled by the scripting language.
+    fn precondition(&mut self, parts: &NodeParts<'_>) -> Option<Box<dyn Condition>> {
+        let (name, key_pos, value) = *parts.ports.iter().find(|(n, _, _)| *n == "if")?;
+        let Some(scripting) = self.reg.scripting().cloned() else {
+            self.src.error(
+                value.pos,
+                "Precondition's `if` is a script, and this build has no scripting language",
+            );
+            return None;
+        };
+        let port = ScriptPort {
+            name,
+            key_pos,
+            value,
+        };
+        let errors = self.src.error_count();
+        let cond = scripting.condition(&mut Scope { c: self }, &port);
+        match cond {
+            Some(c) if self.src.error_count() == errors => Some(c),
+            _ => None,
+        }
+    }
+
+    /// Load-time refusals of leaf port values BehaviorTree.CPP cannot use either.
+    fn check_leaf(&mut self, spec: &NodeSpec, bindings: &[Binding], parts: &NodeParts<'_>) -> bool {
+        if spec.name == "Sleep" {
+            return self.non_negative(spec, bindings, parts, 0);
+        }
+        true
+    }
+
+    /// Load-time refusals of control ports written as literals (a port fed by an entry
+    /// is checked when it is read).
+    fn check_control(
+        &mut self,
+        kind: ControlKind,
+        spec: &NodeSpec,
+        bindings: &[Binding],
+        parts: &NodeParts<'_>,
+    ) -> bool {
+        let n = parts.children.len();
+        let lit_int = |i: usize| match bindings.get(i) {
+            Some(Binding::Literal(Value::Int(v))) => Some(*v),
+            _ => None,
+        };
+        let mut problems: Vec<(usize, String)> = Vec::new();
+        match kind {
+            ControlKind::RetryUntilSuccessful | ControlKind::Repeat => {
+                if let Some(v) = lit_int(0).filter(|v| *v < -1) {
+                    problems.push((0, format!("is {v}; it is a count, or -1 for no limit")));
+                }
+            }
+            ControlKind::Timeout | ControlKind::Delay => {
+                return self.non_negative(spec, bindings, parts, 0);
+            }
+            ControlKind::Parallel => {
+                for (i, what) in [(0, "succeed"), (1, "fail")] {
+                    if let Some(v) = lit_int(i) {
+                        let t = threshold(v, n);
+                        if t > n {
+                            problems.push((
+                                i,
+                                format!("is {v}, more than its {n} children: it can never {what}"),
+                            ));
+                        } else if t == 0 {
+                            problems.push((i, format!("is {v}, which means no child at all: the node would {what} before any child finished")));
+                        }
+                    }
+                }
+            }
+            ControlKind::ParallelAll => {
+                if let Some(v) = lit_int(0) {
+                    let t = threshold(v, n);
+                    if t > n {
+                        problems.push((
+                            0,
+                            format!("is {v}, more than its {n} children: it can never fail"),
+                        ));
+                    } else if t == 0 {
+                        problems.push((
+                            0,
+                            format!(
+                                "is {v}, which means no child at all: the node would always fail"
+                            ),
+                        ));
+                    }
+                }
+            }
+            ControlKind::Loop(elem) => {
+                if let Some(Binding::Literal(v)) = bindings.first() {
+                    if let Err(e) = crate::control::loop_queue(v, elem) {
+                        problems.push((0, e));
+                    }
+                }
+                self.status_literal(spec, bindings, parts, 2, &mut problems);
+            }
+            ControlKind::Precondition => {
+                self.status_literal(spec, bindings, parts, 1, &mut problems)
+            }
+            _ => {}
+        }
+        let ok = problems.is_empty();
+        for (i, msg) in problems {
+            let name = &spec.ports[i].name;
+            let pos = port_pos(parts, name).unwrap_or(parts.ty_pos);
+            self.src
+                .error(pos, format!("`{name}` of {} {msg}", spec.name));
+        }
+        ok
+    }
+
+    fn status_literal(
+        &self,
+        _spec: &NodeSpec,
+        bindings: &[Binding],
+        _parts: &NodeParts<'_>,
+        i: usize,
+        problems: &mut Vec<(usize, String)>,
+    ) {
+        if let Some(Binding::Literal(v)) = bindings.get(i) {
+            if crate::control::status_value(v).is_err() {
+                problems.push((i, format!("is `{v}`; it is SUCCESS, FAILURE or SKIPPED")));
+            }
+        }
+    }
+
+    /// A millisecond port must not be negative (BehaviorTree.CPP reads it as unsigned).
+    fn non_negative(
+        &mut self,
+        spec: &NodeSpec,
+        bindings: &[Binding],
+        parts: &NodeParts<'_>,
+        i: usize,
+    ) -> bool {
+        match bindings.get(i) {
+            Some(Binding::Literal(Value::Int(v))) if *v < 0 => {
+                let name = &spec.ports[i].name;
+                let pos = port_pos(parts, name).unwrap_or(parts.ty_pos);
+                self.src.error(
+                    pos,
+                    format!(
+                        "`{name}` of {} is {v}; a time cannot be negative",
+                        spec.name
+                    ),
+                );
+                false
+            }
+            _ => true,
         }
     }
 
@@ -478,16 +706,17 @@ impl<'a, 'f> Compiler<'a, 'f> {
         }
     }
 
-    /// Wraps a compiled child for an engine control node; `lo` is its first node id.
-    fn child(&mut self, b: Behavior<u32>, lo: u32) -> Child {
+    /// Wraps a compiled child for an engine control node.
+    fn child(&mut self, b: Behavior<u32>) -> Child {
         match b {
             Behavior::Action(id) => Child::Node(id),
             other => {
+                let mut actions = Vec::new();
+                bonsai_actions(&other, &mut actions);
                 self.bts.push(BtSlot::new(BT::new(other, ())));
                 Child::Tree {
                     slot: (self.bts.len() - 1) as u32,
-                    lo,
-                    hi: self.nodes.len() as u32,
+                    actions: actions.into_boxed_slice(),
                     dirty: false,
                 }
             }
@@ -504,14 +733,26 @@ impl<'a, 'f> Compiler<'a, 'f> {
             running: false,
             body,
             stats: NodeStats::default(),
+            hooks: None,
         });
         (self.nodes.len() - 1) as u32
     }
 
     fn child_count_ok(&mut self, spec: &NodeSpec, parts: &NodeParts<'_>) -> bool {
         let n = parts.children.len();
+        let switch = spec
+            .name
+            .strip_prefix("Switch")
+            .and_then(|c| c.parse::<usize>().ok());
+        let switch_want;
         let (ok, want) = match (spec.kind, spec.name.as_str()) {
             (_, "IfThenElse" | "WhileDoElse") => (n == 2 || n == 3, "2 or 3 children"),
+            (_, "TryCatch") => (n >= 2, "at least 2 children (the last is the catch)"),
+            (NodeKind::Control, _) if switch.is_some() => {
+                let cases = switch.unwrap_or_default();
+                switch_want = format!("{} children ({cases} cases and the default)", cases + 1);
+                (n == cases + 1, switch_want.as_str())
+            }
             (NodeKind::Control, _) => (n >= 1, "at least one child"),
             (NodeKind::Decorator, _) => (n == 1, "exactly one child"),
             _ => (n == 0, "no children"),
@@ -590,7 +831,8 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let built = self.node(NodeRef::Whole(&def.body), &path);
         self.expanding.pop();
         self.frames.pop();
-        let (b, o) = built?;
+        let (b, o, skips) = built?;
+        let hooks = self.hooks(&parts.conditions)?;
         let outline = Outline {
             label: "SubTree".into(),
             name: Some(name),
@@ -598,21 +840,60 @@ impl<'a, 'f> Compiler<'a, 'f> {
             children: vec![o],
             path,
         };
-        Some((b, outline))
+        let Some(hooks) = hooks else {
+            return Some((b, outline, skips));
+        };
+        // A SubTree is otherwise inlined; with conditions it becomes a node of its own.
+        let skips = skips || hooks.may_skip();
+        let child = self.child(b);
+        let id = self.push_node(
+            &outline.path,
+            "SubTree",
+            vec![],
+            Body::Control(Box::new(Control::new(
+                ControlKind::SubTree,
+                vec![child],
+                None,
+            ))),
+        );
+        self.nodes[id as usize].hooks = Some(hooks);
+        Some((Behavior::Action(id), outline, skips))
     }
 
     /// The binding of `{key}` in the current scope, creating the entry on first use.
+    ///
+    /// `@key` is the main tree's entry `key`, from any SubTree depth (BehaviorTree.CPP's
+    /// root blackboard). Autoremapping passes names through, except private ones that
+    /// start with `_`.
     fn resolve(&mut self, key: &str, pos: Pos) -> Binding {
+        if let Some(root_key) = key.strip_prefix('@') {
+            if root_key.contains('@') || root_key.is_empty() {
+                self.src.error(
+                    pos,
+                    format!("`{{{key}}}`: `@` marks a root entry once, at the start"),
+                );
+                return Binding::Unbound;
+            }
+            return self.resolve_at(0, root_key);
+        }
         let mut level = self.frames.len() - 1;
         loop {
             if let Some(b) = self.frames[level].entries.get(key) {
                 return b.clone();
             }
-            if self.frames[level].autoremap && level > 0 {
+            if self.frames[level].autoremap && level > 0 && !key.starts_with('_') {
                 level -= 1;
                 continue;
             }
             break;
+        }
+        self.resolve_at(level, key)
+    }
+
+    /// The entry `key` of scope `level`, created on first use.
+    fn resolve_at(&mut self, level: usize, key: &str) -> Binding {
+        if let Some(b) = self.frames[level].entries.get(key) {
+            return b.clone();
         }
         let frame = &mut self.frames[level];
         let name = if frame.prefix.is_empty() {
@@ -628,7 +909,6 @@ impl<'a, 'f> Compiler<'a, 'f> {
             typed_at: None,
         });
         let b = Binding::Slot((self.slots.len() - 1) as SlotId);
-        let _ = pos;
         self.frames[level].entries.insert(key.to_owned(), b.clone());
         b
     }
@@ -685,7 +965,13 @@ impl<'a, 'f> Compiler<'a, 'f> {
     }
 
     fn bind_one(&mut self, spec: &NodeSpec, port: &PortSpec, v: &Yaml) -> Option<Binding> {
-        if let Some(key) = entry_key(v, &port.name) {
+        let named = port
+            .names_entry
+            .then(|| v.as_str().map(str::trim))
+            .flatten()
+            .filter(|s| !s.is_empty() && !s.contains(['{', '}']))
+            .map(str::to_owned);
+        if let Some(key) = named.or_else(|| entry_key(v, &port.name)) {
             let b = self.resolve(&key, v.pos);
             return match &b {
                 Binding::Slot(s) => self.type_slot(*s, port.ty, v.pos, spec, port).then_some(b),
@@ -716,6 +1002,11 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 ),
             );
             return None;
+        }
+        if let (ValueType::Int, Some(name)) = (port.ty, v.as_str()) {
+            if let Some(i) = self.reg.enums().get(name.trim()) {
+                return Some(Binding::Literal(Value::Int(i)));
+            }
         }
         match literal(v, port.ty) {
             Ok(val) => Some(Binding::Literal(val)),
@@ -772,6 +1063,144 @@ impl<'a, 'f> Compiler<'a, 'f> {
             ),
         );
         false
+    }
+}
+
+/// Whether a control node of `kind` may return SKIPPED, given which children may and
+/// its literal ports, following BehaviorTree.CPP 4.10's implementations.
+fn may_skip(kind: ControlKind, kids: &[bool], bindings: &[Binding]) -> bool {
+    use ControlKind as K;
+    // A status or flag port fed by an entry could say anything.
+    let port_says = |i: usize, skip: &dyn Fn(&Value) -> bool| match bindings.get(i) {
+        Some(Binding::Literal(v)) => skip(v),
+        Some(Binding::Slot(_)) => true,
+        _ => false,
+    };
+    let says_skipped = |v: &Value| v.as_str() == Some("SKIPPED");
+    let any = kids.contains(&true);
+    let all = !kids.is_empty() && kids.iter().all(|k| *k);
+    match kind {
+        K::Sequence
+        | K::AsyncSequence
+        | K::SequenceWithMemory
+        | K::Fallback
+        | K::AsyncFallback
+        | K::ReactiveSequence
+        | K::ReactiveFallback
+        | K::Parallel
+        | K::ParallelAll => all,
+        K::TryCatch => kids[..kids.len() - 1].iter().all(|k| *k),
+        K::Switch(_) => any,
+        K::IfThenElse | K::WhileDoElse => kids[1..].contains(&true),
+        K::Inverter
+        | K::ForceSuccess
+        | K::ForceFailure
+        | K::RetryUntilSuccessful
+        | K::Repeat
+        | K::Timeout
+        | K::Delay
+        | K::WaitValueUpdate
+        | K::SubTree => any,
+        K::KeepRunningUntilFailure => false,
+        K::RunOnce => any || port_says(0, &|v| v.as_bool() != Some(false)),
+        K::Precondition => any || port_says(1, &says_skipped),
+        K::SkipUnlessUpdated => true,
+        // A skipped child makes a Loop return RUNNING, not SKIPPED.
+        K::Loop(_) => port_says(2, &says_skipped),
+    }
+}
+
+/// A count port as BehaviorTree.CPP reads it: negative means "all but", -1 every child.
+fn threshold(v: i64, n: usize) -> usize {
+    if v < 0 {
+        (n as i64 + v + 1).max(0) as usize
+    } else {
+        v as usize
+    }
+}
+
+/// Where port `name` is written in the node.
+fn port_pos(parts: &NodeParts<'_>, name: &str) -> Option<Pos> {
+    parts
+        .ports
+        .iter()
+        .find(|(n, _, _)| *n == name)
+        .map(|(_, _, v)| v.pos)
+}
+
+/// The engine nodes that are actions of a bonsai behaviour.
+fn bonsai_actions(b: &Behavior<u32>, out: &mut Vec<u32>) {
+    match b {
+        Behavior::Action(id) => out.push(*id),
+        Behavior::Sequence(v) | Behavior::Select(v) => {
+            v.iter().for_each(|c| bonsai_actions(c, out))
+        }
+        Behavior::Invert(c) | Behavior::AlwaysSucceed(c) => bonsai_actions(c, out),
+        Behavior::If(c, t, e) => {
+            bonsai_actions(c, out);
+            bonsai_actions(t, out);
+            bonsai_actions(e, out);
+        }
+        _ => unreachable!("the compiler builds no other bonsai behaviour"),
+    }
+}
+
+/// What the scripting language sees of the tree being compiled: the blackboard scope of
+/// the node whose scripts it compiles, entry types, enums, and the error list.
+pub struct Scope<'s, 'a, 'f> {
+    c: &'s mut Compiler<'a, 'f>,
+}
+
+impl Scope<'_, '_, '_> {
+    /// The binding of entry `key` (as written inside `{...}`: `name` or `@name`) in the
+    /// node's scope, created on first use. A SubTree may have remapped it to a literal.
+    pub fn entry(&mut self, key: &str, pos: Pos) -> Binding {
+        self.c.resolve(key, pos)
+    }
+
+    /// The entry's type (`any` until something fixes it).
+    pub fn entry_type(&self, slot: SlotId) -> ValueType {
+        self.c.slots[slot as usize].info.ty
+    }
+
+    /// The entry's scoped name, for messages.
+    pub fn entry_name(&self, slot: SlotId) -> &str {
+        &self.c.slots[slot as usize].info.name
+    }
+
+    /// Fixes the type of an entry whose type is still `any`; an entry of another type is
+    /// reported at `pos` and `false` returned.
+    pub fn set_entry_type(&mut self, slot: SlotId, ty: ValueType, pos: Pos) -> bool {
+        if ty == ValueType::Any {
+            return true;
+        }
+        let def = &mut self.c.slots[slot as usize];
+        if def.info.ty == ValueType::Any {
+            def.info.ty = ty;
+            def.typed_at = Some(pos);
+            return true;
+        }
+        if def.info.ty.fits(ty) || ty.fits(def.info.ty) {
+            return true;
+        }
+        let (name, have, at) = (def.info.name.clone(), def.info.ty, def.typed_at);
+        let at = at
+            .map(|p| format!(" (typed at {})", self.c.src.location(p)))
+            .unwrap_or_default();
+        self.c.src.error(
+            pos,
+            format!("type mismatch: the script uses `{name}` as {ty}, but it is {have}{at}"),
+        );
+        false
+    }
+
+    pub fn enums(&self) -> &Enums {
+        self.c.reg.enums()
+    }
+
+    /// Reports a problem at `pos` (a script's position: its start plus an offset).
+    pub fn error(&mut self, pos: Pos, message: impl Into<String>) {
+        self.c.src.error(pos, message);
     }
 }
 

@@ -87,6 +87,11 @@ impl Sources {
         });
     }
 
+    /// Problems found so far (to tell whether one step added any).
+    pub fn error_count(&self) -> usize {
+        self.diags.len()
+    }
+
     pub fn has_errors(&self) -> bool {
         !self.diags.is_empty()
     }

@@ -33,10 +33,15 @@ pub mod value;
 use std::path::{Path, PathBuf};
 
 pub use blackboard::{Binding, Blackboard, SlotId};
+pub use compile::{Scope, ScriptPort, CONDITION_PORTS};
+pub use diag::Pos;
 pub use diag::{Diagnostic, LoadError};
-pub use node::{Node, NodeFactory, NodeInit, NodeKind, NodeSpec, PortDir, PortSpec, TickCtx};
+pub use node::{
+    Condition, HookCtx, Node, NodeFactory, NodeHooks, NodeInit, NodeKind, NodeSpec, PortDir,
+    PortSpec, Pre, TickCtx,
+};
 pub use outline::Outline;
-pub use registry::Registry;
+pub use registry::{Enums, Registry, Scripting};
 pub use status::Status;
 pub use tree::{NodeStats, Tree};
 pub use value::{Tensor, TensorData, Value, ValueType};

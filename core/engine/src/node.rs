@@ -64,6 +64,9 @@ pub struct PortSpec {
     /// Outputs and inputs may be declared optional; unbound they read as absent.
     pub optional: bool,
     pub doc: String,
+    /// The port names an entry (`entry: name` or `entry: "{name}"`, as BehaviorTree.CPP's
+    /// WasEntryUpdated and UnsetBlackboard take it): it is bound to that entry.
+    pub names_entry: bool,
 }
 
 impl PortSpec {
@@ -75,6 +78,7 @@ impl PortSpec {
             default: None,
             optional: false,
             doc: doc.into(),
+            names_entry: false,
         }
     }
 
@@ -86,6 +90,7 @@ impl PortSpec {
             default: None,
             optional: true,
             doc: doc.into(),
+            names_entry: false,
         }
     }
 
@@ -97,6 +102,7 @@ impl PortSpec {
             default: None,
             optional: false,
             doc: doc.into(),
+            names_entry: false,
         }
     }
 
@@ -277,3 +283,74 @@ pub trait Node: Send {
 
 /// Makes node instances of one type.
 pub type NodeFactory = Arc<dyn Fn(&NodeInit<'_>) -> Result<Box<dyn Node>, String> + Send + Sync>;
+
+/// What a per-node hook may touch: the whole blackboard (scripts name any entry of the
+/// node's scope, resolved to slots when the tree loads), the clock, and a place to say
+/// why something failed.
+pub struct HookCtx<'a> {
+    pub(crate) info: &'a NodeInfo,
+    pub(crate) env: &'a mut Env,
+}
+
+impl HookCtx<'_> {
+    pub fn now(&self) -> Duration {
+        self.env.now
+    }
+
+    /// Tree path of the node the hook belongs to.
+    pub fn path(&self) -> &str {
+        &self.info.path
+    }
+
+    pub fn blackboard(&self) -> &crate::Blackboard {
+        &self.env.bb
+    }
+
+    pub fn blackboard_mut(&mut self) -> &mut crate::Blackboard {
+        &mut self.env.bb
+    }
+
+    /// Records a problem for the trace (logged as the node's failure reason).
+    pub fn fail(&mut self, reason: impl Into<String>) {
+        self.env.failure = Some(reason.into());
+    }
+}
+
+/// What a node's pre-hook decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pre {
+    /// Tick the node as usual.
+    Tick,
+    /// Do not tick it; the node returns this status (SUCCESS, FAILURE or SKIPPED). If
+    /// the node is RUNNING, the engine halts it first (running `halted`), as
+    /// BehaviorTree.CPP does when `_while` turns false.
+    Return(Status),
+}
+
+/// Code the engine runs around one node's tick and halt: BehaviorTree.CPP's pre- and
+/// post-condition ports (`_skipIf`, `_successIf`, `_failureIf`, `_while`, `_onSuccess`,
+/// `_onFailure`, `_onHalted`, `_post`). Any node may have them, leaf or control; the
+/// compiler makes a node with hooks an engine node.
+pub trait NodeHooks: Send {
+    /// Before every tick of the node. `running` says whether it is RUNNING now (it was
+    /// RUNNING after its last tick and has not been halted since): BehaviorTree.CPP
+    /// checks `_failureIf`, `_successIf` and `_skipIf` only when the node is idle, and
+    /// `_while` in both cases.
+    fn pre(&mut self, ctx: &mut HookCtx<'_>, running: bool) -> Pre;
+
+    /// After a tick (or a pre-hook short-cut) that ended in SUCCESS or FAILURE; not after
+    /// RUNNING or SKIPPED.
+    fn post(&mut self, _ctx: &mut HookCtx<'_>, _status: Status) {}
+
+    /// After the node was halted (its own halt, and its children's, have run).
+    fn halted(&mut self, _ctx: &mut HookCtx<'_>) {}
+
+    /// Whether `pre` may return SKIPPED: the compiler then gives the node's parent a
+    /// SKIPPED-aware implementation.
+    fn may_skip(&self) -> bool;
+}
+
+/// A boolean expression compiled at load time (Precondition's `if`).
+pub trait Condition: Send {
+    fn eval(&mut self, ctx: &mut HookCtx<'_>) -> Result<bool, String>;
+}

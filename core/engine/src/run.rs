@@ -156,12 +156,22 @@ impl Pacer {
     }
 }
 
-/// Ticks `tree` until it returns SUCCESS or FAILURE, the tick limit, or a stop request.
+/// Re-ticks at once, without waiting for the next period, at most this many times in a
+/// row: a tree that asks for a wake-up forever (Repeat -1 over a synchronous child) still
+/// sees time pass, in simulated time too.
+pub const MAX_WAKEUPS_PER_PERIOD: u32 = 1000;
+
+/// Ticks `tree` until it returns SUCCESS, FAILURE or SKIPPED, the tick limit, or a stop
+/// request. A tick that asks for a wake-up (see [`Tree::wake_requested`]) is followed by
+/// another at once, at the same clock time in simulated time; every tick counts toward
+/// `max_ticks`.
 pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
     let mut pacer = Pacer::new(opts.rate_hz, opts.simulated_time, opts.spin)?;
     let wall = Instant::now();
     let stopped = || opts.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst));
     let mut ticks = 0;
+    let mut wakeups = 0;
+    let mut woke = false;
     let outcome = loop {
         if stopped() {
             break RunOutcome::Interrupted {
@@ -173,7 +183,13 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
                 halted: tree.halt(),
             };
         }
-        let now = pacer.wait_next();
+        let now = if woke && wakeups < MAX_WAKEUPS_PER_PERIOD {
+            wakeups += 1;
+            pacer.clock()
+        } else {
+            wakeups = 0;
+            pacer.wait_next()
+        };
         if let Some(c) = &opts.clock {
             c.store(now.as_nanos() as u64, Ordering::Release);
         }
@@ -183,6 +199,7 @@ pub fn run(tree: &mut Tree, opts: &RunOptions) -> Result<RunReport, String> {
         if s != Status::Running {
             break RunOutcome::Finished(s);
         }
+        woke = tree.wake_requested();
     };
     Ok(RunReport {
         outcome,

@@ -1,5 +1,9 @@
-//! The three results a node can return, as in BehaviorTree.CPP (without IDLE and SKIPPED:
-//! idleness is tracked by the engine, and there is no skipped state, see the format reference).
+//! The results a node can return, as in BehaviorTree.CPP 4 (without IDLE: idleness is
+//! tracked by the engine).
+//!
+//! SKIPPED means "this node did not run": a precondition said so, or a decorator such as
+//! SkipUnlessUpdated decided. Parents step over a skipped child, and a control node all
+//! of whose children were skipped is skipped itself. A skipped node stays idle.
 
 use std::fmt;
 
@@ -10,11 +14,30 @@ pub enum Status {
     Success = 0,
     Failure = 1,
     Running = 2,
+    Skipped = 3,
 }
 
 impl Status {
+    /// SUCCESS, FAILURE or SKIPPED: the node is not RUNNING after this tick.
     pub fn is_done(self) -> bool {
         self != Status::Running
+    }
+
+    /// SUCCESS or FAILURE: the node ran and finished (BehaviorTree.CPP's
+    /// `isStatusCompleted`); SKIPPED is not completed.
+    pub fn is_completed(self) -> bool {
+        matches!(self, Status::Success | Status::Failure)
+    }
+
+    /// Reads `SUCCESS`, `FAILURE`, `RUNNING` or `SKIPPED` (as status ports are written).
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "SUCCESS" => Status::Success,
+            "FAILURE" => Status::Failure,
+            "RUNNING" => Status::Running,
+            "SKIPPED" => Status::Skipped,
+            _ => return None,
+        })
     }
 
     pub fn as_str(self) -> &'static str {
@@ -22,6 +45,7 @@ impl Status {
             Status::Success => "SUCCESS",
             Status::Failure => "FAILURE",
             Status::Running => "RUNNING",
+            Status::Skipped => "SKIPPED",
         }
     }
 
@@ -33,11 +57,18 @@ impl Status {
         }
     }
 
+    /// bonsai has no SKIPPED. The compiler runs every composite that may see a skipped
+    /// child as an engine control node, so a bonsai tree never receives one; should it
+    /// anyway, SUCCESS is what its Sequence would need to step over it.
     pub(crate) fn to_bonsai(self) -> bonsai_bt::Status {
         match self {
             Status::Success => bonsai_bt::Status::Success,
             Status::Failure => bonsai_bt::Status::Failure,
             Status::Running => bonsai_bt::Status::Running,
+            Status::Skipped => {
+                debug_assert!(false, "a SKIPPED status reached a bonsai composite");
+                bonsai_bt::Status::Success
+            }
         }
     }
 }

@@ -15,7 +15,7 @@ use bonsai_bt::{Event, BT};
 
 use crate::blackboard::{Binding, Blackboard};
 use crate::control::Control;
-use crate::node::{Node, TickCtx};
+use crate::node::{HookCtx, Node, NodeHooks, Pre, TickCtx};
 use crate::status::Status;
 use crate::value::Value;
 
@@ -25,14 +25,13 @@ pub(crate) type Bt = BT<u32, ()>;
 pub(crate) enum Child {
     /// A single engine node, ticked without a bonsai wrapper.
     Node(u32),
-    /// A subtree run by bonsai, kept in `Core::bts[slot]`. `lo..hi` are the engine
-    /// nodes inside it (ids are assigned in preorder, so a subtree's nodes are
-    /// contiguous and reverse order visits the deepest first). `dirty` says its bonsai
-    /// state may be non-initial.
+    /// A subtree run by bonsai, kept in `Core::bts[slot]`. `actions` are the engine
+    /// nodes that are its bonsai actions (leaves, and engine control nodes that halt
+    /// their own children). bonsai's composites here run one path at a time, so at most
+    /// one of them is RUNNING. `dirty` says its bonsai state may be non-initial.
     Tree {
         slot: u32,
-        lo: u32,
-        hi: u32,
+        actions: Box<[u32]>,
         dirty: bool,
     },
 }
@@ -91,6 +90,20 @@ impl Child {
         Status::from_bonsai(r.expect("bonsai tree was fresh before ticking").0)
     }
 
+    /// Whether the child is RUNNING (it returned RUNNING and was not halted since).
+    pub(crate) fn is_running(&self, core: &Core) -> bool {
+        match self {
+            Child::Node(id) => core.nodes[*id as usize].running,
+            Child::Tree { slot, dirty, .. } => {
+                *dirty
+                    && core.bts[*slot as usize]
+                        .live
+                        .as_ref()
+                        .is_some_and(|bt| !bt.is_finished())
+            }
+        }
+    }
+
     /// Halts every RUNNING node in this child, deepest first, and returns the child to
     /// its initial state.
     pub(crate) fn halt(&mut self, core: &mut Core) {
@@ -98,12 +111,11 @@ impl Child {
             Child::Node(id) => core.halt_node(*id),
             Child::Tree {
                 slot,
-                lo,
-                hi,
+                actions,
                 dirty,
             } => {
                 if *dirty {
-                    for id in (*lo..*hi).rev() {
+                    for &id in actions.iter() {
                         core.halt_node(id);
                     }
                     // bonsai has no halt; starting from a fresh state is its equivalent.
@@ -127,6 +139,7 @@ pub struct NodeStats {
     pub failure: u64,
     pub running: u64,
     pub halted: u64,
+    pub skipped: u64,
 }
 
 impl NodeStats {
@@ -136,6 +149,7 @@ impl NodeStats {
             Status::Success => self.success += 1,
             Status::Failure => self.failure += 1,
             Status::Running => self.running += 1,
+            Status::Skipped => self.skipped += 1,
         }
     }
 }
@@ -166,6 +180,8 @@ pub(crate) struct EngineNode {
     pub running: bool,
     pub body: Body,
     pub stats: NodeStats,
+    /// Pre- and post-conditions, run around the body's tick (see [`NodeHooks`]).
+    pub hooks: Option<Box<dyn NodeHooks>>,
 }
 
 /// Everything but the root: the node table, the blackboard and the current time.
@@ -177,6 +193,12 @@ pub(crate) struct Core {
     pub bts: Vec<BtSlot>,
     /// Slots whose used tree waits for [`Tree::tidy`].
     pub stale: Vec<u32>,
+    /// A node asked to be ticked again at once (BehaviorTree.CPP's wake-up signal): it
+    /// returned RUNNING after a child finished synchronously, so that reactive nodes
+    /// above it see a fresh tick before its next attempt.
+    pub wake: bool,
+    /// Enum names usable in ports (Switch cases compare with them).
+    pub enums: Arc<crate::registry::Enums>,
 }
 
 impl Core {
@@ -217,8 +239,16 @@ impl Core {
 
     #[inline]
     fn tick_node_inner(&mut self, id: u32) -> Status {
+        if self.nodes[id as usize].hooks.is_some() {
+            return self.tick_hooked(id);
+        }
+        self.tick_body(id)
+    }
+
+    #[inline]
+    fn tick_body(&mut self, id: u32) -> Status {
         let n = &mut self.nodes[id as usize];
-        let s = if let Body::Leaf(node) = &mut n.body {
+        let mut s = if let Body::Leaf(node) = &mut n.body {
             let mut ctx = TickCtx {
                 info: &n.info,
                 env: &mut self.env,
@@ -227,9 +257,73 @@ impl Core {
         } else {
             return self.tick_control(id);
         };
+        if s == Status::Skipped {
+            s = self.leaf_skipped(id);
+        }
+        let n = &mut self.nodes[id as usize];
         n.running = s == Status::Running;
         n.stats.count(s);
         if s == Status::Failure && self.env.failure.is_some() {
+            self.report_failure(id);
+        }
+        s
+    }
+
+    /// Only preconditions and decorators skip: a leaf that returns SKIPPED by itself
+    /// would reach composites compiled without SKIPPED handling, so it fails instead.
+    #[cold]
+    #[inline(never)]
+    fn leaf_skipped(&mut self, _id: u32) -> Status {
+        self.env.failure = Some(
+            "returned SKIPPED, which a leaf cannot (a precondition such as _skipIf skips a node)"
+                .into(),
+        );
+        Status::Failure
+    }
+
+    /// A node with pre/post-conditions: as BehaviorTree.CPP's `executeTick`.
+    #[inline(never)]
+    fn tick_hooked(&mut self, id: u32) -> Status {
+        let n = &mut self.nodes[id as usize];
+        let running = n.running;
+        let hooks = n.hooks.as_mut().expect("checked by caller");
+        let pre = hooks.pre(
+            &mut HookCtx {
+                info: &n.info,
+                env: &mut self.env,
+            },
+            running,
+        );
+        let s = match pre {
+            Pre::Tick => self.tick_body(id),
+            Pre::Return(s) => {
+                if running {
+                    self.halt_node(id);
+                }
+                let s = if s == Status::Running {
+                    Status::Failure
+                } else {
+                    s
+                };
+                let n = &mut self.nodes[id as usize];
+                n.running = false;
+                n.stats.count(s);
+                s
+            }
+        };
+        if s.is_completed() {
+            let n = &mut self.nodes[id as usize];
+            if let Some(h) = n.hooks.as_mut() {
+                h.post(
+                    &mut HookCtx {
+                        info: &n.info,
+                        env: &mut self.env,
+                    },
+                    s,
+                );
+            }
+        }
+        if self.env.failure.is_some() {
             self.report_failure(id);
         }
         s
@@ -249,7 +343,8 @@ impl Core {
         let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else {
             unreachable!("a node is ticked from inside its own tick")
         };
-        let s = c.tick(self, id);
+        let active = self.nodes[id as usize].running;
+        let s = c.tick(self, id, active);
         let n = &mut self.nodes[id as usize];
         n.body = Body::Control(c);
         n.running = s == Status::Running;
@@ -282,10 +377,17 @@ impl Core {
                 let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else {
                     unreachable!()
                 };
-                c.halt(self);
+                c.halt(self, id);
                 self.nodes[id as usize].body = Body::Control(c);
             }
             Body::Busy => unreachable!("a node is halted from inside its own tick"),
+        }
+        let n = &mut self.nodes[id as usize];
+        if let Some(h) = n.hooks.as_mut() {
+            h.halted(&mut HookCtx {
+                info: &n.info,
+                env: &mut self.env,
+            });
         }
         tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].info.path, "halted");
     }
@@ -296,6 +398,23 @@ impl Core {
             Binding::Literal(v) => Some(v.clone()),
             Binding::Slot(s) => self.env.bb.get(*s).cloned(),
             Binding::Unbound => None,
+        }
+    }
+
+    /// Whether port `port` of node `id` is fed by a blackboard entry.
+    pub(crate) fn is_entry(&self, id: u32, port: usize) -> bool {
+        matches!(
+            self.nodes[id as usize].info.bindings.get(port),
+            Some(Binding::Slot(_))
+        )
+    }
+
+    /// How many times the entry behind port `port` of node `id` was written; `None`
+    /// when it holds nothing.
+    pub(crate) fn entry_sequence(&self, id: u32, port: usize) -> Option<u64> {
+        match self.nodes[id as usize].info.bindings.get(port)? {
+            Binding::Slot(s) => self.env.bb.sequence(*s),
+            _ => None,
         }
     }
 
@@ -318,9 +437,14 @@ pub struct Tree {
 
 impl Tree {
     /// Ticks the root once at time `now` (time since the run started).
+    ///
+    /// One tick exactly: when it returns RUNNING with [`Tree::wake_requested`] set, a node
+    /// asked to be ticked again at once (BehaviorTree.CPP's `tickOnce` re-ticks right
+    /// away; [`crate::run::run`] does the same).
     pub fn tick(&mut self, now: Duration) -> Status {
         self.core.env.now = now;
         self.core.halted_this_tick = 0;
+        self.core.wake = false;
         self.ticks += 1;
         if self.core.trace {
             let span = tracing::debug_span!(target: "tines::tick", "tick", n = self.ticks, status = tracing::field::Empty);
@@ -331,6 +455,11 @@ impl Tree {
         } else {
             self.root.tick(&mut self.core)
         }
+    }
+
+    /// Whether the last tick asked for another tick at once (see [`Tree::tick`]).
+    pub fn wake_requested(&self) -> bool {
+        self.core.wake
     }
 
     /// Prepares fresh copies of the bonsai subtrees that restarted since the last call.

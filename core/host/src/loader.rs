@@ -159,6 +159,7 @@ unsafe fn node_spec(n: &abi::tines_node_type) -> Result<NodeSpec, String> {
             default,
             optional: p.optional || dir == PortDir::Output,
             doc: str_of(p.doc),
+            names_entry: false,
         });
     }
     Ok(NodeSpec::new(&name, kind, &str_of(n.doc), ports))
