@@ -17,7 +17,12 @@ pub(crate) fn leaves() -> Vec<(NodeSpec, NodeFactory)> {
             PortSpec::input("value", ValueType::Any, "what to write"),
             PortSpec {
                 optional: false,
-                ..PortSpec::output("output_key", ValueType::Any, "the entry to write, as {key}")
+                names_entry: true,
+                ..PortSpec::output(
+                    "output_key",
+                    ValueType::Any,
+                    "the entry to write: `name` or `{name}`",
+                )
             },
         ],
     );
@@ -48,6 +53,20 @@ pub(crate) fn leaves() -> Vec<(NodeSpec, NodeFactory)> {
                 };
                 Ok(Box::new(Compare { op }) as Box<dyn Node>)
             }),
+        ),
+        (
+            NodeSpec::new("UnsetBlackboard", NodeKind::Action, "Empties the entry `key`, which then reads as never written; SUCCESS.", vec![PortSpec {
+                names_entry: true,
+                ..PortSpec::input("key", ValueType::Any, "the entry to empty: `name` or `{name}`")
+            }]),
+            Arc::new(|_: &NodeInit| Ok(Box::new(UnsetBlackboard) as Box<dyn Node>)),
+        ),
+        (
+            NodeSpec::new("WasEntryUpdated", NodeKind::Condition, "SUCCESS if `entry` was written since this node last looked (the first look: if it was ever written), else FAILURE.", vec![PortSpec {
+                names_entry: true,
+                ..PortSpec::input("entry", ValueType::Any, "the entry to check: `name` or `{name}`")
+            }]),
+            Arc::new(|_: &NodeInit| Ok(Box::new(WasEntryUpdated { seen: 0 }) as Box<dyn Node>)),
         ),
         (
             NodeSpec::new("Log", NodeKind::Action, "Writes `message` (and `value`, if bound) to the trace at info level; SUCCESS.", vec![
@@ -115,6 +134,34 @@ impl Node for SetBlackboard {
         match ctx.set(1, v) {
             Ok(()) => Status::Success,
             Err(e) => ctx.fail(e),
+        }
+    }
+}
+
+struct UnsetBlackboard;
+
+impl Node for UnsetBlackboard {
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        match ctx.clear(0) {
+            Ok(()) => Status::Success,
+            Err(e) => ctx.fail(e),
+        }
+    }
+}
+
+struct WasEntryUpdated {
+    /// The entry's write count when this node last looked.
+    seen: u64,
+}
+
+impl Node for WasEntryUpdated {
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        match ctx.writes(0) {
+            Some(n) if n != self.seen => {
+                self.seen = n;
+                Status::Success
+            }
+            _ => Status::Failure,
         }
     }
 }

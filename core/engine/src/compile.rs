@@ -610,6 +610,22 @@ impl<'a, 'f> Compiler<'a, 'f> {
             ControlKind::Precondition => {
                 self.status_literal(spec, bindings, parts, 1, &mut problems)
             }
+            ControlKind::ReactiveSequence => {
+                // BehaviorTree.CPP refuses this when the tree is built: both would run
+                // interleaved, each halting the other.
+                let asyncs = parts
+                    .children
+                    .iter()
+                    .filter(|c| child_type(c) == Some("AsyncSequence"))
+                    .count();
+                if asyncs > 1 {
+                    self.src.error(
+                        parts.ty_pos,
+                        "ReactiveSequence cannot have more than one AsyncSequence child",
+                    );
+                    return false;
+                }
+            }
             _ => {}
         }
         let ok = problems.is_empty();
@@ -1119,6 +1135,18 @@ fn threshold(v: i64, n: usize) -> usize {
     }
 }
 
+/// The node type a child is written as.
+fn child_type<'y>(c: &NodeRef<'y>) -> Option<&'y str> {
+    match c {
+        NodeRef::Entry(k, _) => Some(k.name.as_str()),
+        NodeRef::Whole(y) => match &y.kind {
+            YamlKind::Map(e) if e.len() == 1 => Some(e[0].0.name.as_str()),
+            YamlKind::Str(s) => Some(s.as_str()),
+            _ => None,
+        },
+    }
+}
+
 /// Where port `name` is written in the node.
 fn port_pos(parts: &NodeParts<'_>, name: &str) -> Option<Pos> {
     parts
@@ -1283,6 +1311,14 @@ pub(crate) fn literal(v: &Yaml, ty: ValueType) -> Result<Value, String> {
         (ValueType::Float, YamlKind::Int(i)) => Ok(Value::Float(*i as f64)),
         (ValueType::Float, YamlKind::Float(f)) => Ok(Value::Float(*f)),
         (ValueType::String, YamlKind::Str(s)) => Ok(Value::string(s.as_str())),
+        // BehaviorTree.CPP's queue literal `a;b;c` (the typed Loops convert the parts).
+        (ValueType::List, YamlKind::Str(s)) => Ok(Value::List(Arc::new(
+            s.split(';')
+                .map(str::trim)
+                .filter(|p| !p.is_empty())
+                .map(Value::string)
+                .collect(),
+        ))),
         (ValueType::String, YamlKind::Int(_) | YamlKind::Float(_) | YamlKind::Bool(_)) => {
             Ok(Value::string(show_yaml(v)))
         }

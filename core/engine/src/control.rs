@@ -848,7 +848,7 @@ impl Control {
                 *queue = match core.input(id, 0) {
                     Some(v) => match loop_queue(&v, *elem) {
                         Ok(q) => Some(q),
-                        Err(e) => return fail(core, e),
+                        Err(e) => return fail(core, format!("queue {e}")),
                     },
                     None => None,
                 };
@@ -911,7 +911,7 @@ pub(crate) fn loop_queue(v: &Value, elem: ValueType) -> Result<VecDeque<Value>, 
             .filter(|p| !p.is_empty())
             .map(|p| Value::string(p.trim()))
             .collect(),
-        other => return Err(format!("queue must be a list, not {}", other.ty())),
+        other => return Err(format!("is {}, not a list", article(other.ty()))),
     };
     items
         .into_iter()
@@ -937,7 +937,14 @@ fn loop_element(v: Value, elem: ValueType) -> Result<Value, String> {
         return Ok(p);
     }
     v.coerce(elem)
-        .map_err(|v| format!("queue element {v} is {}, not {elem}", v.ty()))
+        .map_err(|v| format!("has the element {v}, which is not {}", article(elem)))
+}
+
+fn article(t: ValueType) -> String {
+    match t {
+        ValueType::Int | ValueType::Any => format!("an {t}"),
+        t => format!("a {t}"),
+    }
 }
 
 /// A status port (`if_empty`, `else`): the text SUCCESS, FAILURE or SKIPPED.

@@ -264,6 +264,26 @@ impl<'a> TickCtx<'a> {
         }
     }
 
+    /// Empties the entry bound to port `i` (it reads as never written).
+    pub fn clear(&mut self, i: usize) -> Result<(), String> {
+        match self.info.bindings.get(i) {
+            Some(Binding::Slot(s)) => {
+                self.env.bb.clear(*s);
+                Ok(())
+            }
+            _ => Err(format!("port #{i} is not bound to an entry")),
+        }
+    }
+
+    /// How many times the entry bound to port `i` has been written; `None` while it
+    /// holds nothing (or the port is not an entry).
+    pub fn writes(&self, i: usize) -> Option<u64> {
+        match self.info.bindings.get(i)? {
+            Binding::Slot(s) => self.env.bb.sequence(*s),
+            _ => None,
+        }
+    }
+
     /// Records why the node failed and returns FAILURE, so `return ctx.fail(..)` reads well.
     pub fn fail(&mut self, reason: impl Into<String>) -> Status {
         self.env.failure = Some(reason.into());
