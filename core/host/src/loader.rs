@@ -329,6 +329,7 @@ unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<No
             default,
             optional: p.optional || dir == PortDir::Output,
             doc: text(p.doc).map_err(|e| format!("{here}: doc {e}"))?,
+            names_entry: false,
         });
     }
     Ok(NodeSpec::new(&name, kind, &doc, ports))

@@ -499,6 +499,7 @@ fn parse_loaded(body: &[u8], shm: &Shm) -> Result<Loaded, String> {
                 default,
                 optional,
                 doc: pdoc,
+                names_entry: false,
             });
         }
         specs.push(NodeSpec::new(&node, kind, &doc, ports));
