@@ -86,9 +86,11 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         frames: vec![Frame::root()],
         expanding: vec![main.clone()],
         depth: 0,
+        scripts: Vec::new(),
     };
     let def = c.trees[main.as_str()];
     let built = c.node(NodeRef::Whole(&def.body), &main);
+    c.finish_scripts();
     if c.src.has_errors() {
         return None;
     }
@@ -130,6 +132,10 @@ struct SlotDef {
     info: SlotInfo,
     /// Where the entry's type was fixed, for mismatch messages.
     typed_at: Option<Pos>,
+    /// A port or SubTree remap names it (not only scripts).
+    from_port: bool,
+    /// A script's `:=` names it.
+    script_creates: bool,
 }
 
 /// One blackboard scope: the main tree's, or a SubTree instance's.
@@ -159,6 +165,8 @@ struct Compiler<'a, 'f> {
     frames: Vec<Frame>,
     expanding: Vec<String>,
     depth: usize,
+    /// Scripts read so far, checked once every entry's type is known.
+    scripts: Vec<scripts::Pending>,
 }
 
 type Built = (Behavior<u32>, Outline);
@@ -352,6 +360,18 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let bindings = self.bind_ports(spec, &parts.ports, parts.ty_pos)?;
         let ports_shown = show_ports(spec, &parts.ports);
         match &reg.builder {
+            Builder::Script(kind) => {
+                let id = self.push_node(&path, &spec.name, bindings, Body::Busy);
+                self.script_leaf(*kind, id, spec, &parts.ports, parts.ty_pos)?;
+                let outline = Outline {
+                    label: spec.name.clone(),
+                    name: parts.name,
+                    ports: ports_shown,
+                    children: vec![],
+                    path,
+                };
+                Some((Behavior::Action(id), outline))
+            }
             Builder::Leaf(factory) => {
                 let base = self
                     .src
@@ -457,7 +477,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     // bonsai's If needs an else branch; BehaviorTree.CPP fails without one.
                     let factory = match &self.reg.get("AlwaysFailure").expect("built-in").builder {
                         Builder::Leaf(f) => f.clone(),
-                        Builder::Control(_) => unreachable!(),
+                        Builder::Control(_) | Builder::Script(_) => unreachable!(),
                     };
                     let spec = &self.reg.get("AlwaysFailure").expect("built-in").spec;
                     let p = format!("{path}/else");
@@ -603,6 +623,15 @@ impl<'a, 'f> Compiler<'a, 'f> {
 
     /// The binding of `{key}` in the current scope, creating the entry on first use.
     fn resolve(&mut self, key: &str, pos: Pos) -> Binding {
+        let b = self.resolve_name(key, pos);
+        if let Binding::Slot(s) = b {
+            self.slots[s as usize].from_port = true;
+        }
+        b
+    }
+
+    /// [`Self::resolve`] without marking the entry as named by a port (scripts).
+    fn resolve_name(&mut self, key: &str, pos: Pos) -> Binding {
         let mut level = self.frames.len() - 1;
         loop {
             if let Some(b) = self.frames[level].entries.get(key) {
@@ -626,6 +655,8 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 ty: ValueType::Any,
             },
             typed_at: None,
+            from_port: false,
+            script_creates: false,
         });
         let b = Binding::Slot((self.slots.len() - 1) as SlotId);
         let _ = pos;
@@ -717,6 +748,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
             );
             return None;
         }
+        if let Some(val) = self.enum_literal(v, port.ty) {
+            return Some(Binding::Literal(val));
+        }
         match literal(v, port.ty) {
             Ok(val) => Some(Binding::Literal(val)),
             Err(e) => {
@@ -774,6 +808,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
         false
     }
 }
+
+#[path = "script/load.rs"]
+mod scripts;
 
 /// `{key}` → `key`; `{=}` → the port's own name.
 fn entry_key(v: &Yaml, port: &str) -> Option<String> {

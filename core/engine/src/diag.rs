@@ -60,13 +60,26 @@ impl std::error::Error for LoadError {}
 #[derive(Debug, Default)]
 pub struct Sources {
     files: Vec<PathBuf>,
+    /// Each file's text, kept so that a script error can point inside a YAML string.
+    texts: Vec<Option<std::sync::Arc<str>>>,
     pub(crate) diags: Vec<Diagnostic>,
 }
 
 impl Sources {
     pub fn add_file(&mut self, path: &Path) -> u32 {
         self.files.push(path.to_path_buf());
+        self.texts.push(None);
         (self.files.len() - 1) as u32
+    }
+
+    pub(crate) fn set_text(&mut self, file: u32, text: &str) {
+        if let Some(t) = self.texts.get_mut(file as usize) {
+            *t = Some(text.into());
+        }
+    }
+
+    pub(crate) fn text(&self, file: u32) -> Option<std::sync::Arc<str>> {
+        self.texts.get(file as usize).cloned().flatten()
     }
 
     pub fn path(&self, file: u32) -> &Path {

@@ -26,6 +26,7 @@ pub mod node;
 pub mod outline;
 pub mod registry;
 pub mod run;
+pub mod script;
 mod status;
 mod tree;
 pub mod value;

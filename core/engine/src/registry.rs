@@ -5,6 +5,7 @@ use std::collections::HashMap;
 
 use crate::builtin;
 use crate::node::{NodeFactory, NodeKind, NodeSpec, PortSpec};
+use crate::script::Enums;
 use crate::value::{Value, ValueType};
 
 /// Node types whose behaviour is the engine's own (compiled onto bonsai or run as
@@ -37,6 +38,8 @@ pub enum ControlKind {
 pub enum Builder {
     Control(ControlKind),
     Leaf(NodeFactory),
+    /// A node whose ports hold scripts, compiled by the loader (see `script`).
+    Script(crate::script::nodes::ScriptKind),
 }
 
 #[derive(Clone)]
@@ -52,6 +55,7 @@ pub struct Registered {
 pub struct Registry {
     types: Vec<Registered>,
     index: HashMap<String, usize>,
+    enums: Enums,
 }
 
 impl Registry {
@@ -62,6 +66,14 @@ impl Registry {
             r.insert(Registered {
                 spec,
                 builder: Builder::Control(kind),
+                origin: "built-in".into(),
+            })
+            .expect("built-in names are unique");
+        }
+        for (kind, spec) in crate::script::nodes::specs() {
+            r.insert(Registered {
+                spec,
+                builder: Builder::Script(kind),
                 origin: "built-in".into(),
             })
             .expect("built-in names are unique");
@@ -101,6 +113,17 @@ impl Registry {
         self.index.insert(reg.spec.name.clone(), self.types.len());
         self.types.push(reg);
         Ok(())
+    }
+
+    /// Adds an enum value scripts and int ports may use by name (BT.CPP's
+    /// `registerScriptingEnum`). The same name with another value is refused.
+    pub fn register_enum(&mut self, name: &str, value: i64, origin: &str) -> Result<(), String> {
+        self.enums.insert(name, value, origin)
+    }
+
+    /// The enum values registered so far.
+    pub fn enums(&self) -> &Enums {
+        &self.enums
     }
 
     pub fn get(&self, name: &str) -> Option<&Registered> {

@@ -112,6 +112,7 @@ fn load_one(
     let Some(text) = check_text(&bytes, file, sources) else {
         return;
     };
+    sources.set_text(file, text);
     let doc = match yaml::parse(text, file) {
         Ok(d) => d,
         Err((pos, msg)) => {
