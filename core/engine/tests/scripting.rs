@@ -61,9 +61,9 @@ trees:
 fn enums_registered_by_name() {
     // BT.CPP's EnumsXML: THE_ANSWER and a Color enum registered with the factory.
     let mut h = Harness::new();
-    h.reg.register_enum("THE_ANSWER", 42, "test").unwrap();
+    h.reg.register_enum("THE_ANSWER", 42).unwrap();
     for (n, v) in [("RED", 1), ("BLUE", 3), ("GREEN", 5)] {
-        h.reg.register_enum(n, v, "test").unwrap();
+        h.reg.register_enum(n, v).unwrap();
     }
     let mut t = h.load(
         r#"
@@ -81,8 +81,8 @@ trees:
     assert_eq!(t.get("color2"), Some(Value::Int(3)));
     assert_eq!(t.get("color3"), Some(Value::Int(5)));
     // The same name with another value is refused; again with the same is fine.
-    assert!(h.reg.register_enum("RED", 2, "plugin").is_err());
-    assert!(h.reg.register_enum("RED", 1, "plugin").is_ok());
+    assert!(h.reg.register_enum("RED", 2).is_err());
+    assert!(h.reg.register_enum("RED", 1).is_ok());
 }
 
 #[test]
@@ -90,7 +90,7 @@ fn an_enum_name_in_an_int_port() {
     // BT.CPP's StrintToEnum: `color="Blue"`, `color="2"`, `color="{my_color}"`.
     let mut h = Harness::new();
     for (n, v) in [("Red", 0), ("Blue", 1), ("Green", 2)] {
-        h.reg.register_enum(n, v, "test").unwrap();
+        h.reg.register_enum(n, v).unwrap();
     }
     let mut t = h.load(
         r#"
@@ -160,12 +160,6 @@ fn load_errors_point_into_the_script() {
             4,
             26,
             "`-` cannot combine a string and an int",
-        ),
-        (
-            "trees:\n  main:\n    Script:\n      code: |\n        a := 1\n        b = a\n",
-            6,
-            9,
-            "entry `b` does not exist",
         ),
         (
             "trees:\n  main:\n    Script:\n      code: 'x := ''s''; x := 2'\n",

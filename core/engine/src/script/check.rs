@@ -2,9 +2,8 @@
 //! [`Code`] over slots.
 //!
 //! What BT.CPP finds only when a script runs, and always would (a string minus a
-//! number, a bool written into a string entry, `=` on an entry nothing creates, an
-//! assignment to something that is not an entry), is an error here when the tree
-//! loads. What depends on values (an entry of type `any`, a real written into an int
+//! number, a bool written into a string entry, an assignment to something that is not
+//! an entry), is an error here when the tree loads. What depends on values (an entry of type `any`, a real written into an int
 //! entry, a string read as a number) is checked when the script runs, as there.
 
 use std::sync::Arc;
@@ -18,11 +17,9 @@ use crate::value::{Value, ValueType};
 /// What the checker needs to know about the entries a script names.
 pub(crate) trait Types {
     fn ty(&self, slot: SlotId) -> ValueType;
-    /// Whether the entry exists when the tree starts in BT.CPP terms: a port, a SubTree
-    /// remap or a `:=` somewhere names it. `=` on anything else is an error.
-    fn declared(&self, slot: SlotId) -> bool;
     /// Whether a port or remap (not only scripts) names it: then it exists from the
-    /// start, and `=` may write it before any `:=` ran.
+    /// start, as in BT.CPP, and `=` may write it before any `:=` ran. Otherwise `=`
+    /// fails until something (a `:=`, the application) has written the entry.
     fn named_by_port(&self, slot: SlotId) -> bool;
 }
 
@@ -264,12 +261,6 @@ impl Builder<'_> {
             ));
         }
         let (slot, ty) = self.slot_ty(n, l.span)?;
-        if op != AssignOp::Create && !self.types.declared(slot) {
-            return Err(err(
-                l.span,
-                format!("entry `{n}` does not exist: no port, remap or `:=` creates it (write `{n} := ...` to create it)"),
-            ));
-        }
         let (rc, rt) = self.build(r)?;
         let bad = |what: String| Err(err(op_span, what));
         match op {
@@ -438,9 +429,6 @@ pub(crate) mod tests {
         fn ty(&self, s: SlotId) -> ValueType {
             self.types[s as usize]
         }
-        fn declared(&self, s: SlotId) -> bool {
-            self.bb.get(s).is_some() || self.from_port[s as usize]
-        }
         fn named_by_port(&self, s: SlotId) -> bool {
             self.from_port[s as usize]
         }
@@ -496,10 +484,9 @@ pub(crate) mod tests {
         /// typed by what it assigns, as a loading tree would.
         pub fn run(&mut self, src: &str) -> Result<V, String> {
             let stmts = parser::parse(src).map_err(|e| e.message)?;
-            for (n, creates) in entry_names(&stmts, &self.enums) {
+            for n in entry_names(&stmts, &self.enums) {
                 if !self.slots.contains_key(&n) {
-                    let s = self.add(&n, ValueType::Any, false);
-                    let _ = (s, creates);
+                    self.add(&n, ValueType::Any, false);
                 }
             }
             let parsed = Parsed {
@@ -641,7 +628,10 @@ pub(crate) mod tests {
         assert_eq!(e.get("x"), Some(&Value::Int(3)));
         // `=` does not create.
         let before = e.slots.len();
-        assert!(e.run("new_var=69").unwrap_err().contains("does not exist"));
+        assert!(e
+            .run("new_var=69")
+            .unwrap_err()
+            .contains("does not exist yet"));
         assert!(e.get("new_var").is_none());
         assert!(e.slots.len() <= before + 1);
         assert_eq!(
@@ -760,12 +750,12 @@ pub(crate) mod tests {
     #[test]
     fn enums_are_numbers_by_name() {
         let mut e = Env::new();
-        let mut en = Enums::default();
-        en.insert("RED", 1, "test").unwrap();
-        en.insert("BLUE", 3, "test").unwrap();
-        en.insert("GREEN", 5, "test").unwrap();
-        assert!(en.insert("RED", 2, "other").is_err());
-        e.enums = Arc::new(en);
+        let mut reg = crate::Registry::default();
+        reg.register_enum("RED", 1).unwrap();
+        reg.register_enum("BLUE", 3).unwrap();
+        reg.register_enum("GREEN", 5).unwrap();
+        assert!(reg.register_enum("RED", 2).is_err());
+        e.enums = reg.enums().clone();
         e.run("A:=RED; B:=RED; C:=BLUE").unwrap();
         assert_eq!(e.run("A==B").unwrap(), V::Bool(true));
         assert_eq!(e.run("A!=C").unwrap(), V::Bool(true));

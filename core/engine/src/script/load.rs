@@ -3,21 +3,25 @@
 //! is checked once the whole tree is built, when each entry's type is final.
 
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
-use super::{Compiler, SlotDef};
+use super::{Compiler, Scope, ScriptPort, SlotDef};
 use crate::blackboard::{Binding, SlotId};
 use crate::diag::Pos;
 use crate::format::yaml::{Yaml, YamlKind};
-use crate::node::NodeSpec;
+use crate::node::{Condition, HookCtx, NodeHooks, NodeSpec, Pre};
+use crate::registry::Scripting;
 use crate::script::nodes::{ScriptCondition, ScriptKind, ScriptNode};
 use crate::script::{self, parser, span, Entry, Parsed, Program, Types};
+use crate::status::Status;
 use crate::tree::Body;
-use crate::value::{Value, ValueType};
+use crate::value::ValueType;
 
 /// Where a checked script goes.
 pub(super) enum Target {
     Leaf(u32, ScriptKind),
+    /// A condition port or Precondition's `if`: the hook holds the other end.
+    Cell(Arc<OnceLock<Program>>),
 }
 
 pub(super) struct Pending {
@@ -33,10 +37,6 @@ struct SlotTypes<'a>(&'a [SlotDef]);
 impl Types for SlotTypes<'_> {
     fn ty(&self, s: SlotId) -> ValueType {
         self.0[s as usize].info.ty
-    }
-    fn declared(&self, s: SlotId) -> bool {
-        let d = &self.0[s as usize];
-        d.from_port || d.script_creates
     }
     fn named_by_port(&self, s: SlotId) -> bool {
         self.0[s as usize].from_port
@@ -105,14 +105,11 @@ impl Compiler<'_, '_> {
                 return None;
             }
         };
-        let enums = Arc::new(self.reg.enums().clone());
+        let enums = self.reg.enums().clone();
         let mut slots = HashMap::new();
-        for (name, creates) in script::entry_names(&stmts, &enums) {
+        for name in script::entry_names(&stmts, &enums) {
             let entry = match self.resolve_name(&name, v.pos) {
-                Binding::Slot(s) => {
-                    self.slots[s as usize].script_creates |= creates;
-                    Entry::Slot(s)
-                }
+                Binding::Slot(s) => Entry::Slot(s),
                 Binding::Literal(l) => Entry::Literal(l),
                 Binding::Unbound => continue,
             };
@@ -176,16 +173,172 @@ impl Compiler<'_, '_> {
             Target::Leaf(id, ScriptKind::ScriptCondition) => {
                 self.nodes[id as usize].body = Body::Leaf(Box::new(ScriptCondition { program }))
             }
+            Target::Cell(cell) => {
+                let _ = cell.set(program);
+            }
+        }
+    }
+}
+
+/// The scripting language the registry installs: BT.CPP's, from `crate::script`.
+pub(crate) struct Language;
+
+impl Compiler<'_, '_> {
+    /// Reads one script for a hook; the program arrives in the cell once checked.
+    fn hook_script(&mut self, port: &ScriptPort<'_>) -> Option<Arc<OnceLock<Program>>> {
+        let (parsed, source) = self.read_script(port.value, &format!("`{}`", port.name))?;
+        let cell = Arc::new(OnceLock::new());
+        self.scripts.push(Pending {
+            target: Target::Cell(cell.clone()),
+            parsed,
+            source,
+            at: port.value.pos,
+        });
+        Some(cell)
+    }
+}
+
+impl Scripting for Language {
+    fn conditions(
+        &self,
+        scope: &mut Scope<'_, '_, '_>,
+        ports: &[ScriptPort<'_>],
+    ) -> Option<Box<dyn NodeHooks>> {
+        let mut h = ScriptHooks::default();
+        let mut ok = true;
+        for p in ports {
+            let Some(cell) = scope.c.hook_script(p) else {
+                ok = false;
+                continue;
+            };
+            let at = match p.name {
+                "_failureIf" => &mut h.failure_if,
+                "_successIf" => &mut h.success_if,
+                "_skipIf" => &mut h.skip_if,
+                "_while" => &mut h.while_true,
+                "_onSuccess" => &mut h.on_success,
+                "_onFailure" => &mut h.on_failure,
+                "_onHalted" => &mut h.on_halted,
+                "_post" => &mut h.post,
+                other => unreachable!("`{other}` is not a condition port"),
+            };
+            *at = Some(Hook(cell));
+        }
+        ok.then(|| Box::new(h) as Box<dyn NodeHooks>)
+    }
+
+    fn condition(
+        &self,
+        scope: &mut Scope<'_, '_, '_>,
+        port: &ScriptPort<'_>,
+    ) -> Option<Box<dyn Condition>> {
+        let cell = scope.c.hook_script(port)?;
+        Some(Box::new(Hook(cell)))
+    }
+}
+
+/// One compiled script of a hook.
+struct Hook(Arc<OnceLock<Program>>);
+
+impl Hook {
+    fn program(&self) -> &Program {
+        self.0
+            .get()
+            .expect("a tree is built only once its scripts are checked")
+    }
+
+    fn test(&self, ctx: &mut HookCtx<'_>) -> Result<bool, String> {
+        let p = self.program();
+        p.test(ctx.blackboard_mut()).map_err(|e| p.context(e))
+    }
+
+    /// Runs a post-condition: a failure cannot change the node's status, so it is
+    /// reported as the node's failure reason.
+    fn run(&self, ctx: &mut HookCtx<'_>) {
+        let p = self.program();
+        if let Err(e) = p.run(ctx.blackboard_mut()) {
+            ctx.fail(p.context(e));
+        }
+    }
+}
+
+impl Condition for Hook {
+    fn eval(&mut self, ctx: &mut HookCtx<'_>) -> Result<bool, String> {
+        self.test(ctx)
+    }
+}
+
+/// BehaviorTree.CPP's pre- and post-condition ports of one node (`executeTick`,
+/// `checkPreConditions`, `checkPostConditions`, `haltNode`).
+#[derive(Default)]
+struct ScriptHooks {
+    failure_if: Option<Hook>,
+    success_if: Option<Hook>,
+    skip_if: Option<Hook>,
+    while_true: Option<Hook>,
+    on_success: Option<Hook>,
+    on_failure: Option<Hook>,
+    on_halted: Option<Hook>,
+    post: Option<Hook>,
+}
+
+impl NodeHooks for ScriptHooks {
+    fn pre(&mut self, ctx: &mut HookCtx<'_>, running: bool) -> Pre {
+        // A script that cannot run fails the node (BT.CPP throws out of the tick).
+        let check = |h: &Option<Hook>, ctx: &mut HookCtx<'_>| match h {
+            Some(h) => h.test(ctx).map(Some),
+            None => Ok(None),
+        };
+        let outcome = (|| -> Result<Pre, String> {
+            if running {
+                // Only `_while` is checked while the node runs; false halts it.
+                return Ok(match check(&self.while_true, ctx)? {
+                    Some(false) => Pre::Return(Status::Skipped),
+                    _ => Pre::Tick,
+                });
+            }
+            // In BT.CPP's order: _failureIf, _successIf, _skipIf, _while.
+            if check(&self.failure_if, ctx)? == Some(true) {
+                return Ok(Pre::Return(Status::Failure));
+            }
+            if check(&self.success_if, ctx)? == Some(true) {
+                return Ok(Pre::Return(Status::Success));
+            }
+            if check(&self.skip_if, ctx)? == Some(true) {
+                return Ok(Pre::Return(Status::Skipped));
+            }
+            if check(&self.while_true, ctx)? == Some(false) {
+                return Ok(Pre::Return(Status::Skipped));
+            }
+            Ok(Pre::Tick)
+        })();
+        outcome.unwrap_or_else(|e| {
+            ctx.fail(e);
+            Pre::Return(Status::Failure)
+        })
+    }
+
+    fn post(&mut self, ctx: &mut HookCtx<'_>, status: Status) {
+        let first = match status {
+            Status::Success => &self.on_success,
+            Status::Failure => &self.on_failure,
+            _ => &None,
+        };
+        if let Some(h) = first {
+            h.run(ctx);
+        }
+        if let Some(h) = &self.post {
+            h.run(ctx);
         }
     }
 
-    /// An enum name written where a number is expected (`color: Blue` on an int port).
-    pub(super) fn enum_literal(&self, v: &Yaml, ty: ValueType) -> Option<Value> {
-        let n = self.reg.enums().get(v.as_str()?.trim())?;
-        match ty {
-            ValueType::Int => Some(Value::Int(n)),
-            ValueType::Float => Some(Value::Float(n as f64)),
-            _ => None,
+    fn halted(&mut self, ctx: &mut HookCtx<'_>) {
+        if let Some(h) = &self.on_halted {
+            h.run(ctx);
         }
+    }
+
+    fn may_skip(&self) -> bool {
+        self.skip_if.is_some() || self.while_true.is_some()
     }
 }
