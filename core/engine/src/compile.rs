@@ -335,7 +335,8 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         p => {
                             let names: Vec<&str> =
                                 spec.ports.iter().map(|s| s.name.as_str()).collect();
-                            let h = hint(p, names.iter().copied());
+                            // `_skipif` is most likely a condition port misspelt.
+                            let h = hint(p, names.iter().copied().chain(CONDITION_PORTS));
                             let list = if names.is_empty() {
                                 "it has no ports".to_string()
                             } else {

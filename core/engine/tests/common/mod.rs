@@ -44,6 +44,9 @@ impl Log {
 /// - `Emit { value, out }`: writes the float `value` to `out`.
 /// - `SetBool { out }`: writes true to the bool `out`.
 /// - `Expect { value, got }`: succeeds when the two ints are equal.
+/// - `Check { ok }`: succeeds when the bool `ok` is true.
+/// - `CheckLevel { percentage, device, low }`: BT.CPP's battery check: when `device` is
+///   1 (BATT), writes `percentage < 25` to `low`.
 pub struct Harness {
     pub reg: Registry,
     pub log: Arc<Log>,
@@ -55,11 +58,19 @@ pub struct Run {
 }
 
 impl Run {
-    /// Ticks at 10 ms steps of simulated time.
+    /// BehaviorTree.CPP's `tickOnce`: one root tick, repeated at once while a node asks
+    /// for a wake-up; 10 ms of simulated time per call.
     pub fn tick(&mut self) -> Status {
         let now = Duration::from_millis(10) * self.n;
         self.n += 1;
-        self.tree.tick(now)
+        let mut s = self.tree.tick(now);
+        let mut again = 0;
+        while s == Status::Running && self.tree.wake_requested() {
+            again += 1;
+            assert!(again < 10_000, "wake-ups never stop");
+            s = self.tree.tick(now);
+        }
+        s
     }
 
     /// Ticks until the tree is not RUNNING (at most 1000 ticks).
@@ -71,6 +82,11 @@ impl Run {
             }
         }
         panic!("still RUNNING after 1000 ticks");
+    }
+
+    /// Like [`Self::run`], for trees that may end SKIPPED.
+    pub fn run_any(&mut self) -> Status {
+        self.run()
     }
 
     pub fn get(&self, name: &str) -> Option<Value> {
@@ -162,6 +178,34 @@ impl Node for Expect {
             (Ok(a), Ok(b)) if a == b => Status::Success,
             (a, b) => ctx.fail(format!("expected {a:?}, got {b:?}")),
         }
+    }
+}
+
+struct Check;
+
+impl Node for Check {
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        match ctx.bool(0) {
+            Ok(true) => Status::Success,
+            Ok(false) => Status::Failure,
+            Err(e) => ctx.fail(e),
+        }
+    }
+}
+
+struct CheckLevel;
+
+impl Node for CheckLevel {
+    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
+        let (Ok(p), Ok(d)) = (ctx.f64(0), ctx.int(1)) else {
+            return ctx.fail("inputs missing");
+        };
+        if d == 1 {
+            if let Err(e) = ctx.set(2, Value::Bool(p < 25.0)) {
+                return ctx.fail(e);
+            }
+        }
+        Status::Success
     }
 }
 
@@ -269,6 +313,32 @@ impl Harness {
                 ],
             ),
             Arc::new(|_: &NodeInit| Ok(Box::new(Expect) as Box<dyn Node>)),
+            "tests",
+        )
+        .unwrap();
+        reg.register_leaf(
+            NodeSpec::new(
+                "Check",
+                NodeKind::Condition,
+                "succeeds when ok",
+                vec![PortSpec::input("ok", ValueType::Bool, "the verdict")],
+            ),
+            Arc::new(|_: &NodeInit| Ok(Box::new(Check) as Box<dyn Node>)),
+            "tests",
+        )
+        .unwrap();
+        reg.register_leaf(
+            NodeSpec::new(
+                "CheckLevel",
+                NodeKind::Condition,
+                "battery check",
+                vec![
+                    PortSpec::input("percentage", ValueType::Float, "charge"),
+                    PortSpec::input("device", ValueType::Int, "device type"),
+                    PortSpec::output("low", ValueType::Bool, "low battery"),
+                ],
+            ),
+            Arc::new(|_: &NodeInit| Ok(Box::new(CheckLevel) as Box<dyn Node>)),
             "tests",
         )
         .unwrap();
