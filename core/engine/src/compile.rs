@@ -99,9 +99,11 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         frames: vec![Frame::root()],
         expanding: vec![main.clone()],
         depth: 0,
+        scripts: Vec::new(),
     };
     let def = c.trees[main.as_str()];
     let built = c.node(NodeRef::Whole(&def.body), &main);
+    c.finish_scripts();
     if c.src.has_errors() {
         return None;
     }
@@ -146,6 +148,8 @@ struct SlotDef {
     info: SlotInfo,
     /// Where the entry's type was fixed, for mismatch messages.
     typed_at: Option<Pos>,
+    /// A port or SubTree remap names it (not only scripts).
+    from_port: bool,
 }
 
 /// One blackboard scope: the main tree's, or a SubTree instance's.
@@ -175,6 +179,8 @@ struct Compiler<'a, 'f> {
     frames: Vec<Frame>,
     expanding: Vec<String>,
     depth: usize,
+    /// Scripts read so far, checked once every entry's type is known.
+    scripts: Vec<scripts::Pending>,
 }
 
 /// A compiled node, its outline, and whether it may return SKIPPED.
@@ -330,7 +336,8 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         p => {
                             let names: Vec<&str> =
                                 spec.ports.iter().map(|s| s.name.as_str()).collect();
-                            let h = hint(p, names.iter().copied());
+                            // `_skipif` is most likely a condition port misspelt.
+                            let h = hint(p, names.iter().copied().chain(CONDITION_PORTS));
                             let list = if names.is_empty() {
                                 "it has no ports".to_string()
                             } else {
@@ -390,6 +397,19 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let hooks_skip = hooks.as_ref().is_some_and(|h| h.may_skip());
         let ports_shown = show_ports(spec, &parts.ports);
         match &reg.builder {
+            Builder::Script(kind) => {
+                let id = self.push_node(&path, &spec.name, bindings, Body::Busy);
+                self.nodes[id as usize].hooks = hooks;
+                self.script_leaf(*kind, id, spec, &parts.ports, parts.ty_pos)?;
+                let outline = Outline {
+                    label: spec.name.clone(),
+                    name: parts.name,
+                    ports: ports_shown,
+                    children: vec![],
+                    path,
+                };
+                Some((Behavior::Action(id), outline, hooks_skip))
+            }
             Builder::Leaf(factory) => {
                 if !self.check_leaf(spec, &bindings, &parts) {
                     return None;
@@ -702,7 +722,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     // bonsai's If needs an else branch; BehaviorTree.CPP fails without one.
                     let factory = match &self.reg.get("AlwaysFailure").expect("built-in").builder {
                         Builder::Leaf(f) => f.clone(),
-                        Builder::Control(_) => unreachable!(),
+                        Builder::Control(_) | Builder::Script(_) => unreachable!(),
                     };
                     let spec = &self.reg.get("AlwaysFailure").expect("built-in").spec;
                     let p = format!("{path}/else");
@@ -883,6 +903,15 @@ impl<'a, 'f> Compiler<'a, 'f> {
     /// root blackboard). Autoremapping passes names through, except private ones that
     /// start with `_`.
     fn resolve(&mut self, key: &str, pos: Pos) -> Binding {
+        let b = self.resolve_name(key, pos);
+        if let Binding::Slot(s) = b {
+            self.slots[s as usize].from_port = true;
+        }
+        b
+    }
+
+    /// [`Self::resolve`] without marking the entry as named by a port (scripts).
+    fn resolve_name(&mut self, key: &str, pos: Pos) -> Binding {
         if let Some(root_key) = key.strip_prefix('@') {
             if root_key.contains('@') || root_key.is_empty() {
                 self.src.error(
@@ -924,6 +953,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 ty: ValueType::Any,
             },
             typed_at: None,
+            from_port: false,
         });
         let b = Binding::Slot((self.slots.len() - 1) as SlotId);
         self.frames[level].entries.insert(key.to_owned(), b.clone());
@@ -1082,6 +1112,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
         false
     }
 }
+
+#[path = "script/load.rs"]
+pub(crate) mod scripts;
 
 /// Whether a control node of `kind` may return SKIPPED, given which children may and
 /// its literal ports, following BehaviorTree.CPP 4.10's implementations.

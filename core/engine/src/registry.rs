@@ -103,6 +103,8 @@ pub trait Scripting: Send + Sync {
 pub enum Builder {
     Control(ControlKind),
     Leaf(NodeFactory),
+    /// A node whose ports hold scripts, compiled by the loader (see `script`).
+    Script(crate::script::nodes::ScriptKind),
 }
 
 #[derive(Clone)]
@@ -134,6 +136,15 @@ impl Registry {
             })
             .expect("built-in names are unique");
         }
+        for (kind, spec) in crate::script::nodes::specs() {
+            r.insert(Registered {
+                spec,
+                builder: Builder::Script(kind),
+                origin: "built-in".into(),
+            })
+            .expect("built-in names are unique");
+        }
+        r.set_scripting(Arc::new(crate::compile::scripts::Language));
         for (spec, factory) in builtin::leaves() {
             r.insert(Registered {
                 spec,

@@ -280,14 +280,14 @@ fn a_fallback_steps_over_skipped_children_too() {
 }
 
 #[test]
-fn a_condition_port_without_a_scripting_language_is_refused() {
-    // The harness installs a scripting language; the engine alone has none.
+fn the_builtin_registry_compiles_condition_ports_with_the_script_language() {
+    // The harness installs a stand-in; the engine's own registry has BT.CPP's language.
     let reg = tines_engine::Registry::with_builtins();
     let p = tines_tests::write_files(
-        "noscript",
+        "realscript",
         &[(
             "tree.yaml",
-            b"trees:\n  t:\n    AlwaysSuccess: {_skipIf: \"x\"}\n",
+            b"trees:\n  t:\n    AlwaysSuccess: {_skipIf: \"x +\"}\n",
         )],
     );
     let e = tines_engine::TreeSource::read(&p)
@@ -296,7 +296,7 @@ fn a_condition_port_without_a_scripting_language_is_refused() {
         .unwrap()
         .to_string();
     assert!(
-        e.contains("tree.yaml:3:21") && e.contains("no scripting language"),
+        e.contains("tree.yaml:3:34") && e.contains("expected a value"),
         "{e}"
     );
 }
