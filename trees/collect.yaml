@@ -44,6 +44,8 @@ trees:
                     - Log: { message: "recorded", value: "{label}" }
               - SubTree: { tree: lift, _autoremap: true }
               - RemoveItem: { pose: "{pose}" }
+      # A collection whose F/T sensor died fails (and its records stop), not "plate empty".
+      - SensorHealthy: {}
       - Log: { message: "plate empty", value: "done" }
 
   # acquire.yaml's clear_plate refers to an `attempt`; collection never skewers.

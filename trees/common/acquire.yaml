@@ -20,8 +20,13 @@ trees:
                       child:
                         SubTree: { tree: attempt_logged, _autoremap: true }
                   - Sequence:
+                      # Attempts that a dead sensor failed do not count against the item.
+                      - SensorHealthy: {}
                       - Log: { message: "3 attempts failed; operator removes the item", value: "{item}" }
                       - RemoveItem: { pose: "{pose}" }
+      # The loop ends on any failure, an empty plate or a dead sensor (every guarded move is
+      # then refused): a run whose F/T sensor died fails here, with the reason.
+      - SensorHealthy: {}
       - Log: { message: "plate empty", value: "done" }
 
   # Lift off whatever was last worked on, and park the fork beside the plate, out of the

@@ -229,7 +229,9 @@ typedef struct tines_robot_vtable {
     uint32_t struct_size;
     bool (*state)(void *self, tines_robot_state *out, tines_str *error);
     /* Moves to `target`; stops within one control period when the sensed force exceeds
-     * force_limit (N, <= 0: no guard). Returns at once; watch `state`. */
+     * force_limit (N, <= 0: no guard). Returns at once; watch `state`. A guarded move is
+     * refused (false, error naming the sensor) while the guard's force reading is stale,
+     * and a guarded motion stops with TINES_MOTION_FAULT once it goes stale. */
     bool (*move_to)(void *self, const tines_fork_pose *target, double max_speed, double max_angular_speed, double force_limit, tines_str *error);
     /* Velocity command held for `duration` seconds, guarded likewise. */
     bool (*move_velocity)(void *self, const double linear[3], double roll_rate, double pitch_rate, double duration, double force_limit, tines_str *error);

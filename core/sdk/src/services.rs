@@ -146,7 +146,11 @@ pub type RobotState = abi::tines_robot_state;
 pub trait RobotService: Send + Sync + Sized + 'static {
     fn create(init: &Init) -> Result<Self, String>;
     fn state(&self) -> Result<RobotState, String>;
-    /// Starts a guarded move; `force_limit` None means unguarded.
+    /// Starts a guarded move; `force_limit` None means unguarded. The guard stops the
+    /// motion within one control period when the sensed force exceeds the limit. A guard is
+    /// only as good as its force reading: a driver refuses a guarded move (Err, naming the
+    /// sensor) while that reading is stale, and stops a guarded motion in progress with
+    /// [`Motion::Fault`] once it goes stale. Unguarded moves do not depend on the sensor.
     fn move_to(
         &self,
         target: &ForkPose,

@@ -5,6 +5,11 @@
 //! Skills that forget to re-tare before a phase, or that threshold raw readings, should
 //! fail in the sim as they would on hardware. Samples carry explicit timestamps on the
 //! sensor's own clock (`k / rate`), so rate and spacing are exact and testable.
+//!
+//! Why the stall lives here and not in the service: the robot's force guard reads this
+//! sensor too, so a stream that stops (`stop_streaming_at`) must starve the guard as it
+//! starves the nodes. The guard then sees the last delivered reading, and once that is
+//! older than `stale_after` it has no reading at all: the robot stops with a fault.
 
 use crate::rng::Rng;
 use serde::{Deserialize, Serialize};
@@ -42,7 +47,19 @@ pub(crate) struct FtSensor {
     /// True wrench (sensor frame) at the end of the previous physics step.
     prev: [f64; 6],
     prev_t_ns: u64,
+    /// Fault injection: no sample is delivered from this time on (ns).
+    stop_at_ns: Option<u64>,
+    /// A reading older than this is no reading (ns).
+    stale_after_ns: u64,
+    /// Stamp of the newest delivered sample (ns; 0 before the first).
+    newest_ns: u64,
+    /// Noise-free reading at the newest delivered sample: what a guard filtering the stream
+    /// last knew.
+    newest_filtered: [f64; 6],
 }
+
+/// Default `stale_after` of the stream, s (the `SimForceTorque` service's default).
+pub const DEFAULT_STALE_AFTER_S: f64 = 0.1;
 
 impl FtSensor {
     pub fn new(
@@ -71,6 +88,44 @@ impl FtSensor {
             cap: (rate_hz as usize) * 60,
             prev: [0.0; 6],
             prev_t_ns: 0,
+            stop_at_ns: None,
+            stale_after_ns: (DEFAULT_STALE_AFTER_S * 1e9) as u64,
+            newest_ns: 0,
+            newest_filtered: [0.0; 6],
+        }
+    }
+
+    /// Sets the stream's fault injection (no samples from `stop_at` on) and staleness bound.
+    pub fn set_stream(&mut self, stop_at: Option<Duration>, stale_after: Duration) {
+        self.stop_at_ns = stop_at.map(|t| t.as_nanos() as u64);
+        self.stale_after_ns = stale_after.as_nanos() as u64;
+    }
+
+    /// How old the newest delivered sample is at `t_ns`, s (since the start when none was).
+    pub fn age_at(&self, t_ns: u64) -> f64 {
+        t_ns.saturating_sub(self.newest_ns) as f64 * 1e-9
+    }
+
+    /// The stream's staleness bound, s.
+    pub fn stale_after(&self) -> f64 {
+        self.stale_after_ns as f64 * 1e-9
+    }
+
+    /// The newest reading is older than the staleness bound.
+    pub fn stale_at(&self, t_ns: u64) -> bool {
+        t_ns.saturating_sub(self.newest_ns) > self.stale_after_ns
+    }
+
+    /// What a force guard reading this stream knows at `t_ns`, where the true wrench is
+    /// `wrench`: the current filtered reading while samples flow, the last delivered one
+    /// once they stop, and nothing once that is stale.
+    pub fn guard_reading(&self, wrench: &[f64; 6], t_ns: u64) -> Option<[f64; 6]> {
+        if self.stale_at(t_ns) {
+            None
+        } else if self.stop_at_ns.is_some_and(|s| t_ns >= s) {
+            Some(self.newest_filtered)
+        } else {
+            Some(self.filtered(wrench))
         }
     }
 
@@ -118,14 +173,18 @@ impl FtSensor {
             } else {
                 (ts - self.prev_t_ns) as f64 / (t_ns - self.prev_t_ns) as f64
             };
+            if self.stop_at_ns.is_some_and(|s| ts >= s) {
+                self.next_index += 1;
+                continue;
+            }
             let mut v = [0.0; 6];
             for (i, vi) in v.iter_mut().enumerate() {
                 let sd = if i < 3 { self.noise_n } else { self.noise_nm };
-                *vi = self.prev[i]
-                    + (wrench[i] - self.prev[i]) * f
-                    + self.offset(i)
-                    + sd * self.rng.gaussian();
+                let clean = self.prev[i] + (wrench[i] - self.prev[i]) * f + self.offset(i);
+                self.newest_filtered[i] = clean;
+                *vi = clean + sd * self.rng.gaussian();
             }
+            self.newest_ns = ts;
             if self.buffer.len() >= self.cap {
                 self.buffer.pop_front();
             }

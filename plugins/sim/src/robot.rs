@@ -4,7 +4,9 @@
 //! Cartesian interface is fed at 1 kHz and skills command (pose, speed) targets at 10-30 Hz;
 //! the sim interpolates position and angles together so an angled skewer "tilts gradually
 //! during insertion" as the paper describes. Force guards are checked every physics step so
-//! a guard trips within one millisecond, as FCI-level guards would.
+//! a guard trips within one millisecond, as FCI-level guards would. A guard reads the F/T
+//! stream: when the stream is stale a guarded motion stops with a fault, and a guarded
+//! motion is refused while it is (see `plugin::devices`).
 
 use serde::{Deserialize, Serialize};
 
@@ -31,8 +33,15 @@ pub enum MotionStatus {
     Idle,
     Moving,
     Reached,
-    GuardTripped { force: f64 },
+    GuardTripped {
+        force: f64,
+    },
     Stopped,
+    /// A guarded motion stopped because the guard's force sensor went stale: the newest
+    /// reading was `age_s` old. A guard that cannot see the force does not let the robot move.
+    SensorStale {
+        age_s: f64,
+    },
 }
 
 /// Robot velocity: linear m/s, roll and pitch rates rad/s.
@@ -192,6 +201,13 @@ impl Robot {
         self.motion = Motion::None;
         self.velocity = ForkVelocity::default();
         self.status = MotionStatus::GuardTripped { force };
+    }
+
+    /// The guard's sensor went stale: the robot halts where it is, with a fault.
+    pub fn sensor_fault(&mut self, age_s: f64) {
+        self.motion = Motion::None;
+        self.velocity = ForkVelocity::default();
+        self.status = MotionStatus::SensorStale { age_s };
     }
 
     /// Advances the controller by `dt` seconds.

@@ -318,6 +318,19 @@ impl World {
         self.ft.rate_hz()
     }
 
+    /// Fault injection and staleness bound of the F/T stream (the `SimForceTorque` config):
+    /// no sample from `stop_at` on, for the nodes and the robot's force guard alike.
+    pub fn set_ft_stream(&mut self, stop_at: Option<Duration>, stale_after: Duration) {
+        self.ft.set_stream(stop_at, stale_after);
+    }
+
+    /// When the F/T stream is stale: the newest sample's age and the bound, s.
+    pub fn ft_stale(&self) -> Option<(f64, f64)> {
+        self.ft
+            .stale_at(self.t_ns)
+            .then(|| (self.ft.age_at(self.t_ns), self.ft.stale_after()))
+    }
+
     // ----- ground truth roles -----
 
     /// The human operator (removes acquired or thrice-failed items). Ground truth: not
@@ -542,10 +555,15 @@ impl World {
 
         if let Some(g) = self.robot.guard {
             if self.robot.status == MotionStatus::Moving {
-                let r = self.ft.filtered(&wrench);
-                let m = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-                if m > g.max_force_n {
-                    self.robot.trip(m);
+                // The guard sees what the F/T stream delivers; a stale stream stops the robot.
+                match self.ft.guard_reading(&wrench, self.t_ns) {
+                    Some(r) => {
+                        let m = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                        if m > g.max_force_n {
+                            self.robot.trip(m);
+                        }
+                    }
+                    None => self.robot.sensor_fault(self.ft.age_at(self.t_ns)),
                 }
             }
         }

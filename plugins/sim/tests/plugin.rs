@@ -570,6 +570,64 @@ fn a_stalled_stream_reads_stale() {
     assert!(v.last().unwrap().stamp < 0.5);
 }
 
+/// A slow guarded move sideways from where the fork starts: 4 s at 1 cm/s.
+fn slow_guarded_move(sim: &Sim, force_limit: Option<f64>) -> Result<(), String> {
+    let p = sim.robot.state().unwrap().pose;
+    let target = ForkPose {
+        position: [p.position[0] - 0.04, p.position[1], p.position[2]],
+        ..p
+    };
+    sim.robot.move_to(&target, 0.01, 1.0, force_limit)
+}
+
+#[test]
+fn a_stalled_stream_stops_the_force_guarded_robot_and_refuses_guarded_moves() {
+    let mut o = Opts::new(2);
+    o.ft = "stale_after: 0.1, stop_streaming_at: 1.0".into();
+    let mut sim = Sim::open(&o);
+    sim.at(0.2);
+    slow_guarded_move(&sim, Some(20.0)).expect("a fresh sensor guards the move");
+    let mut v = Vec::new();
+    let s = sim.wait_motion(&mut v, 3.0);
+    assert_eq!(
+        Motion::from_abi(s.motion),
+        Motion::Fault,
+        "the guard's sensor died during the move: the robot stops with a fault"
+    );
+    // Newest sample at 0.999 s, stale after 0.1 s: the fault is raised in the physics step
+    // after 1.099 s, seen at the first 20 Hz tick after that.
+    assert!(
+        sim.t > 1.099 && sim.t <= 1.099 + 0.05 + 1e-9,
+        "noticed at {} s",
+        sim.t
+    );
+    let moved = sim.robot.state().unwrap();
+    sim.tick();
+    assert_eq!(
+        sim.robot.state().unwrap().pose.position,
+        moved.pose.position,
+        "it stays where it stopped"
+    );
+    let e = slow_guarded_move(&sim, Some(20.0)).unwrap_err();
+    assert!(
+        e.contains("force sensor is stale") && e.contains("20.0 N"),
+        "{e}"
+    );
+    // An unguarded move does not depend on the sensor.
+    slow_guarded_move(&sim, None).expect("an unguarded move is accepted");
+    assert_eq!(sim.ft.health().0, FtHealth::Stale);
+}
+
+#[test]
+fn a_guarded_move_with_a_live_stream_is_not_faulted() {
+    let mut sim = Sim::open(&Opts::new(2));
+    sim.at(0.2);
+    slow_guarded_move(&sim, Some(20.0)).unwrap();
+    let mut v = Vec::new();
+    let s = sim.wait_motion(&mut v, 6.0);
+    assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
+}
+
 #[test]
 fn a_force_guarded_move_stops_within_one_physics_step() {
     let mut o = Opts::new(3);

@@ -22,7 +22,8 @@
 //! | `SpanetChoose` | action | the open-loop baseline's choice of 6 primitives, from appearance |
 //! | `OnFork` | condition | after a 5 s hold, is food on the fork? |
 //! | `RemoveFromFork`, `RemoveItem` | action | the Operator takes the bite off / removes a failed item |
-//! | `TareSensor` | action | tares the F/T sensor |
+//! | `TareSensor` | action | tares the F/T sensor (fails when it is not healthy) |
+//! | `SensorHealthy` | condition | is the F/T sensor healthy? FAILURE names why |
 //! | `RecordSample` | action | annotator's label + probe data → dataset (see [`dataset`]) |
 //!
 //! ## Detections
@@ -71,8 +72,10 @@
 //! in, the robot is stopped: the fork stays still and in contact. The image is the wrist
 //! frame cropped to `[crop_x, crop_y, crop_size]` (default `[60, 20, 200]`, the sim's
 //! wrist crop) and resized to 200×200 (nearest neighbour), u8 H×W×3 RGB. The probe fails
-//! if the sensor is not healthy, if its newest sample is older than `stale_after`, if
-//! there is no contact by `press_depth` below the item top, or if the force guard trips.
+//! if the sensor is not healthy, if its newest sample is older than `stale_after` (checked
+//! on every tick of the approach and the descent, so a stall is noticed within
+//! `stale_after` wherever it happens), if there is no contact by `press_depth` below the
+//! item top, or if the force guard trips.
 //!
 //! ## Primitives
 //!
@@ -124,9 +127,39 @@ impl NodeImpl for TareSensor {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        // Taring a stale sensor would zero an old reading: refuse instead.
+        let (h, detail) = self.ft.health();
+        if h != FtHealth::Healthy {
+            return ctx.fail(format!(
+                "cannot tare: F/T sensor unhealthy ({h:?}): {detail}"
+            ));
+        }
         match self.ft.tare() {
             Ok(()) => Status::Success,
             Err(e) => ctx.fail(format!("tare failed: {e}")),
+        }
+    }
+}
+
+// ---- SensorHealthy -----------------------------------------------------------------------
+
+/// A run whose F/T sensor died must not end SUCCESS: trees check this after a loop that
+/// swallows its children's failures (the plate-clearing loop), so the reason reaches the end.
+pub struct SensorHealthy {
+    ft: ForceTorque,
+}
+
+impl NodeImpl for SensorHealthy {
+    fn create(init: &Init) -> Result<Self, String> {
+        Ok(SensorHealthy {
+            ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))?,
+        })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        match self.ft.health() {
+            (FtHealth::Healthy, _) => Status::Success,
+            (h, detail) => ctx.fail(format!("F/T sensor unhealthy ({h:?}): {detail}")),
         }
     }
 }
@@ -201,7 +234,9 @@ tines_sdk::export_plugin! {
             .port(PortDecl::input("operator", Type::String, "operator service").default_str("operator"))
             .port(PortDecl::input("pose", Type::Pose, "the item's skewering pose").optional())
             .port(PortDecl::input("point", Type::List, "or the point [x, y, z], m").optional()),
-        NodeDecl::new::<TareSensor>("TareSensor", Kind::Action, "Tares (zeroes) the force/torque sensor.")
+        NodeDecl::new::<TareSensor>("TareSensor", Kind::Action, "Tares (zeroes) the force/torque sensor; fails when it is not healthy (stale, faulted).")
+            .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
+        NodeDecl::new::<SensorHealthy>("SensorHealthy", Kind::Condition, "SUCCESS while the force/torque sensor is healthy; FAILURE naming why (stale, faulted, not started).")
             .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
         dataset::record_sample_decl(),
     ],

@@ -472,42 +472,51 @@ impl NodeImpl for Probe {
                 self.phase = ProbePhase::Approach;
                 Status::Running
             }
-            ProbePhase::Approach => match self.m.poll(now) {
-                Step::Running => Status::Running,
-                Step::Reached => {
-                    if ctx.bool(Self::TARE).unwrap_or(true) {
-                        if let Err(e) = self.ft.tare() {
-                            return self.fail(ctx, format!("tare failed: {e}"));
+            ProbePhase::Approach => {
+                // The stream is watched on the way down too: a stall during the approach is
+                // noticed within `stale_after`, not at the tare that follows it.
+                let fresh = self.read_ft(ctx);
+                self.samples.clear();
+                if let Err(e) = fresh {
+                    return self.fail(ctx, e);
+                }
+                match self.m.poll(now) {
+                    Step::Running => Status::Running,
+                    Step::Reached => {
+                        if ctx.bool(Self::TARE).unwrap_or(true) {
+                            if let Err(e) = self.ft.tare() {
+                                return self.fail(ctx, format!("tare failed: {e}"));
+                            }
                         }
+                        self.samples.clear();
+                        if let Err(e) = self.read_ft(ctx) {
+                            return self.fail(ctx, e);
+                        }
+                        self.samples.clear();
+                        self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.005);
+                        let q = st.pose.position;
+                        let target =
+                            fork_pose([q[0], q[1], self.target_z], st.pose.roll, st.pose.pitch);
+                        if let Err(e) = self.m.start(
+                            now,
+                            target,
+                            ctx.f64(Self::SPEED).unwrap_or(0.02),
+                            1.0,
+                            limit,
+                            10.0,
+                        ) {
+                            return self.fail(ctx, e);
+                        }
+                        self.phase = ProbePhase::Descend;
+                        Status::Running
                     }
-                    self.samples.clear();
-                    if let Err(e) = self.read_ft(ctx) {
-                        return self.fail(ctx, e);
+                    Step::GuardTripped(f) => {
+                        let r = self.m.guard_reason("the probe's approach", f, limit);
+                        self.fail(ctx, r)
                     }
-                    self.samples.clear();
-                    self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.005);
-                    let q = st.pose.position;
-                    let target =
-                        fork_pose([q[0], q[1], self.target_z], st.pose.roll, st.pose.pitch);
-                    if let Err(e) = self.m.start(
-                        now,
-                        target,
-                        ctx.f64(Self::SPEED).unwrap_or(0.02),
-                        1.0,
-                        limit,
-                        10.0,
-                    ) {
-                        return self.fail(ctx, e);
-                    }
-                    self.phase = ProbePhase::Descend;
-                    Status::Running
+                    Step::Failed(e) => self.fail(ctx, e),
                 }
-                Step::GuardTripped(f) => {
-                    let r = self.m.guard_reason("the probe's approach", f, limit);
-                    self.fail(ctx, r)
-                }
-                Step::Failed(e) => self.fail(ctx, e),
-            },
+            }
             ProbePhase::Descend => {
                 if let Err(e) = self.read_ft(ctx) {
                     return self.fail(ctx, e);

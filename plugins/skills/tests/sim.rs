@@ -394,3 +394,156 @@ fn remove_item_asks_the_operator_and_the_plate_has_one_item_less() {
     let after = detections(&s);
     assert_eq!(after.len(), 1, "the operator took one away: {after:?}");
 }
+
+/// A writer into a shared buffer, for capturing what the engine logs.
+#[derive(Clone, Default)]
+struct Captured(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+
+impl std::io::Write for Captured {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().extend_from_slice(b);
+        Ok(b.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// Runs `f` and returns what it returned and the engine's log meanwhile (failure reasons
+/// are its `failed: …` warnings).
+fn logged<R>(f: impl FnOnce() -> R) -> (R, String) {
+    let buf = Captured::default();
+    let w = buf.clone();
+    let sub = tracing_subscriber::fmt()
+        .with_ansi(false)
+        .with_max_level(tracing::Level::WARN)
+        .with_writer(move || w.clone())
+        .finish();
+    let r = tracing::subscriber::with_default(sub, f);
+    let text = String::from_utf8_lossy(&buf.0.lock().unwrap()).into_owned();
+    (r, text)
+}
+
+#[test]
+fn a_stall_during_the_probes_approach_is_noticed_within_stale_after() {
+    // The stream dies 10 s in, while the probe descends slowly (0.2 cm/s) to its start
+    // point: the approach's own check must notice it, not the tare 40 s later. The approach
+    // is unguarded here so that the robot's guard (which also watches the stream) does not
+    // stop the motion first.
+    let Some(s) = session_with(
+        "a_stall_during_the_probes_approach_is_noticed_within_stale_after",
+        &[("services.ft.config.stop_streaming_at", "10.0")],
+    ) else {
+        return;
+    };
+    let yaml = "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - MoveTo: { pose: [0.5, 0.09, 0.02, 0, 0, 0, 1], height: 0.10 }\n      - Probe: { pose: [0.5, 0.09, 0.02, 0, 0, 0, 1], approach_speed: 0.002, force_limit: 0, stale_after: 0.5, force_window: \"{w}\", image: \"{img}\" }\n";
+    let mut r = Run::new(&s, "stall", yaml);
+    let ((st, _), log) = logged(|| r.until_done(&s, 2000));
+    assert_eq!(st, Status::Failure, "{log}");
+    let t = r.t.as_secs_f64() - 0.05;
+    assert!(
+        t > 10.0 && t <= 10.0 + 0.5 + 0.05,
+        "failed at {t} s, the stream died at 10 s: {log}"
+    );
+    assert!(
+        log.contains("Probe") && log.contains("F/T") && log.contains("old"),
+        "the reason names the stale sensor: {log}"
+    );
+}
+
+#[test]
+fn a_stale_sensor_fails_tare_health_and_every_guarded_motion() {
+    let Some(s) = session_with(
+        "a_stale_sensor_fails_tare_health_and_every_guarded_motion",
+        &[("services.ft.config.stop_streaming_at", "1.0")],
+    ) else {
+        return;
+    };
+    let mut fresh = Run::new(&s, "fresh", "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SensorHealthy: {}\n      - TareSensor: {}\n");
+    assert_eq!(fresh.until_done(&s, 1).0, Status::Success);
+    // Let the stream die: 2 s of ticks.
+    let mut wait = Run::new(
+        &s,
+        "wait",
+        "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - OnFork: { hold: 2.0 }\n",
+    );
+    let _ = wait.until_done(&s, 100);
+    for (what, node) in [
+        ("health", "SensorHealthy: {}"),
+        ("tare", "TareSensor: {}"),
+        (
+            "guarded move",
+            "MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0 }",
+        ),
+    ] {
+        let yaml = format!("plugins: [skills]\ntrees:\n  t:\n    {node}\n");
+        let mut r = Run::new(&s, "stale", &yaml);
+        let ((st, n), log) = logged(|| r.until_done(&s, 10));
+        assert_eq!((st, n), (Status::Failure, 1), "{what}: {log}");
+        assert!(
+            log.contains("stale") || log.contains("Stale"),
+            "{what}: {log}"
+        );
+    }
+    // An unguarded move is still possible (backing away by hand-set limits).
+    let mut r = Run::new(&s, "unguarded", "plugins: [skills]\ntrees:\n  t:\n    MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.01, force_limit: 0 }\n");
+    assert_eq!(r.until_done(&s, 400).0, Status::Success);
+}
+
+/// The main job (trees/hapticvis.yaml, learned plugin included) on plate1 cut to 2 items,
+/// with `extra` overrides; returns its status and the engine's warnings.
+fn main_job(test: &str, extra: &[(&str, &str)]) -> (Status, String) {
+    let learned = plugin_dir("tines_learned")
+        .unwrap_or_else(|| panic!("{test}: {} not built", lib_name("tines_learned")));
+    let sim = plugin_dir("tines_sim").unwrap();
+    let skills = plugin_dir("tines_skills").unwrap();
+    let plate = repo().join("config/plates/plate1.yaml");
+    let opts = SessionOptions {
+        config: Some(repo().join("config/sim.yaml")),
+        extra_plugins: vec![
+            skills.join(lib_name("tines_skills")),
+            learned.join(lib_name("tines_learned")),
+        ],
+        plugin_path: vec![skills, sim, learned],
+        overrides: [
+            ("plate", plate.display().to_string()),
+            ("seed", "0".to_string()),
+            ("items", "2".to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .chain(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())))
+        .collect(),
+    };
+    let tree = repo().join("trees/hapticvis.yaml");
+    let source = TreeSource::read(&tree);
+    let s = Session::open(&opts, Some(&source)).unwrap_or_else(|e| panic!("{test}: {e}"));
+    let mut loaded = s.compile(source).unwrap_or_else(|e| panic!("{test}: {e}"));
+    let ro = tines_engine::run::RunOptions {
+        simulated_time: true,
+        max_ticks: Some(20_000),
+        ..Default::default()
+    };
+    let (report, log) = logged(|| s.run(&mut loaded.tree, &ro).unwrap());
+    match report.outcome {
+        tines_engine::run::RunOutcome::Finished(st) => (st, log),
+        o => panic!("{test}: the main job did not finish: {o:?}"),
+    }
+}
+
+#[test]
+fn the_main_job_with_a_dead_sensor_ends_failure_naming_it() {
+    let (alive, log) = main_job("alive", &[]);
+    assert_eq!(alive, Status::Success, "with a live sensor: {log}");
+    let (dead, log) = main_job("dead", &[("services.ft.config.stop_streaming_at", "3.0")]);
+    assert_eq!(dead, Status::Failure, "the sensor died 3 s in: {log}");
+    let last = log.lines().last().unwrap_or_default();
+    assert!(
+        last.contains("SensorHealthy") && last.contains("Stale"),
+        "the run's last failure names the dead sensor: {last}"
+    );
+    assert!(
+        !log.contains("operator removes the item"),
+        "no item is removed for attempts the dead sensor failed: {log}"
+    );
+}

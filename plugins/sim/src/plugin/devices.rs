@@ -55,6 +55,20 @@ fn guard(force_limit: Option<f64>) -> Option<ForceGuard> {
         .map(|max_force_n| ForceGuard { max_force_n })
 }
 
+/// A guard reads the F/T stream: a guarded motion is refused while the stream is stale,
+/// since the robot could not stop at the limit.
+fn check_guard_sensor(world: &crate::World, guard: Option<ForceGuard>) -> Result<(), String> {
+    match (guard, world.ft_stale()) {
+        (Some(g), Some((age, bound))) => Err(format!(
+            "refusing a motion guarded at {:.1} N: the force sensor is stale (newest sample {:.0} ms old, stale after {:.0} ms)",
+            g.max_force_n,
+            age * 1e3,
+            bound * 1e3
+        )),
+        _ => Ok(()),
+    }
+}
+
 impl RobotService for SimRobot {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: DeviceConfig = init.config()?;
@@ -72,6 +86,7 @@ impl RobotService for SimRobot {
             MotionStatus::Reached => (Motion::Reached, 0.0),
             MotionStatus::GuardTripped { force } => (Motion::GuardTripped, force),
             MotionStatus::Stopped => (Motion::Stopped, 0.0),
+            MotionStatus::SensorStale { .. } => (Motion::Fault, 0.0),
         };
         Ok(RobotState {
             stamp: now,
@@ -112,13 +127,14 @@ impl RobotService for SimRobot {
             return Err(format!("move_to needs positive speed limits, got {max_speed} m/s and {max_angular_speed} rad/s"));
         }
         let (mut g, _) = advance(&self.world);
+        let guard = guard(force_limit);
+        check_guard_sensor(&g.world, guard)?;
         let pose = crate::ForkPose {
             position: target.position,
             roll: target.roll,
             pitch: target.pitch,
         };
-        g.world
-            .move_to(pose, max_speed, max_angular_speed, guard(force_limit));
+        g.world.move_to(pose, max_speed, max_angular_speed, guard);
         Ok(())
     }
 
@@ -142,6 +158,8 @@ impl RobotService for SimRobot {
             ));
         }
         let (mut g, _) = advance(&self.world);
+        let guard = guard(force_limit);
+        check_guard_sensor(&g.world, guard)?;
         g.world.move_velocity(
             ForkVelocity {
                 linear,
@@ -149,7 +167,7 @@ impl RobotService for SimRobot {
                 pitch_rate,
             },
             Duration::from_secs_f64(duration),
-            guard(force_limit),
+            guard,
         );
         Ok(())
     }
@@ -242,10 +260,13 @@ pub struct FtConfig {
     /// Name of the `SimWorld` service (default `world`).
     pub world: String,
     /// `health()` reports Stale when the newest sample is older than this, in seconds of
-    /// engine time (default 0.1).
+    /// engine time (default 0.1); the robot's force guard uses the same bound.
     pub stale_after: f64,
     /// Fault injection: from this engine time (s) on, no sample is delivered, as when a
-    /// Net F/T stream stalls; `health()` turns Stale `stale_after` later. Default: never.
+    /// Net F/T stream stalls; `health()` turns Stale `stale_after` later. The world's
+    /// sensor stalls, so the robot's force guard loses its reading too: a guarded motion
+    /// stops with a fault `stale_after` after the stall, and none is accepted while it
+    /// lasts. Default: never.
     pub stop_streaming_at: Option<f64>,
 }
 
@@ -287,9 +308,6 @@ impl SimForceTorque {
         drop(g);
         for s in samples {
             let stamp = s.t.as_secs_f64();
-            if self.cfg.stop_streaming_at.is_some_and(|t| stamp >= t) {
-                continue;
-            }
             if b.unread.len() >= MAX_UNREAD {
                 b.unread.pop_front();
             }
@@ -314,7 +332,21 @@ impl ForceTorqueService for SimForceTorque {
                 cfg.stale_after
             ));
         }
+        if let Some(t) = cfg.stop_streaming_at {
+            if !(t >= 0.0 && t.is_finite()) {
+                return Err(format!("stop_streaming_at must be a time >= 0 s, got {t}"));
+            }
+        }
         let world = lookup_world(init, &cfg.world)?;
+        // The stall is the world's sensor's, so the robot's force guard is starved too.
+        world
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .world
+            .set_ft_stream(
+                cfg.stop_streaming_at.map(Duration::from_secs_f64),
+                Duration::from_secs_f64(cfg.stale_after),
+            );
         Ok(SimForceTorque {
             world,
             cfg,
