@@ -1023,6 +1023,18 @@ impl<'a, 'f> Compiler<'a, 'f> {
             if let Some(i) = self.reg.enums().get(name.trim()) {
                 return Some(Binding::Literal(Value::Int(i)));
             }
+            let known: Vec<&str> = self.reg.enums().iter().map(|(n, _)| n).collect();
+            if !known.is_empty() {
+                let h = hint(name.trim(), known.iter().copied());
+                self.src.error(
+                    v.pos,
+                    format!(
+                        "port `{}` of {} is int, but found a string `{name}`, which is not a registered enum name either{h}",
+                        port.name, spec.name
+                    ),
+                );
+                return None;
+            }
         }
         match literal(v, port.ty) {
             Ok(val) => Some(Binding::Literal(val)),

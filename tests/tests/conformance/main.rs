@@ -15,3 +15,4 @@ mod reactive;
 mod sequence;
 mod skipping;
 mod subtree;
+mod wakeup;
