@@ -249,20 +249,11 @@ impl Ticker {
     }
 
     /// One tick, repeated at once at the same time while a node asks for a wake-up
-    /// (BehaviorTree.CPP's `tickOnce`), at most `MAX_WAKEUPS_PER_PERIOD` times.
+    /// (BehaviorTree.CPP's `tickOnce`).
     pub fn tick_once(&mut self) -> Status {
         let now = Duration::from_millis(50) * self.n;
         self.n += 1;
-        let mut s = self.loaded.tree.tick(now);
-        let mut again = 0;
-        while s == Status::Running
-            && self.loaded.tree.wake_requested()
-            && again < tines_engine::run::MAX_WAKEUPS_PER_PERIOD
-        {
-            s = self.loaded.tree.tick(now);
-            again += 1;
-        }
-        s
+        self.loaded.tree.tick_once(now)
     }
 }
 

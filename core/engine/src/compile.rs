@@ -17,7 +17,7 @@ use crate::format::{TreeDef, TreeFile};
 use crate::node::{Condition, NodeHooks, NodeInit, NodeKind, NodeSpec, PortSpec};
 use crate::outline::Outline;
 use crate::registry::{Builder, ControlKind, Enums, Registry};
-use crate::tree::{Body, BtSlot, Child, Core, EngineNode, Env, NodeInfo, NodeStats, Tree};
+use crate::tree::{Body, BtSlot, Child, Core, EngineNode, Env, Hooked, NodeInfo, NodeStats, Tree};
 use crate::value::{pose_from_parts, Value, ValueType};
 
 /// Trees deeper than this (counting SubTree expansion) are refused.
@@ -94,6 +94,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         src,
         trees,
         nodes: Vec::new(),
+        hooked: Vec::new(),
         bts: Vec::new(),
         slots: Vec::new(),
         frames: vec![Frame::root()],
@@ -128,6 +129,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         bts: c.bts,
         stale: Vec::new(),
         wake: false,
+        hooked: c.hooked,
         enums: reg.enums().clone(),
     };
     Some(Compiled {
@@ -169,6 +171,7 @@ struct Compiler<'a, 'f> {
     src: &'a mut Sources,
     trees: HashMap<&'f str, &'f TreeDef>,
     nodes: Vec<EngineNode>,
+    hooked: Vec<Option<Hooked>>,
     bts: Vec<BtSlot>,
     slots: Vec<SlotDef>,
     frames: Vec<Frame>,
@@ -387,7 +390,13 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let bindings = self.bind_ports(spec, &parts.ports, parts.ty_pos)?;
         let hooks = self.hooks(&parts.conditions)?;
         let hooks_skip = hooks.as_ref().is_some_and(|h| h.may_skip());
-        let ports_shown = show_ports(spec, &parts.ports);
+        let mut ports_shown = show_ports(spec, &parts.ports);
+        ports_shown.extend(
+            parts
+                .conditions
+                .iter()
+                .map(|c| (c.name.to_owned(), show_yaml(c.value))),
+        );
         match &reg.builder {
             Builder::Leaf(factory) => {
                 if !self.check_leaf(spec, &bindings, &parts) {
@@ -413,7 +422,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     }
                 };
                 let id = self.push_node(&path, &spec.name, bindings, Body::Leaf(node));
-                self.nodes[id as usize].hooks = hooks;
+                self.attach_hooks(id, hooks);
                 let outline = Outline {
                     label: spec.name.clone(),
                     name: parts.name,
@@ -477,7 +486,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     let children = kids.into_iter().map(|b| self.child(b)).collect();
                     let n = &mut self.nodes[id as usize];
                     n.body = Body::Control(Box::new(Control::new(kind, children, cond)));
-                    n.hooks = hooks;
+                    self.attach_hooks(id, hooks);
                     Behavior::Action(id)
                 } else {
                     self.native(kind, kids, &outline.path)
@@ -739,6 +748,16 @@ impl<'a, 'f> Compiler<'a, 'f> {
         }
     }
 
+    /// Moves node `id`'s body beside its hooks, out of the plain nodes' way.
+    fn attach_hooks(&mut self, id: u32, hooks: Option<Box<dyn NodeHooks>>) {
+        let Some(hooks) = hooks else {
+            return;
+        };
+        let ix = self.hooked.len() as u32;
+        let body = std::mem::replace(&mut self.nodes[id as usize].body, Body::Hooked(ix));
+        self.hooked.push(Some(Hooked { hooks, body }));
+    }
+
     fn push_node(&mut self, path: &str, ty: &str, bindings: Vec<Binding>, body: Body) -> u32 {
         self.nodes.push(EngineNode {
             info: NodeInfo {
@@ -749,7 +768,6 @@ impl<'a, 'f> Compiler<'a, 'f> {
             running: false,
             body,
             stats: NodeStats::default(),
-            hooks: None,
         });
         (self.nodes.len() - 1) as u32
     }
@@ -872,7 +890,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 None,
             ))),
         );
-        self.nodes[id as usize].hooks = Some(hooks);
+        self.attach_hooks(id, Some(hooks));
         Some((Behavior::Action(id), outline, skips))
     }
 

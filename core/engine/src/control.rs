@@ -544,21 +544,33 @@ impl Control {
         };
         let mut skipped = 0;
         let mut result = None;
+        // BehaviorTree.CPP checks the counts after every child; they only change when a
+        // child finishes or skips (and a count of zero is met after the first child).
+        let mut changed = true;
         for (child, finished) in self.children.iter_mut().zip(done.iter_mut()) {
             if !*finished {
                 match child.tick(core) {
-                    Status::Skipped => skipped += 1,
+                    Status::Running => {}
+                    Status::Skipped => {
+                        skipped += 1;
+                        changed = true;
+                    }
                     Status::Success => {
                         *finished = true;
                         *successes += 1;
+                        changed = true;
                     }
                     Status::Failure => {
                         *finished = true;
                         *failures += 1;
+                        changed = true;
                     }
-                    Status::Running => {}
                 }
             }
+            if !changed {
+                continue;
+            }
+            changed = false;
             if *successes >= need_success
                 || (success_port < 0 && *successes + skipped >= need_success)
             {

@@ -157,8 +157,17 @@ impl NodeStats {
 pub(crate) enum Body {
     Leaf(Box<dyn Node>),
     Control(Box<Control>),
+    /// A node with pre/post-conditions: its hooks and real body are `Core::hooked[i]`,
+    /// out of the way of the plain nodes' tick.
+    Hooked(u32),
     /// Placeholder while a control node is being ticked (it is moved out to tick).
     Busy,
+}
+
+/// A node's pre/post-conditions and its own body (a leaf or a control node).
+pub(crate) struct Hooked {
+    pub hooks: Box<dyn NodeHooks>,
+    pub body: Body,
 }
 
 /// What a node's tick may read of the node itself.
@@ -180,8 +189,6 @@ pub(crate) struct EngineNode {
     pub running: bool,
     pub body: Body,
     pub stats: NodeStats,
-    /// Pre- and post-conditions, run around the body's tick (see [`NodeHooks`]).
-    pub hooks: Option<Box<dyn NodeHooks>>,
 }
 
 /// Everything but the root: the node table, the blackboard and the current time.
@@ -197,6 +204,9 @@ pub(crate) struct Core {
     /// returned RUNNING after a child finished synchronously, so that reactive nodes
     /// above it see a fresh tick before its next attempt.
     pub wake: bool,
+    /// Bodies and hooks of the nodes with pre/post-conditions (`Body::Hooked`); `None`
+    /// while one is being ticked or halted.
+    pub hooked: Vec<Option<Hooked>>,
     /// Enum names usable in ports (Switch cases compare with them).
     pub enums: Arc<crate::registry::Enums>,
 }
@@ -239,14 +249,6 @@ impl Core {
 
     #[inline]
     fn tick_node_inner(&mut self, id: u32) -> Status {
-        if self.nodes[id as usize].hooks.is_some() {
-            return self.tick_hooked(id);
-        }
-        self.tick_body(id)
-    }
-
-    #[inline]
-    fn tick_body(&mut self, id: u32) -> Status {
         let n = &mut self.nodes[id as usize];
         let mut s = if let Body::Leaf(node) = &mut n.body {
             let mut ctx = TickCtx {
@@ -258,7 +260,7 @@ impl Core {
             return self.tick_control(id);
         };
         if s == Status::Skipped {
-            s = self.leaf_skipped(id);
+            s = self.leaf_skipped();
         }
         let n = &mut self.nodes[id as usize];
         n.running = s == Status::Running;
@@ -273,7 +275,7 @@ impl Core {
     /// would reach composites compiled without SKIPPED handling, so it fails instead.
     #[cold]
     #[inline(never)]
-    fn leaf_skipped(&mut self, _id: u32) -> Status {
+    fn leaf_skipped(&mut self) -> Status {
         self.env.failure = Some(
             "returned SKIPPED, which a leaf cannot (a precondition such as _skipIf skips a node)"
                 .into(),
@@ -281,52 +283,89 @@ impl Core {
         Status::Failure
     }
 
-    /// A node with pre/post-conditions: as BehaviorTree.CPP's `executeTick`.
+    /// A node with pre/post-conditions, as BehaviorTree.CPP's `executeTick`: the
+    /// pre-hook may replace the tick; the post-hook follows a SUCCESS or FAILURE.
     #[inline(never)]
-    fn tick_hooked(&mut self, id: u32) -> Status {
-        let n = &mut self.nodes[id as usize];
-        let running = n.running;
-        let hooks = n.hooks.as_mut().expect("checked by caller");
-        let pre = hooks.pre(
+    fn tick_hooked(&mut self, id: u32, ix: u32) -> Status {
+        let mut h = self.hooked[ix as usize]
+            .take()
+            .expect("a node is ticked from inside its own tick");
+        let running = self.nodes[id as usize].running;
+        let pre = h.hooks.pre(
             &mut HookCtx {
-                info: &n.info,
+                info: &self.nodes[id as usize].info,
                 env: &mut self.env,
             },
             running,
         );
         let s = match pre {
-            Pre::Tick => self.tick_body(id),
+            Pre::Tick => match &mut h.body {
+                Body::Leaf(node) => {
+                    let s = node.tick(&mut TickCtx {
+                        info: &self.nodes[id as usize].info,
+                        env: &mut self.env,
+                    });
+                    if s == Status::Skipped {
+                        self.leaf_skipped()
+                    } else {
+                        s
+                    }
+                }
+                Body::Control(c) => c.tick(self, id, running),
+                Body::Hooked(_) | Body::Busy => unreachable!("hooks wrap a leaf or a control"),
+            },
             Pre::Return(s) => {
                 if running {
-                    self.halt_node(id);
+                    self.halt_hooked(id, &mut h);
                 }
-                let s = if s == Status::Running {
+                // A pre-hook cannot make a node RUNNING without ticking it.
+                if s == Status::Running {
                     Status::Failure
                 } else {
                     s
-                };
-                let n = &mut self.nodes[id as usize];
-                n.running = false;
-                n.stats.count(s);
-                s
+                }
             }
         };
+        let n = &mut self.nodes[id as usize];
+        n.running = s == Status::Running;
+        n.stats.count(s);
         if s.is_completed() {
-            let n = &mut self.nodes[id as usize];
-            if let Some(h) = n.hooks.as_mut() {
-                h.post(
-                    &mut HookCtx {
-                        info: &n.info,
-                        env: &mut self.env,
-                    },
-                    s,
-                );
-            }
+            h.hooks.post(
+                &mut HookCtx {
+                    info: &self.nodes[id as usize].info,
+                    env: &mut self.env,
+                },
+                s,
+            );
         }
+        self.hooked[ix as usize] = Some(h);
         if self.env.failure.is_some() {
             self.report_failure(id);
         }
         s
+    }
+
+    /// Halts a hooked node's body, then runs its `halted` hook. The caller has marked
+    /// the node not running and counted the halt.
+    fn halt_hooked(&mut self, id: u32, h: &mut Hooked) {
+        let n = &mut self.nodes[id as usize];
+        if n.running {
+            n.running = false;
+            n.stats.halted += 1;
+            self.halted_this_tick += 1;
+        }
+        match &mut h.body {
+            Body::Leaf(node) => node.halt(&mut TickCtx {
+                info: &self.nodes[id as usize].info,
+                env: &mut self.env,
+            }),
+            Body::Control(c) => c.halt(self, id),
+            Body::Hooked(_) | Body::Busy => unreachable!("hooks wrap a leaf or a control"),
+        }
+        h.hooks.halted(&mut HookCtx {
+            info: &self.nodes[id as usize].info,
+            env: &mut self.env,
+        });
     }
 
     #[cold]
@@ -340,6 +379,9 @@ impl Core {
     #[inline(never)]
     fn tick_control(&mut self, id: u32) -> Status {
         let n = &mut self.nodes[id as usize];
+        if let Body::Hooked(ix) = n.body {
+            return self.tick_hooked(id, ix);
+        }
         let Body::Control(mut c) = std::mem::replace(&mut n.body, Body::Busy) else {
             unreachable!("a node is ticked from inside its own tick")
         };
@@ -362,6 +404,15 @@ impl Core {
         if !n.running {
             return;
         }
+        if let Body::Hooked(ix) = n.body {
+            let mut h = self.hooked[ix as usize]
+                .take()
+                .expect("a node is halted from inside its own tick");
+            self.halt_hooked(id, &mut h);
+            self.hooked[ix as usize] = Some(h);
+            tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].info.path, "halted");
+            return;
+        }
         n.running = false;
         n.stats.halted += 1;
         self.halted_this_tick += 1;
@@ -380,14 +431,9 @@ impl Core {
                 c.halt(self, id);
                 self.nodes[id as usize].body = Body::Control(c);
             }
-            Body::Busy => unreachable!("a node is halted from inside its own tick"),
-        }
-        let n = &mut self.nodes[id as usize];
-        if let Some(h) = n.hooks.as_mut() {
-            h.halted(&mut HookCtx {
-                info: &n.info,
-                env: &mut self.env,
-            });
+            Body::Hooked(_) | Body::Busy => {
+                unreachable!("a node is halted from inside its own tick")
+            }
         }
         tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].info.path, "halted");
     }
@@ -455,6 +501,18 @@ impl Tree {
         } else {
             self.root.tick(&mut self.core)
         }
+    }
+
+    /// Ticks at `now`, and again at once while a node asks for a wake-up, at most
+    /// [`crate::run::MAX_WAKEUPS_PER_PERIOD`] more times (BehaviorTree.CPP's `tickOnce`).
+    pub fn tick_once(&mut self, now: Duration) -> Status {
+        let mut s = self.tick(now);
+        let mut again = 0;
+        while s == Status::Running && self.core.wake && again < crate::run::MAX_WAKEUPS_PER_PERIOD {
+            s = self.tick(now);
+            again += 1;
+        }
+        s
     }
 
     /// Whether the last tick asked for another tick at once (see [`Tree::tick`]).
