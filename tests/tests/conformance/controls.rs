@@ -383,3 +383,86 @@ fn unset_blackboard_empties_an_entry() {
     );
     assert_eq!(t.int("x"), None);
 }
+
+#[test]
+fn if_then_else_fails_with_a_failing_else_waits_for_a_running_condition_and_forgets_on_halt() {
+    let (mut t, s) = bt("IfThenElse: [AlwaysFailure, Leaf: {id: a}, AlwaysFailure]");
+    assert_eq!(t.tick_once(), Failure);
+    assert_eq!(s.count("tick:a"), 0);
+    let (mut t, s) = bt("IfThenElse: [Async: {id: c, ticks: 1}, Leaf: {id: a}, Leaf: {id: b}]");
+    assert_eq!(t.tick_once(), Running);
+    assert_eq!(s.count("tick:a"), 0);
+    assert_eq!(t.tick_once(), Success);
+    assert_eq!(s.count("tick:a"), 1);
+    // Halted in a branch, it starts again from the condition.
+    let (mut t, s) = bt("ReactiveSequence:
+  - Cond: {id: guard}
+  - IfThenElse: [Leaf: {id: c}, Async: {id: a, ticks: 5}, Leaf: {id: b}]");
+    assert_eq!(t.tick_once(), Running);
+    s.set("guard", Failure);
+    assert_eq!(t.tick_once(), Failure);
+    s.set("guard", Success);
+    s.take();
+    assert_eq!(t.tick_once(), Running);
+    assert_eq!(s.take(), ev(&["tick:guard", "tick:c", "tick:a"]));
+}
+
+#[test]
+fn if_then_else_needs_two_or_three_children() {
+    for kids in [
+        "[AlwaysSuccess]",
+        "[AlwaysSuccess, AlwaysSuccess, AlwaysSuccess, AlwaysSuccess]",
+    ] {
+        let e = refused(&format!("IfThenElse: {kids}"));
+        assert!(e.contains("2 or 3 children"), "{e}");
+    }
+}
+
+#[test]
+fn try_catch_starts_over_after_success_and_after_failure() {
+    let (mut t, s) = bt("TryCatch: [Leaf: {id: a}, Leaf: {id: b}, Leaf: {id: catch}]");
+    assert_eq!(t.tick_once(), Success);
+    assert_eq!(t.tick_once(), Success);
+    assert_eq!((s.count("tick:a"), s.count("tick:b")), (2, 2));
+    s.set("b", Failure);
+    assert_eq!(t.tick_once(), Failure);
+    s.set("b", Success);
+    assert_eq!(t.tick_once(), Success, "the catch does not stick");
+    assert_eq!(s.count("tick:catch"), 1);
+}
+
+#[test]
+fn try_catch_stops_at_the_failing_try_child_and_one_try_child_is_enough() {
+    let (mut t, s) = bt(
+        "TryCatch: [Leaf: {id: a}, Leaf: {id: b}, AlwaysFailure, Leaf: {id: d}, Leaf: {id: catch}]",
+    );
+    assert_eq!(t.tick_once(), Failure);
+    assert_eq!(s.take(), ev(&["tick:a", "tick:b", "tick:catch"]));
+    let (mut t, _) = bt("TryCatch: [AlwaysSuccess, AlwaysFailure]");
+    assert_eq!(t.tick_once(), Success);
+}
+
+#[test]
+fn a_try_catch_halted_inside_its_catch_does_not_run_the_catch_again() {
+    let (mut t, s) = bt("ReactiveSequence:
+  - Cond: {id: guard}
+  - TryCatch:
+      catch_on_halt: true
+      children: [AlwaysFailure, Async: {id: catch, ticks: 9}]");
+    assert_eq!(t.tick_once(), Running);
+    s.set("guard", Failure);
+    assert_eq!(t.tick_once(), Failure);
+    assert_eq!(s.count("tick:catch"), 1);
+    assert_eq!(s.count("halt:catch"), 1);
+}
+
+#[test]
+fn an_async_catch_completes_inside_a_sequence() {
+    let (mut t, s) = bt("Sequence:
+  - TryCatch: [AlwaysFailure, Async: {id: catch, ticks: 2}]
+  - Leaf: {id: after}");
+    assert_eq!(t.tick_once(), Running);
+    assert_eq!(t.tick_once(), Running);
+    assert_eq!(t.tick_once(), Failure);
+    assert_eq!(s.count("tick:after"), 0);
+}

@@ -300,3 +300,49 @@ fn a_condition_port_without_a_scripting_language_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn a_failure_if_short_cut_still_runs_on_failure() {
+    let (mut t, _) = bt("Sequence:
+  - SetBlackboard: {value: 1, output_key: A}
+  - SetBlackboard: {value: 1, output_key: B}
+  - SetBlackboard: {value: 1, output_key: C}
+  - SetBlackboard: {value: 1, output_key: D}
+  - AlwaysSuccess: {_onSuccess: \"B = 42\"}
+  - ForceSuccess:
+      AlwaysSuccess: {_failureIf: \"A != 0\", _onFailure: \"C = 42\"}
+  - ForceSuccess:
+      AlwaysFailure: {_onFailure: \"D = 42\"}");
+    assert_eq!(t.tick_while_running(5), Success);
+    assert_eq!(
+        (t.int("B"), t.int("C"), t.int("D")),
+        (Some(42), Some(42), Some(42))
+    );
+}
+
+#[test]
+fn a_precondition_over_a_while_guarded_action_is_not_rechecked_while_it_runs() {
+    let (mut t, _) = bt("Sequence:
+  - SetBlackboard: {value: 0, output_key: A}
+  - SetBlackboard: {value: 0, output_key: B}
+  - Precondition:
+      if: \"A == 0\"
+      else: FAILURE
+      child:
+        KeepRunningUntilFailure:
+          _while: \"B == 0\"
+          child: {AlwaysSuccess: {}}");
+    assert_eq!(t.tick_once(), Running);
+    t.set("A", Value::Int(1));
+    assert_eq!(
+        t.tick_once(),
+        Running,
+        "the precondition is not looked at again"
+    );
+    t.set("B", Value::Int(1));
+    assert_eq!(
+        t.tick_once(),
+        Success,
+        "the skipped child ends the sequence"
+    );
+}
