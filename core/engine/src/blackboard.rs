@@ -68,6 +68,15 @@ impl Blackboard {
         }
     }
 
+    /// Stores a value the caller already converted to the entry's type (scripts do):
+    /// [`Self::set`] without its conversion.
+    #[inline]
+    pub(crate) fn put(&mut self, slot: SlotId, value: Value) {
+        debug_assert!(value.ty().fits(self.info[slot as usize].ty));
+        self.values[slot as usize] = Some(value);
+        self.writes[slot as usize] += 1;
+    }
+
     /// Empties an entry (UnsetBlackboard): it reads as never written.
     pub fn clear(&mut self, slot: SlotId) {
         self.values[slot as usize] = None;

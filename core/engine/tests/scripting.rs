@@ -243,3 +243,65 @@ trees:
     );
     assert_eq!(t.tick(), Status::Success);
 }
+
+#[test]
+fn scripts_in_a_subtree_use_its_scope_and_at_names_the_main_tree() {
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+main: Main
+trees:
+  Main:
+    Sequence:
+      - Script: { code: "count := 0; x := 1" }
+      - SubTree: { tree: Inc, n: "{count}" }
+      - SubTree: { tree: Inc, n: "{count}" }
+      - ScriptCondition: { code: "count == 2 && total == 2 && x == 1" }
+  Inc:
+    Sequence:
+      - Script: { code: "n += 1; x := 10; @total := n" }
+      - ScriptCondition: { code: "x == 10 && @x == 1" }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(t.get("count"), Some(Value::Int(2)));
+    assert_eq!(t.get("total"), Some(Value::Int(2)));
+    // The subtree's own `x` is private to each instance.
+    assert_eq!(t.get("x"), Some(Value::Int(1)));
+}
+
+#[test]
+fn assigning_an_entry_nothing_created_fails_until_one_is_created() {
+    // BT.CPP: `=` needs an existing entry; `:=` creates one.
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Fallback:
+      - Script: { code: "b = 1" }
+      - Sequence:
+          - Script: { code: "b := 2" }
+          - Script: { code: "b = b + 1" }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(t.get("b"), Some(Value::Int(3)));
+}
+
+#[test]
+fn scripts_with_condition_ports_of_their_own() {
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Script: { code: "n := 0" }
+      - Script: { code: "n += 100", _skipIf: "n == 0" }
+      - Script: { code: "n += 1", _onSuccess: "done := true" }
+      - ScriptCondition: { code: "n == 1 && done" }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+}

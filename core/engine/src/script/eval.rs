@@ -64,6 +64,7 @@ enum N {
     F(f64),
 }
 
+#[inline]
 fn num(v: &V) -> Option<N> {
     match v {
         V::Int(i) => Some(N::I(*i)),
@@ -73,6 +74,7 @@ fn num(v: &V) -> Option<N> {
     }
 }
 
+#[inline]
 fn f(n: N) -> f64 {
     match n {
         N::I(i) => i as f64,
@@ -112,6 +114,7 @@ pub(crate) fn str_number(s: &str, enums: &Enums) -> Option<f64> {
 
 /// A value as a bool where one is required (`&&`, a condition). BT.CPP computes in
 /// doubles, which convert C-style: any number but 0 is true.
+#[inline]
 pub(crate) fn truth(v: &V) -> R<bool> {
     match v {
         V::Bool(b) => Ok(*b),
@@ -138,6 +141,7 @@ fn int_of(v: &V, what: &str) -> R<i64> {
     }
 }
 
+#[inline]
 fn eps_eq(a: f64, b: f64) -> bool {
     (a - b).abs() <= f32::EPSILON as f64
 }
@@ -416,8 +420,7 @@ impl Program {
             Value::String(s) => V::Str(s.clone()),
             _ => unreachable!("store makes scalars only"),
         };
-        bb.set(slot, stored)
-            .map_err(|e| format!("cannot assign to entry `{entry}`: {e}"))?;
+        bb.put(slot, stored);
         Ok(back)
     }
 }
