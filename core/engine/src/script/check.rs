@@ -9,7 +9,7 @@
 use std::sync::Arc;
 
 use super::eval::{assign_sym, binop, str_number, unop, Code, Program, V};
-use super::parser::{AssignOp, Ast, AstKind, BinOp, Lit, UnOp};
+use super::parser::{AssignOp, Ast, AstKind, BinOp, CmpOp, Lit, UnOp};
 use super::{Entry, Parsed, ScriptError, Span};
 use crate::blackboard::SlotId;
 use crate::value::{Value, ValueType};
@@ -221,6 +221,9 @@ impl Builder<'_> {
                         }
                     }
                 }
+                if let Some(c) = compare_entry(&codes, &tys, ops) {
+                    return Ok((c, Ty::Bool));
+                }
                 Ok((
                     Code::Compare(
                         codes.into_boxed_slice(),
@@ -337,6 +340,40 @@ impl Builder<'_> {
             rhs: Box::new(rc),
         };
         Ok((code, result))
+    }
+}
+
+/// `entry OP number` (or `number OP entry`) over a numeric entry, as one instruction.
+fn compare_entry(codes: &[Code], tys: &[Ty], ops: &[(CmpOp, Span)]) -> Option<Code> {
+    let [(op, _)] = ops else { return None };
+    let numeric = |t: Ty| matches!(t, Ty::Int | Ty::Float | Ty::Bool);
+    let k = |c: &Code| match c {
+        Code::Const(V::Int(i)) => Some(*i as f64),
+        Code::Const(V::Float(x)) => Some(*x),
+        Code::Const(V::Bool(b)) => Some(*b as i64 as f64),
+        _ => None,
+    };
+    let flip = |op: CmpOp| match op {
+        CmpOp::Lt => CmpOp::Gt,
+        CmpOp::Gt => CmpOp::Lt,
+        CmpOp::Le => CmpOp::Ge,
+        CmpOp::Ge => CmpOp::Le,
+        other => other,
+    };
+    match (&codes[0], &codes[1]) {
+        (Code::Load(slot, name), c) if numeric(tys[0]) => Some(Code::CompareEntry {
+            slot: *slot,
+            name: *name,
+            op: *op,
+            k: k(c)?,
+        }),
+        (c, Code::Load(slot, name)) if numeric(tys[1]) => Some(Code::CompareEntry {
+            slot: *slot,
+            name: *name,
+            op: flip(*op),
+            k: k(c)?,
+        }),
+        _ => None,
     }
 }
 

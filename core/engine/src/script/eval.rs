@@ -33,6 +33,13 @@ pub(crate) enum Code {
     Unary(UnOp, Box<Code>),
     Binary(BinOp, Box<Code>, Box<Code>),
     Compare(Box<[Code]>, Box<[CmpOp]>),
+    /// `entry OP number`, the commonest condition, compared without building values.
+    CompareEntry {
+        slot: SlotId,
+        name: u16,
+        op: CmpOp,
+        k: f64,
+    },
     Ternary(Box<Code>, Box<Code>, Box<Code>),
     Assign {
         op: AssignOp,
@@ -267,6 +274,19 @@ impl Program {
                 }
                 Ok(V::Bool(true))
             }
+            Code::CompareEntry { slot, name, op, k } => {
+                let x = match bb.get(*slot) {
+                    Some(Value::Int(i)) => *i as f64,
+                    Some(Value::Float(x)) => *x,
+                    Some(Value::Bool(b)) => *b as i64 as f64,
+                    // A string, or nothing yet: the general path says what is wrong.
+                    _ => {
+                        let v = self.load(bb, *slot, *name)?;
+                        return self.compare(*op, &v, &V::Float(*k)).map(V::Bool);
+                    }
+                };
+                Ok(V::Bool(compare_numbers(*op, x, *k)))
+            }
             Code::Ternary(c, t, e) => {
                 let v = self.eval(c, bb)?;
                 let yes = match &v {
@@ -350,14 +370,7 @@ impl Program {
             });
         }
         let (x, y) = (as_num(a)?, as_num(b)?);
-        Ok(match op {
-            CmpOp::Eq => eps_eq(x, y),
-            CmpOp::Ne => !eps_eq(x, y),
-            CmpOp::Lt => x < y,
-            CmpOp::Gt => x > y,
-            CmpOp::Le => x <= y,
-            CmpOp::Ge => x >= y,
-        })
+        Ok(compare_numbers(op, x, y))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -422,6 +435,18 @@ impl Program {
         };
         bb.put(slot, stored);
         Ok(back)
+    }
+}
+
+#[inline]
+fn compare_numbers(op: CmpOp, x: f64, y: f64) -> bool {
+    match op {
+        CmpOp::Eq => eps_eq(x, y),
+        CmpOp::Ne => !eps_eq(x, y),
+        CmpOp::Lt => x < y,
+        CmpOp::Gt => x > y,
+        CmpOp::Le => x <= y,
+        CmpOp::Ge => x >= y,
     }
 }
 
