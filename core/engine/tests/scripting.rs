@@ -305,3 +305,30 @@ trees:
     );
     assert_eq!(t.run(), Status::Success);
 }
+
+#[test]
+fn the_format_reference_example_runs() {
+    // docs/format.md, "Scripts", with `state` set and DONE registered.
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/format.md"),
+    )
+    .unwrap();
+    let section = &doc[doc.find("## Scripts").unwrap()..];
+    let start = section.find("```yaml\n").unwrap() + 8;
+    let end = start + section[start..].find("```").unwrap();
+    let items: String = section[start..end]
+        .lines()
+        .map(|l| format!("      {l}\n"))
+        .collect();
+    let mut h = Harness::new();
+    h.reg.register_enum("DONE", 7).unwrap();
+    let yaml = format!(
+        "trees:\n  main:\n    Sequence:\n      - Script: {{ code: \"state := 0\" }}\n{items}"
+    );
+    let mut t = h.load(&yaml);
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(t.get("attempts"), Some(Value::Int(2)));
+    assert_eq!(t.get("label"), Some(Value::string("start#1")));
+    assert_eq!(t.get("mode"), Some(Value::string("tilted")));
+    assert_eq!(t.get("done"), Some(Value::Bool(false)));
+}
