@@ -332,3 +332,45 @@ fn the_format_reference_example_runs() {
     assert_eq!(t.get("mode"), Some(Value::string("tilted")));
     assert_eq!(t.get("done"), Some(Value::Bool(false)));
 }
+
+#[test]
+fn a_switch_on_an_enum_a_script_set() {
+    // gtest_enums SwitchNodeWithEnum.
+    let mut h = Harness::new();
+    for (n, v) in [("Red", 0), ("Blue", 1), ("Green", 2), ("Undefined", 3)] {
+        h.reg.register_enum(n, v).unwrap();
+    }
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Script: { code: " my_color := Blue " }
+      - Switch4:
+          variable: "{my_color}"
+          case_1: Red
+          case_2: Blue
+          case_3: Green
+          case_4: Undefined
+          children:
+            - AlwaysFailure: { name: case_red }
+            - AlwaysSuccess: { name: case_blue }
+            - AlwaysFailure: { name: case_green }
+            - AlwaysFailure: { name: case_undefined }
+            - AlwaysFailure: { name: default_case }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+}
+
+#[test]
+fn columns_count_characters_not_bytes() {
+    let h = Harness::new();
+    let e = h
+        .try_load("trees:\n  main:\n    Script: { code: \"s := 'é…'; s - 1\" }\n")
+        .err()
+        .expect("a string minus a number");
+    let d = &e.diagnostics[0];
+    // `    Script: { code: "s := 'é…'; s - 1" }`: the `-` is character 35.
+    assert_eq!((d.line, d.col), (3, 35), "{d}");
+}

@@ -804,4 +804,80 @@ pub(crate) mod tests {
         assert_eq!(e.run("A = 'BLUE'").unwrap(), V::Int(3));
         assert!(e.run("RED := 2").is_err());
     }
+
+    #[test]
+    fn random_token_soup_never_panics() {
+        // Scripts built from the language's own tokens in random order: each must parse,
+        // check and run, or be refused with a message; nothing may panic or hang.
+        let vocab = [
+            "a",
+            "b",
+            "@r",
+            ":=",
+            "=",
+            "+=",
+            "-=",
+            "*=",
+            "/=",
+            "+",
+            "-",
+            "*",
+            "/",
+            "..",
+            "(",
+            ")",
+            "?",
+            ":",
+            "&&",
+            "||",
+            "!",
+            "~",
+            "&",
+            "|",
+            "^",
+            "==",
+            "!=",
+            "<",
+            ">=",
+            ";",
+            "1",
+            "0",
+            "-9223372036854775808",
+            "9223372036854775807",
+            "2.5",
+            "1e308",
+            "'s'",
+            "''",
+            "true",
+            "false",
+            "0x",
+            "3e",
+            "'",
+            "\u{e9}",
+            " ",
+        ];
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut e = Env::new();
+        let (mut ran, mut refused) = (0, 0);
+        for _ in 0..3000 {
+            let n = 1 + (next() % 12) as usize;
+            let src: Vec<&str> = (0..n)
+                .map(|_| vocab[(next() % vocab.len() as u64) as usize])
+                .collect();
+            match e.run(&src.join(" ")) {
+                Ok(_) => ran += 1,
+                Err(m) => {
+                    assert!(!m.is_empty());
+                    refused += 1
+                }
+            }
+        }
+        assert!(ran > 20 && refused > 100, "ran {ran}, refused {refused}");
+    }
 }
