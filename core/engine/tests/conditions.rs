@@ -510,3 +510,64 @@ fn condition_port_errors_point_into_the_script() {
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n\n"));
 }
+
+#[test]
+fn halting_the_whole_tree_runs_on_halted() {
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Script: { code: "state := 'idle'" }
+      - KeepRunning: { id: k, _onHalted: "state = 'halted'", _post: "state = 'post'" }
+"#,
+    );
+    assert_eq!(t.tick(), Status::Running);
+    assert_eq!(t.get("state"), Some(Value::string("idle")));
+    assert_eq!(t.tree.halt(), 1);
+    assert_eq!(t.get("state"), Some(Value::string("halted")));
+}
+
+#[test]
+fn a_failing_post_condition_leaves_the_status() {
+    // `missing` holds nothing, so `_onSuccess` cannot run; the node still succeeded.
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Count: { id: a, _onSuccess: "x := missing + 1" }
+      - Count: { id: b }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(h.ticks("b"), 1);
+    assert_eq!(t.get("x"), None);
+}
+
+#[test]
+fn a_while_condition_on_a_control_node_halts_its_children() {
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Script: { code: "go := true" }
+      - Sequence:
+          _while: go
+          _onHalted: "stopped := true"
+          children:
+            - Count: { id: a }
+            - KeepRunning: { id: k }
+"#,
+    );
+    assert_eq!(t.tick(), Status::Running);
+    t.set("go", Value::Bool(false));
+    // The inner Sequence is skipped, so the outer one succeeds.
+    assert_eq!(t.tick(), Status::Success);
+    assert_eq!(h.halts("k"), 1);
+    assert_eq!(t.get("stopped"), Some(Value::Bool(true)));
+}
