@@ -678,6 +678,7 @@ pub(crate) mod tests {
         assert_eq!(s(e.run("A .. ' ' .. B").unwrap()), "hello  world");
         assert_eq!(s(e.run("A:='65'; B:='66'; A..B").unwrap()), "6566");
         assert_eq!(s(e.run("'n=' .. 3").unwrap()), "n=3");
+        assert_eq!(s(e.run("'x=' .. 2.5 .. ';'").unwrap()), "x=2.500000;");
         assert!(e.run("A - B").is_err());
         assert!(e.run("A + 1").is_err());
         assert!(e.run("-A").is_err());

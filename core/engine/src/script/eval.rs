@@ -98,10 +98,11 @@ pub(crate) fn describe(v: &V) -> String {
     }
 }
 
+/// A value joined into a string by `..`: reals as C's `%f` (BT.CPP's `std::to_string`).
 fn show(v: &V) -> String {
     match v {
         V::Int(i) => i.to_string(),
-        V::Float(x) => x.to_string(),
+        V::Float(x) => format!("{x:.6}"),
         V::Bool(b) => (*b as i64).to_string(),
         V::Str(s) => s.to_string(),
     }
