@@ -221,6 +221,7 @@ impl Program {
         format!("script `{}`: {e}", self.source.trim())
     }
 
+    #[inline]
     fn load(&self, bb: &Blackboard, slot: SlotId, name: u16) -> R<V> {
         match bb.get(slot) {
             Some(Value::Int(i)) => Ok(V::Int(*i)),
@@ -239,12 +240,22 @@ impl Program {
         }
     }
 
+    /// An operand: constants and entries are read in place, without a call.
+    #[inline(always)]
+    fn operand(&self, c: &Code, bb: &mut Blackboard) -> R<V> {
+        match c {
+            Code::Const(v) => Ok(v.clone()),
+            Code::Load(slot, name) => self.load(bb, *slot, *name),
+            other => self.eval(other, bb),
+        }
+    }
+
     fn eval(&self, c: &Code, bb: &mut Blackboard) -> R<V> {
         match c {
             Code::Const(v) => Ok(v.clone()),
             Code::Load(slot, name) => self.load(bb, *slot, *name),
             Code::Unary(op, x) => {
-                let v = self.eval(x, bb)?;
+                let v = self.operand(x, bb)?;
                 let Some(n) = num(&v) else {
                     return Err(format!(
                         "`{}` needs a number, but got {}",
@@ -260,14 +271,14 @@ impl Program {
                 })
             }
             Code::Binary(op, l, r) => {
-                let a = self.eval(l, bb)?;
-                let b = self.eval(r, bb)?;
+                let a = self.operand(l, bb)?;
+                let b = self.operand(r, bb)?;
                 self.binary(*op, a, b)
             }
             Code::Compare(xs, ops) => {
-                let mut left = self.eval(&xs[0], bb)?;
+                let mut left = self.operand(&xs[0], bb)?;
                 for (i, op) in ops.iter().enumerate() {
-                    let right = self.eval(&xs[i + 1], bb)?;
+                    let right = self.operand(&xs[i + 1], bb)?;
                     if !self.compare(*op, &left, &right)? {
                         return Ok(V::Bool(false));
                     }
@@ -289,12 +300,12 @@ impl Program {
                 Ok(V::Bool(compare_numbers(*op, x, *k)))
             }
             Code::Ternary(c, t, e) => {
-                let v = self.eval(c, bb)?;
+                let v = self.operand(c, bb)?;
                 let yes = match &v {
                     V::Str(s) => !s.is_empty(),
                     other => f(num(other).expect("not a string")) != 0.0,
                 };
-                self.eval(if yes { t } else { e }, bb)
+                self.operand(if yes { t } else { e }, bb)
             }
             Code::Assign {
                 op,
@@ -398,7 +409,7 @@ impl Program {
             (ValueType::Any, Some(v)) => v.ty(),
             (t, _) => t,
         };
-        let value = self.eval(rhs, bb)?;
+        let value = self.operand(rhs, bb)?;
         let value = match op {
             AssignOp::Create | AssignOp::Existing => value,
             _ => {
