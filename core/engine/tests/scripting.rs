@@ -374,3 +374,12 @@ fn columns_count_characters_not_bytes() {
     // `    Script: { code: "s := 'é…'; s - 1" }`: the `-` is character 35.
     assert_eq!((d.line, d.col), (3, 35), "{d}");
 }
+
+#[test]
+fn a_bare_at_sign_is_refused_not_a_crash() {
+    let h = Harness::new();
+    for code in ["@ := 1", "x := @", "@ + 1"] {
+        let yaml = format!("trees:\n  main:\n    Script: {{ code: \"{code}\" }}\n");
+        assert!(h.try_load(&yaml).is_err(), "{code}");
+    }
+}

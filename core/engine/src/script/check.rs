@@ -85,11 +85,9 @@ impl Builder<'_> {
     }
 
     fn slot_ty(&self, name: &str, span: Span) -> Result<(SlotId, Ty), ScriptError> {
-        let entry = self
-            .parsed
-            .slots
-            .get(name)
-            .expect("every entry name was resolved when the script was read");
+        let Some(entry) = self.parsed.slots.get(name) else {
+            return Err(err(span, format!("`{name}` is not a usable entry name")));
+        };
         let slot = match entry {
             Entry::Slot(s) => *s,
             Entry::Literal(v) => {

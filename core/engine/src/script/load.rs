@@ -111,7 +111,8 @@ impl Compiler<'_, '_> {
             let entry = match self.resolve_name(&name, v.pos) {
                 Binding::Slot(s) => Entry::Slot(s),
                 Binding::Literal(l) => Entry::Literal(l),
-                Binding::Unbound => continue,
+                // The scope already reported why the name is unusable (`@` alone, say).
+                Binding::Unbound => return None,
             };
             slots.insert(name, entry);
         }

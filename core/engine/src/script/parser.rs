@@ -148,9 +148,9 @@ fn binary_op(t: &Tok) -> Option<BinOp> {
     })
 }
 
-/// Scripts nested deeper than this (parentheses, prefix operators) are refused rather
-/// than risking the stack.
-pub(crate) const MAX_NESTING: usize = 200;
+/// Scripts nested deeper than this (parentheses, prefix operators, chained operators)
+/// are refused rather than risking the stack.
+pub(crate) const MAX_NESTING: usize = 256;
 
 struct Parser {
     toks: Vec<(Tok, Span)>,
@@ -236,7 +236,16 @@ impl Parser {
 
     fn expr_inner(&mut self, min_bp: i32) -> PResult {
         let mut left = self.prefix()?;
+        // Each operator in a chain (`a + b + c`) nests the tree one level deeper on the
+        // left: counted with the parentheses, so checking and running stay shallow.
+        let mut chain = 0;
         loop {
+            chain += 1;
+            if self.depth + chain > MAX_NESTING {
+                return Err(
+                    self.error(format!("the script nests deeper than {MAX_NESTING} levels"))
+                );
+            }
             let bp = left_bp(self.peek());
             if bp < 0 || bp < min_bp {
                 return Ok(left);
@@ -436,5 +445,9 @@ mod tests {
         assert!(parse(&src).is_err());
         let src = "-".repeat(10_000) + "1";
         assert!(parse(&src).is_err());
+        let src = vec!["a"; 100_000].join(" + ");
+        assert!(parse(&src).is_err());
+        let src = vec!["a"; 100].join(" + ");
+        assert!(parse(&src).is_ok());
     }
 }
