@@ -433,8 +433,13 @@ pub(crate) fn check(
     if !errors.is_empty() {
         return Err(errors);
     }
+    let fast = stmts
+        .iter()
+        .map(|c| super::fast::numeric(c, &|s| types.ty(s)))
+        .collect();
     Ok(Program {
         stmts,
+        fast,
         names: b.names,
         enums: parsed.enums.clone(),
         source: Arc::from(source),

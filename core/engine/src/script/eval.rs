@@ -11,6 +11,7 @@
 
 use std::sync::Arc;
 
+use super::fast::{self, Num};
 use super::parser::{AssignOp, BinOp, CmpOp, UnOp};
 use super::Enums;
 use crate::blackboard::{Blackboard, SlotId};
@@ -58,6 +59,8 @@ pub(crate) enum Code {
 #[derive(Debug)]
 pub(crate) struct Program {
     pub(crate) stmts: Vec<Code>,
+    /// Per statement: whether it runs on the numeric fast path (`fast.rs`).
+    pub(crate) fast: Vec<bool>,
     pub(crate) names: Vec<String>,
     pub(crate) enums: Arc<Enums>,
     /// The script text, for runtime messages.
@@ -136,7 +139,7 @@ pub(crate) fn truth(v: &V) -> R<bool> {
     }
 }
 
-fn int_of(v: &V, what: &str) -> R<i64> {
+pub(crate) fn int_of(v: &V, what: &str) -> R<i64> {
     match num(v) {
         Some(N::I(i)) => Ok(i),
         Some(N::F(x)) if x.fract() == 0.0 && x >= i64::MIN as f64 && x < i64::MAX as f64 => {
@@ -161,12 +164,10 @@ pub(crate) fn store(ty: ValueType, v: V, enums: &Enums) -> R<Value> {
             format!("the string '{s}' is not a number, true/false or a known enum name")
         })
     };
+    if let (ValueType::Int | ValueType::Float | ValueType::Bool, Some(n)) = (ty, Num::of(&v)) {
+        return fast::store(ty, n);
+    }
     Ok(match (ty, v) {
-        (ValueType::Int, V::Int(i)) => Value::Int(i),
-        (ValueType::Int, V::Bool(b)) => Value::Int(b as i64),
-        (ValueType::Int, V::Float(x)) => Value::Int(int_of(&V::Float(x), "=").map_err(|_| {
-            format!("the real {x} does not fit an int entry without losing its fraction")
-        })?),
         (ValueType::Int, V::Str(s)) => {
             let x = from_str(&s)?;
             Value::Int(int_of(&V::Float(x), "=").map_err(|_| {
@@ -174,12 +175,10 @@ pub(crate) fn store(ty: ValueType, v: V, enums: &Enums) -> R<Value> {
             })?)
         }
         (ValueType::Float, V::Str(s)) => Value::Float(from_str(&s)?),
-        (ValueType::Float, v) => Value::Float(f(num(&v).expect("a number"))),
         (ValueType::Bool, V::Str(s)) => {
             let x = from_str(&s)?;
             Value::Bool(truth(&V::Float(x))?)
         }
-        (ValueType::Bool, v) => Value::Bool(truth(&v)?),
         (ValueType::String, V::Str(s)) => Value::String(s),
         (ValueType::String, v) => {
             return Err(format!(
@@ -204,13 +203,22 @@ impl Program {
     /// Runs every statement; the value of the last is the result.
     pub(crate) fn run(&self, bb: &mut Blackboard) -> R<V> {
         let mut last = V::Bool(false);
-        for s in &self.stmts {
-            last = self.eval(s, bb)?;
+        let mut fault = String::new();
+        for (s, fast) in self.stmts.iter().zip(&self.fast) {
+            last = if *fast {
+                match self.eval_num(s, bb, &mut fault) {
+                    Some(n) => n.v(),
+                    None => return Err(fault),
+                }
+            } else {
+                self.eval(s, bb)?
+            };
         }
         Ok(last)
     }
 
-    /// Runs the script as a condition: its result must be a bool (or 0/1).
+    /// Runs the script as a condition: its result must be a bool (or a number, true
+    /// unless 0, or a string reading as a bool).
     pub(crate) fn test(&self, bb: &mut Blackboard) -> R<bool> {
         let v = self.run(bb)?;
         truth(&v).map_err(|e| format!("the condition's result: {e}"))
@@ -256,19 +264,14 @@ impl Program {
             Code::Load(slot, name) => self.load(bb, *slot, *name),
             Code::Unary(op, x) => {
                 let v = self.operand(x, bb)?;
-                let Some(n) = num(&v) else {
-                    return Err(format!(
+                match Num::of(&v) {
+                    Some(n) => fast::unary(*op, n).map(Num::v),
+                    None => Err(format!(
                         "`{}` needs a number, but got {}",
                         unop(*op),
                         describe(&v)
-                    ));
-                };
-                Ok(match (op, n) {
-                    (UnOp::Neg, N::I(i)) => i.checked_neg().map_or(V::Float(-(i as f64)), V::Int),
-                    (UnOp::Neg, N::F(x)) => V::Float(-x),
-                    (UnOp::Not, n) => V::Bool(f(n) == 0.0),
-                    (UnOp::BitNot, _) => V::Int(!int_of(&v, "~")?),
-                })
+                    )),
+                }
             }
             Code::Binary(op, l, r) => {
                 let a = self.operand(l, bb)?;
@@ -319,38 +322,12 @@ impl Program {
     }
 
     fn binary(&self, op: BinOp, a: V, b: V) -> R<V> {
-        match (op, num(&a), num(&b)) {
-            (BinOp::Add | BinOp::Sub | BinOp::Mul, Some(N::I(x)), Some(N::I(y))) => {
-                let r = match op {
-                    BinOp::Add => x.checked_add(y),
-                    BinOp::Sub => x.checked_sub(y),
-                    _ => x.checked_mul(y),
-                };
-                Ok(r.map_or_else(|| V::Float(arith(op, x as f64, y as f64)), V::Int))
-            }
-            (BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div, Some(x), Some(y)) => {
-                Ok(V::Float(arith(op, f(x), f(y))))
-            }
-            (BinOp::BitAnd | BinOp::BitOr | BinOp::BitXor, Some(_), Some(_)) => {
-                let sym = binop(op);
-                let (x, y) = (int_of(&a, sym)?, int_of(&b, sym)?);
-                Ok(V::Int(match op {
-                    BinOp::BitAnd => x & y,
-                    BinOp::BitOr => x | y,
-                    _ => x ^ y,
-                }))
-            }
-            (BinOp::And | BinOp::Or, Some(_), Some(_)) => {
-                let (x, y) = (truth(&a)?, truth(&b)?);
-                Ok(V::Bool(if op == BinOp::And { x && y } else { x || y }))
-            }
-            (BinOp::Add, None, None) => {
-                let (V::Str(x), V::Str(y)) = (&a, &b) else {
-                    unreachable!()
-                };
-                Ok(V::Str(format!("{x}{y}").into()))
-            }
-            (BinOp::Concat, _, _) if matches!(a, V::Str(_)) || matches!(b, V::Str(_)) => {
+        if let (Some(x), Some(y)) = (Num::of(&a), Num::of(&b)) {
+            return fast::binary(op, x, y).map(Num::v);
+        }
+        match (op, &a, &b) {
+            (BinOp::Add, V::Str(x), V::Str(y)) => Ok(V::Str(format!("{x}{y}").into())),
+            (BinOp::Concat, V::Str(_), _) | (BinOp::Concat, _, V::Str(_)) => {
                 Ok(V::Str(format!("{}{}", show(&a), show(&b)).into()))
             }
             _ => Err(format!(
@@ -451,7 +428,7 @@ impl Program {
 }
 
 #[inline]
-fn compare_numbers(op: CmpOp, x: f64, y: f64) -> bool {
+pub(crate) fn compare_numbers(op: CmpOp, x: f64, y: f64) -> bool {
     match op {
         CmpOp::Eq => eps_eq(x, y),
         CmpOp::Ne => !eps_eq(x, y),
@@ -459,15 +436,6 @@ fn compare_numbers(op: CmpOp, x: f64, y: f64) -> bool {
         CmpOp::Gt => x > y,
         CmpOp::Le => x <= y,
         CmpOp::Ge => x >= y,
-    }
-}
-
-fn arith(op: BinOp, x: f64, y: f64) -> f64 {
-    match op {
-        BinOp::Add => x + y,
-        BinOp::Sub => x - y,
-        BinOp::Mul => x * y,
-        _ => x / y,
     }
 }
 

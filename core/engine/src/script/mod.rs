@@ -16,6 +16,7 @@
 
 pub(crate) mod check;
 pub(crate) mod eval;
+pub(crate) mod fast;
 pub(crate) mod lexer;
 pub(crate) mod nodes;
 pub(crate) mod parser;
