@@ -563,6 +563,10 @@ pub(crate) mod tests {
         pub fn get(&self, name: &str) -> Option<&Value> {
             self.bb.get(self.slots[name])
         }
+
+        pub fn set_value(&mut self, name: &str, v: Value) {
+            self.bb.set(self.slots[name], v).unwrap();
+        }
     }
 
     fn num(v: V) -> f64 {
@@ -883,5 +887,72 @@ pub(crate) mod tests {
             }
         }
         assert!(ran > 20 && refused > 100, "ran {ran}, refused {refused}");
+    }
+
+    #[test]
+    fn the_fast_path_and_the_general_one_agree() {
+        // Typed entries run on the numeric fast path; the same values in entries of type
+        // any take the general path. Both must give the same results and failures.
+        let exprs = [
+            "i + j",
+            "i - j * 2",
+            "i / j",
+            "f * 2",
+            "i * 9223372036854775807",
+            "-i",
+            "~i",
+            "!b",
+            "i & j",
+            "i | 6",
+            "i ^ j",
+            "f & 1",
+            "b && i",
+            "b || false",
+            "i < j <= 10",
+            "f == 2.5",
+            "i != j",
+            "b ? i : f",
+            "i > 2 ? 1 : 0",
+            "z := i * 2 + 1; z / 2",
+            "i += 1",
+            "i -= j",
+            "i *= 3",
+            "i /= 2",
+            "f /= 0",
+            "b = 1",
+            "i = f",
+            "n + 1",
+        ];
+        let fill = |e: &mut Env| {
+            e.set_value("i", Value::Int(3));
+            e.set_value("j", Value::Int(4));
+            e.set_value("f", Value::Float(2.5));
+            e.set_value("b", Value::Bool(true));
+        };
+        let mut typed = Env::new();
+        for (n, t) in [
+            ("i", ValueType::Int),
+            ("j", ValueType::Int),
+            ("f", ValueType::Float),
+            ("b", ValueType::Bool),
+            ("n", ValueType::Int),
+        ] {
+            typed.port(n, t);
+        }
+        let mut dynamic = Env::new();
+        for n in ["i", "j", "f", "b", "n"] {
+            dynamic.port(n, ValueType::Any);
+        }
+        for x in exprs {
+            fill(&mut typed);
+            fill(&mut dynamic);
+            let (a, b) = (typed.run(x), dynamic.run(x));
+            match (&a, &b) {
+                (Ok(p), Ok(q)) => assert_eq!(p, q, "{x}"),
+                (Err(_), Err(_)) => {}
+                _ => panic!("{x}: typed {a:?}, any {b:?}"),
+            }
+            assert_eq!(typed.get("i"), dynamic.get("i"), "{x}");
+        }
     }
 }
