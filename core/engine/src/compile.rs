@@ -407,7 +407,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
         match &reg.builder {
             Builder::Script(kind) => {
                 let id = self.push_node(&path, &spec.name, bindings, Body::Busy);
-                self.nodes[id as usize].hooks = hooks;
+                self.attach_hooks(id, hooks);
                 self.script_leaf(*kind, id, spec, &parts.ports, parts.ty_pos)?;
                 let outline = Outline {
                     label: spec.name.clone(),

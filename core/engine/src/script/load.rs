@@ -167,12 +167,25 @@ impl Compiler<'_, '_> {
     }
 
     fn install(&mut self, target: Target, program: Program) {
-        match target {
-            Target::Leaf(id, ScriptKind::Script) => {
-                self.nodes[id as usize].body = Body::Leaf(Box::new(ScriptNode { program }))
+        let leaf = |kind, program| -> Body {
+            match kind {
+                ScriptKind::Script => Body::Leaf(Box::new(ScriptNode { program })),
+                ScriptKind::ScriptCondition => Body::Leaf(Box::new(ScriptCondition { program })),
             }
-            Target::Leaf(id, ScriptKind::ScriptCondition) => {
-                self.nodes[id as usize].body = Body::Leaf(Box::new(ScriptCondition { program }))
+        };
+        match target {
+            Target::Leaf(id, kind) => {
+                // A script node with condition ports keeps its body beside its hooks.
+                let at = match self.nodes[id as usize].body {
+                    Body::Hooked(ix) => {
+                        &mut self.hooked[ix as usize]
+                            .as_mut()
+                            .expect("hooks are in place while compiling")
+                            .body
+                    }
+                    _ => &mut self.nodes[id as usize].body,
+                };
+                *at = leaf(kind, program);
             }
             Target::Cell(cell) => {
                 let _ = cell.set(program);
