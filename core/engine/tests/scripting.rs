@@ -243,3 +243,143 @@ trees:
     );
     assert_eq!(t.tick(), Status::Success);
 }
+
+#[test]
+fn scripts_in_a_subtree_use_its_scope_and_at_names_the_main_tree() {
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+main: Main
+trees:
+  Main:
+    Sequence:
+      - Script: { code: "count := 0; x := 1" }
+      - SubTree: { tree: Inc, n: "{count}" }
+      - SubTree: { tree: Inc, n: "{count}" }
+      - ScriptCondition: { code: "count == 2 && total == 2 && x == 1" }
+  Inc:
+    Sequence:
+      - Script: { code: "n += 1; x := 10; @total := n" }
+      - ScriptCondition: { code: "x == 10 && @x == 1" }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(t.get("count"), Some(Value::Int(2)));
+    assert_eq!(t.get("total"), Some(Value::Int(2)));
+    // The subtree's own `x` is private to each instance.
+    assert_eq!(t.get("x"), Some(Value::Int(1)));
+}
+
+#[test]
+fn assigning_an_entry_nothing_created_fails_until_one_is_created() {
+    // BT.CPP: `=` needs an existing entry; `:=` creates one.
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Fallback:
+      - Script: { code: "b = 1" }
+      - Sequence:
+          - Script: { code: "b := 2" }
+          - Script: { code: "b = b + 1" }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(t.get("b"), Some(Value::Int(3)));
+}
+
+#[test]
+fn scripts_with_condition_ports_of_their_own() {
+    let h = Harness::new();
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Script: { code: "n := 0" }
+      - Script: { code: "n += 100", _skipIf: "n == 0" }
+      - Script: { code: "n += 1", _onSuccess: "done := true" }
+      - ScriptCondition: { code: "n == 1 && done" }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+}
+
+#[test]
+fn the_format_reference_example_runs() {
+    // docs/format.md, "Scripts", with `state` set and DONE registered.
+    let doc = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/format.md"),
+    )
+    .unwrap();
+    let section = &doc[doc.find("## Scripts").unwrap()..];
+    let start = section.find("```yaml\n").unwrap() + 8;
+    let end = start + section[start..].find("```").unwrap();
+    let items: String = section[start..end]
+        .lines()
+        .map(|l| format!("      {l}\n"))
+        .collect();
+    let mut h = Harness::new();
+    h.reg.register_enum("DONE", 7).unwrap();
+    let yaml = format!(
+        "trees:\n  main:\n    Sequence:\n      - Script: {{ code: \"state := 0\" }}\n{items}"
+    );
+    let mut t = h.load(&yaml);
+    assert_eq!(t.run(), Status::Success);
+    assert_eq!(t.get("attempts"), Some(Value::Int(2)));
+    assert_eq!(t.get("label"), Some(Value::string("start#1")));
+    assert_eq!(t.get("mode"), Some(Value::string("tilted")));
+    assert_eq!(t.get("done"), Some(Value::Bool(false)));
+}
+
+#[test]
+fn a_switch_on_an_enum_a_script_set() {
+    // gtest_enums SwitchNodeWithEnum.
+    let mut h = Harness::new();
+    for (n, v) in [("Red", 0), ("Blue", 1), ("Green", 2), ("Undefined", 3)] {
+        h.reg.register_enum(n, v).unwrap();
+    }
+    let mut t = h.load(
+        r#"
+trees:
+  main:
+    Sequence:
+      - Script: { code: " my_color := Blue " }
+      - Switch4:
+          variable: "{my_color}"
+          case_1: Red
+          case_2: Blue
+          case_3: Green
+          case_4: Undefined
+          children:
+            - AlwaysFailure: { name: case_red }
+            - AlwaysSuccess: { name: case_blue }
+            - AlwaysFailure: { name: case_green }
+            - AlwaysFailure: { name: case_undefined }
+            - AlwaysFailure: { name: default_case }
+"#,
+    );
+    assert_eq!(t.run(), Status::Success);
+}
+
+#[test]
+fn columns_count_characters_not_bytes() {
+    let h = Harness::new();
+    let e = h
+        .try_load("trees:\n  main:\n    Script: { code: \"s := 'é…'; s - 1\" }\n")
+        .err()
+        .expect("a string minus a number");
+    let d = &e.diagnostics[0];
+    // `    Script: { code: "s := 'é…'; s - 1" }`: the `-` is character 35.
+    assert_eq!((d.line, d.col), (3, 35), "{d}");
+}
+
+#[test]
+fn a_bare_at_sign_is_refused_not_a_crash() {
+    let h = Harness::new();
+    for code in ["@ := 1", "x := @", "@ + 1"] {
+        let yaml = format!("trees:\n  main:\n    Script: {{ code: \"{code}\" }}\n");
+        assert!(h.try_load(&yaml).is_err(), "{code}");
+    }
+}

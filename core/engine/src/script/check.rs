@@ -9,7 +9,7 @@
 use std::sync::Arc;
 
 use super::eval::{assign_sym, binop, str_number, unop, Code, Program, V};
-use super::parser::{AssignOp, Ast, AstKind, BinOp, Lit, UnOp};
+use super::parser::{AssignOp, Ast, AstKind, BinOp, CmpOp, Lit, UnOp};
 use super::{Entry, Parsed, ScriptError, Span};
 use crate::blackboard::SlotId;
 use crate::value::{Value, ValueType};
@@ -85,11 +85,9 @@ impl Builder<'_> {
     }
 
     fn slot_ty(&self, name: &str, span: Span) -> Result<(SlotId, Ty), ScriptError> {
-        let entry = self
-            .parsed
-            .slots
-            .get(name)
-            .expect("every entry name was resolved when the script was read");
+        let Some(entry) = self.parsed.slots.get(name) else {
+            return Err(err(span, format!("`{name}` is not a usable entry name")));
+        };
         let slot = match entry {
             Entry::Slot(s) => *s,
             Entry::Literal(v) => {
@@ -221,6 +219,9 @@ impl Builder<'_> {
                         }
                     }
                 }
+                if let Some(c) = compare_entry(&codes, &tys, ops) {
+                    return Ok((c, Ty::Bool));
+                }
                 Ok((
                     Code::Compare(
                         codes.into_boxed_slice(),
@@ -340,6 +341,40 @@ impl Builder<'_> {
     }
 }
 
+/// `entry OP number` (or `number OP entry`) over a numeric entry, as one instruction.
+fn compare_entry(codes: &[Code], tys: &[Ty], ops: &[(CmpOp, Span)]) -> Option<Code> {
+    let [(op, _)] = ops else { return None };
+    let numeric = |t: Ty| matches!(t, Ty::Int | Ty::Float | Ty::Bool);
+    let k = |c: &Code| match c {
+        Code::Const(V::Int(i)) => Some(*i as f64),
+        Code::Const(V::Float(x)) => Some(*x),
+        Code::Const(V::Bool(b)) => Some(*b as i64 as f64),
+        _ => None,
+    };
+    let flip = |op: CmpOp| match op {
+        CmpOp::Lt => CmpOp::Gt,
+        CmpOp::Gt => CmpOp::Lt,
+        CmpOp::Le => CmpOp::Ge,
+        CmpOp::Ge => CmpOp::Le,
+        other => other,
+    };
+    match (&codes[0], &codes[1]) {
+        (Code::Load(slot, name), c) if numeric(tys[0]) => Some(Code::CompareEntry {
+            slot: *slot,
+            name: *name,
+            op: *op,
+            k: k(c)?,
+        }),
+        (c, Code::Load(slot, name)) if numeric(tys[1]) => Some(Code::CompareEntry {
+            slot: *slot,
+            name: *name,
+            op: flip(*op),
+            k: k(c)?,
+        }),
+        _ => None,
+    }
+}
+
 fn binary_type(op: BinOp, l: Ty, r: Ty) -> Option<Ty> {
     use Ty::*;
     let dyn_ = l == Dyn || r == Dyn;
@@ -398,8 +433,13 @@ pub(crate) fn check(
     if !errors.is_empty() {
         return Err(errors);
     }
+    let fast = stmts
+        .iter()
+        .map(|c| super::fast::numeric(c, &|s| types.ty(s)))
+        .collect();
     Ok(Program {
         stmts,
+        fast,
         names: b.names,
         enums: parsed.enums.clone(),
         source: Arc::from(source),
@@ -523,6 +563,10 @@ pub(crate) mod tests {
         pub fn get(&self, name: &str) -> Option<&Value> {
             self.bb.get(self.slots[name])
         }
+
+        pub fn set_value(&mut self, name: &str, v: Value) {
+            self.bb.set(self.slots[name], v).unwrap();
+        }
     }
 
     fn num(v: V) -> f64 {
@@ -641,6 +685,7 @@ pub(crate) mod tests {
         assert_eq!(s(e.run("A .. ' ' .. B").unwrap()), "hello  world");
         assert_eq!(s(e.run("A:='65'; B:='66'; A..B").unwrap()), "6566");
         assert_eq!(s(e.run("'n=' .. 3").unwrap()), "n=3");
+        assert_eq!(s(e.run("'x=' .. 2.5 .. ';'").unwrap()), "x=2.500000;");
         assert!(e.run("A - B").is_err());
         assert!(e.run("A + 1").is_err());
         assert!(e.run("-A").is_err());
@@ -766,5 +811,148 @@ pub(crate) mod tests {
         assert_eq!(e.run("s == 5").unwrap(), V::Bool(true));
         assert_eq!(e.run("A = 'BLUE'").unwrap(), V::Int(3));
         assert!(e.run("RED := 2").is_err());
+    }
+
+    #[test]
+    fn random_token_soup_never_panics() {
+        // Scripts built from the language's own tokens in random order: each must parse,
+        // check and run, or be refused with a message; nothing may panic or hang.
+        let vocab = [
+            "a",
+            "b",
+            "@r",
+            ":=",
+            "=",
+            "+=",
+            "-=",
+            "*=",
+            "/=",
+            "+",
+            "-",
+            "*",
+            "/",
+            "..",
+            "(",
+            ")",
+            "?",
+            ":",
+            "&&",
+            "||",
+            "!",
+            "~",
+            "&",
+            "|",
+            "^",
+            "==",
+            "!=",
+            "<",
+            ">=",
+            ";",
+            "1",
+            "0",
+            "-9223372036854775808",
+            "9223372036854775807",
+            "2.5",
+            "1e308",
+            "'s'",
+            "''",
+            "true",
+            "false",
+            "0x",
+            "3e",
+            "'",
+            "\u{e9}",
+            " ",
+        ];
+        let mut seed: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut e = Env::new();
+        let (mut ran, mut refused) = (0, 0);
+        for _ in 0..3000 {
+            let n = 1 + (next() % 12) as usize;
+            let src: Vec<&str> = (0..n)
+                .map(|_| vocab[(next() % vocab.len() as u64) as usize])
+                .collect();
+            match e.run(&src.join(" ")) {
+                Ok(_) => ran += 1,
+                Err(m) => {
+                    assert!(!m.is_empty());
+                    refused += 1
+                }
+            }
+        }
+        assert!(ran > 20 && refused > 100, "ran {ran}, refused {refused}");
+    }
+
+    #[test]
+    fn the_fast_path_and_the_general_one_agree() {
+        // Typed entries run on the numeric fast path; the same values in entries of type
+        // any take the general path. Both must give the same results and failures.
+        let exprs = [
+            "i + j",
+            "i - j * 2",
+            "i / j",
+            "f * 2",
+            "i * 9223372036854775807",
+            "-i",
+            "~i",
+            "!b",
+            "i & j",
+            "i | 6",
+            "i ^ j",
+            "f & 1",
+            "b && i",
+            "b || false",
+            "i < j <= 10",
+            "f == 2.5",
+            "i != j",
+            "b ? i : f",
+            "i > 2 ? 1 : 0",
+            "z := i * 2 + 1; z / 2",
+            "i += 1",
+            "i -= j",
+            "i *= 3",
+            "i /= 2",
+            "f /= 0",
+            "b = 1",
+            "i = f",
+            "n + 1",
+        ];
+        let fill = |e: &mut Env| {
+            e.set_value("i", Value::Int(3));
+            e.set_value("j", Value::Int(4));
+            e.set_value("f", Value::Float(2.5));
+            e.set_value("b", Value::Bool(true));
+        };
+        let mut typed = Env::new();
+        for (n, t) in [
+            ("i", ValueType::Int),
+            ("j", ValueType::Int),
+            ("f", ValueType::Float),
+            ("b", ValueType::Bool),
+            ("n", ValueType::Int),
+        ] {
+            typed.port(n, t);
+        }
+        let mut dynamic = Env::new();
+        for n in ["i", "j", "f", "b", "n"] {
+            dynamic.port(n, ValueType::Any);
+        }
+        for x in exprs {
+            fill(&mut typed);
+            fill(&mut dynamic);
+            let (a, b) = (typed.run(x), dynamic.run(x));
+            match (&a, &b) {
+                (Ok(p), Ok(q)) => assert_eq!(p, q, "{x}"),
+                (Err(_), Err(_)) => {}
+                _ => panic!("{x}: typed {a:?}, any {b:?}"),
+            }
+            assert_eq!(typed.get("i"), dynamic.get("i"), "{x}");
+        }
     }
 }

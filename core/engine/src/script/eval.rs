@@ -11,6 +11,7 @@
 
 use std::sync::Arc;
 
+use super::fast::{self, Num};
 use super::parser::{AssignOp, BinOp, CmpOp, UnOp};
 use super::Enums;
 use crate::blackboard::{Blackboard, SlotId};
@@ -33,6 +34,13 @@ pub(crate) enum Code {
     Unary(UnOp, Box<Code>),
     Binary(BinOp, Box<Code>, Box<Code>),
     Compare(Box<[Code]>, Box<[CmpOp]>),
+    /// `entry OP number`, the commonest condition, compared without building values.
+    CompareEntry {
+        slot: SlotId,
+        name: u16,
+        op: CmpOp,
+        k: f64,
+    },
     Ternary(Box<Code>, Box<Code>, Box<Code>),
     Assign {
         op: AssignOp,
@@ -51,6 +59,8 @@ pub(crate) enum Code {
 #[derive(Debug)]
 pub(crate) struct Program {
     pub(crate) stmts: Vec<Code>,
+    /// Per statement: whether it runs on the numeric fast path (`fast.rs`).
+    pub(crate) fast: Vec<bool>,
     pub(crate) names: Vec<String>,
     pub(crate) enums: Arc<Enums>,
     /// The script text, for runtime messages.
@@ -64,6 +74,7 @@ enum N {
     F(f64),
 }
 
+#[inline]
 fn num(v: &V) -> Option<N> {
     match v {
         V::Int(i) => Some(N::I(*i)),
@@ -73,6 +84,7 @@ fn num(v: &V) -> Option<N> {
     }
 }
 
+#[inline]
 fn f(n: N) -> f64 {
     match n {
         N::I(i) => i as f64,
@@ -89,10 +101,11 @@ pub(crate) fn describe(v: &V) -> String {
     }
 }
 
+/// A value joined into a string by `..`: reals as C's `%f` (BT.CPP's `std::to_string`).
 fn show(v: &V) -> String {
     match v {
         V::Int(i) => i.to_string(),
-        V::Float(x) => x.to_string(),
+        V::Float(x) => format!("{x:.6}"),
         V::Bool(b) => (*b as i64).to_string(),
         V::Str(s) => s.to_string(),
     }
@@ -112,6 +125,7 @@ pub(crate) fn str_number(s: &str, enums: &Enums) -> Option<f64> {
 
 /// A value as a bool where one is required (`&&`, a condition). BT.CPP computes in
 /// doubles, which convert C-style: any number but 0 is true.
+#[inline]
 pub(crate) fn truth(v: &V) -> R<bool> {
     match v {
         V::Bool(b) => Ok(*b),
@@ -125,7 +139,7 @@ pub(crate) fn truth(v: &V) -> R<bool> {
     }
 }
 
-fn int_of(v: &V, what: &str) -> R<i64> {
+pub(crate) fn int_of(v: &V, what: &str) -> R<i64> {
     match num(v) {
         Some(N::I(i)) => Ok(i),
         Some(N::F(x)) if x.fract() == 0.0 && x >= i64::MIN as f64 && x < i64::MAX as f64 => {
@@ -138,6 +152,7 @@ fn int_of(v: &V, what: &str) -> R<i64> {
     }
 }
 
+#[inline]
 fn eps_eq(a: f64, b: f64) -> bool {
     (a - b).abs() <= f32::EPSILON as f64
 }
@@ -149,12 +164,10 @@ pub(crate) fn store(ty: ValueType, v: V, enums: &Enums) -> R<Value> {
             format!("the string '{s}' is not a number, true/false or a known enum name")
         })
     };
+    if let (ValueType::Int | ValueType::Float | ValueType::Bool, Some(n)) = (ty, Num::of(&v)) {
+        return fast::store(ty, n);
+    }
     Ok(match (ty, v) {
-        (ValueType::Int, V::Int(i)) => Value::Int(i),
-        (ValueType::Int, V::Bool(b)) => Value::Int(b as i64),
-        (ValueType::Int, V::Float(x)) => Value::Int(int_of(&V::Float(x), "=").map_err(|_| {
-            format!("the real {x} does not fit an int entry without losing its fraction")
-        })?),
         (ValueType::Int, V::Str(s)) => {
             let x = from_str(&s)?;
             Value::Int(int_of(&V::Float(x), "=").map_err(|_| {
@@ -162,12 +175,10 @@ pub(crate) fn store(ty: ValueType, v: V, enums: &Enums) -> R<Value> {
             })?)
         }
         (ValueType::Float, V::Str(s)) => Value::Float(from_str(&s)?),
-        (ValueType::Float, v) => Value::Float(f(num(&v).expect("a number"))),
         (ValueType::Bool, V::Str(s)) => {
             let x = from_str(&s)?;
             Value::Bool(truth(&V::Float(x))?)
         }
-        (ValueType::Bool, v) => Value::Bool(truth(&v)?),
         (ValueType::String, V::Str(s)) => Value::String(s),
         (ValueType::String, v) => {
             return Err(format!(
@@ -192,13 +203,22 @@ impl Program {
     /// Runs every statement; the value of the last is the result.
     pub(crate) fn run(&self, bb: &mut Blackboard) -> R<V> {
         let mut last = V::Bool(false);
-        for s in &self.stmts {
-            last = self.eval(s, bb)?;
+        let mut fault = String::new();
+        for (s, fast) in self.stmts.iter().zip(&self.fast) {
+            last = if *fast {
+                match self.eval_num(s, bb, &mut fault) {
+                    Some(n) => n.v(),
+                    None => return Err(fault),
+                }
+            } else {
+                self.eval(s, bb)?
+            };
         }
         Ok(last)
     }
 
-    /// Runs the script as a condition: its result must be a bool (or 0/1).
+    /// Runs the script as a condition: its result must be a bool (or a number, true
+    /// unless 0, or a string reading as a bool).
     pub(crate) fn test(&self, bb: &mut Blackboard) -> R<bool> {
         let v = self.run(bb)?;
         truth(&v).map_err(|e| format!("the condition's result: {e}"))
@@ -209,6 +229,7 @@ impl Program {
         format!("script `{}`: {e}", self.source.trim())
     }
 
+    #[inline]
     fn load(&self, bb: &Blackboard, slot: SlotId, name: u16) -> R<V> {
         match bb.get(slot) {
             Some(Value::Int(i)) => Ok(V::Int(*i)),
@@ -227,35 +248,40 @@ impl Program {
         }
     }
 
+    /// An operand: constants and entries are read in place, without a call.
+    #[inline(always)]
+    fn operand(&self, c: &Code, bb: &mut Blackboard) -> R<V> {
+        match c {
+            Code::Const(v) => Ok(v.clone()),
+            Code::Load(slot, name) => self.load(bb, *slot, *name),
+            other => self.eval(other, bb),
+        }
+    }
+
     fn eval(&self, c: &Code, bb: &mut Blackboard) -> R<V> {
         match c {
             Code::Const(v) => Ok(v.clone()),
             Code::Load(slot, name) => self.load(bb, *slot, *name),
             Code::Unary(op, x) => {
-                let v = self.eval(x, bb)?;
-                let Some(n) = num(&v) else {
-                    return Err(format!(
+                let v = self.operand(x, bb)?;
+                match Num::of(&v) {
+                    Some(n) => fast::unary(*op, n).map(Num::v),
+                    None => Err(format!(
                         "`{}` needs a number, but got {}",
                         unop(*op),
                         describe(&v)
-                    ));
-                };
-                Ok(match (op, n) {
-                    (UnOp::Neg, N::I(i)) => i.checked_neg().map_or(V::Float(-(i as f64)), V::Int),
-                    (UnOp::Neg, N::F(x)) => V::Float(-x),
-                    (UnOp::Not, n) => V::Bool(f(n) == 0.0),
-                    (UnOp::BitNot, _) => V::Int(!int_of(&v, "~")?),
-                })
+                    )),
+                }
             }
             Code::Binary(op, l, r) => {
-                let a = self.eval(l, bb)?;
-                let b = self.eval(r, bb)?;
+                let a = self.operand(l, bb)?;
+                let b = self.operand(r, bb)?;
                 self.binary(*op, a, b)
             }
             Code::Compare(xs, ops) => {
-                let mut left = self.eval(&xs[0], bb)?;
+                let mut left = self.operand(&xs[0], bb)?;
                 for (i, op) in ops.iter().enumerate() {
-                    let right = self.eval(&xs[i + 1], bb)?;
+                    let right = self.operand(&xs[i + 1], bb)?;
                     if !self.compare(*op, &left, &right)? {
                         return Ok(V::Bool(false));
                     }
@@ -263,13 +289,26 @@ impl Program {
                 }
                 Ok(V::Bool(true))
             }
+            Code::CompareEntry { slot, name, op, k } => {
+                let x = match bb.get(*slot) {
+                    Some(Value::Int(i)) => *i as f64,
+                    Some(Value::Float(x)) => *x,
+                    Some(Value::Bool(b)) => *b as i64 as f64,
+                    // A string, or nothing yet: the general path says what is wrong.
+                    _ => {
+                        let v = self.load(bb, *slot, *name)?;
+                        return self.compare(*op, &v, &V::Float(*k)).map(V::Bool);
+                    }
+                };
+                Ok(V::Bool(compare_numbers(*op, x, *k)))
+            }
             Code::Ternary(c, t, e) => {
-                let v = self.eval(c, bb)?;
+                let v = self.operand(c, bb)?;
                 let yes = match &v {
                     V::Str(s) => !s.is_empty(),
                     other => f(num(other).expect("not a string")) != 0.0,
                 };
-                self.eval(if yes { t } else { e }, bb)
+                self.operand(if yes { t } else { e }, bb)
             }
             Code::Assign {
                 op,
@@ -283,38 +322,12 @@ impl Program {
     }
 
     fn binary(&self, op: BinOp, a: V, b: V) -> R<V> {
-        match (op, num(&a), num(&b)) {
-            (BinOp::Add | BinOp::Sub | BinOp::Mul, Some(N::I(x)), Some(N::I(y))) => {
-                let r = match op {
-                    BinOp::Add => x.checked_add(y),
-                    BinOp::Sub => x.checked_sub(y),
-                    _ => x.checked_mul(y),
-                };
-                Ok(r.map_or_else(|| V::Float(arith(op, x as f64, y as f64)), V::Int))
-            }
-            (BinOp::Add | BinOp::Sub | BinOp::Mul | BinOp::Div, Some(x), Some(y)) => {
-                Ok(V::Float(arith(op, f(x), f(y))))
-            }
-            (BinOp::BitAnd | BinOp::BitOr | BinOp::BitXor, Some(_), Some(_)) => {
-                let sym = binop(op);
-                let (x, y) = (int_of(&a, sym)?, int_of(&b, sym)?);
-                Ok(V::Int(match op {
-                    BinOp::BitAnd => x & y,
-                    BinOp::BitOr => x | y,
-                    _ => x ^ y,
-                }))
-            }
-            (BinOp::And | BinOp::Or, Some(_), Some(_)) => {
-                let (x, y) = (truth(&a)?, truth(&b)?);
-                Ok(V::Bool(if op == BinOp::And { x && y } else { x || y }))
-            }
-            (BinOp::Add, None, None) => {
-                let (V::Str(x), V::Str(y)) = (&a, &b) else {
-                    unreachable!()
-                };
-                Ok(V::Str(format!("{x}{y}").into()))
-            }
-            (BinOp::Concat, _, _) if matches!(a, V::Str(_)) || matches!(b, V::Str(_)) => {
+        if let (Some(x), Some(y)) = (Num::of(&a), Num::of(&b)) {
+            return fast::binary(op, x, y).map(Num::v);
+        }
+        match (op, &a, &b) {
+            (BinOp::Add, V::Str(x), V::Str(y)) => Ok(V::Str(format!("{x}{y}").into())),
+            (BinOp::Concat, V::Str(_), _) | (BinOp::Concat, _, V::Str(_)) => {
                 Ok(V::Str(format!("{}{}", show(&a), show(&b)).into()))
             }
             _ => Err(format!(
@@ -346,14 +359,7 @@ impl Program {
             });
         }
         let (x, y) = (as_num(a)?, as_num(b)?);
-        Ok(match op {
-            CmpOp::Eq => eps_eq(x, y),
-            CmpOp::Ne => !eps_eq(x, y),
-            CmpOp::Lt => x < y,
-            CmpOp::Gt => x > y,
-            CmpOp::Le => x <= y,
-            CmpOp::Ge => x >= y,
-        })
+        Ok(compare_numbers(op, x, y))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -380,7 +386,7 @@ impl Program {
             (ValueType::Any, Some(v)) => v.ty(),
             (t, _) => t,
         };
-        let value = self.eval(rhs, bb)?;
+        let value = self.operand(rhs, bb)?;
         let value = match op {
             AssignOp::Create | AssignOp::Existing => value,
             _ => {
@@ -416,18 +422,20 @@ impl Program {
             Value::String(s) => V::Str(s.clone()),
             _ => unreachable!("store makes scalars only"),
         };
-        bb.set(slot, stored)
-            .map_err(|e| format!("cannot assign to entry `{entry}`: {e}"))?;
+        bb.put(slot, stored);
         Ok(back)
     }
 }
 
-fn arith(op: BinOp, x: f64, y: f64) -> f64 {
+#[inline]
+pub(crate) fn compare_numbers(op: CmpOp, x: f64, y: f64) -> bool {
     match op {
-        BinOp::Add => x + y,
-        BinOp::Sub => x - y,
-        BinOp::Mul => x * y,
-        _ => x / y,
+        CmpOp::Eq => eps_eq(x, y),
+        CmpOp::Ne => !eps_eq(x, y),
+        CmpOp::Lt => x < y,
+        CmpOp::Gt => x > y,
+        CmpOp::Le => x <= y,
+        CmpOp::Ge => x >= y,
     }
 }
 
