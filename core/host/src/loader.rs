@@ -40,6 +40,14 @@ impl Plugin {
     pub fn is_isolated(&self) -> bool {
         matches!(self.backend, Backend::Isolated(_))
     }
+
+    /// For an isolated plugin, how many times its process died or hung and was replaced.
+    pub fn restarts(&self) -> Option<u64> {
+        match &self.backend {
+            Backend::Isolated(i) => Some(i.restarts()),
+            Backend::InProcess(_) => None,
+        }
+    }
 }
 
 pub struct PluginNodeType {

@@ -164,6 +164,7 @@ fn survives(how: &str, timeout_ms: Option<u64>, want: &str) {
             "the counting node was made again in the new process"
         );
     }
+    assert_eq!(s.plugins[0].restarts(), Some(3), "one restart per crash");
     let crashes = l
         .tree
         .node_stats()
@@ -346,4 +347,46 @@ fn isolation_settings_are_checked() {
         let e = session(&[entry], "").err().unwrap();
         assert!(e.contains("config.yaml:2:") && e.contains(want), "{e}");
     }
+}
+
+#[test]
+fn a_rust_sdk_plugin_runs_isolated_tasks_and_panics_included() {
+    let s = session(&[isolated(&rust_plugin(), None)], "").unwrap();
+    assert!(s.plugins[0].is_isolated());
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Sequence:\n      - Ping: {id: a, count: \"{n}\"}\n      - Fallback:\n          - Panicker: {}\n          - Echo: {value: \"{n}\", out: \"{e}\"}\n",
+    );
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    assert_eq!(st, Status::Success, "{log}");
+    assert!(
+        log.contains("panicked"),
+        "the SDK's panic guard works in the child: {log}"
+    );
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+    let bb = l.tree.blackboard();
+    assert_eq!(bb.get_by_name("n").unwrap().as_int(), Some(2));
+    assert_eq!(bb.get_by_name("e").unwrap().as_f64(), Some(2.0));
+    // A Task on the child's threads, halted by a Timeout.
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Timeout:\n      msec: 100\n      child:\n        Slow: {millis: 5000}\n",
+    );
+    let mut t = Duration::ZERO;
+    let mut status = Status::Running;
+    for _ in 0..10 {
+        status = s.tick(&mut l.tree, t);
+        if status != Status::Running {
+            break;
+        }
+        t += Duration::from_millis(50);
+    }
+    assert_eq!(status, Status::Failure, "the Timeout fired");
+    let slow = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Slow")
+        .unwrap()
+        .2;
+    assert_eq!(slow.halted, 1);
 }
