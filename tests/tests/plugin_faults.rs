@@ -21,6 +21,10 @@ fn faulty(defines: &[&str], file_name: &str) -> PathBuf {
     c.args(["-std=c11", "-Wall", "-Wextra", "-shared", "-fPIC", "-O1"])
         .arg("-I")
         .arg(tines_abi::HEADER_DIR);
+    if !defines.is_empty() {
+        // A fault switch leaves the part it replaces unused.
+        c.args(["-Wno-unused-function", "-Wno-unused-const-variable"]);
+    }
     for d in defines {
         c.arg(format!("-D{d}"));
     }
@@ -130,6 +134,26 @@ fn bad_names_are_refused() {
     refused("FAULT_NULL_PLUGIN_NAME", &["plugin name is NULL"]);
     refused("FAULT_EMPTY_PLUGIN_NAME", &["plugin name is empty"]);
     refused("FAULT_UTF8_PLUGIN_NAME", &["plugin name is not UTF-8"]);
+}
+
+#[test]
+fn garbage_pointers_and_counts_are_refused_not_followed() {
+    refused(
+        "FAULT_GARBAGE_NODES",
+        &["node table at 0x1000 with 2 entries is not readable memory"],
+    );
+    refused(
+        "FAULT_GARBAGE_NODE_NAME",
+        &["node type #0: name points at 0x2000, which is not readable memory"],
+    );
+    refused(
+        "FAULT_GARBAGE_DEFAULT",
+        &["default of port `src` of `Writer` points at 0x3000"],
+    );
+    refused(
+        "FAULT_HUGE_COUNT",
+        &["node table claims 1099511627776 entries"],
+    );
 }
 
 #[test]

@@ -97,8 +97,23 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
             "{shown}: `tines_plugin_entry` returned a misaligned pointer"
         ));
     }
-    // SAFETY: non-NULL and aligned; the descriptor holds only integers and data pointers,
-    // so any bit pattern is a valid value of it.
+    if !desc.is_null() && !readable(desc.cast(), std::mem::size_of::<u32>() * 2) {
+        return Err(format!(
+            "{shown}: `tines_plugin_entry` returned {desc:p}, which is not readable memory"
+        ));
+    }
+    if !desc.is_null()
+        && !readable(
+            desc.cast(),
+            std::mem::size_of::<abi::tines_plugin_descriptor>(),
+        )
+    {
+        return Err(format!(
+            "{shown}: the descriptor at {desc:p} is not readable memory (is it smaller than this ABI's?)"
+        ));
+    }
+    // SAFETY: non-NULL, aligned and readable; the descriptor holds only integers and data
+    // pointers, so any bit pattern is a valid value of it.
     let d = unsafe { desc.as_ref() }
         .ok_or_else(|| format!("{shown}: `tines_plugin_entry` returned NULL"))?;
     if d.abi_version != abi::TINES_ABI_VERSION {
@@ -185,6 +200,12 @@ unsafe fn text(s: abi::tines_str) -> Result<String, String> {
             s.len
         ));
     }
+    if !readable(s.ptr, s.len) {
+        return Err(format!(
+            "points at {:p}, which is not readable memory (length {})",
+            s.ptr, s.len
+        ));
+    }
     match std::str::from_utf8(s.as_bytes()) {
         Ok(t) => Ok(t.to_string()),
         Err(e) => Err(format!(
@@ -238,6 +259,11 @@ unsafe fn table<T>(ptr: *const T, n: usize) -> Result<impl Iterator<Item = *cons
     }
     if n > 0 && !ptr.is_aligned() {
         return Err("is a misaligned pointer".into());
+    }
+    if n > 0 && !readable(ptr.cast(), n * std::mem::size_of::<T>()) {
+        return Err(format!(
+            "at {ptr:p} with {n} entries is not readable memory (a wrong pointer or count?)"
+        ));
     }
     Ok((0..n).map(move |i| ptr.add(i)))
 }
@@ -311,6 +337,18 @@ unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<No
             abi::TINES_DIR_INOUT => PortDir::InOut,
             other => return Err(format!("{here} has unknown direction code {other}")),
         };
+        if !p.default_value.is_null()
+            && (!p.default_value.is_aligned()
+                || !readable(
+                    p.default_value.cast(),
+                    std::mem::size_of::<abi::tines_value>(),
+                ))
+        {
+            return Err(format!(
+                "default of {here} points at {:p}, which is not readable memory",
+                p.default_value
+            ));
+        }
         let default: Option<Value> = match p.default_value.as_ref() {
             Some(_) if dir == PortDir::Output => {
                 return Err(format!(
@@ -318,6 +356,7 @@ unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<No
                 ))
             }
             Some(v) => {
+                probe_value(v, 0).map_err(|e| format!("default of {here}: {e}"))?;
                 let v = value_from_abi(v).map_err(|e| format!("default of {here}: {e}"))?;
                 if !v.ty().fits(ty) {
                     return Err(format!(
@@ -380,6 +419,10 @@ unsafe fn check_vtable(interface: &str, vtable: *const c_void) -> Result<(), Str
     if vtable.is_null() {
         return Err("vtable is NULL".into());
     }
+    if !vtable.cast::<usize>().is_aligned() || !readable(vtable.cast(), std::mem::size_of::<u32>())
+    {
+        return Err(format!("vtable {vtable:p} is not readable memory"));
+    }
     let (size, fn_names): (usize, &[&str]) = match interface {
         "Robot" => (
             size_of::<abi::tines_robot_vtable>(),
@@ -401,6 +444,11 @@ unsafe fn check_vtable(interface: &str, vtable: *const c_void) -> Result<(), Str
             "{interface} vtable has struct_size {got}, expected {size}"
         ));
     }
+    if !readable(vtable.cast(), size) {
+        return Err(format!(
+            "{interface} vtable {vtable:p} is not readable memory"
+        ));
+    }
     // Every one of these tables is a u32 size followed by function pointers.
     let fns = vtable
         .cast::<u8>()
@@ -410,6 +458,104 @@ unsafe fn check_vtable(interface: &str, vtable: *const c_void) -> Result<(), Str
         if fns.add(i).read().is_null() {
             return Err(format!("{interface} vtable: `{f}` is NULL"));
         }
+    }
+    Ok(())
+}
+
+/// Whether `len` bytes at `ptr` can be read without a fault. The kernel copies them with
+/// `process_vm_readv` on this very process, which answers EFAULT for an unmapped address
+/// instead of a SIGSEGV. Used at load time only, on the descriptor's pointers, so a table
+/// or string pointer that is garbage (an uninitialised field, a stale address) is refused
+/// with the field named. Where the call is not allowed (a sandbox), nothing is refused.
+fn readable(ptr: *const u8, len: usize) -> bool {
+    if len == 0 {
+        return true;
+    }
+    if ptr.is_null() {
+        return false;
+    }
+    let mut buf = vec![0u8; len.min(1 << 16)];
+    let mut at = 0usize;
+    while at < len {
+        let n = (len - at).min(buf.len());
+        let local = libc::iovec {
+            iov_base: buf.as_mut_ptr().cast(),
+            iov_len: n,
+        };
+        let remote = libc::iovec {
+            iov_base: (ptr as usize + at) as *mut c_void,
+            iov_len: n,
+        };
+        // SAFETY: the kernel reads `remote` (possibly invalid: that is the question) and
+        // writes into our own buffer of `n` bytes.
+        let got = unsafe { libc::process_vm_readv(libc::getpid(), &local, 1, &remote, 1, 0) };
+        if got < 0 {
+            let e = std::io::Error::last_os_error().raw_os_error();
+            return !matches!(e, Some(libc::EFAULT) | Some(libc::ENOMEM));
+        }
+        if got == 0 {
+            return false;
+        }
+        at += got as usize;
+    }
+    true
+}
+
+/// Checks that what a default value points at (string bytes, tensor shape and data, list
+/// items) is readable, before the value is copied.
+unsafe fn probe_value(v: &abi::tines_value, depth: usize) -> Result<(), String> {
+    if depth > 32 {
+        return Err("lists nested more than 32 deep".into());
+    }
+    let bad = |what: &str| Err(format!("its {what} is not readable memory"));
+    match v.ty {
+        abi::TINES_TYPE_STRING => {
+            let s = v.as_.s;
+            if s.len > MAX_TEXT {
+                return Err(format!("string of length {}", s.len));
+            }
+            if !s.ptr.is_null() && !readable(s.ptr, s.len) {
+                return bad("string");
+            }
+        }
+        abi::TINES_TYPE_TENSOR => {
+            let t = v.as_.tensor;
+            let elem = if t.dtype == abi::TINES_DTYPE_F32 {
+                4
+            } else {
+                1
+            };
+            if t.ndim > 64 {
+                return Err(format!("tensor of {} dimensions", t.ndim));
+            }
+            if !t.shape.is_null()
+                && !readable(t.shape.cast(), t.ndim * std::mem::size_of::<usize>())
+            {
+                return bad("tensor shape");
+            }
+            let bytes = t.len.checked_mul(elem).ok_or("tensor length overflows")?;
+            if !t.data.is_null() && !readable(t.data.cast(), bytes) {
+                return bad("tensor data");
+            }
+        }
+        abi::TINES_TYPE_LIST => {
+            let l = v.as_.list;
+            if l.len > MAX_ENTRIES {
+                return Err(format!("list of {} items", l.len));
+            }
+            if !l.items.is_null() {
+                if !readable(
+                    l.items.cast(),
+                    l.len * std::mem::size_of::<abi::tines_value>(),
+                ) {
+                    return bad("list items");
+                }
+                for item in std::slice::from_raw_parts(l.items, l.len) {
+                    probe_value(item, depth + 1)?;
+                }
+            }
+        }
+        _ => {}
     }
     Ok(())
 }

@@ -10,6 +10,8 @@
  * Writer (action) misuses the host API at run time, as its `mode` input says:
  *   "input"  writes its input port `src`;        "range"  writes port #99;
  *   "read"   reads port #99 and its output port; "good"   writes `dst` = src.
+ * Garbage pointers (-DFAULT_GARBAGE_NODES, _NODE_NAME, _DEFAULT) point at addresses
+ * nothing is mapped at; -DFAULT_HUGE_COUNT claims 2^40 node types.
  * It records whether the host accepted the call in `ok` and the host's message in
  * `error`, and always returns SUCCESS, so the test can look at what the host did.
  */
@@ -88,8 +90,14 @@ static const tines_value src_default = { .type = TINES_TYPE_FLOAT, .as.f = 1.5 }
 #define SRC_NAME LIT("src")
 #endif
 
+#ifdef FAULT_GARBAGE_DEFAULT
+#define SRC_DEFAULT ((const tines_value *)0x3000)
+#else
+#define SRC_DEFAULT (&src_default)
+#endif
+
 static const tines_port_spec writer_ports[] = {
-    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = &src_default,
+    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = SRC_DEFAULT,
                 .doc = LIT("a number") },
     [W_MODE] = { .name = LIT("mode"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .doc = LIT("what to misuse") },
     [W_DST] = { .name = LIT("dst"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("copy") },
@@ -104,6 +112,8 @@ static const tines_port_spec writer_ports[] = {
 #define WRITER_NAME { "", 0 }
 #elif defined(FAULT_UTF8_NODE_NAME)
 #define WRITER_NAME LIT("Wr\xff\xfeter")
+#elif defined(FAULT_GARBAGE_NODE_NAME)
+#define WRITER_NAME { (const char *)0x2000, 6 }
 #else
 #define WRITER_NAME LIT("Writer")
 #endif
@@ -192,12 +202,18 @@ static const tines_plugin_descriptor descriptor = {
     TINES_DESCRIPTOR_SIZES,
     .name = PLUGIN_NAME,
     .version = LIT("0.1.0"),
-#ifdef FAULT_NULL_NODES
+#if defined(FAULT_NULL_NODES)
     .nodes = NULL,
+#elif defined(FAULT_GARBAGE_NODES)
+    .nodes = (const tines_node_type *)0x1000, /* an address nothing is mapped at */
 #else
     .nodes = nodes,
 #endif
+#ifdef FAULT_HUGE_COUNT
+    .n_nodes = (size_t)1 << 40,
+#else
     .n_nodes = sizeof nodes / sizeof nodes[0],
+#endif
 #ifdef FAULT_NULL_SERVICES
     .services = NULL,
 #else
