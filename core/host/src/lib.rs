@@ -305,8 +305,12 @@ impl Session {
 pub fn scan(search: &SearchPath) -> (Vec<Plugin>, Vec<String>) {
     let mut ok: Vec<Plugin> = Vec::new();
     let mut bad = Vec::new();
+    // Each file is opened in a child process first, where one whose initialisers or
+    // entry point crash or hang cannot take the listing down with it.
+    let probe = isolate::program().is_ok();
     for f in search.candidates() {
-        match loader::load(&f) {
+        let checked = if probe { isolate::probe(&f) } else { Ok(()) };
+        match checked.and_then(|()| loader::load(&f)) {
             Ok(p) if ok.iter().any(|o| o.name == p.name) => {}
             Ok(p) => ok.push(p),
             // Libraries that are not plugins at all are simply not listed; anything else

@@ -390,3 +390,40 @@ fn a_rust_sdk_plugin_runs_isolated_tasks_and_panics_included() {
         .2;
     assert_eq!(slow.halted, 1);
 }
+
+#[test]
+fn a_scan_survives_plugins_that_crash_while_loading() {
+    let dir = scratch("scan");
+    for (define, name) in [
+        ("FAULT_CRASH_ON_LOAD", "libonload.so"),
+        ("FAULT_CRASH_IN_ENTRY", "libinentry.so"),
+    ] {
+        let p = c_plugin("faulty_plugin.c", &[define], name);
+        std::fs::copy(&p, dir.join(name)).unwrap();
+    }
+    std::fs::copy(crashy(), dir.join("libcrashy.so")).unwrap();
+    let search = tines_host::SearchPath {
+        dirs: vec![(dir.clone(), "test".into())],
+    };
+    let (ok, bad) = tines_host::scan(&search);
+    let names: Vec<&str> = ok.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["crashy"],
+        "the sound plugin is listed; refused: {bad:?}"
+    );
+    let all = bad.join("\n");
+    assert!(
+        all.contains("libonload.so") && all.contains("died of SIGSEGV (signal 11) during loading"),
+        "{all}"
+    );
+    assert!(
+        all.contains("libinentry.so") && all.contains("died of SIGABRT"),
+        "{all}"
+    );
+    // Isolated, such a plugin is refused with the same words, and the host lives.
+    let e = session(&[isolated(&dir.join("libonload.so"), None)], "")
+        .err()
+        .unwrap();
+    assert!(e.contains("libonload.so") && e.contains("SIGSEGV"), "{e}");
+}

@@ -11,11 +11,14 @@
  *   "input"  writes its input port `src`;        "range"  writes port #99;
  *   "read"   reads port #99 and its output port; "good"   writes `dst` = src.
  * Garbage pointers (-DFAULT_GARBAGE_NODES, _NODE_NAME, _DEFAULT) point at addresses
- * nothing is mapped at; -DFAULT_HUGE_COUNT claims 2^40 node types.
+ * nothing is mapped at; -DFAULT_HUGE_COUNT claims 2^40 node types. -DFAULT_CRASH_ON_LOAD
+ * segfaults in a constructor (inside dlopen), -DFAULT_CRASH_IN_ENTRY aborts in
+ * tines_plugin_entry.
  * It records whether the host accepted the call in `ok` and the host's message in
  * `error`, and always returns SUCCESS, so the test can look at what the host did.
  */
 #include <stddef.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -222,6 +225,21 @@ static const tines_plugin_descriptor descriptor = {
     .n_services = sizeof services / sizeof services[0],
 };
 
+#ifdef FAULT_CRASH_ON_LOAD
+/* Runs inside dlopen, before the host can look at anything. */
+__attribute__((constructor)) void tines_faulty_crash_on_load(void);
+__attribute__((constructor)) void tines_faulty_crash_on_load(void) {
+    /* A real fault (raise() would be swallowed by Rust's own SIGSEGV handler): the
+     * address is loaded at run time so the compiler cannot drop the store. */
+    volatile uintptr_t address = 8;
+    *(volatile int *)address = 1;
+}
+#endif
+
+#ifdef FAULT_CRASH_IN_ENTRY
+const tines_plugin_descriptor *tines_plugin_entry(void);
+const tines_plugin_descriptor *tines_plugin_entry(void) { abort(); }
+#else
 const tines_plugin_descriptor *tines_plugin_entry(void);
 const tines_plugin_descriptor *tines_plugin_entry(void) {
 #ifdef FAULT_NULL_DESCRIPTOR
@@ -230,3 +248,4 @@ const tines_plugin_descriptor *tines_plugin_entry(void) {
     return &descriptor;
 #endif
 }
+#endif

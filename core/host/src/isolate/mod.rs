@@ -55,12 +55,15 @@ const SLOW_CALL_TIMEOUT: Duration = Duration::from_secs(30);
 pub struct Isolation {
     /// How long one tick or halt may take before the child is killed.
     pub timeout: Duration,
+    /// How long loading the plugin or creating a node may take (models are read then).
+    pub load_timeout: Duration,
 }
 
 impl Default for Isolation {
     fn default() -> Self {
         Isolation {
             timeout: DEFAULT_TIMEOUT,
+            load_timeout: SLOW_CALL_TIMEOUT,
         }
     }
 }
@@ -118,6 +121,7 @@ pub struct Isolated {
     name: std::sync::OnceLock<String>,
     program: PathBuf,
     timeout: Duration,
+    load_timeout: Duration,
     inner: Mutex<Inner>,
 }
 
@@ -218,12 +222,7 @@ impl Isolated {
         inner.generation += 1;
         let mut o = Out::new(wire::LOAD);
         o.str(&self.path.display().to_string());
-        let reply = self.request(
-            inner,
-            &o.buf,
-            self.timeout.max(SLOW_CALL_TIMEOUT),
-            "loading",
-        )?;
+        let reply = self.request(inner, &o.buf, self.load_timeout, "loading")?;
         Ok(reply)
     }
 
@@ -413,6 +412,7 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
         name: std::sync::OnceLock::new(),
         program,
         timeout: iso.timeout,
+        load_timeout: iso.load_timeout.max(iso.timeout),
         inner: Mutex::new(Inner {
             proc: None,
             generation: 0,
@@ -581,7 +581,7 @@ impl IsolatedNode {
             }
         }
         let during = format!("the creation of {}", self.path);
-        let timeout = self.plugin.timeout.max(SLOW_CALL_TIMEOUT);
+        let timeout = self.plugin.load_timeout;
         self.plugin.request(inner, &o.buf, timeout, &during)?;
         self.generation = inner.generation;
         Ok(())
@@ -718,4 +718,17 @@ impl Isolated {
     pub fn restarts(&self) -> u64 {
         self.lock().restarts
     }
+}
+
+/// Loads `path` in a child process and ends it: whether the plugin passes the loader's
+/// checks without crashing or hanging (for scanning folders of unknown files).
+pub(crate) fn probe(path: &Path) -> Result<(), String> {
+    open(
+        path,
+        Isolation {
+            timeout: Duration::from_secs(5),
+            load_timeout: Duration::from_secs(5),
+        },
+    )
+    .map(drop)
 }
