@@ -401,7 +401,8 @@ unsafe fn service_type(
     // SAFETY: both function pointers were checked non-NULL.
     let s = &*raw;
     let interface = text(s.interface).map_err(|e| format!("{here}: interface {e}"))?;
-    check_identifier(&interface).map_err(|e| format!("{here}: interface {e}"))?;
+    // Plugin-defined interfaces carry their plugin's name (`tines-sim/World`).
+    check_label(&interface).map_err(|e| format!("{here}: interface {e}"))?;
     let doc = text(s.doc).map_err(|e| format!("{here}: doc {e}"))?;
     check_vtable(&interface, s.vtable).map_err(|e| format!("{here}: {e}"))?;
     Ok(PluginServiceType {
