@@ -682,10 +682,8 @@ impl Node for IsolatedNode {
                 s
             }
             Err(reason) => {
+                // The engine reports the failure with its reason, once.
                 self.running = false;
-                if reason.starts_with("isolated plugin") {
-                    tracing::error!(node = %ctx.path(), "{reason}");
-                }
                 ctx.fail(reason)
             }
         }
