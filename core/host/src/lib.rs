@@ -236,6 +236,11 @@ impl Session {
         if !diags.is_empty() {
             return Err(LoadError { diagnostics: diags });
         }
+        for p in &plugins {
+            if let loader::Backend::Isolated(iso) = &p.backend {
+                iso.attach_services(&services);
+            }
+        }
         Ok(Session {
             search,
             plugins,

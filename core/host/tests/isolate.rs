@@ -33,8 +33,10 @@ fn c_plugin(source: &str, defines: &[&str], name: &str) -> PathBuf {
         .arg("-I")
         .arg(tines_abi::HEADER_DIR);
     if defines.is_empty() {
-        // A fault switch may leave a function unused; the clean builds stay warning-free.
         c.arg("-Werror");
+    } else {
+        // A fault switch leaves the part it replaces unused.
+        c.args(["-Wno-unused-function", "-Wno-unused-const-variable"]);
     }
     for d in defines {
         c.arg(format!("-D{d}"));
@@ -297,6 +299,31 @@ fn tensors_cross_through_shared_memory() {
             "n {n}: sum {sum}"
         );
     }
+}
+
+#[test]
+fn isolated_nodes_use_the_host_s_robot_through_a_proxy() {
+    let s = session(
+        &[
+            format!("{:?}", rust_plugin().display().to_string()),
+            isolated(&crashy(), None),
+        ],
+        "services:\n  arm: {type: FakeRobot, config: {x: 0.4}}\n",
+    )
+    .unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    RobotX: {robot: arm, x: \"{x}\"}\n");
+    for _ in 0..3 {
+        assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+        assert_eq!(
+            l.tree.blackboard().get_by_name("x").unwrap().as_f64(),
+            Some(0.4)
+        );
+    }
+    // A service that is not configured is a load-time error, as in process.
+    let p = scratch("tree").join("tree.yaml");
+    std::fs::write(&p, "trees:\n  t:\n    RobotX: {robot: nothere}\n").unwrap();
+    let e = s.compile(TreeSource::read(&p)).err().unwrap().to_string();
+    assert!(e.contains("no Robot service by that name"), "{e}");
 }
 
 #[test]

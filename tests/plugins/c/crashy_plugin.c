@@ -10,6 +10,9 @@
  *                  "exit" calls exit(7), "hang" never returns, "running" returns
  *                  RUNNING, "fail" fails with a reason, "none" succeeds. Logs each tick.
  * Double (action)  in input: tensor (f32); out output: tensor. output = 2 * input.
+ * RobotX (action)  in robot: string = "robot"; out x: float. Looks the Robot service up
+ *                  when created; each tick reads its state, writes the fork's x, and
+ *                  calls stop. Under isolation the service is the host's, proxied.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <signal.h>
@@ -108,6 +111,59 @@ static void *double_create(const tines_host_api *host, tines_init *init) {
     return malloc(1);
 }
 
+typedef struct robot_x {
+    const tines_robot_vtable *vt;
+    void *handle;
+} robot_x;
+
+static void *robot_x_create(const tines_host_api *host, tines_init *init) {
+    HOST = host;
+    tines_value name;
+    if (!host->init_literal(init, 0, &name) || name.type != TINES_TYPE_STRING) {
+        host->init_error(init, tines_str_from("`robot` must be a literal name"));
+        return NULL;
+    }
+    tines_service_ref ref;
+    if (!host->get_service(name.as.s, tines_str_from("Robot"), &ref)) {
+        host->init_error(init, tines_str_from("no Robot service by that name"));
+        return NULL;
+    }
+    const tines_robot_vtable *vt = ref.vtable;
+    if (vt->struct_size != sizeof(tines_robot_vtable)) {
+        host->init_error(init, tines_str_from("Robot table of another size"));
+        return NULL;
+    }
+    robot_x *self = malloc(sizeof *self);
+    if (!self) return NULL;
+    self->vt = vt;
+    self->handle = ref.handle;
+    return self;
+}
+
+static tines_status robot_x_tick(void *p, tines_ctx *ctx) {
+    robot_x *self = p;
+    tines_robot_state st;
+    tines_str err = { NULL, 0 };
+    if (!self->vt->state(self->handle, &st, &err)) {
+        HOST->set_failure(ctx, err);
+        return TINES_FAILURE;
+    }
+    if (!self->vt->stop(self->handle, &err)) {
+        HOST->set_failure(ctx, err);
+        return TINES_FAILURE;
+    }
+    tines_value x = { .type = TINES_TYPE_FLOAT, .as.f = st.pose.position[0] };
+    return HOST->set_output(ctx, 1, &x, &err) ? TINES_SUCCESS : TINES_FAILURE;
+}
+
+static const tines_value robot_default = { .type = TINES_TYPE_STRING, .as.s = LIT("robot") };
+
+static const tines_port_spec robot_x_ports[] = {
+    { .name = LIT("robot"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .default_value = &robot_default,
+      .doc = LIT("the Robot service") },
+    { .name = LIT("x"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("fork x, m") },
+};
+
 static const tines_value how_default = { .type = TINES_TYPE_STRING, .as.s = LIT("none") };
 static const tines_value after_default = { .type = TINES_TYPE_INT, .as.i = 1 };
 
@@ -129,11 +185,13 @@ static const tines_node_type nodes[] = {
       .n_ports = 3, .create = crash_create, .tick = crash_tick, .halt = crash_halt, .destroy = destroy },
     { .name = LIT("Double"), .kind = TINES_KIND_ACTION, .doc = LIT("output = 2 * input"), .ports = double_ports,
       .n_ports = 2, .create = double_create, .tick = double_tick, .halt = no_halt, .destroy = destroy },
+    { .name = LIT("RobotX"), .kind = TINES_KIND_ACTION, .doc = LIT("reads the robot's x"), .ports = robot_x_ports,
+      .n_ports = 2, .create = robot_x_create, .tick = robot_x_tick, .halt = no_halt, .destroy = destroy },
 };
 
 static const tines_plugin_descriptor descriptor = {
     TINES_ABI_VERSION, TINES_DESCRIPTOR_SIZES, .name = LIT("crashy"), .version = LIT("0.1.0"),
-    .nodes = nodes, .n_nodes = 2, .services = NULL, .n_services = 0,
+    .nodes = nodes, .n_nodes = 3, .services = NULL, .n_services = 0,
 };
 
 const tines_plugin_descriptor *tines_plugin_entry(void);

@@ -107,6 +107,7 @@ fn watch_parent() {
 
 fn serve() -> Result<(), String> {
     watch_parent();
+    super::services::child_init();
     let shm = Shm::inherited()?;
     let (mut rx, mut tx) = protocol_files()?;
     let mut plugin: Option<Plugin> = None;
@@ -430,13 +431,34 @@ unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str
     init(i).error = Some(message.to_string_lossy());
 }
 
-/// Services live in the host's address space, out of reach of an isolated plugin.
+/// The host's Robot and ForceTorque services, through proxies; anything else is
+/// answered false, with the reason logged.
 unsafe extern "C" fn get_service(
-    _: abi::tines_str,
-    _: abi::tines_str,
-    _: *mut abi::tines_service_ref,
+    name: abi::tines_str,
+    interface: abi::tines_str,
+    out: *mut abi::tines_service_ref,
 ) -> bool {
-    false
+    let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
+    match super::services::lookup(&name, &interface) {
+        Ok(r) => {
+            if let Some(o) = out.as_mut() {
+                *o = r;
+            }
+            true
+        }
+        Err(e) => {
+            let mut logs = LOGS.lock().unwrap_or_else(|e| e.into_inner());
+            if logs.len() < MAX_LOGS {
+                logs.push(LogRecord {
+                    level: abi::TINES_LEVEL_WARN,
+                    target: "tines::isolate".into(),
+                    message: e,
+                    fields: String::new(),
+                });
+            }
+            false
+        }
+    }
 }
 
 unsafe extern "C" fn now() -> f64 {

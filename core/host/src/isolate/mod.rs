@@ -13,11 +13,13 @@
 //! again in the new child when next ticked; one that was RUNNING when its process died
 //! fails once, since its progress is gone.
 //!
-//! What an isolated plugin cannot do: use services (they live in the host's address
-//! space, so `get_service` answers false in the child), provide services (the config
-//! refuses them), or nest spans (events are forwarded, spans are not).
+//! Services stay in the host: an isolated plugin's nodes reach the host's Robot and
+//! ForceTorque services through proxies ([`services`]); Camera and plugin-defined
+//! interfaces are not passed through, an isolated plugin cannot provide services (the
+//! config refuses them), and spans are not carried (log events are).
 
 mod child;
+mod services;
 mod shm;
 mod wire;
 
@@ -122,6 +124,8 @@ pub struct Isolated {
     program: PathBuf,
     timeout: Duration,
     load_timeout: Duration,
+    /// The session's services, which the child's proxies call.
+    services: Arc<Mutex<Option<std::sync::Weak<crate::services::ServiceTable>>>>,
     inner: Mutex<Inner>,
 }
 
@@ -188,18 +192,34 @@ impl Isolated {
     /// Starts a child and loads the plugin in it; returns the LOADED reply's body.
     fn spawn(&self, inner: &mut Inner) -> Result<Vec<u8>, Fault> {
         inner.proc = None;
-        let fd = inner.shm.raw_fd();
+        let shm_fd = inner.shm.raw_fd();
+        // The service pipes: the child's requests to the host, the host's replies.
+        let (req_r, req_w) = pipe().map_err(Fault::Died)?;
+        let (rep_r, rep_w) = pipe().map_err(Fault::Died)?;
+        let (child_req, child_rep) = (req_w.as_raw_fd(), rep_r.as_raw_fd());
         let mut cmd = Command::new(&self.program);
         cmd.stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit());
-        // SAFETY: between fork and exec only async-signal-safe calls: dup2, fcntl, setpgid.
+        // SAFETY: between fork and exec only async-signal-safe calls: fcntl, dup2, setpgid.
         unsafe {
             cmd.pre_exec(move || {
-                if fd == shm::CHILD_FD {
-                    libc::fcntl(fd, libc::F_SETFD, 0);
-                } else if libc::dup2(fd, shm::CHILD_FD) < 0 {
-                    return Err(std::io::Error::last_os_error());
+                // Out of the way first, so that placing one cannot overwrite another.
+                let mut high = [0; 3];
+                for (h, fd) in high.iter_mut().zip([shm_fd, child_req, child_rep]) {
+                    *h = libc::fcntl(fd, libc::F_DUPFD_CLOEXEC, 10);
+                    if *h < 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                }
+                for (h, at) in high.iter().zip([
+                    shm::CHILD_FD,
+                    services::CHILD_REQUESTS_FD,
+                    services::CHILD_REPLIES_FD,
+                ]) {
+                    if libc::dup2(*h, at) < 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
                 }
                 // Its own process group: Ctrl-C at a terminal reaches the host, which
                 // halts the tree (the plugin's halt included) and then ends the child.
@@ -210,6 +230,10 @@ impl Isolated {
         let mut child = cmd
             .spawn()
             .map_err(|e| Fault::Died(format!("cannot start {}: {e}", self.program.display())))?;
+        // The child's ends are its own now; the host keeps the others, served by a thread
+        // that ends when the child does.
+        drop((req_w, rep_r));
+        services::serve(req_r.into(), rep_w.into(), self.services.clone());
         let (Some(tx), Some(rx)) = (child.stdin.take(), child.stdout.take()) else {
             return Err(Fault::Died("the child has no pipes".into()));
         };
@@ -347,6 +371,25 @@ impl Isolated {
     }
 }
 
+fn pipe() -> Result<(std::os::fd::OwnedFd, std::os::fd::OwnedFd), String> {
+    use std::os::fd::FromRawFd;
+    let mut fds = [0; 2];
+    // SAFETY: pipe2 fills two descriptors we then own.
+    if unsafe { libc::pipe2(fds.as_mut_ptr(), libc::O_CLOEXEC) } != 0 {
+        return Err(format!(
+            "cannot create a pipe: {}",
+            std::io::Error::last_os_error()
+        ));
+    }
+    // SAFETY: fresh descriptors from pipe2.
+    Ok(unsafe {
+        (
+            std::os::fd::OwnedFd::from_raw_fd(fds[0]),
+            std::os::fd::OwnedFd::from_raw_fd(fds[1]),
+        )
+    })
+}
+
 enum ReadError {
     Timeout,
     Eof,
@@ -413,6 +456,7 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
         program,
         timeout: iso.timeout,
         load_timeout: iso.load_timeout.max(iso.timeout),
+        services: Arc::new(Mutex::new(None)),
         inner: Mutex::new(Inner {
             proc: None,
             generation: 0,
@@ -712,6 +756,11 @@ impl Drop for IsolatedNode {
 }
 
 impl Isolated {
+    /// Gives the child's service proxies the session's services.
+    pub(crate) fn attach_services(&self, table: &Arc<crate::services::ServiceTable>) {
+        *self.services.lock().unwrap_or_else(|e| e.into_inner()) = Some(Arc::downgrade(table));
+    }
+
     /// How many times the child died or hung and was replaced.
     pub fn restarts(&self) -> u64 {
         self.lock().restarts
