@@ -327,6 +327,29 @@ fn isolated_nodes_use_the_host_s_robot_through_a_proxy() {
 }
 
 #[test]
+fn isolated_nodes_read_the_host_s_force_torque_sensor_through_a_proxy() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let s = session(
+        &[
+            format!("{:?}", faulty.display().to_string()),
+            isolated(&rust_plugin(), None),
+        ],
+        "services:\n  ft: {type: FaultyFt}\n",
+    )
+    .unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    ReadForce: {sensor: ft, n: 10, mean: \"{m}\"}\n",
+    );
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    assert_eq!(st, Status::Success, "{log}");
+    assert_eq!(
+        l.tree.blackboard().get_by_name("m").unwrap().as_f64(),
+        Some(5.0)
+    );
+}
+
+#[test]
 fn isolated_plugins_cannot_serve_services() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let e = session(

@@ -174,6 +174,25 @@ static const tines_robot_vtable robot_vtable = {
     .stop = r_stop,
 };
 
+/* A force/torque sensor that always reads F = (3, 4, 0) N: |F| = 5. */
+static size_t ft_read(void *s, tines_ft_sample *out, size_t capacity, double timeout) {
+    (void)s;
+    (void)timeout;
+    size_t n = capacity < 4 ? capacity : 4;
+    for (size_t i = 0; i < n; i++) {
+        tines_ft_sample x = { .stamp = 0.001 * (double)i, .force = { 3.0, 4.0, 0.0 }, .torque = { 0.0, 0.0, 0.0 } };
+        out[i] = x;
+    }
+    return n;
+}
+static bool ft_tare(void *s, tines_str *e) { (void)s; (void)e; return true; }
+static tines_ft_health ft_health(void *s, tines_str *d) { (void)s; *d = tines_str_from("fine"); return TINES_FT_HEALTHY; }
+static double ft_rate(void *s) { (void)s; return 1000.0; }
+
+static const tines_ft_vtable ft_vtable = {
+    .struct_size = sizeof(tines_ft_vtable), .read = ft_read, .tare = ft_tare, .health = ft_health, .rate_hz = ft_rate,
+};
+
 static void *svc_create(const tines_host_api *host, tines_init *init) {
     (void)host;
     (void)init;
@@ -188,6 +207,8 @@ static const tines_service_type services[] = {
     { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("does nothing"), .create = svc_create,
       .vtable = &robot_vtable, .destroy = destroy },
 #endif
+    { .name = LIT("FaultyFt"), .interface = LIT("ForceTorque"), .doc = LIT("reads |F| = 5 N"), .create = svc_create,
+      .vtable = &ft_vtable, .destroy = destroy },
 };
 
 #if defined(FAULT_NULL_PLUGIN_NAME)
