@@ -86,7 +86,7 @@ fn null_tables_with_counts_are_refused() {
     );
     refused(
         "FAULT_NULL_SERVICES",
-        &["service table is NULL but its count is 2"],
+        &["service table is NULL but its count is 3"],
     );
     refused(
         "FAULT_NULL_PORTS",

@@ -350,6 +350,35 @@ fn isolated_nodes_read_the_host_s_force_torque_sensor_through_a_proxy() {
 }
 
 #[test]
+fn isolated_nodes_capture_the_host_s_camera_through_a_proxy() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let s = session(
+        &[
+            format!("{:?}", faulty.display().to_string()),
+            isolated(&crashy(), None),
+        ],
+        "services:\n  camera: {type: FaultyCamera}\n",
+    )
+    .unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Look: {mean: \"{m}\", depth: \"{d}\", width: \"{w}\"}\n",
+    );
+    for _ in 0..3 {
+        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+        assert_eq!(st, Status::Success, "{log}");
+        let bb = l.tree.blackboard();
+        assert_eq!(
+            bb.get_by_name("m").unwrap().as_f64(),
+            Some(8.5),
+            "mean of 0..17"
+        );
+        assert_eq!(bb.get_by_name("d").unwrap().as_f64(), Some(0.5));
+        assert_eq!(bb.get_by_name("w").unwrap().as_int(), Some(3));
+    }
+}
+
+#[test]
 fn isolated_plugins_cannot_serve_services() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let e = session(

@@ -17,6 +17,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <signal.h>
 #include <stdlib.h>
+#include <stdint.h>
 #include <string.h>
 #include <time.h>
 
@@ -164,6 +165,55 @@ static const tines_port_spec robot_x_ports[] = {
     { .name = LIT("x"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("fork x, m") },
 };
 
+/* Look: captures a frame from the Camera `camera`, writes the mean of its RGB bytes, the
+ * first depth and the width, and releases the frame. */
+typedef struct look {
+    const tines_camera_vtable *vt;
+    void *handle;
+} look;
+
+static void *look_create(const tines_host_api *host, tines_init *init) {
+    HOST = host;
+    tines_service_ref ref;
+    if (!host->get_service(tines_str_from("camera"), tines_str_from("Camera"), &ref)) {
+        host->init_error(init, tines_str_from("no Camera service `camera`"));
+        return NULL;
+    }
+    look *self = malloc(sizeof *self);
+    if (!self) return NULL;
+    self->vt = ref.vtable;
+    self->handle = ref.handle;
+    return self;
+}
+
+static tines_status look_tick(void *p, tines_ctx *ctx) {
+    look *self = p;
+    tines_frame f;
+    tines_str err = { NULL, 0 };
+    if (!self->vt->capture(self->handle, &f, &err)) {
+        HOST->set_failure(ctx, err);
+        return TINES_FAILURE;
+    }
+    double sum = 0;
+    const uint8_t *px = f.rgb.data;
+    for (size_t i = 0; i < f.rgb.len; i++) sum += px[i];
+    const float *d = f.depth.data;
+    tines_value mean = { .type = TINES_TYPE_FLOAT, .as.f = f.rgb.len ? sum / (double)f.rgb.len : 0 };
+    tines_value depth = { .type = TINES_TYPE_FLOAT, .as.f = f.depth.len ? d[0] : -1 };
+    tines_value width = { .type = TINES_TYPE_INT, .as.i = f.intrinsics.width };
+    HOST->set_output(ctx, 0, &mean, &err);
+    HOST->set_output(ctx, 1, &depth, &err);
+    HOST->set_output(ctx, 2, &width, &err);
+    self->vt->release_frame(self->handle, f.token);
+    return TINES_SUCCESS;
+}
+
+static const tines_port_spec look_ports[] = {
+    { .name = LIT("mean"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("mean RGB byte") },
+    { .name = LIT("depth"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("first depth, m") },
+    { .name = LIT("width"), .type = TINES_TYPE_INT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("frame width") },
+};
+
 static const tines_value how_default = { .type = TINES_TYPE_STRING, .as.s = LIT("none") };
 static const tines_value after_default = { .type = TINES_TYPE_INT, .as.i = 1 };
 
@@ -187,11 +237,13 @@ static const tines_node_type nodes[] = {
       .n_ports = 2, .create = double_create, .tick = double_tick, .halt = no_halt, .destroy = destroy },
     { .name = LIT("RobotX"), .kind = TINES_KIND_ACTION, .doc = LIT("reads the robot's x"), .ports = robot_x_ports,
       .n_ports = 2, .create = robot_x_create, .tick = robot_x_tick, .halt = no_halt, .destroy = destroy },
+    { .name = LIT("Look"), .kind = TINES_KIND_ACTION, .doc = LIT("reads a camera frame"), .ports = look_ports,
+      .n_ports = 3, .create = look_create, .tick = look_tick, .halt = no_halt, .destroy = destroy },
 };
 
 static const tines_plugin_descriptor descriptor = {
     TINES_ABI_VERSION, TINES_DESCRIPTOR_SIZES, .name = LIT("crashy"), .version = LIT("0.1.0"),
-    .nodes = nodes, .n_nodes = 3, .services = NULL, .n_services = 0,
+    .nodes = nodes, .n_nodes = 4, .services = NULL, .n_services = 0,
 };
 
 const tines_plugin_descriptor *tines_plugin_entry(void);

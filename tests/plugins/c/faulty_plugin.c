@@ -193,6 +193,31 @@ static const tines_ft_vtable ft_vtable = {
     .struct_size = sizeof(tines_ft_vtable), .read = ft_read, .tare = ft_tare, .health = ft_health, .rate_hz = ft_rate,
 };
 
+/* A camera whose every frame is 2 x 3 pixels, RGB 0..17, depth 0.5 m everywhere. */
+static const uint8_t cam_rgb[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const float cam_depth[6] = { 0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f };
+static const size_t cam_rgb_shape[3] = { 2, 3, 3 };
+static const size_t cam_depth_shape[2] = { 2, 3 };
+static int cam_released;
+
+static bool cam_capture(void *s, tines_frame *out, tines_str *e) {
+    (void)s;
+    (void)e;
+    memset(out, 0, sizeof *out);
+    out->stamp = 1.25;
+    out->rgb = (tines_tensor){ .dtype = TINES_DTYPE_U8, .shape = cam_rgb_shape, .ndim = 3, .data = cam_rgb, .len = 18 };
+    out->depth = (tines_tensor){ .dtype = TINES_DTYPE_F32, .shape = cam_depth_shape, .ndim = 2, .data = cam_depth, .len = 6 };
+    out->intrinsics = (tines_intrinsics){ .fx = 100, .fy = 100, .cx = 1.5, .cy = 1, .width = 3, .height = 2 };
+    out->camera_to_robot.orientation[3] = 1.0;
+    out->token = &cam_released;
+    return true;
+}
+static void cam_release(void *s, void *token) { (void)s; (*(int *)token)++; }
+
+static const tines_camera_vtable cam_vtable = {
+    .struct_size = sizeof(tines_camera_vtable), .capture = cam_capture, .release_frame = cam_release,
+};
+
 static void *svc_create(const tines_host_api *host, tines_init *init) {
     (void)host;
     (void)init;
@@ -209,6 +234,8 @@ static const tines_service_type services[] = {
 #endif
     { .name = LIT("FaultyFt"), .interface = LIT("ForceTorque"), .doc = LIT("reads |F| = 5 N"), .create = svc_create,
       .vtable = &ft_vtable, .destroy = destroy },
+    { .name = LIT("FaultyCamera"), .interface = LIT("Camera"), .doc = LIT("2 x 3 frames"), .create = svc_create,
+      .vtable = &cam_vtable, .destroy = destroy },
 };
 
 #if defined(FAULT_NULL_PLUGIN_NAME)

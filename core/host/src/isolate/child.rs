@@ -107,8 +107,8 @@ fn watch_parent() {
 
 fn serve() -> Result<(), String> {
     watch_parent();
-    super::services::child_init();
-    let shm = Shm::inherited()?;
+    super::services::child_init()?;
+    let shm = Shm::inherited(super::shm::CHILD_FD)?;
     let (mut rx, mut tx) = protocol_files()?;
     let mut plugin: Option<Plugin> = None;
     let mut instances: HashMap<u64, Instance> = HashMap::new();

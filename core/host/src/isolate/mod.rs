@@ -13,9 +13,9 @@
 //! again in the new child when next ticked; one that was RUNNING when its process died
 //! fails once, since its progress is gone.
 //!
-//! Services stay in the host: an isolated plugin's nodes reach the host's Robot and
-//! ForceTorque services through proxies ([`services`]); Camera and plugin-defined
-//! interfaces are not passed through, an isolated plugin cannot provide services (the
+//! Services stay in the host: an isolated plugin's nodes reach the host's Robot, Camera
+//! and ForceTorque services through proxies ([`services`]); plugin-defined interfaces
+//! are not passed through, an isolated plugin cannot provide services (the
 //! config refuses them), and spans are not carried (log events are).
 
 mod child;
@@ -126,6 +126,8 @@ pub struct Isolated {
     load_timeout: Duration,
     /// The session's services, which the child's proxies call.
     services: Arc<Mutex<Option<std::sync::Weak<crate::services::ServiceTable>>>>,
+    /// Where camera frames cross, written by the service thread.
+    service_shm: Arc<Shm>,
     inner: Mutex<Inner>,
 }
 
@@ -193,6 +195,7 @@ impl Isolated {
     fn spawn(&self, inner: &mut Inner) -> Result<Vec<u8>, Fault> {
         inner.proc = None;
         let shm_fd = inner.shm.raw_fd();
+        let service_shm_fd = self.service_shm.raw_fd();
         // The service pipes: the child's requests to the host, the host's replies.
         let (req_r, req_w) = pipe().map_err(Fault::Died)?;
         let (rep_r, rep_w) = pipe().map_err(Fault::Died)?;
@@ -205,8 +208,11 @@ impl Isolated {
         unsafe {
             cmd.pre_exec(move || {
                 // Out of the way first, so that placing one cannot overwrite another.
-                let mut high = [0; 3];
-                for (h, fd) in high.iter_mut().zip([shm_fd, child_req, child_rep]) {
+                let mut high = [0; 4];
+                for (h, fd) in high
+                    .iter_mut()
+                    .zip([shm_fd, child_req, child_rep, service_shm_fd])
+                {
                     *h = libc::fcntl(fd, libc::F_DUPFD_CLOEXEC, 10);
                     if *h < 0 {
                         return Err(std::io::Error::last_os_error());
@@ -216,6 +222,7 @@ impl Isolated {
                     shm::CHILD_FD,
                     services::CHILD_REQUESTS_FD,
                     services::CHILD_REPLIES_FD,
+                    shm::CHILD_SERVICE_FD,
                 ]) {
                     if libc::dup2(*h, at) < 0 {
                         return Err(std::io::Error::last_os_error());
@@ -233,7 +240,12 @@ impl Isolated {
         // The child's ends are its own now; the host keeps the others, served by a thread
         // that ends when the child does.
         drop((req_w, rep_r));
-        services::serve(req_r.into(), rep_w.into(), self.services.clone());
+        services::serve(
+            req_r.into(),
+            rep_w.into(),
+            self.services.clone(),
+            self.service_shm.clone(),
+        );
         let (Some(tx), Some(rx)) = (child.stdin.take(), child.stdout.take()) else {
             return Err(Fault::Died("the child has no pipes".into()));
         };
@@ -457,6 +469,7 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
         timeout: iso.timeout,
         load_timeout: iso.load_timeout.max(iso.timeout),
         services: Arc::new(Mutex::new(None)),
+        service_shm: Arc::new(Shm::create().map_err(|e| format!("{shown}: {e}"))?),
         inner: Mutex::new(Inner {
             proc: None,
             generation: 0,

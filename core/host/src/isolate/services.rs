@@ -5,8 +5,10 @@
 //! them thread-safe, so a thread of the host answers the child's calls at any time, from
 //! the tick's thread or the plugin's own workers alike. In the child, `get_service` hands
 //! the plugin a proxy function table whose every call is one request and reply. Camera
-//! frames (large tensors) and plugin-defined interfaces (tables the host cannot know) are
-//! not proxied: `get_service` answers false for them and logs why.
+//! frames cross through a second shared region (the service thread writes a frame, the
+//! child copies it out before the call returns, so frames the plugin holds never move).
+//! Plugin-defined interfaces (tables the host cannot know) are not proxied:
+//! `get_service` answers false for them and logs why.
 
 use std::ffi::c_void;
 use std::fs::File;
@@ -14,7 +16,8 @@ use std::sync::{Arc, Mutex, Weak};
 
 use tines_abi as abi;
 
-use super::wire::{self, In, Out};
+use super::shm::Shm;
+use super::wire::{self, Arena, In, Out};
 use crate::services::ServiceTable;
 
 /// The child's ends, at these descriptor numbers.
@@ -30,12 +33,13 @@ const FT_READ: u8 = 6;
 const FT_TARE: u8 = 7;
 const FT_HEALTH: u8 = 8;
 const FT_RATE: u8 = 9;
+const CAMERA_CAPTURE: u8 = 10;
 
 /// Most F/T samples moved in one call.
 const MAX_SAMPLES: usize = 1 << 16;
 
 fn proxied(interface: &str) -> bool {
-    matches!(interface, "Robot" | "ForceTorque")
+    matches!(interface, "Robot" | "ForceTorque" | "Camera")
 }
 
 // ---- Host side -----------------------------------------------------------------------
@@ -45,6 +49,7 @@ pub(crate) fn serve(
     mut requests: File,
     mut replies: File,
     table: Arc<Mutex<Option<Weak<ServiceTable>>>>,
+    shm: Arc<Shm>,
 ) {
     std::thread::Builder::new()
         .name("tines-isolate-services".into())
@@ -55,7 +60,7 @@ pub(crate) fn serve(
                     .unwrap_or_else(|e| e.into_inner())
                     .as_ref()
                     .and_then(Weak::upgrade);
-                let reply = answer(&msg, table.as_deref()).unwrap_or_else(|e| {
+                let reply = answer(&msg, table.as_deref(), &shm).unwrap_or_else(|e| {
                     let mut o = Out::new(1);
                     o.u8(0).str(&format!("bad service request: {e}"));
                     o
@@ -77,13 +82,14 @@ fn ok_or_error(o: &mut Out, ok: bool, error: abi::tines_str) {
     }
 }
 
-fn answer(msg: &[u8], table: Option<&ServiceTable>) -> Result<Out, String> {
+fn answer(msg: &[u8], table: Option<&ServiceTable>, shm: &Shm) -> Result<Out, String> {
     let mut r = In::new(msg);
     let op = r.u8()?;
     let name = r.str()?;
     let interface = match op {
         LOOKUP => r.str()?,
         ROBOT_STATE..=ROBOT_STOP => "Robot".to_string(),
+        CAMERA_CAPTURE => "Camera".to_string(),
         _ => "ForceTorque".to_string(),
     };
     let found = table.and_then(|t| t.get(&name, &interface));
@@ -103,6 +109,23 @@ fn answer(msg: &[u8], table: Option<&ServiceTable>) -> Result<Out, String> {
     // handle is the live service's; services are thread-safe by the ABI's contract.
     unsafe {
         match op {
+            CAMERA_CAPTURE => {
+                let vt = &*(sref.vtable as *const abi::tines_camera_vtable);
+                let mut f: abi::tines_frame = std::mem::zeroed();
+                let ok = (vt.capture)(sref.handle, &mut f, &mut error);
+                ok_or_error(&mut o, ok, error);
+                if ok {
+                    let mut cursor = 0;
+                    let copied = put_frame(&mut o, &f, shm, &mut cursor);
+                    // The host's frame goes back at once: the child has its own copy.
+                    (vt.release_frame)(sref.handle, f.token);
+                    if let Err(e) = copied {
+                        let mut o = Out::new(1);
+                        o.u8(0).str(&format!("frame: {e}"));
+                        return Ok(o);
+                    }
+                }
+            }
             ROBOT_STATE | ROBOT_MOVE_TO | ROBOT_MOVE_VELOCITY | ROBOT_STOP => {
                 let vt = &*(sref.vtable as *const abi::tines_robot_vtable);
                 match op {
@@ -169,6 +192,33 @@ fn answer(msg: &[u8], table: Option<&ServiceTable>) -> Result<Out, String> {
     Ok(o)
 }
 
+unsafe fn put_frame(
+    o: &mut Out,
+    f: &abi::tines_frame,
+    shm: &Shm,
+    cursor: &mut usize,
+) -> Result<(), String> {
+    o.f64(f.stamp);
+    let i = f.intrinsics;
+    o.f64(i.fx)
+        .f64(i.fy)
+        .f64(i.cx)
+        .f64(i.cy)
+        .u32(i.width)
+        .u32(i.height);
+    let p = f.camera_to_robot;
+    for x in p.position.iter().chain(p.orientation.iter()) {
+        o.f64(*x);
+    }
+    for t in [f.rgb, f.depth] {
+        let mut v = abi::tines_value::zeroed();
+        v.ty = abi::TINES_TYPE_TENSOR;
+        v.as_.tensor = t;
+        o.value(&v, shm, cursor)?;
+    }
+    Ok(())
+}
+
 fn put_pose(o: &mut Out, p: &abi::tines_fork_pose) {
     for x in p.position {
         o.f64(x);
@@ -220,36 +270,47 @@ fn get_state(r: &mut In<'_>) -> Result<abi::tines_robot_state, String> {
 
 // ---- Child side ----------------------------------------------------------------------
 
-/// The child's ends of the service pipes; one call at a time.
-static PIPES: Mutex<Option<(File, File)>> = Mutex::new(None);
+/// The child's ends of the service pipes and the frame region; one call at a time.
+static PIPES: Mutex<Option<(File, File, Shm)>> = Mutex::new(None);
 
 thread_local! {
     /// The message behind the last failed proxied call on this thread.
     static ERROR: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
 }
 
-pub(crate) fn child_init() {
+pub(crate) fn child_init() -> Result<(), String> {
     use std::os::fd::FromRawFd;
+    let shm = Shm::inherited(super::shm::CHILD_SERVICE_FD)?;
     // SAFETY: the host put the pipes at these numbers before exec; nothing else owns them.
-    let pipes = unsafe {
+    let (tx, rx) = unsafe {
         (
             File::from_raw_fd(CHILD_REQUESTS_FD),
             File::from_raw_fd(CHILD_REPLIES_FD),
         )
     };
-    *PIPES.lock().unwrap_or_else(|e| e.into_inner()) = Some(pipes);
+    *PIPES.lock().unwrap_or_else(|e| e.into_inner()) = Some((tx, rx, shm));
+    Ok(())
 }
 
 /// One call to the host; the reply after its status byte, or the host's error.
 fn call(msg: &Out) -> Result<Vec<u8>, String> {
+    call_then(msg, |body, _| Ok(body.to_vec()))
+}
+
+/// One call to the host, with `then` run on the reply while the frame region still holds
+/// what the host put there for it.
+fn call_then<R>(
+    msg: &Out,
+    then: impl FnOnce(&[u8], &Shm) -> Result<R, String>,
+) -> Result<R, String> {
     let mut pipes = PIPES.lock().unwrap_or_else(|e| e.into_inner());
-    let (tx, rx) = pipes.as_mut().ok_or("no service pipe")?;
+    let (tx, rx, shm) = pipes.as_mut().ok_or("no service pipe")?;
     wire::write_frame(tx, &msg.buf).map_err(|e| format!("the host is gone ({e})"))?;
     let reply = wire::read_frame(rx).map_err(|e| format!("the host is gone ({e})"))?;
     let mut r = In::new(&reply);
     let _tag = r.u8()?;
     if r.u8()? == 1 {
-        Ok(reply[r.at()..].to_vec())
+        then(&reply[r.at()..], shm)
     } else {
         Err(r.str()?)
     }
@@ -263,7 +324,7 @@ struct Proxy {
 /// The child's `get_service`: a proxy for a Robot or ForceTorque the host has.
 pub(crate) fn lookup(name: &str, interface: &str) -> Result<abi::tines_service_ref, String> {
     if !proxied(interface) {
-        return Err(format!("service `{name}` ({interface}) is not available to an isolated plugin: only Robot and ForceTorque services are passed through"));
+        return Err(format!("service `{name}` ({interface}) is not available to an isolated plugin: only Robot, Camera and ForceTorque services are passed through"));
     }
     let mut o = Out::new(LOOKUP);
     o.str(name).str(interface);
@@ -271,10 +332,10 @@ pub(crate) fn lookup(name: &str, interface: &str) -> Result<abi::tines_service_r
     // One proxy per lookup, kept for the process's life: a plugin may hold the reference
     // anywhere, and lookups happen when nodes are created, not per tick.
     let handle = Box::into_raw(Box::new(Proxy { name: name.into() })).cast::<c_void>();
-    let vtable: *const c_void = if interface == "Robot" {
-        std::ptr::from_ref(&ROBOT_PROXY).cast()
-    } else {
-        std::ptr::from_ref(&FT_PROXY).cast()
+    let vtable: *const c_void = match interface {
+        "Robot" => std::ptr::from_ref(&ROBOT_PROXY).cast(),
+        "Camera" => std::ptr::from_ref(&CAMERA_PROXY).cast(),
+        _ => std::ptr::from_ref(&FT_PROXY).cast(),
     };
     Ok(abi::tines_service_ref { vtable, handle })
 }
@@ -443,4 +504,129 @@ static FT_PROXY: abi::tines_ft_vtable = abi::tines_ft_vtable {
     tare: ft_tare,
     health: ft_health,
     rate_hz: ft_rate,
+};
+
+/// A frame the plugin holds: its own copy of the pixels, freed by `release_frame`.
+struct HeldFrame {
+    rgb: Vec<u8>,
+    rgb_shape: Vec<usize>,
+    depth: Vec<u8>,
+    depth_shape: Vec<usize>,
+}
+
+/// An owned copy of a decoded tensor view: bytes and shape.
+unsafe fn own(t: &abi::tines_tensor) -> (Vec<u8>, Vec<usize>) {
+    let elem = if t.dtype == abi::TINES_DTYPE_F32 {
+        4
+    } else {
+        1
+    };
+    let bytes = if t.len == 0 {
+        Vec::new()
+    } else {
+        std::slice::from_raw_parts(t.data.cast::<u8>(), t.len * elem).to_vec()
+    };
+    let shape = if t.ndim == 0 {
+        Vec::new()
+    } else {
+        std::slice::from_raw_parts(t.shape, t.ndim).to_vec()
+    };
+    (bytes, shape)
+}
+
+unsafe extern "C" fn camera_capture(
+    h: *mut c_void,
+    out: *mut abi::tines_frame,
+    error: *mut abi::tines_str,
+) -> bool {
+    let Some(out) = out.as_mut() else {
+        return done(Err("frame is NULL".into()), error).is_some();
+    };
+    let mut o = Out::new(CAMERA_CAPTURE);
+    o.str(proxy_name(h));
+    let got = call_then(&o, |body, shm| {
+        let mut r = In::new(body);
+        let stamp = r.f64()?;
+        let intrinsics = abi::tines_intrinsics {
+            fx: r.f64()?,
+            fy: r.f64()?,
+            cx: r.f64()?,
+            cy: r.f64()?,
+            width: r.u32()?,
+            height: r.u32()?,
+        };
+        let mut x = [0f64; 7];
+        for v in &mut x {
+            *v = r.f64()?;
+        }
+        let mut arena = Arena::default();
+        let mut tensor = || -> Result<abi::tines_tensor, String> {
+            match r.value(shm, &mut arena)? {
+                // SAFETY: a view decoded just now; the union holds a tensor.
+                Some(v) if v.ty == abi::TINES_TYPE_TENSOR => Ok(unsafe { v.as_.tensor }),
+                _ => Err("a frame without its tensors".into()),
+            }
+        };
+        let (rgb, depth) = (tensor()?, tensor()?);
+        let ((rgb_bytes, rgb_shape), (depth_bytes, depth_shape)) = (own(&rgb), own(&depth));
+        let held = Box::new(HeldFrame {
+            rgb: rgb_bytes,
+            rgb_shape,
+            depth: depth_bytes,
+            depth_shape,
+        });
+        Ok((stamp, intrinsics, x, rgb, depth, held))
+    });
+    let Some((stamp, intrinsics, x, rgb, depth, held)) = done_with(got, error) else {
+        return false;
+    };
+    let held = Box::into_raw(held);
+    let h = &*held;
+    *out = abi::tines_frame {
+        stamp,
+        rgb: abi::tines_tensor {
+            dtype: rgb.dtype,
+            shape: h.rgb_shape.as_ptr(),
+            ndim: h.rgb_shape.len(),
+            data: h.rgb.as_ptr().cast(),
+            len: rgb.len,
+        },
+        depth: abi::tines_tensor {
+            dtype: depth.dtype,
+            shape: h.depth_shape.as_ptr(),
+            ndim: h.depth_shape.len(),
+            data: h.depth.as_ptr().cast(),
+            len: depth.len,
+        },
+        intrinsics,
+        camera_to_robot: abi::tines_pose {
+            position: [x[0], x[1], x[2]],
+            orientation: [x[3], x[4], x[5], x[6]],
+        },
+        token: held.cast(),
+    };
+    true
+}
+
+unsafe extern "C" fn camera_release(_: *mut c_void, token: *mut c_void) {
+    if !token.is_null() {
+        drop(Box::from_raw(token.cast::<HeldFrame>()));
+    }
+}
+
+/// As [`done`], for a call with a result.
+unsafe fn done_with<R>(r: Result<R, String>, error: *mut abi::tines_str) -> Option<R> {
+    match r {
+        Ok(v) => Some(v),
+        Err(e) => {
+            let _ = done(Err(e), error);
+            None
+        }
+    }
+}
+
+static CAMERA_PROXY: abi::tines_camera_vtable = abi::tines_camera_vtable {
+    struct_size: std::mem::size_of::<abi::tines_camera_vtable>() as u32,
+    capture: camera_capture,
+    release_frame: camera_release,
 };

@@ -10,8 +10,9 @@ use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 /// Address space reserved for the region; the file grows inside it as needed. More
 /// tensor bytes than this in one call is refused.
 pub(crate) const WINDOW: usize = 1 << 32;
-/// The descriptor number a child finds the region at.
+/// The descriptor numbers a child finds the tensor region and the service region at.
 pub(crate) const CHILD_FD: RawFd = 3;
+pub(crate) const CHILD_SERVICE_FD: RawFd = 6;
 
 pub(crate) struct Shm {
     fd: OwnedFd,
@@ -19,8 +20,11 @@ pub(crate) struct Shm {
 }
 
 // SAFETY: the mapping is plain memory owned by this value; the protocol has one request
-// in flight per region, so the two sides never write the same bytes at once.
+// in flight per region, so the two sides never write the same bytes at once, and on each
+// side one thread at a time uses a region (the tick's thread the tensor region, the
+// service thread the service region).
 unsafe impl Send for Shm {}
+unsafe impl Sync for Shm {}
 
 impl Shm {
     /// A new, empty region (the host's side).
@@ -37,10 +41,10 @@ impl Shm {
         Shm::map(unsafe { OwnedFd::from_raw_fd(fd) })
     }
 
-    /// The region a child was handed (the child's side).
-    pub(crate) fn inherited() -> Result<Shm, String> {
-        // SAFETY: the host put the region at CHILD_FD before exec; nothing else owns it.
-        let fd = unsafe { OwnedFd::from_raw_fd(CHILD_FD) };
+    /// A region a child was handed at descriptor `at` (the child's side).
+    pub(crate) fn inherited(at: RawFd) -> Result<Shm, String> {
+        // SAFETY: the host put the region at `at` before exec; nothing else owns it.
+        let fd = unsafe { OwnedFd::from_raw_fd(at) };
         Shm::map(fd)
     }
 
