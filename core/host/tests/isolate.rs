@@ -33,8 +33,10 @@ fn c_plugin(source: &str, defines: &[&str], name: &str) -> PathBuf {
         .arg("-I")
         .arg(tines_abi::HEADER_DIR);
     if defines.is_empty() {
-        // A fault switch may leave a function unused; the clean builds stay warning-free.
         c.arg("-Werror");
+    } else {
+        // A fault switch leaves the part it replaces unused.
+        c.args(["-Wno-unused-function", "-Wno-unused-const-variable"]);
     }
     for d in defines {
         c.arg(format!("-D{d}"));
@@ -164,6 +166,7 @@ fn survives(how: &str, timeout_ms: Option<u64>, want: &str) {
             "the counting node was made again in the new process"
         );
     }
+    assert_eq!(s.plugins[0].restarts(), Some(3), "one restart per crash");
     let crashes = l
         .tree
         .node_stats()
@@ -299,6 +302,83 @@ fn tensors_cross_through_shared_memory() {
 }
 
 #[test]
+fn isolated_nodes_use_the_host_s_robot_through_a_proxy() {
+    let s = session(
+        &[
+            format!("{:?}", rust_plugin().display().to_string()),
+            isolated(&crashy(), None),
+        ],
+        "services:\n  arm: {type: FakeRobot, config: {x: 0.4}}\n",
+    )
+    .unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    RobotX: {robot: arm, x: \"{x}\"}\n");
+    for _ in 0..3 {
+        assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+        assert_eq!(
+            l.tree.blackboard().get_by_name("x").unwrap().as_f64(),
+            Some(0.4)
+        );
+    }
+    // A service that is not configured is a load-time error, as in process.
+    let p = scratch("tree").join("tree.yaml");
+    std::fs::write(&p, "trees:\n  t:\n    RobotX: {robot: nothere}\n").unwrap();
+    let e = s.compile(TreeSource::read(&p)).err().unwrap().to_string();
+    assert!(e.contains("no Robot service by that name"), "{e}");
+}
+
+#[test]
+fn isolated_nodes_read_the_host_s_force_torque_sensor_through_a_proxy() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let s = session(
+        &[
+            format!("{:?}", faulty.display().to_string()),
+            isolated(&rust_plugin(), None),
+        ],
+        "services:\n  ft: {type: FaultyFt}\n",
+    )
+    .unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    ReadForce: {sensor: ft, n: 10, mean: \"{m}\"}\n",
+    );
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    assert_eq!(st, Status::Success, "{log}");
+    assert_eq!(
+        l.tree.blackboard().get_by_name("m").unwrap().as_f64(),
+        Some(5.0)
+    );
+}
+
+#[test]
+fn isolated_nodes_capture_the_host_s_camera_through_a_proxy() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let s = session(
+        &[
+            format!("{:?}", faulty.display().to_string()),
+            isolated(&crashy(), None),
+        ],
+        "services:\n  camera: {type: FaultyCamera}\n",
+    )
+    .unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Look: {mean: \"{m}\", depth: \"{d}\", width: \"{w}\"}\n",
+    );
+    for _ in 0..3 {
+        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+        assert_eq!(st, Status::Success, "{log}");
+        let bb = l.tree.blackboard();
+        assert_eq!(
+            bb.get_by_name("m").unwrap().as_f64(),
+            Some(8.5),
+            "mean of 0..17"
+        );
+        assert_eq!(bb.get_by_name("d").unwrap().as_f64(), Some(0.5));
+        assert_eq!(bb.get_by_name("w").unwrap().as_int(), Some(3));
+    }
+}
+
+#[test]
 fn isolated_plugins_cannot_serve_services() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let e = session(
@@ -346,4 +426,83 @@ fn isolation_settings_are_checked() {
         let e = session(&[entry], "").err().unwrap();
         assert!(e.contains("config.yaml:2:") && e.contains(want), "{e}");
     }
+}
+
+#[test]
+fn a_rust_sdk_plugin_runs_isolated_tasks_and_panics_included() {
+    let s = session(&[isolated(&rust_plugin(), None)], "").unwrap();
+    assert!(s.plugins[0].is_isolated());
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Sequence:\n      - Ping: {id: a, count: \"{n}\"}\n      - Fallback:\n          - Panicker: {}\n          - Echo: {value: \"{n}\", out: \"{e}\"}\n",
+    );
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    assert_eq!(st, Status::Success, "{log}");
+    assert!(
+        log.contains("panicked"),
+        "the SDK's panic guard works in the child: {log}"
+    );
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+    let bb = l.tree.blackboard();
+    assert_eq!(bb.get_by_name("n").unwrap().as_int(), Some(2));
+    assert_eq!(bb.get_by_name("e").unwrap().as_f64(), Some(2.0));
+    // A Task on the child's threads, halted by a Timeout.
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Timeout:\n      msec: 100\n      child:\n        Slow: {millis: 5000}\n",
+    );
+    let mut t = Duration::ZERO;
+    let mut status = Status::Running;
+    for _ in 0..10 {
+        status = s.tick(&mut l.tree, t);
+        if status != Status::Running {
+            break;
+        }
+        t += Duration::from_millis(50);
+    }
+    assert_eq!(status, Status::Failure, "the Timeout fired");
+    let slow = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Slow")
+        .unwrap()
+        .2;
+    assert_eq!(slow.halted, 1);
+}
+
+#[test]
+fn a_scan_survives_plugins_that_crash_while_loading() {
+    let dir = scratch("scan");
+    for (define, name) in [
+        ("FAULT_CRASH_ON_LOAD", "libonload.so"),
+        ("FAULT_CRASH_IN_ENTRY", "libinentry.so"),
+    ] {
+        let p = c_plugin("faulty_plugin.c", &[define], name);
+        std::fs::copy(&p, dir.join(name)).unwrap();
+    }
+    std::fs::copy(crashy(), dir.join("libcrashy.so")).unwrap();
+    let search = tines_host::SearchPath {
+        dirs: vec![(dir.clone(), "test".into())],
+    };
+    let (ok, bad) = tines_host::scan(&search);
+    let names: Vec<&str> = ok.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["crashy"],
+        "the sound plugin is listed; refused: {bad:?}"
+    );
+    let all = bad.join("\n");
+    assert!(
+        all.contains("libonload.so") && all.contains("died of SIGSEGV (signal 11) during loading"),
+        "{all}"
+    );
+    assert!(
+        all.contains("libinentry.so") && all.contains("died of SIGABRT"),
+        "{all}"
+    );
+    // Isolated, such a plugin is refused with the same words, and the host lives.
+    let e = session(&[isolated(&dir.join("libonload.so"), None)], "")
+        .err()
+        .unwrap();
+    assert!(e.contains("libonload.so") && e.contains("SIGSEGV"), "{e}");
 }

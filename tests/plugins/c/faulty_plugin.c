@@ -10,10 +10,15 @@
  * Writer (action) misuses the host API at run time, as its `mode` input says:
  *   "input"  writes its input port `src`;        "range"  writes port #99;
  *   "read"   reads port #99 and its output port; "good"   writes `dst` = src.
+ * Garbage pointers (-DFAULT_GARBAGE_NODES, _NODE_NAME, _DEFAULT) point at addresses
+ * nothing is mapped at; -DFAULT_HUGE_COUNT claims 2^40 node types. -DFAULT_CRASH_ON_LOAD
+ * segfaults in a constructor (inside dlopen), -DFAULT_CRASH_IN_ENTRY aborts in
+ * tines_plugin_entry.
  * It records whether the host accepted the call in `ok` and the host's message in
  * `error`, and always returns SUCCESS, so the test can look at what the host did.
  */
 #include <stddef.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -88,8 +93,14 @@ static const tines_value src_default = { .type = TINES_TYPE_FLOAT, .as.f = 1.5 }
 #define SRC_NAME LIT("src")
 #endif
 
+#ifdef FAULT_GARBAGE_DEFAULT
+#define SRC_DEFAULT ((const tines_value *)0x3000)
+#else
+#define SRC_DEFAULT (&src_default)
+#endif
+
 static const tines_port_spec writer_ports[] = {
-    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = &src_default,
+    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = SRC_DEFAULT,
                 .doc = LIT("a number") },
     [W_MODE] = { .name = LIT("mode"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .doc = LIT("what to misuse") },
     [W_DST] = { .name = LIT("dst"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("copy") },
@@ -104,6 +115,8 @@ static const tines_port_spec writer_ports[] = {
 #define WRITER_NAME { "", 0 }
 #elif defined(FAULT_UTF8_NODE_NAME)
 #define WRITER_NAME LIT("Wr\xff\xfeter")
+#elif defined(FAULT_GARBAGE_NODE_NAME)
+#define WRITER_NAME { (const char *)0x2000, 6 }
 #else
 #define WRITER_NAME LIT("Writer")
 #endif
@@ -161,6 +174,50 @@ static const tines_robot_vtable robot_vtable = {
     .stop = r_stop,
 };
 
+/* A force/torque sensor that always reads F = (3, 4, 0) N: |F| = 5. */
+static size_t ft_read(void *s, tines_ft_sample *out, size_t capacity, double timeout) {
+    (void)s;
+    (void)timeout;
+    size_t n = capacity < 4 ? capacity : 4;
+    for (size_t i = 0; i < n; i++) {
+        tines_ft_sample x = { .stamp = 0.001 * (double)i, .force = { 3.0, 4.0, 0.0 }, .torque = { 0.0, 0.0, 0.0 } };
+        out[i] = x;
+    }
+    return n;
+}
+static bool ft_tare(void *s, tines_str *e) { (void)s; (void)e; return true; }
+static tines_ft_health ft_health(void *s, tines_str *d) { (void)s; *d = tines_str_from("fine"); return TINES_FT_HEALTHY; }
+static double ft_rate(void *s) { (void)s; return 1000.0; }
+
+static const tines_ft_vtable ft_vtable = {
+    .struct_size = sizeof(tines_ft_vtable), .read = ft_read, .tare = ft_tare, .health = ft_health, .rate_hz = ft_rate,
+};
+
+/* A camera whose every frame is 2 x 3 pixels, RGB 0..17, depth 0.5 m everywhere. */
+static const uint8_t cam_rgb[18] = { 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17 };
+static const float cam_depth[6] = { 0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f };
+static const size_t cam_rgb_shape[3] = { 2, 3, 3 };
+static const size_t cam_depth_shape[2] = { 2, 3 };
+static int cam_released;
+
+static bool cam_capture(void *s, tines_frame *out, tines_str *e) {
+    (void)s;
+    (void)e;
+    memset(out, 0, sizeof *out);
+    out->stamp = 1.25;
+    out->rgb = (tines_tensor){ .dtype = TINES_DTYPE_U8, .shape = cam_rgb_shape, .ndim = 3, .data = cam_rgb, .len = 18 };
+    out->depth = (tines_tensor){ .dtype = TINES_DTYPE_F32, .shape = cam_depth_shape, .ndim = 2, .data = cam_depth, .len = 6 };
+    out->intrinsics = (tines_intrinsics){ .fx = 100, .fy = 100, .cx = 1.5, .cy = 1, .width = 3, .height = 2 };
+    out->camera_to_robot.orientation[3] = 1.0;
+    out->token = &cam_released;
+    return true;
+}
+static void cam_release(void *s, void *token) { (void)s; (*(int *)token)++; }
+
+static const tines_camera_vtable cam_vtable = {
+    .struct_size = sizeof(tines_camera_vtable), .capture = cam_capture, .release_frame = cam_release,
+};
+
 static void *svc_create(const tines_host_api *host, tines_init *init) {
     (void)host;
     (void)init;
@@ -175,6 +232,10 @@ static const tines_service_type services[] = {
     { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("does nothing"), .create = svc_create,
       .vtable = &robot_vtable, .destroy = destroy },
 #endif
+    { .name = LIT("FaultyFt"), .interface = LIT("ForceTorque"), .doc = LIT("reads |F| = 5 N"), .create = svc_create,
+      .vtable = &ft_vtable, .destroy = destroy },
+    { .name = LIT("FaultyCamera"), .interface = LIT("Camera"), .doc = LIT("2 x 3 frames"), .create = svc_create,
+      .vtable = &cam_vtable, .destroy = destroy },
 };
 
 #if defined(FAULT_NULL_PLUGIN_NAME)
@@ -192,12 +253,18 @@ static const tines_plugin_descriptor descriptor = {
     TINES_DESCRIPTOR_SIZES,
     .name = PLUGIN_NAME,
     .version = LIT("0.1.0"),
-#ifdef FAULT_NULL_NODES
+#if defined(FAULT_NULL_NODES)
     .nodes = NULL,
+#elif defined(FAULT_GARBAGE_NODES)
+    .nodes = (const tines_node_type *)0x1000, /* an address nothing is mapped at */
 #else
     .nodes = nodes,
 #endif
+#ifdef FAULT_HUGE_COUNT
+    .n_nodes = (size_t)1 << 40,
+#else
     .n_nodes = sizeof nodes / sizeof nodes[0],
+#endif
 #ifdef FAULT_NULL_SERVICES
     .services = NULL,
 #else
@@ -206,6 +273,21 @@ static const tines_plugin_descriptor descriptor = {
     .n_services = sizeof services / sizeof services[0],
 };
 
+#ifdef FAULT_CRASH_ON_LOAD
+/* Runs inside dlopen, before the host can look at anything. */
+__attribute__((constructor)) void tines_faulty_crash_on_load(void);
+__attribute__((constructor)) void tines_faulty_crash_on_load(void) {
+    /* A real fault (raise() would be swallowed by Rust's own SIGSEGV handler): the
+     * address is loaded at run time so the compiler cannot drop the store. */
+    volatile uintptr_t address = 8;
+    *(volatile int *)address = 1;
+}
+#endif
+
+#ifdef FAULT_CRASH_IN_ENTRY
+const tines_plugin_descriptor *tines_plugin_entry(void);
+const tines_plugin_descriptor *tines_plugin_entry(void) { abort(); }
+#else
 const tines_plugin_descriptor *tines_plugin_entry(void);
 const tines_plugin_descriptor *tines_plugin_entry(void) {
 #ifdef FAULT_NULL_DESCRIPTOR
@@ -214,3 +296,4 @@ const tines_plugin_descriptor *tines_plugin_entry(void) {
     return &descriptor;
 #endif
 }
+#endif
