@@ -190,7 +190,9 @@ fn alias_bomb_is_bounded() {
     let start = std::time::Instant::now();
     let e = one(&y);
     assert_has(&e, &["t.yaml:", "malformed YAML", "budget"]);
-    assert!(start.elapsed().as_secs() < 10, "bounded in time too");
+    // Loose: a blow-up would take minutes, and the test shares the CPU with the
+    // loader's other bombs running beside it.
+    assert!(start.elapsed().as_secs() < 30, "bounded in time too");
 }
 
 #[test]
@@ -339,4 +341,472 @@ fn missing_file() {
             .starts_with("/nonexistent/tree.yaml:1:1: cannot read tree file"),
         "{d}"
     );
+}
+
+// ---- Issue 13's "Inputs" cases ------------------------------------------------------
+
+/// Fails the test if `f` takes longer than `limit` (a hang would otherwise stall CI).
+fn within<T: Send + 'static>(
+    limit: std::time::Duration,
+    f: impl FnOnce() -> T + Send + 'static,
+) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    rx.recv_timeout(limit)
+        .unwrap_or_else(|_| panic!("took longer than {limit:?}"))
+}
+
+#[test]
+fn include_of_dev_zero_or_a_fifo_is_refused_at_once() {
+    let e = within(std::time::Duration::from_secs(5), || {
+        errors(&[(
+            "t.yaml",
+            b"include: [/dev/zero]\ntrees:\n  t: {AlwaysSuccess: {}}\n",
+        )])
+    });
+    assert_eq!(e.len(), 1, "{e:#?}");
+    assert_has(
+        &e[0],
+        &["t.yaml:1:11:", "/dev/zero", "a device, not a regular file"],
+    );
+    let d = tines_tests::scratch_dir("fifo");
+    let fifo = d.join("pipe.yaml");
+    let ok = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let tree = d.join("t.yaml");
+    std::fs::write(
+        &tree,
+        "include: [pipe.yaml]\ntrees:\n  t: {AlwaysSuccess: {}}\n",
+    )
+    .unwrap();
+    let e = within(std::time::Duration::from_secs(5), move || {
+        let s = Script::new();
+        TreeSource::read(&tree)
+            .compile(&registry(&s))
+            .err()
+            .expect("refused")
+            .to_string()
+    });
+    assert_has(
+        &e,
+        &["t.yaml:1:11:", "a FIFO (named pipe), not a regular file"],
+    );
+    // The root file itself, too.
+    let e = within(std::time::Duration::from_secs(5), || {
+        TreeSource::read(std::path::Path::new("/dev/zero"))
+            .read_errors()
+            .iter()
+            .map(|d| d.to_string())
+            .collect::<Vec<_>>()
+    });
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert_has(&e[0], &["/dev/zero:1:1:", "a device"]);
+}
+
+#[test]
+fn a_file_over_the_size_limit_is_cut_off_while_reading() {
+    let big = vec![b'#'; tines_engine::format::MAX_FILE_BYTES + 10];
+    let e = errors(&[("t.yaml", &big)]);
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert_has(&e[0], &["t.yaml:1:1:", "the limit is 16777216 bytes"]);
+}
+
+#[test]
+fn the_subtree_error_bomb_gives_one_error_quickly() {
+    // Nine levels of ten SubTrees over one misspelt leaf: 10^9 instances if expanded.
+    let mut y = String::from("main: l0\ntrees:\n");
+    for i in 0..9 {
+        y.push_str(&format!("  l{i}:\n    Sequence:\n"));
+        for _ in 0..10 {
+            y.push_str(&format!("      - SubTree: {{tree: l{}}}\n", i + 1));
+        }
+    }
+    y.push_str("  l9:\n    AlwaysSucces: {}\n");
+    let e = within(std::time::Duration::from_secs(10), move || {
+        errors(&[("t.yaml", y.as_bytes())])
+    });
+    assert_eq!(e.len(), 1, "{e:#?}");
+    assert_has(
+        &e[0],
+        &[
+            "unknown node type `AlwaysSucces`",
+            "did you mean `AlwaysSuccess`?",
+        ],
+    );
+}
+
+#[test]
+fn the_node_count_limit_is_said_once() {
+    let mut y = String::from("main: t\ntrees:\n  t:\n    Sequence:\n");
+    for _ in 0..1001 {
+        y.push_str("      - SubTree: {tree: k}\n");
+    }
+    y.push_str("  k:\n    Sequence:\n");
+    for _ in 0..1000 {
+        y.push_str("      - AlwaysSuccess: {}\n");
+    }
+    let e = within(std::time::Duration::from_secs(60), move || {
+        errors(&[("t.yaml", y.as_bytes())])
+    });
+    assert_eq!(e.len(), 1, "{e:#?}");
+    assert_has(&e[0], &["more than 1000000 nodes"]);
+}
+
+#[test]
+fn unknown_yaml_tags_are_refused() {
+    let e = one("trees:\n  t:\n    Sleep: {msec: !ms 5}\n");
+    assert_has(&e, &["t.yaml:3:23:", "unknown YAML tag `!ms`"]);
+    // The core schema's own tags still work.
+    let s = Script::new();
+    let p = write_files(
+        "tags",
+        &[("t.yaml", b"trees:\n  t:\n    Sleep: {msec: !!int 5}\n")],
+    );
+    assert!(TreeSource::read(&p).compile(&registry(&s)).is_ok());
+}
+
+#[test]
+fn tree_names_are_strings() {
+    for y in [
+        "trees:\n  [a]: {AlwaysSuccess: {}}\n",
+        "trees:\n  ~: {AlwaysSuccess: {}}\n",
+    ] {
+        let e = one(y);
+        assert_has(&e, &["t.yaml:2:3:", "a tree's name is a string"]);
+    }
+}
+
+#[test]
+fn children_given_as_a_mapping_are_refused() {
+    let e = one("trees:\n  t:\n    Sequence: {AlwaysSuccess: {}}\n");
+    assert_has(
+        &e,
+        &[
+            "t.yaml:3:16:",
+            "the children of Sequence are a list",
+            "`Sequence: [AlwaysSuccess: {...}, ...]`",
+        ],
+    );
+    let e = errors(&[(
+        "t.yaml",
+        b"trees:\n  t:\n    Sequence: {AlwaysSuccess: {}, AlwaysFailure: {}}\n",
+    )]);
+    assert_eq!(e.len(), 2, "one per child, no follow-on: {e:#?}");
+}
+
+#[test]
+fn a_misspelt_subtree_setting_gets_a_suggestion() {
+    let e = one("main: t\ntrees:\n  t:\n    SubTree: {tree: u, _autorempa: true}\n  u:\n    AlwaysSuccess: {}\n");
+    assert_has(
+        &e,
+        &[
+            "t.yaml:4:24:",
+            "unknown SubTree setting `_autorempa`",
+            "did you mean `_autoremap`?",
+        ],
+    );
+}
+
+#[test]
+fn an_unused_subtree_remap_is_refused() {
+    let e = one("main: t\ntrees:\n  t:\n    SubTree: {tree: u, tagret: \"{item}\"}\n  u:\n    Log: {message: \"{target}\"}\n");
+    assert_has(
+        &e,
+        &[
+            "t.yaml:4:24:",
+            "SubTree remaps `tagret`",
+            "tree `u` never uses `{tagret}`",
+        ],
+    );
+}
+
+#[test]
+fn malformed_entry_references_are_refused() {
+    for (v, col) in [("\"{item\"", 43), ("\"{{item}}\"", 43)] {
+        let e = one(&format!(
+            "trees:\n  t:\n    SetBlackboard: {{value: 1, output_key: {v}}}\n"
+        ));
+        assert_has(
+            &e,
+            &[
+                &format!("t.yaml:3:{col}:"),
+                "is not a well-formed blackboard entry",
+                "did you mean \"{item}\"?",
+            ],
+        );
+    }
+    // In a SubTree remap too.
+    let e = one("main: t\ntrees:\n  t:\n    SubTree: {tree: u, x: \"{item\"}\n  u:\n    Log: {message: \"{x}\"}\n");
+    assert_has(&e, &["t.yaml:4:27:", "`{item` is not a well-formed"]);
+}
+
+#[test]
+fn an_unquoted_entry_gets_a_hint_to_quote_it() {
+    let e = one("trees:\n  t:\n    SetBlackboard: {value: 1, output_key: {item}}\n");
+    assert_has(
+        &e,
+        &[
+            "t.yaml:3:43:",
+            "`{item}` without quotes is a YAML mapping",
+            "write \"{item}\" in quotes",
+        ],
+    );
+}
+
+#[test]
+fn parser_messages_are_in_the_users_terms() {
+    let e = one("trees:\n  t: {AlwaysSuccess: {}}\n---\ntrees:\n  u: {AlwaysSuccess: {}}\n");
+    assert_has(&e, &["t.yaml:4:1:", "a second one starts here (`---`)"]);
+    assert!(!e.contains("from_str_multiple"), "{e}");
+    let e = one("trees:\n  t: {AlwaysSuccess: {}}\n  t: {AlwaysFailure: {}}\n");
+    assert_has(&e, &["t.yaml:3:3:", "duplicate key `t`: it appears twice"]);
+    assert!(!e.contains("DuplicateKeyPolicy"), "{e}");
+}
+
+#[test]
+fn a_bare_misspelt_leaf_gets_a_suggestion() {
+    let e = one("trees:\n  t:\n    Sequence:\n      - AlwaysSucces\n");
+    assert_has(
+        &e,
+        &[
+            "t.yaml:4:9:",
+            "unknown node type `AlwaysSucces`",
+            "did you mean `AlwaysSuccess`?",
+        ],
+    );
+}
+
+#[test]
+fn integers_beyond_64_bits_are_called_integers() {
+    let e = one("trees:\n  t:\n    Sleep: {msec: 99999999999999999999999}\n");
+    assert_has(&e, &["t.yaml:3:19:", "integer does not fit in 64 bits"]);
+    assert!(!e.contains("float"), "{e}");
+}
+
+// ---- Config files and the sim world's settings ---------------------------------------
+
+/// Opens a session on config `text` (the sim plugin, the repository's foods and plates)
+/// with `overrides`, and returns its diagnostics as `file:line:col: message` (or
+/// `--flag: message`), file names shortened.
+fn config_errors(text: &str, overrides: &[(&str, &str)]) -> Vec<String> {
+    let root = tines_tests::workspace_root();
+    let text = text
+        .replace(
+            "FOODS",
+            &root.join("config/foods.yaml").display().to_string(),
+        )
+        .replace(
+            "PLATE",
+            &root.join("config/plates/plate1.yaml").display().to_string(),
+        );
+    let cfg = write_files("cfg", &[("c.yaml", text.as_bytes())]);
+    let exe_dir = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let opts = tines_host::SessionOptions {
+        config: Some(cfg.clone()),
+        plugin_path: vec![exe_dir],
+        overrides: overrides
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+        ..Default::default()
+    };
+    let dir = cfg.parent().unwrap().display().to_string();
+    match within(std::time::Duration::from_secs(20), move || {
+        tines_host::Session::open(&opts, None)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    }) {
+        Ok(()) => vec![],
+        Err(e) => e
+            .lines()
+            .map(|l| l.replace(&format!("{dir}/"), ""))
+            .collect(),
+    }
+}
+
+fn world(sim: &str, extra: &str) -> String {
+    format!(
+        "plugins: [sim]\nservices:\n  world:\n    type: SimWorld\n    config:\n      foods: FOODS\n      plate: PLATE\n      print_summary: false\n{extra}      sim: {sim}\n  robot: {{type: SimRobot}}\n  cam: {{type: SimCamera, config: {{camera: wrist}}}}\nflags:\n  seed: services.world.config.seed\n  items: services.world.config.items\n"
+    )
+}
+
+#[test]
+fn the_sim_worlds_settings_are_range_checked_at_their_key() {
+    let cases: &[(&str, &str)] = &[
+        (
+            "{physics_hz: 1.0e10}",
+            "`sim.physics_hz` must be between 1 and 100000 Hz",
+        ),
+        (
+            "{ft_rate_hz: 0}",
+            "`sim.ft_rate_hz` must be between 1 and 100000 Hz, got 0",
+        ),
+        ("{ft_noise_n: -0.1}", "`sim.ft_noise_n` must be between 0"),
+        ("{max_speed_m_s: -1}", "`sim.max_speed_m_s` must be between"),
+        (
+            "{overhead: {width: 0}}",
+            "`sim.overhead.width` must be between 1 and 8192 px, got 0",
+        ),
+        (
+            "{overhead: {width: 60000, height: 60000}}",
+            "`sim.overhead.width` must be between 1 and 8192 px, got 60000",
+        ),
+        (
+            "{workspace_min: [0.8, 0.3, 0.6], workspace_max: [0.25, -0.3, 0.0]}",
+            "`sim.workspace_min` must be below `sim.workspace_max` on every axis",
+        ),
+    ];
+    for (sim, want) in cases {
+        let e = config_errors(&world(sim, ""), &[]);
+        assert!(
+            e.iter()
+                .any(|l| l.starts_with("c.yaml:9:") && l.contains(want)),
+            "{sim}: want `{want}` at c.yaml:9: in {e:#?}"
+        );
+        // The services that need the world are counted, not reported again.
+        assert!(
+            e.iter()
+                .any(|l| l.contains("could not start either: robot, cam need `world`")),
+            "{e:#?}"
+        );
+        let problems = if sim.contains("height") { 2 } else { 1 };
+        assert_eq!(e.len(), problems, "one per key, with the count: {e:#?}");
+    }
+}
+
+#[test]
+fn item_counts_are_range_checked_for_the_key_and_the_flag() {
+    for n in ["100000", "10000000000", "9223372036854775807"] {
+        let e = within(std::time::Duration::from_secs(20), move || {
+            config_errors(&world("{}", &format!("      items: {n}\n")), &[])
+        });
+        assert!(
+            e.iter().any(|l| l.starts_with("c.yaml:9:7:")
+                && l.contains(&format!("`items` must be between 0 and 500, got {n}"))),
+            "{n}: {e:#?}"
+        );
+        let e = config_errors(&world("{}", ""), &[("items", n)]);
+        assert!(
+            e.iter()
+                .any(|l| l.starts_with("--items: ")
+                    && l.contains("`items` must be between 0 and 500")),
+            "--items {n}: {e:#?}"
+        );
+    }
+}
+
+#[test]
+fn a_bad_flag_value_names_the_flag_not_the_config_line() {
+    let e = config_errors(&world("{}", ""), &[("seed", "-1")]);
+    assert!(
+        e[0].starts_with("--seed: service `world`: `seed`: "),
+        "{e:#?}"
+    );
+    assert!(!e[0].contains("line 1 column"), "{e:#?}");
+    assert_eq!(e.len(), 1, "{e:#?}");
+    let e = config_errors(&world("{}", ""), &[("services.world.config.seed", "x")]);
+    assert!(
+        e[0].starts_with("--set services.world.config.seed: "),
+        "{e:#?}"
+    );
+    let e = config_errors(&world("{}", ""), &[("services.nope.config.seed", "1")]);
+    assert!(
+        e[0].starts_with("--set services.nope.config.seed: ") && e[0].contains("no service `nope`"),
+        "{e:#?}"
+    );
+}
+
+#[test]
+fn a_sim_camera_must_say_which_camera() {
+    let text = world("{}", "").replace(
+        "cam: {type: SimCamera, config: {camera: wrist}}",
+        "cam: {type: SimCamera}",
+    );
+    let e = config_errors(&text, &[]);
+    assert_eq!(e.len(), 1, "{e:#?}");
+    assert!(
+        e[0].starts_with("c.yaml:11:3: service `cam`: `camera` is required: overhead or wrist"),
+        "{e:#?}"
+    );
+}
+
+#[test]
+fn config_typos_and_null_service_names_are_refused() {
+    let e = config_errors("plugins: [sim]\nservces:\n  world: {type: SimWorld}\n", &[]);
+    assert!(
+        e[0].starts_with("c.yaml:2:1: unknown top-level key `servces`; did you mean `services`?"),
+        "{e:#?}"
+    );
+    let e = config_errors("plugin: [sim]\n", &[]);
+    assert!(
+        e[0].starts_with("c.yaml:1:1: unknown top-level key `plugin`; did you mean `plugins`?"),
+        "{e:#?}"
+    );
+    let e = config_errors("plugins: [sim]\nservices:\n  ~: {type: SimWorld}\n", &[]);
+    assert!(
+        e[0].starts_with("c.yaml:3:3: a service needs a name"),
+        "{e:#?}"
+    );
+    let e = config_errors("plugins: [sim]\nservices:\n  w: {tpye: SimWorld}\n", &[]);
+    assert!(
+        e[0].contains("unknown key `tpye` (expected type, config); did you mean `type`?"),
+        "{e:#?}"
+    );
+    let e = config_errors("plugins: [sim]\nservices:\n  w: {type: SimWrold}\n", &[]);
+    assert!(e[0].contains("did you mean `SimWorld`?"), "{e:#?}");
+    let e = config_errors("engine: {tick_deadline_s: 0}\n", &[]);
+    assert!(
+        e[0].starts_with(
+            "c.yaml:1:27: `tick_deadline_s` is between 0.001 and 86400 seconds, got 0"
+        ),
+        "{e:#?}"
+    );
+    let e = config_errors("---\nplugins: []\n---\nplugins: []\n", &[]);
+    assert!(e[0].contains("a second one starts here"), "{e:#?}");
+}
+
+#[test]
+fn checks_open_no_service() {
+    // A world whose record file would be created if the service started.
+    let d = tines_tests::scratch_dir("unstarted");
+    let record = d.join("record.jsonl");
+    let text = world("{}", &format!("      record: {}\n", record.display()));
+    let root = tines_tests::workspace_root();
+    let text = text
+        .replace(
+            "FOODS",
+            &root.join("config/foods.yaml").display().to_string(),
+        )
+        .replace(
+            "PLATE",
+            &root.join("config/plates/plate1.yaml").display().to_string(),
+        );
+    let cfg = d.join("c.yaml");
+    std::fs::write(&cfg, text).unwrap();
+    let exe_dir = std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let opts = tines_host::SessionOptions {
+        config: Some(cfg),
+        plugin_path: vec![exe_dir],
+        ..Default::default()
+    };
+    let s = tines_host::Session::open_unstarted(&opts, None).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.services.list().len(), 3, "declared");
+    drop(s);
+    assert!(!record.exists(), "nothing was started");
+    let s = tines_host::Session::open(&opts, None).unwrap_or_else(|e| panic!("{e}"));
+    assert!(record.exists(), "a started world opens its record");
+    drop(s);
 }

@@ -68,6 +68,13 @@ impl Blackboard {
         self.values[slot as usize] = None;
     }
 
+    /// The scoped name of entry `slot`, for messages.
+    pub fn slot_name(&self, slot: SlotId) -> &str {
+        self.info
+            .get(slot as usize)
+            .map_or("?", |i| i.name.as_str())
+    }
+
     /// Looks an entry up by its scoped name (root-tree entries have plain names).
     pub fn slot_by_name(&self, name: &str) -> Option<SlotId> {
         self.info

@@ -4,7 +4,7 @@
 //! literal types, entry types across SubTree remapping, child counts, subtree
 //! references and cycles. Problems are collected, not returned at the first one.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
 use bonsai_bt::{Behavior, BT};
@@ -86,6 +86,8 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         frames: vec![Frame::root()],
         expanding: vec![main.clone()],
         depth: 0,
+        failed_trees: HashSet::new(),
+        node_limit_said: false,
     };
     let def = c.trees[main.as_str()];
     let built = c.node(NodeRef::Whole(&def.body), &main);
@@ -138,6 +140,8 @@ struct Frame {
     prefix: String,
     entries: HashMap<String, Binding>,
     autoremap: bool,
+    /// Remapped entries some port of the subtree read or wrote.
+    used: HashSet<String>,
 }
 
 impl Frame {
@@ -146,6 +150,7 @@ impl Frame {
             prefix: String::new(),
             entries: HashMap::new(),
             autoremap: false,
+            used: HashSet::new(),
         }
     }
 }
@@ -160,6 +165,12 @@ struct Compiler<'a, 'f> {
     frames: Vec<Frame>,
     expanding: Vec<String>,
     depth: usize,
+    /// Trees that failed to build once: later SubTrees of them fail at once, so an error
+    /// is said once per cause, and a tree of many SubTrees over one mistake is not
+    /// expanded (and reported) once per instance.
+    failed_trees: HashSet<String>,
+    /// The node limit is said once, not once per node past it.
+    node_limit_said: bool,
 }
 
 type Built = (Behavior<u32>, Outline);
@@ -200,8 +211,14 @@ impl<'a, 'f> Compiler<'a, 'f> {
             );
             None
         } else if self.nodes.len() > MAX_TREE_NODES {
-            self.src
-                .error(pos, format!("tree has more than {MAX_TREE_NODES} nodes"));
+            if !std::mem::replace(&mut self.node_limit_said, true) {
+                self.src.error(
+                    pos,
+                    format!(
+                        "tree has more than {MAX_TREE_NODES} nodes (SubTrees count once per use)"
+                    ),
+                );
+            }
             None
         } else {
             match r {
@@ -229,6 +246,16 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 };
                 self.build(parts, parent_path)
             }
+            // A bare `- AlwaysSucces`: most likely a misspelt node type.
+            YamlKind::Str(s)
+                if !s.is_empty()
+                    && !s.contains(char::is_whitespace)
+                    && nearest(s, self.reg.names()).is_some() =>
+            {
+                let h = hint(s, self.reg.names());
+                self.src.error(y.pos, format!("unknown node type `{s}`{h}"));
+                None
+            }
             _ => {
                 self.src.error(y.pos, format!("expected a node, written `Type: {{ports}}` (a mapping with one key), but found {}", describe_node(y)));
                 None
@@ -252,6 +279,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
             ports: vec![],
             children: vec![],
         };
+        let mut children_as_mapping = false;
         match &body.kind {
             YamlKind::Null => {}
             YamlKind::Seq(items) if spec.kind == NodeKind::Control => {
@@ -285,6 +313,21 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         }
                         // Ports are lower_case by convention, node types CamelCase: an
                         // unknown CamelCase key is a child whose type is unknown.
+                        // `Sequence: {A: {}, B: {}}`: children of a control node are a
+                        // list; a mapping cannot repeat a type and reads as ports.
+                        p if spec.kind == NodeKind::Control
+                            && (self.reg.get(p).is_some()
+                                || p.starts_with(|c: char| c.is_ascii_uppercase())) =>
+                        {
+                            children_as_mapping = true;
+                            self.src.error(
+                                k.pos,
+                                format!(
+                                    "`{p}` inside {0}'s mapping: the children of {0} are a list, written `{0}: [{p}: {{...}}, ...]` or `children: [...]`",
+                                    spec.name
+                                ),
+                            );
+                        }
                         p if wants_children
                             && (self.reg.get(p).is_some()
                                 || p.starts_with(|c: char| c.is_ascii_uppercase())) =>
@@ -335,6 +378,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 );
                 return None;
             }
+        }
+        if children_as_mapping {
+            return None;
         }
         self.build(parts, parent_path)
     }
@@ -501,6 +547,17 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 path: Arc::from(path),
                 type_name: Arc::from(ty),
                 bindings,
+                port_names: self
+                    .reg
+                    .get(ty)
+                    .map(|r| {
+                        r.spec
+                            .ports
+                            .iter()
+                            .map(|p| Arc::from(p.name.as_str()))
+                            .collect()
+                    })
+                    .unwrap_or_default(),
             },
             running: false,
             body,
@@ -549,6 +606,14 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         format!("`_autoremap` is a bool, not {}", v.describe()),
                     ),
                 },
+                // Ports of SubTree itself start with `_`; entries never do.
+                other if other.starts_with('_') => {
+                    let h = hint(other, ["_autoremap"]);
+                    self.src.error(
+                        *pos,
+                        format!("unknown SubTree setting `{other}` (SubTree's own settings are tree and _autoremap){h}"),
+                    );
+                }
                 _ => remaps.push((*p, *pos, *v)),
             }
         }
@@ -564,6 +629,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
             );
             return None;
         };
+        if self.failed_trees.contains(&name) {
+            return None; // its errors were reported where it first failed
+        }
         if self.expanding.contains(&name) {
             let mut chain = self.expanding.clone();
             chain.push(name.clone());
@@ -574,24 +642,46 @@ impl<'a, 'f> Compiler<'a, 'f> {
         // Remaps are resolved in the parent's scope, then become the child's entries.
         let mut entries = HashMap::new();
         let mut shown = Vec::new();
-        for (inner, _pos, v) in remaps {
+        let mut remap_pos = Vec::new();
+        for (inner, pos, v) in remaps {
             shown.push((inner.to_owned(), show_yaml(v)));
+            if !self.reference_ok(v) {
+                return None;
+            }
             let b = match entry_key(v, inner) {
                 Some(outer) => self.resolve(&outer, v.pos),
                 None => Binding::Literal(natural_literal(v, self.src)?),
             };
             entries.insert(inner.to_owned(), b);
+            remap_pos.push((inner, pos));
         }
         self.frames.push(Frame {
             prefix: path.clone(),
             entries,
             autoremap,
+            used: HashSet::new(),
         });
         self.expanding.push(name.clone());
         let built = self.node(NodeRef::Whole(&def.body), &path);
         self.expanding.pop();
-        self.frames.pop();
-        let (b, o) = built?;
+        let frame = self.frames.pop().expect("pushed above");
+        let Some((b, o)) = built else {
+            self.failed_trees.insert(name);
+            return None;
+        };
+        let mut unused = false;
+        for (inner, pos) in remap_pos {
+            if !frame.used.contains(inner) {
+                unused = true;
+                self.src.error(
+                    pos,
+                    format!("SubTree remaps `{inner}`, but tree `{name}` never uses `{{{inner}}}` (a typo, or a port it no longer has?)"),
+                );
+            }
+        }
+        if unused {
+            return None;
+        }
         let outline = Outline {
             label: "SubTree".into(),
             name: Some(name),
@@ -607,7 +697,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let mut level = self.frames.len() - 1;
         loop {
             if let Some(b) = self.frames[level].entries.get(key) {
-                return b.clone();
+                let b = b.clone();
+                self.frames[level].used.insert(key.to_owned());
+                return b;
             }
             if self.frames[level].autoremap && level > 0 {
                 level -= 1;
@@ -685,7 +777,40 @@ impl<'a, 'f> Compiler<'a, 'f> {
         ok.then_some(out)
     }
 
+    /// Refuses what looks like a blackboard reference but is not one: `"{item"`,
+    /// `"{{item}}"`, and an unquoted `{item}` (which YAML reads as a mapping).
+    fn reference_ok(&mut self, v: &Yaml) -> bool {
+        if let YamlKind::Map(e) = &v.kind {
+            if let [(k, val)] = e.as_slice() {
+                if matches!(val.kind, YamlKind::Null) && !k.name.contains(char::is_whitespace) {
+                    self.src.error(v.pos, format!("`{{{0}}}` without quotes is a YAML mapping, not a blackboard entry: write \"{{{0}}}\" in quotes", k.name));
+                    return false;
+                }
+            }
+        }
+        let Some(s) = v.as_str() else { return true };
+        let t = s.trim();
+        let looks_like_ref = t.starts_with('{') || (t.ends_with('}') && !t.contains(' '));
+        if looks_like_ref && entry_key(v, "=").is_none() {
+            let name: String = t.trim_matches(['{', '}']).trim().to_string();
+            let fix = if name.is_empty() || name.contains(['{', '}']) {
+                "a blackboard entry is written \"{name}\"".to_string()
+            } else {
+                format!("did you mean \"{{{name}}}\"?")
+            };
+            self.src.error(
+                v.pos,
+                format!("`{s}` is not a well-formed blackboard entry: {fix}"),
+            );
+            return false;
+        }
+        true
+    }
+
     fn bind_one(&mut self, spec: &NodeSpec, port: &PortSpec, v: &Yaml) -> Option<Binding> {
+        if !self.reference_ok(v) {
+            return None;
+        }
         if let Some(key) = entry_key(v, &port.name) {
             let b = self.resolve(&key, v.pos);
             return match &b {

@@ -417,12 +417,26 @@ impl Control {
 }
 
 fn port_int(core: &Core, id: u32, port: usize) -> Result<i64, String> {
+    let info = &core.nodes[id as usize].info;
     match core.input(id, port) {
         Some(Value::Int(i)) => Ok(i),
-        Some(other) => Err(format!("port #{port} wants an int, found {}", other.ty())),
-        None => Err(format!(
-            "port #{port} reads an entry that holds nothing yet"
+        Some(other) => Err(format!(
+            "{} wants an int, found {}",
+            info.port(port),
+            other.ty()
         )),
+        None => {
+            let entry = match info.bindings.get(port) {
+                Some(crate::blackboard::Binding::Slot(s)) => {
+                    format!(" `{}`", core.env.bb.slot_name(*s))
+                }
+                _ => String::new(),
+            };
+            Err(format!(
+                "{} reads the entry{entry}, which holds nothing yet",
+                info.port(port)
+            ))
+        }
     }
 }
 

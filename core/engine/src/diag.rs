@@ -15,7 +15,7 @@ pub struct Pos {
 }
 
 /// One problem found while loading.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Diagnostic {
     pub file: PathBuf,
     pub line: u32,
@@ -65,6 +65,7 @@ impl std::error::Error for LoadError {}
 pub struct Sources {
     files: Vec<PathBuf>,
     pub(crate) diags: Vec<Diagnostic>,
+    seen: std::collections::HashSet<Diagnostic>,
 }
 
 impl Sources {
@@ -83,12 +84,17 @@ impl Sources {
             .get(pos.file as usize)
             .cloned()
             .unwrap_or_default();
-        self.diags.push(Diagnostic {
+        let d = Diagnostic {
             file,
             line: pos.line.max(1),
             col: pos.col.max(1),
             message: message.into(),
-        });
+        };
+        // One report per cause: the same problem at the same place (a tree reached
+        // through several SubTrees) is said once.
+        if self.seen.insert(d.clone()) {
+            self.diags.push(d);
+        }
     }
 
     pub fn has_errors(&self) -> bool {

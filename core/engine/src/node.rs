@@ -238,11 +238,13 @@ impl<'a> TickCtx<'a> {
     }
 
     fn missing(&self, i: usize, what: &str) -> String {
+        let port = self.info.port(i);
         match self.info.bindings.get(i) {
-            Some(Binding::Slot(s)) => {
-                format!("port #{i} wants {what} from entry #{s}, which holds nothing yet")
-            }
-            _ => format!("port #{i} wants {what}, and none is bound"),
+            Some(Binding::Slot(s)) => format!(
+                "{port} wants {what} from entry `{}`, which holds nothing yet",
+                self.env.bb.slot_name(*s)
+            ),
+            _ => format!("{port} wants {what}, and none is bound"),
         }
     }
 
@@ -253,7 +255,8 @@ impl<'a> TickCtx<'a> {
             Some(Binding::Slot(s)) => self.env.bb.set(*s, v),
             Some(Binding::Unbound) | None => Ok(()),
             Some(Binding::Literal(_)) => Err(format!(
-                "port #{i} is bound to a literal and cannot be written"
+                "{} is bound to a literal and cannot be written",
+                self.info.port(i)
             )),
         }
     }

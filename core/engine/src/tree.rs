@@ -153,6 +153,18 @@ pub struct NodeInfo {
     pub(crate) path: Arc<str>,
     pub(crate) type_name: Arc<str>,
     pub(crate) bindings: Vec<Binding>,
+    /// Port names in binding order, for messages.
+    pub(crate) port_names: Vec<Arc<str>>,
+}
+
+impl NodeInfo {
+    /// `port \`name\``, the way messages name port `i`.
+    pub(crate) fn port(&self, i: usize) -> String {
+        match self.port_names.get(i) {
+            Some(n) => format!("port `{n}`"),
+            None => format!("port #{i}"),
+        }
+    }
 }
 
 /// What a node's tick may touch outside itself.

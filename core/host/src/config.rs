@@ -46,7 +46,7 @@ pub struct EngineSettings {
 }
 
 /// The top-level keys a config file has (any other becomes a section for tools).
-pub const TOP_KEYS: [&str; 5] = ["plugin_path", "plugins", "services", "flags", "engine"];
+pub const TOP_KEYS: [&str; 5] = ["plugins", "plugin_path", "services", "flags", "engine"];
 
 /// Bounds of `engine.tick_deadline_s` and `--tick-deadline`, seconds.
 pub const TICK_DEADLINE_RANGE: (f64, f64) = (0.001, 86_400.0);

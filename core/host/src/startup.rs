@@ -110,7 +110,10 @@ pub(crate) fn services(
             continue;
         }
         failed.push((s.name.clone(), diags.len(), Vec::new()));
-        diags.push(pin(s, &e, &spans, &file_of));
+        // A service may list several problems, one per line: each goes to its own key.
+        for line in e.lines().filter(|l| !l.trim().is_empty()) {
+            diags.push(pin(s, line, &spans, &file_of));
+        }
     }
     for (name, i, needed_by) in failed {
         if !needed_by.is_empty() {

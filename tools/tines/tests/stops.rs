@@ -288,3 +288,17 @@ fn set_without_equals_and_unknown_flags_are_named() {
         "{err}"
     );
 }
+
+#[test]
+fn a_port_reading_an_empty_entry_is_named_by_port_and_entry() {
+    let f = write(
+        "empty.yaml",
+        "trees:\n  t:\n    Repeat: {num_cycles: \"{n}\", child: {AlwaysSuccess: {}}}\n",
+    );
+    let (code, _, stderr) = out(tines().arg("run").arg(&f).arg("--simulated-time"));
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("port `num_cycles` reads the entry `n`, which holds nothing yet"),
+        "{stderr}"
+    );
+}

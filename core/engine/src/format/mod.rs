@@ -242,6 +242,13 @@ fn split_document(
             "trees" => match value.kind {
                 YamlKind::Map(trees) => {
                     for (k, body) in trees {
+                        if matches!(k.name.as_str(), "~" | "<complex key>" | "") {
+                            sources.error(
+                                k.pos,
+                                "a tree's name is a string (like `clear_plate`), not a list, a mapping or `~`",
+                            );
+                            continue;
+                        }
                         tf.trees.push(TreeDef {
                             name: k.name,
                             pos: k.pos,

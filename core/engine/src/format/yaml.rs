@@ -101,7 +101,14 @@ fn parse_here(text: &str, file: u32) -> Result<Yaml, (Pos, String)> {
     options.strict_booleans = true;
     options.duplicate_keys = serde_saphyr::DuplicateKeyPolicy::Error;
     match serde_saphyr::from_str_with_options::<Spanned<Raw>>(text, options) {
-        Ok(v) => Ok(convert(v, file)),
+        Ok(v) => {
+            let mut first_problem = None;
+            let y = convert(v, file, text, &mut first_problem);
+            match first_problem {
+                Some(p) => Err(p),
+                None => Ok(y),
+            }
+        }
         Err(e) => {
             let (line, col) = e
                 .location()
@@ -124,6 +131,22 @@ fn short_message(full: &str) -> String {
         Some((head, rest)) if head.starts_with("line ") && head.contains(" column ") => rest,
         _ => first,
     };
+    if msg.starts_with("multiple YAML documents detected") {
+        return "malformed YAML: a file holds one YAML document, but a second one starts here (`---`): put everything in one mapping".into();
+    }
+    if let Some(rest) = msg.strip_prefix("duplicate mapping key") {
+        let key = rest
+            .trim_start_matches(':')
+            .split(", set DuplicateKeyPolicy")
+            .next()
+            .unwrap_or("")
+            .trim();
+        return if key.is_empty() {
+            "malformed YAML: duplicate key: a key appears twice in this mapping; keys must be unique".into()
+        } else {
+            format!("malformed YAML: duplicate key `{key}`: it appears twice in this mapping; keys must be unique (rename or merge one)")
+        };
+    }
     if msg.contains("budget breached: Depth") {
         return format!("malformed YAML: nesting exceeds the limit of {MAX_DEPTH} levels");
     }
@@ -141,15 +164,59 @@ fn pos_of<T>(s: &Spanned<T>, file: u32) -> Pos {
     }
 }
 
-fn convert(v: Spanned<Raw>, file: u32) -> Yaml {
+/// The YAML core schema's tags, which serde-saphyr understands; any other tag would be
+/// silently dropped, so it is refused.
+const KNOWN_TAGS: [&str; 8] = [
+    "!!str", "!!int", "!!float", "!!bool", "!!null", "!!seq", "!!map", "!!binary",
+];
+
+/// What the source says right at a value: a tag written before it, and whether the
+/// value is written as a plain integer (so a float came from one too big for 64 bits).
+fn source_checks<T>(v: &Spanned<T>, text: &str) -> (Option<String>, bool) {
+    let span = v.referenced.span();
+    let Some(at) = span.byte_offset().map(|o| o as usize) else {
+        return (None, false);
+    };
+    let len = span.byte_len().unwrap_or(0) as usize;
+    let before = text.get(..at).unwrap_or("");
+    let line = before.rsplit('\n').next().unwrap_or("");
+    let tag = line
+        .trim_end()
+        .rsplit([' ', '\t', '[', '{', ','])
+        .next()
+        .filter(|t| t.starts_with('!') && !KNOWN_TAGS.contains(t))
+        .map(str::to_string);
+    let raw = text.get(at..at + len).unwrap_or("").trim();
+    let digits = raw.strip_prefix(['-', '+']).unwrap_or(raw);
+    let big_int = !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit());
+    (tag, big_int)
+}
+
+fn convert(v: Spanned<Raw>, file: u32, text: &str, problem: &mut Option<(Pos, String)>) -> Yaml {
     let pos = pos_of(&v, file);
+    if problem.is_none() {
+        let (tag, big_int) = source_checks(&v, text);
+        if let Some(t) = tag {
+            *problem = Some((pos, format!("unknown YAML tag `{t}`: tines files take plain values (write the number or string without a tag; only the standard !!str, !!int, !!float, !!bool, !!null are allowed)")));
+        } else if big_int && matches!(v.value, Raw::Float(_)) {
+            *problem = Some((
+                pos,
+                "this integer does not fit in 64 bits (the largest is 9223372036854775807)".into(),
+            ));
+        }
+    }
     let kind = match v.value {
         Raw::Null => YamlKind::Null,
         Raw::Bool(b) => YamlKind::Bool(b),
         Raw::Int(i) => YamlKind::Int(i),
         Raw::Float(f) => YamlKind::Float(f),
         Raw::Str(s) => YamlKind::Str(s),
-        Raw::Seq(items) => YamlKind::Seq(items.into_iter().map(|i| convert(i, file)).collect()),
+        Raw::Seq(items) => YamlKind::Seq(
+            items
+                .into_iter()
+                .map(|i| convert(i, file, text, problem))
+                .collect(),
+        ),
         Raw::Map(entries) => YamlKind::Map(
             entries
                 .into_iter()
@@ -160,7 +227,7 @@ fn convert(v: Spanned<Raw>, file: u32) -> Yaml {
                             pos: kpos,
                             name: k.value.into_key(),
                         },
-                        convert(v, file),
+                        convert(v, file, text, problem),
                     )
                 })
                 .collect(),

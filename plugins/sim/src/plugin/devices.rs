@@ -201,6 +201,12 @@ pub struct SimCamera {
 
 impl CameraService for SimCamera {
     fn create(init: &Init) -> Result<Self, String> {
+        // Which camera is not guessed: a config that forgot it would silently serve the
+        // overhead view to whatever asked for the wrist.
+        let given: serde_json::Value = init.config()?;
+        if given.get("camera").is_none() {
+            return Err("`camera` is required: overhead or wrist".into());
+        }
         let cfg: CameraConfig = init.config()?;
         Ok(SimCamera {
             world: lookup_world(init, &cfg.world)?,

@@ -210,6 +210,148 @@ pub fn advance(state: &Mutex<WorldState>) -> (MutexGuard<'_, WorldState>, f64) {
     (g, now)
 }
 
+/// Most items a plate may hold: placement checks every pair, and no plate comes close.
+pub const MAX_ITEMS: usize = 500;
+/// Largest camera image side, px.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+
+/// Range checks of a world's settings, before anything is built from them. Each message
+/// names its key in backquotes, one problem per line, (`` `sim.physics_hz` ``) so the host can point at the
+/// line of the config, or at the flag, that set it.
+pub fn check_world_config(cfg: &WorldConfig) -> Result<(), String> {
+    let mut bad = Vec::new();
+    let mut count = |key: &str, n: usize| {
+        if n > MAX_ITEMS {
+            bad.push(format!(
+                "`{key}` must be between 0 and {MAX_ITEMS}, got {n}"
+            ));
+        }
+    };
+    if let Some(n) = cfg.items {
+        count("items", n);
+    }
+    if let Some(s) = &cfg.sim {
+        count("sim.default_items", s.default_items);
+    }
+    let mut range = |key: &str, v: f64, lo: f64, hi: f64, unit: &str| {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            bad.push(format!(
+                "`{key}` must be between {lo} and {hi}{unit}, got {v}"
+            ));
+        }
+    };
+    if let Some(s) = &cfg.sim {
+        let k = |name: &str| format!("sim.{name}");
+        range(&k("physics_hz"), s.physics_hz, 1.0, 100_000.0, " Hz");
+        range(&k("ft_rate_hz"), s.ft_rate_hz, 1.0, 100_000.0, " Hz");
+        for (name, v) in [
+            ("ft_noise_n", s.ft_noise_n),
+            ("ft_noise_nm", s.ft_noise_nm),
+            ("ft_drift_n_per_sqrt_s", s.ft_drift_n_per_sqrt_s),
+            ("fork_drift_mm", s.fork_drift_mm),
+            ("fork_drift_max_mm", s.fork_drift_max_mm),
+            ("tool_mass_kg", s.tool_mass_kg),
+        ] {
+            range(&k(name), v, 0.0, 1e6, "");
+        }
+        range(&k("lighting_variation"), s.lighting_variation, 0.0, 1.0, "");
+        range(&k("sensor_to_tip_m"), s.sensor_to_tip_m, 1e-4, 10.0, " m");
+        range(&k("plate_radius_m"), s.plate_radius_m, 1e-3, 10.0, " m");
+        range(
+            &k("plate_stiffness_n_per_mm"),
+            s.plate_stiffness_n_per_mm,
+            1e-6,
+            1e9,
+            " N/mm",
+        );
+        range(&k("max_speed_m_s"), s.max_speed_m_s, 1e-6, 10.0, " m/s");
+        range(
+            &k("max_angular_speed_rad_s"),
+            s.max_angular_speed_rad_s,
+            1e-6,
+            100.0,
+            " rad/s",
+        );
+        for (name, v) in [
+            ("ft_bias_n", &s.ft_bias_n[..]),
+            ("ft_bias_nm", &s.ft_bias_nm[..]),
+            ("plate_center", &s.plate_center[..]),
+            ("workspace_min", &s.workspace_min[..]),
+            ("workspace_max", &s.workspace_max[..]),
+        ] {
+            if v.iter().any(|x| !x.is_finite()) {
+                bad.push(format!("`{}` must be finite numbers, got {v:?}", k(name)));
+            }
+        }
+        if !s.plate_surface_z.is_finite() {
+            bad.push(format!(
+                "`{}` must be a finite number",
+                k("plate_surface_z")
+            ));
+        }
+        if (0..3).any(|i| s.workspace_min[i] >= s.workspace_max[i]) {
+            bad.push(format!(
+                "`{}` must be below `{}` on every axis, got {:?} and {:?}",
+                k("workspace_min"),
+                k("workspace_max"),
+                s.workspace_min,
+                s.workspace_max
+            ));
+        }
+        for (cam, c) in [("overhead", &s.overhead), ("wrist", &s.wrist)] {
+            for (name, v) in [("width", c.width), ("height", c.height)] {
+                if v == 0 || v > MAX_IMAGE_SIDE {
+                    bad.push(format!(
+                        "`sim.{cam}.{name}` must be between 1 and {MAX_IMAGE_SIDE} px, got {v}"
+                    ));
+                }
+            }
+            for (name, v) in [("fx", c.fx), ("fy", c.fy)] {
+                if !(v.is_finite() && v > 0.0) {
+                    bad.push(format!(
+                        "`sim.{cam}.{name}` must be a positive focal length in px, got {v}"
+                    ));
+                }
+            }
+            for (name, v) in [("cx", c.cx), ("cy", c.cy)] {
+                if !v.is_finite() {
+                    bad.push(format!(
+                        "`sim.{cam}.{name}` must be a finite number, got {v}"
+                    ));
+                }
+            }
+            let p: Vec<f64> = c
+                .position
+                .iter()
+                .chain(&c.look_at)
+                .chain(&c.up)
+                .copied()
+                .collect();
+            if p.iter().any(|x| !x.is_finite()) || c.position == c.look_at {
+                bad.push(format!(
+                    "`sim.{cam}.position` and `look_at` must be finite and distinct points"
+                ));
+            }
+        }
+        let [x0, y0, side] = s.wrist_crop;
+        if side == 0
+            || x0.saturating_add(side) > s.wrist.width
+            || y0.saturating_add(side) > s.wrist.height
+        {
+            bad.push(format!(
+                "`sim.wrist_crop` [x0, y0, size] must lie inside the {}x{} wrist image, got {:?}",
+                s.wrist.width, s.wrist.height, s.wrist_crop
+            ));
+        }
+    }
+    if bad.is_empty() {
+        Ok(())
+    } else {
+        // One line per problem: the host reports each at its own key.
+        Err(bad.join("\n"))
+    }
+}
+
 fn load_error(what: &str, path: &std::path::Path, e: impl std::fmt::Display) -> String {
     format!("cannot load the {what} {}: {e}", path.display())
 }
@@ -217,6 +359,7 @@ fn load_error(what: &str, path: &std::path::Path, e: impl std::fmt::Display) -> 
 impl CustomService for SimWorld {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: WorldConfig = init.config()?;
+        check_world_config(&cfg)?;
         let foods = init.resolve_path(&cfg.foods);
         let catalog = Catalog::load(&foods).map_err(|e| load_error("food catalog", &foods, e))?;
         let plate_path = init.resolve_path(&cfg.plate);

@@ -1,0 +1,298 @@
+//! Mutation fuzzing of the tree loader and the config loader, on the stable toolchain.
+//!
+//! A small in-tree driver: it starts from the seed corpus in `tests/fuzz/corpus/<target>/`,
+//! and mutates bytes and YAML tokens (flip, insert, delete, duplicate, splice between
+//! seeds, insert a token from a YAML/tines dictionary), keeping every input that produced a
+//! diagnostic not seen before as a new seed (a cheap stand-in for coverage feedback:
+//! distinct error messages track distinct code paths in a loader). Each input is loaded
+//! as a user's file would be; a panic, or a load slower than [`SLOW`], is a finding: the
+//! input is written to `target/fuzz-findings/<target>/` and the test fails.
+//!
+//! In `cargo test` each target runs a short bounded time (`TINES_FUZZ_SECONDS`, default
+//! 3 s). Longer runs: `TINES_FUZZ_SECONDS=1800 cargo test --release -p tines-tests --test
+//! fuzz -- --nocapture` (the README records the last one).
+
+use std::collections::HashSet;
+use std::panic::AssertUnwindSafe;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use tines_engine::{Registry, TreeSource};
+
+/// A load slower than this is reported as a hang.
+const SLOW: Duration = Duration::from_secs(5);
+
+const DICTIONARY: &[&str] = &[
+    ": ",
+    "- ",
+    "\n",
+    "\n  ",
+    "\n    - ",
+    "{",
+    "}",
+    "[",
+    "]",
+    ",",
+    "\"",
+    "'",
+    "~",
+    "&a ",
+    "*a",
+    "!!str ",
+    "!ms ",
+    "<<: *a",
+    "---\n",
+    "...\n",
+    "#",
+    "|\n  ",
+    ">\n  ",
+    "{item}",
+    "{{item}}",
+    "\"{item\"",
+    "_autoremap: true",
+    "SubTree",
+    "tree: ",
+    "include: ",
+    "main: ",
+    "trees:",
+    "plugins: ",
+    "services:",
+    "type: ",
+    "config: ",
+    "flags:",
+    "engine: ",
+    "tick_deadline_s: ",
+    "Sequence",
+    "Fallback",
+    "Parallel",
+    "Retry",
+    "num_attempts: ",
+    "Repeat",
+    "Loop",
+    "queue: ",
+    "Timeout",
+    "msec: ",
+    "Sleep",
+    "AlwaysSuccess",
+    "AlwaysFailure",
+    "SetBlackboard",
+    "value: ",
+    "output_key: ",
+    "child: ",
+    "children: ",
+    "-1",
+    "0",
+    "1e308",
+    "-0.0",
+    ".nan",
+    ".inf",
+    "99999999999999999999999",
+    "9223372036854775807",
+    "true",
+    "null",
+    "\u{0}",
+    "\u{feff}",
+    "\t",
+    "\r\n",
+    "é",
+    "/dev/zero",
+    "..",
+    "sha256: ",
+];
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        // xorshift64*
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        if n == 0 {
+            0
+        } else {
+            (self.next() % n as u64) as usize
+        }
+    }
+}
+
+fn mutate(rng: &mut Rng, corpus: &[Vec<u8>]) -> Vec<u8> {
+    let mut d = corpus[rng.below(corpus.len())].clone();
+    for _ in 0..1 + rng.below(4) {
+        let at = rng.below(d.len() + 1);
+        match rng.below(7) {
+            0 if !d.is_empty() => {
+                let i = rng.below(d.len());
+                d[i] ^= 1 << rng.below(8);
+            }
+            1 => d.insert(at, rng.next() as u8),
+            2 if !d.is_empty() => {
+                let len = rng.below(16).min(d.len() - at.min(d.len()));
+                d.drain(at.min(d.len())..at.min(d.len()) + len);
+            }
+            3 if !d.is_empty() => {
+                let lo = rng.below(d.len());
+                let hi = (lo + rng.below(64)).min(d.len());
+                let chunk = d[lo..hi].to_vec();
+                d.splice(at..at, chunk);
+            }
+            4 => {
+                let other = &corpus[rng.below(corpus.len())];
+                if !other.is_empty() {
+                    let lo = rng.below(other.len());
+                    let hi = (lo + rng.below(128)).min(other.len());
+                    d.splice(at..at, other[lo..hi].iter().copied());
+                }
+            }
+            _ => {
+                let t = DICTIONARY[rng.below(DICTIONARY.len())].as_bytes();
+                d.splice(at..at, t.iter().copied());
+            }
+        }
+    }
+    d.truncate(1 << 16);
+    d
+}
+
+fn corpus(target: &str) -> Vec<Vec<u8>> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fuzz/corpus")
+        .join(target);
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap_or_else(|e| panic!("seed corpus {}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    files.iter().map(|f| std::fs::read(f).unwrap()).collect()
+}
+
+fn findings_dir(target: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../target/fuzz-findings")
+        .join(target)
+}
+
+/// Runs `load` (returning its diagnostics as text) on mutated inputs for the time
+/// budget; panics with the findings, if any.
+fn fuzz(target: &str, load: fn(&Path) -> Vec<String>) {
+    let seconds: f64 = std::env::var("TINES_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3.0);
+    let seed = std::env::var("TINES_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0x5eed_u64 ^ target.len() as u64);
+    let mut rng = Rng(seed | 1);
+    let mut corpus = corpus(target);
+    let work = std::env::temp_dir().join(format!("tines-fuzz-{}-{target}", std::process::id()));
+    std::fs::create_dir_all(&work).unwrap();
+    let input = work.join("input.yaml");
+    let mut seen: HashSet<String> = HashSet::new();
+    let mut findings = Vec::new();
+    let start = Instant::now();
+    let mut runs = 0u64;
+    // Panics are findings, not noise on stderr.
+    let hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(|_| {}));
+    while start.elapsed().as_secs_f64() < seconds {
+        let data = if runs < corpus.len() as u64 {
+            corpus[runs as usize].clone()
+        } else {
+            mutate(&mut rng, &corpus)
+        };
+        runs += 1;
+        std::fs::write(&input, &data).unwrap();
+        let t0 = Instant::now();
+        let r = std::panic::catch_unwind(AssertUnwindSafe(|| load(&input)));
+        let took = t0.elapsed();
+        let problem = match r {
+            Err(p) => Some(format!(
+                "panic: {}",
+                p.downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default()
+            )),
+            Ok(_) if took > SLOW => Some(format!("slow: {took:?}")),
+            Ok(diags) => {
+                // New kinds of message (positions and quoted names stripped) grow the corpus.
+                let mut new = false;
+                for d in diags {
+                    let shape: String = d
+                        .split('`')
+                        .step_by(2)
+                        .collect::<String>()
+                        .chars()
+                        .filter(|c| !c.is_ascii_digit())
+                        .collect();
+                    new |= seen.insert(shape);
+                }
+                if new && corpus.len() < 4096 {
+                    corpus.push(data.clone());
+                }
+                None
+            }
+        };
+        if let Some(p) = problem {
+            let dir = findings_dir(target);
+            std::fs::create_dir_all(&dir).unwrap();
+            let f = dir.join(format!("finding-{}.yaml", findings.len()));
+            std::fs::write(&f, &data).unwrap();
+            findings.push(format!("{p} ({})", f.display()));
+            if findings.len() >= 20 {
+                break;
+            }
+        }
+    }
+    std::panic::set_hook(hook);
+    let _ = std::fs::remove_dir_all(&work);
+    eprintln!(
+        "fuzz {target}: {runs} inputs in {:.1} s, corpus {} ({} distinct messages), {} findings",
+        start.elapsed().as_secs_f64(),
+        corpus.len(),
+        seen.len(),
+        findings.len()
+    );
+    assert!(findings.is_empty(), "fuzz {target}: {findings:#?}");
+}
+
+fn load_tree(p: &Path) -> Vec<String> {
+    let registry = Registry::with_builtins();
+    match TreeSource::read(p).compile(&registry) {
+        Ok(_) => vec![],
+        Err(e) => e.diagnostics.iter().map(|d| d.message.clone()).collect(),
+    }
+}
+
+fn load_config(p: &Path) -> Vec<String> {
+    match tines_host::Config::load(p) {
+        Ok((mut c, _)) => {
+            // Overrides go through the same checks as the command line's.
+            let mut out = vec![];
+            for (k, v) in [
+                ("seed", "-1"),
+                ("services.world.config.sim.physics_hz", "1e10"),
+            ] {
+                if let Err(e) = c.apply_override(k, v) {
+                    out.push(e);
+                }
+            }
+            out
+        }
+        Err(e) => e.diagnostics.iter().map(|d| d.message.clone()).collect(),
+    }
+}
+
+#[test]
+fn fuzz_tree_loader() {
+    fuzz("tree", load_tree);
+}
+
+#[test]
+fn fuzz_config_loader() {
+    fuzz("config", load_config);
+}
