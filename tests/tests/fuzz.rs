@@ -1,4 +1,5 @@
-//! Mutation fuzzing of the tree loader and the config loader, on the stable toolchain.
+//! Mutation fuzzing of the tree loader, the config loader and the script language
+//! (parser, checker and evaluator), on the stable toolchain.
 //!
 //! A small in-tree driver: it starts from the seed corpus in `tests/fuzz/corpus/<target>/`,
 //! and mutates bytes and YAML tokens (flip, insert, delete, duplicate, splice between
@@ -285,6 +286,35 @@ fn load_config(p: &Path) -> Vec<String> {
         }
         Err(e) => e.diagnostics.iter().map(|d| d.message.clone()).collect(),
     }
+}
+
+/// The input is a script: it is loaded as the code of a Script and a ScriptCondition
+/// (the parser and the load-time checker), and a tree that loads is ticked a few times
+/// (the evaluator).
+fn load_script(p: &Path) -> Vec<String> {
+    let code = String::from_utf8_lossy(&std::fs::read(p).unwrap_or_default()).into_owned();
+    // A JSON string is a valid YAML double-quoted scalar.
+    let quoted = serde_json::Value::String(code).to_string();
+    let tree = format!(
+        "trees:\n  t:\n    Sequence:\n      - Script: {{code: {quoted}}}\n      - ScriptCondition: {{code: {quoted}}}\n      - Precondition: {{if: {quoted}, child: {{AlwaysSuccess: {{}}}}}}\n"
+    );
+    let file = p.with_extension("tree.yaml");
+    std::fs::write(&file, tree).unwrap();
+    let registry = Registry::with_builtins();
+    match TreeSource::read(&file).compile(&registry) {
+        Ok(mut l) => {
+            for i in 0..3 {
+                l.tree.tick(Duration::from_millis(50 * i));
+            }
+            vec![]
+        }
+        Err(e) => e.diagnostics.iter().map(|d| d.message.clone()).collect(),
+    }
+}
+
+#[test]
+fn fuzz_script_language() {
+    fuzz("script", load_script);
 }
 
 #[test]

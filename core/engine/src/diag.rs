@@ -64,14 +64,29 @@ impl std::error::Error for LoadError {}
 #[derive(Debug, Default)]
 pub struct Sources {
     files: Vec<PathBuf>,
+    /// Each file's text, kept so that a script error can point inside a YAML string.
+    texts: Vec<Option<std::sync::Arc<str>>>,
     pub(crate) diags: Vec<Diagnostic>,
     seen: std::collections::HashSet<Diagnostic>,
+    /// Every `error` call, repeats included.
+    reported: usize,
 }
 
 impl Sources {
     pub fn add_file(&mut self, path: &Path) -> u32 {
         self.files.push(path.to_path_buf());
+        self.texts.push(None);
         (self.files.len() - 1) as u32
+    }
+
+    pub(crate) fn set_text(&mut self, file: u32, text: &str) {
+        if let Some(t) = self.texts.get_mut(file as usize) {
+            *t = Some(text.into());
+        }
+    }
+
+    pub(crate) fn text(&self, file: u32) -> Option<std::sync::Arc<str>> {
+        self.texts.get(file as usize).cloned().flatten()
     }
 
     pub fn path(&self, file: u32) -> &Path {
@@ -92,9 +107,17 @@ impl Sources {
         };
         // One report per cause: the same problem at the same place (a tree reached
         // through several SubTrees) is said once.
+        self.reported += 1;
         if self.seen.insert(d.clone()) {
             self.diags.push(d);
         }
+    }
+
+    /// Problems found so far (to tell whether one step added any).
+    pub fn error_count(&self) -> usize {
+        // Repeats folded into one report still count: a step that hit a known problem
+        // again has failed too.
+        self.reported
     }
 
     pub fn has_errors(&self) -> bool {
