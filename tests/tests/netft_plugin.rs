@@ -89,4 +89,18 @@ fn probe_style_node_reads_the_fake_net_ft_and_fails_on_a_stall() {
         .unwrap()
         .2;
     assert!(stats.failure >= 1);
+    // Shutting the session down (as every end of `tines run` does, signals included)
+    // sends stop-streaming: the sensor does not keep streaming at a dead host.
+    std::thread::sleep(Duration::from_millis(500));
+    assert!(fake.stats().streaming, "streaming again after the stall");
+    drop(l);
+    drop(session);
+    let until = std::time::Instant::now() + Duration::from_secs(2);
+    while fake.stats().streaming && std::time::Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(
+        !fake.stats().streaming,
+        "the driver told the sensor to stop"
+    );
 }

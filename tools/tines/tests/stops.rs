@@ -302,3 +302,61 @@ fn a_port_reading_an_empty_entry_is_named_by_port_and_entry() {
         "{stderr}"
     );
 }
+
+#[test]
+fn validate_nodes_and_plugins_do_not_create_services() {
+    // FakeRobot refuses this config when it is created; checks must not create it.
+    let cfg = write(
+        "badrobot.yaml",
+        "plugins: [test_plugin]\nservices:\n  robot: {type: FakeRobot, config: {x: not-a-number}}\n",
+    );
+    let tree = write(
+        "needs.yaml",
+        "plugins: [test_plugin]\ntrees:\n  t:\n    NeedsRobot: {}\n",
+    );
+    let pp = plugin_dir();
+    for args in [
+        vec!["validate", tree.to_str().unwrap()],
+        vec!["show", tree.to_str().unwrap()],
+        vec!["nodes"],
+        vec!["plugins"],
+    ] {
+        let (code, stdout, stderr) = out(tines()
+            .args(&args)
+            .arg("--config")
+            .arg(&cfg)
+            .arg("--plugin-path")
+            .arg(&pp));
+        assert_eq!(code, 0, "{args:?}: {stdout}{stderr}");
+    }
+    let (code, _, stderr) = out(tines()
+        .arg("run")
+        .arg(&tree)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--plugin-path")
+        .arg(&pp));
+    assert_eq!(code, 2, "run does create it: {stderr}");
+    assert!(
+        stderr.contains("badrobot.yaml:3:") && stderr.contains("service `robot`"),
+        "{stderr}"
+    );
+    // An unknown service type is still caught without starting anything.
+    let cfg = write(
+        "typo.yaml",
+        "plugins: [test_plugin]\nservices:\n  robot: {type: FakeRobott}\n",
+    );
+    let (code, _, stderr) = out(tines()
+        .arg("validate")
+        .arg(&tree)
+        .arg("--config")
+        .arg(&cfg)
+        .arg("--plugin-path")
+        .arg(&pp));
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("unknown service type `FakeRobott`")
+            && stderr.contains("did you mean `FakeRobot`?"),
+        "{stderr}"
+    );
+}
