@@ -82,6 +82,13 @@ impl Blackboard {
         self.values[slot as usize] = None;
     }
 
+    /// The scoped name of entry `slot`, for messages.
+    pub fn slot_name(&self, slot: SlotId) -> &str {
+        self.info
+            .get(slot as usize)
+            .map_or("?", |i| i.name.as_str())
+    }
+
     /// How many times entry `slot` was written; `None` while it holds nothing.
     pub fn sequence(&self, slot: SlotId) -> Option<u64> {
         self.get(slot)?;

@@ -15,7 +15,7 @@ pub struct Pos {
 }
 
 /// One problem found while loading.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Diagnostic {
     pub file: PathBuf,
     pub line: u32,
@@ -67,6 +67,9 @@ pub struct Sources {
     /// Each file's text, kept so that a script error can point inside a YAML string.
     texts: Vec<Option<std::sync::Arc<str>>>,
     pub(crate) diags: Vec<Diagnostic>,
+    seen: std::collections::HashSet<Diagnostic>,
+    /// Every `error` call, repeats included.
+    reported: usize,
 }
 
 impl Sources {
@@ -96,17 +99,25 @@ impl Sources {
             .get(pos.file as usize)
             .cloned()
             .unwrap_or_default();
-        self.diags.push(Diagnostic {
+        let d = Diagnostic {
             file,
             line: pos.line.max(1),
             col: pos.col.max(1),
             message: message.into(),
-        });
+        };
+        // One report per cause: the same problem at the same place (a tree reached
+        // through several SubTrees) is said once.
+        self.reported += 1;
+        if self.seen.insert(d.clone()) {
+            self.diags.push(d);
+        }
     }
 
     /// Problems found so far (to tell whether one step added any).
     pub fn error_count(&self) -> usize {
-        self.diags.len()
+        // Repeats folded into one report still count: a step that hit a known problem
+        // again has failed too.
+        self.reported
     }
 
     pub fn has_errors(&self) -> bool {
