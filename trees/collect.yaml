@@ -3,14 +3,15 @@
 # (post-contact image, 26-sample force window, label) with RecordSample, lift, and have the
 # operator clear the item so the next one is probed; until Detect finds nothing.
 #
-#   TINES_PLATE=train_hard_soft TINES_SEED=3 \
-#   tines run trees/collect.yaml --config config/sim.yaml \
-#       --plate config/plates/train_hard_soft.yaml --seed 3 --simulated-time
+#   tines collect trees/collect.yaml --config config/sim.yaml \
+#       --plates config/plates/train_a.yaml,config/plates/train_b.yaml --seeds 0-29 \
+#       --dataset .tines/datasets/sim_train
 #
-# Records go to ../.tines/datasets/sim_train (relative to this file; git-ignored), 80/20
-# train/test. TINES_PLATE / TINES_SEED only label the manifest lines (trees cannot read the
-# config's flags); tools/train/collect.sh sets them. A probe or recording that fails skips
-# the item (it is still removed).
+# runs it once per (plate, seed), 80/20 train/test. The run and the dataset come from the
+# environment, which `tines collect` sets (trees cannot read the config's flags):
+# TINES_PLATE / TINES_SEED name the run (they label the manifest lines, and let a killed
+# collection resume without duplicates), TINES_DATASET is the folder. Set all three to run
+# it with `tines run`. A probe or recording that fails skips the item (it is still removed).
 main: collect
 include: [common/acquire.yaml]
 plugins: [skills]
@@ -35,7 +36,7 @@ trees:
                         force_window: "{force_window}"
                         pose: "{pose}"
                         peak_force: "{peak_force}"
-                        dataset: ../.tines/datasets/sim_train
+                        dataset: $TINES_DATASET
                         test_fraction: 0.2
                         plate: $TINES_PLATE
                         seed: $TINES_SEED
@@ -46,6 +47,9 @@ trees:
               - RemoveItem: { pose: "{pose}" }
       # A collection whose F/T sensor died fails (and its records stop), not "plate empty".
       - SensorHealthy: {}
+      # The run (plate, seed) is finished: a resumed collection skips it. A run killed
+      # before this line is recorded again from its start, its partial records dropped.
+      - RecordingDone: { dataset: $TINES_DATASET, plate: $TINES_PLATE, seed: $TINES_SEED }
       - Log: { message: "plate empty", value: "done" }
 
   # acquire.yaml's clear_plate refers to an `attempt`; collection never skewers.

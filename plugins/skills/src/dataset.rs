@@ -36,8 +36,24 @@
 //! a torn last line (no `\n`), takes per split the index after the last complete record,
 //! and deletes leftover temporary files; files of a killed record that never reached the
 //! manifest are simply overwritten by the next record with their index. The reader lists
-//! only records in the manifest. One writer per dataset at a time (run collections one
-//! after another).
+//! only records in the manifest.
+//!
+//! ## One writer, and runs that resume
+//!
+//! A writer holds an exclusive lock (`flock`) on `DATASET/.lock` for as long as it is open,
+//! with its pid, host, command and start time written in the file; a second writer (in
+//! this process or another) is refused with the holder named. The kernel releases the
+//! lock of a process that dies, so a lock left by a killed writer is taken over (its
+//! stale holder line is logged and replaced); the file itself is never deleted, which
+//! would let two writers lock two different files.
+//!
+//! A recording run is identified by its (`plate`, `seed`) metadata. `runs.jsonl` holds one
+//! line per run that finished (`RecordingDone` at the end of the tree writes it, with the
+//! run's record count). When a writer starts a run, records of the same (plate, seed) that
+//! no finished run owns are the leftovers of a killed run: they are dropped (manifest
+//! rewritten through a rename, their files deleted) and the run records again from its
+//! start, so a resumed collection holds each record once. Starting a run that already
+//! finished is refused: re-recording it would duplicate it.
 //!
 //! ## Splits
 //!
@@ -345,16 +361,135 @@ fn read_manifest(root: &Path) -> Result<(Vec<Record>, u64), String> {
     Ok((records, complete as u64))
 }
 
+pub const LOCK: &str = ".lock";
+pub const RUNS: &str = "runs.jsonl";
+
+/// Who holds a dataset's lock (the lock file's content).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Holder {
+    pub pid: u32,
+    pub host: String,
+    pub command: String,
+    /// Unix time, s.
+    pub since: f64,
+}
+
+impl std::fmt::Display for Holder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "pid {} on {} (`{}`, since unix time {:.0})",
+            self.pid, self.host, self.command, self.since
+        )
+    }
+}
+
+fn this_holder() -> Holder {
+    let host = fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| fs::read_to_string("/etc/hostname"))
+        .map(|h| h.trim().to_string())
+        .unwrap_or_else(|_| "unknown host".into());
+    Holder {
+        pid: std::process::id(),
+        host,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        since: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0),
+    }
+}
+
+/// The exclusive lock on a dataset folder, held while the writer lives.
+struct DatasetLock {
+    file: File,
+}
+
+impl DatasetLock {
+    fn take(root: &Path) -> Result<DatasetLock, String> {
+        let path = root.join(LOCK);
+        let io = |e: std::io::Error| format!("{}: {e}", path.display());
+        let mut file = OpenOptions::new()
+            .create(true)
+            .read(true)
+            .write(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(io)?;
+        let mut before = String::new();
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let _ = file.read_to_string(&mut before);
+                let who = serde_json::from_str::<Holder>(before.trim())
+                    .map(|h| h.to_string())
+                    .unwrap_or_else(|_| "another writer".into());
+                return Err(format!(
+                    "dataset {} is being written by {who}; one writer per dataset: wait for it to finish or stop it",
+                    root.display()
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(e)),
+        }
+        let _ = file.read_to_string(&mut before);
+        if let Ok(h) = serde_json::from_str::<Holder>(before.trim()) {
+            tracing::warn!(dataset = %root.display(), "taking over the lock of a writer that did not release it: {h} is gone");
+        }
+        use std::io::Seek;
+        let mut line = serde_json::to_string(&this_holder()).map_err(|e| e.to_string())?;
+        line.push('\n');
+        file.set_len(0)
+            .and_then(|_| file.seek(std::io::SeekFrom::Start(0)).map(|_| ()))
+            .and_then(|_| file.write_all(line.as_bytes()))
+            .and_then(|_| file.flush())
+            .map_err(io)?;
+        Ok(DatasetLock { file })
+    }
+}
+
+impl Drop for DatasetLock {
+    fn drop(&mut self) {
+        // Empty means "released cleanly"; the flock goes with the file.
+        let _ = self.file.set_len(0);
+    }
+}
+
+/// One line of `runs.jsonl`: a recording run that finished.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunDone {
+    pub plate: String,
+    pub seed: String,
+    /// Records the run wrote.
+    pub records: u64,
+}
+
+/// The finished runs of the dataset at `root` (complete lines only).
+pub fn finished_runs(root: &Path) -> Vec<RunDone> {
+    let text = fs::read_to_string(root.join(RUNS)).unwrap_or_default();
+    let complete = text.rfind('\n').map(|k| k + 1).unwrap_or(0);
+    text[..complete]
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
 pub struct DatasetWriter {
     root: PathBuf,
     next: BTreeMap<String, u64>,
     manifest: File,
     written: u64,
+    /// The run being recorded, (plate, seed), and its records so far.
+    run: Option<(String, String, u64)>,
+    _lock: DatasetLock,
 }
 
 impl DatasetWriter {
     /// Opens (creating if needed) the dataset at `root` and continues its numbering.
     pub fn open(root: &Path) -> Result<DatasetWriter, String> {
+        fs::create_dir_all(root).map_err(|e| format!("{}: {e}", root.display()))?;
+        let lock = DatasetLock::take(root)?;
+        // A manifest rewrite (`begin_run`) killed before its rename.
+        let _ = fs::remove_file(root.join(format!(".{MANIFEST}.tmp")));
         for s in SPLITS {
             for sub in ["images", "force", "labels"] {
                 let d = root.join(s).join(sub);
@@ -386,17 +521,99 @@ impl DatasetWriter {
                 .set_len(complete)
                 .map_err(|e| format!("{}: {e}", mp.display()))?;
         }
-        let mut next: BTreeMap<String, u64> = SPLITS.iter().map(|s| (s.to_string(), 0)).collect();
-        for r in &records {
-            let n = next.entry(r.split.clone()).or_insert(0);
-            *n = (*n).max(r.index + 1);
-        }
         Ok(DatasetWriter {
             root: root.to_path_buf(),
-            next,
+            next: next_indices(&records),
             manifest,
             written: 0,
+            run: None,
+            _lock: lock,
         })
+    }
+
+    /// Starts recording run (`plate`, `seed`): refused when that run already finished;
+    /// records a killed attempt at it left behind are dropped first. Returns how many.
+    pub fn begin_run(&mut self, plate: &str, seed: &str) -> Result<u64, String> {
+        if let Some((p, s, _)) = &self.run {
+            if p == plate && s == seed {
+                return Ok(0);
+            }
+            return Err(format!(
+                "this writer is recording plate {p} seed {s}; finish it before starting plate {plate} seed {seed}"
+            ));
+        }
+        if let Some(r) = finished_runs(&self.root)
+            .into_iter()
+            .find(|r| r.plate == plate && r.seed == seed)
+        {
+            return Err(format!(
+                "plate {plate} seed {seed} is already recorded in {} ({} records); recording it again would duplicate them",
+                self.root.display(),
+                r.records
+            ));
+        }
+        // Kept lines are copied as they are: parsing and printing floats again could
+        // change their last digit.
+        let mp = self.root.join(MANIFEST);
+        let raw = fs::read_to_string(&mp).map_err(|e| format!("{}: {e}", mp.display()))?;
+        let complete = raw.rfind('\n').map(|k| k + 1).unwrap_or(0);
+        let mut text = String::new();
+        let (mut left, mut keep) = (Vec::new(), Vec::new());
+        for line in raw[..complete].lines().filter(|l| !l.trim().is_empty()) {
+            let Ok(r) = serde_json::from_str::<Record>(line) else {
+                continue;
+            };
+            if r.plate.as_deref() == Some(plate) && r.seed.as_deref() == Some(seed) {
+                left.push(r);
+            } else {
+                text.push_str(line);
+                text.push('\n');
+                keep.push(r);
+            }
+        }
+        if !left.is_empty() {
+            write_atomic(&mp, text.as_bytes())?;
+            self.manifest = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(&mp)
+                .map_err(|e| format!("{}: {e}", mp.display()))?;
+            for r in &left {
+                let (a, b, c) = record_paths(&self.root, &r.split, r.index);
+                for f in [a, b, c] {
+                    let _ = fs::remove_file(f);
+                }
+            }
+            self.next = next_indices(&keep);
+            tracing::warn!(dataset = %self.root.display(), plate, seed, dropped = left.len(), "dropped the records of an unfinished run of this plate and seed; recording it again from the start");
+        }
+        self.run = Some((plate.to_string(), seed.to_string(), 0));
+        Ok(left.len() as u64)
+    }
+
+    /// Marks the run begun last as finished (a line in `runs.jsonl`).
+    pub fn finish_run(&mut self) -> Result<RunDone, String> {
+        let (plate, seed, records) = self
+            .run
+            .take()
+            .ok_or("no recording run was started (RecordSample needs plate and seed)")?;
+        let done = RunDone {
+            plate,
+            seed,
+            records,
+        };
+        let p = self.root.join(RUNS);
+        let mut line = serde_json::to_string(&done).map_err(|e| e.to_string())?;
+        line.push('\n');
+        let mut f = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&p)
+            .map_err(|e| format!("{}: {e}", p.display()))?;
+        f.write_all(line.as_bytes())
+            .and_then(|_| f.sync_data())
+            .map_err(|e| format!("{}: {e}", p.display()))?;
+        Ok(done)
     }
 
     pub fn root(&self) -> &Path {
@@ -438,8 +655,21 @@ impl DatasetWriter {
             .map_err(|e| format!("{}: {e}", self.root.join(MANIFEST).display()))?;
         self.next.insert(rec.split.clone(), rec.index + 1);
         self.written += 1;
+        if let Some((_, _, n)) = &mut self.run {
+            *n += 1;
+        }
         Ok(rec)
     }
+}
+
+/// Per split, the index after the last of `records`.
+fn next_indices(records: &[Record]) -> BTreeMap<String, u64> {
+    let mut next: BTreeMap<String, u64> = SPLITS.iter().map(|s| (s.to_string(), 0)).collect();
+    for r in records {
+        let n = next.entry(r.split.clone()).or_insert(0);
+        *n = (*n).max(r.index + 1);
+    }
+    next
 }
 
 // ---- reader ----------------------------------------------------------------------------------
@@ -536,8 +766,63 @@ pub fn choose_test(split_seed: i64, plate: &str, seed: &str, n: u64, test_fracti
     ((h >> 11) as f64 / (1u64 << 53) as f64) < test_fraction
 }
 
+type SharedWriter = std::sync::Arc<std::sync::Mutex<DatasetWriter>>;
+
+/// The writer of the dataset at `root`, shared by every node of this process that writes
+/// it (RecordSample, RecordingDone): one lock holder per dataset, even within a tree.
+fn shared_writer(root: &Path) -> Result<SharedWriter, String> {
+    use std::sync::{Arc, Mutex, Weak};
+    static OPEN: Mutex<Vec<(PathBuf, Weak<Mutex<DatasetWriter>>)>> = Mutex::new(Vec::new());
+    fs::create_dir_all(root).map_err(|e| format!("{}: {e}", root.display()))?;
+    let key = root
+        .canonicalize()
+        .map_err(|e| format!("{}: {e}", root.display()))?;
+    let mut open = OPEN.lock().unwrap_or_else(|e| e.into_inner());
+    open.retain(|(_, w)| w.strong_count() > 0);
+    if let Some(w) = open
+        .iter()
+        .find(|(k, _)| *k == key)
+        .and_then(|(_, w)| w.upgrade())
+    {
+        return Ok(w);
+    }
+    let w = Arc::new(Mutex::new(DatasetWriter::open(&key)?));
+    open.push((key, Arc::downgrade(&w)));
+    Ok(w)
+}
+
+fn lock_writer(w: &SharedWriter) -> std::sync::MutexGuard<'_, DatasetWriter> {
+    w.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A literal string port, `$VAR` read from the environment.
+fn meta(init: &Init, i: u32) -> Option<String> {
+    let v = init.literal_str(i)?;
+    match v.strip_prefix('$') {
+        Some(var) => std::env::var(var).ok().filter(|s| !s.is_empty()),
+        None => Some(v),
+    }
+}
+
+/// The dataset writer of a node's `dataset` port, with run (`plate`, `seed`) begun when both
+/// are given.
+fn node_writer(
+    init: &Init,
+    dataset: u32,
+    plate: Option<&str>,
+    seed: Option<&str>,
+) -> Result<(SharedWriter, PathBuf), String> {
+    let dir = meta(init, dataset).ok_or("port `dataset` must be a literal directory (or $VAR)")?;
+    let root = init.resolve_path(&dir);
+    let w = shared_writer(&root)?;
+    if let (Some(p), Some(s)) = (plate, seed) {
+        lock_writer(&w).begin_run(p, s)?;
+    }
+    Ok((w, root))
+}
+
 pub struct RecordSample {
-    writer: DatasetWriter,
+    writer: SharedWriter,
     annotator: Annotator,
     split: Option<String>,
     test_fraction: f64,
@@ -565,22 +850,16 @@ impl RecordSample {
     const LABEL: u32 = 13;
     const OUT_SPLIT: u32 = 14;
 
-    /// A literal string port, `$VAR` read from the environment.
     fn meta(init: &Init, i: u32) -> Option<String> {
-        let v = init.literal_str(i)?;
-        match v.strip_prefix('$') {
-            Some(var) => std::env::var(var).ok().filter(|s| !s.is_empty()),
-            None => Some(v),
-        }
+        meta(init, i)
     }
 }
 
 impl NodeImpl for RecordSample {
     fn create(init: &Init) -> Result<Self, String> {
-        let dir = Self::meta(init, Self::DATASET)
-            .ok_or("port `dataset` must be a literal directory (or $VAR)")?;
-        let root = init.resolve_path(&dir);
-        let writer = DatasetWriter::open(&root)?;
+        let plate = Self::meta(init, Self::PLATE);
+        let seed = Self::meta(init, Self::SEED);
+        let (writer, root) = node_writer(init, Self::DATASET, plate.as_deref(), seed.as_deref())?;
         let split = Self::meta(init, Self::SPLIT);
         if let Some(s) = &split {
             if !SPLITS.contains(&s.as_str()) {
@@ -596,15 +875,18 @@ impl NodeImpl for RecordSample {
                 .literal_str(Self::ANNOTATOR)
                 .unwrap_or_else(|| "annotator".into()),
         )?;
-        tracing::info!(dataset = %root.display(), next_train = writer.next_index("train"), next_test = writer.next_index("test"), "recording");
+        {
+            let w = lock_writer(&writer);
+            tracing::info!(dataset = %root.display(), next_train = w.next_index("train"), next_test = w.next_index("test"), "recording");
+        }
         Ok(RecordSample {
             writer,
             annotator,
             split,
             test_fraction,
             split_seed: init.literal_int(Self::SPLIT_SEED).unwrap_or(0),
-            plate: Self::meta(init, Self::PLATE),
-            seed: Self::meta(init, Self::SEED),
+            plate,
+            seed,
             food: Self::meta(init, Self::FOOD),
             n: 0,
         })
@@ -677,7 +959,8 @@ impl NodeImpl for RecordSample {
             height: shape[0],
             force: &force,
         };
-        match self.writer.write(rec, &sample) {
+        let written = lock_writer(&self.writer).write(rec, &sample);
+        match written {
             Ok(r) => {
                 tracing::info!(split = %r.split, index = r.index, label = %r.label, "recorded sample");
                 let _ = ctx.set(Self::INDEX, r.index as i64);
@@ -688,6 +971,57 @@ impl NodeImpl for RecordSample {
             Err(e) => ctx.fail(format!("recording failed: {e}")),
         }
     }
+}
+
+/// Marks the recording run (`plate`, `seed`) finished, so a resumed collection skips it.
+pub struct RecordingDone {
+    writer: SharedWriter,
+}
+
+impl RecordingDone {
+    const DATASET: u32 = 0;
+    const PLATE: u32 = 1;
+    const SEED: u32 = 2;
+    const RECORDS: u32 = 3;
+}
+
+impl NodeImpl for RecordingDone {
+    fn create(init: &Init) -> Result<Self, String> {
+        let (plate, seed) = (meta(init, Self::PLATE), meta(init, Self::SEED));
+        if plate.is_none() || seed.is_none() {
+            return Err(format!(
+                "ports `plate` and `seed` must both be given: they name the run (plate: {}, seed: {}; a `$VAR` is read from the environment and must be set)",
+                init.literal_str(Self::PLATE).unwrap_or_else(|| "not given".into()),
+                init.literal_str(Self::SEED).unwrap_or_else(|| "not given".into()),
+            ));
+        }
+        let (writer, _) = node_writer(init, Self::DATASET, plate.as_deref(), seed.as_deref())?;
+        Ok(RecordingDone { writer })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        let done = lock_writer(&self.writer).finish_run();
+        match done {
+            Ok(d) => {
+                tracing::info!(plate = %d.plate, seed = %d.seed, records = d.records, "recording run finished");
+                let _ = ctx.set(Self::RECORDS, d.records as i64);
+                Status::Success
+            }
+            Err(e) => ctx.fail(format!("cannot mark the run finished: {e}")),
+        }
+    }
+}
+
+pub fn recording_done_decl() -> NodeDecl {
+    NodeDecl::new::<RecordingDone>(
+        "RecordingDone",
+        Kind::Action,
+        "Marks the recording run (plate, seed) finished in the dataset's runs.jsonl: a resumed collection skips it, and an unfinished one is recorded again from the start without duplicates.",
+    )
+    .port(PortDecl::input("dataset", Type::String, "dataset directory, as RecordSample's"))
+    .port(PortDecl::input("plate", Type::String, "the run's plate (or $VAR)"))
+    .port(PortDecl::input("seed", Type::String, "the run's seed (or $VAR)"))
+    .port(PortDecl::output("records", Type::Int, "records the run wrote"))
 }
 
 pub fn record_sample_decl() -> NodeDecl {

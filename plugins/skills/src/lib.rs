@@ -25,6 +25,7 @@
 //! | `TareSensor` | action | tares the F/T sensor (fails when it is not healthy) |
 //! | `SensorHealthy` | condition | is the F/T sensor healthy? FAILURE names why |
 //! | `RecordSample` | action | annotator's label + probe data → dataset (see [`dataset`]) |
+//! | `RecordingDone` | action | marks the recording run (plate, seed) finished |
 //!
 //! ## Detections
 //!
@@ -239,6 +240,7 @@ tines_sdk::export_plugin! {
         NodeDecl::new::<SensorHealthy>("SensorHealthy", Kind::Condition, "SUCCESS while the force/torque sensor is healthy; FAILURE naming why (stale, faulted, not started).")
             .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
         dataset::record_sample_decl(),
+        dataset::recording_done_decl(),
     ],
     services: [],
 }

@@ -9,8 +9,8 @@ use std::time::Duration;
 use tines_engine::{Status, TreeSource};
 use tines_host::{Session, SessionOptions};
 use tines_skills::dataset::{
-    choose_test, npy_f32, npy_i64, record_paths, DatasetReader, DatasetWriter, Npy, Record, Sample,
-    MANIFEST,
+    choose_test, finished_runs, npy_f32, npy_i64, record_paths, DatasetReader, DatasetWriter,
+    Holder, Npy, Record, Sample, LOCK, MANIFEST,
 };
 
 fn tmp(name: &str) -> PathBuf {
@@ -38,13 +38,17 @@ fn synthetic(seed: u32) -> (Vec<u8>, Vec<f32>) {
 }
 
 fn record(split: &str, label: &str) -> Record {
+    run_record(split, label, "p", "1")
+}
+
+fn run_record(split: &str, label: &str, plate: &str, seed: &str) -> Record {
     Record {
         index: 0,
         split: split.into(),
         label: label.into(),
         class: 0,
-        plate: Some("p".into()),
-        seed: Some("1".into()),
+        plate: Some(plate.into()),
+        seed: Some(seed.into()),
         pose: vec![0.5, 0.0, 0.03, 0.0, 0.0, 0.0, 1.0],
         peak_force: None,
         time: None,
@@ -325,7 +329,9 @@ fn collect_tree_records_every_item_of_a_small_plate() {
     let yaml = fs::read_to_string(repo().join("trees/collect.yaml")).unwrap();
     let ds = dir.join("ds");
     let yaml = yaml
-        .replace("../.tines/datasets/sim_train", &ds.display().to_string())
+        .replace("$TINES_DATASET", &ds.display().to_string())
+        .replace("$TINES_PLATE", "train_hard_soft")
+        .replace("$TINES_SEED", "5")
         .replace(
             "include: [common/acquire.yaml]",
             &format!(
@@ -339,6 +345,16 @@ fn collect_tree_records_every_item_of_a_small_plate() {
         "collection clears the plate"
     );
     let r = DatasetReader::open(&ds).unwrap();
+    let runs = finished_runs(&ds);
+    assert_eq!(runs.len(), 1, "the run is marked finished");
+    assert_eq!(
+        (
+            runs[0].plate.as_str(),
+            runs[0].seed.as_str(),
+            runs[0].records
+        ),
+        ("train_hard_soft", "5", r.records.len() as u64)
+    );
     assert!(
         (2..=3).contains(&r.records.len()),
         "one record per probed item: {}",
@@ -396,4 +412,130 @@ fn shipped_models_pass_the_classify_contract() {
             panic!("{m} fails the Classify contract: {e}");
         }
     }
+}
+
+fn write_run(w: &mut DatasetWriter, plate: &str, seed: &str, k: u32) -> Record {
+    let (px, f) = synthetic(k);
+    w.write(
+        run_record("train", "vertical", plate, seed),
+        &Sample {
+            rgb: &px,
+            width: 200,
+            height: 200,
+            force: &f,
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_second_writer_is_refused_naming_the_holder() {
+    let root = tmp("lock");
+    let w = DatasetWriter::open(&root).unwrap();
+    let holder: Holder =
+        serde_json::from_str(fs::read_to_string(root.join(LOCK)).unwrap().trim()).unwrap();
+    assert_eq!(holder.pid, std::process::id());
+    assert!(!holder.host.is_empty() && !holder.command.is_empty());
+    let e = DatasetWriter::open(&root)
+        .err()
+        .expect("a second writer is refused");
+    assert!(
+        e.contains("is being written by")
+            && e.contains(&format!("pid {}", std::process::id()))
+            && e.contains(&holder.host),
+        "{e}"
+    );
+    drop(w);
+    assert_eq!(
+        fs::read_to_string(root.join(LOCK)).unwrap(),
+        "",
+        "released cleanly: the lock file is emptied, never deleted"
+    );
+    DatasetWriter::open(&root).expect("free again once the first is closed");
+}
+
+#[test]
+fn a_lock_left_by_a_dead_writer_is_taken_over() {
+    let root = tmp("stale-lock");
+    fs::create_dir_all(&root).unwrap();
+    // What a writer killed with -9 leaves: its line, but no flock (the kernel dropped it).
+    let dead = Holder {
+        pid: 999_999,
+        host: "elsewhere".into(),
+        command: "tines run trees/collect.yaml".into(),
+        since: 1.0,
+    };
+    fs::write(
+        root.join(LOCK),
+        serde_json::to_string(&dead).unwrap() + "\n",
+    )
+    .unwrap();
+    let _w = DatasetWriter::open(&root).expect("a dead writer's lock is taken over");
+    let now: Holder =
+        serde_json::from_str(fs::read_to_string(root.join(LOCK)).unwrap().trim()).unwrap();
+    assert_eq!(
+        now.pid,
+        std::process::id(),
+        "the lock now names this writer"
+    );
+}
+
+#[test]
+fn a_killed_run_is_recorded_again_without_duplicates_and_a_finished_one_is_refused() {
+    let root = tmp("runs");
+    let mut w = DatasetWriter::open(&root).unwrap();
+    assert_eq!(w.begin_run("a", "0").unwrap(), 0);
+    write_run(&mut w, "a", "0", 1);
+    assert_eq!(w.finish_run().unwrap().records, 1);
+    w.begin_run("b", "0").unwrap();
+    write_run(&mut w, "b", "0", 2);
+    write_run(&mut w, "b", "0", 3);
+    drop(w); // killed before the run finished
+    let before = fs::read_to_string(root.join(MANIFEST)).unwrap();
+    let first_line = before.lines().next().unwrap().to_string();
+
+    let mut w = DatasetWriter::open(&root).unwrap();
+    let e = w.begin_run("a", "0").unwrap_err();
+    assert!(
+        e.contains("already recorded") && e.contains("1 records"),
+        "{e}"
+    );
+    assert_eq!(
+        w.begin_run("b", "0").unwrap(),
+        2,
+        "the killed run's records are dropped"
+    );
+    assert_eq!(
+        w.next_index("train"),
+        1,
+        "numbering continues after the kept records"
+    );
+    let (img, force, label) = record_paths(&root, "train", 2);
+    assert!(
+        !img.exists() && !force.exists() && !label.exists(),
+        "their files are deleted"
+    );
+    let text = fs::read_to_string(root.join(MANIFEST)).unwrap();
+    assert_eq!(
+        text,
+        format!("{first_line}\n"),
+        "kept lines unchanged, byte for byte"
+    );
+    write_run(&mut w, "b", "0", 2);
+    write_run(&mut w, "b", "0", 3);
+    assert_eq!(w.finish_run().unwrap().records, 2);
+    drop(w);
+    let r = DatasetReader::open(&root).unwrap();
+    let idx: Vec<u64> = r.records.iter().map(|r| r.index).collect();
+    assert_eq!(idx, vec![0, 1, 2], "each record once: {idx:?}");
+    assert_eq!(
+        r.load(r.find("train", 2).unwrap()).unwrap().force,
+        synthetic(3).1
+    );
+    let runs = finished_runs(&root);
+    assert_eq!(runs.len(), 2);
+    assert!(DatasetWriter::open(&root)
+        .unwrap()
+        .begin_run("b", "0")
+        .is_err());
 }

@@ -17,6 +17,7 @@ use tracing_subscriber::Layer;
 
 use crate::results::{self, Appender, JobResult};
 use crate::sim_record::{self, Summary};
+use crate::sweep;
 use crate::trace;
 
 /// What to evaluate.
@@ -323,6 +324,7 @@ pub struct EvalReport {
 /// Runs the eval (or its shard), streaming results to `out`.
 pub fn run(o: &EvalOptions) -> Result<EvalReport, String> {
     let all = job_list(o)?;
+    let n_jobs = all.len();
     let mine = shard(all, o.shard);
     std::fs::create_dir_all(&o.out)
         .map_err(|e| format!("cannot create {}: {e}", o.out.display()))?;
@@ -334,17 +336,37 @@ pub fn run(o: &EvalOptions) -> Result<EvalReport, String> {
             done.len()
         ));
     }
-    let manifest = serde_json::json!({
-        "trees": o.trees.iter().map(|t| t.display().to_string()).collect::<Vec<_>>(),
-        "plates": o.plates.iter().map(|t| t.display().to_string()).collect::<Vec<_>>(),
-        "seeds": o.seeds,
-        "config": o.config.as_ref().map(|c| c.display().to_string()),
-        "shard": o.shard.map(|(i, n)| format!("{i}/{n}")),
-    });
-    let _ = std::fs::write(
-        o.out.join("eval.json"),
-        serde_json::to_string_pretty(&manifest).unwrap_or_default(),
-    );
+    // The sweep manifest: written when the sweep starts, checked key by key on resume.
+    let manifest = sweep::of(o, n_jobs)?;
+    match sweep::read(&o.out)? {
+        Some(old) if o.resume || !done.is_empty() => {
+            let mut diff =
+                sweep::differences("the folder", &old.sweep, "this run", &manifest.sweep);
+            if old.shard != manifest.shard {
+                diff.push(format!(
+                    "shard: {} in the folder, {} in this run",
+                    old.shard.as_deref().unwrap_or("none"),
+                    manifest.shard.as_deref().unwrap_or("none")
+                ));
+            }
+            if !diff.is_empty() {
+                return Err(format!(
+                    "--resume: {} holds a different sweep; refusing to mix them (choose another --out, or run the same sweep):\n  {}",
+                    o.out.display(),
+                    diff.join("\n  ")
+                ));
+            }
+        }
+        None if !done.is_empty() => {
+            return Err(format!(
+                "--resume: {} holds {} results but no sweep manifest ({}), so it cannot be checked to be the same sweep; choose another --out",
+                o.out.display(),
+                done.len(),
+                sweep::MANIFEST
+            ));
+        }
+        _ => sweep::write(&o.out, &manifest)?,
+    }
     let keys: std::collections::HashSet<String> = done.iter().map(|r| r.job.clone()).collect();
     let mut todo: Vec<Job> = mine
         .iter()
@@ -466,9 +488,48 @@ fn copy_dir(from: &Path, to: &Path) -> std::io::Result<()> {
     Ok(())
 }
 
+/// What a merge did.
+#[derive(Debug)]
+pub struct Merged {
+    pub results: Vec<JobResult>,
+    /// Jobs of the sweep that no shard holds.
+    pub missing: usize,
+}
+
 /// Combines shard outputs into `out`: each job once (the first folder that has it), job
-/// folders copied, results in job-list order.
-pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<JobResult>, String> {
+/// folders copied, results in job-list order. Every folder must hold the same sweep
+/// (its manifest, shards aside); the first difference found is named key by key.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Merged, String> {
+    let mut manifests = Vec::new();
+    for d in dirs {
+        let m = sweep::read(d)?.ok_or_else(|| {
+            format!(
+                "{} has no sweep manifest ({}); cannot check that it belongs to the same sweep",
+                d.display(),
+                sweep::MANIFEST
+            )
+        })?;
+        if let Some((d0, m0)) = manifests
+            .first()
+            .map(|(d, m): &(&PathBuf, sweep::Manifest)| (*d, m))
+        {
+            let diff = sweep::differences(
+                &d0.display().to_string(),
+                &m0.sweep,
+                &d.display().to_string(),
+                &m.sweep,
+            );
+            if !diff.is_empty() {
+                return Err(format!(
+                    "eval merge: {} and {} are not shards of the same sweep:\n  {}",
+                    d0.display(),
+                    d.display(),
+                    diff.join("\n  ")
+                ));
+            }
+        }
+        manifests.push((d, m));
+    }
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     let out_c = out.canonicalize().map_err(|e| e.to_string())?;
     if !results::read(out).is_empty() {
@@ -503,14 +564,22 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<Vec<JobResult>, String> {
     for r in &all {
         a.append(r)?;
     }
-    if let Some(m) = dirs
+    let mut m = manifests
         .first()
-        .map(|d| d.join("eval.json"))
-        .filter(|p| p.exists())
-    {
-        let _ = std::fs::copy(m, out.join("eval.json"));
-    }
-    Ok(all)
+        .map(|(_, m)| m.clone())
+        .ok_or("eval merge: give the shard folders to merge")?;
+    let expected: usize = m
+        .sweep
+        .get("jobs")
+        .and_then(|n| n.parse().ok())
+        .unwrap_or(0);
+    m.shard = None;
+    m.merged_from = dirs.iter().map(|d| d.display().to_string()).collect();
+    sweep::write(out, &m)?;
+    Ok(Merged {
+        missing: expected.saturating_sub(all.len()),
+        results: all,
+    })
 }
 
 #[cfg(test)]

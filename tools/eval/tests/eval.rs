@@ -163,8 +163,8 @@ fn shards_merged_equal_the_unsharded_run() {
         "disjoint shards"
     );
     let merged = scratch("merged");
-    let rs = eval::merge(&[a, b], &merged).unwrap();
-    assert_eq!(rs.len(), 4);
+    let m = eval::merge(&[a, b], &merged).unwrap();
+    assert_eq!((m.results.len(), m.missing), (4, 0));
     assert_eq!(comparable(&results::read(&merged)), comparable(full));
     assert_eq!(
         Tables::of(&results::read(&merged)).render(),

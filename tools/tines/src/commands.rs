@@ -31,6 +31,10 @@ commands:
   eval merge DIR1 DIR2 ... --out DIR
                             combine shard outputs (then tables and report)
   eval report DIR           tables and report.html again from DIR's results
+  collect TREE.yaml --plates FILE,... --seeds FIRST-LAST --dataset DIR [--max-ticks N]
+                            record a dataset: the tree once per (plate, seed); finished
+                            runs are skipped, unfinished ones recorded again from the start;
+                            exit 1 when a run failed
   inspect RUN [--record FILE] [--export-chrome FILE]
                             a run's trace (trace.jsonl, or an eval job folder): per-attempt
                             timeline, per-node time and status counts, the tree with counts
@@ -68,6 +72,7 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "plugins" => cmd_plugins(rest),
         "bench" => cmd_bench(rest),
         "eval" => cmd_eval(rest),
+        "collect" => cmd_collect(rest),
         "inspect" => cmd_inspect(rest),
         "help" | "--help" | "-h" => {
             out!("{USAGE}");
@@ -361,12 +366,17 @@ fn cmd_eval(argv: &[String]) -> Result<u8, String> {
             if dirs.is_empty() {
                 return Err("eval merge: give the shard folders to merge".into());
             }
-            let rs = tines_eval::eval::merge(&dirs, &out)?;
+            let m = tines_eval::eval::merge(&dirs, &out)?;
             eprintln!(
-                "merged {} jobs from {} folders into {}",
-                rs.len(),
+                "merged {} jobs from {} folders into {}{}",
+                m.results.len(),
                 dirs.len(),
-                out.display()
+                out.display(),
+                if m.missing > 0 {
+                    format!("; {} jobs of the sweep are in none of them", m.missing)
+                } else {
+                    String::new()
+                }
             );
             eval_outputs(&out, !a.switch("no-report"))
         }
@@ -457,6 +467,58 @@ fn cmd_eval(argv: &[String]) -> Result<u8, String> {
             })
         }
     }
+}
+
+fn cmd_collect(argv: &[String]) -> Result<u8, String> {
+    let a = Args::parse(
+        argv,
+        &flags(&["plates", "seeds", "dataset", "max-ticks", "rate"]),
+        &[],
+    )?;
+    let so = session_options(&a);
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        })
+        .map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))?;
+    }
+    let o = tines_eval::collect::CollectOptions {
+        tree: PathBuf::from(a.one_file("recording tree")?),
+        plates: tines_eval::eval::plate_files(
+            a.value("plates")
+                .ok_or("collect: --plates FILE,... is required")?,
+        )?,
+        seeds: tines_eval::collect::parse_seeds(
+            a.value("seeds")
+                .ok_or("collect: --seeds FIRST-LAST is required")?,
+        )?,
+        dataset: PathBuf::from(
+            a.value("dataset")
+                .ok_or("collect: --dataset DIR is required")?,
+        ),
+        config: so.config,
+        plugin_path: so.plugin_path,
+        overrides: so.overrides,
+        rate_hz: a.parsed("rate")?.unwrap_or(20.0),
+        max_ticks: a.parsed("max-ticks")?,
+        stop: Some(stop),
+    };
+    let rep = tines_eval::collect::run(&o)?;
+    let records: u64 = rep.recorded.iter().map(|r| r.2).sum();
+    eprintln!(
+        "collect: {} runs recorded ({records} records), {} already recorded, {} failed",
+        rep.recorded.len(),
+        rep.skipped.len(),
+        rep.failed.len()
+    );
+    for (p, s, why) in &rep.failed {
+        eprintln!("collect: {p} seed {s} FAILED: {why}");
+    }
+    Ok(rep.exit_code())
 }
 
 /// Prints the tables and writes tables.txt and (unless told not to) the HTML report.
