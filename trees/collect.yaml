@@ -10,8 +10,10 @@
 # runs it once per (plate, seed), 80/20 train/test. The run and the dataset come from the
 # environment, which `tines collect` sets (trees cannot read the config's flags):
 # TINES_PLATE / TINES_SEED name the run (they label the manifest lines, and let a killed
-# collection resume without duplicates), TINES_DATASET is the folder. Set all three to run
-# it with `tines run`. A probe or recording that fails skips the item (it is still removed).
+# collection resume without duplicates; with `tines run`, set them or the run ends FAILURE
+# at RecordingDone); TINES_DATASET is the folder (default ../.tines/datasets/sim_train,
+# relative to this file). A probe or recording that fails skips the item (it is still
+# removed).
 main: collect
 include: [common/acquire.yaml]
 plugins: [skills]
@@ -36,7 +38,7 @@ trees:
                         force_window: "{force_window}"
                         pose: "{pose}"
                         peak_force: "{peak_force}"
-                        dataset: $TINES_DATASET
+                        dataset: "${TINES_DATASET:-../.tines/datasets/sim_train}"
                         test_fraction: 0.2
                         plate: $TINES_PLATE
                         seed: $TINES_SEED
@@ -49,7 +51,7 @@ trees:
       - SensorHealthy: {}
       # The run (plate, seed) is finished: a resumed collection skips it. A run killed
       # before this line is recorded again from its start, its partial records dropped.
-      - RecordingDone: { dataset: $TINES_DATASET, plate: $TINES_PLATE, seed: $TINES_SEED }
+      - RecordingDone: { dataset: "${TINES_DATASET:-../.tines/datasets/sim_train}", plate: $TINES_PLATE, seed: $TINES_SEED }
       - Log: { message: "plate empty", value: "done" }
 
   # acquire.yaml's clear_plate refers to an `attempt`; collection never skewers.

@@ -47,13 +47,14 @@
 //! stale holder line is logged and replaced); the file itself is never deleted, which
 //! would let two writers lock two different files.
 //!
-//! A recording run is identified by its (`plate`, `seed`) metadata. `runs.jsonl` holds one
-//! line per run that finished (`RecordingDone` at the end of the tree writes it, with the
+//! A recording run is identified by its (`plate`, `seed`) metadata. `runs.jsonl` (created
+//! with the dataset) holds one line per run that finished (`RecordingDone` at the end of the tree writes it, with the
 //! run's record count). When a writer starts a run, records of the same (plate, seed) that
 //! no finished run owns are the leftovers of a killed run: they are dropped (manifest
 //! rewritten through a rename, their files deleted) and the run records again from its
 //! start, so a resumed collection holds each record once. Starting a run that already
-//! finished is refused: re-recording it would duplicate it.
+//! finished is refused: re-recording it would duplicate it. A dataset recorded before runs
+//! were tracked (records but no `runs.jsonl`) takes no runs: nothing of it is dropped.
 //!
 //! ## Splits
 //!
@@ -66,7 +67,7 @@
 //!
 //! Trees cannot read the config's flags, so a string port whose literal starts with `$`
 //! (`plate: $TINES_PLATE`) is read from that environment variable when the node is
-//! created (unset: the port counts as not given).
+//! created (unset: the port counts as not given); `${VAR:-default}` gives a default.
 
 use std::collections::BTreeMap;
 use std::fs::{self, File, OpenOptions};
@@ -521,6 +522,12 @@ impl DatasetWriter {
                 .set_len(complete)
                 .map_err(|e| format!("{}: {e}", mp.display()))?;
         }
+        // A new dataset tracks its runs from the start; one recorded before runs were
+        // tracked (records, no runs.jsonl) cannot tell a killed run from a finished one.
+        let runs = root.join(RUNS);
+        if records.is_empty() && !runs.exists() {
+            File::create(&runs).map_err(|e| format!("{}: {e}", runs.display()))?;
+        }
         Ok(DatasetWriter {
             root: root.to_path_buf(),
             next: next_indices(&records),
@@ -540,6 +547,12 @@ impl DatasetWriter {
             }
             return Err(format!(
                 "this writer is recording plate {p} seed {s}; finish it before starting plate {plate} seed {seed}"
+            ));
+        }
+        if !self.root.join(RUNS).exists() {
+            return Err(format!(
+                "{} was recorded before runs were tracked (it has records but no {RUNS}), so a killed run cannot be told from a finished one; record into a new folder",
+                self.root.display()
             ));
         }
         if let Some(r) = finished_runs(&self.root)
@@ -795,11 +808,20 @@ fn lock_writer(w: &SharedWriter) -> std::sync::MutexGuard<'_, DatasetWriter> {
     w.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A literal string port, `$VAR` read from the environment.
+/// A literal string port; `$VAR` is read from the environment, `${VAR:-default}` too with
+/// a default for when it is unset.
 fn meta(init: &Init, i: u32) -> Option<String> {
     let v = init.literal_str(i)?;
+    let env = |var: &str| std::env::var(var).ok().filter(|s| !s.is_empty());
+    if let Some((var, default)) = v
+        .strip_prefix("${")
+        .and_then(|r| r.strip_suffix('}'))
+        .and_then(|r| r.split_once(":-"))
+    {
+        return env(var).or_else(|| Some(default.to_string()));
+    }
     match v.strip_prefix('$') {
-        Some(var) => std::env::var(var).ok().filter(|s| !s.is_empty()),
+        Some(var) => env(var),
         None => Some(v),
     }
 }
@@ -976,6 +998,8 @@ impl NodeImpl for RecordSample {
 /// Marks the recording run (`plate`, `seed`) finished, so a resumed collection skips it.
 pub struct RecordingDone {
     writer: SharedWriter,
+    /// Why there is no run to mark (plate or seed not given), reported when ticked.
+    unnamed: Option<String>,
 }
 
 impl RecordingDone {
@@ -988,18 +1012,20 @@ impl RecordingDone {
 impl NodeImpl for RecordingDone {
     fn create(init: &Init) -> Result<Self, String> {
         let (plate, seed) = (meta(init, Self::PLATE), meta(init, Self::SEED));
-        if plate.is_none() || seed.is_none() {
-            return Err(format!(
-                "ports `plate` and `seed` must both be given: they name the run (plate: {}, seed: {}; a `$VAR` is read from the environment and must be set)",
-                init.literal_str(Self::PLATE).unwrap_or_else(|| "not given".into()),
-                init.literal_str(Self::SEED).unwrap_or_else(|| "not given".into()),
-            ));
-        }
+        // A tree must load to be validated, so an unnamed run fails when it ends, not here.
+        let unnamed = (plate.is_none() || seed.is_none()).then(|| format!(
+            "no run to mark finished: ports `plate` and `seed` must both be given (plate: {}, seed: {}; a `$VAR` is read from the environment, which `tines collect` sets)",
+            init.literal_str(Self::PLATE).unwrap_or_else(|| "not given".into()),
+            init.literal_str(Self::SEED).unwrap_or_else(|| "not given".into()),
+        ));
         let (writer, _) = node_writer(init, Self::DATASET, plate.as_deref(), seed.as_deref())?;
-        Ok(RecordingDone { writer })
+        Ok(RecordingDone { writer, unnamed })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        if let Some(why) = &self.unnamed {
+            return ctx.fail(why);
+        }
         let done = lock_writer(&self.writer).finish_run();
         match done {
             Ok(d) => {

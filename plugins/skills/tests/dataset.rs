@@ -329,7 +329,10 @@ fn collect_tree_records_every_item_of_a_small_plate() {
     let yaml = fs::read_to_string(repo().join("trees/collect.yaml")).unwrap();
     let ds = dir.join("ds");
     let yaml = yaml
-        .replace("$TINES_DATASET", &ds.display().to_string())
+        .replace(
+            "${TINES_DATASET:-../.tines/datasets/sim_train}",
+            &ds.display().to_string(),
+        )
         .replace("$TINES_PLATE", "train_hard_soft")
         .replace("$TINES_SEED", "5")
         .replace(
@@ -538,4 +541,12 @@ fn a_killed_run_is_recorded_again_without_duplicates_and_a_finished_one_is_refus
         .unwrap()
         .begin_run("b", "0")
         .is_err());
+    // A dataset from before run tracking: no run is started in it, nothing is dropped.
+    fs::remove_file(root.join("runs.jsonl")).unwrap();
+    let e = DatasetWriter::open(&root)
+        .unwrap()
+        .begin_run("b", "0")
+        .unwrap_err();
+    assert!(e.contains("before runs were tracked"), "{e}");
+    assert_eq!(DatasetReader::open(&root).unwrap().records.len(), 3);
 }
