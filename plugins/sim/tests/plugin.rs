@@ -613,6 +613,11 @@ fn a_stalled_stream_stops_the_force_guarded_robot_and_refuses_guarded_moves() {
         e.contains("force sensor is stale") && e.contains("20.0 N"),
         "{e}"
     );
+    let e = sim
+        .robot
+        .move_velocity([0.0, 0.0, -0.01], 0.0, 0.0, 1.0, Some(5.0))
+        .unwrap_err();
+    assert!(e.contains("force sensor is stale"), "{e}");
     // An unguarded move does not depend on the sensor.
     slow_guarded_move(&sim, None).expect("an unguarded move is accepted");
     assert_eq!(sim.ft.health().0, FtHealth::Stale);
