@@ -164,6 +164,32 @@ pub fn cli() -> Command {
                 ),
         )
         .subcommand(eval_command())
+        .subcommand(session_args(run_args(
+            Command::new("collect")
+                .about("Record a dataset: the tree once per (plate, seed); finished runs are skipped, unfinished ones recorded again; exit 1 when a run failed")
+                .arg(tree_arg())
+                .arg(
+                    Arg::new("plates")
+                        .long("plates")
+                        .value_name("FILE,...")
+                        .required(true)
+                        .help("Plate files (or folders of them), comma-separated"),
+                )
+                .arg(
+                    Arg::new("seeds")
+                        .long("seeds")
+                        .value_name("FIRST-LAST")
+                        .required(true)
+                        .help("Seeds to record, e.g. 0-29"),
+                )
+                .arg(
+                    Arg::new("dataset")
+                        .long("dataset")
+                        .value_name("DIR")
+                        .required(true)
+                        .help("The dataset folder (locked while recording)"),
+                ),
+        )))
         .subcommand(
             Command::new("inspect")
                 .about("A run's trace: per-attempt timeline, per-node time and status counts")

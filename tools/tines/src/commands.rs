@@ -70,6 +70,7 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "plugins" => cmd_plugins(&a),
         "bench" => cmd_bench(m),
         "eval" => cmd_eval(&a),
+        "collect" => cmd_collect(&a),
         "inspect" => cmd_inspect(m),
         "completions" => {
             let shell = *m
@@ -509,12 +510,17 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
                 .get_many::<String>("dirs")
                 .map(|d| d.map(PathBuf::from).collect())
                 .unwrap_or_default();
-            let rs = tines_eval::eval::merge(&dirs, &out)?;
+            let merged = tines_eval::eval::merge(&dirs, &out)?;
             eprintln!(
-                "merged {} jobs from {} folders into {}",
-                rs.len(),
+                "merged {} jobs from {} folders into {}{}",
+                merged.results.len(),
                 dirs.len(),
-                out.display()
+                out.display(),
+                if merged.missing > 0 {
+                    format!("; {} jobs of the sweep are in none of them", merged.missing)
+                } else {
+                    String::new()
+                }
             );
             eval_outputs(&out, !m.get_flag("no-report"))
         }
@@ -587,6 +593,48 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
             })
         }
     }
+}
+
+fn cmd_collect(a: &Cmd) -> Result<u8, String> {
+    let so = a.session_options();
+    let stop = Arc::new(AtomicBool::new(false));
+    signals::install(
+        stop.clone(),
+        "finishing the current run's halts and stopping; run collect again to resume",
+    )?;
+    let o = tines_eval::collect::CollectOptions {
+        tree: PathBuf::from(a.value("tree").ok_or("collect: the recording tree is required")?),
+        plates: tines_eval::eval::plate_files(
+            a.value("plates")
+                .ok_or("collect: --plates FILE,... is required")?,
+        )?,
+        seeds: tines_eval::collect::parse_seeds(
+            a.value("seeds")
+                .ok_or("collect: --seeds FIRST-LAST is required")?,
+        )?,
+        dataset: PathBuf::from(
+            a.value("dataset")
+                .ok_or("collect: --dataset DIR is required")?,
+        ),
+        config: so.config,
+        plugin_path: so.plugin_path,
+        overrides: so.overrides,
+        rate_hz: a.get::<f64>("rate").unwrap_or(20.0),
+        max_ticks: a.get::<u64>("max-ticks"),
+        stop: Some(stop),
+    };
+    let rep = tines_eval::collect::run(&o)?;
+    let records: u64 = rep.recorded.iter().map(|r| r.2).sum();
+    eprintln!(
+        "collect: {} runs recorded ({records} records), {} already recorded, {} failed",
+        rep.recorded.len(),
+        rep.skipped.len(),
+        rep.failed.len()
+    );
+    for (p, s, why) in &rep.failed {
+        eprintln!("collect: {p} seed {s} FAILED: {why}");
+    }
+    Ok(rep.exit_code())
 }
 
 /// Prints the tables and writes tables.txt and (unless told not to) the HTML report.
