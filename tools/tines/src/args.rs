@@ -124,9 +124,45 @@ pub fn cli() -> Command {
                         .help("Output format"),
                 ),
         ))
-        .subcommand(session_args(Command::new("nodes").about(
-            "List every node type (built-in and plugin) with its ports; starts no service",
-        )))
+        .subcommand(session_args(
+            Command::new("nodes")
+                .about("List every node type (built-in and plugin) with its ports; starts no service")
+                .arg(
+                    Arg::new("format")
+                        .long("format")
+                        .value_parser(["text", "groot"])
+                        .default_value("text")
+                        .help("text, or groot: the TreeNodesModel XML Groot2 reads as a node palette"),
+                )
+                .arg(
+                    Arg::new("no-btcpp-builtins")
+                        .long("no-btcpp-builtins")
+                        .action(ArgAction::SetTrue)
+                        .help("With --format groot: leave out the types BehaviorTree.CPP registers itself"),
+                ),
+        ))
+        .subcommand(session_args(
+            Command::new("schema")
+                .about("Print a JSON Schema of tree files (built-in and plugin nodes) for editors using yaml-language-server")
+                .arg(out_arg()),
+        ))
+        .subcommand(session_args(
+            Command::new("convert")
+                .about("Convert a tree between tines YAML and BehaviorTree.CPP v4 XML")
+                .arg(
+                    Arg::new("file")
+                        .value_name("FILE")
+                        .required(true)
+                        .help("FILE.xml (to YAML) or FILE.yaml (to XML)"),
+                )
+                .arg(
+                    Arg::new("to")
+                        .long("to")
+                        .value_parser(["yaml", "xml"])
+                        .help("Target format [default: the other one, by FILE's ending]"),
+                )
+                .arg(out_arg()),
+        ))
         .subcommand(session_args(Command::new("plugins").about(
             "List the plugins found, their files, nodes and services; starts no service",
         )))
@@ -190,6 +226,14 @@ pub fn cli() -> Command {
                         .value_parser(value_parser!(clap_complete::Shell)),
                 ),
         )
+}
+
+fn out_arg() -> Arg {
+    Arg::new("out")
+        .long("out")
+        .short('o')
+        .value_name("FILE")
+        .help("Write to FILE instead of standard output")
 }
 
 fn eval_command() -> Command {

@@ -67,6 +67,8 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "validate" => cmd_validate(&a),
         "show" => cmd_show(&a),
         "nodes" => cmd_nodes(&a),
+        "schema" => crate::formats::cmd_schema(&a),
+        "convert" => crate::formats::cmd_convert(&a),
         "plugins" => cmd_plugins(&a),
         "bench" => cmd_bench(m),
         "eval" => cmd_eval(&a),
@@ -83,14 +85,14 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
 }
 
 /// One subcommand's matches and the config-declared flags beside them.
-struct Cmd<'a> {
+pub(crate) struct Cmd<'a> {
     name: &'a str,
     m: &'a clap::ArgMatches,
     extra: &'a [(String, String)],
 }
 
 impl Cmd<'_> {
-    fn value(&self, id: &str) -> Option<&str> {
+    pub(crate) fn value(&self, id: &str) -> Option<&str> {
         self.m
             .try_get_one::<String>(id)
             .ok()
@@ -111,7 +113,7 @@ impl Cmd<'_> {
         self.m.try_get_one::<T>(id).ok().flatten().cloned()
     }
 
-    fn switch(&self, id: &str) -> bool {
+    pub(crate) fn switch(&self, id: &str) -> bool {
         self.m.try_get_one::<bool>(id).ok().flatten() == Some(&true)
     }
 
@@ -398,7 +400,7 @@ fn cmd_show(a: &Cmd) -> Result<u8, String> {
 
 /// A session with every plugin on the search path loaded, for listing; its services are
 /// checked against the config but never started.
-fn everything(a: &Cmd) -> Result<(Session, Vec<String>), String> {
+pub(crate) fn everything(a: &Cmd) -> Result<(Session, Vec<String>), String> {
     let mut opts = a.session_options();
     let search = tines_host::SearchPath::new(&opts.plugin_path, &[]);
     let (found, bad) = tines_host::scan(&search);
@@ -412,6 +414,18 @@ fn everything(a: &Cmd) -> Result<(Session, Vec<String>), String> {
 
 fn cmd_nodes(a: &Cmd) -> Result<u8, String> {
     let (session, bad) = everything(a)?;
+    if a.value("format") == Some("groot") {
+        let which = if a.switch("no-btcpp-builtins") {
+            tines_formats::groot::Palette::NotInBtcpp
+        } else {
+            tines_formats::groot::Palette::All
+        };
+        print!("{}", tines_formats::groot::palette(&session.registry, which));
+        for b in bad {
+            eprintln!("warning: {b}");
+        }
+        return Ok(0);
+    }
     for r in session.registry.iter() {
         let s = &r.spec;
         out!("{} ({}, {}) — {}", s.name, s.kind.name(), r.origin, s.doc);

@@ -6,6 +6,7 @@
 
 mod args;
 mod commands;
+mod formats;
 mod logging;
 mod signals;
 
