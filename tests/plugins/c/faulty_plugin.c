@@ -10,10 +10,15 @@
  * Writer (action) misuses the host API at run time, as its `mode` input says:
  *   "input"  writes its input port `src`;        "range"  writes port #99;
  *   "read"   reads port #99 and its output port; "good"   writes `dst` = src.
+ * Garbage pointers (-DFAULT_GARBAGE_NODES, _NODE_NAME, _DEFAULT) point at addresses
+ * nothing is mapped at; -DFAULT_HUGE_COUNT claims 2^40 node types. -DFAULT_CRASH_ON_LOAD
+ * segfaults in a constructor (inside dlopen), -DFAULT_CRASH_IN_ENTRY aborts in
+ * tines_plugin_entry.
  * It records whether the host accepted the call in `ok` and the host's message in
  * `error`, and always returns SUCCESS, so the test can look at what the host did.
  */
 #include <stddef.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -88,8 +93,14 @@ static const tines_value src_default = { .type = TINES_TYPE_FLOAT, .as.f = 1.5 }
 #define SRC_NAME LIT("src")
 #endif
 
+#ifdef FAULT_GARBAGE_DEFAULT
+#define SRC_DEFAULT ((const tines_value *)0x3000)
+#else
+#define SRC_DEFAULT (&src_default)
+#endif
+
 static const tines_port_spec writer_ports[] = {
-    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = &src_default,
+    [W_SRC] = { .name = SRC_NAME, .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .default_value = SRC_DEFAULT,
                 .doc = LIT("a number") },
     [W_MODE] = { .name = LIT("mode"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .doc = LIT("what to misuse") },
     [W_DST] = { .name = LIT("dst"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("copy") },
@@ -104,6 +115,8 @@ static const tines_port_spec writer_ports[] = {
 #define WRITER_NAME { "", 0 }
 #elif defined(FAULT_UTF8_NODE_NAME)
 #define WRITER_NAME LIT("Wr\xff\xfeter")
+#elif defined(FAULT_GARBAGE_NODE_NAME)
+#define WRITER_NAME { (const char *)0x2000, 6 }
 #else
 #define WRITER_NAME LIT("Writer")
 #endif
@@ -161,6 +174,25 @@ static const tines_robot_vtable robot_vtable = {
     .stop = r_stop,
 };
 
+/* A force/torque sensor that always reads F = (3, 4, 0) N: |F| = 5. */
+static size_t ft_read(void *s, tines_ft_sample *out, size_t capacity, double timeout) {
+    (void)s;
+    (void)timeout;
+    size_t n = capacity < 4 ? capacity : 4;
+    for (size_t i = 0; i < n; i++) {
+        tines_ft_sample x = { .stamp = 0.001 * (double)i, .force = { 3.0, 4.0, 0.0 }, .torque = { 0.0, 0.0, 0.0 } };
+        out[i] = x;
+    }
+    return n;
+}
+static bool ft_tare(void *s, tines_str *e) { (void)s; (void)e; return true; }
+static tines_ft_health ft_health(void *s, tines_str *d) { (void)s; *d = tines_str_from("fine"); return TINES_FT_HEALTHY; }
+static double ft_rate(void *s) { (void)s; return 1000.0; }
+
+static const tines_ft_vtable ft_vtable = {
+    .struct_size = sizeof(tines_ft_vtable), .read = ft_read, .tare = ft_tare, .health = ft_health, .rate_hz = ft_rate,
+};
+
 static void *svc_create(const tines_host_api *host, tines_init *init) {
     (void)host;
     (void)init;
@@ -175,6 +207,8 @@ static const tines_service_type services[] = {
     { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("does nothing"), .create = svc_create,
       .vtable = &robot_vtable, .destroy = destroy },
 #endif
+    { .name = LIT("FaultyFt"), .interface = LIT("ForceTorque"), .doc = LIT("reads |F| = 5 N"), .create = svc_create,
+      .vtable = &ft_vtable, .destroy = destroy },
 };
 
 #if defined(FAULT_NULL_PLUGIN_NAME)
@@ -192,12 +226,18 @@ static const tines_plugin_descriptor descriptor = {
     TINES_DESCRIPTOR_SIZES,
     .name = PLUGIN_NAME,
     .version = LIT("0.1.0"),
-#ifdef FAULT_NULL_NODES
+#if defined(FAULT_NULL_NODES)
     .nodes = NULL,
+#elif defined(FAULT_GARBAGE_NODES)
+    .nodes = (const tines_node_type *)0x1000, /* an address nothing is mapped at */
 #else
     .nodes = nodes,
 #endif
+#ifdef FAULT_HUGE_COUNT
+    .n_nodes = (size_t)1 << 40,
+#else
     .n_nodes = sizeof nodes / sizeof nodes[0],
+#endif
 #ifdef FAULT_NULL_SERVICES
     .services = NULL,
 #else
@@ -206,6 +246,21 @@ static const tines_plugin_descriptor descriptor = {
     .n_services = sizeof services / sizeof services[0],
 };
 
+#ifdef FAULT_CRASH_ON_LOAD
+/* Runs inside dlopen, before the host can look at anything. */
+__attribute__((constructor)) void tines_faulty_crash_on_load(void);
+__attribute__((constructor)) void tines_faulty_crash_on_load(void) {
+    /* A real fault (raise() would be swallowed by Rust's own SIGSEGV handler): the
+     * address is loaded at run time so the compiler cannot drop the store. */
+    volatile uintptr_t address = 8;
+    *(volatile int *)address = 1;
+}
+#endif
+
+#ifdef FAULT_CRASH_IN_ENTRY
+const tines_plugin_descriptor *tines_plugin_entry(void);
+const tines_plugin_descriptor *tines_plugin_entry(void) { abort(); }
+#else
 const tines_plugin_descriptor *tines_plugin_entry(void);
 const tines_plugin_descriptor *tines_plugin_entry(void) {
 #ifdef FAULT_NULL_DESCRIPTOR
@@ -214,3 +269,4 @@ const tines_plugin_descriptor *tines_plugin_entry(void) {
     return &descriptor;
 #endif
 }
+#endif
