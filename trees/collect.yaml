@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # Dataset collection: probe every item of the plate WITHOUT skewering, ask the Annotator
 # for its label (hard -> vertical, soft -> angled, as the paper's annotators judged), record
 # (post-contact image, 26-sample force window, label) with RecordSample, lift, and have the

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # A demo of the engine's built-in nodes: count down a list of items, retrying a flaky
 # step, with a Timeout guarding a slow one. Runs with no plugins:
 #   tines run trees/demo.yaml --simulated-time

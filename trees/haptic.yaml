@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # HapticVisualNet pipeline, classifier inputs: haptic. Run with the sim:
 #   tines run trees/haptic.yaml --config config/sim.yaml --simulated-time [--plate ...] [--seed N]
 main: clear_plate

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # Smoke test of the simulated cell: for each detected item, move the fork above it, probe it
 # and print the force window (the first 26 ms of contact, as in the paper).
 #

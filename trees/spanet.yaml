@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # SPANet-style open-loop baseline: no probe; a heuristic picks one of 6 primitives from the
 # item's overhead appearance (SpanetChoose), Skewer runs it. Run with the sim:
 #   tines run trees/spanet.yaml --config config/sim.yaml --simulated-time

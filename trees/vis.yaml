@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # HapticVisualNet pipeline, classifier inputs: vision. Run with the sim:
 #   tines run trees/vis.yaml --config config/sim.yaml --simulated-time [--plate ...] [--seed N]
 main: clear_plate

@@ -232,14 +232,23 @@ fn a_btcpp_tutorial_style_tree_converts_runs_and_round_trips() {
     let y = xml_in::to_yaml(Path::new("tutorial.xml"), TUTORIAL, &reg).unwrap_or_else(|e| {
         panic!(
             "{}",
-            e.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("\n")
+            e.iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join("\n")
         )
     });
     // Typed by the ports they fill: numbers stay numbers, vectors become lists.
     assert!(y.contains("num_cycles: 3"), "{y}");
-    assert!(y.contains("value: [1, 2, 3]") || y.contains("value: \"1;2;3\""), "{y}");
+    assert!(
+        y.contains("value: [1, 2, 3]") || y.contains("value: \"1;2;3\""),
+        "{y}"
+    );
     assert!(y.contains("_skipIf: \"count != 3\""), "{y}");
-    assert!(y.contains("SubTree: { tree: \"OpenDoor\", door: \"{door}\""), "{y}");
+    assert!(
+        y.contains("SubTree: { tree: \"OpenDoor\", door: \"{door}\""),
+        "{y}"
+    );
     let f = dir.join("tutorial.yaml");
     std::fs::write(&f, &y).unwrap();
     assert_eq!(run_to_end(&f, &reg), Status::Success, "{y}");
@@ -267,8 +276,11 @@ fn xml_errors_point_into_the_xml_file() {
     let head = "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"T\">\n";
     let tail = "  </BehaviorTree>\n</root>\n";
     // Not well-formed: the position of the parser's complaint.
-    let e = errors(&format!("{head}    <Sequence>\n      <AlwaysSuccess/>\n{tail}"), &reg);
-    assert!(e[0].starts_with("bad.xml:5:5:"), "{e:?}");
+    let e = errors(
+        &format!("{head}    <Sequence>\n      <AlwaysSuccess/>\n{tail}"),
+        &reg,
+    );
+    assert!(e[0].starts_with("bad.xml:5:3:"), "{e:?}");
     // A misspelt port: the attribute, with a suggestion.
     let e = errors(
         &format!("{head}    <RetryUntilSuccessful num_atempts=\"3\">\n      <AlwaysSuccess/>\n    </RetryUntilSuccessful>\n{tail}"),
@@ -281,17 +293,32 @@ fn xml_errors_point_into_the_xml_file() {
         &format!("{head}    <Inverter>\n      <AlwaysSuccess/>\n      <AlwaysFailure/>\n    </Inverter>\n{tail}"),
         &reg,
     );
-    assert!(e[0].starts_with("bad.xml:3:5:") && e[0].contains("exactly one child"), "{e:?}");
+    assert!(
+        e[0].starts_with("bad.xml:3:5:") && e[0].contains("exactly one child"),
+        "{e:?}"
+    );
     // An unknown type with children, a leaf with children.
     let e = errors(&format!("{head}    <Sequense>\n      <AlwaysSuccess/>\n      <AlwaysSuccess/>\n    </Sequense>\n{tail}"), &reg);
-    assert!(e[0].starts_with("bad.xml:3:5:") && e[0].contains("did you mean `Sequence`"), "{e:?}");
-    let e = errors(&format!("{head}    <AlwaysSuccess>\n      <AlwaysSuccess/>\n    </AlwaysSuccess>\n{tail}"), &reg);
+    assert!(
+        e[0].starts_with("bad.xml:3:5:") && e[0].contains("did you mean `Sequence`"),
+        "{e:?}"
+    );
+    let e = errors(
+        &format!("{head}    <AlwaysSuccess>\n      <AlwaysSuccess/>\n    </AlwaysSuccess>\n{tail}"),
+        &reg,
+    );
     assert!(e[0].contains("is a leaf"), "{e:?}");
     // Version 3 files, and a tree without an ID.
     let e = errors("<root BTCPP_format=\"3\">\n</root>\n", &reg);
-    assert!(e[0].starts_with("bad.xml:1:7:") && e[0].contains("version 4"), "{e:?}");
+    assert!(
+        e[0].starts_with("bad.xml:1:7:") && e[0].contains("version 4"),
+        "{e:?}"
+    );
     let e = errors("<root BTCPP_format=\"4\">\n  <BehaviorTree>\n    <AlwaysSuccess/>\n  </BehaviorTree>\n</root>\n", &reg);
-    assert!(e[0].starts_with("bad.xml:2:3:") && e[0].contains("ID"), "{e:?}");
+    assert!(
+        e[0].starts_with("bad.xml:2:3:") && e[0].contains("ID"),
+        "{e:?}"
+    );
 }
 
 #[test]

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../.tines/tree.schema.json
 # Shared pieces of the bite-acquisition trees (HapticVisualNet pipeline, Sundaresan et al.,
 # CoRL 2022). Each strategy file includes this one and defines `attempt`: one skewering
 # attempt on the item in {item}. Entries shared through _autoremap: item (detection list),

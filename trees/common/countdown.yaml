@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../../.tines/tree.schema.json
 # Shared subtrees for the demo.
 trees:
   visit:

@@ -24,7 +24,8 @@ pub fn palette(reg: &Registry, which: Palette) -> String {
         .filter(|r| which == Palette::All || !crate::BTCPP_BUILTINS.contains(&r.spec.name.as_str()))
         .collect();
     types.sort_by(|a, b| a.spec.name.cmp(&b.spec.name));
-    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<root BTCPP_format=\"4\">\n");
+    let mut out =
+        String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<root BTCPP_format=\"4\">\n");
     out.push_str(&models(reg, &types, 1));
     out.push_str("</root>\n");
     out
@@ -91,5 +92,7 @@ pub(crate) fn attr(s: &str) -> String {
 
 /// Escapes element text.
 pub(crate) fn text(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }

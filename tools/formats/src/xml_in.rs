@@ -72,7 +72,10 @@ struct Converter<'a, 'd> {
 
 impl<'d> Converter<'_, 'd> {
     fn error(&mut self, at: usize, message: impl Into<String>) {
-        let p = self.doc.map(|d| d.text_pos_at(at)).unwrap_or(roxmltree::TextPos::new(1, 1));
+        let p = self
+            .doc
+            .map(|d| d.text_pos_at(at))
+            .unwrap_or(roxmltree::TextPos::new(1, 1));
         self.errors.push(Diagnostic {
             file: self.path.to_path_buf(),
             line: p.row,
@@ -117,14 +120,20 @@ impl<'d> Converter<'_, 'd> {
         let mut trees: Vec<(String, YNode)> = Vec::new();
         for n in root.children() {
             if n.is_comment() {
-                if let Some(rest) = n.text().and_then(|t| t.trim().strip_prefix(PLUGINS_COMMENT)) {
+                if let Some(rest) = n
+                    .text()
+                    .and_then(|t| t.trim().strip_prefix(PLUGINS_COMMENT))
+                {
                     plugins.extend(rest.split_whitespace().map(str::to_owned));
                 }
                 continue;
             }
             if n.is_text() {
                 if n.text().is_some_and(|t| !t.trim().is_empty()) {
-                    self.error(n.range().start, "text outside any element; only elements belong in <root>");
+                    self.error(
+                        n.range().start,
+                        "text outside any element; only elements belong in <root>",
+                    );
                 }
                 continue;
             }
@@ -174,18 +183,40 @@ impl<'d> Converter<'_, 'd> {
                 ),
             }
         }
-        let mut out = format!("# Converted by `tines convert` from {}\n", self.path.display());
+        let mut out = format!(
+            "# Converted by `tines convert` from {}\n",
+            self.path.display()
+        );
         if let Some(m) = root.attribute("main_tree_to_execute") {
             if !trees.iter().any(|(t, _)| t == m) && includes.is_empty() {
-                self.error(attr_pos(root, "main_tree_to_execute"), format!("main_tree_to_execute names `{m}`, which is not defined here"));
+                self.error(
+                    attr_pos(root, "main_tree_to_execute"),
+                    format!("main_tree_to_execute names `{m}`, which is not defined here"),
+                );
             }
             let _ = writeln!(out, "main: {}", key(m));
         }
         if !includes.is_empty() {
-            let _ = writeln!(out, "include: [{}]", includes.iter().map(|s| quote(s)).collect::<Vec<_>>().join(", "));
+            let _ = writeln!(
+                out,
+                "include: [{}]",
+                includes
+                    .iter()
+                    .map(|s| quote(s))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
         }
         if !plugins.is_empty() {
-            let _ = writeln!(out, "plugins: [{}]", plugins.iter().map(|s| quote(s)).collect::<Vec<_>>().join(", "));
+            let _ = writeln!(
+                out,
+                "plugins: [{}]",
+                plugins
+                    .iter()
+                    .map(|s| quote(s))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
         }
         out.push_str("trees:\n");
         for (name, body) in &trees {
@@ -201,7 +232,13 @@ impl<'d> Converter<'_, 'd> {
             if c.is_element() {
                 v.push(c);
             } else if c.is_text() && c.text().is_some_and(|t| !t.trim().is_empty()) {
-                self.error(c.range().start, format!("text inside <{}>; nodes hold only other nodes", n.tag_name().name()));
+                self.error(
+                    c.range().start,
+                    format!(
+                        "text inside <{}>; nodes hold only other nodes",
+                        n.tag_name().name()
+                    ),
+                );
             }
         }
         v
@@ -220,16 +257,28 @@ impl<'d> Converter<'_, 'd> {
                 }
             };
             let Some(id) = m.attribute("ID") else {
-                self.error(m.range().start, format!("<{}> in <TreeNodesModel> needs an `ID`", m.tag_name().name()));
+                self.error(
+                    m.range().start,
+                    format!(
+                        "<{}> in <TreeNodesModel> needs an `ID`",
+                        m.tag_name().name()
+                    ),
+                );
                 continue;
             };
             let mut ports = HashMap::new();
             for p in m.children().filter(|n| n.is_element()) {
-                if !matches!(p.tag_name().name(), "input_port" | "output_port" | "inout_port") {
+                if !matches!(
+                    p.tag_name().name(),
+                    "input_port" | "output_port" | "inout_port"
+                ) {
                     continue; // MetadataFields and the like
                 }
                 if let Some(name) = p.attribute("name") {
-                    ports.insert(name.to_owned(), cpp_to_type(p.attribute("type").unwrap_or("")));
+                    ports.insert(
+                        name.to_owned(),
+                        cpp_to_type(p.attribute("type").unwrap_or("")),
+                    );
                 }
             }
             self.models.insert(id.to_owned(), Model { kind, ports });
@@ -251,7 +300,10 @@ impl<'d> Converter<'_, 'd> {
             match el.attribute("ID") {
                 Some(id) => id.to_owned(),
                 None => {
-                    self.error(el.range().start, format!("<{tag}> needs an `ID` attribute naming its node type"));
+                    self.error(
+                        el.range().start,
+                        format!("<{tag}> needs an `ID` attribute naming its node type"),
+                    );
                     return None;
                 }
             }
@@ -271,9 +323,14 @@ impl<'d> Converter<'_, 'd> {
         } else if kids.is_empty() {
             NodeKind::Action
         } else {
-            let hint = nearest(&ty, self.reg.names().chain(self.models.keys().map(String::as_str)))
-                .map(|n| format!("; did you mean `{n}`?"))
-                .unwrap_or_default();
+            let hint = nearest(
+                &ty,
+                self.reg
+                    .names()
+                    .chain(self.models.keys().map(String::as_str)),
+            )
+            .map(|n| format!("; did you mean `{n}`?"))
+            .unwrap_or_default();
             self.error(
                 el.range().start,
                 format!("unknown node type `{ty}` with children: declare it in a <TreeNodesModel>, or load the plugin that provides it (--config){hint}"),
@@ -299,7 +356,11 @@ impl<'d> Converter<'_, 'd> {
                 continue;
             }
             if subtree {
-                let v = if name == "_autoremap" { bool_text(a.value()) } else { None };
+                let v = if name == "_autoremap" {
+                    bool_text(a.value())
+                } else {
+                    None
+                };
                 ports.push((name.to_owned(), v.unwrap_or_else(|| guess(a.value()))));
                 continue;
             }
@@ -307,7 +368,8 @@ impl<'d> Converter<'_, 'd> {
                 Some(r) => match r.spec.ports.iter().find(|p| p.name == name) {
                     Some(p) => Some(p.ty),
                     None => {
-                        let known: Vec<&str> = r.spec.ports.iter().map(|p| p.name.as_str()).collect();
+                        let known: Vec<&str> =
+                            r.spec.ports.iter().map(|p| p.name.as_str()).collect();
                         let hint = nearest(name, known.iter().copied().chain(CONDITION_PORTS))
                             .map(|n| format!("; did you mean `{n}`?"))
                             .unwrap_or_default();
@@ -315,27 +377,46 @@ impl<'d> Converter<'_, 'd> {
                             a.range().start,
                             format!(
                                 "unknown port `{name}` of {ty} ({}){hint}",
-                                if known.is_empty() { "it has no ports".to_owned() } else { format!("its ports are {}", known.join(", ")) }
+                                if known.is_empty() {
+                                    "it has no ports".to_owned()
+                                } else {
+                                    format!("its ports are {}", known.join(", "))
+                                }
                             ),
                         );
                         continue;
                     }
                 },
-                None => self.models.get(&ty).and_then(|m| m.ports.get(name).copied()),
+                None => self
+                    .models
+                    .get(&ty)
+                    .and_then(|m| m.ports.get(name).copied()),
             };
             ports.push((name.to_owned(), typed(a.value(), ty_of)));
         }
         match kind {
             NodeKind::Action | NodeKind::Condition if !kids.is_empty() => {
-                self.error(el.range().start, format!("{ty} is a leaf, but has {} child node(s)", kids.len()));
+                self.error(
+                    el.range().start,
+                    format!("{ty} is a leaf, but has {} child node(s)", kids.len()),
+                );
                 return None;
             }
             _ if subtree && !kids.is_empty() => {
-                self.error(el.range().start, "a <SubTree> holds no child nodes: its tree is named by `ID`");
+                self.error(
+                    el.range().start,
+                    "a <SubTree> holds no child nodes: its tree is named by `ID`",
+                );
                 return None;
             }
             NodeKind::Decorator if !subtree && kids.len() != 1 => {
-                self.error(el.range().start, format!("{ty} is a decorator and takes exactly one child, but has {}", kids.len()));
+                self.error(
+                    el.range().start,
+                    format!(
+                        "{ty} is a decorator and takes exactly one child, but has {}",
+                        kids.len()
+                    ),
+                );
                 return None;
             }
             _ => {}
@@ -420,9 +501,13 @@ fn write_node(n: &YNode, out: &mut String, indent: usize, first: &str) {
 fn cpp_to_type(t: &str) -> ValueType {
     match t {
         "bool" => ValueType::Bool,
-        "int" | "long" | "unsigned" | "unsigned int" | "int64_t" | "uint64_t" | "int32_t" | "uint32_t" | "short" => ValueType::Int,
+        "int" | "long" | "unsigned" | "unsigned int" | "int64_t" | "uint64_t" | "int32_t"
+        | "uint32_t" | "short" => ValueType::Int,
         "double" | "float" => ValueType::Float,
-        "std::string" | "std::__cxx11::basic_string<char, std::char_traits<char>, std::allocator<char> >" => ValueType::String,
+        "std::string"
+        | "std::__cxx11::basic_string<char, std::char_traits<char>, std::allocator<char> >" => {
+            ValueType::String
+        }
         "tines::Pose" => ValueType::Pose,
         "tines::Tensor" => ValueType::Tensor,
         t if t.starts_with("std::vector") => ValueType::List,
@@ -465,7 +550,10 @@ fn typed(v: &str, ty: Option<ValueType>) -> String {
         Some(ValueType::String) | Some(ValueType::Tensor) => None,
         Some(ValueType::Pose) | Some(ValueType::List) => Some(format!(
             "[{}]",
-            v.split(';').map(|p| guess(p.trim())).collect::<Vec<_>>().join(", ")
+            v.split(';')
+                .map(|p| guess(p.trim()))
+                .collect::<Vec<_>>()
+                .join(", ")
         )),
         Some(ValueType::Any) | None => return guess(v),
     };
@@ -493,9 +581,13 @@ fn quote(s: &str) -> String {
 /// A mapping key, plain where YAML reads it back unchanged.
 fn key(s: &str) -> String {
     let plain = !s.is_empty()
-        && s.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))
         && s.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
-        && !matches!(s, "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "y" | "n");
+        && !matches!(
+            s,
+            "true" | "false" | "null" | "yes" | "no" | "on" | "off" | "y" | "n"
+        );
     if plain {
         s.to_owned()
     } else {

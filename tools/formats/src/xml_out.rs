@@ -112,12 +112,24 @@ impl Writer<'_> {
                     pos: y.pos,
                     name: s.clone(),
                 };
-                self.entry(&key, &Yaml { pos: y.pos, kind: YamlKind::Null }, depth);
+                self.entry(
+                    &key,
+                    &Yaml {
+                        pos: y.pos,
+                        kind: YamlKind::Null,
+                    },
+                    depth,
+                );
             }
-            YamlKind::Map(entries) if entries.len() == 1 => self.entry(&entries[0].0, &entries[0].1, depth),
+            YamlKind::Map(entries) if entries.len() == 1 => {
+                self.entry(&entries[0].0, &entries[0].1, depth)
+            }
             _ => self.src.error(
                 y.pos,
-                format!("expected a node (`Type: {{ports}}`), found {}", y.describe()),
+                format!(
+                    "expected a node (`Type: {{ports}}`), found {}",
+                    y.describe()
+                ),
             ),
         }
     }
@@ -161,16 +173,19 @@ impl Writer<'_> {
                         {
                             children.push((k, v))
                         }
-                        _ => self.src.error(
-                            k.pos,
-                            format!("unknown port `{p}` of {}", reg.spec.name),
-                        ),
+                        _ => self
+                            .src
+                            .error(k.pos, format!("unknown port `{p}` of {}", reg.spec.name)),
                     }
                 }
             }
             _ => self.src.error(
                 body.pos,
-                format!("{} takes a mapping of ports here, not {}", key.name, body.describe()),
+                format!(
+                    "{} takes a mapping of ports here, not {}",
+                    key.name,
+                    body.describe()
+                ),
             ),
         }
         let pad = "  ".repeat(depth);

@@ -420,7 +420,10 @@ fn cmd_nodes(a: &Cmd) -> Result<u8, String> {
         } else {
             tines_formats::groot::Palette::All
         };
-        print!("{}", tines_formats::groot::palette(&session.registry, which));
+        print!(
+            "{}",
+            tines_formats::groot::palette(&session.registry, which)
+        );
         for b in bad {
             eprintln!("warning: {b}");
         }

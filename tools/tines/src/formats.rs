@@ -46,8 +46,9 @@ pub(crate) fn cmd_convert(a: &Cmd) -> Result<u8, String> {
     }
     let text = match to {
         "yaml" => {
-            let bytes = tines_engine::format::read_source(path, tines_engine::format::MAX_FILE_BYTES)
-                .map_err(|e| format!("{file}: cannot read: {e}"))?;
+            let bytes =
+                tines_engine::format::read_source(path, tines_engine::format::MAX_FILE_BYTES)
+                    .map_err(|e| format!("{file}: cannot read: {e}"))?;
             let xml = String::from_utf8(bytes).map_err(|_| format!("{file}: not UTF-8 text"))?;
             match tines_formats::xml_in::to_yaml(path, &xml, &session.registry) {
                 Ok(y) => y,

@@ -1,0 +1,83 @@
+//! `tines schema`, `tines convert` and `tines nodes --format groot` as a user runs them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tines() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
+    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    c
+}
+
+fn scratch(name: &str, text: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tines-formats-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn out(c: &mut Command) -> (i32, String, String) {
+    let o = c.output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn schema_is_json_naming_the_built_in_nodes() {
+    let (code, stdout, stderr) = out(tines().arg("schema"));
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    let nodes = &v["definitions"]["nodeMap"]["properties"];
+    assert!(nodes["ReactiveSequence"].is_object() && nodes["Script"].is_object());
+}
+
+#[test]
+fn convert_goes_both_ways_and_places_errors_in_the_xml() {
+    let xml = scratch(
+        "t.xml",
+        "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"T\">\n    <Sequence>\n      <Sleep msec=\"5\"/>\n      <AlwaysSuccess/>\n    </Sequence>\n  </BehaviorTree>\n</root>\n",
+    );
+    let yaml = xml.with_extension("yaml");
+    let (code, _, stderr) = out(tines().arg("convert").arg(&xml).arg("-o").arg(&yaml));
+    assert_eq!(code, 0, "{stderr}");
+    let text = std::fs::read_to_string(&yaml).unwrap();
+    assert!(text.contains("Sleep: { msec: 5 }"), "{text}");
+    let (code, _, stderr) = out(tines().arg("validate").arg(&yaml));
+    assert_eq!(code, 0, "{stderr}");
+    let (code, stdout, stderr) = out(tines().arg("convert").arg(&yaml));
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("<Sleep msec=\"5\"/>"), "{stdout}");
+
+    let bad = scratch(
+        "bad.xml",
+        "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"T\">\n    <Sleep mesc=\"5\"/>\n  </BehaviorTree>\n</root>\n",
+    );
+    let (code, _, stderr) = out(tines().arg("convert").arg(&bad));
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("bad.xml:3:12: unknown port `mesc` of Sleep") && stderr.contains("`msec`"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = out(tines().arg("convert").arg("README.md"));
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("--to"), "{stderr}");
+}
+
+#[test]
+fn nodes_format_groot_is_a_tree_nodes_model() {
+    let (code, stdout, stderr) = out(tines().args(["nodes", "--format", "groot"]));
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.starts_with("<?xml") && stdout.contains("<TreeNodesModel>"));
+    assert!(
+        stdout.contains("<Decorator ID=\"RetryUntilSuccessful\">"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("<input_port name=\"num_attempts\" type=\"int\""),
+        "{stdout}"
+    );
+}
