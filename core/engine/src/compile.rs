@@ -1134,7 +1134,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
         }
         let Some(s) = v.as_str() else { return true };
         let t = s.trim();
-        let looks_like_ref = t.starts_with('{') || (t.ends_with('}') && !t.contains(' '));
+        // `${VAR:-default}` is an environment reference that a plugin's port expands.
+        let looks_like_ref =
+            t.starts_with('{') || (t.ends_with('}') && !t.contains(' ') && !t.starts_with('$'));
         if looks_like_ref && entry_key(v, "=").is_none() {
             let name: String = t.trim_matches(['{', '}']).trim().to_string();
             let fix = if name.is_empty() || name.contains(['{', '}']) {

@@ -620,7 +620,10 @@ fn cmd_collect(a: &Cmd) -> Result<u8, String> {
         "finishing the current run's halts and stopping; run collect again to resume",
     )?;
     let o = tines_eval::collect::CollectOptions {
-        tree: PathBuf::from(a.value("tree").ok_or("collect: the recording tree is required")?),
+        tree: PathBuf::from(
+            a.value("tree")
+                .ok_or("collect: the recording tree is required")?,
+        ),
         plates: tines_eval::eval::plate_files(
             a.value("plates")
                 .ok_or("collect: --plates FILE,... is required")?,
