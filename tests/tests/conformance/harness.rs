@@ -156,8 +156,9 @@ impl Node for Increment {
 // ---- the stand-in scripting language ----------------------------------------------
 //
 // Expressions: `true`, `false`, `name`, `!name`, `name OP literal` (OP one of == != < <=
-// > >=, literal an int or a bool). Statements: `name = literal` (or `:=`), several
-// separated by `;`. Enough for the engine's side of the condition ports.
+// > >=, literal an int, a bool or a 'string'). Statements: `name = literal` (or `:=`) and
+// `name += int`, several separated by `;`. Enough for the engine's side of the condition
+// ports.
 
 #[derive(Clone)]
 enum Operand {
@@ -219,6 +220,9 @@ fn lit(text: &str) -> Option<Value> {
     match text {
         "true" => Some(Value::Bool(true)),
         "false" => Some(Value::Bool(false)),
+        t if t.len() >= 2 && t.starts_with('\'') && t.ends_with('\'') => {
+            Some(Value::string(&t[1..t.len() - 1]))
+        }
         t => t.parse::<i64>().ok().map(Value::Int),
     }
 }
@@ -251,15 +255,13 @@ fn parse_expr(scope: &mut Scope<'_, '_, '_>, text: &str, pos: Pos) -> Option<Exp
     }
 }
 
-fn parse_assign(
-    scope: &mut Scope<'_, '_, '_>,
-    text: &str,
-    pos: Pos,
-) -> Option<Vec<(SlotId, Value)>> {
+fn parse_assign(scope: &mut Scope<'_, '_, '_>, text: &str, pos: Pos) -> Option<Vec<Assign>> {
     let mut out = Vec::new();
     for stmt in text.split(';').map(str::trim).filter(|s| !s.is_empty()) {
+        let add = stmt.contains("+=");
         let (l, r) = stmt
-            .split_once(":=")
+            .split_once("+=")
+            .or_else(|| stmt.split_once(":="))
             .or_else(|| stmt.split_once('='))
             .unwrap_or((stmt, ""));
         let Some(v) = lit(r.trim()) else {
@@ -267,7 +269,7 @@ fn parse_assign(
             return None;
         };
         match scope.entry(l.trim(), pos) {
-            Binding::Slot(s) => out.push((s, v)),
+            Binding::Slot(s) => out.push((s, v, add)),
             _ => {
                 scope.error(pos, format!("mini: `{}` is not an entry", l.trim()));
                 return None;
@@ -277,6 +279,9 @@ fn parse_assign(
     Some(out)
 }
 
+/// Entry, value, and whether the value is added to the entry.
+type Assign = (SlotId, Value, bool);
+
 struct Mini;
 
 #[derive(Default)]
@@ -285,15 +290,19 @@ struct MiniHooks {
     success_if: Option<Expr>,
     skip_if: Option<Expr>,
     while_: Option<Expr>,
-    on_success: Vec<(SlotId, Value)>,
-    on_failure: Vec<(SlotId, Value)>,
-    on_halted: Vec<(SlotId, Value)>,
-    post: Vec<(SlotId, Value)>,
+    on_success: Vec<Assign>,
+    on_failure: Vec<Assign>,
+    on_halted: Vec<Assign>,
+    post: Vec<Assign>,
 }
 
-fn run(assign: &[(SlotId, Value)], ctx: &mut HookCtx<'_>) {
-    for (s, v) in assign {
-        ctx.blackboard_mut().set(*s, v.clone()).unwrap();
+fn run(assign: &[Assign], ctx: &mut HookCtx<'_>) {
+    for (s, v, add) in assign {
+        let v = match (add, ctx.blackboard().get(*s), v) {
+            (true, Some(Value::Int(old)), Value::Int(d)) => Value::Int(old + d),
+            _ => v.clone(),
+        };
+        ctx.blackboard_mut().set(*s, v).unwrap();
     }
 }
 

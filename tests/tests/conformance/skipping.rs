@@ -346,3 +346,35 @@ fn a_precondition_over_a_while_guarded_action_is_not_rechecked_while_it_runs() {
         "the skipped child ends the sequence"
     );
 }
+
+#[test]
+fn post_conditions_run_after_every_failed_attempt() {
+    let (mut t, _) = bt("Sequence:
+  - SetBlackboard: {value: 0, output_key: x}
+  - SetBlackboard: {value: 0, output_key: y}
+  - RetryUntilSuccessful:
+      num_attempts: 5
+      child:
+        AlwaysFailure: {_onFailure: \"x += 1\", _post: \"y += 1\"}");
+    assert_eq!(t.tick_while_running(10), Failure);
+    assert_eq!((t.int("x"), t.int("y")), (Some(5), Some(5)));
+}
+
+#[test]
+fn a_halted_node_runs_on_halted_and_not_post() {
+    let (mut t, _) = bt("Sequence:
+  - SetBlackboard: {value: start, output_key: test}
+  - Parallel:
+      failure_count: 1
+      success_count: -1
+      children:
+        - Sleep: {msec: 1000, _onHalted: \"test = 'halted'\", _post: \"test = 'post'\"}
+        - AlwaysFailure");
+    assert_eq!(t.tick_while_running(10), Failure);
+    let test = t
+        .tree
+        .blackboard()
+        .get_by_name("test")
+        .and_then(|v| v.as_str().map(String::from));
+    assert_eq!(test.as_deref(), Some("halted"));
+}
