@@ -440,6 +440,18 @@ mod tests {
     }
 
     #[test]
+    fn a_large_invalid_script_is_refused_not_a_crash() {
+        // BT.CPP issue 923: garbage with control and non-ASCII bytes, ten times over.
+        let mut src = String::new();
+        for _ in 0..10 {
+            src += "+6e66>6666.6+66\r6>6;6e62=6+6e66>66666'; en';o';o'; en'; ";
+            src += "\u{7f}n\u{7f}r;6.6+66.H>6+6\u{80}6\u{1e};@e66";
+        }
+        let e = parse(&src).expect_err("invalid");
+        assert!(e.span.end as usize <= src.len() && src.is_char_boundary(e.span.start as usize));
+    }
+
+    #[test]
     fn deep_nesting_is_an_error_not_a_crash() {
         let src = "(".repeat(10_000) + "1" + &")".repeat(10_000);
         assert!(parse(&src).is_err());
