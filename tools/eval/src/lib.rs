@@ -19,6 +19,7 @@ pub mod inspect;
 pub mod report;
 pub mod results;
 pub mod sim_record;
+pub mod slurm;
 pub mod stats;
 pub mod sweep;
 pub mod tables;

@@ -287,6 +287,17 @@ fn eval_command() -> Command {
                     .about("Tables and report.html again from DIR's results")
                     .arg(Arg::new("dir").value_name("DIR").required(true)),
             )
+            .subcommand(
+                Command::new("status")
+                    .about("A Slurm sweep's shards: done, running, failed or missing")
+                    .arg(Arg::new("dir").value_name("DIR").required(true))
+                    .arg(
+                        Arg::new("resubmit")
+                            .long("resubmit")
+                            .action(ArgAction::SetTrue)
+                            .help("Submit the failed and missing shards again (they resume), and a new merge after them"),
+                    ),
+            )
             .arg(
                 Arg::new("trees")
                     .long("trees")
@@ -325,6 +336,33 @@ fn eval_command() -> Command {
             )
             .arg(Arg::new("resume").long("resume").action(ArgAction::SetTrue))
             .arg(Arg::new("bench").long("bench").action(ArgAction::SetTrue))
+            .arg(
+                Arg::new("slurm")
+                    .long("slurm")
+                    .action(ArgAction::SetTrue)
+                    .help("Submit the sweep to Slurm: one array task per shard into OUT/shards/, then a merge into OUT/merged"),
+            )
+            .arg(
+                Arg::new("shards")
+                    .long("shards")
+                    .value_name("N")
+                    .value_parser(value_parser!(usize))
+                    .default_value("10")
+                    .help("With --slurm: array tasks (at most one per job)"),
+            )
+            .arg(
+                Arg::new("slurm-opt")
+                    .long("slurm-opt")
+                    .value_name("KEY=VALUE")
+                    .action(ArgAction::Append)
+                    .help("With --slurm: an #SBATCH --KEY=VALUE line, e.g. partition=cpu, time=02:00:00 (repeatable)"),
+            )
+            .arg(
+                Arg::new("dry-run")
+                    .long("dry-run")
+                    .action(ArgAction::SetTrue)
+                    .help("With --slurm: print the scripts and commands, submit nothing"),
+            )
             .arg(no_report()),
     ))
 }
@@ -346,7 +384,9 @@ pub fn parse(argv: &[String]) -> Result<Parsed, clap::Error> {
         .and_then(|s| cmd.find_subcommand(s))
         .filter(|c| c.get_arguments().any(|a| a.get_id() == "set"))
         .map(|c| {
+            // The command's own flags and those of its subcommands (`eval status --resubmit`).
             c.get_arguments()
+                .chain(c.get_subcommands().flat_map(|s| s.get_arguments()))
                 .filter_map(|a| a.get_long().map(str::to_string))
                 .chain(["help".to_string()])
                 .collect()

@@ -547,6 +547,15 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
                 .ok_or("eval report: DIR is required")?;
             eval_outputs(Path::new(dir), true)
         }
+        Some(("status", m)) => {
+            let dir = m
+                .get_one::<String>("dir")
+                .ok_or("eval status: DIR is required")?;
+            let (text, all_done) =
+                tines_eval::slurm::status_report(Path::new(dir), m.get_flag("resubmit"))?;
+            out!("{}", text.trim_end());
+            Ok(if all_done { 0 } else { 1 })
+        }
         _ => {
             let so = a.session_options();
             let trees: Vec<PathBuf> = a
@@ -592,6 +601,32 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
                 bench: a.switch("bench"),
                 stop: Some(stop),
             };
+            if a.switch("slurm") {
+                if o.shard.is_some() || o.resume {
+                    return Err("--slurm cuts the sweep itself: leave out --shard and --resume (`tines eval status DIR --resubmit` continues a Slurm sweep)".into());
+                }
+                let mut opts = Vec::new();
+                for kv in a.values("slurm-opt") {
+                    // KEY=VALUE, or KEY alone for a flag such as `hold`.
+                    let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
+                    if k.is_empty() {
+                        return Err(format!(
+                            "--slurm-opt {kv}: expected KEY=VALUE, e.g. partition=cpu"
+                        ));
+                    }
+                    opts.push((k.trim_start_matches('-').to_owned(), v.to_owned()));
+                }
+                let hold = opts.iter().any(|(k, _)| k == "hold");
+                opts.retain(|(k, _)| k != "hold");
+                let so = tines_eval::slurm::SlurmOptions {
+                    shards: a.get::<usize>("shards").unwrap_or(10),
+                    hold,
+                    opts,
+                    dry_run: a.switch("dry-run"),
+                };
+                out!("{}", tines_eval::slurm::submit(&o, &so)?.trim_end());
+                return Ok(0);
+            }
             let rep = tines_eval::eval::run(&o)?;
             eprintln!(
                 "{} jobs run, {} already done, {} left",
@@ -620,7 +655,10 @@ fn cmd_collect(a: &Cmd) -> Result<u8, String> {
         "finishing the current run's halts and stopping; run collect again to resume",
     )?;
     let o = tines_eval::collect::CollectOptions {
-        tree: PathBuf::from(a.value("tree").ok_or("collect: the recording tree is required")?),
+        tree: PathBuf::from(
+            a.value("tree")
+                .ok_or("collect: the recording tree is required")?,
+        ),
         plates: tines_eval::eval::plate_files(
             a.value("plates")
                 .ok_or("collect: --plates FILE,... is required")?,

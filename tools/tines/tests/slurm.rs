@@ -1,0 +1,238 @@
+//! `tines eval --slurm` and `tines eval status` against a real one-node Slurm cluster
+//! (`tools/slurm-cluster`, started and stopped by this test): a small sweep submitted as
+//! an array job, one array task cancelled with `scancel`, status naming it, a
+//! re-submission of only that shard, and merged tables equal to the same sweep run
+//! locally.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tines-slurm-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Stops the cluster when the test ends, however it ends.
+struct Cluster {
+    dir: PathBuf,
+    conf: String,
+}
+
+impl Cluster {
+    fn start(dir: &Path) -> Cluster {
+        let o = Command::new(root().join("tools/slurm-cluster"))
+            .arg("start")
+            .arg(dir)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "cannot start the test cluster (tools/run-tests installs Slurm; it needs root):\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let out = String::from_utf8_lossy(&o.stdout);
+        let conf = out
+            .trim()
+            .strip_prefix("export SLURM_CONF=")
+            .unwrap()
+            .to_owned();
+        Cluster {
+            dir: dir.to_path_buf(),
+            conf,
+        }
+    }
+
+    fn cmd(&self, prog: &str) -> Command {
+        let mut c = Command::new(prog);
+        c.env("SLURM_CONF", &self.conf).current_dir(root());
+        c
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        let _ = Command::new(root().join("tools/slurm-cluster"))
+            .arg("stop")
+            .arg(&self.dir)
+            .status();
+    }
+}
+
+fn out(c: &mut Command) -> (i32, String, String) {
+    let o = c.output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// The merge job id of the last submission printed by `--slurm` or `--resubmit`.
+fn ids(text: &str) -> (String, String) {
+    let l = text
+        .lines()
+        .find(|l| l.starts_with("submitted array job"))
+        .unwrap_or_else(|| panic!("no submission in:\n{text}"));
+    let w: Vec<&str> = l.split_whitespace().collect();
+    let merge = w.iter().position(|x| *x == "merge").unwrap() + 2;
+    (w[3].to_owned(), w[merge].to_owned())
+}
+
+fn wait_gone(c: &Cluster, job: &str) {
+    let t = Instant::now();
+    loop {
+        let (_, q, _) = out(c.cmd("squeue").args(["-h", "-j", job]));
+        if q.trim().is_empty() {
+            return;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(240),
+            "job {job} still queued:\n{q}"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+const SWEEP: [&str; 14] = [
+    "--trees",
+    "trees/sim_smoke.yaml",
+    "--plates",
+    "config/plates/plate1.yaml",
+    "--items",
+    "2",
+    "--seeds",
+    "3",
+    "--jobs",
+    "1",
+    "--config",
+    "config/sim.yaml",
+    "--max-ticks",
+    "4000",
+];
+
+#[test]
+fn a_slurm_sweep_with_a_cancelled_task_resubmits_it_and_merges_like_a_local_run() {
+    let d = scratch();
+    let cluster = Cluster::start(&d.join("cluster"));
+    let tines = env!("CARGO_BIN_EXE_tines");
+
+    // The reference: the same sweep, run here.
+    let local = d.join("local");
+    let (code, _, err) = out(cluster
+        .cmd(tines)
+        .arg("eval")
+        .args(SWEEP)
+        .arg("--no-report")
+        .arg("--out")
+        .arg(&local));
+    assert_eq!(code, 0, "{err}");
+
+    // Submitted as 3 array tasks; hold the array so that task 2 can be cancelled before
+    // it starts, as a user's scancel or a preemption would end it.
+    let sweep = d.join("sweep");
+    let (code, text, err) = out(cluster
+        .cmd(tines)
+        .arg("eval")
+        .args(SWEEP)
+        .args(["--out", sweep.to_str().unwrap(), "--slurm", "--shards", "3"])
+        .args(["--slurm-opt", "hold"]));
+    assert_eq!(code, 0, "{err}");
+    let (array, merge) = ids(&text);
+    assert!(sweep.join("slurm/array.sbatch").exists());
+    let (code, _, err) = out(cluster.cmd("scancel").arg(format!("{array}_2")));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = out(cluster.cmd("scontrol").args(["release", &array]));
+    assert_eq!(code, 0, "{err}");
+    wait_gone(&cluster, &merge);
+
+    // The merge ran anyway (afterany) and says what is missing; status names the shard.
+    assert!(sweep.join("merged/results.jsonl").exists());
+    let merged_first = std::fs::read_to_string(sweep.join("merged/results.jsonl")).unwrap();
+    assert_eq!(merged_first.lines().count(), 2, "{merged_first}");
+    let (code, text, _) = out(cluster.cmd(tines).args(["eval", "status"]).arg(&sweep));
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("    2  missing") || text.contains("    2  failed"),
+        "{text}"
+    );
+    assert!(text.contains("2 done"), "{text}");
+
+    // Re-submit: only shard 2 runs again, then a new merge.
+    let (code, text, err) = out(cluster
+        .cmd(tines)
+        .args(["eval", "status"])
+        .arg(&sweep)
+        .arg("--resubmit"));
+    assert_eq!(code, 1, "{text}{err}");
+    assert!(text.contains("(1 tasks: shards 2)"), "{text}");
+    let (_, merge2) = ids(&text);
+    wait_gone(&cluster, &merge2);
+    let (code, text, _) = out(cluster.cmd(tines).args(["eval", "status"]).arg(&sweep));
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("3 done"), "{text}");
+
+    // The merged tables are the local run's.
+    let a = std::fs::read_to_string(local.join("tables.txt")).unwrap();
+    let b = std::fs::read_to_string(sweep.join("merged/tables.txt")).unwrap();
+    assert_eq!(a, b);
+
+    // Shards of another sweep are refused by the merge.
+    let other = d.join("other");
+    let (code, _, err) = out(cluster
+        .cmd(tines)
+        .arg("eval")
+        .args(SWEEP)
+        .args([
+            "--set",
+            "services.world.config.sim.ft_noise_n=0.5",
+            "--shard",
+            "1/3",
+            "--no-report",
+        ])
+        .arg("--out")
+        .arg(&other));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = out(cluster
+        .cmd(tines)
+        .args(["eval", "merge"])
+        .arg(sweep.join("shards/1"))
+        .arg(&other)
+        .arg("--out")
+        .arg(d.join("mixed")));
+    assert_ne!(code, 0);
+    assert!(err.contains("not shards of the same sweep"), "{err}");
+}
+
+#[test]
+fn dry_run_prints_the_scripts_and_submits_nothing() {
+    let d = scratch();
+    let (code, text, err) = out(Command::new(env!("CARGO_BIN_EXE_tines"))
+        .current_dir(root())
+        .arg("eval")
+        .args(SWEEP)
+        .args(["--out", d.join("dry").to_str().unwrap(), "--slurm"])
+        .args([
+            "--slurm-opt",
+            "partition=cpu",
+            "--slurm-opt",
+            "time=01:00:00",
+            "--dry-run",
+        ])
+        .args(["--shards", "2"]));
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        text.contains("#SBATCH --partition=cpu") && text.contains("#SBATCH --time=01:00:00"),
+        "{text}"
+    );
+    assert!(text.contains("--shard \"$shard/2\" --resume"), "{text}");
+    assert!(text.contains("sbatch --parsable --array=1-2"), "{text}");
+    assert!(text.contains("--dependency=afterany:"), "{text}");
+    assert!(!d.join("dry/slurm").exists(), "a dry run wrote files");
+}
