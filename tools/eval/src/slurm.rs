@@ -198,7 +198,7 @@ pub fn merge_script(dir: &Path, s: &SlurmSweep) -> String {
         dq = sh_quote(&d),
         sh = sh_quote(&format!("{d}/{SHARDS_DIR}")),
         mg = sh_quote(&format!("{d}/{MERGED_DIR}")),
-        mgd = format!("{d}/{MERGED_DIR}"),
+        mgd = dir.join(MERGED_DIR).display(),
         tines = sh_quote(&s.tines),
     )
 }
