@@ -21,6 +21,18 @@ use tines_sdk::services::{check_vtable, guard_bool, put_error, take_error, Servi
 pub const OPERATOR: &str = "Operator";
 pub const ANNOTATOR: &str = "Annotator";
 
+/// SPANet's six skewering primitives (Feng et al. 2019): pitch family × fork roll relative
+/// to the item's major axis (`_0` tines along it, `_90` across). The skills' `Skewer` runs
+/// them by these names; a SPANet model's `scores` are in this order.
+pub const SPANET_PRIMITIVES: [&str; 6] = [
+    "vertical_0",
+    "vertical_90",
+    "tilted_vertical_0",
+    "tilted_vertical_90",
+    "tilted_angled_0",
+    "tilted_angled_90",
+];
+
 /// C layout of the Operator interface.
 #[repr(C)]
 #[derive(Clone, Copy)]

@@ -247,6 +247,13 @@ impl Model {
         })
     }
 
+    /// A custom metadata entry of the model file (`metadata_props` in ONNX), if present.
+    pub fn metadata(&self, key: &str) -> Option<String> {
+        let session = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        let value = session.metadata().ok()?.custom(key);
+        value
+    }
+
     pub fn has_input(&self, name: &str) -> bool {
         self.inputs.iter().any(|i| i.name == name)
     }

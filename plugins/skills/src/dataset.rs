@@ -307,7 +307,7 @@ pub fn decode_jpeg(bytes: &[u8]) -> Result<(Vec<u8>, usize, usize), String> {
 // ---- writer ----------------------------------------------------------------------------------
 
 /// Writes `bytes` to `path` through a temporary file in the same directory and a rename.
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let name = path
         .file_name()
         .and_then(|n| n.to_str())
@@ -519,14 +519,14 @@ impl DatasetReader {
 // ---- the node ----------------------------------------------------------------------------------
 
 /// SplitMix64, for the deterministic split choice.
-fn mix(mut z: u64) -> u64 {
+pub(crate) fn mix(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
 }
 
-fn hash_str(h: u64, s: &str) -> u64 {
+pub(crate) fn hash_str(h: u64, s: &str) -> u64 {
     s.bytes().fold(mix(h ^ 0xA5), |h, b| mix(h ^ b as u64))
 }
 

@@ -24,6 +24,7 @@
 //! | `RemoveFromFork`, `RemoveItem` | action | the Operator takes the bite off / removes a failed item |
 //! | `TareSensor` | action | tares the F/T sensor |
 //! | `RecordSample` | action | annotator's label + probe data → dataset (see [`dataset`]) |
+//! | `ItemCrop`, `ExplorePrimitive`, `RecordTrial` | action | SPANet's pre-contact item image; trying primitives and recording the trials (see [`trials`]) |
 //!
 //! ## Detections
 //!
@@ -103,6 +104,7 @@ pub mod dataset;
 pub mod motion;
 pub mod perception;
 pub mod skills;
+pub mod trials;
 pub mod vision;
 
 use tines_feeding::Operator;
@@ -204,6 +206,9 @@ tines_sdk::export_plugin! {
         NodeDecl::new::<TareSensor>("TareSensor", Kind::Action, "Tares (zeroes) the force/torque sensor.")
             .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
         dataset::record_sample_decl(),
+        trials::item_crop_decl(),
+        trials::explore_primitive_decl(),
+        trials::record_trial_decl(),
     ],
     services: [],
 }
