@@ -8,10 +8,13 @@ labels every trial from the experimenter's record of its run:
                                         attempt (t_s, success, failure, food, ...)
     DATASET/runs.jsonl                  finished runs (collect_spanet.sh)
 
-A trial's label is the outcome of the attempt the experimenter judged inside its window
-(t_start, t_end]: 1 if the bite was acquired, else 0. No judged attempt in the window
-means the fork never pressed on anything (a miss): 0. Two or more (rare: a neighbouring
-item touched as well) count as acquired if one was. Only runs listed as done in runs.jsonl
+A trial's label is the outcome of the attempt the experimenter judged inside its window,
+from its start (the crop, t_start) to the start of the run's next trial (or the end of the
+run): 1 if the bite was acquired, else 0. The window reaches past t_end (the recording,
+just after the lift) so that an experimenter who judges later, e.g. 5 s after the scoop,
+still labels the right trial. No judged attempt in the window means the fork never pressed
+on anything (a miss): 0. Two or more (rare: a neighbouring item touched as well) count as
+acquired if one was. Only runs listed as done in runs.jsonl
 are read (an interrupted run is redone under a new id; without runs.jsonl every run with
 a record is read). The food name in the record is kept for the evaluation's per-food
 table only; it is never an input or a label.
@@ -56,10 +59,12 @@ def finished_runs(root):
     return {r["run"] for r in _lines(p) if r.get("status") == "done" and "run" in r}
 
 
-def label(trial, attempts):
-    """(success 0/1, how, food) of a trial from its run's attempts; how is "judged",
-    "no_attempt" or "several"."""
-    inside = [a for a in attempts if trial["t_start"] < a.get("t_s", -1.0) <= trial["t_end"] + EPS]
+def label(window, attempts):
+    """(success 0/1, how, food) of a trial from its run's attempts judged in `window` =
+    (start, end], end None for the run's last trial; how is "judged", "no_attempt" or
+    "several"."""
+    lo, hi = window
+    inside = [a for a in attempts if lo < a.get("t_s", -1.0) and (hi is None or a["t_s"] <= hi + EPS)]
     if not inside:
         return 0, "no_attempt", None
     on_item = [a for a in inside if a.get("item") is not None] or inside
@@ -77,7 +82,13 @@ def trials(root, split=None):
         if split is not None and t.get("split") != split:
             continue
         by_key[(t.get("split"), int(t["index"]))] = t
-    records = {}
+    records, next_start = {}, {}
+    by_run = defaultdict(list)
+    for t in by_key.values():
+        by_run[t.get("run")].append(float(t["t_start"]))
+    for run, starts in by_run.items():
+        starts.sort()
+        next_start[run] = dict(zip(starts, starts[1:] + [None]))
     out = []
     for (sp, idx), t in by_key.items():
         run = t.get("run")
@@ -89,7 +100,8 @@ def trials(root, split=None):
         if records[run] is None:
             continue
         t = dict(t)
-        t["success"], t["how"], t["food"] = label(t, records[run])
+        window = (float(t["t_start"]), next_start[run][float(t["t_start"])])
+        t["success"], t["how"], t["food"] = label(window, records[run])
         t["path"] = os.path.join(root, sp, "images", f"{idx:05d}.jpg")
         if int(t["action"]) != PRIMITIVES.index(t["primitive"]):
             raise ValueError(f"{root}: trial {sp}/{idx}: action {t['action']} is not {t['primitive']}")

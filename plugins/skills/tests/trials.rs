@@ -1,7 +1,7 @@
 //! SPANet trials against the sim (loaded as a plugin): trees/collect_spanet.yaml tries one
-//! primitive per item and records its crop, and every recorded trial's time window holds
-//! exactly the one attempt the world's experimenter record judged for it, which is what
-//! labels it (tools/train/spanet_dataset.py).
+//! primitive per item and records its crop, and every recorded trial's window (its start
+//! to the next trial's) holds exactly the one attempt the world's experimenter record
+//! judged for it, which is what labels it (tools/train/spanet_dataset.py).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -119,7 +119,8 @@ fn collect_spanet_records_trials_that_the_experimenter_record_labels() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     let split = &ts[0].split;
-    for t in &ts {
+    for (k, t) in ts.iter().enumerate() {
+        let next = ts.get(k + 1).map_or(f64::INFINITY, |n| n.t_start);
         assert_eq!(&t.split, split, "a whole run goes to one split");
         assert_eq!(t.run.as_deref(), Some("run1"));
         assert_eq!(t.seed.as_deref(), Some("4"));
@@ -137,7 +138,7 @@ fn collect_spanet_records_trials_that_the_experimenter_record_labels() {
             .iter()
             .filter(|a| {
                 let ts = a["t_s"].as_f64().unwrap();
-                t.t_start < ts && ts <= t.t_end
+                t.t_start < ts && ts <= next
             })
             .collect();
         assert_eq!(

@@ -32,7 +32,7 @@ def write_dataset(root, runs=6, trials_per_run=12, seed=0):
     man, done = [], []
     for r in range(runs):
         run = f"plate-s{r}-1"
-        split = "test" if r >= runs - 2 else "train"
+        split = "test" if r >= runs - 2 and runs > 2 else "train"
         attempts = []
         for k in range(trials_per_run):
             idx = sum(1 for m in man if m["split"] == split)
@@ -66,13 +66,30 @@ def write_dataset(root, runs=6, trials_per_run=12, seed=0):
 
 
 def test_labels_come_from_the_record_inside_the_window():
-    t = {"t_start": 10.0, "t_end": 20.0}
-    assert sd.label(t, [{"t_s": 15.0, "success": True, "item": 1, "food": "kiwi"}]) == (1, "judged", "kiwi")
-    assert sd.label(t, [{"t_s": 9.0, "success": True, "item": 1}, {"t_s": 21.0, "success": True, "item": 1}])[:2] == (0, "no_attempt")
-    assert sd.label(t, [{"t_s": 10.0, "success": True, "item": 1}])[:2] == (0, "no_attempt"), "the window is open at its start"
-    assert sd.label(t, [{"t_s": 20.0, "success": False, "item": 1}])[:2] == (0, "judged"), "and closed at its end"
+    w = (10.0, 20.0)  # from this trial's start to the next one's
+    assert sd.label(w, [{"t_s": 15.0, "success": True, "item": 1, "food": "kiwi"}]) == (1, "judged", "kiwi")
+    assert sd.label(w, [{"t_s": 9.0, "success": True, "item": 1}, {"t_s": 21.0, "success": True, "item": 1}])[:2] == (0, "no_attempt")
+    assert sd.label(w, [{"t_s": 10.0, "success": True, "item": 1}])[:2] == (0, "no_attempt"), "the window is open at its start"
+    assert sd.label(w, [{"t_s": 20.0, "success": False, "item": 1}])[:2] == (0, "judged"), "and closed at its end"
+    assert sd.label((10.0, None), [{"t_s": 99.0, "success": True, "item": 1}])[:2] == (1, "judged"), "the last trial's runs to the end"
     both = [{"t_s": 12.0, "success": False, "item": None}, {"t_s": 14.0, "success": True, "item": 2}]
-    assert sd.label(t, both)[:2] == (1, "several")
+    assert sd.label(w, both)[:2] == (1, "several")
+
+
+def test_a_late_judgement_labels_its_own_trial(tmp_path):
+    """The experimenter may judge after the trial was recorded (t_end); the attempt still
+    belongs to the trial whose window it falls in, not to the next one."""
+    root = write_dataset(str(tmp_path / "ds"), runs=1, trials_per_run=3)
+    rec = os.path.join(root, "experimenter", "plate-s0-1.jsonl")
+    lines = [json.loads(l) for l in open(rec)]
+    for a in lines:
+        a["t_s"] += 6.0  # after t_end (t_start + 5), before the next trial (t_start + 10)
+    with open(rec, "w") as f:
+        f.writelines(json.dumps(a) + "\n" for a in lines)
+    ts = sd.trials(root, "train")
+    assert [t["how"] for t in ts] == ["judged"] * 3
+    assert [t["food"] for t in ts] == [a["food"] for a in lines]
+    assert [t["success"] for t in ts] == [int(a["success"]) for a in lines]
 
 
 def test_dataset_reads_finished_runs_only(tmp_path):
