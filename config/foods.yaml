@@ -16,9 +16,13 @@
 #   stiffness       surface: effective contact stiffness of the outer layer, N/mm for the whole
 #                   fork (shared by its 4 tines); core (optional): N/mm below the layer
 #                   (defaults to surface); layer_mm (optional, default 0): layer thickness in mm.
-#                   A floret's layer exists only on its head; its stem is core.
-#   pierce_force_n  total force (N) at which the tines break the skin; after that the force
-#                   falls to a cutting level of 0.4 x pierce force.
+#                   A floret's layer exists only on its head, shallow where the head springs
+#                   from the stem (0.2 x layer_mm) and deep at the crown's far end (1.2 x);
+#                   its stem is core. variation (optional, default 0.15): relative sd of each
+#                   item's own draw of stiffness and pierce force (log-normal, shared factor)
+#                   and of its layer thickness: no two slices are equally ripe or cooked.
+#   pierce_force_n  total force (N) at which the tines break the skin (each tine at its quarter
+#                   share); after that the force falls to a cutting level of 0.4 x pierce force.
 #   fragility       0-1, propensity to tear or break (drives the damage rates below).
 #   slipperiness    0-1, how easily the item slides on or off the tines (drives slip rates).
 #   mass_g          mass in grams (adds to the F/T reading while on the fork).
@@ -36,6 +40,62 @@
 #                   Documented expectations, checked by the tests over 2000 draws per entry:
 #                   each sampled rate within +-0.04 of the value here; for every training food
 #                   the labelled primitive succeeds at least 0.2 more often than the other.
+#
+# How the paper's mechanisms arise here (Sundaresan et al., CoRL 2022; quotes from the paper):
+#
+#   The probe.  Sec. 3.3/4.2: the fork descends from APPROACH_HEIGHT until contact "without
+#   actually skewering" and HapticVisualNet reads "the first 26 ms of contact" at 1 kHz. The
+#   skills' Probe descends at 0.2 m/s (the paper's probe covers APPROACH_HEIGHT in one 20 Hz
+#   control step) and keeps pressing, to 1 cm below the item's top or 10 N, while those 26
+#   samples come in: 5 mm of travel inside the window. Contact runs through the fork, its
+#   mount and the arm (SimConfig fork_stiffness_n_per_mm, 4 N/mm) in series with the food,
+#   so no reading rises faster than the fork allows, and each tine has its own height
+#   (tine_height_sd_mm) so onsets are staggered; the sensor adds noise, bias and drift.
+#   Measured with `cargo run --release -p tines-sim --example probe_stats 30` (window peak,
+#   median): hard training foods 3.3-10 N, soft ones 0.5-1.6 N.
+#
+#   Thin banana.  Sec. 4.1: "the fork can easily penetrate a thin banana slice and touch the
+#   plate during probing, yielding high contact readings when an angled skewer is still
+#   preferable". Slices are 5.5 +- 1.5 mm thick: those under about 5 mm bottom out on the
+#   plate inside the window (peak 4-10 N, 40% of slices above 3 N), thicker ones read
+#   0.3-0.6 N. Nothing in the world knows "banana": the plate's stiffness does it.
+#
+#   Broccoli.  Sec. 4.1: broccoli "may yield low contact readings if the fork comes in
+#   contact at the head instead of the stem"; Sec. 5 (plate 4): Haptic misreads the head as
+#   angled, "leading to frequent failures to pierce". Raw florets: a 9 mm soft layer
+#   (0.3 N/mm) over an 8 N/mm core, the layer thinning towards the stem; probed where the
+#   skewering point lands (the mask centroid, a few mm into the head) about half read
+#   above 3 N (core reached inside the window) and half read 1-2 N like soft food. Boiled
+#   florets are soft throughout and look brighter and glossier, which is what the image
+#   adds.
+#
+#   Look-alikes.  Sec. 1: "visual similarity but textural contrast (raw vs. boiled carrots
+#   ...)"; Sec. 5 (plate 3): "Vis ... achieves lowest performance on Plate 3". Raw and
+#   boiled butternut squash differ in colour by less than one item's own spread and in
+#   sheen by 0.03, but by 13x in stiffness (10 N vs 1.5 N peaks).
+#
+#   A wrong primitive.  Sec. 3.2: a soft item "favors an angled fork approach to prevent
+#   slip, while a raw carrot favors a vertical approach for piercing"; Sec. 1: a boiled
+#   carrot needs the angle "to avoid breakage or dropping", a raw one "a more forceful
+#   vertical approach to pierce"; Sec. 5 (plate 3): mispredictions "miss/damage soft-boiled
+#   squash, or fail to penetrate hard raw squash"; appendix: a mispredicted angled skewer
+#   "succeeds but results in an unstable skewer". So the outcome tables below give a wrong
+#   primitive 0.08-0.15 success on every training food, its failures mostly damage and
+#   slip (vertical into soft) or fail_to_pierce and unstable (angled into hard); the right
+#   one 0.80-0.88 for a well-centred fork.
+#
+# Calibration against the paper's Table 1 (items acquired / attempts). Per attempt, a
+# method that picks the right primitive with probability a succeeds about
+# a x s_right + (1 - a) x s_wrong, where s_right ~ 0.70 once the sim's off-centre and
+# two-tine losses are counted (HapticVis's measured success on plate 3 with near-perfect
+# choices) and s_wrong ~ 0.10. The paper's plate 4 (raw broccoli) reads 8/13 = 62% for
+# HapticVis and 7/17 = 41% for Haptic, i.e. a ~ 0.9 and ~ 0.5; plate 3 (squash) 8/11 =
+# 73% HapticVis, 10/18 = 56% Vis (a ~ 0.6). Those choice rates are what the world's
+# mechanisms give: about half of raw florets read soft at the skewering point (Haptic ~
+# 0.5 on plate 4), the squash look-alikes leave vision at chance (Vis ~ 0.5 on plate 3).
+# A policy that is never right expects under 0.2 per attempt on each of the six plates
+# (tests/outcome.rs checks this and the per-food wrong-primitive rates with 400 draws
+# each); the README's evaluation tables give the measured results.
 #
 # Per-plate modifiers (plates name one with `modifier:`):
 #   slipperiness / sheen: added to every item's value; tint: RGB multiplier (1 = none);
@@ -61,22 +121,22 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.88, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.03}
-      angled: {success: 0.45, miss: 0.03, slip: 0.12, unstable: 0.10, fail_to_pierce: 0.30}
+      angled: {success: 0.10, miss: 0.03, slip: 0.10, unstable: 0.17, fail_to_pierce: 0.60}
   - name: raw_broccoli
     set: train_hard
     shape: floret
     size_mm: {x: [40, 5], y: [28, 3], z: [24, 3]}
     colour: {rgb: [58, 118, 40], variation: 10}
     texture: {pattern: florets, scale_mm: 1.6, contrast: 0.7, sheen: 0.05, accent: [150, 186, 98]}
-    stiffness: {surface: 0.3, core: 5.0, layer_mm: 10}
-    pierce_force_n: 7
+    stiffness: {surface: 0.3, core: 8.0, layer_mm: 9}
+    pierce_force_n: 12
     fragility: 0.1
     slipperiness: 0.1
     mass_g: 8
     label: vertical
     outcomes:
       vertical: {success: 0.80, miss: 0.04, slip: 0.05, unstable: 0.08, damage: 0.01, fail_to_pierce: 0.02}
-      angled: {success: 0.45, miss: 0.05, slip: 0.15, unstable: 0.20, damage: 0.05, fail_to_pierce: 0.10}
+      angled: {success: 0.10, miss: 0.05, slip: 0.10, unstable: 0.20, damage: 0.05, fail_to_pierce: 0.50}
   - name: raw_zucchini
     set: train_hard
     shape: slab
@@ -91,7 +151,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.88, miss: 0.02, slip: 0.05, unstable: 0.03, fail_to_pierce: 0.02}
-      angled: {success: 0.50, miss: 0.03, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.22}
+      angled: {success: 0.12, miss: 0.03, slip: 0.12, unstable: 0.18, fail_to_pierce: 0.55}
   - name: raw_butternut_squash
     set: train_hard
     shape: cube
@@ -106,22 +166,22 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.87, miss: 0.02, slip: 0.03, unstable: 0.03, fail_to_pierce: 0.05}
-      angled: {success: 0.40, miss: 0.03, slip: 0.10, unstable: 0.07, fail_to_pierce: 0.40}
+      angled: {success: 0.08, miss: 0.03, slip: 0.07, unstable: 0.17, fail_to_pierce: 0.65}
   - name: grape
     set: train_hard
     shape: sphere
     size_mm: {x: [19, 1.5], y: [19, 1.5], z: [19, 1.5]}
     colour: {rgb: [150, 180, 70], variation: 12}
     texture: {pattern: smooth, scale_mm: 3.0, contrast: 0.25, sheen: 0.6}
-    stiffness: {surface: 2.5}
-    pierce_force_n: 4.5
+    stiffness: {surface: 3.0}
+    pierce_force_n: 7
     fragility: 0.15
     slipperiness: 0.4
     mass_g: 5
     label: vertical
     outcomes:
       vertical: {success: 0.80, miss: 0.06, slip: 0.06, unstable: 0.04, damage: 0.02, fail_to_pierce: 0.02}
-      angled: {success: 0.40, miss: 0.15, slip: 0.20, unstable: 0.10, damage: 0.03, fail_to_pierce: 0.12}
+      angled: {success: 0.12, miss: 0.08, slip: 0.14, unstable: 0.20, damage: 0.04, fail_to_pierce: 0.42}
   - name: cheddar
     set: train_hard
     shape: cube
@@ -136,7 +196,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.88, miss: 0.02, slip: 0.02, unstable: 0.03, damage: 0.03, fail_to_pierce: 0.02}
-      angled: {success: 0.50, miss: 0.03, slip: 0.10, unstable: 0.10, damage: 0.05, fail_to_pierce: 0.22}
+      angled: {success: 0.12, miss: 0.03, slip: 0.08, unstable: 0.17, damage: 0.05, fail_to_pierce: 0.55}
   - name: celery
     set: train_hard
     shape: stick
@@ -151,12 +211,12 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.85, miss: 0.03, slip: 0.04, unstable: 0.04, fail_to_pierce: 0.04}
-      angled: {success: 0.45, miss: 0.04, slip: 0.12, unstable: 0.09, fail_to_pierce: 0.30}
+      angled: {success: 0.10, miss: 0.04, slip: 0.10, unstable: 0.16, fail_to_pierce: 0.60}
   # ---------------- training, soft (label angled) ----------------
   - name: banana
     set: train_soft
     shape: slab
-    size_mm: {x: [27, 2], y: [27, 2], z: [4.0, 0.4]}
+    size_mm: {x: [27, 2], y: [27, 2], z: [5.5, 1.5]}
     colour: {rgb: [242, 230, 178], variation: 8}
     texture: {pattern: seeds, scale_mm: 2.5, contrast: 0.6, sheen: 0.2, accent: [160, 128, 80]}
     stiffness: {surface: 0.25}
@@ -166,7 +226,7 @@ foods:
     mass_g: 3
     label: angled
     outcomes:
-      vertical: {success: 0.40, miss: 0.03, slip: 0.35, unstable: 0.12, damage: 0.10}
+      vertical: {success: 0.10, miss: 0.03, slip: 0.45, unstable: 0.12, damage: 0.30}
       angled: {success: 0.85, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.02}
   - name: kiwi
     set: train_soft
@@ -181,7 +241,7 @@ foods:
     mass_g: 6
     label: angled
     outcomes:
-      vertical: {success: 0.45, miss: 0.03, slip: 0.30, unstable: 0.12, damage: 0.10}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.40, unstable: 0.13, damage: 0.32}
       angled: {success: 0.82, miss: 0.03, slip: 0.08, unstable: 0.04, damage: 0.03}
   - name: ripe_mango
     set: train_soft
@@ -196,7 +256,7 @@ foods:
     mass_g: 8
     label: angled
     outcomes:
-      vertical: {success: 0.42, miss: 0.03, slip: 0.33, unstable: 0.10, damage: 0.12}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.40, unstable: 0.10, damage: 0.35}
       angled: {success: 0.82, miss: 0.03, slip: 0.08, unstable: 0.04, damage: 0.03}
   - name: boiled_carrot
     set: train_soft
@@ -211,14 +271,14 @@ foods:
     mass_g: 5
     label: angled
     outcomes:
-      vertical: {success: 0.45, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.17}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.30, unstable: 0.10, damage: 0.45}
       angled: {success: 0.85, miss: 0.03, slip: 0.06, unstable: 0.03, damage: 0.03}
   - name: boiled_broccoli
     set: train_soft
     shape: floret
     size_mm: {x: [40, 5], y: [28, 3], z: [22, 3]}
-    colour: {rgb: [66, 126, 44], variation: 10}
-    texture: {pattern: florets, scale_mm: 1.8, contrast: 0.6, sheen: 0.18, accent: [160, 190, 104]}
+    colour: {rgb: [92, 150, 50], variation: 10}
+    texture: {pattern: florets, scale_mm: 1.8, contrast: 0.6, sheen: 0.35, accent: [160, 190, 104]}
     stiffness: {surface: 0.2, core: 0.8, layer_mm: 9}
     pierce_force_n: 1.5
     fragility: 0.5
@@ -226,7 +286,7 @@ foods:
     mass_g: 8
     label: angled
     outcomes:
-      vertical: {success: 0.45, miss: 0.04, slip: 0.18, unstable: 0.13, damage: 0.20}
+      vertical: {success: 0.14, miss: 0.04, slip: 0.27, unstable: 0.15, damage: 0.40}
       angled: {success: 0.80, miss: 0.04, slip: 0.07, unstable: 0.06, damage: 0.03}
   - name: boiled_zucchini
     set: train_soft
@@ -241,14 +301,14 @@ foods:
     mass_g: 6
     label: angled
     outcomes:
-      vertical: {success: 0.42, miss: 0.03, slip: 0.28, unstable: 0.10, damage: 0.17}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.35, unstable: 0.10, damage: 0.40}
       angled: {success: 0.83, miss: 0.03, slip: 0.07, unstable: 0.04, damage: 0.03}
   - name: boiled_butternut_squash
     set: train_soft
     shape: cube
     size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
-    colour: {rgb: [236, 150, 48], variation: 8}
-    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.3}
+    colour: {rgb: [241, 158, 51], variation: 8}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.13}
     stiffness: {surface: 0.6}
     pierce_force_n: 1.8
     fragility: 0.5
@@ -256,7 +316,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.45, miss: 0.03, slip: 0.22, unstable: 0.10, damage: 0.20}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.30, unstable: 0.10, damage: 0.45}
       angled: {success: 0.84, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.03}
   - name: avocado
     set: train_soft
@@ -271,7 +331,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.38, miss: 0.03, slip: 0.30, unstable: 0.09, damage: 0.20}
+      vertical: {success: 0.10, miss: 0.03, slip: 0.37, unstable: 0.10, damage: 0.40}
       angled: {success: 0.80, miss: 0.03, slip: 0.09, unstable: 0.04, damage: 0.04}
   - name: mozzarella
     set: train_soft
@@ -286,7 +346,7 @@ foods:
     mass_g: 5
     label: angled
     outcomes:
-      vertical: {success: 0.50, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.12}
+      vertical: {success: 0.15, miss: 0.03, slip: 0.37, unstable: 0.10, damage: 0.35}
       angled: {success: 0.84, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.03}
   # ---------------- unseen ----------------
   - name: raw_cucumber
@@ -303,7 +363,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.85, miss: 0.02, slip: 0.06, unstable: 0.04, fail_to_pierce: 0.03}
-      angled: {success: 0.50, miss: 0.03, slip: 0.17, unstable: 0.10, fail_to_pierce: 0.20}
+      angled: {success: 0.14, miss: 0.03, slip: 0.15, unstable: 0.18, fail_to_pierce: 0.50}
   - name: pineapple
     set: unseen
     shape: cube
@@ -318,7 +378,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.01, fail_to_pierce: 0.02}
-      angled: {success: 0.60, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.02, fail_to_pierce: 0.10}
+      angled: {success: 0.18, miss: 0.03, slip: 0.20, unstable: 0.20, damage: 0.02, fail_to_pierce: 0.37}
   - name: mango
     set: unseen
     shape: ellipsoid
@@ -332,7 +392,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.55, miss: 0.03, slip: 0.25, unstable: 0.08, damage: 0.09}
+      vertical: {success: 0.18, miss: 0.03, slip: 0.37, unstable: 0.10, damage: 0.32}
       angled: {success: 0.82, miss: 0.03, slip: 0.08, unstable: 0.04, damage: 0.03}
   - name: dragonfruit
     set: unseen
@@ -347,7 +407,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.50, miss: 0.03, slip: 0.25, unstable: 0.08, damage: 0.14}
+      vertical: {success: 0.15, miss: 0.03, slip: 0.35, unstable: 0.10, damage: 0.37}
       angled: {success: 0.83, miss: 0.03, slip: 0.07, unstable: 0.04, damage: 0.03}
   - name: cantaloupe
     set: unseen
@@ -363,7 +423,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.02, fail_to_pierce: 0.01}
-      angled: {success: 0.62, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.02, fail_to_pierce: 0.08}
+      angled: {success: 0.20, miss: 0.03, slip: 0.20, unstable: 0.20, damage: 0.02, fail_to_pierce: 0.35}
   - name: honeydew
     set: unseen
     shape: cube
@@ -378,7 +438,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.84, miss: 0.03, slip: 0.06, unstable: 0.04, damage: 0.01, fail_to_pierce: 0.02}
-      angled: {success: 0.60, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.02, fail_to_pierce: 0.10}
+      angled: {success: 0.18, miss: 0.03, slip: 0.20, unstable: 0.20, damage: 0.02, fail_to_pierce: 0.37}
   - name: pear
     set: unseen
     shape: ellipsoid
@@ -393,7 +453,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.85, miss: 0.03, slip: 0.05, unstable: 0.04, fail_to_pierce: 0.03}
-      angled: {success: 0.55, miss: 0.03, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.17}
+      angled: {success: 0.18, miss: 0.03, slip: 0.17, unstable: 0.20, fail_to_pierce: 0.42}
   - name: pasta
     set: unseen
     shape: stick
@@ -407,7 +467,7 @@ foods:
     mass_g: 3
     label: angled
     outcomes:
-      vertical: {success: 0.50, miss: 0.08, slip: 0.22, unstable: 0.10, damage: 0.10}
+      vertical: {success: 0.20, miss: 0.08, slip: 0.35, unstable: 0.12, damage: 0.25}
       angled: {success: 0.75, miss: 0.06, slip: 0.10, unstable: 0.06, damage: 0.03}
   - name: dumpling
     set: unseen
@@ -422,7 +482,7 @@ foods:
     mass_g: 15
     label: angled
     outcomes:
-      vertical: {success: 0.30, miss: 0.03, slip: 0.17, unstable: 0.10, damage: 0.40}
+      vertical: {success: 0.08, miss: 0.03, slip: 0.17, unstable: 0.10, damage: 0.62}
       angled: {success: 0.62, miss: 0.03, slip: 0.10, unstable: 0.07, damage: 0.18}
   - name: boiled_yam
     set: unseen
@@ -437,7 +497,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.45, miss: 0.03, slip: 0.20, unstable: 0.12, damage: 0.20}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.30, unstable: 0.12, damage: 0.43}
       angled: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.03}
   - name: raw_yam
     set: unseen
@@ -453,7 +513,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.86, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.05}
-      angled: {success: 0.40, miss: 0.03, slip: 0.10, unstable: 0.07, fail_to_pierce: 0.40}
+      angled: {success: 0.08, miss: 0.03, slip: 0.07, unstable: 0.17, fail_to_pierce: 0.65}
   - name: boiled_sweet_potato
     set: unseen
     shape: cube
@@ -467,7 +527,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.43, miss: 0.03, slip: 0.20, unstable: 0.12, damage: 0.22}
+      vertical: {success: 0.12, miss: 0.03, slip: 0.28, unstable: 0.12, damage: 0.45}
       angled: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.05, damage: 0.03}
   - name: raw_sweet_potato
     set: unseen
@@ -483,7 +543,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.86, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.05}
-      angled: {success: 0.40, miss: 0.03, slip: 0.10, unstable: 0.07, fail_to_pierce: 0.40}
+      angled: {success: 0.08, miss: 0.03, slip: 0.07, unstable: 0.17, fail_to_pierce: 0.65}
   - name: ice_cream_mochi
     set: unseen
     shape: ellipsoid
@@ -497,7 +557,7 @@ foods:
     mass_g: 30
     label: angled
     outcomes:
-      vertical: {success: 0.40, miss: 0.05, slip: 0.25, unstable: 0.15, damage: 0.10, fail_to_pierce: 0.05}
+      vertical: {success: 0.15, miss: 0.05, slip: 0.35, unstable: 0.15, damage: 0.20, fail_to_pierce: 0.10}
       angled: {success: 0.62, miss: 0.05, slip: 0.15, unstable: 0.10, damage: 0.05, fail_to_pierce: 0.03}
   - name: snow_pea
     set: unseen
@@ -513,7 +573,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.55, miss: 0.08, slip: 0.08, unstable: 0.07, fail_to_pierce: 0.22}
-      angled: {success: 0.25, miss: 0.10, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.40}
+      angled: {success: 0.10, miss: 0.10, slip: 0.15, unstable: 0.15, fail_to_pierce: 0.50}
   - name: canned_peach
     set: unseen
     shape: irregular
@@ -527,7 +587,7 @@ foods:
     mass_g: 10
     label: angled
     outcomes:
-      vertical: {success: 0.35, miss: 0.04, slip: 0.40, unstable: 0.11, damage: 0.10}
+      vertical: {success: 0.10, miss: 0.04, slip: 0.55, unstable: 0.11, damage: 0.20}
       angled: {success: 0.60, miss: 0.04, slip: 0.25, unstable: 0.08, damage: 0.03}
   - name: firm_tofu
     set: unseen
@@ -543,7 +603,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.84, miss: 0.03, slip: 0.05, unstable: 0.04, damage: 0.03, fail_to_pierce: 0.01}
-      angled: {success: 0.60, miss: 0.03, slip: 0.15, unstable: 0.10, damage: 0.04, fail_to_pierce: 0.08}
+      angled: {success: 0.20, miss: 0.03, slip: 0.17, unstable: 0.20, damage: 0.05, fail_to_pierce: 0.35}
   - name: silken_tofu
     set: unseen
     shape: cube
@@ -557,7 +617,7 @@ foods:
     mass_g: 7
     label: angled
     outcomes:
-      vertical: {success: 0.20, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.42}
+      vertical: {success: 0.05, miss: 0.03, slip: 0.25, unstable: 0.10, damage: 0.57}
       angled: {success: 0.55, miss: 0.03, slip: 0.17, unstable: 0.08, damage: 0.17}
   - name: frozen_mango
     set: unseen
@@ -575,7 +635,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.80, miss: 0.04, slip: 0.06, unstable: 0.03, fail_to_pierce: 0.07}
-      angled: {success: 0.30, miss: 0.05, slip: 0.15, unstable: 0.05, fail_to_pierce: 0.45}
+      angled: {success: 0.10, miss: 0.05, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.60}
   - name: frozen_pineapple
     set: unseen
     shape: irregular
@@ -592,7 +652,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.80, miss: 0.04, slip: 0.06, unstable: 0.03, fail_to_pierce: 0.07}
-      angled: {success: 0.30, miss: 0.05, slip: 0.15, unstable: 0.05, fail_to_pierce: 0.45}
+      angled: {success: 0.10, miss: 0.05, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.60}
   - name: frozen_strawberry
     set: unseen
     shape: sphere
@@ -609,7 +669,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.76, miss: 0.06, slip: 0.08, unstable: 0.03, fail_to_pierce: 0.07}
-      angled: {success: 0.28, miss: 0.07, slip: 0.15, unstable: 0.05, fail_to_pierce: 0.45}
+      angled: {success: 0.08, miss: 0.07, slip: 0.15, unstable: 0.10, fail_to_pierce: 0.60}
   - name: sauteed_carrot
     set: unseen
     shape: slab
@@ -624,7 +684,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.82, miss: 0.03, slip: 0.07, unstable: 0.04, damage: 0.03, fail_to_pierce: 0.01}
-      angled: {success: 0.70, miss: 0.03, slip: 0.12, unstable: 0.07, damage: 0.02, fail_to_pierce: 0.06}
+      angled: {success: 0.30, miss: 0.03, slip: 0.20, unstable: 0.15, damage: 0.02, fail_to_pierce: 0.30}
   - name: sauteed_broccoli
     set: unseen
     shape: floret
@@ -639,7 +699,7 @@ foods:
     label: vertical
     outcomes:
       vertical: {success: 0.78, miss: 0.04, slip: 0.07, unstable: 0.07, damage: 0.03, fail_to_pierce: 0.01}
-      angled: {success: 0.55, miss: 0.05, slip: 0.15, unstable: 0.15, damage: 0.05, fail_to_pierce: 0.05}
+      angled: {success: 0.15, miss: 0.05, slip: 0.15, unstable: 0.20, damage: 0.05, fail_to_pierce: 0.40}
   - name: sauteed_zucchini
     set: unseen
     shape: slab
@@ -653,5 +713,5 @@ foods:
     mass_g: 5
     label: angled
     outcomes:
-      vertical: {success: 0.55, miss: 0.03, slip: 0.22, unstable: 0.08, damage: 0.12}
+      vertical: {success: 0.18, miss: 0.03, slip: 0.37, unstable: 0.10, damage: 0.32}
       angled: {success: 0.80, miss: 0.03, slip: 0.09, unstable: 0.05, damage: 0.03}

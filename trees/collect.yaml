@@ -43,7 +43,11 @@ trees:
                         split_out: "{split}"
                     - Log: { message: "recorded", value: "{label}" }
               - SubTree: { tree: lift, _autoremap: true }
-              - RemoveItem: { pose: "{pose}" }
+              # The probe presses (to 1 cm or 10 N), so it can leave an item on the tines
+              # and the lift carries it: the operator takes it off the fork, else off the plate.
+              - Fallback:
+                  - RemoveFromFork: {}
+                  - RemoveItem: { pose: "{pose}" }
       - Log: { message: "plate empty", value: "done" }
 
   # acquire.yaml's clear_plate refers to an `attempt`; collection never skewers.

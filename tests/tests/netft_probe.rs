@@ -19,7 +19,8 @@ fn probe_runs_unchanged_against_the_fake_net_ft() {
     let root = tines_tests::workspace_root();
     // The fake knows nothing of the robot, so it "touches" periodically: 0 N for 0.6 s,
     // then 3 N for 0.4 s. Whenever the probe tares, the next step is a 3 N contact, and
-    // it comes within the probe's travel.
+    // it comes within the probe's travel (slowed to 0.02 m/s here so that its 2 cm take
+    // longer than the fake's 0.6 s of no contact).
     let fake = FakeNetFt::spawn(FakeConfig::default().with_rate(1000.0).with_signal(|t| {
         [
             0.0,
@@ -77,7 +78,7 @@ fn probe_runs_unchanged_against_the_fake_net_ft() {
     let tree = dir.join("probe.yaml");
     std::fs::write(
         &tree,
-        "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - Detect: {items: \"{items}\", first: \"{item}\"}\n      - SkeweringPose: {item: \"{item}\", pose: \"{pose}\"}\n      - MoveTo: {pose: \"{pose}\", height: 0.012}\n      - Probe: {pose: \"{pose}\", force_window: \"{forces}\", peak_force: \"{peak}\"}\n      - Log: {message: \"force window\", value: \"{forces}\"}\n",
+        "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - Detect: {items: \"{items}\", first: \"{item}\"}\n      - SkeweringPose: {item: \"{item}\", pose: \"{pose}\"}\n      - MoveTo: {pose: \"{pose}\", height: 0.012}\n      - Probe: {pose: \"{pose}\", speed: 0.02, force_window: \"{forces}\", peak_force: \"{peak}\"}\n      - Log: {message: \"force window\", value: \"{forces}\"}\n",
     )
     .unwrap();
     let exe_dir: PathBuf = std::env::current_exe()

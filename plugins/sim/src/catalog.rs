@@ -110,6 +110,14 @@ pub struct Stiffness {
     /// Thickness of the outer layer, mm (0 = homogeneous).
     #[serde(default)]
     pub layer_mm: f64,
+    /// Relative sd of the per-item draw of stiffness and pierce force (log-normal; also
+    /// used for the layer thickness). Default 0.15.
+    #[serde(default = "default_stiffness_variation")]
+    pub variation: f64,
+}
+
+fn default_stiffness_variation() -> f64 {
+    0.15
 }
 
 /// Probabilities of each result of one attempt with a well-centred fork.
@@ -209,6 +217,8 @@ pub struct Food {
     pub stiffness_surface: f64,
     pub stiffness_core: f64,
     pub layer_mm: f64,
+    /// Relative sd of the per-item stiffness / pierce-force / layer draw.
+    pub stiffness_variation: f64,
     pub pierce_force_n: f64,
     pub fragility: f64,
     pub slipperiness: f64,
@@ -357,6 +367,8 @@ impl Catalog {
             }
             let bad_num = |x: f64| !x.is_finite() || x < 0.0;
             if bad_num(f.stiffness.surface)
+                || bad_num(f.stiffness.variation)
+                || f.stiffness.variation > 1.0
                 || bad_num(f.pierce_force_n)
                 || bad_num(f.mass_g)
                 || f.size_mm.z.0 <= 0.0
@@ -391,6 +403,7 @@ impl Catalog {
                 stiffness_surface: f.stiffness.surface,
                 stiffness_core: f.stiffness.core.unwrap_or(f.stiffness.surface),
                 layer_mm: f.stiffness.layer_mm,
+                stiffness_variation: f.stiffness.variation,
                 pierce_force_n: f.pierce_force_n,
                 fragility: f.fragility,
                 slipperiness: f.slipperiness,

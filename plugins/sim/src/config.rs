@@ -71,8 +71,16 @@ pub struct SimConfig {
     pub plate_surface_z: f64,
     /// Radius of the flat part of the plate, m (default 0.1); the rim goes to +0.025.
     pub plate_radius_m: f64,
-    /// Effective stiffness of the plate plus arm compliance, N/mm (default 20).
+    /// Stiffness of the plate on its mat, N/mm (default 20); the fork's compliance
+    /// (`fork_stiffness_n_per_mm`) is in series with it.
     pub plate_stiffness_n_per_mm: f64,
+    /// Stiffness of the fork, its mount and the arm's controller in series with every
+    /// contact, N/mm (default 4; 0 = rigid): the tines lag the commanded pose by the
+    /// force over this, so no contact reads steeper than the fork.
+    pub fork_stiffness_n_per_mm: f64,
+    /// SD of each tine tip's height about the fork's nominal tip line, mm (default 0.25;
+    /// drawn per world): real tines are not coplanar, so contact onset is staggered.
+    pub tine_height_sd_mm: f64,
     /// Overhead RGB-D camera (default 640x480 at 0.45 m above the plate, looking down).
     pub overhead: CameraConfig,
     /// Wrist camera, pose given in the fork's nominal frame (origin at the tine-tip
@@ -112,6 +120,8 @@ impl Default for SimConfig {
             plate_surface_z: 0.02,
             plate_radius_m: 0.1,
             plate_stiffness_n_per_mm: 20.0,
+            fork_stiffness_n_per_mm: 4.0,
+            tine_height_sd_mm: 0.25,
             overhead: CameraConfig::default(),
             wrist: CameraConfig {
                 width: 320,

@@ -1,16 +1,27 @@
-//! Tine-food contact: the force each tine feels as it presses into an item.
+//! Tine-food contact: the force each tine feels as it presses into an item, through a
+//! compliant fork.
 //!
 //! Why this shape of model: the probe's 26 ms window is what the classifier sees, so the
 //! rising edge matters more than anything else. Force grows with depth through a surface
 //! layer and then the core (N/mm for the whole fork, shared by the tines); once a tine's
 //! share exceeds its share of the pierce force the skin gives way and the force falls to a
 //! cutting level. A tine that reaches the plate through a thin slice meets the plate's
-//! stiffness (plus arm compliance), which is why a thin banana slice reads "hard"; an
-//! unpierced item squashed flat stiffens the same way. A floret's head is a thick soft
-//! layer over a stiff core, which is why it reads "soft" though it wants a vertical skewer.
+//! stiffness, which is why a thin banana slice reads "hard" (paper, Sec. 4.1: "the fork can
+//! easily penetrate a thin banana slice and touch the plate during probing, yielding high
+//! contact readings"); an unpierced item squashed flat stiffens the same way. A floret's
+//! head is a soft layer over a stiff core whose thickness varies over the head, which is
+//! why a head reads "soft" where the florets are deep though it wants a vertical skewer
+//! (Sec. 4.1: broccoli "may yield low contact readings if the fork comes in contact at the
+//! head instead of the stem").
+//!
+//! The fork, its 3-D-printed mount and the arm's controller are a spring in series with
+//! all of this (`SimConfig::fork_stiffness_n_per_mm`): the tines lag the commanded pose by
+//! the total force over that stiffness. [`solve_deflection`] finds that lag each physics
+//! step, so stiff foods and the plate all read with a slope no steeper than the fork's and
+//! a hard cube and a bottomed-out banana slice look alike to the sensor.
 
 use crate::catalog::Food;
-use crate::geometry::ItemGeom;
+use crate::rng::Rng;
 
 /// Number of tines on the fork.
 pub const TINES: usize = 4;
@@ -18,76 +29,166 @@ pub const TINES: usize = 4;
 pub const TINE_OFFSETS: [f64; TINES] = [-0.0075, -0.0025, 0.0025, 0.0075];
 /// Tine length, m.
 pub const TINE_LENGTH: f64 = 0.025;
+/// Per-tine share of the whole-fork stiffnesses and forces.
+const SHARE: f64 = 1.0 / TINES as f64;
 
 /// Per-tine memory of the skin state inside one item.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TineState {
     pub pierced: bool,
-    /// Depth (mm) at which the skin gave way, and the force (per tine, N) it took.
+    /// Food-side depth (mm) at which the skin gave way, and the force (per tine, N) it took.
     pub pierce_depth_mm: f64,
     pub pierce_force: f64,
-    /// Deepest penetration reached, mm.
+    /// Deepest food-side penetration reached, mm.
     pub max_depth_mm: f64,
 }
 
-/// Elastic force for the whole fork at depth `d_mm` below the item's top.
-pub fn elastic_force(food: &Food, layer_weight: f64, d_mm: f64) -> f64 {
-    let layer = food.layer_mm * layer_weight;
-    if layer <= 0.0 {
-        return food.stiffness_core * d_mm;
-    }
-    food.stiffness_surface * d_mm.min(layer) + food.stiffness_core * (d_mm - layer).max(0.0)
+/// One item's mechanical parameters: the catalog's values times this item's own draw
+/// (no two banana slices or squash cubes are equally ripe or equally cooked).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ItemPhysics {
+    /// N/mm, whole fork, of the outer layer and of the core below it.
+    pub k_surface: f64,
+    pub k_core: f64,
+    /// Outer layer thickness, mm (scaled per point by [`crate::geometry::ItemGeom::layer_scale`]).
+    pub layer_mm: f64,
+    /// Whole-fork force at which the skin gives way, N.
+    pub pierce_n: f64,
 }
 
-/// Where a tine tip is relative to an item.
+impl ItemPhysics {
+    /// The catalog's mean values.
+    pub fn nominal(food: &Food) -> Self {
+        ItemPhysics {
+            k_surface: food.stiffness_surface,
+            k_core: food.stiffness_core,
+            layer_mm: food.layer_mm,
+            pierce_n: food.pierce_force_n,
+        }
+    }
+
+    /// One item's draw: stiffness and pierce force share a log-normal factor of relative
+    /// sd `food.stiffness_variation`; the layer thickness gets its own.
+    pub fn draw(food: &Food, rng: &mut Rng) -> Self {
+        let n = Self::nominal(food);
+        let sd = food.stiffness_variation.max(0.0);
+        let k = (sd * rng.gaussian()).clamp(-2.5 * sd, 2.5 * sd).exp();
+        let core = (0.5 * sd * rng.gaussian()).exp();
+        let layer = (sd * rng.gaussian()).clamp(-2.5 * sd, 2.5 * sd).exp();
+        ItemPhysics {
+            k_surface: n.k_surface * k,
+            k_core: n.k_core * k * core,
+            layer_mm: n.layer_mm * layer,
+            pierce_n: n.pierce_n * k.powf(0.8),
+        }
+    }
+}
+
+/// Elastic force for the whole fork at food-side depth `d_mm` below the item's top, where
+/// the outer layer is `layer_mm` thick.
+pub fn elastic_force(phys: &ItemPhysics, layer_mm: f64, d_mm: f64) -> f64 {
+    if layer_mm <= 0.0 {
+        return phys.k_core * d_mm;
+    }
+    phys.k_surface * d_mm.min(layer_mm) + phys.k_core * (d_mm - layer_mm).max(0.0)
+}
+
+/// One tine inside (or just above) one item at this physics step.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TipInItem {
+pub struct TineContact {
+    /// Index of the item in the world, and of the tine.
+    pub item: usize,
+    pub tine: usize,
     /// Item-frame footprint coordinates, m.
     pub u: f64,
     pub v: f64,
-    /// Penetration below the item's top surface, mm (negative = above).
-    pub d_mm: f64,
+    /// Commanded penetration below the item's top, mm (before the fork's deflection).
+    pub d_cmd_mm: f64,
     /// Item thickness at (u, v), mm.
     pub h_mm: f64,
+    /// Outer layer thickness at (u, v), mm.
+    pub layer_mm: f64,
 }
 
-/// Force on one tine (N, pushing the fork up) at `tip`; `plate_k` is the plate stiffness
-/// (N/mm, whole fork). Updates the tine's skin state; returns 0 and resets the state when
-/// the tine is out of the item.
+/// Force on one tine (N, pushing the fork up) at food-side depth `d_mm`, given the skin
+/// state, without changing it. Non-decreasing in `d_mm`, so the deflection solve is
+/// well posed.
+pub fn tine_force_at(
+    phys: &ItemPhysics,
+    layer_mm: f64,
+    h_mm: f64,
+    d_mm: f64,
+    plate_k: f64,
+    st: &TineState,
+) -> f64 {
+    if d_mm <= 0.0 {
+        return 0.0;
+    }
+    if !st.pierced {
+        let mut f = elastic_force(phys, layer_mm, d_mm) * SHARE;
+        // An unpierced item squashed towards the plate stiffens sharply.
+        let squash = d_mm - 0.85 * h_mm;
+        if squash > 0.0 {
+            f += plate_k * SHARE * squash;
+        }
+        f
+    } else {
+        let cut = 0.4 * phys.pierce_n * SHARE;
+        let past = (d_mm - st.pierce_depth_mm).max(0.0);
+        let friction = 0.03 * phys.k_surface * SHARE * past;
+        // The skin's resistance fades over the first ~0.6 mm past the pierce point; it is
+        // a function of how far the tine has already gone, so it never pulls the fork in.
+        let gone = (st.max_depth_mm - st.pierce_depth_mm).max(0.0);
+        let fading = (st.pierce_force - cut).max(0.0) * (-gone / 0.6).exp();
+        cut + friction + fading
+    }
+}
+
+/// Force on one tine at food-side depth `d_mm`, updating its skin state (pierce, deepest
+/// point); resets the state once the tine is clearly out of the item.
 pub fn tine_force(
-    food: &Food,
-    geom: &ItemGeom,
-    tip: TipInItem,
+    phys: &ItemPhysics,
+    c: &TineContact,
+    d_mm: f64,
     plate_k: f64,
     st: &mut TineState,
 ) -> f64 {
-    let TipInItem { u, v, d_mm, h_mm } = tip;
     if d_mm <= 0.0 {
         if d_mm < -0.5 {
             *st = TineState::default();
         }
         return 0.0;
     }
-    let share = 1.0 / TINES as f64;
+    let f = tine_force_at(phys, c.layer_mm, c.h_mm, d_mm, plate_k, st);
     st.max_depth_mm = st.max_depth_mm.max(d_mm);
-    let lw = geom.layer_weight(u, v);
-    if !st.pierced {
-        let mut f = elastic_force(food, lw, d_mm) * share;
-        // An unpierced item squashed towards the plate stiffens sharply.
-        let squash = d_mm - 0.85 * h_mm;
-        if squash > 0.0 {
-            f += plate_k * share * squash;
-        }
-        if f > food.pierce_force_n * share {
-            st.pierced = true;
-            st.pierce_depth_mm = d_mm;
-            st.pierce_force = f;
-        }
-        f
-    } else {
-        let cut = 0.4 * food.pierce_force_n * share;
-        let past = (d_mm - st.pierce_depth_mm).max(0.0);
-        let friction = 0.03 * food.stiffness_surface * share * past;
-        cut + friction + (st.pierce_force - cut).max(0.0) * (-past / 0.6).exp()
+    if !st.pierced && f > phys.pierce_n * SHARE {
+        st.pierced = true;
+        st.pierce_depth_mm = d_mm;
+        st.pierce_force = f;
     }
+    f
+}
+
+/// Deflection of the compliant fork (mm, tines pushed back along the approach) at which
+/// the fork's spring force `fork_k · δ` balances the contact force the tines feel at
+/// `δ`. `force_at(δ)` must be non-increasing in `δ` (deeper contact never pushes less).
+/// Bisection: the balance is unique and a few dozen halvings of a millimetre-scale
+/// bracket reach well under a micrometre.
+pub fn solve_deflection(fork_k: f64, max_mm: f64, force_at: impl Fn(f64) -> f64) -> f64 {
+    if fork_k <= 0.0 || !fork_k.is_finite() || max_mm <= 0.0 {
+        return 0.0;
+    }
+    if force_at(0.0) <= 0.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, max_mm);
+    for _ in 0..24 {
+        let mid = 0.5 * (lo + hi);
+        if fork_k * mid < force_at(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }

@@ -143,6 +143,19 @@ impl ItemGeom {
         }
     }
 
+    /// Thickness of the soft outer layer at (u, v) relative to the catalog's `layer_mm`.
+    /// Florets: the florets are shallow where the head springs from the stem and deep at
+    /// the far end of the crown, so a probe near the stem meets the firm core within the
+    /// 26 ms window and one on the crown does not.
+    pub fn layer_scale(&self, u: f64, v: f64) -> f64 {
+        if self.shape != Shape::Floret || self.layer_weight(u, v) <= 0.0 {
+            return 1.0;
+        }
+        let start = self.a - 2.0 * self.b;
+        let t = ((u - start) / (2.0 * self.b)).clamp(0.0, 1.0);
+        0.2 + t
+    }
+
     /// Outward-facing surface normal (not normalised) from the height field, local frame.
     pub fn normal(&self, u: f64, v: f64) -> [f64; 3] {
         let e = 0.0004;

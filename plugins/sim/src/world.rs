@@ -9,7 +9,10 @@
 
 use crate::catalog::{Catalog, Food, Modifier, Primitive};
 use crate::config::SimConfig;
-use crate::contact::{tine_force, TineState, TipInItem, TINES, TINE_OFFSETS};
+use crate::contact::{
+    solve_deflection, tine_force, tine_force_at, ItemPhysics, TineContact, TineState, TINES,
+    TINE_OFFSETS,
+};
 use crate::ft::{FtSample, FtSensor};
 use crate::geometry::ItemGeom;
 use crate::outcome::{sample_outcome, AttemptFeatures, FailureMode, Outcome};
@@ -51,6 +54,8 @@ pub(crate) struct Item {
     pub id: u32,
     pub food: usize,
     pub geom: ItemGeom,
+    /// This item's own stiffness, layer and pierce force (drawn around the catalog's).
+    pub phys: ItemPhysics,
     pub place: Placement,
     pub colour: [f64; 3],
     pub state: ItemState,
@@ -93,6 +98,10 @@ pub struct World {
     pub(crate) items: Vec<Item>,
     /// Fork shift in its mount, fork frame (x, y), m.
     pub(crate) drift: [f64; 2],
+    /// Each tine tip's height below the nominal tip line, mm (fixed for the fork).
+    tine_dz: [f64; TINES],
+    /// Deflection of the compliant fork at the last physics step, mm.
+    pub(crate) deflection_mm: f64,
     rng_drift: Rng,
     rng_outcome: Rng,
     rng_slip: Rng,
@@ -153,6 +162,17 @@ impl World {
             config.plate_radius_m,
             &mut rng_layout,
         );
+        // Mechanics come from their own stream, so the layout of a seed does not depend on them.
+        let mut rng_phys = Rng::stream(seed, "item-physics");
+        let phys: Vec<ItemPhysics> = foods_on_plate
+            .iter()
+            .map(|&fi| ItemPhysics::draw(&catalog.foods[fi], &mut rng_phys))
+            .collect();
+        let mut rng_fork = Rng::stream(seed, "fork-tines");
+        let mut tine_dz = [0.0; TINES];
+        for dz in tine_dz.iter_mut() {
+            *dz = rng_fork.normal(0.0, config.tine_height_sd_mm.max(0.0));
+        }
         let items = foods_on_plate
             .iter()
             .zip(geoms)
@@ -163,6 +183,7 @@ impl World {
                 id: k as u32,
                 food,
                 geom,
+                phys: phys[k],
                 place,
                 colour,
                 state: ItemState::OnPlate,
@@ -217,6 +238,8 @@ impl World {
             ft,
             items,
             drift: [0.0; 2],
+            tine_dz,
+            deflection_mm: 0.0,
             rng_drift: Rng::stream(seed, "fork-drift"),
             rng_outcome: Rng::stream(seed, "outcome"),
             rng_slip: Rng::stream(seed, "slip"),
@@ -410,26 +433,20 @@ impl World {
         let sensor = nominal * Point3::new(0.0, 0.0, self.cfg.sensor_to_tip_m);
         let plate_z = self.cfg.plate_surface_z;
         let plate_k = self.cfg.plate_stiffness_n_per_mm;
+        // Commanded tine tips: the physical fork (mount shift included) with each tine's
+        // own height; the fork's deflection is applied below.
         let tips: Vec<Point3<f64>> = TINE_OFFSETS
             .iter()
-            .map(|o| fork * Point3::new(0.0, *o, 0.0))
+            .zip(self.tine_dz)
+            .map(|(o, dz)| fork * Point3::new(0.0, *o, -dz * 1e-3))
             .collect();
         let mid = fork * Point3::origin();
 
-        let mut f_world = Vector3::zeros();
-        let mut t_world = Vector3::zeros();
-        let mut plate_hit = false;
-        let mut any_item_contact = false;
-        let mut per_item_force = vec![0.0; self.items.len()];
+        // Every tine-item pair in reach, at its commanded depth.
+        let mut contacts: Vec<TineContact> = Vec::new();
+        let mut deepest: f64 = 0.0;
         for (j, q) in tips.iter().enumerate() {
-            if q.z < plate_z {
-                let f = Vector3::new(0.0, 0.0, plate_k / TINES as f64 * (plate_z - q.z) * 1e3);
-                f_world += f;
-                t_world += (q - sensor).cross(&f);
-            }
-            if q.z < plate_z + 0.0005 {
-                plate_hit = true;
-            }
+            deepest = deepest.max((plate_z - q.z) * 1e3);
             for (ii, it) in self.items.iter_mut().enumerate() {
                 if it.state != ItemState::OnPlate {
                     continue;
@@ -448,44 +465,99 @@ impl World {
                     it.tines[j] = TineState::default();
                     continue;
                 };
-                let d_mm = (plate_z + top - q.z) * 1e3;
                 if it.ghost {
                     continue;
                 }
-                let food = &self.foods[it.food];
-                let mut fm = tine_force(
-                    food,
-                    &it.geom,
-                    TipInItem {
-                        u,
-                        v,
-                        d_mm,
-                        h_mm: top * 1e3,
-                    },
-                    plate_k,
-                    &mut it.tines[j],
-                );
-                if fm <= 0.0 {
+                let d_cmd_mm = (plate_z + top - q.z) * 1e3;
+                if d_cmd_mm < -0.5 {
+                    it.tines[j] = TineState::default();
                     continue;
                 }
-                any_item_contact = true;
-                let mut lateral = [0.0, 0.0];
-                if let Some(sl) = &it.slip {
-                    fm *= 0.3 + 0.9 * self.rng_slip.uniform();
-                    lateral = [-sl.dir[0] * 0.4 * fm, -sl.dir[1] * 0.4 * fm];
-                }
-                let fv = if it.tines[j].pierced {
-                    Vector3::new(lateral[0], lateral[1], fm)
-                } else {
-                    let n = it.geom.normal(u, v);
-                    let nw =
-                        Vector3::new(c * n[0] - s * n[1], s * n[0] + c * n[1], n[2]).normalize();
-                    nw * fm + Vector3::new(lateral[0], lateral[1], 0.0)
-                };
-                per_item_force[ii] += fm;
-                f_world += fv;
-                t_world += (q - sensor).cross(&fv);
+                deepest = deepest.max(d_cmd_mm);
+                contacts.push(TineContact {
+                    item: ii,
+                    tine: j,
+                    u,
+                    v,
+                    d_cmd_mm,
+                    h_mm: top * 1e3,
+                    layer_mm: it.phys.layer_mm
+                        * it.geom.layer_weight(u, v)
+                        * it.geom.layer_scale(u, v),
+                });
             }
+        }
+
+        // The compliant fork gives way until its spring balances what the tines feel.
+        let delta = {
+            let items = &self.items;
+            let total = |d: f64| -> f64 {
+                let plate: f64 = tips
+                    .iter()
+                    .map(|q| plate_k / TINES as f64 * ((plate_z - q.z) * 1e3 - d).max(0.0))
+                    .sum();
+                plate
+                    + contacts
+                        .iter()
+                        .map(|c| {
+                            let it = &items[c.item];
+                            tine_force_at(
+                                &it.phys,
+                                c.layer_mm,
+                                c.h_mm,
+                                c.d_cmd_mm - d,
+                                plate_k,
+                                &it.tines[c.tine],
+                            )
+                        })
+                        .sum::<f64>()
+            };
+            solve_deflection(self.cfg.fork_stiffness_n_per_mm, deepest, total)
+        };
+        self.deflection_mm = delta;
+        let lift = Vector3::new(0.0, 0.0, delta * 1e-3);
+
+        let mut f_world = Vector3::zeros();
+        let mut t_world = Vector3::zeros();
+        let mut plate_hit = false;
+        let mut any_item_contact = false;
+        let mut per_item_force = vec![0.0; self.items.len()];
+        for q in &tips {
+            let q = q + lift;
+            if q.z < plate_z {
+                let f = Vector3::new(0.0, 0.0, plate_k / TINES as f64 * (plate_z - q.z) * 1e3);
+                f_world += f;
+                t_world += (q - sensor).cross(&f);
+            }
+            if q.z < plate_z + 0.0005 {
+                plate_hit = true;
+            }
+        }
+        for c in &contacts {
+            let it = &mut self.items[c.item];
+            let j = c.tine;
+            let q = tips[j] + lift;
+            let mut fm = tine_force(&it.phys, c, c.d_cmd_mm - delta, plate_k, &mut it.tines[j]);
+            if fm <= 0.0 {
+                continue;
+            }
+            any_item_contact = true;
+            let mut lateral = [0.0, 0.0];
+            if let Some(sl) = &it.slip {
+                fm *= 0.3 + 0.9 * self.rng_slip.uniform();
+                lateral = [-sl.dir[0] * 0.4 * fm, -sl.dir[1] * 0.4 * fm];
+            }
+            let fv = if it.tines[j].pierced {
+                Vector3::new(lateral[0], lateral[1], fm)
+            } else {
+                let (s, co) = it.place.yaw.sin_cos();
+                let n = it.geom.normal(c.u, c.v);
+                let nw = Vector3::new(co * n[0] - s * n[1], s * n[0] + co * n[1], n[2]).normalize();
+                nw * fm + Vector3::new(lateral[0], lateral[1], 0.0)
+            };
+            per_item_force[c.item] += fm;
+            f_world += fv;
+            t_world += (q - sensor).cross(&fv);
         }
 
         // Ghost items become solid again once every tine is out of them.
@@ -638,9 +710,9 @@ impl World {
         }
         if clear {
             let pressed = ep.plate_hit
-                || ep.item.is_some_and(|i| {
-                    ep.peak_item_force >= 0.8 * self.foods[self.items[i].food].pierce_force_n
-                });
+                || ep
+                    .item
+                    .is_some_and(|i| ep.peak_item_force >= 0.8 * self.items[i].phys.pierce_n);
             if ep.pierced_max >= 1 || pressed {
                 self.finalize(ep, false);
             }
@@ -662,9 +734,9 @@ impl World {
             Primitive::Vertical
         };
         let pressed = ep.plate_hit
-            || ep.item.is_some_and(|i| {
-                ep.peak_item_force >= 0.8 * self.foods[self.items[i].food].pierce_force_n
-            });
+            || ep
+                .item
+                .is_some_and(|i| ep.peak_item_force >= 0.8 * self.items[i].phys.pierce_n);
         let features = AttemptFeatures {
             primitive,
             tines_inserted: ep.pierced_max.min(TINES as u8),

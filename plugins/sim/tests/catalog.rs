@@ -84,13 +84,30 @@ fn catalog_covers_required_foods_with_paper_labels() {
         ("raw_carrot", "boiled_carrot"),
         ("raw_butternut_squash", "boiled_butternut_squash"),
         ("raw_zucchini", "boiled_zucchini"),
-        ("raw_broccoli", "boiled_broccoli"),
     ] {
         let (r, bo) = (cat.get(raw).unwrap(), cat.get(boiled).unwrap());
         let d: f64 = (0..3).map(|i| (r.rgb[i] - bo.rgb[i]).abs()).sum();
         assert!(d < 40.0, "{raw}/{boiled} colour differs by {d}");
         assert!(r.shape == bo.shape);
     }
+    // Plate 3's raw and boiled squash look alike (vision-only fails there, Sec. 5): mean
+    // colours closer than one item's own colour spread, sheen nearly equal.
+    let (r, bo) = (
+        cat.get("raw_butternut_squash").unwrap(),
+        cat.get("boiled_butternut_squash").unwrap(),
+    );
+    let d: f64 = (0..3).map(|i| (r.rgb[i] - bo.rgb[i]).abs()).sum();
+    assert!(d < r.colour_variation, "squash colours differ by {d}");
+    assert!((r.sheen - bo.sheen).abs() < 0.05);
+    assert!(r.stiffness_surface > 5.0 * bo.stiffness_surface);
+    // Cooked broccoli is visibly brighter and glossier than raw (what lets the image
+    // rescue a soft-reading raw head), with the same shape.
+    let (r, bo) = (
+        cat.get("raw_broccoli").unwrap(),
+        cat.get("boiled_broccoli").unwrap(),
+    );
+    assert!(bo.rgb[1] > r.rgb[1] + 15.0 && bo.sheen > r.sheen + 0.2);
+    assert!(r.shape == bo.shape);
 }
 
 #[test]

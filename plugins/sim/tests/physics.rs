@@ -1,18 +1,14 @@
 mod common;
 use common::*;
+use std::f64::consts::{FRAC_PI_2, PI};
 use std::time::Duration;
 use tines_sim::{ForceGuard, ForkPose, MotionStatus, World};
-
-fn top_probe(world: &mut World, xy: [f64; 2], top: f64, speed: f64) -> Vec<f64> {
-    let trace = descend(world, xy, top, top - 0.008, speed, None);
-    contact_window(&trace, 0.3)
-}
 
 fn centre_probe(food: &str, seed: u64) -> Vec<f64> {
     let mut w = world_with(food, seed);
     let it = w.annotator().items()[0].clone();
     let top = w.config().plate_surface_z + it.height_m;
-    top_probe(&mut w, [it.position[0], it.position[1]], top, PROBE_SPEED)
+    paper_probe(&mut w, [it.position[0], it.position[1]], top)
 }
 
 fn peak(v: &[f64]) -> f64 {
@@ -27,47 +23,96 @@ fn hard_item_peak_far_above_soft_item_in_26ms_window() {
         assert_eq!(hard.len(), 26);
         assert_eq!(soft.len(), 26);
         let (ph, ps) = (peak(&hard), peak(&soft));
-        assert!(ph > 6.0, "hard peak {ph}");
-        assert!(ps < 2.5, "soft peak {ps}");
-        assert!(ph > 4.0 * ps, "hard {ph} vs soft {ps}");
-        // Rising edge: the hard item is steeper over the first 5 ms.
-        assert!(hard[5] - hard[0] > 3.0 * (soft[5] - soft[0]));
+        assert!(ph > 3.0, "hard peak {ph}");
+        assert!(ps < 2.0, "soft peak {ps}");
+        assert!(ph > 2.5 * ps, "hard {ph} vs soft {ps}");
+        // Rising edge: the hard item is steeper over the first 10 ms.
+        assert!(hard[10] - hard[0] > 2.0 * (soft[10] - soft[0]));
     }
 }
 
 #[test]
-fn thin_banana_slice_reads_hard() {
+fn compliant_fork_bounds_the_slope_of_the_stiffest_contact() {
+    // Raw squash is 8 N/mm and the plate 20 N/mm, but through the 4 N/mm fork no reading
+    // rises faster than the fork's spring allows at 0.2 m/s (0.8 N/ms), plus noise.
+    for food in ["raw_butternut_squash", "frozen_mango"] {
+        let win = centre_probe(food, 4);
+        let steepest = win.windows(2).map(|p| p[1] - p[0]).fold(f64::MIN, f64::max);
+        assert!(steepest < 0.8 + 0.2, "{food}: {steepest} N/ms");
+        assert!(peak(&win) > 6.0, "{food}: {}", peak(&win));
+    }
+}
+
+#[test]
+fn the_probe_bottoms_out_on_a_thin_banana_slice_within_the_window() {
+    // Thin slices read hard: the tines go through and meet the plate inside the 26 ms
+    // window (paper Sec. 4.1); thick slices of the same banana read soft.
+    let (mut thin, mut thick) = (0, 0);
+    for seed in 0..60 {
+        let mut w = world_with("banana", seed);
+        let it = w.annotator().items()[0].clone();
+        let h = it.height_m;
+        if (0.0045..0.007).contains(&h) {
+            continue;
+        }
+        let top = w.config().plate_surface_z + h;
+        let win = paper_probe(&mut w, [it.position[0], it.position[1]], top);
+        if h < 0.0045 {
+            thin += 1;
+            assert!(
+                peak(&win) > 4.0 && win[25] > 3.0,
+                "seed {seed}: {:.1} mm slice should bottom out: {win:.2?}",
+                h * 1e3
+            );
+        } else {
+            thick += 1;
+            assert!(
+                peak(&win) < 1.5,
+                "seed {seed}: {:.1} mm slice should read soft: {win:.2?}",
+                h * 1e3
+            );
+        }
+    }
+    assert!(thin >= 4 && thick >= 3, "thin {thin}, thick {thick}");
+}
+
+#[test]
+fn broccoli_head_reads_soft_stem_reads_hard() {
     for seed in [1, 2, 3, 4] {
-        let banana = centre_probe("banana", seed);
-        let soft = centre_probe("boiled_carrot", seed);
-        assert!(
-            peak(&banana) > 6.0,
-            "banana peak {} should look hard (tines reach the plate)",
-            peak(&banana)
-        );
-        assert!(peak(&banana) > 3.0 * peak(&soft));
-    }
-}
-
-#[test]
-fn broccoli_head_reads_soft_stem_reads_harder() {
-    for seed in [1, 2, 3] {
         let mut w = world_with("raw_broccoli", seed);
         let it = w.annotator().items()[0].clone();
         let (a, b) = (it.size_m[0] / 2.0, it.size_m[1] / 2.0);
-        let (s, c) = it.yaw.sin_cos();
-        let u = a - b; // head centre in the item frame
-        let head = [it.position[0] + c * u, it.position[1] + s * u];
-        let top = w.config().plate_surface_z + it.height_m;
-        let win = top_probe(&mut w, head, top, PROBE_SPEED);
-        assert!(
-            peak(&win) < 3.0,
-            "broccoli head peak {} should read soft",
-            peak(&win)
-        );
-        let hard = centre_probe("raw_carrot", seed);
-        assert!(peak(&hard) > 2.5 * peak(&win));
+        let top_at = |w: &World, u: f64| {
+            w.config().plate_surface_z + floret_top(&it, u).expect("on the floret")
+        };
+        // The crown's far end, where the florets are deepest.
+        let u_head = a - 0.35 * b;
+        let z = top_at(&w, u_head);
+        // Tines across the item (roll = yaw; the fork is symmetric under a half turn), as
+        // a skewering pose's roll puts them.
+        let roll = (it.yaw + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+        let head = paper_probe_rolled(&mut w, item_point(&it, u_head, 0.0), roll, z);
+        let mut w = world_with("raw_broccoli", seed);
+        // Halfway down the bare stem.
+        let u_stem = -0.6 * a;
+        let z = top_at(&w, u_stem);
+        let stem = paper_probe_rolled(&mut w, item_point(&it, u_stem, 0.0), roll, z);
+        assert!(peak(&head) < 2.5, "seed {seed}: head {head:.2?}");
+        assert!(peak(&stem) > 4.0, "seed {seed}: stem {stem:.2?}");
+        assert!(peak(&stem) > 2.0 * peak(&head));
     }
+}
+
+/// Height of a floret's top at item-frame (u, 0), from the world's own geometry.
+fn floret_top(it: &tines_sim::ItemTruth, u: f64) -> Option<f64> {
+    let g = tines_sim::geometry::ItemGeom {
+        shape: tines_sim::Shape::Floret,
+        a: it.size_m[0] / 2.0,
+        b: it.size_m[1] / 2.0,
+        h: it.height_m,
+        seed: 0,
+    };
+    g.top(u, 0.0)
 }
 
 #[test]

@@ -300,6 +300,9 @@ enum ProbePhase {
     Idle,
     Approach,
     Descend,
+    /// The press ended (press limit or full travel) after contact; the fork holds still,
+    /// in contact, until the window's samples are in.
+    Hold,
 }
 
 pub struct Probe {
@@ -309,6 +312,8 @@ pub struct Probe {
     phase: ProbePhase,
     samples: Vec<FtSample>,
     target_z: f64,
+    /// Where and when (engine time) the descent started, for the contact height.
+    descent_start: (f64, f64),
     /// Since when (engine time) the sensor has given nothing: a sensor is allowed
     /// `stale_after` seconds to deliver its first sample after a tare, not one tick.
     waiting_since: Option<f64>,
@@ -332,6 +337,7 @@ impl Probe {
     const IMAGE: u32 = 17;
     const CONTACT_Z: u32 = 18;
     const PEAK: u32 = 19;
+    const PRESS_LIMIT: u32 = 20;
 }
 
 pub fn probe_decl() -> NodeDecl {
@@ -339,16 +345,16 @@ pub fn probe_decl() -> NodeDecl {
         NodeDecl::new::<Probe>(
             "Probe",
             Kind::Action,
-            "From approach_height above the item, descends until contact; records the first 26 ms of force magnitude and a 200×200 post-contact wrist image. The fork stays still and in contact.",
+            "From approach_height above the item, descends until contact and keeps pressing (to press_depth below the item top or press_limit) while it records the first 26 ms of contact force magnitude, so a thin item bottoms out on the plate inside the window; then a 200×200 post-contact wrist image. The fork stays still and in contact.",
         )
         .port(PortDecl::input("robot", Type::String, "robot service").default_str("robot"))
         .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft"))
         .port(PortDecl::input("camera", Type::String, "wrist camera service").default_str("wrist_camera"))
         .port(PortDecl::input("pose", Type::Pose, "skewering pose: its z is the item top; x/y are where the fork is (after Servo)"))
         .port(PortDecl::input("approach_height", Type::Float, "start this far above the item, m (APPROACH_HEIGHT)").default(0.01))
-        .port(PortDecl::input("speed", Type::Float, "descent speed, m/s").default(0.02))
+        .port(PortDecl::input("speed", Type::Float, "descent speed, m/s (the paper's probe covers APPROACH_HEIGHT in one 20 Hz control step: 0.2 m/s)").default(0.2))
         .port(PortDecl::input("approach_speed", Type::Float, "speed to the start point, m/s").default(0.05))
-        .port(PortDecl::input("press_depth", Type::Float, "travel allowed below the item top before 'no contact', m").default(0.005))
+        .port(PortDecl::input("press_depth", Type::Float, "the press goes this far below the item top (unless press_limit stops it first); no contact by then is a failure, m").default(0.01))
         .port(PortDecl::input("contact_threshold", Type::Float, "contact: two successive force magnitudes above this, N (after tare)").default(0.25))
         .port(PortDecl::input("samples", Type::Int, "window length, samples (26 ms at 1 kHz)").default(26i64))
         .port(PortDecl::input("stale_after", Type::Float, "fail if the newest F/T sample is older than this, s").default(0.5))
@@ -361,6 +367,7 @@ pub fn probe_decl() -> NodeDecl {
     .port(PortDecl::output("image", Type::Tensor, "u8 [200, 200, 3] post-contact wrist crop, RGB"))
     .port(PortDecl::output("contact_z", Type::Float, "tine-tip height at contact onset, m"))
     .port(PortDecl::output("peak_force", Type::Float, "largest force magnitude in the window, N"))
+    .port(PortDecl::input("press_limit", Type::Float, "the press stops when the tared force exceeds this, N; after contact that ends the press normally (≤ force_limit)").default(10.0))
 }
 
 fn magnitude(s: &FtSample) -> f64 {
@@ -433,6 +440,7 @@ impl NodeImpl for Probe {
             samples: Vec::new(),
             waiting_since: None,
             target_z: 0.0,
+            descent_start: (0.0, 0.0),
         })
     }
 
@@ -485,16 +493,19 @@ impl NodeImpl for Probe {
                         return self.fail(ctx, e);
                     }
                     self.samples.clear();
-                    self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.005);
+                    self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.01);
                     let q = st.pose.position;
+                    self.descent_start = (q[2], now);
                     let target =
                         fork_pose([q[0], q[1], self.target_z], st.pose.roll, st.pose.pitch);
+                    let press = ctx.f64(Self::PRESS_LIMIT).unwrap_or(10.0);
+                    let guard = if limit > 0.0 { press.min(limit) } else { press };
                     if let Err(e) = self.m.start(
                         now,
                         target,
-                        ctx.f64(Self::SPEED).unwrap_or(0.02),
+                        ctx.f64(Self::SPEED).unwrap_or(0.2),
                         1.0,
-                        limit,
+                        guard,
                         10.0,
                     ) {
                         return self.fail(ctx, e);
@@ -508,7 +519,7 @@ impl NodeImpl for Probe {
                 }
                 Step::Failed(e) => self.fail(ctx, e),
             },
-            ProbePhase::Descend => {
+            ProbePhase::Descend | ProbePhase::Hold => {
                 if let Err(e) = self.read_ft(ctx) {
                     return self.fail(ctx, e);
                 }
@@ -517,8 +528,24 @@ impl NodeImpl for Probe {
                 let onset = contact_onset(&mags, ctx.f64(Self::THRESH).unwrap_or(0.25));
                 let full = onset.filter(|&o| o + n <= mags.len());
                 if full.is_none() {
+                    if self.phase == ProbePhase::Hold {
+                        return Status::Running;
+                    }
+                    let press = ctx.f64(Self::PRESS_LIMIT).unwrap_or(10.0);
                     match self.m.poll(now) {
                         Step::Running => return Status::Running,
+                        // Pressed to the limit or to full depth after contact: hold still
+                        // while the rest of the window comes in.
+                        Step::Reached if onset.is_some() => {
+                            self.phase = ProbePhase::Hold;
+                            return Status::Running;
+                        }
+                        Step::GuardTripped(f)
+                            if onset.is_some() && (limit <= 0.0 || f <= limit) =>
+                        {
+                            self.phase = ProbePhase::Hold;
+                            return Status::Running;
+                        }
                         Step::Reached => {
                             return self.fail(
                                 ctx,
@@ -529,7 +556,7 @@ impl NodeImpl for Probe {
                             )
                         }
                         Step::GuardTripped(f) => {
-                            let r = self.m.guard_reason("Probe", f, limit);
+                            let r = self.m.guard_reason("the probe's press", f, press);
                             return self.fail(ctx, r);
                         }
                         Step::Failed(e) => return self.fail(ctx, e),
@@ -544,17 +571,22 @@ impl NodeImpl for Probe {
                     Ok(s) => s,
                     Err(e) => return self.fail(ctx, e),
                 };
-                if Motion::from_abi(st.motion) == Motion::GuardTripped {
+                // The press limit ends the press; only the safety limit is a failure.
+                if Motion::from_abi(st.motion) == Motion::GuardTripped
+                    && limit > 0.0
+                    && st.guard_force > limit
+                {
                     let r = self.m.guard_reason("Probe", st.guard_force, limit);
                     return self.fail(ctx, r);
                 }
                 self.m = Guarded::new(self.m.robot);
                 let window: Vec<f32> = mags[o..o + n].iter().map(|&m| m as f32).collect();
                 let peak = window.iter().cloned().fold(0.0f32, f32::max) as f64;
-                let speed = ctx.f64(Self::SPEED).unwrap_or(0.02);
-                let contact_z = (st.pose.position[2]
-                    + speed * (now - self.samples[o].stamp).max(0.0))
-                .min(z_item + 0.05);
+                // Constant-speed descent from its start: where the tips were at onset.
+                let speed = ctx.f64(Self::SPEED).unwrap_or(0.2);
+                let (z0, t0) = self.descent_start;
+                let contact_z = (z0 - speed * (self.samples[o].stamp - t0).max(0.0))
+                    .clamp(self.target_z.min(z0), z0);
                 let shot = match self.cam.snapshot() {
                     Ok(s) => s,
                     Err(e) => return self.fail(ctx, e),

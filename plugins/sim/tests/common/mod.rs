@@ -33,19 +33,32 @@ pub fn descend(
     speed: f64,
     guard: Option<ForceGuard>,
 ) -> Vec<(Duration, f64)> {
+    descend_rolled(world, xy, 0.0, top_z, z_end, speed, guard)
+}
+
+/// [`descend`] with the fork rolled by `roll` (rad) about the vertical.
+pub fn descend_rolled(
+    world: &mut World,
+    xy: [f64; 2],
+    roll: f64,
+    top_z: f64,
+    z_end: f64,
+    speed: f64,
+    guard: Option<ForceGuard>,
+) -> Vec<(Duration, f64)> {
     let start = ForkPose {
         position: [xy[0], xy[1], top_z + 0.01],
-        roll: 0.0,
+        roll,
         pitch: 0.0,
     };
     world.move_to(start, 0.3, 2.0, None);
-    world.step_for(Duration::from_secs(1));
+    world.step_for(Duration::from_secs_f64(1.0 + roll.abs() / 2.0));
     world.step_for(Duration::from_millis(50));
     world.tare_ft();
     world.drain_ft_samples();
     let end = ForkPose {
         position: [xy[0], xy[1], z_end],
-        roll: 0.0,
+        roll,
         pitch: 0.0,
     };
     world.move_to(end, speed, 2.0, guard);
@@ -68,6 +81,42 @@ pub fn contact_window(trace: &[(Duration, f64)], thresh: f64) -> Vec<f64> {
         .iter()
         .map(|s| s.1)
         .collect()
+}
+
+/// The paper's probe as the skills' `Probe` runs it: from 1 cm above `top_z`, descend at
+/// 0.2 m/s until contact and keep pressing (to 1 cm below the top, or until the tared
+/// force passes 10 N) while the 26 samples after contact onset (two successive samples
+/// above 0.25 N) come in. Returns the window.
+pub fn paper_probe(world: &mut World, xy: [f64; 2], top_z: f64) -> Vec<f64> {
+    paper_probe_rolled(world, xy, 0.0, top_z)
+}
+
+/// [`paper_probe`] with the fork rolled by `roll` (rad).
+pub fn paper_probe_rolled(world: &mut World, xy: [f64; 2], roll: f64, top_z: f64) -> Vec<f64> {
+    let trace = descend_rolled(
+        world,
+        xy,
+        roll,
+        top_z,
+        top_z - 0.01,
+        PROBE_SPEED,
+        Some(ForceGuard { max_force_n: 10.0 }),
+    );
+    let m: Vec<f64> = trace.iter().map(|s| s.1).collect();
+    let o = m
+        .windows(2)
+        .position(|w| w[0] > 0.25 && w[1] > 0.25)
+        .expect("contact found");
+    m[o..(o + 26).min(m.len())].to_vec()
+}
+
+/// Robot-frame point at item-frame (u, v) of an item.
+pub fn item_point(it: &tines_sim::ItemTruth, u: f64, v: f64) -> [f64; 2] {
+    let (s, c) = it.yaw.sin_cos();
+    [
+        it.position[0] + c * u - s * v,
+        it.position[1] + s * u + c * v,
+    ]
 }
 
 pub fn world_with(food: &str, seed: u64) -> World {
