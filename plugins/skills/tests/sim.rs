@@ -37,6 +37,15 @@ fn session(test: &str) -> Option<Session> {
 
 /// Like [`session`], with more config overrides (e.g. `("items", "2")`).
 fn session_with(test: &str, extra: &[(&str, &str)]) -> Option<Session> {
+    let plate = repo()
+        .join("config/plates/plate1.yaml")
+        .canonicalize()
+        .unwrap();
+    session_on(test, &plate, 1, extra)
+}
+
+/// A session with the sim on `plate` (a plate file) and `seed`.
+fn session_on(test: &str, plate: &Path, seed: u64, extra: &[(&str, &str)]) -> Option<Session> {
     // cargo builds both cdylibs for these tests (tines-sim is a dev-dependency for that
     // reason alone), so a missing one is a build problem, not a reason to skip.
     let sim = plugin_dir("tines_sim").unwrap_or_else(|| {
@@ -52,17 +61,13 @@ fn session_with(test: &str, extra: &[(&str, &str)]) -> Option<Session> {
         )
     });
     let cfg = repo().join("config/sim.yaml");
-    let plate = repo()
-        .join("config/plates/plate1.yaml")
-        .canonicalize()
-        .unwrap();
     let opts = SessionOptions {
         config: Some(cfg),
         extra_plugins: vec![skills.join(lib_name("tines_skills"))],
         plugin_path: vec![skills, sim],
         overrides: [
             ("plate".to_string(), plate.display().to_string()),
-            ("seed".to_string(), "1".to_string()),
+            ("seed".to_string(), seed.to_string()),
         ]
         .into_iter()
         .chain(extra.iter().map(|(k, v)| (k.to_string(), v.to_string())))
@@ -393,4 +398,64 @@ fn remove_item_asks_the_operator_and_the_plate_has_one_item_less() {
     assert_eq!(r.until_done(&s, 10).0, Status::Success);
     let after = detections(&s);
     assert_eq!(after.len(), 1, "the operator took one away: {after:?}");
+}
+
+#[test]
+fn the_probe_bottoms_out_on_a_thin_banana_slice_inside_its_window() {
+    // The paper's probe (Sec. 4.1): the tines go through a thin banana slice and meet the
+    // plate while the 26 samples are recorded, so it reads hard; a thick slice reads soft.
+    // The slice's thickness is what the overhead depth says (skewering point over plate).
+    let dir = std::env::temp_dir().join(format!("tines-skills-banana-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plate = dir.join("banana.yaml");
+    std::fs::write(
+        &plate,
+        "name: banana\nitems: 1\nfoods:\n  - {food: banana, count: 1}\n",
+    )
+    .unwrap();
+    let (mut thin, mut thick) = (0, 0);
+    for seed in 0..9 {
+        let Some(s) = session_on("banana", &plate, seed, &[]) else {
+            return;
+        };
+        let det = detections(&s);
+        let Some(item) = det.first() else {
+            continue;
+        };
+        let yaml = format!(
+            "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\", point: \"{{point}}\", plate_z: \"{{plate_z}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Probe: {{ pose: \"{{pose}}\", force_window: \"{{w}}\", peak_force: \"{{peak}}\" }}\n",
+            list(item)
+        );
+        let mut r = Run::new(&s, "banana", &yaml);
+        let (st, _) = r.until_done(&s, 400);
+        if st != Status::Success {
+            continue;
+        }
+        let bb = r.loaded.tree.blackboard();
+        let top = bb.get_by_name("point").unwrap().as_list().unwrap()[2]
+            .as_f64()
+            .unwrap();
+        let h = top - r.f64("plate_z").unwrap();
+        let peak = r.f64("peak").unwrap();
+        eprintln!("seed {seed}: slice {:.1} mm, peak {peak:.2} N", h * 1e3);
+        if h < 0.004 {
+            thin += 1;
+            assert!(
+                peak > 4.0,
+                "seed {seed}: a {:.1} mm slice bottoms out: {peak} N",
+                h * 1e3
+            );
+        } else if h > 0.007 {
+            thick += 1;
+            assert!(
+                peak < 1.5,
+                "seed {seed}: a {:.1} mm slice reads soft: {peak} N",
+                h * 1e3
+            );
+        }
+    }
+    assert!(
+        thin >= 2 && thick >= 1,
+        "thin {thin}, thick {thick} slices probed"
+    );
 }
