@@ -7,8 +7,9 @@
 # 2. SPANet trials: trees/collect_spanet.yaml on train_a/train_b, seeds 0..SPANET_LAST
 #    → .tines/datasets/sim_spanet (collect_spanet.sh).
 # 3. Trains HapticVisualNet, haptic-only, vision-only (width 16, 5 epochs, x2 augmentation)
-#    and SPANet (width 16, 8 epochs) side by side, niced, one thread each; exports each to
-#    models/ with the ONNX-PyTorch parity check; evaluates on the held-out splits.
+#    side by side once (1) is done, and SPANet (width 16, 8 epochs) once (2) is, niced, one
+#    thread each; exports each to models/ with the ONNX-PyTorch parity check; evaluates on
+#    the held-out splits.
 # Both datasets must not exist yet (move old ones away): recordings of different worlds
 # must not mix. PYTHON: the training interpreter (default .tines/venv/bin/python); the
 # release build of tines and the plugins must be current (cargo build --release -p tines
@@ -26,17 +27,23 @@ for d in .tines/datasets/sim_train .tines/datasets/sim_spanet; do
 done
 [ -x target/release/tines ] || { echo "build first: cargo build --release -p tines -p tines-sim -p tines-skills -p tines-learned" >&2; exit 1; }
 mkdir -p .tines/train/logs
-TINES_BIN=target/release/tines nice tools/train/collect.sh 0 "$hvn_last" > .tines/train/logs/collect_hvn.log 2>&1 &
-nice tools/train/collect_spanet.sh 0 "$spanet_last" > .tines/train/logs/collect_spanet.log 2>&1 &
-wait
-tail -1 .tines/train/logs/collect_hvn.log
-tail -1 .tines/train/logs/collect_spanet.log
 common="--data .tines/datasets/sim_train --width 16 --epochs 5 --aug 2 --seed 0 --threads 1"
-for mode in both haptic vision; do
-  nice "$py" tools/train/train.py $common --mode "$mode" --out ".tines/train/hvn_$mode.pth" > ".tines/train/logs/train_$mode.log" 2>&1 &
-done
-nice "$py" tools/train/train_spanet.py --data .tines/datasets/sim_spanet --width 16 --epochs 8 --seed 0 --threads 1 --out .tines/train/spanet.pth > .tines/train/logs/train_spanet.log 2>&1 &
+hvn() {
+  TINES_BIN=target/release/tines nice tools/train/collect.sh 0 "$hvn_last" > .tines/train/logs/collect_hvn.log 2>&1
+  for mode in both haptic vision; do
+    nice "$py" tools/train/train.py $common --mode "$mode" --out ".tines/train/hvn_$mode.pth" > ".tines/train/logs/train_$mode.log" 2>&1 &
+  done
+  wait
+}
+spanet() {
+  nice tools/train/collect_spanet.sh 0 "$spanet_last" > .tines/train/logs/collect_spanet.log 2>&1
+  nice "$py" tools/train/train_spanet.py --data .tines/datasets/sim_spanet --width 16 --epochs 8 --seed 0 --threads 1 --out .tines/train/spanet.pth > .tines/train/logs/train_spanet.log 2>&1
+}
+# Each model trains as soon as its dataset is recorded.
+hvn &
+spanet &
 wait
+tail -n 1 .tines/train/logs/collect_hvn.log .tines/train/logs/collect_spanet.log
 "$py" tools/train/export.py .tines/train/hvn_both.pth models/hapticvisualnet.onnx
 "$py" tools/train/export.py .tines/train/hvn_haptic.pth models/haptic_only.onnx
 "$py" tools/train/export.py .tines/train/hvn_vision.pth models/vision_only.onnx
