@@ -47,7 +47,11 @@ trees:
                         split_out: "{split}"
                     - Log: { message: "recorded", value: "{label}" }
               - SubTree: { tree: lift, _autoremap: true }
-              - RemoveItem: { pose: "{pose}" }
+              # The probe presses (to 1 cm or 10 N), so it can leave an item on the tines
+              # and the lift carries it: the operator takes it off the fork, else off the plate.
+              - Fallback:
+                  - RemoveFromFork: {}
+                  - RemoveItem: { pose: "{pose}" }
       # A collection whose F/T sensor died fails (and its records stop), not "plate empty".
       - SensorHealthy: {}
       # The run (plate, seed) is finished: a resumed collection skips it. A run killed

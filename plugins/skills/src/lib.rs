@@ -26,6 +26,8 @@
 //! | `SensorHealthy` | condition | is the F/T sensor healthy? FAILURE names why |
 //! | `RecordSample` | action | annotator's label + probe data → dataset (see [`dataset`]) |
 //! | `RecordingDone` | action | marks the recording run (plate, seed) finished |
+
+//! | `ItemCrop`, `ExplorePrimitive`, `RecordTrial` | action | SPANet's pre-contact item image; trying primitives and recording the trials (see [`trials`]) |
 //!
 //! ## Detections
 //!
@@ -107,6 +109,7 @@ pub mod dataset;
 pub mod motion;
 pub mod perception;
 pub mod skills;
+pub mod trials;
 pub mod vision;
 
 use tines_feeding::Operator;
@@ -241,6 +244,10 @@ tines_sdk::export_plugin! {
             .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
         dataset::record_sample_decl(),
         dataset::recording_done_decl(),
+
+        trials::item_crop_decl(),
+        trials::explore_primitive_decl(),
+        trials::record_trial_decl(),
     ],
     services: [],
 }
