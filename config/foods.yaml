@@ -46,7 +46,7 @@
 #   The probe.  Sec. 3.3/4.2: the fork descends from APPROACH_HEIGHT until contact "without
 #   actually skewering" and HapticVisualNet reads "the first 26 ms of contact" at 1 kHz. The
 #   skills' Probe descends at 0.2 m/s (the paper's probe covers APPROACH_HEIGHT in one 20 Hz
-#   control step) and keeps pressing, to 1 cm below the item's top or 10 N, while those 26
+#   control step) and keeps pressing, to 6 mm below the item's top or 10 N, while those 26
 #   samples come in: 5 mm of travel inside the window. Contact runs through the fork, its
 #   mount and the arm (SimConfig fork_stiffness_n_per_mm, 4 N/mm) in series with the food,
 #   so no reading rises faster than the fork allows, and each tine has its own height
@@ -71,8 +71,9 @@
 #
 #   Look-alikes.  Sec. 1: "visual similarity but textural contrast (raw vs. boiled carrots
 #   ...)"; Sec. 5 (plate 3): "Vis ... achieves lowest performance on Plate 3". Raw and
-#   boiled butternut squash differ in colour by less than one item's own spread and in
-#   sheen by 0.03, but by 13x in stiffness (10 N vs 1.5 N peaks).
+#   boiled butternut squash differ in mean colour by about two items' own spread (boiled a
+#   shade deeper) and in sheen by 0.1 (a wet surface): a weak cue under the world's
+#   lighting variation, against a 13x difference in stiffness (10 N vs 1.5 N peaks).
 #
 #   A wrong primitive.  Sec. 3.2: a soft item "favors an angled fork approach to prevent
 #   slip, while a raw carrot favors a vertical approach for piercing"; Sec. 1: a boiled
@@ -307,8 +308,8 @@ foods:
     set: train_soft
     shape: cube
     size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
-    colour: {rgb: [241, 158, 51], variation: 8}
-    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.13}
+    colour: {rgb: [238, 152, 48], variation: 8}
+    texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.2}
     stiffness: {surface: 0.6}
     pierce_force_n: 1.8
     fragility: 0.5

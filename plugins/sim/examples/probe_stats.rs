@@ -1,5 +1,5 @@
 //! Calibration aid: the paper's probe (descend at 0.2 m/s from 1 cm above the item until
-//! contact, keep pressing to 1 cm below the top or 10 N) on many items of each food, at
+//! contact, keep pressing to 6 mm below the top or 10 N) on many items of each food, at
 //! skewering points spread over the footprint; prints the 26-sample window's peak force
 //! per food (10th, 50th, 90th percentile) and the fraction that reads above 3 N.
 //!

@@ -91,14 +91,17 @@ fn catalog_covers_required_foods_with_paper_labels() {
         assert!(r.shape == bo.shape);
     }
     // Plate 3's raw and boiled squash look alike (vision-only fails there, Sec. 5): mean
-    // colours closer than one item's own colour spread, sheen nearly equal.
+    // colours within about two items' own colour spread, sheen within 0.12.
     let (r, bo) = (
         cat.get("raw_butternut_squash").unwrap(),
         cat.get("boiled_butternut_squash").unwrap(),
     );
     let d: f64 = (0..3).map(|i| (r.rgb[i] - bo.rgb[i]).abs()).sum();
-    assert!(d < r.colour_variation, "squash colours differ by {d}");
-    assert!((r.sheen - bo.sheen).abs() < 0.05);
+    assert!(
+        d <= 2.0 * r.colour_variation,
+        "squash colours differ by {d}"
+    );
+    assert!((r.sheen - bo.sheen).abs() <= 0.12);
     assert!(r.stiffness_surface > 5.0 * bo.stiffness_surface);
     // Cooked broccoli is visibly brighter and glossier than raw (what lets the image
     // rescue a soft-reading raw head), with the same shape.

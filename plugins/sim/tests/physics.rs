@@ -93,8 +93,8 @@ fn broccoli_head_reads_soft_stem_reads_hard() {
         let roll = (it.yaw + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
         let head = paper_probe_rolled(&mut w, item_point(&it, u_head, 0.0), roll, z);
         let mut w = world_with("raw_broccoli", seed);
-        // Halfway down the bare stem.
-        let u_stem = -0.6 * a;
+        // Halfway between the stem's end (-a) and where the head begins (a - 2b).
+        let u_stem = -b;
         let z = top_at(&w, u_stem);
         let stem = paper_probe_rolled(&mut w, item_point(&it, u_stem, 0.0), roll, z);
         assert!(peak(&head) < 2.5, "seed {seed}: head {head:.2?}");

@@ -345,7 +345,7 @@ pub fn probe_decl() -> NodeDecl {
         NodeDecl::new::<Probe>(
             "Probe",
             Kind::Action,
-            "From approach_height above the item, descends until contact and keeps pressing (to press_depth below the item top or press_limit) while it records the first 26 ms of contact force magnitude, so a thin item bottoms out on the plate inside the window; then a 200×200 post-contact wrist image. The fork stays still and in contact.",
+            "From approach_height above the item, descends until contact and keeps pressing (to press_depth below the item top, or until press_limit) while it records the first 26 ms of contact force magnitude, so a thin item bottoms out on the plate inside the window; then a 200×200 post-contact wrist image. The fork stays still and in contact.",
         )
         .port(PortDecl::input("robot", Type::String, "robot service").default_str("robot"))
         .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft"))
@@ -354,7 +354,7 @@ pub fn probe_decl() -> NodeDecl {
         .port(PortDecl::input("approach_height", Type::Float, "start this far above the item, m (APPROACH_HEIGHT)").default(0.01))
         .port(PortDecl::input("speed", Type::Float, "descent speed, m/s (the paper's probe covers APPROACH_HEIGHT in one 20 Hz control step: 0.2 m/s)").default(0.2))
         .port(PortDecl::input("approach_speed", Type::Float, "speed to the start point, m/s").default(0.05))
-        .port(PortDecl::input("press_depth", Type::Float, "the press goes this far below the item top (unless press_limit stops it first); no contact by then is a failure, m").default(0.01))
+        .port(PortDecl::input("press_depth", Type::Float, "the press goes this far below the item top (unless press_limit stops it first): about the 26 ms window's travel at 0.2 m/s plus a millimetre, so the press ends about when the window does; no contact by then is a failure, m").default(0.006))
         .port(PortDecl::input("contact_threshold", Type::Float, "contact: two successive force magnitudes above this, N (after tare)").default(0.25))
         .port(PortDecl::input("samples", Type::Int, "window length, samples (26 ms at 1 kHz)").default(26i64))
         .port(PortDecl::input("stale_after", Type::Float, "fail if the newest F/T sample is older than this, s").default(0.5))
@@ -493,7 +493,7 @@ impl NodeImpl for Probe {
                         return self.fail(ctx, e);
                     }
                     self.samples.clear();
-                    self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.01);
+                    self.target_z = z_item - ctx.f64(Self::PRESS).unwrap_or(0.006);
                     let q = st.pose.position;
                     self.descent_start = (q[2], now);
                     let target =

@@ -84,7 +84,7 @@ pub fn contact_window(trace: &[(Duration, f64)], thresh: f64) -> Vec<f64> {
 }
 
 /// The paper's probe as the skills' `Probe` runs it: from 1 cm above `top_z`, descend at
-/// 0.2 m/s until contact and keep pressing (to 1 cm below the top, or until the tared
+/// 0.2 m/s until contact and keep pressing (to 6 mm below the top, or until the tared
 /// force passes 10 N) while the 26 samples after contact onset (two successive samples
 /// above 0.25 N) come in. Returns the window.
 pub fn paper_probe(world: &mut World, xy: [f64; 2], top_z: f64) -> Vec<f64> {
@@ -98,7 +98,7 @@ pub fn paper_probe_rolled(world: &mut World, xy: [f64; 2], roll: f64, top_z: f64
         xy,
         roll,
         top_z,
-        top_z - 0.01,
+        top_z - 0.006,
         PROBE_SPEED,
         Some(ForceGuard { max_force_n: 10.0 }),
     );
