@@ -3,8 +3,14 @@
 # attempt on the item in {item}. Entries shared through _autoremap: item (detection list),
 # pose (skewering pose), plate_z, force_window, image, primitive.
 trees:
-  # Until Detect finds nothing: detect, take the largest item, up to 3 attempts on it,
-  # then the operator removes it by hand (the paper's protocol).
+  # Until Detect sees an empty plate: detect, take the largest item, up to 3 attempts on
+  # it, then the operator removes it by hand (the paper's protocol).
+  #
+  # SUCCESS only when the last Detect saw the plate and no food on it (it writes count 0
+  # and fails). Anything else that ends the loop fails the tree, with food left: a removal
+  # that finds nothing under the pose ("operator could not remove the item: ..."), a
+  # Detect that sees no plate (it writes no count), a failed park. The reason is the
+  # failing node's, in the trace; the last Log names the items still seen.
   clear_plate:
     Sequence:
       - TareSensor: {}
@@ -19,10 +25,25 @@ trees:
                       num_attempts: 3
                       child:
                         SubTree: { tree: attempt_logged, _autoremap: true }
-                  - Sequence:
-                      - Log: { message: "3 attempts failed; operator removes the item", value: "{item}" }
-                      - RemoveItem: { pose: "{pose}" }
+                  - SubTree: { tree: remove_by_hand, _autoremap: true }
+      - Fallback:
+          - Compare: { a: "{count}", op: equal, b: 0 }
+          - Sequence:
+              - Log: { message: "stopped with food on the plate; items last detected", value: "{count}" }
+              - AlwaysFailure: {}
       - Log: { message: "plate empty", value: "done" }
+
+  # After 3 failed attempts the operator removes the item by hand. The fork parks first
+  # (out of the camera's view), and the item's pose is measured again, since a failed
+  # attempt may have pushed it; if it cannot be found again, the last pose is used. A
+  # removal that finds nothing there fails, and with it the tree.
+  remove_by_hand:
+    Sequence:
+      - Log: { message: "3 attempts failed; operator removes the item", value: "{item}" }
+      - SubTree: { tree: park, _autoremap: true }
+      - ForceSuccess:
+          SkeweringPose: { item: "{item}", pose: "{pose}", plate_z: "{plate_z}", roll: "{roll}" }
+      - RemoveItem: { pose: "{pose}" }
 
   # Lift off whatever was last worked on, and park the fork beside the plate, out of the
   # overhead camera's view of the food. The first lift has no pose yet and is skipped.

@@ -100,6 +100,7 @@
 //! poll `robot.state()`; `halt` calls `robot.stop()`.
 
 pub mod dataset;
+pub mod detection;
 pub mod motion;
 pub mod perception;
 pub mod skills;

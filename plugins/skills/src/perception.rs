@@ -3,6 +3,7 @@
 use tines_sdk::prelude::*;
 use tines_sdk::value::ValueRef;
 
+use crate::detection::{detect_depth, distance_transform, iou, DepthParams, Segment};
 use crate::motion::{pose_with_roll, wrap_half_turn};
 use crate::vision::{self, Detection, Geometry, Rgb, SegParams};
 
@@ -47,53 +48,33 @@ pub fn numbers(ctx: &Ctx, i: u32) -> Option<Vec<f64>> {
     }
 }
 
-fn seg_params(ctx: &Ctx, first: u32) -> SegParams {
-    let d = SegParams::default();
-    SegParams {
-        min_area: ctx
-            .int(first)
-            .map(|v| v.max(1) as usize)
-            .unwrap_or(d.min_area),
-        plate_s_max: ctx
-            .f64(first + 1)
-            .map(|v| v as f32)
-            .unwrap_or(d.plate_s_max),
-        food_s_margin: ctx
-            .f64(first + 2)
-            .map(|v| v as f32)
-            .unwrap_or(d.food_s_margin),
-        min_height: ctx.f64(first + 3).unwrap_or(d.min_height),
-        max_height: ctx.f64(first + 4).unwrap_or(d.max_height),
-        ..d
-    }
+/// The detector ports shared by `Detect` and `SkeweringPose`, from port `first` on.
+struct DetectPorts;
+
+impl DetectPorts {
+    const MIN_AREA: u32 = 0;
+    const MIN_HEIGHT: u32 = 1;
+    const MAX_HEIGHT: u32 = 2;
+    const SPLIT: u32 = 3;
+    const HEIGHT_WEIGHT: u32 = 4;
+    const USE_DEPTH: u32 = 5;
+    const PLATE_S_MAX: u32 = 6;
+    const FOOD_S_MARGIN: u32 = 7;
+    /// How many ports [`detect_ports`] declares.
+    const COUNT: u32 = 8;
 }
 
-fn seg_ports(d: NodeDecl) -> NodeDecl {
-    let p = SegParams::default();
+fn detect_ports(d: NodeDecl) -> NodeDecl {
+    let p = DepthParams::default();
+    let c = SegParams::default();
     d.port(
         PortDecl::input("min_area", Type::Int, "smallest item, pixels").default(p.min_area as i64),
     )
     .port(
         PortDecl::input(
-            "plate_s_max",
-            Type::Float,
-            "plate pixels: saturation at most this (with value ≥ 0.55)",
-        )
-        .default(p.plate_s_max as f64),
-    )
-    .port(
-        PortDecl::input(
-            "food_s_margin",
-            Type::Float,
-            "food by colour: saturation above the plate's median plus this",
-        )
-        .default(p.food_s_margin as f64),
-    )
-    .port(
-        PortDecl::input(
             "min_height",
             Type::Float,
-            "food by depth: at least this high above the plate surface, m",
+            "food: at least this high above the plate surface, m",
         )
         .default(p.min_height),
     )
@@ -107,18 +88,114 @@ fn seg_ports(d: NodeDecl) -> NodeDecl {
     )
     .port(
         PortDecl::input(
+            "split_mm",
+            Type::Float,
+            "touching items stay apart when both rise this much above their meeting point (mm of edge distance + weighted mm of height)",
+        )
+        .default(p.split_mm),
+    )
+    .port(
+        PortDecl::input(
+            "height_weight",
+            Type::Float,
+            "weight of height against edge distance when separating touching items",
+        )
+        .default(p.height_weight),
+    )
+    .port(
+        PortDecl::input(
             "use_depth",
             Type::Bool,
-            "use the depth image (plate height, white foods, ignoring the fork)",
+            "detect by height above the plate (false, or a camera without depth: the colour detector)",
         )
         .default(true),
     )
+    .port(
+        PortDecl::input(
+            "plate_s_max",
+            Type::Float,
+            "colour detector: plate pixels have saturation at most this (and value ≥ 0.55)",
+        )
+        .default(c.plate_s_max as f64),
+    )
+    .port(
+        PortDecl::input(
+            "food_s_margin",
+            Type::Float,
+            "colour detector: food is more saturated than the plate's median by this",
+        )
+        .default(c.food_s_margin as f64),
+    )
 }
 
-fn segment(shot: &Shot, ctx: &Ctx, first: u32) -> Result<vision::Scene, String> {
-    let use_depth = ctx.bool(first + 5).unwrap_or(true);
-    let geo = if use_depth { shot.geo() } else { None };
-    vision::segment(&shot.img(), geo.as_ref(), &seg_params(ctx, first))
+/// Items in an overhead frame, from whichever detector applies.
+pub struct Items {
+    pub segments: Vec<Segment>,
+    /// Plate surface plane z = a·x + b·y + c (depth detector), or a level plate (colour).
+    pub plane: Option<[f64; 3]>,
+}
+
+impl Items {
+    pub fn plate_z_at(&self, x: f64, y: f64) -> Option<f64> {
+        self.plane.map(|p| p[0] * x + p[1] * y + p[2])
+    }
+}
+
+/// Runs the depth detector on `shot` (the colour detector when it has no depth or the
+/// `use_depth` port says so), with the detector ports from `first`.
+fn find_items(shot: &Shot, ctx: &Ctx, first: u32) -> Result<Items, String> {
+    let d = DepthParams::default();
+    let port_f = |i: u32, dflt: f64| ctx.f64(first + i).unwrap_or(dflt);
+    let min_area = ctx
+        .int(first + DetectPorts::MIN_AREA)
+        .map(|v| v.max(1) as usize)
+        .unwrap_or(d.min_area);
+    let use_depth = ctx.bool(first + DetectPorts::USE_DEPTH).unwrap_or(true);
+    let img = shot.img();
+    match shot.geo().filter(|_| use_depth) {
+        Some(geo) => {
+            let p = DepthParams {
+                min_area,
+                min_height: port_f(DetectPorts::MIN_HEIGHT, d.min_height),
+                max_height: port_f(DetectPorts::MAX_HEIGHT, d.max_height),
+                split_mm: port_f(DetectPorts::SPLIT, d.split_mm),
+                height_weight: port_f(DetectPorts::HEIGHT_WEIGHT, d.height_weight),
+                ..d
+            };
+            let scene = detect_depth(&img, &geo, &p)?;
+            Ok(Items {
+                plane: Some(scene.plane),
+                segments: scene.segments,
+            })
+        }
+        None => {
+            let c = SegParams::default();
+            let p = SegParams {
+                min_area,
+                plate_s_max: port_f(DetectPorts::PLATE_S_MAX, c.plate_s_max as f64) as f32,
+                food_s_margin: port_f(DetectPorts::FOOD_S_MARGIN, c.food_s_margin as f64) as f32,
+                ..c
+            };
+            let scene = vision::segment(&img, None, &p)?;
+            Ok(Items {
+                plane: scene.plate_z.map(|z| [0.0, 0.0, z]),
+                segments: colour_segments(&scene, min_area),
+            })
+        }
+    }
+}
+
+/// The colour detector's blobs as segments (each pixel's distance to the blob's edge).
+fn colour_segments(scene: &vision::Scene, min_area: usize) -> Vec<Segment> {
+    let dist = distance_transform(&scene.food, scene.w, scene.h);
+    vision::detect(scene, min_area)
+        .into_iter()
+        .map(|det| {
+            let pixels = vision::item_pixels(scene, &det);
+            let inner = pixels.iter().map(|&i| dist[i as usize]).collect();
+            Segment { pixels, det, inner }
+        })
+        .collect()
 }
 
 // ---- Detect ------------------------------------------------------------------------------
@@ -128,28 +205,33 @@ pub struct Detect {
 }
 
 impl Detect {
-    const ITEMS: u32 = 7;
-    const COUNT: u32 = 8;
-    const FIRST: u32 = 9;
+    const FIRST_PORT: u32 = 1;
+    const ITEMS: u32 = Self::FIRST_PORT + DetectPorts::COUNT;
+    const COUNT: u32 = Self::ITEMS + 1;
+    const FIRST: u32 = Self::ITEMS + 2;
 }
 
 pub fn detect_decl() -> NodeDecl {
     let d = NodeDecl::new::<Detect>(
         "Detect",
         Kind::Action,
-        "Classical food detection in the overhead RGB-D frame; FAILURE when the plate is empty.",
+        "Food detection in the overhead RGB-D frame by height above the plate, touching items separated; FAILURE (count 0) when the plate is seen empty, or with the reason when no plate is seen.",
     )
     .port(
         PortDecl::input("camera", Type::String, "overhead camera service")
             .default_str("overhead_camera"),
     );
-    seg_ports(d)
+    detect_ports(d)
         .port(PortDecl::output(
             "items",
             Type::List,
             "one [u_min, v_min, u_max, v_max, score, cx, cy] per item, largest first",
         ))
-        .port(PortDecl::output("count", Type::Int, "number of items"))
+        .port(PortDecl::output(
+            "count",
+            Type::Int,
+            "number of items (0: the plate is empty)",
+        ))
         .port(PortDecl::output(
             "first",
             Type::List,
@@ -169,12 +251,13 @@ impl NodeImpl for Detect {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
-        let scene = match segment(&shot, ctx, 1) {
+        // An error (no plate seen, bad frame) fails without writing `count`, so a tree
+        // cannot mistake it for an empty plate.
+        let found = match find_items(&shot, ctx, Self::FIRST_PORT) {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
-        let min_area = seg_params(ctx, 1).min_area;
-        let dets = vision::detect(&scene, min_area);
+        let dets: Vec<Detection> = found.segments.iter().map(|s| s.det).collect();
         let items = OwnedValue::List(
             dets.iter()
                 .map(|d| OwnedValue::floats(&d.to_vec()))
@@ -208,21 +291,25 @@ pub struct SkeweringPose {
 
 impl SkeweringPose {
     const ITEM: u32 = 1;
-    const POSE: u32 = 8;
-    const ROLL: u32 = 9;
-    const POINT: u32 = 10;
-    const PLATE_Z: u32 = 11;
+    const FIRST_PORT: u32 = 2;
+    const POSE: u32 = Self::FIRST_PORT + DetectPorts::COUNT;
+    const ROLL: u32 = Self::POSE + 1;
+    const POINT: u32 = Self::POSE + 2;
+    const PLATE_Z: u32 = Self::POSE + 3;
 }
+
+/// A detection box and a segment's box must overlap this much (IoU) to be one item.
+const SAME_ITEM_IOU: f64 = 0.25;
 
 pub fn skewering_pose_decl() -> NodeDecl {
     let d = NodeDecl::new::<SkeweringPose>(
         "SkeweringPose",
         Kind::Action,
-        "Skewering point and fork roll of one detected item: mask centroid, major axis from image moments, deprojected with overhead depth.",
+        "Skewering point and fork roll of one detected item: detects again, takes the item whose box matches, its innermost pixel nearest the centroid, the major axis from image moments, deprojected with overhead depth.",
     )
     .port(PortDecl::input("camera", Type::String, "overhead RGB-D camera service").default_str("overhead_camera"))
     .port(PortDecl::input("item", Type::List, "one detection [u_min, v_min, u_max, v_max, score, cx, cy]"));
-    seg_ports(d)
+    detect_ports(d)
         .port(PortDecl::output(
             "pose",
             Type::Pose,
@@ -241,7 +328,7 @@ pub fn skewering_pose_decl() -> NodeDecl {
         .port(PortDecl::output(
             "plate_z",
             Type::Float,
-            "plate surface height, m",
+            "plate surface height under the skewering point, m",
         ))
 }
 
@@ -267,19 +354,35 @@ impl NodeImpl for SkeweringPose {
         let Some(geo) = shot.geo() else {
             return ctx.fail("the overhead camera gave no depth image");
         };
-        let scene = match segment(&shot, ctx, 2) {
+        let found = match find_items(&shot, ctx, Self::FIRST_PORT) {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
-        let px = vision::item_pixels(&scene, &det);
-        let Some(m) = vision::moments(&px, shot.w) else {
-            return ctx.fail("no food pixels inside the item's box (the item moved or went)");
+        let best = found
+            .segments
+            .iter()
+            .map(|s| (s, iou(&s.det.bbox, &det.bbox)))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let seg = match best {
+            Some((s, o)) if o >= SAME_ITEM_IOU => s,
+            _ => {
+                return ctx.fail(format!(
+                    "no item where it was detected (best box overlap {:.2} < {SAME_ITEM_IOU}): it moved or went",
+                    best.map(|b| b.1).unwrap_or(0.0)
+                ))
+            }
         };
-        let Some(key) = vision::nearest_pixel(&px, shot.w, m.cu, m.cv) else {
+        let Some(m) = vision::moments(&seg.pixels, shot.w) else {
             return ctx.fail("empty item mask");
         };
-        let mask = &scene.food;
-        let Some(z) = vision::depth_around(geo.depth, shot.w, shot.h, key as usize, 2, Some(mask))
+        let Some(key) = seg.skewering_pixel(shot.w) else {
+            return ctx.fail("empty item mask");
+        };
+        let mut mask = vec![false; shot.w * shot.h];
+        for &i in &seg.pixels {
+            mask[i as usize] = true;
+        }
+        let Some(z) = vision::depth_around(geo.depth, shot.w, shot.h, key as usize, 2, Some(&mask))
         else {
             return ctx.fail("no valid depth at the skewering point");
         };
@@ -298,19 +401,21 @@ impl NodeImpl for SkeweringPose {
         // The fork's tine row is its y axis; roll γ turns it onto the major axis.
         let roll = wrap_half_turn(theta - std::f64::consts::FRAC_PI_2);
         let pose = pose_with_roll([p.x, p.y, p.z], roll);
+        let plate_z = found.plate_z_at(p.x, p.y);
         tracing::info!(
             x = p.x,
             y = p.y,
             z = p.z,
             roll,
             elongation = m.elongation,
+            plate_z,
             "skewering pose"
         );
         let mut r = ctx
             .set(Self::POSE, pose)
             .and_then(|_| ctx.set(Self::ROLL, roll))
             .and_then(|_| ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z])));
-        if let (Ok(()), Some(pz)) = (&r, scene.plate_z) {
+        if let (Ok(()), Some(pz)) = (&r, plate_z) {
             r = ctx.set(Self::PLATE_Z, pz);
         }
         match r {

@@ -280,9 +280,10 @@ fn a_tree_edit_changes_the_primitive_without_rebuild() {
     let Some(s) = session("a_tree_edit_changes_the_primitive_without_rebuild") else {
         return;
     };
-    let item = detections(&s)[0].clone();
     let mut ticks = Vec::new();
     for prim in ["vertical", "angled"] {
+        // Detect again each time: the first skewer may have carried its item away.
+        let item = detections(&s)[0].clone();
         let yaml = format!(
             "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\", plate_z: \"{{pz}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Skewer: {{ pose: \"{{pose}}\", plate_z: \"{{pz}}\", primitive: {prim} }}\n",
             list(&item)

@@ -253,10 +253,19 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
         RunOutcome::TickLimit { .. } => "TICK_LIMIT".into(),
         RunOutcome::Interrupted { .. } => return Done::Interrupted,
     };
+    let attempts = sim_record::read_record(&record);
     let summary = Summary::of(
-        &sim_record::read_record(&record),
+        &attempts,
         sim_record::job_items(&job.plate_file, &o.overrides),
-    );
+    )
+    .with_plate(&attempts, &sim_record::read_plate_record(&record), &status);
+    if summary.success_with_food_left > 0 {
+        eprintln!(
+            "warning: {} ended SUCCESS with {} item(s) still on the plate",
+            job.key(),
+            summary.left_on_plate
+        );
+    }
     if let Ok(ts) = trace::read(&trace_path) {
         if let Ok(j) = serde_json::to_string(&ts) {
             let _ = std::fs::write(dir.join("summary.json"), j);

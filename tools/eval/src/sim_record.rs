@@ -19,6 +19,9 @@ pub fn job_overrides(plate: &Path, seed: u64, record: &Path) -> Vec<(String, Str
         ("seed".into(), seed.to_string()),
         ("record".into(), record.display().to_string()),
         ("services.world.config.print_summary".into(), "false".into()),
+        // Operator removals and the items left when the world closes, for the counts
+        // of items left on the plate.
+        ("services.world.config.record_plate".into(), "true".into()),
     ]
 }
 
@@ -71,6 +74,46 @@ struct Line {
     success: bool,
 }
 
+/// What the record says about the plate besides the attempts (written with
+/// `record_plate`): items the operator removed from the plate by hand, and the items still
+/// on the plate when the world closed (None when the run's record has no end line).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlateRecord {
+    pub removed_by_hand: Vec<u32>,
+    pub left_on_plate: Option<Vec<u32>>,
+}
+
+#[derive(Deserialize)]
+struct PlateLine {
+    /// The sim's `OperatorEvent`, e.g. `{"RemovedFromPlate": {"item": 3, ...}}`.
+    #[serde(default)]
+    operator: Option<serde_json::Value>,
+    #[serde(default)]
+    left_on_plate: Option<Vec<u32>>,
+}
+
+/// Reads the operator and end lines of a record file (see [`PlateRecord`]).
+pub fn read_plate_record(path: &Path) -> PlateRecord {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let mut r = PlateRecord::default();
+    for l in text.lines() {
+        let Ok(p) = serde_json::from_str::<PlateLine>(l) else {
+            continue;
+        };
+        let removed = p
+            .operator
+            .as_ref()
+            .and_then(|o| o.get("RemovedFromPlate")?.get("item")?.as_u64());
+        if let Some(item) = removed {
+            r.removed_by_hand.push(item as u32);
+        }
+        if let Some(left) = p.left_on_plate {
+            r.left_on_plate = Some(left);
+        }
+    }
+    r
+}
+
 /// Reads a record file; a missing file is an empty record, a torn last line is skipped.
 pub fn read_record(path: &Path) -> Vec<Attempt> {
     let text = std::fs::read_to_string(path).unwrap_or_default();
@@ -116,6 +159,22 @@ pub struct Summary {
     pub fail_to_pierce: u64,
     pub miss: u64,
     pub detection: u64,
+    /// Items still on the plate when the run ended (neither acquired nor removed).
+    #[serde(default)]
+    pub left_on_plate: u64,
+    /// Items the operator removed from the plate by hand, and those of them never
+    /// attempted (removed with 0 judged attempts).
+    #[serde(default)]
+    pub removed_by_hand: u64,
+    #[serde(default)]
+    pub removed_unattempted: u64,
+    /// Runs that ended SUCCESS with food still on the plate (each one is a fault: the
+    /// tree claimed an empty plate).
+    #[serde(default)]
+    pub success_with_food_left: u64,
+    /// Runs counted in this summary.
+    #[serde(default)]
+    pub runs: u64,
 }
 
 impl Summary {
@@ -164,6 +223,39 @@ impl Summary {
         self.fail_to_pierce += o.fail_to_pierce;
         self.miss += o.miss;
         self.detection += o.detection;
+        self.left_on_plate += o.left_on_plate;
+        self.removed_by_hand += o.removed_by_hand;
+        self.removed_unattempted += o.removed_unattempted;
+        self.success_with_food_left += o.success_with_food_left;
+        self.runs += o.runs;
+    }
+
+    /// Adds the plate's end state (from [`read_plate_record`]) and the run's status to a
+    /// one-run summary. Without an end line, the items left are those neither acquired
+    /// nor removed by hand.
+    pub fn with_plate(mut self, attempts: &[Attempt], plate: &PlateRecord, status: &str) -> Self {
+        let attempted: std::collections::BTreeSet<u32> =
+            attempts.iter().filter_map(|a| a.item).collect();
+        let mut removed = plate.removed_by_hand.clone();
+        removed.sort_unstable();
+        removed.dedup();
+        self.removed_by_hand = removed.len() as u64;
+        self.removed_unattempted = removed.iter().filter(|i| !attempted.contains(i)).count() as u64;
+        self.left_on_plate = match &plate.left_on_plate {
+            Some(left) => left.len() as u64,
+            None => {
+                let acquired: std::collections::BTreeSet<u32> = attempts
+                    .iter()
+                    .filter(|a| a.success)
+                    .filter_map(|a| a.item)
+                    .collect();
+                let gone = acquired.union(&removed.iter().copied().collect()).count() as u64;
+                self.items.saturating_sub(gone)
+            }
+        };
+        self.success_with_food_left = u64::from(status == "SUCCESS" && self.left_on_plate > 0);
+        self.runs = 1;
+        self
     }
 
     /// The count of a [`FAILURE_MODES`] key.
@@ -244,6 +336,61 @@ mod tests {
         );
         assert_eq!(s.three_plus, 1, "item 1 failed three times");
         assert_eq!(s.detection, 2, "items 3 and 4 never attempted");
+    }
+
+    #[test]
+    fn items_left_and_removed_come_from_the_operator_and_end_lines() {
+        let d = std::env::temp_dir().join(format!("tines-eval-plate-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("r.jsonl");
+        // What the sim writes with record_plate: an attempt, the operator's removals (one
+        // of an item never attempted), a bite taken off the fork, and the end line.
+        std::fs::write(&p, concat!(
+            r#"{"plate":"p","seed":0,"index":0,"t_s":6.5,"item":1,"food":"f","primitive":"angled","label":"vertical","outcome":"success","failure":null,"success":true,"attempts_on_item":1}"#, "\n",
+            r#"{"plate":"p","seed":0,"operator":{"RemovedFromFork":{"t_s":7.0,"item":1,"food":"f"}}}"#, "\n",
+            r#"{"plate":"p","seed":0,"index":1,"t_s":9.0,"item":2,"food":"f","primitive":"angled","label":"vertical","outcome":{"failure":"slip"},"failure":"slip","success":false,"attempts_on_item":1}"#, "\n",
+            r#"{"plate":"p","seed":0,"operator":{"RemovedFromPlate":{"t_s":30.0,"item":2,"food":"f","failed_attempts":3}}}"#, "\n",
+            r#"{"plate":"p","seed":0,"operator":{"RemovedFromPlate":{"t_s":40.0,"item":3,"food":"f","failed_attempts":0}}}"#, "\n",
+            r#"{"plate":"p","seed":0,"t_s":50.0,"left_on_plate":[0,4]}"#, "\n",
+        )).unwrap();
+        let rec = read_record(&p);
+        assert_eq!(rec.len(), 2, "operator and end lines are not attempts");
+        let plate = read_plate_record(&p);
+        assert_eq!(plate.removed_by_hand, vec![2, 3]);
+        assert_eq!(plate.left_on_plate, Some(vec![0, 4]));
+        let s = Summary::of(&rec, 5).with_plate(&rec, &plate, "SUCCESS");
+        assert_eq!(
+            (s.left_on_plate, s.removed_by_hand, s.removed_unattempted),
+            (2, 2, 1)
+        );
+        assert_eq!(s.detection, 3, "items 0, 3 and 4 never attempted");
+        assert_eq!(
+            s.success_with_food_left, 1,
+            "SUCCESS with food left is flagged"
+        );
+        let f = Summary::of(&rec, 5).with_plate(&rec, &plate, "FAILURE");
+        assert_eq!(f.success_with_food_left, 0);
+        // Without an end line: left = items neither acquired nor removed (0 and 4).
+        let no_end = PlateRecord {
+            left_on_plate: None,
+            ..plate.clone()
+        };
+        assert_eq!(
+            Summary::of(&rec, 5)
+                .with_plate(&rec, &no_end, "FAILURE")
+                .left_on_plate,
+            2
+        );
+        let clean = PlateRecord {
+            left_on_plate: Some(vec![]),
+            ..plate
+        };
+        assert_eq!(
+            Summary::of(&rec, 5)
+                .with_plate(&rec, &clean, "SUCCESS")
+                .success_with_food_left,
+            0
+        );
     }
 
     #[test]

@@ -179,12 +179,61 @@ impl Tables {
         self.grid("Failure modes (per attempt: drop/slip, unstable, damage, fail to pierce, miss; per item: 3+ tries, detection failure = never attempted)", "mode", &rows)
     }
 
+    /// Whether each plate was cleared, per plate and method: items never attempted and
+    /// items left on the plate (of all items), items removed by hand, and the runs that
+    /// ended SUCCESS with food still on the plate (flagged `!`: the tree claimed an empty
+    /// plate).
+    pub fn clearing(&self) -> String {
+        let cell = |c: &Summary| {
+            format!(
+                "{}/{} never, {} left, {} by hand{}",
+                c.detection,
+                c.items,
+                c.left_on_plate,
+                c.removed_by_hand,
+                if c.success_with_food_left > 0 {
+                    format!(
+                        ", {}/{} runs SUCCESS with food left !",
+                        c.success_with_food_left, c.runs
+                    )
+                } else {
+                    String::new()
+                }
+            )
+        };
+        let mut rows: Vec<(String, Vec<String>)> = self
+            .plates
+            .iter()
+            .zip(&self.cells)
+            .map(|(p, row)| (p.clone(), row.iter().map(cell).collect()))
+            .collect();
+        rows.push((
+            "overall".into(),
+            (0..self.methods.len())
+                .map(|m| cell(&self.method_total(m)))
+                .collect(),
+        ));
+        rows.push((
+            "never attempted".into(),
+            (0..self.methods.len())
+                .map(|m| self.method_total(m))
+                .map(|t| format!("{:.1}%", stats::percent(t.detection, t.items)))
+                .collect(),
+        ));
+        self.grid(
+            "Plate clearing: items never attempted / items, items left on the plate at the end, removed by hand after failed attempts",
+            "plate",
+            &rows,
+        )
+    }
+
     pub fn render(&self) -> String {
         format!(
-            "{}\n{}\n{}",
+            "{}\n{}\n{}\n{}",
             self.table1(),
             self.wilson(),
-            self.failure_modes()
+            self.failure_modes(),
+            self.clearing()
         )
     }
 }
@@ -269,5 +318,25 @@ mod tests {
                 .any(|l| l.starts_with("drop/slip") && l.contains("15") && l.contains("6")),
             "{fm}"
         );
+    }
+
+    #[test]
+    fn clearing_counts_items_left_and_flags_success_with_food_left() {
+        let mut a = r(0, "hv", "p1", 0, 8, 10);
+        a.summary.detection = 2;
+        a.summary.left_on_plate = 1;
+        a.summary.removed_by_hand = 1;
+        a.summary.success_with_food_left = 1;
+        a.summary.runs = 1;
+        let mut b = r(1, "hv", "p1", 1, 10, 10);
+        b.summary.runs = 1;
+        let t = Tables::of(&[a, b]);
+        let c = t.clearing();
+        assert!(
+            c.contains("2/20 never, 1 left, 1 by hand, 1/2 runs SUCCESS with food left !"),
+            "{c}"
+        );
+        assert!(c.contains("10.0%"), "{c}");
+        assert!(t.render().contains("Plate clearing"));
     }
 }

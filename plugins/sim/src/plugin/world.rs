@@ -18,7 +18,7 @@ use tines_sdk::abi;
 use tines_sdk::services::{CustomService, Service};
 use tines_sdk::Init;
 
-use crate::{AttemptRecord, Catalog, Plate, SimConfig, World};
+use crate::{AttemptRecord, Catalog, OperatorEvent, Plate, SimConfig, World};
 
 /// The private interface name of `SimWorld`.
 pub const WORLD_INTERFACE: &str = "tines-sim/World";
@@ -42,6 +42,11 @@ pub struct WorldConfig {
     /// and flushed as it happens (an interrupted run keeps what it did). Resolved against
     /// the config file's directory when relative. Default: none.
     pub record: Option<String>,
+    /// Also record what the operator did (items taken off the fork, removed from the
+    /// plate by hand) and, when the world closes, the items still on the plate: one JSON
+    /// line each, with an `operator` or `left_on_plate` field instead of an attempt's
+    /// (default false; `tines eval` turns it on to count items left and never attempted).
+    pub record_plate: bool,
     /// At shutdown, print a per-item summary of the experimenter's record and
     /// `items acquired / total attempts` (the paper's Table 1) to stdout (default true).
     pub print_summary: bool,
@@ -58,6 +63,7 @@ impl Default for WorldConfig {
             seed: 0,
             sim: None,
             record: None,
+            record_plate: false,
             print_summary: true,
             items: None,
         }
@@ -73,12 +79,35 @@ struct RecordLine<'a> {
     attempt: &'a AttemptRecord,
 }
 
+/// One line of the record file for what the operator did (an item taken off the fork or
+/// removed from the plate by hand), so that an eval can tell the items left on the plate.
+#[derive(Serialize)]
+struct OperatorLine<'a> {
+    plate: &'a str,
+    seed: u64,
+    operator: &'a OperatorEvent,
+}
+
+/// The record file's last line, written when the world closes: the items still on the
+/// plate (an eval counts them as left; a run that succeeded with some is flagged).
+#[derive(Serialize)]
+struct EndLine<'a> {
+    plate: &'a str,
+    seed: u64,
+    t_s: f64,
+    left_on_plate: Vec<u32>,
+}
+
 /// The world and its bookkeeping, behind the service's mutex.
 pub struct WorldState {
     pub world: World,
     plate_name: String,
     /// Attempts of the world's record already written to the record file.
     written: usize,
+    /// Operator events already written to the record file.
+    written_events: usize,
+    /// Whether operator events and the end line go to the record (`record_plate`).
+    record_plate: bool,
     record: Option<(PathBuf, File)>,
     record_error: Option<String>,
 }
@@ -100,24 +129,39 @@ impl WorldState {
     }
 
     fn write_new_attempts(&mut self) {
-        let attempts = &self.world.experimenter_record().attempts;
-        if self.written >= attempts.len() {
+        let rec = self.world.experimenter_record();
+        let (attempts, events) = (&rec.attempts, &rec.operator_events[..]);
+        let events = if self.record_plate { events } else { &[] };
+        if self.written >= attempts.len() && self.written_events >= events.len() {
             return;
         }
         if let Some((path, f)) = &mut self.record {
-            for a in &attempts[self.written..] {
-                let line = RecordLine {
-                    plate: &self.plate_name,
-                    seed: self.world.seed(),
-                    attempt: a,
-                };
-                let r = serde_json::to_string(&line)
-                    .map_err(std::io::Error::other)
-                    .and_then(|mut s| {
-                        s.push('\n');
-                        f.write_all(s.as_bytes())?;
-                        f.flush()
-                    });
+            let (plate, seed) = (&self.plate_name, self.world.seed());
+            let lines =
+                attempts[self.written.min(attempts.len())..]
+                    .iter()
+                    .map(|attempt| {
+                        serde_json::to_string(&RecordLine {
+                            plate,
+                            seed,
+                            attempt,
+                        })
+                    })
+                    .chain(events[self.written_events.min(events.len())..].iter().map(
+                        |operator| {
+                            serde_json::to_string(&OperatorLine {
+                                plate,
+                                seed,
+                                operator,
+                            })
+                        },
+                    ));
+            for line in lines {
+                let r = line.map_err(std::io::Error::other).and_then(|mut s| {
+                    s.push('\n');
+                    f.write_all(s.as_bytes())?;
+                    f.flush()
+                });
                 if let Err(e) = r {
                     if self.record_error.is_none() {
                         eprintln!("tines-sim: cannot write the record {}: {e}", path.display());
@@ -127,6 +171,40 @@ impl WorldState {
             }
         }
         self.written = attempts.len();
+        self.written_events = events.len();
+    }
+
+    /// Writes the [`EndLine`] to the record file, if there is one.
+    fn write_end(&mut self) {
+        if !self.record_plate {
+            return;
+        }
+        let left_on_plate: Vec<u32> = self
+            .world
+            .annotator()
+            .items()
+            .iter()
+            .filter(|it| !it.on_fork)
+            .map(|it| it.id)
+            .collect();
+        let line = EndLine {
+            plate: &self.plate_name,
+            seed: self.world.seed(),
+            t_s: self.world.time().as_secs_f64(),
+            left_on_plate,
+        };
+        if let Some((path, f)) = &mut self.record {
+            let r = serde_json::to_string(&line)
+                .map_err(std::io::Error::other)
+                .and_then(|mut s| {
+                    s.push('\n');
+                    f.write_all(s.as_bytes())?;
+                    f.flush()
+                });
+            if let Err(e) = r {
+                eprintln!("tines-sim: cannot write the record {}: {e}", path.display());
+            }
+        }
     }
 
     /// The per-item summary printed at shutdown.
@@ -254,6 +332,8 @@ impl CustomService for SimWorld {
             world,
             plate_name: plate.name.clone(),
             written: 0,
+            written_events: 0,
+            record_plate: cfg.record_plate,
             record,
             record_error: None,
         };
@@ -268,6 +348,7 @@ impl Drop for SimWorld {
     fn drop(&mut self) {
         let mut g = self.state.lock().unwrap_or_else(|e| e.into_inner());
         g.write_new_attempts();
+        g.write_end();
         if self.print_summary {
             print!("{}", g.summary());
             let _ = std::io::stdout().flush();
