@@ -171,24 +171,74 @@ pub fn tine_force(
 
 /// Deflection of the compliant fork (mm, tines pushed back along the approach) at which
 /// the fork's spring force `fork_k · δ` balances the contact force the tines feel at
-/// `δ`. `force_at(δ)` must be non-increasing in `δ` (deeper contact never pushes less).
-/// Bisection: the balance is unique and a few dozen halvings of a millimetre-scale
-/// bracket reach well under a micrometre.
+/// `δ`. `force_at(δ)` must be non-increasing in `δ` (deeper contact never pushes less),
+/// so the balance is unique and lies in [0, min(max_mm, force_at(0) / fork_k)]. Regula
+/// falsi with the Illinois fix: the force is piecewise linear in δ, so a handful of steps
+/// reach a tenth of a micrometre (the physics runs this every contact step).
 pub fn solve_deflection(fork_k: f64, max_mm: f64, force_at: impl Fn(f64) -> f64) -> f64 {
     if fork_k <= 0.0 || !fork_k.is_finite() || max_mm <= 0.0 {
         return 0.0;
     }
-    if force_at(0.0) <= 0.0 {
+    let f0 = force_at(0.0);
+    if f0 <= 0.0 {
         return 0.0;
     }
-    let (mut lo, mut hi) = (0.0, max_mm);
-    for _ in 0..24 {
-        let mid = 0.5 * (lo + hi);
-        if fork_k * mid < force_at(mid) {
+    // g(δ) = fork_k·δ − F(δ): increasing, g(0) < 0 ≤ g(hi).
+    let g = |d: f64| fork_k * d - force_at(d);
+    let (mut lo, mut hi) = (0.0, max_mm.min(f0 / fork_k));
+    let (mut glo, mut ghi) = (-f0, g(hi));
+    if ghi <= 0.0 {
+        return hi;
+    }
+    let mut side = 0i8;
+    for _ in 0..40 {
+        let mid = (lo * ghi - hi * glo) / (ghi - glo);
+        let gm = g(mid);
+        if gm.abs() < 1e-6 || hi - lo < 1e-4 {
+            return mid;
+        }
+        if gm < 0.0 {
             lo = mid;
+            glo = gm;
+            if side == -1 {
+                ghi *= 0.5;
+            }
+            side = -1;
         } else {
             hi = mid;
+            ghi = gm;
+            if side == 1 {
+                glo *= 0.5;
+            }
+            side = 1;
         }
     }
     0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::solve_deflection;
+
+    #[test]
+    fn deflection_balances_the_spring() {
+        // Linear contact k_c = 8 N/mm entered 3 mm (commanded), fork 4 N/mm in series:
+        // δ = k_c·3 / (k_c + k_f) = 2 mm, force 8 N.
+        let d = solve_deflection(4.0, 3.0, |d| 8.0 * (3.0 - d).max(0.0));
+        assert!((d - 2.0).abs() < 1e-4, "{d}");
+        // Piecewise: a soft layer then a stiff core, and a rigid fork gives no deflection.
+        let f = |d: f64| {
+            let x = (5.0 - d).max(0.0);
+            0.3 * x.min(2.0) + 9.0 * (x - 2.0).max(0.0)
+        };
+        let d = solve_deflection(4.0, 5.0, f);
+        assert!(
+            (4.0 * d - f(d)).abs() < 1e-3,
+            "{d}: {} vs {}",
+            4.0 * d,
+            f(d)
+        );
+        assert_eq!(solve_deflection(0.0, 5.0, f), 0.0);
+        assert_eq!(solve_deflection(4.0, 5.0, |_| 0.0), 0.0);
+    }
 }

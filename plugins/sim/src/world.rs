@@ -102,6 +102,8 @@ pub struct World {
     tine_dz: [f64; TINES],
     /// Deflection of the compliant fork at the last physics step, mm.
     pub(crate) deflection_mm: f64,
+    /// Tine-item contacts of the current physics step (kept to reuse its allocation).
+    contacts: Vec<TineContact>,
     rng_drift: Rng,
     rng_outcome: Rng,
     rng_slip: Rng,
@@ -240,6 +242,7 @@ impl World {
             drift: [0.0; 2],
             tine_dz,
             deflection_mm: 0.0,
+            contacts: Vec::new(),
             rng_drift: Rng::stream(seed, "fork-drift"),
             rng_outcome: Rng::stream(seed, "outcome"),
             rng_slip: Rng::stream(seed, "slip"),
@@ -443,7 +446,8 @@ impl World {
         let mid = fork * Point3::origin();
 
         // Every tine-item pair in reach, at its commanded depth.
-        let mut contacts: Vec<TineContact> = Vec::new();
+        let mut contacts = std::mem::take(&mut self.contacts);
+        contacts.clear();
         let mut deepest: f64 = 0.0;
         for (j, q) in tips.iter().enumerate() {
             deepest = deepest.max((plate_z - q.z) * 1e3);
@@ -559,6 +563,7 @@ impl World {
             f_world += fv;
             t_world += (q - sensor).cross(&fv);
         }
+        self.contacts = contacts;
 
         // Ghost items become solid again once every tine is out of them.
         for it in self.items.iter_mut() {
