@@ -36,6 +36,14 @@ pub struct AttemptRecord {
     pub scooped: bool,
     /// Peak contact force during the attempt, N (true, not sensed).
     pub peak_force_n: f64,
+    /// The item's thickness above the plate, mm (NaN when no item): thin slices bottom
+    /// out under the probe.
+    #[serde(default)]
+    pub item_thickness_mm: f64,
+    /// Where on a broccoli floret the fork first touched (`head` or `stem`); None for
+    /// other shapes. The paper's haptic-only failure: a head reads soft.
+    #[serde(default)]
+    pub contact_region: Option<String>,
 }
 
 /// Something the operator did, kept in the record for completeness.

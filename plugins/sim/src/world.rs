@@ -82,6 +82,8 @@ struct Episode {
     angled: bool,
     /// Lowest commanded tip height in the episode, m.
     min_z: Option<f64>,
+    /// Item-frame (u, v) of the tine midpoint at the episode's first item contact.
+    first_contact_uv: Option<(f64, f64)>,
     lateral_error: Option<(f64, f64)>,
 }
 
@@ -669,6 +671,12 @@ impl World {
                 .filter(|(_, f)| **f > 0.0)
                 .max_by(|a, b| a.1.total_cmp(b.1))
                 .map(|(i, _)| i);
+            if let Some(i) = ep.item {
+                let it = &self.items[i];
+                let (dx, dy) = (mid.x - it.place.x, mid.y - it.place.y);
+                let (s, c) = it.place.yaw.sin_cos();
+                ep.first_contact_uv = Some((c * dx + s * dy, -s * dx + c * dy));
+            }
         }
         ep.plate_hit |= plate_hit;
         ep.min_z = Some(
@@ -821,6 +829,18 @@ impl World {
             lateral_error_mm: ep.lateral_error.map(|e| e.1 * 1e3).unwrap_or(f64::NAN),
             scooped,
             peak_force_n: ep.peak_force,
+            item_thickness_mm: ep.item.map_or(f64::NAN, |i| self.items[i].geom.h * 1e3),
+            contact_region: ep.item.and_then(|i| {
+                let g = &self.items[i].geom;
+                let (u, v) = ep.first_contact_uv?;
+                (g.shape == crate::catalog::Shape::Floret).then(|| {
+                    if g.layer_weight(u, v) > 0.0 {
+                        "head".to_string()
+                    } else {
+                        "stem".to_string()
+                    }
+                })
+            }),
         });
         // Each skewer works the fork a little in its screw mount.
         let sd = self.cfg.fork_drift_mm * 1e-3;
