@@ -148,9 +148,9 @@ fn binary_op(t: &Tok) -> Option<BinOp> {
     })
 }
 
-/// Scripts nested deeper than this (parentheses, prefix operators) are refused rather
-/// than risking the stack.
-pub(crate) const MAX_NESTING: usize = 200;
+/// Scripts nested deeper than this (parentheses, prefix operators, chained operators)
+/// are refused rather than risking the stack.
+pub(crate) const MAX_NESTING: usize = 256;
 
 struct Parser {
     toks: Vec<(Tok, Span)>,
@@ -236,7 +236,16 @@ impl Parser {
 
     fn expr_inner(&mut self, min_bp: i32) -> PResult {
         let mut left = self.prefix()?;
+        // Each operator in a chain (`a + b + c`) nests the tree one level deeper on the
+        // left: counted with the parentheses, so checking and running stay shallow.
+        let mut chain = 0;
         loop {
+            chain += 1;
+            if self.depth + chain > MAX_NESTING {
+                return Err(
+                    self.error(format!("the script nests deeper than {MAX_NESTING} levels"))
+                );
+            }
             let bp = left_bp(self.peek());
             if bp < 0 || bp < min_bp {
                 return Ok(left);
@@ -431,10 +440,26 @@ mod tests {
     }
 
     #[test]
+    fn a_large_invalid_script_is_refused_not_a_crash() {
+        // BT.CPP issue 923: garbage with control and non-ASCII bytes, ten times over.
+        let mut src = String::new();
+        for _ in 0..10 {
+            src += "+6e66>6666.6+66\r6>6;6e62=6+6e66>66666'; en';o';o'; en'; ";
+            src += "\u{7f}n\u{7f}r;6.6+66.H>6+6\u{80}6\u{1e};@e66";
+        }
+        let e = parse(&src).expect_err("invalid");
+        assert!(e.span.end as usize <= src.len() && src.is_char_boundary(e.span.start as usize));
+    }
+
+    #[test]
     fn deep_nesting_is_an_error_not_a_crash() {
         let src = "(".repeat(10_000) + "1" + &")".repeat(10_000);
         assert!(parse(&src).is_err());
         let src = "-".repeat(10_000) + "1";
         assert!(parse(&src).is_err());
+        let src = vec!["a"; 100_000].join(" + ");
+        assert!(parse(&src).is_err());
+        let src = vec!["a"; 100].join(" + ");
+        assert!(parse(&src).is_ok());
     }
 }
