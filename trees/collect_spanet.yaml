@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # SPANet data collection (Feng et al. 2019): for every item of the plate, crop its
 # pre-contact overhead image, try ONE of the 6 primitives on it (uniformly, each equally
 # often: ExplorePrimitive), and record (crop, primitive, time window) with RecordTrial. The

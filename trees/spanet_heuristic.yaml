@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../.tines/tree.schema.json
 # NOT SPANet: a hand-written stand-in kept for comparison. Open loop, no probe; a brightness
 # and saturation rule (SpanetChoose) picks one of SPANet's 6 primitives from the item's
 # overhead appearance, Skewer runs it. The learned SPANet is trees/spanet.yaml. Run with:

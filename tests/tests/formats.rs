@@ -170,7 +170,7 @@ const TUTORIAL: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
       </Fallback>
       <ReactiveSequence>
         <ScriptCondition code="count &lt; 10"/>
-        <Sleep msec="20"/>
+        <Sleep msec="20" _while="count &lt; 10" _failureIf="count &gt; 100"/>
       </ReactiveSequence>
       <Parallel success_count="2" failure_count="1">
         <Sleep msec="10"/>
@@ -185,6 +185,7 @@ const TUTORIAL: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
         <SubTree ID="Tail" _autoremap="true"/>
       </Timeout>
       <ScriptCondition code="parallel_done &amp;&amp; switched == 2 &amp;&amp; tail == 'done'"/>
+      <Compare a="{seen}" op="equal" b="7"/>
     </Sequence>
   </BehaviorTree>
   <BehaviorTree ID="OpenDoor">
@@ -197,9 +198,12 @@ const TUTORIAL: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
     </RetryUntilSuccessful>
   </BehaviorTree>
   <BehaviorTree ID="Tail">
-    <Delay delay_msec="10">
-      <Script code="tail := 'done'"/>
-    </Delay>
+    <Sequence>
+      <Delay delay_msec="10">
+        <Script code="tail := 'done'"/>
+      </Delay>
+      <SetBlackboard output_key="{@seen}" value="7"/>
+    </Sequence>
   </BehaviorTree>
   <TreeNodesModel>
     <Action ID="SaySomething">
@@ -357,4 +361,26 @@ fn the_groot_palette_describes_every_node_with_its_ports() {
     // Without BT.CPP's own types: only what Groot2 does not already know.
     let xml = groot::palette(&reg, groot::Palette::NotInBtcpp);
     assert!(!xml.contains("ID=\"Sequence\"") && xml.contains("ID=\"Probe\""));
+}
+
+#[test]
+fn an_xml_include_becomes_a_yaml_include_and_runs() {
+    // BT.CPP's "multiple XML files" tutorial: one file includes another's trees.
+    let reg = Registry::with_builtins();
+    let dir = scratch("formats-include");
+    let sub = "<root BTCPP_format=\"4\">\n  <BehaviorTree ID=\"Greet\">\n    <Script code=\"greeted := msg == 'hi'\"/>\n  </BehaviorTree>\n</root>\n";
+    let main = "<root BTCPP_format=\"4\" main_tree_to_execute=\"Main\">\n  <include path=\"greet.xml\"/>\n  <BehaviorTree ID=\"Main\">\n    <Sequence>\n      <SubTree ID=\"Greet\" msg=\"hi\" greeted=\"{ok}\"/>\n      <ScriptCondition code=\"ok\"/>\n    </Sequence>\n  </BehaviorTree>\n</root>\n";
+    for (name, xml) in [("greet", sub), ("main", main)] {
+        let y = xml_in::to_yaml(Path::new(&format!("{name}.xml")), xml, &reg)
+            .unwrap_or_else(|e| panic!("{e:?}"));
+        std::fs::write(dir.join(format!("{name}.yaml")), y).unwrap();
+    }
+    let text = std::fs::read_to_string(dir.join("main.yaml")).unwrap();
+    assert!(text.contains("include: [\"greet.yaml\"]"), "{text}");
+    assert_eq!(run_to_end(&dir.join("main.yaml"), &reg), Status::Success);
+    // Back to XML: one document with both trees.
+    let xml = xml_out::to_xml(&dir.join("main.yaml"), &reg).unwrap();
+    assert!(
+        xml.contains("<BehaviorTree ID=\"Greet\">") && xml.contains("<BehaviorTree ID=\"Main\">")
+    );
 }

@@ -344,3 +344,35 @@ fn halting_a_plugin_task_cancels_its_worker() {
         .2;
     assert_eq!(slow.halted, 1);
 }
+
+#[test]
+fn a_plugins_enums_work_in_scripts_switch_and_int_ports() {
+    let r = rust_plugin();
+    let s = session_with(&[&r], "").unwrap();
+    let yaml = r#"
+trees:
+  t:
+    Sequence:
+      - Script: { code: "c := TestGreen; sum := TestRed + TestBlue" }
+      - ScriptCondition: { code: "c == 2 && sum == 5" }
+      - Switch3:
+          variable: "{c}"
+          case_1: TestRed
+          case_2: TestGreen
+          case_3: TestBlue
+          children: [AlwaysFailure, AlwaysSuccess, AlwaysFailure, AlwaysFailure]
+      - RetryUntilSuccessful:
+          num_attempts: TestRed
+          child: AlwaysSuccess
+"#;
+    let mut l = compile(&s, yaml).unwrap();
+    let mut st = tines_engine::Status::Running;
+    for i in 0..10 {
+        st = l.tree.tick(std::time::Duration::from_millis(i));
+        l.tree.tidy();
+        if st != tines_engine::Status::Running {
+            break;
+        }
+    }
+    assert_eq!(st, tines_engine::Status::Success);
+}

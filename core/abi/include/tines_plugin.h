@@ -305,6 +305,19 @@ typedef struct tines_plugin_descriptor {
 
 typedef const tines_plugin_descriptor *(*tines_plugin_entry_fn)(void);
 
+/* Optional second symbol: enum names the plugin registers, usable in int ports (`color: Red`),
+ * Switch cases and scripts (BehaviorTree.CPP's registerScriptingEnum). A plugin that has
+ * enums exports
+ *     const tines_enum_value *tines_plugin_enums(size_t *count);
+ * writing the table's length to *count and returning the table (static, owned by the
+ * plugin). Names are identifiers; a name registered twice with different values is refused. */
+#define TINES_ENUMS_SYMBOL "tines_plugin_enums"
+typedef struct tines_enum_value {
+    tines_str name;
+    int64_t value;
+} tines_enum_value;
+typedef const tines_enum_value *(*tines_plugin_enums_fn)(size_t *count);
+
 static inline tines_str tines_str_from(const char *s) {
     size_t n = 0;
     while (s && s[n]) n++;

@@ -386,6 +386,22 @@ unsafe impl Sync for tines_plugin_descriptor {}
 
 pub type tines_plugin_entry_fn = unsafe extern "C" fn() -> *const tines_plugin_descriptor;
 
+/// The optional second symbol: the enum names a plugin registers for int ports and scripts
+/// (BehaviorTree.CPP's `registerScriptingEnum`).
+pub const TINES_ENUMS_SYMBOL: &[u8] = b"tines_plugin_enums";
+
+/// One enum name and its value.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_enum_value {
+    pub name: tines_str,
+    pub value: i64,
+}
+
+/// `tines_plugin_enums`: writes the table's length to `count` and returns the table (static,
+/// owned by the plugin).
+pub type tines_plugin_enums_fn = unsafe extern "C" fn(count: *mut usize) -> *const tines_enum_value;
+
 /// The sizes a descriptor must carry, as this crate lays the structs out.
 pub const fn expected_sizes() -> [u32; 6] {
     [

@@ -200,6 +200,16 @@ impl Session {
                     });
                 }
             }
+            for (name, value) in &p.enums {
+                if let Err(e) = registry.register_enum(name, *value) {
+                    diags.push(Diagnostic {
+                        file: p.path.clone(),
+                        line: 1,
+                        col: 1,
+                        message: format!("{origin}: {e}"),
+                    });
+                }
+            }
         }
         let services = ServiceTable::new();
         if diags.is_empty() {

@@ -25,6 +25,8 @@ pub struct Plugin {
     pub(crate) backend: Backend,
     pub nodes: Vec<PluginNodeType>,
     pub services: Vec<PluginServiceType>,
+    /// Enum names it registers (`tines_plugin_enums`), with their values.
+    pub enums: Vec<(String, i64)>,
 }
 
 /// Where a plugin's code runs.
@@ -142,6 +144,7 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
         .map_err(|e| format!("{shown}: plugin `{name}`: node table {e}"))?;
     let services_raw = unsafe { table(d.services, d.n_services) }
         .map_err(|e| format!("{shown}: plugin `{name}`: service table {e}"))?;
+    let enums = enums(&lib).map_err(|e| format!("{shown}: plugin `{name}`: {e}"))?;
     let lib = Arc::new(lib);
     let mut nodes: Vec<PluginNodeType> = Vec::new();
     for (i, raw) in nodes_raw.enumerate() {
@@ -172,6 +175,7 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
         backend: Backend::InProcess(lib),
         nodes,
         services,
+        enums,
     })
 }
 
@@ -248,6 +252,44 @@ fn check_label(name: &str) -> Result<(), String> {
 }
 
 /// The elements of a descriptor table, refused when NULL (or misaligned) with a count.
+/// The plugin's enum table, if it exports `tines_plugin_enums`: every name an identifier.
+fn enums(lib: &Library) -> Result<Vec<(String, i64)>, String> {
+    // SAFETY: the symbol's type is the one the ABI defines for it.
+    let Ok(f) = (unsafe { lib.get::<abi::tines_plugin_enums_fn>(abi::TINES_ENUMS_SYMBOL) }) else {
+        return Ok(Vec::new());
+    };
+    let mut n = 0usize;
+    // SAFETY: the function takes a pointer to a count it writes, and returns a table.
+    let ptr = unsafe { f(&mut n) };
+    // SAFETY: `table` checks the pointer against the count (NULL, alignment, readable
+    // memory) before any element is read; `text` checks each name the same way.
+    let rows = unsafe { table(ptr, n) }.map_err(|e| format!("enum table {e}"))?;
+    let mut out: Vec<(String, i64)> = Vec::new();
+    for (i, row) in rows.enumerate() {
+        // SAFETY: `row` is inside the table `table` checked.
+        let e = unsafe { *row };
+        let name = unsafe { text(e.name) }.map_err(|m| format!("enum #{i}: name {m}"))?;
+        let ident = name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+            && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !ident {
+            return Err(format!(
+                "enum #{i} `{name}` is not an identifier (letters, digits, _)"
+            ));
+        }
+        match out.iter().find(|(n, _)| *n == name) {
+            Some((_, v)) if *v != e.value => {
+                return Err(format!(
+                    "enum `{name}` is declared twice, as {v} and as {}",
+                    e.value
+                ))
+            }
+            Some(_) => {}
+            None => out.push((name, e.value)),
+        }
+    }
+    Ok(out)
+}
+
 unsafe fn table<T>(ptr: *const T, n: usize) -> Result<impl Iterator<Item = *const T>, String> {
     if n > MAX_ENTRIES {
         return Err(format!(

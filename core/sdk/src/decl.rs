@@ -344,3 +344,49 @@ pub(crate) unsafe extern "C" fn destroy_box<T>(this: *mut c_void) {
         let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(this as *mut T))));
     }
 }
+
+/// A plugin's enum table (see [`export_enums!`](crate::export_enums)): names and values,
+/// built once, pointed at by the `tines_plugin_enums` symbol.
+pub struct EnumTable {
+    _names: Vec<String>,
+    rows: Vec<abi::tines_enum_value>,
+}
+
+// SAFETY: the table never changes after `build`, and its rows point only into `_names`,
+// which it owns; sharing it between threads shares immutable bytes.
+unsafe impl Sync for EnumTable {}
+// SAFETY: as above; moving it moves the owned strings with the pointers into them.
+unsafe impl Send for EnumTable {}
+
+impl EnumTable {
+    pub fn build(pairs: &[(&str, i64)]) -> Self {
+        let names: Vec<String> = pairs.iter().map(|(n, _)| (*n).to_owned()).collect();
+        let rows = names
+            .iter()
+            .zip(pairs)
+            .map(|(n, (_, v))| abi::tines_enum_value {
+                name: abi::tines_str {
+                    ptr: n.as_ptr(),
+                    len: n.len(),
+                },
+                value: *v,
+            })
+            .collect();
+        EnumTable {
+            _names: names,
+            rows,
+        }
+    }
+
+    pub fn as_ptr(&self) -> *const abi::tines_enum_value {
+        self.rows.as_ptr()
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+}

@@ -61,6 +61,29 @@ pub mod prelude {
     pub use nalgebra::Isometry3;
 }
 
+/// Declares the plugin's enum names, usable in int ports (`color: Red`), Switch cases and
+/// scripts, as BehaviorTree.CPP's `registerScriptingEnum`:
+/// `export_enums!(("Red", 1), ("Green", 2));` beside `export_plugin!`.
+#[macro_export]
+macro_rules! export_enums {
+    ($(($name:expr, $value:expr)),* $(,)?) => {
+        /// The plugin's enum table (see `tines_plugin.h`, `tines_plugin_enums`).
+        #[allow(missing_docs)]
+        // The host calls it through the C ABI with a valid count pointer (or NULL).
+        #[allow(clippy::not_unsafe_ptr_arg_deref)]
+        #[no_mangle]
+        pub extern "C" fn tines_plugin_enums(count: *mut usize) -> *const $crate::abi::tines_enum_value {
+            static TABLE: ::std::sync::OnceLock<$crate::decl::EnumTable> = ::std::sync::OnceLock::new();
+            let t = TABLE.get_or_init(|| $crate::decl::EnumTable::build(&[$(($name, $value)),*]));
+            if !count.is_null() {
+                // SAFETY: the host passes a pointer to a count of its own, valid for this call.
+                unsafe { *count = t.len() };
+            }
+            t.as_ptr()
+        }
+    };
+}
+
 /// Declares the plugin's entry symbol. Give every node type and service type once.
 #[macro_export]
 macro_rules! export_plugin {

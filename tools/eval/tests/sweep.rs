@@ -23,11 +23,16 @@ fn scratch(name: &str) -> PathBuf {
     d
 }
 
-/// A copy of trees/spanet.yaml with its include, so that the test may edit both.
+/// A copy of trees/spanet_heuristic.yaml (as spanet.yaml) with its include, so that the test may edit both.
 fn tree_copy(dir: &Path) -> PathBuf {
     let t = dir.join("trees");
     std::fs::create_dir_all(t.join("common")).unwrap();
-    std::fs::copy(root().join("trees/spanet.yaml"), t.join("spanet.yaml")).unwrap();
+    // The heuristic SPANet: a tree that needs no model file beside it.
+    std::fs::copy(
+        root().join("trees/spanet_heuristic.yaml"),
+        t.join("spanet.yaml"),
+    )
+    .unwrap();
     std::fs::copy(
         root().join("trees/common/acquire.yaml"),
         t.join("common/acquire.yaml"),

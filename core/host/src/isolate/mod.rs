@@ -512,6 +512,9 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
                 raw: std::ptr::null(),
             })
             .collect(),
+        // The child does not pass its enum table over (yet): an isolated plugin's enums
+        // are not registered.
+        enums: Vec::new(),
     })
 }
 

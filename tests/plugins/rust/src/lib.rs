@@ -503,3 +503,6 @@ tines_sdk::export_plugin! {
         robot_service::<FakeRobot>("FakeRobot", "A robot that is wherever it was last sent; config: {x: initial x in m, default 0.25}."),
     ],
 }
+
+// Enum names for ports, Switch and scripts (the engine's enum tests use them).
+tines_sdk::export_enums!(("TestRed", 1), ("TestGreen", 2), ("TestBlue", 4));
