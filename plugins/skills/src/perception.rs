@@ -298,8 +298,9 @@ impl SkeweringPose {
     const PLATE_Z: u32 = Self::POSE + 3;
 }
 
-/// A detection box and a segment's box must overlap this much (IoU) to be one item.
-const SAME_ITEM_IOU: f64 = 0.25;
+/// A detection box and a segment's box must overlap this much (IoU) to be one item, or
+/// the segment's box must hold the detection's centre.
+const SAME_ITEM_IOU: f64 = 0.15;
 
 pub fn skewering_pose_decl() -> NodeDecl {
     let d = NodeDecl::new::<SkeweringPose>(
@@ -358,16 +359,25 @@ impl NodeImpl for SkeweringPose {
             Ok(s) => s,
             Err(e) => return ctx.fail(e),
         };
+        // The item as detected now: the best box overlap, or (after a failed attempt
+        // pushed, squashed or partly hid it) the item under the detection's centre.
         let best = found
             .segments
             .iter()
-            .map(|s| (s, iou(&s.det.bbox, &det.bbox)))
+            .map(|s| {
+                let [u0, v0, u1, v1] = s.det.bbox;
+                let under = (u0..u1).contains(&det.cx) && (v0..v1).contains(&det.cy);
+                (
+                    s,
+                    iou(&s.det.bbox, &det.bbox) + if under { SAME_ITEM_IOU } else { 0.0 },
+                )
+            })
             .max_by(|a, b| a.1.total_cmp(&b.1));
         let seg = match best {
             Some((s, o)) if o >= SAME_ITEM_IOU => s,
             _ => {
                 return ctx.fail(format!(
-                    "no item where it was detected (best box overlap {:.2} < {SAME_ITEM_IOU}): it moved or went",
+                    "no item where it was detected (best box overlap {:.2} < {SAME_ITEM_IOU}, none under its centre): it moved or went",
                     best.map(|b| b.1).unwrap_or(0.0)
                 ))
             }

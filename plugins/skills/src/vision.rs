@@ -472,8 +472,10 @@ pub fn crop_resize(img: &Rgb, x0: usize, y0: usize, size: usize, out: usize) -> 
 }
 
 /// The fork's tine tips in a wrist image: pixels nearer than `near` metres that are
-/// steel-coloured (low saturation); the tips are the mask's lowest rows (the camera's
-/// up is the handle). Returns the tip midpoint pixel (u, v) and its depth.
+/// steel-coloured (low saturation); of their connected regions, the nearest to the camera
+/// (the fork is nearer than anything under it: a pale item or the white plate can also
+/// pass the colour and distance tests); the tips are that region's lowest rows (the
+/// camera's up is the handle). Returns the tip midpoint pixel (u, v) and its depth.
 pub fn tine_tips(img: &Rgb, depth: &[f32], near: f32, steel_s_max: f32) -> Option<(f64, f64, f64)> {
     let n = img.w * img.h;
     let mut mask = vec![false; n];
@@ -483,7 +485,20 @@ pub fn tine_tips(img: &Rgb, depth: &[f32], near: f32, steel_s_max: f32) -> Optio
         *m = z.is_finite() && z > 0.0 && z < near && s <= steel_s_max && v > 0.2;
     }
     let blobs = components(&mask, img.w, img.h, 20);
-    let pixels: Vec<u32> = blobs.into_iter().flat_map(|b| b.pixels).collect();
+    let median_depth = |b: &Blob| {
+        let mut zs: Vec<f64> = b.pixels.iter().map(|&i| depth[i as usize] as f64).collect();
+        median_f64(&mut zs).unwrap_or(f64::INFINITY)
+    };
+    let fork = blobs
+        .iter()
+        .min_by(|a, b| median_depth(a).total_cmp(&median_depth(b)))?;
+    // Other regions as near as the fork's (a tine split off by a highlight) belong to it.
+    let fork_depth = median_depth(fork);
+    let pixels: Vec<u32> = blobs
+        .iter()
+        .filter(|b| median_depth(b) < fork_depth + 0.01)
+        .flat_map(|b| b.pixels.iter().copied())
+        .collect();
     let vmax = pixels.iter().map(|&i| i as usize / img.w).max()?;
     let tips: Vec<u32> = pixels
         .iter()

@@ -395,3 +395,118 @@ fn remove_item_asks_the_operator_and_the_plate_has_one_item_less() {
     let after = detections(&s);
     assert_eq!(after.len(), 1, "the operator took one away: {after:?}");
 }
+
+/// A tree that includes the shipped `trees/common/acquire.yaml` and runs `clear_plate`
+/// with the given `attempt` subtree (YAML, indented as a tree body).
+fn clear_plate_tree(attempt: &str) -> String {
+    let acquire = repo()
+        .join("trees/common/acquire.yaml")
+        .canonicalize()
+        .unwrap();
+    format!(
+        "main: clear_plate\ninclude: [{}]\nplugins: [skills]\ntrees:\n  attempt:\n{attempt}",
+        acquire.display()
+    )
+}
+
+#[test]
+fn clear_plate_succeeds_only_when_detect_sees_no_food() {
+    let Some(s) = session_with(
+        "clear_plate_succeeds_only_when_detect_sees_no_food",
+        &[("items", "3")],
+    ) else {
+        return;
+    };
+    // Each "attempt" has the operator take the item: the plate empties item by item.
+    let yaml = clear_plate_tree(
+        "    Sequence:\n      - SkeweringPose: { item: \"{item}\", pose: \"{pose}\" }\n      - RemoveItem: { pose: \"{pose}\" }\n",
+    );
+    let mut r = Run::new(&s, "clear", &yaml);
+    let (st, n) = r.until_done(&s, 3000);
+    assert_eq!(st, Status::Success, "after {n} ticks");
+    assert_eq!(r.int("count"), Some(0), "the last Detect saw no food");
+    let mut d = Run::new(
+        &s,
+        "det-empty",
+        "plugins: [skills]\ntrees:\n  t:\n    Detect: { items: \"{items}\", count: \"{count}\" }\n",
+    );
+    assert_eq!(
+        d.until_done(&s, 1).0,
+        Status::Failure,
+        "Detect fails on an empty plate"
+    );
+    assert_eq!(d.int("count"), Some(0));
+}
+
+#[test]
+fn a_removal_that_finds_nothing_fails_clear_plate_with_food_left() {
+    let Some(s) = session_with(
+        "a_removal_that_finds_nothing_fails_clear_plate_with_food_left",
+        &[("items", "2")],
+    ) else {
+        return;
+    };
+    // The first attempt has the operator take the item and then fails; the next two find
+    // no item at its box; the removal by hand then finds nothing at its pose. Before,
+    // that failure ended the loop and clear_plate reported SUCCESS with food left.
+    let yaml = clear_plate_tree(
+        "    Sequence:\n      - SkeweringPose: { item: \"{item}\", pose: \"{pose}\" }\n      - RemoveItem: { pose: \"{pose}\" }\n      - AlwaysFailure: {}\n",
+    );
+    let mut r = Run::new(&s, "nothing-there", &yaml);
+    let (st, n) = r.until_done(&s, 3000);
+    assert_eq!(st, Status::Failure, "after {n} ticks");
+    assert_eq!(
+        r.int("count"),
+        Some(2),
+        "the loop stopped on the removal, not on Detect"
+    );
+    let left = detections(&s);
+    assert_eq!(left.len(), 1, "one item is still on the plate: {left:?}");
+}
+
+#[test]
+fn thin_items_are_attempted() {
+    // Banana slices (4 mm) and snow peas (5 mm): detected, posed, servoed and probed.
+    let dir = std::env::temp_dir().join(format!("tines-skills-thin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plate = dir.join("thin.yaml");
+    std::fs::write(
+        &plate,
+        "name: thin\nitems: 4\nfoods:\n  - {food: banana, count: 2}\n  - {food: snow_pea, count: 2}\n",
+    )
+    .unwrap();
+    let record = dir.join("record.jsonl");
+    let _ = std::fs::remove_file(&record);
+    let Some(s) = session_with(
+        "thin_items_are_attempted",
+        &[
+            ("plate", &plate.display().to_string()),
+            ("record", &record.display().to_string()),
+        ],
+    ) else {
+        return;
+    };
+    let yaml = clear_plate_tree(
+        "    Sequence:\n      - SubTree: { tree: prepare, _autoremap: true }\n      - SubTree: { tree: probe, _autoremap: true }\n      - SetBlackboard: { value: angled, output_key: \"{primitive}\" }\n      - SubTree: { tree: execute, _autoremap: true }\n",
+    );
+    let mut r = Run::new(&s, "thin", &yaml);
+    let (st, n) = r.until_done(&s, 20_000);
+    drop(r);
+    drop(s);
+    assert_eq!(
+        st,
+        Status::Success,
+        "the thin plate is cleared, after {n} ticks"
+    );
+    let items: std::collections::BTreeSet<u64> = std::fs::read_to_string(&record)
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v["item"].as_u64())
+        .collect();
+    assert_eq!(
+        items.into_iter().collect::<Vec<_>>(),
+        vec![0, 1, 2, 3],
+        "every thin item was attempted (a judged skewer)"
+    );
+}
