@@ -55,8 +55,8 @@ impl Default for DepthParams {
             min_height: 0.002,
             max_height: 0.06,
             min_area: 60,
-            split_mm: 1.0,
-            height_weight: 0.5,
+            split_mm: 1.4,
+            height_weight: 0.8,
             plate_tol: 0.0015,
             colour_min_height: 0.0008,
             colour_diff: 45.0,
@@ -104,8 +104,6 @@ pub struct DepthScene {
     pub plane: [f64; 3],
     /// Plate centre (x, y) in the robot frame and its outer radius (rim included), m.
     pub plate: [f64; 3],
-    /// Height of each pixel above the plate surface, m (NaN off the plate or invalid).
-    pub height: Vec<f32>,
 }
 
 impl DepthScene {
@@ -199,7 +197,11 @@ impl Rays {
     }
 }
 
+/// The coarse grid (plate level and extent) reads one pixel in COARSE×COARSE ...
 const COARSE: usize = 4;
+/// ... and the food mask one in FINE×FINE: items span 20-80 px, so 2×2 cells keep their
+/// shapes and the necks between them while doing a quarter of the work.
+const FINE: usize = 2;
 const BIN: f64 = 0.001;
 
 /// Detects food items in an overhead RGB-D frame. `img` is the secondary colour cue.
@@ -275,28 +277,27 @@ pub fn detect_depth(img: &Rgb, geo: &Geometry, p: &DepthParams) -> Result<DepthS
     );
     let (u1, v1) = (((gu1 + 2) * COARSE).min(w), ((gv1 + 2) * COARSE).min(h));
 
-    // 2. Full resolution inside the plate's box: residual height and radius.
-    let (bw, bh) = (u1 - u0, v1 - v0);
+    // 2. Cells of FINE×FINE pixels inside the plate's box (one pixel read per cell):
+    //    residual height and radius.
+    let (bw, bh) = ((u1 - u0).div_ceil(FINE), (v1 - v0).div_ceil(FINE));
+    let cell_px = |j: usize| (u0 + (j % bw) * FINE, v0 + (j / bw) * FINE);
     let mut resid = vec![f32::NAN; bw * bh];
     let mut radius = vec![f32::NAN; bw * bh];
     let nbins = (pr / 0.002).ceil() as usize + 2;
     let mut rings: Vec<Vec<f32>> = vec![Vec::new(); nbins];
-    for v in v0..v1 {
-        for u in u0..u1 {
-            let Some(q) = rays.point(u, v, depth[v * w + u]) else {
-                continue;
-            };
-            let r = (q[0] - pcx).hypot(q[1] - pcy);
-            if r > pr {
-                continue;
-            }
-            let j = (v - v0) * bw + (u - u0);
-            resid[j] = res(&q) as f32;
-            radius[j] = r as f32;
-            if (u + v) % 2 == 0 {
-                rings[((r / 0.002) as usize).min(nbins - 1)].push(resid[j]);
-            }
+    for j in 0..bw * bh {
+        let (u, v) = cell_px(j);
+        let Some(q) = rays.point(u, v, depth[v * w + u]) else {
+            continue;
+        };
+        let (dx, dy) = (q[0] - pcx, q[1] - pcy);
+        let r = (dx * dx + dy * dy).sqrt();
+        if r > pr {
+            continue;
         }
+        resid[j] = res(&q) as f32;
+        radius[j] = r as f32;
+        rings[((r / 0.002) as usize).min(nbins - 1)].push(resid[j]);
     }
     // Radial surface profile: lower quartile per ring, non-decreasing outwards.
     let mut profile: Vec<f32> = rings
@@ -315,21 +316,29 @@ pub fn detect_depth(img: &Rgb, geo: &Geometry, p: &DepthParams) -> Result<DepthS
     for s in profile.iter_mut() {
         *s = if s.is_finite() { s.max(0.0) } else { 0.0 };
     }
-    let mut height = vec![f32::NAN; w * h];
+    let mut height = vec![f32::NAN; bw * bh];
     let mut food_box = vec![false; bw * bh];
-    let plate_rgb = plate_colour(img, &resid, u0, v0, bw, bh, p.plate_tol as f32);
+    let plate_rgb = plate_colour(
+        img,
+        &resid,
+        |j| {
+            let (u, v) = cell_px(j);
+            v * w + u
+        },
+        p.plate_tol as f32,
+    );
     for (j, hb) in food_box.iter_mut().enumerate() {
         if !resid[j].is_finite() {
             continue;
         }
         let ring = ((radius[j] / 0.002) as usize).min(nbins - 1);
         let hgt = resid[j] - profile[ring];
-        let (u, v) = (u0 + j % bw, v0 + j / bw);
-        height[v * w + u] = hgt;
+        height[j] = hgt;
         let hgt = hgt as f64;
         if hgt >= p.max_height {
             continue;
         }
+        let (u, v) = cell_px(j);
         *hb = hgt > p.min_height
             || (hgt > p.colour_min_height
                 && plate_rgb
@@ -338,39 +347,47 @@ pub fn detect_depth(img: &Rgb, geo: &Geometry, p: &DepthParams) -> Result<DepthS
     let food_box = open3(&food_box, bw, bh);
 
     // 3. Split touching items on the elevation f = edge distance + weighted height.
-    let mm_per_px = 1000.0 * (geo.cam_to_robot.translation.vector.z - plane[2]).abs() / geo.k.fx;
+    let mm_per_cell =
+        FINE as f64 * 1000.0 * (geo.cam_to_robot.translation.vector.z - plane[2]).abs() / geo.k.fx;
     let dist = distance_transform(&food_box, bw, bh);
     let elev: Vec<f32> = (0..bw * bh)
         .map(|j| {
             if !food_box[j] {
                 return f32::NEG_INFINITY;
             }
-            let (u, v) = (u0 + j % bw, v0 + j / bw);
-            let hm = height[v * w + u].max(0.0) * 1000.0;
-            (dist[j] * mm_per_px as f32) + p.height_weight as f32 * hm
+            let hm = height[j].max(0.0) * 1000.0;
+            (dist[j] * mm_per_cell as f32) + p.height_weight as f32 * hm
         })
         .collect();
-    let labels = persistence_watershed(&elev, bw, bh, p.split_mm as f32, p.min_area / 2);
+    let cells_min = p.min_area.div_ceil(FINE * FINE);
+    let labels = persistence_watershed(&elev, bw, bh, p.split_mm as f32, cells_min / 2);
     let mut groups: std::collections::HashMap<u32, Vec<usize>> = Default::default();
     for (j, &l) in labels.iter().enumerate() {
         if l != u32::MAX {
             groups.entry(l).or_default().push(j);
         }
     }
+    // Back to pixels: every pixel of a food cell (inside the image) belongs to its item.
     let mut food = vec![false; w * h];
     let mut segments = Vec::new();
     for js in groups.into_values() {
-        let pixels: Vec<u32> = js
-            .iter()
-            .map(|&j| ((v0 + j / bw) * w + u0 + j % bw) as u32)
-            .collect();
+        let mut pixels: Vec<u32> = Vec::with_capacity(js.len() * FINE * FINE);
+        let mut inner: Vec<f32> = Vec::with_capacity(js.len() * FINE * FINE);
+        for &j in &js {
+            let (u, v) = cell_px(j);
+            for y in v..(v + FINE).min(v1) {
+                for x in u..(u + FINE).min(u1) {
+                    pixels.push((y * w + x) as u32);
+                    inner.push(dist[j] * FINE as f32);
+                }
+            }
+        }
         for &i in &pixels {
             food[i as usize] = true;
         }
         if pixels.len() < p.min_area {
             continue;
         }
-        let inner: Vec<f32> = js.iter().map(|&j| dist[j]).collect();
         let Some(m) = moments(&pixels, w) else {
             continue;
         };
@@ -408,7 +425,6 @@ pub fn detect_depth(img: &Rgb, geo: &Geometry, p: &DepthParams) -> Result<DepthS
         segments,
         plane,
         plate: [pcx, pcy, pr],
-        height,
     })
 }
 
@@ -502,22 +518,19 @@ fn fit_plane(pts: &[[f64; 3]]) -> Option<[f64; 3]> {
     Some([s[0], s[1], s[2] - s[0] * mx - s[1] * my])
 }
 
-/// Median colour of the plate-surface pixels inside the box (one in 7), if any.
+/// Median colour of the plate-surface cells (one in 7); `pixel` maps a cell to its pixel.
 fn plate_colour(
     img: &Rgb,
     resid: &[f32],
-    u0: usize,
-    v0: usize,
-    bw: usize,
-    _bh: usize,
+    pixel: impl Fn(usize) -> usize,
     tol: f32,
 ) -> Option<[f64; 3]> {
     let mut ch: [Vec<u8>; 3] = Default::default();
     for (j, r) in resid.iter().enumerate().step_by(7) {
         if r.abs() < tol * 0.5 {
-            let px = img.px((v0 + j / bw) * img.w + u0 + j % bw);
-            for c in 0..3 {
-                ch[c].push(px[c]);
+            let px = img.px(pixel(j));
+            for (c, v) in ch.iter_mut().zip(px) {
+                c.push(v);
             }
         }
     }
@@ -525,9 +538,9 @@ fn plate_colour(
         return None;
     }
     let mut out = [0.0; 3];
-    for c in 0..3 {
-        let k = ch[c].len() / 2;
-        out[c] = *ch[c].select_nth_unstable(k).1 as f64;
+    for (o, c) in out.iter_mut().zip(ch.iter_mut()) {
+        let k = c.len() / 2;
+        *o = *c.select_nth_unstable(k).1 as f64;
     }
     Some(out)
 }
