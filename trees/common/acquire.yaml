@@ -35,15 +35,22 @@ trees:
 
   # After 3 failed attempts the operator removes the item by hand. The fork parks first
   # (out of the camera's view), and the item's pose is measured again, since a failed
-  # attempt may have pushed it; if it cannot be found again, the last pose is used. A
-  # removal that finds nothing there fails, and with it the tree.
+  # attempt may have pushed it (or a frozen item skated away: then the item nearest
+  # where it was is taken, as the operator would); if none is seen, the last pose is used. An
+  # item that hangs on the fork after a failed scoop is not on the plate: the operator
+  # takes it off the fork instead. A removal that finds nothing on the plate there nor on
+  # the fork fails, and with it the tree.
   remove_by_hand:
     Sequence:
       - Log: { message: "3 attempts failed; operator removes the item", value: "{item}" }
       - SubTree: { tree: park, _autoremap: true }
       - ForceSuccess:
-          SkeweringPose: { item: "{item}", pose: "{pose}", plate_z: "{plate_z}", roll: "{roll}" }
-      - RemoveItem: { pose: "{pose}" }
+          SkeweringPose: { item: "{item}", pose: "{pose}", plate_z: "{plate_z}", roll: "{roll}", search_px: 400.0 }
+      - Fallback:
+          - RemoveItem: { pose: "{pose}" }
+          - Sequence:
+              - Log: { message: "nothing on the plate there; the operator clears the fork", value: "{pose}" }
+              - RemoveFromFork: {}
 
   # Lift off whatever was last worked on, and park the fork beside the plate, out of the
   # overhead camera's view of the food. The first lift has no pose yet and is skipped.

@@ -29,12 +29,15 @@
 //!
 //! `Detect` writes `items`, a list with one entry per item, each a list of 7 numbers
 //! `[u_min, v_min, u_max, v_max, score, cx, cy]`: the box in overhead-image pixels
-//! (`u_max`, `v_max` exclusive), a score in [0, 1], and the mask centroid. The classical
-//! detector (plate = largest bright low-saturation region; food = pixels on it more
-//! saturated than the plate, or standing above its surface in depth; pixels more than
-//! `max_height` above the plate, like the fork, are never food; 4-connected components
-//! of at least `min_area` px) scores an item by the fraction of its box it fills. Items
-//! that touch merge into one detection.
+//! (`u_max`, `v_max` exclusive), a score in [0, 1] (the fraction of its box the item
+//! fills), and the mask centroid. The detector ([`detection`]) works on the overhead depth:
+//! the plate is the most populated flat level above the table (a plane fit plus a radial
+//! profile for the rim), food is what stands `min_height` above it and below `max_height`
+//! (the fork is higher), and touching items are separated by a persistence watershed on
+//! edge distance plus height (`split_mm`, `height_weight`); colour only adds the thin edges
+//! of items and serves a camera without depth (`use_depth: false`). Detect writes `count`
+//! 0 and fails when it sees the plate and no food on it; when it sees no plate it fails
+//! without writing `count`, so a tree can tell an empty plate from a blind camera.
 //!
 //! **ONNX detector contract** (for a learned `DetectOnnx` with the same outputs): input
 //! `image` u8 `[H, W, 3]` RGB, the overhead frame as captured; outputs `boxes` f32 `[N, 4]`
@@ -44,17 +47,20 @@
 //!
 //! ## Skewering pose
 //!
-//! `SkeweringPose` re-segments the overhead RGB-D frame inside the item's box, takes the
-//! mask pixel nearest the mask centroid as keypoint, its median depth over a 5×5 window,
+//! `SkeweringPose` detects again, takes the item whose box overlaps the given one most (or
+//! that lies under its centre, after a failed attempt pushed it), and as keypoint the pixel
+//! nearest the centroid among those at least 60% as deep inside the item as its innermost
+//! one (so a thin slice or a crescent is skewered inside), its median depth over a 5×5 window,
 //! and deprojects it to (x̂, ŷ, ẑ) in the robot frame (ẑ is the item's top). The major axis
 //! comes from the mask's second moments; γ̂ turns the fork's tine row (its y axis) onto
 //! it, wrapped to (−90°, 90°]. The output pose's orientation is the rotation γ̂ about z.
 //!
 //! ## Servo and the ServoNet contract
 //!
-//! The classical `Servo` finds the tine tips in the wrist RGB-D frame (steel-coloured
-//! pixels nearer than `fork_near`; the tips are the lowest rows, since the camera's up is
-//! the handle) and the item (points within `search_radius` of the skewering point, above
+//! The classical `Servo` finds the tine tips in the wrist RGB-D frame (of the regions of
+//! steel-coloured pixels nearer than `fork_near`, the nearest one, since a white plate or
+//! a pale item close below can pass the same tests; the tips are its lowest rows, since
+//! the camera's up is the handle) and the item (points within `search_radius` of the skewering point, above
 //! the plate, below the fork), deprojects both, and moves the fork in x/y by the
 //! difference (at most `max_step` per iteration) until the tips, projected to the food's
 //! height, are within `tolerance_px` of the food centre. This corrects the fork's shift in

@@ -296,6 +296,7 @@ impl SkeweringPose {
     const ROLL: u32 = Self::POSE + 1;
     const POINT: u32 = Self::POSE + 2;
     const PLATE_Z: u32 = Self::POSE + 3;
+    const SEARCH: u32 = Self::POSE + 4;
 }
 
 /// A detection box and a segment's box must overlap this much (IoU) to be one item, or
@@ -331,6 +332,14 @@ pub fn skewering_pose_decl() -> NodeDecl {
             Type::Float,
             "plate surface height under the skewering point, m",
         ))
+        .port(
+            PortDecl::input(
+                "search_px",
+                Type::Float,
+                "when no item overlaps the given box, take the item whose centroid is nearest its centre within this many pixels (0: never; for the operator's removal of an item that slid away)",
+            )
+            .default(0.0),
+        )
 }
 
 impl NodeImpl for SkeweringPose {
@@ -373,8 +382,17 @@ impl NodeImpl for SkeweringPose {
                 )
             })
             .max_by(|a, b| a.1.total_cmp(&b.1));
-        let seg = match best {
-            Some((s, o)) if o >= SAME_ITEM_IOU => s,
+        let search = ctx.f64(Self::SEARCH).unwrap_or(0.0);
+        let nearest = found
+            .segments
+            .iter()
+            .map(|s| (s, (s.det.cx - det.cx).hypot(s.det.cy - det.cy)))
+            .filter(|(_, d)| *d <= search)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(s, _)| s);
+        let seg = match (best, nearest) {
+            (Some((s, o)), _) if o >= SAME_ITEM_IOU => s,
+            (_, Some(s)) => s,
             _ => {
                 return ctx.fail(format!(
                     "no item where it was detected (best box overlap {:.2} < {SAME_ITEM_IOU}, none under its centre): it moved or went",

@@ -439,16 +439,16 @@ fn clear_plate_succeeds_only_when_detect_sees_no_food() {
 }
 
 #[test]
-fn a_removal_that_finds_nothing_fails_clear_plate_with_food_left() {
+fn a_removal_that_finds_nothing_fails_clear_plate() {
     let Some(s) = session_with(
-        "a_removal_that_finds_nothing_fails_clear_plate_with_food_left",
-        &[("items", "2")],
+        "a_removal_that_finds_nothing_fails_clear_plate",
+        &[("items", "1")],
     ) else {
         return;
     };
     // The first attempt has the operator take the item and then fails; the next two find
-    // no item at its box; the removal by hand then finds nothing at its pose. Before,
-    // that failure ended the loop and clear_plate reported SUCCESS with food left.
+    // no item at its box; the removal by hand then finds nothing on the plate nor on the
+    // fork. Before, that failure ended the loop and clear_plate reported SUCCESS.
     let yaml = clear_plate_tree(
         "    Sequence:\n      - SkeweringPose: { item: \"{item}\", pose: \"{pose}\" }\n      - RemoveItem: { pose: \"{pose}\" }\n      - AlwaysFailure: {}\n",
     );
@@ -457,11 +457,9 @@ fn a_removal_that_finds_nothing_fails_clear_plate_with_food_left() {
     assert_eq!(st, Status::Failure, "after {n} ticks");
     assert_eq!(
         r.int("count"),
-        Some(2),
+        Some(1),
         "the loop stopped on the removal, not on Detect"
     );
-    let left = detections(&s);
-    assert_eq!(left.len(), 1, "one item is still on the plate: {left:?}");
 }
 
 #[test]
