@@ -1,8 +1,8 @@
 //! Detection recall and precision against the simulated world's annotation.
 //!
 //! ```sh
-//! cargo run --release -p tines-skills --example detect_eval -- \
-//!     --seeds 1000..1050 config/plates/plate{1,2,3,4,5,6}.yaml plugins/skills/examples/detect_plates/*.yaml
+//! cargo run --release -p tines-sim --example detect_eval -- \
+//!     --seeds 1000..1050 config/plates/plate{1,2,3,4,5,6}.yaml plugins/sim/examples/detect_plates/*.yaml
 //! ```
 //!
 //! For each plate and seed: a fresh world, the fork parked out of view as the trees park
@@ -18,14 +18,14 @@ use std::path::PathBuf;
 
 use tines_sdk::services::Intrinsics;
 use tines_sim::{Catalog, ForkPose, Plate, SimConfig, World};
-// The detector's own source, compiled into this tool: linking the skills and the sim
-// libraries into one binary would clash (each carries a plugin entry point).
+// The skills plugin's detector, its own source compiled in here: the skills never depend
+// on the simulator (tests/plugin.rs checks), and the ground truth lives on this side.
 #[allow(dead_code)]
-#[path = "../src/detection.rs"]
+#[path = "../../skills/src/detection.rs"]
 mod detection;
 // (Lints that exempt a library's public API apply to a private module.)
 #[allow(dead_code, clippy::wrong_self_convention)]
-#[path = "../src/vision.rs"]
+#[path = "../../skills/src/vision.rs"]
 mod vision;
 
 use detection::{detect_depth, DepthParams};

@@ -6,13 +6,13 @@
 //! A detection counts when its skewering point lies on an item no earlier detection
 //! claimed; recall and precision must reach the thresholds below over each case's seeds.
 
-// The detector's own source, compiled into this test: linking the skills and the sim
-// libraries into one binary would clash (each carries a plugin entry point).
+// The skills plugin's detector, its own source compiled in here: the skills never depend
+// on the simulator (tests/plugin.rs checks), and the ground truth lives on this side.
 #[allow(dead_code)]
-#[path = "../src/detection.rs"]
+#[path = "../../skills/src/detection.rs"]
 mod detection;
 #[allow(dead_code, clippy::wrong_self_convention)]
-#[path = "../src/vision.rs"]
+#[path = "../../skills/src/vision.rs"]
 mod vision;
 
 use std::path::{Path, PathBuf};
@@ -130,7 +130,7 @@ fn finds_items_in_sauce() {
 #[test]
 fn finds_thin_pale_items_on_a_crowded_plate() {
     check(
-        "plugins/skills/examples/detect_plates/fresh_thin_pale.yaml",
+        "plugins/sim/examples/detect_plates/fresh_thin_pale.yaml",
         1000..1006,
         SimConfig::default(),
         0.97,
@@ -140,7 +140,7 @@ fn finds_thin_pale_items_on_a_crowded_plate() {
 #[test]
 fn finds_every_item_of_a_very_crowded_oily_plate() {
     check(
-        "plugins/skills/examples/detect_plates/fresh_oil_crowded.yaml",
+        "plugins/sim/examples/detect_plates/fresh_oil_crowded.yaml",
         1000..1006,
         SimConfig::default(),
         0.95,
