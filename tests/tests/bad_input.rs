@@ -653,6 +653,14 @@ fn the_sim_worlds_settings_are_range_checked_at_their_key() {
         ("{ft_noise_n: -0.1}", "`sim.ft_noise_n` must be between 0"),
         ("{max_speed_m_s: -1}", "`sim.max_speed_m_s` must be between"),
         (
+            "{fork_stiffness_n_per_mm: -4}",
+            "`sim.fork_stiffness_n_per_mm` must be between 0 and",
+        ),
+        (
+            "{tine_height_sd_mm: 1e9}",
+            "`sim.tine_height_sd_mm` must be between 0 and 10 mm",
+        ),
+        (
             "{overhead: {width: 0}}",
             "`sim.overhead.width` must be between 1 and 8192 px, got 0",
         ),
@@ -678,7 +686,7 @@ fn the_sim_worlds_settings_are_range_checked_at_their_key() {
                 .any(|l| l.contains("could not start either: robot, cam need `world`")),
             "{e:#?}"
         );
-        let problems = if sim.contains("height") { 2 } else { 1 };
+        let problems = if sim.contains("height:") { 2 } else { 1 };
         assert_eq!(e.len(), problems, "one per key, with the count: {e:#?}");
     }
 }

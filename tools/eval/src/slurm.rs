@@ -53,6 +53,9 @@ pub struct SlurmOptions {
 /// `DIR/slurm/sweep.json`: what `status` and a re-submission need.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct SlurmSweep {
+    /// `eval` (results) or `collect` (a dataset); what the tasks run and merge.
+    #[serde(default = "eval_kind")]
+    pub kind: String,
     pub shards: usize,
     /// Jobs in each shard, shard 1 first.
     pub shard_jobs: Vec<usize>,
@@ -69,6 +72,10 @@ pub struct Submission {
     pub merge_job: String,
     /// The shards (array task ids) it covered.
     pub tasks: Vec<usize>,
+}
+
+fn eval_kind() -> String {
+    "eval".into()
 }
 
 fn abs(p: &Path) -> Result<PathBuf, String> {
@@ -168,8 +175,14 @@ pub fn array_script(dir: &Path, s: &SlurmSweep) -> String {
         ],
     );
     let args: Vec<String> = s.eval_args.iter().map(|a| sh_quote(a)).collect();
+    // eval resumes with --resume; collect always resumes by (plate, seed).
+    let (verb, into) = if s.kind == "collect" {
+        ("collect", "--dataset")
+    } else {
+        ("eval", "--resume --out")
+    };
     format!(
-        "#!/bin/bash\n# One shard of a tines eval sweep per array task (written by `tines eval --slurm`).\n{head}set -euo pipefail\nshard=\"$SLURM_ARRAY_TASK_ID\"\necho \"tines eval shard $shard/{n} on $(hostname) at $(date -Is) (job $SLURM_JOB_ID)\"\n# --resume: a re-submitted or requeued task continues where it stopped.\nexec {tines} eval {args} --shard \"$shard/{n}\" --resume --out {out}/\"$shard\"\n",
+        "#!/bin/bash\n# One shard of a tines {verb} sweep per array task (written by `tines {verb} --slurm`).\n{head}set -euo pipefail\nshard=\"$SLURM_ARRAY_TASK_ID\"\necho \"tines {verb} shard $shard/{n} on $(hostname) at $(date -Is) (job $SLURM_JOB_ID)\"\n# A re-submitted or requeued task continues where it stopped.\nexec {tines} {verb} {args} --shard \"$shard/{n}\" {into} {out}/\"$shard\"\n",
         n = s.shards,
         tines = sh_quote(&s.tines),
         args = args.join(" "),
@@ -194,13 +207,85 @@ pub fn merge_script(dir: &Path, s: &SlurmSweep) -> String {
         ],
     );
     format!(
-        "#!/bin/bash\n# Merges the shards of a tines eval sweep (written by `tines eval --slurm`); runs after every\n# array task has ended, however it ended: missing jobs are reported, and `tines eval status`\n# re-submits what failed.\n{head}set -euo pipefail\ncd {dq}\nshopt -s nullglob\nshards=({sh}/*/)\ntmp={mg}.tmp.\"$SLURM_JOB_ID\"\nrm -rf \"$tmp\"\n{tines} eval merge \"${{shards[@]}}\" --out \"$tmp\"\nrm -rf {mg}\nmv \"$tmp\" {mg}\necho \"merged ${{#shards[@]}} shards into {mgd}\"\n",
+        "#!/bin/bash\n# Merges the shards of a tines eval sweep (written by `tines eval --slurm`); runs after every\n# array task has ended, however it ended: missing jobs are reported, and `tines eval status`\n# re-submits what failed.\n{head}set -euo pipefail\ncd {dq}\nshopt -s nullglob\nshards=({sh}/*/)\ntmp={mg}.tmp.\"$SLURM_JOB_ID\"\nrm -rf \"$tmp\"\n{tines} {verb} merge \"${{shards[@]}}\" {into} \"$tmp\"\nrm -rf {mg}\nmv \"$tmp\" {mg}\necho \"merged ${{#shards[@]}} shards into {mgd}\"\n",
         dq = sh_quote(&d),
         sh = sh_quote(&format!("{d}/{SHARDS_DIR}")),
         mg = sh_quote(&format!("{d}/{MERGED_DIR}")),
         mgd = dir.join(MERGED_DIR).display(),
         tines = sh_quote(&s.tines),
+        verb = if s.kind == "collect" { "collect" } else { "eval" },
+        into = if s.kind == "collect" { "--dataset" } else { "--out" },
     )
+}
+
+/// Describes the recording of `o` cut into `so.shards` tasks, each recording its share of
+/// the (seed, plate) runs into `OUT/shards/i`, and a merge that renumbers them into
+/// `OUT/merged` (see [`crate::collect::merge`]); writes `OUT/slurm/` and submits.
+pub fn submit_collect(
+    o: &crate::collect::CollectOptions,
+    out: &Path,
+    so: &SlurmOptions,
+) -> Result<String, String> {
+    let runs = o.seeds.len() * o.plates.len();
+    if runs == 0 {
+        return Err("collect --slurm: no (plate, seed) runs".into());
+    }
+    let n = so.shards.clamp(1, runs);
+    let shard_jobs: Vec<usize> = (1..=n)
+        .map(|i| (0..runs).filter(|k| k % n == i - 1).count())
+        .collect();
+    let join = |ps: &[PathBuf]| -> Result<String, String> {
+        Ok(ps
+            .iter()
+            .map(|p| abs(p).map(|p| p.display().to_string()))
+            .collect::<Result<Vec<_>, _>>()?
+            .join(","))
+    };
+    let mut args = vec![
+        abs(&o.tree)?.display().to_string(),
+        "--plates".into(),
+        join(&o.plates)?,
+        "--seeds".into(),
+        o.seeds
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(","),
+        "--rate".into(),
+        o.rate_hz.to_string(),
+    ];
+    if let Some(c) = &o.config {
+        args.extend(["--config".into(), abs(c)?.display().to_string()]);
+    }
+    for p in &o.plugin_path {
+        args.extend(["--plugin-path".into(), abs(p)?.display().to_string()]);
+    }
+    if let Some(m) = o.max_ticks {
+        args.extend(["--max-ticks".into(), m.to_string()]);
+    }
+    for (k, v) in &o.overrides {
+        if k.starts_with("services.") {
+            args.extend(["--set".into(), format!("{k}={v}")]);
+        } else {
+            args.extend([format!("--{k}"), v.clone()]);
+        }
+    }
+    let sweep = SlurmSweep {
+        kind: "collect".into(),
+        shards: n,
+        shard_jobs,
+        tines: tines_exe()?,
+        eval_args: args,
+        opts: so.opts.clone(),
+    };
+    submit_sweep(&abs(out)?, sweep, so)
+}
+
+fn tines_exe() -> Result<String, String> {
+    Ok(std::env::current_exe()
+        .map_err(|e| format!("cannot find the tines executable: {e}"))?
+        .display()
+        .to_string())
 }
 
 /// Describes the sweep of `o` cut into `so.shards` tasks, writes `DIR/slurm/`, and
@@ -215,17 +300,20 @@ pub fn submit(o: &EvalOptions, so: &SlurmOptions) -> Result<String, String> {
         .map(|i| shard(jobs.clone(), Some((i, n))).len())
         .collect();
     let dir = abs(&o.out)?;
-    let tines = std::env::current_exe()
-        .map_err(|e| format!("cannot find the tines executable: {e}"))?
-        .display()
-        .to_string();
     let sweep = SlurmSweep {
+        kind: eval_kind(),
         shards: n,
         shard_jobs,
-        tines,
+        tines: tines_exe()?,
         eval_args: eval_args(o)?,
         opts: so.opts.clone(),
     };
+    submit_sweep(&dir, sweep, so)
+}
+
+fn submit_sweep(dir: &Path, sweep: SlurmSweep, so: &SlurmOptions) -> Result<String, String> {
+    let dir = dir.to_path_buf();
+    let n = sweep.shards;
     let sdir = dir.join(SLURM_DIR);
     if let Some(old) = read_sweep(&dir)? {
         if old != sweep && !so.dry_run {
@@ -264,7 +352,7 @@ pub fn submit(o: &EvalOptions, so: &SlurmOptions) -> Result<String, String> {
 
 fn followup(dir: &Path, s: &Submission) -> String {
     format!(
-        "submitted array job {a} ({k} tasks: shards {spec}) and merge job {m} (after every task)\nfollow:   squeue -j {a},{m}    sacct -j {a},{m}    tines eval status {d}\nresults:  {d}/{MERGED_DIR}/tables.txt once job {m} has run\n",
+        "submitted array job {a} ({k} tasks: shards {spec}) and merge job {m} (after every task)\nfollow:   squeue -j {a},{m}    sacct -j {a},{m}    tines eval status {d}\nresults:  {d}/{MERGED_DIR}/ once job {m} has run\n",
         a = s.array_job,
         m = s.merge_job,
         k = s.tasks.len(),
@@ -457,7 +545,12 @@ pub fn status(dir: &Path) -> Result<Vec<ShardStatus>, String> {
     let mut out = Vec::new();
     for (k, &jobs) in sweep.shard_jobs.iter().enumerate() {
         let i = k + 1;
-        let results = crate::results::read(&dir.join(SHARDS_DIR).join(i.to_string())).len();
+        let part = dir.join(SHARDS_DIR).join(i.to_string());
+        let results = if sweep.kind == "collect" {
+            crate::collect::finished_runs(&part).len()
+        } else {
+            crate::results::read(&part).len()
+        };
         let word = sched.get(&i).cloned();
         let queued = word.as_deref().is_some_and(|w| {
             matches!(

@@ -62,7 +62,7 @@ fn path_tokens(text: &str) -> Vec<String> {
 
 /// Files a YAML file names (relative to its folder, or absolute), recursively through
 /// named YAML files; each once, as (name as written from the top file, path).
-fn named_files(top: &Path) -> Vec<(String, PathBuf)> {
+pub(crate) fn named_files(top: &Path) -> Vec<(String, PathBuf)> {
     let mut out: Vec<(String, PathBuf)> = Vec::new();
     let mut seen: BTreeSet<PathBuf> = BTreeSet::new();
     let mut stack: Vec<(String, PathBuf)> = vec![(String::new(), top.to_path_buf())];

@@ -40,6 +40,7 @@ fn options(dataset: &Path, overrides: &[(&str, &str)]) -> CollectOptions {
         rate_hz: 20.0,
         max_ticks: Some(20_000),
         stop: None,
+        shard: None,
     }
 }
 

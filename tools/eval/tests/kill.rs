@@ -51,6 +51,7 @@ fn collect_options(dataset: &Path) -> CollectOptions {
         rate_hz: 20.0,
         max_ticks: Some(20_000),
         stop: None,
+        shard: None,
     }
 }
 

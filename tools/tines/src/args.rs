@@ -203,6 +203,48 @@ pub fn cli() -> Command {
         .subcommand(session_args(run_args(
             Command::new("collect")
                 .about("Record a dataset: the tree once per (plate, seed); finished runs are skipped, unfinished ones recorded again; exit 1 when a run failed")
+                .args_conflicts_with_subcommands(true)
+                .subcommand_negates_reqs(true)
+                .subcommand(
+                    Command::new("merge")
+                        .about("Merge recording shards into one dataset in the paper's layout, renumbered in the collection's order")
+                        .arg(Arg::new("parts").value_name("PART_DIR").num_args(1..).required(true))
+                        .arg(
+                            Arg::new("dataset")
+                                .long("dataset")
+                                .value_name("DIR")
+                                .required(true)
+                                .help("The merged dataset (a new folder)"),
+                        ),
+                )
+                .arg(Arg::new("shard").long("shard").value_name("i/n").help("Record only this share of the (seed, plate) runs"))
+                .arg(
+                    Arg::new("slurm")
+                        .long("slurm")
+                        .action(ArgAction::SetTrue)
+                        .help("Submit to Slurm: one array task per shard into DATASET/shards/, then a merge into DATASET/merged"),
+                )
+                .arg(
+                    Arg::new("shards")
+                        .long("shards")
+                        .value_name("N")
+                        .value_parser(value_parser!(usize))
+                        .default_value("10")
+                        .help("With --slurm: array tasks (at most one per run)"),
+                )
+                .arg(
+                    Arg::new("slurm-opt")
+                        .long("slurm-opt")
+                        .value_name("KEY=VALUE")
+                        .action(ArgAction::Append)
+                        .help("With --slurm: an #SBATCH --KEY=VALUE line (repeatable)"),
+                )
+                .arg(
+                    Arg::new("dry-run")
+                        .long("dry-run")
+                        .action(ArgAction::SetTrue)
+                        .help("With --slurm: print the scripts and commands, submit nothing"),
+                )
                 .arg(tree_arg())
                 .arg(
                     Arg::new("plates")

@@ -605,19 +605,7 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
                 if o.shard.is_some() || o.resume {
                     return Err("--slurm cuts the sweep itself: leave out --shard and --resume (`tines eval status DIR --resubmit` continues a Slurm sweep)".into());
                 }
-                let mut opts = Vec::new();
-                for kv in a.values("slurm-opt") {
-                    // KEY=VALUE, or KEY alone for a flag such as `hold`.
-                    let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
-                    if k.is_empty() {
-                        return Err(format!(
-                            "--slurm-opt {kv}: expected KEY=VALUE, e.g. partition=cpu"
-                        ));
-                    }
-                    opts.push((k.trim_start_matches('-').to_owned(), v.to_owned()));
-                }
-                let hold = opts.iter().any(|(k, _)| k == "hold");
-                opts.retain(|(k, _)| k != "hold");
+                let (opts, hold) = slurm_opts(a)?;
                 let so = tines_eval::slurm::SlurmOptions {
                     shards: a.get::<usize>("shards").unwrap_or(10),
                     hold,
@@ -647,7 +635,51 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
     }
 }
 
+/// `--slurm-opt KEY=VALUE` pairs (KEY alone for a flag), and whether `hold` was asked.
+fn slurm_opts(a: &Cmd) -> Result<(Vec<(String, String)>, bool), String> {
+    let mut opts = Vec::new();
+    for kv in a.values("slurm-opt") {
+        let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
+        if k.is_empty() {
+            return Err(format!(
+                "--slurm-opt {kv}: expected KEY=VALUE, e.g. partition=cpu"
+            ));
+        }
+        opts.push((k.trim_start_matches('-').to_owned(), v.to_owned()));
+    }
+    let hold = opts.iter().any(|(k, _)| k == "hold");
+    opts.retain(|(k, _)| k != "hold");
+    Ok((opts, hold))
+}
+
 fn cmd_collect(a: &Cmd) -> Result<u8, String> {
+    if let Some(("merge", m)) = a.m.subcommand() {
+        let out = PathBuf::from(
+            m.get_one::<String>("dataset")
+                .ok_or("collect merge: --dataset DIR is required")?,
+        );
+        let parts: Vec<PathBuf> = m
+            .get_many::<String>("parts")
+            .map(|d| d.map(PathBuf::from).collect())
+            .unwrap_or_default();
+        let r = tines_eval::collect::merge(&parts, &out)?;
+        eprintln!(
+            "merged {} runs ({} records) from {} parts into {}{}",
+            r.runs,
+            r.records,
+            parts.len(),
+            out.display(),
+            if r.missing.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} runs of the collection are in none of them",
+                    r.missing.len()
+                )
+            }
+        );
+        return Ok(if r.missing.is_empty() { 0 } else { 1 });
+    }
     let so = a.session_options();
     let stop = Arc::new(AtomicBool::new(false));
     signals::install(
@@ -677,7 +709,28 @@ fn cmd_collect(a: &Cmd) -> Result<u8, String> {
         rate_hz: a.get::<f64>("rate").unwrap_or(20.0),
         max_ticks: a.get::<u64>("max-ticks"),
         stop: Some(stop),
+        shard: a
+            .value("shard")
+            .map(tines_eval::eval::parse_shard)
+            .transpose()?,
     };
+    if a.switch("slurm") {
+        if o.shard.is_some() {
+            return Err("--slurm cuts the collection itself: leave out --shard".into());
+        }
+        let (opts, hold) = slurm_opts(a)?;
+        let so = tines_eval::slurm::SlurmOptions {
+            shards: a.get::<usize>("shards").unwrap_or(10),
+            opts,
+            dry_run: a.switch("dry-run"),
+            hold,
+        };
+        out!(
+            "{}",
+            tines_eval::slurm::submit_collect(&o, &o.dataset, &so)?.trim_end()
+        );
+        return Ok(0);
+    }
     let rep = tines_eval::collect::run(&o)?;
     let records: u64 = rep.recorded.iter().map(|r| r.2).sum();
     eprintln!(

@@ -12,8 +12,11 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-slurm-{}", std::process::id()));
+/// One cluster at a time: the tests of this file take turns.
+static ONE_CLUSTER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tines-slurm-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
@@ -119,7 +122,8 @@ const SWEEP: [&str; 14] = [
 
 #[test]
 fn a_slurm_sweep_with_a_cancelled_task_resubmits_it_and_merges_like_a_local_run() {
-    let d = scratch();
+    let _turn = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let d = scratch("sweep");
     let cluster = Cluster::start(&d.join("cluster"));
     let tines = env!("CARGO_BIN_EXE_tines");
 
@@ -212,7 +216,7 @@ fn a_slurm_sweep_with_a_cancelled_task_resubmits_it_and_merges_like_a_local_run(
 
 #[test]
 fn dry_run_prints_the_scripts_and_submits_nothing() {
-    let d = scratch();
+    let d = scratch("dry");
     let (code, text, err) = out(Command::new(env!("CARGO_BIN_EXE_tines"))
         .current_dir(root())
         .arg("eval")
@@ -235,4 +239,106 @@ fn dry_run_prints_the_scripts_and_submits_nothing() {
     assert!(text.contains("sbatch --parsable --array=1-2"), "{text}");
     assert!(text.contains("--dependency=afterany:"), "{text}");
     assert!(!d.join("dry/slurm").exists(), "a dry run wrote files");
+}
+
+/// Every file under `dir`, relative, with its bytes (the lock file aside).
+fn tree_bytes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.file_name().is_some_and(|n| n != ".lock") {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn a_slurm_recording_merges_into_the_dataset_one_collection_writes() {
+    let _turn = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let d = scratch("collect");
+    let cluster = Cluster::start(&d.join("cluster"));
+    let tines = env!("CARGO_BIN_EXE_tines");
+    let rec = [
+        "collect",
+        "trees/collect.yaml",
+        "--plates",
+        "config/plates/train_a.yaml,config/plates/train_b.yaml",
+        "--seeds",
+        "0-1",
+        "--config",
+        "config/sim.yaml",
+        "--items",
+        "2",
+        "--max-ticks",
+        "20000",
+    ];
+    let local = d.join("local");
+    let (code, _, err) = out(cluster.cmd(tines).args(rec).arg("--dataset").arg(&local));
+    assert_eq!(code, 0, "{err}");
+
+    let sharded = d.join("sharded");
+    let (code, text, err) = out(cluster
+        .cmd(tines)
+        .args(rec)
+        .arg("--dataset")
+        .arg(&sharded)
+        .args(["--slurm", "--shards", "3"]));
+    assert_eq!(code, 0, "{err}");
+    let (_, merge) = ids(&text);
+    wait_gone(&cluster, &merge);
+    let (code, text, _) = out(cluster.cmd(tines).args(["eval", "status"]).arg(&sharded));
+    assert_eq!(code, 0, "{text}");
+    // The merge renumbers in the collection's own order: the same files, byte for byte,
+    // as the unsharded recording.
+    let a = tree_bytes(&local);
+    let b = tree_bytes(&sharded.join("merged"));
+    assert!(!a.is_empty());
+    assert_eq!(
+        a.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>(),
+        b.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>()
+    );
+    assert!(a == b, "the merged dataset differs from the unsharded one");
+
+    // A run in two parts is refused, and so is a part of another collection.
+    let (code, _, err) = out(cluster
+        .cmd(tines)
+        .args(["collect", "merge"])
+        .arg(sharded.join("shards/1"))
+        .arg(&local)
+        .arg("--dataset")
+        .arg(d.join("twice")));
+    assert_ne!(code, 0);
+    assert!(err.contains("is finished in both"), "{err}");
+    let other = d.join("other");
+    let (code, _, err) = out(cluster
+        .cmd(tines)
+        .args(rec)
+        .args([
+            "--set",
+            "services.world.config.sim.ft_noise_n=0.5",
+            "--shard",
+            "2/3",
+        ])
+        .arg("--dataset")
+        .arg(&other));
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = out(cluster
+        .cmd(tines)
+        .args(["collect", "merge"])
+        .arg(sharded.join("shards/1"))
+        .arg(&other)
+        .arg("--dataset")
+        .arg(d.join("mixed")));
+    assert_ne!(code, 0);
+    assert!(err.contains("not parts of the same collection"), "{err}");
 }

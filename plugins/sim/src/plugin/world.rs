@@ -343,6 +343,21 @@ pub fn check_world_config(cfg: &WorldConfig) -> Result<(), String> {
             " N/mm",
         );
         range(&k("max_speed_m_s"), s.max_speed_m_s, 1e-6, 10.0, " m/s");
+        // 0 is documented as a rigid fork; a negative or absurd stiffness is a mistake.
+        range(
+            &k("fork_stiffness_n_per_mm"),
+            s.fork_stiffness_n_per_mm,
+            0.0,
+            1e9,
+            " N/mm (0 = rigid)",
+        );
+        range(
+            &k("tine_height_sd_mm"),
+            s.tine_height_sd_mm,
+            0.0,
+            10.0,
+            " mm",
+        );
         range(
             &k("max_angular_speed_rad_s"),
             s.max_angular_speed_rad_s,
