@@ -22,6 +22,14 @@ fn scratch(tag: &str) -> PathBuf {
     d
 }
 
+fn plugin_dir() -> PathBuf {
+    std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
 /// Stops the cluster when the test ends, however it ends.
 struct Cluster {
     dir: PathBuf,
@@ -54,7 +62,11 @@ impl Cluster {
 
     fn cmd(&self, prog: &str) -> Command {
         let mut c = Command::new(prog);
-        c.env("SLURM_CONF", &self.conf).current_dir(root());
+        // The plugins are built beside this test binary (dev-dependencies); sbatch passes
+        // the environment on to the array tasks.
+        c.env("SLURM_CONF", &self.conf)
+            .env("TINES_PLUGIN_PATH", plugin_dir())
+            .current_dir(root());
         c
     }
 }
