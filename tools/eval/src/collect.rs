@@ -178,7 +178,7 @@ pub fn run(o: &CollectOptions) -> Result<CollectReport, String> {
                 rep.interrupted = true;
                 break 'runs;
             }
-            let mine = o.shard.is_none_or(|(i, n)| place % n == i - 1);
+            let mine = o.shard.is_none_or(|s| crate::eval::in_shard(place, s));
             place += 1;
             if !mine {
                 continue;

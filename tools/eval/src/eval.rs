@@ -147,11 +147,16 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     Ok((i, n))
 }
 
+/// Whether the job at `index` belongs to shard `(i, n)` (1-based): every `n`th from `i - 1`.
+pub fn in_shard(index: usize, (i, n): (usize, usize)) -> bool {
+    index % n == i - 1
+}
+
 /// The jobs of shard `(i, n)`: disjoint, and together the whole list.
 pub fn shard(jobs: Vec<Job>, s: Option<(usize, usize)>) -> Vec<Job> {
     match s {
         None => jobs,
-        Some((i, n)) => jobs.into_iter().filter(|j| j.index % n == i - 1).collect(),
+        Some(s) => jobs.into_iter().filter(|j| in_shard(j.index, s)).collect(),
     }
 }
 

@@ -82,21 +82,51 @@ fn abs(p: &Path) -> Result<PathBuf, String> {
     std::path::absolute(p).map_err(|e| format!("{}: {e}", p.display()))
 }
 
+/// Absolute paths, comma-separated (`--trees`, `--plates`).
+fn abs_list(ps: &[PathBuf]) -> Result<String, String> {
+    Ok(ps
+        .iter()
+        .map(|p| abs(p).map(|p| p.display().to_string()))
+        .collect::<Result<Vec<_>, _>>()?
+        .join(","))
+}
+
+/// The arguments eval and collect share: config, plugin folders, tick limit, and every
+/// override as the user gave it (`--set services...=v`, or a config flag `--plate v`).
+fn session_args(
+    config: Option<&Path>,
+    plugin_path: &[PathBuf],
+    max_ticks: Option<u64>,
+    overrides: &[(String, String)],
+) -> Result<Vec<String>, String> {
+    let mut a = Vec::new();
+    if let Some(c) = config {
+        a.extend(["--config".into(), abs(c)?.display().to_string()]);
+    }
+    for p in plugin_path {
+        a.extend(["--plugin-path".into(), abs(p)?.display().to_string()]);
+    }
+    if let Some(m) = max_ticks {
+        a.extend(["--max-ticks".into(), m.to_string()]);
+    }
+    for (k, v) in overrides {
+        if k.starts_with("services.") {
+            a.extend(["--set".into(), format!("{k}={v}")]);
+        } else {
+            a.extend([format!("--{k}"), v.clone()]);
+        }
+    }
+    Ok(a)
+}
+
 /// The `tines eval` arguments that reproduce `o` (paths made absolute, so a task runs the
 /// same sweep from any directory), without `--out`, `--shard` or `--resume`.
 pub fn eval_args(o: &EvalOptions) -> Result<Vec<String>, String> {
-    let join = |ps: &[PathBuf]| -> Result<String, String> {
-        Ok(ps
-            .iter()
-            .map(|p| abs(p).map(|p| p.display().to_string()))
-            .collect::<Result<Vec<_>, _>>()?
-            .join(","))
-    };
     let mut a = vec![
         "--trees".into(),
-        join(&o.trees)?,
+        abs_list(&o.trees)?,
         "--plates".into(),
-        join(&o.plates)?,
+        abs_list(&o.plates)?,
         "--seeds".into(),
         o.seeds.to_string(),
         "--jobs".into(),
@@ -105,22 +135,12 @@ pub fn eval_args(o: &EvalOptions) -> Result<Vec<String>, String> {
         o.rate_hz.to_string(),
         "--no-report".into(),
     ];
-    if let Some(c) = &o.config {
-        a.extend(["--config".into(), abs(c)?.display().to_string()]);
-    }
-    for p in &o.plugin_path {
-        a.extend(["--plugin-path".into(), abs(p)?.display().to_string()]);
-    }
-    if let Some(m) = o.max_ticks {
-        a.extend(["--max-ticks".into(), m.to_string()]);
-    }
-    for (k, v) in &o.overrides {
-        if k.starts_with("services.") {
-            a.extend(["--set".into(), format!("{k}={v}")]);
-        } else {
-            a.extend([format!("--{k}"), v.clone()]);
-        }
-    }
+    a.extend(session_args(
+        o.config.as_deref(),
+        &o.plugin_path,
+        o.max_ticks,
+        &o.overrides,
+    )?);
     Ok(a)
 }
 
@@ -232,19 +252,16 @@ pub fn submit_collect(
     }
     let n = so.shards.clamp(1, runs);
     let shard_jobs: Vec<usize> = (1..=n)
-        .map(|i| (0..runs).filter(|k| k % n == i - 1).count())
+        .map(|i| {
+            (0..runs)
+                .filter(|&k| crate::eval::in_shard(k, (i, n)))
+                .count()
+        })
         .collect();
-    let join = |ps: &[PathBuf]| -> Result<String, String> {
-        Ok(ps
-            .iter()
-            .map(|p| abs(p).map(|p| p.display().to_string()))
-            .collect::<Result<Vec<_>, _>>()?
-            .join(","))
-    };
     let mut args = vec![
         abs(&o.tree)?.display().to_string(),
         "--plates".into(),
-        join(&o.plates)?,
+        abs_list(&o.plates)?,
         "--seeds".into(),
         o.seeds
             .iter()
@@ -254,22 +271,12 @@ pub fn submit_collect(
         "--rate".into(),
         o.rate_hz.to_string(),
     ];
-    if let Some(c) = &o.config {
-        args.extend(["--config".into(), abs(c)?.display().to_string()]);
-    }
-    for p in &o.plugin_path {
-        args.extend(["--plugin-path".into(), abs(p)?.display().to_string()]);
-    }
-    if let Some(m) = o.max_ticks {
-        args.extend(["--max-ticks".into(), m.to_string()]);
-    }
-    for (k, v) in &o.overrides {
-        if k.starts_with("services.") {
-            args.extend(["--set".into(), format!("{k}={v}")]);
-        } else {
-            args.extend([format!("--{k}"), v.clone()]);
-        }
-    }
+    args.extend(session_args(
+        o.config.as_deref(),
+        &o.plugin_path,
+        o.max_ticks,
+        &o.overrides,
+    )?);
     let sweep = SlurmSweep {
         kind: "collect".into(),
         shards: n,
