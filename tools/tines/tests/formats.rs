@@ -3,6 +3,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::out;
+
 fn tines() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
     c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
@@ -15,15 +18,6 @@ fn scratch(name: &str, text: &str) -> PathBuf {
     let p = d.join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn out(c: &mut Command) -> (i32, String, String) {
-    let o = c.output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 #[test]

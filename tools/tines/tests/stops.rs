@@ -7,6 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::out;
+
 fn tines() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
     c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
@@ -31,15 +34,6 @@ fn plugin_dir() -> PathBuf {
         .parent()
         .unwrap()
         .join("deps")
-}
-
-fn out(c: &mut Command) -> (i32, String, String) {
-    let o = c.output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 /// A config with the test plugin's FakeRobot as `robot` (it says "FakeRobot: stop" on
