@@ -67,14 +67,17 @@ trees:
           MoveTo: { pose: "{pose}", height: 0.08, speed: 0.1 }
       - MoveTo: { pose: [0.32, 0.22, 0.15, 0, 0, 0, 1], height: 0.0, speed: 0.2 }
 
+  # The `name:`s are what `tines eval` and `tines inspect` read an attempt's start and
+  # outcome from (tools/eval's Anchors), with the entries item, p_vertical, p_angled,
+  # primitive, force_window and stopped_by; the Log messages are for people only.
   attempt_logged:
     Fallback:
       - Sequence:
-          - Log: { message: "attempt on item", value: "{item}" }
+          - Log: { name: attempt_begins, message: "attempt on item", value: "{item}" }
           - SubTree: { tree: attempt, _autoremap: true }
-          - Log: { message: "outcome", value: "acquired" }
+          - Log: { name: attempt_acquired, message: "outcome", value: "acquired" }
       - Sequence:
-          - Log: { message: "outcome", value: "failed" }
+          - Log: { name: attempt_failed, message: "outcome", value: "failed" }
           - SubTree: { tree: lift, _autoremap: true }
           - AlwaysFailure: {}
 

@@ -129,6 +129,8 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
             failure: None,
         },
         trace,
+        spans: trace,
+        observer: None,
         halted_this_tick: 0,
         bts: c.bts,
         stale: Vec::new(),

@@ -23,6 +23,7 @@ mod control;
 pub mod diag;
 pub mod format;
 pub mod node;
+pub mod observe;
 pub mod outline;
 pub mod registry;
 pub mod run;
@@ -41,6 +42,7 @@ pub use node::{
     Condition, HookCtx, Node, NodeFactory, NodeHooks, NodeInit, NodeKind, NodeSpec, PortDir,
     PortSpec, Pre, TickCtx,
 };
+pub use observe::Observer;
 pub use outline::Outline;
 pub use registry::{Enums, Registry, Scripting};
 pub use status::Status;

@@ -208,7 +208,11 @@ pub(crate) struct EngineNode {
 pub(crate) struct Core {
     pub nodes: Vec<EngineNode>,
     pub env: Env,
+    /// Per-node trace path on (tracing spans or an observer wants node results).
     pub trace: bool,
+    /// Tracing spans per node (a subscriber wants `tines::node` at debug level).
+    pub spans: bool,
+    pub observer: Option<Box<dyn crate::observe::Observer>>,
     pub halted_this_tick: usize,
     pub bts: Vec<BtSlot>,
     /// Slots whose used tree waits for [`Tree::tidy`].
@@ -256,10 +260,19 @@ impl Core {
     #[inline(never)]
     fn tick_node_traced(&mut self, id: u32) -> Status {
         let n = &self.nodes[id as usize];
-        let span = tracing::debug_span!(target: "tines::node", "node", path = %n.info.path, node_type = %n.info.type_name, status = tracing::field::Empty);
+        let was_running = n.running;
+        let span = if self.spans {
+            tracing::debug_span!(target: "tines::node", "node", path = %n.info.path, node_type = %n.info.type_name, status = tracing::field::Empty)
+        } else {
+            tracing::Span::none()
+        };
         let _enter = span.enter();
+        let started = self.observer.is_some().then(std::time::Instant::now);
         let s = self.tick_node_inner(id);
         span.record("status", s.as_str());
+        if let (Some(o), Some(t0)) = (self.observer.as_mut(), started) {
+            o.status(id, s, was_running, t0.elapsed(), &self.env.bb);
+        }
         s
     }
 
@@ -389,6 +402,9 @@ impl Core {
     #[inline(never)]
     fn report_failure(&mut self, id: u32) {
         if let Some(reason) = self.env.failure.take() {
+            if let Some(o) = self.observer.as_mut() {
+                o.failure(id, &reason);
+            }
             tracing::warn!(target: "tines::node", node = %self.nodes[id as usize].info.path, "failed: {reason}");
         }
     }
@@ -427,7 +443,7 @@ impl Core {
                 .expect("a node is halted from inside its own tick");
             self.halt_hooked(id, &mut h);
             self.hooked[ix as usize] = Some(h);
-            tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].info.path, "halted");
+            self.observe_halt(id);
             return;
         }
         n.running = false;
@@ -452,6 +468,13 @@ impl Core {
             Body::Hooked(_) | Body::Busy => {
                 unreachable!("a node is halted from inside its own tick")
             }
+        }
+        self.observe_halt(id);
+    }
+
+    fn observe_halt(&mut self, id: u32) {
+        if let Some(o) = self.observer.as_mut() {
+            o.halted(id);
         }
         tracing::debug!(target: "tines::node", node = %self.nodes[id as usize].info.path, "halted");
     }
@@ -511,10 +534,16 @@ impl Tree {
         self.core.wake = false;
         self.ticks += 1;
         if self.core.trace {
+            if let Some(o) = self.core.observer.as_mut() {
+                o.tick_start(self.ticks, now);
+            }
             let span = tracing::debug_span!(target: "tines::tick", "tick", n = self.ticks, status = tracing::field::Empty);
             let _enter = span.enter();
             let s = self.root.tick(&mut self.core);
             span.record("status", s.as_str());
+            if let Some(o) = self.core.observer.as_mut() {
+                o.tick_end(self.ticks, now, Some(s), &self.core.env.bb);
+            }
             s
         } else {
             self.root.tick(&mut self.core)
@@ -554,6 +583,9 @@ impl Tree {
     pub fn halt(&mut self) -> usize {
         self.core.halted_this_tick = 0;
         self.root.halt(&mut self.core);
+        if let Some(o) = self.core.observer.as_mut() {
+            o.tick_end(self.ticks, self.core.env.now, None, &self.core.env.bb);
+        }
         self.core.halted_this_tick
     }
 
@@ -612,7 +644,43 @@ impl Tree {
     /// Turns per-node tracing spans on or off (they are off unless a subscriber wants
     /// `tines::node` at debug level when the tree is built).
     pub fn set_node_tracing(&mut self, on: bool) {
-        self.core.trace = on;
+        self.core.spans = on;
+        self.core.trace = on || self.core.observer.is_some();
+    }
+
+    /// Attaches an observer (a run record, a live view) that hears every node result,
+    /// halt and tick end from now on; `None` detaches it and returns the old one.
+    pub fn set_observer(
+        &mut self,
+        observer: Option<Box<dyn crate::observe::Observer>>,
+    ) -> Option<Box<dyn crate::observe::Observer>> {
+        let old = std::mem::replace(&mut self.core.observer, observer);
+        self.core.trace = self.core.spans || self.core.observer.is_some();
+        old
+    }
+
+    /// The blackboard entries each engine node's ports are bound to, in index order
+    /// (an observer tells which node wrote an entry).
+    pub fn node_slots(&self) -> impl Iterator<Item = Vec<crate::blackboard::SlotId>> + '_ {
+        self.core.nodes.iter().map(|n| {
+            n.info
+                .bindings
+                .iter()
+                .filter_map(|b| match b {
+                    Binding::Slot(s) => Some(*s),
+                    _ => None,
+                })
+                .collect()
+        })
+    }
+
+    /// Engine path and type of every engine node, in index order (the ids an
+    /// [`crate::observe::Observer`] hears).
+    pub fn node_paths(&self) -> impl Iterator<Item = (&str, &str)> {
+        self.core
+            .nodes
+            .iter()
+            .map(|n| (&*n.info.path, &*n.info.type_name))
     }
 }
 

@@ -45,6 +45,8 @@ pub struct EvalOptions {
     pub bench: bool,
     /// Set (e.g. by Ctrl-C) to halt running jobs and stop; halted jobs are not recorded.
     pub stop: Option<Arc<AtomicBool>>,
+    /// The node names and entries each job's attempt timeline is read from.
+    pub anchors: trace::Anchors,
 }
 
 /// One tree × plate × seed.
@@ -160,6 +162,18 @@ pub fn shard(jobs: Vec<Job>, s: Option<(usize, usize)>) -> Vec<Job> {
     }
 }
 
+/// Each job's run record, in its folder.
+pub const RUN_RECORD: &str = "run-record.jsonl";
+
+/// A run's outcome as the run record's end line names it.
+pub fn outcome_name(o: &RunOutcome) -> String {
+    match o {
+        RunOutcome::Finished(s) => s.as_str().to_string(),
+        RunOutcome::TickLimit { .. } => "TICK_LIMIT".into(),
+        RunOutcome::Interrupted { .. } => "INTERRUPTED".into(),
+    }
+}
+
 /// A writer shared by the trace layer and the job, so the job can flush it at the end.
 #[derive(Clone)]
 struct Shared(Arc<Mutex<std::io::BufWriter<std::fs::File>>>);
@@ -194,6 +208,8 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
         Err(e) => return Done::Error(format!("cannot create {}: {e}", trace_path.display())),
     };
     let w = Shared(Arc::new(Mutex::new(std::io::BufWriter::new(file))));
+    let run_record = dir.join(RUN_RECORD);
+    let record_events = tines_record::recorder::RecordLayer::unbound();
     let layer = {
         let w = w.clone();
         tracing_subscriber::fmt::layer()
@@ -210,7 +226,9 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
     };
     let start = Instant::now();
     let outcome = tracing::subscriber::with_default(
-        tracing_subscriber::registry().with(layer),
+        tracing_subscriber::registry()
+            .with(layer)
+            .with(record_events.clone().filtered()),
         || -> Result<_, String> {
             let mut overrides = o.overrides.clone();
             overrides.extend(sim_record::job_overrides(
@@ -242,7 +260,21 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
                 stop: Some(stop.clone()),
                 ..RunOptions::default()
             };
+            let recorder = tines_record::Recorder::create(
+                Some(&run_record),
+                &loaded.tree,
+                &loaded.outline,
+                &tines_record::RecordOptions {
+                    tree_file: job.tree.display().to_string(),
+                    rate_hz: o.rate_hz,
+                    simulated_time: true,
+                    ..Default::default()
+                },
+            )?;
+            record_events.bind(&recorder);
+            loaded.tree.set_observer(Some(recorder.observer()));
             let report = session.run(&mut loaded.tree, &ro)?;
+            recorder.finish(&outcome_name(&report.outcome), report.ticks, report.clock)?;
             // Nodes go before the services they use; the world flushes its record on drop.
             drop(loaded);
             drop(session);
@@ -272,7 +304,8 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
             summary.left_on_plate
         );
     }
-    if let Ok(ts) = trace::read(&trace_path) {
+    if let Ok(rec) = tines_record::read(&run_record) {
+        let ts = trace::from_record(&rec, &o.anchors);
         if let Ok(j) = serde_json::to_string(&ts) {
             let _ = std::fs::write(dir.join("summary.json"), j);
         }

@@ -1,5 +1,6 @@
-//! `tines inspect RUN`: a run's trace (the JSON lines of `tines run --trace-json`, or an
-//! eval job folder holding `trace.jsonl` and `record.jsonl`) as a per-attempt timeline,
+//! `tines inspect RUN`: a run's record (`tines run --run-record`, or an eval job folder
+//! holding `run-record.jsonl` and the world's `record.jsonl`; a JSON-lines trace of
+//! `--trace-json` is still read) as a per-attempt timeline,
 //! per-node time and status counts, and the tree drawn with each node's counts; and its
 //! export as Chrome trace-event JSON (Perfetto opens it).
 
@@ -13,12 +14,28 @@ use serde_json::{json, Value};
 use crate::sim_record;
 use crate::trace::{self, NodeStat};
 
-/// The trace file of a run: the file itself, or `trace.jsonl` in a job folder.
+/// The file of a run: the file itself, or in a job folder its run record (else, in a
+/// folder from before run records, `trace.jsonl`).
 pub fn trace_file(run: &Path) -> PathBuf {
     if run.is_dir() {
+        let rec = run.join(crate::eval::RUN_RECORD);
+        if rec.exists() {
+            return rec;
+        }
         run.join("trace.jsonl")
     } else {
         run.to_path_buf()
+    }
+}
+
+/// A run's summary from a run record (read by the node names and entries `anchors`
+/// gives) or a JSON-lines trace.
+pub fn summary_of(file: &Path, anchors: &trace::Anchors) -> Result<trace::TraceSummary, String> {
+    if tines_record::read::is_run_record(file) {
+        let rec = tines_record::read(file)?;
+        Ok(trace::from_record(&rec, anchors))
+    } else {
+        trace::read(file)
     }
 }
 
@@ -83,7 +100,7 @@ impl Trie {
 /// The whole text of `tines inspect`.
 pub fn inspect(run: &Path, record: Option<&Path>) -> Result<String, String> {
     let tf = trace_file(run);
-    let ts = trace::read(&tf)?;
+    let ts = summary_of(&tf, &trace::Anchors::default())?;
     let rec_path = record.map(Path::to_path_buf).or_else(|| {
         tf.parent()
             .map(|d| d.join("record.jsonl"))
@@ -232,9 +249,18 @@ pub fn parse_timestamp_us(t: &str) -> Option<f64> {
     Some(((days as f64 * 86400.0) + h * 3600.0 + mi * 60.0 + sec) * 1e6)
 }
 
-/// Writes Chrome trace-event JSON: a complete event per closed node or tick span (its
+/// Writes Chrome trace-event JSON. From a run record: see [`tines_record::chrome`].
+/// From a JSON-lines trace: a complete event per closed node or tick span (its
 /// start taken as the close time less busy and idle time), an instant event per log line.
 pub fn export_chrome(trace_path: &Path, out: &Path) -> Result<usize, String> {
+    if tines_record::read::is_run_record(trace_path) {
+        let rec = tines_record::read(trace_path)?;
+        let v = tines_record::chrome::to_chrome(&rec);
+        let n = v["traceEvents"].as_array().map_or(0, Vec::len);
+        let text = serde_json::to_string(&v).map_err(|e| e.to_string())?;
+        std::fs::write(out, text).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+        return Ok(n);
+    }
     let f = std::fs::File::open(trace_path)
         .map_err(|e| format!("cannot read {}: {e}", trace_path.display()))?;
     let mut events: Vec<Value> = Vec::new();

@@ -46,13 +46,18 @@ pub struct ReportData {
     pub jobs_with_trace: usize,
 }
 
-/// A job's trace summary: `summary.json`, else parsed from `trace.jsonl`.
+/// A job's trace summary: `summary.json`, else read from its run record (or, for a
+/// job folder from before run records, `trace.jsonl`).
 pub fn job_summary(dir: &Path) -> Option<TraceSummary> {
     if let Some(s) = std::fs::read_to_string(dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
     {
         return Some(s);
+    }
+    let r = dir.join(crate::eval::RUN_RECORD);
+    if let Ok(rec) = tines_record::read(&r) {
+        return Some(trace::from_record(&rec, &trace::Anchors::default()));
     }
     let t = dir.join("trace.jsonl");
     t.exists().then(|| trace::read(&t).ok()).flatten()

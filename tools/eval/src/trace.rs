@@ -291,3 +291,204 @@ mod tests {
         assert_eq!(a.failed.as_deref(), Some("OnFork: no food on the fork"));
     }
 }
+
+/// Where the attempt timeline is read from in a run record: node names (`name:` in the
+/// tree) and blackboard keys, never log text. The defaults are the names the shipped
+/// bite-acquisition trees give (see `trees/common/acquire.yaml`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Anchors {
+    /// A node that finishes (SUCCESS) when an attempt begins.
+    pub attempt: String,
+    /// Nodes whose SUCCESS says how the attempt ended.
+    pub acquired: String,
+    pub failed: String,
+    /// Blackboard keys: the attempt's target (its value when the attempt begins), and
+    /// the values written during it.
+    pub target: String,
+    pub p_vertical: String,
+    pub p_angled: String,
+    pub decision: String,
+    pub force_window: String,
+    pub stopped_by: String,
+    /// The plugin event the probe sends on contact, and its fields.
+    pub probe_event: String,
+}
+
+impl Default for Anchors {
+    fn default() -> Self {
+        Anchors {
+            attempt: "attempt_begins".into(),
+            acquired: "attempt_acquired".into(),
+            failed: "attempt_failed".into(),
+            target: "item".into(),
+            p_vertical: "p_vertical".into(),
+            p_angled: "p_angled".into(),
+            decision: "primitive".into(),
+            force_window: "force_window".into(),
+            stopped_by: "stopped_by".into(),
+            probe_event: "probe contact".into(),
+        }
+    }
+}
+
+impl Anchors {
+    /// Sets one anchor from `field=name` (eval's `--anchor`).
+    pub fn set(&mut self, kv: &str) -> Result<(), String> {
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| format!("--anchor {kv}: expected FIELD=NAME"))?;
+        let slot = match k {
+            "attempt" => &mut self.attempt,
+            "acquired" => &mut self.acquired,
+            "failed" => &mut self.failed,
+            "target" => &mut self.target,
+            "p_vertical" => &mut self.p_vertical,
+            "p_angled" => &mut self.p_angled,
+            "decision" => &mut self.decision,
+            "force_window" => &mut self.force_window,
+            "stopped_by" => &mut self.stopped_by,
+            "probe_event" => &mut self.probe_event,
+            _ => return Err(format!("--anchor {kv}: unknown field `{k}` (attempt, acquired, failed, target, p_vertical, p_angled, decision, force_window, stopped_by, probe_event)")),
+        };
+        *slot = v.to_string();
+        Ok(())
+    }
+}
+
+/// A blackboard key matches an anchor by its name, in the root tree or any SubTree.
+fn key_is(key: &str, want: &str) -> bool {
+    key == want || key.rsplit_once('/').is_some_and(|(_, k)| k == want)
+}
+
+/// The summary of a run record: node counts and times from its status lines, attempts
+/// from the nodes and entries `anchors` names.
+pub fn from_record(rec: &tines_record::RunRecord, anchors: &Anchors) -> TraceSummary {
+    use tines_record::format::{value_numbers, value_text};
+    use tines_record::Record;
+    let defs = rec.nodes();
+    let named = |name: &str| -> Vec<bool> {
+        defs.iter()
+            .map(|n| n.name.as_deref() == Some(name))
+            .collect()
+    };
+    let (is_attempt, is_acquired, is_failed) = (
+        named(&anchors.attempt),
+        named(&anchors.acquired),
+        named(&anchors.failed),
+    );
+    let flag = |v: &[bool], id: u32| v.get(id as usize).copied().unwrap_or(false);
+    let mut s = TraceSummary::default();
+    let mut index: std::collections::HashMap<u32, usize> = Default::default();
+    let mut target: Option<String> = None;
+    for r in &rec.records {
+        match r {
+            Record::Status {
+                tick,
+                node,
+                status,
+                busy_us,
+                runs,
+                reason,
+                ..
+            } => {
+                s.ticks = s.ticks.max(*tick);
+                let def = defs.get(*node as usize);
+                let i = *index.entry(*node).or_insert_with(|| {
+                    s.nodes.push(NodeStat {
+                        path: def.map(|d| d.path.clone()).unwrap_or_default(),
+                        node_type: def.map(|d| d.ty.clone()).unwrap_or_default(),
+                        ..Default::default()
+                    });
+                    s.nodes.len() - 1
+                });
+                let n = &mut s.nodes[i];
+                n.running += runs;
+                n.busy_ns += (busy_us * 1e3).round() as u64;
+                match status.as_str() {
+                    "SUCCESS" => n.success += 1,
+                    "FAILURE" => n.failure += 1,
+                    "RUNNING" => n.running += 1,
+                    _ => {}
+                }
+                if status == "SUCCESS" && flag(&is_attempt, *node) {
+                    s.attempts.push(TraceAttempt {
+                        tick: *tick,
+                        target: target.clone().unwrap_or_default(),
+                        ..Default::default()
+                    });
+                    continue;
+                }
+                let Some(a) = s.attempts.last_mut() else {
+                    continue;
+                };
+                if status == "SUCCESS" && a.outcome.is_none() {
+                    if flag(&is_acquired, *node) {
+                        a.outcome = Some("acquired".into());
+                    } else if flag(&is_failed, *node) {
+                        a.outcome = Some("failed".into());
+                    }
+                }
+                if let (Some(why), true, None, None) =
+                    (reason, status == "FAILURE", &a.failed, &a.outcome)
+                {
+                    let ty = def.map_or("?", |d| d.ty.as_str());
+                    a.failed = Some(format!("{ty}: {why}"));
+                }
+            }
+            Record::Halt {
+                tick,
+                node,
+                runs,
+                busy_us,
+                ..
+            } => {
+                s.ticks = s.ticks.max(*tick);
+                if let Some(&i) = index.get(node) {
+                    s.nodes[i].running += runs;
+                    s.nodes[i].busy_ns += (busy_us * 1e3).round() as u64;
+                }
+            }
+            Record::Write {
+                key, value, tick, ..
+            } => {
+                s.ticks = s.ticks.max(*tick);
+                if key_is(key, &anchors.target) {
+                    target = Some(value_text(value));
+                }
+                let Some(a) = s.attempts.last_mut() else {
+                    continue;
+                };
+                if key_is(key, &anchors.p_vertical) {
+                    a.p_vertical = value.as_f64();
+                } else if key_is(key, &anchors.p_angled) {
+                    a.p_angled = value.as_f64();
+                } else if key_is(key, &anchors.decision) {
+                    a.decision = Some(value_text(value));
+                } else if key_is(key, &anchors.force_window) {
+                    a.force_window = value_numbers(value);
+                } else if key_is(key, &anchors.stopped_by) {
+                    a.stopped_by = Some(value_text(value));
+                }
+            }
+            Record::Event {
+                message,
+                fields,
+                tick,
+                ..
+            } if *message == anchors.probe_event => {
+                s.ticks = s.ticks.max(*tick);
+                let num = |k: &str| fields.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
+                if let Some(a) = s.attempts.last_mut() {
+                    a.probe = Some(Probe {
+                        peak_force: num("peak_force"),
+                        contact_z: num("contact_z"),
+                        onset_stamp: num("onset_stamp"),
+                    });
+                }
+            }
+            Record::Tick { tick, .. } | Record::End { tick, .. } => s.ticks = s.ticks.max(*tick),
+            _ => {}
+        }
+    }
+    s
+}

@@ -219,3 +219,107 @@ fn report_contains_every_plot_and_inspect_reads_a_job() {
         serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
     assert_eq!(v["traceEvents"].as_array().unwrap().len(), n);
 }
+
+/// The `Attempts` part of `tines inspect` (the rest holds wall-clock times).
+fn timeline(text: &str) -> String {
+    text.lines()
+        .skip_while(|l| !l.starts_with("Attempts"))
+        .take_while(|l| !l.starts_with("Node types"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Copies `trees/` to `dir/trees` with every `message:` of every `Log` replaced, and
+/// links `dir/models` to the models (the trees name them relative to themselves).
+fn trees_with_other_log_messages(dir: &Path) -> usize {
+    let src = root().join("trees");
+    let mut changed = 0;
+    for sub in ["", "common"] {
+        std::fs::create_dir_all(dir.join("trees").join(sub)).unwrap();
+        for e in std::fs::read_dir(src.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_none_or(|x| x != "yaml") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).unwrap();
+            let mut out = String::new();
+            for (i, piece) in text.split("message: \"").enumerate() {
+                if i == 0 {
+                    out.push_str(piece);
+                    continue;
+                }
+                let (_, rest) = piece.split_once('"').unwrap();
+                changed += 1;
+                out.push_str(&format!("message: \"renamed log line {changed}\"{rest}"));
+            }
+            std::fs::write(
+                dir.join("trees").join(sub).join(p.file_name().unwrap()),
+                out,
+            )
+            .unwrap();
+        }
+    }
+    std::os::unix::fs::symlink(root().join("models"), dir.join("models")).unwrap();
+    changed
+}
+
+#[test]
+fn renaming_every_log_message_changes_no_table_report_or_timeline() {
+    let (dir, rs) = baseline();
+    let renamed = scratch("renamed-logs");
+    let n = trees_with_other_log_messages(&renamed);
+    assert!(n >= 15, "only {n} Log messages rewritten");
+    let out = renamed.join("eval");
+    let o = options(&out);
+    let rep = eval::run(&EvalOptions {
+        trees: o
+            .trees
+            .iter()
+            .map(|t| renamed.join("trees").join(t.file_name().unwrap()))
+            .collect(),
+        ..o
+    })
+    .unwrap();
+    assert!(rep.errors.is_empty(), "{:?}", rep.errors);
+    let rs2 = results::read(&out);
+    assert_eq!(comparable(&rs2), comparable(rs));
+    assert_eq!(Tables::of(&rs2).render(), Tables::of(rs).render());
+    let (d1, d2) = (
+        tines_eval::report::collect(dir, rs),
+        tines_eval::report::collect(&out, &rs2),
+    );
+    assert!(!d1.probes.is_empty());
+    assert_eq!(format!("{:?}", d2.probes), format!("{:?}", d1.probes));
+    assert_eq!(
+        d2.node_time.keys().collect::<Vec<_>>(),
+        d1.node_time.keys().collect::<Vec<_>>()
+    );
+    for r in rs {
+        let a = tines_eval::inspect::inspect(&dir.join(&r.dir), None).unwrap();
+        let b = tines_eval::inspect::inspect(&out.join(&r.dir), None).unwrap();
+        assert!(timeline(&a).contains("outcome: "), "{a}");
+        assert_eq!(timeline(&b), timeline(&a), "{}", r.job);
+    }
+    // The run record's timeline is the one the old log-text reader saw in the same run.
+    for r in rs {
+        let job = dir.join(&r.dir);
+        let from_logs = tines_eval::trace::read(&job.join("trace.jsonl")).unwrap();
+        let rec = tines_record::read(&job.join(eval::RUN_RECORD)).unwrap();
+        let from_record = tines_eval::trace::from_record(&rec, &Default::default());
+        let key = |s: &tines_eval::trace::TraceSummary| {
+            s.attempts
+                .iter()
+                .map(|a| {
+                    (
+                        a.tick,
+                        a.outcome.clone(),
+                        a.p_vertical,
+                        a.probe.clone(),
+                        a.force_window.clone(),
+                    )
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(key(&from_record), key(&from_logs), "{}", r.job);
+    }
+}

@@ -105,8 +105,51 @@ pub fn cli() -> Command {
                         .long("trace-chrome")
                         .value_name("FILE")
                         .help("Write a Chrome trace (Perfetto, chrome://tracing)"),
+                )
+                .arg(
+                    Arg::new("run-record")
+                        .long("run-record")
+                        .value_name("FILE")
+                        .help("Write the run record (docs/run-record.md): tree, transitions, blackboard writes, events"),
+                )
+                .arg(
+                    Arg::new("full-tensors")
+                        .long("full-tensors")
+                        .action(ArgAction::SetTrue)
+                        .help("Record tensors whole in the run record (images too), not only shape and summary"),
+                )
+                .arg(
+                    Arg::new("view")
+                        .long("view")
+                        .value_name("ADDR:PORT")
+                        .help("Serve the live tree view at this address, e.g. 127.0.0.1:8765"),
+                )
+                .arg(
+                    Arg::new("view-hold")
+                        .long("view-hold")
+                        .value_name("SECONDS")
+                        .value_parser(value_parser!(f64))
+                        .allow_negative_numbers(true)
+                        .help("Keep serving the view this long after the run ends (Ctrl-C ends it sooner)"),
                 ),
         )))
+        .subcommand(
+            Command::new("view")
+                .about("Serve a recorded run (tines run --run-record) as a page to replay in a browser")
+                .arg(
+                    Arg::new("file")
+                        .value_name("RUN-RECORD")
+                        .required(true)
+                        .help("A run record, or an eval job folder"),
+                )
+                .arg(
+                    Arg::new("addr")
+                        .long("addr")
+                        .value_name("ADDR:PORT")
+                        .default_value("127.0.0.1:8765")
+                        .help("Where to serve the page"),
+                ),
+        )
         .subcommand(session_args(
             Command::new("validate")
                 .about("Load without ticking or starting services; print every problem as file:line:col")
@@ -351,6 +394,13 @@ fn eval_command() -> Command {
                     .long("plates")
                     .value_name("DIR|FILE,...")
                     .required(true),
+            )
+            .arg(
+                Arg::new("anchor")
+                    .long("anchor")
+                    .value_name("FIELD=NAME")
+                    .action(ArgAction::Append)
+                    .help("Where the attempt timeline is read from: a node name (attempt, acquired, failed) or entry (target, p_vertical, p_angled, decision, force_window, stopped_by) or plugin event (probe_event); defaults: the shipped trees' names"),
             )
             .arg(
                 Arg::new("seeds")

@@ -1,7 +1,7 @@
 //! The subcommands.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -74,6 +74,7 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "eval" => cmd_eval(&a),
         "collect" => cmd_collect(&a),
         "inspect" => cmd_inspect(m),
+        "view" => cmd_view(m),
         "completions" => {
             let shell = *m
                 .get_one::<clap_complete::Shell>("shell")
@@ -234,10 +235,20 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
     }
     let json = a.value("trace-json").map(PathBuf::from);
     let chrome = a.value("trace-chrome").map(PathBuf::from);
+    let run_record = a.value("run-record").map(PathBuf::from);
+    let view_addr = a.value("view").map(str::to_string);
+    let view_hold = match a.get::<f64>("view-hold") {
+        Some(s) if s.is_finite() && (0.0..=86_400.0).contains(&s) => s,
+        Some(s) => return Err(format!("--view-hold: expected 0 to 86400 seconds, got {s}")),
+        None => 0.0,
+    };
+    let record_events = (run_record.is_some() || view_addr.is_some())
+        .then(tines_record::recorder::RecordLayer::unbound);
     let _guards = logging::init(&LogOptions {
         filter: a.value("log"),
         trace_json: json.as_deref(),
         trace_chrome: chrome.as_deref(),
+        record: record_events.clone(),
     })?;
     // Installed before loading: a signal during a long model load still stops the run
     // before its first tick.
@@ -260,7 +271,35 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
         watchdog: Some(watchdog(deadline, &session, &main)),
         ..RunOptions::default()
     };
+    let recording = match &record_events {
+        Some(layer) => Some(start_recording(
+            layer,
+            &loaded,
+            run_record.as_deref(),
+            view_addr.as_deref(),
+            &tines_record::RecordOptions {
+                full_tensors: a.switch("full-tensors"),
+                tree_file: file.to_string(),
+                rate_hz: rate,
+                simulated_time: opts.simulated_time,
+            },
+        )?),
+        None => None,
+    };
+    if let Some((rec, _)) = &recording {
+        loaded.tree.set_observer(Some(rec.observer()));
+    }
     let report = session.run(&mut loaded.tree, &opts)?;
+    if let Some((rec, view)) = &recording {
+        rec.finish(
+            &tines_eval::eval::outcome_name(&report.outcome),
+            report.ticks,
+            report.clock,
+        )?;
+        if let Some(v) = view {
+            hold_view(v, view_hold, opts.stop.as_deref());
+        }
+    }
     let clock = if opts.simulated_time {
         "simulated"
     } else {
@@ -308,6 +347,78 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
     drop(loaded);
     drop(session);
     Ok(code)
+}
+
+/// Starts the run record and, if asked, the live view (whose address is printed).
+fn start_recording(
+    layer: &tines_record::recorder::RecordLayer,
+    loaded: &Loaded,
+    path: Option<&Path>,
+    view: Option<&str>,
+    o: &tines_record::RecordOptions,
+) -> Result<(tines_record::Recorder, Option<tines_record::view::View>), String> {
+    let rec = tines_record::Recorder::create(path, &loaded.tree, &loaded.outline, o)?;
+    layer.bind(&rec);
+    let view = match view {
+        Some(addr) => {
+            let (v, tx) = tines_record::view::serve_live(addr, rec.head())?;
+            rec.attach_view(tx);
+            eprintln!("tines: live view at http://{}/", v.addr);
+            Some(v)
+        }
+        None => None,
+    };
+    Ok((rec, view))
+}
+
+/// Keeps the view served `secs` after the run (a stop request ends it sooner).
+fn hold_view(v: &tines_record::view::View, secs: f64, stop: Option<&AtomicBool>) {
+    if secs <= 0.0 {
+        return;
+    }
+    eprintln!(
+        "tines: serving the view at http://{}/ for {secs} s more",
+        v.addr
+    );
+    let until = std::time::Instant::now() + Duration::from_secs_f64(secs);
+    while std::time::Instant::now() < until && !stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `tines view FILE`: serves a recorded run until Ctrl-C.
+fn cmd_view(m: &clap::ArgMatches) -> Result<u8, String> {
+    let file = Path::new(
+        m.get_one::<String>("file")
+            .ok_or("view: RUN-RECORD is required")?,
+    );
+    let file = tines_eval::inspect::trace_file(file);
+    // Read and checked first: a file that is not a run record is refused here, with
+    // the line at fault, not drawn as an empty page.
+    let text = std::fs::read_to_string(&file)
+        .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+    let rec = tines_record::RunRecord::parse(&text, &file.display().to_string())?;
+    let addr = m
+        .get_one::<String>("addr")
+        .map_or("127.0.0.1:8765", String::as_str);
+    let stop = Arc::new(AtomicBool::new(false));
+    signals::install(stop.clone(), "stopping the view")?;
+    let v = tines_record::view::serve_file(addr, text)?;
+    out!(
+        "{}: {} records{}; view at http://{}/ (Ctrl-C ends)",
+        file.display(),
+        rec.records.len(),
+        if rec.truncated {
+            ", last line cut short"
+        } else {
+            ""
+        },
+        v.addr
+    );
+    while !stop.load(Ordering::SeqCst) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    Ok(0)
 }
 
 /// The tick watchdog of `tines run`: an overrun stops the robot at once; a tick that
@@ -600,6 +711,13 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
                 progress: true,
                 bench: a.switch("bench"),
                 stop: Some(stop),
+                anchors: {
+                    let mut an = tines_eval::trace::Anchors::default();
+                    for kv in a.m.get_many::<String>("anchor").into_iter().flatten() {
+                        an.set(kv)?;
+                    }
+                    an
+                },
             };
             if a.switch("slurm") {
                 if o.shard.is_some() || o.resume {

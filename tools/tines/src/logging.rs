@@ -22,6 +22,8 @@ pub struct LogOptions<'a> {
     pub filter: Option<&'a str>,
     pub trace_json: Option<&'a Path>,
     pub trace_chrome: Option<&'a Path>,
+    /// Records events into the run record (bound once the tree is loaded).
+    pub record: Option<tines_record::recorder::RecordLayer>,
 }
 
 fn trace_targets() -> Targets {
@@ -72,6 +74,7 @@ pub fn init(o: &LogOptions) -> Result<LogGuards, String> {
         .with(stderr)
         .with(json)
         .with(chrome)
+        .with(o.record.clone().map(|l| l.filtered()))
         .try_init()
         .map_err(|e| format!("cannot install the log subscriber: {e}"))?;
     Ok(LogGuards { _chrome: guard })
