@@ -35,6 +35,15 @@ pub fn summary_of(file: &Path, anchors: &trace::Anchors) -> Result<trace::TraceS
         let rec = tines_record::read(file)?;
         Ok(trace::from_record(&rec, anchors))
     } else {
+        let first = std::fs::read_to_string(file)
+            .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
+        let first = first.lines().next().unwrap_or("");
+        if serde_json::from_str::<Value>(first).map_or(true, |v| !v.is_object()) {
+            return Err(format!(
+                "{}:1: neither a run record (tines run --run-record) nor a JSON-lines trace",
+                file.display()
+            ));
+        }
         trace::read(file)
     }
 }

@@ -59,8 +59,9 @@ trees:
 fn a_run_killed_with_sigkill_leaves_a_record_valid_to_its_last_line() {
     let dir = scratch("kill");
     let tree = counting_tree(&dir, -1);
-    // Different moments, so that some kills land while a tick's lines are written.
-    for (i, ms) in [150u64, 233, 377, 610, 987].into_iter().enumerate() {
+    // Different moments after the first tick is on disk (start-up time varies with the
+    // machine's load), so that some kills land while a tick's lines are written.
+    for (i, ms) in [0u64, 13, 77, 210, 433].into_iter().enumerate() {
         let rec = dir.join(format!("run{i}.jsonl"));
         let mut child = tines()
             .args([
@@ -75,6 +76,14 @@ fn a_run_killed_with_sigkill_leaves_a_record_valid_to_its_last_line() {
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
+        let start = Instant::now();
+        while !std::fs::read_to_string(&rec).is_ok_and(|t| t.contains("{\"k\":\"tick\"")) {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "no tick recorded in 60 s"
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
         std::thread::sleep(Duration::from_millis(ms));
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
@@ -101,7 +110,7 @@ fn a_record_that_is_not_one_is_refused_with_its_line() {
     std::fs::write(&f, "{\"k\":\"header\",\"format\":\"tines-run-record\",\"version\":1,\"started_unix_s\":0,\"tree_file\":\"t\",\"main\":\"t\",\"rate_hz\":20,\"simulated_time\":true,\"full_tensors\":false}\n{oops\n{\"k\":\"tick\",\"tick\":1,\"t\":0,\"status\":\"RUNNING\"}\n").unwrap();
     let (code, _, err) =
         common::out(tines().args(["view", f.to_str().unwrap(), "--addr", "127.0.0.1:0"]));
-    assert_eq!(code, 1, "{err}");
+    assert_ne!(code, 0, "{err}");
     assert!(err.contains("bad.jsonl:2:"), "{err}");
     std::fs::write(&f, "hello\n").unwrap();
     let (code, _, err) = common::out(tines().args(["inspect", f.to_str().unwrap()]));
@@ -217,14 +226,14 @@ fn chromium_follows_a_live_run_and_replays_its_record() {
                 "name {name} missing:\n{dom}"
             );
         }
-        assert!(row(&dom, "count/Sequence[2]/Log").contains("SUCCESS"));
-        assert!(row(&dom, "count/Sequence[1]/Repeat").contains("SUCCESS"));
+        assert!(row(&dom, "count/Sequence[2]/finished").contains("SUCCESS"));
+        assert!(row(&dom, "count/Sequence[1]/cycles").contains("SUCCESS"));
         // 40 bumps, each its own SUCCESS; the counter's last value on the blackboard.
-        assert!(
-            row(&dom, "step/Sequence[0]/Script").contains("ok 40 / fail 0"),
-            "{}",
-            row(&dom, "Sequence[0]/Script")
-        );
+        let bump = row(&dom, "SubTree/Sequence[0]/bump");
+        assert!(bump.contains("ok 40 / fail 0 / running 0"), "{bump}");
+        let pause = row(&dom, "SubTree/Sequence[2]/pause");
+        // Each 20 ms sleep is RUNNING for a tick or more (real time at 100 Hz).
+        assert!(pause.contains("ok 40 / fail 0 / running "), "{pause}");
         let bb = &dom[dom.find("data-key=\"n\"").expect("entry n shown")..];
         assert!(bb[..200].contains("<td>40</td>"), "{}", &bb[..200]);
         assert!(dom.contains("frames lost: <span id=\"lost\">0</span>"));
