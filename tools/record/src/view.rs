@@ -210,6 +210,9 @@ fn events(mut conn: TcpStream, h: &History, from: usize) -> std::io::Result<()> 
     )?;
     let mut cursor = from;
     let mut out = String::new();
+    // What was there when the page connected is sent whole, however long: the lag that
+    // counts is what piles up while this page is being served.
+    let mut first = true;
     loop {
         let (batch, done, skipped) = {
             let mut g = h.chunks.lock().unwrap_or_else(|e| e.into_inner());
@@ -224,7 +227,7 @@ fn events(mut conn: TcpStream, h: &History, from: usize) -> std::io::Result<()> 
                 }
             }
             let len = g.len();
-            let skipped = if len.saturating_sub(cursor) > MAX_LAG {
+            let skipped = if !first && len.saturating_sub(cursor) > MAX_LAG {
                 let n = len - cursor;
                 cursor = len;
                 Some(n)
@@ -232,6 +235,7 @@ fn events(mut conn: TcpStream, h: &History, from: usize) -> std::io::Result<()> 
                 None
             };
             let batch: Vec<Arc<str>> = g[cursor.min(len)..].to_vec();
+            first = false;
             (batch, h.done.load(Ordering::SeqCst), skipped)
         };
         out.clear();
