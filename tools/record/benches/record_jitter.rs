@@ -1,8 +1,8 @@
 //! Tick-start lateness of a 1 kHz real-time loop ticking shape c (301 node-ticks) for
-//! `SECONDS` (default 10), plain and with the run record on (file and live view
+//! `JITTER_SECONDS` (default 10), plain and with the run record on (file and live view
 //! channel), alternately in one process: p50 / p99 / max and skipped deadlines.
 //!
-//! Run: `cargo bench -p tines-record --bench record_jitter` (SECONDS=30 for longer)
+//! Run: `cargo bench -p tines-record --bench record_jitter` (JITTER_SECONDS=30 for longer)
 
 #[path = "../../../core/engine/benches/common/shapes.rs"]
 #[allow(dead_code)]
@@ -19,7 +19,7 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return;
     }
-    let seconds: f64 = std::env::var("SECONDS")
+    let seconds: f64 = std::env::var("JITTER_SECONDS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10.0);

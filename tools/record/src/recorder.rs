@@ -62,6 +62,8 @@ struct Inner {
     /// The tick running now (the last ended one + 1) and its time.
     tick: u64,
     t: f64,
+    /// `tick` and `t` as the status line writes them, formatted once per tick.
+    tick_text: String,
     started: Instant,
     /// The header, definitions and initial values: where a live view starts.
     head: Arc<str>,
@@ -229,6 +231,7 @@ impl Recorder {
             slots: slots.clone(),
             tick: tree.ticks() + 1,
             t: 0.0,
+            tick_text: String::new(),
             started: Instant::now(),
             head: Arc::from(""),
         };
@@ -351,14 +354,21 @@ impl Observer for RecordObserver {
         }
         let fold = std::mem::take(&mut i.folds[n]);
         let reason = i.reasons[n].take();
-        let (tick, t) = (i.tick, i.t);
         // Written by hand, not through serde: this line is the one a busy tree writes
         // per node, and this is several times faster (same JSON as `Record::Status`).
+        let i = &mut *i;
+        if i.tick_text.is_empty() {
+            i.tick_text = format!("\"tick\":{},\"t\":{}", i.tick, i.t);
+        }
+        let ns = fold.busy.as_nanos();
+        i.buf.push_str("{\"k\":\"status\",");
+        i.buf.push_str(&i.tick_text);
         let _ = write!(
             i.buf,
-            "{{\"k\":\"status\",\"tick\":{tick},\"t\":{t},\"node\":{id},\"status\":\"{}\",\"busy_us\":{}",
+            ",\"node\":{id},\"status\":\"{}\",\"busy_us\":{}.{:03}",
             status.as_str(),
-            micros(fold.busy)
+            ns / 1000,
+            ns % 1000
         );
         if fold.runs > 0 {
             let _ = write!(i.buf, ",\"runs\":{}", fold.runs);
@@ -408,12 +418,14 @@ impl Observer for RecordObserver {
         // Events between ticks carry the next tick's number and this one's time.
         i.tick = tick + 1;
         i.t = now.as_secs_f64();
+        i.tick_text.clear();
     }
 
     fn tick_start(&mut self, tick: u64, now: Duration) {
         let mut i = self.shared.lock();
         i.tick = tick;
         i.t = now.as_secs_f64();
+        i.tick_text.clear();
     }
 }
 
