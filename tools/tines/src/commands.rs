@@ -242,6 +242,9 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
         Some(s) => return Err(format!("--view-hold: expected 0 to 86400 seconds, got {s}")),
         None => 0.0,
     };
+    if view_hold > 0.0 && view_addr.is_none() {
+        return Err("--view-hold: there is no view to hold (add --view ADDR:PORT)".into());
+    }
     let record_events = (run_record.is_some() || view_addr.is_some())
         .then(tines_record::recorder::RecordLayer::unbound);
     let _guards = logging::init(&LogOptions {
