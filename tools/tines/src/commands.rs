@@ -301,6 +301,12 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
         )?;
         if let Some(v) = view {
             hold_view(v, view_hold, opts.stop.as_deref());
+            // What the view could not show, counted (the tick never waited for it).
+            eprintln!(
+                "tines: view: {} chunk(s) not taken by the view (channel full), {} frame(s) skipped by slow browsers",
+                rec.view_lost(),
+                v.history.lost_frames.load(Ordering::Relaxed)
+            );
         }
     }
     let clock = if opts.simulated_time {
