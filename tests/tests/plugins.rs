@@ -162,8 +162,112 @@ fn wrong_abi_version_is_refused_naming_file_and_versions() {
     assert!(
         e.contains("libwrong_abi.so")
             && e.contains("ABI version 99")
-            && e.contains("ABI version 1"),
+            && e.contains("ABI version 2"),
         "{e}"
+    );
+}
+
+#[test]
+fn a_version_1_plugin_is_refused_with_what_to_do() {
+    let c = c_plugin(&["TINES_TEST_ABI_V1"], "libabi_v1.so");
+    let e = session_with(&[&c], "").err().unwrap();
+    assert!(
+        e.contains("libabi_v1.so")
+            && e.contains("ABI version 1 is no longer supported")
+            && e.contains("needs ABI version 2")
+            && e.contains("Rebuild the plugin"),
+        "{e}"
+    );
+}
+
+/// Runs `f` with the engine's log captured, and returns the log's text.
+fn logged(f: impl FnOnce()) -> String {
+    #[derive(Clone, Default)]
+    struct Buf(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
+    impl std::io::Write for Buf {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.lock().unwrap().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    let buf = Buf::default();
+    let out = buf.clone();
+    let sub = tracing_subscriber::fmt()
+        .with_writer(move || out.clone())
+        .with_ansi(false)
+        .with_max_level(tracing::Level::INFO)
+        .finish();
+    tracing::subscriber::with_default(sub, f);
+    let text = buf.0.lock().unwrap().clone();
+    String::from_utf8_lossy(&text).into_owned()
+}
+
+#[test]
+fn a_node_error_fails_the_node_with_its_message() {
+    let r = rust_plugin();
+    let s = session_with(&[&r], "").unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    Fails: {why: out of forks}\n").unwrap();
+    let log = logged(|| assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Failure));
+    assert!(log.contains("failed: out of forks"), "{log}");
+}
+
+#[test]
+fn reading_an_empty_entry_fails_naming_the_port() {
+    let r = rust_plugin();
+    let s = session_with(&[&r], "").unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Echo: {value: \"{never_set}\", out: \"{o}\"}\n",
+    )
+    .unwrap();
+    let log = logged(|| assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Failure));
+    assert!(log.contains("failed: input `value` holds nothing"), "{log}");
+}
+
+#[test]
+fn the_plugin_init_hook_runs_before_any_node_is_created() {
+    let r = rust_plugin();
+    let s = session_with(&[&r], "").unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    Started: {}\n").unwrap();
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+}
+
+#[test]
+fn a_plugin_whose_init_refuses_is_not_loaded() {
+    let c = c_plugin(&["TINES_TEST_REFUSE_INIT"], "librefuse_init.so");
+    let e = session_with(&[&c], "").err().unwrap();
+    assert!(
+        e.contains("librefuse_init.so")
+            && e.contains("plugin `test-c` refused to start: the calibration file is missing"),
+        "{e}"
+    );
+}
+
+#[test]
+fn init_runs_once_per_process_and_shutdown_after_the_last_session() {
+    let log = scratch_dir("hooks").join("hooks.log");
+    let define = format!("TINES_TEST_HOOK_LOG=\"{}\"", log.display());
+    let c = c_plugin(&[&define], "libhooks.so");
+    let read = || std::fs::read_to_string(&log).unwrap_or_default();
+    let a = session_with(&[&c], "").unwrap();
+    let b = session_with(&[&c], "").unwrap();
+    assert_eq!(read(), "init\n", "one init for two sessions of one process");
+    drop(a);
+    assert_eq!(
+        read(),
+        "init\n",
+        "no shutdown while a session holds the plugin"
+    );
+    drop(b);
+    assert_eq!(read(), "init\nshutdown\n");
+    let _c = session_with(&[&c], "").unwrap();
+    assert_eq!(
+        read(),
+        "init\nshutdown\ninit\n",
+        "a later load starts it again"
     );
 }
 
@@ -303,6 +407,15 @@ fn services_are_configured_by_name_and_used_by_any_plugin() {
     .expect("expected an error");
     assert!(
         e.contains("tree.yaml:3:5: NeedsRobot:") && e.contains("nothere"),
+        "{e}"
+    );
+    // A client built for another version of the interface is refused, both named.
+    let e = compile(&s, "trees:\n  t:\n    NeedsRobotV99: {robot: arm}\n")
+        .err()
+        .expect("expected an error");
+    assert!(
+        e.contains("service `arm` (type FakeRobot) implements Robot version 1")
+            && e.contains("built for version 99"),
         "{e}"
     );
     // An unknown service type is a config error with its position.

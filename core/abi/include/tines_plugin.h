@@ -1,5 +1,5 @@
 /*
- * tines plugin ABI, version 1.
+ * tines plugin ABI, version 2.
  *
  * A plugin is a shared library exporting one symbol,
  *
@@ -31,7 +31,7 @@
 extern "C" {
 #endif
 
-#define TINES_ABI_VERSION 1u
+#define TINES_ABI_VERSION 2u
 #define TINES_ENTRY_SYMBOL "tines_plugin_entry"
 
 /* ---- Basic types ------------------------------------------------------------------ */
@@ -109,6 +109,21 @@ typedef struct tines_value {
 typedef struct tines_ctx tines_ctx;   /* one node's tick or halt */
 typedef struct tines_init tines_init; /* one node's or service's creation */
 
+/* An interface a service implements: name, version of its function table, and the
+ * table's size. The host hands a service to a caller only when all three match what the
+ * caller asks for, so a plugin built against another version of an interface gets a
+ * clear error instead of calling through the wrong table. Plugin-defined interfaces
+ * follow the same rule (name them "<plugin>/<Interface>", e.g. "tines-sim/World"). */
+typedef struct tines_interface {
+    tines_str name;
+    uint32_t version;
+    uint32_t vtable_size;
+} tines_interface;
+
+#define TINES_ROBOT_VERSION 1u
+#define TINES_CAMERA_VERSION 1u
+#define TINES_FT_VERSION 1u
+
 typedef struct tines_service_ref {
     const void *vtable; /* the interface's function table, e.g. tines_robot_vtable */
     void *handle;       /* the service instance, first argument of every vtable call */
@@ -139,8 +154,10 @@ typedef struct tines_host_api {
     void (*init_error)(tines_init *init, tines_str message);
 
     /* Looks up a configured service by name and interface ("Robot", "Camera",
-     * "ForceTorque", or a plugin-defined one). False if there is none. */
-    bool (*get_service)(tines_str name, tines_str interface, tines_service_ref *out);
+     * "ForceTorque", or a plugin-defined one) with the version and vtable size the caller
+     * was built for. False, with `error` (a view valid until the next host call on this
+     * thread; may be NULL) saying why, when there is none or it does not match. */
+    bool (*get_service)(tines_str name, const tines_interface *interface, tines_service_ref *out, tines_str *error);
 
     /* Engine clock, from any thread. */
     double (*now)(void);
@@ -187,8 +204,8 @@ typedef struct tines_node_type {
 /* ---- Services --------------------------------------------------------------------- */
 
 typedef struct tines_service_type {
-    tines_str name;      /* the type named in config, e.g. "SimRobot" */
-    tines_str interface; /* the interface it implements, e.g. "Robot" */
+    tines_str name;            /* the type named in config, e.g. "SimRobot" */
+    tines_interface interface; /* what it implements, e.g. {"Robot", TINES_ROBOT_VERSION, sizeof(tines_robot_vtable)} */
     tines_str doc;
     /* Reads host->init_config (JSON) and returns the instance, or NULL after init_error. */
     void *(*create)(const tines_host_api *host, tines_init *init);
@@ -280,6 +297,14 @@ typedef struct tines_ft_vtable {
     double (*rate_hz)(void *self);
 } tines_ft_vtable;
 
+/* The core interfaces as a service type declares them and a client asks for them:
+ *     .interface = TINES_ROBOT_INTERFACE                       (in a tines_service_type)
+ *     static const tines_interface robot = TINES_ROBOT_INTERFACE;
+ *     host->get_service(name, &robot, &ref, &error);           (in a node's create) */
+#define TINES_ROBOT_INTERFACE { { "Robot", 5 }, TINES_ROBOT_VERSION, (uint32_t)sizeof(tines_robot_vtable) }
+#define TINES_CAMERA_INTERFACE { { "Camera", 6 }, TINES_CAMERA_VERSION, (uint32_t)sizeof(tines_camera_vtable) }
+#define TINES_FT_INTERFACE { { "ForceTorque", 11 }, TINES_FT_VERSION, (uint32_t)sizeof(tines_ft_vtable) }
+
 /* ---- The descriptor --------------------------------------------------------------- */
 
 typedef struct tines_plugin_descriptor {
@@ -297,6 +322,13 @@ typedef struct tines_plugin_descriptor {
     size_t n_nodes;
     const tines_service_type *services;
     size_t n_services;
+    /* Plugin-level hooks, both may be NULL. `init` runs once after the host has checked
+     * the descriptor and before any node or service is created; returning false refuses
+     * the plugin, with `*error` as the reason: plugin memory the host copies as soon as
+     * init returns. `shutdown` runs once before the library is unloaded, after every node
+     * and service it created has been destroyed. */
+    bool (*init)(const tines_host_api *host, tines_str *error);
+    void (*shutdown)(void);
 } tines_plugin_descriptor;
 
 #define TINES_DESCRIPTOR_SIZES                                                                              \

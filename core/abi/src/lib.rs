@@ -12,7 +12,7 @@
 
 use std::ffi::c_void;
 
-pub const TINES_ABI_VERSION: u32 = 1;
+pub const TINES_ABI_VERSION: u32 = 2;
 pub const TINES_ENTRY_SYMBOL: &[u8] = b"tines_plugin_entry";
 
 #[repr(C)]
@@ -201,7 +201,12 @@ pub struct tines_host_api {
     pub init_path: unsafe extern "C" fn(*mut tines_init) -> tines_str,
     pub init_config: unsafe extern "C" fn(*mut tines_init) -> tines_str,
     pub init_error: unsafe extern "C" fn(*mut tines_init, tines_str),
-    pub get_service: unsafe extern "C" fn(tines_str, tines_str, *mut tines_service_ref) -> bool,
+    pub get_service: unsafe extern "C" fn(
+        tines_str,
+        *const tines_interface,
+        *mut tines_service_ref,
+        *mut tines_str,
+    ) -> bool,
     pub now: unsafe extern "C" fn() -> f64,
     pub log: unsafe extern "C" fn(tines_level, tines_str, tines_str, tines_str),
     pub span_new: unsafe extern "C" fn(tines_level, tines_str, tines_str, tines_str) -> u64,
@@ -242,11 +247,26 @@ pub struct tines_node_type {
 
 unsafe impl Sync for tines_node_type {}
 
+/// An interface a service implements: its name, the version of its function table and
+/// that table's size. The host hands a service out only to a caller that asks for the
+/// same three.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_interface {
+    pub name: tines_str,
+    pub version: u32,
+    pub vtable_size: u32,
+}
+
+pub const TINES_ROBOT_VERSION: u32 = 1;
+pub const TINES_CAMERA_VERSION: u32 = 1;
+pub const TINES_FT_VERSION: u32 = 1;
+
 #[repr(C)]
 #[derive(Clone, Copy)]
 pub struct tines_service_type {
     pub name: tines_str,
-    pub interface: tines_str,
+    pub interface: tines_interface,
     pub doc: tines_str,
     pub create: CreateFn,
     pub vtable: *const c_void,
@@ -380,6 +400,12 @@ pub struct tines_plugin_descriptor {
     pub n_nodes: usize,
     pub services: *const tines_service_type,
     pub n_services: usize,
+    /// Called once after the host has checked the descriptor, before any node or service
+    /// is created; false (with `error` filled) refuses the plugin. May be NULL.
+    pub init: Option<unsafe extern "C" fn(*const tines_host_api, *mut tines_str) -> bool>,
+    /// Called once before the library is unloaded, after everything it created is gone.
+    /// May be NULL.
+    pub shutdown: Option<unsafe extern "C" fn()>,
 }
 
 unsafe impl Sync for tines_plugin_descriptor {}
@@ -428,6 +454,7 @@ pub fn layout_table() -> Vec<(&'static str, usize)> {
         ("tines_port_spec", size_of::<tines_port_spec>()),
         ("tines_node_type", size_of::<tines_node_type>()),
         ("tines_service_type", size_of::<tines_service_type>()),
+        ("tines_interface", size_of::<tines_interface>()),
         ("tines_fork_pose", size_of::<tines_fork_pose>()),
         ("tines_robot_state", size_of::<tines_robot_state>()),
         ("tines_robot_vtable", size_of::<tines_robot_vtable>()),

@@ -3,7 +3,7 @@
 use std::ffi::c_void;
 use std::sync::Arc;
 
-use libloading::Library;
+use crate::loader::LoadedLibrary;
 use tines_abi as abi;
 use tines_engine::{Node, NodeFactory, NodeInit, PortDir, Status, TickCtx};
 
@@ -18,7 +18,7 @@ struct PluginNode {
     scratch: Vec<Box<[abi::tines_value]>>,
     /// Direction and name of each port, for the host API's checks.
     ports: Arc<[(PortDir, String)]>,
-    _lib: Arc<Library>,
+    _lib: Arc<LoadedLibrary>,
 }
 
 // SAFETY: the ABI has node functions called only from the ticking thread; the instance
@@ -76,7 +76,7 @@ impl TypeRef {
 }
 
 /// The engine factory for one plugin node type.
-pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> NodeFactory {
+pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<LoadedLibrary>) -> NodeFactory {
     let ty = TypeRef(ty);
     Arc::new(move |init: &NodeInit<'_>| {
         let mut hi = HostInit {

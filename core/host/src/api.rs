@@ -190,21 +190,52 @@ unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str
     init(i).error = Some(message.to_string_lossy());
 }
 
+/// Where `get_service` and `set_output` leave their message for the caller to read.
+pub(crate) fn put_error(out: *mut abi::tines_str, msg: String) {
+    OUTPUT_ERROR.with(|e| {
+        *e.borrow_mut() = msg;
+        // SAFETY: the caller passes a writable out-parameter or NULL; the view points
+        // into this thread's buffer, valid until the next host call on this thread.
+        if let Some(o) = unsafe { out.as_mut() } {
+            *o = abi::tines_str::borrow(&e.borrow());
+        }
+    });
+}
+
 unsafe extern "C" fn get_service(
     name: abi::tines_str,
-    interface: abi::tines_str,
+    interface: *const abi::tines_interface,
     out: *mut abi::tines_service_ref,
+    error: *mut abi::tines_str,
 ) -> bool {
-    let Some(table) = current() else { return false };
-    let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
-    match table.get(&name, &interface) {
-        Some(r) => {
-            if let Some(o) = out.as_mut() {
+    // SAFETY: the caller passes a valid interface description or NULL.
+    let Some(want) = (unsafe { interface.as_ref() }) else {
+        put_error(error, "get_service: the interface is NULL".into());
+        return false;
+    };
+    let Some(table) = current() else {
+        put_error(error, "get_service: no session on this thread".into());
+        return false;
+    };
+    // SAFETY: views the caller keeps valid for the call.
+    let (name, iface) = unsafe { (name.to_string_lossy(), want.name.to_string_lossy()) };
+    match table.lookup(&name, &iface, want.version, want.vtable_size) {
+        Some(Ok(r)) => {
+            // SAFETY: a writable out-parameter or NULL, as the ABI says.
+            if let Some(o) = unsafe { out.as_mut() } {
                 *o = r;
             }
             true
         }
+        Some(Err(why)) => {
+            put_error(error, why);
+            false
+        }
         None => {
+            put_error(
+                error,
+                format!("no service `{name}` implementing {iface} is configured"),
+            );
             MISSED.with(|m| m.borrow_mut().push(name));
             false
         }

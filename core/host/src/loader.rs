@@ -29,10 +29,45 @@ pub struct Plugin {
     pub enums: Vec<(String, i64)>,
 }
 
+/// A library loaded into this process, with its plugin's `shutdown` hook.
+///
+/// One library can be loaded by several sessions of one process (eval runs jobs side by
+/// side), and `dlopen` hands them all the same code and statics. So the hooks follow the
+/// process-wide count of live loads of one descriptor: `init` runs when it goes from 0 to
+/// 1, `shutdown` when the last node, service or plugin record of the last load lets go
+/// (just before `dlclose`), and a later load runs `init` again.
+pub struct LoadedLibrary {
+    descriptor: usize,
+    shutdown: Option<unsafe extern "C" fn()>,
+    // Dropped after `drop` below has run, so the hook runs while the code is mapped.
+    _lib: Library,
+}
+
+/// Live loads per descriptor address (the same library gives the same address).
+static LIVE_LOADS: std::sync::Mutex<Vec<(usize, usize)>> = std::sync::Mutex::new(Vec::new());
+
+impl Drop for LoadedLibrary {
+    fn drop(&mut self) {
+        let mut live = LIVE_LOADS.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(i) = live.iter().position(|(d, _)| *d == self.descriptor) else {
+            return;
+        };
+        live[i].1 -= 1;
+        if live[i].1 == 0 {
+            live.swap_remove(i);
+            if let Some(f) = self.shutdown {
+                // SAFETY: the plugin's own hook, called once per init, with the library
+                // still loaded and nothing of any load alive.
+                unsafe { f() };
+            }
+        }
+    }
+}
+
 /// Where a plugin's code runs.
 pub(crate) enum Backend {
     /// Loaded into this process.
-    InProcess(Arc<Library>),
+    InProcess(Arc<LoadedLibrary>),
     /// In a child process (`isolate: process`).
     Isolated(Arc<crate::isolate::Isolated>),
 }
@@ -60,6 +95,10 @@ pub struct PluginNodeType {
 pub struct PluginServiceType {
     pub name: String,
     pub interface: String,
+    /// The interface's version and function-table size as the plugin declared them
+    /// (0 and 0 where unknown: an isolated plugin's plugin-defined interface).
+    pub interface_version: u32,
+    pub vtable_size: u32,
     pub doc: String,
     pub(crate) raw: *const abi::tines_service_type,
 }
@@ -75,8 +114,18 @@ const MAX_TEXT: usize = 1 << 20;
 /// garbage and would have the host walk off the end of a table.
 const MAX_ENTRIES: usize = 1 << 16;
 
-/// Opens `path` and checks it is a tines plugin of our ABI.
+/// Opens `path` and checks it is a tines plugin of our ABI, then runs its `init` hook
+/// with the in-process host API.
 pub fn load(path: &Path) -> Result<Plugin, String> {
+    load_with_host(path, &crate::api::HOST_API)
+}
+
+/// As [`load`], handing `host` to the plugin's `init` hook (an isolated plugin's child
+/// process passes its own table).
+pub(crate) fn load_with_host(
+    path: &Path,
+    host: &'static abi::tines_host_api,
+) -> Result<Plugin, String> {
     let shown = path.display();
     if !path.exists() {
         return Err(format!("{shown}: plugin file not found"));
@@ -118,6 +167,9 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
     // pointers, so any bit pattern is a valid value of it.
     let d = unsafe { desc.as_ref() }
         .ok_or_else(|| format!("{shown}: `tines_plugin_entry` returned NULL"))?;
+    if d.abi_version == 1 {
+        return Err(format!("{shown}: plugin ABI version 1 is no longer supported: this tines needs ABI version {}. Rebuild the plugin against this tines (Rust: the current tines-sdk; C: this version's core/abi/include/tines_plugin.h); docs/plugins.md says what changed", abi::TINES_ABI_VERSION));
+    }
     if d.abi_version != abi::TINES_ABI_VERSION {
         return Err(format!("{shown}: plugin ABI version {} does not match this tines's ABI version {}; rebuild the plugin against this version's tines_plugin.h", d.abi_version, abi::TINES_ABI_VERSION));
     }
@@ -145,7 +197,7 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
     let services_raw = unsafe { table(d.services, d.n_services) }
         .map_err(|e| format!("{shown}: plugin `{name}`: service table {e}"))?;
     let enums = enums(&lib).map_err(|e| format!("{shown}: plugin `{name}`: {e}"))?;
-    let lib = Arc::new(lib);
+    let (init, shutdown) = (d.init, d.shutdown);
     let mut nodes: Vec<PluginNodeType> = Vec::new();
     for (i, raw) in nodes_raw.enumerate() {
         let spec = unsafe { node_spec(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
@@ -168,6 +220,37 @@ pub fn load(path: &Path) -> Result<Plugin, String> {
         }
         services.push(s);
     }
+    let key = desc as usize;
+    let mut live = LIVE_LOADS.lock().unwrap_or_else(|e| e.into_inner());
+    match live.iter_mut().find(|(d, _)| *d == key) {
+        Some((_, n)) => *n += 1,
+        None => {
+            if let Some(init) = init {
+                let mut err = abi::tines_str::EMPTY;
+                // SAFETY: the plugin's own hook, given the host table (static) and an
+                // out-parameter alive for the call.
+                let ok = unsafe { init(host, &mut err) };
+                if !ok {
+                    // SAFETY: the plugin's message, read at once as the ABI says.
+                    let why = unsafe { text(err) }.unwrap_or_else(|e| format!("(its message {e})"));
+                    let why = if why.is_empty() {
+                        "no reason given".to_string()
+                    } else {
+                        why
+                    };
+                    // Its init did not finish, so its shutdown does not run.
+                    return Err(format!("{shown}: plugin `{name}` refused to start: {why}"));
+                }
+            }
+            live.push((key, 1));
+        }
+    }
+    drop(live);
+    let lib = Arc::new(LoadedLibrary {
+        descriptor: key,
+        shutdown,
+        _lib: lib,
+    });
     Ok(Plugin {
         path: path.to_path_buf(),
         name,
@@ -443,16 +526,48 @@ unsafe fn service_type(
     }
     // SAFETY: both function pointers were checked non-NULL.
     let s = &*raw;
-    let interface = text(s.interface).map_err(|e| format!("{here}: interface {e}"))?;
+    let interface = text(s.interface.name).map_err(|e| format!("{here}: interface {e}"))?;
     // Plugin-defined interfaces carry their plugin's name (`tines-sim/World`).
     check_label(&interface).map_err(|e| format!("{here}: interface {e}"))?;
     let doc = text(s.doc).map_err(|e| format!("{here}: doc {e}"))?;
+    let (version, vtable_size) = (s.interface.version, s.interface.vtable_size);
+    if let Some((want_version, want_size)) = standard_interface(&interface) {
+        if (version, vtable_size) != (want_version, want_size) {
+            return Err(format!("{here}: implements {interface} version {version} with a {vtable_size}-byte table; this tines has {interface} version {want_version} ({want_size} bytes): rebuild the plugin against this tines"));
+        }
+    } else if vtable_size == 0 {
+        return Err(format!(
+            "{here}: interface `{interface}` declares a function table of 0 bytes"
+        ));
+    }
     check_vtable(&interface, s.vtable).map_err(|e| format!("{here}: {e}"))?;
     Ok(PluginServiceType {
         name,
         interface,
+        interface_version: version,
+        vtable_size,
         doc,
         raw,
+    })
+}
+
+/// Version and function-table size of the core's interfaces; `None` for a plugin-defined one.
+pub(crate) fn standard_interface(name: &str) -> Option<(u32, u32)> {
+    use std::mem::size_of;
+    Some(match name {
+        "Robot" => (
+            abi::TINES_ROBOT_VERSION,
+            size_of::<abi::tines_robot_vtable>() as u32,
+        ),
+        "Camera" => (
+            abi::TINES_CAMERA_VERSION,
+            size_of::<abi::tines_camera_vtable>() as u32,
+        ),
+        "ForceTorque" => (
+            abi::TINES_FT_VERSION,
+            size_of::<abi::tines_ft_vtable>() as u32,
+        ),
+        _ => return None,
     })
 }
 

@@ -5,21 +5,22 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Instant;
 
-use libloading::Library;
 use tines_abi as abi;
 
 use crate::api::{with_session, HostInit, HOST_API};
-use crate::loader::PluginServiceType;
+use crate::loader::{LoadedLibrary, PluginServiceType};
 
 struct Entry {
     name: String,
     interface: String,
+    interface_version: u32,
+    vtable_size: u32,
     type_name: String,
     plugin: String,
     vtable: *const c_void,
     handle: *mut c_void,
     destroy: unsafe extern "C" fn(*mut c_void),
-    _lib: Arc<Library>,
+    _lib: Arc<LoadedLibrary>,
 }
 
 // SAFETY: services are thread-safe by the ABI's contract.
@@ -54,6 +55,8 @@ impl ServiceTable {
         self.clock.load(Ordering::Acquire) as f64 * 1e-9
     }
 
+    /// Service `name` if it implements `interface` (a core interface, whose version the
+    /// loader checked): the host's own proxies use this.
     pub(crate) fn get(&self, name: &str, interface: &str) -> Option<abi::tines_service_ref> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
         e.iter()
@@ -62,6 +65,33 @@ impl ServiceTable {
                 vtable: s.vtable,
                 handle: s.handle,
             })
+    }
+
+    /// Service `name`, if it implements `interface` at `version` with a table of
+    /// `vtable_size` bytes; otherwise why not, in the words a tree author needs. `None`
+    /// when no service has that name.
+    pub(crate) fn lookup(
+        &self,
+        name: &str,
+        interface: &str,
+        version: u32,
+        vtable_size: u32,
+    ) -> Option<Result<abi::tines_service_ref, String>> {
+        let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
+        let s = e.iter().find(|s| s.name == name)?;
+        Some(if s.interface != interface {
+            Err(format!(
+                "service `{name}` implements {}, not {interface}",
+                s.interface
+            ))
+        } else if s.interface_version != version || s.vtable_size != vtable_size {
+            Err(format!("service `{name}` (type {}) implements {interface} version {} with a {}-byte function table, but the caller was built for version {version} with {vtable_size} bytes: rebuild the two plugins against one tines", s.type_name, s.interface_version, s.vtable_size))
+        } else {
+            Ok(abi::tines_service_ref {
+                vtable: s.vtable,
+                handle: s.handle,
+            })
+        })
     }
 
     /// (name, interface, type, plugin file) of every service.
@@ -85,7 +115,7 @@ impl ServiceTable {
         self: &Arc<Self>,
         name: &str,
         ty: &PluginServiceType,
-        lib: Arc<Library>,
+        lib: Arc<LoadedLibrary>,
         plugin: &str,
         config_json: String,
         base_dir: &std::path::Path,
@@ -122,6 +152,8 @@ impl ServiceTable {
             .push(Entry {
                 name: name.into(),
                 interface: ty.interface.clone(),
+                interface_version: ty.interface_version,
+                vtable_size: ty.vtable_size,
                 type_name: ty.name.clone(),
                 plugin: plugin.into(),
                 vtable: raw.vtable,
@@ -144,7 +176,7 @@ impl ServiceTable {
         &self,
         name: &str,
         ty: &PluginServiceType,
-        lib: Arc<Library>,
+        lib: Arc<LoadedLibrary>,
         plugin: &str,
     ) -> Result<(), String> {
         let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
@@ -162,6 +194,8 @@ impl ServiceTable {
         entries.push(Entry {
             name: name.into(),
             interface: ty.interface.clone(),
+            interface_version: ty.interface_version,
+            vtable_size: ty.vtable_size,
             type_name: ty.name.clone(),
             plugin: plugin.into(),
             vtable,

@@ -3,6 +3,8 @@
 use nalgebra::Isometry3;
 use tines_abi as abi;
 
+use crate::error::NodeError;
+use crate::ports::{Input, PortType, Readable, Writable};
 use crate::services::Service;
 use crate::value::{pose_from_abi, to_abi, view, OwnedValue, TensorView, ValueRef};
 
@@ -13,6 +15,28 @@ pub struct Ctx {
 }
 
 impl Ctx {
+    /// Reads an input by its handle: `let speed = ctx.get(self.p.speed)?;`. An
+    /// [`Input`] gives the value (its default when the tree left it out) or an error
+    /// naming the port when its entry is empty or of another type; an
+    /// [`crate::ports::OptionalInput`] gives `Option`. Strings and tensors are views,
+    /// valid for this call.
+    pub fn get<P: Readable>(&self, port: P) -> Result<P::Out<'_>, NodeError> {
+        let id = port.id();
+        P::finish(id, self.input(id.index))
+    }
+
+    /// Writes an output by its handle: `ctx.set(self.p.pose, target)?`; the host copies
+    /// the value. An error (the entry holds another type) names the port.
+    pub fn set<P: Writable>(
+        &mut self,
+        port: P,
+        v: impl Into<<P::Value as PortType>::Owned>,
+    ) -> Result<(), NodeError> {
+        let id = port.id();
+        self.set_at(id.index, P::Value::to_value(v.into()))
+            .map_err(|e| NodeError::new(format!("writing output `{}`: {e}", id.name)))
+    }
+
     /// The value feeding port `i`, borrowed for this call; `None` if unbound or empty.
     pub fn input(&self, i: u32) -> Option<ValueRef<'_>> {
         let mut v = abi::tines_value::zeroed();
@@ -64,8 +88,7 @@ impl Ctx {
         }
     }
 
-    /// Writes output port `i`; the host copies the value.
-    pub fn set(&mut self, i: u32, v: impl Into<OwnedValue>) -> Result<(), String> {
+    fn set_at(&mut self, i: u32, v: impl Into<OwnedValue>) -> Result<(), String> {
         let owned = v.into();
         let mut keep = Vec::new();
         let raw = to_abi(&owned, &mut keep);
@@ -103,6 +126,41 @@ pub struct Init {
 }
 
 impl Init {
+    /// The literal (or default) bound to an input, `None` when the tree binds it to a
+    /// blackboard entry (known only while ticking). An error when it is of another type.
+    pub fn literal<T: PortType>(&self, port: Input<T>) -> Result<Option<T::View<'_>>, NodeError> {
+        let id = port.id;
+        let Some(raw) = self.literal_raw(id.index) else {
+            return Ok(None);
+        };
+        // SAFETY: the host's literal stays valid for the creation call, which `&self`
+        // outlives.
+        let Some(v) = (unsafe { view(&raw) }) else {
+            return Ok(None);
+        };
+        let ty = v.type_name();
+        T::view(v).map(Some).ok_or_else(|| {
+            NodeError::new(format!(
+                "port `{}` holds a {ty}, not a {}",
+                id.name,
+                T::TYPE.name()
+            ))
+        })
+    }
+
+    /// The service that the string input `port` names, which must be a literal (or the
+    /// port's default): `init.service_from::<Robot>(p.robot)?`.
+    pub fn service_from<S: Service>(&self, port: Input<String>) -> Result<S, NodeError> {
+        let name = self.literal(port)?.ok_or_else(|| {
+            NodeError::new(format!(
+                "port `{}` must name a {} service as a literal, not a blackboard entry",
+                port.name(),
+                S::INTERFACE
+            ))
+        })?;
+        self.service::<S>(name).map_err(NodeError::from)
+    }
+
     fn literal_raw(&self, i: u32) -> Option<abi::tines_value> {
         let mut v = abi::tines_value::zeroed();
         unsafe { (self.host.init_literal)(self.raw, i, &mut v).then_some(v) }

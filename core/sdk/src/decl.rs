@@ -10,6 +10,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use tines_abi as abi;
 
 use crate::ctx::{Ctx, Init};
+use crate::error::NodeError;
+use crate::ports::Declare;
 use crate::value::{to_abi, OwnedValue, Status, Type};
 
 /// The kind a node type declares.
@@ -19,7 +21,52 @@ pub enum Kind {
     Condition,
 }
 
-/// A node implementation.
+/// A node type, with its ports declared once (SDK v2).
+///
+/// ```ignore
+/// #[derive(Clone, Copy)]
+/// pub struct EchoPorts { value: Input<f64>, out: Output<f64> }
+///
+/// pub struct Echo { p: EchoPorts }
+///
+/// impl Node for Echo {
+///     type Ports = EchoPorts;
+///     fn declare(d: &mut Declare) -> EchoPorts {
+///         EchoPorts {
+///             value: d.input::<f64>("value").default(1.0).doc("the value"),
+///             out: d.output::<f64>("out").doc("the same value"),
+///         }
+///     }
+///     fn create(_: &Init, p: EchoPorts) -> Result<Self, NodeError> { Ok(Echo { p }) }
+///     fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+///         let v = ctx.get(self.p.value)?;
+///         ctx.set(self.p.out, v)?;
+///         Ok(Status::Success)
+///     }
+/// }
+/// ```
+pub trait Node: Send + Sized + 'static {
+    /// The node's port handles, as `declare` returns them.
+    type Ports: Send + 'static;
+    /// Declares every port, once: name, type, default, doc. Must give the same ports
+    /// every time it is called (the SDK calls it when the plugin is described and again
+    /// for each instance, to hand `create` its handles).
+    fn declare(d: &mut Declare) -> Self::Ports;
+    /// Called when the tree loads: read literal ports, look services up, load models.
+    /// An error here is a load-time error naming the node.
+    fn create(init: &Init, ports: Self::Ports) -> Result<Self, NodeError>;
+    /// Must not block: return RUNNING and finish later, e.g. on a [`crate::Task`]. An
+    /// error makes the node FAILURE with the error as its reason in the trace.
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError>;
+    /// The tree stopped caring about this RUNNING node: cancel what it started. An error
+    /// is logged at ERROR level under the node's span (a halted node has no status).
+    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
+        Ok(())
+    }
+}
+
+/// A node implementation of SDK v1 (ports by index). Kept only until every plugin is
+/// ported to [`Node`]; write new nodes with [`Node`].
 pub trait NodeImpl: Send + Sized + 'static {
     /// Called when the tree loads: read literal ports, look services up, load models.
     /// An error here is a load-time error naming the node.
@@ -32,12 +79,12 @@ pub trait NodeImpl: Send + Sized + 'static {
 
 /// One port of a node type.
 pub struct PortDecl {
-    name: &'static str,
+    pub(crate) name: &'static str,
     ty: Type,
     dir: u32,
-    default: Option<OwnedValue>,
-    optional: bool,
-    doc: &'static str,
+    pub(crate) default: Option<OwnedValue>,
+    pub(crate) optional: bool,
+    pub(crate) doc: &'static str,
 }
 
 impl PortDecl {
@@ -119,16 +166,67 @@ impl NodeDecl {
         self.ports.push(p);
         self
     }
+
+    /// A node type of SDK v2: its ports are those `T::declare` gives.
+    pub fn of<T: Node>(name: &'static str, kind: Kind, doc: &'static str) -> Self {
+        let mut d = Declare::default();
+        T::declare(&mut d);
+        NodeDecl {
+            name,
+            kind,
+            doc,
+            ports: d.ports,
+            create: create_v2::<T>,
+            tick: tick_v2::<T>,
+            halt: halt_v2::<T>,
+            destroy: destroy_box::<NodeBox<T>>,
+        }
+    }
 }
 
 /// A service type, made by one of the `services::*_service` functions.
 pub struct ServiceDecl {
     pub(crate) name: &'static str,
-    pub(crate) interface: &'static str,
+    pub(crate) interface: abi::tines_interface,
     pub(crate) doc: &'static str,
     pub(crate) create: abi::CreateFn,
     pub(crate) vtable: *const c_void,
     pub(crate) destroy: unsafe extern "C" fn(*mut c_void),
+}
+
+/// A plugin's own init and shutdown (see `export_plugin!`'s `init:` and `shutdown:`).
+#[derive(Clone, Copy, Default)]
+pub struct Hooks {
+    pub init: Option<fn() -> Result<(), NodeError>>,
+    pub shutdown: Option<fn()>,
+}
+
+static HOOKS: std::sync::OnceLock<Hooks> = std::sync::OnceLock::new();
+
+unsafe extern "C" fn plugin_init(
+    host: *const abi::tines_host_api,
+    error: *mut abi::tines_str,
+) -> bool {
+    crate::host::install(host);
+    let Some(f) = HOOKS.get().and_then(|h| h.init) else {
+        return true;
+    };
+    let msg = match catch_unwind(f) {
+        Ok(Ok(())) => return true,
+        Ok(Err(e)) => e.message().to_owned(),
+        Err(p) => format!("panicked in init: {}", panic_message(&*p)),
+    };
+    // SAFETY: the host passes a writable out-parameter (or NULL) for this call.
+    unsafe { crate::services::put_error(error, msg) };
+    false
+}
+
+unsafe extern "C" fn plugin_shutdown() {
+    if let Some(f) = HOOKS.get().and_then(|h| h.shutdown) {
+        if let Err(p) = catch_unwind(f) {
+            crate::host::log_error(&format!("plugin shutdown panicked: {}", panic_message(&*p)));
+        }
+    }
 }
 
 /// The descriptor and everything it points at, built once per process.
@@ -154,6 +252,17 @@ impl Descriptor {
         nodes: Vec<NodeDecl>,
         services: Vec<ServiceDecl>,
     ) -> Self {
+        Self::build_with_hooks(name, version, Hooks::default(), nodes, services)
+    }
+
+    pub fn build_with_hooks(
+        name: &'static str,
+        version: &'static str,
+        hooks: Hooks,
+        nodes: Vec<NodeDecl>,
+        services: Vec<ServiceDecl>,
+    ) -> Self {
+        let _ = HOOKS.set(hooks);
         let mut owned: Vec<OwnedValue> = Vec::new();
         for n in &nodes {
             for p in &n.ports {
@@ -209,7 +318,7 @@ impl Descriptor {
             .iter()
             .map(|s| abi::tines_service_type {
                 name: abi::tines_str::from_static(s.name),
-                interface: abi::tines_str::from_static(s.interface),
+                interface: s.interface,
                 doc: abi::tines_str::from_static(s.doc),
                 create: s.create,
                 vtable: s.vtable,
@@ -232,6 +341,8 @@ impl Descriptor {
             n_nodes: raw_nodes.len(),
             services: raw_services.as_ptr(),
             n_services: raw_services.len(),
+            init: Some(plugin_init),
+            shutdown: Some(plugin_shutdown),
         };
         Descriptor {
             raw,
@@ -337,6 +448,60 @@ unsafe extern "C" fn halt_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::ti
             abi::tines_str::EMPTY,
         );
     }
+}
+
+unsafe extern "C" fn create_v2<T: Node>(
+    host: *const abi::tines_host_api,
+    init: *mut abi::tines_init,
+) -> *mut c_void {
+    // SAFETY: the host passes its API table, which lives for the whole process, or NULL.
+    let Some(h) = (unsafe { host.as_ref() }) else {
+        return std::ptr::null_mut();
+    };
+    // SAFETY: as above, the table is never freed.
+    let h: &'static abi::tines_host_api = unsafe { &*(h as *const abi::tines_host_api) };
+    // SAFETY: `init` is the live creation context of this call.
+    unsafe {
+        guarded_create(host, init, |i| {
+            let mut d = Declare::default();
+            let ports = T::declare(&mut d);
+            T::create(i, ports)
+                .map(|node| NodeBox { host: h, node })
+                .map_err(String::from)
+        })
+    }
+}
+
+unsafe extern "C" fn tick_v2<T: Node>(
+    this: *mut c_void,
+    ctx: *mut abi::tines_ctx,
+) -> abi::tines_status {
+    // SAFETY: `this` is what create_v2 returned for this node type, and the host ticks an
+    // instance from one thread at a time.
+    let b = unsafe { &mut *(this as *mut NodeBox<T>) };
+    let (host, node) = (b.host, &mut b.node);
+    let mut c = Ctx { host, raw: ctx };
+    let reason = match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
+        Ok(Ok(s)) => return s.to_abi(),
+        Ok(Err(e)) => String::from(e),
+        Err(p) => format!("panicked: {}", panic_message(&*p)),
+    };
+    // SAFETY: `ctx` is the live context of this tick.
+    unsafe { (host.set_failure)(ctx, abi::tines_str::borrow(&reason)) };
+    abi::TINES_FAILURE
+}
+
+unsafe extern "C" fn halt_v2<T: Node>(this: *mut c_void, ctx: *mut abi::tines_ctx) {
+    // SAFETY: as in tick_v2.
+    let b = unsafe { &mut *(this as *mut NodeBox<T>) };
+    let (host, node) = (b.host, &mut b.node);
+    let mut c = Ctx { host, raw: ctx };
+    let msg = match catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
+        Ok(Ok(())) => return,
+        Ok(Err(e)) => format!("halt failed: {e}"),
+        Err(p) => format!("panicked while halting: {}", panic_message(&*p)),
+    };
+    crate::host::log_error(&msg);
 }
 
 pub(crate) unsafe extern "C" fn destroy_box<T>(this: *mut c_void) {

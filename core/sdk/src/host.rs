@@ -29,3 +29,19 @@ pub fn api() -> Option<&'static abi::tines_host_api> {
 pub fn now() -> f64 {
     api().map(|h| unsafe { (h.now)() }).unwrap_or(0.0)
 }
+
+/// Logs `msg` at ERROR level through the host (target `tines::plugin`), where no tracing
+/// subscriber of the plugin's own would see it.
+pub(crate) fn log_error(msg: &str) {
+    if let Some(h) = api() {
+        // SAFETY: the table's functions take views valid for the call.
+        unsafe {
+            (h.log)(
+                abi::TINES_LEVEL_ERROR,
+                abi::tines_str::from_static("tines::plugin"),
+                abi::tines_str::borrow(msg),
+                abi::tines_str::EMPTY,
+            )
+        };
+    }
+}

@@ -6,26 +6,50 @@
 //! ```ignore
 //! use tines_sdk::prelude::*;
 //!
-//! struct Hello;
-//! impl NodeImpl for Hello {
-//!     fn create(_: &Init) -> Result<Self, String> { Ok(Hello) }
-//!     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-//!         tracing::info!(name = ctx.str(0).unwrap_or("?"), "hello");
-//!         Status::Success
+//! #[derive(Clone, Copy)]
+//! struct HelloPorts {
+//!     name: Input<String>,
+//!     greeting: Output<String>,
+//! }
+//!
+//! struct Hello {
+//!     p: HelloPorts,
+//! }
+//!
+//! impl Node for Hello {
+//!     type Ports = HelloPorts;
+//!     fn declare(d: &mut Declare) -> HelloPorts {
+//!         HelloPorts {
+//!             name: d.input::<String>("name").default("world").doc("who"),
+//!             greeting: d.output::<String>("greeting").doc("what was said"),
+//!         }
+//!     }
+//!     fn create(_: &Init, p: HelloPorts) -> Result<Self, NodeError> {
+//!         Ok(Hello { p })
+//!     }
+//!     fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+//!         let name = ctx.get(self.p.name)?;
+//!         if name.is_empty() {
+//!             fail!("nobody to greet");
+//!         }
+//!         ctx.set(self.p.greeting, format!("hello, {name}"))?;
+//!         Ok(Status::Success)
 //!     }
 //! }
 //!
 //! tines_sdk::export_plugin! {
 //!     name: "hello",
 //!     version: env!("CARGO_PKG_VERSION"),
-//!     nodes: [ NodeDecl::new::<Hello>("Hello", Kind::Action, "Says hello.")
-//!                  .port(PortDecl::input("name", Type::String, "who").default_str("world")) ],
+//!     nodes: [NodeDecl::of::<Hello>("Hello", Kind::Action, "Says hello.")],
 //!     services: [],
 //! }
 //! ```
 //!
 //! What the SDK does for you:
-//! - catches panics at the boundary: the node returns FAILURE with the message as reason;
+//! - ports declared once ([`ports`]), read and written by typed handle;
+//! - turns a tick's error ([`NodeError`]) or panic into FAILURE with the message as reason;
+//! - runs the plugin's `init` and `shutdown` hooks (see [`export_plugin!`]);
+//! - checks a service's interface name, version and table size through the host;
 //! - forwards `tracing` events and spans to the host, so they nest under the node's span
 //!   (a plugin has its own copy of tracing's globals, which would otherwise drop them);
 //! - runs long work on a worker thread ([`Task`]) that `halt` cancels;
@@ -33,15 +57,19 @@
 
 pub mod ctx;
 pub mod decl;
+pub mod error;
 pub mod geometry;
 pub mod host;
+pub mod ports;
 pub mod services;
 pub mod task;
 pub mod trace;
 pub mod value;
 
 pub use ctx::{Ctx, Init};
-pub use decl::{Kind, NodeDecl, NodeImpl, PortDecl, ServiceDecl};
+pub use decl::{Kind, Node, NodeDecl, NodeImpl, PortDecl, ServiceDecl};
+pub use error::{Context, NodeError};
+pub use ports::{Declare, InOut, Input, OptionalInput, Output, Pose};
 pub use task::Poll;
 pub use task::{CancelToken, Task};
 pub use value::{OwnedValue, Status, TensorView, Type};
@@ -50,10 +78,12 @@ pub use value::{OwnedValue, Status, TensorView, Type};
 pub use tines_abi as abi;
 
 pub mod prelude {
+    pub use crate::ports::{Declare, InOut, Input, OptionalInput, Output, Pose};
     pub use crate::services::{
         Camera, CameraService, ForceTorque, ForceTorqueService, ForkPose, Frame, FtHealth,
         FtSample, Motion, Robot, RobotService, RobotState,
     };
+    pub use crate::{fail, Context, Node, NodeError};
     pub use crate::{
         Ctx, Init, Kind, NodeDecl, NodeImpl, OwnedValue, Poll, PortDecl, ServiceDecl, Status, Task,
         TensorView, Type,
@@ -84,17 +114,35 @@ macro_rules! export_enums {
     };
 }
 
-/// Declares the plugin's entry symbol. Give every node type and service type once.
+/// Declares the plugin's entry symbol. Give every node type and service type once, and
+/// optionally the plugin's own hooks: `init: fn() -> Result<(), NodeError>` (runs once
+/// when the host loads the plugin, before any node or service is created; an error refuses
+/// the plugin) and `shutdown: fn()` (runs once before the library is unloaded).
+///
+/// ```ignore
+/// tines_sdk::export_plugin! {
+///     name: "hello",
+///     version: env!("CARGO_PKG_VERSION"),
+///     init: start_runtime,
+///     shutdown: stop_runtime,
+///     nodes: [NodeDecl::of::<Hello>("Hello", Kind::Action, "Says hello.")],
+///     services: [],
+/// }
+/// ```
 #[macro_export]
 macro_rules! export_plugin {
-    (name: $name:expr, version: $version:expr, nodes: [$($node:expr),* $(,)?], services: [$($svc:expr),* $(,)?] $(,)?) => {
+    (name: $name:expr, version: $version:expr, $(init: $init:expr,)? $(shutdown: $shutdown:expr,)? nodes: [$($node:expr),* $(,)?], services: [$($svc:expr),* $(,)?] $(,)?) => {
         /// The plugin entry symbol: returns its descriptor (see `tines_plugin.h`).
         #[allow(missing_docs)]
         #[no_mangle]
         pub extern "C" fn tines_plugin_entry() -> *const $crate::abi::tines_plugin_descriptor {
             static DESCRIPTOR: ::std::sync::OnceLock<$crate::decl::Descriptor> = ::std::sync::OnceLock::new();
+            #[allow(unused_mut)]
+            let mut hooks = $crate::decl::Hooks::default();
+            $(hooks.init = Some($init);)?
+            $(hooks.shutdown = Some($shutdown);)?
             DESCRIPTOR
-                .get_or_init(|| $crate::decl::Descriptor::build($name, $version, vec![$($node),*], vec![$($svc),*]))
+                .get_or_init(|| $crate::decl::Descriptor::build_with_hooks($name, $version, hooks, vec![$($node),*], vec![$($svc),*]))
                 .as_ptr()
         }
     };

@@ -20,12 +20,40 @@ pub type ForkPose = abi::tines_fork_pose;
 pub type FtSample = abi::tines_ft_sample;
 pub type Intrinsics = abi::tines_intrinsics;
 
-/// A service client type: what `Init::service` can look up.
+/// A service client type: what `Init::service` can look up. Its interface is named,
+/// versioned and sized: the host hands out a service only when the provider declared the
+/// same name, version and function-table size (`Vtable`) as the client was built with.
 pub trait Service: Sized {
     const INTERFACE: &'static str;
+    /// Bump on any incompatible change of `Vtable` (a function added, removed or changed).
+    const VERSION: u32;
+    /// The interface's `#[repr(C)]` function table.
+    type Vtable: 'static;
     /// # Safety
     /// `r` must come from the host for this interface.
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String>;
+}
+
+/// The ABI's description of `S`'s interface, as provider and client declare it.
+pub fn interface_of<S: Service>() -> abi::tines_interface {
+    abi::tines_interface {
+        name: abi::tines_str::from_static(S::INTERFACE),
+        version: S::VERSION,
+        vtable_size: std::mem::size_of::<S::Vtable>() as u32,
+    }
+}
+
+/// The function table a service reference points at, refused when NULL.
+///
+/// # Safety
+/// `r` must come from the host for `S`'s interface, whose version and table size the host
+/// has checked; the table lives as long as the service.
+pub unsafe fn vtable_of<S: Service>(
+    r: &abi::tines_service_ref,
+) -> Result<&'static S::Vtable, String> {
+    // SAFETY: the caller's contract: a table of this interface, alive as long as the host.
+    unsafe { r.vtable.cast::<S::Vtable>().as_ref() }
+        .ok_or_else(|| format!("the {} service has no function table", S::INTERFACE))
 }
 
 pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Result<S, String> {
@@ -33,19 +61,25 @@ pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Resu
         vtable: std::ptr::null(),
         handle: std::ptr::null_mut(),
     };
-    let found = unsafe {
-        (host.get_service)(
-            abi::tines_str::borrow(name),
-            abi::tines_str::from_static(S::INTERFACE),
-            &mut r,
-        )
-    };
+    let want = interface_of::<S>();
+    let mut err = abi::tines_str::EMPTY;
+    // SAFETY: every pointer is valid for the call; the error view is read before the
+    // next host call.
+    let found =
+        unsafe { (host.get_service)(abi::tines_str::borrow(name), &want, &mut r, &mut err) };
     if !found {
-        return Err(format!(
-            "no service `{name}` implementing {} is configured",
-            S::INTERFACE
-        ));
+        // SAFETY: the host's error view is valid until its next call on this thread.
+        let why = unsafe { err.to_string_lossy() };
+        return Err(if why.is_empty() {
+            format!(
+                "no service `{name}` implementing {} is configured",
+                S::INTERFACE
+            )
+        } else {
+            why
+        });
     }
+    // SAFETY: the host found `r` for this interface, version and table size.
     unsafe { S::from_ref(r) }
 }
 
@@ -236,7 +270,7 @@ impl<T: RobotService> RobotVt<T> {
 pub fn robot_service<T: RobotService>(name: &'static str, doc: &'static str) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface: Robot::INTERFACE,
+        interface: interface_of::<Robot>(),
         doc,
         create: RobotVt::<T>::create,
         vtable: (&RobotVt::<T>::VTABLE as *const abi::tines_robot_vtable).cast(),
@@ -258,8 +292,11 @@ unsafe impl Sync for Robot {}
 
 impl Service for Robot {
     const INTERFACE: &'static str = "Robot";
+    const VERSION: u32 = abi::TINES_ROBOT_VERSION;
+    type Vtable = abi::tines_robot_vtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const abi::tines_robot_vtable);
+        // SAFETY: the caller's contract (a reference the host gave for this interface).
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         check_vtable(
             vt.struct_size,
             std::mem::size_of::<abi::tines_robot_vtable>(),
@@ -437,7 +474,7 @@ impl<T: CameraService> CameraVt<T> {
 pub fn camera_service<T: CameraService>(name: &'static str, doc: &'static str) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface: Camera::INTERFACE,
+        interface: interface_of::<Camera>(),
         doc,
         create: CameraVt::<T>::create,
         vtable: (&CameraVt::<T>::VTABLE as *const abi::tines_camera_vtable).cast(),
@@ -456,8 +493,11 @@ unsafe impl Sync for Camera {}
 
 impl Service for Camera {
     const INTERFACE: &'static str = "Camera";
+    const VERSION: u32 = abi::TINES_CAMERA_VERSION;
+    type Vtable = abi::tines_camera_vtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const abi::tines_camera_vtable);
+        // SAFETY: the caller's contract (a reference the host gave for this interface).
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         check_vtable(
             vt.struct_size,
             std::mem::size_of::<abi::tines_camera_vtable>(),
@@ -665,7 +705,7 @@ pub fn force_torque_service<T: ForceTorqueService>(
 ) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface: ForceTorque::INTERFACE,
+        interface: interface_of::<ForceTorque>(),
         doc,
         create: FtVt::<T>::create,
         vtable: (&FtVt::<T>::VTABLE as *const abi::tines_ft_vtable).cast(),
@@ -684,8 +724,11 @@ unsafe impl Sync for ForceTorque {}
 
 impl Service for ForceTorque {
     const INTERFACE: &'static str = "ForceTorque";
+    const VERSION: u32 = abi::TINES_FT_VERSION;
+    type Vtable = abi::tines_ft_vtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const abi::tines_ft_vtable);
+        // SAFETY: the caller's contract (a reference the host gave for this interface).
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         check_vtable(
             vt.struct_size,
             std::mem::size_of::<abi::tines_ft_vtable>(),
@@ -747,20 +790,21 @@ unsafe extern "C" fn create_custom<T: CustomService>(
     guarded_create(host, init, T::create)
 }
 
-/// Declares a service of a plugin-defined interface. `vtable` is that interface's
-/// function table for `T`; its functions receive a `*mut c_void` that is a `&T`.
-pub fn custom_service<T: CustomService, V: 'static>(
+/// Declares a service of a plugin-defined interface, the one client type `C` uses:
+/// `custom_service::<MyOperator, Operator>("SimOperator", "...", &VTABLE)`. `vtable` is
+/// that interface's function table for `T`; its functions receive a `*mut c_void` that is
+/// a `&T`. The host checks `C`'s name, version and table size against every client's.
+pub fn custom_service<T: CustomService, C: Service>(
     name: &'static str,
-    interface: &'static str,
     doc: &'static str,
-    vtable: &'static V,
+    vtable: &'static C::Vtable,
 ) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface,
+        interface: interface_of::<C>(),
         doc,
         create: create_custom::<T>,
-        vtable: (vtable as *const V).cast(),
+        vtable: (vtable as *const C::Vtable).cast(),
         destroy: destroy_box::<T>,
     }
 }

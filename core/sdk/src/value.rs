@@ -35,6 +35,20 @@ pub enum Type {
 }
 
 impl Type {
+    /// The name trees and messages use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Type::Bool => "bool",
+            Type::Int => "int",
+            Type::Float => "float",
+            Type::String => "string",
+            Type::Pose => "pose",
+            Type::Tensor => "tensor",
+            Type::List => "list",
+            Type::Any => "any",
+        }
+    }
+
     pub(crate) fn to_abi(self) -> abi::tines_type {
         match self {
             Type::Bool => abi::TINES_TYPE_BOOL,
@@ -263,6 +277,19 @@ pub(crate) unsafe fn view<'a>(v: &abi::tines_value) -> Option<ValueRef<'a>> {
 }
 
 impl<'a> ValueRef<'a> {
+    /// The name of the type it holds, for messages.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ValueRef::Bool(_) => "bool",
+            ValueRef::Int(_) => "int",
+            ValueRef::Float(_) => "float",
+            ValueRef::Str(_) => "string",
+            ValueRef::Pose(_) => "pose",
+            ValueRef::Tensor(_) => "tensor",
+            ValueRef::List(_) => "list",
+        }
+    }
+
     pub fn as_f64(&self) -> Option<f64> {
         match *self {
             ValueRef::Float(f) => Some(f),

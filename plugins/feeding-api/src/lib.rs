@@ -16,7 +16,7 @@ pub mod servo;
 use std::ffi::c_void;
 
 use tines_abi as abi;
-use tines_sdk::services::{check_vtable, guard_bool, put_error, take_error, Service};
+use tines_sdk::services::{guard_bool, put_error, take_error, vtable_of, Service};
 
 pub const OPERATOR: &str = "Operator";
 pub const ANNOTATOR: &str = "Annotator";
@@ -127,12 +127,7 @@ pub fn operator_service<T: OperatorService + tines_sdk::services::CustomService>
     name: &'static str,
     doc: &'static str,
 ) -> tines_sdk::ServiceDecl {
-    tines_sdk::services::custom_service::<T, OperatorVtable>(
-        name,
-        OPERATOR,
-        doc,
-        &OperatorVt::<T>::VTABLE,
-    )
+    tines_sdk::services::custom_service::<T, Operator>(name, doc, &OperatorVt::<T>::VTABLE)
 }
 
 /// Declares an Annotator service type.
@@ -140,12 +135,7 @@ pub fn annotator_service<T: AnnotatorService + tines_sdk::services::CustomServic
     name: &'static str,
     doc: &'static str,
 ) -> tines_sdk::ServiceDecl {
-    tines_sdk::services::custom_service::<T, AnnotatorVtable>(
-        name,
-        ANNOTATOR,
-        doc,
-        &AnnotatorVt::<T>::VTABLE,
-    )
+    tines_sdk::services::custom_service::<T, Annotator>(name, doc, &AnnotatorVt::<T>::VTABLE)
 }
 
 /// The configured operator, as nodes use it: `init.service::<Operator>("operator")`.
@@ -161,13 +151,11 @@ unsafe impl Sync for Operator {}
 
 impl Service for Operator {
     const INTERFACE: &'static str = OPERATOR;
+    const VERSION: u32 = 1;
+    type Vtable = OperatorVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const OperatorVtable);
-        check_vtable(
-            vt.struct_size,
-            std::mem::size_of::<OperatorVtable>(),
-            OPERATOR,
-        )?;
+        // SAFETY: the host found `r` for this interface, version and table size.
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         Ok(Operator { vt, h: r.handle })
     }
 }
@@ -204,13 +192,11 @@ unsafe impl Sync for Annotator {}
 
 impl Service for Annotator {
     const INTERFACE: &'static str = ANNOTATOR;
+    const VERSION: u32 = 1;
+    type Vtable = AnnotatorVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const AnnotatorVtable);
-        check_vtable(
-            vt.struct_size,
-            std::mem::size_of::<AnnotatorVtable>(),
-            ANNOTATOR,
-        )?;
+        // SAFETY: the host found `r` for this interface, version and table size.
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         Ok(Annotator { vt, h: r.handle })
     }
 }

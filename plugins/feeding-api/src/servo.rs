@@ -1,6 +1,96 @@
 //! The decision of one visual-servoing iteration, shared by every servo node (the
 //! classical one in `skills`, ServoNet in `learned`): they differ in how they measure the
-//! offset between the tines and the food, not in what they do with it.
+//! offset between the tines and the food, not in what they do with it. So they share
+//! one port set, [`ServoPorts`], declared here once.
+
+use tines_sdk::{Ctx, Declare, Input, NodeError, OptionalInput, Output, Pose};
+
+/// The ports every servo node has, declared once: a servo node's `declare` calls
+/// [`ServoPorts::declare`] and adds its own (ServoNet: the model and its crop).
+#[derive(Clone, Copy, Debug)]
+pub struct ServoPorts {
+    pub robot: Input<String>,
+    pub camera: Input<String>,
+    pub pose: Input<Pose>,
+    pub plate_z: OptionalInput<f64>,
+    pub max_iterations: Input<i64>,
+    pub tolerance_px: Input<f64>,
+    pub max_step: Input<f64>,
+    pub search_radius: Input<f64>,
+    pub speed: Input<f64>,
+    pub fork_near: Input<f64>,
+    pub strict: Input<bool>,
+    pub force_limit: Input<f64>,
+    pub corrected: Output<Pose>,
+    pub error_px: Output<f64>,
+}
+
+impl ServoPorts {
+    pub fn declare(d: &mut Declare) -> Self {
+        ServoPorts {
+            robot: d
+                .input::<String>("robot")
+                .default("robot")
+                .doc("robot service"),
+            camera: d
+                .input::<String>("camera")
+                .default("wrist_camera")
+                .doc("wrist RGB-D camera service"),
+            pose: d.input::<Pose>("pose").doc("the item's skewering pose"),
+            plate_z: d
+                .input::<f64>("plate_z")
+                .optional()
+                .doc("plate surface height, m (default: the lowest point near the item)"),
+            max_iterations: d
+                .input::<i64>("max_iterations")
+                .default(5)
+                .doc("corrections at most"),
+            tolerance_px: d.input::<f64>("tolerance_px").default(3.0).doc(
+                "done when the tine midpoint is this close to the food in the wrist image, px",
+            ),
+            max_step: d
+                .input::<f64>("max_step")
+                .default(0.01)
+                .doc("largest correction per iteration, m"),
+            search_radius: d
+                .input::<f64>("search_radius")
+                .default(0.02)
+                .doc("the item is looked for this far around the pose, m"),
+            speed: d
+                .input::<f64>("speed")
+                .default(0.05)
+                .doc("correction speed, m/s"),
+            fork_near: d
+                .input::<f64>("fork_near")
+                .default(0.15)
+                .doc("tine pixels are nearer to the wrist camera than this, m"),
+            strict: d
+                .input::<bool>("strict")
+                .default(false)
+                .doc("fail when not converged after max_iterations (else succeed with a warning)"),
+            force_limit: d
+                .input::<f64>("force_limit")
+                .default(20.0)
+                .doc("force guard passed to the robot, N (≤ 0: unguarded)"),
+            corrected: d
+                .output::<Pose>("corrected")
+                .doc("the pose shifted by the corrections made"),
+            error_px: d
+                .output::<f64>("error_px")
+                .doc("the last measured error, px"),
+        }
+    }
+
+    /// The loop's limits as the ports give them this tick.
+    pub fn limits(&self, ctx: &Ctx) -> Result<ServoLimits, NodeError> {
+        Ok(ServoLimits {
+            tolerance_px: ctx.get(self.tolerance_px)?,
+            max_iterations: ctx.get(self.max_iterations)?,
+            strict: ctx.get(self.strict)?,
+            max_step: ctx.get(self.max_step)?,
+        })
+    }
+}
 
 /// Limits of a servo loop, from the node's ports.
 #[derive(Clone, Copy, Debug)]
@@ -16,8 +106,9 @@ pub struct ServoLimits {
 }
 
 impl ServoLimits {
-    /// The limits from a node's ports (indices), with the defaults a servo node
-    /// declares: 3 px, 5 corrections, not strict, 1 cm steps.
+    /// The limits from a node's ports by index (SDK v1, until Servo and ServoNet use
+    /// [`ServoPorts::limits`]), with the defaults a servo node declares: 3 px, 5
+    /// corrections, not strict, 1 cm steps.
     pub fn from_ports(
         ctx: &tines_sdk::Ctx,
         tolerance_px: u32,

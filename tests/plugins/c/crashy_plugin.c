@@ -26,6 +26,8 @@
 #define LIT(s) { (s), sizeof(s) - 1 }
 
 static const tines_host_api *HOST;
+static const tines_interface ROBOT = TINES_ROBOT_INTERFACE;
+static const tines_interface CAMERA = TINES_CAMERA_INTERFACE;
 
 typedef struct crash {
     long long ticks;
@@ -125,7 +127,7 @@ static void *robot_x_create(const tines_host_api *host, tines_init *init) {
         return NULL;
     }
     tines_service_ref ref;
-    if (!host->get_service(name.as.s, tines_str_from("Robot"), &ref)) {
+    if (!host->get_service(name.as.s, &ROBOT, &ref, NULL)) {
         host->init_error(init, tines_str_from("no Robot service by that name"));
         return NULL;
     }
@@ -175,7 +177,7 @@ typedef struct look {
 static void *look_create(const tines_host_api *host, tines_init *init) {
     HOST = host;
     tines_service_ref ref;
-    if (!host->get_service(tines_str_from("camera"), tines_str_from("Camera"), &ref)) {
+    if (!host->get_service(tines_str_from("camera"), &CAMERA, &ref, NULL)) {
         host->init_error(init, tines_str_from("no Camera service `camera`"));
         return NULL;
     }

@@ -226,15 +226,15 @@ static void *svc_create(const tines_host_api *host, tines_init *init) {
 
 static const tines_service_type services[] = {
 #ifdef FAULT_NULL_VTABLE
-    { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("no table"), .create = svc_create,
+    { .name = LIT("FaultyRobot"), .interface = TINES_ROBOT_INTERFACE, .doc = LIT("no table"), .create = svc_create,
       .vtable = NULL, .destroy = destroy },
 #else
-    { .name = LIT("FaultyRobot"), .interface = LIT("Robot"), .doc = LIT("does nothing"), .create = svc_create,
+    { .name = LIT("FaultyRobot"), .interface = TINES_ROBOT_INTERFACE, .doc = LIT("does nothing"), .create = svc_create,
       .vtable = &robot_vtable, .destroy = destroy },
 #endif
-    { .name = LIT("FaultyFt"), .interface = LIT("ForceTorque"), .doc = LIT("reads |F| = 5 N"), .create = svc_create,
+    { .name = LIT("FaultyFt"), .interface = TINES_FT_INTERFACE, .doc = LIT("reads |F| = 5 N"), .create = svc_create,
       .vtable = &ft_vtable, .destroy = destroy },
-    { .name = LIT("FaultyCamera"), .interface = LIT("Camera"), .doc = LIT("2 x 3 frames"), .create = svc_create,
+    { .name = LIT("FaultyCamera"), .interface = TINES_CAMERA_INTERFACE, .doc = LIT("2 x 3 frames"), .create = svc_create,
       .vtable = &cam_vtable, .destroy = destroy },
 };
 

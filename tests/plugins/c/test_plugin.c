@@ -12,6 +12,9 @@
  *
  * Switches for the host's error tests (each still builds a loadable library):
  *   -DTINES_TEST_WRONG_ABI   the descriptor claims ABI version 99;
+ *   -DTINES_TEST_ABI_V1      the descriptor claims ABI version 1 (a plugin of SDK v1);
+ *   -DTINES_TEST_REFUSE_INIT the plugin's init hook refuses to start;
+ *   -DTINES_TEST_HOOK_LOG='"path"'  init and shutdown append "init" / "shutdown" to path;
  *   -DTINES_TEST_NO_ENTRY    the entry symbol is missing (another function is exported);
  *   -DTINES_TEST_DUPLICATE   CPing is called Ping, colliding with the Rust test plugin.
  */
@@ -25,6 +28,8 @@
 
 #ifdef TINES_TEST_WRONG_ABI
 #define TEST_ABI_VERSION 99u
+#elif defined(TINES_TEST_ABI_V1)
+#define TEST_ABI_VERSION 1u
 #else
 #define TEST_ABI_VERSION TINES_ABI_VERSION
 #endif
@@ -171,6 +176,30 @@ static const tines_node_type nodes[] = {
       .tick = ccompare_tick, .halt = no_halt, .destroy = destroy },
 };
 
+#ifdef TINES_TEST_REFUSE_INIT
+static bool refuse_init(const tines_host_api *host, tines_str *error) {
+    (void)host;
+    *error = tines_str_from("the calibration file is missing");
+    return false;
+}
+#endif
+
+#ifdef TINES_TEST_HOOK_LOG
+static void hook_log(const char *line) {
+    FILE *f = fopen(TINES_TEST_HOOK_LOG, "a");
+    if (f) {
+        fprintf(f, "%s\n", line);
+        fclose(f);
+    }
+}
+static bool log_init(const tines_host_api *host, tines_str *error) {
+    (void)error;
+    hook_log(host && host->abi_version == TINES_ABI_VERSION ? "init" : "init without a host");
+    return true;
+}
+static void log_shutdown(void) { hook_log("shutdown"); }
+#endif
+
 static const tines_plugin_descriptor descriptor = {
     TEST_ABI_VERSION,
     TINES_DESCRIPTOR_SIZES,
@@ -180,6 +209,13 @@ static const tines_plugin_descriptor descriptor = {
     .n_nodes = sizeof nodes / sizeof nodes[0],
     .services = NULL,
     .n_services = 0,
+#ifdef TINES_TEST_REFUSE_INIT
+    .init = refuse_init,
+#endif
+#ifdef TINES_TEST_HOOK_LOG
+    .init = log_init,
+    .shutdown = log_shutdown,
+#endif
 };
 
 #ifdef TINES_TEST_NO_ENTRY

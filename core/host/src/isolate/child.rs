@@ -435,11 +435,22 @@ unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str
 /// answered false, with the reason logged.
 unsafe extern "C" fn get_service(
     name: abi::tines_str,
-    interface: abi::tines_str,
+    interface: *const abi::tines_interface,
     out: *mut abi::tines_service_ref,
+    error: *mut abi::tines_str,
 ) -> bool {
-    let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
-    match super::services::lookup(&name, &interface) {
+    // SAFETY: the caller passes a valid interface description or NULL.
+    let Some(want) = (unsafe { interface.as_ref() }) else {
+        return false;
+    };
+    // SAFETY: views the caller keeps valid for the call.
+    let (name, interface) = unsafe { (name.to_string_lossy(), want.name.to_string_lossy()) };
+    // The proxies implement the core's interfaces at this build's versions.
+    let checked = match crate::loader::standard_interface(&interface) {
+        Some(v) if v != (want.version, want.vtable_size) => Err(format!("{interface} version {} ({} bytes) is not this tines's version {} ({} bytes): rebuild the plugin", want.version, want.vtable_size, v.0, v.1)),
+        _ => super::services::lookup(&name, &interface),
+    };
+    match checked {
         Ok(r) => {
             if let Some(o) = out.as_mut() {
                 *o = r;
@@ -447,6 +458,13 @@ unsafe extern "C" fn get_service(
             true
         }
         Err(e) => {
+            // The message stays in this thread's slot until the next lookup.
+            LOOKUP_ERROR.with(|slot| {
+                *slot.borrow_mut() = e.clone();
+                if let Some(o) = unsafe { error.as_mut() } {
+                    *o = abi::tines_str::borrow(&slot.borrow());
+                }
+            });
             let mut logs = LOGS.lock().unwrap_or_else(|e| e.into_inner());
             if logs.len() < MAX_LOGS {
                 logs.push(LogRecord {
@@ -459,6 +477,10 @@ unsafe extern "C" fn get_service(
             false
         }
     }
+}
+
+thread_local! {
+    static LOOKUP_ERROR: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
 }
 
 unsafe extern "C" fn now() -> f64 {

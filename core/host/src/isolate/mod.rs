@@ -506,6 +506,9 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
         services: services
             .into_iter()
             .map(|(name, interface, doc)| PluginServiceType {
+                // The wire carries no version: the core's are known, others unchecked.
+                interface_version: crate::loader::standard_interface(&interface).map_or(0, |v| v.0),
+                vtable_size: crate::loader::standard_interface(&interface).map_or(0, |v| v.1),
                 name,
                 interface,
                 doc,

@@ -44,9 +44,8 @@ macro_rules! sim_plugin {
             version: env!("CARGO_PKG_VERSION"),
             nodes: [$($node),*],
             services: [
-                tines_sdk::services::custom_service::<SimWorld, world::WorldVtable>(
+                tines_sdk::services::custom_service::<SimWorld, WorldClient>(
                     "SimWorld",
-                    WORLD_INTERFACE,
                     "the simulated feeding world (plate, foods, physics at 1 kHz); config: foods, plate, seed, sim, record, print_summary",
                     &world::VTABLE,
                 ),

@@ -4,80 +4,80 @@
 
 use tines_sdk::abi;
 use tines_sdk::prelude::*;
+use tines_sdk::services::interface_of;
+
+#[derive(Clone, Copy)]
+pub struct ServiceRefPorts {
+    service: Input<String>,
+    interface: Input<String>,
+    vtable: Output<i64>,
+    handle: Output<i64>,
+}
 
 /// Writes the raw reference (function table and handle) of the service `name` of
 /// interface `interface`, as integers, so a test in the same process can build a client.
 pub struct SimTestServiceRef {
-    found: Option<(i64, i64)>,
-    error: Option<String>,
+    p: ServiceRefPorts,
+    found: Result<(i64, i64), String>,
 }
 
-impl SimTestServiceRef {
-    const NAME: u32 = 0;
-    const INTERFACE: u32 = 1;
-    const VTABLE: u32 = 2;
-    const HANDLE: u32 = 3;
-}
+impl Node for SimTestServiceRef {
+    type Ports = ServiceRefPorts;
 
-impl NodeImpl for SimTestServiceRef {
-    fn create(init: &Init) -> Result<Self, String> {
+    fn declare(d: &mut Declare) -> ServiceRefPorts {
+        ServiceRefPorts {
+            service: d.input::<String>("service").doc("service name"),
+            interface: d.input::<String>("interface").doc("interface name"),
+            vtable: d.output::<i64>("vtable").doc("function table address"),
+            handle: d.output::<i64>("handle").doc("handle address"),
+        }
+    }
+
+    fn create(init: &Init, p: ServiceRefPorts) -> Result<Self, NodeError> {
         let name = init
-            .literal_str(Self::NAME)
-            .ok_or("service must be a literal")?;
+            .literal(p.service)?
+            .context("service must be a literal")?;
         let iface = init
-            .literal_str(Self::INTERFACE)
-            .ok_or("interface must be a literal")?;
-        let host = tines_sdk::host::api().ok_or("no host API")?;
+            .literal(p.interface)?
+            .context("interface must be a literal")?;
+        let want = match iface {
+            "Robot" => interface_of::<Robot>(),
+            "Camera" => interface_of::<Camera>(),
+            "ForceTorque" => interface_of::<ForceTorque>(),
+            "Operator" => interface_of::<tines_feeding::Operator>(),
+            "Annotator" => interface_of::<tines_feeding::Annotator>(),
+            other => fail!("interface `{other}` is not one this test node knows"),
+        };
+        let host = tines_sdk::host::api().context("no host API")?;
         let mut r = abi::tines_service_ref {
             vtable: std::ptr::null(),
             handle: std::ptr::null_mut(),
         };
-        let ok = unsafe {
-            (host.get_service)(
-                abi::tines_str::borrow(&name),
-                abi::tines_str::borrow(&iface),
-                &mut r,
-            )
-        };
-        if ok {
-            Ok(SimTestServiceRef {
-                found: Some((r.vtable as i64, r.handle as i64)),
-                error: None,
-            })
+        let mut err = abi::tines_str::EMPTY;
+        // SAFETY: every pointer is valid for the call.
+        let ok =
+            unsafe { (host.get_service)(abi::tines_str::borrow(name), &want, &mut r, &mut err) };
+        let found = if ok {
+            Ok((r.vtable as i64, r.handle as i64))
         } else {
-            Ok(SimTestServiceRef {
-                found: None,
-                error: Some(format!("no service `{name}` implementing {iface}")),
-            })
-        }
+            // SAFETY: the host's message, read before its next call.
+            Err(unsafe { err.to_string_lossy() })
+        };
+        Ok(SimTestServiceRef { p, found })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some((vt, h)) = self.found else {
-            return ctx.fail(self.error.clone().unwrap_or_default());
-        };
-        match ctx
-            .set(Self::VTABLE, vt)
-            .and_then(|_| ctx.set(Self::HANDLE, h))
-        {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(e),
-        }
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let (vt, h) = self.found.clone()?;
+        ctx.set(self.p.vtable, vt)?;
+        ctx.set(self.p.handle, h)?;
+        Ok(Status::Success)
     }
 }
 
 pub fn service_ref_decl() -> NodeDecl {
-    NodeDecl::new::<SimTestServiceRef>(
+    NodeDecl::of::<SimTestServiceRef>(
         "SimTestServiceRef",
         Kind::Action,
         "TEST ONLY: writes a configured service's raw reference as integers.",
     )
-    .port(PortDecl::input("service", Type::String, "service name"))
-    .port(PortDecl::input("interface", Type::String, "interface name"))
-    .port(PortDecl::output(
-        "vtable",
-        Type::Int,
-        "function table address",
-    ))
-    .port(PortDecl::output("handle", Type::Int, "handle address"))
 }

@@ -540,6 +540,8 @@ pub struct WorldClient {
 
 impl Service for WorldClient {
     const INTERFACE: &'static str = WORLD_INTERFACE;
+    const VERSION: u32 = 1;
+    type Vtable = WorldVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = r.vtable as *const WorldVtable;
         if vt.is_null()

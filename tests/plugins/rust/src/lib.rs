@@ -1,209 +1,282 @@
 //! `test-rust`: a plugin for the host's integration tests.
 //!
 //! One node type per feature of the ABI and the SDK (ports and defaults, zero-copy
-//! tensors, panics, tracing, long work with halting, services), plus `FakeRobot`, a robot
-//! service whose state is whatever it was last told.
+//! tensors, panics, errors, tracing, long work with halting, services, plugin hooks),
+//! plus `FakeRobot`, a robot service whose state is whatever it was last told.
 //!
-//! Ports are addressed by index, in the order they are declared; each node type names
-//! its indices as constants so that the declaration and the tick cannot drift apart.
+//! Every node declares its ports once, in `declare`, and reads and writes them by handle.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use serde::Deserialize;
+use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 use tines_sdk::services::{robot_service, Motion};
 use tines_sdk::task::Poll;
 use tines_sdk::value::OwnedValue;
 
-/// Writes an output, turning a refusal by the host into FAILURE with its reason.
-fn set_or_fail(ctx: &mut Ctx, port: u32, value: impl Into<OwnedValue>, ok: Status) -> Status {
-    match ctx.set(port, value) {
-        Ok(()) => ok,
-        Err(e) => ctx.fail(format!("writing output {port}: {e}")),
-    }
-}
-
-/// An input that has a default: the host must always supply it.
-fn missing(ctx: &mut Ctx, port: &str) -> Status {
-    ctx.fail(format!(
-        "input `{port}` has a default but the host supplied no value"
-    ))
+/// A node that keeps nothing but its port handles.
+macro_rules! ports_only {
+    ($node:ident, $ports:ident) => {
+        pub struct $node {
+            p: $ports,
+        }
+    };
 }
 
 // ---- Ping ---------------------------------------------------------------------------
 
+#[derive(Clone, Copy)]
+pub struct PingPorts {
+    id: Input<String>,
+    count: Output<i64>,
+}
+
 /// Counts its ticks.
-struct Ping {
+pub struct Ping {
+    p: PingPorts,
     count: i64,
 }
 
-impl Ping {
-    const ID: u32 = 0;
-    const COUNT: u32 = 1;
-}
-
-impl NodeImpl for Ping {
-    fn create(_: &Init) -> Result<Self, String> {
-        Ok(Ping { count: 0 })
+impl Node for Ping {
+    type Ports = PingPorts;
+    fn declare(d: &mut Declare) -> PingPorts {
+        PingPorts {
+            id: d
+                .input::<String>("id")
+                .default("ping")
+                .doc("a label, unused"),
+            count: d.output::<i64>("count").doc("ticks so far"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+    fn create(_: &Init, p: PingPorts) -> Result<Self, NodeError> {
+        Ok(Ping { p, count: 0 })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
         self.count += 1;
-        tracing::debug!(
-            id = ctx.str(Self::ID).unwrap_or(""),
-            count = self.count,
-            "ping"
-        );
-        set_or_fail(ctx, Self::COUNT, self.count, Status::Success)
+        tracing::debug!(id = ctx.get(self.p.id)?, count = self.count, "ping");
+        ctx.set(self.p.count, self.count)?;
+        Ok(Status::Success)
     }
 }
 
 // ---- Echo ---------------------------------------------------------------------------
 
-/// Copies `value` to `out`.
-struct Echo;
-
-impl Echo {
-    const VALUE: u32 = 0;
-    const OUT: u32 = 1;
+#[derive(Clone, Copy)]
+pub struct EchoPorts {
+    value: Input<f64>,
+    out: Output<f64>,
 }
 
-impl NodeImpl for Echo {
-    fn create(_: &Init) -> Result<Self, String> {
-        Ok(Echo)
+ports_only!(Echo, EchoPorts);
+
+/// Copies `value` to `out`.
+impl Node for Echo {
+    type Ports = EchoPorts;
+    fn declare(d: &mut Declare) -> EchoPorts {
+        EchoPorts {
+            value: d.input::<f64>("value").doc("the value"),
+            out: d.output::<f64>("out").doc("the same value"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        match ctx.f64(Self::VALUE) {
-            Some(v) => set_or_fail(ctx, Self::OUT, v, Status::Success),
-            None => ctx.fail("input `value` holds nothing"),
-        }
+    fn create(_: &Init, p: EchoPorts) -> Result<Self, NodeError> {
+        Ok(Echo { p })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let v = ctx.get(self.p.value)?;
+        ctx.set(self.p.out, v)?;
+        Ok(Status::Success)
     }
 }
 
 // ---- TensorSum ----------------------------------------------------------------------
 
-/// Sums an f32 tensor in place (through a view: the host's buffer is not copied).
-struct TensorSum;
-
-impl TensorSum {
-    const TENSOR: u32 = 0;
-    const SUM: u32 = 1;
+#[derive(Clone, Copy)]
+pub struct TensorSumPorts {
+    tensor: Input<Tensor>,
+    sum: Output<f64>,
 }
 
-impl NodeImpl for TensorSum {
-    fn create(_: &Init) -> Result<Self, String> {
-        Ok(TensorSum)
+ports_only!(TensorSum, TensorSumPorts);
+
+/// Sums an f32 tensor in place (through a view: the host's buffer is not copied).
+impl Node for TensorSum {
+    type Ports = TensorSumPorts;
+    fn declare(d: &mut Declare) -> TensorSumPorts {
+        TensorSumPorts {
+            tensor: d.input::<Tensor>("tensor").doc("an f32 tensor"),
+            sum: d.output::<f64>("sum").doc("the sum of its elements"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+    fn create(_: &Init, p: TensorSumPorts) -> Result<Self, NodeError> {
+        Ok(TensorSum { p })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
         // The view borrows `ctx`; take what we need from it before writing outputs.
         let sum = {
-            let Some(view) = ctx.tensor(Self::TENSOR) else {
-                return ctx.fail("input `tensor` holds no tensor");
-            };
-            let Some(data) = view.as_f32() else {
-                return ctx.fail("input `tensor` is not f32");
-            };
+            let view = ctx.get(self.p.tensor)?;
+            let data = view.as_f32().context("input `tensor` is not f32")?;
             data.iter().map(|&x| f64::from(x)).sum::<f64>()
         };
-        let status = if sum > 0.0 {
+        ctx.set(self.p.sum, sum)?;
+        Ok(if sum > 0.0 {
             Status::Success
         } else {
             Status::Failure
-        };
-        set_or_fail(ctx, Self::SUM, sum, status)
+        })
     }
 }
 
 // ---- MakeTensor ---------------------------------------------------------------------
 
-/// Writes an f32 tensor of shape [n], every element `fill`.
-struct MakeTensor;
-
-impl MakeTensor {
-    const N: u32 = 0;
-    const FILL: u32 = 1;
-    const TENSOR: u32 = 2;
+#[derive(Clone, Copy)]
+pub struct MakeTensorPorts {
+    n: Input<i64>,
+    fill: Input<f64>,
+    tensor: Output<Tensor>,
 }
 
-impl NodeImpl for MakeTensor {
-    fn create(_: &Init) -> Result<Self, String> {
-        Ok(MakeTensor)
+ports_only!(MakeTensor, MakeTensorPorts);
+
+/// Writes an f32 tensor of shape [n], every element `fill`.
+impl Node for MakeTensor {
+    type Ports = MakeTensorPorts;
+    fn declare(d: &mut Declare) -> MakeTensorPorts {
+        MakeTensorPorts {
+            n: d.input::<i64>("n").default(4).doc("number of elements"),
+            fill: d
+                .input::<f64>("fill")
+                .default(1.0)
+                .doc("value of every element"),
+            tensor: d.output::<Tensor>("tensor").doc("the tensor"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(n) = ctx.int(Self::N) else {
-            return missing(ctx, "n");
-        };
-        let Some(fill) = ctx.f64(Self::FILL) else {
-            return missing(ctx, "fill");
-        };
+    fn create(_: &Init, p: MakeTensorPorts) -> Result<Self, NodeError> {
+        Ok(MakeTensor { p })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let n = ctx.get(self.p.n)?;
+        let fill = ctx.get(self.p.fill)?;
         let Ok(n) = usize::try_from(n) else {
-            return ctx.fail(format!("`n` must not be negative, got {n}"));
+            fail!("`n` must not be negative, got {n}");
         };
         let t = OwnedValue::TensorF32 {
             shape: vec![n],
             data: vec![fill as f32; n],
         };
-        set_or_fail(ctx, Self::TENSOR, t, Status::Success)
+        ctx.set(self.p.tensor, t)?;
+        Ok(Status::Success)
     }
 }
 
-// ---- Panicker -----------------------------------------------------------------------
+// ---- Panicker, Hang, Fails ------------------------------------------------------------
 
 /// Panics on tick: the SDK must turn that into FAILURE with the message as reason.
-struct Panicker;
+pub struct Panicker;
 
-impl NodeImpl for Panicker {
-    fn create(_: &Init) -> Result<Self, String> {
+impl Node for Panicker {
+    type Ports = ();
+    fn declare(_: &mut Declare) {}
+    fn create(_: &Init, _: ()) -> Result<Self, NodeError> {
         Ok(Panicker)
     }
-
-    fn tick(&mut self, _: &mut Ctx) -> Status {
+    fn tick(&mut self, _: &mut Ctx) -> Result<Status, NodeError> {
         panic!("deliberate test panic");
     }
 }
 
 /// A tick that never returns (a plugin stuck in a driver call): for the tick deadline.
-struct Hang;
+pub struct Hang;
 
-impl NodeImpl for Hang {
-    fn create(_: &Init) -> Result<Self, String> {
+impl Node for Hang {
+    type Ports = ();
+    fn declare(_: &mut Declare) {}
+    fn create(_: &Init, _: ()) -> Result<Self, NodeError> {
         Ok(Hang)
     }
-
-    fn tick(&mut self, _: &mut Ctx) -> Status {
+    fn tick(&mut self, _: &mut Ctx) -> Result<Status, NodeError> {
         loop {
             std::thread::sleep(std::time::Duration::from_secs(3600));
         }
     }
 }
 
-// ---- Traced -------------------------------------------------------------------------
-
-/// Emits a span and an event inside it, to check that tracing reaches the host.
-struct Traced;
-
-impl Traced {
-    const LABEL: u32 = 0;
+#[derive(Clone, Copy)]
+pub struct FailsPorts {
+    why: Input<String>,
+    wanted: OptionalInput<f64>,
 }
 
-impl NodeImpl for Traced {
-    fn create(_: &Init) -> Result<Self, String> {
-        Ok(Traced)
+ports_only!(Fails, FailsPorts);
+
+/// Returns an error from its tick (FAILURE with the error as the reason); with `wanted`
+/// bound, first reads it, so a bad or empty entry fails with the SDK's message instead.
+impl Node for Fails {
+    type Ports = FailsPorts;
+    fn declare(d: &mut Declare) -> FailsPorts {
+        FailsPorts {
+            why: d
+                .input::<String>("why")
+                .default("deliberate test error")
+                .doc("the error's message"),
+            wanted: d
+                .input::<f64>("wanted")
+                .optional()
+                .doc("read first when bound (a float)"),
+        }
+    }
+    fn create(_: &Init, p: FailsPorts) -> Result<Self, NodeError> {
+        Ok(Fails { p })
+    }
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        if let Some(v) = ctx.get(self.p.wanted)? {
+            tracing::info!(wanted = v, "fails read its input");
+        }
+        fail!("{}", ctx.get(self.p.why)?)
+    }
+}
+
+// ---- Traced -------------------------------------------------------------------------
+
+#[derive(Clone, Copy)]
+pub struct TracedPorts {
+    label: Input<String>,
+}
+
+ports_only!(Traced, TracedPorts);
+
+/// Emits a span and an event inside it, to check that tracing reaches the host.
+impl Node for Traced {
+    type Ports = TracedPorts;
+    fn declare(d: &mut Declare) -> TracedPorts {
+        TracedPorts {
+            label: d
+                .input::<String>("label")
+                .default("hello")
+                .doc("shown in the span and the event"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(label) = ctx.str(Self::LABEL) else {
-            return missing(ctx, "label");
-        };
+    fn create(_: &Init, p: TracedPorts) -> Result<Self, NodeError> {
+        Ok(Traced { p })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let label = ctx.get(self.p.label)?;
         let span = tracing::info_span!("plugin_work", label = label);
         let _entered = span.enter();
         tracing::info!(answer = 42, "plugin says {}", label);
-        Status::Success
+        Ok(Status::Success)
     }
 }
 
@@ -212,61 +285,66 @@ impl NodeImpl for Traced {
 /// How many times any `Slow` was halted, in this process.
 static SLOW_HALTS: AtomicUsize = AtomicUsize::new(0);
 
+#[derive(Clone, Copy)]
+pub struct SlowPorts {
+    millis: Input<i64>,
+}
+
 /// Waits `millis` on a worker thread, RUNNING meanwhile; halt cancels the wait.
-struct Slow {
+pub struct Slow {
+    p: SlowPorts,
     task: Option<Task<bool>>,
 }
 
-impl Slow {
-    const MILLIS: u32 = 0;
-}
-
-impl NodeImpl for Slow {
-    fn create(_: &Init) -> Result<Self, String> {
-        Ok(Slow { task: None })
+impl Node for Slow {
+    type Ports = SlowPorts;
+    fn declare(d: &mut Declare) -> SlowPorts {
+        SlowPorts {
+            millis: d.input::<i64>("millis").default(200).doc("how long, in ms"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.task.is_none() {
-            let Some(millis) = ctx.int(Self::MILLIS) else {
-                return missing(ctx, "millis");
-            };
-            let total = Duration::from_millis(millis.max(0) as u64);
-            // Returns true when the time ran out, false when cancelled first.
-            self.task = Some(Task::spawn("slow", move |cancel| {
-                let start = Instant::now();
-                while start.elapsed() < total {
-                    if cancel.is_cancelled() {
-                        tracing::info!("slow cancelled early");
-                        return false;
+    fn create(_: &Init, p: SlowPorts) -> Result<Self, NodeError> {
+        Ok(Slow { p, task: None })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let task = match self.task.as_mut() {
+            Some(task) => task,
+            None => {
+                let total = Duration::from_millis(ctx.get(self.p.millis)?.max(0) as u64);
+                // Returns true when the time ran out, false when cancelled first.
+                self.task.insert(Task::spawn("slow", move |cancel| {
+                    let start = Instant::now();
+                    while start.elapsed() < total {
+                        if cancel.is_cancelled() {
+                            tracing::info!("slow cancelled early");
+                            return false;
+                        }
+                        std::thread::sleep(Duration::from_millis(5));
                     }
-                    std::thread::sleep(Duration::from_millis(5));
-                }
-                true
-            }));
-        }
-        let polled = match self.task.as_mut() {
-            Some(task) => task.poll(),
-            None => return ctx.fail("no task"),
+                    true
+                }))
+            }
         };
-        match polled {
-            Poll::Pending => Status::Running,
+        match task.poll() {
+            Poll::Pending => Ok(Status::Running),
             Poll::Ready(finished) => {
                 self.task = None;
                 if finished {
-                    Status::Success
+                    Ok(Status::Success)
                 } else {
-                    ctx.fail("cancelled")
+                    fail!("cancelled")
                 }
             }
             Poll::Panicked(msg) => {
                 self.task = None;
-                ctx.fail(format!("task panicked: {msg}"))
+                fail!("task panicked: {msg}")
             }
         }
     }
 
-    fn halt(&mut self, _: &mut Ctx) {
+    fn halt(&mut self, _: &mut Ctx) -> Result<(), NodeError> {
         if let Some(task) = self.task.take() {
             // Wait for the worker, so that its "cancelled early" event precedes ours and
             // nothing of this node outlives the halt.
@@ -274,35 +352,115 @@ impl NodeImpl for Slow {
         }
         let halts = SLOW_HALTS.fetch_add(1, Ordering::Relaxed) + 1;
         tracing::info!(halts, "slow halted");
+        Ok(())
+    }
+}
+
+// ---- Plugin hooks -----------------------------------------------------------------------
+
+/// Set by the plugin's init hook; `Started` reports it.
+static STARTED: AtomicBool = AtomicBool::new(false);
+
+/// The plugin's init: refuses to start when `TINES_TEST_REFUSE_INIT` is set (for the
+/// loader's test of a refusing plugin).
+fn plugin_init() -> Result<(), NodeError> {
+    if let Ok(why) = std::env::var("TINES_TEST_REFUSE_INIT") {
+        fail!("refusing to start: {why}");
+    }
+    STARTED.store(true, Ordering::SeqCst);
+    tracing::info!("test-rust plugin initialised");
+    Ok(())
+}
+
+/// The plugin's shutdown: the next load initialises it again.
+fn plugin_shutdown() {
+    STARTED.store(false, Ordering::SeqCst);
+}
+
+/// SUCCESS when the plugin's init hook ran before this node was created.
+pub struct Started;
+
+impl Node for Started {
+    type Ports = ();
+    fn declare(_: &mut Declare) {}
+    fn create(_: &Init, _: ()) -> Result<Self, NodeError> {
+        if !STARTED.load(Ordering::SeqCst) {
+            fail!("created before the plugin's init hook ran");
+        }
+        Ok(Started)
+    }
+    fn tick(&mut self, _: &mut Ctx) -> Result<Status, NodeError> {
+        Ok(Status::Success)
     }
 }
 
 // ---- NeedsRobot ---------------------------------------------------------------------
 
+#[derive(Clone, Copy)]
+pub struct NeedsRobotPorts {
+    robot: Input<String>,
+    x: Output<f64>,
+}
+
 /// Looks a robot service up by name when created; reports its x on tick.
-struct NeedsRobot {
+pub struct NeedsRobot {
+    p: NeedsRobotPorts,
     robot: Robot,
 }
 
-impl NeedsRobot {
-    const ROBOT: u32 = 0;
-    const X: u32 = 1;
-}
-
-impl NodeImpl for NeedsRobot {
-    fn create(init: &Init) -> Result<Self, String> {
-        let name = init
-            .literal_str(Self::ROBOT)
-            .ok_or("port `robot` must be a literal service name")?;
-        let robot = init.service::<Robot>(&name)?;
-        Ok(NeedsRobot { robot })
+impl Node for NeedsRobot {
+    type Ports = NeedsRobotPorts;
+    fn declare(d: &mut Declare) -> NeedsRobotPorts {
+        NeedsRobotPorts {
+            robot: d
+                .input::<String>("robot")
+                .default("robot")
+                .doc("service name, a literal"),
+            x: d.output::<f64>("x").doc("fork tip x, metres"),
+        }
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        match self.robot.state() {
-            Ok(s) => set_or_fail(ctx, Self::X, s.pose.position[0], Status::Success),
-            Err(e) => ctx.fail(format!("robot state: {e}")),
-        }
+    fn create(init: &Init, p: NeedsRobotPorts) -> Result<Self, NodeError> {
+        let robot = init.service_from::<Robot>(p.robot)?;
+        Ok(NeedsRobot { p, robot })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let s = self.robot.state().context("robot state")?;
+        ctx.set(self.p.x, s.pose.position[0])?;
+        Ok(Status::Success)
+    }
+}
+
+/// A client of a Robot interface version this tines does not have: looking a robot up
+/// with it must fail, naming both versions.
+pub struct RobotV99;
+
+impl tines_sdk::services::Service for RobotV99 {
+    const INTERFACE: &'static str = "Robot";
+    const VERSION: u32 = 99;
+    type Vtable = tines_sdk::abi::tines_robot_vtable;
+    unsafe fn from_ref(_: tines_sdk::abi::tines_service_ref) -> Result<Self, String> {
+        Ok(RobotV99)
+    }
+}
+
+/// Looks up `robot` as a Robot of interface version 99 when created.
+pub struct NeedsRobotV99;
+
+impl Node for NeedsRobotV99 {
+    type Ports = Input<String>;
+    fn declare(d: &mut Declare) -> Input<String> {
+        d.input::<String>("robot")
+            .default("robot")
+            .doc("service name, a literal")
+    }
+    fn create(init: &Init, robot: Input<String>) -> Result<Self, NodeError> {
+        init.service_from::<RobotV99>(robot)?;
+        Ok(NeedsRobotV99)
+    }
+    fn tick(&mut self, _: &mut Ctx) -> Result<Status, NodeError> {
+        Ok(Status::Success)
     }
 }
 
@@ -405,99 +563,109 @@ impl RobotService for FakeRobot {
     }
 }
 
+#[derive(Clone, Copy)]
+pub struct ReadForcePorts {
+    sensor: Input<String>,
+    n: Input<i64>,
+    mean: Output<f64>,
+}
+
 /// Reads the F/T service `sensor`: waits up to 0.5 s for `n` samples and writes their
 /// mean force magnitude; fails when the sensor reports anything but healthy.
-struct ReadForce {
-    ft: tines_sdk::services::ForceTorque,
+pub struct ReadForce {
+    p: ReadForcePorts,
+    ft: ForceTorque,
     n: usize,
 }
 
-impl NodeImpl for ReadForce {
-    fn create(init: &Init) -> Result<Self, String> {
-        let name = init.literal_str(0).ok_or("`sensor` must be a literal")?;
-        let n = init.literal_int(1).unwrap_or(10).max(1) as usize;
+impl Node for ReadForce {
+    type Ports = ReadForcePorts;
+    fn declare(d: &mut Declare) -> ReadForcePorts {
+        ReadForcePorts {
+            sensor: d
+                .input::<String>("sensor")
+                .default("ft")
+                .doc("service name, a literal"),
+            n: d.input::<i64>("n").default(10).doc("samples to average"),
+            mean: d.output::<f64>("mean").doc("mean |F|, N"),
+        }
+    }
+
+    fn create(init: &Init, p: ReadForcePorts) -> Result<Self, NodeError> {
+        let n = init.literal(p.n)?.context("`n` must be a literal")?;
         Ok(ReadForce {
-            ft: init.service(&name)?,
-            n,
+            p,
+            ft: init.service_from(p.sensor)?,
+            n: n.max(1) as usize,
         })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
         let (health, detail) = self.ft.health();
-        if health != tines_sdk::services::FtHealth::Healthy {
-            return ctx.fail(format!("sensor is {health:?}: {detail}"));
+        if health != FtHealth::Healthy {
+            fail!("sensor is {health:?}: {detail}");
         }
         let mut got = Vec::new();
-        let deadline = std::time::Instant::now() + std::time::Duration::from_millis(500);
-        while got.len() < self.n && std::time::Instant::now() < deadline {
+        let deadline = Instant::now() + Duration::from_millis(500);
+        while got.len() < self.n && Instant::now() < deadline {
             let want = self.n - got.len();
             self.ft.read(&mut got, want, 0.05);
         }
         if got.len() < self.n {
-            return ctx.fail(format!("only {} of {} samples arrived", got.len(), self.n));
+            fail!("only {} of {} samples arrived", got.len(), self.n);
         }
         let mean = got
             .iter()
             .map(|s| (s.force[0].powi(2) + s.force[1].powi(2) + s.force[2].powi(2)).sqrt())
             .sum::<f64>()
             / got.len() as f64;
-        if let Err(e) = ctx.set(2, mean) {
-            return ctx.fail(e);
-        }
-        Status::Success
+        ctx.set(self.p.mean, mean)?;
+        Ok(Status::Success)
     }
 }
 
 /// Returns a fixed status: the benchmark's plugin leaves.
-struct Fixed<const S: u8>;
+pub struct Fixed<const S: u8>;
 
-impl<const S: u8> NodeImpl for Fixed<S> {
-    fn create(_: &Init) -> Result<Self, String> {
+impl<const S: u8> Node for Fixed<S> {
+    type Ports = ();
+    fn declare(_: &mut Declare) {}
+
+    fn create(_: &Init, _: ()) -> Result<Self, NodeError> {
         Ok(Fixed)
     }
 
-    fn tick(&mut self, _: &mut Ctx) -> Status {
-        match S {
+    fn tick(&mut self, _: &mut Ctx) -> Result<Status, NodeError> {
+        Ok(match S {
             0 => Status::Success,
             1 => Status::Failure,
             _ => Status::Running,
-        }
+        })
     }
 }
 
 tines_sdk::export_plugin! {
     name: "test-rust",
     version: env!("CARGO_PKG_VERSION"),
+    init: plugin_init,
+    shutdown: plugin_shutdown,
     nodes: [
-        NodeDecl::new::<Ping>("Ping", Kind::Action, "Counts its ticks and writes the count.")
-            .port(PortDecl::input("id", Type::String, "a label, unused").default_str("ping"))
-            .port(PortDecl::output("count", Type::Int, "ticks so far").optional()),
-        NodeDecl::new::<Echo>("Echo", Kind::Action, "Copies `value` to `out`.")
-            .port(PortDecl::input("value", Type::Float, "the value"))
-            .port(PortDecl::output("out", Type::Float, "the same value")),
-        NodeDecl::new::<TensorSum>("TensorSum", Kind::Condition, "Sums an f32 tensor without copying it; SUCCESS if the sum is positive.")
-            .port(PortDecl::input("tensor", Type::Tensor, "an f32 tensor"))
-            .port(PortDecl::output("sum", Type::Float, "the sum of its elements").optional()),
-        NodeDecl::new::<MakeTensor>("MakeTensor", Kind::Action, "Writes an f32 tensor of shape [n] filled with `fill`.")
-            .port(PortDecl::input("n", Type::Int, "number of elements").default(4i64))
-            .port(PortDecl::input("fill", Type::Float, "value of every element").default(1.0f64))
-            .port(PortDecl::output("tensor", Type::Tensor, "the tensor")),
-        NodeDecl::new::<Panicker>("Panicker", Kind::Action, "Panics when ticked."),
-        NodeDecl::new::<Hang>("Hang", Kind::Action, "Never returns from its tick."),
-        NodeDecl::new::<Traced>("Traced", Kind::Action, "Emits a `plugin_work` span holding an event with answer=42.")
-            .port(PortDecl::input("label", Type::String, "shown in the span and the event").default_str("hello")),
-        NodeDecl::new::<Slow>("Slow", Kind::Action, "RUNNING for `millis` ms of wall time, on a worker thread; halt cancels it.")
-            .port(PortDecl::input("millis", Type::Int, "how long, in ms").default(200i64)),
-        NodeDecl::new::<ReadForce>("ReadForce", Kind::Action, "Reads `n` samples from the F/T service `sensor` and writes their mean force magnitude; fails unless the sensor is healthy.")
-            .port(PortDecl::input("sensor", Type::String, "service name, a literal").default_str("ft"))
-            .port(PortDecl::input("n", Type::Int, "samples to average").default(10i64))
-            .port(PortDecl::output("mean", Type::Float, "mean |F|, N")),
-        NodeDecl::new::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
-        NodeDecl::new::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
-        NodeDecl::new::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
-        NodeDecl::new::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x.")
-            .port(PortDecl::input("robot", Type::String, "service name, a literal").default_str("robot"))
-            .port(PortDecl::output("x", Type::Float, "fork tip x, metres")),
+        NodeDecl::of::<Ping>("Ping", Kind::Action, "Counts its ticks and writes the count."),
+        NodeDecl::of::<Echo>("Echo", Kind::Action, "Copies `value` to `out`."),
+        NodeDecl::of::<TensorSum>("TensorSum", Kind::Condition, "Sums an f32 tensor without copying it; SUCCESS if the sum is positive."),
+        NodeDecl::of::<MakeTensor>("MakeTensor", Kind::Action, "Writes an f32 tensor of shape [n] filled with `fill`."),
+        NodeDecl::of::<Panicker>("Panicker", Kind::Action, "Panics when ticked."),
+        NodeDecl::of::<Hang>("Hang", Kind::Action, "Never returns from its tick."),
+        NodeDecl::of::<Fails>("Fails", Kind::Action, "Returns an error (FAILURE with `why` as the reason); reads `wanted` first when bound."),
+        NodeDecl::of::<Started>("Started", Kind::Condition, "SUCCESS when the plugin's init hook ran before the node was created."),
+        NodeDecl::of::<Traced>("Traced", Kind::Action, "Emits a `plugin_work` span holding an event with answer=42."),
+        NodeDecl::of::<Slow>("Slow", Kind::Action, "RUNNING for `millis` ms of wall time, on a worker thread; halt cancels it."),
+        NodeDecl::of::<ReadForce>("ReadForce", Kind::Action, "Reads `n` samples from the F/T service `sensor` and writes their mean force magnitude; fails unless the sensor is healthy."),
+        NodeDecl::of::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
+        NodeDecl::of::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
+        NodeDecl::of::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
+        NodeDecl::of::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x."),
+        NodeDecl::of::<NeedsRobotV99>("NeedsRobotV99", Kind::Action, "Looks up a Robot of interface version 99 (which does not exist) when created."),
     ],
     services: [
         robot_service::<FakeRobot>("FakeRobot", "A robot that is wherever it was last sent; config: {x: initial x in m, default 0.25}."),
