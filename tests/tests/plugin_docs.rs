@@ -140,3 +140,53 @@ fn the_guide_s_logging_snippet_compiles() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// The guide's and the README's Rust nodes are compiled as part of the Rust test plugin
+/// (`tests/plugins/rust/src/guide.rs`): each block, less its `use` lines and
+/// `export_plugin!`, must still appear there word for word.
+#[test]
+fn the_guide_s_rust_examples_are_the_ones_compiled() {
+    let guide =
+        std::fs::read_to_string(workspace_root().join("tests/plugins/rust/src/guide.rs")).unwrap();
+    let squash = |t: &str| t.split_whitespace().collect::<Vec<_>>().join(" ");
+    let compiled = squash(&guide);
+    let mut found = 0;
+    for file in ["docs/plugins.md", "README.md"] {
+        let text = std::fs::read_to_string(workspace_root().join(file)).unwrap();
+        for block in text.split("```rust\n").skip(1) {
+            let block = &block[..block.find("```").unwrap()];
+            let names_a_guide_node = ["Scale", "Wait", "ReadX", "Lift"]
+                .iter()
+                .any(|n| block.contains(&format!("impl Node for {n} ")));
+            if !names_a_guide_node {
+                continue;
+            }
+            let mut code = String::new();
+            let mut in_export = false;
+            for line in block.lines() {
+                if line.starts_with("use ") {
+                    continue;
+                }
+                if line.starts_with("tines_sdk::export_plugin!") {
+                    in_export = true;
+                }
+                if !in_export {
+                    code.push_str(line);
+                    code.push('\n');
+                }
+                if in_export && line == "}" {
+                    in_export = false;
+                }
+            }
+            assert!(
+                compiled.contains(&squash(&code)),
+                "{file}: this example is not the one compiled in guide.rs:\n{code}"
+            );
+            found += 1;
+        }
+    }
+    assert_eq!(
+        found, 4,
+        "Scale, Wait and ReadX in the guide, Lift in the README"
+    );
+}

@@ -9,6 +9,7 @@
 //! still load. Layout is checked by a test that compiles the header.
 
 #![allow(non_camel_case_types)]
+#![deny(unsafe_op_in_unsafe_fn)]
 
 use std::ffi::c_void;
 
@@ -45,10 +46,13 @@ impl tines_str {
     /// # Safety
     /// `ptr` must point at `len` readable bytes that outlive `'a`.
     pub unsafe fn as_bytes<'a>(&self) -> &'a [u8] {
-        if self.ptr.is_null() || self.len == 0 {
-            &[]
-        } else {
-            std::slice::from_raw_parts(self.ptr, self.len)
+        // SAFETY: the caller's contract: `ptr` points at `len` readable bytes that outlive `'a` (checked non-NULL above).
+        unsafe {
+            if self.ptr.is_null() || self.len == 0 {
+                &[]
+            } else {
+                std::slice::from_raw_parts(self.ptr, self.len)
+            }
         }
     }
 
@@ -57,7 +61,8 @@ impl tines_str {
     /// # Safety
     /// As [`tines_str::as_bytes`].
     pub unsafe fn to_string_lossy(&self) -> String {
-        String::from_utf8_lossy(self.as_bytes()).into_owned()
+        // SAFETY: as `as_bytes`, the caller's contract.
+        unsafe { String::from_utf8_lossy(self.as_bytes()).into_owned() }
     }
 }
 
@@ -440,33 +445,233 @@ pub const fn expected_sizes() -> [u32; 6] {
     ]
 }
 
-/// Name and size of every struct, for the layout test against the C header.
-pub fn layout_table() -> Vec<(&'static str, usize)> {
-    use std::mem::size_of;
+/// One struct of the ABI as this crate lays it out: its C name, size, alignment, and each
+/// field's C name and offset. The test `tests/layout.rs` compiles the header and compares
+/// every number, so the header and this mirror cannot drift apart silently.
+pub struct StructLayout {
+    pub name: &'static str,
+    pub size: usize,
+    pub align: usize,
+    pub fields: Vec<(&'static str, usize)>,
+}
+
+macro_rules! layout {
+    ($t:ident { $($f:ident $(: $c:ident)?),* $(,)? }) => {{
+        // Destructures without `..`: a Rust field missing from the table does not compile.
+        #[allow(dead_code)]
+        fn every_field_listed(v: &$t) {
+            let $t { $($f: _),* } = v;
+        }
+        StructLayout {
+            name: stringify!($t),
+            size: std::mem::size_of::<$t>(),
+            align: std::mem::align_of::<$t>(),
+            fields: vec![$((layout!(@name $f $($c)?), std::mem::offset_of!($t, $f))),*],
+        }
+    }};
+    (@name $f:ident) => { stringify!($f) };
+    (@name $f:ident $c:ident) => { stringify!($c) };
+}
+
+/// Every struct of the ABI, field by field (see [`StructLayout`]).
+pub fn layout_table() -> Vec<StructLayout> {
     vec![
-        ("tines_str", size_of::<tines_str>()),
-        ("tines_pose", size_of::<tines_pose>()),
-        ("tines_tensor", size_of::<tines_tensor>()),
-        ("tines_list", size_of::<tines_list>()),
-        ("tines_value", size_of::<tines_value>()),
-        ("tines_service_ref", size_of::<tines_service_ref>()),
-        ("tines_host_api", size_of::<tines_host_api>()),
-        ("tines_port_spec", size_of::<tines_port_spec>()),
-        ("tines_node_type", size_of::<tines_node_type>()),
-        ("tines_service_type", size_of::<tines_service_type>()),
-        ("tines_interface", size_of::<tines_interface>()),
-        ("tines_fork_pose", size_of::<tines_fork_pose>()),
-        ("tines_robot_state", size_of::<tines_robot_state>()),
-        ("tines_robot_vtable", size_of::<tines_robot_vtable>()),
-        ("tines_intrinsics", size_of::<tines_intrinsics>()),
-        ("tines_frame", size_of::<tines_frame>()),
-        ("tines_camera_vtable", size_of::<tines_camera_vtable>()),
-        ("tines_ft_sample", size_of::<tines_ft_sample>()),
-        ("tines_ft_vtable", size_of::<tines_ft_vtable>()),
+        layout!(tines_str { ptr, len }),
+        layout!(tines_pose {
+            position,
+            orientation
+        }),
+        layout!(tines_tensor {
+            dtype,
+            shape,
+            ndim,
+            data,
+            len
+        }),
+        layout!(tines_list { items, len }),
+        layout!(tines_value { ty: type, as_: as }),
+        layout!(tines_interface {
+            name,
+            version,
+            vtable_size
+        }),
+        layout!(tines_service_ref { vtable, handle }),
+        layout!(tines_host_api {
+            abi_version,
+            struct_size,
+            get_input,
+            set_output,
+            set_failure,
+            ctx_now,
+            ctx_path,
+            init_literal,
+            init_path,
+            init_config,
+            init_error,
+            get_service,
+            now,
+            log,
+            span_new,
+            span_enter,
+            span_exit,
+            span_close,
+            init_base_dir
+        }),
+        layout!(tines_port_spec { name, ty: type, dir, default_value, optional, doc }),
+        layout!(tines_node_type {
+            name,
+            kind,
+            doc,
+            ports,
+            n_ports,
+            create,
+            tick,
+            halt,
+            destroy
+        }),
+        layout!(tines_service_type {
+            name,
+            interface,
+            doc,
+            create,
+            vtable,
+            destroy
+        }),
+        layout!(tines_fork_pose {
+            position,
+            roll,
+            pitch
+        }),
+        layout!(tines_robot_state {
+            stamp,
+            pose,
+            linear_velocity,
+            motion,
+            guard_force,
+            workspace_min,
+            workspace_max,
+            max_speed,
+            max_angular_speed
+        }),
+        layout!(tines_robot_vtable {
+            struct_size,
+            state,
+            move_to,
+            move_velocity,
+            stop
+        }),
+        layout!(tines_intrinsics {
+            fx,
+            fy,
+            cx,
+            cy,
+            width,
+            height
+        }),
+        layout!(tines_frame {
+            stamp,
+            rgb,
+            depth,
+            intrinsics,
+            camera_to_robot,
+            token
+        }),
+        layout!(tines_camera_vtable {
+            struct_size,
+            capture,
+            release_frame
+        }),
+        layout!(tines_ft_sample {
+            stamp,
+            force,
+            torque
+        }),
+        layout!(tines_ft_vtable {
+            struct_size,
+            read,
+            tare,
+            health,
+            rate_hz
+        }),
+        layout!(tines_plugin_descriptor {
+            abi_version,
+            descriptor_size,
+            node_type_size,
+            port_spec_size,
+            value_size,
+            service_type_size,
+            host_api_size,
+            name,
+            version,
+            nodes,
+            n_nodes,
+            services,
+            n_services,
+            init,
+            shutdown
+        }),
+        layout!(tines_enum_value { name, value }),
+    ]
+}
+
+/// The enum types' sizes (C enums; `u32` here).
+pub fn enum_type_sizes() -> Vec<(&'static str, usize)> {
+    vec![
+        ("tines_status", std::mem::size_of::<tines_status>()),
+        ("tines_type", std::mem::size_of::<tines_type>()),
+        ("tines_dir", std::mem::size_of::<tines_dir>()),
+        ("tines_kind", std::mem::size_of::<tines_kind>()),
+        ("tines_dtype", std::mem::size_of::<tines_dtype>()),
+        ("tines_level", std::mem::size_of::<tines_level>()),
+        ("tines_motion", std::mem::size_of::<tines_motion>()),
+        ("tines_ft_health", std::mem::size_of::<tines_ft_health>()),
+    ]
+}
+
+/// Every enum constant and version number, for the same test.
+pub fn constant_table() -> Vec<(&'static str, i64)> {
+    vec![
+        ("TINES_ABI_VERSION", i64::from(TINES_ABI_VERSION)),
+        ("TINES_SUCCESS", i64::from(TINES_SUCCESS)),
+        ("TINES_FAILURE", i64::from(TINES_FAILURE)),
+        ("TINES_RUNNING", i64::from(TINES_RUNNING)),
+        ("TINES_TYPE_BOOL", i64::from(TINES_TYPE_BOOL)),
+        ("TINES_TYPE_INT", i64::from(TINES_TYPE_INT)),
+        ("TINES_TYPE_FLOAT", i64::from(TINES_TYPE_FLOAT)),
+        ("TINES_TYPE_STRING", i64::from(TINES_TYPE_STRING)),
+        ("TINES_TYPE_POSE", i64::from(TINES_TYPE_POSE)),
+        ("TINES_TYPE_TENSOR", i64::from(TINES_TYPE_TENSOR)),
+        ("TINES_TYPE_LIST", i64::from(TINES_TYPE_LIST)),
+        ("TINES_TYPE_ANY", i64::from(TINES_TYPE_ANY)),
+        ("TINES_DIR_IN", i64::from(TINES_DIR_IN)),
+        ("TINES_DIR_OUT", i64::from(TINES_DIR_OUT)),
+        ("TINES_DIR_INOUT", i64::from(TINES_DIR_INOUT)),
+        ("TINES_KIND_ACTION", i64::from(TINES_KIND_ACTION)),
+        ("TINES_KIND_CONDITION", i64::from(TINES_KIND_CONDITION)),
+        ("TINES_KIND_DECORATOR", i64::from(TINES_KIND_DECORATOR)),
+        ("TINES_DTYPE_F32", i64::from(TINES_DTYPE_F32)),
+        ("TINES_DTYPE_U8", i64::from(TINES_DTYPE_U8)),
+        ("TINES_LEVEL_ERROR", i64::from(TINES_LEVEL_ERROR)),
+        ("TINES_LEVEL_WARN", i64::from(TINES_LEVEL_WARN)),
+        ("TINES_LEVEL_INFO", i64::from(TINES_LEVEL_INFO)),
+        ("TINES_LEVEL_DEBUG", i64::from(TINES_LEVEL_DEBUG)),
+        ("TINES_LEVEL_TRACE", i64::from(TINES_LEVEL_TRACE)),
+        ("TINES_ROBOT_VERSION", i64::from(TINES_ROBOT_VERSION)),
+        ("TINES_CAMERA_VERSION", i64::from(TINES_CAMERA_VERSION)),
+        ("TINES_FT_VERSION", i64::from(TINES_FT_VERSION)),
+        ("TINES_MOTION_IDLE", i64::from(TINES_MOTION_IDLE)),
+        ("TINES_MOTION_MOVING", i64::from(TINES_MOTION_MOVING)),
+        ("TINES_MOTION_REACHED", i64::from(TINES_MOTION_REACHED)),
         (
-            "tines_plugin_descriptor",
-            size_of::<tines_plugin_descriptor>(),
+            "TINES_MOTION_GUARD_TRIPPED",
+            i64::from(TINES_MOTION_GUARD_TRIPPED),
         ),
+        ("TINES_MOTION_STOPPED", i64::from(TINES_MOTION_STOPPED)),
+        ("TINES_MOTION_FAULT", i64::from(TINES_MOTION_FAULT)),
+        ("TINES_FT_HEALTHY", i64::from(TINES_FT_HEALTHY)),
+        ("TINES_FT_STALE", i64::from(TINES_FT_STALE)),
+        ("TINES_FT_NOT_STARTED", i64::from(TINES_FT_NOT_STARTED)),
+        ("TINES_FT_FAULT", i64::from(TINES_FT_FAULT)),
     ]
 }
 

@@ -4,7 +4,7 @@ use nalgebra::Isometry3;
 use tines_abi as abi;
 
 use crate::error::NodeError;
-use crate::ports::{Input, PortType, Readable, Writable};
+use crate::ports::{Input, InputPort, PortType, Readable, Writable};
 use crate::services::Service;
 use crate::value::{pose_from_abi, to_abi, view, OwnedValue, TensorView, ValueRef};
 
@@ -126,10 +126,15 @@ pub struct Init {
 }
 
 impl Init {
-    /// The literal (or default) bound to an input, `None` when the tree binds it to a
-    /// blackboard entry (known only while ticking). An error when it is of another type.
-    pub fn literal<T: PortType>(&self, port: Input<T>) -> Result<Option<T::View<'_>>, NodeError> {
-        let id = port.id;
+    /// The literal (or default) bound to an input (an [`Input`], an
+    /// [`crate::ports::OptionalInput`] or an [`crate::ports::InOut`]), `None` when the tree
+    /// leaves it out without a default or binds it to a blackboard entry (known only while
+    /// ticking). An error when it is of another type.
+    pub fn literal<P: InputPort>(
+        &self,
+        port: P,
+    ) -> Result<Option<<P::Value as PortType>::View<'_>>, NodeError> {
+        let id = port.id();
         let Some(raw) = self.literal_raw(id.index) else {
             return Ok(None);
         };
@@ -139,11 +144,11 @@ impl Init {
             return Ok(None);
         };
         let ty = v.type_name();
-        T::view(v).map(Some).ok_or_else(|| {
+        P::Value::view(v).map(Some).ok_or_else(|| {
             NodeError::new(format!(
                 "port `{}` holds a {ty}, not a {}",
                 id.name,
-                T::TYPE.name()
+                P::Value::TYPE.name()
             ))
         })
     }

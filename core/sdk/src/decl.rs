@@ -221,7 +221,7 @@ unsafe extern "C" fn plugin_init(
     false
 }
 
-unsafe extern "C" fn plugin_shutdown() {
+extern "C" fn plugin_shutdown() {
     if let Some(f) = HOOKS.get().and_then(|h| h.shutdown) {
         if let Err(p) = catch_unwind(f) {
             crate::host::log_error(&format!("plugin shutdown panicked: {}", panic_message(&*p)));
@@ -376,24 +376,27 @@ pub(crate) unsafe fn guarded_create<T>(
     init: *mut abi::tines_init,
     f: impl FnOnce(&Init) -> Result<T, String>,
 ) -> *mut c_void {
-    crate::host::install(host);
-    let Some(h) = host.as_ref() else {
-        return std::ptr::null_mut();
-    };
-    let init_ref = Init {
-        host: &*(h as *const abi::tines_host_api),
-        raw: init,
-    };
-    match catch_unwind(AssertUnwindSafe(|| f(&init_ref))) {
-        Ok(Ok(v)) => Box::into_raw(Box::new(v)).cast(),
-        Ok(Err(e)) => {
-            (h.init_error)(init, abi::tines_str::borrow(&e));
-            std::ptr::null_mut()
-        }
-        Err(p) => {
-            let msg = format!("panicked while creating: {}", panic_message(&*p));
-            (h.init_error)(init, abi::tines_str::borrow(&msg));
-            std::ptr::null_mut()
+    // SAFETY: the caller's contract: `host` is the host's table (or NULL) and `init` the creation context of this call.
+    unsafe {
+        crate::host::install(host);
+        let Some(h) = host.as_ref() else {
+            return std::ptr::null_mut();
+        };
+        let init_ref = Init {
+            host: &*(h as *const abi::tines_host_api),
+            raw: init,
+        };
+        match catch_unwind(AssertUnwindSafe(|| f(&init_ref))) {
+            Ok(Ok(v)) => Box::into_raw(Box::new(v)).cast(),
+            Ok(Err(e)) => {
+                (h.init_error)(init, abi::tines_str::borrow(&e));
+                std::ptr::null_mut()
+            }
+            Err(p) => {
+                let msg = format!("panicked while creating: {}", panic_message(&*p));
+                (h.init_error)(init, abi::tines_str::borrow(&msg));
+                std::ptr::null_mut()
+            }
         }
     }
 }
@@ -408,45 +411,54 @@ unsafe extern "C" fn create_node<T: NodeImpl>(
     host: *const abi::tines_host_api,
     init: *mut abi::tines_init,
 ) -> *mut c_void {
-    let Some(h) = host.as_ref() else {
-        return std::ptr::null_mut();
-    };
-    // SAFETY: the host keeps its API table alive for the life of the process.
-    let h: &'static abi::tines_host_api = &*(h as *const abi::tines_host_api);
-    guarded_create(host, init, |i| {
-        T::create(i).map(|node| NodeBox { host: h, node })
-    })
+    // SAFETY: the host passes its table (alive for the whole process) and a creation context live for this call.
+    unsafe {
+        let Some(h) = host.as_ref() else {
+            return std::ptr::null_mut();
+        };
+        // SAFETY: the host keeps its API table alive for the life of the process.
+        let h: &'static abi::tines_host_api = &*(h as *const abi::tines_host_api);
+        guarded_create(host, init, |i| {
+            T::create(i).map(|node| NodeBox { host: h, node })
+        })
+    }
 }
 
 unsafe extern "C" fn tick_node<T: NodeImpl>(
     this: *mut c_void,
     ctx: *mut abi::tines_ctx,
 ) -> abi::tines_status {
-    let b = &mut *(this as *mut NodeBox<T>);
-    let (host, node) = (b.host, &mut b.node);
-    let mut c = Ctx { host, raw: ctx };
-    match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
-        Ok(s) => s.to_abi(),
-        Err(p) => {
-            let msg = format!("panicked: {}", panic_message(&*p));
-            (host.set_failure)(ctx, abi::tines_str::borrow(&msg));
-            abi::TINES_FAILURE
+    // SAFETY: `this` is what create_node returned for this type, ticked from one thread at a time; `ctx` is live for the call.
+    unsafe {
+        let b = &mut *(this as *mut NodeBox<T>);
+        let (host, node) = (b.host, &mut b.node);
+        let mut c = Ctx { host, raw: ctx };
+        match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
+            Ok(s) => s.to_abi(),
+            Err(p) => {
+                let msg = format!("panicked: {}", panic_message(&*p));
+                (host.set_failure)(ctx, abi::tines_str::borrow(&msg));
+                abi::TINES_FAILURE
+            }
         }
     }
 }
 
 unsafe extern "C" fn halt_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) {
-    let b = &mut *(this as *mut NodeBox<T>);
-    let (host, node) = (b.host, &mut b.node);
-    let mut c = Ctx { host, raw: ctx };
-    if let Err(p) = catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
-        let msg = format!("panicked while halting: {}", panic_message(&*p));
-        (host.log)(
-            abi::TINES_LEVEL_ERROR,
-            abi::tines_str::from_static("tines::plugin"),
-            abi::tines_str::borrow(&msg),
-            abi::tines_str::EMPTY,
-        );
+    // SAFETY: as in tick_node.
+    unsafe {
+        let b = &mut *(this as *mut NodeBox<T>);
+        let (host, node) = (b.host, &mut b.node);
+        let mut c = Ctx { host, raw: ctx };
+        if let Err(p) = catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
+            let msg = format!("panicked while halting: {}", panic_message(&*p));
+            (host.log)(
+                abi::TINES_LEVEL_ERROR,
+                abi::tines_str::from_static("tines::plugin"),
+                abi::tines_str::borrow(&msg),
+                abi::tines_str::EMPTY,
+            );
+        }
     }
 }
 
@@ -505,8 +517,11 @@ unsafe extern "C" fn halt_v2<T: Node>(this: *mut c_void, ctx: *mut abi::tines_ct
 }
 
 pub(crate) unsafe extern "C" fn destroy_box<T>(this: *mut c_void) {
-    if !this.is_null() {
-        let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(this as *mut T))));
+    // SAFETY: `this` is what this type's create returned, destroyed once by the host.
+    unsafe {
+        if !this.is_null() {
+            let _ = catch_unwind(AssertUnwindSafe(|| drop(Box::from_raw(this as *mut T))));
+        }
     }
 }
 

@@ -55,6 +55,8 @@
 //! - runs long work on a worker thread ([`Task`]) that `halt` cancels;
 //! - wraps the core's service interfaces (`Robot`, `Camera`, `ForceTorque`) both ways.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod ctx;
 pub mod decl;
 pub mod error;

@@ -394,6 +394,32 @@ impl<'d, T: PortType, H: FromPortId> PortBuilder<'d, T, H> {
     }
 }
 
+/// Input handles whose literal `Init::literal` reads at creation.
+pub trait InputPort: Copy {
+    type Value: PortType;
+    #[doc(hidden)]
+    fn id(&self) -> PortId;
+}
+
+impl<T: PortType> InputPort for Input<T> {
+    type Value = T;
+    fn id(&self) -> PortId {
+        self.id
+    }
+}
+impl<T: PortType> InputPort for OptionalInput<T> {
+    type Value = T;
+    fn id(&self) -> PortId {
+        self.id
+    }
+}
+impl<T: PortType> InputPort for InOut<T> {
+    type Value = T;
+    fn id(&self) -> PortId {
+        self.id
+    }
+}
+
 /// Handles `Ctx::get` reads.
 pub trait Readable: Copy {
     /// What a read gives.

@@ -92,12 +92,15 @@ thread_local! {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
-    LAST_ERROR.with(|e| {
-        *e.borrow_mut() = msg;
-        if let Some(o) = out.as_mut() {
-            *o = abi::tines_str::borrow(&e.borrow());
-        }
-    });
+    // SAFETY: `out` is NULL or writable (this function's contract); the view points into this thread's buffer.
+    unsafe {
+        LAST_ERROR.with(|e| {
+            *e.borrow_mut() = msg;
+            if let Some(o) = out.as_mut() {
+                *o = abi::tines_str::borrow(&e.borrow());
+            }
+        });
+    }
 }
 
 /// Runs a service call for a C vtable: an error or a panic becomes `false` with the
@@ -106,15 +109,18 @@ pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), String>) -> bool {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(())) => true,
-        Ok(Err(e)) => {
-            put_error(out, e);
-            false
-        }
-        Err(p) => {
-            put_error(out, format!("service panicked: {}", panic_message(&*p)));
-            false
+    // SAFETY: `out` is NULL or writable (this function's contract).
+    unsafe {
+        match catch_unwind(AssertUnwindSafe(f)) {
+            Ok(Ok(())) => true,
+            Ok(Err(e)) => {
+                put_error(out, e);
+                false
+            }
+            Err(p) => {
+                put_error(out, format!("service panicked: {}", panic_message(&*p)));
+                false
+            }
         }
     }
 }
@@ -219,11 +225,14 @@ impl<T: RobotService> RobotVt<T> {
         out: *mut abi::tines_robot_state,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            *out = s.state()?;
-            Ok(())
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                *out = s.state()?;
+                Ok(())
+            })
+        }
     }
 
     unsafe extern "C" fn move_to(
@@ -234,8 +243,11 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+        }
     }
 
     unsafe extern "C" fn move_velocity(
@@ -247,22 +259,29 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
+            })
+        }
     }
 
     unsafe extern "C" fn stop(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.stop())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.stop())
+        }
     }
 
     unsafe extern "C" fn create(
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -417,49 +436,55 @@ impl<T: CameraService> CameraVt<T> {
         out: *mut abi::tines_frame,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            let frame = s.capture()?;
-            let b = Box::new(FrameBox {
-                rgb_shape: [frame.height, frame.width, 3],
-                depth_shape: [frame.height, frame.width],
-                frame,
-            });
-            let rgb = abi::tines_tensor {
-                dtype: abi::TINES_DTYPE_U8,
-                shape: b.rgb_shape.as_ptr(),
-                ndim: 3,
-                data: b.frame.rgb.as_ptr().cast(),
-                len: b.frame.rgb.len(),
-            };
-            let depth = if b.frame.depth.is_empty() {
-                abi::tines_tensor::EMPTY
-            } else {
-                abi::tines_tensor {
-                    dtype: abi::TINES_DTYPE_F32,
-                    shape: b.depth_shape.as_ptr(),
-                    ndim: 2,
-                    data: b.frame.depth.as_ptr().cast(),
-                    len: b.frame.depth.len(),
-                }
-            };
-            let raw = abi::tines_frame {
-                stamp: b.frame.stamp,
-                rgb,
-                depth,
-                intrinsics: b.frame.intrinsics,
-                camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
-                token: std::ptr::null_mut(),
-            };
-            *out = raw;
-            (*out).token = Box::into_raw(b).cast();
-            Ok(())
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                let frame = s.capture()?;
+                let b = Box::new(FrameBox {
+                    rgb_shape: [frame.height, frame.width, 3],
+                    depth_shape: [frame.height, frame.width],
+                    frame,
+                });
+                let rgb = abi::tines_tensor {
+                    dtype: abi::TINES_DTYPE_U8,
+                    shape: b.rgb_shape.as_ptr(),
+                    ndim: 3,
+                    data: b.frame.rgb.as_ptr().cast(),
+                    len: b.frame.rgb.len(),
+                };
+                let depth = if b.frame.depth.is_empty() {
+                    abi::tines_tensor::EMPTY
+                } else {
+                    abi::tines_tensor {
+                        dtype: abi::TINES_DTYPE_F32,
+                        shape: b.depth_shape.as_ptr(),
+                        ndim: 2,
+                        data: b.frame.depth.as_ptr().cast(),
+                        len: b.frame.depth.len(),
+                    }
+                };
+                let raw = abi::tines_frame {
+                    stamp: b.frame.stamp,
+                    rgb,
+                    depth,
+                    intrinsics: b.frame.intrinsics,
+                    camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
+                    token: std::ptr::null_mut(),
+                };
+                *out = raw;
+                (*out).token = Box::into_raw(b).cast();
+                Ok(())
+            })
+        }
     }
 
     unsafe extern "C" fn release(_h: *mut c_void, token: *mut c_void) {
-        if !token.is_null() {
-            drop(Box::from_raw(token as *mut FrameBox));
+        // SAFETY: `token` is the box `capture` leaked for this frame, returned once by the host.
+        unsafe {
+            if !token.is_null() {
+                drop(Box::from_raw(token as *mut FrameBox));
+            }
         }
     }
 
@@ -467,7 +492,8 @@ impl<T: CameraService> CameraVt<T> {
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -649,53 +675,66 @@ impl<T: ForceTorqueService> FtVt<T> {
         cap: usize,
         timeout: f64,
     ) -> usize {
-        let s = &*(h as *const T);
-        if out.is_null() || cap == 0 {
-            return 0;
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            if out.is_null() || cap == 0 {
+                return 0;
+            }
+            let buf = std::slice::from_raw_parts_mut(out, cap);
+            catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
+                .unwrap_or(0)
+                .min(cap)
         }
-        let buf = std::slice::from_raw_parts_mut(out, cap);
-        catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
-            .unwrap_or(0)
-            .min(cap)
     }
 
     unsafe extern "C" fn tare(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.tare())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.tare())
+        }
     }
 
     unsafe extern "C" fn health(
         h: *mut c_void,
         detail: *mut abi::tines_str,
     ) -> abi::tines_ft_health {
-        let s = &*(h as *const T);
-        match catch_unwind(AssertUnwindSafe(|| s.health())) {
-            Ok((hl, d)) => {
-                put_error(detail, d);
-                match hl {
-                    FtHealth::Healthy => abi::TINES_FT_HEALTHY,
-                    FtHealth::Stale => abi::TINES_FT_STALE,
-                    FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
-                    FtHealth::Fault => abi::TINES_FT_FAULT,
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            match catch_unwind(AssertUnwindSafe(|| s.health())) {
+                Ok((hl, d)) => {
+                    put_error(detail, d);
+                    match hl {
+                        FtHealth::Healthy => abi::TINES_FT_HEALTHY,
+                        FtHealth::Stale => abi::TINES_FT_STALE,
+                        FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
+                        FtHealth::Fault => abi::TINES_FT_FAULT,
+                    }
                 }
-            }
-            Err(p) => {
-                put_error(detail, format!("service panicked: {}", panic_message(&*p)));
-                abi::TINES_FT_FAULT
+                Err(p) => {
+                    put_error(detail, format!("service panicked: {}", panic_message(&*p)));
+                    abi::TINES_FT_FAULT
+                }
             }
         }
     }
 
     unsafe extern "C" fn rate(h: *mut c_void) -> f64 {
-        let s = &*(h as *const T);
-        catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+        }
     }
 
     unsafe extern "C" fn create(
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -787,7 +826,8 @@ unsafe extern "C" fn create_custom<T: CustomService>(
     host: *const abi::tines_host_api,
     init: *mut abi::tines_init,
 ) -> *mut c_void {
-    guarded_create(host, init, T::create)
+    // SAFETY: the host passes its table and a creation context live for this call.
+    unsafe { guarded_create(host, init, T::create) }
 }
 
 /// Declares a service of a plugin-defined interface, the one client type `C` uses:

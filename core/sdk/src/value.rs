@@ -257,23 +257,26 @@ pub enum ValueRef<'a> {
 /// # Safety
 /// `v` must be a value the host handed over, valid for `'a`.
 pub(crate) unsafe fn view<'a>(v: &abi::tines_value) -> Option<ValueRef<'a>> {
-    Some(match v.ty {
-        abi::TINES_TYPE_BOOL => ValueRef::Bool(v.as_.b),
-        abi::TINES_TYPE_INT => ValueRef::Int(v.as_.i),
-        abi::TINES_TYPE_FLOAT => ValueRef::Float(v.as_.f),
-        abi::TINES_TYPE_STRING => ValueRef::Str(std::str::from_utf8(v.as_.s.as_bytes()).ok()?),
-        abi::TINES_TYPE_POSE => ValueRef::Pose(v.as_.pose),
-        abi::TINES_TYPE_TENSOR => ValueRef::Tensor(TensorView::new(v.as_.tensor)),
-        abi::TINES_TYPE_LIST => {
-            let l = v.as_.list;
-            ValueRef::List(if l.len == 0 {
-                &[]
-            } else {
-                std::slice::from_raw_parts(l.items, l.len)
-            })
-        }
-        _ => return None,
-    })
+    // SAFETY: the caller's contract: `v` is a value the host handed over, valid for `'a`, whose `ty` says which union member is live.
+    unsafe {
+        Some(match v.ty {
+            abi::TINES_TYPE_BOOL => ValueRef::Bool(v.as_.b),
+            abi::TINES_TYPE_INT => ValueRef::Int(v.as_.i),
+            abi::TINES_TYPE_FLOAT => ValueRef::Float(v.as_.f),
+            abi::TINES_TYPE_STRING => ValueRef::Str(std::str::from_utf8(v.as_.s.as_bytes()).ok()?),
+            abi::TINES_TYPE_POSE => ValueRef::Pose(v.as_.pose),
+            abi::TINES_TYPE_TENSOR => ValueRef::Tensor(TensorView::new(v.as_.tensor)),
+            abi::TINES_TYPE_LIST => {
+                let l = v.as_.list;
+                ValueRef::List(if l.len == 0 {
+                    &[]
+                } else {
+                    std::slice::from_raw_parts(l.items, l.len)
+                })
+            }
+            _ => return None,
+        })
+    }
 }
 
 impl<'a> ValueRef<'a> {

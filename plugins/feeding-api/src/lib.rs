@@ -11,6 +11,8 @@
 //! A simulator serves them from its world; on hardware a small driver can ask a person
 //! at a console. They cross plugin boundaries as C vtables like the core's interfaces.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod servo;
 
 use std::ffi::c_void;
@@ -80,8 +82,11 @@ impl<T: OperatorService> OperatorVt<T> {
     };
 
     unsafe extern "C" fn remove_from_fork(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.remove_from_fork())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.remove_from_fork())
+        }
     }
 
     unsafe extern "C" fn remove_item_at(
@@ -89,8 +94,11 @@ impl<T: OperatorService> OperatorVt<T> {
         p: *const [f64; 3],
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.remove_item_at(*p))
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.remove_item_at(*p))
+        }
     }
 }
 
@@ -108,16 +116,19 @@ impl<T: AnnotatorService> AnnotatorVt<T> {
         out: *mut abi::tines_str,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        let mut label = String::new();
-        let ok = guard_bool(err, || {
-            label = s.label_at(*p)?;
-            Ok(())
-        });
-        if ok {
-            put_error(out, label);
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            let mut label = String::new();
+            let ok = guard_bool(err, || {
+                label = s.label_at(*p)?;
+                Ok(())
+            });
+            if ok {
+                put_error(out, label);
+            }
+            ok
         }
-        ok
     }
 }
 

@@ -356,6 +356,10 @@ impl Node for Slow {
     }
 }
 
+// ---- The guide's examples ---------------------------------------------------------------
+
+include!("guide.rs");
+
 // ---- Plugin hooks -----------------------------------------------------------------------
 
 /// Set by the plugin's init hook; `Started` reports it.
@@ -665,6 +669,10 @@ tines_sdk::export_plugin! {
         NodeDecl::of::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
         NodeDecl::of::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
         NodeDecl::of::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x."),
+        NodeDecl::of::<Scale>("Scale", Kind::Action, "out = value * gain (docs/plugins.md)."),
+        NodeDecl::of::<Wait>("Wait", Kind::Action, "Waits `steps` × 5 ms on a task (docs/plugins.md)."),
+        NodeDecl::of::<ReadX>("ReadX", Kind::Action, "Writes the fork tip's x (docs/plugins.md)."),
+        NodeDecl::of::<Lift>("Lift", Kind::Action, "Waits until the fork is `height` higher (README)."),
         NodeDecl::of::<NeedsRobotV99>("NeedsRobotV99", Kind::Action, "Looks up a Robot of interface version 99 (which does not exist) when created."),
     ],
     services: [
