@@ -10,6 +10,7 @@
 
 #![allow(non_camel_case_types)]
 #![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 use std::ffi::c_void;
 
@@ -68,6 +69,7 @@ impl tines_str {
 
 // SAFETY: a tines_str is a view; the ABI's lifetime rules say who may read it when.
 unsafe impl Send for tines_str {}
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
 unsafe impl Sync for tines_str {}
 
 pub type tines_status = u32;
@@ -232,6 +234,7 @@ pub struct tines_port_spec {
     pub doc: tines_str,
 }
 
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
 unsafe impl Sync for tines_port_spec {}
 
 pub type CreateFn = unsafe extern "C" fn(*const tines_host_api, *mut tines_init) -> *mut c_void;
@@ -250,6 +253,7 @@ pub struct tines_node_type {
     pub destroy: unsafe extern "C" fn(*mut c_void),
 }
 
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
 unsafe impl Sync for tines_node_type {}
 
 /// An interface a service implements: its name, the version of its function table and
@@ -278,6 +282,7 @@ pub struct tines_service_type {
     pub destroy: unsafe extern "C" fn(*mut c_void),
 }
 
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
 unsafe impl Sync for tines_service_type {}
 
 #[repr(C)]
@@ -413,6 +418,7 @@ pub struct tines_plugin_descriptor {
     pub shutdown: Option<unsafe extern "C" fn()>,
 }
 
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
 unsafe impl Sync for tines_plugin_descriptor {}
 
 pub type tines_plugin_entry_fn = unsafe extern "C" fn() -> *const tines_plugin_descriptor;

@@ -78,11 +78,13 @@ fn current() -> Option<Arc<ServiceTable>> {
 }
 
 unsafe fn ctx<'x>(c: *mut abi::tines_ctx) -> &'x mut HostCtx<'x, 'x> {
-    &mut *(c as *mut HostCtx)
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { &mut *(c as *mut HostCtx) }
 }
 
 unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut HostInit {
-    &mut *(i as *mut HostInit)
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { &mut *(i as *mut HostInit) }
 }
 
 unsafe extern "C" fn get_input(
@@ -90,23 +92,26 @@ unsafe extern "C" fn get_input(
     port: u32,
     out: *mut abi::tines_value,
 ) -> bool {
-    let c = ctx(c);
-    // An output-only port or an index past the manifest reads as nothing: the node sees
-    // `false`, as for an unbound input, and never another node's entry.
-    if out.is_null()
-        || !matches!(
-            c.ports.get(port as usize),
-            Some((PortDir::Input | PortDir::InOut, _))
-        )
-    {
-        return false;
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe {
+        let c = ctx(c);
+        // An output-only port or an index past the manifest reads as nothing: the node sees
+        // `false`, as for an unbound input, and never another node's entry.
+        if out.is_null()
+            || !matches!(
+                c.ports.get(port as usize),
+                Some((PortDir::Input | PortDir::InOut, _))
+            )
+        {
+            return false;
+        }
+        let Some(v) = c.tick.input(port as usize) else {
+            return false;
+        };
+        let v = value_to_abi(v, c.scratch);
+        *out = v;
+        true
     }
-    let Some(v) = c.tick.input(port as usize) else {
-        return false;
-    };
-    let v = value_to_abi(v, c.scratch);
-    *out = v;
-    true
 }
 
 unsafe extern "C" fn set_output(
@@ -115,49 +120,57 @@ unsafe extern "C" fn set_output(
     value: *const abi::tines_value,
     error: *mut abi::tines_str,
 ) -> bool {
-    let c = ctx(c);
-    let r = match (c.ports.get(port as usize), value.as_ref()) {
-        (None, _) => Err(format!(
-            "no such port: this node type has {} ports (#0 to #{})",
-            c.ports.len(),
-            c.ports.len().saturating_sub(1)
-        )),
-        // Writing an input would overwrite the entry it reads, which belongs to whoever
-        // wrote it.
-        (Some((PortDir::Input, name)), _) => {
-            Err(format!("`{name}` is an input port and cannot be written"))
-        }
-        (_, None) => Err("value is NULL".to_string()),
-        (Some((_, name)), Some(v)) => value_from_abi(v)
-            .and_then(|v| c.tick.set(port as usize, v))
-            .map_err(|e| format!("`{name}`: {e}")),
-    };
-    match r {
-        Ok(()) => true,
-        Err(e) => {
-            OUTPUT_ERROR.with(|slot| {
-                let mut slot = slot.borrow_mut();
-                *slot = format!("port #{port}: {e}");
-                if let Some(o) = error.as_mut() {
-                    *o = abi::tines_str::borrow(&slot);
-                }
-            });
-            false
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe {
+        let c = ctx(c);
+        let r = match (c.ports.get(port as usize), value.as_ref()) {
+            (None, _) => Err(format!(
+                "no such port: this node type has {} ports (#0 to #{})",
+                c.ports.len(),
+                c.ports.len().saturating_sub(1)
+            )),
+            // Writing an input would overwrite the entry it reads, which belongs to whoever
+            // wrote it.
+            (Some((PortDir::Input, name)), _) => {
+                Err(format!("`{name}` is an input port and cannot be written"))
+            }
+            (_, None) => Err("value is NULL".to_string()),
+            (Some((_, name)), Some(v)) => value_from_abi(v)
+                .and_then(|v| c.tick.set(port as usize, v))
+                .map_err(|e| format!("`{name}`: {e}")),
+        };
+        match r {
+            Ok(()) => true,
+            Err(e) => {
+                OUTPUT_ERROR.with(|slot| {
+                    let mut slot = slot.borrow_mut();
+                    *slot = format!("port #{port}: {e}");
+                    if let Some(o) = error.as_mut() {
+                        *o = abi::tines_str::borrow(&slot);
+                    }
+                });
+                false
+            }
         }
     }
 }
 
 unsafe extern "C" fn set_failure(c: *mut abi::tines_ctx, reason: abi::tines_str) {
-    let c = ctx(c);
-    let _ = c.tick.fail(reason.to_string_lossy());
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe {
+        let c = ctx(c);
+        let _ = c.tick.fail(reason.to_string_lossy());
+    }
 }
 
 unsafe extern "C" fn ctx_now(c: *mut abi::tines_ctx) -> f64 {
-    ctx(c).tick.now().as_secs_f64()
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { ctx(c).tick.now().as_secs_f64() }
 }
 
 unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
-    abi::tines_str::borrow(ctx(c).tick.path())
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { abi::tines_str::borrow(ctx(c).tick.path()) }
 }
 
 unsafe extern "C" fn init_literal(
@@ -165,29 +178,38 @@ unsafe extern "C" fn init_literal(
     port: u32,
     out: *mut abi::tines_value,
 ) -> bool {
-    let i = init(i);
-    let Some(node) = i.node else { return false };
-    let Some(v) = (*node).literal(port as usize) else {
-        return false;
-    };
-    *out = value_to_abi(v, &mut i.scratch);
-    true
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe {
+        let i = init(i);
+        let Some(node) = i.node else { return false };
+        let Some(v) = (*node).literal(port as usize) else {
+            return false;
+        };
+        *out = value_to_abi(v, &mut i.scratch);
+        true
+    }
 }
 
 unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::borrow(&init(i).path)
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { abi::tines_str::borrow(&init(i).path) }
 }
 
 unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::borrow(&init(i).config_json)
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { abi::tines_str::borrow(&init(i).config_json) }
 }
 
 unsafe extern "C" fn init_base_dir(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::borrow(&init(i).base_dir)
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe { abi::tines_str::borrow(&init(i).base_dir) }
 }
 
 unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {
-    init(i).error = Some(message.to_string_lossy());
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    unsafe {
+        init(i).error = Some(message.to_string_lossy());
+    }
 }
 
 /// Where `get_service` and `set_output` leave their message for the caller to read.

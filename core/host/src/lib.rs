@@ -7,12 +7,17 @@
 //! A [`Session`] is one configuration of plugins and services; trees compile and run
 //! inside it.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 mod adapter;
 mod api;
 pub mod config;
 mod convert;
 pub mod discovery;
 mod elf;
+// isolate/ is being reworked on its own branch (issue #13); it takes the lint when that lands.
+#[allow(unsafe_op_in_unsafe_fn, clippy::undocumented_unsafe_blocks)]
 pub mod isolate;
 pub mod loader;
 pub mod services;

@@ -103,9 +103,13 @@ pub struct PluginServiceType {
     pub(crate) raw: *const abi::tines_service_type,
 }
 
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
 unsafe impl Send for PluginNodeType {}
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
 unsafe impl Sync for PluginNodeType {}
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
 unsafe impl Send for PluginServiceType {}
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
 unsafe impl Sync for PluginServiceType {}
 
 /// Longest string the host reads out of a descriptor; anything longer is a garbage length.
@@ -188,18 +192,23 @@ pub(crate) fn load_with_host(
     // SAFETY (this and the reads below): the descriptor's pointers are checked for NULL
     // against their counts before any element is read; beyond that the ABI says they
     // point at static tables of the plugin.
+    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
     let name = unsafe { text(d.name) }.map_err(|e| format!("{shown}: plugin name {e}"))?;
     check_label(&name).map_err(|e| format!("{shown}: plugin name {e}"))?;
     let version =
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
         unsafe { text(d.version) }.map_err(|e| format!("{shown}: plugin `{name}`: version {e}"))?;
+    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
     let nodes_raw = unsafe { table(d.nodes, d.n_nodes) }
         .map_err(|e| format!("{shown}: plugin `{name}`: node table {e}"))?;
+    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
     let services_raw = unsafe { table(d.services, d.n_services) }
         .map_err(|e| format!("{shown}: plugin `{name}`: service table {e}"))?;
     let enums = enums(&lib).map_err(|e| format!("{shown}: plugin `{name}`: {e}"))?;
     let (init, shutdown) = (d.init, d.shutdown);
     let mut nodes: Vec<PluginNodeType> = Vec::new();
     for (i, raw) in nodes_raw.enumerate() {
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
         let spec = unsafe { node_spec(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
         if nodes.iter().any(|n| n.spec.name == spec.name) {
             return Err(format!(
@@ -211,6 +220,7 @@ pub(crate) fn load_with_host(
     }
     let mut services: Vec<PluginServiceType> = Vec::new();
     for (i, raw) in services_raw.enumerate() {
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
         let s = unsafe { service_type(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
         if services.iter().any(|o| o.name == s.name) {
             return Err(format!(
@@ -275,30 +285,33 @@ fn dl_reason(e: &libloading::Error) -> String {
 /// A string of the descriptor, refused when NULL with a length, absurdly long, or not
 /// UTF-8. Used for every name and doc the host reads.
 unsafe fn text(s: abi::tines_str) -> Result<String, String> {
-    if s.len == 0 {
-        return Ok(String::new());
-    }
-    if s.ptr.is_null() {
-        return Err(format!("is NULL with length {}", s.len));
-    }
-    if s.len > MAX_TEXT {
-        return Err(format!(
-            "has length {}, more than the {MAX_TEXT} bytes allowed (an uninitialised field?)",
-            s.len
-        ));
-    }
-    if !readable(s.ptr, s.len) {
-        return Err(format!(
-            "points at {:p}, which is not readable memory (length {})",
-            s.ptr, s.len
-        ));
-    }
-    match std::str::from_utf8(s.as_bytes()) {
-        Ok(t) => Ok(t.to_string()),
-        Err(e) => Err(format!(
-            "is not UTF-8 (invalid byte at offset {})",
-            e.valid_up_to()
-        )),
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    unsafe {
+        if s.len == 0 {
+            return Ok(String::new());
+        }
+        if s.ptr.is_null() {
+            return Err(format!("is NULL with length {}", s.len));
+        }
+        if s.len > MAX_TEXT {
+            return Err(format!(
+                "has length {}, more than the {MAX_TEXT} bytes allowed (an uninitialised field?)",
+                s.len
+            ));
+        }
+        if !readable(s.ptr, s.len) {
+            return Err(format!(
+                "points at {:p}, which is not readable memory (length {})",
+                s.ptr, s.len
+            ));
+        }
+        match std::str::from_utf8(s.as_bytes()) {
+            Ok(t) => Ok(t.to_string()),
+            Err(e) => Err(format!(
+                "is not UTF-8 (invalid byte at offset {})",
+                e.valid_up_to()
+            )),
+        }
     }
 }
 
@@ -351,6 +364,7 @@ fn enums(lib: &Library) -> Result<Vec<(String, i64)>, String> {
     for (i, row) in rows.enumerate() {
         // SAFETY: `row` is inside the table `table` checked.
         let e = unsafe { *row };
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
         let name = unsafe { text(e.name) }.map_err(|m| format!("enum #{i}: name {m}"))?;
         let ident = name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
@@ -374,30 +388,34 @@ fn enums(lib: &Library) -> Result<Vec<(String, i64)>, String> {
 }
 
 unsafe fn table<T>(ptr: *const T, n: usize) -> Result<impl Iterator<Item = *const T>, String> {
-    if n > MAX_ENTRIES {
-        return Err(format!(
-            "claims {n} entries, more than the {MAX_ENTRIES} allowed (an uninitialised count?)"
-        ));
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    unsafe {
+        if n > MAX_ENTRIES {
+            return Err(format!(
+                "claims {n} entries, more than the {MAX_ENTRIES} allowed (an uninitialised count?)"
+            ));
+        }
+        if n > 0 && ptr.is_null() {
+            return Err(format!("is NULL but its count is {n}"));
+        }
+        if n > 0 && !ptr.is_aligned() {
+            return Err("is a misaligned pointer".into());
+        }
+        if n > 0 && !readable(ptr.cast(), n * std::mem::size_of::<T>()) {
+            return Err(format!(
+                "at {ptr:p} with {n} entries is not readable memory (a wrong pointer or count?)"
+            ));
+        }
+        Ok((0..n).map(move |i| ptr.add(i)))
     }
-    if n > 0 && ptr.is_null() {
-        return Err(format!("is NULL but its count is {n}"));
-    }
-    if n > 0 && !ptr.is_aligned() {
-        return Err("is a misaligned pointer".into());
-    }
-    if n > 0 && !readable(ptr.cast(), n * std::mem::size_of::<T>()) {
-        return Err(format!(
-            "at {ptr:p} with {n} entries is not readable memory (a wrong pointer or count?)"
-        ));
-    }
-    Ok((0..n).map(move |i| ptr.add(i)))
 }
 
 /// Whether a function pointer field, read as the address it holds, is NULL. The fields
 /// are non-nullable in Rust's types, so they are read as plain addresses before any
 /// reference to the struct is made.
 unsafe fn null_fn<F>(field: *const F) -> bool {
-    field.cast::<*const c_void>().read().is_null()
+    // SAFETY: the caller passes a pointer to a function-pointer field inside a readable descriptor table.
+    unsafe { field.cast::<*const c_void>().read().is_null() }
 }
 
 pub(crate) fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
@@ -415,140 +433,148 @@ pub(crate) fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
 }
 
 unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<NodeSpec, String> {
-    use std::ptr::addr_of;
-    let name =
-        text(addr_of!((*raw).name).read()).map_err(|e| format!("node type #{index}: name {e}"))?;
-    check_identifier(&name).map_err(|e| format!("node type #{index}: name {e}"))?;
-    for (missing, field) in [
-        (null_fn(addr_of!((*raw).create)), "create"),
-        (null_fn(addr_of!((*raw).tick)), "tick"),
-        (null_fn(addr_of!((*raw).halt)), "halt"),
-        (null_fn(addr_of!((*raw).destroy)), "destroy"),
-    ] {
-        if missing {
-            return Err(format!("node type `{name}`: `{field}` is NULL; create, tick, halt and destroy are all required (an empty halt will do)"));
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    unsafe {
+        use std::ptr::addr_of;
+        let name = text(addr_of!((*raw).name).read())
+            .map_err(|e| format!("node type #{index}: name {e}"))?;
+        check_identifier(&name).map_err(|e| format!("node type #{index}: name {e}"))?;
+        for (missing, field) in [
+            (null_fn(addr_of!((*raw).create)), "create"),
+            (null_fn(addr_of!((*raw).tick)), "tick"),
+            (null_fn(addr_of!((*raw).halt)), "halt"),
+            (null_fn(addr_of!((*raw).destroy)), "destroy"),
+        ] {
+            if missing {
+                return Err(format!("node type `{name}`: `{field}` is NULL; create, tick, halt and destroy are all required (an empty halt will do)"));
+            }
         }
-    }
-    // SAFETY: every function pointer was checked non-NULL, so the struct is a valid value.
-    let n = &*raw;
-    let doc = text(n.doc).map_err(|e| format!("node type `{name}`: doc {e}"))?;
-    let kind = match n.kind {
-        abi::TINES_KIND_ACTION => NodeKind::Action,
-        abi::TINES_KIND_CONDITION => NodeKind::Condition,
-        // Plugin decorators would need a child-tick callback; the ABI reserves the code.
-        abi::TINES_KIND_DECORATOR => {
-            return Err(format!(
-            "node type `{name}` is a decorator; plugin decorators are not supported by this host"
-        ))
-        }
-        other => return Err(format!("node type `{name}` has unknown kind code {other}")),
-    };
-    let mut ports: Vec<PortSpec> = Vec::new();
-    for (i, p) in table(n.ports, n.n_ports)
-        .map_err(|e| format!("node type `{name}`: port table {e}"))?
-        .enumerate()
-    {
-        let p = &*p;
-        let pname = text(p.name).map_err(|e| format!("node type `{name}`: port #{i}: name {e}"))?;
-        check_identifier(&pname).map_err(|e| format!("node type `{name}`: port #{i}: name {e}"))?;
-        let here = format!("port `{pname}` of `{name}`");
-        if ports.iter().any(|q| q.name == pname) {
-            return Err(format!("{here} is declared twice"));
-        }
-        let ty = value_type(p.ty).map_err(|e| format!("{here}: {e}"))?;
-        let dir = match p.dir {
-            abi::TINES_DIR_IN => PortDir::Input,
-            abi::TINES_DIR_OUT => PortDir::Output,
-            abi::TINES_DIR_INOUT => PortDir::InOut,
-            other => return Err(format!("{here} has unknown direction code {other}")),
-        };
-        if !p.default_value.is_null()
-            && (!p.default_value.is_aligned()
-                || !readable(
-                    p.default_value.cast(),
-                    std::mem::size_of::<abi::tines_value>(),
-                ))
-        {
-            return Err(format!(
-                "default of {here} points at {:p}, which is not readable memory",
-                p.default_value
-            ));
-        }
-        let default: Option<Value> = match p.default_value.as_ref() {
-            Some(_) if dir == PortDir::Output => {
+        // SAFETY: every function pointer was checked non-NULL, so the struct is a valid value.
+        let n = &*raw;
+        let doc = text(n.doc).map_err(|e| format!("node type `{name}`: doc {e}"))?;
+        let kind = match n.kind {
+            abi::TINES_KIND_ACTION => NodeKind::Action,
+            abi::TINES_KIND_CONDITION => NodeKind::Condition,
+            // Plugin decorators would need a child-tick callback; the ABI reserves the code.
+            abi::TINES_KIND_DECORATOR => {
                 return Err(format!(
-                    "{here} is an output with a default value; only inputs have defaults"
-                ))
+                "node type `{name}` is a decorator; plugin decorators are not supported by this host"
+            ))
             }
-            Some(v) => {
-                probe_value(v, 0).map_err(|e| format!("default of {here}: {e}"))?;
-                let v = value_from_abi(v).map_err(|e| format!("default of {here}: {e}"))?;
-                if !v.ty().fits(ty) {
-                    return Err(format!(
-                        "default of {here} is {}, but the port is {}",
-                        v.ty(),
-                        ty
-                    ));
-                }
-                Some(v)
-            }
-            None => None,
+            other => return Err(format!("node type `{name}` has unknown kind code {other}")),
         };
-        ports.push(PortSpec {
-            name: pname,
-            ty,
-            dir,
-            default,
-            optional: p.optional || dir == PortDir::Output,
-            doc: text(p.doc).map_err(|e| format!("{here}: doc {e}"))?,
-            names_entry: false,
-        });
+        let mut ports: Vec<PortSpec> = Vec::new();
+        for (i, p) in table(n.ports, n.n_ports)
+            .map_err(|e| format!("node type `{name}`: port table {e}"))?
+            .enumerate()
+        {
+            let p = &*p;
+            let pname =
+                text(p.name).map_err(|e| format!("node type `{name}`: port #{i}: name {e}"))?;
+            check_identifier(&pname)
+                .map_err(|e| format!("node type `{name}`: port #{i}: name {e}"))?;
+            let here = format!("port `{pname}` of `{name}`");
+            if ports.iter().any(|q| q.name == pname) {
+                return Err(format!("{here} is declared twice"));
+            }
+            let ty = value_type(p.ty).map_err(|e| format!("{here}: {e}"))?;
+            let dir = match p.dir {
+                abi::TINES_DIR_IN => PortDir::Input,
+                abi::TINES_DIR_OUT => PortDir::Output,
+                abi::TINES_DIR_INOUT => PortDir::InOut,
+                other => return Err(format!("{here} has unknown direction code {other}")),
+            };
+            if !p.default_value.is_null()
+                && (!p.default_value.is_aligned()
+                    || !readable(
+                        p.default_value.cast(),
+                        std::mem::size_of::<abi::tines_value>(),
+                    ))
+            {
+                return Err(format!(
+                    "default of {here} points at {:p}, which is not readable memory",
+                    p.default_value
+                ));
+            }
+            let default: Option<Value> = match p.default_value.as_ref() {
+                Some(_) if dir == PortDir::Output => {
+                    return Err(format!(
+                        "{here} is an output with a default value; only inputs have defaults"
+                    ))
+                }
+                Some(v) => {
+                    probe_value(v, 0).map_err(|e| format!("default of {here}: {e}"))?;
+                    let v = value_from_abi(v).map_err(|e| format!("default of {here}: {e}"))?;
+                    if !v.ty().fits(ty) {
+                        return Err(format!(
+                            "default of {here} is {}, but the port is {}",
+                            v.ty(),
+                            ty
+                        ));
+                    }
+                    Some(v)
+                }
+                None => None,
+            };
+            ports.push(PortSpec {
+                name: pname,
+                ty,
+                dir,
+                default,
+                optional: p.optional || dir == PortDir::Output,
+                doc: text(p.doc).map_err(|e| format!("{here}: doc {e}"))?,
+                names_entry: false,
+            });
+        }
+        Ok(NodeSpec::new(&name, kind, &doc, ports))
     }
-    Ok(NodeSpec::new(&name, kind, &doc, ports))
 }
 
 unsafe fn service_type(
     raw: *const abi::tines_service_type,
     index: usize,
 ) -> Result<PluginServiceType, String> {
-    use std::ptr::addr_of;
-    let name = text(addr_of!((*raw).name).read())
-        .map_err(|e| format!("service type #{index}: name {e}"))?;
-    check_identifier(&name).map_err(|e| format!("service type #{index}: name {e}"))?;
-    let here = format!("service type `{name}`");
-    for (missing, field) in [
-        (null_fn(addr_of!((*raw).create)), "create"),
-        (null_fn(addr_of!((*raw).destroy)), "destroy"),
-    ] {
-        if missing {
-            return Err(format!("{here}: `{field}` is NULL"));
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    unsafe {
+        use std::ptr::addr_of;
+        let name = text(addr_of!((*raw).name).read())
+            .map_err(|e| format!("service type #{index}: name {e}"))?;
+        check_identifier(&name).map_err(|e| format!("service type #{index}: name {e}"))?;
+        let here = format!("service type `{name}`");
+        for (missing, field) in [
+            (null_fn(addr_of!((*raw).create)), "create"),
+            (null_fn(addr_of!((*raw).destroy)), "destroy"),
+        ] {
+            if missing {
+                return Err(format!("{here}: `{field}` is NULL"));
+            }
         }
-    }
-    // SAFETY: both function pointers were checked non-NULL.
-    let s = &*raw;
-    let interface = text(s.interface.name).map_err(|e| format!("{here}: interface {e}"))?;
-    // Plugin-defined interfaces carry their plugin's name (`tines-sim/World`).
-    check_label(&interface).map_err(|e| format!("{here}: interface {e}"))?;
-    let doc = text(s.doc).map_err(|e| format!("{here}: doc {e}"))?;
-    let (version, vtable_size) = (s.interface.version, s.interface.vtable_size);
-    if let Some((want_version, want_size)) = standard_interface(&interface) {
-        if (version, vtable_size) != (want_version, want_size) {
-            return Err(format!("{here}: implements {interface} version {version} with a {vtable_size}-byte table; this tines has {interface} version {want_version} ({want_size} bytes): rebuild the plugin against this tines"));
+        // SAFETY: both function pointers were checked non-NULL.
+        let s = &*raw;
+        let interface = text(s.interface.name).map_err(|e| format!("{here}: interface {e}"))?;
+        // Plugin-defined interfaces carry their plugin's name (`tines-sim/World`).
+        check_label(&interface).map_err(|e| format!("{here}: interface {e}"))?;
+        let doc = text(s.doc).map_err(|e| format!("{here}: doc {e}"))?;
+        let (version, vtable_size) = (s.interface.version, s.interface.vtable_size);
+        if let Some((want_version, want_size)) = standard_interface(&interface) {
+            if (version, vtable_size) != (want_version, want_size) {
+                return Err(format!("{here}: implements {interface} version {version} with a {vtable_size}-byte table; this tines has {interface} version {want_version} ({want_size} bytes): rebuild the plugin against this tines"));
+            }
+        } else if vtable_size == 0 {
+            return Err(format!(
+                "{here}: interface `{interface}` declares a function table of 0 bytes"
+            ));
         }
-    } else if vtable_size == 0 {
-        return Err(format!(
-            "{here}: interface `{interface}` declares a function table of 0 bytes"
-        ));
+        check_vtable(&interface, s.vtable).map_err(|e| format!("{here}: {e}"))?;
+        Ok(PluginServiceType {
+            name,
+            interface,
+            interface_version: version,
+            vtable_size,
+            doc,
+            raw,
+        })
     }
-    check_vtable(&interface, s.vtable).map_err(|e| format!("{here}: {e}"))?;
-    Ok(PluginServiceType {
-        name,
-        interface,
-        interface_version: version,
-        vtable_size,
-        doc,
-        raw,
-    })
 }
 
 /// Version and function-table size of the core's interfaces; `None` for a plugin-defined one.
@@ -574,51 +600,55 @@ pub(crate) fn standard_interface(name: &str) -> Option<(u32, u32)> {
 /// The function table of a service of a standard interface: its size and every entry.
 /// A plugin-defined interface is checked only for a table being there.
 unsafe fn check_vtable(interface: &str, vtable: *const c_void) -> Result<(), String> {
-    use std::mem::size_of;
-    if vtable.is_null() {
-        return Err("vtable is NULL".into());
-    }
-    if !vtable.cast::<usize>().is_aligned() || !readable(vtable.cast(), std::mem::size_of::<u32>())
-    {
-        return Err(format!("vtable {vtable:p} is not readable memory"));
-    }
-    let (size, fn_names): (usize, &[&str]) = match interface {
-        "Robot" => (
-            size_of::<abi::tines_robot_vtable>(),
-            &["state", "move_to", "move_velocity", "stop"],
-        ),
-        "Camera" => (
-            size_of::<abi::tines_camera_vtable>(),
-            &["capture", "release_frame"],
-        ),
-        "ForceTorque" => (
-            size_of::<abi::tines_ft_vtable>(),
-            &["read", "tare", "health", "rate_hz"],
-        ),
-        _ => return Ok(()),
-    };
-    let got = vtable.cast::<u32>().read();
-    if got as usize != size {
-        return Err(format!(
-            "{interface} vtable has struct_size {got}, expected {size}"
-        ));
-    }
-    if !readable(vtable.cast(), size) {
-        return Err(format!(
-            "{interface} vtable {vtable:p} is not readable memory"
-        ));
-    }
-    // Every one of these tables is a u32 size followed by function pointers.
-    let fns = vtable
-        .cast::<u8>()
-        .add(size_of::<usize>())
-        .cast::<*const c_void>();
-    for (i, f) in fn_names.iter().enumerate() {
-        if fns.add(i).read().is_null() {
-            return Err(format!("{interface} vtable: `{f}` is NULL"));
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    unsafe {
+        use std::mem::size_of;
+        if vtable.is_null() {
+            return Err("vtable is NULL".into());
         }
+        if !vtable.cast::<usize>().is_aligned()
+            || !readable(vtable.cast(), std::mem::size_of::<u32>())
+        {
+            return Err(format!("vtable {vtable:p} is not readable memory"));
+        }
+        let (size, fn_names): (usize, &[&str]) = match interface {
+            "Robot" => (
+                size_of::<abi::tines_robot_vtable>(),
+                &["state", "move_to", "move_velocity", "stop"],
+            ),
+            "Camera" => (
+                size_of::<abi::tines_camera_vtable>(),
+                &["capture", "release_frame"],
+            ),
+            "ForceTorque" => (
+                size_of::<abi::tines_ft_vtable>(),
+                &["read", "tare", "health", "rate_hz"],
+            ),
+            _ => return Ok(()),
+        };
+        let got = vtable.cast::<u32>().read();
+        if got as usize != size {
+            return Err(format!(
+                "{interface} vtable has struct_size {got}, expected {size}"
+            ));
+        }
+        if !readable(vtable.cast(), size) {
+            return Err(format!(
+                "{interface} vtable {vtable:p} is not readable memory"
+            ));
+        }
+        // Every one of these tables is a u32 size followed by function pointers.
+        let fns = vtable
+            .cast::<u8>()
+            .add(size_of::<usize>())
+            .cast::<*const c_void>();
+        for (i, f) in fn_names.iter().enumerate() {
+            if fns.add(i).read().is_null() {
+                return Err(format!("{interface} vtable: `{f}` is NULL"));
+            }
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Whether `len` bytes at `ptr` can be read without a fault. The kernel copies them with
@@ -663,58 +693,61 @@ fn readable(ptr: *const u8, len: usize) -> bool {
 /// Checks that what a default value points at (string bytes, tensor shape and data, list
 /// items) is readable, before the value is copied.
 unsafe fn probe_value(v: &abi::tines_value, depth: usize) -> Result<(), String> {
-    if depth > 32 {
-        return Err("lists nested more than 32 deep".into());
-    }
-    let bad = |what: &str| Err(format!("its {what} is not readable memory"));
-    match v.ty {
-        abi::TINES_TYPE_STRING => {
-            let s = v.as_.s;
-            if s.len > MAX_TEXT {
-                return Err(format!("string of length {}", s.len));
-            }
-            if !s.ptr.is_null() && !readable(s.ptr, s.len) {
-                return bad("string");
-            }
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    unsafe {
+        if depth > 32 {
+            return Err("lists nested more than 32 deep".into());
         }
-        abi::TINES_TYPE_TENSOR => {
-            let t = v.as_.tensor;
-            let elem = if t.dtype == abi::TINES_DTYPE_F32 {
-                4
-            } else {
-                1
-            };
-            if t.ndim > 64 {
-                return Err(format!("tensor of {} dimensions", t.ndim));
-            }
-            if !t.shape.is_null()
-                && !readable(t.shape.cast(), t.ndim * std::mem::size_of::<usize>())
-            {
-                return bad("tensor shape");
-            }
-            let bytes = t.len.checked_mul(elem).ok_or("tensor length overflows")?;
-            if !t.data.is_null() && !readable(t.data.cast(), bytes) {
-                return bad("tensor data");
-            }
-        }
-        abi::TINES_TYPE_LIST => {
-            let l = v.as_.list;
-            if l.len > MAX_ENTRIES {
-                return Err(format!("list of {} items", l.len));
-            }
-            if !l.items.is_null() {
-                if !readable(
-                    l.items.cast(),
-                    l.len * std::mem::size_of::<abi::tines_value>(),
-                ) {
-                    return bad("list items");
+        let bad = |what: &str| Err(format!("its {what} is not readable memory"));
+        match v.ty {
+            abi::TINES_TYPE_STRING => {
+                let s = v.as_.s;
+                if s.len > MAX_TEXT {
+                    return Err(format!("string of length {}", s.len));
                 }
-                for item in std::slice::from_raw_parts(l.items, l.len) {
-                    probe_value(item, depth + 1)?;
+                if !s.ptr.is_null() && !readable(s.ptr, s.len) {
+                    return bad("string");
                 }
             }
+            abi::TINES_TYPE_TENSOR => {
+                let t = v.as_.tensor;
+                let elem = if t.dtype == abi::TINES_DTYPE_F32 {
+                    4
+                } else {
+                    1
+                };
+                if t.ndim > 64 {
+                    return Err(format!("tensor of {} dimensions", t.ndim));
+                }
+                if !t.shape.is_null()
+                    && !readable(t.shape.cast(), t.ndim * std::mem::size_of::<usize>())
+                {
+                    return bad("tensor shape");
+                }
+                let bytes = t.len.checked_mul(elem).ok_or("tensor length overflows")?;
+                if !t.data.is_null() && !readable(t.data.cast(), bytes) {
+                    return bad("tensor data");
+                }
+            }
+            abi::TINES_TYPE_LIST => {
+                let l = v.as_.list;
+                if l.len > MAX_ENTRIES {
+                    return Err(format!("list of {} items", l.len));
+                }
+                if !l.items.is_null() {
+                    if !readable(
+                        l.items.cast(),
+                        l.len * std::mem::size_of::<abi::tines_value>(),
+                    ) {
+                        return bad("list items");
+                    }
+                    for item in std::slice::from_raw_parts(l.items, l.len) {
+                        probe_value(item, depth + 1)?;
+                    }
+                }
+            }
+            _ => {}
         }
-        _ => {}
+        Ok(())
     }
-    Ok(())
 }

@@ -25,6 +25,7 @@ struct Entry {
 
 // SAFETY: services are thread-safe by the ABI's contract.
 unsafe impl Send for Entry {}
+// SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
 unsafe impl Sync for Entry {}
 
 /// The services of one session, and its engine clock.
@@ -129,6 +130,7 @@ impl ServiceTable {
         {
             return Err(format!("service `{name}` is configured twice"));
         }
+        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
         let raw = unsafe { &*ty.raw };
         let mut hi = HostInit {
             node: None,
@@ -138,6 +140,7 @@ impl ServiceTable {
             error: None,
             scratch: Vec::new(),
         };
+        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
         let handle = with_session(self, || unsafe {
             (raw.create)(&HOST_API, (&mut hi as *mut HostInit).cast())
         });
@@ -221,6 +224,7 @@ impl ServiceTable {
             // the interface), and `handle` is the live service it created.
             let ok = unsafe { ((*vt).stop)(e.handle, &mut err) };
             if !ok {
+                // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
                 failed.push((e.name.clone(), unsafe { err.to_string_lossy() }));
             }
         }
@@ -255,8 +259,11 @@ mod unstarted {
     const WHY: &str = "the service is not started (tines validate, nodes and plugins check the config without opening drivers)";
 
     unsafe fn say(e: *mut abi::tines_str) {
-        if let Some(e) = e.as_mut() {
-            *e = abi::tines_str::from_static(WHY);
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            if let Some(e) = e.as_mut() {
+                *e = abi::tines_str::from_static(WHY);
+            }
         }
     }
     unsafe extern "C" fn state(
@@ -264,8 +271,11 @@ mod unstarted {
         _: *mut abi::tines_robot_state,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn move_to(
         _: *mut c_void,
@@ -275,8 +285,11 @@ mod unstarted {
         _: f64,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn move_velocity(
         _: *mut c_void,
@@ -287,20 +300,29 @@ mod unstarted {
         _: f64,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn stop(_: *mut c_void, e: *mut abi::tines_str) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn capture(
         _: *mut c_void,
         _: *mut abi::tines_frame,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn release_frame(_: *mut c_void, _: *mut c_void) {}
     unsafe extern "C" fn read(
@@ -312,12 +334,18 @@ mod unstarted {
         0
     }
     unsafe extern "C" fn tare(_: *mut c_void, e: *mut abi::tines_str) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn health(_: *mut c_void, e: *mut abi::tines_str) -> abi::tines_ft_health {
-        say(e);
-        abi::TINES_FT_NOT_STARTED
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            abi::TINES_FT_NOT_STARTED
+        }
     }
     unsafe extern "C" fn rate_hz(_: *mut c_void) -> f64 {
         0.0

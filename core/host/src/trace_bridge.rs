@@ -22,26 +22,29 @@ pub(crate) unsafe extern "C" fn log(
     message: abi::tines_str,
     fields: abi::tines_str,
 ) {
-    let (t, m, f) = (
-        target.to_string_lossy(),
-        message.to_string_lossy(),
-        fields.to_string_lossy(),
-    );
-    macro_rules! ev {
-        ($lvl:expr) => {
-            if f.is_empty() {
-                tracing::event!(target: "tines::plugin", $lvl, plugin_target = %t, "{m}")
-            } else {
-                tracing::event!(target: "tines::plugin", $lvl, plugin_target = %t, fields = %f, "{m}")
-            }
-        };
-    }
-    match level {
-        abi::TINES_LEVEL_ERROR => ev!(tracing::Level::ERROR),
-        abi::TINES_LEVEL_WARN => ev!(tracing::Level::WARN),
-        abi::TINES_LEVEL_INFO => ev!(tracing::Level::INFO),
-        abi::TINES_LEVEL_DEBUG => ev!(tracing::Level::DEBUG),
-        _ => ev!(tracing::Level::TRACE),
+    // SAFETY: the plugin passes views valid for the call, as tines_plugin.h documents.
+    unsafe {
+        let (t, m, f) = (
+            target.to_string_lossy(),
+            message.to_string_lossy(),
+            fields.to_string_lossy(),
+        );
+        macro_rules! ev {
+            ($lvl:expr) => {
+                if f.is_empty() {
+                    tracing::event!(target: "tines::plugin", $lvl, plugin_target = %t, "{m}")
+                } else {
+                    tracing::event!(target: "tines::plugin", $lvl, plugin_target = %t, fields = %f, "{m}")
+                }
+            };
+        }
+        match level {
+            abi::TINES_LEVEL_ERROR => ev!(tracing::Level::ERROR),
+            abi::TINES_LEVEL_WARN => ev!(tracing::Level::WARN),
+            abi::TINES_LEVEL_INFO => ev!(tracing::Level::INFO),
+            abi::TINES_LEVEL_DEBUG => ev!(tracing::Level::DEBUG),
+            _ => ev!(tracing::Level::TRACE),
+        }
     }
 }
 
@@ -51,29 +54,32 @@ pub(crate) unsafe extern "C" fn span_new(
     name: abi::tines_str,
     fields: abi::tines_str,
 ) -> u64 {
-    let (t, n, f) = (
-        target.to_string_lossy(),
-        name.to_string_lossy(),
-        fields.to_string_lossy(),
-    );
-    macro_rules! sp {
-        ($lvl:expr) => {
-            tracing::span!(target: "tines::plugin", $lvl, "plugin_span", name = %n, plugin_target = %t, fields = %f)
+    // SAFETY: the plugin passes views valid for the call, as tines_plugin.h documents.
+    unsafe {
+        let (t, n, f) = (
+            target.to_string_lossy(),
+            name.to_string_lossy(),
+            fields.to_string_lossy(),
+        );
+        macro_rules! sp {
+            ($lvl:expr) => {
+                tracing::span!(target: "tines::plugin", $lvl, "plugin_span", name = %n, plugin_target = %t, fields = %f)
+            };
+        }
+        let span = match level {
+            abi::TINES_LEVEL_ERROR => sp!(tracing::Level::ERROR),
+            abi::TINES_LEVEL_WARN => sp!(tracing::Level::WARN),
+            abi::TINES_LEVEL_INFO => sp!(tracing::Level::INFO),
+            abi::TINES_LEVEL_DEBUG => sp!(tracing::Level::DEBUG),
+            _ => sp!(tracing::Level::TRACE),
         };
+        let id = NEXT.fetch_add(1, Ordering::Relaxed);
+        spans()
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(id, span);
+        id
     }
-    let span = match level {
-        abi::TINES_LEVEL_ERROR => sp!(tracing::Level::ERROR),
-        abi::TINES_LEVEL_WARN => sp!(tracing::Level::WARN),
-        abi::TINES_LEVEL_INFO => sp!(tracing::Level::INFO),
-        abi::TINES_LEVEL_DEBUG => sp!(tracing::Level::DEBUG),
-        _ => sp!(tracing::Level::TRACE),
-    };
-    let id = NEXT.fetch_add(1, Ordering::Relaxed);
-    spans()
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .insert(id, span);
-    id
 }
 
 fn with_span(id: u64, f: impl FnOnce(&tracing::Id)) {

@@ -243,6 +243,7 @@ pub struct Descriptor {
 // SAFETY: the descriptor is immutable once built and points only at data it owns or at
 // statics.
 unsafe impl Send for Descriptor {}
+// SAFETY: the descriptor never changes once built and points only at data it owns or at statics, so sharing it shares immutable bytes.
 unsafe impl Sync for Descriptor {}
 
 impl Descriptor {

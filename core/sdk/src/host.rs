@@ -27,6 +27,7 @@ pub fn api() -> Option<&'static abi::tines_host_api> {
 /// Engine clock in seconds: the simulated or monotonic time of the run ticking on this
 /// thread (monotonic process time on other threads).
 pub fn now() -> f64 {
+    // SAFETY: the host's `now` takes nothing and may be called from any thread.
     api().map(|h| unsafe { (h.now)() }).unwrap_or(0.0)
 }
 

@@ -56,6 +56,7 @@
 //! - wraps the core's service interfaces (`Robot`, `Camera`, `ForceTorque`) both ways.
 
 #![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod ctx;
 pub mod decl;

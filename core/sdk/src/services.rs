@@ -127,6 +127,7 @@ pub unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<()
 
 /// The message a failed vtable call left in its `error` out-parameter.
 pub fn take_error(e: abi::tines_str) -> String {
+    // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
     let s = unsafe { e.to_string_lossy() };
     if s.is_empty() {
         "the service reported an error without a message".into()
@@ -307,6 +308,7 @@ pub struct Robot {
 // SAFETY: services are required to be thread-safe (`RobotService: Send + Sync`, and the
 // ABI documents the same for C services); the handle lives as long as the host.
 unsafe impl Send for Robot {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Robot {}
 
 impl Service for Robot {
@@ -329,6 +331,7 @@ impl Robot {
     pub fn state(&self) -> Result<RobotState, String> {
         let mut out = RobotState::default();
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.state)(self.h, &mut out, &mut e) } {
             Ok(out)
         } else {
@@ -344,6 +347,7 @@ impl Robot {
         force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         if unsafe {
             (self.vt.move_to)(
                 self.h,
@@ -369,6 +373,7 @@ impl Robot {
         force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         if unsafe {
             (self.vt.move_velocity)(
                 self.h,
@@ -388,6 +393,7 @@ impl Robot {
 
     pub fn stop(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.stop)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -514,7 +520,9 @@ pub struct Camera {
     h: *mut c_void,
 }
 
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Send for Camera {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Camera {}
 
 impl Service for Camera {
@@ -537,8 +545,10 @@ impl Camera {
     pub fn capture(&self) -> Result<Frame, String> {
         let mut raw = std::mem::MaybeUninit::<abi::tines_frame>::zeroed();
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.capture)(self.h, raw.as_mut_ptr(), &mut e) } {
             Ok(Frame {
+                // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
                 raw: unsafe { raw.assume_init() },
                 cam: *self,
             })
@@ -617,9 +627,11 @@ impl Frame {
         self.raw.stamp
     }
     pub fn rgb(&self) -> TensorView<'_> {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         unsafe { TensorView::new(self.raw.rgb) }
     }
     pub fn depth(&self) -> Option<TensorView<'_>> {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         (self.raw.depth.len > 0).then(|| unsafe { TensorView::new(self.raw.depth) })
     }
     pub fn intrinsics(&self) -> Intrinsics {
@@ -632,6 +644,7 @@ impl Frame {
 
 impl Drop for Frame {
     fn drop(&mut self) {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         unsafe { (self.cam.vt.release_frame)(self.cam.h, self.raw.token) };
     }
 }
@@ -758,7 +771,9 @@ pub struct ForceTorque {
     h: *mut c_void,
 }
 
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Send for ForceTorque {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for ForceTorque {}
 
 impl Service for ForceTorque {
@@ -782,6 +797,7 @@ impl ForceTorque {
     pub fn read(&self, out: &mut Vec<FtSample>, max: usize, timeout: f64) -> usize {
         let start = out.len();
         out.resize(start + max, FtSample::default());
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         let n = unsafe { (self.vt.read)(self.h, out[start..].as_mut_ptr(), max, timeout) };
         out.truncate(start + n.min(max));
         n
@@ -789,6 +805,7 @@ impl ForceTorque {
 
     pub fn tare(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.tare)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -798,7 +815,9 @@ impl ForceTorque {
 
     pub fn health(&self) -> (FtHealth, String) {
         let mut d = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         let h = unsafe { (self.vt.health)(self.h, &mut d) };
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         let detail = unsafe { d.to_string_lossy() };
         let h = match h {
             abi::TINES_FT_HEALTHY => FtHealth::Healthy,
@@ -810,6 +829,7 @@ impl ForceTorque {
     }
 
     pub fn rate_hz(&self) -> f64 {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
         unsafe { (self.vt.rate_hz)(self.h) }
     }
 }

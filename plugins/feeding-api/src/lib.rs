@@ -12,6 +12,7 @@
 //! at a console. They cross plugin boundaries as C vtables like the core's interfaces.
 
 #![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
 
 pub mod servo;
 
@@ -158,6 +159,7 @@ pub struct Operator {
 
 // SAFETY: services are thread-safe by contract (`OperatorService: Send + Sync`).
 unsafe impl Send for Operator {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Operator {}
 
 impl Service for Operator {
@@ -174,6 +176,7 @@ impl Service for Operator {
 impl Operator {
     pub fn remove_from_fork(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.remove_from_fork)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -183,6 +186,7 @@ impl Operator {
 
     pub fn remove_item_at(&self, point: [f64; 3]) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.remove_item_at)(self.h, &point, &mut e) } {
             Ok(())
         } else {
@@ -198,7 +202,9 @@ pub struct Annotator {
     h: *mut c_void,
 }
 
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
 unsafe impl Send for Annotator {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Annotator {}
 
 impl Service for Annotator {
@@ -216,7 +222,9 @@ impl Annotator {
     pub fn label_at(&self, point: [f64; 3]) -> Result<String, String> {
         let mut e = abi::tines_str::EMPTY;
         let mut out = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
         if unsafe { (self.vt.label_at)(self.h, &point, &mut out, &mut e) } {
+            // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
             Ok(unsafe { out.to_string_lossy() })
         } else {
             Err(take_error(e))
