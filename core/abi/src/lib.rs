@@ -47,7 +47,8 @@ impl tines_str {
     /// # Safety
     /// `ptr` must point at `len` readable bytes that outlive `'a`.
     pub unsafe fn as_bytes<'a>(&self) -> &'a [u8] {
-        // SAFETY: the caller's contract: `ptr` points at `len` readable bytes that outlive `'a` (checked non-NULL above).
+        // SAFETY: the caller's contract: `ptr` points at `len` readable bytes that outlive `'a`
+        // (checked non-NULL above).
         unsafe {
             if self.ptr.is_null() || self.len == 0 {
                 &[]
@@ -69,7 +70,9 @@ impl tines_str {
 
 // SAFETY: a tines_str is a view; the ABI's lifetime rules say who may read it when.
 unsafe impl Send for tines_str {}
-// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points
+// at and when; it owns nothing, so moving or sharing it across threads shares only read-only
+// addresses.
 unsafe impl Sync for tines_str {}
 
 pub type tines_status = u32;
@@ -234,7 +237,9 @@ pub struct tines_port_spec {
     pub doc: tines_str,
 }
 
-// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points
+// at and when; it owns nothing, so moving or sharing it across threads shares only read-only
+// addresses.
 unsafe impl Sync for tines_port_spec {}
 
 pub type CreateFn = unsafe extern "C" fn(*const tines_host_api, *mut tines_init) -> *mut c_void;
@@ -253,7 +258,9 @@ pub struct tines_node_type {
     pub destroy: unsafe extern "C" fn(*mut c_void),
 }
 
-// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points
+// at and when; it owns nothing, so moving or sharing it across threads shares only read-only
+// addresses.
 unsafe impl Sync for tines_node_type {}
 
 /// An interface a service implements: its name, the version of its function table and
@@ -282,7 +289,9 @@ pub struct tines_service_type {
     pub destroy: unsafe extern "C" fn(*mut c_void),
 }
 
-// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points
+// at and when; it owns nothing, so moving or sharing it across threads shares only read-only
+// addresses.
 unsafe impl Sync for tines_service_type {}
 
 #[repr(C)]
@@ -418,7 +427,9 @@ pub struct tines_plugin_descriptor {
     pub shutdown: Option<unsafe extern "C" fn()>,
 }
 
-// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points at and when; it owns nothing, so moving or sharing it across threads shares only read-only addresses.
+// SAFETY: a plain C view or table: the ABI's rules (tines_plugin.h) say who may read what it points
+// at and when; it owns nothing, so moving or sharing it across threads shares only read-only
+// addresses.
 unsafe impl Sync for tines_plugin_descriptor {}
 
 pub type tines_plugin_entry_fn = unsafe extern "C" fn() -> *const tines_plugin_descriptor;

@@ -36,7 +36,9 @@ impl Node for PluginNode {
             scratch: &mut self.scratch,
             ports: &self.ports,
         };
-        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let s = unsafe { (self.tick)(self.this, (&mut hc as *mut HostCtx).cast()) };
         match s {
             abi::TINES_SUCCESS => Status::Success,
@@ -49,7 +51,9 @@ impl Node for PluginNode {
     }
 
     fn halt(&mut self, ctx: &mut TickCtx<'_>) {
-        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let halt = unsafe { (*self.ty).halt };
         self.scratch.clear();
         let mut hc = HostCtx {
@@ -57,22 +61,30 @@ impl Node for PluginNode {
             scratch: &mut self.scratch,
             ports: &self.ports,
         };
-        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         unsafe { halt(self.this, (&mut hc as *mut HostCtx).cast()) };
     }
 }
 
 impl Drop for PluginNode {
     fn drop(&mut self) {
-        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         unsafe { ((*self.ty).destroy)(self.this) };
     }
 }
 
 struct TypeRef(*const abi::tines_node_type);
-// SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+// SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by
+// the loader (every function non-NULL); `this` is the instance its `create` returned, used by one
+// thread at a time and destroyed once, and `hc` lives for the call.
 unsafe impl Send for TypeRef {}
-// SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+// SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by
+// the loader (every function non-NULL); `this` is the instance its `create` returned, used by one
+// thread at a time and destroyed once, and `hc` lives for the call.
 unsafe impl Sync for TypeRef {}
 
 impl TypeRef {
@@ -102,7 +114,9 @@ pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<LoadedLibrary>) 
             .iter()
             .map(|p| (p.dir, p.name.clone()))
             .collect();
-        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
         if this.is_null() {
             return Err(hi
@@ -111,7 +125,10 @@ pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<LoadedLibrary>) 
         }
         Ok(Box::new(PluginNode {
             ty: raw,
-            // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by the loader (every function non-NULL); `this` is the instance its `create` returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
+            // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+            // checked by the loader (every function non-NULL); `this` is the instance its `create`
+            // returned, used by one thread at a time and destroyed once, and `hc` lives for the
+            // call.
             tick: unsafe { (*raw).tick },
             this,
             scratch: Vec::new(),

@@ -77,13 +77,28 @@ fn current() -> Option<Arc<ServiceTable>> {
     SESSION.with(|s| s.borrow().clone())
 }
 
+/// The host context behind a `tines_ctx*`.
+///
+/// # Safety
+/// `c` must be the pointer the adapter passed to this tick or halt (`&mut HostCtx` cast in
+/// `adapter.rs`), and the reference must not outlive that call. The lifetimes are the
+/// caller's to pick because C carries none; every host function uses the reference only
+/// within its own body.
 unsafe fn ctx<'x>(c: *mut abi::tines_ctx) -> &'x mut HostCtx<'x, 'x> {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: by the contract above `c` is a live, exclusive `HostCtx` of the current call
+    // (the tick thread is inside the plugin's tick, which passed it back to us), so no
+    // other reference to it exists while this one is used.
     unsafe { &mut *(c as *mut HostCtx) }
 }
 
+/// The host's creation record behind a `tines_init*`.
+///
+/// # Safety
+/// `i` must be the pointer the host passed to this `create` (a `&mut HostInit` cast in
+/// `adapter.rs` or `services.rs`), used only within the call.
 unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut HostInit {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: by the contract above, a live `HostInit` of the current creation, which
+    // the host does not touch until `create` returns.
     unsafe { &mut *(i as *mut HostInit) }
 }
 
@@ -92,7 +107,9 @@ unsafe extern "C" fn get_input(
     port: u32,
     out: *mut abi::tines_value,
 ) -> bool {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe {
         let c = ctx(c);
         // An output-only port or an index past the manifest reads as nothing: the node sees
@@ -120,7 +137,9 @@ unsafe extern "C" fn set_output(
     value: *const abi::tines_value,
     error: *mut abi::tines_str,
 ) -> bool {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe {
         let c = ctx(c);
         let r = match (c.ports.get(port as usize), value.as_ref()) {
@@ -156,7 +175,9 @@ unsafe extern "C" fn set_output(
 }
 
 unsafe extern "C" fn set_failure(c: *mut abi::tines_ctx, reason: abi::tines_str) {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe {
         let c = ctx(c);
         let _ = c.tick.fail(reason.to_string_lossy());
@@ -164,12 +185,16 @@ unsafe extern "C" fn set_failure(c: *mut abi::tines_ctx, reason: abi::tines_str)
 }
 
 unsafe extern "C" fn ctx_now(c: *mut abi::tines_ctx) -> f64 {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe { ctx(c).tick.now().as_secs_f64() }
 }
 
 unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe { abi::tines_str::borrow(ctx(c).tick.path()) }
 }
 
@@ -178,7 +203,9 @@ unsafe extern "C" fn init_literal(
     port: u32,
     out: *mut abi::tines_value,
 ) -> bool {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe {
         let i = init(i);
         let Some(node) = i.node else { return false };
@@ -191,22 +218,30 @@ unsafe extern "C" fn init_literal(
 }
 
 unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe { abi::tines_str::borrow(&init(i).path) }
 }
 
 unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe { abi::tines_str::borrow(&init(i).config_json) }
 }
 
 unsafe extern "C" fn init_base_dir(i: *mut abi::tines_init) -> abi::tines_str {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe { abi::tines_str::borrow(&init(i).base_dir) }
 }
 
 unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {
-    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid for the call, as tines_plugin.h documents.
+    // SAFETY: the plugin calls the host table with the pointers the host handed it for this call (a
+    // `tines_ctx`/`tines_init` the host made, live until the call returns) and out-parameters valid
+    // for the call, as tines_plugin.h documents.
     unsafe {
         init(i).error = Some(message.to_string_lossy());
     }

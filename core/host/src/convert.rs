@@ -72,7 +72,8 @@ pub(crate) fn value_to_abi(
 /// # Safety
 /// `v` must be a valid value whose pointers are readable for the call.
 pub(crate) unsafe fn value_from_abi(v: &abi::tines_value) -> Result<Value, String> {
-    // SAFETY: the caller's contract: the value (and what it points at) was handed over by a plugin and stays valid for the call; `ty` says which union member is live.
+    // SAFETY: the caller's contract: the value (and what it points at) was handed over by a plugin
+    // and stays valid for the call; `ty` says which union member is live.
     unsafe {
         Ok(match v.ty {
             // Read as a byte: a C plugin may leave any value in it, and a Rust bool must be

@@ -103,13 +103,21 @@ pub struct PluginServiceType {
     pub(crate) raw: *const abi::tines_service_type,
 }
 
-// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`,
+// `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment,
+// readable memory) before reading through it.
 unsafe impl Send for PluginNodeType {}
-// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`,
+// `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment,
+// readable memory) before reading through it.
 unsafe impl Sync for PluginNodeType {}
-// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`,
+// `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment,
+// readable memory) before reading through it.
 unsafe impl Send for PluginServiceType {}
-// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+// SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`,
+// `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment,
+// readable memory) before reading through it.
 unsafe impl Sync for PluginServiceType {}
 
 /// Longest string the host reads out of a descriptor; anything longer is a garbage length.
@@ -192,23 +200,33 @@ pub(crate) fn load_with_host(
     // SAFETY (this and the reads below): the descriptor's pointers are checked for NULL
     // against their counts before any element is read; beyond that the ABI says they
     // point at static tables of the plugin.
-    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+    // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+    // alignment, readable memory) before reading through it.
     let name = unsafe { text(d.name) }.map_err(|e| format!("{shown}: plugin name {e}"))?;
     check_label(&name).map_err(|e| format!("{shown}: plugin name {e}"))?;
     let version =
-        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+        // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+        // alignment, readable memory) before reading through it.
         unsafe { text(d.version) }.map_err(|e| format!("{shown}: plugin `{name}`: version {e}"))?;
-    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+    // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+    // alignment, readable memory) before reading through it.
     let nodes_raw = unsafe { table(d.nodes, d.n_nodes) }
         .map_err(|e| format!("{shown}: plugin `{name}`: node table {e}"))?;
-    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+    // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+    // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+    // alignment, readable memory) before reading through it.
     let services_raw = unsafe { table(d.services, d.n_services) }
         .map_err(|e| format!("{shown}: plugin `{name}`: service table {e}"))?;
     let enums = enums(&lib).map_err(|e| format!("{shown}: plugin `{name}`: {e}"))?;
     let (init, shutdown) = (d.init, d.shutdown);
     let mut nodes: Vec<PluginNodeType> = Vec::new();
     for (i, raw) in nodes_raw.enumerate() {
-        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+        // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+        // alignment, readable memory) before reading through it.
         let spec = unsafe { node_spec(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
         if nodes.iter().any(|n| n.spec.name == spec.name) {
             return Err(format!(
@@ -220,7 +238,9 @@ pub(crate) fn load_with_host(
     }
     let mut services: Vec<PluginServiceType> = Vec::new();
     for (i, raw) in services_raw.enumerate() {
-        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+        // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+        // alignment, readable memory) before reading through it.
         let s = unsafe { service_type(raw, i) }.map_err(|e| format!("{shown}: {e}"))?;
         if services.iter().any(|o| o.name == s.name) {
             return Err(format!(
@@ -285,7 +305,9 @@ fn dl_reason(e: &libloading::Error) -> String {
 /// A string of the descriptor, refused when NULL with a length, absurdly long, or not
 /// UTF-8. Used for every name and doc the host reads.
 unsafe fn text(s: abi::tines_str) -> Result<String, String> {
-    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the
+    // loader has already checked for NULL, alignment and readable memory (see `table` and
+    // `readable`) before this reads them.
     unsafe {
         if s.len == 0 {
             return Ok(String::new());
@@ -364,7 +386,9 @@ fn enums(lib: &Library) -> Result<Vec<(String, i64)>, String> {
     for (i, row) in rows.enumerate() {
         // SAFETY: `row` is inside the table `table` checked.
         let e = unsafe { *row };
-        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes); `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL, alignment, readable memory) before reading through it.
+        // SAFETY: the descriptor was checked above (non-NULL, aligned, readable, this ABI's sizes);
+        // `text`, `table`, `node_spec` and `service_type` check every pointer they follow (NULL,
+        // alignment, readable memory) before reading through it.
         let name = unsafe { text(e.name) }.map_err(|m| format!("enum #{i}: name {m}"))?;
         let ident = name.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
@@ -388,7 +412,9 @@ fn enums(lib: &Library) -> Result<Vec<(String, i64)>, String> {
 }
 
 unsafe fn table<T>(ptr: *const T, n: usize) -> Result<impl Iterator<Item = *const T>, String> {
-    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the
+    // loader has already checked for NULL, alignment and readable memory (see `table` and
+    // `readable`) before this reads them.
     unsafe {
         if n > MAX_ENTRIES {
             return Err(format!(
@@ -414,7 +440,8 @@ unsafe fn table<T>(ptr: *const T, n: usize) -> Result<impl Iterator<Item = *cons
 /// are non-nullable in Rust's types, so they are read as plain addresses before any
 /// reference to the struct is made.
 unsafe fn null_fn<F>(field: *const F) -> bool {
-    // SAFETY: the caller passes a pointer to a function-pointer field inside a readable descriptor table.
+    // SAFETY: the caller passes a pointer to a function-pointer field inside a readable descriptor
+    // table.
     unsafe { field.cast::<*const c_void>().read().is_null() }
 }
 
@@ -433,7 +460,9 @@ pub(crate) fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
 }
 
 unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<NodeSpec, String> {
-    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the
+    // loader has already checked for NULL, alignment and readable memory (see `table` and
+    // `readable`) before this reads them.
     unsafe {
         use std::ptr::addr_of;
         let name = text(addr_of!((*raw).name).read())
@@ -534,7 +563,9 @@ unsafe fn service_type(
     raw: *const abi::tines_service_type,
     index: usize,
 ) -> Result<PluginServiceType, String> {
-    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the
+    // loader has already checked for NULL, alignment and readable memory (see `table` and
+    // `readable`) before this reads them.
     unsafe {
         use std::ptr::addr_of;
         let name = text(addr_of!((*raw).name).read())
@@ -600,7 +631,9 @@ pub(crate) fn standard_interface(name: &str) -> Option<(u32, u32)> {
 /// The function table of a service of a standard interface: its size and every entry.
 /// A plugin-defined interface is checked only for a table being there.
 unsafe fn check_vtable(interface: &str, vtable: *const c_void) -> Result<(), String> {
-    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the
+    // loader has already checked for NULL, alignment and readable memory (see `table` and
+    // `readable`) before this reads them.
     unsafe {
         use std::mem::size_of;
         if vtable.is_null() {
@@ -693,7 +726,9 @@ fn readable(ptr: *const u8, len: usize) -> bool {
 /// Checks that what a default value points at (string bytes, tensor shape and data, list
 /// items) is readable, before the value is copied.
 unsafe fn probe_value(v: &abi::tines_value, depth: usize) -> Result<(), String> {
-    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the loader has already checked for NULL, alignment and readable memory (see `table` and `readable`) before this reads them.
+    // SAFETY: the caller's contract: `raw`/`s`/the pointers come from a descriptor whose tables the
+    // loader has already checked for NULL, alignment and readable memory (see `table` and
+    // `readable`) before this reads them.
     unsafe {
         if depth > 32 {
             return Err("lists nested more than 32 deep".into());

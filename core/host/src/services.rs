@@ -25,7 +25,9 @@ struct Entry {
 
 // SAFETY: services are thread-safe by the ABI's contract.
 unsafe impl Send for Entry {}
-// SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
+// SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle
+// belong to a loaded library this entry keeps alive; error views are read at once, before the next
+// call.
 unsafe impl Sync for Entry {}
 
 /// The services of one session, and its engine clock.
@@ -130,7 +132,9 @@ impl ServiceTable {
         {
             return Err(format!("service `{name}` is configured twice"));
         }
-        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
+        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the
+        // handle belong to a loaded library this entry keeps alive; error views are read at once,
+        // before the next call.
         let raw = unsafe { &*ty.raw };
         let mut hi = HostInit {
             node: None,
@@ -140,7 +144,9 @@ impl ServiceTable {
             error: None,
             scratch: Vec::new(),
         };
-        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
+        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the
+        // handle belong to a loaded library this entry keeps alive; error views are read at once,
+        // before the next call.
         let handle = with_session(self, || unsafe {
             (raw.create)(&HOST_API, (&mut hi as *mut HostInit).cast())
         });
@@ -224,7 +230,9 @@ impl ServiceTable {
             // the interface), and `handle` is the live service it created.
             let ok = unsafe { ((*vt).stop)(e.handle, &mut err) };
             if !ok {
-                // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle belong to a loaded library this entry keeps alive; error views are read at once, before the next call.
+                // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable
+                // and the handle belong to a loaded library this entry keeps alive; error views are
+                // read at once, before the next call.
                 failed.push((e.name.clone(), unsafe { err.to_string_lossy() }));
             }
         }
@@ -259,7 +267,8 @@ mod unstarted {
     const WHY: &str = "the service is not started (tines validate, nodes and plugins check the config without opening drivers)";
 
     unsafe fn say(e: *mut abi::tines_str) {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             if let Some(e) = e.as_mut() {
                 *e = abi::tines_str::from_static(WHY);
@@ -271,7 +280,8 @@ mod unstarted {
         _: *mut abi::tines_robot_state,
         e: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             false
@@ -285,7 +295,8 @@ mod unstarted {
         _: f64,
         e: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             false
@@ -300,14 +311,16 @@ mod unstarted {
         _: f64,
         e: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             false
         }
     }
     unsafe extern "C" fn stop(_: *mut c_void, e: *mut abi::tines_str) -> bool {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             false
@@ -318,7 +331,8 @@ mod unstarted {
         _: *mut abi::tines_frame,
         e: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             false
@@ -334,14 +348,16 @@ mod unstarted {
         0
     }
     unsafe extern "C" fn tare(_: *mut c_void, e: *mut abi::tines_str) -> bool {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             false
         }
     }
     unsafe extern "C" fn health(_: *mut c_void, e: *mut abi::tines_str) -> abi::tines_ft_health {
-        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with out-parameters that are NULL or writable.
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
         unsafe {
             say(e);
             abi::TINES_FT_NOT_STARTED

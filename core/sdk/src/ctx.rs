@@ -98,7 +98,9 @@ impl Ctx {
         if ok {
             Ok(())
         } else {
-            // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+            // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and
+            // lives until it returns; the host's functions take views valid for the call, and what
+            // they hand back is read before the next host call.
             Err(unsafe { err.to_string_lossy() })
         }
     }
@@ -106,19 +108,25 @@ impl Ctx {
     /// Says why the node fails and returns FAILURE: `return ctx.fail("no item")`.
     pub fn fail(&mut self, reason: impl AsRef<str>) -> crate::Status {
         let r = reason.as_ref();
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.set_failure)(self.raw, abi::tines_str::borrow(r)) };
         crate::Status::Failure
     }
 
     /// Seconds since the run started on the engine clock.
     pub fn now(&self) -> f64 {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.ctx_now)(self.raw) }
     }
 
     pub fn path(&self) -> String {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.ctx_path)(self.raw).to_string_lossy() }
     }
 }
@@ -172,18 +180,24 @@ impl Init {
 
     fn literal_raw(&self, i: u32) -> Option<abi::tines_value> {
         let mut v = abi::tines_value::zeroed();
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.init_literal)(self.raw, i, &mut v).then_some(v) }
     }
 
     /// The literal (or default) bound to port `i`; `None` if it reads an entry.
     pub fn literal_f64(&self, i: u32) -> Option<f64> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { view(&self.literal_raw(i)?)?.as_f64() }
     }
 
     pub fn literal_int(&self, i: u32) -> Option<i64> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         match unsafe { view(&self.literal_raw(i)?)? } {
             ValueRef::Int(v) => Some(v),
             _ => None,
@@ -191,7 +205,9 @@ impl Init {
     }
 
     pub fn literal_bool(&self, i: u32) -> Option<bool> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         match unsafe { view(&self.literal_raw(i)?)? } {
             ValueRef::Bool(v) => Some(v),
             _ => None,
@@ -199,7 +215,9 @@ impl Init {
     }
 
     pub fn literal_str(&self, i: u32) -> Option<String> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         match unsafe { view(&self.literal_raw(i)?)? } {
             ValueRef::Str(s) => Some(s.to_owned()),
             _ => None,
@@ -208,14 +226,18 @@ impl Init {
 
     /// The node's tree path, or the service's name.
     pub fn path(&self) -> String {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.init_path)(self.raw).to_string_lossy() }
     }
 
     /// The directory of the tree file (nodes) or config file (services) that set this
     /// up: resolve relative paths against it.
     pub fn base_dir(&self) -> std::path::PathBuf {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         std::path::PathBuf::from(unsafe { (self.host.init_base_dir)(self.raw).to_string_lossy() })
     }
 
@@ -231,7 +253,9 @@ impl Init {
 
     /// A service's configuration (JSON text; `null` when none was given).
     pub fn config_json(&self) -> String {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives until it returns; the host's functions take views valid for the call, and what they hand back is read before the next host call.
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.init_config)(self.raw).to_string_lossy() }
     }
 

@@ -243,7 +243,8 @@ pub struct Descriptor {
 // SAFETY: the descriptor is immutable once built and points only at data it owns or at
 // statics.
 unsafe impl Send for Descriptor {}
-// SAFETY: the descriptor never changes once built and points only at data it owns or at statics, so sharing it shares immutable bytes.
+// SAFETY: the descriptor never changes once built and points only at data it owns or at statics, so
+// sharing it shares immutable bytes.
 unsafe impl Sync for Descriptor {}
 
 impl Descriptor {
@@ -377,7 +378,8 @@ pub(crate) unsafe fn guarded_create<T>(
     init: *mut abi::tines_init,
     f: impl FnOnce(&Init) -> Result<T, String>,
 ) -> *mut c_void {
-    // SAFETY: the caller's contract: `host` is the host's table (or NULL) and `init` the creation context of this call.
+    // SAFETY: the caller's contract: `host` is the host's table (or NULL) and `init` the creation
+    // context of this call.
     unsafe {
         crate::host::install(host);
         let Some(h) = host.as_ref() else {
@@ -412,7 +414,8 @@ unsafe extern "C" fn create_node<T: NodeImpl>(
     host: *const abi::tines_host_api,
     init: *mut abi::tines_init,
 ) -> *mut c_void {
-    // SAFETY: the host passes its table (alive for the whole process) and a creation context live for this call.
+    // SAFETY: the host passes its table (alive for the whole process) and a creation context live
+    // for this call.
     unsafe {
         let Some(h) = host.as_ref() else {
             return std::ptr::null_mut();
@@ -429,7 +432,8 @@ unsafe extern "C" fn tick_node<T: NodeImpl>(
     this: *mut c_void,
     ctx: *mut abi::tines_ctx,
 ) -> abi::tines_status {
-    // SAFETY: `this` is what create_node returned for this type, ticked from one thread at a time; `ctx` is live for the call.
+    // SAFETY: `this` is what create_node returned for this type, ticked from one thread at a time;
+    // `ctx` is live for the call.
     unsafe {
         let b = &mut *(this as *mut NodeBox<T>);
         let (host, node) = (b.host, &mut b.node);

@@ -92,7 +92,8 @@ thread_local! {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
-    // SAFETY: `out` is NULL or writable (this function's contract); the view points into this thread's buffer.
+    // SAFETY: `out` is NULL or writable (this function's contract); the view points into this
+    // thread's buffer.
     unsafe {
         LAST_ERROR.with(|e| {
             *e.borrow_mut() = msg;
@@ -127,7 +128,10 @@ pub unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<()
 
 /// The message a failed vtable call left in its `error` out-parameter.
 pub fn take_error(e: abi::tines_str) -> String {
-    // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+    // SAFETY: `vt` is a function table the host handed out for this interface after checking its
+    // name, version and size, `h` that service's live handle (services outlive the nodes that use
+    // them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for
+    // the call.
     let s = unsafe { e.to_string_lossy() };
     if s.is_empty() {
         "the service reported an error without a message".into()
@@ -226,7 +230,9 @@ impl<T: RobotService> RobotVt<T> {
         out: *mut abi::tines_robot_state,
         err: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || {
@@ -244,7 +250,9 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
@@ -260,7 +268,9 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || {
@@ -270,7 +280,9 @@ impl<T: RobotService> RobotVt<T> {
     }
 
     unsafe extern "C" fn stop(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || s.stop())
@@ -308,7 +320,9 @@ pub struct Robot {
 // SAFETY: services are required to be thread-safe (`RobotService: Send + Sync`, and the
 // ABI documents the same for C services); the handle lives as long as the host.
 unsafe impl Send for Robot {}
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Robot {}
 
 impl Service for Robot {
@@ -331,7 +345,10 @@ impl Robot {
     pub fn state(&self) -> Result<RobotState, String> {
         let mut out = RobotState::default();
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.state)(self.h, &mut out, &mut e) } {
             Ok(out)
         } else {
@@ -347,7 +364,10 @@ impl Robot {
         force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe {
             (self.vt.move_to)(
                 self.h,
@@ -373,7 +393,10 @@ impl Robot {
         force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe {
             (self.vt.move_velocity)(
                 self.h,
@@ -393,7 +416,10 @@ impl Robot {
 
     pub fn stop(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.stop)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -442,7 +468,9 @@ impl<T: CameraService> CameraVt<T> {
         out: *mut abi::tines_frame,
         err: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || {
@@ -520,9 +548,13 @@ pub struct Camera {
     h: *mut c_void,
 }
 
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Send for Camera {}
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Camera {}
 
 impl Service for Camera {
@@ -545,10 +577,16 @@ impl Camera {
     pub fn capture(&self) -> Result<Frame, String> {
         let mut raw = std::mem::MaybeUninit::<abi::tines_frame>::zeroed();
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.capture)(self.h, raw.as_mut_ptr(), &mut e) } {
             Ok(Frame {
-                // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+                // SAFETY: `vt` is a function table the host handed out for this interface after
+                // checking its name, version and size, `h` that service's live handle (services
+                // outlive the nodes that use them and are thread-safe by the ABI's contract), and
+                // every out-parameter is a local valid for the call.
                 raw: unsafe { raw.assume_init() },
                 cam: *self,
             })
@@ -627,11 +665,17 @@ impl Frame {
         self.raw.stamp
     }
     pub fn rgb(&self) -> TensorView<'_> {
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         unsafe { TensorView::new(self.raw.rgb) }
     }
     pub fn depth(&self) -> Option<TensorView<'_>> {
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         (self.raw.depth.len > 0).then(|| unsafe { TensorView::new(self.raw.depth) })
     }
     pub fn intrinsics(&self) -> Intrinsics {
@@ -644,7 +688,10 @@ impl Frame {
 
 impl Drop for Frame {
     fn drop(&mut self) {
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         unsafe { (self.cam.vt.release_frame)(self.cam.h, self.raw.token) };
     }
 }
@@ -688,7 +735,9 @@ impl<T: ForceTorqueService> FtVt<T> {
         cap: usize,
         timeout: f64,
     ) -> usize {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             if out.is_null() || cap == 0 {
@@ -702,7 +751,9 @@ impl<T: ForceTorqueService> FtVt<T> {
     }
 
     unsafe extern "C" fn tare(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || s.tare())
@@ -713,7 +764,9 @@ impl<T: ForceTorqueService> FtVt<T> {
         h: *mut c_void,
         detail: *mut abi::tines_str,
     ) -> abi::tines_ft_health {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             match catch_unwind(AssertUnwindSafe(|| s.health())) {
@@ -735,7 +788,9 @@ impl<T: ForceTorqueService> FtVt<T> {
     }
 
     unsafe extern "C" fn rate(h: *mut c_void) -> f64 {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
@@ -771,9 +826,13 @@ pub struct ForceTorque {
     h: *mut c_void,
 }
 
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Send for ForceTorque {}
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for ForceTorque {}
 
 impl Service for ForceTorque {
@@ -797,7 +856,10 @@ impl ForceTorque {
     pub fn read(&self, out: &mut Vec<FtSample>, max: usize, timeout: f64) -> usize {
         let start = out.len();
         out.resize(start + max, FtSample::default());
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         let n = unsafe { (self.vt.read)(self.h, out[start..].as_mut_ptr(), max, timeout) };
         out.truncate(start + n.min(max));
         n
@@ -805,7 +867,10 @@ impl ForceTorque {
 
     pub fn tare(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.tare)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -815,9 +880,15 @@ impl ForceTorque {
 
     pub fn health(&self) -> (FtHealth, String) {
         let mut d = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         let h = unsafe { (self.vt.health)(self.h, &mut d) };
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         let detail = unsafe { d.to_string_lossy() };
         let h = match h {
             abi::TINES_FT_HEALTHY => FtHealth::Healthy,
@@ -829,7 +900,10 @@ impl ForceTorque {
     }
 
     pub fn rate_hz(&self) -> f64 {
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (services outlive the nodes that use them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         unsafe { (self.vt.rate_hz)(self.h) }
     }
 }

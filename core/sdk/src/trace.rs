@@ -18,7 +18,8 @@ pub(crate) fn install_forwarding() {
     std::panic::set_hook(Box::new(|info| {
         if let Some(h) = crate::host::api() {
             let msg = info.to_string();
-            // SAFETY: the host's table is installed once and lives for the process; its tracing functions take views valid for the call and may be called from any thread.
+            // SAFETY: the host's table is installed once and lives for the process; its tracing
+            // functions take views valid for the call and may be called from any thread.
             unsafe {
                 (h.log)(
                     abi::TINES_LEVEL_ERROR,
@@ -92,7 +93,8 @@ impl Subscriber for Forward {
         attrs.record(&mut f);
         let meta = attrs.metadata();
         let id = crate::host::api()
-            // SAFETY: the host's table is installed once and lives for the process; its tracing functions take views valid for the call and may be called from any thread.
+            // SAFETY: the host's table is installed once and lives for the process; its tracing
+            // functions take views valid for the call and may be called from any thread.
             .map(|h| unsafe {
                 (h.span_new)(
                     level(meta.level()),
@@ -133,7 +135,8 @@ impl Subscriber for Forward {
         let mut f = Fields::default();
         event.record(&mut f);
         let meta = event.metadata();
-        // SAFETY: the host's table is installed once and lives for the process; its tracing functions take views valid for the call and may be called from any thread.
+        // SAFETY: the host's table is installed once and lives for the process; its tracing
+        // functions take views valid for the call and may be called from any thread.
         unsafe {
             (h.log)(
                 level(meta.level()),
@@ -146,14 +149,16 @@ impl Subscriber for Forward {
 
     fn enter(&self, span: &Id) {
         if let Some(h) = crate::host::api() {
-            // SAFETY: the host's table is installed once and lives for the process; its tracing functions take views valid for the call and may be called from any thread.
+            // SAFETY: the host's table is installed once and lives for the process; its tracing
+            // functions take views valid for the call and may be called from any thread.
             unsafe { (h.span_enter)(span.into_u64()) };
         }
     }
 
     fn exit(&self, span: &Id) {
         if let Some(h) = crate::host::api() {
-            // SAFETY: the host's table is installed once and lives for the process; its tracing functions take views valid for the call and may be called from any thread.
+            // SAFETY: the host's table is installed once and lives for the process; its tracing
+            // functions take views valid for the call and may be called from any thread.
             unsafe { (h.span_exit)(span.into_u64()) };
         }
     }
@@ -176,7 +181,8 @@ impl Subscriber for Forward {
         };
         if last {
             if let Some(h) = crate::host::api() {
-                // SAFETY: the host's table is installed once and lives for the process; its tracing functions take views valid for the call and may be called from any thread.
+                // SAFETY: the host's table is installed once and lives for the process; its tracing
+                // functions take views valid for the call and may be called from any thread.
                 unsafe { (h.span_close)(id) };
             }
         }

@@ -257,7 +257,8 @@ pub enum ValueRef<'a> {
 /// # Safety
 /// `v` must be a value the host handed over, valid for `'a`.
 pub(crate) unsafe fn view<'a>(v: &abi::tines_value) -> Option<ValueRef<'a>> {
-    // SAFETY: the caller's contract: `v` is a value the host handed over, valid for `'a`, whose `ty` says which union member is live.
+    // SAFETY: the caller's contract: `v` is a value the host handed over, valid for `'a`, whose
+    // `ty` says which union member is live.
     unsafe {
         Some(match v.ty {
             abi::TINES_TYPE_BOOL => ValueRef::Bool(v.as_.b),

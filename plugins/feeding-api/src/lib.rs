@@ -83,7 +83,9 @@ impl<T: OperatorService> OperatorVt<T> {
     };
 
     unsafe extern "C" fn remove_from_fork(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || s.remove_from_fork())
@@ -95,7 +97,9 @@ impl<T: OperatorService> OperatorVt<T> {
         p: *const [f64; 3],
         err: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             guard_bool(err, || s.remove_item_at(*p))
@@ -117,7 +121,9 @@ impl<T: AnnotatorService> AnnotatorVt<T> {
         out: *mut abi::tines_str,
         err: *mut abi::tines_str,
     ) -> bool {
-        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
             let mut label = String::new();
@@ -159,7 +165,9 @@ pub struct Operator {
 
 // SAFETY: services are thread-safe by contract (`OperatorService: Send + Sync`).
 unsafe impl Send for Operator {}
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (thread-safe by the interface's contract: the
+// service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Operator {}
 
 impl Service for Operator {
@@ -176,7 +184,10 @@ impl Service for Operator {
 impl Operator {
     pub fn remove_from_fork(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (thread-safe by the
+        // interface's contract: the service traits are `Send + Sync`), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.remove_from_fork)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -186,7 +197,10 @@ impl Operator {
 
     pub fn remove_item_at(&self, point: [f64; 3]) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (thread-safe by the
+        // interface's contract: the service traits are `Send + Sync`), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.remove_item_at)(self.h, &point, &mut e) } {
             Ok(())
         } else {
@@ -202,9 +216,13 @@ pub struct Annotator {
     h: *mut c_void,
 }
 
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (thread-safe by the interface's contract: the
+// service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
 unsafe impl Send for Annotator {}
-// SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (thread-safe by the interface's contract: the
+// service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Annotator {}
 
 impl Service for Annotator {
@@ -222,9 +240,15 @@ impl Annotator {
     pub fn label_at(&self, point: [f64; 3]) -> Result<String, String> {
         let mut e = abi::tines_str::EMPTY;
         let mut out = abi::tines_str::EMPTY;
-        // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (thread-safe by the
+        // interface's contract: the service traits are `Send + Sync`), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.label_at)(self.h, &point, &mut out, &mut e) } {
-            // SAFETY: `vt` is a function table the host handed out for this interface after checking its name, version and size, `h` that service's live handle (thread-safe by the interface's contract: the service traits are `Send + Sync`), and every out-parameter is a local valid for the call.
+            // SAFETY: `vt` is a function table the host handed out for this interface after
+            // checking its name, version and size, `h` that service's live handle (thread-safe by
+            // the interface's contract: the service traits are `Send + Sync`), and every
+            // out-parameter is a local valid for the call.
             Ok(unsafe { out.to_string_lossy() })
         } else {
             Err(take_error(e))
