@@ -24,6 +24,9 @@
 //! step however seldom the tree looks. Nothing advances the world between calls; a call
 //! made at the same engine time as the previous one sees the same state.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 mod devices;
 mod people;
 #[cfg(feature = "test-nodes")]

@@ -544,15 +544,17 @@ impl Service for WorldClient {
     type Vtable = WorldVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         let vt = r.vtable as *const WorldVtable;
-        if vt.is_null()
-            || r.handle.is_null()
-            || !std::ptr::eq(vt, &VTABLE)
-            || !std::ptr::eq((*vt).identity, &IDENTITY)
-        {
+        // Only this library's own table is accepted, compared by address before it is
+        // read, so `identity` is read from our static `VTABLE`.
+        if vt.is_null() || r.handle.is_null() || !std::ptr::eq(vt, &VTABLE) || {
+            // SAFETY: `vt` is `&VTABLE` (checked just above), a static of this library.
+            !std::ptr::eq(unsafe { (*vt).identity }, &IDENTITY)
+        } {
             return Err(format!("the {WORLD_INTERFACE} service comes from another build of the sim plugin; configure the world and its devices from one library"));
         }
-        // SAFETY: the table is ours, so the handle is a `SimWorld` this library created.
-        let w = &*(r.handle as *const SimWorld);
+        // SAFETY: the table is ours, so the handle is a `SimWorld` this library created,
+        // alive while the session's services are.
+        let w = unsafe { &*(r.handle as *const SimWorld) };
         Ok(WorldClient { state: w.shared() })
     }
 }
