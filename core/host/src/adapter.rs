@@ -3,7 +3,7 @@
 use std::ffi::c_void;
 use std::sync::Arc;
 
-use libloading::Library;
+use crate::loader::LoadedLibrary;
 use tines_abi as abi;
 use tines_engine::{Node, NodeFactory, NodeInit, PortDir, Status, TickCtx};
 
@@ -18,7 +18,7 @@ struct PluginNode {
     scratch: Vec<Box<[abi::tines_value]>>,
     /// Direction and name of each port, for the host API's checks.
     ports: Arc<[(PortDir, String)]>,
-    _lib: Arc<Library>,
+    _lib: Arc<LoadedLibrary>,
 }
 
 // SAFETY: the ABI has node functions called only from the ticking thread; the instance
@@ -36,6 +36,9 @@ impl Node for PluginNode {
             scratch: &mut self.scratch,
             ports: &self.ports,
         };
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let s = unsafe { (self.tick)(self.this, (&mut hc as *mut HostCtx).cast()) };
         match s {
             abi::TINES_SUCCESS => Status::Success,
@@ -48,6 +51,9 @@ impl Node for PluginNode {
     }
 
     fn halt(&mut self, ctx: &mut TickCtx<'_>) {
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let halt = unsafe { (*self.ty).halt };
         self.scratch.clear();
         let mut hc = HostCtx {
@@ -55,18 +61,30 @@ impl Node for PluginNode {
             scratch: &mut self.scratch,
             ports: &self.ports,
         };
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         unsafe { halt(self.this, (&mut hc as *mut HostCtx).cast()) };
     }
 }
 
 impl Drop for PluginNode {
     fn drop(&mut self) {
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         unsafe { ((*self.ty).destroy)(self.this) };
     }
 }
 
 struct TypeRef(*const abi::tines_node_type);
+// SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by
+// the loader (every function non-NULL); `this` is the instance its `create` returned, used by one
+// thread at a time and destroyed once, and `hc` lives for the call.
 unsafe impl Send for TypeRef {}
+// SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`), checked by
+// the loader (every function non-NULL); `this` is the instance its `create` returned, used by one
+// thread at a time and destroyed once, and `hc` lives for the call.
 unsafe impl Sync for TypeRef {}
 
 impl TypeRef {
@@ -76,7 +94,7 @@ impl TypeRef {
 }
 
 /// The engine factory for one plugin node type.
-pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> NodeFactory {
+pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<LoadedLibrary>) -> NodeFactory {
     let ty = TypeRef(ty);
     Arc::new(move |init: &NodeInit<'_>| {
         let mut hi = HostInit {
@@ -96,6 +114,9 @@ pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> Nod
             .iter()
             .map(|p| (p.dir, p.name.clone()))
             .collect();
+        // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+        // checked by the loader (every function non-NULL); `this` is the instance its `create`
+        // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let this = unsafe { ((*raw).create)(&HOST_API, (&mut hi as *mut HostInit).cast()) };
         if this.is_null() {
             return Err(hi
@@ -104,6 +125,10 @@ pub(crate) fn factory(ty: *const abi::tines_node_type, lib: Arc<Library>) -> Nod
         }
         Ok(Box::new(PluginNode {
             ty: raw,
+            // SAFETY: `ty` points into the descriptor of a library this node keeps loaded (`_lib`),
+            // checked by the loader (every function non-NULL); `this` is the instance its `create`
+            // returned, used by one thread at a time and destroyed once, and `hc` lives for the
+            // call.
             tick: unsafe { (*raw).tick },
             this,
             scratch: Vec::new(),

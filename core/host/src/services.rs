@@ -5,25 +5,29 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Instant;
 
-use libloading::Library;
 use tines_abi as abi;
 
 use crate::api::{with_session, HostInit, HOST_API};
-use crate::loader::PluginServiceType;
+use crate::loader::{LoadedLibrary, PluginServiceType};
 
 struct Entry {
     name: String,
     interface: String,
+    interface_version: u32,
+    vtable_size: u32,
     type_name: String,
     plugin: String,
     vtable: *const c_void,
     handle: *mut c_void,
     destroy: unsafe extern "C" fn(*mut c_void),
-    _lib: Arc<Library>,
+    _lib: Arc<LoadedLibrary>,
 }
 
 // SAFETY: services are thread-safe by the ABI's contract.
 unsafe impl Send for Entry {}
+// SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the handle
+// belong to a loaded library this entry keeps alive; error views are read at once, before the next
+// call.
 unsafe impl Sync for Entry {}
 
 /// The services of one session, and its engine clock.
@@ -54,6 +58,8 @@ impl ServiceTable {
         self.clock.load(Ordering::Acquire) as f64 * 1e-9
     }
 
+    /// Service `name` if it implements `interface` (a core interface, whose version the
+    /// loader checked): the host's own proxies use this.
     pub(crate) fn get(&self, name: &str, interface: &str) -> Option<abi::tines_service_ref> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
         e.iter()
@@ -62,6 +68,33 @@ impl ServiceTable {
                 vtable: s.vtable,
                 handle: s.handle,
             })
+    }
+
+    /// Service `name`, if it implements `interface` at `version` with a table of
+    /// `vtable_size` bytes; otherwise why not, in the words a tree author needs. `None`
+    /// when no service has that name.
+    pub(crate) fn lookup(
+        &self,
+        name: &str,
+        interface: &str,
+        version: u32,
+        vtable_size: u32,
+    ) -> Option<Result<abi::tines_service_ref, String>> {
+        let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
+        let s = e.iter().find(|s| s.name == name)?;
+        Some(if s.interface != interface {
+            Err(format!(
+                "service `{name}` implements {}, not {interface}",
+                s.interface
+            ))
+        } else if s.interface_version != version || s.vtable_size != vtable_size {
+            Err(format!("service `{name}` (type {}) implements {interface} version {} with a {}-byte function table, but the caller was built for version {version} with {vtable_size} bytes: rebuild the two plugins against one tines", s.type_name, s.interface_version, s.vtable_size))
+        } else {
+            Ok(abi::tines_service_ref {
+                vtable: s.vtable,
+                handle: s.handle,
+            })
+        })
     }
 
     /// (name, interface, type, plugin file) of every service.
@@ -85,7 +118,7 @@ impl ServiceTable {
         self: &Arc<Self>,
         name: &str,
         ty: &PluginServiceType,
-        lib: Arc<Library>,
+        lib: Arc<LoadedLibrary>,
         plugin: &str,
         config_json: String,
         base_dir: &std::path::Path,
@@ -99,6 +132,9 @@ impl ServiceTable {
         {
             return Err(format!("service `{name}` is configured twice"));
         }
+        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the
+        // handle belong to a loaded library this entry keeps alive; error views are read at once,
+        // before the next call.
         let raw = unsafe { &*ty.raw };
         let mut hi = HostInit {
             node: None,
@@ -108,6 +144,9 @@ impl ServiceTable {
             error: None,
             scratch: Vec::new(),
         };
+        // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable and the
+        // handle belong to a loaded library this entry keeps alive; error views are read at once,
+        // before the next call.
         let handle = with_session(self, || unsafe {
             (raw.create)(&HOST_API, (&mut hi as *mut HostInit).cast())
         });
@@ -122,6 +161,8 @@ impl ServiceTable {
             .push(Entry {
                 name: name.into(),
                 interface: ty.interface.clone(),
+                interface_version: ty.interface_version,
+                vtable_size: ty.vtable_size,
                 type_name: ty.name.clone(),
                 plugin: plugin.into(),
                 vtable: raw.vtable,
@@ -144,7 +185,7 @@ impl ServiceTable {
         &self,
         name: &str,
         ty: &PluginServiceType,
-        lib: Arc<Library>,
+        lib: Arc<LoadedLibrary>,
         plugin: &str,
     ) -> Result<(), String> {
         let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
@@ -162,6 +203,8 @@ impl ServiceTable {
         entries.push(Entry {
             name: name.into(),
             interface: ty.interface.clone(),
+            interface_version: ty.interface_version,
+            vtable_size: ty.vtable_size,
             type_name: ty.name.clone(),
             plugin: plugin.into(),
             vtable,
@@ -187,6 +230,9 @@ impl ServiceTable {
             // the interface), and `handle` is the live service it created.
             let ok = unsafe { ((*vt).stop)(e.handle, &mut err) };
             if !ok {
+                // SAFETY: services are thread-safe by the ABI's contract, and `ty.raw`, the vtable
+                // and the handle belong to a loaded library this entry keeps alive; error views are
+                // read at once, before the next call.
                 failed.push((e.name.clone(), unsafe { err.to_string_lossy() }));
             }
         }
@@ -221,8 +267,12 @@ mod unstarted {
     const WHY: &str = "the service is not started (tines validate, nodes and plugins check the config without opening drivers)";
 
     unsafe fn say(e: *mut abi::tines_str) {
-        if let Some(e) = e.as_mut() {
-            *e = abi::tines_str::from_static(WHY);
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            if let Some(e) = e.as_mut() {
+                *e = abi::tines_str::from_static(WHY);
+            }
         }
     }
     unsafe extern "C" fn state(
@@ -230,8 +280,12 @@ mod unstarted {
         _: *mut abi::tines_robot_state,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn move_to(
         _: *mut c_void,
@@ -241,8 +295,12 @@ mod unstarted {
         _: f64,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn move_velocity(
         _: *mut c_void,
@@ -253,20 +311,32 @@ mod unstarted {
         _: f64,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn stop(_: *mut c_void, e: *mut abi::tines_str) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn capture(
         _: *mut c_void,
         _: *mut abi::tines_frame,
         e: *mut abi::tines_str,
     ) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn release_frame(_: *mut c_void, _: *mut c_void) {}
     unsafe extern "C" fn read(
@@ -278,12 +348,20 @@ mod unstarted {
         0
     }
     unsafe extern "C" fn tare(_: *mut c_void, e: *mut abi::tines_str) -> bool {
-        say(e);
-        false
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            false
+        }
     }
     unsafe extern "C" fn health(_: *mut c_void, e: *mut abi::tines_str) -> abi::tines_ft_health {
-        say(e);
-        abi::TINES_FT_NOT_STARTED
+        // SAFETY: the callers are the host's own unstarted tables, called through the ABI with
+        // out-parameters that are NULL or writable.
+        unsafe {
+            say(e);
+            abi::TINES_FT_NOT_STARTED
+        }
     }
     unsafe extern "C" fn rate_hz(_: *mut c_void) -> f64 {
         0.0

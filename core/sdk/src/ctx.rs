@@ -3,6 +3,8 @@
 use nalgebra::Isometry3;
 use tines_abi as abi;
 
+use crate::error::NodeError;
+use crate::ports::{Input, InputPort, PortType, Readable, Writable};
 use crate::services::Service;
 use crate::value::{pose_from_abi, to_abi, view, OwnedValue, TensorView, ValueRef};
 
@@ -13,6 +15,28 @@ pub struct Ctx {
 }
 
 impl Ctx {
+    /// Reads an input by its handle: `let speed = ctx.get(self.p.speed)?;`. An
+    /// [`Input`] gives the value (its default when the tree left it out) or an error
+    /// naming the port when its entry is empty or of another type; an
+    /// [`crate::ports::OptionalInput`] gives `Option`. Strings and tensors are views,
+    /// valid for this call.
+    pub fn get<P: Readable>(&self, port: P) -> Result<P::Out<'_>, NodeError> {
+        let id = port.id();
+        P::finish(id, self.input(id.index))
+    }
+
+    /// Writes an output by its handle: `ctx.set(self.p.pose, target)?`; the host copies
+    /// the value. An error (the entry holds another type) names the port.
+    pub fn set<P: Writable>(
+        &mut self,
+        port: P,
+        v: impl Into<<P::Value as PortType>::Owned>,
+    ) -> Result<(), NodeError> {
+        let id = port.id();
+        self.set_at(id.index, P::Value::to_value(v.into()))
+            .map_err(|e| NodeError::new(format!("writing output `{}`: {e}", id.name)))
+    }
+
     /// The value feeding port `i`, borrowed for this call; `None` if unbound or empty.
     pub fn input(&self, i: u32) -> Option<ValueRef<'_>> {
         let mut v = abi::tines_value::zeroed();
@@ -64,8 +88,7 @@ impl Ctx {
         }
     }
 
-    /// Writes output port `i`; the host copies the value.
-    pub fn set(&mut self, i: u32, v: impl Into<OwnedValue>) -> Result<(), String> {
+    fn set_at(&mut self, i: u32, v: impl Into<OwnedValue>) -> Result<(), String> {
         let owned = v.into();
         let mut keep = Vec::new();
         let raw = to_abi(&owned, &mut keep);
@@ -75,6 +98,9 @@ impl Ctx {
         if ok {
             Ok(())
         } else {
+            // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and
+            // lives until it returns; the host's functions take views valid for the call, and what
+            // they hand back is read before the next host call.
             Err(unsafe { err.to_string_lossy() })
         }
     }
@@ -82,16 +108,25 @@ impl Ctx {
     /// Says why the node fails and returns FAILURE: `return ctx.fail("no item")`.
     pub fn fail(&mut self, reason: impl AsRef<str>) -> crate::Status {
         let r = reason.as_ref();
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.set_failure)(self.raw, abi::tines_str::borrow(r)) };
         crate::Status::Failure
     }
 
     /// Seconds since the run started on the engine clock.
     pub fn now(&self) -> f64 {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.ctx_now)(self.raw) }
     }
 
     pub fn path(&self) -> String {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.ctx_path)(self.raw).to_string_lossy() }
     }
 }
@@ -103,17 +138,66 @@ pub struct Init {
 }
 
 impl Init {
+    /// The literal (or default) bound to an input (an [`Input`], an
+    /// [`crate::ports::OptionalInput`] or an [`crate::ports::InOut`]), `None` when the tree
+    /// leaves it out without a default or binds it to a blackboard entry (known only while
+    /// ticking). An error when it is of another type.
+    pub fn literal<P: InputPort>(
+        &self,
+        port: P,
+    ) -> Result<Option<<P::Value as PortType>::View<'_>>, NodeError> {
+        let id = port.id();
+        let Some(raw) = self.literal_raw(id.index) else {
+            return Ok(None);
+        };
+        // SAFETY: the host's literal stays valid for the creation call, which `&self`
+        // outlives.
+        let Some(v) = (unsafe { view(&raw) }) else {
+            return Ok(None);
+        };
+        let ty = v.type_name();
+        P::Value::view(v).map(Some).ok_or_else(|| {
+            NodeError::new(format!(
+                "port `{}` holds a {ty}, not a {}",
+                id.name,
+                P::Value::TYPE.name()
+            ))
+        })
+    }
+
+    /// The service that the string input `port` names, which must be a literal (or the
+    /// port's default): `init.service_from::<Robot>(p.robot)?`.
+    pub fn service_from<S: Service>(&self, port: Input<String>) -> Result<S, NodeError> {
+        let name = self.literal(port)?.ok_or_else(|| {
+            NodeError::new(format!(
+                "port `{}` must name a {} service as a literal, not a blackboard entry",
+                port.name(),
+                S::INTERFACE
+            ))
+        })?;
+        self.service::<S>(name).map_err(NodeError::from)
+    }
+
     fn literal_raw(&self, i: u32) -> Option<abi::tines_value> {
         let mut v = abi::tines_value::zeroed();
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.init_literal)(self.raw, i, &mut v).then_some(v) }
     }
 
     /// The literal (or default) bound to port `i`; `None` if it reads an entry.
     pub fn literal_f64(&self, i: u32) -> Option<f64> {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { view(&self.literal_raw(i)?)?.as_f64() }
     }
 
     pub fn literal_int(&self, i: u32) -> Option<i64> {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         match unsafe { view(&self.literal_raw(i)?)? } {
             ValueRef::Int(v) => Some(v),
             _ => None,
@@ -121,6 +205,9 @@ impl Init {
     }
 
     pub fn literal_bool(&self, i: u32) -> Option<bool> {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         match unsafe { view(&self.literal_raw(i)?)? } {
             ValueRef::Bool(v) => Some(v),
             _ => None,
@@ -128,6 +215,9 @@ impl Init {
     }
 
     pub fn literal_str(&self, i: u32) -> Option<String> {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         match unsafe { view(&self.literal_raw(i)?)? } {
             ValueRef::Str(s) => Some(s.to_owned()),
             _ => None,
@@ -136,12 +226,18 @@ impl Init {
 
     /// The node's tree path, or the service's name.
     pub fn path(&self) -> String {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.init_path)(self.raw).to_string_lossy() }
     }
 
     /// The directory of the tree file (nodes) or config file (services) that set this
     /// up: resolve relative paths against it.
     pub fn base_dir(&self) -> std::path::PathBuf {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         std::path::PathBuf::from(unsafe { (self.host.init_base_dir)(self.raw).to_string_lossy() })
     }
 
@@ -157,6 +253,9 @@ impl Init {
 
     /// A service's configuration (JSON text; `null` when none was given).
     pub fn config_json(&self) -> String {
+        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
+        // until it returns; the host's functions take views valid for the call, and what they hand
+        // back is read before the next host call.
         unsafe { (self.host.init_config)(self.raw).to_string_lossy() }
     }
 

@@ -27,5 +27,22 @@ pub fn api() -> Option<&'static abi::tines_host_api> {
 /// Engine clock in seconds: the simulated or monotonic time of the run ticking on this
 /// thread (monotonic process time on other threads).
 pub fn now() -> f64 {
+    // SAFETY: the host's `now` takes nothing and may be called from any thread.
     api().map(|h| unsafe { (h.now)() }).unwrap_or(0.0)
+}
+
+/// Logs `msg` at ERROR level through the host (target `tines::plugin`), where no tracing
+/// subscriber of the plugin's own would see it.
+pub(crate) fn log_error(msg: &str) {
+    if let Some(h) = api() {
+        // SAFETY: the table's functions take views valid for the call.
+        unsafe {
+            (h.log)(
+                abi::TINES_LEVEL_ERROR,
+                abi::tines_str::from_static("tines::plugin"),
+                abi::tines_str::borrow(msg),
+                abi::tines_str::EMPTY,
+            )
+        };
+    }
 }

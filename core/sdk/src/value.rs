@@ -35,6 +35,20 @@ pub enum Type {
 }
 
 impl Type {
+    /// The name trees and messages use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Type::Bool => "bool",
+            Type::Int => "int",
+            Type::Float => "float",
+            Type::String => "string",
+            Type::Pose => "pose",
+            Type::Tensor => "tensor",
+            Type::List => "list",
+            Type::Any => "any",
+        }
+    }
+
     pub(crate) fn to_abi(self) -> abi::tines_type {
         match self {
             Type::Bool => abi::TINES_TYPE_BOOL,
@@ -243,26 +257,43 @@ pub enum ValueRef<'a> {
 /// # Safety
 /// `v` must be a value the host handed over, valid for `'a`.
 pub(crate) unsafe fn view<'a>(v: &abi::tines_value) -> Option<ValueRef<'a>> {
-    Some(match v.ty {
-        abi::TINES_TYPE_BOOL => ValueRef::Bool(v.as_.b),
-        abi::TINES_TYPE_INT => ValueRef::Int(v.as_.i),
-        abi::TINES_TYPE_FLOAT => ValueRef::Float(v.as_.f),
-        abi::TINES_TYPE_STRING => ValueRef::Str(std::str::from_utf8(v.as_.s.as_bytes()).ok()?),
-        abi::TINES_TYPE_POSE => ValueRef::Pose(v.as_.pose),
-        abi::TINES_TYPE_TENSOR => ValueRef::Tensor(TensorView::new(v.as_.tensor)),
-        abi::TINES_TYPE_LIST => {
-            let l = v.as_.list;
-            ValueRef::List(if l.len == 0 {
-                &[]
-            } else {
-                std::slice::from_raw_parts(l.items, l.len)
-            })
-        }
-        _ => return None,
-    })
+    // SAFETY: the caller's contract: `v` is a value the host handed over, valid for `'a`, whose
+    // `ty` says which union member is live.
+    unsafe {
+        Some(match v.ty {
+            abi::TINES_TYPE_BOOL => ValueRef::Bool(v.as_.b),
+            abi::TINES_TYPE_INT => ValueRef::Int(v.as_.i),
+            abi::TINES_TYPE_FLOAT => ValueRef::Float(v.as_.f),
+            abi::TINES_TYPE_STRING => ValueRef::Str(std::str::from_utf8(v.as_.s.as_bytes()).ok()?),
+            abi::TINES_TYPE_POSE => ValueRef::Pose(v.as_.pose),
+            abi::TINES_TYPE_TENSOR => ValueRef::Tensor(TensorView::new(v.as_.tensor)),
+            abi::TINES_TYPE_LIST => {
+                let l = v.as_.list;
+                ValueRef::List(if l.len == 0 {
+                    &[]
+                } else {
+                    std::slice::from_raw_parts(l.items, l.len)
+                })
+            }
+            _ => return None,
+        })
+    }
 }
 
 impl<'a> ValueRef<'a> {
+    /// The name of the type it holds, for messages.
+    pub fn type_name(&self) -> &'static str {
+        match self {
+            ValueRef::Bool(_) => "bool",
+            ValueRef::Int(_) => "int",
+            ValueRef::Float(_) => "float",
+            ValueRef::Str(_) => "string",
+            ValueRef::Pose(_) => "pose",
+            ValueRef::Tensor(_) => "tensor",
+            ValueRef::List(_) => "list",
+        }
+    }
+
     pub fn as_f64(&self) -> Option<f64> {
         match *self {
             ValueRef::Float(f) => Some(f),

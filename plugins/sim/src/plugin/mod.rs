@@ -24,6 +24,9 @@
 //! step however seldom the tree looks. Nothing advances the world between calls; a call
 //! made at the same engine time as the previous one sees the same state.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+#![warn(clippy::undocumented_unsafe_blocks)]
+
 mod devices;
 mod people;
 #[cfg(feature = "test-nodes")]
@@ -44,9 +47,8 @@ macro_rules! sim_plugin {
             version: env!("CARGO_PKG_VERSION"),
             nodes: [$($node),*],
             services: [
-                tines_sdk::services::custom_service::<SimWorld, world::WorldVtable>(
+                tines_sdk::services::custom_service::<SimWorld, WorldClient>(
                     "SimWorld",
-                    WORLD_INTERFACE,
                     "the simulated feeding world (plate, foods, physics at 1 kHz); config: foods, plate, seed, sim, record, print_summary",
                     &world::VTABLE,
                 ),
