@@ -12,6 +12,12 @@
 //! In `cargo test` each target runs a short bounded time (`TINES_FUZZ_SECONDS`, default
 //! 3 s). Longer runs: `TINES_FUZZ_SECONDS=1800 cargo test --release -p tines-tests --test
 //! fuzz -- --nocapture` (the README records the last one).
+//!
+//! Coverage-guided, still on stable: built with `RUSTFLAGS="-C instrument-coverage --cfg
+//! tines_fuzz_coverage"` (a target directory of its own), the driver also reads LLVM's
+//! coverage counters around each load and keeps every input that reaches a counter, or a
+//! hit-count bucket of one, never reached before (AFL's feedback). Run one target per
+//! process then (`--exact fuzz_tree_loader`): the counters are global to the process.
 
 use std::collections::HashSet;
 use std::panic::AssertUnwindSafe;
@@ -100,6 +106,92 @@ const DICTIONARY: &[&str] = &[
     "..",
     "sha256: ",
 ];
+
+/// Code-coverage feedback from LLVM's source-based coverage counters (`-C
+/// instrument-coverage`, stable rustc): one 64-bit counter per code region, in a section
+/// the profiler runtime brackets with two functions.
+#[cfg(tines_fuzz_coverage)]
+mod coverage {
+    unsafe extern "C" {
+        fn __llvm_profile_begin_counters() -> *mut u64;
+        fn __llvm_profile_end_counters() -> *mut u64;
+    }
+
+    pub struct Coverage {
+        begin: *mut u64,
+        len: usize,
+        /// Per counter, the hit-count buckets (bit k: a count in 2^k..2^(k+1)) seen so far.
+        seen: Vec<u32>,
+    }
+
+    impl Coverage {
+        pub fn new() -> Self {
+            // SAFETY: the profiler runtime, linked by -C instrument-coverage, defines both
+            // functions; they return the bounds of the counter section.
+            let (begin, end) = unsafe {
+                (
+                    __llvm_profile_begin_counters(),
+                    __llvm_profile_end_counters(),
+                )
+            };
+            let len = (end as usize - begin as usize) / 8;
+            Coverage {
+                begin,
+                len,
+                seen: vec![0; len],
+            }
+        }
+
+        /// Zeroes the counters before a load.
+        pub fn reset(&mut self) {
+            // SAFETY: `begin..begin+len` is the counter section, writable data; the load
+            // that updates it runs on this thread, after this call.
+            unsafe { std::ptr::write_bytes(self.begin, 0, self.len) }
+        }
+
+        /// Whether the load since `reset` reached a counter or bucket not seen before.
+        pub fn new_coverage(&mut self) -> bool {
+            let mut new = false;
+            for (i, seen) in self.seen.iter_mut().enumerate() {
+                // SAFETY: `i < len`, inside the counter section; volatile because the
+                // instrumented code writes it behind the compiler's back.
+                let count = unsafe { std::ptr::read_volatile(self.begin.add(i)) };
+                if count != 0 {
+                    let bucket = 1u32 << (63 - count.leading_zeros()).min(31);
+                    if *seen & bucket == 0 {
+                        *seen |= bucket;
+                        new = true;
+                    }
+                }
+            }
+            new
+        }
+
+        pub fn summary(&self) -> String {
+            let hit = self.seen.iter().filter(|s| **s != 0).count();
+            format!(", coverage {hit} of {} counters", self.len)
+        }
+    }
+}
+
+/// Without instrumentation: no coverage feedback, distinct diagnostics only.
+#[cfg(not(tines_fuzz_coverage))]
+mod coverage {
+    pub struct Coverage;
+
+    impl Coverage {
+        pub fn new() -> Self {
+            Coverage
+        }
+        pub fn reset(&mut self) {}
+        pub fn new_coverage(&mut self) -> bool {
+            false
+        }
+        pub fn summary(&self) -> String {
+            String::new()
+        }
+    }
+}
 
 struct Rng(u64);
 
@@ -196,6 +288,7 @@ fn fuzz(target: &str, load: fn(&Path) -> Vec<String>) {
     let mut findings = Vec::new();
     let start = Instant::now();
     let mut runs = 0u64;
+    let mut coverage = coverage::Coverage::new();
     // Panics are findings, not noise on stderr.
     let hook = std::panic::take_hook();
     std::panic::set_hook(Box::new(|_| {}));
@@ -207,6 +300,7 @@ fn fuzz(target: &str, load: fn(&Path) -> Vec<String>) {
         };
         runs += 1;
         std::fs::write(&input, &data).unwrap();
+        coverage.reset();
         let t0 = Instant::now();
         let r = std::panic::catch_unwind(AssertUnwindSafe(|| load(&input)));
         let took = t0.elapsed();
@@ -221,7 +315,7 @@ fn fuzz(target: &str, load: fn(&Path) -> Vec<String>) {
             Ok(_) if took > SLOW => Some(format!("slow: {took:?}")),
             Ok(diags) => {
                 // New kinds of message (positions and quoted names stripped) grow the corpus.
-                let mut new = false;
+                let mut new = coverage.new_coverage();
                 for d in diags {
                     let shape: String = d
                         .split('`')
@@ -252,10 +346,11 @@ fn fuzz(target: &str, load: fn(&Path) -> Vec<String>) {
     std::panic::set_hook(hook);
     let _ = std::fs::remove_dir_all(&work);
     eprintln!(
-        "fuzz {target}: {runs} inputs in {:.1} s, corpus {} ({} distinct messages), {} findings",
+        "fuzz {target}: {runs} inputs in {:.1} s, corpus {} ({} distinct messages{}), {} findings",
         start.elapsed().as_secs_f64(),
         corpus.len(),
         seen.len(),
+        coverage.summary(),
         findings.len()
     );
     assert!(findings.is_empty(), "fuzz {target}: {findings:#?}");
