@@ -212,6 +212,12 @@ impl Session {
             }
         }
         let services = ServiceTable::new();
+        // Before services start: an isolated plugin's may look up the host's.
+        for p in &plugins {
+            if let loader::Backend::Isolated(iso) = &p.backend {
+                iso.attach_services(&services);
+            }
+        }
         if diags.is_empty() {
             startup::services(
                 &config,
@@ -224,11 +230,6 @@ impl Session {
         }
         if !diags.is_empty() {
             return Err(LoadError { diagnostics: diags });
-        }
-        for p in &plugins {
-            if let loader::Backend::Isolated(iso) = &p.backend {
-                iso.attach_services(&services);
-            }
         }
         Ok(Session {
             search,

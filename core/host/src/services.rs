@@ -11,6 +11,15 @@ use tines_abi as abi;
 use crate::api::{with_session, HostInit, HOST_API};
 use crate::loader::PluginServiceType;
 
+/// A service of a plugin-defined interface that runs in an isolated plugin's process:
+/// only that plugin's nodes can use it (its table cannot cross), so other lookups are
+/// answered with why.
+struct Elsewhere {
+    name: String,
+    interface: String,
+    plugin: String,
+}
+
 struct Entry {
     name: String,
     interface: String,
@@ -19,7 +28,8 @@ struct Entry {
     vtable: *const c_void,
     handle: *mut c_void,
     destroy: unsafe extern "C" fn(*mut c_void),
-    _lib: Arc<Library>,
+    /// What must outlive the handle: the plugin's library, or an isolated plugin's process.
+    _keep: Arc<dyn std::any::Any + Send + Sync>,
 }
 
 // SAFETY: services are thread-safe by the ABI's contract.
@@ -29,6 +39,7 @@ unsafe impl Sync for Entry {}
 /// The services of one session, and its engine clock.
 pub struct ServiceTable {
     entries: RwLock<Vec<Entry>>,
+    elsewhere: RwLock<Vec<Elsewhere>>,
     clock: Arc<AtomicU64>,
 }
 
@@ -41,6 +52,7 @@ impl ServiceTable {
     pub fn new() -> Arc<Self> {
         Arc::new(ServiceTable {
             entries: RwLock::new(Vec::new()),
+            elsewhere: RwLock::new(Vec::new()),
             clock: Arc::new(AtomicU64::new(0)),
         })
     }
@@ -56,12 +68,38 @@ impl ServiceTable {
 
     pub(crate) fn get(&self, name: &str, interface: &str) -> Option<abi::tines_service_ref> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
-        e.iter()
+        let found = e
+            .iter()
             .find(|s| s.name == name && s.interface == interface)
             .map(|s| abi::tines_service_ref {
                 vtable: s.vtable,
                 handle: s.handle,
-            })
+            });
+        if found.is_none() {
+            let away = self.elsewhere.read().unwrap_or_else(|e| e.into_inner());
+            if let Some(a) = away
+                .iter()
+                .find(|a| a.name == name && a.interface == interface)
+            {
+                tracing::warn!(
+                    "service `{name}` ({interface}) runs in the process of isolated plugin `{}`: only that plugin's own nodes can use it (a plugin-defined interface's table cannot cross processes; Robot, Camera and ForceTorque can)",
+                    a.plugin
+                );
+            }
+        }
+        found
+    }
+
+    /// Records a service that only its isolated plugin's own nodes can reach.
+    pub(crate) fn elsewhere(&self, name: &str, interface: &str, plugin: &str) {
+        self.elsewhere
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .push(Elsewhere {
+                name: name.into(),
+                interface: interface.into(),
+                plugin: plugin.into(),
+            });
     }
 
     /// (name, interface, type, plugin file) of every service.
@@ -127,9 +165,48 @@ impl ServiceTable {
                 vtable: raw.vtable,
                 handle,
                 destroy: raw.destroy,
-                _lib: lib,
+                _keep: lib,
             });
         Ok(())
+    }
+
+    /// Adds a service made elsewhere: an isolated plugin's, reached through a proxy
+    /// (`vtable`, `handle`) that `destroy` frees; `keep` lives as long as the entry.
+    pub(crate) fn insert(
+        &self,
+        name: &str,
+        ty: &PluginServiceType,
+        plugin: &str,
+        sref: abi::tines_service_ref,
+        destroy: unsafe extern "C" fn(*mut c_void),
+        keep: Arc<dyn std::any::Any + Send + Sync>,
+    ) -> Result<(), String> {
+        let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
+        if entries.iter().any(|s| s.name == name) {
+            return Err(format!("service `{name}` is configured twice"));
+        }
+        entries.push(Entry {
+            name: name.into(),
+            interface: ty.interface.clone(),
+            type_name: ty.name.clone(),
+            plugin: plugin.into(),
+            vtable: sref.vtable,
+            handle: sref.handle,
+            destroy,
+            _keep: keep,
+        });
+        Ok(())
+    }
+}
+
+/// The "not started" table of a Robot, Camera or ForceTorque service (see
+/// [`ServiceTable::declare`]); `None` for other interfaces.
+pub(crate) fn unstarted_vtable(interface: &str) -> Option<*const c_void> {
+    match interface {
+        "Robot" => Some((&unstarted::ROBOT as *const abi::tines_robot_vtable).cast()),
+        "Camera" => Some((&unstarted::CAMERA as *const abi::tines_camera_vtable).cast()),
+        "ForceTorque" => Some((&unstarted::FT as *const abi::tines_ft_vtable).cast()),
+        _ => None,
     }
 }
 
@@ -153,12 +230,7 @@ impl ServiceTable {
         }
         // SAFETY: `ty.raw` points into the loaded library's descriptor, kept alive by `lib`.
         let raw = unsafe { &*ty.raw };
-        let vtable = match ty.interface.as_str() {
-            "Robot" => (&unstarted::ROBOT as *const abi::tines_robot_vtable).cast(),
-            "Camera" => (&unstarted::CAMERA as *const abi::tines_camera_vtable).cast(),
-            "ForceTorque" => (&unstarted::FT as *const abi::tines_ft_vtable).cast(),
-            _ => raw.vtable,
-        };
+        let vtable = unstarted_vtable(&ty.interface).unwrap_or(raw.vtable);
         entries.push(Entry {
             name: name.into(),
             interface: ty.interface.clone(),
@@ -167,7 +239,7 @@ impl ServiceTable {
             vtable,
             handle: std::ptr::null_mut(),
             destroy: raw.destroy,
-            _lib: lib,
+            _keep: lib,
         });
         Ok(())
     }

@@ -85,15 +85,38 @@ pub(crate) fn services(
         let plugin_file = p.path.display().to_string();
         let lib = match &p.backend {
             crate::loader::Backend::InProcess(lib) => lib.clone(),
-            crate::loader::Backend::Isolated(_) => {
-                diags.push(at(
-                    &file_of(s.pos),
-                    s.pos,
-                    format!(
-                        "service `{}`: service type `{}` comes from plugin `{}`, which is isolated (`isolate: process`); services cannot run in an isolated plugin's process: drop `isolate` for it, or move the service into a plugin of its own",
-                        s.name, s.type_name, p.name
+            crate::loader::Backend::Isolated(iso) => {
+                // Made in the plugin's process; the table gets a proxy for it.
+                let index = p.services.iter().position(|x| std::ptr::eq(x, t));
+                let (json, spans) = json_with_spans(&s.config);
+                let made = iso.create_service(
+                    index.unwrap_or(0) as u32,
+                    &s.name,
+                    &t.interface,
+                    json,
+                    &config.base_dir(),
+                    start,
+                );
+                let added = made.and_then(|sref| match sref {
+                    Some(sref) => table.insert(
+                        &s.name,
+                        t,
+                        &plugin_file,
+                        sref,
+                        crate::isolate::destroy_proxy,
+                        iso.clone(),
                     ),
-                ));
+                    None => {
+                        table.elsewhere(&s.name, &t.interface, &p.name);
+                        Ok(())
+                    }
+                });
+                if let Err(e) = added {
+                    failed.push((s.name.clone(), diags.len(), Vec::new()));
+                    for line in e.lines().filter(|l| !l.trim().is_empty()) {
+                        diags.push(pin(s, line, &spans, &file_of));
+                    }
+                }
                 continue;
             }
         };

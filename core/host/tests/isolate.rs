@@ -378,18 +378,297 @@ fn isolated_nodes_capture_the_host_s_camera_through_a_proxy() {
     }
 }
 
-#[test]
-fn isolated_plugins_cannot_serve_services() {
-    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
-    let e = session(
-        &[isolated(&faulty, None)],
-        "services:\n  arm: {type: FaultyRobot}\n",
+fn arm_provider() -> PathBuf {
+    c_plugin("crashy_plugin.c", &["CRASHY_PROVIDER"], "libcrashy_arm.so")
+}
+
+/// A session with `crashy` in process and `crashy-arm` isolated, providing `arm`.
+fn arm_session(timeout_ms: u64) -> Session {
+    session(
+        &[
+            format!("{:?}", crashy().display().to_string()),
+            isolated(&arm_provider(), Some(timeout_ms)),
+        ],
+        "services:\n  arm: {type: CrashyArm, config: {x: 0.4}}\n  counter: {type: CrashyCounter}\n",
     )
-    .err()
-    .unwrap();
+    .unwrap()
+}
+
+/// Ticks a one-node tree once: its status, its blackboard entry `out`, and the log.
+fn tick_one(s: &Session, node: &str) -> (Status, Option<f64>, String) {
+    let mut l = compile(s, &format!("trees:\n  t:\n    {node}\n"));
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    let out = l
+        .tree
+        .blackboard()
+        .get_by_name("out")
+        .and_then(|v| v.as_f64());
+    (st, out, log)
+}
+
+#[test]
+fn an_isolated_plugin_provides_a_robot_to_the_host() {
+    let s = arm_session(1000);
+    let (st, x, log) = tick_one(&s, "RobotX: {robot: arm, x: \"{out}\"}");
+    assert_eq!(
+        (st, x),
+        (Status::Success, Some(0.4)),
+        "its config reached the child: {log}"
+    );
+    let (st, _, log) = tick_one(&s, "MoveX: {robot: arm, x: 0.2}");
+    assert_eq!(st, Status::Success, "{log}");
+    let (st, x, log) = tick_one(&s, "RobotX: {robot: arm, x: \"{out}\"}");
+    assert_eq!((st, x), (Status::Success, Some(0.2)), "{log}");
+    assert!(s.stop_robots().is_empty(), "stop reaches it");
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Motion: {robot: arm, motion: \"{m}\"}\n",
+    );
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+    assert_eq!(
+        l.tree.blackboard().get_by_name("m").unwrap().as_int(),
+        Some(4),
+        "TINES_MOTION_STOPPED after stop"
+    );
+    assert_eq!(s.plugins[1].restarts(), Some(0));
+}
+
+/// A provided Robot whose process dies (`how`: the target x that kills it) fails that
+/// call with `want`, counts as stopped, refuses the first call of the restarted process,
+/// then works again with its configuration.
+fn provided_robot_survives(x: f64, timeout_ms: u64, want: &str) {
+    let s = arm_session(timeout_ms);
+    for round in 1..=2u64 {
+        let started = Instant::now();
+        let (st, _, log) = tick_one(&s, &format!("MoveX: {{robot: arm, x: {x:?}}}"));
+        assert_eq!(st, Status::Failure, "the move fails (round {round})");
+        assert!(
+            log.contains("service `arm` of isolated plugin `crashy-arm`") && log.contains(want),
+            "the reason says what happened (round {round}): {log}"
+        );
+        assert!(
+            started.elapsed() < Duration::from_millis(timeout_ms + 3000),
+            "a hang is cut at the timeout"
+        );
+        assert!(
+            s.stop_robots().is_empty(),
+            "a robot whose process died counts as stopped"
+        );
+        let (st, _, log) = tick_one(&s, "RobotX: {robot: arm, x: \"{out}\"}");
+        assert_eq!(
+            st,
+            Status::Failure,
+            "the first call after the death is refused"
+        );
+        assert!(
+            log.contains("is lost") && log.contains("fresh one"),
+            "it says why: {log}"
+        );
+        let (st, x, log) = tick_one(&s, "RobotX: {robot: arm, x: \"{out}\"}");
+        assert_eq!(
+            (st, x),
+            (Status::Success, Some(0.4)),
+            "made again with its config in the new process: {log}"
+        );
+        assert_eq!(
+            s.plugins[1].restarts(),
+            Some(round),
+            "one restart per death"
+        );
+    }
+}
+
+#[test]
+fn a_provided_robot_whose_process_segfaults_fails_safe_and_restarts() {
+    provided_robot_survives(-1.0, 1000, "died during the call");
+}
+
+#[test]
+fn a_provided_robot_whose_process_exits_fails_safe_and_restarts() {
+    provided_robot_survives(-3.0, 1000, "died during the call");
+}
+
+#[test]
+fn a_provided_robot_that_hangs_is_killed_at_the_timeout() {
+    provided_robot_survives(-2.0, 300, "did not answer within 300 ms and was killed");
+}
+
+#[test]
+fn a_provided_robot_restarted_by_a_node_s_crash_refuses_its_first_call() {
+    let s = arm_session(300);
+    let (st, _, _) = tick_one(&s, "MoveX: {robot: arm, x: 0.1}");
+    assert_eq!(st, Status::Success);
+    // A node of the providing plugin hangs: the process is killed and replaced there.
+    let (st, _, log) = tick_one(&s, "Stall: {}");
+    assert_eq!(st, Status::Failure, "{log}");
+    assert!(log.contains("did not answer within 300 ms"), "{log}");
+    let (st, _, log) = tick_one(&s, "Count: {counter: counter, n: \"{out}\"}");
+    assert_eq!(
+        st,
+        Status::Success,
+        "the next tick runs in a fresh process: {log}"
+    );
+    let (st, _, log) = tick_one(&s, "RobotX: {robot: arm, x: \"{out}\"}");
+    assert_eq!(st, Status::Failure, "{log}");
     assert!(
-        e.contains("service `arm`") && e.contains("isolated") && e.contains("FaultyRobot"),
-        "{e}"
+        log.contains("was restarted and the service made again"),
+        "{log}"
+    );
+    let (st, x, log) = tick_one(&s, "RobotX: {robot: arm, x: \"{out}\"}");
+    assert_eq!((st, x), (Status::Success, Some(0.4)), "{log}");
+}
+
+#[test]
+fn stop_reaches_a_provided_robot_while_one_of_its_plugin_s_ticks_hangs() {
+    let s = arm_session(3000);
+    let mut stall = compile(&s, "trees:\n  t:\n    Stall: {}\n");
+    let mut motion = compile(
+        &s,
+        "trees:\n  t:\n    Motion: {robot: arm, motion: \"{m}\"}\n",
+    );
+    std::thread::scope(|scope| {
+        let hung = scope.spawn(|| stall.tree.tick(Duration::ZERO));
+        std::thread::sleep(Duration::from_millis(300));
+        let t0 = Instant::now();
+        assert!(s.stop_robots().is_empty());
+        assert_eq!(s.tick(&mut motion.tree, Duration::ZERO), Status::Success);
+        assert!(
+            t0.elapsed() < Duration::from_millis(1500),
+            "stop and state are answered while the tick hangs: {:?}",
+            t0.elapsed()
+        );
+        assert_eq!(
+            motion.tree.blackboard().get_by_name("m").unwrap().as_int(),
+            Some(4),
+            "the robot in the child received the stop"
+        );
+        assert_eq!(
+            hung.join().unwrap(),
+            Status::Failure,
+            "the hung tick is cut"
+        );
+    });
+}
+
+#[test]
+fn an_isolated_plugin_s_own_nodes_use_its_plugin_defined_service() {
+    let s = arm_session(1000);
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Sequence:\n      - Count: {n: \"{a}\"}\n      - Count: {n: \"{b}\"}\n",
+    );
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    assert_eq!(st, Status::Success, "{log}");
+    let bb = l.tree.blackboard();
+    assert_eq!(bb.get_by_name("a").unwrap().as_int(), Some(1));
+    assert_eq!(
+        bb.get_by_name("b").unwrap().as_int(),
+        Some(2),
+        "one counter"
+    );
+    // The host cannot carry a table it does not know: it says so, it does not crash.
+    let listed = s.services.list();
+    assert!(
+        listed.iter().any(|(n, i, _, _)| n == "arm" && i == "Robot"),
+        "{listed:?}"
+    );
+}
+
+#[test]
+fn an_isolated_plugin_s_enums_are_registered() {
+    let s = arm_session(1000);
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Script: {code: \"home := ArmHome\"}\n",
+    );
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+    assert_eq!(
+        l.tree.blackboard().get_by_name("home").unwrap().as_int(),
+        Some(7)
+    );
+    // And those of an isolated Rust SDK plugin.
+    let s = session(&[isolated(&rust_plugin(), None)], "").unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    Script: {code: \"c := TestBlue\"}\n");
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+    assert_eq!(
+        l.tree.blackboard().get_by_name("c").unwrap().as_int(),
+        Some(4)
+    );
+}
+
+#[test]
+fn an_isolated_plugin_provides_a_camera_and_a_force_torque_sensor() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let s = session(
+        &[
+            format!("{:?}", rust_plugin().display().to_string()),
+            isolated(&faulty, None),
+        ],
+        "services:\n  ft: {type: FaultyFt}\n",
+    )
+    .unwrap();
+    let (st, m, log) = tick_one(&s, "ReadForce: {sensor: ft, n: 10, mean: \"{out}\"}");
+    assert_eq!((st, m), (Status::Success, Some(5.0)), "{log}");
+    let s = session(
+        &[
+            format!("{:?}", crashy().display().to_string()),
+            isolated(&faulty, None),
+        ],
+        "services:\n  camera: {type: FaultyCamera}\n",
+    )
+    .unwrap();
+    let mut l = compile(
+        &s,
+        "trees:\n  t:\n    Look: {mean: \"{m}\", depth: \"{d}\", width: \"{w}\"}\n",
+    );
+    for _ in 0..3 {
+        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+        assert_eq!(st, Status::Success, "{log}");
+        let bb = l.tree.blackboard();
+        assert_eq!(
+            bb.get_by_name("m").unwrap().as_f64(),
+            Some(8.5),
+            "mean of 0..17"
+        );
+        assert_eq!(bb.get_by_name("d").unwrap().as_f64(), Some(0.5));
+        assert_eq!(bb.get_by_name("w").unwrap().as_int(), Some(3));
+    }
+}
+
+/// The arm session's config with `x` set to `x`, and its path.
+fn arm_config(x: &str) -> PathBuf {
+    let dir = scratch("cfg");
+    let p = dir.join("config.yaml");
+    std::fs::write(
+        &p,
+        format!(
+            "plugins:\n  - {:?}\n  - {}\nservices:\n  counter: {{type: CrashyCounter}}\n  arm:\n    type: CrashyArm\n    config: {{x: {x}}}\n",
+            crashy().display().to_string(),
+            isolated(&arm_provider(), None)
+        ),
+    )
+    .unwrap();
+    p
+}
+
+#[test]
+fn an_isolated_plugin_s_service_that_refuses_its_config_is_placed_at_the_key() {
+    let p = arm_config("99");
+    let opts = SessionOptions {
+        config: Some(p.clone()),
+        ..Default::default()
+    };
+    let e = Session::open(&opts, None).err().unwrap().to_string();
+    assert!(
+        e.contains(&format!("{}:8:", p.display())) && e.contains("`x`: 99 is outside"),
+        "the child's refusal, at the key: {e}"
+    );
+    // Checking only (validate, nodes, plugins): nothing is created in the child, and the
+    // plugin's nodes still find its services.
+    let s = Session::open_unstarted(&opts, None).unwrap();
+    compile(
+        &s,
+        "trees:\n  t:\n    Sequence:\n      - Count: {}\n      - RobotX: {robot: arm}\n",
     );
 }
 

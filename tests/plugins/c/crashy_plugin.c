@@ -13,9 +13,22 @@
  * RobotX (action)  in robot: string = "robot"; out x: float. Looks the Robot service up
  *                  when created; each tick reads its state, writes the fork's x, and
  *                  calls stop. Under isolation the service is the host's, proxied.
+ * MoveX  (action)  in robot: string = "robot"; in x: float. Sends the robot to (x, 0, 0.1).
+ * Motion (action)  in robot: string = "robot"; out motion: int. The robot's motion state.
+ *
+ * Built with -DCRASHY_PROVIDER it is instead plugin `crashy-arm`, which provides services,
+ * for the tests of services that run in an isolated plugin's process:
+ * CrashyArm     (Robot)          config {"x": initial x}; it is wherever it was last sent,
+ *                                except that a target x of -1 writes through NULL, -2 never
+ *                                returns and -3 calls exit(3).
+ * CrashyCounter (crashy/Counter) a plugin-defined interface: next() counts 1, 2, 3, ...
+ * Count  (action)  in counter: string = "counter"; out n: int. Calls the counter's next().
+ * Stall  (action)  never returns from its tick.
+ * It also registers the enum ArmHome = 7.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <signal.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <stdint.h>
 #include <string.h>
@@ -214,6 +227,43 @@ static const tines_port_spec look_ports[] = {
     { .name = LIT("width"), .type = TINES_TYPE_INT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("frame width") },
 };
 
+static const tines_port_spec move_x_ports[] = {
+    { .name = LIT("robot"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .default_value = &robot_default,
+      .doc = LIT("the Robot service") },
+    { .name = LIT("x"), .type = TINES_TYPE_FLOAT, .dir = TINES_DIR_IN, .doc = LIT("target x, m") },
+};
+
+static tines_status move_x_tick(void *p, tines_ctx *ctx) {
+    robot_x *self = p;
+    tines_value x;
+    if (!HOST->get_input(ctx, 1, &x) || x.type != TINES_TYPE_FLOAT) return TINES_FAILURE;
+    tines_fork_pose target = { .position = { x.as.f, 0, 0.1 } };
+    tines_str err = { NULL, 0 };
+    if (!self->vt->move_to(self->handle, &target, 0.1, 1.0, 0, &err)) {
+        HOST->set_failure(ctx, err);
+        return TINES_FAILURE;
+    }
+    return TINES_SUCCESS;
+}
+
+static const tines_port_spec motion_ports[] = {
+    { .name = LIT("robot"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .default_value = &robot_default,
+      .doc = LIT("the Robot service") },
+    { .name = LIT("motion"), .type = TINES_TYPE_INT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("tines_motion") },
+};
+
+static tines_status motion_tick(void *p, tines_ctx *ctx) {
+    robot_x *self = p;
+    tines_robot_state st;
+    tines_str err = { NULL, 0 };
+    if (!self->vt->state(self->handle, &st, &err)) {
+        HOST->set_failure(ctx, err);
+        return TINES_FAILURE;
+    }
+    tines_value m = { .type = TINES_TYPE_INT, .as.i = st.motion };
+    return HOST->set_output(ctx, 1, &m, &err) ? TINES_SUCCESS : TINES_FAILURE;
+}
+
 static const tines_value how_default = { .type = TINES_TYPE_STRING, .as.s = LIT("none") };
 static const tines_value after_default = { .type = TINES_TYPE_INT, .as.i = 1 };
 
@@ -230,6 +280,7 @@ static const tines_port_spec double_ports[] = {
     { .name = LIT("output"), .type = TINES_TYPE_TENSOR, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("2 * input") },
 };
 
+#ifndef CRASHY_PROVIDER
 static const tines_node_type nodes[] = {
     { .name = LIT("Crash"), .kind = TINES_KIND_ACTION, .doc = LIT("misbehaves as told"), .ports = crash_ports,
       .n_ports = 3, .create = crash_create, .tick = crash_tick, .halt = crash_halt, .destroy = destroy },
@@ -239,12 +290,184 @@ static const tines_node_type nodes[] = {
       .n_ports = 2, .create = robot_x_create, .tick = robot_x_tick, .halt = no_halt, .destroy = destroy },
     { .name = LIT("Look"), .kind = TINES_KIND_ACTION, .doc = LIT("reads a camera frame"), .ports = look_ports,
       .n_ports = 3, .create = look_create, .tick = look_tick, .halt = no_halt, .destroy = destroy },
+    { .name = LIT("MoveX"), .kind = TINES_KIND_ACTION, .doc = LIT("moves the robot to x"), .ports = move_x_ports,
+      .n_ports = 2, .create = robot_x_create, .tick = move_x_tick, .halt = no_halt, .destroy = destroy },
+    { .name = LIT("Motion"), .kind = TINES_KIND_ACTION, .doc = LIT("the robot's motion"), .ports = motion_ports,
+      .n_ports = 2, .create = robot_x_create, .tick = motion_tick, .halt = no_halt, .destroy = destroy },
 };
 
 static const tines_plugin_descriptor descriptor = {
     TINES_ABI_VERSION, TINES_DESCRIPTOR_SIZES, .name = LIT("crashy"), .version = LIT("0.1.0"),
-    .nodes = nodes, .n_nodes = 4, .services = NULL, .n_services = 0,
+    .nodes = nodes, .n_nodes = 6, .services = NULL, .n_services = 0,
 };
+#else
+/* ---- crashy-arm: services in an isolated plugin's process ---- */
+
+typedef struct arm {
+    double x;
+    _Atomic int motion;
+} arm;
+
+static void *arm_create(const tines_host_api *host, tines_init *init) {
+    HOST = host;
+    arm *self = calloc(1, sizeof *self);
+    if (!self) return NULL;
+    self->x = 0.25;
+    tines_str cfg = host->init_config(init);
+    char buf[256] = { 0 };
+    memcpy(buf, cfg.ptr, cfg.len < sizeof buf - 1 ? cfg.len : sizeof buf - 1);
+    const char *at = strstr(buf, "\"x\":");
+    if (at) self->x = strtod(at + 4, NULL);
+    if (self->x < -10 || self->x > 10) {
+        char msg[96];
+        snprintf(msg, sizeof msg, "`x`: %g is outside the workspace (-10 to 10 m)", self->x);
+        host->init_error(init, tines_str_from(msg));
+        free(self);
+        return NULL;
+    }
+    self->motion = TINES_MOTION_IDLE;
+    return self;
+}
+
+static bool arm_state(void *p, tines_robot_state *out, tines_str *error) {
+    (void)error;
+    arm *self = p;
+    memset(out, 0, sizeof *out);
+    out->pose.position[0] = self->x;
+    out->pose.position[2] = 0.1;
+    out->motion = self->motion;
+    for (int i = 0; i < 3; i++) {
+        out->workspace_min[i] = -1;
+        out->workspace_max[i] = 1;
+    }
+    out->max_speed = 0.5;
+    out->max_angular_speed = 1;
+    return true;
+}
+
+static bool arm_move_to(void *p, const tines_fork_pose *target, double v, double w, double f, tines_str *error) {
+    (void)v; (void)w; (void)f; (void)error;
+    arm *self = p;
+    if (target->position[0] == -1) {
+        volatile int *nowhere = NULL;
+        *nowhere = 1;
+    } else if (target->position[0] == -2) {
+        for (;;) {
+            struct timespec ts = { 1, 0 };
+            nanosleep(&ts, NULL);
+        }
+    } else if (target->position[0] == -3) {
+        exit(3);
+    }
+    self->x = target->position[0];
+    self->motion = TINES_MOTION_REACHED;
+    return true;
+}
+
+static bool arm_move_velocity(void *p, const double linear[3], double r, double pr, double d, double f, tines_str *error) {
+    (void)p; (void)linear; (void)r; (void)pr; (void)d; (void)f;
+    *error = tines_str_from("CrashyArm moves only to targets");
+    return false;
+}
+
+static bool arm_stop(void *p, tines_str *error) {
+    (void)error;
+    ((arm *)p)->motion = TINES_MOTION_STOPPED;
+    return true;
+}
+
+static const tines_robot_vtable arm_vtable = { sizeof(tines_robot_vtable), arm_state, arm_move_to, arm_move_velocity, arm_stop };
+
+typedef struct counter_vtable {
+    uint32_t struct_size;
+    long long (*next)(void *self);
+} counter_vtable;
+
+static void *counter_create(const tines_host_api *host, tines_init *init) {
+    (void)init;
+    HOST = host;
+    return calloc(1, sizeof(_Atomic long long));
+}
+
+static long long counter_next(void *p) { return ++*(_Atomic long long *)p; }
+
+static const counter_vtable counter_table = { sizeof(counter_vtable), counter_next };
+
+typedef struct count {
+    const counter_vtable *vt;
+    void *handle;
+} count;
+
+static void *count_create(const tines_host_api *host, tines_init *init) {
+    HOST = host;
+    tines_value name;
+    if (!host->init_literal(init, 0, &name) || name.type != TINES_TYPE_STRING) {
+        host->init_error(init, tines_str_from("`counter` must be a literal name"));
+        return NULL;
+    }
+    tines_service_ref ref;
+    if (!host->get_service(name.as.s, tines_str_from("crashy/Counter"), &ref)) {
+        host->init_error(init, tines_str_from("no crashy/Counter service by that name"));
+        return NULL;
+    }
+    count *self = malloc(sizeof *self);
+    if (!self) return NULL;
+    self->vt = ref.vtable;
+    self->handle = ref.handle;
+    return self;
+}
+
+static tines_status count_tick(void *p, tines_ctx *ctx) {
+    count *self = p;
+    tines_value n = { .type = TINES_TYPE_INT, .as.i = self->vt->next(self->handle) };
+    tines_str err;
+    return HOST->set_output(ctx, 1, &n, &err) ? TINES_SUCCESS : TINES_FAILURE;
+}
+
+static tines_status stall_tick(void *p, tines_ctx *ctx) {
+    (void)p; (void)ctx;
+    for (;;) {
+        struct timespec ts = { 1, 0 };
+        nanosleep(&ts, NULL);
+    }
+    return TINES_RUNNING;
+}
+
+static const tines_value counter_default = { .type = TINES_TYPE_STRING, .as.s = LIT("counter") };
+
+static const tines_port_spec count_ports[] = {
+    { .name = LIT("counter"), .type = TINES_TYPE_STRING, .dir = TINES_DIR_IN, .default_value = &counter_default,
+      .doc = LIT("the crashy/Counter service") },
+    { .name = LIT("n"), .type = TINES_TYPE_INT, .dir = TINES_DIR_OUT, .optional = true, .doc = LIT("its next count") },
+};
+
+static const tines_node_type nodes[] = {
+    { .name = LIT("Count"), .kind = TINES_KIND_ACTION, .doc = LIT("counts with the counter"), .ports = count_ports,
+      .n_ports = 2, .create = count_create, .tick = count_tick, .halt = no_halt, .destroy = destroy },
+    { .name = LIT("Stall"), .kind = TINES_KIND_ACTION, .doc = LIT("never returns"), .ports = NULL,
+      .n_ports = 0, .create = double_create, .tick = stall_tick, .halt = no_halt, .destroy = destroy },
+};
+
+static const tines_service_type services[] = {
+    { .name = LIT("CrashyArm"), .interface = LIT("Robot"), .doc = LIT("a robot that crashes on request"),
+      .create = arm_create, .vtable = &arm_vtable, .destroy = destroy },
+    { .name = LIT("CrashyCounter"), .interface = LIT("crashy/Counter"), .doc = LIT("counts"),
+      .create = counter_create, .vtable = &counter_table, .destroy = destroy },
+};
+
+static const tines_plugin_descriptor descriptor = {
+    TINES_ABI_VERSION, TINES_DESCRIPTOR_SIZES, .name = LIT("crashy-arm"), .version = LIT("0.1.0"),
+    .nodes = nodes, .n_nodes = 2, .services = services, .n_services = 2,
+};
+
+static const tines_enum_value enums[] = { { LIT("ArmHome"), 7 } };
+
+const tines_enum_value *tines_plugin_enums(size_t *count);
+const tines_enum_value *tines_plugin_enums(size_t *count) {
+    *count = 1;
+    return enums;
+}
+#endif
 
 const tines_plugin_descriptor *tines_plugin_entry(void);
 const tines_plugin_descriptor *tines_plugin_entry(void) { return &descriptor; }

@@ -55,7 +55,68 @@ struct ChildInit {
     literals: Vec<Option<abi::tines_value>>,
     path: String,
     base_dir: String,
+    /// A service's configuration (JSON); `null` for a node.
+    config: String,
     error: Option<String>,
+}
+
+/// A service this child provides.
+struct Provided {
+    id: u64,
+    name: String,
+    interface: String,
+    vtable: *const c_void,
+    /// NULL while only declared (`tines validate` and the like).
+    handle: *mut c_void,
+    destroy: unsafe extern "C" fn(*mut c_void),
+}
+
+// SAFETY: services are thread-safe by the ABI's contract.
+unsafe impl Send for Provided {}
+
+/// The services this child provides, in creation order: its own nodes find them here,
+/// and the provided-services thread answers the host's calls with them.
+static PROVIDED: Mutex<Vec<Provided>> = Mutex::new(Vec::new());
+
+fn provided_lookup(name: &str, interface: &str) -> Option<abi::tines_service_ref> {
+    let p = PROVIDED.lock().unwrap_or_else(|e| e.into_inner());
+    p.iter()
+        .find(|s| s.name == name && s.interface == interface && !s.handle.is_null())
+        .map(|s| abi::tines_service_ref {
+            vtable: s.vtable,
+            handle: s.handle,
+        })
+}
+
+/// What this child's own nodes get for `name`: its own service, also when only declared.
+fn own_service(name: &str, interface: &str) -> Option<abi::tines_service_ref> {
+    let p = PROVIDED.lock().unwrap_or_else(|e| e.into_inner());
+    p.iter()
+        .find(|s| s.name == name && s.interface == interface)
+        .map(|s| abi::tines_service_ref {
+            vtable: s.vtable,
+            handle: s.handle,
+        })
+}
+
+/// Destroys the child's services, last created first (drivers stop streaming).
+fn destroy_provided(id: Option<u64>) {
+    let taken: Vec<Provided> = {
+        let mut p = PROVIDED.lock().unwrap_or_else(|e| e.into_inner());
+        match id {
+            Some(id) => match p.iter().position(|s| s.id == id) {
+                Some(i) => vec![p.remove(i)],
+                None => vec![],
+            },
+            None => std::mem::take(&mut *p),
+        }
+    };
+    for s in taken.into_iter().rev() {
+        if !s.handle.is_null() {
+            // SAFETY: made by this type's create, destroyed once.
+            unsafe { (s.destroy)(s.handle) };
+        }
+    }
 }
 
 /// Runs the child: serves requests until the host closes the pipe. Never returns.
@@ -108,6 +169,19 @@ fn watch_parent() {
 fn serve() -> Result<(), String> {
     watch_parent();
     super::services::child_init()?;
+    // SAFETY: the host put the pipes at these numbers before exec; nothing else owns them.
+    let (calls, replies) = unsafe {
+        (
+            File::from_raw_fd(super::services::CHILD_PROVIDED_CALLS_FD),
+            File::from_raw_fd(super::services::CHILD_PROVIDED_REPLIES_FD),
+        )
+    };
+    super::services::serve_provided(
+        calls,
+        replies,
+        Shm::inherited(super::shm::CHILD_PROVIDED_FD)?,
+        provided_lookup,
+    );
     let shm = Shm::inherited(super::shm::CHILD_FD)?;
     let (mut rx, mut tx) = protocol_files()?;
     let mut plugin: Option<Plugin> = None;
@@ -115,7 +189,11 @@ fn serve() -> Result<(), String> {
     loop {
         let msg = match wire::read_frame(&mut rx) {
             Ok(m) => m,
-            Err(e) if e.kind() == ErrorKind::UnexpectedEof => return Ok(()),
+            Err(e) if e.kind() == ErrorKind::UnexpectedEof => {
+                // The host is done with us: services go as they would in its process.
+                destroy_provided(None);
+                return Ok(());
+            }
             Err(e) => return Err(format!("reading a request: {e}")),
         };
         let mut r = In::new(&msg);
@@ -147,6 +225,17 @@ fn serve() -> Result<(), String> {
                     .get(&id)
                     .ok_or_else(|| format!("no instance #{id}"))?;
                 call(inst, tag == wire::HALT, &mut r, &shm)?
+            }
+            wire::CREATE_SERVICE => {
+                let p = plugin.as_ref().ok_or("CREATE_SERVICE before LOAD")?;
+                match create_service(p, &mut r) {
+                    Ok(()) => with_logs(wire::CREATED),
+                    Err(e) => error(&e),
+                }
+            }
+            wire::DESTROY_SERVICE => {
+                destroy_provided(Some(r.u64()?));
+                continue;
             }
             wire::DESTROY => {
                 let id = r.u64()?;
@@ -220,7 +309,58 @@ fn loaded(p: &Plugin, shm: &Shm) -> Result<Out, String> {
     for s in &p.services {
         o.str(&s.name).str(&s.interface).str(&s.doc);
     }
+    o.u32(p.enums.len() as u32);
+    for (name, value) in &p.enums {
+        o.str(name).u64(*value as u64);
+    }
     Ok(o)
+}
+
+/// Creates (or, when the host only checks, declares) service type `index` as `name`.
+fn create_service(p: &Plugin, r: &mut In<'_>) -> Result<(), String> {
+    let id = r.u64()?;
+    let index = r.u32()? as usize;
+    let name = r.str()?;
+    let config = r.str()?;
+    let base_dir = r.str()?;
+    let start = r.u8()? == 1;
+    let ty = p
+        .services
+        .get(index)
+        .ok_or_else(|| format!("no service type #{index}"))?;
+    // SAFETY: `ty.raw` points into the loaded library's descriptor, which stays loaded.
+    let raw = unsafe { &*ty.raw };
+    let handle = if start {
+        let mut init = ChildInit {
+            literals: Vec::new(),
+            path: name.clone(),
+            base_dir,
+            config,
+            error: None,
+        };
+        // SAFETY: the loader checked the type's functions; init outlives the call.
+        let h = unsafe { (raw.create)(&CHILD_API, (&mut init as *mut ChildInit).cast()) };
+        if h.is_null() {
+            return Err(init.error.unwrap_or_else(|| {
+                "the service's create returned NULL without saying why".into()
+            }));
+        }
+        h
+    } else {
+        std::ptr::null_mut()
+    };
+    PROVIDED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(Provided {
+            id,
+            name,
+            interface: ty.interface.clone(),
+            vtable: raw.vtable,
+            handle,
+            destroy: raw.destroy,
+        });
+    Ok(())
 }
 
 fn create(p: &Plugin, r: &mut In<'_>, shm: &Shm) -> Result<(u64, Instance), String> {
@@ -247,6 +387,7 @@ fn create(p: &Plugin, r: &mut In<'_>, shm: &Shm) -> Result<(u64, Instance), Stri
         literals,
         path: path.clone(),
         base_dir,
+        config: "null".into(),
         error: None,
     };
     // SAFETY: the loader checked the type's function pointers; init outlives the call.
@@ -419,8 +560,8 @@ unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
     abi::tines_str::borrow(&init(i).path)
 }
 
-unsafe extern "C" fn init_config(_: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::from_static("null")
+unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
+    abi::tines_str::borrow(&init(i).config)
 }
 
 unsafe extern "C" fn init_base_dir(i: *mut abi::tines_init) -> abi::tines_str {
@@ -431,15 +572,20 @@ unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str
     init(i).error = Some(message.to_string_lossy());
 }
 
-/// The host's Robot and ForceTorque services, through proxies; anything else is
-/// answered false, with the reason logged.
+/// A service this process provides, directly; else the host's Robot, Camera and
+/// ForceTorque services, through proxies; anything else is answered false, with the
+/// reason logged.
 unsafe extern "C" fn get_service(
     name: abi::tines_str,
     interface: abi::tines_str,
     out: *mut abi::tines_service_ref,
 ) -> bool {
     let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
-    match super::services::lookup(&name, &interface) {
+    let found = match own_service(&name, &interface) {
+        Some(r) => Ok(r),
+        None => super::services::lookup(&name, &interface),
+    };
+    match found {
         Ok(r) => {
             if let Some(o) = out.as_mut() {
                 *o = r;

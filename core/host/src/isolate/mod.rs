@@ -13,21 +13,34 @@
 //! again in the new child when next ticked; one that was RUNNING when its process died
 //! fails once, since its progress is gone.
 //!
-//! Services stay in the host: an isolated plugin's nodes reach the host's Robot, Camera
-//! and ForceTorque services through proxies ([`services`]); plugin-defined interfaces
-//! are not passed through, an isolated plugin cannot provide services (the
-//! config refuses them), and spans are not carried (log events are).
+//! Services cross both ways ([`services`]): an isolated plugin's nodes reach the host's
+//! Robot, Camera and ForceTorque services through proxies, and the services an isolated
+//! plugin provides run in its child, where its own nodes use them directly (any
+//! interface), while the host and other plugins reach its Robot, Camera and
+//! ForceTorque services through host-side proxies ([`ProvidedLink`]). Calls into them
+//! have a pipe pair and a thread of the child of their own, so a Robot's `stop` is
+//! answered while one of the plugin's ticks hangs. A call the child does not answer
+//! within the plugin's timeout kills it; a dead child's calls fail with what happened,
+//! and the next call starts a fresh child, which creates the services again with their
+//! configuration. A Robot whose process died counts as stopped (its `stop` succeeds:
+//! nothing of it runs), and the first call after a restart is refused, so a node that
+//! was watching a motion never takes the new instance's state for the old motion's.
+//! A plugin-defined interface cannot be proxied (the host does not know its table): a
+//! host or other plugin's lookup of one is answered false, with the reason logged.
+//! Spans are not carried (log events are).
 
 mod child;
 mod services;
 mod shm;
 mod wire;
 
+use std::fs::File;
 use std::io::ErrorKind;
-use std::os::fd::AsRawFd;
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -43,6 +56,7 @@ use shm::Shm;
 use wire::{Arena, In, Out};
 
 pub use child::main as child_main;
+pub(crate) use services::destroy_proxy;
 
 /// The child program's name; found next to the running executable (see [`program`]).
 pub const PROGRAM: &str = "tines-plugin-host";
@@ -128,7 +142,34 @@ pub struct Isolated {
     services: Arc<Mutex<Option<std::sync::Weak<crate::services::ServiceTable>>>>,
     /// Where camera frames cross, written by the service thread.
     service_shm: Arc<Shm>,
+    /// Where camera frames of the services the child provides cross, written by it.
+    provided_shm: Shm,
+    /// The pipes for calls into the services the child provides (none while no child
+    /// runs). Locked apart from `inner`, so that a hung tick does not block them.
+    calls: Mutex<Option<Calls>>,
     inner: Mutex<Inner>,
+}
+
+/// One child's pipes for calls into its services.
+struct Calls {
+    generation: u64,
+    tx: File,
+    rx: File,
+    buf: Vec<u8>,
+    /// The child, as a pidfd: killed without racing its reaping.
+    pidfd: Option<OwnedFd>,
+}
+
+/// A service the child provides: made again, with its configuration, in every child.
+struct ProvidedService {
+    id: u64,
+    index: u32,
+    name: String,
+    config: String,
+    base_dir: String,
+    start: bool,
+    /// The child generation it exists in (0: none; its creation failed there).
+    created_in: AtomicU64,
 }
 
 struct Inner {
@@ -138,6 +179,8 @@ struct Inner {
     next_id: u64,
     shm: Shm,
     restarts: u64,
+    /// The services the child provides, in creation order.
+    provided: Vec<Arc<ProvidedService>>,
 }
 
 struct Proc {
@@ -200,6 +243,11 @@ impl Isolated {
         let (req_r, req_w) = pipe().map_err(Fault::Died)?;
         let (rep_r, rep_w) = pipe().map_err(Fault::Died)?;
         let (child_req, child_rep) = (req_w.as_raw_fd(), rep_r.as_raw_fd());
+        // The pipes for the host's calls into the services the child provides.
+        let (calls_r, calls_w) = pipe().map_err(Fault::Died)?;
+        let (answers_r, answers_w) = pipe().map_err(Fault::Died)?;
+        let (child_calls, child_answers) = (calls_r.as_raw_fd(), answers_w.as_raw_fd());
+        let provided_shm_fd = self.provided_shm.raw_fd();
         let mut cmd = Command::new(&self.program);
         cmd.stdin(Stdio::piped())
             .stdout(Stdio::piped())
@@ -208,11 +256,16 @@ impl Isolated {
         unsafe {
             cmd.pre_exec(move || {
                 // Out of the way first, so that placing one cannot overwrite another.
-                let mut high = [0; 4];
-                for (h, fd) in high
-                    .iter_mut()
-                    .zip([shm_fd, child_req, child_rep, service_shm_fd])
-                {
+                let mut high = [0; 7];
+                for (h, fd) in high.iter_mut().zip([
+                    shm_fd,
+                    child_req,
+                    child_rep,
+                    service_shm_fd,
+                    child_calls,
+                    child_answers,
+                    provided_shm_fd,
+                ]) {
                     *h = libc::fcntl(fd, libc::F_DUPFD_CLOEXEC, 10);
                     if *h < 0 {
                         return Err(std::io::Error::last_os_error());
@@ -223,6 +276,9 @@ impl Isolated {
                     services::CHILD_REQUESTS_FD,
                     services::CHILD_REPLIES_FD,
                     shm::CHILD_SERVICE_FD,
+                    services::CHILD_PROVIDED_CALLS_FD,
+                    services::CHILD_PROVIDED_REPLIES_FD,
+                    shm::CHILD_PROVIDED_FD,
                 ]) {
                     if libc::dup2(*h, at) < 0 {
                         return Err(std::io::Error::last_os_error());
@@ -239,7 +295,12 @@ impl Isolated {
             .map_err(|e| Fault::Died(format!("cannot start {}: {e}", self.program.display())))?;
         // The child's ends are its own now; the host keeps the others, served by a thread
         // that ends when the child does.
-        drop((req_w, rep_r));
+        drop((req_w, rep_r, calls_r, answers_w));
+        // SAFETY: pidfd_open on our own child, which is not reaped before `Proc` goes;
+        // the result is checked.
+        let pidfd = unsafe { libc::syscall(libc::SYS_pidfd_open, child.id() as libc::pid_t, 0) };
+        // SAFETY: a fresh descriptor from pidfd_open, ours.
+        let pidfd = (pidfd >= 0).then(|| unsafe { OwnedFd::from_raw_fd(pidfd as i32) });
         services::serve(
             req_r.into(),
             rep_w.into(),
@@ -256,10 +317,50 @@ impl Isolated {
             buf: Vec::new(),
         });
         inner.generation += 1;
+        *self.lock_calls() = Some(Calls {
+            generation: inner.generation,
+            tx: File::from(calls_w),
+            rx: File::from(answers_r),
+            buf: Vec::new(),
+            pidfd,
+        });
         let mut o = Out::new(wire::LOAD);
         o.str(&self.path.display().to_string());
         let reply = self.request(inner, &o.buf, self.load_timeout, "loading")?;
+        // A fresh child makes the plugin's services again, in order, before anything
+        // else runs in it.
+        for svc in inner.provided.clone() {
+            svc.created_in.store(0, Ordering::Release);
+            match self.create_in_child(inner, &svc) {
+                Ok(()) => {}
+                Err(Fault::Refused(m)) => tracing::error!(
+                    "isolated plugin `{}`: service `{}` could not be made again in its new process: {m}",
+                    self.name(),
+                    svc.name
+                ),
+                Err(died) => return Err(died),
+            }
+        }
         Ok(reply)
+    }
+
+    fn lock_calls(&self) -> MutexGuard<'_, Option<Calls>> {
+        self.calls.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Makes `svc` in the current child.
+    fn create_in_child(&self, inner: &mut Inner, svc: &ProvidedService) -> Result<(), Fault> {
+        let mut o = Out::new(wire::CREATE_SERVICE);
+        o.u64(svc.id)
+            .u32(svc.index)
+            .str(&svc.name)
+            .str(&svc.config)
+            .str(&svc.base_dir)
+            .u8(svc.start as u8);
+        let during = format!("the creation of service `{}`", svc.name);
+        self.request(inner, &o.buf, self.load_timeout, &during)?;
+        svc.created_in.store(inner.generation, Ordering::Release);
+        Ok(())
     }
 
     /// Sends one request and waits up to `timeout` for its reply, whose log records are
@@ -334,6 +435,10 @@ impl Isolated {
         let Some(mut p) = inner.proc.take() else {
             return "was gone".into();
         };
+        // Its service calls end with it (a call in flight sees its pipe close).
+        if let Ok(mut calls) = self.calls.try_lock() {
+            *calls = None;
+        }
         let hung = matches!(e, ReadError::Timeout);
         if hung {
             let _ = p.child.kill();
@@ -410,14 +515,23 @@ enum ReadError {
 
 /// Reads one frame from the child, waiting at most until `deadline`.
 fn read_reply(p: &mut Proc, deadline: Instant) -> Result<Vec<u8>, ReadError> {
-    use std::io::Read;
+    read_frame_until(&mut p.rx, &mut p.buf, deadline)
+}
+
+/// Reads one frame from `rx` (bytes read ahead are kept in `buf`), waiting at most until
+/// `deadline`.
+fn read_frame_until(
+    rx: &mut (impl std::io::Read + AsRawFd),
+    buf: &mut Vec<u8>,
+    deadline: Instant,
+) -> Result<Vec<u8>, ReadError> {
     loop {
-        if p.buf.len() >= 4 {
-            let len = wire::frame_len(p.buf[..4].try_into().unwrap_or_default())
-                .map_err(ReadError::Io)?;
-            if p.buf.len() >= 4 + len {
-                let frame = p.buf[4..4 + len].to_vec();
-                p.buf.drain(..4 + len);
+        if buf.len() >= 4 {
+            let len =
+                wire::frame_len(buf[..4].try_into().unwrap_or_default()).map_err(ReadError::Io)?;
+            if buf.len() >= 4 + len {
+                let frame = buf[4..4 + len].to_vec();
+                buf.drain(..4 + len);
                 return Ok(frame);
             }
         }
@@ -426,7 +540,7 @@ fn read_reply(p: &mut Proc, deadline: Instant) -> Result<Vec<u8>, ReadError> {
             return Err(ReadError::Timeout);
         }
         let mut pfd = libc::pollfd {
-            fd: p.rx.as_raw_fd(),
+            fd: rx.as_raw_fd(),
             events: libc::POLLIN,
             revents: 0,
         };
@@ -444,9 +558,9 @@ fn read_reply(p: &mut Proc, deadline: Instant) -> Result<Vec<u8>, ReadError> {
             continue;
         }
         let mut chunk = [0u8; 64 * 1024];
-        match p.rx.read(&mut chunk) {
+        match rx.read(&mut chunk) {
             Ok(0) => return Err(ReadError::Eof),
-            Ok(k) => p.buf.extend_from_slice(&chunk[..k]),
+            Ok(k) => buf.extend_from_slice(&chunk[..k]),
             Err(e) if e.kind() == ErrorKind::Interrupted => {}
             Err(e) => return Err(ReadError::Io(e)),
         }
@@ -470,15 +584,18 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
         load_timeout: iso.load_timeout.max(iso.timeout),
         services: Arc::new(Mutex::new(None)),
         service_shm: Arc::new(Shm::create().map_err(|e| format!("{shown}: {e}"))?),
+        provided_shm: Shm::create().map_err(|e| format!("{shown}: {e}"))?,
+        calls: Mutex::new(None),
         inner: Mutex::new(Inner {
             proc: None,
             generation: 0,
             next_id: 1,
             shm,
             restarts: 0,
+            provided: Vec::new(),
         }),
     });
-    let (name, version, specs, services) = {
+    let (name, version, specs, services, enums) = {
         let mut inner = isolated.lock();
         let body = match isolated.spawn(&mut inner) {
             Ok(b) => b,
@@ -512,13 +629,17 @@ pub(crate) fn open(path: &Path, iso: Isolation) -> Result<Plugin, String> {
                 raw: std::ptr::null(),
             })
             .collect(),
-        // The child does not pass its enum table over (yet): an isolated plugin's enums
-        // are not registered.
-        enums: Vec::new(),
+        enums,
     })
 }
 
-type Loaded = (String, String, Vec<NodeSpec>, Vec<(String, String, String)>);
+type Loaded = (
+    String,
+    String,
+    Vec<NodeSpec>,
+    Vec<(String, String, String)>,
+    Vec<(String, i64)>,
+);
 
 fn parse_loaded(body: &[u8], shm: &Shm) -> Result<Loaded, String> {
     let mut r = In::new(&body[1..]);
@@ -569,7 +690,12 @@ fn parse_loaded(body: &[u8], shm: &Shm) -> Result<Loaded, String> {
     for _ in 0..ns {
         services.push((r.str()?, r.str()?, r.str()?));
     }
-    Ok((name, version, specs, services))
+    let ne = r.u32()?;
+    let mut enums = Vec::new();
+    for _ in 0..ne {
+        enums.push((r.str()?, r.u64()? as i64));
+    }
+    Ok((name, version, specs, services, enums))
 }
 
 /// The engine factory for node type `index` of an isolated plugin.
@@ -795,4 +921,206 @@ pub(crate) fn probe(path: &Path) -> Result<(), String> {
         },
     )
     .map(drop)
+}
+
+impl Isolated {
+    /// Makes service type `index` as `name` in the child (or only declares it there, when
+    /// `start` is false) and returns what the host's service table holds for it: a proxy
+    /// for a Robot, Camera or ForceTorque; `None` for a plugin-defined interface, which
+    /// only the plugin's own nodes can use.
+    pub(crate) fn create_service(
+        self: &Arc<Self>,
+        index: u32,
+        name: &str,
+        interface: &str,
+        config: String,
+        base_dir: &Path,
+        start: bool,
+    ) -> Result<Option<abi::tines_service_ref>, String> {
+        let mut inner = self.lock();
+        let svc = Arc::new(ProvidedService {
+            id: inner.next_id,
+            index,
+            name: name.to_string(),
+            config,
+            base_dir: crate::discovery::absolute(base_dir).display().to_string(),
+            start,
+            created_in: AtomicU64::new(0),
+        });
+        inner.next_id += 1;
+        if inner.proc.is_none() {
+            self.spawn(&mut inner).map_err(|f| match f {
+                Fault::Refused(m) => m,
+                Fault::Died(m) => self.fault_message(&m),
+            })?;
+        }
+        self.create_in_child(&mut inner, &svc)
+            .map_err(|f| match f {
+                Fault::Refused(m) => m,
+                Fault::Died(m) => self.fault_message(&m),
+            })?;
+        let generation = inner.generation;
+        inner.provided.push(svc.clone());
+        drop(inner);
+        if !services::proxied(interface) {
+            return Ok(None);
+        }
+        if !start {
+            // Checks only: the host's "not started" table, as for an in-process service.
+            return Ok(crate::services::unstarted_vtable(interface).map(|vtable| {
+                abi::tines_service_ref {
+                    vtable,
+                    handle: std::ptr::null_mut(),
+                }
+            }));
+        }
+        let link = ProvidedLink {
+            plugin: self.clone(),
+            service: svc,
+            seen: AtomicU64::new(generation),
+        };
+        Ok(Some(services::proxy_ref(name, interface, Arc::new(link))))
+    }
+
+    /// Replaces a child whose service calls failed (generation `dead`), unless that
+    /// happened already; the services are made again in the new one.
+    /// Returns the generation running now.
+    fn restart_after(&self, dead: u64) -> Result<u64, String> {
+        let mut inner = self.lock();
+        if inner.generation == dead && inner.proc.is_some() {
+            inner.proc = None;
+            inner.restarts += 1;
+        }
+        if inner.proc.is_none() {
+            self.spawn(&mut inner).map_err(|f| match f {
+                Fault::Died(m) | Fault::Refused(m) => m,
+            })?;
+        }
+        Ok(inner.generation)
+    }
+}
+
+/// The host's way into one service an isolated plugin provides.
+struct ProvidedLink {
+    plugin: Arc<Isolated>,
+    service: Arc<ProvidedService>,
+    /// The child generation whose instance the callers have been talking to.
+    seen: AtomicU64,
+}
+
+impl ProvidedLink {
+    fn who(&self) -> String {
+        format!(
+            "service `{}` of isolated plugin `{}` ({})",
+            self.service.name,
+            self.plugin.name(),
+            self.plugin.path.display()
+        )
+    }
+}
+
+impl services::Link for ProvidedLink {
+    fn roundtrip(&self, msg: &[u8], then: &mut services::ReplyFn<'_>) -> Result<(), String> {
+        let stop = services::is_stop(msg);
+        let seen = self.seen.load(Ordering::Acquire);
+        let mut calls = self.plugin.lock_calls();
+        let live = calls.as_ref().map(|c| c.generation);
+        let created = self.service.created_in.load(Ordering::Acquire);
+        match live {
+            Some(g) if g == seen && created == g => {}
+            _ if stop => {
+                // Its process is gone, or was replaced: nothing of that instance moves.
+                return Ok(());
+            }
+            Some(g) if created == g => {
+                // A new process made the service again: its first call is refused, so a
+                // caller that watched a motion of the old one is not misled.
+                self.seen.store(g, Ordering::Release);
+                return Err(format!(
+                    "{}: its process was restarted and the service made again; what the old instance was doing is lost",
+                    self.who()
+                ));
+            }
+            Some(g) => {
+                return Err(format!(
+                    "{}: it could not be made again in the plugin's new process (generation {g}); see the log",
+                    self.who()
+                ));
+            }
+            None => {
+                drop(calls);
+                let why = match self.plugin.restart_after(seen) {
+                    Ok(g) => {
+                        // This refusal is the one a restart owes its callers.
+                        self.seen.store(g, Ordering::Release);
+                        "a fresh one was started and the service made again"
+                    }
+                    Err(_) => "a fresh one could not be started",
+                };
+                return Err(format!(
+                    "{}: its process is gone; {why}; this call is refused, since what the old instance was doing is lost",
+                    self.who()
+                ));
+            }
+        }
+        let Some(c) = calls.as_mut() else {
+            return Err(format!("{}: its process is gone", self.who()));
+        };
+        // A read may wait for samples as long as it asked, on top of the plugin's timeout.
+        let wait = services::read_wait(msg).unwrap_or(0.0).min(3600.0);
+        let timeout = self.plugin.timeout + Duration::from_secs_f64(wait);
+        let sent = wire::write_frame(&mut c.tx, msg);
+        let got = match sent {
+            Ok(()) => read_frame_until(&mut c.rx, &mut c.buf, Instant::now() + timeout),
+            Err(e) => Err(ReadError::Io(e)),
+        };
+        match got {
+            Ok(reply) => then(services::split_reply(&reply)?, &self.plugin.provided_shm),
+            Err(e) => {
+                let hung = matches!(e, ReadError::Timeout);
+                if hung {
+                    if let Some(fd) = &c.pidfd {
+                        // SAFETY: pidfd_send_signal on our pidfd; no siginfo.
+                        unsafe {
+                            libc::syscall(
+                                libc::SYS_pidfd_send_signal,
+                                fd.as_raw_fd(),
+                                libc::SIGKILL,
+                                std::ptr::null::<libc::siginfo_t>(),
+                                0,
+                            )
+                        };
+                    }
+                }
+                *calls = None;
+                let what = if hung {
+                    format!(
+                        "did not answer within {} ms and was killed",
+                        timeout.as_millis()
+                    )
+                } else {
+                    "died".to_string()
+                };
+                Err(format!(
+                    "{}: its process {what} during the call; a fresh one is started for the next call",
+                    self.who()
+                ))
+            }
+        }
+    }
+}
+
+impl Drop for ProvidedLink {
+    fn drop(&mut self) {
+        let mut inner = self.plugin.lock();
+        inner.provided.retain(|s| s.id != self.service.id);
+        if self.service.created_in.load(Ordering::Acquire) != inner.generation {
+            return;
+        }
+        let mut o = Out::new(wire::DESTROY_SERVICE);
+        o.u64(self.service.id);
+        if let Some(tx) = inner.proc.as_mut().and_then(|p| p.tx.as_mut()) {
+            let _ = wire::write_frame(tx, &o.buf);
+        }
+    }
 }

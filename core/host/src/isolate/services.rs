@@ -1,5 +1,7 @@
-//! Services for an isolated plugin's nodes: the host's Robot and ForceTorque services,
-//! reached from the child through a second pipe pair that a host thread serves.
+//! Services across the process boundary, both ways: the host's Robot, Camera and
+//! ForceTorque services for an isolated plugin's nodes (a second pipe pair that a host
+//! thread serves), and the services an isolated plugin provides, for the host (a third
+//! pipe pair that a thread of the child serves, see [`serve_provided`]).
 //!
 //! Services live in the host (drivers hold sockets and threads there), and the ABI makes
 //! them thread-safe, so a thread of the host answers the child's calls at any time, from
@@ -8,7 +10,11 @@
 //! frames cross through a second shared region (the service thread writes a frame, the
 //! child copies it out before the call returns, so frames the plugin holds never move).
 //! Plugin-defined interfaces (tables the host cannot know) are not proxied:
-//! `get_service` answers false for them and logs why.
+//! `get_service` answers false for them and logs why. Within the child they need no
+//! proxy: a plugin's nodes find the services their own process provides directly.
+//!
+//! Both directions speak the same requests (an op code, the service's name, the
+//! arguments) and use the same proxy tables; a [`Link`] says where a proxy's calls go.
 
 use std::ffi::c_void;
 use std::fs::File;
@@ -23,6 +29,9 @@ use crate::services::ServiceTable;
 /// The child's ends, at these descriptor numbers.
 pub(crate) const CHILD_REQUESTS_FD: i32 = 4;
 pub(crate) const CHILD_REPLIES_FD: i32 = 5;
+/// The child's ends of the pipes for calls into the services it provides.
+pub(crate) const CHILD_PROVIDED_CALLS_FD: i32 = 7;
+pub(crate) const CHILD_PROVIDED_REPLIES_FD: i32 = 8;
 
 const LOOKUP: u8 = 1;
 const ROBOT_STATE: u8 = 2;
@@ -35,10 +44,26 @@ const FT_HEALTH: u8 = 8;
 const FT_RATE: u8 = 9;
 const CAMERA_CAPTURE: u8 = 10;
 
+/// Whether a request is a Robot's `stop` (which a service in a dead process has done).
+pub(crate) fn is_stop(msg: &[u8]) -> bool {
+    msg.first() == Some(&ROBOT_STOP)
+}
+
+/// Whether `msg` is an F/T read, and how long it may wait for samples.
+pub(crate) fn read_wait(msg: &[u8]) -> Option<f64> {
+    let mut r = In::new(msg);
+    if r.u8().ok()? != FT_READ {
+        return None;
+    }
+    r.str().ok()?;
+    r.u64().ok()?;
+    r.f64().ok().filter(|t| t.is_finite() && *t > 0.0)
+}
+
 /// Most F/T samples moved in one call.
 const MAX_SAMPLES: usize = 1 << 16;
 
-fn proxied(interface: &str) -> bool {
+pub(crate) fn proxied(interface: &str) -> bool {
     matches!(interface, "Robot" | "ForceTorque" | "Camera")
 }
 
@@ -60,7 +85,10 @@ pub(crate) fn serve(
                     .unwrap_or_else(|e| e.into_inner())
                     .as_ref()
                     .and_then(Weak::upgrade);
-                let reply = answer(&msg, table.as_deref(), &shm).unwrap_or_else(|e| {
+                let resolve = |name: &str, interface: &str| {
+                    table.as_deref().and_then(|t| t.get(name, interface))
+                };
+                let reply = answer(&msg, &resolve, &shm).unwrap_or_else(|e| {
                     let mut o = Out::new(1);
                     o.u8(0).str(&format!("bad service request: {e}"));
                     o
@@ -82,7 +110,38 @@ fn ok_or_error(o: &mut Out, ok: bool, error: abi::tines_str) {
     }
 }
 
-fn answer(msg: &[u8], table: Option<&ServiceTable>, shm: &Shm) -> Result<Out, String> {
+/// Serves the host's calls into the services this child provides, until the pipe
+/// closes; `resolve` finds them by name and interface. On its own thread, so a call
+/// (a Robot's `stop` above all) is answered while a node's tick hangs in the child.
+pub(crate) fn serve_provided(
+    mut requests: File,
+    mut replies: File,
+    shm: Shm,
+    resolve: fn(&str, &str) -> Option<abi::tines_service_ref>,
+) {
+    std::thread::Builder::new()
+        .name("tines-provided-services".into())
+        .spawn(move || {
+            while let Ok(msg) = wire::read_frame(&mut requests) {
+                let reply = answer(&msg, &resolve, &shm).unwrap_or_else(|e| {
+                    let mut o = Out::new(1);
+                    o.u8(0).str(&format!("bad service request: {e}"));
+                    o
+                });
+                if wire::write_frame(&mut replies, &reply.buf).is_err() {
+                    break;
+                }
+            }
+        })
+        .ok();
+}
+
+/// Runs one request against the service `resolve` finds; the reply, or why not.
+fn answer(
+    msg: &[u8],
+    resolve: &dyn Fn(&str, &str) -> Option<abi::tines_service_ref>,
+    shm: &Shm,
+) -> Result<Out, String> {
     let mut r = In::new(msg);
     let op = r.u8()?;
     let name = r.str()?;
@@ -92,7 +151,7 @@ fn answer(msg: &[u8], table: Option<&ServiceTable>, shm: &Shm) -> Result<Out, St
         CAMERA_CAPTURE => "Camera".to_string(),
         _ => "ForceTorque".to_string(),
     };
-    let found = table.and_then(|t| t.get(&name, &interface));
+    let found = resolve(&name, &interface);
     let mut o = Out::new(1);
     let Some(sref) = found else {
         o.u8(0).str(&format!(
@@ -292,33 +351,82 @@ pub(crate) fn child_init() -> Result<(), String> {
     Ok(())
 }
 
-/// One call to the host; the reply after its status byte, or the host's error.
-fn call(msg: &Out) -> Result<Vec<u8>, String> {
-    call_then(msg, |body, _| Ok(body.to_vec()))
+/// What a proxy does with a reply: reads the body (and frames in the region it names).
+pub(crate) type ReplyFn<'a> = dyn FnMut(&[u8], &Shm) -> Result<(), String> + 'a;
+
+/// Where a proxy's calls go: the other process, which runs the real service.
+pub(crate) trait Link: Send + Sync {
+    /// Sends `msg` and runs `then` on the reply after its status byte, while the frame
+    /// region still holds what the other side put there for it; or the other side's
+    /// error, or why there is no answer.
+    fn roundtrip(&self, msg: &[u8], then: &mut ReplyFn<'_>) -> Result<(), String>;
 }
 
-/// One call to the host, with `then` run on the reply while the frame region still holds
-/// what the host put there for it.
-fn call_then<R>(
-    msg: &Out,
-    then: impl FnOnce(&[u8], &Shm) -> Result<R, String>,
-) -> Result<R, String> {
-    let mut pipes = PIPES.lock().unwrap_or_else(|e| e.into_inner());
-    let (tx, rx, shm) = pipes.as_mut().ok_or("no service pipe")?;
-    wire::write_frame(tx, &msg.buf).map_err(|e| format!("the host is gone ({e})"))?;
-    let reply = wire::read_frame(rx).map_err(|e| format!("the host is gone ({e})"))?;
-    let mut r = In::new(&reply);
+/// The reply after its status byte, or the other side's error.
+pub(crate) fn split_reply(reply: &[u8]) -> Result<&[u8], String> {
+    let mut r = In::new(reply);
     let _tag = r.u8()?;
     if r.u8()? == 1 {
-        then(&reply[r.at()..], shm)
+        Ok(&reply[r.at()..])
     } else {
         Err(r.str()?)
     }
 }
 
-/// A proxy's handle: which service it stands for.
-struct Proxy {
+/// The child's link to the host's services.
+struct ToHost;
+
+impl Link for ToHost {
+    fn roundtrip(&self, msg: &[u8], then: &mut ReplyFn<'_>) -> Result<(), String> {
+        let mut pipes = PIPES.lock().unwrap_or_else(|e| e.into_inner());
+        let (tx, rx, shm) = pipes.as_mut().ok_or("no service pipe")?;
+        wire::write_frame(tx, msg).map_err(|e| format!("the host is gone ({e})"))?;
+        let reply = wire::read_frame(rx).map_err(|e| format!("the host is gone ({e})"))?;
+        then(split_reply(&reply)?, shm)
+    }
+}
+
+/// A proxy's handle: which service it stands for, and where its calls go.
+pub(crate) struct Proxy {
     name: String,
+    link: Arc<dyn Link>,
+}
+
+/// One call through the proxy `h`; the reply after its status byte.
+unsafe fn call(h: *mut c_void, msg: &Out) -> Result<Vec<u8>, String> {
+    let mut body = Vec::new();
+    proxy(h).link.roundtrip(&msg.buf, &mut |b, _| {
+        body = b.to_vec();
+        Ok(())
+    })?;
+    Ok(body)
+}
+
+/// A proxy table and handle for service `name` of `interface` (Robot, Camera or
+/// ForceTorque) whose calls go through `link`; freed by [`destroy_proxy`].
+pub(crate) fn proxy_ref(
+    name: &str,
+    interface: &str,
+    link: Arc<dyn Link>,
+) -> abi::tines_service_ref {
+    let handle = Box::into_raw(Box::new(Proxy {
+        name: name.into(),
+        link,
+    }))
+    .cast::<c_void>();
+    let vtable: *const c_void = match interface {
+        "Robot" => std::ptr::from_ref(&ROBOT_PROXY).cast(),
+        "Camera" => std::ptr::from_ref(&CAMERA_PROXY).cast(),
+        _ => std::ptr::from_ref(&FT_PROXY).cast(),
+    };
+    abi::tines_service_ref { vtable, handle }
+}
+
+/// Frees a proxy made by [`proxy_ref`] (a service table's `destroy`).
+pub(crate) unsafe extern "C" fn destroy_proxy(h: *mut c_void) {
+    if !h.is_null() {
+        drop(Box::from_raw(h.cast::<Proxy>()));
+    }
 }
 
 /// The child's `get_service`: a proxy for a Robot or ForceTorque the host has.
@@ -328,20 +436,18 @@ pub(crate) fn lookup(name: &str, interface: &str) -> Result<abi::tines_service_r
     }
     let mut o = Out::new(LOOKUP);
     o.str(name).str(interface);
-    call(&o)?;
+    ToHost.roundtrip(&o.buf, &mut |_, _| Ok(()))?;
     // One proxy per lookup, kept for the process's life: a plugin may hold the reference
     // anywhere, and lookups happen when nodes are created, not per tick.
-    let handle = Box::into_raw(Box::new(Proxy { name: name.into() })).cast::<c_void>();
-    let vtable: *const c_void = match interface {
-        "Robot" => std::ptr::from_ref(&ROBOT_PROXY).cast(),
-        "Camera" => std::ptr::from_ref(&CAMERA_PROXY).cast(),
-        _ => std::ptr::from_ref(&FT_PROXY).cast(),
-    };
-    Ok(abi::tines_service_ref { vtable, handle })
+    Ok(proxy_ref(name, interface, Arc::new(ToHost)))
+}
+
+unsafe fn proxy<'a>(h: *mut c_void) -> &'a Proxy {
+    &*(h as *const Proxy)
 }
 
 unsafe fn proxy_name<'a>(h: *mut c_void) -> &'a str {
-    &(*(h as *const Proxy)).name
+    &proxy(h).name
 }
 
 /// Finishes a proxied call: true, or false with `*error` pointing at the message.
@@ -368,7 +474,7 @@ unsafe extern "C" fn robot_state(
 ) -> bool {
     let mut o = Out::new(ROBOT_STATE);
     o.str(proxy_name(h));
-    let Some(body) = done(call(&o), error) else {
+    let Some(body) = done(call(h, &o), error) else {
         return false;
     };
     match (get_state(&mut In::new(&body)), out.as_mut()) {
@@ -396,7 +502,7 @@ unsafe extern "C" fn robot_move_to(
     o.str(proxy_name(h));
     put_pose(&mut o, target);
     o.f64(max_speed).f64(max_angular_speed).f64(force_limit);
-    done(call(&o), error).is_some()
+    done(call(h, &o), error).is_some()
 }
 
 unsafe extern "C" fn robot_move_velocity(
@@ -420,13 +526,13 @@ unsafe extern "C" fn robot_move_velocity(
         .f64(pitch_rate)
         .f64(duration)
         .f64(force_limit);
-    done(call(&o), error).is_some()
+    done(call(h, &o), error).is_some()
 }
 
 unsafe extern "C" fn robot_stop(h: *mut c_void, error: *mut abi::tines_str) -> bool {
     let mut o = Out::new(ROBOT_STOP);
     o.str(proxy_name(h));
-    done(call(&o), error).is_some()
+    done(call(h, &o), error).is_some()
 }
 
 unsafe extern "C" fn ft_read(
@@ -440,7 +546,7 @@ unsafe extern "C" fn ft_read(
     }
     let mut o = Out::new(FT_READ);
     o.str(proxy_name(h)).u64(capacity as u64).f64(timeout);
-    let Ok(body) = call(&o) else { return 0 };
+    let Ok(body) = call(h, &o) else { return 0 };
     let mut r = In::new(&body);
     let n = (r.u32().unwrap_or(0) as usize).min(capacity);
     for i in 0..n {
@@ -460,7 +566,7 @@ unsafe extern "C" fn ft_read(
 unsafe extern "C" fn ft_tare(h: *mut c_void, error: *mut abi::tines_str) -> bool {
     let mut o = Out::new(FT_TARE);
     o.str(proxy_name(h));
-    done(call(&o), error).is_some()
+    done(call(h, &o), error).is_some()
 }
 
 unsafe extern "C" fn ft_health(
@@ -469,7 +575,7 @@ unsafe extern "C" fn ft_health(
 ) -> abi::tines_ft_health {
     let mut o = Out::new(FT_HEALTH);
     o.str(proxy_name(h));
-    match done(call(&o), detail) {
+    match done(call(h, &o), detail) {
         Some(body) => {
             let mut r = In::new(&body);
             let h = r.u32().unwrap_or(abi::TINES_FT_FAULT);
@@ -484,7 +590,7 @@ unsafe extern "C" fn ft_health(
 unsafe extern "C" fn ft_rate(h: *mut c_void) -> f64 {
     let mut o = Out::new(FT_RATE);
     o.str(proxy_name(h));
-    call(&o)
+    call(h, &o)
         .ok()
         .and_then(|b| In::new(&b).f64().ok())
         .unwrap_or(0.0)
@@ -544,7 +650,8 @@ unsafe extern "C" fn camera_capture(
     };
     let mut o = Out::new(CAMERA_CAPTURE);
     o.str(proxy_name(h));
-    let got = call_then(&o, |body, shm| {
+    let mut got = None;
+    let sent = proxy(h).link.roundtrip(&o.buf, &mut |body, shm| {
         let mut r = In::new(body);
         let stamp = r.f64()?;
         let intrinsics = abi::tines_intrinsics {
@@ -575,8 +682,10 @@ unsafe extern "C" fn camera_capture(
             depth: depth_bytes,
             depth_shape,
         });
-        Ok((stamp, intrinsics, x, rgb, depth, held))
+        got = Some((stamp, intrinsics, x, rgb, depth, held));
+        Ok(())
     });
+    let got = sent.and_then(|()| got.ok_or_else(|| "no frame in the reply".to_string()));
     let Some((stamp, intrinsics, x, rgb, depth, held)) = done_with(got, error) else {
         return false;
     };

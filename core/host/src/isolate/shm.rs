@@ -13,6 +13,8 @@ pub(crate) const WINDOW: usize = 1 << 32;
 /// The descriptor numbers a child finds the tensor region and the service region at.
 pub(crate) const CHILD_FD: RawFd = 3;
 pub(crate) const CHILD_SERVICE_FD: RawFd = 6;
+/// Where the child puts camera frames of the services it provides, for the host.
+pub(crate) const CHILD_PROVIDED_FD: RawFd = 9;
 
 pub(crate) struct Shm {
     fd: OwnedFd,

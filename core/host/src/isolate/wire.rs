@@ -12,6 +12,11 @@
 //! | TICK    | id, now, output offset, inputs                | DONE (status, outputs)      |
 //! | HALT    | id, now, output offset, inputs                | DONE                        |
 //! | DESTROY | id                                            | none                        |
+//! | CREATE_SERVICE | id, service type index, name, config JSON, base dir, start | CREATED or ERROR |
+//! | DESTROY_SERVICE | id                                   | none                        |
+//!
+//! Calls into a provided service's functions do not use this pipe: they go over a pipe
+//! pair of their own (see `services`), so that they are answered while a tick hangs.
 //!
 //! Every reply starts with the log records the plugin emitted since the last reply.
 
@@ -26,6 +31,8 @@ pub(crate) const CREATE: u8 = 2;
 pub(crate) const TICK: u8 = 3;
 pub(crate) const HALT: u8 = 4;
 pub(crate) const DESTROY: u8 = 5;
+pub(crate) const CREATE_SERVICE: u8 = 6;
+pub(crate) const DESTROY_SERVICE: u8 = 7;
 
 pub(crate) const LOADED: u8 = 1;
 pub(crate) const ERROR: u8 = 2;
