@@ -818,3 +818,75 @@ fn checks_open_no_service() {
     assert!(record.exists(), "a started world opens its record");
     drop(s);
 }
+
+/// Every shipped tree and config, cut short at many lengths and with bytes flipped (a
+/// copy interrupted mid-write, a bad disk, an editor's crash): each load either succeeds
+/// or gives diagnostics that name the file and a line and column inside it. None panics.
+#[test]
+fn truncated_and_corrupted_shipped_files_give_placed_errors() {
+    let root = tines_tests::workspace_root();
+    let mut files: Vec<std::path::PathBuf> = ["trees", "trees/common", "config"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    let dir = tines_tests::scratch_dir("corrupt");
+    let mut x = 0x2545_f491_4f6c_dd1d_u64;
+    let mut loads = 0;
+    for f in &files {
+        let text = std::fs::read(f).unwrap();
+        let is_config = f.parent().unwrap().ends_with("config");
+        let mut variants: Vec<Vec<u8>> = (1..24)
+            .map(|k| text[..text.len() * k / 24].to_vec())
+            .collect();
+        for _ in 0..8 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let mut v = text.clone();
+            for j in 0..3 {
+                let at = (x >> (j * 16)) as usize % v.len();
+                v[at] ^= 1 << (x >> (48 + j)) % 8;
+            }
+            variants.push(v);
+        }
+        for v in variants {
+            // Same folder layout as the original, so includes resolve alike.
+            let copy = dir.join(f.file_name().unwrap());
+            std::fs::write(&copy, &v).unwrap();
+            let lines = (v.split(|b| *b == b'\n').count() + 1) as u32;
+            let diags = std::panic::catch_unwind(|| {
+                if is_config {
+                    tines_host::Config::load(&copy).err().map(|e| e.diagnostics)
+                } else {
+                    let s = Script::new();
+                    TreeSource::read(&copy)
+                        .compile(&registry(&s))
+                        .err()
+                        .map(|e| e.diagnostics)
+                }
+            })
+            .unwrap_or_else(|_| {
+                panic!(
+                    "{} panicked on {:?}",
+                    f.display(),
+                    String::from_utf8_lossy(&v)
+                )
+            });
+            loads += 1;
+            for d in diags.unwrap_or_default() {
+                assert!(!d.file.as_os_str().is_empty(), "a file is named: {d}");
+                if d.file == copy {
+                    assert!(
+                        d.line >= 1 && d.line <= lines && d.col >= 1,
+                        "placed inside the file ({lines} lines): {d}"
+                    );
+                }
+            }
+        }
+    }
+    assert!(loads > 200, "{loads}");
+}
