@@ -849,7 +849,7 @@ fn truncated_and_corrupted_shipped_files_give_placed_errors() {
             let mut v = text.clone();
             for j in 0..3 {
                 let at = (x >> (j * 16)) as usize % v.len();
-                v[at] ^= 1 << (x >> (48 + j)) % 8;
+                v[at] ^= 1 << ((x >> (48 + j)) % 8);
             }
             variants.push(v);
         }

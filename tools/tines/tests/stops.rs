@@ -354,3 +354,81 @@ fn validate_nodes_and_plugins_do_not_create_services() {
         "{stderr}"
     );
 }
+
+/// Three RUNNING leaves at three depths under a Parallel.
+const THREE: &str = "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - NeedsRobot: {}\n      - Parallel:\n          success_count: -1\n          children:\n            - Sleep: {msec: 600000}\n            - Sequence:\n                - AlwaysSuccess\n                - Sleep: {msec: 600000}\n            - Timeout:\n                msec: 600000\n                child:\n                  Sleep: {msec: 600000}\n";
+
+/// SIGTERM, SIGHUP and SIGINT each halt all three running leaves, every node before its
+/// parent, tell the robot to stop, and make the Net F/T driver send stop-streaming to
+/// the sensor before the process exits (a UDP stream outlives a process that forgets).
+#[test]
+fn a_signal_halts_every_running_node_deepest_first_and_stops_the_drivers() {
+    use tines_netft::fake::{FakeConfig, FakeNetFt};
+    let tree = write("three.yaml", THREE);
+    let netft = plugin_dir().join(format!(
+        "{}tines_netft{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    ));
+    for (sig, code) in [("TERM", 143), ("HUP", 129), ("INT", 130)] {
+        let fake = FakeNetFt::spawn(FakeConfig::default().with_rate(500.0));
+        let cfg = write(
+            &format!("netft-{sig}.yaml"),
+            &format!(
+                "plugins: [test_plugin, {:?}]\nservices:\n  robot: {{type: FakeRobot}}\n  ft:\n    type: NetFt\n    config: {{address: \"{}\"}}\n",
+                netft.display().to_string(),
+                fake.addr()
+            ),
+        );
+        let child = spawn(&["--rate", "100", "--log", "tines=debug"], &tree, &cfg);
+        let until = Instant::now() + Duration::from_secs(20);
+        while !fake.stats().streaming && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(
+            fake.stats().streaming,
+            "SIG{sig}: the sensor streams to the run"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+        signal(&child, sig);
+        let (c, stdout, stderr) = finish(child, Duration::from_secs(20));
+        assert_eq!(c, code, "SIG{sig}: {stdout}{stderr}");
+        assert!(
+            stdout.contains(&format!("interrupted by SIG{sig}")),
+            "SIG{sig}: {stdout}"
+        );
+        // The engine logs each halt after the node's children were halted.
+        let halted: Vec<&str> = stderr
+            .lines()
+            .filter(|l| l.contains("halted") && l.contains("node="))
+            .filter_map(|l| l.split("node=").nth(1))
+            .map(|p| p.split_whitespace().next().unwrap_or(""))
+            .collect();
+        let sleeps = halted.iter().filter(|p| p.ends_with("/Sleep")).count();
+        assert_eq!(
+            sleeps, 3,
+            "SIG{sig}: all three running leaves: {halted:?}\n{stderr}"
+        );
+        for (i, a) in halted.iter().enumerate() {
+            for b in &halted[i + 1..] {
+                assert!(
+                    !b.starts_with(&format!("{a}/")),
+                    "SIG{sig}: {a} halted before its descendant {b}: {halted:?}"
+                );
+            }
+        }
+        assert!(
+            halted.contains(&"t/Sequence[1]/Parallel"),
+            "SIG{sig}: the parent too: {halted:?}"
+        );
+        assert!(stderr.contains("FakeRobot: stop"), "SIG{sig}: {stderr}");
+        let until = Instant::now() + Duration::from_secs(2);
+        while fake.stats().streaming && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(
+            !fake.stats().streaming,
+            "SIG{sig}: the sensor was told to stop streaming"
+        );
+    }
+}
