@@ -44,10 +44,36 @@ pub struct ChromeGuard {
     _out: Arc<Mutex<ChromeWriter>>,
 }
 
+/// Creates `path` holding `head`, in one step as others see it: a kill at any moment
+/// leaves no file or a complete one, never an empty one (it is written beside `path`,
+/// then renamed over it). A path that exists and is not a regular file (a FIFO,
+/// `/dev/stdout`) is opened as it is.
+fn create_complete(path: &Path, head: &[u8]) -> std::io::Result<File> {
+    let special = std::fs::metadata(path).is_ok_and(|m| !m.is_file());
+    let Some(name) = path.file_name().filter(|_| !special) else {
+        let file = File::create(path)?;
+        file.write_all_at(head, 0)?;
+        return Ok(file);
+    };
+    let tmp = path.with_file_name(format!(
+        ".{}.{}.partial",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let file = File::create(&tmp)?;
+    if let Err(e) = file
+        .write_all_at(head, 0)
+        .and_then(|()| std::fs::rename(&tmp, path))
+    {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    Ok(file)
+}
+
 impl ChromeLayer {
     pub fn create(path: &Path) -> std::io::Result<(Self, ChromeGuard)> {
-        let file = File::create(path)?;
-        file.write_all_at(format!("{CHROME_HEAD}{CHROME_TRAILER}").as_bytes(), 0)?;
+        let file = create_complete(path, format!("{CHROME_HEAD}{CHROME_TRAILER}").as_bytes())?;
         let out = Arc::new(Mutex::new(ChromeWriter {
             file,
             at: CHROME_HEAD.len() as u64,

@@ -432,3 +432,45 @@ fn a_signal_halts_every_running_node_deepest_first_and_stops_the_drivers() {
         );
     }
 }
+
+/// Killed with -9 in its first 300 ms (while it starts, opens its traces, ticks its first
+/// ticks), a run leaves each trace file absent or parseable, never empty or cut.
+#[test]
+fn trace_files_are_absent_or_complete_after_kill_9_while_starting() {
+    let tree = write(
+        "busy2.yaml",
+        "trees:\n  t:\n    Repeat:\n      num_cycles: -1\n      child:\n        Sequence: [AlwaysSuccess: {}, Sleep: {msec: 1}]\n",
+    );
+    let mut found = 0;
+    for i in 0..15u64 {
+        let json = dir().join(format!("early{i}.jsonl"));
+        let chrome = dir().join(format!("early{i}.json"));
+        let child = tines()
+            .arg("run")
+            .arg(&tree)
+            .args(["--rate", "2000", "--trace-json"])
+            .arg(&json)
+            .arg("--trace-chrome")
+            .arg(&chrome)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(20 * i));
+        signal(&child, "KILL");
+        let _ = finish(child, Duration::from_secs(5));
+        if let Ok(text) = std::fs::read_to_string(&chrome) {
+            found += 1;
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .unwrap_or_else(|e| panic!("chrome trace killed at {} ms: {e}: {text:?}", 20 * i));
+            assert!(v["traceEvents"].is_array());
+        }
+        if let Ok(text) = std::fs::read_to_string(&json) {
+            for l in text.lines() {
+                serde_json::from_str::<serde_json::Value>(l)
+                    .unwrap_or_else(|e| panic!("json trace line: {e}: {l}"));
+            }
+        }
+    }
+    assert!(found > 0, "some runs got as far as opening their traces");
+}
