@@ -474,3 +474,31 @@ fn trace_files_are_absent_or_complete_after_kill_9_while_starting() {
     }
     assert!(found > 0, "some runs got as far as opening their traces");
 }
+
+/// The case: with a node whose tick never returns, the first Ctrl-C alone says
+/// what it does and ends the run (after the grace period), with the robot stopped.
+#[test]
+fn the_first_ctrl_c_ends_a_run_whose_tick_hangs() {
+    let tree = write("hang3.yaml", HANG);
+    let cfg = robot_config("");
+    let child = spawn(&["--tick-deadline", "600"], &tree, &cfg);
+    std::thread::sleep(Duration::from_millis(800));
+    let start = Instant::now();
+    signal(&child, "INT");
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(10));
+    assert_eq!(code, 130, "{stdout}{stderr}");
+    assert!(
+        start.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(
+        stderr.contains("SIGINT received: halting the running nodes"),
+        "the first Ctrl-C says what it does: {stderr}"
+    );
+    assert!(
+        stdout.contains("SIGINT received: `t/Sequence[1]/Hang` has not returned"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("FakeRobot: stop"), "{stderr}");
+}
