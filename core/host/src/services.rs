@@ -5,11 +5,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock, RwLock};
 use std::time::Instant;
 
-use libloading::Library;
 use tines_abi as abi;
 
 use crate::api::{with_session, HostInit, HOST_API};
-use crate::loader::PluginServiceType;
+use crate::loader::{LoadedLibrary, PluginServiceType};
 
 /// A service of a plugin-defined interface that runs in an isolated plugin's process:
 /// only that plugin's nodes can use it (its table cannot cross), so other lookups are
@@ -23,6 +22,8 @@ struct Elsewhere {
 struct Entry {
     name: String,
     interface: String,
+    interface_version: u32,
+    vtable_size: u32,
     type_name: String,
     plugin: String,
     vtable: *const c_void,
@@ -66,6 +67,8 @@ impl ServiceTable {
         self.clock.load(Ordering::Acquire) as f64 * 1e-9
     }
 
+    /// Service `name` if it implements `interface` (a core interface, whose version the
+    /// loader checked): the host's own proxies use this.
     pub(crate) fn get(&self, name: &str, interface: &str) -> Option<abi::tines_service_ref> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
         let found = e
@@ -102,6 +105,41 @@ impl ServiceTable {
             });
     }
 
+    /// Service `name`, if it implements `interface` at `version` with a table of
+    /// `vtable_size` bytes; otherwise why not, in the words a tree author needs. `None`
+    /// when no service has that name.
+    pub(crate) fn lookup(
+        &self,
+        name: &str,
+        interface: &str,
+        version: u32,
+        vtable_size: u32,
+    ) -> Option<Result<abi::tines_service_ref, String>> {
+        let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
+        let Some(s) = e.iter().find(|s| s.name == name) else {
+            let away = self.elsewhere.read().unwrap_or_else(|e| e.into_inner());
+            return away.iter().find(|a| a.name == name).map(|a| {
+                Err(format!(
+                    "service `{name}` ({}) runs in the process of isolated plugin `{}`: only that plugin's own nodes can use it (a plugin-defined interface's function table cannot cross processes; Robot, Camera and ForceTorque can)",
+                    a.interface, a.plugin
+                ))
+            });
+        };
+        Some(if s.interface != interface {
+            Err(format!(
+                "service `{name}` implements {}, not {interface}",
+                s.interface
+            ))
+        } else if s.interface_version != version || s.vtable_size != vtable_size {
+            Err(format!("service `{name}` (type {}) implements {interface} version {} with a {}-byte function table, but the caller was built for version {version} with {vtable_size} bytes: rebuild the two plugins against one tines", s.type_name, s.interface_version, s.vtable_size))
+        } else {
+            Ok(abi::tines_service_ref {
+                vtable: s.vtable,
+                handle: s.handle,
+            })
+        })
+    }
+
     /// (name, interface, type, plugin file) of every service.
     pub fn list(&self) -> Vec<(String, String, String, String)> {
         let e = self.entries.read().unwrap_or_else(|e| e.into_inner());
@@ -123,7 +161,7 @@ impl ServiceTable {
         self: &Arc<Self>,
         name: &str,
         ty: &PluginServiceType,
-        lib: Arc<Library>,
+        lib: Arc<LoadedLibrary>,
         plugin: &str,
         config_json: String,
         base_dir: &std::path::Path,
@@ -160,6 +198,8 @@ impl ServiceTable {
             .push(Entry {
                 name: name.into(),
                 interface: ty.interface.clone(),
+                interface_version: ty.interface_version,
+                vtable_size: ty.vtable_size,
                 type_name: ty.name.clone(),
                 plugin: plugin.into(),
                 vtable: raw.vtable,
@@ -185,9 +225,14 @@ impl ServiceTable {
         if entries.iter().any(|s| s.name == name) {
             return Err(format!("service `{name}` is configured twice"));
         }
+        // The proxies implement the core's interfaces at this build's versions.
+        let (interface_version, vtable_size) = crate::loader::standard_interface(&ty.interface)
+            .unwrap_or((ty.interface_version, ty.vtable_size));
         entries.push(Entry {
             name: name.into(),
             interface: ty.interface.clone(),
+            interface_version,
+            vtable_size,
             type_name: ty.name.clone(),
             plugin: plugin.into(),
             vtable: sref.vtable,
@@ -221,7 +266,7 @@ impl ServiceTable {
         &self,
         name: &str,
         ty: &PluginServiceType,
-        lib: Arc<Library>,
+        lib: Arc<LoadedLibrary>,
         plugin: &str,
     ) -> Result<(), String> {
         let mut entries = self.entries.write().unwrap_or_else(|e| e.into_inner());
@@ -234,6 +279,8 @@ impl ServiceTable {
         entries.push(Entry {
             name: name.into(),
             interface: ty.interface.clone(),
+            interface_version: ty.interface_version,
+            vtable_size: ty.vtable_size,
             type_name: ty.name.clone(),
             plugin: plugin.into(),
             vtable,

@@ -39,6 +39,8 @@
 #define LIT(s) { (s), sizeof(s) - 1 }
 
 static const tines_host_api *HOST;
+static const tines_interface ROBOT = TINES_ROBOT_INTERFACE;
+static const tines_interface CAMERA = TINES_CAMERA_INTERFACE;
 
 typedef struct crash {
     long long ticks;
@@ -138,7 +140,7 @@ static void *robot_x_create(const tines_host_api *host, tines_init *init) {
         return NULL;
     }
     tines_service_ref ref;
-    if (!host->get_service(name.as.s, tines_str_from("Robot"), &ref)) {
+    if (!host->get_service(name.as.s, &ROBOT, &ref, NULL)) {
         host->init_error(init, tines_str_from("no Robot service by that name"));
         return NULL;
     }
@@ -188,7 +190,7 @@ typedef struct look {
 static void *look_create(const tines_host_api *host, tines_init *init) {
     HOST = host;
     tines_service_ref ref;
-    if (!host->get_service(tines_str_from("camera"), tines_str_from("Camera"), &ref)) {
+    if (!host->get_service(tines_str_from("camera"), &CAMERA, &ref, NULL)) {
         host->init_error(init, tines_str_from("no Camera service `camera`"));
         return NULL;
     }
@@ -406,7 +408,8 @@ static void *count_create(const tines_host_api *host, tines_init *init) {
         return NULL;
     }
     tines_service_ref ref;
-    if (!host->get_service(name.as.s, tines_str_from("crashy/Counter"), &ref)) {
+    static const tines_interface counter = { LIT("crashy/Counter"), 1, sizeof(counter_vtable) };
+    if (!host->get_service(name.as.s, &counter, &ref, NULL)) {
         host->init_error(init, tines_str_from("no crashy/Counter service by that name"));
         return NULL;
     }
@@ -449,9 +452,9 @@ static const tines_node_type nodes[] = {
 };
 
 static const tines_service_type services[] = {
-    { .name = LIT("CrashyArm"), .interface = LIT("Robot"), .doc = LIT("a robot that crashes on request"),
+    { .name = LIT("CrashyArm"), .interface = TINES_ROBOT_INTERFACE, .doc = LIT("a robot that crashes on request"),
       .create = arm_create, .vtable = &arm_vtable, .destroy = destroy },
-    { .name = LIT("CrashyCounter"), .interface = LIT("crashy/Counter"), .doc = LIT("counts"),
+    { .name = LIT("CrashyCounter"), .interface = { LIT("crashy/Counter"), 1, sizeof(counter_vtable) }, .doc = LIT("counts"),
       .create = counter_create, .vtable = &counter_table, .destroy = destroy },
 };
 

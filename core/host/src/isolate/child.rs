@@ -65,6 +65,8 @@ struct Provided {
     id: u64,
     name: String,
     interface: String,
+    interface_version: u32,
+    vtable_size: u32,
     vtable: *const c_void,
     /// NULL while only declared (`tines validate` and the like).
     handle: *mut c_void,
@@ -88,14 +90,21 @@ fn provided_lookup(name: &str, interface: &str) -> Option<abi::tines_service_ref
         })
 }
 
-/// What this child's own nodes get for `name`: its own service, also when only declared.
-fn own_service(name: &str, interface: &str) -> Option<abi::tines_service_ref> {
+/// What this child's own nodes get for `name`: its own service, also when only declared,
+/// with the interface version and table size its type declared.
+fn own_service(name: &str, interface: &str) -> Option<(abi::tines_service_ref, u32, u32)> {
     let p = PROVIDED.lock().unwrap_or_else(|e| e.into_inner());
     p.iter()
         .find(|s| s.name == name && s.interface == interface)
-        .map(|s| abi::tines_service_ref {
-            vtable: s.vtable,
-            handle: s.handle,
+        .map(|s| {
+            (
+                abi::tines_service_ref {
+                    vtable: s.vtable,
+                    handle: s.handle,
+                },
+                s.interface_version,
+                s.vtable_size,
+            )
         })
 }
 
@@ -356,6 +365,8 @@ fn create_service(p: &Plugin, r: &mut In<'_>) -> Result<(), String> {
             id,
             name,
             interface: ty.interface.clone(),
+            interface_version: ty.interface_version,
+            vtable_size: ty.vtable_size,
             vtable: raw.vtable,
             handle,
             destroy: raw.destroy,
@@ -577,15 +588,27 @@ unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str
 /// reason logged.
 unsafe extern "C" fn get_service(
     name: abi::tines_str,
-    interface: abi::tines_str,
+    interface: *const abi::tines_interface,
     out: *mut abi::tines_service_ref,
+    error: *mut abi::tines_str,
 ) -> bool {
-    let (name, interface) = (name.to_string_lossy(), interface.to_string_lossy());
-    let found = match own_service(&name, &interface) {
-        Some(r) => Ok(r),
-        None => super::services::lookup(&name, &interface),
+    // SAFETY: the caller passes a valid interface description or NULL.
+    let Some(want) = (unsafe { interface.as_ref() }) else {
+        return false;
     };
-    match found {
+    // SAFETY: views the caller keeps valid for the call.
+    let (name, interface) = unsafe { (name.to_string_lossy(), want.name.to_string_lossy()) };
+    // This process's own services first (any interface, the provider's own table); the
+    // proxies implement the core's interfaces at this build's versions.
+    let checked = match own_service(&name, &interface) {
+        Some((r, version, size)) if (version, size) == (want.version, want.vtable_size) => Ok(r),
+        Some((_, version, size)) => Err(format!("service `{name}` implements {interface} version {version} with a {size}-byte function table, but the caller was built for version {} with {} bytes: rebuild the plugin", want.version, want.vtable_size)),
+        None => match crate::loader::standard_interface(&interface) {
+            Some(v) if v != (want.version, want.vtable_size) => Err(format!("{interface} version {} ({} bytes) is not this tines's version {} ({} bytes): rebuild the plugin", want.version, want.vtable_size, v.0, v.1)),
+            _ => super::services::lookup(&name, &interface),
+        },
+    };
+    match checked {
         Ok(r) => {
             if let Some(o) = out.as_mut() {
                 *o = r;
@@ -593,6 +616,13 @@ unsafe extern "C" fn get_service(
             true
         }
         Err(e) => {
+            // The message stays in this thread's slot until the next lookup.
+            LOOKUP_ERROR.with(|slot| {
+                *slot.borrow_mut() = e.clone();
+                if let Some(o) = unsafe { error.as_mut() } {
+                    *o = abi::tines_str::borrow(&slot.borrow());
+                }
+            });
             let mut logs = LOGS.lock().unwrap_or_else(|e| e.into_inner());
             if logs.len() < MAX_LOGS {
                 logs.push(LogRecord {
@@ -605,6 +635,10 @@ unsafe extern "C" fn get_service(
             false
         }
     }
+}
+
+thread_local! {
+    static LOOKUP_ERROR: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
 }
 
 unsafe extern "C" fn now() -> f64 {
