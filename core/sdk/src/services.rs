@@ -92,12 +92,16 @@ thread_local! {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
-    LAST_ERROR.with(|e| {
-        *e.borrow_mut() = msg;
-        if let Some(o) = out.as_mut() {
-            *o = abi::tines_str::borrow(&e.borrow());
-        }
-    });
+    // SAFETY: `out` is NULL or writable (this function's contract); the view points into this
+    // thread's buffer.
+    unsafe {
+        LAST_ERROR.with(|e| {
+            *e.borrow_mut() = msg;
+            if let Some(o) = out.as_mut() {
+                *o = abi::tines_str::borrow(&e.borrow());
+            }
+        });
+    }
 }
 
 /// Runs a service call for a C vtable: an error or a panic becomes `false` with the
@@ -106,21 +110,28 @@ pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), String>) -> bool {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(())) => true,
-        Ok(Err(e)) => {
-            put_error(out, e);
-            false
-        }
-        Err(p) => {
-            put_error(out, format!("service panicked: {}", panic_message(&*p)));
-            false
+    // SAFETY: `out` is NULL or writable (this function's contract).
+    unsafe {
+        match catch_unwind(AssertUnwindSafe(f)) {
+            Ok(Ok(())) => true,
+            Ok(Err(e)) => {
+                put_error(out, e);
+                false
+            }
+            Err(p) => {
+                put_error(out, format!("service panicked: {}", panic_message(&*p)));
+                false
+            }
         }
     }
 }
 
 /// The message a failed vtable call left in its `error` out-parameter.
 pub fn take_error(e: abi::tines_str) -> String {
+    // SAFETY: `vt` is a function table the host handed out for this interface after checking its
+    // name, version and size, `h` that service's live handle (services outlive the nodes that use
+    // them and are thread-safe by the ABI's contract), and every out-parameter is a local valid for
+    // the call.
     let s = unsafe { e.to_string_lossy() };
     if s.is_empty() {
         "the service reported an error without a message".into()
@@ -219,11 +230,16 @@ impl<T: RobotService> RobotVt<T> {
         out: *mut abi::tines_robot_state,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            *out = s.state()?;
-            Ok(())
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                *out = s.state()?;
+                Ok(())
+            })
+        }
     }
 
     unsafe extern "C" fn move_to(
@@ -234,8 +250,13 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+        }
     }
 
     unsafe extern "C" fn move_velocity(
@@ -247,22 +268,33 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
+            })
+        }
     }
 
     unsafe extern "C" fn stop(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.stop())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.stop())
+        }
     }
 
     unsafe extern "C" fn create(
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -288,6 +320,9 @@ pub struct Robot {
 // SAFETY: services are required to be thread-safe (`RobotService: Send + Sync`, and the
 // ABI documents the same for C services); the handle lives as long as the host.
 unsafe impl Send for Robot {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Robot {}
 
 impl Service for Robot {
@@ -310,6 +345,10 @@ impl Robot {
     pub fn state(&self) -> Result<RobotState, String> {
         let mut out = RobotState::default();
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.state)(self.h, &mut out, &mut e) } {
             Ok(out)
         } else {
@@ -325,6 +364,10 @@ impl Robot {
         force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe {
             (self.vt.move_to)(
                 self.h,
@@ -350,6 +393,10 @@ impl Robot {
         force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe {
             (self.vt.move_velocity)(
                 self.h,
@@ -369,6 +416,10 @@ impl Robot {
 
     pub fn stop(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.stop)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -417,49 +468,57 @@ impl<T: CameraService> CameraVt<T> {
         out: *mut abi::tines_frame,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            let frame = s.capture()?;
-            let b = Box::new(FrameBox {
-                rgb_shape: [frame.height, frame.width, 3],
-                depth_shape: [frame.height, frame.width],
-                frame,
-            });
-            let rgb = abi::tines_tensor {
-                dtype: abi::TINES_DTYPE_U8,
-                shape: b.rgb_shape.as_ptr(),
-                ndim: 3,
-                data: b.frame.rgb.as_ptr().cast(),
-                len: b.frame.rgb.len(),
-            };
-            let depth = if b.frame.depth.is_empty() {
-                abi::tines_tensor::EMPTY
-            } else {
-                abi::tines_tensor {
-                    dtype: abi::TINES_DTYPE_F32,
-                    shape: b.depth_shape.as_ptr(),
-                    ndim: 2,
-                    data: b.frame.depth.as_ptr().cast(),
-                    len: b.frame.depth.len(),
-                }
-            };
-            let raw = abi::tines_frame {
-                stamp: b.frame.stamp,
-                rgb,
-                depth,
-                intrinsics: b.frame.intrinsics,
-                camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
-                token: std::ptr::null_mut(),
-            };
-            *out = raw;
-            (*out).token = Box::into_raw(b).cast();
-            Ok(())
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                let frame = s.capture()?;
+                let b = Box::new(FrameBox {
+                    rgb_shape: [frame.height, frame.width, 3],
+                    depth_shape: [frame.height, frame.width],
+                    frame,
+                });
+                let rgb = abi::tines_tensor {
+                    dtype: abi::TINES_DTYPE_U8,
+                    shape: b.rgb_shape.as_ptr(),
+                    ndim: 3,
+                    data: b.frame.rgb.as_ptr().cast(),
+                    len: b.frame.rgb.len(),
+                };
+                let depth = if b.frame.depth.is_empty() {
+                    abi::tines_tensor::EMPTY
+                } else {
+                    abi::tines_tensor {
+                        dtype: abi::TINES_DTYPE_F32,
+                        shape: b.depth_shape.as_ptr(),
+                        ndim: 2,
+                        data: b.frame.depth.as_ptr().cast(),
+                        len: b.frame.depth.len(),
+                    }
+                };
+                let raw = abi::tines_frame {
+                    stamp: b.frame.stamp,
+                    rgb,
+                    depth,
+                    intrinsics: b.frame.intrinsics,
+                    camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
+                    token: std::ptr::null_mut(),
+                };
+                *out = raw;
+                (*out).token = Box::into_raw(b).cast();
+                Ok(())
+            })
+        }
     }
 
     unsafe extern "C" fn release(_h: *mut c_void, token: *mut c_void) {
-        if !token.is_null() {
-            drop(Box::from_raw(token as *mut FrameBox));
+        // SAFETY: `token` is the box `capture` leaked for this frame, returned once by the host.
+        unsafe {
+            if !token.is_null() {
+                drop(Box::from_raw(token as *mut FrameBox));
+            }
         }
     }
 
@@ -467,7 +526,8 @@ impl<T: CameraService> CameraVt<T> {
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -488,7 +548,13 @@ pub struct Camera {
     h: *mut c_void,
 }
 
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Send for Camera {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for Camera {}
 
 impl Service for Camera {
@@ -511,8 +577,16 @@ impl Camera {
     pub fn capture(&self) -> Result<Frame, String> {
         let mut raw = std::mem::MaybeUninit::<abi::tines_frame>::zeroed();
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.capture)(self.h, raw.as_mut_ptr(), &mut e) } {
             Ok(Frame {
+                // SAFETY: `vt` is a function table the host handed out for this interface after
+                // checking its name, version and size, `h` that service's live handle (services
+                // outlive the nodes that use them and are thread-safe by the ABI's contract), and
+                // every out-parameter is a local valid for the call.
                 raw: unsafe { raw.assume_init() },
                 cam: *self,
             })
@@ -591,9 +665,17 @@ impl Frame {
         self.raw.stamp
     }
     pub fn rgb(&self) -> TensorView<'_> {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         unsafe { TensorView::new(self.raw.rgb) }
     }
     pub fn depth(&self) -> Option<TensorView<'_>> {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         (self.raw.depth.len > 0).then(|| unsafe { TensorView::new(self.raw.depth) })
     }
     pub fn intrinsics(&self) -> Intrinsics {
@@ -606,6 +688,10 @@ impl Frame {
 
 impl Drop for Frame {
     fn drop(&mut self) {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         unsafe { (self.cam.vt.release_frame)(self.cam.h, self.raw.token) };
     }
 }
@@ -649,53 +735,74 @@ impl<T: ForceTorqueService> FtVt<T> {
         cap: usize,
         timeout: f64,
     ) -> usize {
-        let s = &*(h as *const T);
-        if out.is_null() || cap == 0 {
-            return 0;
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            if out.is_null() || cap == 0 {
+                return 0;
+            }
+            let buf = std::slice::from_raw_parts_mut(out, cap);
+            catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
+                .unwrap_or(0)
+                .min(cap)
         }
-        let buf = std::slice::from_raw_parts_mut(out, cap);
-        catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
-            .unwrap_or(0)
-            .min(cap)
     }
 
     unsafe extern "C" fn tare(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.tare())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.tare())
+        }
     }
 
     unsafe extern "C" fn health(
         h: *mut c_void,
         detail: *mut abi::tines_str,
     ) -> abi::tines_ft_health {
-        let s = &*(h as *const T);
-        match catch_unwind(AssertUnwindSafe(|| s.health())) {
-            Ok((hl, d)) => {
-                put_error(detail, d);
-                match hl {
-                    FtHealth::Healthy => abi::TINES_FT_HEALTHY,
-                    FtHealth::Stale => abi::TINES_FT_STALE,
-                    FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
-                    FtHealth::Fault => abi::TINES_FT_FAULT,
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            match catch_unwind(AssertUnwindSafe(|| s.health())) {
+                Ok((hl, d)) => {
+                    put_error(detail, d);
+                    match hl {
+                        FtHealth::Healthy => abi::TINES_FT_HEALTHY,
+                        FtHealth::Stale => abi::TINES_FT_STALE,
+                        FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
+                        FtHealth::Fault => abi::TINES_FT_FAULT,
+                    }
                 }
-            }
-            Err(p) => {
-                put_error(detail, format!("service panicked: {}", panic_message(&*p)));
-                abi::TINES_FT_FAULT
+                Err(p) => {
+                    put_error(detail, format!("service panicked: {}", panic_message(&*p)));
+                    abi::TINES_FT_FAULT
+                }
             }
         }
     }
 
     unsafe extern "C" fn rate(h: *mut c_void) -> f64 {
-        let s = &*(h as *const T);
-        catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+        }
     }
 
     unsafe extern "C" fn create(
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -719,7 +826,13 @@ pub struct ForceTorque {
     h: *mut c_void,
 }
 
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Send for ForceTorque {}
+// SAFETY: `vt` is a function table the host handed out for this interface after checking its name,
+// version and size, `h` that service's live handle (services outlive the nodes that use them and
+// are thread-safe by the ABI's contract), and every out-parameter is a local valid for the call.
 unsafe impl Sync for ForceTorque {}
 
 impl Service for ForceTorque {
@@ -743,6 +856,10 @@ impl ForceTorque {
     pub fn read(&self, out: &mut Vec<FtSample>, max: usize, timeout: f64) -> usize {
         let start = out.len();
         out.resize(start + max, FtSample::default());
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         let n = unsafe { (self.vt.read)(self.h, out[start..].as_mut_ptr(), max, timeout) };
         out.truncate(start + n.min(max));
         n
@@ -750,6 +867,10 @@ impl ForceTorque {
 
     pub fn tare(&self) -> Result<(), String> {
         let mut e = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         if unsafe { (self.vt.tare)(self.h, &mut e) } {
             Ok(())
         } else {
@@ -759,7 +880,15 @@ impl ForceTorque {
 
     pub fn health(&self) -> (FtHealth, String) {
         let mut d = abi::tines_str::EMPTY;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         let h = unsafe { (self.vt.health)(self.h, &mut d) };
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         let detail = unsafe { d.to_string_lossy() };
         let h = match h {
             abi::TINES_FT_HEALTHY => FtHealth::Healthy,
@@ -771,6 +900,10 @@ impl ForceTorque {
     }
 
     pub fn rate_hz(&self) -> f64 {
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (services outlive the nodes
+        // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
+        // local valid for the call.
         unsafe { (self.vt.rate_hz)(self.h) }
     }
 }
@@ -787,7 +920,8 @@ unsafe extern "C" fn create_custom<T: CustomService>(
     host: *const abi::tines_host_api,
     init: *mut abi::tines_init,
 ) -> *mut c_void {
-    guarded_create(host, init, T::create)
+    // SAFETY: the host passes its table and a creation context live for this call.
+    unsafe { guarded_create(host, init, T::create) }
 }
 
 /// Declares a service of a plugin-defined interface, the one client type `C` uses:
