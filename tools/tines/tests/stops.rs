@@ -354,3 +354,151 @@ fn validate_nodes_and_plugins_do_not_create_services() {
         "{stderr}"
     );
 }
+
+/// Three RUNNING leaves at three depths under a Parallel.
+const THREE: &str = "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - NeedsRobot: {}\n      - Parallel:\n          success_count: -1\n          children:\n            - Sleep: {msec: 600000}\n            - Sequence:\n                - AlwaysSuccess\n                - Sleep: {msec: 600000}\n            - Timeout:\n                msec: 600000\n                child:\n                  Sleep: {msec: 600000}\n";
+
+/// SIGTERM, SIGHUP and SIGINT each halt all three running leaves, every node before its
+/// parent, tell the robot to stop, and make the Net F/T driver send stop-streaming to
+/// the sensor before the process exits (a UDP stream outlives a process that forgets).
+#[test]
+fn a_signal_halts_every_running_node_deepest_first_and_stops_the_drivers() {
+    use tines_netft::fake::{FakeConfig, FakeNetFt};
+    let tree = write("three.yaml", THREE);
+    let netft = plugin_dir().join(format!(
+        "{}tines_netft{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    ));
+    for (sig, code) in [("TERM", 143), ("HUP", 129), ("INT", 130)] {
+        let fake = FakeNetFt::spawn(FakeConfig::default().with_rate(500.0));
+        let cfg = write(
+            &format!("netft-{sig}.yaml"),
+            &format!(
+                "plugins: [test_plugin, {:?}]\nservices:\n  robot: {{type: FakeRobot}}\n  ft:\n    type: NetFt\n    config: {{address: \"{}\"}}\n",
+                netft.display().to_string(),
+                fake.addr()
+            ),
+        );
+        let child = spawn(&["--rate", "100", "--log", "tines=debug"], &tree, &cfg);
+        let until = Instant::now() + Duration::from_secs(20);
+        while !fake.stats().streaming && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(
+            fake.stats().streaming,
+            "SIG{sig}: the sensor streams to the run"
+        );
+        std::thread::sleep(Duration::from_millis(500));
+        signal(&child, sig);
+        let (c, stdout, stderr) = finish(child, Duration::from_secs(20));
+        assert_eq!(c, code, "SIG{sig}: {stdout}{stderr}");
+        assert!(
+            stdout.contains(&format!("interrupted by SIG{sig}")),
+            "SIG{sig}: {stdout}"
+        );
+        // The engine logs each halt after the node's children were halted.
+        let halted: Vec<&str> = stderr
+            .lines()
+            .filter(|l| l.contains("halted") && l.contains("node="))
+            .filter_map(|l| l.split("node=").nth(1))
+            .map(|p| p.split_whitespace().next().unwrap_or(""))
+            .collect();
+        let sleeps = halted.iter().filter(|p| p.ends_with("/Sleep")).count();
+        assert_eq!(
+            sleeps, 3,
+            "SIG{sig}: all three running leaves: {halted:?}\n{stderr}"
+        );
+        for (i, a) in halted.iter().enumerate() {
+            for b in &halted[i + 1..] {
+                assert!(
+                    !b.starts_with(&format!("{a}/")),
+                    "SIG{sig}: {a} halted before its descendant {b}: {halted:?}"
+                );
+            }
+        }
+        assert!(
+            halted.contains(&"t/Sequence[1]/Parallel"),
+            "SIG{sig}: the parent too: {halted:?}"
+        );
+        assert!(stderr.contains("FakeRobot: stop"), "SIG{sig}: {stderr}");
+        let until = Instant::now() + Duration::from_secs(2);
+        while fake.stats().streaming && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(
+            !fake.stats().streaming,
+            "SIG{sig}: the sensor was told to stop streaming"
+        );
+    }
+}
+
+/// Killed with -9 in its first 300 ms (while it starts, opens its traces, ticks its first
+/// ticks), a run leaves each trace file absent or parseable, never empty or cut.
+#[test]
+fn trace_files_are_absent_or_complete_after_kill_9_while_starting() {
+    let tree = write(
+        "busy2.yaml",
+        "trees:\n  t:\n    Repeat:\n      num_cycles: -1\n      child:\n        Sequence: [AlwaysSuccess: {}, Sleep: {msec: 1}]\n",
+    );
+    let mut found = 0;
+    for i in 0..15u64 {
+        let json = dir().join(format!("early{i}.jsonl"));
+        let chrome = dir().join(format!("early{i}.json"));
+        let child = tines()
+            .arg("run")
+            .arg(&tree)
+            .args(["--rate", "2000", "--trace-json"])
+            .arg(&json)
+            .arg("--trace-chrome")
+            .arg(&chrome)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(20 * i));
+        signal(&child, "KILL");
+        let _ = finish(child, Duration::from_secs(5));
+        if let Ok(text) = std::fs::read_to_string(&chrome) {
+            found += 1;
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .unwrap_or_else(|e| panic!("chrome trace killed at {} ms: {e}: {text:?}", 20 * i));
+            assert!(v["traceEvents"].is_array());
+        }
+        if let Ok(text) = std::fs::read_to_string(&json) {
+            for l in text.lines() {
+                serde_json::from_str::<serde_json::Value>(l)
+                    .unwrap_or_else(|e| panic!("json trace line: {e}: {l}"));
+            }
+        }
+    }
+    assert!(found > 0, "some runs got as far as opening their traces");
+}
+
+/// The case: with a node whose tick never returns, the first Ctrl-C alone says
+/// what it does and ends the run (after the grace period), with the robot stopped.
+#[test]
+fn the_first_ctrl_c_ends_a_run_whose_tick_hangs() {
+    let tree = write("hang3.yaml", HANG);
+    let cfg = robot_config("");
+    let child = spawn(&["--tick-deadline", "600"], &tree, &cfg);
+    std::thread::sleep(Duration::from_millis(800));
+    let start = Instant::now();
+    signal(&child, "INT");
+    let (code, stdout, stderr) = finish(child, Duration::from_secs(10));
+    assert_eq!(code, 130, "{stdout}{stderr}");
+    assert!(
+        start.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        start.elapsed()
+    );
+    assert!(
+        stderr.contains("SIGINT received: halting the running nodes"),
+        "the first Ctrl-C says what it does: {stderr}"
+    );
+    assert!(
+        stdout.contains("SIGINT received: `t/Sequence[1]/Hang` has not returned"),
+        "{stdout}"
+    );
+    assert!(stderr.contains("FakeRobot: stop"), "{stderr}");
+}
