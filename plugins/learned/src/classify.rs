@@ -9,6 +9,7 @@ use std::time::Instant;
 use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
+use crate::inference::{Inference, Progress};
 use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 200;
@@ -197,18 +198,12 @@ fn infer(
 /// Preprocessed `(image, haptic)` inputs; `None` for one the node does not use.
 type Prepared = (Option<Vec<f32>>, Option<Vec<f32>>);
 
-struct Job {
-    task: Task<Result<Outcome, String>>,
-    options: Arc<RunOptions>,
-}
-
 pub struct Classify {
     model: Arc<Model>,
     inputs: Inputs,
     order: ChannelOrder,
-    /// Inference runs inside the tick (the warm-up run was fast enough), else on a Task.
-    inline: bool,
-    job: Option<Job>,
+    /// Inline or on a worker, as the warm-up run decided.
+    run: Inference<Outcome>,
 }
 
 impl Classify {
@@ -359,56 +354,32 @@ impl NodeImpl for Classify {
             model,
             inputs,
             order,
-            inline,
-            job: None,
+            run: Inference::new(inline),
         })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.job.is_none() {
+        let progress = if self.run.busy() {
+            self.run.poll()
+        } else {
             let started = Instant::now();
             let (image, haptic) = match self.read_inputs(ctx) {
                 Ok(v) => v,
                 Err(e) => return ctx.fail(e),
             };
-            let options = match RunOptions::new() {
-                Ok(o) => Arc::new(o),
-                Err(e) => return ctx.fail(format!("ONNX Runtime: {e}")),
-            };
-            if self.inline {
-                let r = infer(&self.model, image, haptic, &options, started);
-                return self.finish(ctx, r);
-            }
-            let (model, opts) = (self.model.clone(), options.clone());
-            let task = Task::spawn("classify", move |_cancel| {
-                infer(&model, image, haptic, &opts, started)
-            });
-            self.job = Some(Job { task, options });
-            // Always RUNNING on the tick that starts a worker, however fast it is, so the
-            // node behaves the same from run to run; the result is read on a later tick.
-            return Status::Running;
-        }
-        let polled = self.job.as_mut().map(|j| j.task.poll());
-        match polled {
-            Some(Poll::Pending) => Status::Running,
-            Some(Poll::Ready(r)) => {
-                self.job = None;
-                self.finish(ctx, r)
-            }
-            Some(Poll::Panicked(m)) => {
-                self.job = None;
-                ctx.fail(format!("inference panicked: {m}"))
-            }
-            None => Status::Failure,
+            let model = self.model.clone();
+            self.run.start("classify", move |options| {
+                infer(&model, image, haptic, options, started)
+            })
+        };
+        match progress {
+            Progress::Running => Status::Running,
+            Progress::Done(r) => self.finish(ctx, r),
         }
     }
 
     fn halt(&mut self, _ctx: &mut Ctx) {
-        if let Some(mut job) = self.job.take() {
-            // Ask ONNX Runtime to stop the run, and do not wait: the result is dropped.
-            let _ = job.options.terminate();
-            job.task.cancel();
-        }
+        self.run.halt();
     }
 }
 

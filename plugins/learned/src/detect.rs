@@ -21,6 +21,7 @@ use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
 use crate::frame::{nms, region_to_chw};
+use crate::inference::load_model;
 use crate::model::{Dim, Expect, Model};
 
 pub const IMAGE: Expect = Expect {
@@ -37,35 +38,6 @@ pub const SCORES: Expect = Expect {
 };
 
 /// Loads a node's model from its literal `model` port, relative to the tree file.
-pub fn load_model(
-    init: &Init,
-    model_port: u32,
-    threads_port: u32,
-    inputs: &[Expect],
-    outputs: &[Expect],
-) -> Result<Arc<Model>, String> {
-    let Some(file) = init.literal_str(model_port) else {
-        return Err(
-            "port `model` must be a literal string (it is loaded and checked when the tree loads)"
-                .into(),
-        );
-    };
-    let threads = init.literal_int(threads_port).unwrap_or(1);
-    if !(1..=64).contains(&threads) {
-        return Err(format!("port `threads` is {threads}; expected 1 to 64"));
-    }
-    let required: Vec<&str> = inputs.iter().map(|i| i.name).collect();
-    Ok(Arc::new(Model::load(
-        &init.resolve_path(&file),
-        threads as usize,
-        inputs,
-        &required,
-        "",
-        outputs,
-    )?))
-}
-
-/// The model's fixed input size (H, W), if it has one.
 fn fixed_size(model: &Model) -> Option<(usize, usize)> {
     let s = model.input_shape(IMAGE.name)?;
     (s[2] > 0 && s[3] > 0).then(|| (s[2] as usize, s[3] as usize))
@@ -159,18 +131,16 @@ impl NodeImpl for DetectOnnx {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let shot = match self.cam.snapshot() {
-            Ok(s) => s,
-            Err(e) => return ctx.fail(e),
-        };
-        let options = match RunOptions::new() {
-            Ok(o) => o,
-            Err(e) => return ctx.fail(format!("ONNX Runtime: {e}")),
-        };
-        let (boxes, scores) = match run_detector(&self.model, &shot.rgb, shot.w, shot.h, &options) {
-            Ok(v) => v,
-            Err(e) => return ctx.fail(e),
-        };
+        let r = self.step(ctx);
+        r.unwrap_or_else(|e| ctx.fail(e))
+    }
+}
+
+impl DetectOnnx {
+    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
+        let shot = self.cam.snapshot()?;
+        let options = RunOptions::new().map_err(|e| format!("ONNX Runtime: {e}"))?;
+        let (boxes, scores) = run_detector(&self.model, &shot.rgb, shot.w, shot.h, &options)?;
         let (w, h) = (shot.w as f64, shot.h as f64);
         let clipped: Vec<[f64; 4]> = boxes
             .iter()
@@ -205,16 +175,10 @@ impl NodeImpl for DetectOnnx {
             .collect();
         let n = rows.len() as i64;
         let items = OwnedValue::List(rows.iter().map(|r| OwnedValue::floats(r)).collect());
-        if let Err(e) = ctx
-            .set(Self::ITEMS, items)
-            .and_then(|_| ctx.set(Self::COUNT, n))
-        {
-            return ctx.fail(e);
-        }
+        ctx.set(Self::ITEMS, items)?;
+        ctx.set(Self::COUNT, n)?;
         if let Some(r) = rows.first() {
-            if let Err(e) = ctx.set(Self::FIRST, OwnedValue::floats(r)) {
-                return ctx.fail(e);
-            }
+            ctx.set(Self::FIRST, OwnedValue::floats(r))?;
         }
         tracing::info!(
             count = n,
@@ -222,8 +186,8 @@ impl NodeImpl for DetectOnnx {
             "detected food items (ONNX)"
         );
         if n == 0 {
-            return ctx.fail("no food detected on the plate");
+            return Err("no food detected on the plate".into());
         }
-        Status::Success
+        Ok(Status::Success)
     }
 }

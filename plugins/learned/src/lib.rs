@@ -21,6 +21,7 @@
 pub mod classify;
 pub mod detect;
 pub mod frame;
+pub mod inference;
 pub mod model;
 pub mod pose;
 pub mod runtime;

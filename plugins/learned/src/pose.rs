@@ -23,10 +23,10 @@ use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 use tines_sdk::value::ValueRef;
 
-use crate::detect::load_model;
 use crate::frame::{
-    argmax, depth_near, pose_with_roll, region_to_chw, roll_from_image_axis, Square,
+    argmax, depth_near, pose_with_roll, region_to_chw, roll_from_image_axis, Shot, Square,
 };
+use crate::inference::load_model;
 use crate::model::{Dim, Expect, Model};
 
 pub const IMAGE: Expect = Expect {
@@ -155,23 +155,26 @@ impl NodeImpl for SkeweringPoseOnnx {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(item) = numbers(ctx, Self::ITEM) else {
-            return ctx.fail("no item given");
-        };
+        let r = self.step(ctx);
+        r.unwrap_or_else(|e| ctx.fail(e))
+    }
+}
+
+impl SkeweringPoseOnnx {
+    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
+        let item = numbers(ctx, Self::ITEM).ok_or("no item given")?;
         if item.len() < 4
             || item[..4].iter().any(|x| !x.is_finite())
             || item[2] <= item[0]
             || item[3] <= item[1]
         {
-            return ctx.fail(format!("a detection is [u_min, v_min, u_max, v_max, score, cx, cy] with a non-empty box; got {item:?}"));
+            return Err(format!("a detection is [u_min, v_min, u_max, v_max, score, cx, cy] with a non-empty box; got {item:?}"));
         }
-        let shot = match self.cam.snapshot() {
-            Ok(s) => s,
-            Err(e) => return ctx.fail(e),
-        };
-        let Some(depth) = shot.depth.as_deref() else {
-            return ctx.fail("the overhead camera gave no depth image");
-        };
+        let shot = self.cam.snapshot()?;
+        let depth = shot
+            .depth
+            .as_deref()
+            .ok_or("the overhead camera gave no depth image")?;
         let margin = ctx.f64(Self::MARGIN).unwrap_or(0.25).max(0.0);
         let (bw, bh) = (item[2] - item[0], item[3] - item[1]);
         let side = bw.max(bh) * (1.0 + margin);
@@ -183,49 +186,22 @@ impl NodeImpl for SkeweringPoseOnnx {
         let planes = region_to_chw(
             &shot.rgb, shot.w, shot.h, sq.x0, sq.y0, side, side, self.side, self.side,
         );
-        let options = match RunOptions::new() {
-            Ok(o) => o,
-            Err(e) => return ctx.fail(format!("ONNX Runtime: {e}")),
-        };
-        let ((kc, kr), angle) = match run_pose(&self.model, planes, self.side, &options) {
-            Ok(v) => v,
-            Err(e) => return ctx.fail(e),
-        };
+        let options = RunOptions::new().map_err(|e| format!("ONNX Runtime: {e}"))?;
+        let ((kc, kr), angle) = run_pose(&self.model, planes, self.side, &options)?;
         let (ku, kv) = sq.to_source(kc, kr, self.side);
         if !(0.0..shot.w as f64).contains(&ku) || !(0.0..shot.h as f64).contains(&kv) {
-            return ctx.fail(format!(
+            return Err(format!(
                 "the keypoint ({ku:.1}, {kv:.1}) is outside the overhead frame"
             ));
         }
-        let Some(z) = depth_near(depth, shot.w, shot.h, ku as usize, kv as usize, 2, None) else {
-            return ctx.fail("no valid depth at the skewering point");
-        };
-        let Some(p) = shot.deproject(ku, kv, z) else {
-            return ctx.fail("cannot deproject the skewering point");
-        };
-        let Some(roll) = roll_from_image_axis(&shot, ku, kv, z, angle) else {
-            return ctx.fail("cannot deproject the item's axis");
-        };
-        // Plate height: the median height of the crop's valid pixels outside the box.
-        let mut zs = Vec::new();
-        let (u0, v0) = (sq.x0.max(0.0) as usize, sq.y0.max(0.0) as usize);
-        let (u1, v1) = (
-            ((sq.x0 + side).ceil().max(0.0) as usize).min(shot.w),
-            ((sq.y0 + side).ceil().max(0.0) as usize).min(shot.h),
-        );
-        for v in v0..v1 {
-            for u in u0..u1 {
-                let (uf, vf) = (u as f64 + 0.5, v as f64 + 0.5);
-                if uf >= item[0] && uf < item[2] && vf >= item[1] && vf < item[3] {
-                    continue;
-                }
-                if let Some(q) = shot.deproject(uf, vf, depth[v * shot.w + u] as f64) {
-                    zs.push(q.z);
-                }
-            }
-        }
-        zs.sort_by(f64::total_cmp);
-        let plate_z = zs.get(zs.len() / 2).copied();
+        let z = depth_near(depth, shot.w, shot.h, ku as usize, kv as usize, 2, None)
+            .ok_or("no valid depth at the skewering point")?;
+        let p = shot
+            .deproject(ku, kv, z)
+            .ok_or("cannot deproject the skewering point")?;
+        let roll = roll_from_image_axis(&shot, ku, kv, z, angle)
+            .ok_or("cannot deproject the item's axis")?;
+        let plate_z = plate_around(&shot, depth, &sq, &item);
         tracing::info!(
             x = p.x,
             y = p.y,
@@ -234,16 +210,36 @@ impl NodeImpl for SkeweringPoseOnnx {
             angle,
             "skewering pose (ONNX)"
         );
-        let mut r = ctx
-            .set(Self::POSE, pose_with_roll([p.x, p.y, p.z], roll))
-            .and_then(|_| ctx.set(Self::ROLL, roll))
-            .and_then(|_| ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z])));
-        if let (Ok(()), Some(pz)) = (&r, plate_z) {
-            r = ctx.set(Self::PLATE_Z, pz);
+        ctx.set(Self::POSE, pose_with_roll([p.x, p.y, p.z], roll))?;
+        ctx.set(Self::ROLL, roll)?;
+        ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z]))?;
+        if let Some(pz) = plate_z {
+            ctx.set(Self::PLATE_Z, pz)?;
         }
-        match r {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(e),
+        Ok(Status::Success)
+    }
+}
+
+/// The plate's height around an item: the median height of the crop's pixels outside the
+/// item's box.
+fn plate_around(shot: &Shot, depth: &[f32], sq: &Square, item: &[f64]) -> Option<f64> {
+    let mut zs = Vec::new();
+    let (u0, v0) = (sq.x0.max(0.0) as usize, sq.y0.max(0.0) as usize);
+    let (u1, v1) = (
+        ((sq.x0 + sq.side).ceil().max(0.0) as usize).min(shot.w),
+        ((sq.y0 + sq.side).ceil().max(0.0) as usize).min(shot.h),
+    );
+    for v in v0..v1 {
+        for u in u0..u1 {
+            let (uf, vf) = (u as f64 + 0.5, v as f64 + 0.5);
+            if uf >= item[0] && uf < item[2] && vf >= item[1] && vf < item[3] {
+                continue;
+            }
+            if let Some(q) = shot.deproject(uf, vf, depth[v * shot.w + u] as f64) {
+                zs.push(q.z);
+            }
         }
     }
+    zs.sort_by(f64::total_cmp);
+    zs.get(zs.len() / 2).copied()
 }

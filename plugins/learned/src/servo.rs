@@ -29,7 +29,7 @@ use nalgebra::Point3;
 use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
-use crate::detect::load_model;
+use crate::inference::load_model;
 use tines_feeding::servo::{self, ServoLimits, ServoStep};
 
 use crate::frame::{argmax, depth_near, pose_with_roll, region_to_chw, roll_of, Shot, Square};
@@ -223,12 +223,6 @@ impl ServoNet {
             }
         }
     }
-
-    fn fail(&mut self, ctx: &mut Ctx, why: impl AsRef<str>) -> Status {
-        self.iteration = 0;
-        self.stop();
-        ctx.fail(why)
-    }
 }
 
 impl NodeImpl for ServoNet {
@@ -251,67 +245,77 @@ impl NodeImpl for ServoNet {
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
+        let r = self.step(ctx);
+        if r.is_err() {
+            self.iteration = 0;
+            self.stop();
+        }
+        r.unwrap_or_else(|e| ctx.fail(e))
+    }
+
+    fn halt(&mut self, _ctx: &mut Ctx) {
+        self.iteration = 0;
+        self.stop();
+    }
+}
+
+impl ServoNet {
+    /// Whether the correction under way is over (`Ok(false)`: still moving).
+    fn correction_done(&mut self, now: f64, t0: f64, limit: f64) -> Result<bool, String> {
+        let st = self
+            .robot
+            .state()
+            .map_err(|e| format!("robot state unavailable: {e}"))?;
+        match Motion::from_abi(st.motion) {
+            Motion::Moving if now - t0 <= 10.0 => Ok(false),
+            Motion::Moving => Err("correction did not finish within 10.0 s".into()),
+            Motion::Idle if now - t0 <= 0.0 => Ok(false),
+            Motion::Reached => {
+                self.moving_since = None;
+                Ok(true)
+            }
+            Motion::GuardTripped => {
+                self.moving_since = None;
+                Err(format!(
+                    "force guard tripped during ServoNet: {:.1} N exceeds the {limit:.1} N limit",
+                    st.guard_force
+                ))
+            }
+            other => {
+                self.moving_since = None;
+                Err(format!("robot did not finish the correction ({other:?})"))
+            }
+        }
+    }
+
+    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
         let now = ctx.now();
         let limit = ctx.f64(Self::FORCE).unwrap_or(20.0);
         if let Some(t0) = self.moving_since {
-            let st = match self.robot.state() {
-                Ok(s) => s,
-                Err(e) => return self.fail(ctx, format!("robot state unavailable: {e}")),
-            };
-            match Motion::from_abi(st.motion) {
-                Motion::Moving if now - t0 <= 10.0 => return Status::Running,
-                Motion::Moving => return self.fail(ctx, "correction did not finish within 10.0 s"),
-                Motion::Idle if now - t0 <= 0.0 => return Status::Running,
-                Motion::Reached => self.moving_since = None,
-                Motion::GuardTripped => {
-                    self.moving_since = None;
-                    return self.fail(ctx, format!("force guard tripped during ServoNet: {:.1} N exceeds the {limit:.1} N limit", st.guard_force));
-                }
-                other => {
-                    self.moving_since = None;
-                    return self.fail(
-                        ctx,
-                        format!("robot did not finish the correction ({other:?})"),
-                    );
-                }
+            if !self.correction_done(now, t0, limit)? {
+                return Ok(Status::Running);
             }
         }
-        let Some(p) = ctx.pose(Self::POSE) else {
-            return self.fail(ctx, "no pose given");
-        };
+        let p = ctx.pose(Self::POSE).ok_or("no pose given")?;
         let t = p.translation.vector;
-        let shot = match self.cam.snapshot() {
-            Ok(s) => s,
-            Err(e) => return self.fail(ctx, e),
-        };
+        let shot = self.cam.snapshot()?;
         let crop = Square {
             x0: ctx.int(Self::CROP_X).unwrap_or(60) as f64,
             y0: ctx.int(Self::CROP_Y).unwrap_or(20) as f64,
             side: ctx.int(Self::CROP_SIZE).unwrap_or(200).max(1) as f64,
         };
-        let options = match RunOptions::new() {
-            Ok(o) => o,
-            Err(e) => return self.fail(ctx, format!("ONNX Runtime: {e}")),
-        };
-        let m = match measure(
-            &self.model,
-            &shot,
-            crop,
-            ctx.f64(Self::NEAR).unwrap_or(0.15) as f32,
-            &options,
-        ) {
-            Ok(m) => m,
-            Err(e) => return self.fail(ctx, e),
-        };
+        let options = RunOptions::new().map_err(|e| format!("ONNX Runtime: {e}"))?;
+        let near = ctx.f64(Self::NEAR).unwrap_or(0.15) as f32;
+        let m = measure(&self.model, &shot, crop, near, &options)?;
         let radius = ctx.f64(Self::RADIUS).unwrap_or(0.02);
         let off = (m.food.x - t.x).hypot(m.food.y - t.y);
         if off > radius {
-            return self.fail(ctx, format!("ServoNet's food point is {:.1} mm from the pose (search_radius {:.1} mm): not this item", off * 1e3, radius * 1e3));
+            return Err(format!("ServoNet's food point is {:.1} mm from the pose (search_radius {:.1} mm): not this item", off * 1e3, radius * 1e3));
         }
-        let st = match self.robot.state() {
-            Ok(s) => s,
-            Err(e) => return self.fail(ctx, format!("robot state unavailable: {e}")),
-        };
+        let st = self
+            .robot
+            .state()
+            .map_err(|e| format!("robot state unavailable: {e}"))?;
         let (dx, dy, err) = (m.food.x - m.tip.x, m.food.y - m.tip.y, m.error_px);
         let _ = ctx.set(Self::ERROR, err);
         let _ = ctx.set(
@@ -336,8 +340,8 @@ impl NodeImpl for ServoNet {
         let limits =
             ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP);
         let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &limits) {
-            ServoStep::Done => return Status::Success,
-            ServoStep::Failed(why) => return ctx.fail(why),
+            ServoStep::Done => return Ok(Status::Success),
+            ServoStep::Failed(why) => return Err(why),
             ServoStep::Move(mx, my) => (mx, my),
         };
         let q = st.pose.position;
@@ -347,18 +351,10 @@ impl NodeImpl for ServoNet {
             pitch: st.pose.pitch,
         };
         let guard = (limit > 0.0).then_some(limit);
-        if let Err(e) =
-            self.robot
-                .move_to(&target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, guard)
-        {
-            return self.fail(ctx, format!("robot refused the move: {e}"));
-        }
+        self.robot
+            .move_to(&target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, guard)
+            .map_err(|e| format!("robot refused the move: {e}"))?;
         self.moving_since = Some(now);
-        Status::Running
-    }
-
-    fn halt(&mut self, _ctx: &mut Ctx) {
-        self.iteration = 0;
-        self.stop();
+        Ok(Status::Running)
     }
 }

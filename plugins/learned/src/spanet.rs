@@ -24,7 +24,7 @@ use ort::session::RunOptions;
 use tines_feeding::SPANET_PRIMITIVES;
 use tines_sdk::prelude::*;
 
-use crate::detect::load_model;
+use crate::inference::{load_model, Inference, Progress};
 use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 144;
@@ -135,15 +135,9 @@ fn infer(
     ))
 }
 
-struct Job {
-    task: Task<Result<(Vec<f64>, f64), String>>,
-    options: Arc<RunOptions>,
-}
-
 pub struct Spanet {
     model: Arc<Model>,
-    inline: bool,
-    job: Option<Job>,
+    run: Inference<(Vec<f64>, f64)>,
 }
 
 impl Spanet {
@@ -212,13 +206,14 @@ impl NodeImpl for Spanet {
         tracing::info!(model = %model.path.display(), warm_ms, inline, "Spanet model loaded");
         Ok(Spanet {
             model,
-            inline,
-            job: None,
+            run: Inference::new(inline),
         })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if self.job.is_none() {
+        let progress = if self.run.busy() {
+            self.run.poll()
+        } else {
             let started = Instant::now();
             let planes = match ctx.tensor(Self::IMAGE) {
                 Some(t) => image_planes(&t),
@@ -228,41 +223,19 @@ impl NodeImpl for Spanet {
                 Ok(p) => p,
                 Err(e) => return ctx.fail(e),
             };
-            let options = match RunOptions::new() {
-                Ok(o) => Arc::new(o),
-                Err(e) => return ctx.fail(format!("ONNX Runtime: {e}")),
-            };
-            if self.inline {
-                let r = infer(&self.model, planes, &options, started);
-                return self.finish(ctx, r);
-            }
-            let (model, opts) = (self.model.clone(), options.clone());
-            let task = Task::spawn("spanet", move |_cancel| {
-                infer(&model, planes, &opts, started)
-            });
-            self.job = Some(Job { task, options });
-            return Status::Running;
-        }
-        let polled = self.job.as_mut().map(|j| j.task.poll());
-        match polled {
-            Some(Poll::Pending) => Status::Running,
-            Some(Poll::Ready(r)) => {
-                self.job = None;
-                self.finish(ctx, r)
-            }
-            Some(Poll::Panicked(m)) => {
-                self.job = None;
-                ctx.fail(format!("inference panicked: {m}"))
-            }
-            None => Status::Failure,
+            let model = self.model.clone();
+            self.run.start("spanet", move |options| {
+                infer(&model, planes, options, started)
+            })
+        };
+        match progress {
+            Progress::Running => Status::Running,
+            Progress::Done(r) => self.finish(ctx, r),
         }
     }
 
     fn halt(&mut self, _ctx: &mut Ctx) {
-        if let Some(mut job) = self.job.take() {
-            let _ = job.options.terminate();
-            job.task.cancel();
-        }
+        self.run.halt();
     }
 }
 

@@ -75,8 +75,6 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use tines_feeding::Annotator;
-use tines_sdk::prelude::*;
 
 pub const SPLITS: [&str; 2] = ["train", "test"];
 pub const CLASSES: [&str; 2] = ["vertical", "angled"];
@@ -759,7 +757,7 @@ impl DatasetReader {
     }
 }
 
-// ---- the node ----------------------------------------------------------------------------------
+// ---- shared by the recording nodes ----------------------------------------------------------------------------------
 
 /// SplitMix64, for the deterministic split choice.
 pub(crate) fn mix(mut z: u64) -> u64 {
@@ -779,11 +777,11 @@ pub fn choose_test(split_seed: i64, plate: &str, seed: &str, n: u64, test_fracti
     ((h >> 11) as f64 / (1u64 << 53) as f64) < test_fraction
 }
 
-type SharedWriter = std::sync::Arc<std::sync::Mutex<DatasetWriter>>;
+pub(crate) type SharedWriter = std::sync::Arc<std::sync::Mutex<DatasetWriter>>;
 
 /// The writer of the dataset at `root`, shared by every node of this process that writes
 /// it (RecordSample, RecordingDone): one lock holder per dataset, even within a tree.
-fn shared_writer(root: &Path) -> Result<SharedWriter, String> {
+pub(crate) fn shared_writer(root: &Path) -> Result<SharedWriter, String> {
     use std::sync::{Arc, Mutex, Weak};
     static OPEN: Mutex<Vec<(PathBuf, Weak<Mutex<DatasetWriter>>)>> = Mutex::new(Vec::new());
     fs::create_dir_all(root).map_err(|e| format!("{}: {e}", root.display()))?;
@@ -804,271 +802,6 @@ fn shared_writer(root: &Path) -> Result<SharedWriter, String> {
     Ok(w)
 }
 
-fn lock_writer(w: &SharedWriter) -> std::sync::MutexGuard<'_, DatasetWriter> {
+pub(crate) fn lock_writer(w: &SharedWriter) -> std::sync::MutexGuard<'_, DatasetWriter> {
     w.lock().unwrap_or_else(|e| e.into_inner())
-}
-
-/// A literal string port; `$VAR` is read from the environment, `${VAR:-default}` too with
-/// a default for when it is unset.
-fn meta(init: &Init, i: u32) -> Option<String> {
-    let v = init.literal_str(i)?;
-    let env = |var: &str| std::env::var(var).ok().filter(|s| !s.is_empty());
-    if let Some((var, default)) = v
-        .strip_prefix("${")
-        .and_then(|r| r.strip_suffix('}'))
-        .and_then(|r| r.split_once(":-"))
-    {
-        return env(var).or_else(|| Some(default.to_string()));
-    }
-    match v.strip_prefix('$') {
-        Some(var) => env(var),
-        None => Some(v),
-    }
-}
-
-/// The dataset writer of a node's `dataset` port, with run (`plate`, `seed`) begun when both
-/// are given.
-fn node_writer(
-    init: &Init,
-    dataset: u32,
-    plate: Option<&str>,
-    seed: Option<&str>,
-) -> Result<(SharedWriter, PathBuf), String> {
-    let dir = meta(init, dataset).ok_or("port `dataset` must be a literal directory (or $VAR)")?;
-    let root = init.resolve_path(&dir);
-    let w = shared_writer(&root)?;
-    if let (Some(p), Some(s)) = (plate, seed) {
-        lock_writer(&w).begin_run(p, s)?;
-    }
-    Ok((w, root))
-}
-
-pub struct RecordSample {
-    writer: SharedWriter,
-    annotator: Annotator,
-    split: Option<String>,
-    test_fraction: f64,
-    split_seed: i64,
-    plate: Option<String>,
-    seed: Option<String>,
-    food: Option<String>,
-    n: u64,
-}
-
-impl RecordSample {
-    const IMAGE: u32 = 0;
-    const FORCE: u32 = 1;
-    const POSE: u32 = 2;
-    const DATASET: u32 = 3;
-    const SPLIT: u32 = 4;
-    const TEST_FRACTION: u32 = 5;
-    const SPLIT_SEED: u32 = 6;
-    const ANNOTATOR: u32 = 7;
-    const PLATE: u32 = 8;
-    const SEED: u32 = 9;
-    const FOOD: u32 = 10;
-    const PEAK: u32 = 11;
-    const INDEX: u32 = 12;
-    const LABEL: u32 = 13;
-    const OUT_SPLIT: u32 = 14;
-
-    fn meta(init: &Init, i: u32) -> Option<String> {
-        meta(init, i)
-    }
-}
-
-impl NodeImpl for RecordSample {
-    fn create(init: &Init) -> Result<Self, String> {
-        let plate = Self::meta(init, Self::PLATE);
-        let seed = Self::meta(init, Self::SEED);
-        let (writer, root) = node_writer(init, Self::DATASET, plate.as_deref(), seed.as_deref())?;
-        let split = Self::meta(init, Self::SPLIT);
-        if let Some(s) = &split {
-            if !SPLITS.contains(&s.as_str()) {
-                return Err(format!("port `split` is `{s}`; expected train or test"));
-            }
-        }
-        let test_fraction = init.literal_f64(Self::TEST_FRACTION).unwrap_or(0.2);
-        if !(0.0..=1.0).contains(&test_fraction) {
-            return Err(format!("test_fraction {test_fraction} is not in [0, 1]"));
-        }
-        let annotator = init.service::<Annotator>(
-            &init
-                .literal_str(Self::ANNOTATOR)
-                .unwrap_or_else(|| "annotator".into()),
-        )?;
-        {
-            let w = lock_writer(&writer);
-            tracing::info!(dataset = %root.display(), next_train = w.next_index("train"), next_test = w.next_index("test"), "recording");
-        }
-        Ok(RecordSample {
-            writer,
-            annotator,
-            split,
-            test_fraction,
-            split_seed: init.literal_int(Self::SPLIT_SEED).unwrap_or(0),
-            plate,
-            seed,
-            food: Self::meta(init, Self::FOOD),
-            n: 0,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let Some(img) = ctx.tensor(Self::IMAGE) else {
-            return ctx.fail("no image");
-        };
-        let shape = img.shape().to_vec();
-        let Some(rgb) = img.as_u8().map(|s| s.to_vec()) else {
-            return ctx.fail("image is not a u8 tensor");
-        };
-        if shape.len() != 3 || shape[2] != 3 {
-            return ctx.fail(format!("image shape {shape:?}; expected [H, W, 3]"));
-        }
-        let Some(fw) = ctx.tensor(Self::FORCE) else {
-            return ctx.fail("no force_window");
-        };
-        let Some(force) = fw.as_f32().map(|s| s.to_vec()) else {
-            return ctx.fail("force_window is not an f32 tensor");
-        };
-        if fw.shape().len() != 1 || force.iter().any(|v| !v.is_finite()) {
-            return ctx.fail(format!(
-                "force_window shape {:?} or values not finite (the public code drops such traces)",
-                fw.shape()
-            ));
-        }
-        let Some(pose) = ctx.pose(Self::POSE) else {
-            return ctx.fail("no pose");
-        };
-        let t = pose.translation.vector;
-        let q = pose.rotation.coords; // i, j, k, w
-        let point = [t.x, t.y, t.z];
-        let label = match self.annotator.label_at(point) {
-            Ok(l) => l,
-            Err(e) => return ctx.fail(format!("annotator gave no label at {point:?}: {e}")),
-        };
-        let split = match &self.split {
-            Some(s) => s.clone(),
-            None => {
-                let test = choose_test(
-                    self.split_seed,
-                    self.plate.as_deref().unwrap_or(""),
-                    self.seed.as_deref().unwrap_or(""),
-                    self.n,
-                    self.test_fraction,
-                );
-                (if test { "test" } else { "train" }).to_string()
-            }
-        };
-        self.n += 1;
-        let rec = Record {
-            index: 0,
-            split,
-            label,
-            class: 0,
-            plate: self.plate.clone(),
-            seed: self.seed.clone(),
-            pose: vec![t.x, t.y, t.z, q[0], q[1], q[2], q[3]],
-            peak_force: ctx
-                .f64(Self::PEAK)
-                .or_else(|| Some(force.iter().cloned().fold(0.0f32, f32::max) as f64)),
-            time: Some(ctx.now()),
-            food: self.food.clone(),
-        };
-        let sample = Sample {
-            rgb: &rgb,
-            width: shape[1],
-            height: shape[0],
-            force: &force,
-        };
-        let written = lock_writer(&self.writer).write(rec, &sample);
-        match written {
-            Ok(r) => {
-                tracing::info!(split = %r.split, index = r.index, label = %r.label, "recorded sample");
-                let _ = ctx.set(Self::INDEX, r.index as i64);
-                let _ = ctx.set(Self::LABEL, r.label.as_str());
-                let _ = ctx.set(Self::OUT_SPLIT, r.split.as_str());
-                Status::Success
-            }
-            Err(e) => ctx.fail(format!("recording failed: {e}")),
-        }
-    }
-}
-
-/// Marks the recording run (`plate`, `seed`) finished, so a resumed collection skips it.
-pub struct RecordingDone {
-    writer: SharedWriter,
-    /// Why there is no run to mark (plate or seed not given), reported when ticked.
-    unnamed: Option<String>,
-}
-
-impl RecordingDone {
-    const DATASET: u32 = 0;
-    const PLATE: u32 = 1;
-    const SEED: u32 = 2;
-    const RECORDS: u32 = 3;
-}
-
-impl NodeImpl for RecordingDone {
-    fn create(init: &Init) -> Result<Self, String> {
-        let (plate, seed) = (meta(init, Self::PLATE), meta(init, Self::SEED));
-        // A tree must load to be validated, so an unnamed run fails when it ends, not here.
-        let unnamed = (plate.is_none() || seed.is_none()).then(|| format!(
-            "no run to mark finished: ports `plate` and `seed` must both be given (plate: {}, seed: {}; a `$VAR` is read from the environment, which `tines collect` sets)",
-            init.literal_str(Self::PLATE).unwrap_or_else(|| "not given".into()),
-            init.literal_str(Self::SEED).unwrap_or_else(|| "not given".into()),
-        ));
-        let (writer, _) = node_writer(init, Self::DATASET, plate.as_deref(), seed.as_deref())?;
-        Ok(RecordingDone { writer, unnamed })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        if let Some(why) = &self.unnamed {
-            return ctx.fail(why);
-        }
-        let done = lock_writer(&self.writer).finish_run();
-        match done {
-            Ok(d) => {
-                tracing::info!(plate = %d.plate, seed = %d.seed, records = d.records, "recording run finished");
-                let _ = ctx.set(Self::RECORDS, d.records as i64);
-                Status::Success
-            }
-            Err(e) => ctx.fail(format!("cannot mark the run finished: {e}")),
-        }
-    }
-}
-
-pub fn recording_done_decl() -> NodeDecl {
-    NodeDecl::new::<RecordingDone>(
-        "RecordingDone",
-        Kind::Action,
-        "Marks the recording run (plate, seed) finished in the dataset's runs.jsonl: a resumed collection skips it, and an unfinished one is recorded again from the start without duplicates.",
-    )
-    .port(PortDecl::input("dataset", Type::String, "dataset directory, as RecordSample's"))
-    .port(PortDecl::input("plate", Type::String, "the run's plate (or $VAR)"))
-    .port(PortDecl::input("seed", Type::String, "the run's seed (or $VAR)"))
-    .port(PortDecl::output("records", Type::Int, "records the run wrote"))
-}
-
-pub fn record_sample_decl() -> NodeDecl {
-    NodeDecl::new::<RecordSample>(
-        "RecordSample",
-        Kind::Action,
-        "Asks the Annotator for the label at `pose` and appends (image, force window, label) to a dataset in the public HapticVisualNet layout ({train,test}/{images,force,labels}/%05d, manifest.jsonl); crash-safe, resumes numbering.",
-    )
-    .port(PortDecl::input("image", Type::Tensor, "u8 [H, W, 3] RGB post-contact image (Probe's `image`)"))
-    .port(PortDecl::input("force_window", Type::Tensor, "f32 [26] force magnitudes, N (Probe's `force_window`)"))
-    .port(PortDecl::input("pose", Type::Pose, "where the probe touched: the annotator labels the item there"))
-    .port(PortDecl::input("dataset", Type::String, "dataset directory (literal, relative to the tree file; or $VAR)"))
-    .port(PortDecl::input("split", Type::String, "train or test; unset: drawn with test_fraction").optional())
-    .port(PortDecl::input("test_fraction", Type::Float, "probability of the test split when `split` is unset").default(0.2))
-    .port(PortDecl::input("split_seed", Type::Int, "seed of the split choice").default(0i64))
-    .port(PortDecl::input("annotator", Type::String, "annotator service").default_str("annotator"))
-    .port(PortDecl::input("plate", Type::String, "manifest metadata: plate name (or $VAR)").optional())
-    .port(PortDecl::input("seed", Type::String, "manifest metadata: run seed (or $VAR)").optional())
-    .port(PortDecl::input("food", Type::String, "manifest metadata: the food, if someone knows it (or $VAR)").optional())
-    .port(PortDecl::input("peak_force", Type::Float, "manifest metadata: Probe's peak force, N").optional())
-    .port(PortDecl::output("index", Type::Int, "the record's index in its split"))
-    .port(PortDecl::output("label", Type::String, "the annotator's label"))
-    .port(PortDecl::output("split_out", Type::String, "the split it went to"))
 }

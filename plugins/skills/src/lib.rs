@@ -26,7 +26,6 @@
 //! | `SensorHealthy` | condition | is the F/T sensor healthy? FAILURE names why |
 //! | `RecordSample` | action | annotator's label + probe data → dataset (see [`dataset`]) |
 //! | `RecordingDone` | action | marks the recording run (plate, seed) finished |
-
 //! | `ItemCrop`, `ExplorePrimitive`, `RecordTrial` | action | SPANet's pre-contact item image; trying primitives and recording the trials (see [`trials`]) |
 //!
 //! ## Detections
@@ -111,150 +110,43 @@
 //! Scoop's lift then fail with a reason naming the force. Long motions return RUNNING and
 //! poll `robot.state()`; `halt` calls `robot.stop()`.
 
+pub mod contact;
 pub mod dataset;
 pub mod detection;
 pub mod motion;
+pub mod nodes;
 pub mod perception;
-pub mod skills;
+pub mod primitives;
 pub mod trials;
 pub mod vision;
+pub mod wrist;
 
-use tines_feeding::Operator;
-use tines_sdk::prelude::*;
-
-use perception::{numbers, service_name};
-
-// ---- TareSensor --------------------------------------------------------------------------
-
-pub struct TareSensor {
-    ft: ForceTorque,
-}
-
-impl NodeImpl for TareSensor {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(TareSensor {
-            ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))?,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        // Taring a stale sensor would zero an old reading: refuse instead.
-        let (h, detail) = self.ft.health();
-        if h != FtHealth::Healthy {
-            return ctx.fail(format!(
-                "cannot tare: F/T sensor unhealthy ({h:?}): {detail}"
-            ));
-        }
-        match self.ft.tare() {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(format!("tare failed: {e}")),
-        }
-    }
-}
-
-// ---- SensorHealthy -----------------------------------------------------------------------
-
-/// A run whose F/T sensor died must not end SUCCESS: trees check this after a loop that
-/// swallows its children's failures (the plate-clearing loop), so the reason reaches the end.
-pub struct SensorHealthy {
-    ft: ForceTorque,
-}
-
-impl NodeImpl for SensorHealthy {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(SensorHealthy {
-            ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))?,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        match self.ft.health() {
-            (FtHealth::Healthy, _) => Status::Success,
-            (h, detail) => ctx.fail(format!("F/T sensor unhealthy ({h:?}): {detail}")),
-        }
-    }
-}
-
-// ---- RemoveFromFork / RemoveItem ---------------------------------------------------------
-
-pub struct RemoveFromFork {
-    op: Operator,
-}
-
-impl NodeImpl for RemoveFromFork {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(RemoveFromFork {
-            op: init.service::<Operator>(&service_name(init, 0, "operator"))?,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        match self.op.remove_from_fork() {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(format!("operator could not remove the bite: {e}")),
-        }
-    }
-}
-
-pub struct RemoveItem {
-    op: Operator,
-}
-
-impl NodeImpl for RemoveItem {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(RemoveItem {
-            op: init.service::<Operator>(&service_name(init, 0, "operator"))?,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let point = match (ctx.pose(1), numbers(ctx, 2)) {
-            (Some(p), _) => {
-                let t = p.translation.vector;
-                [t.x, t.y, t.z]
-            }
-            (None, Some(v)) if v.len() == 3 => [v[0], v[1], v[2]],
-            _ => return ctx.fail("no pose or point [x, y, z] given"),
-        };
-        tracing::info!(x = point[0], y = point[1], "operator removes the item");
-        match self.op.remove_item_at(point) {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(format!("operator could not remove the item: {e}")),
-        }
-    }
-}
+use nodes::*;
 
 tines_sdk::export_plugin! {
     name: "skills",
     version: env!("CARGO_PKG_VERSION"),
     nodes: [
-        perception::detect_decl(),
-        perception::skewering_pose_decl(),
-        skills::move_to_decl(),
-        skills::servo_decl(),
-        skills::probe_decl(),
-        skills::vertical_skewer_decl(),
-        skills::angled_skewer_decl(),
-        skills::skewer_decl(),
-        skills::scoop_decl(),
-        perception::spanet_choose_decl(),
-        perception::on_fork_decl(),
-        NodeDecl::new::<RemoveFromFork>("RemoveFromFork", Kind::Action, "The Operator takes the acquired bite off the fork.")
-            .port(PortDecl::input("operator", Type::String, "operator service").default_str("operator")),
-        NodeDecl::new::<RemoveItem>("RemoveItem", Kind::Action, "The Operator removes the item at `pose` (or `point`) from the plate, after 3 failed attempts.")
-            .port(PortDecl::input("operator", Type::String, "operator service").default_str("operator"))
-            .port(PortDecl::input("pose", Type::Pose, "the item's skewering pose").optional())
-            .port(PortDecl::input("point", Type::List, "or the point [x, y, z], m").optional()),
-        NodeDecl::new::<TareSensor>("TareSensor", Kind::Action, "Tares (zeroes) the force/torque sensor; fails when it is not healthy (stale, faulted).")
-            .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
-        NodeDecl::new::<SensorHealthy>("SensorHealthy", Kind::Condition, "SUCCESS while the force/torque sensor is healthy; FAILURE naming why (stale, faulted, not started).")
-            .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft")),
-        dataset::record_sample_decl(),
-        dataset::recording_done_decl(),
-
-        trials::item_crop_decl(),
-        trials::explore_primitive_decl(),
-        trials::record_trial_decl(),
+        detect::detect_decl(),
+        skewering_pose::skewering_pose_decl(),
+        move_to::move_to_decl(),
+        servo::servo_decl(),
+        probe::probe_decl(),
+        skewer::vertical_skewer_decl(),
+        skewer::angled_skewer_decl(),
+        skewer::skewer_decl(),
+        scoop::scoop_decl(),
+        spanet_choose::spanet_choose_decl(),
+        on_fork::on_fork_decl(),
+        operator::remove_from_fork_decl(),
+        operator::remove_item_decl(),
+        sensor::tare_sensor_decl(),
+        sensor::sensor_healthy_decl(),
+        record_sample::record_sample_decl(),
+        recording_done::recording_done_decl(),
+        item_crop::item_crop_decl(),
+        explore_primitive::explore_primitive_decl(),
+        record_trial::record_trial_decl(),
     ],
     services: [],
 }

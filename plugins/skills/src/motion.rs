@@ -6,6 +6,9 @@
 
 use tines_sdk::prelude::*;
 
+/// One degree, rad: ports give angles in degrees.
+pub const DEG: f64 = std::f64::consts::PI / 180.0;
+
 /// What a poll found.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Step {
@@ -93,6 +96,17 @@ impl Guarded {
         };
         self.started = None;
         step
+    }
+
+    /// Polls as [`Guarded::poll`]: `Ok(false)` while running, `Ok(true)` once reached; a
+    /// guard trip is an error naming `what` and the force, as is a failed motion.
+    pub fn poll_reached(&mut self, now: f64, what: &str, limit: f64) -> Result<bool, String> {
+        match self.poll(now) {
+            Step::Running => Ok(false),
+            Step::Reached => Ok(true),
+            Step::GuardTripped(f) => Err(self.guard_reason(what, f, limit)),
+            Step::Failed(e) => Err(e),
+        }
     }
 
     /// A reason naming the force for a guard trip.
