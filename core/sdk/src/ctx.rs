@@ -4,7 +4,7 @@ use nalgebra::Isometry3;
 use tines_abi as abi;
 
 use crate::error::NodeError;
-use crate::ports::{Input, PortType, Readable, Writable};
+use crate::ports::{Input, OptionalInput, PortType, Readable, Writable};
 use crate::services::Service;
 use crate::value::{pose_from_abi, to_abi, view, OwnedValue, TensorView, ValueRef};
 
@@ -146,6 +146,14 @@ impl Init {
                 T::TYPE.name()
             ))
         })
+    }
+
+    /// As [`Init::literal`], for an input the tree may leave out (`None` then too).
+    pub fn literal_optional<T: PortType>(
+        &self,
+        port: OptionalInput<T>,
+    ) -> Result<Option<T::View<'_>>, NodeError> {
+        self.literal(Input::<T>::new(port.id))
     }
 
     /// The service that the string input `port` names, which must be a literal (or the

@@ -7,9 +7,12 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use ort::session::RunOptions;
+use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 
-use crate::inference::{Inference, Progress};
+use crate::inference::{
+    inline_below_port, literal, literal_string, literal_threads, threads_port, Inference, Progress,
+};
 use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 200;
@@ -198,7 +201,23 @@ fn infer(
 /// Preprocessed `(image, haptic)` inputs; `None` for one the node does not use.
 type Prepared = (Option<Vec<f32>>, Option<Vec<f32>>);
 
+#[derive(Clone, Copy)]
+pub struct ClassifyPorts {
+    image: OptionalInput<Tensor>,
+    haptic: OptionalInput<Tensor>,
+    model: Input<String>,
+    inputs: Input<String>,
+    channel_order: Input<String>,
+    threads: Input<i64>,
+    inline_below_ms: Input<f64>,
+    p_vertical: Output<f64>,
+    p_angled: Output<f64>,
+    primitive: Output<String>,
+    latency_ms: Output<f64>,
+}
+
 pub struct Classify {
+    p: ClassifyPorts,
     model: Arc<Model>,
     inputs: Inputs,
     order: ChannelOrder,
@@ -207,56 +226,12 @@ pub struct Classify {
 }
 
 impl Classify {
-    pub const IMAGE: u32 = 0;
-    pub const HAPTIC: u32 = 1;
-    pub const MODEL: u32 = 2;
-    pub const INPUTS: u32 = 3;
-    pub const CHANNEL_ORDER: u32 = 4;
-    pub const THREADS: u32 = 5;
-    pub const INLINE_BELOW_MS: u32 = 6;
-    pub const P_VERTICAL: u32 = 7;
-    pub const P_ANGLED: u32 = 8;
-    pub const PRIMITIVE: u32 = 9;
-    pub const LATENCY_MS: u32 = 10;
-
     pub fn decl() -> NodeDecl {
-        NodeDecl::new::<Classify>(
-            "Classify",
-            Kind::Action,
-            "HapticVisualNet: classifies the probe's post-contact image and force window into the vertical or angled skewer (ONNX model, checked when the tree loads).",
-        )
-        .port(PortDecl::input("image", Type::Tensor, "post-contact wrist-camera crop, u8 [200,200,3] H×W×C RGB (f32 in [0,1] also accepted); not read with inputs: haptic").optional())
-        .port(PortDecl::input("haptic", Type::Tensor, "first 26 ms of contact: f32 [26] force magnitudes in N; not read with inputs: vision").optional())
-        .port(PortDecl::input("model", Type::String, "ONNX model file (image [N,3,200,200], haptic [N,1,26] → logits [N,2]), relative to the tree file"))
-        .port(PortDecl::input("inputs", Type::String, "both | haptic | vision: which inputs carry data; a model input not used is fed zeros").default_str("both"))
-        .port(PortDecl::input("channel_order", Type::String, "channel order the model was trained on: bgr (the public code reads images with OpenCV) or rgb; the image port is always RGB").default_str("bgr"))
-        .port(PortDecl::input("threads", Type::Int, "ONNX Runtime intra-op threads").default(1i64))
-        .port(PortDecl::input("inline_below_ms", Type::Float, "run inside the tick if the warm-up inference at load took less than this (ms), else on a worker thread (RUNNING until done); 0 = always a worker").default(2.0))
-        .port(PortDecl::output("p_vertical", Type::Float, "softmax probability of class 0, vertical skewer"))
-        .port(PortDecl::output("p_angled", Type::Float, "softmax probability of class 1, angled skewer"))
-        .port(PortDecl::output("primitive", Type::String, "the more likely: \"vertical\" or \"angled\""))
-        .port(PortDecl::output("latency_ms", Type::Float, "preprocessing + inference time, ms"))
+        NodeDecl::of::<Classify>("Classify", Kind::Action, "HapticVisualNet: classifies the probe's post-contact image and force window into the vertical or angled skewer (ONNX model, checked when the tree loads).")
     }
 
-    fn literal_string(
-        init: &Init,
-        port: u32,
-        name: &str,
-        default: Option<&str>,
-    ) -> Result<String, String> {
-        match init.literal_str(port) {
-            Some(s) => Ok(s),
-            None => default.map(str::to_string).ok_or_else(|| {
-                format!("port `{name}` must be a literal string (it is read when the tree loads)")
-            }),
-        }
-    }
-
-    fn finish(&mut self, ctx: &mut Ctx, r: Result<Outcome, String>) -> Status {
-        let o = match r {
-            Ok(o) => o,
-            Err(e) => return ctx.fail(e),
-        };
+    fn finish(&mut self, ctx: &mut Ctx, o: Outcome) -> Result<Status, NodeError> {
+        let p = self.p;
         let primitive = if o.p_vertical >= o.p_angled {
             "vertical"
         } else {
@@ -269,33 +244,28 @@ impl Classify {
             latency_ms = o.latency_ms,
             "classified"
         );
-        let writes = [
-            ctx.set(Self::P_VERTICAL, o.p_vertical),
-            ctx.set(Self::P_ANGLED, o.p_angled),
-            ctx.set(Self::PRIMITIVE, primitive),
-            ctx.set(Self::LATENCY_MS, o.latency_ms),
-        ];
-        match writes.into_iter().find_map(Result::err) {
-            Some(e) => ctx.fail(e),
-            None => Status::Success,
-        }
+        ctx.set(p.p_vertical, o.p_vertical)?;
+        ctx.set(p.p_angled, o.p_angled)?;
+        ctx.set(p.primitive, primitive.to_string())?;
+        ctx.set(p.latency_ms, o.latency_ms)?;
+        Ok(Status::Success)
     }
 
     /// Reads and converts the inputs this node uses; they are copied, so a worker can
     /// use them after the tick.
-    fn read_inputs(&self, ctx: &Ctx) -> Result<Prepared, String> {
+    fn read_inputs(&self, ctx: &Ctx) -> Result<Prepared, NodeError> {
         let image = if self.inputs != Inputs::Haptic {
             let t = ctx
-                .tensor(Self::IMAGE)
-                .ok_or("no `image` yet (the input is unbound or its entry is empty)")?;
+                .get(self.p.image)?
+                .context("no `image` yet (the input is unbound or its entry is empty)")?;
             Some(image_to_chw(image_of(&t)?, self.order))
         } else {
             None
         };
         let haptic = if self.inputs != Inputs::Vision {
             let t = ctx
-                .tensor(Self::HAPTIC)
-                .ok_or("no `haptic` yet (the input is unbound or its entry is empty)")?;
+                .get(self.p.haptic)?
+                .context("no `haptic` yet (the input is unbound or its entry is empty)")?;
             Some(haptic_of(&t)?)
         } else {
             None
@@ -304,40 +274,39 @@ impl Classify {
     }
 }
 
-impl NodeImpl for Classify {
-    fn create(init: &Init) -> Result<Self, String> {
-        let model = Self::literal_string(init, Self::MODEL, "model", None)?;
-        let inputs = Inputs::parse(&Self::literal_string(
-            init,
-            Self::INPUTS,
-            "inputs",
-            Some("both"),
-        )?)?;
-        let order = ChannelOrder::parse(&Self::literal_string(
-            init,
-            Self::CHANNEL_ORDER,
-            "channel_order",
-            Some("bgr"),
-        )?)?;
-        let threads = init.literal_int(Self::THREADS).unwrap_or(1);
-        if !(1..=64).contains(&threads) {
-            return Err(format!("port `threads` is {threads}; expected 1 to 64"));
+impl Node for Classify {
+    type Ports = ClassifyPorts;
+
+    fn declare(d: &mut Declare) -> ClassifyPorts {
+        ClassifyPorts {
+            image: d.input::<Tensor>("image").optional().doc("post-contact wrist-camera crop, u8 [200,200,3] H×W×C RGB (f32 in [0,1] also accepted); not read with inputs: haptic"),
+            haptic: d.input::<Tensor>("haptic").optional().doc("first 26 ms of contact: f32 [26] force magnitudes in N; not read with inputs: vision"),
+            model: d.input::<String>("model").doc("ONNX model file (image [N,3,200,200], haptic [N,1,26] → logits [N,2]), relative to the tree file"),
+            inputs: d.input::<String>("inputs").default("both").doc("both | haptic | vision: which inputs carry data; a model input not used is fed zeros"),
+            channel_order: d.input::<String>("channel_order").default("bgr").doc("channel order the model was trained on: bgr (the public code reads images with OpenCV) or rgb; the image port is always RGB"),
+            threads: threads_port(d),
+            inline_below_ms: inline_below_port(d),
+            p_vertical: d.output::<f64>("p_vertical").doc("softmax probability of class 0, vertical skewer"),
+            p_angled: d.output::<f64>("p_angled").doc("softmax probability of class 1, angled skewer"),
+            primitive: d.output::<String>("primitive").doc("the more likely: \"vertical\" or \"angled\""),
+            latency_ms: d.output::<f64>("latency_ms").doc("preprocessing + inference time, ms"),
         }
-        let inline_below = init.literal_f64(Self::INLINE_BELOW_MS).unwrap_or(2.0);
+    }
+
+    fn create(init: &Init, p: ClassifyPorts) -> Result<Self, NodeError> {
+        let model = literal_string(init, p.model)?;
+        let inputs = Inputs::parse(&literal_string(init, p.inputs)?)?;
+        let order = ChannelOrder::parse(&literal_string(init, p.channel_order)?)?;
+        let threads = literal_threads(init, p.threads)?;
         let path = init.resolve_path(&model);
-        let required: &[&str] = match inputs {
-            Inputs::Both => &["image", "haptic"],
-            Inputs::Haptic => &["haptic"],
-            Inputs::Vision => &["image"],
-        };
-        let hint = match inputs {
-            Inputs::Both => "; `inputs: both` needs both `image` and `haptic`: set `inputs: haptic` or `inputs: vision` for a one-input model",
-            Inputs::Haptic => "; `inputs: haptic` needs the `haptic` input",
-            Inputs::Vision => "; `inputs: vision` needs the `image` input",
+        let (required, hint): (&[&str], &str) = match inputs {
+            Inputs::Both => (&["image", "haptic"], "; `inputs: both` needs both `image` and `haptic`: set `inputs: haptic` or `inputs: vision` for a one-input model"),
+            Inputs::Haptic => (&["haptic"], "; `inputs: haptic` needs the `haptic` input"),
+            Inputs::Vision => (&["image"], "; `inputs: vision` needs the `image` input"),
         };
         let model = Arc::new(Model::load(
             &path,
-            threads as usize,
+            threads,
             &[IMAGE, HAPTIC],
             required,
             hint,
@@ -348,9 +317,10 @@ impl NodeImpl for Classify {
         let options = RunOptions::new().map_err(|e| e.to_string())?;
         infer(&model, None, None, &options, Instant::now())?;
         let warm = infer(&model, None, None, &options, Instant::now())?;
-        let inline = warm.latency_ms < inline_below;
+        let inline = warm.latency_ms < literal(init, p.inline_below_ms)?;
         tracing::info!(model = %path.display(), warm_ms = warm.latency_ms, inline, "Classify model loaded");
         Ok(Classify {
+            p,
             model,
             inputs,
             order,
@@ -358,28 +328,26 @@ impl NodeImpl for Classify {
         })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
         let progress = if self.run.busy() {
             self.run.poll()
         } else {
             let started = Instant::now();
-            let (image, haptic) = match self.read_inputs(ctx) {
-                Ok(v) => v,
-                Err(e) => return ctx.fail(e),
-            };
+            let (image, haptic) = self.read_inputs(ctx)?;
             let model = self.model.clone();
             self.run.start("classify", move |options| {
                 infer(&model, image, haptic, options, started)
             })
         };
         match progress {
-            Progress::Running => Status::Running,
-            Progress::Done(r) => self.finish(ctx, r),
+            Progress::Running => Ok(Status::Running),
+            Progress::Done(r) => self.finish(ctx, r?),
         }
     }
 
-    fn halt(&mut self, _ctx: &mut Ctx) {
+    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
         self.run.halt();
+        Ok(())
     }
 }
 

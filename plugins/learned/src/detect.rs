@@ -21,7 +21,7 @@ use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
 use crate::frame::{nms, region_to_chw};
-use crate::inference::load_model;
+use crate::inference::{load_model, threads_port};
 use crate::model::{Dim, Expect, Model};
 
 pub const IMAGE: Expect = Expect {
@@ -82,82 +82,76 @@ pub fn run_detector(
     Ok((b, scores.iter().map(|&s| s as f64).collect()))
 }
 
+#[derive(Clone, Copy)]
+pub struct DetectOnnxPorts {
+    camera: Input<String>,
+    model: Input<String>,
+    min_score: Input<f64>,
+    nms_iou: Input<f64>,
+    threads: Input<i64>,
+    items: Output<Vec<Vec<f64>>>,
+    count: Output<i64>,
+    first: Output<Vec<f64>>,
+}
+
 pub struct DetectOnnx {
+    p: DetectOnnxPorts,
     cam: Camera,
     model: Arc<Model>,
 }
 
 impl DetectOnnx {
-    const CAMERA: u32 = 0;
-    const MODEL: u32 = 1;
-    const MIN_SCORE: u32 = 2;
-    const NMS_IOU: u32 = 3;
-    const THREADS: u32 = 4;
-    const ITEMS: u32 = 5;
-    const COUNT: u32 = 6;
-    const FIRST: u32 = 7;
-
     pub fn decl() -> NodeDecl {
-        NodeDecl::new::<DetectOnnx>(
-            "DetectOnnx",
-            Kind::Action,
-            "Food detection in the overhead RGB frame with an ONNX detector (image [N,3,H,W] in [0,1] → boxes [K,4] px, scores [K]); same outputs as Detect; FAILURE when none pass min_score.",
-        )
-        .port(PortDecl::input("camera", Type::String, "overhead camera service").default_str("overhead_camera"))
-        .port(PortDecl::input("model", Type::String, "ONNX detector (image [N,3,H,W] → boxes [K,4], scores [K]), relative to the tree file; loaded and checked when the tree loads"))
-        .port(PortDecl::input("min_score", Type::Float, "keep boxes scoring at least this").default(0.5))
-        .port(PortDecl::input("nms_iou", Type::Float, "non-maximum suppression: drop a box overlapping a better one by more than this IoU").default(0.5))
-        .port(PortDecl::input("threads", Type::Int, "ONNX Runtime intra-op threads").default(1i64))
-        .port(PortDecl::output("items", Type::List, "one [u_min, v_min, u_max, v_max, score, cx, cy] per item (cx, cy the box centre), best score first"))
-        .port(PortDecl::output("count", Type::Int, "number of items"))
-        .port(PortDecl::output("first", Type::List, "the best item, [u_min, v_min, u_max, v_max, score, cx, cy]"))
+        NodeDecl::of::<DetectOnnx>("DetectOnnx", Kind::Action, "Food detection in the overhead RGB frame with an ONNX detector (image [N,3,H,W] in [0,1] → boxes [K,4] px, scores [K]); same outputs as Detect; FAILURE when none pass min_score.")
     }
 }
 
-impl NodeImpl for DetectOnnx {
-    fn create(init: &Init) -> Result<Self, String> {
-        let model = load_model(init, Self::MODEL, Self::THREADS, &[IMAGE], &[BOXES, SCORES])?;
-        // Prove it runs on the contract: one run on a black frame of the model's size.
+impl Node for DetectOnnx {
+    type Ports = DetectOnnxPorts;
+
+    fn declare(d: &mut Declare) -> DetectOnnxPorts {
+        DetectOnnxPorts {
+            camera: d.input::<String>("camera").default("overhead_camera").doc("overhead camera service"),
+            model: d.input::<String>("model").doc("ONNX detector (image [N,3,H,W] → boxes [K,4], scores [K]), relative to the tree file; loaded and checked when the tree loads"),
+            min_score: d.input::<f64>("min_score").default(0.5).doc("keep boxes scoring at least this"),
+            nms_iou: d.input::<f64>("nms_iou").default(0.5).doc("non-maximum suppression: drop a box overlapping a better one by more than this IoU"),
+            threads: threads_port(d),
+            items: d.output::<Vec<Vec<f64>>>("items").doc("one [u_min, v_min, u_max, v_max, score, cx, cy] per item (cx, cy the box centre), best score first"),
+            count: d.output::<i64>("count").doc("number of items"),
+            first: d.output::<Vec<f64>>("first").doc("the best item, [u_min, v_min, u_max, v_max, score, cx, cy]"),
+        }
+    }
+
+    fn create(init: &Init, p: DetectOnnxPorts) -> Result<Self, NodeError> {
+        let model = load_model(init, p.model, p.threads, &[IMAGE], &[BOXES, SCORES])?;
         let (h, w) = fixed_size(&model).unwrap_or((64, 64));
         let options = RunOptions::new().map_err(|e| e.to_string())?;
         run_detector(&model, &vec![0u8; w * h * 3], w, h, &options)?;
-        let cam = init.service::<Camera>(
-            &init
-                .literal_str(Self::CAMERA)
-                .unwrap_or_else(|| "overhead_camera".into()),
-        )?;
+        let cam = init.service_from::<Camera>(p.camera)?;
         tracing::info!(model = %model.path.display(), "DetectOnnx model loaded");
-        Ok(DetectOnnx { cam, model })
+        Ok(DetectOnnx { p, cam, model })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = self.step(ctx);
-        r.unwrap_or_else(|e| ctx.fail(e))
-    }
-}
-
-impl DetectOnnx {
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let p = self.p;
         let shot = self.cam.snapshot()?;
-        let options = RunOptions::new().map_err(|e| format!("ONNX Runtime: {e}"))?;
+        let options = RunOptions::new().context("ONNX Runtime")?;
         let (boxes, scores) = run_detector(&self.model, &shot.rgb, shot.w, shot.h, &options)?;
         let (w, h) = (shot.w as f64, shot.h as f64);
-        let clipped: Vec<[f64; 4]> = boxes
-            .iter()
-            .map(|b| {
-                [
-                    b[0].clamp(0.0, w),
-                    b[1].clamp(0.0, h),
-                    b[2].clamp(0.0, w),
-                    b[3].clamp(0.0, h),
-                ]
-            })
-            .collect();
+        let clip = |b: &[f64; 4]| {
+            [
+                b[0].clamp(0.0, w),
+                b[1].clamp(0.0, h),
+                b[2].clamp(0.0, w),
+                b[3].clamp(0.0, h),
+            ]
+        };
+        let clipped: Vec<[f64; 4]> = boxes.iter().map(clip).collect();
         let kept = nms(
             &clipped,
             &scores,
-            ctx.f64(Self::MIN_SCORE).unwrap_or(0.5),
-            ctx.f64(Self::NMS_IOU).unwrap_or(0.5),
+            ctx.get(p.min_score)?,
+            ctx.get(p.nms_iou)?,
         );
         let rows: Vec<Vec<f64>> = kept
             .iter()
@@ -173,12 +167,11 @@ impl DetectOnnx {
                 ]
             })
             .collect();
-        let n = rows.len() as i64;
-        let items = OwnedValue::List(rows.iter().map(|r| OwnedValue::floats(r)).collect());
-        ctx.set(Self::ITEMS, items)?;
-        ctx.set(Self::COUNT, n)?;
-        if let Some(r) = rows.first() {
-            ctx.set(Self::FIRST, OwnedValue::floats(r))?;
+        let (n, first) = (rows.len() as i64, rows.first().cloned());
+        ctx.set(p.items, rows)?;
+        ctx.set(p.count, n)?;
+        if let Some(r) = first {
+            ctx.set(p.first, r)?;
         }
         tracing::info!(
             count = n,
@@ -186,7 +179,7 @@ impl DetectOnnx {
             "detected food items (ONNX)"
         );
         if n == 0 {
-            return Err("no food detected on the plate".into());
+            fail!("no food detected on the plate");
         }
         Ok(Status::Success)
     }

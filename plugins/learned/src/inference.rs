@@ -8,38 +8,71 @@
 use std::sync::Arc;
 
 use ort::session::RunOptions;
+use tines_sdk::ports::PortType;
 use tines_sdk::prelude::*;
 
 use crate::model::{Expect, Model};
 
-/// Loads the model named by the literal `model` port with the `threads` port's intra-op
-/// threads, checked against `inputs` (all required) and `outputs`.
+/// The `threads` port of every model node.
+pub fn threads_port(d: &mut Declare) -> Input<i64> {
+    d.input::<i64>("threads")
+        .default(1)
+        .doc("ONNX Runtime intra-op threads")
+}
+
+/// The `inline_below_ms` port of the nodes that may run their model on a worker.
+pub fn inline_below_port(d: &mut Declare) -> Input<f64> {
+    d.input::<f64>("inline_below_ms").default(2.0).doc("run inside the tick if the warm-up inference at load took less than this (ms), else on a worker thread (RUNNING until done); 0 = always a worker")
+}
+
+/// Loads the model the literal `model` port names (relative to the tree file) with the
+/// `threads` port's intra-op threads, checked against `inputs` (all required) and
+/// `outputs`.
 pub fn load_model(
     init: &Init,
-    model_port: u32,
-    threads_port: u32,
+    model: Input<String>,
+    threads: Input<i64>,
     inputs: &[Expect],
     outputs: &[Expect],
-) -> Result<Arc<Model>, String> {
-    let Some(file) = init.literal_str(model_port) else {
-        return Err(
-            "port `model` must be a literal string (it is loaded and checked when the tree loads)"
-                .into(),
-        );
-    };
-    let threads = init.literal_int(threads_port).unwrap_or(1);
-    if !(1..=64).contains(&threads) {
-        return Err(format!("port `threads` is {threads}; expected 1 to 64"));
-    }
+) -> Result<Arc<Model>, NodeError> {
+    let file = literal_string(init, model)?;
+    let threads = literal_threads(init, threads)?;
     let required: Vec<&str> = inputs.iter().map(|i| i.name).collect();
+    let path = init.resolve_path(&file);
     Ok(Arc::new(Model::load(
-        &init.resolve_path(&file),
-        threads as usize,
-        inputs,
-        &required,
-        "",
-        outputs,
+        &path, threads, inputs, &required, "", outputs,
     )?))
+}
+
+/// A port read when the tree loads, so it must be a literal (or left at its default).
+pub fn literal<T: PortType>(init: &Init, port: Input<T>) -> Result<T::View<'_>, NodeError> {
+    match init.literal(port)? {
+        Some(v) => Ok(v),
+        None => fail!(
+            "port `{}` must be a literal (it is read when the tree loads)",
+            port.name()
+        ),
+    }
+}
+
+/// A string port that must be a literal (it is read when the tree loads).
+pub fn literal_string(init: &Init, port: Input<String>) -> Result<String, NodeError> {
+    match init.literal(port)? {
+        Some(s) => Ok(s.to_string()),
+        None => fail!(
+            "port `{}` must be a literal string (it is read when the tree loads)",
+            port.name()
+        ),
+    }
+}
+
+/// The `threads` port: ONNX Runtime's intra-op threads, 1 to 64.
+pub fn literal_threads(init: &Init, port: Input<i64>) -> Result<usize, NodeError> {
+    let threads = literal(init, port)?;
+    if !(1..=64).contains(&threads) {
+        fail!("port `threads` is {threads}; expected 1 to 64");
+    }
+    Ok(threads as usize)
 }
 
 /// Where a run stands.

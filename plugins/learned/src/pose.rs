@@ -21,12 +21,11 @@ use std::sync::Arc;
 
 use ort::session::RunOptions;
 use tines_sdk::prelude::*;
-use tines_sdk::value::ValueRef;
 
 use crate::frame::{
     argmax, depth_near, pose_with_roll, region_to_chw, roll_from_image_axis, Shot, Square,
 };
-use crate::inference::load_model;
+use crate::inference::{load_model, threads_port};
 use crate::model::{Dim, Expect, Model};
 
 pub const IMAGE: Expect = Expect {
@@ -90,94 +89,80 @@ pub fn run_pose(
     Ok((key, ang))
 }
 
+#[derive(Clone, Copy)]
+pub struct SkeweringPoseOnnxPorts {
+    camera: Input<String>,
+    item: Input<Vec<f64>>,
+    model: Input<String>,
+    margin: Input<f64>,
+    threads: Input<i64>,
+    pose: Output<Pose>,
+    roll: Output<f64>,
+    point: Output<Vec<f64>>,
+    plate_z: Output<f64>,
+}
+
 pub struct SkeweringPoseOnnx {
+    p: SkeweringPoseOnnxPorts,
     cam: Camera,
     model: Arc<Model>,
     side: usize,
 }
 
 impl SkeweringPoseOnnx {
-    const CAMERA: u32 = 0;
-    const ITEM: u32 = 1;
-    const MODEL: u32 = 2;
-    const MARGIN: u32 = 3;
-    const THREADS: u32 = 4;
-    const POSE: u32 = 5;
-    const ROLL: u32 = 6;
-    const POINT: u32 = 7;
-    const PLATE_Z: u32 = 8;
-
     pub fn decl() -> NodeDecl {
-        NodeDecl::new::<SkeweringPoseOnnx>(
-            "SkeweringPoseOnnx",
-            Kind::Action,
-            "SkeweringPoseNet through ONNX: keypoint heatmap and axis angle from a crop around the item, deprojected with overhead depth; same outputs as SkeweringPose.",
-        )
-        .port(PortDecl::input("camera", Type::String, "overhead RGB-D camera service").default_str("overhead_camera"))
-        .port(PortDecl::input("item", Type::List, "one detection [u_min, v_min, u_max, v_max, score, cx, cy]"))
-        .port(PortDecl::input("model", Type::String, "ONNX model (image [N,3,S,S] → heatmap [N,1,A,B], angle [N,1]), relative to the tree file; loaded and checked when the tree loads"))
-        .port(PortDecl::input("margin", Type::Float, "crop side = max(box width, height) × (1 + margin), centred on the box").default(0.25))
-        .port(PortDecl::input("threads", Type::Int, "ONNX Runtime intra-op threads").default(1i64))
-        .port(PortDecl::output("pose", Type::Pose, "skewering point (x̂, ŷ, ẑ = item top) in the robot frame; orientation = roll γ̂ about z"))
-        .port(PortDecl::output("roll", Type::Float, "fork roll γ̂, rad: the tine row along the item's major axis"))
-        .port(PortDecl::output("point", Type::List, "[x, y, z] of the skewering point"))
-        .port(PortDecl::output("plate_z", Type::Float, "plate surface height around the item, m"))
+        NodeDecl::of::<SkeweringPoseOnnx>("SkeweringPoseOnnx", Kind::Action, "SkeweringPoseNet through ONNX: keypoint heatmap and axis angle from a crop around the item, deprojected with overhead depth; same outputs as SkeweringPose.")
     }
 }
 
-fn numbers(ctx: &Ctx, i: u32) -> Option<Vec<f64>> {
-    let v = ctx.input(i)?;
-    match v {
-        ValueRef::List(_) => Some(v.list_items().iter().filter_map(|x| x.as_f64()).collect()),
-        _ => None,
-    }
-}
+impl Node for SkeweringPoseOnnx {
+    type Ports = SkeweringPoseOnnxPorts;
 
-impl NodeImpl for SkeweringPoseOnnx {
-    fn create(init: &Init) -> Result<Self, String> {
-        let model = load_model(
-            init,
-            Self::MODEL,
-            Self::THREADS,
-            &[IMAGE],
-            &[HEATMAP, ANGLE],
-        )?;
+    fn declare(d: &mut Declare) -> SkeweringPoseOnnxPorts {
+        SkeweringPoseOnnxPorts {
+            camera: d.input::<String>("camera").default("overhead_camera").doc("overhead RGB-D camera service"),
+            item: d.input::<Vec<f64>>("item").doc("one detection [u_min, v_min, u_max, v_max, score, cx, cy]"),
+            model: d.input::<String>("model").doc("ONNX model (image [N,3,S,S] → heatmap [N,1,A,B], angle [N,1]), relative to the tree file; loaded and checked when the tree loads"),
+            margin: d.input::<f64>("margin").default(0.25).doc("crop side = max(box width, height) × (1 + margin), centred on the box"),
+            threads: threads_port(d),
+            pose: d.output::<Pose>("pose").doc("skewering point (x̂, ŷ, ẑ = item top) in the robot frame; orientation = roll γ̂ about z"),
+            roll: d.output::<f64>("roll").doc("fork roll γ̂, rad: the tine row along the item's major axis"),
+            point: d.output::<Vec<f64>>("point").doc("[x, y, z] of the skewering point"),
+            plate_z: d.output::<f64>("plate_z").doc("plate surface height around the item, m"),
+        }
+    }
+
+    fn create(init: &Init, p: SkeweringPoseOnnxPorts) -> Result<Self, NodeError> {
+        let model = load_model(init, p.model, p.threads, &[IMAGE], &[HEATMAP, ANGLE])?;
         let side = crop_side(&model)?;
         let options = RunOptions::new().map_err(|e| e.to_string())?;
         run_pose(&model, vec![0.0; 3 * side * side], side, &options)?;
-        let cam = init.service::<Camera>(
-            &init
-                .literal_str(Self::CAMERA)
-                .unwrap_or_else(|| "overhead_camera".into()),
-        )?;
+        let cam = init.service_from::<Camera>(p.camera)?;
         tracing::info!(model = %model.path.display(), side, "SkeweringPoseOnnx model loaded");
-        Ok(SkeweringPoseOnnx { cam, model, side })
+        Ok(SkeweringPoseOnnx {
+            p,
+            cam,
+            model,
+            side,
+        })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = self.step(ctx);
-        r.unwrap_or_else(|e| ctx.fail(e))
-    }
-}
-
-impl SkeweringPoseOnnx {
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
-        let item = numbers(ctx, Self::ITEM).ok_or("no item given")?;
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let p = self.p;
+        let item = ctx.get(p.item)?;
         if item.len() < 4
             || item[..4].iter().any(|x| !x.is_finite())
             || item[2] <= item[0]
             || item[3] <= item[1]
         {
-            return Err(format!("a detection is [u_min, v_min, u_max, v_max, score, cx, cy] with a non-empty box; got {item:?}"));
+            fail!("a detection is [u_min, v_min, u_max, v_max, score, cx, cy] with a non-empty box; got {item:?}");
         }
         let shot = self.cam.snapshot()?;
         let depth = shot
             .depth
             .as_deref()
-            .ok_or("the overhead camera gave no depth image")?;
-        let margin = ctx.f64(Self::MARGIN).unwrap_or(0.25).max(0.0);
-        let (bw, bh) = (item[2] - item[0], item[3] - item[1]);
-        let side = bw.max(bh) * (1.0 + margin);
+            .context("the overhead camera gave no depth image")?;
+        let side = (item[2] - item[0]).max(item[3] - item[1]) * (1.0 + ctx.get(p.margin)?.max(0.0));
         let sq = Square {
             x0: (item[0] + item[2]) / 2.0 - side / 2.0,
             y0: (item[1] + item[3]) / 2.0 - side / 2.0,
@@ -186,35 +171,33 @@ impl SkeweringPoseOnnx {
         let planes = region_to_chw(
             &shot.rgb, shot.w, shot.h, sq.x0, sq.y0, side, side, self.side, self.side,
         );
-        let options = RunOptions::new().map_err(|e| format!("ONNX Runtime: {e}"))?;
+        let options = RunOptions::new().context("ONNX Runtime")?;
         let ((kc, kr), angle) = run_pose(&self.model, planes, self.side, &options)?;
         let (ku, kv) = sq.to_source(kc, kr, self.side);
         if !(0.0..shot.w as f64).contains(&ku) || !(0.0..shot.h as f64).contains(&kv) {
-            return Err(format!(
-                "the keypoint ({ku:.1}, {kv:.1}) is outside the overhead frame"
-            ));
+            fail!("the keypoint ({ku:.1}, {kv:.1}) is outside the overhead frame");
         }
         let z = depth_near(depth, shot.w, shot.h, ku as usize, kv as usize, 2, None)
-            .ok_or("no valid depth at the skewering point")?;
-        let p = shot
+            .context("no valid depth at the skewering point")?;
+        let q = shot
             .deproject(ku, kv, z)
-            .ok_or("cannot deproject the skewering point")?;
+            .context("cannot deproject the skewering point")?;
         let roll = roll_from_image_axis(&shot, ku, kv, z, angle)
-            .ok_or("cannot deproject the item's axis")?;
+            .context("cannot deproject the item's axis")?;
         let plate_z = plate_around(&shot, depth, &sq, &item);
         tracing::info!(
-            x = p.x,
-            y = p.y,
-            z = p.z,
+            x = q.x,
+            y = q.y,
+            z = q.z,
             roll,
             angle,
             "skewering pose (ONNX)"
         );
-        ctx.set(Self::POSE, pose_with_roll([p.x, p.y, p.z], roll))?;
-        ctx.set(Self::ROLL, roll)?;
-        ctx.set(Self::POINT, OwnedValue::floats(&[p.x, p.y, p.z]))?;
-        if let Some(pz) = plate_z {
-            ctx.set(Self::PLATE_Z, pz)?;
+        ctx.set(p.pose, pose_with_roll([q.x, q.y, q.z], roll))?;
+        ctx.set(p.roll, roll)?;
+        ctx.set(p.point, vec![q.x, q.y, q.z])?;
+        if let Some(z) = plate_z {
+            ctx.set(p.plate_z, z)?;
         }
         Ok(Status::Success)
     }

@@ -29,8 +29,8 @@ use nalgebra::Point3;
 use ort::session::RunOptions;
 use tines_sdk::prelude::*;
 
-use crate::inference::load_model;
-use tines_feeding::servo::{self, ServoLimits, ServoStep};
+use crate::inference::{load_model, threads_port};
+use tines_feeding::servo::{self, ServoPorts, ServoStep};
 
 use crate::frame::{argmax, depth_near, pose_with_roll, region_to_chw, roll_of, Shot, Square};
 use crate::model::{Dim, Expect, Model};
@@ -158,7 +158,21 @@ pub fn measure(
     })
 }
 
+/// ServoNet's ports: the servo nodes' shared set, then the model and its crop.
+#[derive(Clone, Copy)]
+pub struct ServoNetPorts {
+    servo: ServoPorts,
+    model: Input<String>,
+    crop_x: Input<i64>,
+    crop_y: Input<i64>,
+    crop_size: Input<i64>,
+    threads: Input<i64>,
+    tine_px: Output<Vec<f64>>,
+    food_px: Output<Vec<f64>>,
+}
+
 pub struct ServoNet {
+    p: ServoNetPorts,
     robot: Robot,
     cam: Camera,
     model: Arc<Model>,
@@ -168,52 +182,8 @@ pub struct ServoNet {
 }
 
 impl ServoNet {
-    const POSE: u32 = 2;
-    const MAX_IT: u32 = 4;
-    const TOL: u32 = 5;
-    const MAX_STEP: u32 = 6;
-    const RADIUS: u32 = 7;
-    const SPEED: u32 = 8;
-    const NEAR: u32 = 9;
-    const STRICT: u32 = 10;
-    const FORCE: u32 = 11;
-    const MODEL: u32 = 12;
-    const CROP_X: u32 = 13;
-    const CROP_Y: u32 = 14;
-    const CROP_SIZE: u32 = 15;
-    const THREADS: u32 = 16;
-    const OUT_POSE: u32 = 17;
-    const ERROR: u32 = 18;
-    const TINE_PX: u32 = 19;
-    const FOOD_PX: u32 = 20;
-
     pub fn decl() -> NodeDecl {
-        NodeDecl::new::<ServoNet>(
-            "ServoNet",
-            Kind::Action,
-            "Visual servoing with ServoNet through ONNX (wrist crop [N,3,200,200] → heatmaps [N,2,200,200]: tine midpoint, food): moves the fork in x/y until the tine midpoint is over the food; same ports, outputs and motion as Servo.",
-        )
-        .port(PortDecl::input("robot", Type::String, "robot service").default_str("robot"))
-        .port(PortDecl::input("camera", Type::String, "wrist RGB-D camera service").default_str("wrist_camera"))
-        .port(PortDecl::input("pose", Type::Pose, "the item's skewering pose"))
-        .port(PortDecl::input("plate_z", Type::Float, "accepted for compatibility with Servo; unused (the food pixel comes from the network)").optional())
-        .port(PortDecl::input("max_iterations", Type::Int, "corrections at most").default(5i64))
-        .port(PortDecl::input("tolerance_px", Type::Float, "done when the tine midpoint is this close to the food pixel in the wrist image, px").default(3.0))
-        .port(PortDecl::input("max_step", Type::Float, "largest correction per iteration, m").default(0.01))
-        .port(PortDecl::input("search_radius", Type::Float, "fail if the food point is farther than this from the pose in x/y, m").default(0.02))
-        .port(PortDecl::input("speed", Type::Float, "correction speed, m/s").default(0.05))
-        .port(PortDecl::input("fork_near", Type::Float, "tine pixels are nearer to the wrist camera than this, m").default(0.15))
-        .port(PortDecl::input("strict", Type::Bool, "fail when not converged after max_iterations (else succeed with a warning)").default(false))
-        .port(PortDecl::input("force_limit", Type::Float, "force guard passed to the robot, N (≤ 0: unguarded)").default(20.0))
-        .port(PortDecl::input("model", Type::String, "ONNX ServoNet (image [N,3,200,200] → heatmaps [N,2,200,200]), relative to the tree file; loaded and checked when the tree loads"))
-        .port(PortDecl::input("crop_x", Type::Int, "wrist crop fed to the network: left, px (as Probe's)").default(60i64))
-        .port(PortDecl::input("crop_y", Type::Int, "wrist crop: top, px").default(20i64))
-        .port(PortDecl::input("crop_size", Type::Int, "wrist crop: side, px (resized to 200)").default(200i64))
-        .port(PortDecl::input("threads", Type::Int, "ONNX Runtime intra-op threads").default(1i64))
-        .port(PortDecl::output("corrected", Type::Pose, "the pose shifted by the corrections made"))
-        .port(PortDecl::output("error_px", Type::Float, "the last measured error, px"))
-        .port(PortDecl::output("tine_px", Type::List, "the last tine midpoint, [u, v] wrist-frame px"))
-        .port(PortDecl::output("food_px", Type::List, "the last food pixel, [u, v] wrist-frame px"))
+        NodeDecl::of::<ServoNet>("ServoNet", Kind::Action, "Visual servoing with ServoNet through ONNX (wrist crop [N,3,200,200] → heatmaps [N,2,200,200]: tine midpoint, food): moves the fork in x/y until the tine midpoint is over the food; same ports, outputs and motion as Servo.")
     }
 
     fn stop(&mut self) {
@@ -223,113 +193,63 @@ impl ServoNet {
             }
         }
     }
-}
 
-impl NodeImpl for ServoNet {
-    fn create(init: &Init) -> Result<Self, String> {
-        let model = load_model(init, Self::MODEL, Self::THREADS, &[IMAGE], &[HEATMAPS])?;
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
-        let robot =
-            init.service::<Robot>(&init.literal_str(0).unwrap_or_else(|| "robot".into()))?;
-        let cam =
-            init.service::<Camera>(&init.literal_str(1).unwrap_or_else(|| "wrist_camera".into()))?;
-        tracing::info!(model = %model.path.display(), "ServoNet model loaded");
-        Ok(ServoNet {
-            robot,
-            cam,
-            model,
-            iteration: 0,
-            moving_since: None,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = self.step(ctx);
-        if r.is_err() {
-            self.iteration = 0;
-            self.stop();
-        }
-        r.unwrap_or_else(|e| ctx.fail(e))
-    }
-
-    fn halt(&mut self, _ctx: &mut Ctx) {
-        self.iteration = 0;
-        self.stop();
-    }
-}
-
-impl ServoNet {
     /// Whether the correction under way is over (`Ok(false)`: still moving).
-    fn correction_done(&mut self, now: f64, t0: f64, limit: f64) -> Result<bool, String> {
-        let st = self
-            .robot
-            .state()
-            .map_err(|e| format!("robot state unavailable: {e}"))?;
+    fn correction_done(&mut self, now: f64, t0: f64, limit: f64) -> Result<bool, NodeError> {
+        let st = self.robot.state().context("robot state unavailable")?;
         match Motion::from_abi(st.motion) {
-            Motion::Moving if now - t0 <= 10.0 => Ok(false),
-            Motion::Moving => Err("correction did not finish within 10.0 s".into()),
-            Motion::Idle if now - t0 <= 0.0 => Ok(false),
-            Motion::Reached => {
-                self.moving_since = None;
-                Ok(true)
-            }
-            Motion::GuardTripped => {
-                self.moving_since = None;
-                Err(format!(
-                    "force guard tripped during ServoNet: {:.1} N exceeds the {limit:.1} N limit",
-                    st.guard_force
-                ))
-            }
-            other => {
-                self.moving_since = None;
-                Err(format!("robot did not finish the correction ({other:?})"))
-            }
+            Motion::Moving if now - t0 <= 10.0 => return Ok(false),
+            Motion::Moving => fail!("correction did not finish within 10.0 s"),
+            Motion::Idle if now - t0 <= 0.0 => return Ok(false),
+            _ => {}
+        }
+        self.moving_since = None;
+        match Motion::from_abi(st.motion) {
+            Motion::Reached => Ok(true),
+            Motion::GuardTripped => fail!(
+                "force guard tripped during ServoNet: {:.1} N exceeds the {limit:.1} N limit",
+                st.guard_force
+            ),
+            other => fail!("robot did not finish the correction ({other:?})"),
         }
     }
 
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
-        let now = ctx.now();
-        let limit = ctx.f64(Self::FORCE).unwrap_or(20.0);
+    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let (now, p, s) = (ctx.now(), self.p, self.p.servo);
+        let limit = ctx.get(s.force_limit)?;
         if let Some(t0) = self.moving_since {
             if !self.correction_done(now, t0, limit)? {
                 return Ok(Status::Running);
             }
         }
-        let p = ctx.pose(Self::POSE).ok_or("no pose given")?;
-        let t = p.translation.vector;
+        let pose = ctx.get(s.pose)?;
+        let t = pose.translation.vector;
         let shot = self.cam.snapshot()?;
         let crop = Square {
-            x0: ctx.int(Self::CROP_X).unwrap_or(60) as f64,
-            y0: ctx.int(Self::CROP_Y).unwrap_or(20) as f64,
-            side: ctx.int(Self::CROP_SIZE).unwrap_or(200).max(1) as f64,
+            x0: ctx.get(p.crop_x)? as f64,
+            y0: ctx.get(p.crop_y)? as f64,
+            side: ctx.get(p.crop_size)?.max(1) as f64,
         };
-        let options = RunOptions::new().map_err(|e| format!("ONNX Runtime: {e}"))?;
-        let near = ctx.f64(Self::NEAR).unwrap_or(0.15) as f32;
-        let m = measure(&self.model, &shot, crop, near, &options)?;
-        let radius = ctx.f64(Self::RADIUS).unwrap_or(0.02);
+        let options = RunOptions::new().context("ONNX Runtime")?;
+        let m = measure(
+            &self.model,
+            &shot,
+            crop,
+            ctx.get(s.fork_near)? as f32,
+            &options,
+        )?;
+        let radius = ctx.get(s.search_radius)?;
         let off = (m.food.x - t.x).hypot(m.food.y - t.y);
         if off > radius {
-            return Err(format!("ServoNet's food point is {:.1} mm from the pose (search_radius {:.1} mm): not this item", off * 1e3, radius * 1e3));
+            fail!("ServoNet's food point is {:.1} mm from the pose (search_radius {:.1} mm): not this item", off * 1e3, radius * 1e3);
         }
-        let st = self
-            .robot
-            .state()
-            .map_err(|e| format!("robot state unavailable: {e}"))?;
+        let st = self.robot.state().context("robot state unavailable")?;
         let (dx, dy, err) = (m.food.x - m.tip.x, m.food.y - m.tip.y, m.error_px);
-        let _ = ctx.set(Self::ERROR, err);
-        let _ = ctx.set(
-            Self::OUT_POSE,
-            pose_with_roll([st.pose.position[0], st.pose.position[1], t.z], roll_of(&p)),
-        );
-        let _ = ctx.set(
-            Self::TINE_PX,
-            OwnedValue::floats(&[m.tine_px.0, m.tine_px.1]),
-        );
-        let _ = ctx.set(
-            Self::FOOD_PX,
-            OwnedValue::floats(&[m.food_px.0, m.food_px.1]),
-        );
+        let _ = ctx.set(s.error_px, err);
+        let here = [st.pose.position[0], st.pose.position[1], t.z];
+        let _ = ctx.set(s.corrected, pose_with_roll(here, roll_of(&pose)));
+        let _ = ctx.set(p.tine_px, vec![m.tine_px.0, m.tine_px.1]);
+        let _ = ctx.set(p.food_px, vec![m.food_px.0, m.food_px.1]);
         tracing::info!(
             iteration = self.iteration,
             error_px = err,
@@ -337,11 +257,9 @@ impl ServoNet {
             dy_mm = dy * 1e3,
             "servo (ServoNet)"
         );
-        let limits =
-            ServoLimits::from_ports(ctx, Self::TOL, Self::MAX_IT, Self::STRICT, Self::MAX_STEP);
-        let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &limits) {
+        let (mx, my) = match servo::decide(&mut self.iteration, err, dx, dy, &s.limits(ctx)?) {
             ServoStep::Done => return Ok(Status::Success),
-            ServoStep::Failed(why) => return Err(why),
+            ServoStep::Failed(why) => return Err(why.into()),
             ServoStep::Move(mx, my) => (mx, my),
         };
         let q = st.pose.position;
@@ -352,9 +270,57 @@ impl ServoNet {
         };
         let guard = (limit > 0.0).then_some(limit);
         self.robot
-            .move_to(&target, ctx.f64(Self::SPEED).unwrap_or(0.05), 1.0, guard)
-            .map_err(|e| format!("robot refused the move: {e}"))?;
+            .move_to(&target, ctx.get(s.speed)?, 1.0, guard)
+            .context("robot refused the move")?;
         self.moving_since = Some(now);
         Ok(Status::Running)
+    }
+}
+
+impl Node for ServoNet {
+    type Ports = ServoNetPorts;
+
+    fn declare(d: &mut Declare) -> ServoNetPorts {
+        ServoNetPorts {
+            servo: ServoPorts::declare(d),
+            model: d.input::<String>("model").doc("ONNX ServoNet (image [N,3,200,200] → heatmaps [N,2,200,200]), relative to the tree file; loaded and checked when the tree loads"),
+            crop_x: d.input::<i64>("crop_x").default(60).doc("wrist crop fed to the network: left, px (as Probe's)"),
+            crop_y: d.input::<i64>("crop_y").default(20).doc("wrist crop: top, px"),
+            crop_size: d.input::<i64>("crop_size").default(200).doc("wrist crop: side, px (resized to 200)"),
+            threads: threads_port(d),
+            tine_px: d.output::<Vec<f64>>("tine_px").doc("the last tine midpoint, [u, v] wrist-frame px"),
+            food_px: d.output::<Vec<f64>>("food_px").doc("the last food pixel, [u, v] wrist-frame px"),
+        }
+    }
+
+    fn create(init: &Init, p: ServoNetPorts) -> Result<Self, NodeError> {
+        let model = load_model(init, p.model, p.threads, &[IMAGE], &[HEATMAPS])?;
+        let options = RunOptions::new().map_err(|e| e.to_string())?;
+        run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
+        let robot = init.service_from::<Robot>(p.servo.robot)?;
+        let cam = init.service_from::<Camera>(p.servo.camera)?;
+        tracing::info!(model = %model.path.display(), "ServoNet model loaded");
+        Ok(ServoNet {
+            p,
+            robot,
+            cam,
+            model,
+            iteration: 0,
+            moving_since: None,
+        })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let r = self.step(ctx);
+        if r.is_err() {
+            self.halt(ctx)?;
+        }
+        r
+    }
+
+    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
+        self.iteration = 0;
+        self.stop();
+        Ok(())
     }
 }

@@ -22,9 +22,10 @@ use std::time::Instant;
 
 use ort::session::RunOptions;
 use tines_feeding::SPANET_PRIMITIVES;
+use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 
-use crate::inference::{load_model, Inference, Progress};
+use crate::inference::{inline_below_port, literal, load_model, threads_port, Inference, Progress};
 use crate::model::{Dim, Expect, Model};
 
 pub const SIDE: usize = 144;
@@ -135,67 +136,68 @@ fn infer(
     ))
 }
 
+#[derive(Clone, Copy)]
+pub struct SpanetPorts {
+    image: Input<Tensor>,
+    model: Input<String>,
+    threads: Input<i64>,
+    inline_below_ms: Input<f64>,
+    primitive: Output<String>,
+    score: Output<f64>,
+    scores: Output<Vec<f64>>,
+    latency_ms: Output<f64>,
+}
+
 pub struct Spanet {
+    p: SpanetPorts,
     model: Arc<Model>,
     run: Inference<(Vec<f64>, f64)>,
 }
 
 impl Spanet {
-    const IMAGE: u32 = 0;
-    const MODEL: u32 = 1;
-    const THREADS: u32 = 2;
-    const INLINE_BELOW_MS: u32 = 3;
-    const PRIMITIVE: u32 = 4;
-    const SCORE: u32 = 5;
-    const SCORES: u32 = 6;
-    const LATENCY_MS: u32 = 7;
-
     pub fn decl() -> NodeDecl {
-        NodeDecl::new::<Spanet>(
-            "Spanet",
-            Kind::Action,
-            "SPANet: success scores of its 6 primitives from the item's pre-contact image (ONNX model image [N,3,144,144] → scores [N,6], checked when the tree loads); the best is the choice.",
-        )
-        .port(PortDecl::input("image", Type::Tensor, "the item crop, u8 [144,144,3] H×W×C RGB (ItemCrop's `image`; f32 in [0,1] also accepted)"))
-        .port(PortDecl::input("model", Type::String, "ONNX model file, relative to the tree file; loaded and checked when the tree loads"))
-        .port(PortDecl::input("threads", Type::Int, "ONNX Runtime intra-op threads").default(1i64))
-        .port(PortDecl::input("inline_below_ms", Type::Float, "run inside the tick if the warm-up inference at load took less than this (ms), else on a worker thread (RUNNING until done); 0 = always a worker").default(2.0))
-        .port(PortDecl::output("primitive", Type::String, "the highest-scoring primitive: vertical_0 | vertical_90 | tilted_vertical_0 | tilted_vertical_90 | tilted_angled_0 | tilted_angled_90"))
-        .port(PortDecl::output("score", Type::Float, "its score"))
-        .port(PortDecl::output("scores", Type::List, "the 6 scores, in the order of the primitives above"))
-        .port(PortDecl::output("latency_ms", Type::Float, "preprocessing + inference time, ms"))
+        NodeDecl::of::<Spanet>("Spanet", Kind::Action, "SPANet: success scores of its 6 primitives from the item's pre-contact image (ONNX model image [N,3,144,144] → scores [N,6], checked when the tree loads); the best is the choice.")
     }
 
-    fn finish(&mut self, ctx: &mut Ctx, r: Result<(Vec<f64>, f64), String>) -> Status {
-        let (scores, latency) = match r {
-            Ok(v) => v,
-            Err(e) => return ctx.fail(e),
-        };
+    fn finish(
+        &mut self,
+        ctx: &mut Ctx,
+        (scores, latency): (Vec<f64>, f64),
+    ) -> Result<Status, NodeError> {
+        let p = self.p;
         let k = best(&scores);
         let primitive = SPANET_PRIMITIVES[k];
         tracing::info!(primitive, score = scores[k], scores = ?scores, latency_ms = latency, "SPANet choice");
-        let writes = [
-            ctx.set(Self::PRIMITIVE, primitive),
-            ctx.set(Self::SCORE, scores[k]),
-            ctx.set(Self::SCORES, OwnedValue::floats(&scores)),
-            ctx.set(Self::LATENCY_MS, latency),
-        ];
-        match writes.into_iter().find_map(Result::err) {
-            Some(e) => ctx.fail(e),
-            None => Status::Success,
-        }
+        ctx.set(p.primitive, primitive.to_string())?;
+        ctx.set(p.score, scores[k])?;
+        ctx.set(p.scores, scores)?;
+        ctx.set(p.latency_ms, latency)?;
+        Ok(Status::Success)
     }
 }
 
-impl NodeImpl for Spanet {
-    fn create(init: &Init) -> Result<Self, String> {
-        let model = load_model(init, Self::MODEL, Self::THREADS, &[IMAGE], &[SCORES])?;
+impl Node for Spanet {
+    type Ports = SpanetPorts;
+
+    fn declare(d: &mut Declare) -> SpanetPorts {
+        SpanetPorts {
+            image: d.input::<Tensor>("image").doc("the item crop, u8 [144,144,3] H×W×C RGB (ItemCrop's `image`; f32 in [0,1] also accepted)"),
+            model: d.input::<String>("model").doc("ONNX model file, relative to the tree file; loaded and checked when the tree loads"),
+            threads: threads_port(d),
+            inline_below_ms: inline_below_port(d),
+            primitive: d.output::<String>("primitive").doc("the highest-scoring primitive: vertical_0 | vertical_90 | tilted_vertical_0 | tilted_vertical_90 | tilted_angled_0 | tilted_angled_90"),
+            score: d.output::<f64>("score").doc("its score"),
+            scores: d.output::<Vec<f64>>("scores").doc("the 6 scores, in the order of the primitives above"),
+            latency_ms: d.output::<f64>("latency_ms").doc("preprocessing + inference time, ms"),
+        }
+    }
+
+    fn create(init: &Init, p: SpanetPorts) -> Result<Self, NodeError> {
+        let model = load_model(init, p.model, p.threads, &[IMAGE], &[SCORES])?;
         check_order(&model, model.metadata("primitives").as_deref())?;
-        let inline_below = init.literal_f64(Self::INLINE_BELOW_MS).unwrap_or(2.0);
+        let inline_below = literal(init, p.inline_below_ms)?;
         if !inline_below.is_finite() || inline_below < 0.0 {
-            return Err(format!(
-                "port `inline_below_ms` is {inline_below}; expected 0 or more"
-            ));
+            fail!("port `inline_below_ms` is {inline_below}; expected 0 or more");
         }
         // Warm up, and prove the model runs on this contract and gives probabilities.
         let options = RunOptions::new().map_err(|e| e.to_string())?;
@@ -205,37 +207,32 @@ impl NodeImpl for Spanet {
         let inline = warm_ms < inline_below;
         tracing::info!(model = %model.path.display(), warm_ms, inline, "Spanet model loaded");
         Ok(Spanet {
+            p,
             model,
             run: Inference::new(inline),
         })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
         let progress = if self.run.busy() {
             self.run.poll()
         } else {
             let started = Instant::now();
-            let planes = match ctx.tensor(Self::IMAGE) {
-                Some(t) => image_planes(&t),
-                None => Err("no `image` yet (the input is unbound or its entry is empty)".into()),
-            };
-            let planes = match planes {
-                Ok(p) => p,
-                Err(e) => return ctx.fail(e),
-            };
+            let planes = image_planes(&ctx.get(self.p.image)?)?;
             let model = self.model.clone();
             self.run.start("spanet", move |options| {
                 infer(&model, planes, options, started)
             })
         };
         match progress {
-            Progress::Running => Status::Running,
-            Progress::Done(r) => self.finish(ctx, r),
+            Progress::Running => Ok(Status::Running),
+            Progress::Done(r) => self.finish(ctx, r?),
         }
     }
 
-    fn halt(&mut self, _ctx: &mut Ctx) {
+    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
         self.run.halt();
+        Ok(())
     }
 }
 

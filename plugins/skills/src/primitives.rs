@@ -1,6 +1,8 @@
 //! The skewering primitives: HapticVisualNet's vertical and angled skewers and SPANet's
 //! six, by name (see the crate docs' Primitives section).
 
+use tines_sdk::NodeError;
+
 use crate::motion::{fork_pose, Guarded, Step, DEG};
 
 /// A skewering primitive: optional in-place rotation to `start_pitch`, then a descent to
@@ -92,9 +94,9 @@ impl PrimitiveRun {
         now: f64,
         kind: &str,
         limit: f64,
-        choose: impl FnOnce() -> Result<Primitive, String>,
-        at: impl Fn() -> Result<Insertion, String>,
-    ) -> Result<Option<StoppedBy>, String> {
+        choose: impl FnOnce() -> Result<Primitive, NodeError>,
+        at: impl Fn() -> Result<Insertion, NodeError>,
+    ) -> Result<Option<StoppedBy>, NodeError> {
         let r = self.advance(now, kind, limit, choose, at);
         if r.is_err() {
             self.stop();
@@ -107,9 +109,9 @@ impl PrimitiveRun {
         now: f64,
         kind: &str,
         limit: f64,
-        choose: impl FnOnce() -> Result<Primitive, String>,
-        at: impl Fn() -> Result<Insertion, String>,
-    ) -> Result<Option<StoppedBy>, String> {
+        choose: impl FnOnce() -> Result<Primitive, NodeError>,
+        at: impl Fn() -> Result<Insertion, NodeError>,
+    ) -> Result<Option<StoppedBy>, NodeError> {
         match self.phase {
             Phase::Idle => {
                 let prim = choose()?;
@@ -147,7 +149,7 @@ impl PrimitiveRun {
                     tracing::info!(force = f, limit, "skewer stopped early at the force limit");
                     Ok(Some("force"))
                 }
-                Step::Failed(e) => Err(e),
+                Step::Failed(e) => Err(e.into()),
             },
         }
     }
@@ -158,7 +160,7 @@ impl PrimitiveRun {
         prim: &Primitive,
         s: &Insertion,
         limit: f64,
-    ) -> Result<Option<StoppedBy>, String> {
+    ) -> Result<Option<StoppedBy>, NodeError> {
         let st = self.m.state()?;
         let q = st.pose.position;
         let dist = (q[2] - s.floor).max(1e-4);

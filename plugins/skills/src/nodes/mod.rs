@@ -1,8 +1,9 @@
 //! The node types, one file each (as BehaviorTree.CPP keeps one node per file), and the
 //! ports several of them share. The algorithms they call live beside this folder:
-//! [`crate::detection`] and [`crate::vision`] (perception), [`crate::motion`] (guarded
-//! moves), [`crate::contact`] (the probe's force window), [`crate::primitives`] (the
-//! skewering primitives), [`crate::dataset`] and [`crate::trials`] (the recorded data).
+//! [`crate::detection`], [`crate::vision`] and [`crate::perception`] (what the cameras
+//! show), [`crate::motion`] (guarded moves), [`crate::contact`] (the probe's force
+//! window), [`crate::primitives`] (the skewering primitives), [`crate::dataset`] and
+//! [`crate::trials`] (the recorded data).
 
 pub mod detect;
 pub mod explore_primitive;
@@ -21,56 +22,41 @@ pub mod skewer;
 pub mod skewering_pose;
 pub mod spanet_choose;
 
+use tines_sdk::ports::PortType;
 use tines_sdk::prelude::*;
-use tines_sdk::value::ValueRef;
 
 use crate::motion::Guarded;
 use crate::vision::Detection;
 
 pub(crate) use crate::motion::DEG;
 
-/// The service-name port `i`, or `default`.
-pub fn service_name(init: &Init, i: u32, default: &str) -> String {
-    init.literal_str(i).unwrap_or_else(|| default.to_string())
+/// The `robot` port of every motion node.
+pub(crate) fn robot_port(d: &mut Declare) -> Input<String> {
+    d.input::<String>("robot")
+        .default("robot")
+        .doc("robot service")
 }
 
-/// The robot of service-name port `i`, behind the force guard's bookkeeping.
-pub(crate) fn robot(init: &Init, i: u32) -> Result<Guarded, String> {
-    Ok(Guarded::new(
-        init.service::<Robot>(&service_name(init, i, "robot"))?,
-    ))
+/// The `force_limit` port of every motion node.
+pub(crate) fn force_limit_port(d: &mut Declare) -> Input<f64> {
+    d.input::<f64>("force_limit")
+        .default(20.0)
+        .doc("force guard passed to the robot, N (≤ 0: unguarded)")
 }
 
-/// The `force_limit` port every motion node declares.
-pub(crate) fn force_port(d: NodeDecl) -> NodeDecl {
-    d.port(
-        PortDecl::input(
-            "force_limit",
-            Type::Float,
-            "force guard passed to the robot, N (≤ 0: unguarded)",
-        )
-        .default(20.0),
-    )
+/// The robot the `robot` port names, behind the force guard's bookkeeping.
+pub(crate) fn robot(init: &Init, port: Input<String>) -> Result<Guarded, NodeError> {
+    Ok(Guarded::new(init.service_from::<Robot>(port)?))
 }
 
-/// A list of numbers from port `i`.
-pub fn numbers(ctx: &Ctx, i: u32) -> Option<Vec<f64>> {
-    let v = ctx.input(i)?;
-    match v {
-        ValueRef::List(_) => Some(v.list_items().iter().filter_map(|x| x.as_f64()).collect()),
-        _ => None,
-    }
+/// The detection `[u_min, v_min, u_max, v_max, score, cx, cy]` an `item` port holds.
+pub(crate) fn item(ctx: &Ctx, port: Input<Vec<f64>>) -> Result<Detection, NodeError> {
+    Ok(Detection::from_slice(&ctx.get(port)?)?)
 }
 
-/// The detection `[u_min, v_min, u_max, v_max, score, cx, cy]` on port `i`.
-pub(crate) fn item(ctx: &Ctx, i: u32) -> Result<Detection, String> {
-    Detection::from_slice(&numbers(ctx, i).ok_or("no item given")?)
-}
-
-/// A literal string port; `$VAR` is read from the environment, `${VAR:-default}` too with
-/// a default for when it is unset.
-pub(crate) fn meta(init: &Init, i: u32) -> Option<String> {
-    let v = init.literal_str(i)?;
+/// A literal string port's value; `$VAR` is read from the environment, `${VAR:-default}`
+/// too with a default for when it is unset (unset or empty without one: `None`).
+pub(crate) fn expand_env(v: &str) -> Option<String> {
     let env = |var: &str| std::env::var(var).ok().filter(|s| !s.is_empty());
     if let Some((var, default)) = v
         .strip_prefix("${")
@@ -81,12 +67,39 @@ pub(crate) fn meta(init: &Init, i: u32) -> Option<String> {
     }
     match v.strip_prefix('$') {
         Some(var) => env(var),
-        None => Some(v),
+        None => Some(v.to_string()),
     }
 }
 
-/// A fallible tick's result as the SDK's tick returns it: an error fails the node with
-/// its message.
-pub(crate) fn status(ctx: &mut Ctx, r: Result<Status, String>) -> Status {
-    r.unwrap_or_else(|e| ctx.fail(e))
+/// A port read when the tree loads, so it must be a literal (or left at its default).
+pub(crate) fn literal<T: PortType>(init: &Init, port: Input<T>) -> Result<T::View<'_>, NodeError> {
+    init.literal(port)?.ok_or_else(|| {
+        NodeError::new(format!(
+            "port `{}` must be a literal (it is read when the tree loads)",
+            port.name()
+        ))
+    })
+}
+
+/// A string port read when the tree loads, given or optional.
+pub(crate) trait StringPort: Copy {
+    fn literal(self, init: &Init) -> Result<Option<&str>, NodeError>;
+}
+
+impl StringPort for Input<String> {
+    fn literal(self, init: &Init) -> Result<Option<&str>, NodeError> {
+        init.literal(self)
+    }
+}
+
+impl StringPort for OptionalInput<String> {
+    fn literal(self, init: &Init) -> Result<Option<&str>, NodeError> {
+        init.literal_optional(self)
+    }
+}
+
+/// A string port's literal with `$VAR` expanded ([`expand_env`]); `None` when it is not a
+/// literal string, not given, or names an unset variable.
+pub(crate) fn meta(init: &Init, port: impl StringPort) -> Option<String> {
+    expand_env(port.literal(init).ok().flatten()?)
 }

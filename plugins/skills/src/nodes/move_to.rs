@@ -2,40 +2,73 @@
 
 use tines_sdk::prelude::*;
 
-use super::{force_port, robot, status, DEG};
+use super::{force_limit_port, robot, robot_port, DEG};
 use crate::motion::{fork_pose, roll_of, Guarded};
 
+#[derive(Clone, Copy)]
+pub struct MoveToPorts {
+    robot: Input<String>,
+    pose: Input<Pose>,
+    height: Input<f64>,
+    speed: Input<f64>,
+    angular_speed: Input<f64>,
+    pitch: Input<f64>,
+    timeout: Input<f64>,
+    force_limit: Input<f64>,
+}
+
 pub struct MoveTo {
+    p: MoveToPorts,
     m: Guarded,
 }
 
-impl MoveTo {
-    const POSE: u32 = 1;
-    const HEIGHT: u32 = 2;
-    const SPEED: u32 = 3;
-    const ANG: u32 = 4;
-    const PITCH: u32 = 5;
-    const TIMEOUT: u32 = 6;
-    const FORCE: u32 = 7;
+pub fn decl() -> NodeDecl {
+    NodeDecl::of::<MoveTo>("MoveTo", Kind::Action, "Guarded move of the tine tips to `height` above `pose` (roll from the pose); RUNNING until reached.")
 }
 
-pub fn move_to_decl() -> NodeDecl {
-    force_port(
-        NodeDecl::new::<MoveTo>("MoveTo", Kind::Action, "Guarded move of the tine tips to `height` above `pose` (roll from the pose); RUNNING until reached.")
-            .port(PortDecl::input("robot", Type::String, "robot service").default_str("robot"))
-            .port(PortDecl::input("pose", Type::Pose, "target; roll γ is its rotation about z"))
-            .port(PortDecl::input("height", Type::Float, "height above the pose, m").default(0.05))
-            .port(PortDecl::input("speed", Type::Float, "max linear speed, m/s").default(0.1))
-            .port(PortDecl::input("angular_speed", Type::Float, "max angular speed, rad/s").default(1.0))
-            .port(PortDecl::input("pitch", Type::Float, "fork pitch β at the target, degrees").default(0.0))
-            .port(PortDecl::input("timeout", Type::Float, "fail if not reached within this, s").default(20.0)),
-    )
-}
+impl Node for MoveTo {
+    type Ports = MoveToPorts;
 
-impl MoveTo {
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
-        let now = ctx.now();
-        let limit = ctx.f64(Self::FORCE).unwrap_or(20.0);
+    fn declare(d: &mut Declare) -> MoveToPorts {
+        MoveToPorts {
+            robot: robot_port(d),
+            pose: d
+                .input::<Pose>("pose")
+                .doc("target; roll γ is its rotation about z"),
+            height: d
+                .input::<f64>("height")
+                .default(0.05)
+                .doc("height above the pose, m"),
+            speed: d
+                .input::<f64>("speed")
+                .default(0.1)
+                .doc("max linear speed, m/s"),
+            angular_speed: d
+                .input::<f64>("angular_speed")
+                .default(1.0)
+                .doc("max angular speed, rad/s"),
+            pitch: d
+                .input::<f64>("pitch")
+                .default(0.0)
+                .doc("fork pitch β at the target, degrees"),
+            timeout: d
+                .input::<f64>("timeout")
+                .default(20.0)
+                .doc("fail if not reached within this, s"),
+            force_limit: force_limit_port(d),
+        }
+    }
+
+    fn create(init: &Init, p: MoveToPorts) -> Result<Self, NodeError> {
+        Ok(MoveTo {
+            m: robot(init, p.robot)?,
+            p,
+        })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let (now, p) = (ctx.now(), self.p);
+        let limit = ctx.get(p.force_limit)?;
         if self.m.active() {
             let reached = self.m.poll_reached(now, "MoveTo", limit)?;
             return Ok(if reached {
@@ -44,36 +77,24 @@ impl MoveTo {
                 Status::Running
             });
         }
-        let p = ctx.pose(Self::POSE).ok_or("no pose given")?;
-        let t = p.translation.vector;
+        let pose = ctx.get(p.pose)?;
+        let t = pose.translation.vector;
         let target = fork_pose(
-            [t.x, t.y, t.z + ctx.f64(Self::HEIGHT).unwrap_or(0.05)],
-            roll_of(&p),
-            ctx.f64(Self::PITCH).unwrap_or(0.0) * DEG,
+            [t.x, t.y, t.z + ctx.get(p.height)?],
+            roll_of(&pose),
+            ctx.get(p.pitch)? * DEG,
         );
-        self.m.start(
-            now,
-            target,
-            ctx.f64(Self::SPEED).unwrap_or(0.1),
-            ctx.f64(Self::ANG).unwrap_or(1.0),
-            limit,
-            ctx.f64(Self::TIMEOUT).unwrap_or(20.0),
-        )?;
+        let (speed, turn, timeout) = (
+            ctx.get(p.speed)?,
+            ctx.get(p.angular_speed)?,
+            ctx.get(p.timeout)?,
+        );
+        self.m.start(now, target, speed, turn, limit, timeout)?;
         Ok(Status::Running)
     }
-}
 
-impl NodeImpl for MoveTo {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(MoveTo { m: robot(init, 0)? })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = self.step(ctx);
-        status(ctx, r)
-    }
-
-    fn halt(&mut self, _ctx: &mut Ctx) {
+    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
         self.m.stop();
+        Ok(())
     }
 }

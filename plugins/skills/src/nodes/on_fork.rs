@@ -3,46 +3,78 @@
 
 use tines_sdk::prelude::*;
 
-use super::{numbers, service_name, status};
 use crate::vision;
-
-pub struct OnFork {
-    cam: Camera,
-    since: Option<f64>,
-}
-
-impl OnFork {
-    const HOLD: u32 = 1;
-    const REGION: u32 = 2;
-    const NEAR: u32 = 3;
-    const EMPTY: u32 = 4;
-    const MARGIN: u32 = 5;
-    const FRACTION: u32 = 6;
-}
 
 /// Default tine region of the wrist image (320×240 sim camera), [u0, v0, u1, v1).
 pub const TINE_REGION: [f64; 4] = [130.0, 90.0, 190.0, 140.0];
 
-pub fn on_fork_decl() -> NodeDecl {
-    NodeDecl::new::<OnFork>(
-        "OnFork",
-        Kind::Condition,
-        "After a hold (RUNNING meanwhile), SUCCESS if the wrist camera sees food on the tines: the share of near pixels in the tine region exceeds the empty fork's by a margin.",
-    )
-    .port(PortDecl::input("camera", Type::String, "wrist camera service").default_str("wrist_camera"))
-    .port(PortDecl::input("hold", Type::Float, "seconds to hold before judging (the paper's 5 s)").default(5.0))
-    .port(PortDecl::input("region", Type::List, "tine region of the wrist image, [u0, v0, u1, v1) px").default(OwnedValue::floats(&TINE_REGION)))
-    .port(PortDecl::input("near", Type::Float, "pixels nearer than this to the wrist camera are on the fork, m").default(0.16))
-    .port(PortDecl::input("empty_fraction", Type::Float, "share of near pixels in the region with an empty fork (the tines themselves)").default(0.12))
-    .port(PortDecl::input("margin", Type::Float, "food is seen when the share exceeds empty_fraction by this").default(0.1))
-    .port(PortDecl::output("fraction", Type::Float, "the measured share of near pixels"))
+#[derive(Clone, Copy)]
+pub struct OnForkPorts {
+    camera: Input<String>,
+    hold: Input<f64>,
+    region: Input<Vec<f64>>,
+    near: Input<f64>,
+    empty_fraction: Input<f64>,
+    margin: Input<f64>,
+    fraction: Output<f64>,
 }
 
-impl OnFork {
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
-        let now = ctx.now();
+pub struct OnFork {
+    p: OnForkPorts,
+    cam: Camera,
+    since: Option<f64>,
+}
+
+pub fn decl() -> NodeDecl {
+    NodeDecl::of::<OnFork>("OnFork", Kind::Condition, "After a hold (RUNNING meanwhile), SUCCESS if the wrist camera sees food on the tines: the share of near pixels in the tine region exceeds the empty fork's by a margin.")
+}
+
+impl Node for OnFork {
+    type Ports = OnForkPorts;
+
+    fn declare(d: &mut Declare) -> OnForkPorts {
+        OnForkPorts {
+            camera: d
+                .input::<String>("camera")
+                .default("wrist_camera")
+                .doc("wrist camera service"),
+            hold: d
+                .input::<f64>("hold")
+                .default(5.0)
+                .doc("seconds to hold before judging (the paper's 5 s)"),
+            region: d
+                .input::<Vec<f64>>("region")
+                .default(TINE_REGION.to_vec())
+                .doc("tine region of the wrist image, [u0, v0, u1, v1) px"),
+            near: d
+                .input::<f64>("near")
+                .default(0.16)
+                .doc("pixels nearer than this to the wrist camera are on the fork, m"),
+            empty_fraction: d.input::<f64>("empty_fraction").default(0.12).doc(
+                "share of near pixels in the region with an empty fork (the tines themselves)",
+            ),
+            margin: d
+                .input::<f64>("margin")
+                .default(0.1)
+                .doc("food is seen when the share exceeds empty_fraction by this"),
+            fraction: d
+                .output::<f64>("fraction")
+                .doc("the measured share of near pixels"),
+        }
+    }
+
+    fn create(init: &Init, p: OnForkPorts) -> Result<Self, NodeError> {
+        Ok(OnFork {
+            cam: init.service_from::<Camera>(p.camera)?,
+            p,
+            since: None,
+        })
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let (now, p) = (ctx.now(), self.p);
         let t0 = *self.since.get_or_insert(now);
-        if now - t0 < ctx.f64(Self::HOLD).unwrap_or(5.0) {
+        if now - t0 < ctx.get(p.hold)? {
             return Ok(Status::Running);
         }
         self.since = None;
@@ -50,20 +82,16 @@ impl OnFork {
         let depth = shot
             .depth
             .as_deref()
-            .ok_or("the wrist camera gave no depth image")?;
-        let r = numbers(ctx, Self::REGION)
-            .filter(|r| r.len() == 4)
-            .unwrap_or(TINE_REGION.to_vec());
-        let region = [
-            r[0].max(0.0) as usize,
-            r[1].max(0.0) as usize,
-            r[2].max(0.0) as usize,
-            r[3].max(0.0) as usize,
-        ];
-        let near = ctx.f64(Self::NEAR).unwrap_or(0.16) as f32;
+            .context("the wrist camera gave no depth image")?;
+        let r = ctx.get(p.region)?;
+        let &[u0, v0, u1, v1] = &r[..] else {
+            fail!("`region` is {r:?}; expected [u0, v0, u1, v1] in wrist-image pixels");
+        };
+        let region = [u0, v0, u1, v1].map(|v| v.max(0.0) as usize);
+        let near = ctx.get(p.near)? as f32;
         let frac = vision::near_fraction(depth, shot.w, shot.h, region, near);
-        let _ = ctx.set(Self::FRACTION, frac);
-        let want = ctx.f64(Self::EMPTY).unwrap_or(0.12) + ctx.f64(Self::MARGIN).unwrap_or(0.1);
+        let _ = ctx.set(p.fraction, frac);
+        let want = ctx.get(p.empty_fraction)? + ctx.get(p.margin)?;
         tracing::info!(
             fraction = frac,
             threshold = want,
@@ -73,27 +101,12 @@ impl OnFork {
         if frac > want {
             Ok(Status::Success)
         } else {
-            Err(format!(
-                "no food on the fork (near share {frac:.2} ≤ {want:.2})"
-            ))
+            fail!("no food on the fork (near share {frac:.2} ≤ {want:.2})")
         }
     }
-}
 
-impl NodeImpl for OnFork {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(OnFork {
-            cam: init.service::<Camera>(&service_name(init, 0, "wrist_camera"))?,
-            since: None,
-        })
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = self.step(ctx);
-        status(ctx, r)
-    }
-
-    fn halt(&mut self, _ctx: &mut Ctx) {
+    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
         self.since = None;
+        Ok(())
     }
 }

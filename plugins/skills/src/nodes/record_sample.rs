@@ -4,9 +4,10 @@
 use std::path::PathBuf;
 
 use tines_feeding::Annotator;
+use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 
-use super::{meta, status};
+use super::{literal, meta};
 use crate::dataset::{
     choose_test, lock_writer, shared_writer, Record, Sample, SharedWriter, SPLITS,
 };
@@ -15,11 +16,12 @@ use crate::dataset::{
 /// are given.
 pub(super) fn node_writer(
     init: &Init,
-    dataset: u32,
+    dataset: Input<String>,
     plate: Option<&str>,
     seed: Option<&str>,
-) -> Result<(SharedWriter, PathBuf), String> {
-    let dir = meta(init, dataset).ok_or("port `dataset` must be a literal directory (or $VAR)")?;
+) -> Result<(SharedWriter, PathBuf), NodeError> {
+    let dir =
+        meta(init, dataset).context("port `dataset` must be a literal directory (or $VAR)")?;
     let root = init.resolve_path(&dir);
     let w = shared_writer(&root)?;
     if let (Some(p), Some(s)) = (plate, seed) {
@@ -28,30 +30,27 @@ pub(super) fn node_writer(
     Ok((w, root))
 }
 
-pub fn record_sample_decl() -> NodeDecl {
-    NodeDecl::new::<RecordSample>(
-        "RecordSample",
-        Kind::Action,
-        "Asks the Annotator for the label at `pose` and appends (image, force window, label) to a dataset in the public HapticVisualNet layout ({train,test}/{images,force,labels}/%05d, manifest.jsonl); crash-safe, resumes numbering.",
-    )
-    .port(PortDecl::input("image", Type::Tensor, "u8 [H, W, 3] RGB post-contact image (Probe's `image`)"))
-    .port(PortDecl::input("force_window", Type::Tensor, "f32 [26] force magnitudes, N (Probe's `force_window`)"))
-    .port(PortDecl::input("pose", Type::Pose, "where the probe touched: the annotator labels the item there"))
-    .port(PortDecl::input("dataset", Type::String, "dataset directory (literal, relative to the tree file; or $VAR)"))
-    .port(PortDecl::input("split", Type::String, "train or test; unset: drawn with test_fraction").optional())
-    .port(PortDecl::input("test_fraction", Type::Float, "probability of the test split when `split` is unset").default(0.2))
-    .port(PortDecl::input("split_seed", Type::Int, "seed of the split choice").default(0i64))
-    .port(PortDecl::input("annotator", Type::String, "annotator service").default_str("annotator"))
-    .port(PortDecl::input("plate", Type::String, "manifest metadata: plate name (or $VAR)").optional())
-    .port(PortDecl::input("seed", Type::String, "manifest metadata: run seed (or $VAR)").optional())
-    .port(PortDecl::input("food", Type::String, "manifest metadata: the food, if someone knows it (or $VAR)").optional())
-    .port(PortDecl::input("peak_force", Type::Float, "manifest metadata: Probe's peak force, N").optional())
-    .port(PortDecl::output("index", Type::Int, "the record's index in its split"))
-    .port(PortDecl::output("label", Type::String, "the annotator's label"))
-    .port(PortDecl::output("split_out", Type::String, "the split it went to"))
+#[derive(Clone, Copy)]
+pub struct RecordSamplePorts {
+    image: Input<Tensor>,
+    force_window: Input<Tensor>,
+    pose: Input<Pose>,
+    dataset: Input<String>,
+    split: OptionalInput<String>,
+    test_fraction: Input<f64>,
+    split_seed: Input<i64>,
+    annotator: Input<String>,
+    plate: OptionalInput<String>,
+    seed: OptionalInput<String>,
+    food: OptionalInput<String>,
+    peak_force: OptionalInput<f64>,
+    index: Output<i64>,
+    label: Output<String>,
+    split_out: Output<String>,
 }
 
 pub struct RecordSample {
+    p: RecordSamplePorts,
     writer: SharedWriter,
     annotator: Annotator,
     split: Option<String>,
@@ -63,44 +62,79 @@ pub struct RecordSample {
     n: u64,
 }
 
-impl RecordSample {
-    const IMAGE: u32 = 0;
-    const FORCE: u32 = 1;
-    const POSE: u32 = 2;
-    const DATASET: u32 = 3;
-    const SPLIT: u32 = 4;
-    const TEST_FRACTION: u32 = 5;
-    const SPLIT_SEED: u32 = 6;
-    const ANNOTATOR: u32 = 7;
-    const PLATE: u32 = 8;
-    const SEED: u32 = 9;
-    const FOOD: u32 = 10;
-    const PEAK: u32 = 11;
-    const INDEX: u32 = 12;
-    const LABEL: u32 = 13;
-    const OUT_SPLIT: u32 = 14;
+pub fn decl() -> NodeDecl {
+    NodeDecl::of::<RecordSample>("RecordSample", Kind::Action, "Asks the Annotator for the label at `pose` and appends (image, force window, label) to a dataset in the public HapticVisualNet layout ({train,test}/{images,force,labels}/%05d, manifest.jsonl); crash-safe, resumes numbering.")
 }
 
-impl NodeImpl for RecordSample {
-    fn create(init: &Init) -> Result<Self, String> {
-        let plate = meta(init, Self::PLATE);
-        let seed = meta(init, Self::SEED);
-        let (writer, root) = node_writer(init, Self::DATASET, plate.as_deref(), seed.as_deref())?;
-        let split = meta(init, Self::SPLIT);
-        if let Some(s) = &split {
-            if !SPLITS.contains(&s.as_str()) {
-                return Err(format!("port `split` is `{s}`; expected train or test"));
-            }
+impl Node for RecordSample {
+    type Ports = RecordSamplePorts;
+
+    fn declare(d: &mut Declare) -> RecordSamplePorts {
+        RecordSamplePorts {
+            image: d
+                .input::<Tensor>("image")
+                .doc("u8 [H, W, 3] RGB post-contact image (Probe's `image`)"),
+            force_window: d
+                .input::<Tensor>("force_window")
+                .doc("f32 [26] force magnitudes, N (Probe's `force_window`)"),
+            pose: d
+                .input::<Pose>("pose")
+                .doc("where the probe touched: the annotator labels the item there"),
+            dataset: d
+                .input::<String>("dataset")
+                .doc("dataset directory (literal, relative to the tree file; or $VAR)"),
+            split: d
+                .input::<String>("split")
+                .optional()
+                .doc("train or test; unset: drawn with test_fraction"),
+            test_fraction: d
+                .input::<f64>("test_fraction")
+                .default(0.2)
+                .doc("probability of the test split when `split` is unset"),
+            split_seed: d
+                .input::<i64>("split_seed")
+                .default(0)
+                .doc("seed of the split choice"),
+            annotator: d
+                .input::<String>("annotator")
+                .default("annotator")
+                .doc("annotator service"),
+            plate: d
+                .input::<String>("plate")
+                .optional()
+                .doc("manifest metadata: plate name (or $VAR)"),
+            seed: d
+                .input::<String>("seed")
+                .optional()
+                .doc("manifest metadata: run seed (or $VAR)"),
+            food: d
+                .input::<String>("food")
+                .optional()
+                .doc("manifest metadata: the food, if someone knows it (or $VAR)"),
+            peak_force: d
+                .input::<f64>("peak_force")
+                .optional()
+                .doc("manifest metadata: Probe's peak force, N"),
+            index: d
+                .output::<i64>("index")
+                .doc("the record's index in its split"),
+            label: d.output::<String>("label").doc("the annotator's label"),
+            split_out: d.output::<String>("split_out").doc("the split it went to"),
         }
-        let test_fraction = init.literal_f64(Self::TEST_FRACTION).unwrap_or(0.2);
+    }
+
+    fn create(init: &Init, p: RecordSamplePorts) -> Result<Self, NodeError> {
+        let (plate, seed) = (meta(init, p.plate), meta(init, p.seed));
+        let (writer, root) = node_writer(init, p.dataset, plate.as_deref(), seed.as_deref())?;
+        let split = meta(init, p.split);
+        if let Some(s) = split.as_deref().filter(|s| !SPLITS.contains(s)) {
+            fail!("port `split` is `{s}`; expected train or test");
+        }
+        let test_fraction = literal(init, p.test_fraction)?;
         if !(0.0..=1.0).contains(&test_fraction) {
-            return Err(format!("test_fraction {test_fraction} is not in [0, 1]"));
+            fail!("test_fraction {test_fraction} is not in [0, 1]");
         }
-        let annotator = init.service::<Annotator>(
-            &init
-                .literal_str(Self::ANNOTATOR)
-                .unwrap_or_else(|| "annotator".into()),
-        )?;
+        let annotator = init.service_from::<Annotator>(p.annotator)?;
         {
             let w = lock_writer(&writer);
             tracing::info!(dataset = %root.display(), next_train = w.next_index("train"), next_test = w.next_index("test"), "recording");
@@ -110,64 +144,56 @@ impl NodeImpl for RecordSample {
             annotator,
             split,
             test_fraction,
-            split_seed: init.literal_int(Self::SPLIT_SEED).unwrap_or(0),
+            split_seed: literal(init, p.split_seed)?,
             plate,
             seed,
-            food: meta(init, Self::FOOD),
+            food: meta(init, p.food),
             n: 0,
+            p,
         })
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = self.step(ctx);
-        status(ctx, r)
-    }
-}
-
-impl RecordSample {
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, String> {
-        let img = ctx.tensor(Self::IMAGE).ok_or("no image")?;
+    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let p = self.p;
+        let img = ctx.get(p.image)?;
         let shape = img.shape().to_vec();
-        let rgb = img
-            .as_u8()
-            .map(|s| s.to_vec())
-            .ok_or("image is not a u8 tensor")?;
+        let rgb = img.as_u8().context("image is not a u8 tensor")?.to_vec();
         if shape.len() != 3 || shape[2] != 3 {
-            return Err(format!("image shape {shape:?}; expected [H, W, 3]"));
+            fail!("image shape {shape:?}; expected [H, W, 3]");
         }
-        let fw = ctx.tensor(Self::FORCE).ok_or("no force_window")?;
+        let fw = ctx.get(p.force_window)?;
         let force = fw
             .as_f32()
-            .map(|s| s.to_vec())
-            .ok_or("force_window is not an f32 tensor")?;
+            .context("force_window is not an f32 tensor")?
+            .to_vec();
         if fw.shape().len() != 1 || force.iter().any(|v| !v.is_finite()) {
-            return Err(format!(
+            fail!(
                 "force_window shape {:?} or values not finite (the public code drops such traces)",
                 fw.shape()
-            ));
+            );
         }
-        let pose = ctx.pose(Self::POSE).ok_or("no pose")?;
-        let t = pose.translation.vector;
-        let q = pose.rotation.coords; // i, j, k, w
+        let pose = ctx.get(p.pose)?;
+        let (t, q) = (pose.translation.vector, pose.rotation.coords); // q: i, j, k, w
         let point = [t.x, t.y, t.z];
         let label = self
             .annotator
             .label_at(point)
-            .map_err(|e| format!("annotator gave no label at {point:?}: {e}"))?;
+            .context(format!("annotator gave no label at {point:?}"))?;
         let split = match &self.split {
             Some(s) => s.clone(),
             None => {
-                let test = choose_test(
-                    self.split_seed,
+                let (plate, seed) = (
                     self.plate.as_deref().unwrap_or(""),
                     self.seed.as_deref().unwrap_or(""),
-                    self.n,
-                    self.test_fraction,
                 );
+                let test = choose_test(self.split_seed, plate, seed, self.n, self.test_fraction);
                 (if test { "test" } else { "train" }).to_string()
             }
         };
         self.n += 1;
+        let peak = ctx
+            .get(p.peak_force)?
+            .unwrap_or_else(|| force.iter().cloned().fold(0.0f32, f32::max) as f64);
         let rec = Record {
             index: 0,
             split,
@@ -176,9 +202,7 @@ impl RecordSample {
             plate: self.plate.clone(),
             seed: self.seed.clone(),
             pose: vec![t.x, t.y, t.z, q[0], q[1], q[2], q[3]],
-            peak_force: ctx
-                .f64(Self::PEAK)
-                .or_else(|| Some(force.iter().cloned().fold(0.0f32, f32::max) as f64)),
+            peak_force: Some(peak),
             time: Some(ctx.now()),
             food: self.food.clone(),
         };
@@ -189,11 +213,11 @@ impl RecordSample {
             force: &force,
         };
         let written = lock_writer(&self.writer).write(rec, &sample);
-        let r = written.map_err(|e| format!("recording failed: {e}"))?;
+        let r = written.context("recording failed")?;
         tracing::info!(split = %r.split, index = r.index, label = %r.label, "recorded sample");
-        let _ = ctx.set(Self::INDEX, r.index as i64);
-        let _ = ctx.set(Self::LABEL, r.label.as_str());
-        let _ = ctx.set(Self::OUT_SPLIT, r.split.as_str());
+        let _ = ctx.set(p.index, r.index as i64);
+        let _ = ctx.set(p.label, r.label);
+        let _ = ctx.set(p.split_out, r.split);
         Ok(Status::Success)
     }
 }

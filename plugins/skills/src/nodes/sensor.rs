@@ -2,67 +2,79 @@
 
 use tines_sdk::prelude::*;
 
-use super::{service_name, status};
+/// Both nodes' one port: the sensor.
+#[derive(Clone, Copy)]
+pub struct SensorPorts {
+    sensor: Input<String>,
+}
+
+fn declare(d: &mut Declare) -> SensorPorts {
+    SensorPorts {
+        sensor: d
+            .input::<String>("sensor")
+            .default("ft")
+            .doc("force/torque service"),
+    }
+}
+
+fn healthy(ft: &ForceTorque) -> Result<(), NodeError> {
+    match ft.health() {
+        (FtHealth::Healthy, _) => Ok(()),
+        (h, detail) => fail!("F/T sensor unhealthy ({h:?}): {detail}"),
+    }
+}
 
 /// Tares (zeroes) the F/T sensor; a stale or faulted sensor is refused, since taring it
 /// would zero an old reading.
-pub struct TareSensor {
-    ft: ForceTorque,
-}
+pub struct TareSensor(ForceTorque);
 
-pub fn tare_sensor_decl() -> NodeDecl {
-    NodeDecl::new::<TareSensor>(
+pub fn tare_decl() -> NodeDecl {
+    NodeDecl::of::<TareSensor>(
         "TareSensor",
         Kind::Action,
         "Tares (zeroes) the force/torque sensor; fails when it is not healthy (stale, faulted).",
     )
-    .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft"))
 }
 
-impl NodeImpl for TareSensor {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(TareSensor {
-            ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))?,
-        })
+impl Node for TareSensor {
+    type Ports = SensorPorts;
+
+    fn declare(d: &mut Declare) -> SensorPorts {
+        declare(d)
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        let r = (|| {
-            let (h, detail) = self.ft.health();
-            if h != FtHealth::Healthy {
-                return Err(format!(
-                    "cannot tare: F/T sensor unhealthy ({h:?}): {detail}"
-                ));
-            }
-            self.ft.tare().map_err(|e| format!("tare failed: {e}"))?;
-            Ok(Status::Success)
-        })();
-        status(ctx, r)
+    fn create(init: &Init, p: SensorPorts) -> Result<Self, NodeError> {
+        Ok(TareSensor(init.service_from::<ForceTorque>(p.sensor)?))
+    }
+
+    fn tick(&mut self, _ctx: &mut Ctx) -> Result<Status, NodeError> {
+        healthy(&self.0).context("cannot tare")?;
+        self.0.tare().context("tare failed")?;
+        Ok(Status::Success)
     }
 }
 
 /// A run whose F/T sensor died must not end SUCCESS: trees check this after a loop that
 /// swallows its children's failures (the plate-clearing loop), so the reason reaches the end.
-pub struct SensorHealthy {
-    ft: ForceTorque,
+pub struct SensorHealthy(ForceTorque);
+
+pub fn healthy_decl() -> NodeDecl {
+    NodeDecl::of::<SensorHealthy>("SensorHealthy", Kind::Condition, "SUCCESS while the force/torque sensor is healthy; FAILURE naming why (stale, faulted, not started).")
 }
 
-pub fn sensor_healthy_decl() -> NodeDecl {
-    NodeDecl::new::<SensorHealthy>("SensorHealthy", Kind::Condition, "SUCCESS while the force/torque sensor is healthy; FAILURE naming why (stale, faulted, not started).")
-        .port(PortDecl::input("sensor", Type::String, "force/torque service").default_str("ft"))
-}
+impl Node for SensorHealthy {
+    type Ports = SensorPorts;
 
-impl NodeImpl for SensorHealthy {
-    fn create(init: &Init) -> Result<Self, String> {
-        Ok(SensorHealthy {
-            ft: init.service::<ForceTorque>(&service_name(init, 0, "ft"))?,
-        })
+    fn declare(d: &mut Declare) -> SensorPorts {
+        declare(d)
     }
 
-    fn tick(&mut self, ctx: &mut Ctx) -> Status {
-        match self.ft.health() {
-            (FtHealth::Healthy, _) => Status::Success,
-            (h, detail) => ctx.fail(format!("F/T sensor unhealthy ({h:?}): {detail}")),
-        }
+    fn create(init: &Init, p: SensorPorts) -> Result<Self, NodeError> {
+        Ok(SensorHealthy(init.service_from::<ForceTorque>(p.sensor)?))
+    }
+
+    fn tick(&mut self, _ctx: &mut Ctx) -> Result<Status, NodeError> {
+        healthy(&self.0)?;
+        Ok(Status::Success)
     }
 }
