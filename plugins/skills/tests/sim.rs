@@ -309,6 +309,32 @@ fn a_tree_edit_changes_the_primitive_without_rebuild() {
 }
 
 #[test]
+fn the_fixed_skewers_move_as_the_named_primitives() {
+    // VerticalSkewer and AngledSkewer with their defaults are Skewer's `vertical` and
+    // `angled`: on the same world, the same item, they take the same ticks.
+    for (fixed, named) in [
+        ("VerticalSkewer: {", "Skewer: { primitive: vertical,"),
+        ("AngledSkewer: {", "Skewer: { primitive: angled,"),
+    ] {
+        let mut ticks = Vec::new();
+        for node in [fixed, named] {
+            let Some(s) = session("the_fixed_skewers_move_as_the_named_primitives") else {
+                return;
+            };
+            let item = detections(&s)[0].clone();
+            let yaml = format!(
+                "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\", plate_z: \"{{pz}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - {node} pose: \"{{pose}}\", plate_z: \"{{pz}}\" }}\n",
+                list(&item)
+            );
+            let (st, n) = Run::new(&s, "skewer", &yaml).until_done(&s, 400);
+            assert_eq!(st, Status::Success, "{node}");
+            ticks.push(n);
+        }
+        assert_eq!(ticks[0], ticks[1], "`{fixed}` and `{named}` tick alike");
+    }
+}
+
+#[test]
 fn servo_brings_the_tines_over_the_item() {
     let Some(s) = session("servo_brings_the_tines_over_the_item") else {
         return;

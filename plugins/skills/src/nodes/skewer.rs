@@ -130,8 +130,10 @@ impl FixedPorts {
     }
 }
 
-pub struct VerticalSkewer(FixedPorts, PrimitiveRun);
-pub struct AngledSkewer(FixedPorts, PrimitiveRun);
+/// A fixed primitive: vertical (`ANGLED` false) or angled.
+pub struct FixedSkewer<const ANGLED: bool>(FixedPorts, PrimitiveRun);
+pub type VerticalSkewer = FixedSkewer<false>;
+pub type AngledSkewer = FixedSkewer<true>;
 
 pub fn vertical_decl() -> NodeDecl {
     NodeDecl::of::<VerticalSkewer>(
@@ -145,46 +147,25 @@ pub fn angled_decl() -> NodeDecl {
     NodeDecl::of::<AngledSkewer>("AngledSkewer", Kind::Action, "Angled skewer: the fork tilts gradually to 65° while inserting at 0.08 m/s, to the plate or the force limit.")
 }
 
-impl Node for VerticalSkewer {
+impl<const ANGLED: bool> Node for FixedSkewer<ANGLED> {
     type Ports = FixedPorts;
 
     fn declare(d: &mut Declare) -> FixedPorts {
-        FixedPorts::declare(d, 0.17, 0.0)
+        // The paper's speeds (m/s) and final pitches (degrees).
+        let (speed, pitch) = if ANGLED { (0.08, 65.0) } else { (0.17, 0.0) };
+        FixedPorts::declare(d, speed, pitch)
     }
 
     fn create(init: &Init, p: FixedPorts) -> Result<Self, NodeError> {
-        Ok(VerticalSkewer(
+        Ok(FixedSkewer(
             p,
             PrimitiveRun::new(robot(init, p.common.robot)?),
         ))
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
-        self.0.tick(&mut self.1, ctx, "Vertical")
-    }
-
-    fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
-        self.1.stop();
-        Ok(())
-    }
-}
-
-impl Node for AngledSkewer {
-    type Ports = FixedPorts;
-
-    fn declare(d: &mut Declare) -> FixedPorts {
-        FixedPorts::declare(d, 0.08, 65.0)
-    }
-
-    fn create(init: &Init, p: FixedPorts) -> Result<Self, NodeError> {
-        Ok(AngledSkewer(
-            p,
-            PrimitiveRun::new(robot(init, p.common.robot)?),
-        ))
-    }
-
-    fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
-        self.0.tick(&mut self.1, ctx, "Angled")
+        let kind = if ANGLED { "Angled" } else { "Vertical" };
+        self.0.tick(&mut self.1, ctx, kind)
     }
 
     fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
