@@ -22,7 +22,7 @@ pub mod skewer;
 pub mod skewering_pose;
 pub mod spanet_choose;
 
-use tines_sdk::ports::PortType;
+use tines_sdk::ports::{InputPort, PortType};
 use tines_sdk::prelude::*;
 
 use crate::motion::Guarded;
@@ -81,25 +81,8 @@ pub(crate) fn literal<T: PortType>(init: &Init, port: Input<T>) -> Result<T::Vie
     })
 }
 
-/// A string port read when the tree loads, given or optional.
-pub(crate) trait StringPort: Copy {
-    fn literal(self, init: &Init) -> Result<Option<&str>, NodeError>;
-}
-
-impl StringPort for Input<String> {
-    fn literal(self, init: &Init) -> Result<Option<&str>, NodeError> {
-        init.literal(self)
-    }
-}
-
-impl StringPort for OptionalInput<String> {
-    fn literal(self, init: &Init) -> Result<Option<&str>, NodeError> {
-        init.literal_optional(self)
-    }
-}
-
 /// A string port's literal with `$VAR` expanded ([`expand_env`]); `None` when it is not a
 /// literal string, not given, or names an unset variable.
-pub(crate) fn meta(init: &Init, port: impl StringPort) -> Option<String> {
-    expand_env(port.literal(init).ok().flatten()?)
+pub(crate) fn meta(init: &Init, port: impl InputPort<Value = String>) -> Option<String> {
+    expand_env(init.literal(port).ok().flatten()?)
 }
