@@ -13,41 +13,9 @@
 #[path = "common/shapes.rs"]
 mod shapes;
 
-use std::sync::Arc;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use tines_engine::{Node, NodeInit, NodeKind, NodeSpec, Registry, Status, TickCtx, TreeSource};
-
-struct StayRunning;
-
-impl Node for StayRunning {
-    fn tick(&mut self, _: &mut TickCtx<'_>) -> Status {
-        Status::Running
-    }
-}
-
-fn engine_tree(shape: char) -> tines_engine::Tree {
-    let dir = std::env::temp_dir().join(format!("tines-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(format!("{shape}.yaml"));
-    std::fs::write(
-        &p,
-        shapes::yaml(shape, "AlwaysSuccess", "StayRunning", "AlwaysFailure"),
-    )
-    .unwrap();
-    let mut r = Registry::with_builtins();
-    r.register_leaf(
-        NodeSpec::new("StayRunning", NodeKind::Action, "RUNNING forever", vec![]),
-        Arc::new(|_: &NodeInit| Ok(Box::new(StayRunning) as Box<dyn Node>)),
-        "bench",
-    )
-    .unwrap();
-    TreeSource::read(&p)
-        .compile(&r)
-        .unwrap_or_else(|e| panic!("{e}"))
-        .tree
-}
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("node_tick");
@@ -57,7 +25,7 @@ fn bench(c: &mut Criterion) {
     for shape in ['a', 'b', 'c'] {
         g.throughput(Throughput::Elements(shapes::node_ticks(shape)));
         shapes::bench_direct(&mut g, shape);
-        let mut tree = engine_tree(shape);
+        let mut tree = tines_engine::bench::engine_tree(shape).unwrap_or_else(|e| panic!("{e}"));
         shapes::bench_tree(&mut g, format!("{shape}/engine_yaml"), &mut tree);
     }
     g.finish();

@@ -7,8 +7,6 @@
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
-use bonsai_bt::{Behavior, BT};
-
 use crate::blackboard::{Binding, Blackboard, SlotId, SlotInfo};
 use crate::control::Control;
 use crate::diag::{nearest, Pos, Sources};
@@ -17,7 +15,7 @@ use crate::format::{TreeDef, TreeFile};
 use crate::node::{Condition, NodeHooks, NodeInit, NodeKind, NodeSpec, PortSpec};
 use crate::outline::Outline;
 use crate::registry::{Builder, ControlKind, Enums, Registry};
-use crate::tree::{Body, BtSlot, Child, Core, EngineNode, Env, Hooked, NodeInfo, NodeStats, Tree};
+use crate::tree::{Body, Child, Core, Counts, EngineNode, Env, Hooked, NodeInfo, Tree};
 use crate::value::{pose_from_parts, Value, ValueType};
 
 /// Trees deeper than this (counting SubTree expansion) are refused.
@@ -95,7 +93,6 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         trees,
         nodes: Vec::new(),
         hooked: Vec::new(),
-        bts: Vec::new(),
         slots: Vec::new(),
         frames: vec![Frame::root()],
         expanding: vec![main.clone()],
@@ -110,7 +107,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
     if c.src.has_errors() {
         return None;
     }
-    let (behavior, outline, _) = built?;
+    let (root, outline) = built?;
     let outline = Outline {
         label: main.clone(),
         name: None,
@@ -118,7 +115,7 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         children: vec![outline],
         path: main.clone(),
     };
-    let root = c.child(behavior);
+    let root = Child(root);
     let slots = c.slots.into_iter().map(|s| s.info).collect();
     let trace = tracing::enabled!(target: "tines::node", tracing::Level::DEBUG);
     let core = Core {
@@ -130,8 +127,6 @@ pub(crate) fn compile(files: &[TreeFile], reg: &Registry, src: &mut Sources) -> 
         },
         trace,
         halted_this_tick: 0,
-        bts: c.bts,
-        stale: Vec::new(),
         current: Default::default(),
         wake: false,
         hooked: c.hooked,
@@ -182,7 +177,6 @@ struct Compiler<'a, 'f> {
     trees: HashMap<&'f str, &'f TreeDef>,
     nodes: Vec<EngineNode>,
     hooked: Vec<Option<Hooked>>,
-    bts: Vec<BtSlot>,
     slots: Vec<SlotDef>,
     frames: Vec<Frame>,
     expanding: Vec<String>,
@@ -197,8 +191,8 @@ struct Compiler<'a, 'f> {
     scripts: Vec<scripts::Pending>,
 }
 
-/// A compiled node, its outline, and whether it may return SKIPPED.
-type Built = (Behavior<u32>, Outline, bool);
+/// A compiled node (its engine node id) and its outline.
+type Built = (u32, Outline);
 
 /// The parts of a node entry `Type: body`.
 struct NodeParts<'y> {
@@ -443,7 +437,6 @@ impl<'a, 'f> Compiler<'a, 'f> {
         }
         let bindings = self.bind_ports(spec, &parts.ports, parts.ty_pos)?;
         let hooks = self.hooks(&parts.conditions)?;
-        let hooks_skip = hooks.as_ref().is_some_and(|h| h.may_skip());
         let mut ports_shown = show_ports(spec, &parts.ports);
         ports_shown.extend(
             parts
@@ -463,7 +456,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     children: vec![],
                     path,
                 };
-                Some((Behavior::Action(id), outline, hooks_skip))
+                Some((id, outline))
             }
             Builder::Leaf(factory) => {
                 if !self.check_leaf(spec, &bindings, &parts) {
@@ -497,7 +490,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     children: vec![],
                     path,
                 };
-                Some((Behavior::Action(id), outline, hooks_skip))
+                Some((id, outline))
             }
             Builder::Control(kind) => {
                 let kind = *kind;
@@ -508,16 +501,11 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     ControlKind::Precondition => Some(self.precondition(&parts)?),
                     _ => None,
                 };
-                // Engine control nodes take their id before their children (preorder)
-                // where that is known now; a bonsai-capable composite that turns out to
-                // need the engine (a child may be skipped) takes it after them. Halting
-                // does not depend on id order.
-                let early = !kind.bonsai_native() || hooks.is_some();
-                let id =
-                    early.then(|| self.push_node(&path, &spec.name, bindings.clone(), Body::Busy));
+                // Every control node is an engine node, its id taken before its
+                // children's (preorder).
+                let id = self.push_node(&path, &spec.name, bindings, Body::Busy);
                 let mut kids = Vec::new();
                 let mut outlines = Vec::new();
-                let mut skips = Vec::new();
                 let mut ok = true;
                 for (i, cy) in parts.children.iter().enumerate() {
                     let child_path = if parts.children.len() > 1 {
@@ -526,10 +514,9 @@ impl<'a, 'f> Compiler<'a, 'f> {
                         path.clone()
                     };
                     match self.node(*cy, &child_path) {
-                        Some((b, o, sk)) => {
-                            kids.push(b);
+                        Some((b, o)) => {
+                            kids.push(Child(b));
                             outlines.push(o);
-                            skips.push(sk);
                         }
                         None => ok = false,
                     }
@@ -537,7 +524,6 @@ impl<'a, 'f> Compiler<'a, 'f> {
                 if !ok {
                     return None;
                 }
-                let may_skip = hooks_skip || may_skip(kind, &skips, &bindings);
                 let outline = Outline {
                     label: spec.name.clone(),
                     name: parts.name,
@@ -545,20 +531,10 @@ impl<'a, 'f> Compiler<'a, 'f> {
                     children: outlines,
                     path,
                 };
-                let behavior = if early || skips.contains(&true) {
-                    let id = match id {
-                        Some(id) => id,
-                        None => self.push_node(&outline.path, &spec.name, bindings, Body::Busy),
-                    };
-                    let children = kids.into_iter().map(|b| self.child(b)).collect();
-                    let n = &mut self.nodes[id as usize];
-                    n.body = Body::Control(Box::new(Control::new(kind, children, cond)));
-                    self.attach_hooks(id, hooks);
-                    Behavior::Action(id)
-                } else {
-                    self.native(kind, kids, &outline.path)
-                };
-                Some((behavior, outline, may_skip))
+                let n = &mut self.nodes[id as usize];
+                n.body = Body::Control(Box::new(Control::new(kind, kids, cond)));
+                self.attach_hooks(id, hooks);
+                Some((id, outline))
             }
         }
     }
@@ -754,67 +730,6 @@ impl<'a, 'f> Compiler<'a, 'f> {
         }
     }
 
-    /// Control nodes that bonsai-bt runs itself.
-    fn native(
-        &mut self,
-        kind: ControlKind,
-        mut kids: Vec<Behavior<u32>>,
-        path: &str,
-    ) -> Behavior<u32> {
-        match kind {
-            ControlKind::Sequence => Behavior::Sequence(kids),
-            ControlKind::Fallback => Behavior::Select(kids),
-            ControlKind::Inverter => Behavior::Invert(Box::new(kids.remove(0))),
-            ControlKind::ForceSuccess => Behavior::AlwaysSucceed(Box::new(kids.remove(0))),
-            // bonsai has no AlwaysFail: invert an AlwaysSucceed, which keeps RUNNING as is.
-            ControlKind::ForceFailure => {
-                Behavior::Invert(Box::new(Behavior::AlwaysSucceed(Box::new(kids.remove(0)))))
-            }
-            ControlKind::IfThenElse => {
-                let else_branch = if kids.len() == 3 {
-                    kids.pop().expect("three children")
-                } else {
-                    // bonsai's If needs an else branch; BehaviorTree.CPP fails without one.
-                    let factory = match &self.reg.get("AlwaysFailure").expect("built-in").builder {
-                        Builder::Leaf(f) => f.clone(),
-                        Builder::Control(_) | Builder::Script(_) => unreachable!(),
-                    };
-                    let spec = &self.reg.get("AlwaysFailure").expect("built-in").spec;
-                    let p = format!("{path}/else");
-                    let node = factory(&NodeInit {
-                        spec,
-                        bindings: &[],
-                        path: &p,
-                        base_dir: std::path::Path::new("."),
-                    })
-                    .expect("AlwaysFailure builds");
-                    Behavior::Action(self.push_node(&p, "AlwaysFailure", vec![], Body::Leaf(node)))
-                };
-                let then_branch = kids.pop().expect("two children");
-                let cond = kids.pop().expect("condition");
-                Behavior::If(Box::new(cond), Box::new(then_branch), Box::new(else_branch))
-            }
-            _ => unreachable!("{kind:?} is an engine control node"),
-        }
-    }
-
-    /// Wraps a compiled child for an engine control node.
-    fn child(&mut self, b: Behavior<u32>) -> Child {
-        match b {
-            Behavior::Action(id) => Child::Node(id),
-            other => {
-                let mut actions = Vec::new();
-                bonsai_actions(&other, &mut actions);
-                self.bts.push(BtSlot::new(BT::new(other, ())));
-                Child::Tree {
-                    slot: (self.bts.len() - 1) as u32,
-                    actions: actions.into_boxed_slice(),
-                    dirty: false,
-                }
-            }
-        }
-    }
-
     /// Moves node `id`'s body beside its hooks, out of the plain nodes' way.
     fn attach_hooks(&mut self, id: u32, hooks: Option<Box<dyn NodeHooks>>) {
         let Some(hooks) = hooks else {
@@ -845,7 +760,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
             },
             running: false,
             body,
-            stats: NodeStats::default(),
+            stats: Counts::default(),
         });
         (self.nodes.len() - 1) as u32
     }
@@ -960,7 +875,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
         let built = self.node(NodeRef::Whole(&def.body), &path);
         self.expanding.pop();
         let frame = self.frames.pop().expect("pushed above");
-        let Some((b, o, skips)) = built else {
+        let Some((b, o)) = built else {
             self.failed_trees.insert(name);
             return None;
         };
@@ -986,11 +901,10 @@ impl<'a, 'f> Compiler<'a, 'f> {
             path,
         };
         let Some(hooks) = hooks else {
-            return Some((b, outline, skips));
+            return Some((b, outline));
         };
         // A SubTree is otherwise inlined; with conditions it becomes a node of its own.
-        let skips = skips || hooks.may_skip();
-        let child = self.child(b);
+        let child = Child(b);
         let id = self.push_node(
             &outline.path,
             "SubTree",
@@ -1002,7 +916,7 @@ impl<'a, 'f> Compiler<'a, 'f> {
             ))),
         );
         self.attach_hooks(id, Some(hooks));
-        Some((Behavior::Action(id), outline, skips))
+        Some((id, outline))
     }
 
     /// The binding of `{key}` in the current scope, creating the entry on first use.
@@ -1273,50 +1187,6 @@ impl<'a, 'f> Compiler<'a, 'f> {
 #[path = "script/load.rs"]
 pub(crate) mod scripts;
 
-/// Whether a control node of `kind` may return SKIPPED, given which children may and
-/// its literal ports, following BehaviorTree.CPP 4.10's implementations.
-fn may_skip(kind: ControlKind, kids: &[bool], bindings: &[Binding]) -> bool {
-    use ControlKind as K;
-    // A status or flag port fed by an entry could say anything.
-    let port_says = |i: usize, skip: &dyn Fn(&Value) -> bool| match bindings.get(i) {
-        Some(Binding::Literal(v)) => skip(v),
-        Some(Binding::Slot(_)) => true,
-        _ => false,
-    };
-    let says_skipped = |v: &Value| v.as_str() == Some("SKIPPED");
-    let any = kids.contains(&true);
-    let all = !kids.is_empty() && kids.iter().all(|k| *k);
-    match kind {
-        K::Sequence
-        | K::AsyncSequence
-        | K::SequenceWithMemory
-        | K::Fallback
-        | K::AsyncFallback
-        | K::ReactiveSequence
-        | K::ReactiveFallback
-        | K::Parallel
-        | K::ParallelAll => all,
-        K::TryCatch => kids[..kids.len() - 1].iter().all(|k| *k),
-        K::Switch(_) => any,
-        K::IfThenElse | K::WhileDoElse => kids[1..].contains(&true),
-        K::Inverter
-        | K::ForceSuccess
-        | K::ForceFailure
-        | K::RetryUntilSuccessful
-        | K::Repeat
-        | K::Timeout
-        | K::Delay
-        | K::WaitValueUpdate
-        | K::SubTree => any,
-        K::KeepRunningUntilFailure => false,
-        K::RunOnce => any || port_says(0, &|v| v.as_bool() != Some(false)),
-        K::Precondition => any || port_says(1, &says_skipped),
-        K::SkipUnlessUpdated => true,
-        // A skipped child makes a Loop return RUNNING, not SKIPPED.
-        K::Loop(_) => port_says(2, &says_skipped),
-    }
-}
-
 /// A count port as BehaviorTree.CPP reads it: negative means "all but", -1 every child.
 fn threshold(v: i64, n: usize) -> usize {
     if v < 0 {
@@ -1345,23 +1215,6 @@ fn port_pos(parts: &NodeParts<'_>, name: &str) -> Option<Pos> {
         .iter()
         .find(|(n, _, _)| *n == name)
         .map(|(_, _, v)| v.pos)
-}
-
-/// The engine nodes that are actions of a bonsai behaviour.
-fn bonsai_actions(b: &Behavior<u32>, out: &mut Vec<u32>) {
-    match b {
-        Behavior::Action(id) => out.push(*id),
-        Behavior::Sequence(v) | Behavior::Select(v) => {
-            v.iter().for_each(|c| bonsai_actions(c, out))
-        }
-        Behavior::Invert(c) | Behavior::AlwaysSucceed(c) => bonsai_actions(c, out),
-        Behavior::If(c, t, e) => {
-            bonsai_actions(c, out);
-            bonsai_actions(t, out);
-            bonsai_actions(e, out);
-        }
-        _ => unreachable!("the compiler builds no other bonsai behaviour"),
-    }
 }
 
 /// What the scripting language sees of the tree being compiled: the blackboard scope of

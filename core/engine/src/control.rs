@@ -1,13 +1,11 @@
 //! Engine control nodes: BehaviorTree.CPP 4.10's control and decorator nodes, each as
 //! its implementation behaves (see `docs/format.md` for the few deliberate deviations).
 //!
-//! bonsai-bt has no halt, no retry, no counted parallel, no SKIPPED and no wake-up, and
-//! its reactive composites and Timeout drop a RUNNING child without telling it. The
-//! compiler hands the plain composites (Sequence, Fallback, Inverter, ForceSuccess,
-//! ForceFailure, IfThenElse) to bonsai when nothing under them can be skipped and they
-//! have no pre/post-conditions; everything else runs here. Each node owns its children
-//! and halts what it abandons in the same tick, siblings in index order, each child's
-//! subtree deepest first.
+//! Every control node runs here, the plain composites too (bonsai-bt has no halt, no
+//! retry, no counted parallel, no SKIPPED and no wake-up, and restarting its trees
+//! costs as much as ticking them; see `tree.rs`). Each node owns its children and halts
+//! what it abandons in the same tick, siblings in index order, each child's subtree
+//! deepest first.
 
 use std::collections::VecDeque;
 use std::sync::Arc;

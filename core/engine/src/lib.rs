@@ -1,8 +1,9 @@
 //! # tines-engine
 //!
 //! The core of tines: behaviour trees written in YAML, checked when they load, compiled
-//! onto [bonsai-bt](https://docs.rs/bonsai-bt), and ticked with BehaviorTree.CPP v4
-//! semantics, halting included.
+//! to a table of engine nodes, and ticked with BehaviorTree.CPP v4 semantics, halting
+//! included ([bonsai-bt](https://docs.rs/bonsai-bt) remains the baseline that
+//! `tines bench engine` measures the engine against).
 //!
 //! The engine knows nothing about food or robots. Leaves are [`Node`]s made by
 //! factories in a [`Registry`]; the built-ins live here, everything else comes from
@@ -16,6 +17,7 @@
 //! let status = loaded.tree.tick(std::time::Duration::ZERO);
 //! ```
 
+pub mod bench;
 pub mod blackboard;
 mod builtin;
 mod compile;

@@ -9,8 +9,7 @@ use crate::compile::{Scope, ScriptPort};
 use crate::node::{Condition, NodeFactory, NodeHooks, NodeKind, NodeSpec, PortSpec};
 use crate::value::{Value, ValueType};
 
-/// Node types whose behaviour is the engine's own (compiled onto bonsai or run as
-/// engine control nodes).
+/// Node types whose behaviour is the engine's own (engine control nodes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ControlKind {
     Sequence,
@@ -43,21 +42,6 @@ pub enum ControlKind {
     /// the element type.
     Loop(ValueType),
     SubTree,
-}
-
-impl ControlKind {
-    /// Kinds bonsai-bt can run itself when nothing under them is skipped.
-    pub(crate) fn bonsai_native(self) -> bool {
-        matches!(
-            self,
-            ControlKind::Sequence
-                | ControlKind::Fallback
-                | ControlKind::Inverter
-                | ControlKind::ForceSuccess
-                | ControlKind::ForceFailure
-                | ControlKind::IfThenElse
-        )
-    }
 }
 
 /// Enum names a plugin or the application registers, each an integer, as

@@ -48,29 +48,6 @@ impl Status {
             Status::Skipped => "SKIPPED",
         }
     }
-
-    pub(crate) fn from_bonsai(s: bonsai_bt::Status) -> Self {
-        match s {
-            bonsai_bt::Status::Success => Status::Success,
-            bonsai_bt::Status::Failure => Status::Failure,
-            bonsai_bt::Status::Running => Status::Running,
-        }
-    }
-
-    /// bonsai has no SKIPPED. The compiler runs every composite that may see a skipped
-    /// child as an engine control node, so a bonsai tree never receives one; should it
-    /// anyway, SUCCESS is what its Sequence would need to step over it.
-    pub(crate) fn to_bonsai(self) -> bonsai_bt::Status {
-        match self {
-            Status::Success => bonsai_bt::Status::Success,
-            Status::Failure => bonsai_bt::Status::Failure,
-            Status::Running => bonsai_bt::Status::Running,
-            Status::Skipped => {
-                debug_assert!(false, "a SKIPPED status reached a bonsai composite");
-                bonsai_bt::Status::Success
-            }
-        }
-    }
 }
 
 impl fmt::Display for Status {

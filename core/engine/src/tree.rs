@@ -1,18 +1,19 @@
 //! A loaded tree and its tick.
 //!
-//! The tree is a bonsai-bt `Behavior` whose actions are indices of engine nodes. Leaves
-//! are engine nodes; so are the control nodes bonsai cannot express with
-//! BehaviorTree.CPP's semantics (see `control.rs`), which own their children as
-//! separate bonsai trees. That split is what makes halting exact: bonsai's own
-//! composites here (Sequence, Fallback, Inverter, ForceSuccess, IfThenElse) never
-//! abandon a RUNNING child, so every abandonment goes through an engine control node,
-//! which halts what it abandons at that moment, deepest first.
+//! The tree is a table of engine nodes: leaves, and control nodes with BehaviorTree.CPP's
+//! semantics (see `control.rs`) that own their children by id and halt what they abandon
+//! at that moment, deepest first.
+//!
+//! The plain composites (Sequence, Fallback, Inverter, ...) once ran on bonsai-bt. Its
+//! Sequence builds a fresh state for each child it moves to (a clone of the child's
+//! behaviour, an allocation per composite) and a finished tree restarts by rebuilding
+//! its whole state, so the engine's own composites, which only move an index, tick
+//! about twice as fast and restart for nothing (`tines bench engine` measures both
+//! against bonsai driven directly, side by side).
 
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-
-use bonsai_bt::{Event, BT};
 
 use crate::blackboard::{Binding, Blackboard};
 use crate::control::Control;
@@ -20,116 +21,25 @@ use crate::node::{HookCtx, Node, NodeHooks, Pre, TickCtx};
 use crate::status::Status;
 use crate::value::Value;
 
-pub(crate) type Bt = BT<u32, ()>;
-
-/// A child of an engine control node.
-pub(crate) enum Child {
-    /// A single engine node, ticked without a bonsai wrapper.
-    Node(u32),
-    /// A subtree run by bonsai, kept in `Core::bts[slot]`. `actions` are the engine
-    /// nodes that are its bonsai actions (leaves, and engine control nodes that halt
-    /// their own children). bonsai's composites here run one path at a time, so at most
-    /// one of them is RUNNING. `dirty` says its bonsai state may be non-initial.
-    Tree {
-        slot: u32,
-        actions: Box<[u32]>,
-        dirty: bool,
-    },
-}
-
-/// A bonsai tree and a ready-made fresh copy of it.
-///
-/// bonsai restarts a tree by deep-cloning its `Behavior` (an allocation per composite),
-/// which costs as much as ticking it. So a restart swaps in the fresh copy, and the
-/// used one is reset later by [`Tree::tidy`], between ticks, where a real-time loop has
-/// slack; without a tidy the restart falls back to an in-place reset.
-pub(crate) struct BtSlot {
-    pub live: Option<Box<Bt>>,
-    pub spare: Option<Box<Bt>>,
-    pub stale: Option<Box<Bt>>,
-}
-
-impl BtSlot {
-    pub(crate) fn new(bt: Bt) -> Self {
-        let spare = Some(Box::new(bt.clone()));
-        BtSlot {
-            live: Some(Box::new(bt)),
-            spare,
-            stale: None,
-        }
-    }
-}
+/// A child of an engine control node: its engine node.
+#[derive(Clone, Copy)]
+pub(crate) struct Child(pub u32);
 
 impl Child {
     #[inline]
     pub(crate) fn tick(&mut self, core: &mut Core) -> Status {
-        match self {
-            Child::Node(id) => core.tick_node(*id),
-            Child::Tree { .. } => self.tick_tree(core),
-        }
-    }
-
-    // Kept out of line so the single-node path above stays small enough to inline.
-    #[inline(never)]
-    fn tick_tree(&mut self, core: &mut Core) -> Status {
-        let Child::Tree { slot, dirty, .. } = self else {
-            unreachable!()
-        };
-        let mut bt = core.bts[*slot as usize]
-            .live
-            .take()
-            .expect("a bonsai tree is ticked from inside itself");
-        if bt.is_finished() {
-            bt = core.fresh(*slot, bt);
-        }
-        *dirty = true;
-        let ev = Event::zero_dt_args();
-        let r = bt.tick(&ev, &mut |args, _| {
-            (core.tick_node(*args.action).to_bonsai(), args.dt)
-        });
-        core.bts[*slot as usize].live = Some(bt);
-        Status::from_bonsai(r.expect("bonsai tree was fresh before ticking").0)
+        core.tick_node(self.0)
     }
 
     /// Whether the child is RUNNING (it returned RUNNING and was not halted since).
     pub(crate) fn is_running(&self, core: &Core) -> bool {
-        match self {
-            Child::Node(id) => core.nodes[*id as usize].running,
-            Child::Tree { slot, dirty, .. } => {
-                *dirty
-                    && core.bts[*slot as usize]
-                        .live
-                        .as_ref()
-                        .is_some_and(|bt| !bt.is_finished())
-            }
-        }
+        core.nodes[self.0 as usize].running
     }
 
-    /// Halts every RUNNING node in this child, deepest first, and returns the child to
-    /// its initial state.
+    /// Halts the child if it is RUNNING (its own running children first) and returns it
+    /// to its initial state.
     pub(crate) fn halt(&mut self, core: &mut Core) {
-        match self {
-            Child::Node(id) => core.halt_node(*id),
-            Child::Tree {
-                slot,
-                actions,
-                dirty,
-            } => {
-                if *dirty {
-                    for &id in actions.iter() {
-                        core.halt_node(id);
-                    }
-                    // bonsai has no halt; starting from a fresh state is its equivalent.
-                    let used = core.bts[*slot as usize]
-                        .live
-                        .take()
-                        .expect("halted from inside itself");
-                    let fresh = core.fresh(*slot, used);
-                    core.bts[*slot as usize].live = Some(fresh);
-                    *dirty = false;
-                }
-            }
-        }
+        core.halt_node(self.0)
     }
 }
 
@@ -143,14 +53,32 @@ pub struct NodeStats {
     pub skipped: u64,
 }
 
-impl NodeStats {
+/// [`NodeStats`] as the tick keeps them: indexed by status (halts last), so that
+/// counting is one increment without a branch.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Counts([u64; 5]);
+
+impl Counts {
+    const HALTED: usize = 4;
+
     #[inline]
     fn count(&mut self, s: Status) {
-        match s {
-            Status::Success => self.success += 1,
-            Status::Failure => self.failure += 1,
-            Status::Running => self.running += 1,
-            Status::Skipped => self.skipped += 1,
+        self.0[s as usize] += 1;
+    }
+
+    #[inline]
+    fn halted(&mut self) {
+        self.0[Self::HALTED] += 1;
+    }
+
+    fn stats(self) -> NodeStats {
+        let c = |s: Status| self.0[s as usize];
+        NodeStats {
+            success: c(Status::Success),
+            failure: c(Status::Failure),
+            running: c(Status::Running),
+            halted: self.0[Self::HALTED],
+            skipped: c(Status::Skipped),
         }
     }
 }
@@ -201,7 +129,7 @@ pub(crate) struct EngineNode {
     pub info: NodeInfo,
     pub running: bool,
     pub body: Body,
-    pub stats: NodeStats,
+    pub stats: Counts,
 }
 
 /// Everything but the root: the node table, the blackboard and the current time.
@@ -210,9 +138,6 @@ pub(crate) struct Core {
     pub env: Env,
     pub trace: bool,
     pub halted_this_tick: usize,
-    pub bts: Vec<BtSlot>,
-    /// Slots whose used tree waits for [`Tree::tidy`].
-    pub stale: Vec<u32>,
     /// The leaf whose tick or halt runs now (or ran last): what a watchdog names when a
     /// tick overruns its deadline. Only leaves run foreign code, so only they can hang.
     pub current: Arc<AtomicU32>,
@@ -228,22 +153,6 @@ pub(crate) struct Core {
 }
 
 impl Core {
-    /// A bonsai tree in its initial state to replace `used`.
-    fn fresh(&mut self, slot: u32, mut used: Box<Bt>) -> Box<Bt> {
-        let s = &mut self.bts[slot as usize];
-        match s.spare.take() {
-            Some(fresh) => {
-                s.stale = Some(used);
-                self.stale.push(slot);
-                fresh
-            }
-            None => {
-                used.reset_bt();
-                used
-            }
-        }
-    }
-
     #[inline]
     pub(crate) fn tick_node(&mut self, id: u32) -> Status {
         if self.trace {
@@ -368,7 +277,7 @@ impl Core {
         let n = &mut self.nodes[id as usize];
         if n.running {
             n.running = false;
-            n.stats.halted += 1;
+            n.stats.halted();
             self.halted_this_tick += 1;
         }
         match &mut h.body {
@@ -431,7 +340,7 @@ impl Core {
             return;
         }
         n.running = false;
-        n.stats.halted += 1;
+        n.stats.halted();
         self.halted_this_tick += 1;
         match &mut n.body {
             Body::Leaf(node) => {
@@ -538,17 +447,11 @@ impl Tree {
         self.core.wake
     }
 
-    /// Prepares fresh copies of the bonsai subtrees that restarted since the last call.
-    /// The run loop calls it after each tick, in the slack before the next deadline.
-    pub fn tidy(&mut self) {
-        for slot in self.core.stale.drain(..) {
-            let s = &mut self.core.bts[slot as usize];
-            if let Some(mut bt) = s.stale.take() {
-                bt.reset_bt();
-                s.spare = Some(bt);
-            }
-        }
-    }
+    /// Work a run loop does between ticks, in the slack before the next deadline. There
+    /// is none now (restarting a finished tree costs nothing: its control nodes move an
+    /// index back), but run loops call it so that any future between-tick upkeep has its
+    /// place.
+    pub fn tidy(&mut self) {}
 
     /// Halts every RUNNING node, deepest first. Returns how many were halted.
     pub fn halt(&mut self) -> usize {
@@ -593,7 +496,7 @@ impl Tree {
         self.core
             .nodes
             .iter()
-            .map(|n| (&*n.info.path, &*n.info.type_name, n.stats))
+            .map(|n| (&*n.info.path, &*n.info.type_name, n.stats.stats()))
     }
 
     /// A handle another thread can ask which leaf is ticking (see [`Activity`]).

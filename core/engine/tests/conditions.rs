@@ -525,7 +525,8 @@ trees:
     );
     assert_eq!(t.tick(), Status::Running);
     assert_eq!(t.get("state"), Some(Value::string("idle")));
-    assert_eq!(t.tree.halt(), 1);
+    // The RUNNING Sequence and `k`.
+    assert_eq!(t.tree.halt(), 2);
     assert_eq!(t.get("state"), Some(Value::string("halted")));
 }
 

@@ -1,69 +1,15 @@
-//! The three benchmark shapes, shared by the engine benchmark (built-in leaves) and the
-//! host's (plugin leaves), and their bonsai-bt-direct baseline:
-//! - a: a Sequence of 1000 leaves that return SUCCESS (1001 node-ticks per tick);
-//! - b: a Parallel of 1000 leaves that stay RUNNING (1001 node-ticks per tick);
-//! - c: a Sequence of 100 × Fallback(Inverter(condition that fails), action): the action
-//!   is never reached, so 1 + 100 × 3 = 301 node-ticks per tick.
+//! The criterion side of the benchmark shapes (defined in `tines_engine::bench`, which
+//! `tines bench engine` also runs), shared by the engine benchmark (built-in leaves) and
+//! the host's (plugin leaves), with their bonsai-bt-direct baseline.
 
 use std::time::{Duration, Instant};
 
-use bonsai_bt::{Behavior, Event, Status as BStatus, BT};
+use bonsai_bt::{Event, Status as BStatus, BT};
 use criterion::measurement::WallTime;
 use criterion::BenchmarkGroup;
-
-pub const N: usize = 1000;
-pub const PAIRS: usize = 100;
-
-#[derive(Clone, Copy)]
-enum Leaf {
-    Succeed,
-    Run,
-    Fail,
-}
-
-/// Node-ticks per tree tick of `shape`.
-pub fn node_ticks(shape: char) -> u64 {
-    match shape {
-        'a' | 'b' => N as u64 + 1,
-        _ => 3 * PAIRS as u64 + 1,
-    }
-}
-
-fn direct(shape: char) -> Behavior<Leaf> {
-    match shape {
-        'a' => Behavior::Sequence(vec![Behavior::Action(Leaf::Succeed); N]),
-        'b' => Behavior::WhenAll(vec![Behavior::Action(Leaf::Run); N]),
-        _ => {
-            let pair = Behavior::Select(vec![
-                Behavior::Invert(Box::new(Behavior::Action(Leaf::Fail))),
-                Behavior::Action(Leaf::Succeed),
-            ]);
-            Behavior::Sequence(vec![pair; PAIRS])
-        }
-    }
-}
-
-/// The shape as a tree file whose leaves are the node types `succeed`, `running`, `fail`.
-pub fn yaml(shape: char, succeed: &str, running: &str, fail: &str) -> String {
-    let mut y = String::from("trees:\n  t:\n");
-    match shape {
-        'a' => {
-            y.push_str("    Sequence:\n");
-            (0..N).for_each(|_| y.push_str(&format!("      - {succeed}\n")));
-        }
-        'b' => {
-            y.push_str("    Parallel:\n");
-            (0..N).for_each(|_| y.push_str(&format!("      - {running}\n")));
-        }
-        _ => {
-            y.push_str("    Sequence:\n");
-            for _ in 0..PAIRS {
-                y.push_str(&format!("      - Fallback:\n          - Inverter: {{{fail}: {{}}}}\n          - {succeed}\n"));
-            }
-        }
-    }
-    y
-}
+// Each bench that includes this module uses a different part of it.
+#[allow(unused_imports)]
+pub use tines_engine::bench::{direct, node_ticks, yaml, Leaf};
 
 /// bonsai-bt driven directly with a trivial action closure. A finished tree is reset
 /// outside the timed region, as in the reference figures.
