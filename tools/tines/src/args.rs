@@ -171,6 +171,44 @@ pub fn cli() -> Command {
                 .about("Measurements of the engine")
                 .subcommand_required(true)
                 .subcommand(
+                    Command::new("engine")
+                        .about("Engine per node-tick against bonsai-bt driven directly and BehaviorTree.CPP, side by side, with ratios; and a 100,000-node tree's peak memory")
+                        .arg(
+                            Arg::new("rounds")
+                                .long("rounds")
+                                .value_name("N")
+                                .value_parser(value_parser!(u32))
+                                .default_value("5")
+                                .help("Interleaved rounds; medians are printed"),
+                        )
+                        .arg(
+                            Arg::new("seconds")
+                                .long("seconds")
+                                .value_name("S")
+                                .value_parser(value_parser!(f64))
+                                .allow_negative_numbers(true)
+                                .default_value("0.3")
+                                .help("Time per measurement and round"),
+                        )
+                        .arg(
+                            Arg::new("btcpp")
+                                .long("btcpp")
+                                .value_name("PROGRAM")
+                                .help("BehaviorTree.CPP's side, built by tools/btcpp-bench/build.sh [default: $TINES_BTCPP_BENCH, else target/btcpp/btcpp-bench when built]"),
+                        ),
+                )
+                .subcommand(
+                    Command::new("tree-rss")
+                        .hide(true)
+                        .about("Load a Sequence of NODES AlwaysSuccess leaves, tick it once, print the peak RSS (for bench engine)")
+                        .arg(
+                            Arg::new("nodes")
+                                .value_name("NODES")
+                                .value_parser(value_parser!(usize))
+                                .required(true),
+                        ),
+                )
+                .subcommand(
                     Command::new("jitter")
                         .about("Measure tick-period jitter of a real-time loop")
                         .arg(

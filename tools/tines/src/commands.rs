@@ -376,6 +376,10 @@ fn watchdog(deadline: Duration, session: &Session, main: &str) -> Watchdog {
 
 fn cmd_validate(a: &Cmd) -> Result<u8, String> {
     let file = a.value("tree").ok_or("missing tree file")?;
+    // Model nodes check their files against their contracts without building ONNX
+    // Runtime sessions (see tines_learned::model::CHECK_ONLY_ENV): validating a tree
+    // takes milliseconds, not the tens it takes to load the runtime and its sessions.
+    std::env::set_var("TINES_MODELS_CHECK_ONLY", "1");
     Ok(match load(file, a, false) {
         Some((_, l)) => {
             out!("{file}: ok (main tree `{}`)", l.tree.main_tree());
@@ -494,8 +498,11 @@ fn cmd_plugins(a: &Cmd) -> Result<u8, String> {
 }
 
 fn cmd_bench(m: &clap::ArgMatches) -> Result<u8, String> {
-    let Some(("jitter", m)) = m.subcommand() else {
-        return Err("usage: tines bench jitter [--rate HZ] [--seconds S]".into());
+    let m = match m.subcommand() {
+        Some(("jitter", m)) => m,
+        Some(("engine", m)) => return crate::bench::engine(m),
+        Some(("tree-rss", m)) => return crate::bench::tree_rss(m),
+        _ => return Err("usage: tines bench engine|jitter".into()),
     };
     let rate = *m.get_one::<f64>("rate").unwrap_or(&1000.0);
     let seconds = *m.get_one::<f64>("seconds").unwrap_or(&10.0);

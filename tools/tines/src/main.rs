@@ -5,6 +5,7 @@
 //! signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP) after halting running nodes.
 
 mod args;
+mod bench;
 mod commands;
 mod formats;
 mod logging;
