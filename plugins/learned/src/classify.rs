@@ -350,11 +350,14 @@ impl NodeImpl for Classify {
         )?);
         // Warm up (the first run allocates) and time a second run to choose where
         // inference runs; both also prove the model really runs on this contract.
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        infer(&model, None, None, &options, Instant::now())?;
-        let warm = infer(&model, None, None, &options, Instant::now())?;
-        let inline = warm.latency_ms < inline_below;
-        tracing::info!(model = %path.display(), warm_ms = warm.latency_ms, inline, "Classify model loaded");
+        // A check-only process (tines validate) has no session and runs nothing.
+        let inline = model.unbuilt() || {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            infer(&model, None, None, &options, Instant::now())?;
+            let warm = infer(&model, None, None, &options, Instant::now())?;
+            warm.latency_ms < inline_below
+        };
+        tracing::info!(model = %path.display(), inline, "Classify model loaded");
         Ok(Classify {
             model,
             inputs,

@@ -147,8 +147,11 @@ impl NodeImpl for DetectOnnx {
         let model = load_model(init, Self::MODEL, Self::THREADS, &[IMAGE], &[BOXES, SCORES])?;
         // Prove it runs on the contract: one run on a black frame of the model's size.
         let (h, w) = fixed_size(&model).unwrap_or((64, 64));
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_detector(&model, &vec![0u8; w * h * 3], w, h, &options)?;
+        // (Not in a check-only process, which has no session: tines validate.)
+        if !model.unbuilt() {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            run_detector(&model, &vec![0u8; w * h * 3], w, h, &options)?;
+        }
         let cam = init.service::<Camera>(
             &init
                 .literal_str(Self::CAMERA)

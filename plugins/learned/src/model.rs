@@ -1,11 +1,27 @@
 //! Loading an ONNX model and checking it against a node's contract when the tree loads.
+//!
+//! The contract is checked on the file's own signature ([`signature`]), without ONNX
+//! Runtime. The session is built right after, so that a model the runtime cannot load
+//! still stops the tree before its first tick; except where the process only checks
+//! trees (`tines validate` sets [`CHECK_ONLY_ENV`]), which then never loads the runtime.
+
+mod signature;
 
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 
 use ort::session::builder::GraphOptimizationLevel;
 use ort::session::{RunOptions, Session};
-use ort::value::{Outlet, Tensor, TensorElementType};
+use ort::value::Tensor;
+
+/// Set (to anything but `0`) in a process that only checks trees: models are checked
+/// against their contracts from their files, and no ONNX Runtime session is built.
+pub const CHECK_ONLY_ENV: &str = "TINES_MODELS_CHECK_ONLY";
+
+/// Whether this process only checks trees (see [`CHECK_ONLY_ENV`]).
+pub fn check_only() -> bool {
+    std::env::var_os(CHECK_ONLY_ENV).is_some_and(|v| v != "0")
+}
 
 /// One axis of a contract's tensor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,8 +83,7 @@ impl Expect {
     }
 
     /// Checks one input or output against this expectation.
-    fn check(&self, o: &Outlet, what: &str, file: &Path) -> Result<Vec<i64>, String> {
-        let ty = o.dtype();
+    fn check(&self, o: &signature::Tensor, what: &str, file: &Path) -> Result<Vec<i64>, String> {
         let bad = |got: String| {
             format!(
                 "model {}: {what} `{}` is {got}, expected {}",
@@ -77,12 +92,16 @@ impl Expect {
                 self.describe()
             )
         };
-        let Some(elem) = ty.tensor_type() else {
-            return Err(bad(format!("not a tensor ({ty:?})")));
-        };
-        let shape = ty.tensor_shape().map(|s| s.to_vec()).unwrap_or_default();
-        if elem != TensorElementType::Float32 {
-            return Err(bad(format!("{elem:?} {}", show_shape(&shape))));
+        if o.elem_type == 0 {
+            return Err(bad("not a tensor".into()));
+        }
+        let shape = o.shape.clone().unwrap_or_default();
+        if o.elem_type != signature::FLOAT {
+            return Err(bad(format!(
+                "{} {}",
+                signature::elem_name(o.elem_type),
+                show_shape(&shape)
+            )));
         }
         let ok = shape.len() == self.dims.len()
             && self.dims.iter().zip(&shape).all(|(d, &s)| d.accepts(s));
@@ -124,7 +143,10 @@ pub fn show_shape(shape: &[i64]) -> String {
 /// A loaded model whose inputs and outputs passed the contract.
 pub struct Model {
     pub path: PathBuf,
-    session: Mutex<Session>,
+    threads: usize,
+    /// Built by `load` (or, in a check-only process, on first use).
+    session: OnceLock<Mutex<Session>>,
+    metadata: Vec<(String, String)>,
     /// The contract's inputs that the model has, in the model's order.
     pub inputs: Vec<Expect>,
     /// The model's declared shapes of those inputs (negative: dynamic).
@@ -149,49 +171,24 @@ impl Model {
         if !path.is_file() {
             return Err(format!("model file {} does not exist", path.display()));
         }
-        let env = crate::runtime::environment()?;
-        let oe = |e: ort::Error<ort::session::builder::SessionBuilder>| {
+        let bytes = std::fs::read(path)
+            .map_err(|e| format!("cannot read model file {}: {e}", path.display()))?;
+        let sig = signature::read(&bytes).map_err(|e| {
             format!(
-                "cannot configure an ONNX Runtime session for {}: {e}",
+                "model {} does not load: not a readable ONNX file ({e})",
                 path.display()
             )
-        };
-        let session = Session::builder(&env)
-            .map_err(|e| {
-                format!(
-                    "cannot create an ONNX Runtime session for {}: {e}",
-                    path.display()
-                )
-            })?
-            .with_optimization_level(GraphOptimizationLevel::All)
-            .map_err(oe)?
-            .with_intra_threads(threads.max(1))
-            .map_err(oe)?
-            .with_inter_threads(1)
-            .map_err(oe)?
-            // Threads that spin between runs would steal the control loop's cores.
-            .with_intra_op_spinning(false)
-            .map_err(oe)?
-            .with_inter_op_spinning(false)
-            .map_err(oe)?
-            .commit_from_file(path)
-            .map_err(|e| {
-                format!(
-                    "model {} does not load in ONNX Runtime: {e}",
-                    path.display()
-                )
-            })?;
-
+        })?;
         let mut inputs = Vec::new();
         let mut input_shapes = Vec::new();
-        for i in session.inputs() {
-            let Some(want) = allowed.iter().find(|a| a.name == i.name()) else {
+        for i in &sig.inputs {
+            let Some(want) = allowed.iter().find(|a| a.name == i.name) else {
                 let names: Vec<String> = allowed.iter().map(|a| a.describe()).collect();
                 return Err(format!(
                     "model {}: unexpected input `{}` ({:?}); the contract allows only {}",
                     path.display(),
-                    i.name(),
-                    i.dtype(),
+                    i.name,
+                    signature::elem_name(i.elem_type),
                     names.join(" and ")
                 ));
             };
@@ -205,11 +202,8 @@ impl Model {
                     .find(|a| a.name == *r)
                     .map(|a| a.describe())
                     .unwrap_or_else(|| format!("`{r}`"));
-                let have: Vec<String> = session
-                    .inputs()
-                    .iter()
-                    .map(|i| format!("`{}`", i.name()))
-                    .collect();
+                let have: Vec<String> =
+                    sig.inputs.iter().map(|i| format!("`{}`", i.name)).collect();
                 return Err(format!(
                     "model {}: missing input {want} (the model's inputs: {}){missing_hint}",
                     path.display(),
@@ -223,11 +217,11 @@ impl Model {
         }
         let mut output_shapes = Vec::new();
         for want in outputs {
-            let Some(o) = session.outputs().iter().find(|o| o.name() == want.name) else {
-                let have: Vec<String> = session
-                    .outputs()
+            let Some(o) = sig.outputs.iter().find(|o| o.name == want.name) else {
+                let have: Vec<String> = sig
+                    .outputs
                     .iter()
-                    .map(|o| format!("`{}`", o.name()))
+                    .map(|o| format!("`{}`", o.name))
                     .collect();
                 return Err(format!(
                     "model {}: missing output {} (the model's outputs: {})",
@@ -238,20 +232,43 @@ impl Model {
             };
             output_shapes.push(want.check(o, "output", path)?);
         }
-        Ok(Model {
+        let model = Model {
             path: path.to_path_buf(),
-            session: Mutex::new(session),
+            threads: threads.max(1),
+            session: OnceLock::new(),
+            metadata: sig.metadata,
             inputs,
             input_shapes,
             output_shapes,
-        })
+        };
+        if !check_only() {
+            model.session()?;
+        }
+        Ok(model)
+    }
+
+    /// The model's ONNX Runtime session, built on first use.
+    fn session(&self) -> Result<&Mutex<Session>, String> {
+        if let Some(s) = self.session.get() {
+            return Ok(s);
+        }
+        let built = Mutex::new(build_session(&self.path, self.threads)?);
+        // Two threads may race to build it; either session serves.
+        Ok(self.session.get_or_init(|| built))
+    }
+
+    /// Whether no session exists (a check-only process that has not run the model):
+    /// a node skips its warm-up runs then.
+    pub fn unbuilt(&self) -> bool {
+        self.session.get().is_none()
     }
 
     /// A custom metadata entry of the model file (`metadata_props` in ONNX), if present.
     pub fn metadata(&self, key: &str) -> Option<String> {
-        let session = self.session.lock().unwrap_or_else(|p| p.into_inner());
-        let value = session.metadata().ok()?.custom(key);
-        value
+        self.metadata
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.clone())
     }
 
     pub fn has_input(&self, name: &str) -> bool {
@@ -305,7 +322,7 @@ impl Model {
                 Tensor::from_array((shape, data)).map_err(|e| format!("input `{name}`: {e}"))?;
             values.push((name, t));
         }
-        let mut session = self.session.lock().unwrap_or_else(|p| p.into_inner());
+        let mut session = self.session()?.lock().unwrap_or_else(|p| p.into_inner());
         let results = session
             .run_with_options(values, options)
             .map_err(|e| format!("inference with {} failed: {e}", self.path.display()))?;
@@ -331,3 +348,94 @@ pub type Output = (Vec<usize>, Vec<f32>);
 
 /// A shared handle to a model, for worker threads.
 pub type SharedModel = Arc<Model>;
+
+/// An ONNX Runtime session for `path`, loading the runtime on first use.
+fn build_session(path: &Path, threads: usize) -> Result<Session, String> {
+    let env = crate::runtime::environment()?;
+    let oe = |e: ort::Error<ort::session::builder::SessionBuilder>| {
+        format!(
+            "cannot configure an ONNX Runtime session for {}: {e}",
+            path.display()
+        )
+    };
+    Session::builder(&env)
+        .map_err(|e| {
+            format!(
+                "cannot create an ONNX Runtime session for {}: {e}",
+                path.display()
+            )
+        })?
+        .with_optimization_level(GraphOptimizationLevel::All)
+        .map_err(oe)?
+        .with_intra_threads(threads)
+        .map_err(oe)?
+        .with_inter_threads(1)
+        .map_err(oe)?
+        // Threads that spin between runs would steal the control loop's cores.
+        .with_intra_op_spinning(false)
+        .map_err(oe)?
+        .with_inter_op_spinning(false)
+        .map_err(oe)?
+        .commit_from_file(path)
+        .map_err(|e| {
+            format!(
+                "model {} does not load in ONNX Runtime: {e}",
+                path.display()
+            )
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The signature read from the file is what ONNX Runtime reports, for every model in
+    /// the repository (shipped and test models, from every exporter used): the same
+    /// inputs and outputs, element types and ranks; sizes equal, except that ONNX
+    /// Runtime may infer a size for an output axis the file leaves symbolic.
+    #[test]
+    fn file_signature_matches_onnx_runtime() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models");
+        let mut files: Vec<PathBuf> = Vec::new();
+        for dir in [root.clone(), root.join("test")] {
+            for e in std::fs::read_dir(&dir).unwrap() {
+                let p = e.unwrap().path();
+                if p.extension().is_some_and(|x| x == "onnx") {
+                    files.push(p);
+                }
+            }
+        }
+        assert!(files.len() >= 10, "{files:?}");
+        let same = |ours: &[signature::Tensor], theirs: &[ort::value::Outlet], f: &Path| {
+            assert_eq!(ours.len(), theirs.len(), "{f:?}");
+            for (o, t) in ours.iter().zip(theirs) {
+                let ty = t.dtype();
+                assert_eq!(o.name, t.name(), "{f:?}");
+                assert_eq!(
+                    Some(signature::elem_name(o.elem_type)),
+                    ty.tensor_type().map(|t| format!("{t:?}")),
+                    "{f:?} {}",
+                    o.name
+                );
+                let theirs = ty.tensor_shape().map(|s| s.to_vec()).unwrap_or_default();
+                let ours = o.shape.clone().unwrap_or_default();
+                let fits = ours.len() == theirs.len()
+                    && ours.iter().zip(&theirs).all(|(a, b)| a == b || *a < 0);
+                assert!(fits, "{f:?} {}: file {ours:?}, runtime {theirs:?}", o.name);
+            }
+        };
+        for f in files {
+            let sig = signature::read(&std::fs::read(&f).unwrap()).unwrap();
+            let session = build_session(&f, 1).unwrap();
+            same(&sig.inputs, session.inputs(), &f);
+            same(&sig.outputs, session.outputs(), &f);
+            for (k, v) in &sig.metadata {
+                assert_eq!(
+                    session.metadata().unwrap().custom(k).as_ref(),
+                    Some(v),
+                    "{f:?}"
+                );
+            }
+        }
+    }
+}

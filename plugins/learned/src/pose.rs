@@ -143,8 +143,10 @@ impl NodeImpl for SkeweringPoseOnnx {
             &[HEATMAP, ANGLE],
         )?;
         let side = crop_side(&model)?;
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_pose(&model, vec![0.0; 3 * side * side], side, &options)?;
+        if !model.unbuilt() {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            run_pose(&model, vec![0.0; 3 * side * side], side, &options)?;
+        }
         let cam = init.service::<Camera>(
             &init
                 .literal_str(Self::CAMERA)

@@ -234,8 +234,10 @@ impl ServoNet {
 impl NodeImpl for ServoNet {
     fn create(init: &Init) -> Result<Self, String> {
         let model = load_model(init, Self::MODEL, Self::THREADS, &[IMAGE], &[HEATMAPS])?;
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
+        if !model.unbuilt() {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
+        }
         let robot =
             init.service::<Robot>(&init.literal_str(0).unwrap_or_else(|| "robot".into()))?;
         let cam =

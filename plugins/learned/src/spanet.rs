@@ -204,12 +204,15 @@ impl NodeImpl for Spanet {
             ));
         }
         // Warm up, and prove the model runs on this contract and gives probabilities.
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        let zeros = || vec![0.0f32; 3 * SIDE * SIDE];
-        infer(&model, zeros(), &options, Instant::now())?;
-        let (_, warm_ms) = infer(&model, zeros(), &options, Instant::now())?;
-        let inline = warm_ms < inline_below;
-        tracing::info!(model = %model.path.display(), warm_ms, inline, "Spanet model loaded");
+        // A check-only process (tines validate) has no session and runs nothing.
+        let inline = model.unbuilt() || {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            let zeros = || vec![0.0f32; 3 * SIDE * SIDE];
+            infer(&model, zeros(), &options, Instant::now())?;
+            let (_, warm_ms) = infer(&model, zeros(), &options, Instant::now())?;
+            warm_ms < inline_below
+        };
+        tracing::info!(model = %model.path.display(), inline, "Spanet model loaded");
         Ok(Spanet {
             model,
             inline,

@@ -379,7 +379,10 @@ fn cmd_validate(a: &Cmd) -> Result<u8, String> {
     // Model nodes check their files against their contracts without building ONNX
     // Runtime sessions (see tines_learned::model::CHECK_ONLY_ENV): validating a tree
     // takes milliseconds, not the tens it takes to load the runtime and its sessions.
-    std::env::set_var("TINES_MODELS_CHECK_ONLY", "1");
+    // TINES_MODELS_CHECK_ONLY=0 in the environment builds them as a run would.
+    if std::env::var_os("TINES_MODELS_CHECK_ONLY").is_none() {
+        std::env::set_var("TINES_MODELS_CHECK_ONLY", "1");
+    }
     Ok(match load(file, a, false) {
         Some((_, l)) => {
             out!("{file}: ok (main tree `{}`)", l.tree.main_tree());
