@@ -537,9 +537,10 @@ fn halting_is_deepest_first_and_exactly_once() {
         .filter(|(_, _, st)| st.halted > 0)
         .map(|(p, _, st)| (p.to_string(), st.halted))
         .collect();
-    // Each RUNNING node (two leaves, the ReactiveSequence's engine node, the Parallel) is halted once.
+    // Each RUNNING node (two leaves, the Sequence, the ReactiveSequence, the Parallel) is
+    // halted once.
     assert!(halted.iter().all(|(_, n)| *n == 1), "{halted:?}");
-    assert_eq!(halted.len(), 4, "{halted:?}");
+    assert_eq!(halted.len(), 5, "{halted:?}");
     assert!(t.loaded.tree.running_nodes().is_empty());
 }
 
@@ -547,8 +548,9 @@ fn halting_is_deepest_first_and_exactly_once() {
 fn halting_the_whole_tree_stops_running_nodes() {
     let (mut t, s) = ticker("Sequence:\n  - Leaf: {id: a}\n  - Async: {id: long, ticks: 100}");
     assert_eq!(t.tick(), Running);
-    assert_eq!(t.loaded.tree.running_nodes().len(), 1);
-    assert_eq!(t.loaded.tree.halt(), 1);
+    // `long` and the Sequence waiting on it.
+    assert_eq!(t.loaded.tree.running_nodes().len(), 2);
+    assert_eq!(t.loaded.tree.halt(), 2);
     assert_eq!(s.count("halt:long"), 1);
     assert_eq!(t.loaded.tree.halt(), 0, "nothing left to halt");
     // After a halt the tree starts over from the beginning.

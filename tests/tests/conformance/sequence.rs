@@ -7,7 +7,8 @@ use crate::harness::*;
 fn sequence_runs_its_action_after_a_true_condition() {
     let (mut t, s) = bt("Sequence: [Cond: {id: c}, Async: {id: act, ticks: 5}]");
     assert_eq!(t.tick_once(), Running);
-    assert_eq!(t.tree.running_nodes().len(), 1);
+    // The action, and the Sequence waiting on it.
+    assert_eq!(t.tree.running_nodes().len(), 2);
     assert_eq!(s.take(), ev(&["tick:c", "tick:act"]));
 }
 
@@ -43,7 +44,10 @@ fn sequence_of_three_actions_runs_them_one_after_another() {
   - Async: {id: a2, ticks: 1}
   - Async: {id: a3, ticks: 1}");
     assert_eq!(t.tick_once(), Running);
-    assert_eq!(t.tree.running_nodes(), vec!["t/Sequence[1]/Async"]);
+    assert_eq!(
+        t.tree.running_nodes(),
+        vec!["t/Sequence", "t/Sequence[1]/Async"]
+    );
     assert_eq!(t.tick_while_running(10), Success);
     assert_eq!(s.count("tick:c"), 1, "the condition is not re-checked");
     for a in ["a1", "a2", "a3"] {

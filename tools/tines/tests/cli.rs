@@ -173,7 +173,8 @@ fn ctrl_c_halts_running_nodes_before_exit() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{stdout}{stderr}");
     assert!(
-        stdout.contains("interrupted") && stdout.contains("halted 1 running node(s)"),
+        // The Sleep and the Sequence waiting on it.
+        stdout.contains("interrupted") && stdout.contains("halted 2 running node(s)"),
         "{stdout}"
     );
     assert!(

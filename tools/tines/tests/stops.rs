@@ -105,7 +105,8 @@ fn sigterm_and_sighup_halt_stop_the_robot_and_exit_128_plus_the_signal() {
         assert_eq!(c, code, "SIG{sig}: {stdout}{stderr}");
         assert!(
             stdout.contains(&format!("interrupted by SIG{sig}"))
-                && stdout.contains("halted 1 running node(s)"),
+                // The Sleep and the Sequence waiting on it.
+                && stdout.contains("halted 2 running node(s)"),
             "SIG{sig}: {stdout}"
         );
         assert!(
