@@ -220,8 +220,10 @@ fn plugin_events_land_in_the_json_trace_under_their_node_span() {
         })
         .unwrap_or_else(|| panic!("no plugin event in:\n{text}"));
     let spans = event["spans"].as_array().expect("span list");
+    // Innermost node span (the list runs from the tick down; the Sequence's is outside).
     let node = spans
         .iter()
+        .rev()
         .find(|s| s["name"] == "node")
         .expect("inside a node span");
     assert_eq!(node["node_type"], "Traced");
