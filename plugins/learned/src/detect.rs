@@ -125,8 +125,11 @@ impl Node for DetectOnnx {
     fn create(init: &Init, p: DetectOnnxPorts) -> Result<Self, NodeError> {
         let model = load_model(init, p.model, p.threads, &[IMAGE], &[BOXES, SCORES])?;
         let (h, w) = fixed_size(&model).unwrap_or((64, 64));
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_detector(&model, &vec![0u8; w * h * 3], w, h, &options)?;
+        // (Not in a check-only process, which has no session: tines validate.)
+        if !model.unbuilt() {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            run_detector(&model, &vec![0u8; w * h * 3], w, h, &options)?;
+        }
         let cam = init.service_from::<Camera>(p.camera)?;
         tracing::info!(model = %model.path.display(), "DetectOnnx model loaded");
         Ok(DetectOnnx { p, cam, model })

@@ -135,8 +135,11 @@ impl Node for SkeweringPoseOnnx {
     fn create(init: &Init, p: SkeweringPoseOnnxPorts) -> Result<Self, NodeError> {
         let model = load_model(init, p.model, p.threads, &[IMAGE], &[HEATMAP, ANGLE])?;
         let side = crop_side(&model)?;
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_pose(&model, vec![0.0; 3 * side * side], side, &options)?;
+        // (Not in a check-only process, which has no session: tines validate.)
+        if !model.unbuilt() {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            run_pose(&model, vec![0.0; 3 * side * side], side, &options)?;
+        }
         let cam = init.service_from::<Camera>(p.camera)?;
         tracing::info!(model = %model.path.display(), side, "SkeweringPoseOnnx model loaded");
         Ok(SkeweringPoseOnnx {

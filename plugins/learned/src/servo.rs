@@ -295,8 +295,11 @@ impl Node for ServoNet {
 
     fn create(init: &Init, p: ServoNetPorts) -> Result<Self, NodeError> {
         let model = load_model(init, p.model, p.threads, &[IMAGE], &[HEATMAPS])?;
-        let options = RunOptions::new().map_err(|e| e.to_string())?;
-        run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
+        // (Not in a check-only process, which has no session: tines validate.)
+        if !model.unbuilt() {
+            let options = RunOptions::new().map_err(|e| e.to_string())?;
+            run_servonet(&model, vec![0.0; 3 * SIDE * SIDE], &options)?;
+        }
         let robot = init.service_from::<Robot>(p.servo.robot)?;
         let cam = init.service_from::<Camera>(p.servo.camera)?;
         tracing::info!(model = %model.path.display(), "ServoNet model loaded");

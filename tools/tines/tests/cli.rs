@@ -173,7 +173,8 @@ fn ctrl_c_halts_running_nodes_before_exit() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{stdout}{stderr}");
     assert!(
-        stdout.contains("interrupted") && stdout.contains("halted 1 running node(s)"),
+        // The Sleep and the Sequence waiting on it.
+        stdout.contains("interrupted") && stdout.contains("halted 2 running node(s)"),
         "{stdout}"
     );
     assert!(
@@ -219,8 +220,10 @@ fn plugin_events_land_in_the_json_trace_under_their_node_span() {
         })
         .unwrap_or_else(|| panic!("no plugin event in:\n{text}"));
     let spans = event["spans"].as_array().expect("span list");
+    // Innermost node span (the list runs from the tick down; the Sequence's is outside).
     let node = spans
         .iter()
+        .rev()
         .find(|s| s["name"] == "node")
         .expect("inside a node span");
     assert_eq!(node["node_type"], "Traced");
