@@ -77,6 +77,7 @@ struct TareAcc {
 #[derive(Default)]
 struct State {
     latest: Option<FtSample>,
+    first: Option<Instant>,
     stats: FtStats,
     last: Option<(Gid, i64)>,
     bias: [f64; 6],
@@ -159,6 +160,22 @@ impl FtDriver {
         self.state().stats
     }
 
+    /// Messages a second since the first arrived.
+    pub fn rate_hz(&self) -> f64 {
+        let st = self.state();
+        match st.first {
+            Some(t0) if st.stats.received > 1 => {
+                let secs = t0.elapsed().as_secs_f64();
+                if secs > 0.0 {
+                    (st.stats.received - 1) as f64 / secs
+                } else {
+                    0.0
+                }
+            }
+            _ => 0.0,
+        }
+    }
+
     pub fn health(&self) -> Health {
         let stale = Duration::from_secs_f64(self.cfg.stale_after_s);
         match self.state().latest {
@@ -233,6 +250,7 @@ fn on_wrench(
     let sample = {
         let mut st = shared.state.lock().unwrap_or_else(|p| p.into_inner());
         st.stats.received += 1;
+        st.first.get_or_insert(at);
         let (gid, sn) = (info.publisher_gid(), info.sequence_number());
         match st.last {
             Some((g, last)) if g == gid => {

@@ -20,6 +20,7 @@ mod error;
 pub mod ft;
 pub mod link;
 pub mod msgs;
+pub mod plugin;
 pub mod pose;
 pub mod robot;
 pub mod status;

@@ -69,7 +69,7 @@ def run_wrench(node, a):
         m = WrenchStamped()
         m.header.stamp = stamp_now(node)
         m.header.frame_id = "ft_sensor"
-        m.wrench.force.x = float(seq)  # the sample's index, to check order and loss
+        m.wrench.torque.x = float(seq)  # the sample's index, to check order and loss
         m.wrench.force.z = bias["fz"] + (a.push_n if a.push_after and now - t0 > a.push_after else 0.0)
         m.wrench.torque.z = 0.01
         pub.publish(m)
