@@ -17,8 +17,12 @@ pub enum Ros2Error {
     Service { service: String, reason: String },
     /// Nothing (recent enough) arrived on a topic.
     NoData { topic: String, waited_s: f64 },
+    /// Nothing ever arrived on a topic.
+    Silent { topic: String },
     /// A message arrived that the bridge cannot use (encoding, size, frame).
     BadMessage { topic: String, reason: String },
+    /// A command the driver will not carry out (e.g. a guard without force data).
+    Refused { reason: String },
     /// A setting is out of range.
     Config { key: String, reason: String },
 }
@@ -44,9 +48,14 @@ impl fmt::Display for Ros2Error {
                 "ROS 2: nothing usable on {topic} within {:.0} ms (is the publisher running, on the same domain id and QoS?)",
                 waited_s * 1e3
             ),
+            Ros2Error::Silent { topic } => write!(
+                f,
+                "ROS 2: nothing received on {topic} yet (is the publisher running, on the same domain id and QoS?)"
+            ),
             Ros2Error::BadMessage { topic, reason } => {
                 write!(f, "ROS 2: unusable message on {topic}: {reason}")
             }
+            Ros2Error::Refused { reason } => write!(f, "{reason}"),
             Ros2Error::Config { key, reason } => write!(f, "ros2 config `{key}`: {reason}"),
         }
     }

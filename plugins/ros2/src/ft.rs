@@ -205,11 +205,19 @@ impl FtDriver {
     }
 
     fn tare_local(&self, samples: usize) -> Result<(), Ros2Error> {
-        if !self.health().is_healthy() {
-            return Err(Ros2Error::NoData {
-                topic: self.cfg.topic.clone(),
-                waited_s: self.cfg.stale_after_s,
-            });
+        match self.health() {
+            Health::Healthy => {}
+            Health::NotStarted => {
+                return Err(Ros2Error::Silent {
+                    topic: self.cfg.topic.clone(),
+                })
+            }
+            Health::Stalled { since } => {
+                return Err(Ros2Error::NoData {
+                    topic: self.cfg.topic.clone(),
+                    waited_s: since.elapsed().as_secs_f64(),
+                })
+            }
         }
         while self.tared.try_recv().is_ok() {}
         self.state().tare = Some(TareAcc {

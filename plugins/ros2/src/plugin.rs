@@ -173,6 +173,14 @@ impl RobotService for Ros2Robot {
         driver
             .wait_for_pose(Duration::from_secs(10))
             .map_err(|e| e.to_string())?;
+        // Guarded moves need the wrench stream; give discovery a moment to match it, but
+        // a cell without one still runs unguarded moves (guarded ones are refused).
+        if !driver.wait_for_wrench(Duration::from_secs(5)) {
+            tracing::warn!(
+                "no wrench on {} yet: guarded motions are refused until one arrives",
+                driver.config().wrench_topic
+            );
+        }
         Ok(Ros2Robot { driver })
     }
 

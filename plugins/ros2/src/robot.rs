@@ -218,14 +218,25 @@ impl ArmDriver {
         }
     }
 
+    /// Waits up to `timeout` for the first wrench the guard reads; false if none came.
+    pub fn wait_for_wrench(&self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while self.shared.lock().wrench_at.is_none() {
+            if Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        true
+    }
+
     /// The measured pose and the motion's state; fails while the pose is stale.
     pub fn state(&self) -> Result<ArmState, Ros2Error> {
         let st = self.shared.lock();
         let cfg = &self.shared.cfg;
         let Some((pose, at)) = st.measured else {
-            return Err(Ros2Error::NoData {
+            return Err(Ros2Error::Silent {
                 topic: cfg.pose_topic.clone(),
-                waited_s: 0.0,
             });
         };
         let age = at.elapsed().as_secs_f64();
@@ -358,9 +369,8 @@ impl ArmDriver {
                 topic: cfg.pose_topic.clone(),
                 waited_s: at.elapsed().as_secs_f64(),
             }),
-            None => Err(Ros2Error::NoData {
+            None => Err(Ros2Error::Silent {
                 topic: cfg.pose_topic.clone(),
-                waited_s: 0.0,
             }),
         }
     }
@@ -376,19 +386,20 @@ impl ArmDriver {
                 format!("must be a positive number of newtons, got {limit}"),
             ));
         }
-        let age = st.wrench_at.map(|t| t.elapsed().as_secs_f64());
-        match age {
-            Some(a) if a <= cfg.wrench_stale_after_s => {}
-            _ => {
-                return Err(Ros2Error::NoData {
-                    topic: cfg.wrench_topic.clone(),
-                    waited_s: age.unwrap_or(0.0),
-                })
-                .map_err(|e| Ros2Error::Config {
-                    key: "force guard".into(),
-                    reason: format!("refusing a motion guarded at {limit:.1} N: {e}"),
-                })
-            }
+        let why = match st.wrench_at.map(|t| t.elapsed().as_secs_f64()) {
+            Some(a) if a <= cfg.wrench_stale_after_s => None,
+            Some(a) => Some(format!(
+                "the newest wrench on {} is {:.0} ms old (stale after {:.0} ms)",
+                cfg.wrench_topic,
+                a * 1e3,
+                cfg.wrench_stale_after_s * 1e3
+            )),
+            None => Some(format!("no wrench received on {} yet", cfg.wrench_topic)),
+        };
+        if let Some(why) = why {
+            return Err(Ros2Error::Refused {
+                reason: format!("refusing a motion guarded at {limit:.1} N: {why}"),
+            });
         }
         Ok(Some(Guard {
             limit,

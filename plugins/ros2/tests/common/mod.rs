@@ -10,8 +10,17 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
+/// The workspace root (this module is also used by tools/tines's tests).
 pub fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+    let mut d = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    while !d.join("Cargo.lock").exists() {
+        assert!(
+            d.pop(),
+            "no workspace root above {}",
+            env!("CARGO_MANIFEST_DIR")
+        );
+    }
+    d
 }
 
 /// The venv's Python, or None when PyPI was unreachable at install (the test then
@@ -47,7 +56,7 @@ pub struct Peer {
 
 impl Peer {
     pub fn spawn(py: &PathBuf, domain: u16, args: &[&str]) -> Peer {
-        let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/peers.py");
+        let script = repo_root().join("plugins/ros2/tests/peers/peers.py");
         let mut child = Command::new(py)
             .arg(script)
             .args(args)
