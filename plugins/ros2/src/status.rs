@@ -61,3 +61,67 @@ impl StatusPublisher {
             })
     }
 }
+
+/// Status changes of a run, read from the JSON-lines trace `tines run --trace-json FILE`
+/// writes (one line per closed node span, with the node's `path` and `status`).
+pub struct TraceFollower {
+    reader: std::io::BufReader<std::fs::File>,
+    partial: String,
+    last: std::collections::HashMap<String, String>,
+}
+
+/// One node status change.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeStatus {
+    pub path: String,
+    pub status: String,
+}
+
+impl TraceFollower {
+    pub fn open(path: &std::path::Path) -> Result<TraceFollower, Ros2Error> {
+        let f = std::fs::File::open(path).map_err(|e| Ros2Error::Config {
+            key: "trace".into(),
+            reason: format!("cannot open {}: {e}", path.display()),
+        })?;
+        Ok(TraceFollower {
+            reader: std::io::BufReader::new(f),
+            partial: String::new(),
+            last: Default::default(),
+        })
+    }
+
+    /// The status changes written since the last call (a node ticked to the status it
+    /// already had is not a change). Returns at the end of what is written so far.
+    pub fn poll(&mut self) -> Vec<NodeStatus> {
+        use std::io::BufRead;
+        let mut out = Vec::new();
+        loop {
+            match self.reader.read_line(&mut self.partial) {
+                Ok(0) | Err(_) => break,
+                Ok(_) if !self.partial.ends_with('\n') => break,
+                Ok(_) => {
+                    let line = std::mem::take(&mut self.partial);
+                    if let Some(s) = node_status(&line) {
+                        if self.last.get(&s.path) != Some(&s.status) {
+                            self.last.insert(s.path.clone(), s.status.clone());
+                            out.push(s);
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+fn node_status(line: &str) -> Option<NodeStatus> {
+    let v: serde_json::Value = serde_json::from_str(line).ok()?;
+    if v["target"] != "tines::node" {
+        return None;
+    }
+    let span = &v["span"];
+    Some(NodeStatus {
+        path: span["path"].as_str()?.to_string(),
+        status: span["status"].as_str()?.to_lowercase(),
+    })
+}
