@@ -8,8 +8,13 @@
 # DDS domain it joins (ROS_DOMAIN_ID) in `link`; services with the same domain and node
 # share one participant. QoS per topic: { reliability: reliable | best_effort,
 # durability: volatile | transient_local, depth: N }. Keys and defaults:
-# plugins/ros2/src/config.rs. The operator and annotator (people) are not ROS topics: a
-# cell serves them from its own plugin.
+# plugins/ros2/src/config.rs. Frames, limits and camera calibration below are those of the
+# simulated cell (tines-ros2-sim, plugins/ros2/src/sim_bridge.rs), so that
+#
+#   tines-ros2-sim --plate config/plates/plate1.yaml --seed 0 &
+#   tines run trees/hapticvis.yaml --config config/ros2.yaml
+#
+# clears a simulated plate through ROS 2; a lab puts its own calibration here.
 plugins: [ros2]
 
 services:
@@ -24,7 +29,8 @@ services:
     config:
       link: { domain_id: 0, node: tines }
       topic: /ft/wrench
-      qos: { reliability: best_effort, depth: 5 }
+      # Sensor data (best effort) with 100 ms of history at 1 kHz, not ROS's 5 samples.
+      qos: { reliability: best_effort, depth: 100 }
       stale_after_s: 0.1
       tare: { local: { samples: 100 } }
       stamps: header
@@ -46,7 +52,7 @@ services:
       command_qos: { reliability: reliable, depth: 10 }
       pose_qos: { reliability: best_effort, depth: 5 }
       wrench_topic: /ft/wrench
-      wrench_qos: { reliability: best_effort, depth: 5 }
+      wrench_qos: { reliability: best_effort, depth: 100 }
       guard_tare_samples: 20
       wrench_stale_after_s: 0.1
       pose_stale_after_s: 0.2
@@ -72,10 +78,10 @@ services:
       pair_tolerance_s: 0.005
       capture_timeout_s: 1.0
       stale_after_s: 0.5
-      camera_to_robot: { translation: [0.5, 0.0, 0.6], rotation: [1.0, 0.0, 0.0, 0.0] }
+      camera_to_robot: { translation: [0.5, 0.0, 0.47], rotation: [-0.707106781, 0.707106781, 0.0, 0.0] }
 
-  # The wrist camera on the fork mount. Its extrinsics move with the arm; set them to the
-  # mount at the pose the skills use it from.
+  # The wrist camera on the fork mount: its pose is the arm's measured tool pose at the
+  # image's stamp times the mount (hand-eye calibration, optical frame in the tool frame).
   wrist_camera:
     type: Ros2Camera
     config:
@@ -84,4 +90,17 @@ services:
       depth_topic: /wrist/aligned_depth_to_color/image_raw
       info_topic: /wrist/color/camera_info
       qos: { reliability: best_effort, depth: 5 }
-      camera_to_robot: { translation: [0.0, 0.0, 0.0], rotation: [0.0, 0.0, 0.0, 1.0] }
+      mount:
+        pose_topic: /arm/pose
+        tool_to_camera: { translation: [-0.06, 0.0, 0.12], rotation: [-0.691080038, 0.691080038, -0.149694291, 0.149694291] }
+
+  # The paper's human operator, over ROS 2 services: std_srvs/Trigger to take the bite off
+  # the fork, tines_msgs/srv/RemoveItemAt (a point) to remove an item by hand. An operator
+  # console answers them (tines-ros2-sim does in the tests).
+  operator:
+    type: Ros2Operator
+    config:
+      link: { domain_id: 0, node: tines }
+      remove_from_fork_service: /operator/remove_from_fork
+      remove_item_service: /operator/remove_item_at
+      timeout_s: 60

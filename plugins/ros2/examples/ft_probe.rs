@@ -3,7 +3,7 @@ use std::time::Duration;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let yaml = format!(
-        "link: {{ domain_id: {} }}\ntopic: {}\n",
+        "link: {{ domain_id: {} }}\ntopic: {}\nqos: {{ reliability: best_effort, depth: 100 }}\n",
         args.get(1).map_or("0", |s| s.as_str()),
         args.get(2).map_or("/ft/wrench", |s| s.as_str())
     );

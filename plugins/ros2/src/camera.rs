@@ -42,6 +42,9 @@ pub struct CameraFrame {
     /// depth topic is configured.
     pub depth: Vec<f32>,
     pub intrinsics: Intrinsics,
+    /// The camera's optical frame (x right, y down, z forward) in the robot frame: fixed,
+    /// or the arm's pose at the image's stamp times the mount.
+    pub camera_to_robot: nalgebra::Isometry3<f64>,
 }
 
 /// Counters since start.
@@ -61,6 +64,8 @@ struct State {
     color: VecDeque<(Image, Instant)>,
     depth: VecDeque<(Image, Instant)>,
     info: Option<CameraInfo>,
+    /// The arm's recent poses (stamp ns, pose), for a camera on the arm.
+    arm: VecDeque<(i64, nalgebra::Isometry3<f64>)>,
     stats: CameraStats,
 }
 
@@ -107,6 +112,29 @@ impl CameraDriver {
         // CameraInfo is often latched (transient local) and slow: reliable, keep the last.
         let sub =
             link.subscribe::<CameraInfo>(&cfg.info_topic, ("sensor_msgs", "CameraInfo"), &cfg.qos)?;
+        if let Some(mount) = &cfg.mount {
+            let sub = link.subscribe::<crate::msgs::PoseStamped>(
+                &mount.pose_topic,
+                ("geometry_msgs", "PoseStamped"),
+                &mount.pose_qos,
+            )?;
+            let s = shared.clone();
+            readers.push(Reader::spawn(&mount.pose_topic, sub, move |m, _, _| {
+                let p = m.pose;
+                let q = p.orientation;
+                let iso = nalgebra::Isometry3::from_parts(
+                    nalgebra::Translation3::new(p.position.x, p.position.y, p.position.z),
+                    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                        q.w, q.x, q.y, q.z,
+                    )),
+                );
+                let mut st = s.lock();
+                if st.arm.len() >= 512 {
+                    st.arm.pop_front();
+                }
+                st.arm.push_back((m.header.stamp.as_nanos(), iso));
+            })?);
+        }
         let s = shared.clone();
         readers.push(Reader::spawn(&cfg.info_topic, sub, move |m, _, _| {
             s.push(|st| {
@@ -199,7 +227,24 @@ impl CameraDriver {
             } else {
                 None
             };
-            return self.decode(color, *c_at, depth, info).map(Some);
+            let camera_to_robot = match (&self.cfg.camera_to_robot, &self.cfg.mount) {
+                (Some(e), _) => e.isometry(),
+                (None, Some(m)) => {
+                    // The arm's pose nearest the exposure; none near enough: no frame yet.
+                    let t = color.header.stamp.as_nanos();
+                    let near = st.arm.iter().min_by_key(|(s, _)| (s - t).abs());
+                    match near {
+                        Some((s, pose)) if (s - t).abs() <= 50_000_000 => {
+                            pose * m.tool_to_camera.isometry()
+                        }
+                        _ => continue,
+                    }
+                }
+                (None, None) => nalgebra::Isometry3::identity(),
+            };
+            return self
+                .decode(color, *c_at, depth, info, camera_to_robot)
+                .map(Some);
         }
         Ok(None)
     }
@@ -210,6 +255,7 @@ impl CameraDriver {
         c_at: Instant,
         depth: Option<(&Image, Instant)>,
         info: &CameraInfo,
+        camera_to_robot: nalgebra::Isometry3<f64>,
     ) -> Result<CameraFrame, Ros2Error> {
         let rgb = decode_color(color).map_err(|reason| Ros2Error::BadMessage {
             topic: self.cfg.color_topic.clone(),
@@ -265,6 +311,7 @@ impl CameraDriver {
                 width: info.width,
                 height: info.height,
             },
+            camera_to_robot,
         })
     }
 }

@@ -67,6 +67,12 @@ pub enum Durability {
 }
 
 impl QosConfig {
+    /// Reliable, transient local, keep last 50 (the status topic).
+    pub const STATUS: QosConfig = QosConfig {
+        reliability: Reliability::Reliable,
+        durability: Durability::TransientLocal,
+        depth: 50,
+    };
     /// ROS 2's `qos_profile_sensor_data`: best effort, keep last 5.
     pub const SENSOR: QosConfig = QosConfig {
         reliability: Reliability::BestEffort,
@@ -256,6 +262,32 @@ pub struct Extrinsics {
     pub rotation: [f64; 4],
 }
 
+impl Extrinsics {
+    fn check(&self, key: &str) -> Result<(), Ros2Error> {
+        let q = self.rotation;
+        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(n.is_finite() && (n - 1.0).abs() < 1e-3) {
+            return Err(bad(
+                &format!("{key}.rotation"),
+                format!("expected a unit quaternion [x, y, z, w], got {q:?} (norm {n})"),
+            ));
+        }
+        if self.translation.iter().any(|v| !v.is_finite()) {
+            return Err(bad(&format!("{key}.translation"), "expected finite metres"));
+        }
+        Ok(())
+    }
+
+    pub fn isometry(&self) -> nalgebra::Isometry3<f64> {
+        let [x, y, z, w] = self.rotation;
+        let t = self.translation;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(t[0], t[1], t[2]),
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+        )
+    }
+}
+
 /// An RGB-D camera from `sensor_msgs/Image` (colour, depth) and `sensor_msgs/CameraInfo`.
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -282,7 +314,27 @@ pub struct CameraConfig {
     /// A pair older than this is not returned, s (default 0.5).
     #[serde(default = "default_frame_stale")]
     pub stale_after_s: f64,
-    pub camera_to_robot: Extrinsics,
+    /// A camera fixed in the cell: its optical frame in the robot frame.
+    #[serde(default)]
+    pub camera_to_robot: Option<Extrinsics>,
+    /// A camera on the arm (a wrist camera): its pose is the arm's measured tool pose at
+    /// the image's stamp times this mount (hand-eye calibration). Give this or
+    /// `camera_to_robot`.
+    #[serde(default)]
+    pub mount: Option<MountConfig>,
+}
+
+/// A camera carried by the arm.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MountConfig {
+    /// The tool's measured PoseStamped (default `/arm/pose`).
+    #[serde(default = "default_pose_topic")]
+    pub pose_topic: String,
+    #[serde(default = "sensor_qos")]
+    pub pose_qos: QosConfig,
+    /// The camera's optical frame in the tool frame.
+    pub tool_to_camera: Extrinsics,
 }
 
 fn default_pair_tolerance() -> f64 {
@@ -302,23 +354,17 @@ impl Check for CameraConfig {
         in_range("pair_tolerance_s", self.pair_tolerance_s, 0.0, 1.0)?;
         in_range("capture_timeout_s", self.capture_timeout_s, 0.001, 60.0)?;
         in_range("stale_after_s", self.stale_after_s, 0.001, 60.0)?;
-        let q = self.camera_to_robot.rotation;
-        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(n.is_finite() && (n - 1.0).abs() < 1e-3) {
-            return Err(bad(
-                "camera_to_robot.rotation",
-                format!("expected a unit quaternion [x, y, z, w], got {q:?} (norm {n})"),
-            ));
+        match (&self.camera_to_robot, &self.mount) {
+            (Some(e), None) => e.check("camera_to_robot"),
+            (None, Some(m)) => {
+                m.pose_qos.check()?;
+                m.tool_to_camera.check("mount.tool_to_camera")
+            }
+            _ => Err(bad(
+                "camera_to_robot",
+                "give exactly one of `camera_to_robot` (a fixed camera) and `mount` (a camera on the arm)",
+            )),
         }
-        if self
-            .camera_to_robot
-            .translation
-            .iter()
-            .any(|v| !v.is_finite())
-        {
-            return Err(bad("camera_to_robot.translation", "expected finite metres"));
-        }
-        Ok(())
     }
 }
 
@@ -465,9 +511,14 @@ pub struct StatusConfig {
     /// Default `/tines/status`.
     #[serde(default = "default_status_topic")]
     pub topic: String,
-    /// Default reliable, keep last 10.
-    #[serde(default = "command_qos")]
+    /// Default reliable, transient local, keep last 50: a monitor that starts late (rqt,
+    /// `ros2 topic echo --qos-durability transient_local`) still sees the latest changes.
+    #[serde(default = "status_qos")]
     pub qos: QosConfig,
+}
+
+pub(crate) fn status_qos() -> QosConfig {
+    QosConfig::STATUS
 }
 
 fn default_status_topic() -> String {

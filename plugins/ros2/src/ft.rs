@@ -314,33 +314,5 @@ pub(crate) fn call_trigger(
     name: &str,
     timeout_s: f64,
 ) -> Result<(), Ros2Error> {
-    let err = |reason: String| Ros2Error::Service {
-        service: name.into(),
-        reason,
-    };
-    let deadline = Instant::now() + Duration::from_secs_f64(timeout_s);
-    // A request sent before the service is matched is lost: re-send until answered.
-    let mut sent = Vec::new();
-    let mut next_send = Instant::now();
-    while Instant::now() < deadline {
-        if Instant::now() >= next_send {
-            match client.send_request(TriggerRequest::default()) {
-                Ok(id) => sent.push(id),
-                Err(e) => return Err(err(format!("cannot send the request: {e:?}"))),
-            }
-            next_send = Instant::now() + Duration::from_millis(200);
-        }
-        match client.receive_response() {
-            Ok(Some((id, resp))) if sent.contains(&id) => {
-                return if resp.success {
-                    Ok(())
-                } else {
-                    Err(err(format!("refused: {}", resp.message)))
-                };
-            }
-            Ok(_) => std::thread::sleep(Duration::from_millis(1)),
-            Err(e) => return Err(err(format!("bad response: {e:?}"))),
-        }
-    }
-    Err(err(format!("no answer within {timeout_s} s")))
+    crate::operator::call(client, name, timeout_s, TriggerRequest::default)
 }

@@ -20,9 +20,12 @@ mod error;
 pub mod ft;
 pub mod link;
 pub mod msgs;
+pub mod operator;
 pub mod plugin;
 pub mod pose;
 pub mod robot;
+#[cfg(feature = "sim-bridge")]
+pub mod sim_bridge;
 pub mod status;
 
 pub use camera::{CameraDriver, CameraFrame, Intrinsics};

@@ -162,6 +162,30 @@ impl Link {
     }
 }
 
+impl Link {
+    /// A server of the ROS 2 service `name` of type `pkg/Type`.
+    pub fn server<Req: Message + Clone + 'static, Resp: Message + 'static>(
+        &self,
+        name: &str,
+        ty: (&str, &str),
+    ) -> Result<ros2_client::dds::Server<Req, Resp>, Ros2Error> {
+        let n = ros_name(name)?;
+        let qos = QosConfig::DEFAULT.profile();
+        self.node()
+            .create_server(
+                ros2_client::dds::ServiceMapping::Enhanced,
+                &n,
+                &ros2_client::ServiceTypeName::new(ty.0, ty.1),
+                qos.clone(),
+                qos,
+            )
+            .map_err(|e| Ros2Error::Create {
+                what: format!("server of service {name}"),
+                reason: format!("{e:?}"),
+            })
+    }
+}
+
 /// A receive thread; dropping it stops and joins the thread.
 pub struct Reader {
     stop: Option<oneshot::Sender<()>>,

@@ -214,3 +214,13 @@ messages!(
     TriggerRequest,
     TriggerResponse
 );
+
+/// tines_msgs/srv/RemoveItemAt request: the point (robot frame, m) of the item a person
+/// takes off the plate. The bridge's own type (ROS has no standard "point → done"
+/// service); a cell's operator console implements it, the sim bridge does for tests.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RemoveItemAtRequest {
+    pub point: Vector3,
+}
+
+impl ros2_client::Message for RemoveItemAtRequest {}

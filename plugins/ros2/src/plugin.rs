@@ -111,22 +111,13 @@ impl ForceTorqueService for Ros2ForceTorque {
 /// Camera from Image + CameraInfo topics.
 pub struct Ros2Camera {
     driver: CameraDriver,
-    camera_to_robot: Isometry3<f64>,
 }
 
 impl CameraService for Ros2Camera {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: CameraConfig = init.config()?;
-        let driver = CameraDriver::start(cfg).map_err(|e| e.to_string())?;
-        let e = driver.config().camera_to_robot;
-        let [x, y, z, w] = e.rotation;
-        let camera_to_robot = Isometry3::from_parts(
-            nalgebra::Translation3::new(e.translation[0], e.translation[1], e.translation[2]),
-            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
-        );
         Ok(Ros2Camera {
-            driver,
-            camera_to_robot,
+            driver: CameraDriver::start(cfg).map_err(|e| e.to_string())?,
         })
     }
 
@@ -147,7 +138,7 @@ impl CameraService for Ros2Camera {
                 width: i.width,
                 height: i.height,
             },
-            camera_to_robot: self.camera_to_robot,
+            camera_to_robot: f.camera_to_robot,
         })
     }
 }
@@ -247,6 +238,30 @@ impl RobotService for Ros2Robot {
     }
 }
 
+/// The operator (feeding interface Operator) over ROS 2 services.
+pub struct Ros2Operator {
+    client: crate::operator::OperatorClient,
+}
+
+impl tines_sdk::services::CustomService for Ros2Operator {
+    fn create(init: &Init) -> Result<Self, String> {
+        let cfg: crate::operator::OperatorConfig = init.config()?;
+        Ok(Ros2Operator {
+            client: crate::operator::OperatorClient::start(cfg).map_err(|e| e.to_string())?,
+        })
+    }
+}
+
+impl tines_feeding::OperatorService for Ros2Operator {
+    fn remove_from_fork(&self) -> Result<(), String> {
+        self.client.remove_from_fork().map_err(|e| e.to_string())
+    }
+
+    fn remove_item_at(&self, point: [f64; 3]) -> Result<(), String> {
+        self.client.remove_item_at(point).map_err(|e| e.to_string())
+    }
+}
+
 tines_sdk::export_plugin! {
     name: "ros2",
     version: env!("CARGO_PKG_VERSION"),
@@ -254,6 +269,7 @@ tines_sdk::export_plugin! {
     services: [
         force_torque_service::<Ros2ForceTorque>("Ros2ForceTorque", "force/torque from a geometry_msgs/WrenchStamped topic; config: link, topic, qos, stale_after_s, queue, tare, stamps"),
         camera_service::<Ros2Camera>("Ros2Camera", "RGB-D camera from sensor_msgs/Image + CameraInfo topics; config: link, color_topic, depth_topic, info_topic, qos, pair_tolerance_s, capture_timeout_s, stale_after_s, camera_to_robot"),
+        tines_feeding::operator_service::<Ros2Operator>("Ros2Operator", "the human operator over ROS 2 services (std_srvs/Trigger remove_from_fork, tines_msgs/RemoveItemAt); config: link, remove_from_fork_service, remove_item_service, timeout_s"),
         robot_service::<Ros2Robot>("Ros2Robot", "arm commanded by PoseStamped/TwistStamped setpoints, measured by a PoseStamped topic, force guard from a WrenchStamped topic; config: link, target_topic, twist_topic, pose_topic, frame_id, wrench_topic, workspace_min/max, max_speed, max_angular_speed, ..."),
     ],
 }

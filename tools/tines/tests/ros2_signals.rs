@@ -53,7 +53,7 @@ fn sigint_and_sigterm_leave_the_ros2_arm_stopped() {
             .arg(plugin_dir())
             .arg("--trace-json")
             .arg(&trace);
-        for s in ["ft", "robot", "overhead_camera", "wrist_camera"] {
+        for s in ["ft", "robot", "overhead_camera", "wrist_camera", "operator"] {
             cmd.arg("--set")
                 .arg(format!("services.{s}.config.link.domain_id={d}"));
         }
@@ -159,7 +159,7 @@ fn status_out(domain: u16, trace: std::path::PathBuf) -> StatusOut {
                 namespace: "/".into(),
             },
             topic: "/tines/status".into(),
-            qos: tines_ros2::config::QosConfig::DEFAULT,
+            qos: tines_ros2::config::QosConfig::STATUS,
         };
         let publisher = tines_ros2::StatusPublisher::start(&cfg).unwrap();
         while !trace.exists() && r.load(Ordering::SeqCst) {

@@ -26,7 +26,7 @@ fn main() {
             ..LinkConfig::default()
         },
         topic: "/tines/status".into(),
-        qos: tines_ros2::config::QosConfig::DEFAULT,
+        qos: tines_ros2::config::QosConfig::STATUS,
     };
     while let Some(a) = args.next() {
         let mut value = |flag: &str| {

@@ -19,7 +19,7 @@ import time
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy, DurabilityPolicy, qos_profile_sensor_data
 
 
 def say(**kw):
@@ -230,7 +230,13 @@ def run_echo(node, a):
         else:
             say(event="msg", repr=str(m)[:200])
 
-    node.create_subscription(cls, a.topic, on_msg, RELIABLE)
+    qos = QoSProfile(
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=50,
+    )
+    node.create_subscription(cls, a.topic, on_msg, qos)
     say(event="ready", peer="echo")
     while rclpy.ok() and not stop.is_set():
         rclpy.spin_once(node, timeout_sec=0.05)
