@@ -51,7 +51,7 @@ fn image_msgs(f: &tines_sim::CameraFrame, header: &Header) -> (Image, Image, Cam
         encoding: "rgb8".into(),
         is_bigendian: 0,
         step: 3 * w,
-        data: f.rgb.data.clone(),
+        data: f.rgb.data.clone().into(),
     };
     let mut depth_bytes = Vec::with_capacity(f.depth.data.len() * 4);
     for z in &f.depth.data {
@@ -64,7 +64,7 @@ fn image_msgs(f: &tines_sim::CameraFrame, header: &Header) -> (Image, Image, Cam
         encoding: "32FC1".into(),
         is_bigendian: 0,
         step: 4 * w,
-        data: depth_bytes,
+        data: depth_bytes.into(),
     };
     let i = f.intrinsics;
     let info = CameraInfo {
@@ -288,13 +288,14 @@ pub fn run_with(
                 Some((_, r)) => Clone::clone(r),
                 None => {
                     let r = match world.operator().remove_from_fork() {
-                        None => TriggerResponse {
+                        // The sim's operator answers with the item's name, None for nothing.
+                        Some(name) => TriggerResponse {
                             success: true,
-                            message: String::new(),
+                            message: name,
                         },
-                        Some(e) => TriggerResponse {
+                        None => TriggerResponse {
                             success: false,
-                            message: e,
+                            message: "the operator finds nothing on the fork".into(),
                         },
                     };
                     answered_fork.push((id, r.clone()));
@@ -308,13 +309,16 @@ pub fn run_with(
                 Some((_, r)) => Clone::clone(r),
                 None => {
                     let r = match world.operator().remove_item_at(req.point.to_array()) {
-                        None => TriggerResponse {
+                        Some(name) => TriggerResponse {
                             success: true,
-                            message: String::new(),
+                            message: name,
                         },
-                        Some(e) => TriggerResponse {
+                        None => TriggerResponse {
                             success: false,
-                            message: e,
+                            message: format!(
+                                "the operator finds no item on the plate at ({:.3}, {:.3})",
+                                req.point.x, req.point.y
+                            ),
                         },
                     };
                     answered_item.push((id, r.clone()));

@@ -27,12 +27,11 @@ fn summary(stdout: &str) -> Option<String> {
         .map(|l| l.trim().to_string())
 }
 
-/// Ignored in the test command: in a debug build on a loaded machine the simulated cell
-/// cannot keep real time (renders and contact physics stall its 1 kHz loop for seconds),
-/// and the run then fails as a robot should on stale streams. Run it on an idle machine:
-/// `cargo test -p tines --test ros2_hapticvis -- --ignored --nocapture`.
+/// Real time on a possibly loaded machine: the simulated cell (a debug build) may fall
+/// behind real time in contact and renders, so the run widens the staleness limits and
+/// stamps F/T samples on arrival (see below); the outcome need not equal the direct run's
+/// (timing differs), but the plate must be cleared with at least one judged attempt.
 #[test]
-#[ignore = "real-time simulated cell: needs an idle machine (see the doc comment)"]
 fn hapticvis_clears_a_simulated_plate_through_ros2() {
     let root = ros2_peers::repo_root();
     let (seed, items) = (3u64, 1usize);
@@ -75,7 +74,7 @@ fn hapticvis_clears_a_simulated_plate_through_ros2() {
         seed,
         items: Some(items),
         domain_id: d,
-        camera_hz: 3.0,
+        camera_hz: 10.0,
     });
     assert!(
         bridge.wait_ready(Duration::from_secs(60)),
@@ -101,6 +100,7 @@ fn hapticvis_clears_a_simulated_plate_through_ros2() {
     // test widens them (a cell keeps config/ros2.yaml's 100 ms).
     for set in [
         "services.ft.config.stale_after_s=2.0",
+        "services.ft.config.stamps=arrival",
         "services.robot.config.wrench_stale_after_s=2.0",
         "services.robot.config.pose_stale_after_s=2.0",
         "services.overhead_camera.config.stale_after_s=2.0",
@@ -124,6 +124,14 @@ fn hapticvis_clears_a_simulated_plate_through_ros2() {
         report.items_left,
         report.sim_seconds
     );
+    for l in ros_err.lines().filter(|l| {
+        l.contains("outcome")
+            || l.contains("WARN")
+            || l.contains("operator")
+            || l.contains("SUCCESS")
+    }) {
+        eprintln!("  ros2 run: {l}");
+    }
     assert!(ros.status.success(), "ROS 2 run failed:\n{ros_err}");
     assert_eq!(report.items_left, 0, "the plate is not clear:\n{ros_err}");
     assert!(report.summary.1 >= 1, "no attempt was judged");
