@@ -20,12 +20,40 @@ pub type ForkPose = abi::tines_fork_pose;
 pub type FtSample = abi::tines_ft_sample;
 pub type Intrinsics = abi::tines_intrinsics;
 
-/// A service client type: what `Init::service` can look up.
+/// A service client type: what `Init::service` can look up. Its interface is named,
+/// versioned and sized: the host hands out a service only when the provider declared the
+/// same name, version and function-table size (`Vtable`) as the client was built with.
 pub trait Service: Sized {
     const INTERFACE: &'static str;
+    /// Bump on any incompatible change of `Vtable` (a function added, removed or changed).
+    const VERSION: u32;
+    /// The interface's `#[repr(C)]` function table.
+    type Vtable: 'static;
     /// # Safety
     /// `r` must come from the host for this interface.
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String>;
+}
+
+/// The ABI's description of `S`'s interface, as provider and client declare it.
+pub fn interface_of<S: Service>() -> abi::tines_interface {
+    abi::tines_interface {
+        name: abi::tines_str::from_static(S::INTERFACE),
+        version: S::VERSION,
+        vtable_size: std::mem::size_of::<S::Vtable>() as u32,
+    }
+}
+
+/// The function table a service reference points at, refused when NULL.
+///
+/// # Safety
+/// `r` must come from the host for `S`'s interface, whose version and table size the host
+/// has checked; the table lives as long as the service.
+pub unsafe fn vtable_of<S: Service>(
+    r: &abi::tines_service_ref,
+) -> Result<&'static S::Vtable, String> {
+    // SAFETY: the caller's contract: a table of this interface, alive as long as the host.
+    unsafe { r.vtable.cast::<S::Vtable>().as_ref() }
+        .ok_or_else(|| format!("the {} service has no function table", S::INTERFACE))
 }
 
 pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Result<S, String> {
@@ -33,19 +61,25 @@ pub(crate) fn lookup<S: Service>(host: &abi::tines_host_api, name: &str) -> Resu
         vtable: std::ptr::null(),
         handle: std::ptr::null_mut(),
     };
-    let found = unsafe {
-        (host.get_service)(
-            abi::tines_str::borrow(name),
-            abi::tines_str::from_static(S::INTERFACE),
-            &mut r,
-        )
-    };
+    let want = interface_of::<S>();
+    let mut err = abi::tines_str::EMPTY;
+    // SAFETY: every pointer is valid for the call; the error view is read before the
+    // next host call.
+    let found =
+        unsafe { (host.get_service)(abi::tines_str::borrow(name), &want, &mut r, &mut err) };
     if !found {
-        return Err(format!(
-            "no service `{name}` implementing {} is configured",
-            S::INTERFACE
-        ));
+        // SAFETY: the host's error view is valid until its next call on this thread.
+        let why = unsafe { err.to_string_lossy() };
+        return Err(if why.is_empty() {
+            format!(
+                "no service `{name}` implementing {} is configured",
+                S::INTERFACE
+            )
+        } else {
+            why
+        });
     }
+    // SAFETY: the host found `r` for this interface, version and table size.
     unsafe { S::from_ref(r) }
 }
 
@@ -58,12 +92,15 @@ thread_local! {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
-    LAST_ERROR.with(|e| {
-        *e.borrow_mut() = msg;
-        if let Some(o) = out.as_mut() {
-            *o = abi::tines_str::borrow(&e.borrow());
-        }
-    });
+    // SAFETY: `out` is NULL or writable (this function's contract); the view points into this thread's buffer.
+    unsafe {
+        LAST_ERROR.with(|e| {
+            *e.borrow_mut() = msg;
+            if let Some(o) = out.as_mut() {
+                *o = abi::tines_str::borrow(&e.borrow());
+            }
+        });
+    }
 }
 
 /// Runs a service call for a C vtable: an error or a panic becomes `false` with the
@@ -72,15 +109,18 @@ pub unsafe fn put_error(out: *mut abi::tines_str, msg: String) {
 /// # Safety
 /// `out` must be NULL or point at writable memory.
 pub unsafe fn guard_bool(out: *mut abi::tines_str, f: impl FnOnce() -> Result<(), String>) -> bool {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(())) => true,
-        Ok(Err(e)) => {
-            put_error(out, e);
-            false
-        }
-        Err(p) => {
-            put_error(out, format!("service panicked: {}", panic_message(&*p)));
-            false
+    // SAFETY: `out` is NULL or writable (this function's contract).
+    unsafe {
+        match catch_unwind(AssertUnwindSafe(f)) {
+            Ok(Ok(())) => true,
+            Ok(Err(e)) => {
+                put_error(out, e);
+                false
+            }
+            Err(p) => {
+                put_error(out, format!("service panicked: {}", panic_message(&*p)));
+                false
+            }
         }
     }
 }
@@ -185,11 +225,14 @@ impl<T: RobotService> RobotVt<T> {
         out: *mut abi::tines_robot_state,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            *out = s.state()?;
-            Ok(())
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                *out = s.state()?;
+                Ok(())
+            })
+        }
     }
 
     unsafe extern "C" fn move_to(
@@ -200,8 +243,11 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+        }
     }
 
     unsafe extern "C" fn move_velocity(
@@ -213,22 +259,29 @@ impl<T: RobotService> RobotVt<T> {
         f: f64,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
+            })
+        }
     }
 
     unsafe extern "C" fn stop(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.stop())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.stop())
+        }
     }
 
     unsafe extern "C" fn create(
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -236,7 +289,7 @@ impl<T: RobotService> RobotVt<T> {
 pub fn robot_service<T: RobotService>(name: &'static str, doc: &'static str) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface: Robot::INTERFACE,
+        interface: interface_of::<Robot>(),
         doc,
         create: RobotVt::<T>::create,
         vtable: (&RobotVt::<T>::VTABLE as *const abi::tines_robot_vtable).cast(),
@@ -258,8 +311,11 @@ unsafe impl Sync for Robot {}
 
 impl Service for Robot {
     const INTERFACE: &'static str = "Robot";
+    const VERSION: u32 = abi::TINES_ROBOT_VERSION;
+    type Vtable = abi::tines_robot_vtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const abi::tines_robot_vtable);
+        // SAFETY: the caller's contract (a reference the host gave for this interface).
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         check_vtable(
             vt.struct_size,
             std::mem::size_of::<abi::tines_robot_vtable>(),
@@ -380,49 +436,55 @@ impl<T: CameraService> CameraVt<T> {
         out: *mut abi::tines_frame,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || {
-            let frame = s.capture()?;
-            let b = Box::new(FrameBox {
-                rgb_shape: [frame.height, frame.width, 3],
-                depth_shape: [frame.height, frame.width],
-                frame,
-            });
-            let rgb = abi::tines_tensor {
-                dtype: abi::TINES_DTYPE_U8,
-                shape: b.rgb_shape.as_ptr(),
-                ndim: 3,
-                data: b.frame.rgb.as_ptr().cast(),
-                len: b.frame.rgb.len(),
-            };
-            let depth = if b.frame.depth.is_empty() {
-                abi::tines_tensor::EMPTY
-            } else {
-                abi::tines_tensor {
-                    dtype: abi::TINES_DTYPE_F32,
-                    shape: b.depth_shape.as_ptr(),
-                    ndim: 2,
-                    data: b.frame.depth.as_ptr().cast(),
-                    len: b.frame.depth.len(),
-                }
-            };
-            let raw = abi::tines_frame {
-                stamp: b.frame.stamp,
-                rgb,
-                depth,
-                intrinsics: b.frame.intrinsics,
-                camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
-                token: std::ptr::null_mut(),
-            };
-            *out = raw;
-            (*out).token = Box::into_raw(b).cast();
-            Ok(())
-        })
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || {
+                let frame = s.capture()?;
+                let b = Box::new(FrameBox {
+                    rgb_shape: [frame.height, frame.width, 3],
+                    depth_shape: [frame.height, frame.width],
+                    frame,
+                });
+                let rgb = abi::tines_tensor {
+                    dtype: abi::TINES_DTYPE_U8,
+                    shape: b.rgb_shape.as_ptr(),
+                    ndim: 3,
+                    data: b.frame.rgb.as_ptr().cast(),
+                    len: b.frame.rgb.len(),
+                };
+                let depth = if b.frame.depth.is_empty() {
+                    abi::tines_tensor::EMPTY
+                } else {
+                    abi::tines_tensor {
+                        dtype: abi::TINES_DTYPE_F32,
+                        shape: b.depth_shape.as_ptr(),
+                        ndim: 2,
+                        data: b.frame.depth.as_ptr().cast(),
+                        len: b.frame.depth.len(),
+                    }
+                };
+                let raw = abi::tines_frame {
+                    stamp: b.frame.stamp,
+                    rgb,
+                    depth,
+                    intrinsics: b.frame.intrinsics,
+                    camera_to_robot: pose_to_abi(&b.frame.camera_to_robot),
+                    token: std::ptr::null_mut(),
+                };
+                *out = raw;
+                (*out).token = Box::into_raw(b).cast();
+                Ok(())
+            })
+        }
     }
 
     unsafe extern "C" fn release(_h: *mut c_void, token: *mut c_void) {
-        if !token.is_null() {
-            drop(Box::from_raw(token as *mut FrameBox));
+        // SAFETY: `token` is the box `capture` leaked for this frame, returned once by the host.
+        unsafe {
+            if !token.is_null() {
+                drop(Box::from_raw(token as *mut FrameBox));
+            }
         }
     }
 
@@ -430,14 +492,15 @@ impl<T: CameraService> CameraVt<T> {
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
 pub fn camera_service<T: CameraService>(name: &'static str, doc: &'static str) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface: Camera::INTERFACE,
+        interface: interface_of::<Camera>(),
         doc,
         create: CameraVt::<T>::create,
         vtable: (&CameraVt::<T>::VTABLE as *const abi::tines_camera_vtable).cast(),
@@ -456,8 +519,11 @@ unsafe impl Sync for Camera {}
 
 impl Service for Camera {
     const INTERFACE: &'static str = "Camera";
+    const VERSION: u32 = abi::TINES_CAMERA_VERSION;
+    type Vtable = abi::tines_camera_vtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const abi::tines_camera_vtable);
+        // SAFETY: the caller's contract (a reference the host gave for this interface).
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         check_vtable(
             vt.struct_size,
             std::mem::size_of::<abi::tines_camera_vtable>(),
@@ -609,53 +675,66 @@ impl<T: ForceTorqueService> FtVt<T> {
         cap: usize,
         timeout: f64,
     ) -> usize {
-        let s = &*(h as *const T);
-        if out.is_null() || cap == 0 {
-            return 0;
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            if out.is_null() || cap == 0 {
+                return 0;
+            }
+            let buf = std::slice::from_raw_parts_mut(out, cap);
+            catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
+                .unwrap_or(0)
+                .min(cap)
         }
-        let buf = std::slice::from_raw_parts_mut(out, cap);
-        catch_unwind(AssertUnwindSafe(|| s.read(buf, timeout)))
-            .unwrap_or(0)
-            .min(cap)
     }
 
     unsafe extern "C" fn tare(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.tare())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.tare())
+        }
     }
 
     unsafe extern "C" fn health(
         h: *mut c_void,
         detail: *mut abi::tines_str,
     ) -> abi::tines_ft_health {
-        let s = &*(h as *const T);
-        match catch_unwind(AssertUnwindSafe(|| s.health())) {
-            Ok((hl, d)) => {
-                put_error(detail, d);
-                match hl {
-                    FtHealth::Healthy => abi::TINES_FT_HEALTHY,
-                    FtHealth::Stale => abi::TINES_FT_STALE,
-                    FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
-                    FtHealth::Fault => abi::TINES_FT_FAULT,
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            match catch_unwind(AssertUnwindSafe(|| s.health())) {
+                Ok((hl, d)) => {
+                    put_error(detail, d);
+                    match hl {
+                        FtHealth::Healthy => abi::TINES_FT_HEALTHY,
+                        FtHealth::Stale => abi::TINES_FT_STALE,
+                        FtHealth::NotStarted => abi::TINES_FT_NOT_STARTED,
+                        FtHealth::Fault => abi::TINES_FT_FAULT,
+                    }
                 }
-            }
-            Err(p) => {
-                put_error(detail, format!("service panicked: {}", panic_message(&*p)));
-                abi::TINES_FT_FAULT
+                Err(p) => {
+                    put_error(detail, format!("service panicked: {}", panic_message(&*p)));
+                    abi::TINES_FT_FAULT
+                }
             }
         }
     }
 
     unsafe extern "C" fn rate(h: *mut c_void) -> f64 {
-        let s = &*(h as *const T);
-        catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            catch_unwind(AssertUnwindSafe(|| s.rate_hz())).unwrap_or(0.0)
+        }
     }
 
     unsafe extern "C" fn create(
         host: *const abi::tines_host_api,
         init: *mut abi::tines_init,
     ) -> *mut c_void {
-        guarded_create(host, init, T::create)
+        // SAFETY: the host passes its table and a creation context live for this call.
+        unsafe { guarded_create(host, init, T::create) }
     }
 }
 
@@ -665,7 +744,7 @@ pub fn force_torque_service<T: ForceTorqueService>(
 ) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface: ForceTorque::INTERFACE,
+        interface: interface_of::<ForceTorque>(),
         doc,
         create: FtVt::<T>::create,
         vtable: (&FtVt::<T>::VTABLE as *const abi::tines_ft_vtable).cast(),
@@ -684,8 +763,11 @@ unsafe impl Sync for ForceTorque {}
 
 impl Service for ForceTorque {
     const INTERFACE: &'static str = "ForceTorque";
+    const VERSION: u32 = abi::TINES_FT_VERSION;
+    type Vtable = abi::tines_ft_vtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const abi::tines_ft_vtable);
+        // SAFETY: the caller's contract (a reference the host gave for this interface).
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         check_vtable(
             vt.struct_size,
             std::mem::size_of::<abi::tines_ft_vtable>(),
@@ -744,23 +826,25 @@ unsafe extern "C" fn create_custom<T: CustomService>(
     host: *const abi::tines_host_api,
     init: *mut abi::tines_init,
 ) -> *mut c_void {
-    guarded_create(host, init, T::create)
+    // SAFETY: the host passes its table and a creation context live for this call.
+    unsafe { guarded_create(host, init, T::create) }
 }
 
-/// Declares a service of a plugin-defined interface. `vtable` is that interface's
-/// function table for `T`; its functions receive a `*mut c_void` that is a `&T`.
-pub fn custom_service<T: CustomService, V: 'static>(
+/// Declares a service of a plugin-defined interface, the one client type `C` uses:
+/// `custom_service::<MyOperator, Operator>("SimOperator", "...", &VTABLE)`. `vtable` is
+/// that interface's function table for `T`; its functions receive a `*mut c_void` that is
+/// a `&T`. The host checks `C`'s name, version and table size against every client's.
+pub fn custom_service<T: CustomService, C: Service>(
     name: &'static str,
-    interface: &'static str,
     doc: &'static str,
-    vtable: &'static V,
+    vtable: &'static C::Vtable,
 ) -> ServiceDecl {
     ServiceDecl {
         name,
-        interface,
+        interface: interface_of::<C>(),
         doc,
         create: create_custom::<T>,
-        vtable: (vtable as *const V).cast(),
+        vtable: (vtable as *const C::Vtable).cast(),
         destroy: destroy_box::<T>,
     }
 }

@@ -11,12 +11,14 @@
 //! A simulator serves them from its world; on hardware a small driver can ask a person
 //! at a console. They cross plugin boundaries as C vtables like the core's interfaces.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod servo;
 
 use std::ffi::c_void;
 
 use tines_abi as abi;
-use tines_sdk::services::{check_vtable, guard_bool, put_error, take_error, Service};
+use tines_sdk::services::{guard_bool, put_error, take_error, vtable_of, Service};
 
 pub const OPERATOR: &str = "Operator";
 pub const ANNOTATOR: &str = "Annotator";
@@ -80,8 +82,11 @@ impl<T: OperatorService> OperatorVt<T> {
     };
 
     unsafe extern "C" fn remove_from_fork(h: *mut c_void, err: *mut abi::tines_str) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.remove_from_fork())
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.remove_from_fork())
+        }
     }
 
     unsafe extern "C" fn remove_item_at(
@@ -89,8 +94,11 @@ impl<T: OperatorService> OperatorVt<T> {
         p: *const [f64; 3],
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        guard_bool(err, || s.remove_item_at(*p))
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            guard_bool(err, || s.remove_item_at(*p))
+        }
     }
 }
 
@@ -108,16 +116,19 @@ impl<T: AnnotatorService> AnnotatorVt<T> {
         out: *mut abi::tines_str,
         err: *mut abi::tines_str,
     ) -> bool {
-        let s = &*(h as *const T);
-        let mut label = String::new();
-        let ok = guard_bool(err, || {
-            label = s.label_at(*p)?;
-            Ok(())
-        });
-        if ok {
-            put_error(out, label);
+        // SAFETY: the host calls an interface's table with a handle that this type's `create` returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            let mut label = String::new();
+            let ok = guard_bool(err, || {
+                label = s.label_at(*p)?;
+                Ok(())
+            });
+            if ok {
+                put_error(out, label);
+            }
+            ok
         }
-        ok
     }
 }
 
@@ -127,12 +138,7 @@ pub fn operator_service<T: OperatorService + tines_sdk::services::CustomService>
     name: &'static str,
     doc: &'static str,
 ) -> tines_sdk::ServiceDecl {
-    tines_sdk::services::custom_service::<T, OperatorVtable>(
-        name,
-        OPERATOR,
-        doc,
-        &OperatorVt::<T>::VTABLE,
-    )
+    tines_sdk::services::custom_service::<T, Operator>(name, doc, &OperatorVt::<T>::VTABLE)
 }
 
 /// Declares an Annotator service type.
@@ -140,12 +146,7 @@ pub fn annotator_service<T: AnnotatorService + tines_sdk::services::CustomServic
     name: &'static str,
     doc: &'static str,
 ) -> tines_sdk::ServiceDecl {
-    tines_sdk::services::custom_service::<T, AnnotatorVtable>(
-        name,
-        ANNOTATOR,
-        doc,
-        &AnnotatorVt::<T>::VTABLE,
-    )
+    tines_sdk::services::custom_service::<T, Annotator>(name, doc, &AnnotatorVt::<T>::VTABLE)
 }
 
 /// The configured operator, as nodes use it: `init.service::<Operator>("operator")`.
@@ -161,13 +162,11 @@ unsafe impl Sync for Operator {}
 
 impl Service for Operator {
     const INTERFACE: &'static str = OPERATOR;
+    const VERSION: u32 = 1;
+    type Vtable = OperatorVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const OperatorVtable);
-        check_vtable(
-            vt.struct_size,
-            std::mem::size_of::<OperatorVtable>(),
-            OPERATOR,
-        )?;
+        // SAFETY: the host found `r` for this interface, version and table size.
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         Ok(Operator { vt, h: r.handle })
     }
 }
@@ -204,13 +203,11 @@ unsafe impl Sync for Annotator {}
 
 impl Service for Annotator {
     const INTERFACE: &'static str = ANNOTATOR;
+    const VERSION: u32 = 1;
+    type Vtable = AnnotatorVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
-        let vt = &*(r.vtable as *const AnnotatorVtable);
-        check_vtable(
-            vt.struct_size,
-            std::mem::size_of::<AnnotatorVtable>(),
-            ANNOTATOR,
-        )?;
+        // SAFETY: the host found `r` for this interface, version and table size.
+        let vt = unsafe { vtable_of::<Self>(&r) }?;
         Ok(Annotator { vt, h: r.handle })
     }
 }
