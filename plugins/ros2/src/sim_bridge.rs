@@ -176,6 +176,7 @@ pub fn run_with(
     let camera_period = Duration::from_secs_f64(1.0 / opts.camera_hz.clamp(0.1, 60.0));
     let mut next_pose = Duration::ZERO;
     let mut next_camera = Duration::ZERO;
+    let mut next_is_wrist = false;
     let mut twist_until: Option<Duration> = None;
     let mut answered_fork = Vec::new();
     let mut answered_item = Vec::new();
@@ -264,22 +265,27 @@ pub fn run_with(
                     .map_err(|e| format!("{e:?}")),
             );
         }
-        if t >= next_camera {
-            next_camera = t + camera_period;
+        // One camera per cycle, alternating, and none while the loop is behind: a render
+        // (tens of ms in a debug build) must not starve the wrench and pose streams.
+        let behind = start.elapsed().saturating_sub(t) > Duration::from_millis(5);
+        if t >= next_camera && !behind {
+            let (frame, pubs) = if next_is_wrist {
+                (world.wrist_frame(), &wrist)
+            } else {
+                (world.overhead_frame(), &overhead)
+            };
+            if next_is_wrist {
+                next_camera = t + camera_period;
+            }
+            next_is_wrist = !next_is_wrist;
             let header = Header {
                 stamp: stamp(wall0, t),
                 frame_id: "camera_color_optical_frame".into(),
             };
-            let frames = [
-                (world.overhead_frame(), &overhead),
-                (world.wrist_frame(), &wrist),
-            ];
-            for (frame, pubs) in frames {
-                let (c, d, i) = image_msgs(&frame, &header);
-                publish(pubs.2.publish(i).map_err(|e| format!("{e:?}")));
-                publish(pubs.1.publish(d).map_err(|e| format!("{e:?}")));
-                publish(pubs.0.publish(c).map_err(|e| format!("{e:?}")));
-            }
+            let (c, d, i) = image_msgs(&frame, &header);
+            publish(pubs.2.publish(i).map_err(|e| format!("{e:?}")));
+            publish(pubs.1.publish(d).map_err(|e| format!("{e:?}")));
+            publish(pubs.0.publish(c).map_err(|e| format!("{e:?}")));
         }
         // The operator. A repeated request (the client re-sends until answered) gets the
         // first answer again instead of acting twice.
