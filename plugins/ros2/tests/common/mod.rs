@@ -27,19 +27,18 @@ pub fn repo_root() -> PathBuf {
 /// prints why and returns). A missing venv without that note fails the test.
 pub fn python() -> Option<PathBuf> {
     let root = repo_root();
-    let py = root.join(".tines/ros2-venv/bin/python");
-    if py.exists() {
-        return Some(py);
-    }
     let mark = root.join(".tines/ros2-venv.unavailable");
     if let Ok(why) = std::fs::read_to_string(&mark) {
         eprintln!("SKIPPED: ROS 2 peers not installed: {why}");
         return None;
     }
-    panic!(
+    let py = root.join(".tines/ros2-venv/bin/python");
+    assert!(
+        py.exists(),
         "no ROS 2 venv at {}: run plugins/ros2/tools/setup-ros2-venv (tools/run-tests does)",
         py.display()
     );
+    Some(py)
 }
 
 /// A domain id for test number `n` of this binary, spread by process id.
