@@ -21,6 +21,11 @@
 #                   its stem is core. variation (optional, default 0.15): relative sd of each
 #                   item's own draw of stiffness and pierce force (log-normal, shared factor)
 #                   and of its layer thickness: no two slices are equally ripe or cooked.
+#                   layer_variation (optional, default = variation): relative sd of the
+#                   layer thickness alone (how far the heat got into a boiled cube).
+#                   Once a tine has cut through the layer, a core firmer than the layer
+#                   still resists the cut in proportion to its firmness (up to where the
+#                   core gives way: 0.4 x pierce force x (core / surface - 1)).
 #   pierce_force_n  total force (N) at which the tines break the skin (each tine at its quarter
 #                   share); after that the force falls to a cutting level of 0.4 x pierce force.
 #   fragility       0-1, propensity to tear or break (drives the damage rates below).
@@ -66,14 +71,39 @@
 #   (0.3 N/mm) over an 8 N/mm core, the layer thinning towards the stem; probed where the
 #   skewering point lands (the mask centroid, a few mm into the head) about half read
 #   above 3 N (core reached inside the window) and half read 1-2 N like soft food. Boiled
-#   florets are soft throughout and look brighter and glossier, which is what the image
-#   adds.
+#   florets are soft throughout (0.8-1.6 N) and only a little brighter and glossier (see
+#   plate 4 below).
 #
 #   Look-alikes.  Sec. 1: "visual similarity but textural contrast (raw vs. boiled carrots
 #   ...)"; Sec. 5 (plate 3): "Vis ... achieves lowest performance on Plate 3". Raw and
 #   boiled butternut squash differ in mean colour by about two items' own spread (boiled a
 #   shade deeper) and in sheen by 0.1 (a wet surface): a weak cue under the world's
-#   lighting variation, against a 13x difference in stiffness (10 N vs 1.5 N peaks).
+#   lighting variation, so the image alone is near chance between them.
+#
+#   Why haptics alone fail on plate 3.  The paper's plate 3 holds squash "ranging from raw
+#   ... to overcooked" (appendix, HapticVis predictions), and Sec. 4.1 says the haptic-only
+#   model learns "a naive solution of mapping high magnitude contact events to vertical
+#   skewering and low readings to angled skewer". Boiling cooks a cube from the outside
+#   in: the outer flesh is soft on every boiled cube (and looks cooked), but how deep the
+#   heat got varies from cube to cube, so many keep a firmer middle. Boiled squash here is
+#   a soft 5.5 mm layer (0.6 N/mm, sd 45% from cube to cube: layer_variation) over a 4 N/mm
+#   core, half as firm as raw: the tines cut the soft layer and, on the cubes whose layer
+#   is thin (about a third), meet the firmer middle inside the 26 ms window and read
+#   3-5 N, where grapes and broccoli stems read, foods that want a vertical skewer -
+#   although the soft outside still tears or slips under a vertical skewer (the food's
+#   outcome table). The force
+#   alone cannot tell such a cube from a grape or a floret; the image can (it looks like
+#   squash, and a raw cube reads 10 N), so only the fusion gets it right. Nothing reads
+#   the food's name: the layer, the core and the cut do it.
+#
+#   Why vision alone fails on plate 4.  Table 1 marks plate 4 (broccoli florets) visually
+#   "Similar", and Sec. 1 names within-class look-alikes as vision's weakness. Raw florets
+#   vary in colour with variety and freshness (colour sd 20, from dark blue-green to the
+#   bright green of blanched florets) and boiled ones are only a little brighter and
+#   glossier (sheen 0.2 vs 0.1), so a good share of raw florets look cooked in the image
+#   and vision alone calls them angled; their haptics resolve them (a raw head reads
+#   1.5-4 N, a boiled floret 0.8-1.6 N, and the image says "a floret"), while the image
+#   resolves what the force alone misreads (a head's 1.5-2 N is where soft fruit reads).
 #
 #   A wrong primitive.  Sec. 3.2: a soft item "favors an angled fork approach to prevent
 #   slip, while a raw carrot favors a vertical approach for piercing"; Sec. 1: a boiled
@@ -127,8 +157,8 @@ foods:
     set: train_hard
     shape: floret
     size_mm: {x: [40, 5], y: [28, 3], z: [24, 3]}
-    colour: {rgb: [58, 118, 40], variation: 10}
-    texture: {pattern: florets, scale_mm: 1.6, contrast: 0.7, sheen: 0.05, accent: [150, 186, 98]}
+    colour: {rgb: [60, 120, 42], variation: 20}
+    texture: {pattern: florets, scale_mm: 1.7, contrast: 0.65, sheen: 0.1, accent: [150, 186, 98]}
     stiffness: {surface: 0.3, core: 8.0, layer_mm: 9}
     pierce_force_n: 12
     fragility: 0.1
@@ -278,8 +308,8 @@ foods:
     set: train_soft
     shape: floret
     size_mm: {x: [40, 5], y: [28, 3], z: [22, 3]}
-    colour: {rgb: [92, 150, 50], variation: 10}
-    texture: {pattern: florets, scale_mm: 1.8, contrast: 0.6, sheen: 0.35, accent: [160, 190, 104]}
+    colour: {rgb: [76, 136, 46], variation: 10}
+    texture: {pattern: florets, scale_mm: 1.7, contrast: 0.65, sheen: 0.2, accent: [156, 188, 100]}
     stiffness: {surface: 0.2, core: 0.8, layer_mm: 9}
     pierce_force_n: 1.5
     fragility: 0.5
@@ -310,7 +340,7 @@ foods:
     size_mm: {x: [20, 2], y: [20, 2], z: [15, 2]}
     colour: {rgb: [238, 152, 48], variation: 8}
     texture: {pattern: smooth, scale_mm: 2.0, contrast: 0.3, sheen: 0.2}
-    stiffness: {surface: 0.6}
+    stiffness: {surface: 0.6, core: 4.0, layer_mm: 5.5, layer_variation: 0.45}
     pierce_force_n: 1.8
     fragility: 0.5
     slipperiness: 0.25
@@ -545,13 +575,15 @@ foods:
     outcomes:
       vertical: {success: 0.86, miss: 0.02, slip: 0.04, unstable: 0.03, fail_to_pierce: 0.05}
       angled: {success: 0.08, miss: 0.03, slip: 0.07, unstable: 0.17, fail_to_pierce: 0.65}
+  # Mochi: a soft rice shell over ice cream at eating temperature (core 2 N/mm: with the
+  # firm-core cut resistance a 3 N/mm core read 4.2 N median, 3.3 N now).
   - name: ice_cream_mochi
     set: unseen
     shape: ellipsoid
     size_mm: {x: [34, 3], y: [34, 3], z: [22, 2]}
     colour: {rgb: [246, 226, 232], variation: 10}
     texture: {pattern: smooth, scale_mm: 4.0, contrast: 0.1, sheen: 0.2}
-    stiffness: {surface: 0.5, core: 3.0, layer_mm: 3}
+    stiffness: {surface: 0.5, core: 2.0, layer_mm: 3}
     pierce_force_n: 3.0
     fragility: 0.4
     slipperiness: 0.5

@@ -114,6 +114,10 @@ pub struct Stiffness {
     /// used for the layer thickness). Default 0.15.
     #[serde(default = "default_stiffness_variation")]
     pub variation: f64,
+    /// Relative sd of the per-item layer thickness when it varies more than the
+    /// stiffness does (e.g. how far the heat got into a boiled cube). Default: `variation`.
+    #[serde(default)]
+    pub layer_variation: Option<f64>,
 }
 
 fn default_stiffness_variation() -> f64 {
@@ -219,6 +223,8 @@ pub struct Food {
     pub layer_mm: f64,
     /// Relative sd of the per-item stiffness / pierce-force / layer draw.
     pub stiffness_variation: f64,
+    /// Relative sd of the per-item layer thickness draw.
+    pub layer_variation: f64,
     pub pierce_force_n: f64,
     pub fragility: f64,
     pub slipperiness: f64,
@@ -369,6 +375,9 @@ impl Catalog {
             if bad_num(f.stiffness.surface)
                 || bad_num(f.stiffness.variation)
                 || f.stiffness.variation > 1.0
+                || f.stiffness
+                    .layer_variation
+                    .is_some_and(|v| bad_num(v) || v > 1.0)
                 || bad_num(f.pierce_force_n)
                 || bad_num(f.mass_g)
                 || f.size_mm.z.0 <= 0.0
@@ -404,6 +413,7 @@ impl Catalog {
                 stiffness_core: f.stiffness.core.unwrap_or(f.stiffness.surface),
                 layer_mm: f.stiffness.layer_mm,
                 stiffness_variation: f.stiffness.variation,
+                layer_variation: f.stiffness.layer_variation.unwrap_or(f.stiffness.variation),
                 pierce_force_n: f.pierce_force_n,
                 fragility: f.fragility,
                 slipperiness: f.slipperiness,

@@ -74,7 +74,8 @@ impl ItemPhysics {
         let sd = food.stiffness_variation.max(0.0);
         let k = (sd * rng.gaussian()).clamp(-2.5 * sd, 2.5 * sd).exp();
         let core = (0.5 * sd * rng.gaussian()).exp();
-        let layer = (sd * rng.gaussian()).clamp(-2.5 * sd, 2.5 * sd).exp();
+        let lsd = food.layer_variation.max(0.0);
+        let layer = (lsd * rng.gaussian()).clamp(-2.5 * lsd, 2.5 * lsd).exp();
         ItemPhysics {
             k_surface: n.k_surface * k,
             k_core: n.k_core * k * core,
@@ -91,6 +92,21 @@ pub fn elastic_force(phys: &ItemPhysics, layer_mm: f64, d_mm: f64) -> f64 {
         return phys.k_core * d_mm;
     }
     phys.k_surface * d_mm.min(layer_mm) + phys.k_core * (d_mm - layer_mm).max(0.0)
+}
+
+/// Extra resistance (N, one tine) of a core firmer than the outer layer once the tine has
+/// cut through the layer: tissue resists a cut in proportion to its firmness, so a boiled
+/// cube whose heat did not reach the middle, or a firm centre under a soft shell, reads
+/// firmer as soon as the tines reach it. It grows with the depth past the layer like the
+/// core's elastic response and levels off where the core would give way (its cutting force
+/// scaled by the stiffness ratio); non-decreasing in `d_mm`. Zero for homogeneous foods.
+pub fn core_resistance(phys: &ItemPhysics, layer_mm: f64, d_mm: f64) -> f64 {
+    if layer_mm <= 0.0 || phys.k_core <= phys.k_surface || phys.k_surface <= 0.0 {
+        return 0.0;
+    }
+    let past = (d_mm - layer_mm).max(0.0);
+    let ratio = phys.k_core / phys.k_surface - 1.0;
+    ((phys.k_core - phys.k_surface) * SHARE * past).min(0.4 * phys.pierce_n * SHARE * ratio)
 }
 
 /// One tine inside (or just above) one item at this physics step.
@@ -140,7 +156,7 @@ pub fn tine_force_at(
         // a function of how far the tine has already gone, so it never pulls the fork in.
         let gone = (st.max_depth_mm - st.pierce_depth_mm).max(0.0);
         let fading = (st.pierce_force - cut).max(0.0) * (-gone / 0.6).exp();
-        cut + friction + fading
+        cut + friction + fading + core_resistance(phys, layer_mm, d_mm)
     }
 }
 
@@ -218,7 +234,32 @@ pub fn solve_deflection(fork_k: f64, max_mm: f64, force_at: impl Fn(f64) -> f64)
 
 #[cfg(test)]
 mod tests {
-    use super::solve_deflection;
+    use super::*;
+
+    #[test]
+    fn a_firm_core_resists_the_cut_and_levels_off() {
+        let phys = ItemPhysics {
+            k_surface: 0.6,
+            k_core: 4.0,
+            layer_mm: 3.0,
+            pierce_n: 1.8,
+        };
+        assert_eq!(core_resistance(&phys, 3.0, 2.9), 0.0);
+        let mut last = 0.0;
+        for i in 0..100 {
+            let f = core_resistance(&phys, 3.0, 3.0 + i as f64 * 0.1);
+            assert!(f >= last);
+            last = f;
+        }
+        let cap = 0.4 * 1.8 * SHARE * (4.0 / 0.6 - 1.0);
+        assert!((last - cap).abs() < 1e-12, "{last} vs {cap}");
+        let homogeneous = ItemPhysics {
+            k_core: 0.6,
+            ..phys
+        };
+        assert_eq!(core_resistance(&homogeneous, 3.0, 8.0), 0.0);
+        assert_eq!(core_resistance(&phys, 0.0, 8.0), 0.0);
+    }
 
     #[test]
     fn deflection_balances_the_spring() {

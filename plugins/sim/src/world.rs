@@ -114,10 +114,16 @@ pub struct World {
     pub(crate) record: ExperimenterRecord,
     pub(crate) lighting: Lighting,
     last_wrench: [f64; 6],
+    /// The force magnitude the guard read at the previous physics step, N.
+    guard_force_n: f64,
     pub(crate) mesh_cache: std::cell::RefCell<crate::render::MeshCache>,
 }
 
 /// Rotation of the fork frame: roll about world z, then pitch about the fork's y axis.
+/// How much a guarded load may rise from one physics step to the next and still count as
+/// falling (sensor noise), N.
+const GUARD_NOISE_N: f64 = 0.3;
+
 pub(crate) fn fork_rotation(roll: f64, pitch: f64) -> Rotation3<f64> {
     Rotation3::from_axis_angle(&Vector3::z_axis(), roll)
         * Rotation3::from_axis_angle(&Vector3::y_axis(), pitch)
@@ -253,6 +259,7 @@ impl World {
             record: ExperimenterRecord::default(),
             lighting,
             last_wrench: [0.0; 6],
+            guard_force_n: 0.0,
             mesh_cache: Default::default(),
             cfg: config,
         };
@@ -638,9 +645,16 @@ impl World {
                 match self.ft.guard_reading(&wrench, self.t_ns) {
                     Some(r) => {
                         let m = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-                        if m > g.max_force_n {
+                        // Backing up out of a contact while its load falls relieves it: a
+                        // skewer stopped at the limit leaves the fork pressed above it, and
+                        // the lift that follows must be able to go. A load that grows
+                        // (beyond the sensor's noise) trips the guard as ever.
+                        let retreating = self.robot.velocity.linear[2] > 1e-4
+                            && m <= self.guard_force_n + GUARD_NOISE_N;
+                        if m > g.max_force_n && !retreating {
                             self.robot.trip(m);
                         }
+                        self.guard_force_n = m;
                     }
                     None => self.robot.sensor_fault(self.ft.age_at(self.t_ns)),
                 }

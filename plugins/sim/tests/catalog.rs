@@ -103,13 +103,19 @@ fn catalog_covers_required_foods_with_paper_labels() {
     );
     assert!((r.sheen - bo.sheen).abs() <= 0.12);
     assert!(r.stiffness_surface > 5.0 * bo.stiffness_surface);
-    // Cooked broccoli is visibly brighter and glossier than raw (what lets the image
-    // rescue a soft-reading raw head), with the same shape.
+    // Boiled from the outside in: a soft outside over a middle firmer than the outside
+    // and softer than raw (plate 3's haptic ambiguity), the outside's depth varying.
+    assert!(bo.stiffness_core > 3.0 * bo.stiffness_surface);
+    assert!(bo.stiffness_core < 0.75 * r.stiffness_surface);
+    assert!(bo.layer_mm > 0.0 && bo.layer_variation > bo.stiffness_variation);
+    // Cooked broccoli is a little brighter and glossier than raw, but raw florets vary in
+    // colour enough that many look cooked (plate 4's visual look-alikes); same shape.
     let (r, bo) = (
         cat.get("raw_broccoli").unwrap(),
         cat.get("boiled_broccoli").unwrap(),
     );
-    assert!(bo.rgb[1] > r.rgb[1] + 15.0 && bo.sheen > r.sheen + 0.2);
+    assert!(bo.rgb[1] > r.rgb[1] && bo.sheen > r.sheen);
+    assert!(bo.rgb[1] - r.rgb[1] < r.colour_variation);
     assert!(r.shape == bo.shape);
 }
 

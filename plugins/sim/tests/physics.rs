@@ -103,6 +103,29 @@ fn broccoli_head_reads_soft_stem_reads_hard() {
     }
 }
 
+#[test]
+fn a_boiled_cube_with_a_firm_middle_reads_where_hard_foods_read() {
+    // Boiling cooks from the outside in: every boiled cube has a soft outside, but on the
+    // cubes the heat did not get far into, the tines meet a firmer middle inside the
+    // window (the haptic ambiguity of the paper's plate 3); a raw cube reads far above.
+    let (mut firm, mut soft) = (0, 0);
+    for seed in 0..40 {
+        let p = peak(&centre_probe("boiled_butternut_squash", seed));
+        assert!(p < 6.5, "seed {seed}: boiled cube reads {p:.2} N");
+        if p > 2.5 {
+            firm += 1;
+        } else if p < 2.2 {
+            soft += 1;
+        }
+        let raw = peak(&centre_probe("raw_butternut_squash", seed));
+        assert!(raw > 7.0, "seed {seed}: raw cube reads {raw:.2} N");
+    }
+    assert!(
+        firm >= 8 && soft >= 8,
+        "firm middle {firm}/40, soft through {soft}/40"
+    );
+}
+
 /// Height of a floret's top at item-frame (u, 0), from the world's own geometry.
 fn floret_top(it: &tines_sim::ItemTruth, u: f64) -> Option<f64> {
     let g = tines_sim::geometry::ItemGeom {
