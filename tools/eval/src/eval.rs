@@ -162,17 +162,8 @@ pub fn shard(jobs: Vec<Job>, s: Option<(usize, usize)>) -> Vec<Job> {
     }
 }
 
-/// Each job's run record, in its folder.
-pub const RUN_RECORD: &str = "run-record.jsonl";
-
-/// A run's outcome as the run record's end line names it.
-pub fn outcome_name(o: &RunOutcome) -> String {
-    match o {
-        RunOutcome::Finished(s) => s.as_str().to_string(),
-        RunOutcome::TickLimit { .. } => "TICK_LIMIT".into(),
-        RunOutcome::Interrupted { .. } => "INTERRUPTED".into(),
-    }
-}
+/// Each job's run record, in its folder (RUN_RECORD), and the outcome's name in it.
+pub use tines_cli::commands::{outcome_name, RUN_RECORD};
 
 /// A writer shared by the trace layer and the job, so the job can flush it at the end.
 #[derive(Clone)]

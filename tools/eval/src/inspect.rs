@@ -17,15 +17,7 @@ use crate::trace::{self, NodeStat};
 /// The file of a run: the file itself, or in a job folder its run record (else, in a
 /// folder from before run records, `trace.jsonl`).
 pub fn trace_file(run: &Path) -> PathBuf {
-    if run.is_dir() {
-        let rec = run.join(crate::eval::RUN_RECORD);
-        if rec.exists() {
-            return rec;
-        }
-        run.join("trace.jsonl")
-    } else {
-        run.to_path_buf()
-    }
+    tines_cli::commands::run_record_file(run)
 }
 
 /// A run's summary from a run record (read by the node names and entries `anchors`

@@ -15,6 +15,7 @@ use crate::signals;
 
 /// Prints a line to stdout; a closed pipe (`tines nodes | head`) ends the command
 /// quietly instead of panicking.
+#[macro_export]
 macro_rules! out {
     ($($t:tt)*) => {{
         use std::io::Write;
@@ -31,7 +32,20 @@ pub const DEFAULT_TICK_DEADLINE_S: f64 = 5.0;
 /// Exit status when a tick overran the deadline.
 pub const EXIT_DEADLINE: u8 = 4;
 
+/// Runs the command `argv` names; an external one (`eval`, ...) by its executable.
 pub fn dispatch(argv: &[String]) -> Result<u8, String> {
+    if let Some(program) = crate::external::program_for(argv) {
+        return crate::external::run(program, argv);
+    }
+    dispatch_with(argv, &|cmd, _| Err(format!("unknown command `{cmd}`")))
+}
+
+/// A command the generic CLI does not run itself: given its name and its matches.
+pub type Handler<'h> = &'h dyn Fn(&str, &Cmd) -> Result<u8, String>;
+
+/// Parses `argv` and runs the generic commands; the external ones go to `external`
+/// (in `tines-eval`, its own commands).
+pub fn dispatch_with(argv: &[String], external: Handler) -> Result<u8, String> {
     let parsed = match args::parse(argv) {
         Ok(p) => p,
         Err(e) => {
@@ -71,9 +85,6 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
         "convert" => crate::formats::cmd_convert(&a),
         "plugins" => cmd_plugins(&a),
         "bench" => cmd_bench(m),
-        "eval" => cmd_eval(&a),
-        "collect" => cmd_collect(&a),
-        "inspect" => cmd_inspect(m),
         "view" => cmd_view(m),
         "completions" => {
             let shell = *m
@@ -82,19 +93,19 @@ pub fn dispatch(argv: &[String]) -> Result<u8, String> {
             clap_complete::generate(shell, &mut args::cli(), "tines", &mut std::io::stdout());
             Ok(0)
         }
-        other => Err(format!("unknown command `{other}`")),
+        other => external(other, &a),
     }
 }
 
 /// One subcommand's matches and the config-declared flags beside them.
-pub(crate) struct Cmd<'a> {
-    name: &'a str,
-    m: &'a clap::ArgMatches,
+pub struct Cmd<'a> {
+    pub name: &'a str,
+    pub m: &'a clap::ArgMatches,
     extra: &'a [(String, String)],
 }
 
 impl Cmd<'_> {
-    pub(crate) fn value(&self, id: &str) -> Option<&str> {
+    pub fn value(&self, id: &str) -> Option<&str> {
         self.m
             .try_get_one::<String>(id)
             .ok()
@@ -102,7 +113,7 @@ impl Cmd<'_> {
             .map(String::as_str)
     }
 
-    fn values(&self, id: &str) -> Vec<&str> {
+    pub fn values(&self, id: &str) -> Vec<&str> {
         self.m
             .try_get_many::<String>(id)
             .ok()
@@ -111,11 +122,11 @@ impl Cmd<'_> {
             .unwrap_or_default()
     }
 
-    fn get<T: Clone + Send + Sync + 'static>(&self, id: &str) -> Option<T> {
+    pub fn get<T: Clone + Send + Sync + 'static>(&self, id: &str) -> Option<T> {
         self.m.try_get_one::<T>(id).ok().flatten().cloned()
     }
 
-    pub(crate) fn switch(&self, id: &str) -> bool {
+    pub fn switch(&self, id: &str) -> bool {
         self.m.try_get_one::<bool>(id).ok().flatten() == Some(&true)
     }
 
@@ -141,7 +152,7 @@ impl Cmd<'_> {
         Ok(())
     }
 
-    fn session_options(&self) -> SessionOptions {
+    pub fn session_options(&self) -> SessionOptions {
         let mut overrides: Vec<(String, String)> = self
             .values("set")
             .into_iter()
@@ -294,11 +305,7 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
     }
     let report = session.run(&mut loaded.tree, &opts)?;
     if let Some((rec, view)) = &recording {
-        rec.finish(
-            &tines_eval::eval::outcome_name(&report.outcome),
-            report.ticks,
-            report.clock,
-        )?;
+        rec.finish(&outcome_name(&report.outcome), report.ticks, report.clock)?;
         if let Some(v) = view {
             hold_view(v, view_hold, opts.stop.as_deref());
             // What the view could not show, counted (the tick never waited for it).
@@ -401,7 +408,7 @@ fn cmd_view(m: &clap::ArgMatches) -> Result<u8, String> {
         m.get_one::<String>("file")
             .ok_or("view: RUN-RECORD is required")?,
     );
-    let file = tines_eval::inspect::trace_file(file);
+    let file = run_record_file(file);
     // Read and checked first: a file that is not a run record is refused here, with
     // the line at fault, not drawn as an empty page.
     let text = std::fs::read_to_string(&file)
@@ -636,271 +643,29 @@ fn cmd_bench(m: &clap::ArgMatches) -> Result<u8, String> {
     Ok(0)
 }
 
-fn cmd_eval(a: &Cmd) -> Result<u8, String> {
-    match a.m.subcommand() {
-        Some(("merge", m)) => {
-            let out = PathBuf::from(
-                m.get_one::<String>("out")
-                    .ok_or("eval merge: --out DIR is required")?,
-            );
-            let dirs: Vec<PathBuf> = m
-                .get_many::<String>("dirs")
-                .map(|d| d.map(PathBuf::from).collect())
-                .unwrap_or_default();
-            let merged = tines_eval::eval::merge(&dirs, &out)?;
-            eprintln!(
-                "merged {} jobs from {} folders into {}{}",
-                merged.results.len(),
-                dirs.len(),
-                out.display(),
-                if merged.missing > 0 {
-                    format!("; {} jobs of the sweep are in none of them", merged.missing)
-                } else {
-                    String::new()
-                }
-            );
-            eval_outputs(&out, !m.get_flag("no-report"))
-        }
-        Some(("report", m)) => {
-            let dir = m
-                .get_one::<String>("dir")
-                .ok_or("eval report: DIR is required")?;
-            eval_outputs(Path::new(dir), true)
-        }
-        Some(("status", m)) => {
-            let dir = m
-                .get_one::<String>("dir")
-                .ok_or("eval status: DIR is required")?;
-            let (text, all_done) =
-                tines_eval::slurm::status_report(Path::new(dir), m.get_flag("resubmit"))?;
-            out!("{}", text.trim_end());
-            Ok(if all_done { 0 } else { 1 })
-        }
-        _ => {
-            let so = a.session_options();
-            let trees: Vec<PathBuf> = a
-                .value("trees")
-                .ok_or("eval: --trees A.yaml,B.yaml is required")?
-                .split(',')
-                .filter(|s| !s.is_empty())
-                .map(PathBuf::from)
-                .collect();
-            let plates = tines_eval::eval::plate_files(
-                a.value("plates")
-                    .ok_or("eval: --plates DIR or FILE,... is required")?,
-            )?;
-            let jobs = match a.get::<usize>("jobs") {
-                Some(n) => n,
-                None => std::thread::available_parallelism()
-                    .map(|n| n.get())
-                    .unwrap_or(1),
-            };
-            let stop = Arc::new(AtomicBool::new(false));
-            signals::install(
-                stop.clone(),
-                "finishing the running jobs' halts and stopping; `--resume` continues",
-            )?;
-            let o = tines_eval::eval::EvalOptions {
-                trees,
-                plates,
-                seeds: a.get("seeds").unwrap_or(1),
-                jobs,
-                config: so.config,
-                plugin_path: so.plugin_path,
-                overrides: so.overrides,
-                out: PathBuf::from(a.value("out").ok_or("eval: --out DIR is required")?),
-                resume: a.switch("resume"),
-                shard: a
-                    .value("shard")
-                    .map(tines_eval::eval::parse_shard)
-                    .transpose()?,
-                max_ticks: a.get("max-ticks"),
-                rate_hz: a.get("rate").unwrap_or(20.0),
-                max_jobs: a.get("max-jobs"),
-                progress: true,
-                bench: a.switch("bench"),
-                stop: Some(stop),
-                anchors: {
-                    let mut an = tines_eval::trace::Anchors::default();
-                    for kv in a.m.get_many::<String>("anchor").into_iter().flatten() {
-                        an.set(kv)?;
-                    }
-                    an
-                },
-            };
-            if a.switch("slurm") {
-                if o.shard.is_some() || o.resume {
-                    return Err("--slurm cuts the sweep itself: leave out --shard and --resume (`tines eval status DIR --resubmit` continues a Slurm sweep)".into());
-                }
-                let (opts, hold) = slurm_opts(a)?;
-                let so = tines_eval::slurm::SlurmOptions {
-                    shards: a.get::<usize>("shards").unwrap_or(10),
-                    hold,
-                    opts,
-                    dry_run: a.switch("dry-run"),
-                };
-                out!("{}", tines_eval::slurm::submit(&o, &so)?.trim_end());
-                return Ok(0);
-            }
-            let rep = tines_eval::eval::run(&o)?;
-            eprintln!(
-                "{} jobs run, {} already done, {} left",
-                rep.ran, rep.skipped, rep.remaining
-            );
-            for e in &rep.errors {
-                eprintln!("error: {e}");
-            }
-            let code = eval_outputs(&o.out, !a.switch("no-report"))?;
-            Ok(if !rep.errors.is_empty() {
-                1
-            } else if rep.interrupted {
-                (128 + signals::received().unwrap_or(2)) as u8
-            } else {
-                code
-            })
-        }
+/// The outcome as a run record and results name it: SUCCESS, FAILURE, TICK_LIMIT,
+/// INTERRUPTED.
+pub fn outcome_name(o: &RunOutcome) -> String {
+    match o {
+        RunOutcome::Finished(s) => s.as_str().to_string(),
+        RunOutcome::TickLimit { .. } => "TICK_LIMIT".into(),
+        RunOutcome::Interrupted { .. } => "INTERRUPTED".into(),
     }
 }
 
-/// `--slurm-opt KEY=VALUE` pairs (KEY alone for a flag), and whether `hold` was asked.
-fn slurm_opts(a: &Cmd) -> Result<(Vec<(String, String)>, bool), String> {
-    let mut opts = Vec::new();
-    for kv in a.values("slurm-opt") {
-        let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
-        if k.is_empty() {
-            return Err(format!(
-                "--slurm-opt {kv}: expected KEY=VALUE, e.g. partition=cpu"
-            ));
+/// The run record's file name in a job folder.
+pub const RUN_RECORD: &str = "run-record.jsonl";
+
+/// The file of a run: the file itself, or in a job folder its run record (else, in a
+/// folder from before run records, `trace.jsonl`).
+pub fn run_record_file(run: &Path) -> PathBuf {
+    if run.is_dir() {
+        let rec = run.join(RUN_RECORD);
+        if rec.exists() {
+            return rec;
         }
-        opts.push((k.trim_start_matches('-').to_owned(), v.to_owned()));
+        run.join("trace.jsonl")
+    } else {
+        run.to_path_buf()
     }
-    let hold = opts.iter().any(|(k, _)| k == "hold");
-    opts.retain(|(k, _)| k != "hold");
-    Ok((opts, hold))
-}
-
-fn cmd_collect(a: &Cmd) -> Result<u8, String> {
-    if let Some(("merge", m)) = a.m.subcommand() {
-        let out = PathBuf::from(
-            m.get_one::<String>("dataset")
-                .ok_or("collect merge: --dataset DIR is required")?,
-        );
-        let parts: Vec<PathBuf> = m
-            .get_many::<String>("parts")
-            .map(|d| d.map(PathBuf::from).collect())
-            .unwrap_or_default();
-        let r = tines_eval::collect::merge(&parts, &out)?;
-        eprintln!(
-            "merged {} runs ({} records) from {} parts into {}{}",
-            r.runs,
-            r.records,
-            parts.len(),
-            out.display(),
-            if r.missing.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "; {} runs of the collection are in none of them",
-                    r.missing.len()
-                )
-            }
-        );
-        return Ok(if r.missing.is_empty() { 0 } else { 1 });
-    }
-    let so = a.session_options();
-    let stop = Arc::new(AtomicBool::new(false));
-    signals::install(
-        stop.clone(),
-        "finishing the current run's halts and stopping; run collect again to resume",
-    )?;
-    let o = tines_eval::collect::CollectOptions {
-        tree: PathBuf::from(
-            a.value("tree")
-                .ok_or("collect: the recording tree is required")?,
-        ),
-        plates: tines_eval::eval::plate_files(
-            a.value("plates")
-                .ok_or("collect: --plates FILE,... is required")?,
-        )?,
-        seeds: tines_eval::collect::parse_seeds(
-            a.value("seeds")
-                .ok_or("collect: --seeds FIRST-LAST is required")?,
-        )?,
-        dataset: PathBuf::from(
-            a.value("dataset")
-                .ok_or("collect: --dataset DIR is required")?,
-        ),
-        config: so.config,
-        plugin_path: so.plugin_path,
-        overrides: so.overrides,
-        rate_hz: a.get::<f64>("rate").unwrap_or(20.0),
-        max_ticks: a.get::<u64>("max-ticks"),
-        stop: Some(stop),
-        shard: a
-            .value("shard")
-            .map(tines_eval::eval::parse_shard)
-            .transpose()?,
-    };
-    if a.switch("slurm") {
-        if o.shard.is_some() {
-            return Err("--slurm cuts the collection itself: leave out --shard".into());
-        }
-        let (opts, hold) = slurm_opts(a)?;
-        let so = tines_eval::slurm::SlurmOptions {
-            shards: a.get::<usize>("shards").unwrap_or(10),
-            opts,
-            dry_run: a.switch("dry-run"),
-            hold,
-        };
-        out!(
-            "{}",
-            tines_eval::slurm::submit_collect(&o, &o.dataset, &so)?.trim_end()
-        );
-        return Ok(0);
-    }
-    let rep = tines_eval::collect::run(&o)?;
-    let records: u64 = rep.recorded.iter().map(|r| r.2).sum();
-    eprintln!(
-        "collect: {} runs recorded ({records} records), {} already recorded, {} failed",
-        rep.recorded.len(),
-        rep.skipped.len(),
-        rep.failed.len()
-    );
-    for (p, s, why) in &rep.failed {
-        eprintln!("collect: {p} seed {s} FAILED: {why}");
-    }
-    Ok(rep.exit_code())
-}
-
-/// Prints the tables and writes tables.txt and (unless told not to) the HTML report.
-fn eval_outputs(dir: &Path, report: bool) -> Result<u8, String> {
-    let rs = tines_eval::results::read(dir);
-    let t = tines_eval::tables::Tables::of(&rs);
-    let text = t.render();
-    out!("{}", text.trim_end());
-    std::fs::write(dir.join("tables.txt"), &text)
-        .map_err(|e| format!("cannot write tables.txt: {e}"))?;
-    if report {
-        let p = tines_eval::report::write(dir, &rs)?;
-        eprintln!("report: {}", p.display());
-    }
-    Ok(0)
-}
-
-fn cmd_inspect(m: &clap::ArgMatches) -> Result<u8, String> {
-    let run = Path::new(
-        m.get_one::<String>("run")
-            .ok_or("inspect: RUN is required")?,
-    );
-    let record = m.get_one::<String>("record").map(Path::new);
-    let text = tines_eval::inspect::inspect(run, record)?;
-    out!("{}", text.trim_end());
-    if let Some(f) = m.get_one::<String>("export-chrome") {
-        let n = tines_eval::inspect::export_chrome(
-            &tines_eval::inspect::trace_file(run),
-            Path::new(f),
-        )?;
-        eprintln!("wrote {n} trace events to {f}");
-    }
-    Ok(0)
 }

@@ -297,6 +297,7 @@ fn validate_checks_plugin_ports_without_ticking() {
 
 #[test]
 fn eval_and_inspect_are_wired_in() {
+    common::tines_eval_beside();
     let (code, _, stderr) = out(tines().args([
         "eval",
         "--plates",
@@ -328,4 +329,80 @@ fn eval_and_inspect_are_wired_in() {
     assert!(std::fs::read_to_string(&chrome)
         .unwrap()
         .contains("traceEvents"));
+}
+
+#[test]
+fn tines_without_tines_eval_says_what_runs_eval_and_how_to_build_it() {
+    // A `tines` alone in a folder, with nothing on PATH.
+    let alone = Path::new(env!("CARGO_BIN_EXE_tines"))
+        .parent()
+        .unwrap()
+        .join(format!("tines-alone-{}", std::process::id()));
+    std::fs::create_dir_all(&alone).unwrap();
+    let exe = alone.join("tines");
+    let _ = std::fs::remove_file(&exe);
+    if std::fs::hard_link(env!("CARGO_BIN_EXE_tines"), &exe).is_err() {
+        std::fs::copy(env!("CARGO_BIN_EXE_tines"), &exe).unwrap();
+    }
+    for cmd in ["eval", "collect", "inspect"] {
+        let (code, stdout, stderr) = out(Command::new(&exe).arg(cmd).env("PATH", ""));
+        assert_eq!(code, 2, "{cmd}: {stdout}{stderr}");
+        assert!(
+            stderr.contains(&format!(
+                "`tines {cmd}` is run by the `tines-eval` executable"
+            )) && stderr.contains("cargo build --release -p tines-eval"),
+            "{cmd}: {stderr}"
+        );
+    }
+    // The generic commands need nothing beside it.
+    let (code, _, stderr) = out(Command::new(&exe)
+        .args(["run", "trees/demo.yaml", "--simulated-time"])
+        .current_dir(root())
+        .env("PATH", ""));
+    assert_eq!(code, 0, "{stderr}");
+    let (_, help, _) = out(Command::new(&exe).arg("--help"));
+    for cmd in ["eval", "collect", "inspect"] {
+        assert!(help.contains(&format!("\n  {cmd} ")), "{help}");
+    }
+    std::fs::remove_dir_all(&alone).unwrap();
+}
+
+/// `tines inspect` becomes the `tines-eval` process itself (exec): same pid, so a
+/// signal sent to the pid `tines` was started as reaches the command, and its exit
+/// status is the caller's.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_external_command_replaces_the_tines_process() {
+    common::tines_eval_beside();
+    let fifo = std::env::temp_dir().join(format!("tines-cli-fifo-{}", std::process::id()));
+    let _ = std::fs::remove_file(&fifo);
+    let (code, _, err) = out(Command::new("mkfifo").arg(&fifo));
+    assert_eq!(code, 0, "{err}");
+    // Opening a FIFO with no writer blocks: the command waits there.
+    let mut child = tines()
+        .arg("inspect")
+        .arg(&fifo)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let exe_link = PathBuf::from(format!("/proc/{}/exe", child.id()));
+    let start = Instant::now();
+    let mut exe = None;
+    while start.elapsed() < Duration::from_secs(20) {
+        if let Ok(p) = std::fs::read_link(&exe_link) {
+            if p.file_name().is_some_and(|n| n == "tines-eval") {
+                exe = Some(p);
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(exe.is_some(), "pid {} never became tines-eval", child.id());
+    let (code, _, err) = out(Command::new("kill").args(["-TERM", &child.id().to_string()]));
+    assert_eq!(code, 0, "{err}");
+    let status = child.wait().unwrap();
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(status.signal(), Some(15), "{status:?}");
+    std::fs::remove_file(&fifo).unwrap();
 }

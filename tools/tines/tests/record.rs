@@ -105,6 +105,7 @@ fn a_run_killed_with_sigkill_leaves_a_record_valid_to_its_last_line() {
 
 #[test]
 fn a_record_that_is_not_one_is_refused_with_its_line() {
+    common::tines_eval_beside();
     let dir = scratch("bad");
     let f = dir.join("bad.jsonl");
     std::fs::write(&f, "{\"k\":\"header\",\"format\":\"tines-run-record\",\"version\":1,\"started_unix_s\":0,\"tree_file\":\"t\",\"main\":\"t\",\"rate_hz\":20,\"simulated_time\":true,\"full_tensors\":false}\n{oops\n{\"k\":\"tick\",\"tick\":1,\"t\":0,\"status\":\"RUNNING\"}\n").unwrap();

@@ -128,6 +128,7 @@ const SWEEP: [&str; 14] = [
 
 #[test]
 fn a_slurm_sweep_with_a_cancelled_task_resubmits_it_and_merges_like_a_local_run() {
+    common::tines_eval_beside();
     let _turn = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
     let d = scratch("sweep");
     let cluster = Cluster::start(&d.join("cluster"));
@@ -222,6 +223,7 @@ fn a_slurm_sweep_with_a_cancelled_task_resubmits_it_and_merges_like_a_local_run(
 
 #[test]
 fn dry_run_prints_the_scripts_and_submits_nothing() {
+    common::tines_eval_beside();
     let d = scratch("dry");
     let (code, text, err) = out(Command::new(env!("CARGO_BIN_EXE_tines"))
         .current_dir(root())
@@ -270,6 +272,7 @@ fn tree_bytes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
 
 #[test]
 fn a_slurm_recording_merges_into_the_dataset_one_collection_writes() {
+    common::tines_eval_beside();
     let _turn = ONE_CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
     let d = scratch("collect");
     let cluster = Cluster::start(&d.join("cluster"));

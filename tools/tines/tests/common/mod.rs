@@ -11,3 +11,42 @@ pub fn out(c: &mut Command) -> (i32, String, String) {
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
 }
+
+/// Makes sure `tines-eval` (which runs `tines eval|collect|inspect`) is built beside the
+/// `tines` under test: `cargo test --workspace` builds it, `cargo test -p tines` does not
+/// (a package's tests get only its own binaries), so it is built here once per test
+/// process, in the same target folder and profile (a no-op when it is up to date).
+#[allow(dead_code)] // Not every test file runs an external command.
+pub fn tines_eval_beside() {
+    static BUILT: std::sync::OnceLock<()> = std::sync::OnceLock::new();
+    BUILT.get_or_init(|| {
+        let profile_dir = std::path::Path::new(env!("CARGO_BIN_EXE_tines"))
+            .parent()
+            .expect("the tines executable's folder");
+        let target_dir = profile_dir.parent().expect("the target folder");
+        let mut c = Command::new(option_env!("CARGO").unwrap_or("cargo"));
+        c.args([
+            "build",
+            "--quiet",
+            "-p",
+            "tines-eval",
+            "--bin",
+            "tines-eval",
+        ])
+        .arg("--target-dir")
+        .arg(target_dir);
+        match profile_dir.file_name().and_then(|n| n.to_str()) {
+            Some("debug") | None => {}
+            Some("release") => {
+                c.arg("--release");
+            }
+            Some(other) => {
+                c.args(["--profile", other]);
+            }
+        }
+        let status = c.status().expect("cargo runs");
+        assert!(status.success(), "cargo build -p tines-eval failed");
+        let exe = profile_dir.join(format!("tines-eval{}", std::env::consts::EXE_SUFFIX));
+        assert!(exe.is_file(), "{} was not built", exe.display());
+    });
+}
