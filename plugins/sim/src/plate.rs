@@ -116,6 +116,12 @@ impl Plate {
         })
     }
 
+    /// How many items [`Plate::draw_foods`] places, without drawing them.
+    pub fn item_count(&self, default_items: usize) -> usize {
+        let counts: Vec<Option<usize>> = self.entries.iter().map(|e| e.count).collect();
+        placed_items(self.items.unwrap_or(default_items), &counts)
+    }
+
     /// Which foods (catalog indices) go on the plate, in placement order.
     pub fn draw_foods(&self, default_items: usize, rng: &mut Rng) -> Vec<usize> {
         let total = self.items.unwrap_or(default_items);
@@ -142,6 +148,38 @@ impl Plate {
         }
         out
     }
+}
+
+/// Items placed for a plate of `total` items whose entries have these exact counts:
+/// every counted entry's count, then weighted draws (entries without a count) up to
+/// `total`, none when no entry is weighted.
+fn placed_items(total: usize, counts: &[Option<usize>]) -> usize {
+    let fixed: usize = counts.iter().flatten().sum();
+    if counts.iter().any(Option::is_none) {
+        fixed.max(total)
+    } else {
+        fixed
+    }
+}
+
+/// How many items the world places for the plate file at `path` (with `items` in place
+/// of the file's `items:` when given, as the world's `items` setting does), read with
+/// the file's own types but without a catalog: for tools that count items and do not
+/// build a world.
+pub fn item_count_of_file(
+    path: &Path,
+    items: Option<usize>,
+    default_items: usize,
+) -> Result<usize, ConfigError> {
+    let name = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(&name, e))?;
+    let raw: PlateRaw =
+        serde_saphyr::from_str(&text).map_err(|e| ConfigError::from_yaml(&name, &e))?;
+    let counts: Vec<Option<usize>> = raw.foods.iter().map(|e| e.count).collect();
+    Ok(placed_items(
+        items.or(raw.items).unwrap_or(default_items),
+        &counts,
+    ))
 }
 
 /// Pose of an item on the plate: centre (robot frame, m) and yaw (rad).
@@ -189,4 +227,57 @@ pub fn layout(geoms: &[ItemGeom], center: [f64; 2], radius: f64, rng: &mut Rng) 
         out.push((p, r));
     }
     out.into_iter().map(|(p, _)| p).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The count read from a file equals what the world draws, for every shipped plate
+    /// and for plates whose counts and `items:` disagree.
+    #[test]
+    fn item_count_of_file_is_what_draw_foods_places() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+        let catalog = Catalog::load(root.join("foods.yaml")).unwrap();
+        let dir = std::env::temp_dir().join(format!("tines-sim-plates-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(root.join("plates"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        let food = catalog.foods[0].name.clone();
+        for (i, text) in [
+            format!("name: a\nitems: 3\nfoods: [{{food: {food}, count: 5}}]\n"),
+            format!("name: b\nitems: 8\nfoods: [{{food: {food}, count: 2}}]\n"),
+            format!("name: c\nitems: 4\nfoods: [{{food: {food}, count: 2}}, {{food: {food}}}]\n"),
+            format!("name: d\nfoods: [{{food: {food}}}]\n"),
+        ]
+        .iter()
+        .enumerate()
+        {
+            let f = dir.join(format!("p{i}.yaml"));
+            std::fs::write(&f, text).unwrap();
+            files.push(f);
+        }
+        assert!(files.len() > 4);
+        for f in &files {
+            let plate = Plate::load(f, &catalog).unwrap();
+            for items in [None, Some(1), Some(12)] {
+                let mut p = plate.clone();
+                p.items = items.or(p.items);
+                let drawn = p.draw_foods(10, &mut Rng::new(3)).len();
+                assert_eq!(p.item_count(10), drawn, "{}", f.display());
+                assert_eq!(
+                    item_count_of_file(f, items, 10).unwrap(),
+                    drawn,
+                    "{} items {items:?}",
+                    f.display()
+                );
+            }
+        }
+        let missing = dir.join("missing.yaml");
+        let e = item_count_of_file(&missing, None, 10).unwrap_err();
+        assert!(e.to_string().contains("missing.yaml"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

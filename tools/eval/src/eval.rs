@@ -283,11 +283,15 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
         RunOutcome::Interrupted { .. } => return Done::Interrupted,
     };
     let attempts = sim_record::read_record(&record);
-    let summary = Summary::of(
+    let items = match sim_record::job_items(&job.plate_file, &o.overrides) {
+        Ok(n) => n,
+        Err(e) => return Done::Error(format!("{}: {e}", job.key())),
+    };
+    let summary = Summary::of(&attempts, items).with_plate(
         &attempts,
-        sim_record::job_items(&job.plate_file, &o.overrides),
-    )
-    .with_plate(&attempts, &sim_record::read_plate_record(&record), &status);
+        &sim_record::read_plate_record(&record),
+        &status,
+    );
     if summary.success_with_food_left > 0 {
         eprintln!(
             "warning: {} ended SUCCESS with {} item(s) still on the plate",

@@ -1,5 +1,5 @@
 //! Everything the eval knows about the simulated feeding world, in one place: the flags
-//! its config declares, plate files' item count, and the experimenter's record (JSON
+//! its config declares, plate files' item count (by the world's plate types), and the experimenter's record (JSON
 //! lines, one per judged attempt: `plate, seed, index, t_s, item, food, primitive, label,
 //! outcome, failure, success, attempts_on_item, ...`). The rest of the crate sees only
 //! [`Attempt`] and [`Summary`].
@@ -7,9 +7,6 @@
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
-
-/// Items a plate file without `items:` gets (tines_sim::SimConfig::default_items).
-const DEFAULT_ITEMS: u64 = 10;
 
 /// Config overrides that point one job's world at its plate, seed and record file, and
 /// keep the world's shutdown summary off stdout.
@@ -25,25 +22,36 @@ pub fn job_overrides(plate: &Path, seed: u64, record: &Path) -> Vec<(String, Str
     ]
 }
 
-/// How many items the sim places for a plate file (its `items:` line).
-pub fn plate_items(plate: &Path) -> u64 {
-    let text = std::fs::read_to_string(plate).unwrap_or_default();
-    text.lines()
-        .filter_map(|l| l.strip_prefix("items:"))
-        .filter_map(|v| v.split('#').next().and_then(|v| v.trim().parse().ok()))
-        .next()
-        .unwrap_or(DEFAULT_ITEMS)
+/// How many items the world places for a plate file, read by the world's own plate
+/// types, with its default for a file without `items:`.
+pub fn plate_items(plate: &Path) -> Result<u64, String> {
+    count_items(plate, None)
 }
 
-/// How many items a job's world places: an `--items N` flag (or
-/// `services.world.config.items`) override if given, else the plate file's count.
-pub fn job_items(plate: &Path, overrides: &[(String, String)]) -> u64 {
-    overrides
+/// How many items a job's world places: with an `--items N` flag (or
+/// `services.world.config.items`) override in place of the plate file's `items:`, as the
+/// world applies it.
+pub fn job_items(plate: &Path, overrides: &[(String, String)]) -> Result<u64, String> {
+    let items = match overrides
         .iter()
         .rev()
         .find(|(k, _)| k == "items" || k == "services.world.config.items")
-        .and_then(|(_, v)| v.trim().parse().ok())
-        .unwrap_or_else(|| plate_items(plate))
+    {
+        Some((k, v)) => Some(
+            v.trim()
+                .parse()
+                .map_err(|_| format!("--{k} {v}: expected a number of items"))?,
+        ),
+        None => None,
+    };
+    count_items(plate, items)
+}
+
+fn count_items(plate: &Path, items: Option<usize>) -> Result<u64, String> {
+    let default = tines_sim::SimConfig::default().default_items;
+    tines_sim::plate::item_count_of_file(plate, items, default)
+        .map(|n| n as u64)
+        .map_err(|e| e.to_string())
 }
 
 /// One judged attempt.
@@ -408,10 +416,23 @@ mod tests {
         assert_eq!(r[1].failure.as_deref(), Some("unstable"));
         assert_eq!(r[0].label.as_deref(), Some("vertical"));
         let plate = d.join("p.yaml");
-        std::fs::write(&plate, "name: p\nitems: 3  # three\nfoods: []\n").unwrap();
-        assert_eq!(plate_items(&plate), 3);
-        std::fs::write(&plate, "name: p\nfoods: []\n").unwrap();
-        assert_eq!(plate_items(&plate), 10);
-        assert_eq!(job_items(&plate, &[("items".into(), "4".into())]), 4);
+        let plate_text = "name: p\nitems: 3  # three\nfoods:\n  - {food: raw_broccoli}\n";
+        std::fs::write(&plate, plate_text).unwrap();
+        assert_eq!(plate_items(&plate), Ok(3));
+        std::fs::write(&plate, "name: p\nfoods:\n  - {food: raw_broccoli}\n").unwrap();
+        assert_eq!(plate_items(&plate), Ok(10), "the world's default");
+        assert_eq!(job_items(&plate, &[("items".into(), "4".into())]), Ok(4));
+        // Exact counts are what the world places, whatever `items:` says.
+        std::fs::write(
+            &plate,
+            "name: p\nitems: 3\nfoods:\n  - {food: raw_broccoli, count: 5}\n",
+        )
+        .unwrap();
+        assert_eq!(plate_items(&plate), Ok(5));
+        // A plate that is no plate, or a bad override, is an error naming it.
+        std::fs::write(&plate, "name: p\nitems: 3\nfood: []\n").unwrap();
+        assert!(plate_items(&plate).unwrap_err().contains("p.yaml"));
+        let bad = job_items(&plate, &[("items".into(), "many".into())]).unwrap_err();
+        assert!(bad.contains("--items many"), "{bad}");
     }
 }
