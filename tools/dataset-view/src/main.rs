@@ -1,6 +1,7 @@
 //! `tines-dataset-view DATASET [--split train|test] [--index N] [--out rec.png]`
 //!
-//! Draws one record of a dataset written by `RecordSample` (the public HapticVisualNet
+//! Draws one record of a dataset written by `RecordSample` (read by its own reader of
+//! the format, [`dataset`], not the skills plugin) (the public HapticVisualNet
 //! layout) as a PNG: the post-contact image (scaled ×2) beside its force curve, force
 //! magnitude in N against the sample number (1 kHz: ms from contact onset), on the paper's
 //! 0-12 N axis (values above 12 N are clipped at the top and marked red). A bar above the
@@ -10,7 +11,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use tines_skills::dataset::DatasetReader;
+mod dataset;
+
+use dataset::Dataset;
 
 const SCALE: usize = 2;
 const PLOT_W: usize = 440;
@@ -219,7 +222,7 @@ fn run() -> Result<(), String> {
     let dataset = dataset.ok_or(
         "usage: tines-dataset-view DATASET [--split train|test] [--index N] [--out rec.png]",
     )?;
-    let r = DatasetReader::open(&dataset)?;
+    let r = Dataset::open(&dataset)?;
     let rec = r.find(&split, index).ok_or_else(|| {
         format!(
             "no complete record {split}/{index:05} in {} ({} in {split})",
@@ -243,7 +246,7 @@ fn run() -> Result<(), String> {
     Ok(())
 }
 
-fn serde_line(r: &tines_skills::dataset::Record) -> String {
+fn serde_line(r: &dataset::Record) -> String {
     format!(
         "{}/{:05}: label {} (class {}), plate {}, seed {}, pose {:?}",
         r.split,
