@@ -9,7 +9,10 @@ pub const ABOUT: &str = "Run, check and list behaviour trees of the tines framew
 Exit status: 0 the tree succeeded (or the command did its job), 1 the tree returned FAILURE
 (or validate found problems), 2 bad input or usage, 3 the tick limit was reached, 4 a tick
 overran the tick deadline, 128+N stopped by signal N after halting running nodes (130
-SIGINT/Ctrl-C, 143 SIGTERM, 129 SIGHUP).";
+SIGINT/Ctrl-C, 143 SIGTERM, 129 SIGHUP).
+
+eval, collect and inspect are run by the tines-eval executable, found beside tines or else
+on PATH.";
 
 /// `--config`, `--plugin-path`, `--set`: every command that opens a session has them.
 fn session_args(c: Command) -> Command {
