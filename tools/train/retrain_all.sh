@@ -12,8 +12,9 @@
 #    the held-out splits.
 # Both datasets must not exist yet (move old ones away): recordings of different worlds
 # must not mix. PYTHON: the training interpreter (default .tines/venv/bin/python); the
-# release build of tines and the plugins must be current (cargo build --release -p tines
-# -p tines-sim -p tines-skills -p tines-learned).
+# release build of tines, tines-eval (which runs `tines collect`) and the plugins must be
+# current (cargo build --release -p tines -p tines-eval -p tines-sim -p tines-skills
+# -p tines-learned).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 hvn_last=${1:-29}
@@ -25,7 +26,7 @@ for d in .tines/datasets/sim_train .tines/datasets/sim_spanet; do
     exit 1
   fi
 done
-[ -x target/release/tines ] || { echo "build first: cargo build --release -p tines -p tines-sim -p tines-skills -p tines-learned" >&2; exit 1; }
+[ -x target/release/tines ] && [ -x target/release/tines-eval ] || { echo "build first: cargo build --release -p tines -p tines-eval -p tines-sim -p tines-skills -p tines-learned" >&2; exit 1; }
 mkdir -p .tines/train/logs
 common="--data .tines/datasets/sim_train --width 16 --epochs 5 --aug 2 --seed 0 --threads 1"
 hvn() {
