@@ -1,14 +1,13 @@
 //! What a node sees while it is created ([`Init`]) and ticked ([`Ctx`]).
 
-use nalgebra::Isometry3;
 use tines_abi as abi;
 
 use crate::error::NodeError;
 use crate::ports::{Input, InputPort, PortType, Readable, Writable};
 use crate::services::Service;
-use crate::value::{pose_from_abi, to_abi, view, OwnedValue, TensorView, ValueRef};
+use crate::value::{to_abi, view, OwnedValue, ValueRef};
 
-/// A node's tick or halt: its ports by index (in declaration order), the clock.
+/// A node's tick or halt: its ports by handle, the clock.
 pub struct Ctx {
     pub(crate) host: &'static abi::tines_host_api,
     pub(crate) raw: *mut abi::tines_ctx,
@@ -38,53 +37,13 @@ impl Ctx {
     }
 
     /// The value feeding port `i`, borrowed for this call; `None` if unbound or empty.
-    pub fn input(&self, i: u32) -> Option<ValueRef<'_>> {
+    fn input(&self, i: u32) -> Option<ValueRef<'_>> {
         let mut v = abi::tines_value::zeroed();
         // SAFETY: raw is the live context of this call; the view lives as long.
         unsafe {
             (self.host.get_input)(self.raw, i, &mut v)
                 .then(|| view(&v))
                 .flatten()
-        }
-    }
-
-    pub fn f64(&self, i: u32) -> Option<f64> {
-        self.input(i)?.as_f64()
-    }
-
-    pub fn int(&self, i: u32) -> Option<i64> {
-        match self.input(i)? {
-            ValueRef::Int(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    pub fn bool(&self, i: u32) -> Option<bool> {
-        match self.input(i)? {
-            ValueRef::Bool(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    pub fn str(&self, i: u32) -> Option<&str> {
-        match self.input(i)? {
-            ValueRef::Str(s) => Some(s),
-            _ => None,
-        }
-    }
-
-    pub fn pose(&self, i: u32) -> Option<Isometry3<f64>> {
-        match self.input(i)? {
-            ValueRef::Pose(p) => Some(pose_from_abi(&p)),
-            _ => None,
-        }
-    }
-
-    /// A tensor input without copying it.
-    pub fn tensor(&self, i: u32) -> Option<TensorView<'_>> {
-        match self.input(i)? {
-            ValueRef::Tensor(t) => Some(t),
-            _ => None,
         }
     }
 
@@ -184,44 +143,6 @@ impl Init {
         // until it returns; the host's functions take views valid for the call, and what they hand
         // back is read before the next host call.
         unsafe { (self.host.init_literal)(self.raw, i, &mut v).then_some(v) }
-    }
-
-    /// The literal (or default) bound to port `i`; `None` if it reads an entry.
-    pub fn literal_f64(&self, i: u32) -> Option<f64> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
-        // until it returns; the host's functions take views valid for the call, and what they hand
-        // back is read before the next host call.
-        unsafe { view(&self.literal_raw(i)?)?.as_f64() }
-    }
-
-    pub fn literal_int(&self, i: u32) -> Option<i64> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
-        // until it returns; the host's functions take views valid for the call, and what they hand
-        // back is read before the next host call.
-        match unsafe { view(&self.literal_raw(i)?)? } {
-            ValueRef::Int(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    pub fn literal_bool(&self, i: u32) -> Option<bool> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
-        // until it returns; the host's functions take views valid for the call, and what they hand
-        // back is read before the next host call.
-        match unsafe { view(&self.literal_raw(i)?)? } {
-            ValueRef::Bool(v) => Some(v),
-            _ => None,
-        }
-    }
-
-    pub fn literal_str(&self, i: u32) -> Option<String> {
-        // SAFETY: `raw` is the host's context for this very call (tick, halt or create) and lives
-        // until it returns; the host's functions take views valid for the call, and what they hand
-        // back is read before the next host call.
-        match unsafe { view(&self.literal_raw(i)?)? } {
-            ValueRef::Str(s) => Some(s.to_owned()),
-            _ => None,
-        }
     }
 
     /// The node's tree path, or the service's name.

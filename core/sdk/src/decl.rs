@@ -65,20 +65,8 @@ pub trait Node: Send + Sized + 'static {
     }
 }
 
-/// A node implementation of SDK v1 (ports by index). Kept only until every plugin is
-/// ported to [`Node`]; write new nodes with [`Node`].
-pub trait NodeImpl: Send + Sized + 'static {
-    /// Called when the tree loads: read literal ports, look services up, load models.
-    /// An error here is a load-time error naming the node.
-    fn create(init: &Init) -> Result<Self, String>;
-    /// Must not block: return RUNNING and finish later, e.g. on a [`crate::Task`].
-    fn tick(&mut self, ctx: &mut Ctx) -> Status;
-    /// The tree stopped caring about this RUNNING node: cancel what it started.
-    fn halt(&mut self, _ctx: &mut Ctx) {}
-}
-
-/// One port of a node type.
-pub struct PortDecl {
+/// One port of a node type, as [`Declare`] records it.
+pub(crate) struct PortDecl {
     pub(crate) name: &'static str,
     ty: Type,
     dir: u32,
@@ -88,7 +76,7 @@ pub struct PortDecl {
 }
 
 impl PortDecl {
-    pub fn input(name: &'static str, ty: Type, doc: &'static str) -> Self {
+    pub(crate) fn input(name: &'static str, ty: Type, doc: &'static str) -> Self {
         PortDecl {
             name,
             ty,
@@ -99,7 +87,7 @@ impl PortDecl {
         }
     }
 
-    pub fn output(name: &'static str, ty: Type, doc: &'static str) -> Self {
+    pub(crate) fn output(name: &'static str, ty: Type, doc: &'static str) -> Self {
         PortDecl {
             name,
             ty,
@@ -110,7 +98,7 @@ impl PortDecl {
         }
     }
 
-    pub fn inout(name: &'static str, ty: Type, doc: &'static str) -> Self {
+    pub(crate) fn inout(name: &'static str, ty: Type, doc: &'static str) -> Self {
         PortDecl {
             name,
             ty,
@@ -119,20 +107,6 @@ impl PortDecl {
             optional: false,
             doc,
         }
-    }
-
-    pub fn default(mut self, v: impl Into<OwnedValue>) -> Self {
-        self.default = Some(v.into());
-        self
-    }
-
-    pub fn default_str(self, v: &str) -> Self {
-        self.default(OwnedValue::String(v.to_owned()))
-    }
-
-    pub fn optional(mut self) -> Self {
-        self.optional = true;
-        self
     }
 }
 
@@ -149,24 +123,6 @@ pub struct NodeDecl {
 }
 
 impl NodeDecl {
-    pub fn new<T: NodeImpl>(name: &'static str, kind: Kind, doc: &'static str) -> Self {
-        NodeDecl {
-            name,
-            kind,
-            doc,
-            ports: Vec::new(),
-            create: create_node::<T>,
-            tick: tick_node::<T>,
-            halt: halt_node::<T>,
-            destroy: destroy_box::<NodeBox<T>>,
-        }
-    }
-
-    pub fn port(mut self, p: PortDecl) -> Self {
-        self.ports.push(p);
-        self
-    }
-
     /// A node type of SDK v2: its ports are those `T::declare` gives.
     pub fn of<T: Node>(name: &'static str, kind: Kind, doc: &'static str) -> Self {
         let mut d = Declare::default();
@@ -408,63 +364,6 @@ pub(crate) unsafe fn guarded_create<T>(
 struct NodeBox<T> {
     host: &'static abi::tines_host_api,
     node: T,
-}
-
-unsafe extern "C" fn create_node<T: NodeImpl>(
-    host: *const abi::tines_host_api,
-    init: *mut abi::tines_init,
-) -> *mut c_void {
-    // SAFETY: the host passes its table (alive for the whole process) and a creation context live
-    // for this call.
-    unsafe {
-        let Some(h) = host.as_ref() else {
-            return std::ptr::null_mut();
-        };
-        // SAFETY: the host keeps its API table alive for the life of the process.
-        let h: &'static abi::tines_host_api = &*(h as *const abi::tines_host_api);
-        guarded_create(host, init, |i| {
-            T::create(i).map(|node| NodeBox { host: h, node })
-        })
-    }
-}
-
-unsafe extern "C" fn tick_node<T: NodeImpl>(
-    this: *mut c_void,
-    ctx: *mut abi::tines_ctx,
-) -> abi::tines_status {
-    // SAFETY: `this` is what create_node returned for this type, ticked from one thread at a time;
-    // `ctx` is live for the call.
-    unsafe {
-        let b = &mut *(this as *mut NodeBox<T>);
-        let (host, node) = (b.host, &mut b.node);
-        let mut c = Ctx { host, raw: ctx };
-        match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
-            Ok(s) => s.to_abi(),
-            Err(p) => {
-                let msg = format!("panicked: {}", panic_message(&*p));
-                (host.set_failure)(ctx, abi::tines_str::borrow(&msg));
-                abi::TINES_FAILURE
-            }
-        }
-    }
-}
-
-unsafe extern "C" fn halt_node<T: NodeImpl>(this: *mut c_void, ctx: *mut abi::tines_ctx) {
-    // SAFETY: as in tick_node.
-    unsafe {
-        let b = &mut *(this as *mut NodeBox<T>);
-        let (host, node) = (b.host, &mut b.node);
-        let mut c = Ctx { host, raw: ctx };
-        if let Err(p) = catch_unwind(AssertUnwindSafe(|| node.halt(&mut c))) {
-            let msg = format!("panicked while halting: {}", panic_message(&*p));
-            (host.log)(
-                abi::TINES_LEVEL_ERROR,
-                abi::tines_str::from_static("tines::plugin"),
-                abi::tines_str::borrow(&msg),
-                abi::tines_str::EMPTY,
-            );
-        }
-    }
 }
 
 unsafe extern "C" fn create_v2<T: Node>(

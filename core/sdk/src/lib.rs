@@ -70,7 +70,7 @@ pub mod trace;
 pub mod value;
 
 pub use ctx::{Ctx, Init};
-pub use decl::{Kind, Node, NodeDecl, NodeImpl, PortDecl, ServiceDecl};
+pub use decl::{Kind, Node, NodeDecl, ServiceDecl};
 pub use error::{Context, NodeError};
 pub use ports::{Declare, InOut, Input, OptionalInput, Output, Pose};
 pub use task::Poll;
@@ -88,8 +88,7 @@ pub mod prelude {
     };
     pub use crate::{fail, Context, Node, NodeError};
     pub use crate::{
-        Ctx, Init, Kind, NodeDecl, NodeImpl, OwnedValue, Poll, PortDecl, ServiceDecl, Status, Task,
-        TensorView, Type,
+        Ctx, Init, Kind, NodeDecl, OwnedValue, Poll, ServiceDecl, Status, Task, TensorView, Type,
     };
     pub use nalgebra::Isometry3;
 }

@@ -501,14 +501,3 @@ impl<T: PortType> Writable for InOut<T> {
         self.id
     }
 }
-
-/// SDK v1's outputs by index, kept until every plugin is ported to handles.
-impl Writable for u32 {
-    type Value = Any;
-    fn id(&self) -> PortId {
-        PortId {
-            index: *self,
-            name: "(by index)",
-        }
-    }
-}

@@ -105,26 +105,6 @@ pub struct ServoLimits {
     pub max_step: f64,
 }
 
-impl ServoLimits {
-    /// The limits from a node's ports by index (SDK v1, until Servo and ServoNet use
-    /// [`ServoPorts::limits`]), with the defaults a servo node declares: 3 px, 5
-    /// corrections, not strict, 1 cm steps.
-    pub fn from_ports(
-        ctx: &tines_sdk::Ctx,
-        tolerance_px: u32,
-        max_iterations: u32,
-        strict: u32,
-        max_step: u32,
-    ) -> Self {
-        ServoLimits {
-            tolerance_px: ctx.f64(tolerance_px).unwrap_or(3.0),
-            max_iterations: ctx.int(max_iterations).unwrap_or(5),
-            strict: ctx.bool(strict).unwrap_or(false),
-            max_step: ctx.f64(max_step).unwrap_or(0.01),
-        }
-    }
-}
-
 /// What to do after a measurement.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ServoStep {
