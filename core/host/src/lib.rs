@@ -16,8 +16,6 @@ pub mod config;
 mod convert;
 pub mod discovery;
 mod elf;
-// isolate/ is being reworked on its own branch (issue #13); it takes the lint when that lands.
-#[allow(unsafe_op_in_unsafe_fn, clippy::undocumented_unsafe_blocks)]
 pub mod isolate;
 pub mod loader;
 pub mod services;

@@ -167,9 +167,10 @@ fn watch_parent() {
     let parent = unsafe { libc::getppid() };
     std::thread::spawn(move || loop {
         std::thread::sleep(std::time::Duration::from_millis(100));
-        // SAFETY: as above; _exit ends the process without running the plugin's atexit
-        // handlers from this thread.
+        // SAFETY: getppid has no preconditions.
         if unsafe { libc::getppid() } != parent {
+            // SAFETY: _exit has no preconditions; it ends the process without running the
+            // plugin's atexit handlers from this thread.
             unsafe { libc::_exit(1) };
         }
     });
@@ -463,12 +464,22 @@ fn call(inst: &Instance, halt: bool, r: &mut In<'_>, shm: &Shm) -> Result<Out, S
 
 // ---- The host API as the plugin sees it inside the child ----------------------------
 
+/// The call's context behind the plugin's handle.
+///
+/// # Safety
+/// `c` must be the `tines_ctx` this child passed to the tick or halt still running.
 unsafe fn ctx<'x>(c: *mut abi::tines_ctx) -> &'x mut ChildCtx<'x> {
-    &mut *(c as *mut ChildCtx)
+    // SAFETY: the caller's contract: `c` is a live `ChildCtx`, used by this call only.
+    unsafe { &mut *(c as *mut ChildCtx) }
 }
 
+/// The creation's context behind the plugin's handle.
+///
+/// # Safety
+/// `i` must be the `tines_init` this child passed to the create still running.
 unsafe fn init<'x>(i: *mut abi::tines_init) -> &'x mut ChildInit {
-    &mut *(i as *mut ChildInit)
+    // SAFETY: the caller's contract: `i` is a live `ChildInit`, used by this call only.
+    unsafe { &mut *(i as *mut ChildInit) }
 }
 
 unsafe extern "C" fn get_input(
@@ -476,7 +487,8 @@ unsafe extern "C" fn get_input(
     port: u32,
     out: *mut abi::tines_value,
 ) -> bool {
-    let c = ctx(c);
+    // SAFETY: the plugin passes back the context of the tick it is in.
+    let c = unsafe { ctx(c) };
     if out.is_null()
         || !matches!(
             c.ports.get(port as usize),
@@ -487,7 +499,8 @@ unsafe extern "C" fn get_input(
     }
     match c.inputs.get(port as usize) {
         Some(Some(v)) => {
-            *out = *v;
+            // SAFETY: `out` is not NULL (checked above) and points at the plugin's value slot.
+            unsafe { *out = *v };
             true
         }
         _ => false,
@@ -500,8 +513,10 @@ unsafe extern "C" fn set_output(
     value: *const abi::tines_value,
     error: *mut abi::tines_str,
 ) -> bool {
-    let c = ctx(c);
-    let r = match (c.ports.get(port as usize), value.as_ref()) {
+    // SAFETY: the plugin passes back the context of the tick it is in.
+    let c = unsafe { ctx(c) };
+    // SAFETY: `value` is the plugin's value for this call, or NULL (answered below).
+    let r = match (c.ports.get(port as usize), unsafe { value.as_ref() }) {
         (None, _) => Err(format!(
             "no such port: this node type has {} ports",
             c.ports.len()
@@ -518,7 +533,9 @@ unsafe extern "C" fn set_output(
             Ok(_) => {
                 let mut one = Out { buf: Vec::new() };
                 one.u32(port);
-                match one.value(v, c.shm, &mut c.cursor) {
+                // SAFETY: the plugin's value, valid for this call; `Out::value` checks its
+                // pointers for NULL.
+                match unsafe { one.value(v, c.shm, &mut c.cursor) } {
                     Ok(()) => {
                         c.outputs.buf.extend_from_slice(&one.buf);
                         c.n_outputs += 1;
@@ -533,7 +550,8 @@ unsafe extern "C" fn set_output(
         Ok(()) => true,
         Err(e) => {
             c.error = format!("port #{port}: {e}");
-            if let Some(o) = error.as_mut() {
+            // SAFETY: `error` is the plugin's out-parameter for this call, or NULL.
+            if let Some(o) = unsafe { error.as_mut() } {
                 *o = abi::tines_str::borrow(&c.error);
             }
             false
@@ -542,15 +560,20 @@ unsafe extern "C" fn set_output(
 }
 
 unsafe extern "C" fn set_failure(c: *mut abi::tines_ctx, reason: abi::tines_str) {
-    ctx(c).failure = Some(reason.to_string_lossy());
+    // SAFETY: the plugin passes back the context of its tick and a string view valid for
+    // the call, copied here.
+    unsafe { ctx(c).failure = Some(reason.to_string_lossy()) };
 }
 
 unsafe extern "C" fn ctx_now(c: *mut abi::tines_ctx) -> f64 {
-    ctx(c).now
+    // SAFETY: the plugin passes back the context of the tick it is in.
+    unsafe { ctx(c).now }
 }
 
 unsafe extern "C" fn ctx_path(c: *mut abi::tines_ctx) -> abi::tines_str {
-    abi::tines_str::borrow(ctx(c).path)
+    // SAFETY: the plugin passes back the context of the tick it is in; the path it views
+    // outlives the tick.
+    abi::tines_str::borrow(unsafe { ctx(c).path })
 }
 
 unsafe extern "C" fn init_literal(
@@ -558,9 +581,12 @@ unsafe extern "C" fn init_literal(
     port: u32,
     out: *mut abi::tines_value,
 ) -> bool {
-    match (init(i).literals.get(port as usize), out.is_null()) {
+    // SAFETY: the plugin passes back the context of the create it is in.
+    let literals = unsafe { &init(i).literals };
+    match (literals.get(port as usize), out.is_null()) {
         (Some(Some(v)), false) => {
-            *out = *v;
+            // SAFETY: `out` is not NULL (matched above) and points at the plugin's slot.
+            unsafe { *out = *v };
             true
         }
         _ => false,
@@ -568,19 +594,27 @@ unsafe extern "C" fn init_literal(
 }
 
 unsafe extern "C" fn init_path(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::borrow(&init(i).path)
+    // SAFETY: the plugin passes back the context of the create it is in; the view lives as
+    // long as that context.
+    abi::tines_str::borrow(&unsafe { init(i) }.path)
 }
 
 unsafe extern "C" fn init_config(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::borrow(&init(i).config)
+    // SAFETY: the plugin passes back the context of the create it is in; the view lives as
+    // long as that context.
+    abi::tines_str::borrow(&unsafe { init(i) }.config)
 }
 
 unsafe extern "C" fn init_base_dir(i: *mut abi::tines_init) -> abi::tines_str {
-    abi::tines_str::borrow(&init(i).base_dir)
+    // SAFETY: the plugin passes back the context of the create it is in; the view lives as
+    // long as that context.
+    abi::tines_str::borrow(&unsafe { init(i) }.base_dir)
 }
 
 unsafe extern "C" fn init_error(i: *mut abi::tines_init, message: abi::tines_str) {
-    init(i).error = Some(message.to_string_lossy());
+    // SAFETY: the plugin passes back the context of its create and a string view valid for
+    // the call, copied here.
+    unsafe { init(i).error = Some(message.to_string_lossy()) };
 }
 
 /// A service this process provides, directly; else the host's Robot, Camera and
@@ -610,7 +644,8 @@ unsafe extern "C" fn get_service(
     };
     match checked {
         Ok(r) => {
-            if let Some(o) = out.as_mut() {
+            // SAFETY: `out` is the caller's out-parameter for this call, or NULL.
+            if let Some(o) = unsafe { out.as_mut() } {
                 *o = r;
             }
             true
@@ -619,6 +654,8 @@ unsafe extern "C" fn get_service(
             // The message stays in this thread's slot until the next lookup.
             LOOKUP_ERROR.with(|slot| {
                 *slot.borrow_mut() = e.clone();
+                // SAFETY: `error` is the caller's out-parameter for this call, or NULL; the
+                // view points into this thread's slot, which keeps it until the next lookup.
                 if let Some(o) = unsafe { error.as_mut() } {
                     *o = abi::tines_str::borrow(&slot.borrow());
                 }
@@ -653,11 +690,19 @@ unsafe extern "C" fn log(
 ) {
     let mut logs = LOGS.lock().unwrap_or_else(|e| e.into_inner());
     if logs.len() < MAX_LOGS {
+        // SAFETY: the plugin's string views are valid for this call; they are copied here.
+        let (target, message, fields) = unsafe {
+            (
+                target.to_string_lossy(),
+                message.to_string_lossy(),
+                fields.to_string_lossy(),
+            )
+        };
         logs.push(LogRecord {
             level,
-            target: target.to_string_lossy(),
-            message: message.to_string_lossy(),
-            fields: fields.to_string_lossy(),
+            target,
+            message,
+            fields,
         });
     }
 }

@@ -251,31 +251,37 @@ fn answer(
     Ok(o)
 }
 
+/// # Safety
+/// `f`'s tensors must be valid views.
 unsafe fn put_frame(
     o: &mut Out,
     f: &abi::tines_frame,
     shm: &Shm,
     cursor: &mut usize,
 ) -> Result<(), String> {
-    o.f64(f.stamp);
-    let i = f.intrinsics;
-    o.f64(i.fx)
-        .f64(i.fy)
-        .f64(i.cx)
-        .f64(i.cy)
-        .u32(i.width)
-        .u32(i.height);
-    let p = f.camera_to_robot;
-    for x in p.position.iter().chain(p.orientation.iter()) {
-        o.f64(*x);
+    // SAFETY: the caller's contract: `f`'s tensors are valid views (`Out::value` checks
+    // their pointers for NULL).
+    unsafe {
+        o.f64(f.stamp);
+        let i = f.intrinsics;
+        o.f64(i.fx)
+            .f64(i.fy)
+            .f64(i.cx)
+            .f64(i.cy)
+            .u32(i.width)
+            .u32(i.height);
+        let p = f.camera_to_robot;
+        for x in p.position.iter().chain(p.orientation.iter()) {
+            o.f64(*x);
+        }
+        for t in [f.rgb, f.depth] {
+            let mut v = abi::tines_value::zeroed();
+            v.ty = abi::TINES_TYPE_TENSOR;
+            v.as_.tensor = t;
+            o.value(&v, shm, cursor)?;
+        }
+        Ok(())
     }
-    for t in [f.rgb, f.depth] {
-        let mut v = abi::tines_value::zeroed();
-        v.ty = abi::TINES_TYPE_TENSOR;
-        v.as_.tensor = t;
-        o.value(&v, shm, cursor)?;
-    }
-    Ok(())
 }
 
 fn put_pose(o: &mut Out, p: &abi::tines_fork_pose) {
@@ -393,13 +399,19 @@ pub(crate) struct Proxy {
 }
 
 /// One call through the proxy `h`; the reply after its status byte.
+///
+/// # Safety
+/// `h` must be a live handle made by [`proxy_ref`].
 unsafe fn call(h: *mut c_void, msg: &Out) -> Result<Vec<u8>, String> {
-    let mut body = Vec::new();
-    proxy(h).link.roundtrip(&msg.buf, &mut |b, _| {
-        body = b.to_vec();
-        Ok(())
-    })?;
-    Ok(body)
+    // SAFETY: the caller's contract: `h` is a live `Proxy` handle.
+    unsafe {
+        let mut body = Vec::new();
+        proxy(h).link.roundtrip(&msg.buf, &mut |b, _| {
+            body = b.to_vec();
+            Ok(())
+        })?;
+        Ok(body)
+    }
 }
 
 /// A proxy table and handle for service `name` of `interface` (Robot, Camera or
@@ -424,8 +436,12 @@ pub(crate) fn proxy_ref(
 
 /// Frees a proxy made by [`proxy_ref`] (a service table's `destroy`).
 pub(crate) unsafe extern "C" fn destroy_proxy(h: *mut c_void) {
-    if !h.is_null() {
-        drop(Box::from_raw(h.cast::<Proxy>()));
+    // SAFETY: `h` was made by `proxy_ref` (Box::into_raw) and is freed once, by its table's
+    // `destroy`.
+    unsafe {
+        if !h.is_null() {
+            drop(Box::from_raw(h.cast::<Proxy>()));
+        }
     }
 }
 
@@ -442,27 +458,40 @@ pub(crate) fn lookup(name: &str, interface: &str) -> Result<abi::tines_service_r
     Ok(proxy_ref(name, interface, Arc::new(ToHost)))
 }
 
+/// # Safety
+/// `h` must be a live handle made by [`proxy_ref`].
 unsafe fn proxy<'a>(h: *mut c_void) -> &'a Proxy {
-    &*(h as *const Proxy)
+    // SAFETY: the caller's contract: `h` came from `proxy_ref` and is not yet destroyed.
+    unsafe { &*(h as *const Proxy) }
 }
 
+/// # Safety
+/// As for [`proxy`].
 unsafe fn proxy_name<'a>(h: *mut c_void) -> &'a str {
-    &proxy(h).name
+    // SAFETY: the caller's contract, as for `proxy`.
+    unsafe { &proxy(h).name }
 }
 
 /// Finishes a proxied call: true, or false with `*error` pointing at the message.
+///
+/// # Safety
+/// `error` must be valid for writes or NULL.
 unsafe fn done(r: Result<Vec<u8>, String>, error: *mut abi::tines_str) -> Option<Vec<u8>> {
-    match r {
-        Ok(v) => Some(v),
-        Err(e) => {
-            ERROR.with(|slot| {
-                let mut slot = slot.borrow_mut();
-                *slot = e;
-                if let Some(o) = error.as_mut() {
-                    *o = abi::tines_str::borrow(&slot);
-                }
-            });
-            None
+    // SAFETY: the caller's contract: `error` is an out-parameter valid for the call, or NULL;
+    // the view it gets points into this thread's slot, kept until the next call.
+    unsafe {
+        match r {
+            Ok(v) => Some(v),
+            Err(e) => {
+                ERROR.with(|slot| {
+                    let mut slot = slot.borrow_mut();
+                    *slot = e;
+                    if let Some(o) = error.as_mut() {
+                        *o = abi::tines_str::borrow(&slot);
+                    }
+                });
+                None
+            }
         }
     }
 }
@@ -472,18 +501,23 @@ unsafe extern "C" fn robot_state(
     out: *mut abi::tines_robot_state,
     error: *mut abi::tines_str,
 ) -> bool {
-    let mut o = Out::new(ROBOT_STATE);
-    o.str(proxy_name(h));
-    let Some(body) = done(call(h, &o), error) else {
-        return false;
-    };
-    match (get_state(&mut In::new(&body)), out.as_mut()) {
-        (Ok(s), Some(out)) => {
-            *out = s;
-            true
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let mut o = Out::new(ROBOT_STATE);
+        o.str(proxy_name(h));
+        let Some(body) = done(call(h, &o), error) else {
+            return false;
+        };
+        match (get_state(&mut In::new(&body)), out.as_mut()) {
+            (Ok(s), Some(out)) => {
+                *out = s;
+                true
+            }
+            (Err(e), _) => done(Err(e), error).is_some(),
+            (_, None) => false,
         }
-        (Err(e), _) => done(Err(e), error).is_some(),
-        (_, None) => false,
     }
 }
 
@@ -495,14 +529,19 @@ unsafe extern "C" fn robot_move_to(
     force_limit: f64,
     error: *mut abi::tines_str,
 ) -> bool {
-    let Some(target) = target.as_ref() else {
-        return done(Err("target is NULL".into()), error).is_some();
-    };
-    let mut o = Out::new(ROBOT_MOVE_TO);
-    o.str(proxy_name(h));
-    put_pose(&mut o, target);
-    o.f64(max_speed).f64(max_angular_speed).f64(force_limit);
-    done(call(h, &o), error).is_some()
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let Some(target) = target.as_ref() else {
+            return done(Err("target is NULL".into()), error).is_some();
+        };
+        let mut o = Out::new(ROBOT_MOVE_TO);
+        o.str(proxy_name(h));
+        put_pose(&mut o, target);
+        o.f64(max_speed).f64(max_angular_speed).f64(force_limit);
+        done(call(h, &o), error).is_some()
+    }
 }
 
 unsafe extern "C" fn robot_move_velocity(
@@ -514,25 +553,35 @@ unsafe extern "C" fn robot_move_velocity(
     force_limit: f64,
     error: *mut abi::tines_str,
 ) -> bool {
-    let Some(linear) = linear.as_ref() else {
-        return done(Err("linear is NULL".into()), error).is_some();
-    };
-    let mut o = Out::new(ROBOT_MOVE_VELOCITY);
-    o.str(proxy_name(h));
-    for x in linear {
-        o.f64(*x);
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let Some(linear) = linear.as_ref() else {
+            return done(Err("linear is NULL".into()), error).is_some();
+        };
+        let mut o = Out::new(ROBOT_MOVE_VELOCITY);
+        o.str(proxy_name(h));
+        for x in linear {
+            o.f64(*x);
+        }
+        o.f64(roll_rate)
+            .f64(pitch_rate)
+            .f64(duration)
+            .f64(force_limit);
+        done(call(h, &o), error).is_some()
     }
-    o.f64(roll_rate)
-        .f64(pitch_rate)
-        .f64(duration)
-        .f64(force_limit);
-    done(call(h, &o), error).is_some()
 }
 
 unsafe extern "C" fn robot_stop(h: *mut c_void, error: *mut abi::tines_str) -> bool {
-    let mut o = Out::new(ROBOT_STOP);
-    o.str(proxy_name(h));
-    done(call(h, &o), error).is_some()
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let mut o = Out::new(ROBOT_STOP);
+        o.str(proxy_name(h));
+        done(call(h, &o), error).is_some()
+    }
 }
 
 unsafe extern "C" fn ft_read(
@@ -541,59 +590,79 @@ unsafe extern "C" fn ft_read(
     capacity: usize,
     timeout: f64,
 ) -> usize {
-    if out.is_null() || capacity == 0 {
-        return 0;
-    }
-    let mut o = Out::new(FT_READ);
-    o.str(proxy_name(h)).u64(capacity as u64).f64(timeout);
-    let Ok(body) = call(h, &o) else { return 0 };
-    let mut r = In::new(&body);
-    let n = (r.u32().unwrap_or(0) as usize).min(capacity);
-    for i in 0..n {
-        let mut x = [0f64; 7];
-        for v in &mut x {
-            *v = r.f64().unwrap_or(0.0);
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        if out.is_null() || capacity == 0 {
+            return 0;
         }
-        *out.add(i) = abi::tines_ft_sample {
-            stamp: x[0],
-            force: [x[1], x[2], x[3]],
-            torque: [x[4], x[5], x[6]],
-        };
+        let mut o = Out::new(FT_READ);
+        o.str(proxy_name(h)).u64(capacity as u64).f64(timeout);
+        let Ok(body) = call(h, &o) else { return 0 };
+        let mut r = In::new(&body);
+        let n = (r.u32().unwrap_or(0) as usize).min(capacity);
+        for i in 0..n {
+            let mut x = [0f64; 7];
+            for v in &mut x {
+                *v = r.f64().unwrap_or(0.0);
+            }
+            *out.add(i) = abi::tines_ft_sample {
+                stamp: x[0],
+                force: [x[1], x[2], x[3]],
+                torque: [x[4], x[5], x[6]],
+            };
+        }
+        n
     }
-    n
 }
 
 unsafe extern "C" fn ft_tare(h: *mut c_void, error: *mut abi::tines_str) -> bool {
-    let mut o = Out::new(FT_TARE);
-    o.str(proxy_name(h));
-    done(call(h, &o), error).is_some()
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let mut o = Out::new(FT_TARE);
+        o.str(proxy_name(h));
+        done(call(h, &o), error).is_some()
+    }
 }
 
 unsafe extern "C" fn ft_health(
     h: *mut c_void,
     detail: *mut abi::tines_str,
 ) -> abi::tines_ft_health {
-    let mut o = Out::new(FT_HEALTH);
-    o.str(proxy_name(h));
-    match done(call(h, &o), detail) {
-        Some(body) => {
-            let mut r = In::new(&body);
-            let h = r.u32().unwrap_or(abi::TINES_FT_FAULT);
-            let text = r.str().unwrap_or_default();
-            let _ = done(Err(text), detail);
-            h
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let mut o = Out::new(FT_HEALTH);
+        o.str(proxy_name(h));
+        match done(call(h, &o), detail) {
+            Some(body) => {
+                let mut r = In::new(&body);
+                let h = r.u32().unwrap_or(abi::TINES_FT_FAULT);
+                let text = r.str().unwrap_or_default();
+                let _ = done(Err(text), detail);
+                h
+            }
+            None => abi::TINES_FT_FAULT,
         }
-        None => abi::TINES_FT_FAULT,
     }
 }
 
 unsafe extern "C" fn ft_rate(h: *mut c_void) -> f64 {
-    let mut o = Out::new(FT_RATE);
-    o.str(proxy_name(h));
-    call(h, &o)
-        .ok()
-        .and_then(|b| In::new(&b).f64().ok())
-        .unwrap_or(0.0)
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let mut o = Out::new(FT_RATE);
+        o.str(proxy_name(h));
+        call(h, &o)
+            .ok()
+            .and_then(|b| In::new(&b).f64().ok())
+            .unwrap_or(0.0)
+    }
 }
 
 static ROBOT_PROXY: abi::tines_robot_vtable = abi::tines_robot_vtable {
@@ -621,23 +690,30 @@ struct HeldFrame {
 }
 
 /// An owned copy of a decoded tensor view: bytes and shape.
+///
+/// # Safety
+/// `t` must be a valid tensor view.
 unsafe fn own(t: &abi::tines_tensor) -> (Vec<u8>, Vec<usize>) {
-    let elem = if t.dtype == abi::TINES_DTYPE_F32 {
-        4
-    } else {
-        1
-    };
-    let bytes = if t.len == 0 {
-        Vec::new()
-    } else {
-        std::slice::from_raw_parts(t.data.cast::<u8>(), t.len * elem).to_vec()
-    };
-    let shape = if t.ndim == 0 {
-        Vec::new()
-    } else {
-        std::slice::from_raw_parts(t.shape, t.ndim).to_vec()
-    };
-    (bytes, shape)
+    // SAFETY: the caller's contract: `t` is a valid view: `data` holds `len` elements of its
+    // dtype and `shape` holds `ndim` entries (both checked non-empty before being read).
+    unsafe {
+        let elem = if t.dtype == abi::TINES_DTYPE_F32 {
+            4
+        } else {
+            1
+        };
+        let bytes = if t.len == 0 {
+            Vec::new()
+        } else {
+            std::slice::from_raw_parts(t.data.cast::<u8>(), t.len * elem).to_vec()
+        };
+        let shape = if t.ndim == 0 {
+            Vec::new()
+        } else {
+            std::slice::from_raw_parts(t.shape, t.ndim).to_vec()
+        };
+        (bytes, shape)
+    }
 }
 
 unsafe extern "C" fn camera_capture(
@@ -645,91 +721,106 @@ unsafe extern "C" fn camera_capture(
     out: *mut abi::tines_frame,
     error: *mut abi::tines_str,
 ) -> bool {
-    let Some(out) = out.as_mut() else {
-        return done(Err("frame is NULL".into()), error).is_some();
-    };
-    let mut o = Out::new(CAMERA_CAPTURE);
-    o.str(proxy_name(h));
-    let mut got = None;
-    let sent = proxy(h).link.roundtrip(&o.buf, &mut |body, shm| {
-        let mut r = In::new(body);
-        let stamp = r.f64()?;
-        let intrinsics = abi::tines_intrinsics {
-            fx: r.f64()?,
-            fy: r.f64()?,
-            cx: r.f64()?,
-            cy: r.f64()?,
-            width: r.u32()?,
-            height: r.u32()?,
+    // SAFETY: called through a proxy table of `proxy_ref`, so `h` is a live `Proxy` handle
+    // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
+    // this call or NULL, and each is checked for NULL before it is used.
+    unsafe {
+        let Some(out) = out.as_mut() else {
+            return done(Err("frame is NULL".into()), error).is_some();
         };
-        let mut x = [0f64; 7];
-        for v in &mut x {
-            *v = r.f64()?;
-        }
-        let mut arena = Arena::default();
-        let mut tensor = || -> Result<abi::tines_tensor, String> {
-            match r.value(shm, &mut arena)? {
-                // SAFETY: a view decoded just now; the union holds a tensor.
-                Some(v) if v.ty == abi::TINES_TYPE_TENSOR => Ok(unsafe { v.as_.tensor }),
-                _ => Err("a frame without its tensors".into()),
+        let mut o = Out::new(CAMERA_CAPTURE);
+        o.str(proxy_name(h));
+        let mut got = None;
+        let sent = proxy(h).link.roundtrip(&o.buf, &mut |body, shm| {
+            let mut r = In::new(body);
+            let stamp = r.f64()?;
+            let intrinsics = abi::tines_intrinsics {
+                fx: r.f64()?,
+                fy: r.f64()?,
+                cx: r.f64()?,
+                cy: r.f64()?,
+                width: r.u32()?,
+                height: r.u32()?,
+            };
+            let mut x = [0f64; 7];
+            for v in &mut x {
+                *v = r.f64()?;
             }
-        };
-        let (rgb, depth) = (tensor()?, tensor()?);
-        let ((rgb_bytes, rgb_shape), (depth_bytes, depth_shape)) = (own(&rgb), own(&depth));
-        let held = Box::new(HeldFrame {
-            rgb: rgb_bytes,
-            rgb_shape,
-            depth: depth_bytes,
-            depth_shape,
+            let mut arena = Arena::default();
+            let mut tensor = || -> Result<abi::tines_tensor, String> {
+                match r.value(shm, &mut arena)? {
+                    // A view decoded just now; `ty` says the union holds a tensor.
+                    Some(v) if v.ty == abi::TINES_TYPE_TENSOR => Ok(v.as_.tensor),
+                    _ => Err("a frame without its tensors".into()),
+                }
+            };
+            let (rgb, depth) = (tensor()?, tensor()?);
+            let ((rgb_bytes, rgb_shape), (depth_bytes, depth_shape)) = (own(&rgb), own(&depth));
+            let held = Box::new(HeldFrame {
+                rgb: rgb_bytes,
+                rgb_shape,
+                depth: depth_bytes,
+                depth_shape,
+            });
+            got = Some((stamp, intrinsics, x, rgb, depth, held));
+            Ok(())
         });
-        got = Some((stamp, intrinsics, x, rgb, depth, held));
-        Ok(())
-    });
-    let got = sent.and_then(|()| got.ok_or_else(|| "no frame in the reply".to_string()));
-    let Some((stamp, intrinsics, x, rgb, depth, held)) = done_with(got, error) else {
-        return false;
-    };
-    let held = Box::into_raw(held);
-    let h = &*held;
-    *out = abi::tines_frame {
-        stamp,
-        rgb: abi::tines_tensor {
-            dtype: rgb.dtype,
-            shape: h.rgb_shape.as_ptr(),
-            ndim: h.rgb_shape.len(),
-            data: h.rgb.as_ptr().cast(),
-            len: rgb.len,
-        },
-        depth: abi::tines_tensor {
-            dtype: depth.dtype,
-            shape: h.depth_shape.as_ptr(),
-            ndim: h.depth_shape.len(),
-            data: h.depth.as_ptr().cast(),
-            len: depth.len,
-        },
-        intrinsics,
-        camera_to_robot: abi::tines_pose {
-            position: [x[0], x[1], x[2]],
-            orientation: [x[3], x[4], x[5], x[6]],
-        },
-        token: held.cast(),
-    };
-    true
+        let got = sent.and_then(|()| got.ok_or_else(|| "no frame in the reply".to_string()));
+        let Some((stamp, intrinsics, x, rgb, depth, held)) = done_with(got, error) else {
+            return false;
+        };
+        let held = Box::into_raw(held);
+        let h = &*held;
+        *out = abi::tines_frame {
+            stamp,
+            rgb: abi::tines_tensor {
+                dtype: rgb.dtype,
+                shape: h.rgb_shape.as_ptr(),
+                ndim: h.rgb_shape.len(),
+                data: h.rgb.as_ptr().cast(),
+                len: rgb.len,
+            },
+            depth: abi::tines_tensor {
+                dtype: depth.dtype,
+                shape: h.depth_shape.as_ptr(),
+                ndim: h.depth_shape.len(),
+                data: h.depth.as_ptr().cast(),
+                len: depth.len,
+            },
+            intrinsics,
+            camera_to_robot: abi::tines_pose {
+                position: [x[0], x[1], x[2]],
+                orientation: [x[3], x[4], x[5], x[6]],
+            },
+            token: held.cast(),
+        };
+        true
+    }
 }
 
 unsafe extern "C" fn camera_release(_: *mut c_void, token: *mut c_void) {
-    if !token.is_null() {
-        drop(Box::from_raw(token.cast::<HeldFrame>()));
+    // SAFETY: `token` is what `camera_capture` put in the frame (Box::into_raw of a
+    // `HeldFrame`), released once by the plugin.
+    unsafe {
+        if !token.is_null() {
+            drop(Box::from_raw(token.cast::<HeldFrame>()));
+        }
     }
 }
 
 /// As [`done`], for a call with a result.
+///
+/// # Safety
+/// As for [`done`].
 unsafe fn done_with<R>(r: Result<R, String>, error: *mut abi::tines_str) -> Option<R> {
-    match r {
-        Ok(v) => Some(v),
-        Err(e) => {
-            let _ = done(Err(e), error);
-            None
+    // SAFETY: the caller's contract, as for `done`.
+    unsafe {
+        match r {
+            Ok(v) => Some(v),
+            Err(e) => {
+                let _ = done(Err(e), error);
+                None
+            }
         }
     }
 }

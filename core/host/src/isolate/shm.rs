@@ -26,6 +26,8 @@ pub(crate) struct Shm {
 // side one thread at a time uses a region (the tick's thread the tensor region, the
 // service thread the service region).
 unsafe impl Send for Shm {}
+// SAFETY: as for Send: shared use is serialised by the protocol (one request in flight per
+// region), and the value itself (descriptor, base address) never changes after `map`.
 unsafe impl Sync for Shm {}
 
 impl Shm {
@@ -81,8 +83,9 @@ impl Shm {
 
     /// The file's current size: how much of the window may be touched.
     pub(crate) fn len(&self) -> usize {
-        // SAFETY: fstat on our descriptor into a zeroed struct.
+        // SAFETY: `libc::stat` is plain integers, for which all-zero bytes are valid.
         let mut st: libc::stat = unsafe { std::mem::zeroed() };
+        // SAFETY: fstat on our own open descriptor, writing into a struct we own.
         if unsafe { libc::fstat(self.fd.as_raw_fd(), &mut st) } != 0 {
             return 0;
         }
