@@ -12,10 +12,14 @@ pub fn out(c: &mut Command) -> (i32, String, String) {
     )
 }
 
-/// Makes sure `tines-eval` (which runs `tines eval|collect|inspect`) is built beside the
-/// `tines` under test: `cargo test --workspace` builds it, `cargo test -p tines` does not
-/// (a package's tests get only its own binaries), so it is built here once per test
-/// process, in the same target folder and profile (a no-op when it is up to date).
+/// Makes sure `tines-eval` (which runs `tines eval|collect|inspect`) is beside the `tines`
+/// under test: `cargo test --workspace` builds it; `cargo test -p tines` does not (a
+/// package's tests get only its own binaries), so when it is missing it is built here once
+/// per test process, in the same target folder and profile. Only when missing: a `cargo
+/// build -p tines-eval` resolves other features than the workspace's test build and would
+/// rebuild shared plugin libraries (the sim's `.so` without its test nodes) under the
+/// other tests' feet. After changing tools/eval, `cargo test --workspace` (or `cargo build
+/// -p tines-eval`) refreshes it.
 #[allow(dead_code)] // Not every test file runs an external command.
 pub fn tines_eval_beside() {
     static BUILT: std::sync::OnceLock<()> = std::sync::OnceLock::new();
@@ -23,6 +27,10 @@ pub fn tines_eval_beside() {
         let profile_dir = std::path::Path::new(env!("CARGO_BIN_EXE_tines"))
             .parent()
             .expect("the tines executable's folder");
+        let exe = profile_dir.join(format!("tines-eval{}", std::env::consts::EXE_SUFFIX));
+        if exe.is_file() {
+            return;
+        }
         let target_dir = profile_dir.parent().expect("the target folder");
         let mut c = Command::new(option_env!("CARGO").unwrap_or("cargo"));
         c.args([
@@ -46,7 +54,6 @@ pub fn tines_eval_beside() {
         }
         let status = c.status().expect("cargo runs");
         assert!(status.success(), "cargo build -p tines-eval failed");
-        let exe = profile_dir.join(format!("tines-eval{}", std::env::consts::EXE_SUFFIX));
         assert!(exe.is_file(), "{} was not built", exe.display());
     });
 }
