@@ -10,9 +10,17 @@ scaling and shifting; the original is kept as one of the 8). `--seed` fixes the 
 `--threads` > 1 may differ in the last bits). `--fraction` trains on a class-stratified
 share of the training split (the paper's sample-efficiency table).
 
-Writes the state_dict and its metadata (mode, width, ...) to --out; export.py makes the
-ONNX file tines loads.
+Model selection: `--val-fraction` (default 0.15) holds a class-stratified share of the
+training split out as a validation set; the epoch with the best validation accuracy is kept
+(ties: the earlier one), not the last one, and is written to --out each time it improves,
+so a run stopped early leaves its best epoch so far on disk. The test split is never used
+for the choice, so its accuracy stays an honest held-out figure. `--val-fraction 0` keeps
+the last epoch (the earlier behaviour).
+
+Writes the state_dict and its metadata (mode, width, best_epoch, per-epoch validation
+accuracies, ...) to --out and --out.json; export.py makes the ONNX file tines loads.
 """
+import copy
 import argparse
 import json
 import os
@@ -39,6 +47,7 @@ def parse(argv=None):
     p.add_argument("--weight-decay", type=float, default=1e-4)
     p.add_argument("--aug", type=int, default=8, help="copies per record per epoch (1 = no augmentation)")
     p.add_argument("--fraction", type=float, default=1.0, help="share of the training split used")
+    p.add_argument("--val-fraction", type=float, default=0.15, help="share of the training split held out to choose the best epoch (0: keep the last epoch)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     p.add_argument("--device", default="cpu")
@@ -69,7 +78,30 @@ def accuracy(net, items, device, batch=32):
     return correct / max(1, len(items))
 
 
-def train(args, train_items=None, test_items=None):
+def split_validation(items, fraction, seed):
+    """Class-stratified (train, validation) split of `items`; validation keeps at least one
+    record of each class present while leaving at least one for training."""
+    if fraction <= 0.0:
+        return items, []
+    if fraction >= 1.0:
+        raise SystemExit(f"--val-fraction must be below 1 (got {fraction})")
+    rng = random.Random(seed + 7919)
+    train, val = [], []
+    for c in sorted({x[2] for x in items}):
+        group = [x for x in items if x[2] == c]
+        rng.shuffle(group)
+        k = min(len(group) - 1, max(1, int(round(fraction * len(group)))))
+        val += group[:k]
+        train += group[k:]
+    return train, val
+
+
+def better(acc, best):
+    """Strictly better: ties keep the earlier (less trained) epoch."""
+    return best is None or acc > best
+
+
+def train(args, train_items=None, test_items=None, on_improve=None):
     import torch
 
     if args.threads:
@@ -81,6 +113,7 @@ def train(args, train_items=None, test_items=None):
         test_items = ds.load_split(args.data, "test")
     if not train_items:
         raise SystemExit(f"no training records in {args.data}")
+    train_items, val_items = split_validation(train_items, args.val_fraction, args.seed)
     net = M.HapticVisualNet(args.mode, args.width).to(args.device)
     data = ds.TorchDataset(train_items, copies=max(1, args.aug), augment=args.aug > 1, seed=args.seed)
     g = torch.Generator().manual_seed(args.seed)
@@ -89,7 +122,9 @@ def train(args, train_items=None, test_items=None):
     loss_fn = torch.nn.CrossEntropyLoss()
     counts = [sum(1 for x in train_items if x[2] == c) for c in range(2)]
     if not args.quiet:
-        print(f"{args.mode} width {args.width}: {len(train_items)} training records (vertical {counts[0]}, angled {counts[1]}) x{data.copies}, {len(test_items)} test; {M.size_mb(net):.1f} MB", flush=True)
+        print(f"{args.mode} width {args.width}: {len(train_items)} training records (vertical {counts[0]}, angled {counts[1]}) x{data.copies}, {len(val_items)} validation, {len(test_items)} test; {M.size_mb(net):.1f} MB", flush=True)
+    meta = {"mode": args.mode, "width": args.width, "epochs": args.epochs, "aug": args.aug, "fraction": args.fraction, "seed": args.seed, "train_records": len(train_items), "val_records": len(val_items), "val_fraction": args.val_fraction, "data": os.path.abspath(args.data)}
+    best_acc, best_state, val_history = None, None, []
     for epoch in range(args.epochs):
         data.epoch = epoch
         net.train()
@@ -102,16 +137,33 @@ def train(args, train_items=None, test_items=None):
             opt.step()
             total += loss.item() * len(y)
             n += len(y)
+        line = f"epoch {epoch + 1:2d}/{args.epochs}: loss {total / n:.4f}"
+        if val_items:
+            acc = accuracy(net, val_items, args.device)
+            val_history.append(round(acc, 4))
+            line += f", validation accuracy {acc:.3f}"
+            if better(acc, best_acc):
+                best_acc, best_state = acc, copy.deepcopy(net.state_dict())
+                meta.update(best_epoch=epoch + 1, best_val_accuracy=round(acc, 4))
+                line += " (best so far)"
+        else:
+            meta.update(best_epoch=epoch + 1, best_val_accuracy=None)
+        meta.update(epochs_run=epoch + 1, val_accuracy_per_epoch=val_history)
         if not args.quiet:
-            acc = accuracy(net, test_items, args.device) if test_items else float("nan")
-            print(f"epoch {epoch + 1:2d}/{args.epochs}: loss {total / n:.4f}, test accuracy {acc:.3f} ({time.time() - t0:.0f} s)", flush=True)
-    meta = {"mode": args.mode, "width": args.width, "epochs": args.epochs, "aug": args.aug, "fraction": args.fraction, "seed": args.seed, "train_records": len(train_items), "data": os.path.abspath(args.data)}
+            if test_items:
+                line += f", test accuracy {accuracy(net, test_items, args.device):.3f}"
+            print(f"{line} ({time.time() - t0:.0f} s)", flush=True)
+        if on_improve is not None and meta["best_epoch"] == epoch + 1:
+            on_improve(net, meta)
+    if best_state is not None:
+        net.load_state_dict(best_state)
     return net, meta
 
 
 def save(net, meta, path):
     import torch
 
+    net = copy.deepcopy(net).cpu()
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     torch.save({"state_dict": net.state_dict(), "meta": meta}, path)
     with open(path + ".json", "w") as f:
@@ -120,8 +172,9 @@ def save(net, meta, path):
 
 def main(argv=None):
     args = parse(argv)
-    net, meta = train(args)
-    save(net.cpu(), meta, args.out)
+    # The best epoch so far goes to disk at once: a run stopped early keeps it.
+    net, meta = train(args, on_improve=lambda n, m: save(n, m, args.out))
+    save(net, meta, args.out)
     print(f"wrote {args.out}")
 
 

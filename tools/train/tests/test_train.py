@@ -131,3 +131,47 @@ def test_convert_public_layout_checkpoint(tmp_path):
     # haptic-only checkpoints are recognised from the head's size.
     h = M.HapticVisualNet("haptic")
     assert convert.convert_state_dict(h.state_dict()).mode == "haptic"
+
+
+def test_validation_split_is_stratified_and_disjoint():
+    items = [(None, None, c) for c in [0] * 20 + [1] * 10]
+    for k, x in enumerate(items):
+        items[k] = (k, None, x[2])
+    tr, val = train.split_validation(items, 0.2, seed=3)
+    assert sorted(x[0] for x in tr + val) == list(range(30)), "nothing lost, nothing doubled"
+    assert [x[2] for x in val].count(0) == 4 and [x[2] for x in val].count(1) == 2
+    assert train.split_validation(items, 0.2, seed=3) == (tr, val), "--seed fixes the split"
+    assert train.split_validation(items, 0.0, seed=3) == (items, [])
+    # A class with one record stays in training.
+    tr1, val1 = train.split_validation(items[:20] + items[20:21], 0.5, seed=0)
+    assert [x[2] for x in tr1].count(1) == 1 and [x[2] for x in val1].count(1) == 0
+    with pytest.raises(SystemExit):
+        train.split_validation(items, 1.0, seed=0)
+
+
+def test_keeps_the_best_epoch_not_the_last(tmp_path, monkeypatch):
+    """Validation accuracies 0.5, 0.9, 0.7, 0.9: epoch 2 is kept (ties keep the earlier),
+    its weights are the ones returned and on disk, and the .json names it."""
+    root = write_dataset(str(tmp_path / "ds"), n_train=20)
+    out = str(tmp_path / "m.pth")
+    args = train.parse(["--data", root, "--out", out, "--mode", "haptic", "--width", "4", "--epochs", "4", "--aug", "1", "--lr", "3e-3", "--quiet", "--threads", "1", "--val-fraction", "0.2"])
+    scripted = iter([0.5, 0.9, 0.7, 0.9])
+    snapshots = []
+    real_accuracy = train.accuracy
+
+    def fake_accuracy(net, items, device, batch=32):
+        if len(items) == 4:  # the validation set (2 of each class)
+            snapshots.append({k: v.clone() for k, v in net.state_dict().items()})
+            return next(scripted)
+        return real_accuracy(net, items, device, batch)
+
+    monkeypatch.setattr(train, "accuracy", fake_accuracy)
+    train.main(["--data", root, "--out", out, "--mode", "haptic", "--width", "4", "--epochs", "4", "--aug", "1", "--lr", "3e-3", "--quiet", "--threads", "1", "--val-fraction", "0.2"])
+    assert len(snapshots) == 4 and args.val_fraction == 0.2
+    meta = json.load(open(out + ".json"))
+    assert meta["best_epoch"] == 2 and meta["best_val_accuracy"] == 0.9 and meta["epochs_run"] == 4
+    assert meta["val_accuracy_per_epoch"] == [0.5, 0.9, 0.7, 0.9] and meta["val_records"] == 4
+    saved = torch.load(out, weights_only=False)["state_dict"]
+    for k, v in saved.items():
+        assert torch.equal(v, snapshots[1][k]), k
+    assert any(not torch.equal(snapshots[1][k], snapshots[3][k]) for k in saved), "the last epoch differs"
