@@ -6,8 +6,9 @@
 #    → .tines/datasets/sim_train (collect.sh).
 # 2. SPANet trials: trees/collect_spanet.yaml on train_a/train_b, seeds 0..SPANET_LAST
 #    → .tines/datasets/sim_spanet (collect_spanet.sh).
-# 3. Trains HapticVisualNet, haptic-only, vision-only (width 16, 5 epochs, x2 augmentation)
-#    side by side once (1) is done, and SPANet (width 16, 8 epochs) once (2) is, niced, one
+# 3. Trains HapticVisualNet and vision-only (width 16, 6 epochs, x1 augmentation, best
+#    epoch on a 15% validation share of the training split) and haptic-only (5 epochs, x2,
+#    last epoch: the shipped one) side by side once (1) is done, and SPANet (width 16, 8 epochs) once (2) is, niced, one
 #    thread each; exports each to models/ with the ONNX-PyTorch parity check; evaluates on
 #    the held-out splits.
 # Both datasets must not exist yet (move old ones away): recordings of different worlds
@@ -27,11 +28,12 @@ for d in .tines/datasets/sim_train .tines/datasets/sim_spanet; do
 done
 [ -x target/release/tines ] || { echo "build first: cargo build --release -p tines -p tines-sim -p tines-skills -p tines-learned" >&2; exit 1; }
 mkdir -p .tines/train/logs
-common="--data .tines/datasets/sim_train --width 16 --epochs 5 --aug 2 --seed 0 --threads 1"
+common="--data .tines/datasets/sim_train --width 16 --seed 0 --threads 1"
+declare -A budget=([both]="--epochs 6 --aug 1" [vision]="--epochs 6 --aug 1" [haptic]="--epochs 5 --aug 2 --val-fraction 0")
 hvn() {
   TINES_BIN=target/release/tines nice tools/train/collect.sh 0 "$hvn_last" > .tines/train/logs/collect_hvn.log 2>&1
   for mode in both haptic vision; do
-    nice "$py" tools/train/train.py $common --mode "$mode" --out ".tines/train/hvn_$mode.pth" > ".tines/train/logs/train_$mode.log" 2>&1 &
+    nice "$py" tools/train/train.py $common ${budget[$mode]} --mode "$mode" --out ".tines/train/hvn_$mode.pth" > ".tines/train/logs/train_$mode.log" 2>&1 &
   done
   wait
 }
