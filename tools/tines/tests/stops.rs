@@ -224,7 +224,9 @@ fn both_trace_files_parse_after_kill_9_at_random_moments() {
             events += v["traceEvents"].as_array().unwrap().len();
         }
         if let Ok(text) = std::fs::read_to_string(&json) {
-            for l in text.lines() {
+            // Complete lines only: see trace_files_are_absent_or_complete_after_kill_9_while_starting.
+            let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+            for l in complete.lines() {
                 serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| {
                     panic!("json trace line after kill -9 at {wait:?} does not parse: {e}: {l}")
                 });
@@ -467,7 +469,11 @@ fn trace_files_are_absent_or_complete_after_kill_9_while_starting() {
             assert!(v["traceEvents"].is_array());
         }
         if let Ok(text) = std::fs::read_to_string(&json) {
-            for l in text.lines() {
+            // Every complete (newline-terminated) line parses. A kill arriving inside a
+            // write may leave an unterminated fragment at the very end (Linux stops copying
+            // a write at a page boundary once the writer is killed); readers drop it.
+            let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+            for l in complete.lines() {
                 serde_json::from_str::<serde_json::Value>(l)
                     .unwrap_or_else(|e| panic!("json trace line: {e}: {l}"));
             }
