@@ -80,7 +80,11 @@ pub fn collect(dir: &Path, results: &[JobResult]) -> ReportData {
         tables: Tables::of(results),
         ..Default::default()
     };
-    for r in results {
+    // In job-id order, not the order the jobs finished in (results.jsonl is
+    // appended as workers finish), so the report's data is the same on every run.
+    let mut in_job_order: Vec<&JobResult> = results.iter().collect();
+    in_job_order.sort_by(|a, b| a.job.cmp(&b.job));
+    for r in in_job_order {
         let jd = dir.join(&r.dir);
         let Some(ts) = job_summary(&jd) else { continue };
         d.jobs_with_trace += 1;
