@@ -16,8 +16,9 @@ fn root() -> PathBuf {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-collect-test-{}", std::process::id()))
+    // Under target/ with a fixed name: the next run replaces it, nothing piles up in /tmp.
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("collect-test")
         .join(name);
     let _ = std::fs::remove_dir_all(&d);
     d

@@ -178,8 +178,9 @@ fn tree_bytes(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-kill-test-{}", std::process::id()))
+    // Under target/ with a fixed name: the next run replaces it, nothing piles up in /tmp.
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("kill-test")
         .join(name);
     let _ = std::fs::remove_dir_all(&d);
     d

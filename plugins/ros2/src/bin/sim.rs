@@ -4,7 +4,7 @@
 //!                  [--seed N] [--items K] [--domain-id N] [--camera-hz 10]
 //!
 //! then, in another shell: `tines run trees/hapticvis.yaml --config config/ros2.yaml`.
-//! Ctrl-C stops it and prints `items acquired / total attempts`.
+//! Ctrl-C, SIGTERM or SIGHUP stops it and prints `items acquired / total attempts`.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
