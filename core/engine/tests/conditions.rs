@@ -8,40 +8,36 @@ mod common;
 use common::*;
 use tines_engine::{Status, Value};
 
-#[test]
-fn precondition_decorator_picks_children_by_script() {
+/// Ticks of `a`, `b`, `c` behind Preconditions on `A==B` (else FAILURE), `A==C` (else
+/// SUCCESS) and `A!=C` (else FAILURE), after `script` set A, B and C; the tree succeeds.
+fn preconditions_after(script: &str) -> (usize, usize, usize) {
     let h = Harness::new();
-    let mut t = h.load(
+    let mut t = h.load(&format!(
         r#"
 trees:
   main:
     Sequence:
-      - Script: { code: "A:=1; B:=1; C:=3" }
-      - Precondition: { if: "A==B", else: FAILURE, Count: { id: a } }
-      - Precondition: { if: "A==C", else: SUCCESS, Count: { id: b } }
-      - Precondition: { if: "A!=C", else: FAILURE, Count: { id: c } }
-"#,
-    );
+      - Script: {{ code: "{script}" }}
+      - Precondition: {{ if: "A==B", else: FAILURE, Count: {{ id: a }} }}
+      - Precondition: {{ if: "A==C", else: SUCCESS, Count: {{ id: b }} }}
+      - Precondition: {{ if: "A!=C", else: FAILURE, Count: {{ id: c }} }}
+"#
+    ));
     assert_eq!(t.run(), Status::Success);
-    assert_eq!((h.ticks("a"), h.ticks("b"), h.ticks("c")), (1, 0, 1));
+    (h.ticks("a"), h.ticks("b"), h.ticks("c"))
+}
+
+#[test]
+fn precondition_decorator_picks_children_by_script() {
+    assert_eq!(preconditions_after("A:=1; B:=1; C:=3"), (1, 0, 1));
 }
 
 #[test]
 fn reals_compare_equal_within_epsilon() {
-    let h = Harness::new();
-    let mut t = h.load(
-        r#"
-trees:
-  main:
-    Sequence:
-      - Script: { code: " A:=1.1; B:=(1.0+0.1); C:= 2.0 " }
-      - Precondition: { if: "A==B", else: FAILURE, Count: { id: a } }
-      - Precondition: { if: "A==C", else: SUCCESS, Count: { id: b } }
-      - Precondition: { if: "A!=C", else: FAILURE, Count: { id: c } }
-"#,
+    assert_eq!(
+        preconditions_after(" A:=1.1; B:=(1.0+0.1); C:= 2.0 "),
+        (1, 0, 1)
     );
-    assert_eq!(t.run(), Status::Success);
-    assert_eq!((h.ticks("a"), h.ticks("b"), h.ticks("c")), (1, 0, 1));
 }
 
 #[test]
@@ -349,9 +345,7 @@ trees:
 fn an_enum_passes_through_a_subtree_remap() {
     // gtest_enums SubtreeRemapping: a literal enum name remapped into a subtree is
     // assigned to an int entry by name.
-    let mut h = Harness::new();
-    h.reg.register_enum("NO_FAULT", 0).unwrap();
-    h.reg.register_enum("LOW_BATTERY", 1).unwrap();
+    let h = Harness::with_enums(&[("NO_FAULT", 0), ("LOW_BATTERY", 1)]);
     let mut t = h.load(
         r#"
 main: MainTree
@@ -378,9 +372,7 @@ trees:
 #[test]
 fn enums_feed_ports_and_skip_conditions_in_a_reactive_sequence() {
     // script_parser_test Enums_Issue_523.
-    let mut h = Harness::new();
-    h.reg.register_enum("BATT", 1).unwrap();
-    h.reg.register_enum("CONTROLLER", 2).unwrap();
+    let h = Harness::with_enums(&[("BATT", 1), ("CONTROLLER", 2)]);
     let mut t = h.load(
         r#"
 trees:
@@ -474,7 +466,7 @@ fn a_failing_condition_script_fails_the_node() {
 #[test]
 fn condition_port_errors_point_into_the_script() {
     let h = Harness::new();
-    let cases = [
+    h.assert_load_errors(&[
         (
             "trees:\n  main:\n    Count: { id: a, _skipIf: \"x ==\" }\n",
             3,
@@ -499,16 +491,7 @@ fn condition_port_errors_point_into_the_script() {
             21,
             "did you mean `_skipIf`?",
         ),
-    ];
-    let mut wrong = vec![];
-    for (yaml, line, col, words) in cases {
-        let e = h.try_load(yaml).err().expect("refused");
-        let d = &e.diagnostics[0];
-        if !(d.line == line && d.col == col && d.message.contains(words)) {
-            wrong.push(format!("{yaml}expected {line}:{col} `{words}`, got {d}"));
-        }
-    }
-    assert!(wrong.is_empty(), "{}", wrong.join("\n\n"));
+    ]);
 }
 
 #[test]

@@ -60,11 +60,7 @@ trees:
 #[test]
 fn enums_registered_by_name() {
     // BT.CPP's EnumsXML: THE_ANSWER and a Color enum registered with the factory.
-    let mut h = Harness::new();
-    h.reg.register_enum("THE_ANSWER", 42).unwrap();
-    for (n, v) in [("RED", 1), ("BLUE", 3), ("GREEN", 5)] {
-        h.reg.register_enum(n, v).unwrap();
-    }
+    let mut h = Harness::with_enums(&[("THE_ANSWER", 42), ("RED", 1), ("BLUE", 3), ("GREEN", 5)]);
     let mut t = h.load(
         r#"
 trees:
@@ -88,10 +84,7 @@ trees:
 #[test]
 fn an_enum_name_in_an_int_port() {
     // BT.CPP's StrintToEnum: `color="Blue"`, `color="2"`, `color="{my_color}"`.
-    let mut h = Harness::new();
-    for (n, v) in [("Red", 0), ("Blue", 1), ("Green", 2)] {
-        h.reg.register_enum(n, v).unwrap();
-    }
+    let h = Harness::with_enums(&[("Red", 0), ("Blue", 1), ("Green", 2)]);
     let mut t = h.load(
         r#"
 trees:
@@ -131,10 +124,7 @@ fn reading_an_entry_nothing_wrote_fails_when_it_runs() {
     let h = Harness::new();
     let mut t = h.load("trees:\n  main:\n    ScriptCondition: { code: \"foo > 1\" }\n");
     assert_eq!(t.tick(), Status::Failure);
-    t.tree
-        .blackboard_mut()
-        .set_by_name("foo", Value::Int(2))
-        .unwrap();
+    t.set("foo", Value::Int(2));
     assert_eq!(t.tick(), Status::Success);
 }
 
@@ -198,19 +188,7 @@ fn load_errors_point_into_the_script() {
             "entry `f` holds a real",
         ),
     ];
-    let mut wrong = vec![];
-    for (yaml, line, col, words) in cases {
-        let e = match h.try_load(yaml) {
-            Ok(_) => panic!("loaded:\n{yaml}"),
-            Err(e) => e,
-        };
-        let d = &e.diagnostics[0];
-        if !(d.line == *line && d.col == *col && d.message.contains(words)) {
-            wrong.push(format!("{yaml}expected {line}:{col} `{words}`, got {d}"));
-        }
-        assert!(d.file.ends_with("tree.yaml"), "{d}");
-    }
-    assert!(wrong.is_empty(), "{}", wrong.join("\n\n"));
+    h.assert_load_errors(cases);
 }
 
 #[test]
@@ -320,8 +298,7 @@ fn the_format_reference_example_runs() {
         .lines()
         .map(|l| format!("      {l}\n"))
         .collect();
-    let mut h = Harness::new();
-    h.reg.register_enum("DONE", 7).unwrap();
+    let h = Harness::with_enums(&[("DONE", 7)]);
     let yaml = format!(
         "trees:\n  main:\n    Sequence:\n      - Script: {{ code: \"state := 0\" }}\n{items}"
     );
@@ -336,10 +313,7 @@ fn the_format_reference_example_runs() {
 #[test]
 fn a_switch_on_an_enum_a_script_set() {
     // gtest_enums SwitchNodeWithEnum.
-    let mut h = Harness::new();
-    for (n, v) in [("Red", 0), ("Blue", 1), ("Green", 2), ("Undefined", 3)] {
-        h.reg.register_enum(n, v).unwrap();
-    }
+    let h = Harness::with_enums(&[("Red", 0), ("Blue", 1), ("Green", 2), ("Undefined", 3)]);
     let mut t = h.load(
         r#"
 trees:

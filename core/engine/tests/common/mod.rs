@@ -9,13 +9,22 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use tines_engine::{
-    LoadError, Loaded, Node, NodeInit, NodeKind, NodeSpec, PortSpec, Registry, Status, TickCtx,
-    Tree, TreeSource, Value, ValueType,
+    LoadError, Loaded, Node, NodeKind, NodeSpec, PortSpec, Registry, Status, TickCtx, Tree,
+    TreeSource, Value, ValueType,
 };
+
+mod leaves;
+use leaves::{id_of, leaf, register_async_and_emit, Events};
 
 /// Counts of what the test leaves did, by id: `tick:ID`, `halt:ID`.
 #[derive(Default)]
 pub struct Log(Mutex<HashMap<String, usize>>);
+
+impl Events for Log {
+    fn event(&self, what: &str, id: &str) {
+        self.bump(what, id);
+    }
+}
 
 impl Log {
     fn bump(&self, what: &str, id: &str) {
@@ -40,7 +49,8 @@ impl Log {
 /// A registry with the built-ins and these test leaves:
 /// - `Count { id, result }`: counts its ticks, returns `result` (default SUCCESS).
 /// - `KeepRunning { id }`: RUNNING forever; counts ticks and halts.
-/// - `Async { id, ticks }`: RUNNING `ticks` times, then SUCCESS; counts ticks and halts.
+/// - `Async { id, ticks, result }`: RUNNING `ticks` times (forever when negative), then
+///   `result` (default SUCCESS); counts ticks and halts.
 /// - `Emit { value, out }`: writes the float `value` to `out`.
 /// - `SetBool { out }`: writes true to the bool `out`.
 /// - `Expect { value, got }`: succeeds when the two ints are equal.
@@ -98,13 +108,6 @@ impl Run {
     }
 }
 
-fn id_of(init: &NodeInit) -> String {
-    init.literal(0)
-        .and_then(|v| v.as_str())
-        .unwrap_or_default()
-        .to_string()
-}
-
 struct Count {
     id: String,
     log: Arc<Log>,
@@ -121,41 +124,6 @@ impl Node for Count {
     }
     fn halt(&mut self, _: &mut TickCtx<'_>) {
         self.log.bump("halt", &self.id);
-    }
-}
-
-struct AsyncNode {
-    id: String,
-    log: Arc<Log>,
-    done: i64,
-}
-
-impl Node for AsyncNode {
-    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
-        self.log.bump("tick", &self.id);
-        let ticks = ctx.int(1).unwrap_or(1);
-        if ticks < 0 || self.done < ticks {
-            self.done += 1;
-            return Status::Running;
-        }
-        self.done = 0;
-        Status::Success
-    }
-    fn halt(&mut self, _: &mut TickCtx<'_>) {
-        self.done = 0;
-        self.log.bump("halt", &self.id);
-    }
-}
-
-struct Emit;
-
-impl Node for Emit {
-    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
-        let v = ctx.f64(0).unwrap_or(0.0);
-        match ctx.set(1, Value::Float(v)) {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(e),
-        }
     }
 }
 
@@ -215,94 +183,45 @@ impl Harness {
     pub fn new() -> Self {
         let log = Arc::new(Log::default());
         let mut reg = Registry::with_builtins();
-        let id = || PortSpec::input("id", ValueType::String, "counter key");
-        let counting = |log: &Arc<Log>| {
+        // `Count` and `KeepRunning` differ only in their default result.
+        for (name, doc, result) in [
+            ("Count", "counts ticks", "SUCCESS"),
+            ("KeepRunning", "RUNNING forever", "RUNNING"),
+        ] {
             let log = log.clone();
-            Arc::new(move |init: &NodeInit| {
-                Ok(Box::new(Count {
-                    id: id_of(init),
-                    log: log.clone(),
-                }) as Box<dyn Node>)
-            })
-        };
-        reg.register_leaf(
-            NodeSpec::new(
-                "Count",
-                NodeKind::Action,
-                "counts ticks",
-                vec![
-                    id(),
-                    PortSpec::input("result", ValueType::String, "status")
-                        .with_default(Value::string("SUCCESS")),
-                ],
-            ),
-            counting(&log),
-            "tests",
-        )
-        .unwrap();
-        reg.register_leaf(
-            NodeSpec::new(
-                "KeepRunning",
-                NodeKind::Action,
-                "RUNNING forever",
-                vec![
-                    id(),
-                    PortSpec::input("result", ValueType::String, "status")
-                        .with_default(Value::string("RUNNING")),
-                ],
-            ),
-            counting(&log),
-            "tests",
-        )
-        .unwrap();
-        let l = log.clone();
-        reg.register_leaf(
-            NodeSpec::new(
-                "Async",
-                NodeKind::Action,
-                "RUNNING `ticks` times, then SUCCESS",
-                vec![
-                    id(),
-                    PortSpec::input("ticks", ValueType::Int, "ticks RUNNING")
-                        .with_default(Value::Int(1)),
-                ],
-            ),
-            Arc::new(move |init: &NodeInit| {
-                Ok(Box::new(AsyncNode {
-                    id: id_of(init),
-                    log: l.clone(),
-                    done: 0,
-                }) as Box<dyn Node>)
-            }),
-            "tests",
-        )
-        .unwrap();
-        reg.register_leaf(
-            NodeSpec::new(
-                "Emit",
-                NodeKind::Action,
-                "writes value to out",
-                vec![
-                    PortSpec::input("value", ValueType::Float, "what"),
-                    PortSpec::output("out", ValueType::Float, "where"),
-                ],
-            ),
-            Arc::new(|_: &NodeInit| Ok(Box::new(Emit) as Box<dyn Node>)),
-            "tests",
-        )
-        .unwrap();
-        reg.register_leaf(
+            leaf(
+                &mut reg,
+                NodeSpec::new(
+                    name,
+                    NodeKind::Action,
+                    doc,
+                    vec![
+                        PortSpec::input("id", ValueType::String, "counter key"),
+                        PortSpec::input("result", ValueType::String, "status")
+                            .with_default(Value::string(result)),
+                    ],
+                ),
+                move |init| {
+                    Box::new(Count {
+                        id: id_of(init),
+                        log: log.clone(),
+                    })
+                },
+            );
+        }
+        register_async_and_emit(&mut reg, &log);
+        leaf(
+            &mut reg,
             NodeSpec::new(
                 "SetBool",
                 NodeKind::Action,
                 "writes true to out",
                 vec![PortSpec::output("out", ValueType::Bool, "where")],
             ),
-            Arc::new(|_: &NodeInit| Ok(Box::new(SetBool) as Box<dyn Node>)),
-            "tests",
-        )
-        .unwrap();
-        reg.register_leaf(
+            |_| Box::new(SetBool),
+        );
+        leaf(
+            &mut reg,
             NodeSpec::new(
                 "Expect",
                 NodeKind::Condition,
@@ -312,22 +231,20 @@ impl Harness {
                     PortSpec::input("got", ValueType::Int, "actual"),
                 ],
             ),
-            Arc::new(|_: &NodeInit| Ok(Box::new(Expect) as Box<dyn Node>)),
-            "tests",
-        )
-        .unwrap();
-        reg.register_leaf(
+            |_| Box::new(Expect),
+        );
+        leaf(
+            &mut reg,
             NodeSpec::new(
                 "Check",
                 NodeKind::Condition,
                 "succeeds when ok",
                 vec![PortSpec::input("ok", ValueType::Bool, "the verdict")],
             ),
-            Arc::new(|_: &NodeInit| Ok(Box::new(Check) as Box<dyn Node>)),
-            "tests",
-        )
-        .unwrap();
-        reg.register_leaf(
+            |_| Box::new(Check),
+        );
+        leaf(
+            &mut reg,
             NodeSpec::new(
                 "CheckLevel",
                 NodeKind::Condition,
@@ -338,11 +255,18 @@ impl Harness {
                     PortSpec::output("low", ValueType::Bool, "low battery"),
                 ],
             ),
-            Arc::new(|_: &NodeInit| Ok(Box::new(CheckLevel) as Box<dyn Node>)),
-            "tests",
-        )
-        .unwrap();
+            |_| Box::new(CheckLevel),
+        );
         Harness { reg, log }
+    }
+
+    /// [`Self::new`] with these enum names registered.
+    pub fn with_enums(enums: &[(&str, i64)]) -> Self {
+        let mut h = Self::new();
+        for (name, value) in enums {
+            h.reg.register_enum(name, *value).unwrap();
+        }
+        h
     }
 
     pub fn ticks(&self, id: &str) -> usize {
@@ -363,6 +287,24 @@ impl Harness {
         let r = TreeSource::read(&p).compile(&self.reg);
         let _ = std::fs::remove_dir_all(&dir);
         r
+    }
+
+    /// Each case `(yaml, line, col, words)` is refused with a first diagnostic at that
+    /// line and column of tree.yaml whose message contains `words`; lists every miss.
+    pub fn assert_load_errors(&self, cases: &[(&str, u32, u32, &str)]) {
+        let mut wrong = vec![];
+        for &(yaml, line, col, words) in cases {
+            let e = match self.try_load(yaml) {
+                Ok(_) => panic!("loaded:\n{yaml}"),
+                Err(e) => e,
+            };
+            let d = &e.diagnostics[0];
+            if !(d.line == line && d.col == col && d.message.contains(words)) {
+                wrong.push(format!("{yaml}expected {line}:{col} `{words}`, got {d}"));
+            }
+            assert!(d.file.ends_with("tree.yaml"), "{d}");
+        }
+        assert!(wrong.is_empty(), "{}", wrong.join("\n\n"));
     }
 
     pub fn load(&self, yaml: &str) -> Run {
