@@ -1,16 +1,25 @@
 //! Shared helpers for the workspace tests: scripted leaves whose results a test sets
-//! between ticks, and a log of every tick and halt in the order they happened.
+//! between ticks, and a log of every tick and halt in the order they happened; scratch
+//! files; the plugins cargo built and the C test plugins compiled here; host sessions on
+//! a config text.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::process::Command;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use tines_engine::{
-    LoadError, Loaded, Node, NodeInit, NodeKind, NodeSpec, PortSpec, Registry, Status, TickCtx,
-    TreeSource, Value, ValueType,
+    LoadError, Loaded, Node, NodeKind, NodeSpec, PortSpec, Registry, Status, TickCtx, TreeSource,
+    ValueType,
 };
+use tines_host::{Session, SessionOptions};
+
+/// `Async` and `Emit`, the leaves the engine's own tests register too: one copy.
+#[path = "../core/engine/tests/common/leaves.rs"]
+mod leaves;
+use leaves::Events;
 
 /// What the scripted nodes do, and what they did.
 #[derive(Default)]
@@ -57,6 +66,12 @@ impl Script {
     }
 }
 
+impl leaves::Events for Script {
+    fn event(&self, what: &str, id: &str) {
+        self.record(format!("{what}:{id}"));
+    }
+}
+
 /// `Leaf { id }`: returns whatever the script says for `id`.
 struct Leaf {
     id: String,
@@ -65,55 +80,12 @@ struct Leaf {
 
 impl Node for Leaf {
     fn tick(&mut self, _: &mut TickCtx<'_>) -> Status {
-        self.script.record(format!("tick:{}", self.id));
+        self.script.event("tick", &self.id);
         self.script.result(&self.id)
     }
 
     fn halt(&mut self, _: &mut TickCtx<'_>) {
-        self.script.record(format!("halt:{}", self.id));
-    }
-}
-
-/// `Async { id, ticks, result }`: RUNNING for `ticks` ticks, then `result`; starts over
-/// when halted, as an asynchronous action does.
-struct Async {
-    id: String,
-    script: Arc<Script>,
-    done: i64,
-}
-
-impl Node for Async {
-    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
-        self.script.record(format!("tick:{}", self.id));
-        let ticks = ctx.int(1).unwrap_or(1);
-        if self.done < ticks {
-            self.done += 1;
-            return Status::Running;
-        }
-        self.done = 0;
-        if ctx.str(2).unwrap_or("SUCCESS") == "FAILURE" {
-            Status::Failure
-        } else {
-            Status::Success
-        }
-    }
-
-    fn halt(&mut self, _: &mut TickCtx<'_>) {
-        self.done = 0;
-        self.script.record(format!("halt:{}", self.id));
-    }
-}
-
-/// `Probe { out }`: writes a float (as a perception node would).
-struct Emit;
-
-impl Node for Emit {
-    fn tick(&mut self, ctx: &mut TickCtx<'_>) -> Status {
-        let v = ctx.f64(0).unwrap_or(0.0);
-        match ctx.set(1, Value::Float(v)) {
-            Ok(()) => Status::Success,
-            Err(e) => ctx.fail(e),
-        }
+        self.script.event("halt", &self.id);
     }
 }
 
@@ -122,71 +94,23 @@ pub fn registry(script: &Arc<Script>) -> Registry {
     let mut r = Registry::with_builtins();
     for (name, kind) in [("Leaf", NodeKind::Action), ("Cond", NodeKind::Condition)] {
         let s = script.clone();
-        r.register_leaf(
+        leaves::leaf(
+            &mut r,
             NodeSpec::new(
                 name,
                 kind,
                 "scripted test leaf",
                 vec![PortSpec::input("id", ValueType::String, "script key")],
             ),
-            Arc::new(move |init: &NodeInit| {
-                let id = init
-                    .literal(0)
-                    .and_then(|v| v.as_str())
-                    .unwrap_or_default()
-                    .to_string();
-                Ok(Box::new(Leaf {
-                    id,
+            move |init| {
+                Box::new(Leaf {
+                    id: leaves::id_of(init),
                     script: s.clone(),
-                }) as Box<dyn Node>)
-            }),
-            "tests",
-        )
-        .unwrap();
+                })
+            },
+        );
     }
-    let s = script.clone();
-    r.register_leaf(
-        NodeSpec::new(
-            "Async",
-            NodeKind::Action,
-            "RUNNING for `ticks` ticks, then `result`",
-            vec![
-                PortSpec::input("id", ValueType::String, "script key"),
-                PortSpec::input("ticks", ValueType::Int, "ticks spent RUNNING")
-                    .with_default(Value::Int(1)),
-                PortSpec::input("result", ValueType::String, "final status")
-                    .with_default(Value::string("SUCCESS")),
-            ],
-        ),
-        Arc::new(move |init: &NodeInit| {
-            let id = init
-                .literal(0)
-                .and_then(|v| v.as_str())
-                .unwrap_or_default()
-                .to_string();
-            Ok(Box::new(Async {
-                id,
-                script: s.clone(),
-                done: 0,
-            }) as Box<dyn Node>)
-        }),
-        "tests",
-    )
-    .unwrap();
-    r.register_leaf(
-        NodeSpec::new(
-            "Emit",
-            NodeKind::Action,
-            "writes `value` to `out`",
-            vec![
-                PortSpec::input("value", ValueType::Float, "what to write"),
-                PortSpec::output("out", ValueType::Float, "where"),
-            ],
-        ),
-        Arc::new(|_: &NodeInit| Ok(Box::new(Emit) as Box<dyn Node>)),
-        "tests",
-    )
-    .unwrap();
+    leaves::register_async_and_emit(&mut r, script);
     r
 }
 
@@ -257,6 +181,106 @@ impl Ticker {
     }
 }
 
+/// Compiles the C plugin `tests/plugins/c/<source>` with `-D` switches into a scratch
+/// directory as `file_name`. With `warnings_are_errors` false, a fault switch may leave
+/// the part it replaces unused.
+pub fn c_plugin(
+    source: &str,
+    defines: &[&str],
+    file_name: &str,
+    warnings_are_errors: bool,
+) -> PathBuf {
+    let out = scratch_dir("cplugin").join(file_name);
+    let src = workspace_root().join("tests/plugins/c").join(source);
+    let mut c = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()));
+    c.args(["-std=c11", "-Wall", "-Wextra", "-shared", "-fPIC", "-O1"])
+        .arg("-I")
+        .arg(tines_abi::HEADER_DIR);
+    if warnings_are_errors {
+        c.arg("-Werror");
+    } else if !defines.is_empty() {
+        c.args(["-Wno-unused-function", "-Wno-unused-const-variable"]);
+    }
+    for d in defines {
+        c.arg(format!("-D{d}"));
+    }
+    let st = c
+        .arg(&src)
+        .arg("-o")
+        .arg(&out)
+        .status()
+        .expect("a C compiler (cc) on PATH");
+    assert!(st.success(), "{source} compiles with {defines:?}");
+    out
+}
+
+/// The directory the test executable is in, where cargo puts the plugins it built too.
+pub fn build_dir() -> PathBuf {
+    std::env::current_exe()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+/// `lib<stem>.so`, a plugin cargo built as a dependency of this crate, beside the test's
+/// executable or one level up.
+pub fn built_plugin(stem: &str) -> PathBuf {
+    let deps = build_dir();
+    let name = format!(
+        "{}{stem}{}",
+        std::env::consts::DLL_PREFIX,
+        std::env::consts::DLL_SUFFIX
+    );
+    [deps.as_path(), deps.parent().unwrap()]
+        .iter()
+        .map(|d| d.join(&name))
+        .find(|p| p.exists())
+        .unwrap_or_else(|| panic!("{name} not found in or above {}", deps.display()))
+}
+
+/// A host session on the config text `config` (written to a scratch config.yaml).
+pub fn open_config(config: &str) -> Result<Session, String> {
+    let p = write_files("cfg", &[("config.yaml", config.as_bytes())]);
+    Session::open(
+        &SessionOptions {
+            config: Some(p),
+            ..Default::default()
+        },
+        None,
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// The folder with the workspace's Cargo.lock, above the crate whose tests include this
+/// file (core/host's tests include it too).
 pub fn workspace_root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().unwrap()
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .find(|d| d.join("Cargo.lock").is_file())
+        .expect("the workspace's Cargo.lock above this crate")
+}
+
+/// Ticks `l` every 50 ms of tree time, napping `nap` of wall time between ticks, at most
+/// 10 times: a Timeout over the test plugin's `Slow` fires, so the tree fails and `Slow`
+/// was halted once.
+pub fn assert_timeout_halts_slow(s: &Session, l: &mut Loaded, nap: Duration) {
+    let mut t = Duration::ZERO;
+    let mut status = Status::Running;
+    for _ in 0..10 {
+        status = s.tick(&mut l.tree, t);
+        if status != Status::Running {
+            break;
+        }
+        t += Duration::from_millis(50);
+        std::thread::sleep(nap);
+    }
+    assert_eq!(status, Status::Failure, "the Timeout fired");
+    let slow = l
+        .tree
+        .node_stats()
+        .find(|(_, ty, _)| *ty == "Slow")
+        .unwrap()
+        .2;
+    assert_eq!(slow.halted, 1);
 }

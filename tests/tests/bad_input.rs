@@ -605,11 +605,7 @@ fn config_errors(text: &str, overrides: &[(&str, &str)]) -> Vec<String> {
             &root.join("config/plates/plate1.yaml").display().to_string(),
         );
     let cfg = write_files("cfg", &[("c.yaml", text.as_bytes())]);
-    let exe_dir = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf();
+    let exe_dir = tines_tests::build_dir();
     let opts = tines_host::SessionOptions {
         config: Some(cfg.clone()),
         plugin_path: vec![exe_dir],
@@ -800,11 +796,7 @@ fn checks_open_no_service() {
         );
     let cfg = d.join("c.yaml");
     std::fs::write(&cfg, text).unwrap();
-    let exe_dir = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf();
+    let exe_dir = tines_tests::build_dir();
     let opts = tines_host::SessionOptions {
         config: Some(cfg),
         plugin_path: vec![exe_dir],

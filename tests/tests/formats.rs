@@ -11,24 +11,16 @@ use tines_engine::{Registry, Status, TreeSource};
 use tines_formats::{groot, schema, xml_in, xml_out, yaml_to_json};
 use tines_host::{Session, SessionOptions};
 
-fn build_dir() -> PathBuf {
-    std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
 /// The registry a user gets with the simulated world's config: built-ins and every
 /// plugin the shipped trees use.
 fn full_registry() -> Registry {
     let root = tines_tests::workspace_root();
     let opts = SessionOptions {
         config: Some(root.join("config/sim.yaml")),
-        plugin_path: vec![build_dir()],
+        plugin_path: vec![tines_tests::build_dir()],
         extra_plugins: ["skills", "learned", "sim"]
             .iter()
-            .map(|n| build_dir().join(format!("libtines_{n}.so")))
+            .map(|n| tines_tests::build_dir().join(format!("libtines_{n}.so")))
             .collect(),
         ..Default::default()
     };

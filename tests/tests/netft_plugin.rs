@@ -2,27 +2,12 @@
 //! of another plugin reads it through the ForceTorque interface, and a stalled stream
 //! makes that node fail instead of trusting stale data.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use tines_engine::{Status, TreeSource};
 use tines_host::{Session, SessionOptions};
 use tines_netft::fake::{FakeConfig, FakeNetFt};
 use tines_tests::write_files;
-
-fn lib(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let file = format!(
-        "{}{name}{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    let dir = exe.parent().unwrap();
-    [dir.join(&file), dir.parent().unwrap().join(&file)]
-        .into_iter()
-        .find(|p| p.exists())
-        .unwrap_or_else(|| panic!("{file} is built"))
-}
 
 #[test]
 fn probe_style_node_reads_the_fake_net_ft_and_fails_on_a_stall() {
@@ -34,8 +19,8 @@ fn probe_style_node_reads_the_fake_net_ft_and_fails_on_a_stall() {
     );
     let cfg = format!(
         "plugins:\n  - {:?}\n  - {:?}\nservices:\n  ft:\n    type: NetFt\n    config: {{ address: \"{}\", stall_timeout: \"100ms\" }}\n",
-        lib("tines_netft").display().to_string(),
-        lib("tines_test_plugin").display().to_string(),
+        tines_tests::built_plugin("tines_netft").display().to_string(),
+        tines_tests::built_plugin("tines_test_plugin").display().to_string(),
         fake.addr()
     );
     let cfg = write_files("netft", &[("netft.yaml", cfg.as_bytes())]);

@@ -2,7 +2,6 @@
 //! driver with the fake sensor as its force/torque source. The robot and cameras come
 //! from the simulated world; only the `ft` service is swapped, by config.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use tines_engine::run::{RunOptions, RunOutcome};
@@ -81,11 +80,7 @@ fn probe_runs_unchanged_against_the_fake_net_ft() {
         "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - Detect: {items: \"{items}\", first: \"{item}\"}\n      - SkeweringPose: {item: \"{item}\", pose: \"{pose}\"}\n      - MoveTo: {pose: \"{pose}\", height: 0.012}\n      - Probe: {pose: \"{pose}\", speed: 0.02, force_window: \"{forces}\", peak_force: \"{peak}\"}\n      - Log: {message: \"force window\", value: \"{forces}\"}\n",
     )
     .unwrap();
-    let exe_dir: PathBuf = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf();
+    let exe_dir = tines_tests::build_dir();
     let source = TreeSource::read(&tree);
     let opts = SessionOptions {
         config: Some(cfg_path),

@@ -13,42 +13,14 @@ use tines_tests::{scratch_dir, write_files};
 
 /// Compiles `tests/plugins/c/faulty_plugin.c` with `-D` switches into its own directory.
 fn faulty(defines: &[&str], file_name: &str) -> PathBuf {
-    let dir = scratch_dir("faulty");
-    let out = dir.join(file_name);
-    let src = tines_tests::workspace_root().join("tests/plugins/c/faulty_plugin.c");
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let mut c = Command::new(cc);
-    c.args(["-std=c11", "-Wall", "-Wextra", "-shared", "-fPIC", "-O1"])
-        .arg("-I")
-        .arg(tines_abi::HEADER_DIR);
-    if !defines.is_empty() {
-        // A fault switch leaves the part it replaces unused.
-        c.args(["-Wno-unused-function", "-Wno-unused-const-variable"]);
-    }
-    for d in defines {
-        c.arg(format!("-D{d}"));
-    }
-    let st = c
-        .arg(&src)
-        .arg("-o")
-        .arg(&out)
-        .status()
-        .expect("a C compiler (cc) on PATH");
-    assert!(st.success(), "the faulty plugin compiles with {defines:?}");
-    out
+    tines_tests::c_plugin("faulty_plugin.c", defines, file_name, false)
 }
 
 fn open(plugin: &Path) -> Result<Session, String> {
-    let cfg = format!("plugins:\n  - {:?}\n", plugin.display().to_string());
-    let cfg_path = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    Session::open(
-        &SessionOptions {
-            config: Some(cfg_path),
-            ..Default::default()
-        },
-        None,
-    )
-    .map_err(|e| e.to_string())
+    tines_tests::open_config(&format!(
+        "plugins:\n  - {:?}\n",
+        plugin.display().to_string()
+    ))
 }
 
 /// Opens the plugin built with `define`; it must be refused with every one of `want`

@@ -3,54 +3,20 @@
 //! clear error while the process lives on.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 
 use tines_engine::{Status, TreeSource};
 use tines_host::{Session, SessionOptions};
-use tines_tests::{scratch_dir, write_files};
+use tines_tests::{open_config, scratch_dir, write_files};
 
 /// The Rust test plugin, built by cargo as a dependency of this crate.
 fn rust_plugin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    let name = format!(
-        "{}tines_test_plugin{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    for d in [deps, deps.parent().unwrap()] {
-        let p = d.join(&name);
-        if p.exists() {
-            return p;
-        }
-    }
-    panic!("{name} not found next to {}", exe.display());
+    tines_tests::built_plugin("tines_test_plugin")
 }
 
-/// Compiles the C test plugin with extra `-D` flags into its own directory.
+/// Compiles the C test plugin warning-free with extra `-D` flags into its own directory.
 fn c_plugin(defines: &[&str], file_name: &str) -> PathBuf {
-    let dir = scratch_dir("cplugin");
-    let out = dir.join(file_name);
-    let src = tines_tests::workspace_root().join("tests/plugins/c/test_plugin.c");
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let mut c = Command::new(cc);
-    c.args([
-        "-std=c11", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O2",
-    ])
-    .arg("-I")
-    .arg(tines_abi::HEADER_DIR);
-    for d in defines {
-        c.arg(format!("-D{d}"));
-    }
-    let st = c
-        .arg(&src)
-        .arg("-o")
-        .arg(&out)
-        .status()
-        .expect("a C compiler (cc) on PATH");
-    assert!(st.success(), "the C plugin compiles warning-free");
-    out
+    tines_tests::c_plugin("test_plugin.c", defines, file_name, true)
 }
 
 fn session_with(plugins: &[&Path], services_yaml: &str) -> Result<Session, String> {
@@ -59,15 +25,7 @@ fn session_with(plugins: &[&Path], services_yaml: &str) -> Result<Session, Strin
         cfg.push_str(&format!("  - {:?}\n", p.display().to_string()));
     }
     cfg.push_str(services_yaml);
-    let cfg_path = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    Session::open(
-        &SessionOptions {
-            config: Some(cfg_path),
-            ..Default::default()
-        },
-        None,
-    )
-    .map_err(|e| e.to_string())
+    open_config(&cfg)
 }
 
 fn compile(session: &Session, yaml: &str) -> Result<tines_engine::Loaded, String> {
@@ -330,48 +288,20 @@ fn pinned_hash_must_match() {
         "plugins:\n  - {{name: {:?}, sha256: \"{good}\"}}\n",
         c.display().to_string()
     );
-    let p = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    assert!(Session::open(
-        &SessionOptions {
-            config: Some(p),
-            ..Default::default()
-        },
-        None
-    )
-    .is_ok());
+    assert!(open_config(&cfg).is_ok());
     let bad = "0".repeat(64);
     // An unquoted or malformed hash is a config error, not a silent skip.
     let cfg = format!(
         "plugins:\n  - {{name: {:?}, sha256: 1234}}\n",
         c.display().to_string()
     );
-    let p = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    let e = Session::open(
-        &SessionOptions {
-            config: Some(p),
-            ..Default::default()
-        },
-        None,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = open_config(&cfg).err().unwrap();
     assert!(e.contains("`sha256` is 64 hex digits"), "{e}");
     let cfg = format!(
         "plugins:\n  - {{name: {:?}, sha256: \"{bad}\"}}\n",
         c.display().to_string()
     );
-    let p = write_files("cfg", &[("config.yaml", cfg.as_bytes())]);
-    let e = Session::open(
-        &SessionOptions {
-            config: Some(p),
-            ..Default::default()
-        },
-        None,
-    )
-    .err()
-    .unwrap()
-    .to_string();
+    let e = open_config(&cfg).err().unwrap();
     assert!(
         e.contains("config.yaml:2:5:")
             && e.contains(&format!("sha256 is {good}"))
@@ -438,24 +368,7 @@ fn halting_a_plugin_task_cancels_its_worker() {
         "trees:\n  t:\n    Timeout:\n      msec: 100\n      child:\n        Slow: {millis: 5000}\n",
     )
     .unwrap();
-    let mut t = Duration::ZERO;
-    let mut status = Status::Running;
-    for _ in 0..10 {
-        status = s.tick(&mut l.tree, t);
-        if status != Status::Running {
-            break;
-        }
-        t += Duration::from_millis(50);
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    assert_eq!(status, Status::Failure, "the Timeout fired");
-    let slow = l
-        .tree
-        .node_stats()
-        .find(|(_, ty, _)| *ty == "Slow")
-        .unwrap()
-        .2;
-    assert_eq!(slow.halted, 1);
+    tines_tests::assert_timeout_halts_slow(&s, &mut l, Duration::from_millis(5));
 }
 
 #[test]

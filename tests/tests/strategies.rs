@@ -41,11 +41,7 @@ fn run(tree: &str, plate: &Path, seed: u64, items: usize) -> (RunOutcome, Vec<se
             "false".to_string(),
         ),
     ];
-    let exe_dir = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf();
+    let exe_dir = tines_tests::build_dir();
     let source = TreeSource::read(&root.join("trees").join(format!("{tree}.yaml")));
     let opts = SessionOptions {
         config: Some(root.join("config/sim.yaml")),
@@ -163,11 +159,7 @@ fn editing_the_tree_changes_the_run_without_a_rebuild() {
         .unwrap()
         .replace("../models/", &format!("{}/", models.display()));
     std::fs::write(dir.join("hapticvis.yaml"), t).unwrap();
-    let exe_dir = std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf();
+    let exe_dir = tines_tests::build_dir();
     let mut counts = vec![];
     for path in [
         root.join("trees/hapticvis.yaml"),

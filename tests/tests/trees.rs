@@ -16,15 +16,6 @@ fn yaml_files(dir: &Path) -> Vec<PathBuf> {
     v
 }
 
-/// The directory holding the workspace's plugin builds, for a test binary.
-fn build_dir() -> PathBuf {
-    std::env::current_exe()
-        .unwrap()
-        .parent()
-        .unwrap()
-        .to_path_buf()
-}
-
 #[test]
 fn every_shipped_tree_loads() {
     let root = tines_tests::workspace_root();
@@ -40,7 +31,7 @@ fn every_shipped_tree_loads() {
             .any(|(p, _)| p.name == "skills" || p.name == "sim");
         let opts = SessionOptions {
             config: needs_sim.then(|| root.join("config/sim.yaml")),
-            plugin_path: vec![build_dir()],
+            plugin_path: vec![tines_tests::build_dir()],
             ..Default::default()
         };
         let session = match Session::open(&opts, Some(&source)) {

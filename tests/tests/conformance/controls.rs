@@ -2,42 +2,59 @@
 //! (BehaviorTree.CPP's gtest_if_then_else, gtest_while_do_else, gtest_switch,
 //! gtest_try_catch, gtest_updates).
 
-use tines_engine::Value;
+use tines_engine::{Status, Value};
 
 use crate::harness::*;
 
+/// `(condition, then, else, status, ticks of a, ticks of b)`: the cases IfThenElse and
+/// WhileDoElse agree on.
+const BRANCHES: [(&str, &str, &str, Status, usize, usize); 3] = [
+    (
+        "AlwaysSuccess",
+        "Leaf: {id: a}",
+        "Leaf: {id: b}",
+        Success,
+        1,
+        0,
+    ),
+    (
+        "AlwaysFailure",
+        "Leaf: {id: a}",
+        "Leaf: {id: b}",
+        Success,
+        0,
+        1,
+    ),
+    (
+        "AlwaysSuccess",
+        "AlwaysFailure",
+        "Leaf: {id: b}",
+        Failure,
+        0,
+        0,
+    ),
+];
+
+/// Runs `node: [cond, then, else]` for each case and checks its status and the ticks.
+fn takes_the_branches(node: &str, cases: &[(&str, &str, &str, Status, usize, usize)]) {
+    for &(cond, then_, else_, want, a, b) in cases {
+        let (mut t, s) = bt(&format!("{node}: [{cond}, {then_}, {else_}]"));
+        assert_eq!(
+            t.tick_while_running(5),
+            want,
+            "{node} {cond} {then_} {else_}"
+        );
+        assert_eq!(
+            (s.count("tick:a"), s.count("tick:b")),
+            (a, b),
+            "{node} {cond}"
+        );
+    }
+}
+
 #[test]
 fn if_then_else_takes_one_branch() {
-    for (cond, then_, else_, want, a, b) in [
-        (
-            "AlwaysSuccess",
-            "Leaf: {id: a}",
-            "Leaf: {id: b}",
-            Success,
-            1,
-            0,
-        ),
-        (
-            "AlwaysFailure",
-            "Leaf: {id: a}",
-            "Leaf: {id: b}",
-            Success,
-            0,
-            1,
-        ),
-        (
-            "AlwaysSuccess",
-            "AlwaysFailure",
-            "Leaf: {id: b}",
-            Failure,
-            0,
-            0,
-        ),
-    ] {
-        let (mut t, s) = bt(&format!("IfThenElse: [{cond}, {then_}, {else_}]"));
-        assert_eq!(t.tick_while_running(5), want, "{cond}");
-        assert_eq!((s.count("tick:a"), s.count("tick:b")), (a, b), "{cond}");
-    }
+    takes_the_branches("IfThenElse", &BRANCHES);
     let (mut t, s) = bt("IfThenElse: [AlwaysFailure, Leaf: {id: a}]");
     assert_eq!(t.tick_once(), Failure, "no else branch");
     assert_eq!(s.count("tick:a"), 0);
@@ -55,44 +72,18 @@ fn if_then_else_does_not_recheck_its_condition_while_a_branch_runs() {
 
 #[test]
 fn while_do_else_runs_the_branch_its_condition_picks() {
-    for (cond, do_, else_, want, a, b) in [
-        (
-            "AlwaysSuccess",
-            "Leaf: {id: a}",
-            "Leaf: {id: b}",
-            Success,
-            1,
-            0,
-        ),
-        (
-            "AlwaysFailure",
-            "Leaf: {id: a}",
-            "Leaf: {id: b}",
-            Success,
-            0,
-            1,
-        ),
-        (
-            "AlwaysSuccess",
-            "AlwaysFailure",
-            "Leaf: {id: b}",
-            Failure,
-            0,
-            0,
-        ),
-        (
+    takes_the_branches("WhileDoElse", &BRANCHES);
+    takes_the_branches(
+        "WhileDoElse",
+        &[(
             "AlwaysFailure",
             "Leaf: {id: a}",
             "AlwaysFailure",
             Failure,
             0,
             0,
-        ),
-    ] {
-        let (mut t, s) = bt(&format!("WhileDoElse: [{cond}, {do_}, {else_}]"));
-        assert_eq!(t.tick_while_running(5), want, "{cond} {do_} {else_}");
-        assert_eq!((s.count("tick:a"), s.count("tick:b")), (a, b));
-    }
+        )],
+    );
     let (mut t, _) = bt("WhileDoElse: [AlwaysFailure, AlwaysSuccess]");
     assert_eq!(t.tick_once(), Failure, "no else branch");
 }

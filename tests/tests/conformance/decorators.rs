@@ -1,5 +1,7 @@
 //! Decorators (BehaviorTree.CPP's gtest_decorator and gtest_loop).
 
+use tines_engine::{Status, Value};
+
 use crate::harness::*;
 
 #[test]
@@ -20,16 +22,23 @@ fn timeout_lets_a_fast_action_finish() {
     assert_eq!(s.count("halt:fast"), 0);
 }
 
+/// `node` (its text up to `child:`) over `Leaf a`, ticked once while `a` fails and once
+/// while it succeeds: the status and `a`'s ticks each time.
+fn over_a_failing_then_a_succeeding_leaf(node: &str) -> [(Status, usize); 2] {
+    let (mut t, s) = bt(&format!("{node}\n  child:\n    Leaf: {{id: a}}"));
+    [Failure, Success].map(|result| {
+        s.take();
+        s.set("a", result);
+        (t.tick_once(), s.count("tick:a"))
+    })
+}
+
 #[test]
 fn retry_tries_three_times_then_fails_and_a_success_stops_it() {
-    let (mut t, s) = bt("RetryUntilSuccessful:\n  num_attempts: 3\n  child:\n    Leaf: {id: a}");
-    s.set("a", Failure);
-    assert_eq!(t.tick_once(), Failure);
-    assert_eq!(s.count("tick:a"), 3);
-    s.take();
-    s.set("a", Success);
-    assert_eq!(t.tick_once(), Success);
-    assert_eq!(s.count("tick:a"), 1);
+    assert_eq!(
+        over_a_failing_then_a_succeeding_leaf("RetryUntilSuccessful:\n  num_attempts: 3"),
+        [(Failure, 3), (Success, 1)]
+    );
 }
 
 #[test]
@@ -58,14 +67,10 @@ fn repeat_over_an_async_child_counts_its_successes() {
 
 #[test]
 fn repeat_fails_at_the_first_failure_and_repeats_a_success() {
-    let (mut t, s) = bt("Repeat:\n  num_cycles: 3\n  child:\n    Leaf: {id: a}");
-    s.set("a", Failure);
-    assert_eq!(t.tick_once(), Failure);
-    assert_eq!(s.count("tick:a"), 1);
-    s.take();
-    s.set("a", Success);
-    assert_eq!(t.tick_once(), Success);
-    assert_eq!(s.count("tick:a"), 3);
+    assert_eq!(
+        over_a_failing_then_a_succeeding_leaf("Repeat:\n  num_cycles: 3"),
+        [(Failure, 1), (Success, 3)]
+    );
 }
 
 #[test]
@@ -177,13 +182,7 @@ fn typed_loops_read_a_string_queue_one_element_per_tick() {
         ));
         let mut got = Vec::new();
         while t.tick_once() == Running {
-            got.push(
-                t.tree
-                    .blackboard()
-                    .get_by_name("seen")
-                    .and_then(|v| v.as_f64())
-                    .unwrap(),
-            );
+            got.push(t.get("seen").and_then(|v| v.as_f64()).unwrap());
         }
         assert_eq!(got, want, "{node} {queue}");
     }
@@ -195,31 +194,13 @@ fn loop_string_and_loop_bool_convert_their_elements() {
         "LoopString:\n  queue: \"hello;world\"\n  value: \"{w}\"\n  child:\n    AlwaysSuccess: {}",
     );
     assert_eq!(t.tick_once(), Running);
-    assert_eq!(
-        t.tree
-            .blackboard()
-            .get_by_name("w")
-            .and_then(|v| v.as_str().map(String::from)),
-        Some("hello".into())
-    );
+    assert_eq!(t.get("w"), Some(Value::string("hello")));
     let (mut t, _) =
         bt("LoopBool:\n  queue: \"true;false\"\n  value: \"{b}\"\n  child:\n    AlwaysSuccess: {}");
     assert_eq!(t.tick_once(), Running);
-    assert_eq!(
-        t.tree
-            .blackboard()
-            .get_by_name("b")
-            .and_then(|v| v.as_bool()),
-        Some(true)
-    );
+    assert_eq!(t.get("b"), Some(Value::Bool(true)));
     assert_eq!(t.tick_once(), Running);
-    assert_eq!(
-        t.tree
-            .blackboard()
-            .get_by_name("b")
-            .and_then(|v| v.as_bool()),
-        Some(false)
-    );
+    assert_eq!(t.get("b"), Some(Value::Bool(false)));
     assert_eq!(t.tick_once(), Success);
 }
 

@@ -101,6 +101,10 @@ impl Bt {
         panic!("still RUNNING after {max} ticks");
     }
 
+    pub fn get(&self, name: &str) -> Option<Value> {
+        self.tree.blackboard().get_by_name(name).cloned()
+    }
+
     pub fn int(&self, name: &str) -> Option<i64> {
         self.tree
             .blackboard()

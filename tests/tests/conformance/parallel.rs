@@ -212,11 +212,7 @@ fn a_while_condition_halts_a_retrying_branch_and_runs_its_halt_script() {
     let status = loop {
         let s = t.tick_exactly_once();
         ticks += 1;
-        let done = t
-            .tree
-            .blackboard()
-            .get_by_name("done")
-            .and_then(|v| v.as_bool());
+        let done = t.get("done").and_then(|v| v.as_bool());
         if done == Some(true) && done_at.is_none() {
             done_at = Some(ticks);
         }

@@ -371,10 +371,5 @@ fn a_halted_node_runs_on_halted_and_not_post() {
         - Sleep: {msec: 1000, _onHalted: \"test = 'halted'\", _post: \"test = 'post'\"}
         - AlwaysFailure");
     assert_eq!(t.tick_while_running(10), Failure);
-    let test = t
-        .tree
-        .blackboard()
-        .get_by_name("test")
-        .and_then(|v| v.as_str().map(String::from));
-    assert_eq!(test.as_deref(), Some("halted"));
+    assert_eq!(t.get("test"), Some(Value::string("halted")));
 }
