@@ -4,51 +4,24 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use tines_engine::{Status, TreeSource};
 use tines_host::{Session, SessionOptions};
 
-fn scratch(tag: &str) -> PathBuf {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "tines-isolate-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+/// The workspace tests' helpers (tests/lib.rs): scratch folders, the C and Rust test
+/// plugins, sessions on a config text.
+#[allow(dead_code)]
+#[path = "../../../tests/lib.rs"]
+mod workspace;
 
-/// Compiles a C plugin of `tests/plugins/c`.
+use workspace::scratch_dir as scratch;
+
+/// Compiles a C plugin of `tests/plugins/c`; warnings are errors unless a fault switch
+/// is on.
 fn c_plugin(source: &str, defines: &[&str], name: &str) -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let out = scratch("cc").join(name);
-    let mut c = Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()));
-    c.args(["-std=c11", "-Wall", "-Wextra", "-shared", "-fPIC", "-O1"])
-        .arg("-I")
-        .arg(tines_abi::HEADER_DIR);
-    if defines.is_empty() {
-        c.arg("-Werror");
-    } else {
-        // A fault switch leaves the part it replaces unused.
-        c.args(["-Wno-unused-function", "-Wno-unused-const-variable"]);
-    }
-    for d in defines {
-        c.arg(format!("-D{d}"));
-    }
-    let st = c
-        .arg(root.join("tests/plugins/c").join(source))
-        .arg("-o")
-        .arg(&out)
-        .status()
-        .expect("a C compiler (cc) on PATH");
-    assert!(st.success(), "{source} compiles");
-    out
+    workspace::c_plugin(source, defines, name, defines.is_empty())
 }
 
 fn crashy() -> PathBuf {
@@ -56,33 +29,22 @@ fn crashy() -> PathBuf {
 }
 
 fn rust_plugin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let name = "libtines_test_plugin.so";
-    let dir = exe.parent().unwrap();
-    [dir.join(name), dir.parent().unwrap().join(name)]
-        .into_iter()
-        .find(|p| p.exists())
-        .expect("the test plugin is built")
+    workspace::built_plugin("tines_test_plugin")
 }
 
 /// A session whose config lists `entries` (YAML flow items) under `plugins:`.
 fn session(entries: &[String], rest: &str) -> Result<Session, String> {
-    let dir = scratch("cfg");
     let mut cfg = String::from("plugins:\n");
     for e in entries {
         cfg.push_str(&format!("  - {e}\n"));
     }
     cfg.push_str(rest);
-    let p = dir.join("config.yaml");
-    std::fs::write(&p, cfg).unwrap();
-    Session::open(
-        &SessionOptions {
-            config: Some(p),
-            ..Default::default()
-        },
-        None,
-    )
-    .map_err(|e| e.to_string())
+    workspace::open_config(&cfg)
+}
+
+/// A `plugins:` entry loading `p` into the host's own process.
+fn in_process(p: &Path) -> String {
+    format!("{:?}", p.display().to_string())
 }
 
 fn isolated(p: &Path, timeout_ms: Option<u64>) -> String {
@@ -272,14 +234,7 @@ fn halting_an_isolated_node_reaches_the_plugin() {
 
 #[test]
 fn tensors_cross_through_shared_memory() {
-    let s = session(
-        &[
-            format!("{:?}", rust_plugin().display().to_string()),
-            isolated(&crashy(), None),
-        ],
-        "",
-    )
-    .unwrap();
+    let s = session(&[in_process(&rust_plugin()), isolated(&crashy(), None)], "").unwrap();
     // 1.5 M floats: 6 MB, more than the region's first size, so it grows.
     for n in [3i64, 1_500_000] {
         let mut l = compile(
@@ -304,10 +259,7 @@ fn tensors_cross_through_shared_memory() {
 #[test]
 fn isolated_nodes_use_the_host_s_robot_through_a_proxy() {
     let s = session(
-        &[
-            format!("{:?}", rust_plugin().display().to_string()),
-            isolated(&crashy(), None),
-        ],
+        &[in_process(&rust_plugin()), isolated(&crashy(), None)],
         "services:\n  arm: {type: FakeRobot, config: {x: 0.4}}\n",
     )
     .unwrap();
@@ -330,10 +282,7 @@ fn isolated_nodes_use_the_host_s_robot_through_a_proxy() {
 fn isolated_nodes_read_the_host_s_force_torque_sensor_through_a_proxy() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let s = session(
-        &[
-            format!("{:?}", faulty.display().to_string()),
-            isolated(&rust_plugin(), None),
-        ],
+        &[in_process(&faulty), isolated(&rust_plugin(), None)],
         "services:\n  ft: {type: FaultyFt}\n",
     )
     .unwrap();
@@ -353,15 +302,18 @@ fn isolated_nodes_read_the_host_s_force_torque_sensor_through_a_proxy() {
 fn isolated_nodes_capture_the_host_s_camera_through_a_proxy() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let s = session(
-        &[
-            format!("{:?}", faulty.display().to_string()),
-            isolated(&crashy(), None),
-        ],
+        &[in_process(&faulty), isolated(&crashy(), None)],
         "services:\n  camera: {type: FaultyCamera}\n",
     )
     .unwrap();
+    looks_three_times(&s);
+}
+
+/// Three `Look` ticks in `s`, each reading faulty_plugin.c's camera (a 3-wide image of
+/// 0..17, depth 0.5) through whichever side provides it.
+fn looks_three_times(s: &Session) {
     let mut l = compile(
-        &s,
+        s,
         "trees:\n  t:\n    Look: {mean: \"{m}\", depth: \"{d}\", width: \"{w}\"}\n",
     );
     for _ in 0..3 {
@@ -386,7 +338,7 @@ fn arm_provider() -> PathBuf {
 fn arm_session(timeout_ms: u64) -> Session {
     session(
         &[
-            format!("{:?}", crashy().display().to_string()),
+            in_process(&crashy()),
             isolated(&arm_provider(), Some(timeout_ms)),
         ],
         "services:\n  arm: {type: CrashyArm, config: {x: 0.4}}\n  counter: {type: CrashyCounter}\n",
@@ -600,39 +552,18 @@ fn an_isolated_plugin_s_enums_are_registered() {
 fn an_isolated_plugin_provides_a_camera_and_a_force_torque_sensor() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let s = session(
-        &[
-            format!("{:?}", rust_plugin().display().to_string()),
-            isolated(&faulty, None),
-        ],
+        &[in_process(&rust_plugin()), isolated(&faulty, None)],
         "services:\n  ft: {type: FaultyFt}\n",
     )
     .unwrap();
     let (st, m, log) = tick_one(&s, "ReadForce: {sensor: ft, n: 10, mean: \"{out}\"}");
     assert_eq!((st, m), (Status::Success, Some(5.0)), "{log}");
     let s = session(
-        &[
-            format!("{:?}", crashy().display().to_string()),
-            isolated(&faulty, None),
-        ],
+        &[in_process(&crashy()), isolated(&faulty, None)],
         "services:\n  camera: {type: FaultyCamera}\n",
     )
     .unwrap();
-    let mut l = compile(
-        &s,
-        "trees:\n  t:\n    Look: {mean: \"{m}\", depth: \"{d}\", width: \"{w}\"}\n",
-    );
-    for _ in 0..3 {
-        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
-        assert_eq!(st, Status::Success, "{log}");
-        let bb = l.tree.blackboard();
-        assert_eq!(
-            bb.get_by_name("m").unwrap().as_f64(),
-            Some(8.5),
-            "mean of 0..17"
-        );
-        assert_eq!(bb.get_by_name("d").unwrap().as_f64(), Some(0.5));
-        assert_eq!(bb.get_by_name("w").unwrap().as_int(), Some(3));
-    }
+    looks_three_times(&s);
 }
 
 /// The arm session's config with `x` set to `x`, and its path.
@@ -730,23 +661,7 @@ fn a_rust_sdk_plugin_runs_isolated_tasks_and_panics_included() {
         &s,
         "trees:\n  t:\n    Timeout:\n      msec: 100\n      child:\n        Slow: {millis: 5000}\n",
     );
-    let mut t = Duration::ZERO;
-    let mut status = Status::Running;
-    for _ in 0..10 {
-        status = s.tick(&mut l.tree, t);
-        if status != Status::Running {
-            break;
-        }
-        t += Duration::from_millis(50);
-    }
-    assert_eq!(status, Status::Failure, "the Timeout fired");
-    let slow = l
-        .tree
-        .node_stats()
-        .find(|(_, ty, _)| *ty == "Slow")
-        .unwrap()
-        .2;
-    assert_eq!(slow.halted, 1);
+    workspace::assert_timeout_halts_slow(&s, &mut l, Duration::ZERO);
 }
 
 #[test]
