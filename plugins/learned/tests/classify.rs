@@ -4,158 +4,72 @@
 //! These tests need ONNX Runtime installed by `tools/setup-onnxruntime` (or ORT_DYLIB_PATH
 //! set); without it they FAIL, saying so: CI must install it, and tests never download.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+mod common;
 
-use tines_engine::value::{Tensor, Value};
-use tines_engine::{Loaded, Status, TreeSource};
-use tines_host::{Session, SessionOptions};
+use std::process::Command;
+use std::time::Duration;
+
+use common::*;
+use tines_engine::value::Tensor;
+use tines_engine::{Loaded, Status};
+use tines_host::Session;
 use tines_learned::runtime;
 
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
-fn model(name: &str) -> PathBuf {
-    let p = repo_root().join("models/test").join(name);
-    assert!(
-        p.is_file(),
-        "{} is missing: run .tines/venv/bin/python tools/models/make_test_models.py",
-        p.display()
-    );
-    p
-}
-
-/// Fails the test (does not skip it) when ONNX Runtime is not installed.
-fn require_runtime() {
-    if let Err(e) = runtime::find_library(
-        std::env::var_os("ORT_DYLIB_PATH"),
-        &runtime::default_starts(),
-    ) {
-        panic!("ONNX Runtime is needed for this test and was not found; run `tools/setup-onnxruntime` first.\n{e}");
-    }
-}
-
-/// libtines_learned.so, built by cargo next to this test's executable or one level up.
-fn plugin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    let name = format!(
-        "{}tines_learned{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    for d in [deps, deps.parent().unwrap()] {
-        let p = d.join(&name);
-        if p.exists() {
-            return p;
-        }
-    }
-    panic!("{name} not found next to {}", exe.display());
-}
-
-fn scratch(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "tines-learned-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+/// The image and haptic ports on `{img}` and `{force}`.
+const BOTH: &str = "image: \"{img}\", haptic: \"{force}\"";
 
 fn session() -> Session {
-    Session::open(
-        &SessionOptions {
-            extra_plugins: vec![plugin()],
-            ..Default::default()
-        },
-        None,
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    learned_session()
 }
 
-/// Compiles a tree whose main tree is one `Classify` with the given extra port text.
-fn compile_in(s: &Session, dir: &Path, ports: &str) -> Result<Loaded, String> {
-    let yaml = format!(
-        "trees:\n  main:\n    Classify: {{{ports}, p_vertical: \"{{pv}}\", p_angled: \"{{pa}}\", primitive: \"{{prim}}\", latency_ms: \"{{lat}}\"}}\n"
-    );
-    let p = dir.join("tree.yaml");
-    std::fs::write(&p, yaml).unwrap();
-    s.compile(TreeSource::read(&p)).map_err(|e| e.to_string())
+/// Compiles, in `dir`, a tree whose main tree is one `Classify` with the given extra port
+/// text.
+fn compile_in(s: &Session, dir: &std::path::Path, ports: &str) -> Result<Loaded, String> {
+    common::compile_in(
+        s,
+        dir,
+        &format!(
+            "trees:\n  main:\n    Classify: {{{ports}, p_vertical: \"{{pv}}\", p_angled: \"{{pa}}\", primitive: \"{{prim}}\", latency_ms: \"{{lat}}\"}}\n"
+        ),
+    )
 }
 
 fn compile(s: &Session, ports: &str) -> Result<Loaded, String> {
     compile_in(s, &scratch("tree"), ports)
 }
 
-fn q(p: &Path) -> String {
-    format!("{:?}", p.display().to_string())
+/// [`compile`] with `ports` and the test model `file`.
+fn compile_with(s: &Session, ports: &str, file: &str) -> Result<Loaded, String> {
+    compile(s, &format!("{ports}, model: {}", quoted(&test_model(file))))
 }
 
 fn set_image(l: &mut Loaded, gray: u8) {
-    let t = Tensor::u8(vec![200, 200, 3], vec![gray; 200 * 200 * 3]).unwrap();
-    l.tree
-        .blackboard_mut()
-        .set_by_name("img", Value::Tensor(Arc::new(t)))
-        .unwrap();
+    set_tensor(
+        l,
+        "img",
+        Tensor::u8(vec![200, 200, 3], vec![gray; 200 * 200 * 3]).unwrap(),
+    );
 }
 
 fn set_force(l: &mut Loaded, newtons: f32) {
     // A rising contact force averaging `newtons`.
     let data: Vec<f32> = (0..26).map(|i| newtons * (0.5 + i as f32 / 25.0)).collect();
-    let t = Tensor::f32(vec![26], data).unwrap();
-    l.tree
-        .blackboard_mut()
-        .set_by_name("force", Value::Tensor(Arc::new(t)))
-        .unwrap();
+    set_tensor(l, "force", Tensor::f32(vec![26], data).unwrap());
 }
 
 /// Ticks until the tree is no longer RUNNING (at most 5 s).
 fn run(s: &Session, l: &mut Loaded) -> Status {
-    let start = Instant::now();
-    let mut now = Duration::ZERO;
-    loop {
-        let st = s.tick(&mut l.tree, now);
-        if st != Status::Running {
-            return st;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(5),
-            "Classify still RUNNING after 5 s"
-        );
-        std::thread::sleep(Duration::from_millis(2));
-        now += Duration::from_millis(50);
-    }
+    run_within(s, l, Duration::from_secs(5))
 }
 
+/// (p_vertical, p_angled, primitive, latency_ms).
 fn outputs(l: &Loaded) -> (f64, f64, String, f64) {
-    let bb = l.tree.blackboard();
-    let pv = bb
-        .get_by_name("pv")
-        .and_then(|v| v.as_f64())
-        .expect("p_vertical written");
-    let pa = bb
-        .get_by_name("pa")
-        .and_then(|v| v.as_f64())
-        .expect("p_angled written");
-    let prim = bb
-        .get_by_name("prim")
-        .and_then(|v| v.as_str().map(str::to_string))
-        .expect("primitive written");
-    let lat = bb
-        .get_by_name("lat")
-        .and_then(|v| v.as_f64())
-        .expect("latency_ms written");
-    (pv, pa, prim, lat)
+    (
+        float(l, "pv"),
+        float(l, "pa"),
+        string(l, "prim"),
+        float(l, "lat"),
+    )
 }
 
 fn classify(s: &Session, l: &mut Loaded, gray: u8, force: f32) -> (f64, f64, String, f64) {
@@ -169,14 +83,7 @@ fn classify(s: &Session, l: &mut Loaded, gray: u8, force: f32) -> (f64, f64, Str
 fn high_force_is_vertical_and_low_force_is_angled() {
     require_runtime();
     let s = session();
-    let mut l = compile(
-        &s,
-        &format!(
-            "image: \"{{img}}\", haptic: \"{{force}}\", model: {}",
-            q(&model("hapticvis_tiny.onnx"))
-        ),
-    )
-    .unwrap();
+    let mut l = compile_with(&s, BOTH, "hapticvis_tiny.onnx").unwrap();
     let (pv, pa, prim, lat) = classify(&s, &mut l, 128, 8.0);
     assert_eq!(prim, "vertical", "p_vertical {pv}");
     assert!(
@@ -207,13 +114,8 @@ fn the_model_path_is_relative_to_the_tree_file() {
     let s = session();
     let dir = scratch("relative");
     std::fs::create_dir_all(dir.join("nets")).unwrap();
-    std::fs::copy(model("hapticvis_tiny.onnx"), dir.join("nets/hv.onnx")).unwrap();
-    let mut l = compile_in(
-        &s,
-        &dir,
-        "image: \"{img}\", haptic: \"{force}\", model: nets/hv.onnx",
-    )
-    .unwrap();
+    std::fs::copy(test_model("hapticvis_tiny.onnx"), dir.join("nets/hv.onnx")).unwrap();
+    let mut l = compile_in(&s, &dir, &format!("{BOTH}, model: nets/hv.onnx")).unwrap();
     assert_eq!(classify(&s, &mut l, 60, 6.0).2, "vertical");
 }
 
@@ -222,12 +124,10 @@ fn haptic_only_variants_run() {
     require_runtime();
     let s = session();
     // A model with only the haptic input: the image is neither read nor fed.
-    let mut l = compile(
+    let mut l = compile_with(
         &s,
-        &format!(
-            "haptic: \"{{force}}\", inputs: haptic, model: {}",
-            q(&model("haptic_only_tiny.onnx"))
-        ),
+        "haptic: \"{force}\", inputs: haptic",
+        "haptic_only_tiny.onnx",
     )
     .unwrap();
     set_force(&mut l, 7.0);
@@ -240,12 +140,10 @@ fn haptic_only_variants_run() {
     assert_eq!(outputs(&l).2, "angled");
 
     // The two-input model used haptic-only: the image input is fed zeros (m = 0).
-    let mut l = compile(
+    let mut l = compile_with(
         &s,
-        &format!(
-            "haptic: \"{{force}}\", inputs: haptic, model: {}",
-            q(&model("hapticvis_tiny.onnx"))
-        ),
+        "haptic: \"{force}\", inputs: haptic",
+        "hapticvis_tiny.onnx",
     )
     .unwrap();
     set_force(&mut l, 2.9);
@@ -260,12 +158,10 @@ fn haptic_only_variants_run() {
 fn vision_only_variants_run() {
     require_runtime();
     let s = session();
-    let mut l = compile(
+    let mut l = compile_with(
         &s,
-        &format!(
-            "image: \"{{img}}\", inputs: vision, model: {}",
-            q(&model("vision_only_tiny.onnx"))
-        ),
+        "image: \"{img}\", inputs: vision",
+        "vision_only_tiny.onnx",
     )
     .unwrap();
     set_image(&mut l, 20);
@@ -278,12 +174,10 @@ fn vision_only_variants_run() {
     assert!((pv + pa - 1.0).abs() < 1e-9);
 
     // The two-input model used vision-only: haptic fed zeros (f = 0 → angled).
-    let mut l = compile(
+    let mut l = compile_with(
         &s,
-        &format!(
-            "image: \"{{img}}\", inputs: vision, channel_order: rgb, model: {}",
-            q(&model("hapticvis_tiny.onnx"))
-        ),
+        "image: \"{img}\", inputs: vision, channel_order: rgb",
+        "hapticvis_tiny.onnx",
     )
     .unwrap();
     set_image(&mut l, 128);
@@ -295,16 +189,9 @@ fn vision_only_variants_run() {
 fn a_model_with_the_wrong_shapes_is_refused_at_load() {
     require_runtime();
     let s = session();
-    let bad = model("bad_shapes.onnx");
-    let e = compile(
-        &s,
-        &format!(
-            "image: \"{{img}}\", haptic: \"{{force}}\", model: {}",
-            q(&bad)
-        ),
-    )
-    .err()
-    .expect("bad_shapes.onnx must be refused");
+    let e = compile_with(&s, BOTH, "bad_shapes.onnx")
+        .err()
+        .expect("bad_shapes.onnx must be refused");
     eprintln!("bad_shapes.onnx: {e}");
     assert!(e.contains("bad_shapes.onnx"), "names the file: {e}");
     assert!(e.contains("input `haptic`"), "names the input: {e}");
@@ -314,26 +201,18 @@ fn a_model_with_the_wrong_shapes_is_refused_at_load() {
     );
 
     // The wrong pairing of model and `inputs` is refused too, naming the missing input.
-    let e = compile(
-        &s,
-        &format!(
-            "haptic: \"{{force}}\", model: {}",
-            q(&model("haptic_only_tiny.onnx"))
-        ),
-    )
-    .err()
-    .expect("refused");
+    let e = compile_with(&s, "haptic: \"{force}\"", "haptic_only_tiny.onnx")
+        .err()
+        .expect("refused");
     eprintln!("haptic_only_tiny.onnx with inputs: both: {e}");
     assert!(
         e.contains("haptic_only_tiny.onnx") && e.contains("missing input `image`"),
         "{e}"
     );
-    let e = compile(
+    let e = compile_with(
         &s,
-        &format!(
-            "image: \"{{img}}\", inputs: haptic, model: {}",
-            q(&model("vision_only_tiny.onnx"))
-        ),
+        "image: \"{img}\", inputs: haptic",
+        "vision_only_tiny.onnx",
     )
     .err()
     .expect("refused");
@@ -356,7 +235,7 @@ fn a_model_with_the_wrong_shapes_is_refused_at_load() {
 fn bad_port_values_are_refused_at_load() {
     require_runtime();
     let s = session();
-    let m = q(&model("hapticvis_tiny.onnx"));
+    let m = quoted(&test_model("hapticvis_tiny.onnx"));
     let e = compile(&s, &format!("model: {m}, inputs: touch"))
         .err()
         .expect("refused");
@@ -388,31 +267,21 @@ fn a_missing_model_file_is_a_clear_load_error() {
 fn bad_inputs_fail_the_tick_with_a_reason() {
     require_runtime();
     let s = session();
-    let mut l = compile(
-        &s,
-        &format!(
-            "image: \"{{img}}\", haptic: \"{{force}}\", model: {}",
-            q(&model("hapticvis_tiny.onnx"))
-        ),
-    )
-    .unwrap();
+    let mut l = compile_with(&s, BOTH, "hapticvis_tiny.onnx").unwrap();
     set_force(&mut l, 5.0);
     // No image yet.
     assert_eq!(run(&s, &mut l), Status::Failure);
     // An image of the wrong size.
     let t = Tensor::u8(vec![100, 100, 3], vec![0; 100 * 100 * 3]).unwrap();
-    l.tree
-        .blackboard_mut()
-        .set_by_name("img", Value::Tensor(Arc::new(t)))
-        .unwrap();
+    set_tensor(&mut l, "img", t);
     assert_eq!(run(&s, &mut l), Status::Failure);
     // A force window of the wrong length.
     set_image(&mut l, 0);
-    let t = Tensor::f32(vec![10], vec![1.0; 10]).unwrap();
-    l.tree
-        .blackboard_mut()
-        .set_by_name("force", Value::Tensor(Arc::new(t)))
-        .unwrap();
+    set_tensor(
+        &mut l,
+        "force",
+        Tensor::f32(vec![10], vec![1.0; 10]).unwrap(),
+    );
     assert_eq!(run(&s, &mut l), Status::Failure);
     // And good inputs again.
     assert_eq!(classify(&s, &mut l, 0, 5.0).2, "vertical");
@@ -430,12 +299,10 @@ fn bad_inputs_fail_the_tick_with_a_reason() {
 fn on_a_worker_it_runs_until_done_and_halts() {
     require_runtime();
     let s = session();
-    let mut l = compile(
+    let mut l = compile_with(
         &s,
-        &format!(
-            "image: \"{{img}}\", haptic: \"{{force}}\", inline_below_ms: 0, model: {}",
-            q(&model("hapticvis_tiny.onnx"))
-        ),
+        &format!("{BOTH}, inline_below_ms: 0"),
+        "hapticvis_tiny.onnx",
     )
     .unwrap();
     set_image(&mut l, 10);
@@ -500,9 +367,12 @@ fn child_missing_runtime() {
         Ok("/nonexistent/libonnxruntime.so")
     );
     let s = session();
-    let e = compile(&s, &format!("model: {}", q(&model("hapticvis_tiny.onnx"))))
-        .err()
-        .expect("refused without ONNX Runtime");
+    let e = compile(
+        &s,
+        &format!("model: {}", quoted(&test_model("hapticvis_tiny.onnx"))),
+    )
+    .err()
+    .expect("refused without ONNX Runtime");
     assert!(
         e.contains("ONNX Runtime library not found") && e.contains("tools/setup-onnxruntime"),
         "{e}"

@@ -5,77 +5,24 @@
 //!
 //! Like the Classify tests, these FAIL (they do not skip) without ONNX Runtime.
 
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use common::*;
 use tines_engine::run::{RunOptions, RunOutcome};
 use tines_engine::value::Value;
-use tines_engine::{Loaded, Status, TreeSource};
+use tines_engine::{Loaded, Status};
 use tines_host::{Session, SessionOptions};
-use tines_learned::runtime;
 
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
+/// A test model's path as a quoted YAML scalar.
 fn model(name: &str) -> String {
-    let p = repo_root().join("models/test").join(name);
-    assert!(
-        p.is_file(),
-        "{} is missing: run .tines/venv/bin/python tools/models/make_test_models.py",
-        p.display()
-    );
-    format!("{:?}", p.display().to_string())
-}
-
-fn require_runtime() {
-    if let Err(e) = runtime::find_library(
-        std::env::var_os("ORT_DYLIB_PATH"),
-        &runtime::default_starts(),
-    ) {
-        panic!("ONNX Runtime is needed for this test and was not found; run `tools/setup-onnxruntime` first.\n{e}");
-    }
-}
-
-fn lib_name(stem: &str) -> String {
-    format!(
-        "{}{stem}{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    )
-}
-
-/// `lib<stem>.so`, built by cargo next to this test's executable or one level up.
-fn plugin(stem: &str) -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    [deps, deps.parent().unwrap()]
-        .iter()
-        .map(|d| d.join(lib_name(stem)))
-        .find(|p| p.exists())
-        .unwrap_or_else(|| panic!("{} not found next to {} (tines-sim and tines-skills are dev-dependencies, so cargo builds them)", lib_name(stem), exe.display()))
-}
-
-fn scratch(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "tines-learned-perc-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    quoted(&test_model(name))
 }
 
 /// A sim session on a plate of `items` raw carrots (saturated, so the tiny detector sees
 /// them), with the skills and learned plugins.
 fn session(items: usize, seed: u64) -> Session {
     require_runtime();
-    let dir = scratch("plate");
+    let dir = scratch("perc-plate");
     let plate = dir.join("plate.yaml");
     std::fs::write(&plate, format!("name: carrots\ndescription: \"test plate\"\nitems: {items}\nfoods:\n  - {{food: raw_carrot, weight: 1}}\n")).unwrap();
     let opts = SessionOptions {
@@ -92,9 +39,7 @@ fn session(items: usize, seed: u64) -> Session {
 }
 
 fn compile(s: &Session, yaml: &str) -> Result<Loaded, String> {
-    let p = scratch("tree").join("tree.yaml");
-    std::fs::write(&p, yaml).unwrap();
-    s.compile(TreeSource::read(&p)).map_err(|e| e.to_string())
+    compile_in(s, &scratch("perc-tree"), yaml)
 }
 
 /// Runs a tree to the end in simulated time at 100 Hz.
@@ -116,13 +61,6 @@ fn run(s: &Session, l: &mut Loaded) -> Status {
     }
 }
 
-fn list(l: &Loaded, key: &str) -> Vec<f64> {
-    match l.tree.blackboard().get_by_name(key) {
-        Some(Value::List(v)) => v.iter().filter_map(|x| x.as_f64()).collect(),
-        other => panic!("`{key}` is not a list of numbers: {other:?}"),
-    }
-}
-
 fn items(l: &Loaded, key: &str) -> Vec<Vec<f64>> {
     match l.tree.blackboard().get_by_name(key) {
         Some(Value::List(v)) => v
@@ -137,14 +75,6 @@ fn items(l: &Loaded, key: &str) -> Vec<Vec<f64>> {
             .collect(),
         other => panic!("`{key}` is not a list: {other:?}"),
     }
-}
-
-fn float(l: &Loaded, key: &str) -> f64 {
-    l.tree
-        .blackboard()
-        .get_by_name(key)
-        .and_then(|v| v.as_f64())
-        .unwrap_or_else(|| panic!("`{key}` not written"))
 }
 
 fn iou(a: &[f64], b: &[f64]) -> f64 {

@@ -6,139 +6,44 @@
 //! Needs ONNX Runtime installed by `tools/setup-onnxruntime` (or ORT_DYLIB_PATH); without
 //! it these tests FAIL, saying so.
 
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
-use std::time::{Duration, Instant};
+mod common;
 
-use tines_engine::value::{Tensor, Value};
-use tines_engine::{Loaded, Status, TreeSource};
-use tines_host::{Session, SessionOptions};
-use tines_learned::runtime;
+use std::path::Path;
+use std::time::Duration;
+
+use common::*;
+use tines_engine::value::Tensor;
+use tines_engine::{Loaded, Status};
+use tines_host::Session;
 
 const PRIMITIVES: [&str; 6] = tines_feeding::SPANET_PRIMITIVES;
 
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
-fn test_model(name: &str) -> PathBuf {
-    let p = repo_root().join("models/test").join(name);
-    assert!(
-        p.is_file(),
-        "{} is missing: run /work/venv-train/bin/python tools/train/make_spanet_test_models.py (or tools/models/make_test_models.py)",
-        p.display()
-    );
-    p
-}
-
-fn require_runtime() {
-    if let Err(e) = runtime::find_library(
-        std::env::var_os("ORT_DYLIB_PATH"),
-        &runtime::default_starts(),
-    ) {
-        panic!("ONNX Runtime is needed for this test and was not found; run `tools/setup-onnxruntime` first.\n{e}");
-    }
-}
-
-fn plugin() -> PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let deps = exe.parent().unwrap();
-    let name = format!(
-        "{}tines_learned{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    );
-    for d in [deps, deps.parent().unwrap()] {
-        let p = d.join(&name);
-        if p.exists() {
-            return p;
-        }
-    }
-    panic!("{name} not found next to {}", exe.display());
-}
-
-fn scratch(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "tines-spanet-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn session() -> Session {
-    Session::open(
-        &SessionOptions {
-            extra_plugins: vec![plugin()],
-            ..Default::default()
-        },
-        None,
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    learned_session()
 }
 
 /// A tree whose main tree is one `Spanet` on `model` with extra port text.
 fn compile(s: &Session, model: &Path, extra: &str) -> Result<Loaded, String> {
-    let dir = scratch("tree");
     let yaml = format!(
-        "trees:\n  main:\n    Spanet: {{image: \"{{img}}\", model: {:?}, primitive: \"{{prim}}\", score: \"{{best}}\", scores: \"{{all}}\", latency_ms: \"{{lat}}\"{extra}}}\n",
-        model.display().to_string()
+        "trees:\n  main:\n    Spanet: {{image: \"{{img}}\", model: {}, primitive: \"{{prim}}\", score: \"{{best}}\", scores: \"{{all}}\", latency_ms: \"{{lat}}\"{extra}}}\n",
+        quoted(model)
     );
-    let p = dir.join("tree.yaml");
-    std::fs::write(&p, yaml).unwrap();
-    s.compile(TreeSource::read(&p)).map_err(|e| e.to_string())
+    compile_in(s, &scratch("spanet-tree"), &yaml)
 }
 
 fn set_image(l: &mut Loaded, shape: Vec<usize>, rgb: [u8; 3]) {
     let n: usize = shape.iter().product::<usize>() / 3;
     let data: Vec<u8> = (0..n).flat_map(|_| rgb).collect();
-    let t = Tensor::u8(shape, data).unwrap();
-    l.tree
-        .blackboard_mut()
-        .set_by_name("img", Value::Tensor(Arc::new(t)))
-        .unwrap();
+    set_tensor(l, "img", Tensor::u8(shape, data).unwrap());
 }
 
 fn run(s: &Session, l: &mut Loaded) -> Status {
-    let start = Instant::now();
-    let mut now = Duration::ZERO;
-    loop {
-        let st = s.tick(&mut l.tree, now);
-        if st != Status::Running {
-            return st;
-        }
-        assert!(start.elapsed() < Duration::from_secs(10), "still RUNNING");
-        std::thread::sleep(Duration::from_millis(2));
-        now += Duration::from_millis(50);
-    }
+    run_within(s, l, Duration::from_secs(10))
 }
 
 /// (primitive, best score, the 6 scores).
 fn outputs(l: &Loaded) -> (String, f64, Vec<f64>) {
-    let bb = l.tree.blackboard();
-    let prim = bb
-        .get_by_name("prim")
-        .and_then(|v| v.as_str().map(str::to_string))
-        .expect("primitive written");
-    let best = bb
-        .get_by_name("best")
-        .and_then(|v| v.as_f64())
-        .expect("score written");
-    let all = bb
-        .get_by_name("all")
-        .and_then(|v| {
-            v.as_list()
-                .map(|l| l.iter().filter_map(|x| x.as_f64()).collect())
-        })
-        .expect("scores written");
-    (prim, best, all)
+    (string(l, "prim"), float(l, "best"), list(l, "all"))
 }
 
 fn choose(s: &Session, l: &mut Loaded, rgb: [u8; 3]) -> (String, f64, Vec<f64>) {
@@ -216,7 +121,7 @@ fn models_that_break_the_contract_are_refused_at_load() {
         .err()
         .expect("refused");
     assert!(e.contains("/nonexistent/spanet.onnx does not exist"), "{e}");
-    let dir = scratch("junk");
+    let dir = scratch("spanet-junk");
     std::fs::write(dir.join("junk.onnx"), b"\x08\x07 not a model").unwrap();
     let e = compile(&s, &dir.join("junk.onnx"), "")
         .err()
@@ -244,10 +149,7 @@ fn bad_images_fail_the_tick_with_a_reason() {
     set_image(&mut l, vec![200, 200, 3], [9, 9, 9]);
     assert_eq!(run(&s, &mut l), Status::Failure, "wrong size");
     let t = Tensor::f32(vec![144, 144, 3], vec![f32::NAN; 144 * 144 * 3]).unwrap();
-    l.tree
-        .blackboard_mut()
-        .set_by_name("img", Value::Tensor(Arc::new(t)))
-        .unwrap();
+    set_tensor(&mut l, "img", t);
     assert_eq!(run(&s, &mut l), Status::Failure, "NaN pixels");
     assert_eq!(choose(&s, &mut l, [255, 0, 0]).0, "tilted_angled_90");
 }
