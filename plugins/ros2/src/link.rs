@@ -14,6 +14,7 @@ use futures::channel::oneshot;
 use futures::future::{select, Either};
 use futures::StreamExt;
 use ros2_client::dds::{Context, ContextOptions, Node, Publisher, Subscription};
+use ros2_client::qos::QosProfile;
 use ros2_client::{Message, MessageInfo, MessageTypeName, Name, NodeName, NodeOptions};
 use serde::de::DeserializeOwned;
 
@@ -145,44 +146,48 @@ impl Link {
         name: &str,
         ty: (&str, &str),
     ) -> Result<ros2_client::dds::Client<Req, Resp>, Ros2Error> {
-        let n = ros_name(name)?;
-        let qos = QosConfig::DEFAULT.profile();
-        self.node()
-            .create_client(
-                ros2_client::dds::ServiceMapping::Enhanced,
-                &n,
-                &ros2_client::ServiceTypeName::new(ty.0, ty.1),
-                qos.clone(),
-                qos,
-            )
-            .map_err(|e| Ros2Error::Create {
-                what: format!("client of service {name}"),
-                reason: format!("{e:?}"),
-            })
+        self.service_end("client", name, ty, Node::create_client)
     }
-}
 
-impl Link {
     /// A server of the ROS 2 service `name` of type `pkg/Type`.
     pub fn server<Req: Message + Clone + 'static, Resp: Message + 'static>(
         &self,
         name: &str,
         ty: (&str, &str),
     ) -> Result<ros2_client::dds::Server<Req, Resp>, Ros2Error> {
+        self.service_end("server", name, ty, Node::create_server)
+    }
+
+    /// One end (`what`: client or server) of the service `name` of type `pkg/Type`, made
+    /// by `create` with the enhanced mapping and the default QoS both ways.
+    fn service_end<T, E: std::fmt::Debug>(
+        &self,
+        what: &str,
+        name: &str,
+        ty: (&str, &str),
+        create: impl FnOnce(
+            &mut Node,
+            ros2_client::dds::ServiceMapping,
+            &Name,
+            &ros2_client::ServiceTypeName,
+            QosProfile,
+            QosProfile,
+        ) -> Result<T, E>,
+    ) -> Result<T, Ros2Error> {
         let n = ros_name(name)?;
         let qos = QosConfig::DEFAULT.profile();
-        self.node()
-            .create_server(
-                ros2_client::dds::ServiceMapping::Enhanced,
-                &n,
-                &ros2_client::ServiceTypeName::new(ty.0, ty.1),
-                qos.clone(),
-                qos,
-            )
-            .map_err(|e| Ros2Error::Create {
-                what: format!("server of service {name}"),
-                reason: format!("{e:?}"),
-            })
+        create(
+            &mut self.node(),
+            ros2_client::dds::ServiceMapping::Enhanced,
+            &n,
+            &ros2_client::ServiceTypeName::new(ty.0, ty.1),
+            qos.clone(),
+            qos,
+        )
+        .map_err(|e| Ros2Error::Create {
+            what: format!("{what} of service {name}"),
+            reason: format!("{e:?}"),
+        })
     }
 }
 
