@@ -17,9 +17,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use serde::Deserialize;
-use tines_engine::run::{RunOptions, RunOutcome};
-use tines_engine::TreeSource;
-use tines_host::{Session, SessionOptions};
+use tines_engine::run::RunOutcome;
+
+use crate::session;
 
 #[derive(Clone, Debug, Default)]
 pub struct CollectOptions {
@@ -118,30 +118,8 @@ fn run_one(
     let mut overrides = o.overrides.clone();
     overrides.push(("plate".into(), plate.display().to_string()));
     overrides.push(("seed".into(), seed.to_string()));
-    let so = SessionOptions {
-        config: o.config.clone(),
-        plugin_path: o.plugin_path.clone(),
-        extra_plugins: vec![],
-        overrides,
-    };
-    let source = TreeSource::read(&o.tree);
-    if !source.read_errors().is_empty() {
-        return Err(source
-            .read_errors()
-            .iter()
-            .map(|d| d.to_string())
-            .collect::<Vec<_>>()
-            .join("\n"));
-    }
-    let session = Session::open(&so, Some(&source)).map_err(|e| e.to_string())?;
-    let mut loaded = session.compile(source).map_err(|e| e.to_string())?;
-    let ro = RunOptions {
-        rate_hz: o.rate_hz,
-        max_ticks: o.max_ticks,
-        simulated_time: true,
-        stop: Some(stop.clone()),
-        ..RunOptions::default()
-    };
+    let (session, mut loaded) = session::open(&o.config, &o.plugin_path, overrides, &o.tree)?;
+    let ro = session::run_options(o.rate_hz, o.max_ticks, stop);
     let report = session.run(&mut loaded.tree, &ro)?;
     // Nodes (and the dataset writer they share) go before the services.
     drop(loaded);

@@ -7,15 +7,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use tines_engine::run::{RunOptions, RunOutcome};
-use tines_engine::TreeSource;
-use tines_host::{Session, SessionOptions};
+use tines_engine::run::RunOutcome;
 use tracing_subscriber::filter::{LevelFilter, Targets};
 use tracing_subscriber::fmt::format::FmtSpan;
 use tracing_subscriber::layer::SubscriberExt;
 use tracing_subscriber::Layer;
 
 use crate::results::{self, Appender, JobResult};
+use crate::session;
 use crate::sim_record::{self, Summary};
 use crate::sweep;
 use crate::trace;
@@ -227,30 +226,9 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
                 job.seed,
                 &record,
             ));
-            let so = SessionOptions {
-                config: o.config.clone(),
-                plugin_path: o.plugin_path.clone(),
-                extra_plugins: vec![],
-                overrides,
-            };
-            let source = TreeSource::read(&job.tree);
-            if !source.read_errors().is_empty() {
-                return Err(source
-                    .read_errors()
-                    .iter()
-                    .map(|d| d.to_string())
-                    .collect::<Vec<_>>()
-                    .join("\n"));
-            }
-            let session = Session::open(&so, Some(&source)).map_err(|e| e.to_string())?;
-            let mut loaded = session.compile(source).map_err(|e| e.to_string())?;
-            let ro = RunOptions {
-                rate_hz: o.rate_hz,
-                max_ticks: o.max_ticks,
-                simulated_time: true,
-                stop: Some(stop.clone()),
-                ..RunOptions::default()
-            };
+            let (session, mut loaded) =
+                session::open(&o.config, &o.plugin_path, overrides, &job.tree)?;
+            let ro = session::run_options(o.rate_hz, o.max_ticks, stop);
             let recorder = tines_record::Recorder::create(
                 Some(&run_record),
                 &loaded.tree,

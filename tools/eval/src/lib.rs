@@ -18,6 +18,7 @@ pub mod eval;
 pub mod inspect;
 pub mod report;
 pub mod results;
+mod session;
 pub mod sim_record;
 pub mod slurm;
 pub mod stats;

@@ -217,6 +217,23 @@ pub fn plot_success(t: &Tables) -> Result<String, String> {
     })
 }
 
+/// How a probe is grouped in a plot.
+type ProbeKey = fn(&ProbePoint) -> Option<String>;
+
+/// The two panels of the probe plots, left and right: their title and grouping.
+const PROBE_PANELS: [(&str, ProbeKey); 2] = [
+    ("by chosen primitive", |p| p.decision.clone()),
+    ("by the item's true class", |p| p.label.clone()),
+];
+
+/// The groups `key` puts `probes` in, sorted, each once.
+fn categories<'a>(probes: impl Iterator<Item = &'a ProbePoint>, key: ProbeKey) -> Vec<String> {
+    let mut cats: Vec<String> = probes.filter_map(key).collect();
+    cats.sort();
+    cats.dedup();
+    cats
+}
+
 pub fn plot_probes(probes: &[ProbePoint]) -> Result<String, String> {
     svg(1000, 420, |root| {
         let panels = root.split_evenly((1, 2));
@@ -227,14 +244,8 @@ pub fn plot_probes(probes: &[ProbePoint]) -> Result<String, String> {
             .fold(0.5f64, f64::max)
             * 1.1;
         for (k, area) in panels.iter().enumerate() {
-            let (title, key): (&str, fn(&ProbePoint) -> Option<String>) = if k == 0 {
-                ("by chosen primitive", |p| p.decision.clone())
-            } else {
-                ("by the item's true class", |p| p.label.clone())
-            };
-            let mut cats: Vec<String> = probes.iter().filter_map(key).collect();
-            cats.sort();
-            cats.dedup();
+            let (title, key) = PROBE_PANELS[k];
+            let cats = categories(probes.iter(), key);
             let mut chart = ChartBuilder::on(area)
                 .caption(
                     format!("Probe peak force vs p_vertical, {title}"),
@@ -286,18 +297,8 @@ pub fn plot_force_curves(probes: &[ProbePoint]) -> Result<String, String> {
     svg(1000, 420, |root| {
         let panels = root.split_evenly((1, 2));
         for (k, area) in panels.iter().enumerate() {
-            let (title, key): (&str, fn(&ProbePoint) -> Option<String>) = if k == 0 {
-                ("by chosen primitive", |p| p.decision.clone())
-            } else {
-                ("by the item's true class", |p| p.label.clone())
-            };
-            let mut cats: Vec<String> = probes
-                .iter()
-                .filter(|p| !p.window.is_empty())
-                .filter_map(key)
-                .collect();
-            cats.sort();
-            cats.dedup();
+            let (title, key) = PROBE_PANELS[k];
+            let cats = categories(probes.iter().filter(|p| !p.window.is_empty()), key);
             let mut chart = ChartBuilder::on(area)
                 .caption(format!("Probe force windows, {title}"), ("sans-serif", 16))
                 .margin(10)
@@ -481,44 +482,34 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// The plots' names (file stems and HTML ids), in report order.
-pub const PLOTS: [&str; 5] = [
-    "success_by_plate",
-    "probe_curves",
-    "probe_force",
-    "confusion",
-    "node_time",
+/// The plots: name (file stem and HTML id) and title, in report order.
+pub const PLOTS: [(&str, &str); 5] = [
+    ("success_by_plate", "Success by plate and method"),
+    (
+        "probe_curves",
+        "Probe force curves, by chosen primitive and by true class",
+    ),
+    (
+        "probe_force",
+        "Probes: peak force and p_vertical, by chosen primitive and by true class",
+    ),
+    (
+        "confusion",
+        "Classifier decisions against the true class, every probe",
+    ),
+    ("node_time", "Time per node type"),
 ];
 
 /// Writes `report.html` and `plots/*.svg` under `dir`.
 pub fn write(dir: &Path, results: &[JobResult]) -> Result<PathBuf, String> {
     let d = collect(dir, results);
-    let plots = [
-        (
-            "success_by_plate",
-            "Success by plate and method",
-            plot_success(&d.tables)?,
-        ),
-        (
-            "probe_curves",
-            "Probe force curves, by chosen primitive and by true class",
-            plot_force_curves(&d.probes)?,
-        ),
-        (
-            "probe_force",
-            "Probes: peak force and p_vertical, by chosen primitive and by true class",
-            plot_probes(&d.probes)?,
-        ),
-        (
-            "confusion",
-            "Classifier decisions against the true class, every probe",
-            plot_confusion(&d.probes)?,
-        ),
-        (
-            "node_time",
-            "Time per node type",
-            plot_node_time(&d.node_time)?,
-        ),
+    // In the order of [`PLOTS`].
+    let svgs = [
+        plot_success(&d.tables)?,
+        plot_force_curves(&d.probes)?,
+        plot_probes(&d.probes)?,
+        plot_confusion(&d.probes)?,
+        plot_node_time(&d.node_time)?,
     ];
     let pd = dir.join("plots");
     std::fs::create_dir_all(&pd).map_err(|e| format!("cannot create {}: {e}", pd.display()))?;
@@ -535,7 +526,7 @@ pub fn write(dir: &Path, results: &[JobResult]) -> Result<PathBuf, String> {
         "<h2>Tables</h2>\n<pre>{}</pre>\n",
         esc(&d.tables.render())
     ));
-    for (id, title, s) in &plots {
+    for ((id, title), s) in PLOTS.iter().zip(&svgs) {
         std::fs::write(pd.join(format!("{id}.svg")), s)
             .map_err(|e| format!("cannot write plots/{id}.svg: {e}"))?;
         html.push_str(&format!(

@@ -44,6 +44,33 @@ impl Tables {
     }
 
     /// A method's total over every plate.
+    /// Each method's total over the plates, in method order.
+    fn method_totals(&self) -> Vec<Summary> {
+        (0..self.methods.len())
+            .map(|m| self.method_total(m))
+            .collect()
+    }
+
+    /// A table row `label` of `cell` on each method's total.
+    fn totals_row(&self, label: &str, cell: impl Fn(&Summary) -> String) -> (String, Vec<String>) {
+        (
+            label.into(),
+            self.method_totals().iter().map(cell).collect(),
+        )
+    }
+
+    /// A row of `cell` per plate, then the `overall` row of `cell` on the methods' totals.
+    fn rows_and_overall(&self, cell: impl Fn(&Summary) -> String) -> Vec<(String, Vec<String>)> {
+        let mut rows: Vec<(String, Vec<String>)> = self
+            .plates
+            .iter()
+            .zip(&self.cells)
+            .map(|(p, row)| (p.clone(), row.iter().map(&cell).collect()))
+            .collect();
+        rows.push(self.totals_row("overall", cell));
+        rows
+    }
+
     pub fn method_total(&self, m: usize) -> Summary {
         let mut s = Summary::default();
         for row in &self.cells {
@@ -87,33 +114,10 @@ impl Tables {
 
     /// Table 1: `acquired/attempts` per plate and method, and overall success %.
     pub fn table1(&self) -> String {
-        let mut rows: Vec<(String, Vec<String>)> = self
-            .plates
-            .iter()
-            .zip(&self.cells)
-            .map(|(p, row)| {
-                (
-                    p.clone(),
-                    row.iter()
-                        .map(|c| format!("{}/{}", c.acquired, c.attempts))
-                        .collect(),
-                )
-            })
-            .collect();
-        rows.push((
-            "overall".into(),
-            (0..self.methods.len())
-                .map(|m| self.method_total(m))
-                .map(|t| format!("{}/{}", t.acquired, t.attempts))
-                .collect(),
-        ));
-        rows.push((
-            "success".into(),
-            (0..self.methods.len())
-                .map(|m| self.method_total(m))
-                .map(|t| format!("{:.1}%", stats::percent(t.acquired, t.attempts)))
-                .collect(),
-        ));
+        let mut rows = self.rows_and_overall(|c| format!("{}/{}", c.acquired, c.attempts));
+        rows.push(self.totals_row("success", |t| {
+            format!("{:.1}%", stats::percent(t.acquired, t.attempts))
+        }));
         self.grid(
             &format!(
                 "Table 1: items acquired / total attempts ({} seed{})",
@@ -127,26 +131,7 @@ impl Tables {
 
     /// Success rates with 95% Wilson intervals.
     pub fn wilson(&self) -> String {
-        let mut rows: Vec<(String, Vec<String>)> = self
-            .plates
-            .iter()
-            .zip(&self.cells)
-            .map(|(p, row)| {
-                (
-                    p.clone(),
-                    row.iter()
-                        .map(|c| stats::rate_with_interval(c.acquired, c.attempts))
-                        .collect(),
-                )
-            })
-            .collect();
-        rows.push((
-            "overall".into(),
-            (0..self.methods.len())
-                .map(|m| self.method_total(m))
-                .map(|t| stats::rate_with_interval(t.acquired, t.attempts))
-                .collect(),
-        ));
+        let rows = self.rows_and_overall(|c| stats::rate_with_interval(c.acquired, c.attempts));
         self.grid(
             "Success rate (acquired / attempts) with 95% Wilson interval",
             "plate",
@@ -156,9 +141,7 @@ impl Tables {
 
     /// Failure modes per method (rows modes, columns methods).
     pub fn failure_modes(&self) -> String {
-        let totals: Vec<Summary> = (0..self.methods.len())
-            .map(|m| self.method_total(m))
-            .collect();
+        let totals = self.method_totals();
         let mut rows: Vec<(String, Vec<String>)> = FAILURE_MODES
             .iter()
             .map(|(k, h)| {
@@ -201,25 +184,10 @@ impl Tables {
                 }
             )
         };
-        let mut rows: Vec<(String, Vec<String>)> = self
-            .plates
-            .iter()
-            .zip(&self.cells)
-            .map(|(p, row)| (p.clone(), row.iter().map(cell).collect()))
-            .collect();
-        rows.push((
-            "overall".into(),
-            (0..self.methods.len())
-                .map(|m| cell(&self.method_total(m)))
-                .collect(),
-        ));
-        rows.push((
-            "never attempted".into(),
-            (0..self.methods.len())
-                .map(|m| self.method_total(m))
-                .map(|t| format!("{:.1}%", stats::percent(t.detection, t.items)))
-                .collect(),
-        ));
+        let mut rows = self.rows_and_overall(cell);
+        rows.push(self.totals_row("never attempted", |t| {
+            format!("{:.1}%", stats::percent(t.detection, t.items))
+        }));
         self.grid(
             "Plate clearing: items never attempted / items, items left on the plate at the end, removed by hand after failed attempts",
             "plate",

@@ -3,25 +3,13 @@
 //! dataset held by another writer fails the run naming the holder. trees/collect.yaml on
 //! one training plate cut to two items.
 
-use std::path::{Path, PathBuf};
+mod common;
 
+use std::path::Path;
+
+use common::{root, scratch};
 use tines_eval::collect::{self, CollectOptions};
 use tines_skills::dataset::{DatasetReader, DatasetWriter};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-collect-test-{}", std::process::id()))
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn options(dataset: &Path, overrides: &[(&str, &str)]) -> CollectOptions {
     let r = root();

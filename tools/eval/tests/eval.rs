@@ -2,27 +2,15 @@
 //! against an unsharded run, and the HTML report. Kept short: 2 trees × 1 plate × 2
 //! seeds, debug build.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use common::{root, scratch};
 use tines_eval::eval::{self, EvalOptions};
 use tines_eval::results::{self, JobResult};
 use tines_eval::tables::Tables;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-eval-test-{}", std::process::id()))
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn options(out: &Path) -> EvalOptions {
     let r = root();
@@ -182,7 +170,7 @@ fn report_contains_every_plot_and_inspect_reads_a_job() {
     let p = tines_eval::report::write(dir, rs).unwrap();
     let html = std::fs::read_to_string(&p).unwrap();
     assert!(html.contains("Table 1: items acquired / total attempts"));
-    for id in tines_eval::report::PLOTS {
+    for (id, _) in tines_eval::report::PLOTS {
         assert!(html.contains(&format!("<figure id=\"{id}\">")), "{id}");
         let svg = std::fs::read_to_string(dir.join("plots").join(format!("{id}.svg"))).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("</svg>"), "{id}");

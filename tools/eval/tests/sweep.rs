@@ -2,23 +2,17 @@
 //! key (a `--set`, the trees, a tree's content, an included subtree's content, the seeds);
 //! `eval merge` refuses folders of different sweeps. One job each, on the two-item plate.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
+use common::root;
 use tines_eval::eval::{self, EvalOptions};
 use tines_eval::{results, sweep};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
+/// [`common::scratch`], created.
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-sweep-test-{}", std::process::id()))
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::scratch(name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
