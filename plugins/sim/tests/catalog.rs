@@ -2,7 +2,8 @@ mod common;
 use common::*;
 use tines_sim::{Catalog, Plate, Primitive};
 
-const REQUIRED: &[&str] = &[
+/// The paper's foods labelled for vertical skewering.
+const PAPER_VERTICAL: &[&str] = &[
     "raw_carrot",
     "raw_broccoli",
     "raw_zucchini",
@@ -10,6 +11,10 @@ const REQUIRED: &[&str] = &[
     "grape",
     "cheddar",
     "celery",
+];
+
+/// The paper's foods labelled for angled skewering.
+const PAPER_ANGLED: &[&str] = &[
     "banana",
     "kiwi",
     "ripe_mango",
@@ -19,6 +24,10 @@ const REQUIRED: &[&str] = &[
     "boiled_butternut_squash",
     "avocado",
     "mozzarella",
+];
+
+/// The other foods the catalog must hold.
+const REQUIRED_OTHERS: &[&str] = &[
     "pineapple",
     "mango",
     "dragonfruit",
@@ -45,31 +54,17 @@ const REQUIRED: &[&str] = &[
 #[test]
 fn catalog_covers_required_foods_with_paper_labels() {
     let cat = catalog();
-    for name in REQUIRED {
+    for name in PAPER_VERTICAL
+        .iter()
+        .chain(PAPER_ANGLED)
+        .chain(REQUIRED_OTHERS)
+    {
         assert!(cat.get(name).is_some(), "missing {name}");
     }
-    for n in [
-        "raw_carrot",
-        "raw_broccoli",
-        "raw_zucchini",
-        "raw_butternut_squash",
-        "grape",
-        "cheddar",
-        "celery",
-    ] {
+    for n in PAPER_VERTICAL {
         assert_eq!(cat.get(n).unwrap().label, Primitive::Vertical, "{n}");
     }
-    for n in [
-        "banana",
-        "kiwi",
-        "ripe_mango",
-        "boiled_carrot",
-        "boiled_broccoli",
-        "boiled_zucchini",
-        "boiled_butternut_squash",
-        "avocado",
-        "mozzarella",
-    ] {
+    for n in PAPER_ANGLED {
         assert_eq!(cat.get(n).unwrap().label, Primitive::Angled, "{n}");
     }
     assert!(cat.modifiers.contains_key("sauce") && cat.modifiers.contains_key("oil"));

@@ -219,6 +219,30 @@ impl Sim {
     }
 
     /// Ticks until the robot's motion is no longer Moving; collects F/T samples meanwhile.
+    /// Moves the fork upright to `position` at `speed` (guarded at `force_limit`) and
+    /// waits for the motion to end, reading the sensor into `samples`.
+    fn move_upright(
+        &mut self,
+        position: [f64; 3],
+        speed: f64,
+        force_limit: Option<f64>,
+        samples: &mut Vec<FtSample>,
+    ) -> tines_sdk::services::RobotState {
+        self.robot
+            .move_to(
+                &ForkPose {
+                    position,
+                    roll: 0.0,
+                    pitch: 0.0,
+                },
+                speed,
+                1.0,
+                force_limit,
+            )
+            .unwrap();
+        self.wait_motion(samples, 10.0)
+    }
+
     fn wait_motion(
         &mut self,
         samples: &mut Vec<FtSample>,
@@ -303,38 +327,19 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
     assert_eq!(stamp, 0.0);
     let top = sim.surface_z + item.height_m;
     let [x, y, _] = item.position;
-    sim.robot
-        .move_to(
-            &ForkPose {
-                position: [x, y, top + 0.01],
-                roll: 0.0,
-                pitch: 0.0,
-            },
-            0.2,
-            1.0,
-            None,
-        )
-        .unwrap();
     let mut junk = Vec::new();
-    let s = sim.wait_motion(&mut junk, 10.0);
+    let s = sim.move_upright([x, y, top + 0.01], 0.2, None, &mut junk);
     assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
     sim.tick();
     sim.ft.tare().unwrap();
     sim.read_ft(&mut junk);
-    sim.robot
-        .move_to(
-            &ForkPose {
-                position: [x, y, sim.surface_z - 0.005],
-                roll: 0.0,
-                pitch: 0.0,
-            },
-            0.01,
-            1.0,
-            Some(PROBE_LIMIT),
-        )
-        .unwrap();
     let mut samples = Vec::new();
-    let st = sim.wait_motion(&mut samples, 10.0);
+    let st = sim.move_upright(
+        [x, y, sim.surface_z - 0.005],
+        0.01,
+        Some(PROBE_LIMIT),
+        &mut samples,
+    );
     for _ in 0..2 {
         sim.tick();
         sim.read_ft(&mut samples);
@@ -366,32 +371,13 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
 fn skewer_and_lift(sim: &mut Sim, item: &ItemTruth) -> Vec<FtSample> {
     let [x, y, _] = item.position;
     let mut samples = Vec::new();
-    sim.robot
-        .move_to(
-            &ForkPose {
-                position: [x, y, sim.surface_z + 0.001],
-                roll: 0.0,
-                pitch: 0.0,
-            },
-            0.017,
-            1.0,
-            Some(40.0),
-        )
-        .unwrap();
-    sim.wait_motion(&mut samples, 10.0);
-    sim.robot
-        .move_to(
-            &ForkPose {
-                position: [x, y, sim.surface_z + 0.06],
-                roll: 0.0,
-                pitch: 0.0,
-            },
-            0.05,
-            1.0,
-            None,
-        )
-        .unwrap();
-    let s = sim.wait_motion(&mut samples, 10.0);
+    sim.move_upright(
+        [x, y, sim.surface_z + 0.001],
+        0.017,
+        Some(40.0),
+        &mut samples,
+    );
+    let s = sim.move_upright([x, y, sim.surface_z + 0.06], 0.05, None, &mut samples);
     assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
     for _ in 0..10 {
         sim.tick();
@@ -794,34 +780,15 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         let top = sim.surface_z + item.height_m;
         let [x, y, _] = item.position;
         let mut junk = Vec::new();
-        sim.robot
-            .move_to(
-                &ForkPose {
-                    position: [x, y, top + 0.01],
-                    roll: 0.0,
-                    pitch: 0.0,
-                },
-                0.2,
-                1.0,
-                None,
-            )
-            .unwrap();
-        sim.wait_motion(&mut junk, 10.0);
+        sim.move_upright([x, y, top + 0.01], 0.2, None, &mut junk);
         sim.tick();
         sim.ft.tare().unwrap();
-        sim.robot
-            .move_to(
-                &ForkPose {
-                    position: [x, y, sim.surface_z - 0.005],
-                    roll: 0.0,
-                    pitch: 0.0,
-                },
-                0.01,
-                1.0,
-                Some(PROBE_LIMIT),
-            )
-            .unwrap();
-        sim.wait_motion(&mut junk, 10.0);
+        sim.move_upright(
+            [x, y, sim.surface_z - 0.005],
+            0.01,
+            Some(PROBE_LIMIT),
+            &mut junk,
+        );
         skewer_and_lift(&mut sim, &item);
         // Read while the session is alive: the line is already on disk.
         let lines = record_lines(&path);
@@ -837,19 +804,7 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         if l["success"] == serde_json::json!(true) {
             sim.operator.remove_from_fork().unwrap();
         }
-        sim.robot
-            .move_to(
-                &ForkPose {
-                    position: [x, y, sim.surface_z + 0.1],
-                    roll: 0.0,
-                    pitch: 0.0,
-                },
-                0.2,
-                1.0,
-                None,
-            )
-            .unwrap();
-        sim.wait_motion(&mut junk, 10.0);
+        sim.move_upright([x, y, sim.surface_z + 0.1], 0.2, None, &mut junk);
     }
 }
 
