@@ -5,13 +5,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::out;
-
-fn tines() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
-    c.current_dir(root());
-    c
-}
+use common::{out, plugin_dir, tines};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -181,13 +175,6 @@ fn ctrl_c_halts_running_nodes_before_exit() {
         stderr.contains("halted") && stderr.contains("t/Sequence[1]/Sleep"),
         "{stderr}"
     );
-}
-
-fn plugin_dir() -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_tines"))
-        .parent()
-        .unwrap()
-        .join("deps")
 }
 
 #[test]

@@ -1,16 +1,9 @@
 //! `tines schema`, `tines convert` and `tines nodes --format groot` as a user runs them.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 mod common;
-use common::out;
-
-fn tines() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
-    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
-    c
-}
+use common::{out, tines};
 
 fn scratch(name: &str, text: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("tines-formats-cli-{}", std::process::id()));

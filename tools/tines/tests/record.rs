@@ -246,31 +246,16 @@ fn chromium_follows_a_live_run_and_replays_its_record() {
 
 /// `tines view FILE` in Chromium: the DOM once the replay has loaded.
 fn replay(rec: &Path) -> String {
-    let mut child = tines()
-        .args(["view", rec.to_str().unwrap(), "--addr", "127.0.0.1:0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .split("view at ")
-        .nth(1)
-        .unwrap()
-        .split_whitespace()
-        .next()
-        .unwrap()
-        .to_string();
-    let dom = dump_dom(&url, 3000, None);
-    let _ = child.kill();
-    let _ = child.wait();
-    dom
+    view(rec, None)
 }
 
 fn screenshot(rec: &Path, out: &Path) {
+    view(rec, Some(out));
+}
+
+/// Serves `rec` with `tines view` and loads its page in Chromium: the DOM, and a
+/// screenshot in `shot` when given.
+fn view(rec: &Path, shot: Option<&Path>) -> String {
     let mut child = tines()
         .args(["view", rec.to_str().unwrap(), "--addr", "127.0.0.1:0"])
         .stdout(Stdio::piped())
@@ -289,7 +274,8 @@ fn screenshot(rec: &Path, out: &Path) {
         .next()
         .unwrap()
         .to_string();
-    dump_dom(&url, 3000, Some(out));
+    let dom = dump_dom(&url, 3000, shot);
     let _ = child.kill();
     let _ = child.wait();
+    dom
 }

@@ -4,21 +4,16 @@
 //! run` consumes it through config/ros2.yaml, as it would a real cell. The direct
 //! simulated run on the same plate and seed is run beside it and both results printed.
 
-use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
+
+mod common;
+use common::plugin_dir;
 
 #[path = "../../../plugins/ros2/tests/common/mod.rs"]
 mod ros2_peers;
 
 use tines_ros2::sim_bridge::{SimBridge, SimBridgeOptions};
-
-fn plugin_dir() -> std::path::PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_tines"))
-        .parent()
-        .unwrap()
-        .join("deps")
-}
 
 fn summary(stdout: &str) -> Option<String> {
     stdout

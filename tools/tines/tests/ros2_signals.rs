@@ -3,20 +3,15 @@
 //! zero twist and a hold at its pose, and stays where it is. Meanwhile the run's node
 //! statuses reach a ROS 2 subscriber through `tines_ros2::status` (status out).
 
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod common;
+use common::plugin_dir;
 
 #[path = "../../../plugins/ros2/tests/common/mod.rs"]
 mod ros2_peers;
 use ros2_peers::{domain, python, Peer};
-
-fn plugin_dir() -> std::path::PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_tines"))
-        .parent()
-        .unwrap()
-        .join("deps")
-}
 
 #[test]
 fn sigint_and_sigterm_leave_the_ros2_arm_stopped() {

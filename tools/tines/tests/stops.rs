@@ -2,17 +2,15 @@
 //! Ctrl-C, the per-tick deadline, trace files that stay valid after kill -9, and the
 //! argument parser's contract (help everywhere, completions, `--set` checks).
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::out;
+use common::{out, plugin_dir};
 
 fn tines() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
-    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    let mut c = common::tines();
     c.env("NO_COLOR", "1");
     c
 }
@@ -27,13 +25,6 @@ fn write(name: &str, text: &str) -> PathBuf {
     let p = dir().join(name);
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn plugin_dir() -> PathBuf {
-    Path::new(env!("CARGO_BIN_EXE_tines"))
-        .parent()
-        .unwrap()
-        .join("deps")
 }
 
 /// A config with the test plugin's FakeRobot as `robot` (it says "FakeRobot: stop" on
@@ -184,13 +175,54 @@ fn sigterm_still_ends_a_run_whose_tick_hangs() {
     assert!(stderr.contains("received again"), "{stderr}");
 }
 
+/// A tree that ticks for ever, 1 ms of sleep a cycle.
+fn busy_tree(name: &str) -> PathBuf {
+    write(
+        name,
+        "trees:\n  t:\n    Repeat:\n      num_cycles: -1\n      child:\n        Sequence: [AlwaysSuccess: {}, Sleep: {msec: 1}]\n",
+    )
+}
+
+/// Runs `tree` at 2 kHz with both traces (`tag`.jsonl and `tag`.json) and kills it with
+/// -9 after `wait`. Every complete (newline-terminated) line of the JSON-lines trace must
+/// parse: a kill arriving inside a write may leave an unterminated fragment at the very
+/// end (Linux stops copying a write at a page boundary once the writer is killed), which
+/// readers drop. The Chrome trace, when there is one, must parse; it is returned.
+fn traces_after_kill_9(tree: &Path, tag: &str, wait: Duration) -> Option<serde_json::Value> {
+    let json = dir().join(format!("{tag}.jsonl"));
+    let chrome = dir().join(format!("{tag}.json"));
+    let child = tines()
+        .arg("run")
+        .arg(tree)
+        .args(["--rate", "2000", "--trace-json"])
+        .arg(&json)
+        .arg("--trace-chrome")
+        .arg(&chrome)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(wait);
+    signal(&child, "KILL");
+    let _ = finish(child, Duration::from_secs(5));
+    if let Ok(text) = std::fs::read_to_string(&json) {
+        let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+        for l in complete.lines() {
+            serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| {
+                panic!("json trace line after kill -9 at {wait:?} does not parse: {e}: {l}")
+            });
+        }
+    }
+    let text = std::fs::read_to_string(&chrome).ok()?;
+    Some(serde_json::from_str(&text).unwrap_or_else(|e| {
+        panic!("chrome trace after kill -9 at {wait:?} does not parse: {e}: {text:?}")
+    }))
+}
+
 /// Kills runs with -9 at random moments and parses both trace files each time.
 #[test]
 fn both_trace_files_parse_after_kill_9_at_random_moments() {
-    let tree = write(
-        "busy.yaml",
-        "trees:\n  t:\n    Repeat:\n      num_cycles: -1\n      child:\n        Sequence: [AlwaysSuccess: {}, Sleep: {msec: 1}]\n",
-    );
+    let tree = busy_tree("busy.yaml");
     // A small xorshift: the moments differ run to run, the test stays deterministic in spirit.
     let mut x = (std::process::id() as u64) << 17 | 0x9e37;
     let mut events = 0;
@@ -199,38 +231,8 @@ fn both_trace_files_parse_after_kill_9_at_random_moments() {
         x ^= x >> 7;
         x ^= x << 17;
         let wait = Duration::from_millis(x % 400);
-        let json = dir().join(format!("k{i}.jsonl"));
-        let chrome = dir().join(format!("k{i}.json"));
-        let child = tines()
-            .arg("run")
-            .arg(&tree)
-            .args(["--rate", "2000", "--trace-json"])
-            .arg(&json)
-            .arg("--trace-chrome")
-            .arg(&chrome)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(wait);
-        signal(&child, "KILL");
-        let _ = finish(child, Duration::from_secs(5));
-        if let Ok(mut f) = std::fs::File::open(&chrome) {
-            let mut text = String::new();
-            f.read_to_string(&mut text).unwrap();
-            let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| {
-                panic!("chrome trace after kill -9 at {wait:?} does not parse: {e}")
-            });
+        if let Some(v) = traces_after_kill_9(&tree, &format!("k{i}"), wait) {
             events += v["traceEvents"].as_array().unwrap().len();
-        }
-        if let Ok(text) = std::fs::read_to_string(&json) {
-            // Complete lines only: see trace_files_are_absent_or_complete_after_kill_9_while_starting.
-            let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
-            for l in complete.lines() {
-                serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| {
-                    panic!("json trace line after kill -9 at {wait:?} does not parse: {e}: {l}")
-                });
-            }
         }
     }
     assert!(events > 0, "some runs got far enough to trace");
@@ -440,43 +442,13 @@ fn a_signal_halts_every_running_node_deepest_first_and_stops_the_drivers() {
 /// ticks), a run leaves each trace file absent or parseable, never empty or cut.
 #[test]
 fn trace_files_are_absent_or_complete_after_kill_9_while_starting() {
-    let tree = write(
-        "busy2.yaml",
-        "trees:\n  t:\n    Repeat:\n      num_cycles: -1\n      child:\n        Sequence: [AlwaysSuccess: {}, Sleep: {msec: 1}]\n",
-    );
+    let tree = busy_tree("busy2.yaml");
     let mut found = 0;
     for i in 0..15u64 {
-        let json = dir().join(format!("early{i}.jsonl"));
-        let chrome = dir().join(format!("early{i}.json"));
-        let child = tines()
-            .arg("run")
-            .arg(&tree)
-            .args(["--rate", "2000", "--trace-json"])
-            .arg(&json)
-            .arg("--trace-chrome")
-            .arg(&chrome)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(20 * i));
-        signal(&child, "KILL");
-        let _ = finish(child, Duration::from_secs(5));
-        if let Ok(text) = std::fs::read_to_string(&chrome) {
+        let wait = Duration::from_millis(20 * i);
+        if let Some(v) = traces_after_kill_9(&tree, &format!("early{i}"), wait) {
             found += 1;
-            let v: serde_json::Value = serde_json::from_str(&text)
-                .unwrap_or_else(|e| panic!("chrome trace killed at {} ms: {e}: {text:?}", 20 * i));
             assert!(v["traceEvents"].is_array());
-        }
-        if let Ok(text) = std::fs::read_to_string(&json) {
-            // Every complete (newline-terminated) line parses. A kill arriving inside a
-            // write may leave an unterminated fragment at the very end (Linux stops copying
-            // a write at a page boundary once the writer is killed); readers drop it.
-            let complete = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
-            for l in complete.lines() {
-                serde_json::from_str::<serde_json::Value>(l)
-                    .unwrap_or_else(|e| panic!("json trace line: {e}: {l}"));
-            }
         }
     }
     assert!(found > 0, "some runs got as far as opening their traces");

@@ -1,8 +1,27 @@
 //! Helpers the `tines` command's test files share.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The `tines` under test, run in the repository root.
+#[allow(dead_code)] // Not every test file runs `tines` from the root.
+pub fn tines() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_tines"));
+    c.current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    c
+}
+
+/// Where cargo put the plugins it built for these tests (`--plugin-path`).
+#[allow(dead_code)] // Not every test file loads plugins.
+pub fn plugin_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_tines"))
+        .parent()
+        .unwrap()
+        .join("deps")
+}
+
 /// Runs `c`: (exit code, stdout, stderr).
+#[allow(dead_code)] // Not every test file waits for a command's output.
 pub fn out(c: &mut Command) -> (i32, String, String) {
     let o = c.output().unwrap();
     (
