@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use plotters::coord::Shift;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 
 use crate::results::JobResult;
@@ -129,6 +129,21 @@ fn svg(
     Ok(s)
 }
 
+/// The series' legend in a bordered, nearly opaque box, as every plot draws it.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.85))
+        .draw()?;
+    Ok(())
+}
+
 fn colour(i: usize) -> RGBColor {
     const C: [RGBColor; 8] = [
         RGBColor(31, 119, 180),
@@ -208,11 +223,7 @@ pub fn plot_success(t: &Tables) -> Result<String, String> {
                 .collect();
             chart.draw_series(whiskers)?;
         }
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.85))
-            .draw()?;
+        legend(&mut chart)?;
         Ok(())
     })
 }
@@ -280,11 +291,7 @@ pub fn plot_probes(probes: &[ProbePoint]) -> Result<String, String> {
                     .legend(move |(x, y)| Circle::new((x + 5, y), 4, col.filled()));
             }
             if !cats.is_empty() {
-                chart
-                    .configure_series_labels()
-                    .border_style(BLACK)
-                    .background_style(WHITE.mix(0.85))
-                    .draw()?;
+                legend(&mut chart)?;
             }
         }
         Ok(())
@@ -334,11 +341,7 @@ pub fn plot_force_curves(probes: &[ProbePoint]) -> Result<String, String> {
                 }
             }
             if !cats.is_empty() {
-                chart
-                    .configure_series_labels()
-                    .border_style(BLACK)
-                    .background_style(WHITE.mix(0.85))
-                    .draw()?;
+                legend(&mut chart)?;
             }
         }
         Ok(())
