@@ -9,24 +9,20 @@
 //! both killed side by side. The seed of
 //! the kill moments is printed (`TINES_KILL_SEED` repeats a run).
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
+use common::{root, scratch};
 use tines_eval::collect::{self, CollectOptions};
 use tines_eval::eval::{self, EvalOptions};
 use tines_eval::results;
 
 const CHILD: &str = "TINES_KILL_CHILD";
 const KILLS_EACH: usize = 10;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
 
 /// Plugins lie next to this executable (target/<profile>/deps) as dev-dependencies.
 fn plugin_path() -> Vec<PathBuf> {
@@ -175,14 +171,6 @@ fn tree_bytes(dir: &Path) -> BTreeMap<String, Vec<u8>> {
         }
     }
     out
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-kill-test-{}", std::process::id()))
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    d
 }
 
 fn recording(rng: &mut Rng) -> usize {
