@@ -2,24 +2,17 @@
 //! key (a `--set`, the trees, a tree's content, an included subtree's content, the seeds);
 //! `eval merge` refuses folders of different sweeps. One job each, on the two-item plate.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
+use common::root;
 use tines_eval::eval::{self, EvalOptions};
 use tines_eval::{results, sweep};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap()
-}
-
+/// [`common::scratch`], created.
 fn scratch(name: &str) -> PathBuf {
-    // Under target/ with a fixed name: the next run replaces it, nothing piles up in /tmp.
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("sweep-test")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::scratch(name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
