@@ -43,6 +43,10 @@ pub struct EvalOptions {
     pub max_jobs: Option<usize>,
     pub progress: bool,
     pub bench: bool,
+    /// Each job's `trace.jsonl` also holds a line per node tick (its span with the node's
+    /// path, status and busy time), as `tines run --trace-json` writes; off, it holds the
+    /// log events and tick spans only. The run record has every node tick either way.
+    pub trace_nodes: bool,
     /// Set (e.g. by Ctrl-C) to halt running jobs and stop; halted jobs are not recorded.
     pub stop: Option<Arc<AtomicBool>>,
     /// The node names and entries each job's attempt timeline is read from.
@@ -209,11 +213,19 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
             .with_current_span(true)
             .with_span_events(FmtSpan::CLOSE)
             .with_writer(move || w.clone())
-            .with_filter(
-                Targets::new()
+            .with_filter({
+                let t = Targets::new()
                     .with_default(LevelFilter::INFO)
-                    .with_target("tines", LevelFilter::DEBUG),
-            )
+                    .with_target("tines", LevelFilter::DEBUG);
+                // A span per node tick, formatted as JSON with its ancestors' paths, was
+                // 94% of the file (34 MB a plate) and a fifth of an eval's CPU; the run
+                // record keeps every node tick (status, time) in 1/200 of the bytes.
+                if o.trace_nodes {
+                    t
+                } else {
+                    t.with_target("tines::node", LevelFilter::INFO)
+                }
+            })
     };
     let start = Instant::now();
     let outcome = tracing::subscriber::with_default(

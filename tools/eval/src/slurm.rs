@@ -135,6 +135,9 @@ pub fn eval_args(o: &EvalOptions) -> Result<Vec<String>, String> {
         o.rate_hz.to_string(),
         "--no-report".into(),
     ];
+    if o.trace_nodes {
+        a.push("--trace-nodes".into());
+    }
     a.extend(session_args(
         o.config.as_deref(),
         &o.plugin_path,

@@ -35,6 +35,8 @@ fn options(out: &Path) -> EvalOptions {
         out: out.to_path_buf(),
         rate_hz: 20.0,
         max_ticks: Some(4000),
+        // The full trace, so the tests below compare it with the run record.
+        trace_nodes: true,
         ..EvalOptions::default()
     }
 }
@@ -336,4 +338,47 @@ fn renaming_every_log_message_changes_no_table_report_or_timeline() {
         };
         assert_eq!(key(&from_record), key(&from_logs), "{}", r.job);
     }
+}
+
+/// By default a job's trace.jsonl leaves out the line per node tick (the run record has
+/// them) and still gives the same attempt timeline as the run record.
+#[test]
+fn default_trace_has_no_node_lines_and_the_same_timeline() {
+    let out = scratch("no-node-trace");
+    let o = options(&out);
+    let rep = eval::run(&EvalOptions {
+        trees: vec![root().join("trees/hapticvis.yaml")],
+        seeds: 1,
+        jobs: 1,
+        trace_nodes: false,
+        ..o
+    })
+    .unwrap();
+    assert!(rep.errors.is_empty(), "{:?}", rep.errors);
+    let rs = results::read(&out);
+    let (full_dir, full) = baseline();
+    let r = &rs[0];
+    let job = out.join(&r.dir);
+    let text = std::fs::read_to_string(job.join("trace.jsonl")).unwrap();
+    assert!(
+        !text
+            .lines()
+            .any(|l| l.contains(r#""message":"close""#) && l.contains(r#""target":"tines::node""#)),
+        "node lines in the default trace"
+    );
+    assert!(text.contains(r#""target":"tines::log""#), "Log events kept");
+    let from_logs = tines_eval::trace::read(&job.join("trace.jsonl")).unwrap();
+    let rec = tines_record::read(&job.join(eval::RUN_RECORD)).unwrap();
+    let from_record = tines_eval::trace::from_record(&rec, &Default::default());
+    let key = |s: &tines_eval::trace::TraceSummary| {
+        s.attempts
+            .iter()
+            .map(|a| (a.tick, a.outcome.clone(), a.p_vertical, a.probe.clone()))
+            .collect::<Vec<_>>()
+    };
+    assert!(!from_record.attempts.is_empty());
+    assert_eq!(key(&from_logs), key(&from_record));
+    // The same job with the full trace: the same record.
+    let same = full.iter().find(|f| f.job == r.job).unwrap();
+    assert_eq!(record(&out, r), record(full_dir, same));
 }

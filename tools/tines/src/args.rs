@@ -470,6 +470,12 @@ fn eval_command() -> Command {
             .arg(Arg::new("resume").long("resume").action(ArgAction::SetTrue))
             .arg(Arg::new("bench").long("bench").action(ArgAction::SetTrue))
             .arg(
+                Arg::new("trace-nodes")
+                    .long("trace-nodes")
+                    .action(ArgAction::SetTrue)
+                    .help("Each job's trace.jsonl also gets a line per node tick (path, status, busy time), as `tines run --trace-json`; the run record has them either way"),
+            )
+            .arg(
                 Arg::new("slurm")
                     .long("slurm")
                     .action(ArgAction::SetTrue)

@@ -113,6 +113,7 @@ fn cmd_eval(a: &Cmd) -> Result<u8, String> {
                 max_jobs: a.get("max-jobs"),
                 progress: true,
                 bench: a.switch("bench"),
+                trace_nodes: a.switch("trace-nodes"),
                 stop: Some(stop),
                 anchors: {
                     let mut an = trace::Anchors::default();
