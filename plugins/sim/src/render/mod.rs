@@ -591,7 +591,12 @@ impl World {
                 .as_ref()
                 .is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h)
             {
-                let mut t = Target::new(w, h);
+                // The old layer's buffers are reused (as the moving camera's are):
+                // `draw_static` clears what the shader reads.
+                let mut t = match overhead.take() {
+                    Some(l) if l.target.w == w && l.target.h == h => l.target,
+                    _ => Target::new(w, h),
+                };
                 draw_static(&mut t);
                 let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
                 ctx.shade_rect(&t, t.full(), &mut srgb, &mut sdepth, true);

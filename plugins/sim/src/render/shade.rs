@@ -264,10 +264,16 @@ impl LightF {
             let p = p * p;
             let p = p * p;
             let p32 = p * p;
-            let p256 = p32 * p32;
-            let p256 = p256 * p256;
-            let p256 = p256 * p256;
-            spec = (sheen * p32 + glaze * p256) * 200.0 * shade;
+            let mut lobes = sheen * p32;
+            // Only a plate modifier glazes; without one `glaze * p256` is +0 and adding
+            // it changes no bit, so the three extra squarings are skipped.
+            if glaze > 0.0 {
+                let p256 = p32 * p32;
+                let p256 = p256 * p256;
+                let p256 = p256 * p256;
+                lobes += glaze * p256;
+            }
+            spec = lobes * 200.0 * shade;
         }
         // `as u8` saturates, so this is round-half-up clamped to 0..=255.
         [
