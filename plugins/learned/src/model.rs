@@ -144,8 +144,11 @@ pub fn show_shape(shape: &[i64]) -> String {
 pub struct Model {
     pub path: PathBuf,
     threads: usize,
-    /// Built by `load` (or, in a check-only process, on first use).
-    session: OnceLock<Mutex<Session>>,
+    /// Built by `load` (or, in a check-only process, on first use); shared with every
+    /// other `Model` of the same file contents and threads in this process.
+    session: OnceLock<Arc<Mutex<Session>>>,
+    /// The file as checked, so that the shared session is the one of these bytes.
+    bytes: Arc<[u8]>,
     metadata: Vec<(String, String)>,
     /// The contract's inputs that the model has, in the model's order.
     pub inputs: Vec<Expect>,
@@ -236,6 +239,7 @@ impl Model {
             path: path.to_path_buf(),
             threads: threads.max(1),
             session: OnceLock::new(),
+            bytes: bytes.into(),
             metadata: sig.metadata,
             inputs,
             input_shapes,
@@ -252,8 +256,8 @@ impl Model {
         if let Some(s) = self.session.get() {
             return Ok(s);
         }
-        let built = Mutex::new(build_session(&self.path, self.threads)?);
-        // Two threads may race to build it; either session serves.
+        let built = shared_session(&self.path, self.threads, &self.bytes)?;
+        // Two threads may race to get it; either session serves.
         Ok(self.session.get_or_init(|| built))
     }
 
@@ -349,6 +353,44 @@ pub type Output = (Vec<usize>, Vec<f32>);
 /// A shared handle to a model, for worker threads.
 pub type SharedModel = Arc<Model>;
 
+/// Sessions built in this process: (file, threads, the file's bytes) and the session.
+type SessionCache = Vec<(PathBuf, usize, Arc<[u8]>, Arc<Mutex<Session>>)>;
+
+/// How many sessions the process keeps (the oldest goes first).
+const KEPT_SESSIONS: usize = 16;
+
+/// The session of `path` with `threads`, built once per process for the same bytes: an
+/// eval runs every job's tree in one process, and building the session (graph
+/// optimisation included) was about 40 ms of each job. A file changed on disk has other
+/// bytes and gets a new session. A session carries no state from one run to the next,
+/// so sharing it changes no result; runs of one session take turns (its mutex).
+fn shared_session(
+    path: &Path,
+    threads: usize,
+    bytes: &Arc<[u8]>,
+) -> Result<Arc<Mutex<Session>>, String> {
+    static CACHE: Mutex<SessionCache> = Mutex::new(Vec::new());
+    let found = |c: &SessionCache| {
+        c.iter()
+            .find(|(p, t, b, _)| p == path && *t == threads && b[..] == bytes[..])
+            .map(|e| e.3.clone())
+    };
+    if let Some(s) = found(&CACHE.lock().unwrap_or_else(|p| p.into_inner())) {
+        return Ok(s);
+    }
+    // Built outside the lock: another model's load need not wait for this one.
+    let built = Arc::new(Mutex::new(build_session(path, threads)?));
+    let mut cache = CACHE.lock().unwrap_or_else(|p| p.into_inner());
+    if let Some(s) = found(&cache) {
+        return Ok(s);
+    }
+    if cache.len() >= KEPT_SESSIONS {
+        cache.remove(0);
+    }
+    cache.push((path.to_path_buf(), threads, bytes.clone(), built.clone()));
+    Ok(built)
+}
+
 /// An ONNX Runtime session for `path`, loading the runtime on first use.
 fn build_session(path: &Path, threads: usize) -> Result<Session, String> {
     let env = crate::runtime::environment()?;
@@ -388,6 +430,48 @@ fn build_session(path: &Path, threads: usize) -> Result<Session, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Two loads of one file share one session (an eval's jobs build it once); other
+    /// threads, or other bytes at the same path, get their own.
+    #[test]
+    fn loads_of_the_same_bytes_share_one_session() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/test");
+        let hv = root.join("hapticvis_tiny.onnx");
+        let contract = [crate::classify::IMAGE, crate::classify::HAPTIC];
+        let load = |p: &Path, threads| {
+            let m =
+                Model::load(p, threads, &contract, &[], "", &[crate::classify::LOGITS]).unwrap();
+            m.session().unwrap();
+            m
+        };
+        let (a, b, c) = (load(&hv, 1), load(&hv, 1), load(&hv, 2));
+        let s = |m: &Model| m.session.get().unwrap().clone();
+        assert!(Arc::ptr_eq(&s(&a), &s(&b)));
+        assert!(!Arc::ptr_eq(&s(&a), &s(&c)));
+        let dir = std::env::temp_dir().join(format!("tines-session-cache-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let copy = dir.join("model.onnx");
+        std::fs::copy(&hv, &copy).unwrap();
+        let d = load(&copy, 1);
+        std::fs::copy(root.join("vision_only_tiny.onnx"), &copy).unwrap();
+        let e = load(&copy, 1);
+        assert!(
+            !Arc::ptr_eq(&s(&d), &s(&e)),
+            "a changed file got the old session"
+        );
+        let feeds = || {
+            vec![
+                ("image", vec![0.5f32; 3 * 200 * 200]),
+                ("haptic", vec![1.0f32; 26]),
+            ]
+        };
+        let opts = RunOptions::new().unwrap();
+        assert_eq!(
+            a.run(feeds(), "logits", &opts).unwrap(),
+            c.run(feeds(), "logits", &opts).unwrap()
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     /// The signature read from the file is what ONNX Runtime reports, for every model in
     /// the repository (shipped and test models, from every exporter used): the same
