@@ -445,6 +445,24 @@ pub fn run(o: &EvalOptions) -> Result<EvalReport, String> {
         let _ = job_tx.send(j);
     }
     drop(job_tx);
+    // Keeps the plugins the trees name loaded for the whole eval: each job's session
+    // unloaded them when it ended and the next job loaded them again, ONNX Runtime and
+    // every model's session included (their process-wide caches live in the plugins).
+    // Unstarted: no service is created. A tree that does not load here fails in its
+    // own jobs, with their messages.
+    let _plugins: Vec<Session> = o
+        .trees
+        .iter()
+        .filter_map(|t| {
+            let so = SessionOptions {
+                config: o.config.clone(),
+                plugin_path: o.plugin_path.clone(),
+                extra_plugins: vec![],
+                overrides: o.overrides.clone(),
+            };
+            Session::open_unstarted(&so, Some(&TreeSource::read(t))).ok()
+        })
+        .collect();
     let start = Instant::now();
     let tty = std::io::stderr().is_terminal();
     std::thread::scope(|s| -> Result<(), String> {
