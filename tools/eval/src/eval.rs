@@ -42,6 +42,10 @@ pub struct EvalOptions {
     pub max_jobs: Option<usize>,
     pub progress: bool,
     pub bench: bool,
+    /// Each job's `trace.jsonl` also holds a line per node tick (its span with the node's
+    /// path, status and busy time), as `tines run --trace-json` writes; off, it holds the
+    /// log events and tick spans only. The run record has every node tick either way.
+    pub trace_nodes: bool,
     /// Set (e.g. by Ctrl-C) to halt running jobs and stop; halted jobs are not recorded.
     pub stop: Option<Arc<AtomicBool>>,
     /// The node names and entries each job's attempt timeline is read from.
@@ -208,11 +212,19 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
             .with_current_span(true)
             .with_span_events(FmtSpan::CLOSE)
             .with_writer(move || w.clone())
-            .with_filter(
-                Targets::new()
+            .with_filter({
+                let t = Targets::new()
                     .with_default(LevelFilter::INFO)
-                    .with_target("tines", LevelFilter::DEBUG),
-            )
+                    .with_target("tines", LevelFilter::DEBUG);
+                // A span per node tick, formatted as JSON with its ancestors' paths, was
+                // 94% of the file (34 MB a plate) and a fifth of an eval's CPU; the run
+                // record keeps every node tick (status, time) in 1/200 of the bytes.
+                if o.trace_nodes {
+                    t
+                } else {
+                    t.with_target("tines::node", LevelFilter::INFO)
+                }
+            })
     };
     let start = Instant::now();
     let outcome = tracing::subscriber::with_default(
@@ -411,6 +423,24 @@ pub fn run(o: &EvalOptions) -> Result<EvalReport, String> {
         let _ = job_tx.send(j);
     }
     drop(job_tx);
+    // Keeps the plugins the trees name loaded for the whole eval: each job's session
+    // unloaded them when it ended and the next job loaded them again, ONNX Runtime and
+    // every model's session included (their process-wide caches live in the plugins).
+    // Unstarted: no service is created. A tree that does not load here fails in its
+    // own jobs, with their messages.
+    let _plugins: Vec<Session> = o
+        .trees
+        .iter()
+        .filter_map(|t| {
+            let so = SessionOptions {
+                config: o.config.clone(),
+                plugin_path: o.plugin_path.clone(),
+                extra_plugins: vec![],
+                overrides: o.overrides.clone(),
+            };
+            Session::open_unstarted(&so, Some(&TreeSource::read(t))).ok()
+        })
+        .collect();
     let start = Instant::now();
     let tty = std::io::stderr().is_terminal();
     std::thread::scope(|s| -> Result<(), String> {
