@@ -21,7 +21,6 @@ pub mod loader;
 pub mod services;
 mod startup;
 mod trace_bridge;
-pub mod trace_out;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

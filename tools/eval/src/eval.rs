@@ -4,16 +4,13 @@
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use tines_engine::run::{RunOptions, RunOutcome};
 use tines_engine::TreeSource;
 use tines_host::{Session, SessionOptions};
-use tracing_subscriber::filter::{LevelFilter, Targets};
-use tracing_subscriber::fmt::format::FmtSpan;
 use tracing_subscriber::layer::SubscriberExt;
-use tracing_subscriber::Layer;
 
 use crate::results::{self, Appender, JobResult};
 use crate::sim_record::{self, Summary};
@@ -165,19 +162,6 @@ pub fn shard(jobs: Vec<Job>, s: Option<(usize, usize)>) -> Vec<Job> {
 /// Each job's run record, in its folder (RUN_RECORD), and the outcome's name in it.
 pub use tines_cli::commands::{outcome_name, RUN_RECORD};
 
-/// A writer shared by the trace layer and the job, so the job can flush it at the end.
-#[derive(Clone)]
-struct Shared(Arc<Mutex<std::io::BufWriter<std::fs::File>>>);
-
-impl Write for Shared {
-    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
-        self.0.lock().unwrap_or_else(|e| e.into_inner()).write(b)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.0.lock().unwrap_or_else(|e| e.into_inner()).flush()
-    }
-}
-
 enum Done {
     Finished(Box<JobResult>),
     Interrupted,
@@ -194,32 +178,16 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
     let dir = dir.canonicalize().unwrap_or(dir);
     let record = dir.join("record.jsonl");
     let trace_path = dir.join("trace.jsonl");
-    let file = match std::fs::File::create(&trace_path) {
-        Ok(f) => f,
-        Err(e) => return Done::Error(format!("cannot create {}: {e}", trace_path.display())),
+    // The JSON-lines trace derives from the run record as it is written.
+    let traces = match tines_record::traces::TraceFiles::create(Some(&trace_path), None) {
+        Ok(t) => t,
+        Err(e) => return Done::Error(e),
     };
-    let w = Shared(Arc::new(Mutex::new(std::io::BufWriter::new(file))));
     let run_record = dir.join(RUN_RECORD);
     let record_events = tines_record::recorder::RecordLayer::unbound();
-    let layer = {
-        let w = w.clone();
-        tracing_subscriber::fmt::layer()
-            .json()
-            .with_span_list(true)
-            .with_current_span(true)
-            .with_span_events(FmtSpan::CLOSE)
-            .with_writer(move || w.clone())
-            .with_filter(
-                Targets::new()
-                    .with_default(LevelFilter::INFO)
-                    .with_target("tines", LevelFilter::DEBUG),
-            )
-    };
     let start = Instant::now();
     let outcome = tracing::subscriber::with_default(
-        tracing_subscriber::registry()
-            .with(layer)
-            .with(record_events.clone().filtered()),
+        tracing_subscriber::registry().with(record_events.clone().filtered()),
         || -> Result<_, String> {
             let mut overrides = o.overrides.clone();
             overrides.extend(sim_record::job_overrides(
@@ -263,6 +231,7 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
                 },
             )?;
             record_events.bind(&recorder);
+            recorder.attach_traces(traces);
             loaded.tree.set_observer(Some(recorder.observer()));
             let report = session.run(&mut loaded.tree, &ro)?;
             recorder.finish(&outcome_name(&report.outcome), report.ticks, report.clock)?;
@@ -272,7 +241,6 @@ fn run_job(o: &EvalOptions, job: &Job, stop: &Arc<AtomicBool>) -> Done {
             Ok(report)
         },
     );
-    let _ = w.clone().flush();
     let report = match outcome {
         Ok(r) => r,
         Err(e) => return Done::Error(format!("{} ({}): {e}", job.key(), job.tree.display())),

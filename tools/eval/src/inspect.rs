@@ -250,17 +250,14 @@ pub fn parse_timestamp_us(t: &str) -> Option<f64> {
     Some(((days as f64 * 86400.0) + h * 3600.0 + mi * 60.0 + sec) * 1e6)
 }
 
-/// Writes Chrome trace-event JSON. From a run record: see [`tines_record::chrome`].
+/// Writes Chrome trace-event JSON. From a run record: the trace `tines run
+/// --trace-chrome` writes, derived the same way ([`tines_record::traces`]).
 /// From a JSON-lines trace: a complete event per closed node or tick span (its
 /// start taken as the close time less busy and idle time), an instant event per log line.
 pub fn export_chrome(trace_path: &Path, out: &Path) -> Result<usize, String> {
     if tines_record::read::is_run_record(trace_path) {
         let rec = tines_record::read(trace_path)?;
-        let v = tines_record::chrome::to_chrome(&rec);
-        let n = v["traceEvents"].as_array().map_or(0, Vec::len);
-        let text = serde_json::to_string(&v).map_err(|e| e.to_string())?;
-        std::fs::write(out, text).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-        return Ok(n);
+        return tines_record::traces::export(&rec, None, Some(out));
     }
     let f = std::fs::File::open(trace_path)
         .map_err(|e| format!("cannot read {}: {e}", trace_path.display()))?;

@@ -159,6 +159,11 @@ impl Reader {
                     Some("RUNNING") => n.running += 1,
                     _ => {}
                 }
+                // A trace derived from a run record folds RUNNING ticks into one line.
+                n.running += v
+                    .pointer("/fields/running_ticks")
+                    .and_then(Value::as_u64)
+                    .unwrap_or(0);
                 n.busy_ns += v
                     .pointer("/fields/time.busy")
                     .and_then(Value::as_str)

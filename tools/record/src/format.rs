@@ -50,6 +50,10 @@ pub enum Record {
         runs: u64,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         reason: Option<String>,
+        /// Wall time of the return, µs since the record started (what the traces
+        /// derived from the record lay their spans out by).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        wall_us: Option<f64>,
     },
     /// A RUNNING node was halted (its parent moved on, or the run stopped).
     Halt {
@@ -59,6 +63,8 @@ pub enum Record {
         #[serde(default, skip_serializing_if = "is_zero")]
         runs: u64,
         busy_us: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        wall_us: Option<f64>,
     },
     /// Entry `slot` was written (`value` null: it was emptied). `node` wrote it, when
     /// the write happened inside a node's tick.
@@ -83,6 +89,17 @@ pub enum Record {
         message: String,
         #[serde(default, skip_serializing_if = "serde_json::Map::is_empty")]
         fields: serde_json::Map<String, Json>,
+        /// Sent by a plugin (through its log or its typed event call).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        plugin: bool,
+        /// The leaf that was ticking when it was sent, if one was.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        node: Option<u32>,
+        /// The plugin's own spans open around it, outermost first.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        spans: Vec<String>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        wall_us: Option<f64>,
     },
     /// The end of tick `tick` (written only for ticks that recorded something).
     Tick { tick: u64, t: f64, status: String },

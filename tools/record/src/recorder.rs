@@ -16,7 +16,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use crossbeam_channel::{Sender, TrySendError};
 use serde_json::{json, Value as Json};
-use tines_engine::{Blackboard, Observer, Outline, Status, Tree};
+use tines_engine::{Activity, Blackboard, Observer, Outline, Status, Tree};
 use tracing::Subscriber;
 use tracing_subscriber::layer::Context;
 use tracing_subscriber::Layer;
@@ -47,6 +47,15 @@ struct Inner {
     error: Option<String>,
     view: Option<Sender<Arc<str>>>,
     view_lost: u64,
+    /// The derived trace files' writer (unbounded: nothing is lost, the tick never
+    /// waits), and its thread.
+    traces: Option<Sender<Arc<str>>>,
+    traces_thread: Option<std::thread::JoinHandle<Option<String>>>,
+    /// Which leaf is ticking (events are attributed to it), by engine path.
+    activity: Activity,
+    by_path: std::collections::HashMap<String, u32>,
+    /// The thread ticking the tree, while a tick runs.
+    ticking: Option<std::thread::ThreadId>,
     full_tensors: bool,
     /// Record node id of each engine node.
     node_ids: Vec<u32>,
@@ -87,8 +96,14 @@ impl Inner {
                 self.error = Some(format!("cannot write the run record: {e}"));
             }
         }
+        let chunk: Arc<str> = Arc::from(self.buf.as_str());
+        if let Some(t) = &self.traces {
+            if t.send(chunk.clone()).is_err() {
+                self.traces = None;
+            }
+        }
         if let Some(v) = &self.view {
-            match v.try_send(Arc::from(self.buf.as_str())) {
+            match v.try_send(chunk) {
                 Ok(()) => {}
                 Err(TrySendError::Full(_)) => self.view_lost += 1,
                 Err(TrySendError::Disconnected(_)) => self.view = None,
@@ -215,12 +230,22 @@ impl Recorder {
             .map(|(k, ty, _)| (k.to_string(), ty.name().to_string()))
             .collect();
         let n = node_ids.len();
+        let by_path = tree
+            .node_paths()
+            .zip(&node_ids)
+            .map(|((path, _), &id)| (path.to_string(), id))
+            .collect();
         let mut inner = Inner {
             buf: String::new(),
             file,
             error: None,
             view: None,
             view_lost: 0,
+            traces: None,
+            traces_thread: None,
+            activity: tree.activity(),
+            by_path,
+            ticking: None,
             full_tensors: opts.full_tensors,
             node_ids,
             parents,
@@ -293,6 +318,17 @@ impl Recorder {
         self.shared.lock().view = Some(view);
     }
 
+    /// Derives the trace files from this record from now on (see [`crate::traces`]),
+    /// on a thread of their own; [`Recorder::finish`] waits for them to be written.
+    /// Attach before the first tick.
+    pub fn attach_traces(&self, files: crate::traces::TraceFiles) {
+        let (tx, rx) = crossbeam_channel::unbounded();
+        let mut i = self.shared.lock();
+        let _ = tx.send(i.head.clone());
+        i.traces = Some(tx);
+        i.traces_thread = Some(crate::traces::follow(files, rx));
+    }
+
     /// Chunks the live view could not take.
     pub fn view_lost(&self) -> u64 {
         self.shared.lock().view_lost
@@ -315,7 +351,13 @@ impl Recorder {
             let _ = f.sync_data();
         }
         i.view = None;
-        match i.error.clone() {
+        i.traces = None;
+        let traces = i.traces_thread.take();
+        let error = i.error.clone();
+        drop(i);
+        let traces_error =
+            traces.and_then(|t| t.join().unwrap_or(Some("the trace writer panicked".into())));
+        match error.or(traces_error) {
             Some(e) => Err(e),
             None => Ok(()),
         }
@@ -376,7 +418,8 @@ impl Observer for RecordObserver {
         if let Some(r) = reason {
             let _ = write!(i.buf, ",\"reason\":{}", Json::String(r));
         }
-        i.buf.push_str("}\n");
+        let wall = i.started.elapsed().as_nanos();
+        let _ = writeln!(i.buf, ",\"wall_us\":{}.{:03}}}", wall / 1000, wall % 1000);
     }
 
     fn halted(&mut self, node: u32) {
@@ -392,6 +435,7 @@ impl Observer for RecordObserver {
             node: i.node_ids[n],
             runs: fold.runs,
             busy_us: micros(fold.busy),
+            wall_us: Some(micros(i.started.elapsed())),
         };
         i.line(&r);
     }
@@ -405,6 +449,7 @@ impl Observer for RecordObserver {
 
     fn tick_end(&mut self, tick: u64, now: Duration, status: Option<Status>, bb: &Blackboard) {
         let mut i = self.shared.lock();
+        i.ticking = None;
         i.writes(bb, None);
         if !i.buf.is_empty() {
             let r = Record::Tick {
@@ -426,6 +471,7 @@ impl Observer for RecordObserver {
         i.tick = tick;
         i.t = now.as_secs_f64();
         i.tick_text.clear();
+        i.ticking = Some(std::thread::current().id());
     }
 }
 
@@ -447,17 +493,18 @@ impl RecordLayer {
         let _ = self.shared.set(rec.shared.clone());
     }
 
-    /// The layer behind its own filter: the events it records, and no spans, so that
-    /// adding it does not turn the engine's per-node spans on.
+    /// The layer behind its own filter: the events it records, and of spans only the
+    /// plugins' own, so that adding it does not turn the engine's per-node spans on.
     pub fn filtered<S>(self) -> impl Layer<S>
     where
         S: Subscriber + for<'a> tracing_subscriber::registry::LookupSpan<'a>,
     {
         self.with_filter(tracing_subscriber::filter::filter_fn(|m| {
-            m.is_event()
-                && m.target() != "tines::node"
-                && m.target() != "tines::tick"
-                && (m.target() == "tines::plugin" || *m.level() <= tracing::Level::INFO)
+            (m.is_span() && m.target() == "tines::plugin")
+                || (m.is_event()
+                    && m.target() != "tines::node"
+                    && m.target() != "tines::tick"
+                    && (m.target() == "tines::plugin" || *m.level() <= tracing::Level::INFO))
         }))
     }
 }
@@ -498,7 +545,13 @@ impl tracing::field::Visit for Fields {
         match field.name() {
             "message" => self.message = value.to_string(),
             "plugin_target" => self.plugin_target = Some(value.to_string()),
-            // Plugin fields arrive as one `k=v k2=v2` text (today's plugin API).
+            // A typed event (the SDK's `ctx.event`): its fields as one JSON object.
+            "event_fields" => {
+                if let Ok(Json::Object(m)) = serde_json::from_str(value) {
+                    self.map.extend(m);
+                }
+            }
+            // Log fields arrive as one `k=v k2=v2` text (the plugin log call).
             "fields" => {
                 for kv in value.split_whitespace() {
                     if let Some((k, v)) = kv.split_once('=') {
@@ -528,8 +581,42 @@ impl tracing::field::Visit for Fields {
     }
 }
 
-impl<S: Subscriber> Layer<S> for RecordLayer {
-    fn on_event(&self, event: &tracing::Event<'_>, _ctx: Context<'_, S>) {
+/// A plugin span's name (its `name` field), kept in the span's extensions.
+struct PluginSpanName(String);
+
+struct NameVisitor(Option<String>);
+
+impl tracing::field::Visit for NameVisitor {
+    fn record_debug(&mut self, field: &tracing::field::Field, value: &dyn std::fmt::Debug) {
+        if field.name() == "name" {
+            self.0 = Some(format!("{value:?}").trim_matches('"').to_string());
+        }
+    }
+    fn record_str(&mut self, field: &tracing::field::Field, value: &str) {
+        if field.name() == "name" {
+            self.0 = Some(value.to_string());
+        }
+    }
+}
+
+impl<S> Layer<S> for RecordLayer
+where
+    S: Subscriber + for<'a> tracing_subscriber::registry::LookupSpan<'a>,
+{
+    fn on_new_span(
+        &self,
+        attrs: &tracing::span::Attributes<'_>,
+        id: &tracing::span::Id,
+        ctx: Context<'_, S>,
+    ) {
+        let mut v = NameVisitor(None);
+        attrs.record(&mut v);
+        if let (Some(span), Some(name)) = (ctx.span(id), v.0) {
+            span.extensions_mut().insert(PluginSpanName(name));
+        }
+    }
+
+    fn on_event(&self, event: &tracing::Event<'_>, ctx: Context<'_, S>) {
         let meta = event.metadata();
         let target = meta.target();
         // Node results and halts are recorded by the observer, structured.
@@ -545,7 +632,20 @@ impl<S: Subscriber> Layer<S> for RecordLayer {
         };
         let mut f = Fields::default();
         event.record(&mut f);
+        let spans: Vec<String> = ctx
+            .event_scope(event)
+            .map(|scope| {
+                scope
+                    .from_root()
+                    .filter_map(|s| s.extensions().get::<PluginSpanName>().map(|n| n.0.clone()))
+                    .collect()
+            })
+            .unwrap_or_default();
         let mut i = shared.lock();
+        // Sent on the ticking thread during a tick: by the leaf ticking (or halting).
+        let node = (i.ticking == Some(std::thread::current().id()))
+            .then(|| i.by_path.get(i.activity.node()).copied())
+            .flatten();
         let r = Record::Event {
             tick: i.tick,
             t: i.t,
@@ -553,6 +653,10 @@ impl<S: Subscriber> Layer<S> for RecordLayer {
             target: f.plugin_target.unwrap_or_else(|| target.to_string()),
             message: f.message,
             fields: f.map,
+            plugin,
+            node,
+            spans,
+            wall_us: Some(micros(i.started.elapsed())),
         };
         i.line(&r);
     }

@@ -151,6 +151,18 @@ pub fn cli() -> Command {
                         .value_name("ADDR:PORT")
                         .default_value("127.0.0.1:8765")
                         .help("Where to serve the page"),
+                )
+                .arg(
+                    Arg::new("export-json")
+                        .long("export-json")
+                        .value_name("FILE")
+                        .help("Write the run's JSON-lines trace (what --trace-json writes) and exit"),
+                )
+                .arg(
+                    Arg::new("export-chrome")
+                        .long("export-chrome")
+                        .value_name("FILE")
+                        .help("Write the run's Chrome trace (what --trace-chrome writes) and exit"),
                 ),
         )
         .subcommand(session_args(

@@ -256,12 +256,13 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
     if view_hold > 0.0 && view_addr.is_none() {
         return Err("--view-hold: there is no view to hold (add --view ADDR:PORT)".into());
     }
-    let record_events = (run_record.is_some() || view_addr.is_some())
+    // The trace files derive from the run record (tines_record::traces): created now,
+    // so a bad path is refused before anything starts, and written as the record is.
+    let traces = tines_record::traces::TraceFiles::create(json.as_deref(), chrome.as_deref())?;
+    let record_events = (run_record.is_some() || view_addr.is_some() || !traces.is_empty())
         .then(tines_record::recorder::RecordLayer::unbound);
-    let _guards = logging::init(&LogOptions {
+    logging::init(&LogOptions {
         filter: a.value("log"),
-        trace_json: json.as_deref(),
-        trace_chrome: chrome.as_deref(),
         record: record_events.clone(),
     })?;
     // Installed before loading: a signal during a long model load still stops the run
@@ -291,6 +292,7 @@ fn cmd_run(a: &Cmd) -> Result<u8, String> {
             &loaded,
             run_record.as_deref(),
             view_addr.as_deref(),
+            traces,
             &tines_record::RecordOptions {
                 full_tensors: a.switch("full-tensors"),
                 tree_file: file.to_string(),
@@ -371,10 +373,14 @@ fn start_recording(
     loaded: &Loaded,
     path: Option<&Path>,
     view: Option<&str>,
+    traces: tines_record::traces::TraceFiles,
     o: &tines_record::RecordOptions,
 ) -> Result<(tines_record::Recorder, Option<tines_record::view::View>), String> {
     let rec = tines_record::Recorder::create(path, &loaded.tree, &loaded.outline, o)?;
     layer.bind(&rec);
+    if !traces.is_empty() {
+        rec.attach_traces(traces);
+    }
     let view = match view {
         Some(addr) => {
             let (v, tx) = tines_record::view::serve_live(addr, rec.head())?;
@@ -414,6 +420,21 @@ fn cmd_view(m: &clap::ArgMatches) -> Result<u8, String> {
     let text = std::fs::read_to_string(&file)
         .map_err(|e| format!("cannot read {}: {e}", file.display()))?;
     let rec = tines_record::RunRecord::parse(&text, &file.display().to_string())?;
+    let json = m.get_one::<String>("export-json").map(Path::new);
+    let chrome = m.get_one::<String>("export-chrome").map(Path::new);
+    if json.is_some() || chrome.is_some() {
+        // The same derivation `tines run --trace-json/--trace-chrome` runs live.
+        let events = tines_record::traces::export(&rec, json, chrome)?;
+        for (flag, p) in [("JSON lines", json), ("Chrome trace", chrome)] {
+            if let Some(p) = p {
+                out!("{}: {flag} written", p.display());
+            }
+        }
+        if chrome.is_some() {
+            out!("{events} Chrome events");
+        }
+        return Ok(0);
+    }
     let addr = m
         .get_one::<String>("addr")
         .map_or("127.0.0.1:8765", String::as_str);

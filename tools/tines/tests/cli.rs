@@ -245,16 +245,39 @@ fn plugin_events_land_in_the_json_trace_under_their_node_span() {
             && l.contains("Ping")),
         "{text}"
     );
-    // The Chrome trace is valid JSON with begin/end events per node tick.
+    // The Chrome trace is valid JSON with a complete event per node activation, laid
+    // out on the wall clock: the Sequence's span holds its children's.
     let c: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
     let evs = c["traceEvents"].as_array().unwrap();
-    assert!(evs
+    let span = |path: &str| {
+        evs.iter()
+            .find(|e| e["ph"] == "X" && e["name"] == path)
+            .unwrap_or_else(|| panic!("no span of {path}: {evs:?}"))
+    };
+    let (seq, traced) = (span("t/Sequence"), span("t/Sequence[0]/Traced"));
+    assert_eq!(traced["args"]["status"], "SUCCESS");
+    let (s0, s1) = (seq["ts"].as_f64().unwrap(), seq["dur"].as_f64().unwrap());
+    let (t0, t1) = (
+        traced["ts"].as_f64().unwrap(),
+        traced["dur"].as_f64().unwrap(),
+    );
+    assert!(
+        s0 <= t0 && t0 + t1 <= s0 + s1 + 1e-3,
+        "{seq} holds {traced}"
+    );
+    // The plugin's event is an instant inside the node's span.
+    let ev = evs
         .iter()
-        .any(|e| e["ph"] == "B" && e["name"] == "t/Sequence[0]/Traced"));
-    assert!(evs
-        .iter()
-        .any(|e| e["ph"] == "E" && e["args"]["status"] == "SUCCESS"));
+        .find(|e| {
+            e["ph"] == "i"
+                && e["name"]
+                    .as_str()
+                    .is_some_and(|m| m.contains("plugin says world"))
+        })
+        .expect("the plugin event");
+    let at = ev["ts"].as_f64().unwrap();
+    assert!(t0 <= at && at <= t0 + t1 + 1e-3, "{ev} inside {traced}");
 }
 
 #[test]

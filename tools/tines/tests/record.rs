@@ -103,6 +103,88 @@ fn a_run_killed_with_sigkill_leaves_a_record_valid_to_its_last_line() {
     }
 }
 
+/// The trace files are views of the record: what a run writes live with
+/// `--trace-json`/`--trace-chrome` is what `tines view FILE --export-...` derives from
+/// its record afterwards, byte for byte; and both hold every node result the record has.
+#[test]
+fn the_live_traces_are_the_ones_derived_from_the_record() {
+    let dir = scratch("traces");
+    let tree = counting_tree(&dir, 5);
+    let (rec, json, chrome) = (dir.join("r.jsonl"), dir.join("t.jsonl"), dir.join("t.json"));
+    let out = tines()
+        .arg("run")
+        .arg(&tree)
+        .args(["--rate", "200", "--run-record"])
+        .arg(&rec)
+        .arg("--trace-json")
+        .arg(&json)
+        .arg("--trace-chrome")
+        .arg(&chrome)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (json2, chrome2) = (dir.join("e.jsonl"), dir.join("e.json"));
+    let out = tines()
+        .arg("view")
+        .arg(&rec)
+        .arg("--export-json")
+        .arg(&json2)
+        .arg("--export-chrome")
+        .arg(&chrome2)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = |p: &Path| std::fs::read_to_string(p).unwrap();
+    assert_eq!(read(&json), read(&json2), "JSON lines: live == derived");
+    assert_eq!(read(&chrome), read(&chrome2), "Chrome: live == derived");
+    // Every result line of the record is a close line of the trace, with its path.
+    let record = tines_record::RunRecord::parse(&read(&rec), "r").unwrap();
+    let results = record
+        .records
+        .iter()
+        .filter(|r| matches!(r, tines_record::Record::Status { .. }))
+        .count();
+    let lines: Vec<serde_json::Value> = read(&json)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let closes: Vec<_> = lines
+        .iter()
+        .filter(|v| v["target"] == "tines::node" && v["fields"]["message"] == "close")
+        .collect();
+    assert_eq!(closes.len(), results);
+    // The named Script ran 5 times: 5 SUCCESS close lines at its path, the Log's event
+    // under the Log's span each time.
+    let bump = closes
+        .iter()
+        .filter(|v| v["span"]["node_name"] == "bump" && v["span"]["status"] == "SUCCESS")
+        .count();
+    assert_eq!(bump, 5);
+    let steps = lines
+        .iter()
+        .filter(|v| v["target"] == "tines::log" && v["span"]["node_type"] == "Log")
+        .count();
+    assert_eq!(steps, 6, "5 steps and `counted to`");
+    let c: serde_json::Value = serde_json::from_str(&read(&chrome)).unwrap();
+    let spans = c["traceEvents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| {
+            e["ph"] == "X" && e["args"]["status"] == "SUCCESS" && e["args"]["node_type"] == "Sleep"
+        })
+        .count();
+    assert_eq!(spans, 5, "one span per Sleep activation");
+}
+
 #[test]
 fn a_record_that_is_not_one_is_refused_with_its_line() {
     common::tines_eval_beside();
