@@ -129,6 +129,12 @@ typedef struct tines_service_ref {
     void *handle;       /* the service instance, first argument of every vtable call */
 } tines_service_ref;
 
+/* One field of a typed event (host->event). */
+typedef struct tines_field {
+    tines_str key;
+    tines_value value;
+} tines_field;
+
 typedef struct tines_host_api {
     uint32_t abi_version;
     uint32_t struct_size;
@@ -173,6 +179,12 @@ typedef struct tines_host_api {
     /* The directory of the file that configured this node (its tree file) or service
      * (its config file): relative paths in ports and configuration are relative to it. */
     tines_str (*init_base_dir)(tines_init *init);
+
+    /* A typed event: `name` says what happened ("probe_contact"), `fields` are `n_fields`
+     * keys with values, kept typed in the run record (not formatted into text). The host
+     * copies everything before it returns; `fields` may be NULL when `n_fields` is 0.
+     * Any thread, like `log`; sent during a tick, it belongs to the ticking node. */
+    void (*event)(tines_level level, tines_str target, tines_str name, const tines_field *fields, size_t n_fields);
 } tines_host_api;
 
 /* ---- Node types ------------------------------------------------------------------- */

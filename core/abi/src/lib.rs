@@ -224,6 +224,15 @@ pub struct tines_host_api {
     pub span_exit: unsafe extern "C" fn(u64),
     pub span_close: unsafe extern "C" fn(u64),
     pub init_base_dir: unsafe extern "C" fn(*mut tines_init) -> tines_str,
+    pub event: unsafe extern "C" fn(tines_level, tines_str, tines_str, *const tines_field, usize),
+}
+
+/// One field of a typed event (`tines_host_api::event`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct tines_field {
+    pub key: tines_str,
+    pub value: tines_value,
 }
 
 #[repr(C)]
@@ -532,8 +541,10 @@ pub fn layout_table() -> Vec<StructLayout> {
             span_enter,
             span_exit,
             span_close,
-            init_base_dir
+            init_base_dir,
+            event
         }),
+        layout!(tines_field { key, value }),
         layout!(tines_port_spec { name, ty: type, dir, default_value, optional, doc }),
         layout!(tines_node_type {
             name,

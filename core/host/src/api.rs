@@ -334,4 +334,5 @@ pub(crate) static HOST_API: abi::tines_host_api = abi::tines_host_api {
     span_exit: trace_bridge::span_exit,
     span_close: trace_bridge::span_close,
     init_base_dir,
+    event: trace_bridge::event,
 };

@@ -48,6 +48,80 @@ pub(crate) unsafe extern "C" fn log(
     }
 }
 
+/// `host->event`: a typed event. Its fields travel as one JSON object (`event_fields`),
+/// which the run record keeps as typed fields; the human log shows it as it is.
+pub(crate) unsafe extern "C" fn event(
+    level: abi::tines_level,
+    target: abi::tines_str,
+    name: abi::tines_str,
+    fields: *const abi::tines_field,
+    n_fields: usize,
+) {
+    // SAFETY: the plugin passes views and a field table valid for the call, as
+    // tines_plugin.h documents; `fields_json` checks the table pointer against its count.
+    let (t, n, json) = unsafe {
+        (
+            target.to_string_lossy(),
+            name.to_string_lossy(),
+            fields_json(fields, n_fields),
+        )
+    };
+    emit_event(level, &t, &n, &json);
+}
+
+/// A typed event's fields as a JSON object: each value as the run record writes values
+/// (tensors by shape and summary, whole when small). A value that cannot be read is
+/// recorded as the reason, under its key.
+///
+/// # Safety
+/// `fields` must point at `n` readable fields (or be NULL), each a valid value.
+pub(crate) unsafe fn fields_json(fields: *const abi::tines_field, n: usize) -> String {
+    let mut map = serde_json::Map::new();
+    if fields.is_null() {
+        if n > 0 {
+            map.insert(
+                "error".into(),
+                format!("fields is NULL with {n} fields").into(),
+            );
+        }
+        return serde_json::Value::Object(map).to_string();
+    }
+    // SAFETY: the caller's contract: `n` readable fields at `fields`, checked for NULL above.
+    let fields = unsafe { std::slice::from_raw_parts(fields, n) };
+    for f in fields {
+        // SAFETY: each field's key is a view valid for the call and its value a valid value
+        // (the caller's contract); `value_from_abi` checks the value's own pointers.
+        let (key, value) = unsafe {
+            (
+                f.key.to_string_lossy(),
+                crate::convert::value_from_abi(&f.value),
+            )
+        };
+        let v = match value {
+            Ok(v) => tines_record::format::value_json(&v, false),
+            Err(e) => format!("unreadable value: {e}").into(),
+        };
+        map.insert(key, v);
+    }
+    serde_json::Value::Object(map).to_string()
+}
+
+/// Emits a typed event into the host's subscriber (target `tines::plugin`).
+pub(crate) fn emit_event(level: abi::tines_level, target: &str, name: &str, fields_json: &str) {
+    macro_rules! ev {
+        ($lvl:expr) => {
+            tracing::event!(target: "tines::plugin", $lvl, plugin_target = %target, event_fields = %fields_json, "{name}")
+        };
+    }
+    match level {
+        abi::TINES_LEVEL_ERROR => ev!(tracing::Level::ERROR),
+        abi::TINES_LEVEL_WARN => ev!(tracing::Level::WARN),
+        abi::TINES_LEVEL_INFO => ev!(tracing::Level::INFO),
+        abi::TINES_LEVEL_DEBUG => ev!(tracing::Level::DEBUG),
+        _ => ev!(tracing::Level::TRACE),
+    }
+}
+
 pub(crate) unsafe extern "C" fn span_new(
     level: abi::tines_level,
     target: abi::tines_str,

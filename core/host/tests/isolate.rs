@@ -270,6 +270,35 @@ fn halting_an_isolated_node_reaches_the_plugin() {
     );
 }
 
+/// A typed event (`ctx.event(..).field(..).emit()`) from an isolated plugin reaches the
+/// host with its fields as typed JSON, like one sent in process.
+#[test]
+fn typed_events_cross_from_an_isolated_plugin_with_their_types() {
+    for entry in [
+        format!("{:?}", rust_plugin().display().to_string()),
+        isolated(&rust_plugin(), None),
+    ] {
+        let s = session(std::slice::from_ref(&entry), "").unwrap();
+        let mut l = compile(&s, "trees:\n  t:\n    Traced: {label: far}\n");
+        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+        assert_eq!(st, Status::Success, "{entry}: {log}");
+        let line = log
+            .lines()
+            .find(|l| l.contains("event_fields="))
+            .unwrap_or_else(|| panic!("{entry}: no typed event in {log}"));
+        for part in [
+            r#""label":"far""#,
+            r#""answer":42"#,
+            r#""ratio":0.5"#,
+            r#""ok":true"#,
+            r#""point":[1.0,2.0]"#,
+            " traced",
+        ] {
+            assert!(line.contains(part), "{entry}: {part} in {line}");
+        }
+    }
+}
+
 #[test]
 fn tensors_cross_through_shared_memory() {
     let s = session(

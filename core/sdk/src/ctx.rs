@@ -202,3 +202,86 @@ impl Init {
 fn serde_json_from_str<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, String> {
     serde_json::from_str(text).map_err(|e| format!("bad configuration: {e}"))
 }
+
+impl Ctx {
+    /// A typed event, recorded with its fields as values (not formatted into text):
+    /// `ctx.event("probe_contact").field("peak_force", f).field("contact_z", z).emit()`.
+    /// Its target is the node's path; the run record also names the node it came from.
+    pub fn event(&self, name: &str) -> Event {
+        Event {
+            host: self.host,
+            target: self.path(),
+            name: name.to_string(),
+            fields: Vec::new(),
+        }
+    }
+}
+
+/// A typed event being built (see [`Ctx::event`]); nothing is sent until [`Event::emit`].
+#[must_use = "an event is sent by `.emit()`"]
+pub struct Event {
+    host: &'static abi::tines_host_api,
+    target: String,
+    name: String,
+    fields: Vec<(String, OwnedValue)>,
+}
+
+impl Event {
+    /// Adds a field: a number, bool, string, pose, list or tensor ([`OwnedValue`]).
+    pub fn field(mut self, key: &str, value: impl Into<OwnedValue>) -> Self {
+        self.fields.push((key.to_string(), value.into()));
+        self
+    }
+
+    /// Sends the event (at info level). A host older than the `event` entry of the host
+    /// API gets it as a log line with `k=v` fields instead.
+    pub fn emit(self) {
+        let has_event = self.host.struct_size as usize
+            >= std::mem::offset_of!(abi::tines_host_api, event) + std::mem::size_of::<usize>();
+        if !has_event {
+            let text: Vec<String> = self
+                .fields
+                .iter()
+                .map(|(k, v)| match v {
+                    OwnedValue::Bool(b) => format!("{k}={b}"),
+                    OwnedValue::Int(i) => format!("{k}={i}"),
+                    OwnedValue::Float(x) => format!("{k}={x}"),
+                    OwnedValue::String(s) => format!("{k}={s}"),
+                    other => format!("{k}={other:?}"),
+                })
+                .collect();
+            let text = text.join(" ");
+            // SAFETY: the table's functions take views valid for the call.
+            unsafe {
+                (self.host.log)(
+                    abi::TINES_LEVEL_INFO,
+                    abi::tines_str::borrow(&self.target),
+                    abi::tines_str::borrow(&self.name),
+                    abi::tines_str::borrow(&text),
+                )
+            };
+            return;
+        }
+        let mut keep = Vec::new();
+        let raw: Vec<abi::tines_field> = self
+            .fields
+            .iter()
+            .map(|(k, v)| abi::tines_field {
+                key: abi::tines_str::borrow(k),
+                value: to_abi(v, &mut keep),
+            })
+            .collect();
+        // SAFETY: the host's table has `event` (checked against its size above); the
+        // strings, the field table and the values' storage (`self.fields`, `keep`) outlive
+        // the call, and the host copies what it keeps.
+        unsafe {
+            (self.host.event)(
+                abi::TINES_LEVEL_INFO,
+                abi::tines_str::borrow(&self.target),
+                abi::tines_str::borrow(&self.name),
+                raw.as_ptr(),
+                raw.len(),
+            )
+        };
+    }
+}

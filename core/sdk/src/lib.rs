@@ -69,7 +69,7 @@ pub mod task;
 pub mod trace;
 pub mod value;
 
-pub use ctx::{Ctx, Init};
+pub use ctx::{Ctx, Event, Init};
 pub use decl::{Kind, Node, NodeDecl, ServiceDecl};
 pub use error::{Context, NodeError};
 pub use ports::{Declare, InOut, Input, OptionalInput, Output, Pose};

@@ -101,7 +101,7 @@ impl<S: tracing::Subscriber> Layer<S> for Stamp {
         let mut t = Text::default();
         event.record(&mut t);
         match t.message.as_str() {
-            "probe contact" => {
+            "probe_contact" | "probe contact" => {
                 let engine = SHARED
                     .clock
                     .lock()

@@ -141,6 +141,8 @@ pub fn eval_args(o: &EvalOptions) -> Result<Vec<String>, String> {
         o.max_ticks,
         &o.overrides,
     )?);
+    // Each task reads its jobs' attempts by the same node names and entries.
+    a.extend(o.anchors.args());
     Ok(a)
 }
 

@@ -5,7 +5,7 @@
 //!
 //! The attempt timeline reads the messages the shipped bite-acquisition trees log
 //! (`attempt on item`, `p_vertical`, `p_angled`, `decision`, `skewer stopped by`,
-//! `outcome`) and the skills' `probe contact` event.
+//! `outcome`) and the skills' `probe_contact` event (`probe contact` in older traces).
 
 use std::io::BufRead;
 use std::path::Path;
@@ -171,7 +171,8 @@ impl Reader {
                     .unwrap_or(0);
             }
             ("tines::log", m) => self.log(m),
-            ("tines::plugin", "probe contact") => {
+            // `probe_contact`: the typed event; `probe contact`: the log line before it.
+            ("tines::plugin", "probe_contact" | "probe contact") => {
                 let f = v
                     .pointer("/fields/fields")
                     .and_then(Value::as_str)
@@ -331,12 +332,39 @@ impl Default for Anchors {
             decision: "primitive".into(),
             force_window: "force_window".into(),
             stopped_by: "stopped_by".into(),
-            probe_event: "probe contact".into(),
+            probe_event: "probe_contact".into(),
         }
     }
 }
 
 impl Anchors {
+    /// Every anchor as `(field, name)`, the field as `--anchor` names it.
+    pub fn fields(&self) -> [(&'static str, &str); 10] {
+        [
+            ("attempt", &self.attempt),
+            ("acquired", &self.acquired),
+            ("failed", &self.failed),
+            ("target", &self.target),
+            ("p_vertical", &self.p_vertical),
+            ("p_angled", &self.p_angled),
+            ("decision", &self.decision),
+            ("force_window", &self.force_window),
+            ("stopped_by", &self.stopped_by),
+            ("probe_event", &self.probe_event),
+        ]
+    }
+
+    /// The `--anchor FIELD=NAME` arguments that give these anchors (the renamed ones).
+    pub fn args(&self) -> Vec<String> {
+        let default = Anchors::default();
+        self.fields()
+            .into_iter()
+            .zip(default.fields())
+            .filter(|((_, v), (_, d))| v != d)
+            .flat_map(|((k, v), _)| ["--anchor".to_string(), format!("{k}={v}")])
+            .collect()
+    }
+
     /// Sets one anchor from `field=name` (eval's `--anchor`).
     pub fn set(&mut self, kv: &str) -> Result<(), String> {
         let (k, v) = kv

@@ -337,3 +337,101 @@ fn renaming_every_log_message_changes_no_table_report_or_timeline() {
         assert_eq!(key(&from_record), key(&from_logs), "{}", r.job);
     }
 }
+
+/// The shipped trees with the attempt's node names and the decision's entry renamed:
+/// read with the defaults they have no attempts; read with `--anchor` they give the
+/// tables, report data and timelines of the shipped trees. A Slurm sweep's tasks get
+/// the same `--anchor` arguments (the array script reruns `tines eval` with them).
+#[test]
+fn renamed_anchors_read_with_anchor_flags_give_the_same_tables_locally_and_on_slurm() {
+    let (dir, rs) = baseline();
+    let renamed = scratch("renamed-anchors");
+    let src = root().join("trees");
+    let renames = [
+        ("name: attempt_begins", "name: begins_here"),
+        ("name: attempt_acquired", "name: got_it"),
+        ("name: attempt_failed", "name: missed_it"),
+    ];
+    let mut changed = 0;
+    for sub in ["", "common"] {
+        std::fs::create_dir_all(renamed.join("trees").join(sub)).unwrap();
+        for e in std::fs::read_dir(src.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_none_or(|x| x != "yaml") {
+                continue;
+            }
+            let mut text = std::fs::read_to_string(&p).unwrap();
+            for (from, to) in renames {
+                changed += text.matches(from).count();
+                text = text.replace(from, to);
+            }
+            std::fs::write(
+                renamed.join("trees").join(sub).join(p.file_name().unwrap()),
+                text,
+            )
+            .unwrap();
+        }
+    }
+    assert!(changed >= 3, "only {changed} names renamed");
+    let mut anchors = tines_eval::trace::Anchors::default();
+    for kv in ["attempt=begins_here", "acquired=got_it", "failed=missed_it"] {
+        anchors.set(kv).unwrap();
+    }
+    let out = renamed.join("eval");
+    let o = options(&out);
+    let o = EvalOptions {
+        trees: o
+            .trees
+            .iter()
+            .map(|t| renamed.join("trees").join(t.file_name().unwrap()))
+            .collect(),
+        anchors: anchors.clone(),
+        ..o
+    };
+    // The Slurm path: the task's arguments carry the anchors, and parse back to them.
+    let args = tines_eval::slurm::eval_args(&o).unwrap();
+    let mut back = tines_eval::trace::Anchors::default();
+    for w in args.windows(2).filter(|w| w[0] == "--anchor") {
+        back.set(&w[1]).unwrap();
+    }
+    assert_eq!(back, anchors, "{args:?}");
+    let script = tines_eval::slurm::array_script(
+        &out,
+        &tines_eval::slurm::SlurmSweep {
+            kind: "eval".into(),
+            shards: 2,
+            shard_jobs: vec![2, 2],
+            tines: "tines".into(),
+            eval_args: args,
+            opts: vec![],
+        },
+    );
+    assert!(script.contains("--anchor attempt=begins_here"), "{script}");
+    // The local path.
+    let rep = eval::run(&o).unwrap();
+    assert!(rep.errors.is_empty(), "{:?}", rep.errors);
+    let rs2 = results::read(&out);
+    let same_tree = |v: Vec<JobResult>| -> Vec<JobResult> {
+        v.into_iter()
+            .map(|r| JobResult {
+                tree: String::new(),
+                ..r
+            })
+            .collect()
+    };
+    assert_eq!(same_tree(comparable(&rs2)), same_tree(comparable(rs)));
+    assert_eq!(Tables::of(&rs2).render(), Tables::of(rs).render());
+    for r in rs {
+        let rec = tines_record::read(&out.join(&r.dir).join(eval::RUN_RECORD)).unwrap();
+        let with_defaults = tines_eval::trace::from_record(&rec, &Default::default());
+        assert!(
+            with_defaults.attempts.is_empty(),
+            "the defaults no longer match"
+        );
+        let renamed = tines_eval::trace::from_record(&rec, &anchors);
+        let base = tines_record::read(&dir.join(&r.dir).join(eval::RUN_RECORD)).unwrap();
+        let base = tines_eval::trace::from_record(&base, &Default::default());
+        assert_eq!(renamed.attempts.len(), base.attempts.len(), "{}", r.job);
+        assert!(!renamed.attempts.is_empty());
+    }
+}

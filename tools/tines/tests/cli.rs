@@ -190,6 +190,44 @@ fn plugin_dir() -> PathBuf {
         .join("deps")
 }
 
+/// A plugin's typed event (`ctx.event(..).field(..).emit()`) lands in the run record
+/// with its fields typed and the node that sent it.
+#[test]
+fn typed_plugin_events_keep_their_field_types_in_the_run_record() {
+    // The isolated path (`isolate: process`) is tested in core/host/tests/isolate.rs.
+    let f = write("typed.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");
+    let rec = f.with_extension("record.jsonl");
+    let (code, stdout, stderr) = out(tines()
+        .arg("run")
+        .arg(&f)
+        .arg("--plugin-path")
+        .arg(plugin_dir())
+        .arg("--run-record")
+        .arg(&rec)
+        .arg("--simulated-time"));
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&rec)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let nodes = lines.iter().find(|v| v["k"] == "tree").unwrap()["nodes"].clone();
+    let ev = lines
+        .iter()
+        .find(|v| v["k"] == "event" && v["message"] == "traced")
+        .unwrap_or_else(|| panic!("no typed event in {lines:?}"));
+    let fields = &ev["fields"];
+    assert_eq!(fields["label"], "world", "{ev}");
+    assert_eq!(fields["answer"], 42);
+    assert_eq!(fields["ratio"], 0.5);
+    assert_eq!(fields["ok"], true);
+    assert_eq!(fields["point"], serde_json::json!([1.0, 2.0]));
+    assert_eq!(ev["plugin"], true);
+    let node = ev["node"].as_u64().expect("sent by a node") as usize;
+    assert_eq!(nodes[node]["type"], "Traced", "{ev}");
+    assert_eq!(ev["target"], "t/Sequence[0]/Traced");
+}
+
 #[test]
 fn plugin_events_land_in_the_json_trace_under_their_node_span() {
     let f = write("traced.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");

@@ -707,6 +707,35 @@ unsafe extern "C" fn log(
     }
 }
 
+/// A typed event: its fields become JSON here (the values are views valid only for this
+/// call) and go back with the next reply, like a log record.
+unsafe extern "C" fn event(
+    level: abi::tines_level,
+    target: abi::tines_str,
+    name: abi::tines_str,
+    fields: *const abi::tines_field,
+    n_fields: usize,
+) {
+    let mut logs = LOGS.lock().unwrap_or_else(|e| e.into_inner());
+    if logs.len() < MAX_LOGS {
+        // SAFETY: the plugin's views and field table are valid for this call (the ABI's
+        // rule); `fields_json` checks the table pointer against its count; all is copied.
+        let (target, message, fields) = unsafe {
+            (
+                target.to_string_lossy(),
+                name.to_string_lossy(),
+                crate::trace_bridge::fields_json(fields, n_fields),
+            )
+        };
+        logs.push(LogRecord {
+            level: level | wire::TYPED_EVENT,
+            target,
+            message,
+            fields,
+        });
+    }
+}
+
 /// Spans are not carried across: the node's own span in the host covers the call.
 unsafe extern "C" fn span_new(
     _: abi::tines_level,
@@ -739,4 +768,5 @@ static CHILD_API: abi::tines_host_api = abi::tines_host_api {
     span_exit: span_noop,
     span_close: span_noop,
     init_base_dir,
+    event,
 };

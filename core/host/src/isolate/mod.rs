@@ -399,6 +399,11 @@ impl Isolated {
             for _ in 0..n {
                 let level = r.u32()?;
                 let (target, message, fields) = (r.str()?, r.str()?, r.str()?);
+                if level & wire::TYPED_EVENT != 0 {
+                    let level = level & !wire::TYPED_EVENT;
+                    crate::trace_bridge::emit_event(level, &target, &message, &fields);
+                    continue;
+                }
                 // SAFETY: views of strings alive for the call.
                 unsafe {
                     crate::trace_bridge::log(

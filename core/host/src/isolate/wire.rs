@@ -357,6 +357,10 @@ impl<'a> In<'a> {
     }
 }
 
+/// Set in a [`LogRecord`]'s `level` when it is a typed event (`host->event`): its
+/// `message` is the event's name and `fields` the JSON object of its fields.
+pub(crate) const TYPED_EVENT: u32 = 1 << 16;
+
 /// One log record the plugin emitted, carried back with the next reply.
 pub(crate) struct LogRecord {
     pub level: u32,

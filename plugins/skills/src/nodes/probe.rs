@@ -217,12 +217,12 @@ impl Probe {
         );
         let cs = ctx.get(p.crop_size)?.max(1) as usize;
         let image = vision::crop_resize(&shot.img(), cx, cy, cs, 200);
-        tracing::info!(
-            peak_force = w.peak,
-            contact_z,
-            onset_stamp = w.onset_stamp,
-            "probe contact"
-        );
+        // Typed: eval reads these fields from the run record as numbers.
+        ctx.event("probe_contact")
+            .field("peak_force", w.peak)
+            .field("contact_z", contact_z)
+            .field("onset_stamp", w.onset_stamp)
+            .emit();
         self.halt(ctx)?;
         let shape = vec![w.forces.len()];
         ctx.set(

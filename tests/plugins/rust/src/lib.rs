@@ -276,6 +276,14 @@ impl Node for Traced {
         let span = tracing::info_span!("plugin_work", label = label);
         let _entered = span.enter();
         tracing::info!(answer = 42, "plugin says {}", label);
+        // A typed event: the run record keeps each field's type.
+        ctx.event("traced")
+            .field("label", label)
+            .field("answer", 42i64)
+            .field("ratio", 0.5)
+            .field("ok", true)
+            .field("point", OwnedValue::floats(&[1.0, 2.0]))
+            .emit();
         Ok(Status::Success)
     }
 }
