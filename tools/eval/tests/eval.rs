@@ -372,6 +372,7 @@ fn renamed_anchors_read_with_anchor_flags_give_the_same_tables_locally_and_on_sl
             .unwrap();
         }
     }
+    std::os::unix::fs::symlink(root().join("models"), renamed.join("models")).unwrap();
     assert!(changed >= 3, "only {changed} names renamed");
     let mut anchors = tines_eval::trace::Anchors::default();
     for kv in ["attempt=begins_here", "acquired=got_it", "failed=missed_it"] {
