@@ -1,7 +1,9 @@
 //! What recording costs the tick: the engine benchmark's three shapes
 //! (`core/engine/benches/common/shapes.rs`), ticked plain, with the run record written
-//! to a file, and with the record also fed to a live view's channel (drained by a
-//! thread, as the view's pump does). Per node-tick, in one criterion run.
+//! to a file, with the record also fed to a live view's channel (drained by a
+//! thread, as the view's pump does), and with the trace files (`--trace-json`,
+//! `--trace-chrome`) derived from it on their writer thread. Per node-tick, in one
+//! criterion run.
 //!
 //! Run: `cargo bench -p tines-record --bench record_tick`
 
@@ -55,7 +57,7 @@ fn bench(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("tines-record-bench-{}", std::process::id()));
     for shape in ['a', 'b', 'c'] {
         g.throughput(Throughput::Elements(shapes::node_ticks(shape)));
-        for mode in ["plain", "recorded", "recorded+view"] {
+        for mode in ["plain", "recorded", "recorded+view", "recorded+traces"] {
             let mut loaded = load(shape);
             let mut keep = None;
             if mode != "plain" {
@@ -66,6 +68,14 @@ fn bench(c: &mut Criterion) {
                     &RecordOptions::default(),
                 )
                 .unwrap();
+                if mode == "recorded+traces" {
+                    let files = tines_record::traces::TraceFiles::create(
+                        Some(&dir.join(format!("{shape}.trace.jsonl"))),
+                        Some(&dir.join(format!("{shape}.trace.json"))),
+                    )
+                    .unwrap();
+                    rec.attach_traces(files);
+                }
                 if mode == "recorded+view" {
                     let (tx, rx) = crossbeam_channel::bounded::<Arc<str>>(4096);
                     rec.attach_view(tx);

@@ -33,6 +33,11 @@ pub struct RecordOptions {
     pub simulated_time: bool,
 }
 
+/// Ticks' chunks the trace writer may fall behind by before a tick waits for it
+/// (about 50 s of a 20 Hz run; a tree writing thousands of lines per tick at 1 kHz
+/// reaches it, and then ticks at the writer's pace).
+pub const TRACE_BACKLOG: usize = 1024;
+
 /// Per engine node: what is folded into its next line.
 #[derive(Clone, Copy, Default)]
 struct Fold {
@@ -47,8 +52,9 @@ struct Inner {
     error: Option<String>,
     view: Option<Sender<Arc<str>>>,
     view_lost: u64,
-    /// The derived trace files' writer (unbounded: nothing is lost, the tick never
-    /// waits), and its thread.
+    /// The derived trace files' writer, and its thread. Nothing is dropped: a writer
+    /// more than [`TRACE_BACKLOG`] chunks behind makes the tick wait for it (memory
+    /// stays bounded; only a run that asked for trace files can wait).
     traces: Option<Sender<Arc<str>>>,
     traces_thread: Option<std::thread::JoinHandle<Option<String>>>,
     /// Which leaf is ticking (events are attributed to it), by engine path.
@@ -322,7 +328,7 @@ impl Recorder {
     /// on a thread of their own; [`Recorder::finish`] waits for them to be written.
     /// Attach before the first tick.
     pub fn attach_traces(&self, files: crate::traces::TraceFiles) {
-        let (tx, rx) = crossbeam_channel::unbounded();
+        let (tx, rx) = crossbeam_channel::bounded(TRACE_BACKLOG);
         let mut i = self.shared.lock();
         let _ = tx.send(i.head.clone());
         i.traces = Some(tx);

@@ -38,6 +38,11 @@ pub struct TraceFiles {
     json: Option<File>,
     chrome: Option<Chrome>,
     nodes: Vec<NodeDef>,
+    /// Per node, formatted once: its span object without the closing brace, its
+    /// ancestors' spans (`,{..},{..}`, root excluded), and its path as a JSON string.
+    span_open: Vec<String>,
+    ancestors: Vec<String>,
+    path_json: Vec<String>,
     started_unix_s: f64,
     /// Activation start (µs) of each node that entered RUNNING.
     open: std::collections::HashMap<u32, f64>,
@@ -109,6 +114,9 @@ impl TraceFiles {
             json,
             chrome,
             nodes: Vec::new(),
+            span_open: Vec::new(),
+            ancestors: Vec::new(),
+            path_json: Vec::new(),
             started_unix_s: 0.0,
             open: Default::default(),
             json_buf: String::new(),
@@ -138,7 +146,7 @@ impl TraceFiles {
     pub fn feed(&mut self, r: &Record) {
         match r {
             Record::Header { started_unix_s, .. } => self.started_unix_s = *started_unix_s,
-            Record::Tree { nodes } => self.nodes = nodes.clone(),
+            Record::Tree { nodes } => self.set_nodes(nodes),
             Record::Status {
                 tick,
                 t,
@@ -157,25 +165,25 @@ impl TraceFiles {
                         end,
                         "WARN",
                         "tines::node",
-                        fields,
+                        &fields.to_string(),
                         *tick,
                         Some(*node),
                         None,
                         &[],
                     );
                 }
-                let mut fields = Map::new();
-                fields.insert("message".into(), json!("close"));
+                // Hand-formatted (the busiest lines), the same JSON as serde's.
                 let busy = Duration::from_nanos((busy_us * 1e3).round().max(0.0) as u64);
-                fields.insert("time.busy".into(), json!(format!("{busy:?}")));
+                let mut fields = format!("{{\"message\":\"close\",\"time.busy\":\"{busy:?}\"");
                 if *runs > 0 {
-                    fields.insert("running_ticks".into(), json!(runs));
+                    let _ = write!(fields, ",\"running_ticks\":{runs}");
                 }
+                fields.push('}');
                 self.json_line(
                     end,
                     "DEBUG",
                     "tines::node",
-                    Json::Object(fields),
+                    &fields,
                     *tick,
                     Some(*node),
                     Some(status),
@@ -186,10 +194,16 @@ impl TraceFiles {
                     return;
                 }
                 let start = self.open.remove(node).unwrap_or(end - busy_us);
-                let args = json!({"path": self.path(*node), "node_type": self.ty(*node),
-                    "status": status, "tick": tick, "running_ticks": runs, "busy_us": busy_us,
-                    "reason": reason});
-                self.chrome_event(&self.path(*node), "X", start, Some(end - start), args);
+                self.chrome_span(
+                    *node,
+                    start,
+                    end,
+                    status,
+                    *tick,
+                    *runs,
+                    *busy_us,
+                    reason.as_deref(),
+                );
             }
             Record::Halt {
                 tick,
@@ -203,16 +217,14 @@ impl TraceFiles {
                     end,
                     "DEBUG",
                     "tines::node",
-                    json!({"message": "halt"}),
+                    r#"{"message":"halt"}"#,
                     *tick,
                     Some(*node),
                     Some("HALTED"),
                     &[],
                 );
                 let start = self.open.remove(node).unwrap_or(end);
-                let args = json!({"path": self.path(*node), "node_type": self.ty(*node),
-                    "status": "HALTED", "tick": tick});
-                self.chrome_event(&self.path(*node), "X", start, Some(end - start), args);
+                self.chrome_span(*node, start, end, "HALTED", *tick, 0, 0.0, None);
             }
             Record::Event {
                 tick,
@@ -249,7 +261,7 @@ impl TraceFiles {
                     at,
                     level,
                     trace_target,
-                    Json::Object(f),
+                    &Json::Object(f).to_string(),
                     *tick,
                     *node,
                     None,
@@ -269,34 +281,57 @@ impl TraceFiles {
             .map_or_else(|| format!("node {id}"), |n| n.path.clone())
     }
 
-    fn ty(&self, id: u32) -> String {
-        self.nodes
-            .get(id as usize)
-            .map_or_else(String::new, |n| n.ty.clone())
-    }
-
-    fn node_span(&self, id: u32) -> Map<String, Json> {
-        let mut m = Map::new();
-        m.insert("name".into(), json!("node"));
-        if let Some(n) = self.nodes.get(id as usize) {
-            m.insert("path".into(), json!(n.path));
-            m.insert("node_type".into(), json!(n.ty));
-            if let Some(name) = &n.name {
-                m.insert("node_name".into(), json!(name));
-            }
-        }
-        m
+    /// Formats what every line of a node repeats, once per tree.
+    fn set_nodes(&mut self, nodes: &[NodeDef]) {
+        self.nodes = nodes.to_vec();
+        self.span_open = nodes
+            .iter()
+            .map(|n| {
+                let mut o = format!(
+                    "{{\"name\":\"node\",\"path\":{},\"node_type\":{}",
+                    json_str(&n.path),
+                    json_str(&n.ty)
+                );
+                if let Some(name) = &n.name {
+                    let _ = write!(o, ",\"node_name\":{}", json_str(name));
+                }
+                o
+            })
+            .collect();
+        self.path_json = nodes.iter().map(|n| json_str(&n.path)).collect();
+        self.ancestors = nodes
+            .iter()
+            .map(|n| {
+                let mut chain = Vec::new();
+                let mut at = n.parent;
+                while let Some(i) = at {
+                    chain.push(i);
+                    at = nodes.get(i as usize).and_then(|p| p.parent);
+                    if chain.len() > nodes.len() {
+                        break;
+                    }
+                }
+                // The root (the main tree's name) is not an engine node: left out.
+                chain.pop();
+                chain
+                    .iter()
+                    .rev()
+                    .filter_map(|&i| self.span_open.get(i as usize))
+                    .map(|o| format!(",{o}}}"))
+                    .collect()
+            })
+            .collect();
     }
 
     /// One JSON line: `span` is node `node`'s (with `status` if given), `spans` the
-    /// tick, the node's ancestors and itself, then the plugin spans.
+    /// tick, the node's ancestors and itself, then the plugin spans. `fields` is JSON.
     #[allow(clippy::too_many_arguments)]
     fn json_line(
         &mut self,
         at_us: f64,
         level: &str,
         target: &str,
-        fields: Json,
+        fields: &str,
         tick: u64,
         node: Option<u32>,
         status: Option<&str>,
@@ -305,52 +340,80 @@ impl TraceFiles {
         if self.json.is_none() {
             return;
         }
-        let mut spans = vec![json!({"name": "tick", "n": tick})];
-        let mut span = Json::Null;
-        if let Some(id) = node {
-            let mut chain = Vec::new();
-            let mut at = Some(id);
-            while let Some(i) = at {
-                chain.push(i);
-                at = self.nodes.get(i as usize).and_then(|n| n.parent);
-                if chain.len() > self.nodes.len() {
-                    break;
-                }
-            }
-            // The root (the main tree's name) and SubTree nodes are not engine nodes.
-            for &i in chain.iter().rev().skip(1) {
-                spans.push(Json::Object(self.node_span(i)));
-            }
-            let mut own = self.node_span(id);
-            if let Some(s) = status {
-                own.insert("status".into(), json!(s));
-            }
-            if let Some(last) = spans.last_mut() {
-                if last.get("path") == own.get("path") {
-                    *last = Json::Object(own.clone());
-                }
-            }
-            span = Json::Object(own);
+        let b = &mut self.json_buf;
+        let _ = write!(
+            b,
+            "{{\"timestamp\":\"{}\",\"level\":{},\"fields\":{fields},\"target\":{}",
+            rfc3339(self.started_unix_s + at_us * 1e-6),
+            json_str(level),
+            json_str(target)
+        );
+        let own = node
+            .and_then(|id| self.span_open.get(id as usize).map(|o| (id, o)))
+            .map(|(id, open)| {
+                let own = match status {
+                    Some(s) => format!("{open},\"status\":{}}}", json_str(s)),
+                    None => format!("{open}}}"),
+                };
+                (id, own)
+            });
+        if let Some((_, o)) = &own {
+            b.push_str(",\"span\":");
+            b.push_str(o);
+        }
+        let _ = write!(b, ",\"spans\":[{{\"name\":\"tick\",\"n\":{tick}}}");
+        if let Some((id, o)) = &own {
+            b.push_str(self.ancestors.get(*id as usize).map_or("", String::as_str));
+            b.push(',');
+            b.push_str(o);
         }
         for s in plugin_spans {
-            spans.push(json!({"name": "plugin_span", "span_name": s}));
+            let _ = write!(
+                b,
+                ",{{\"name\":\"plugin_span\",\"span_name\":{}}}",
+                json_str(s)
+            );
         }
-        let mut line = Map::new();
-        line.insert(
-            "timestamp".into(),
-            json!(rfc3339(self.started_unix_s + at_us * 1e-6)),
+        b.push_str("]}\n");
+    }
+
+    /// A node activation's complete event, hand-formatted (one per node result).
+    #[allow(clippy::too_many_arguments)]
+    fn chrome_span(
+        &mut self,
+        node: u32,
+        start: f64,
+        end: f64,
+        status: &str,
+        tick: u64,
+        runs: u64,
+        busy_us: f64,
+        reason: Option<&str>,
+    ) {
+        let Some(c) = &self.chrome else {
+            return;
+        };
+        let b = &mut self.chrome_buf;
+        if !c.first || !b.is_empty() {
+            b.push_str(",\n");
+        }
+        let path = self
+            .path_json
+            .get(node as usize)
+            .cloned()
+            .unwrap_or_else(|| json_str(&format!("node {node}")));
+        let ty = self.nodes.get(node as usize).map_or("", |n| n.ty.as_str());
+        let _ = write!(
+            b,
+            "{{\"name\":{path},\"ph\":\"X\",\"ts\":{},\"pid\":1,\"tid\":1,\"args\":{{\"path\":{path},\"node_type\":{},\"status\":{},\"tick\":{tick},\"running_ticks\":{runs},\"busy_us\":{},\"reason\":{}}},\"dur\":{},\"cat\":\"node\"}}",
+            num(start),
+            json_str(ty),
+            json_str(status),
+            num(busy_us),
+            reason.map_or_else(|| "null".to_string(), json_str),
+            num((end - start).max(0.0)),
         );
-        line.insert("level".into(), json!(level));
-        line.insert("fields".into(), fields);
-        line.insert("target".into(), json!(target));
-        if !span.is_null() {
-            line.insert("span".into(), span);
-        }
-        line.insert("spans".into(), Json::Array(spans));
-        if let Ok(s) = serde_json::to_string(&Json::Object(line)) {
-            self.json_buf.push_str(&s);
-            self.json_buf.push('\n');
-        }
+        self.chrome_events += 1;
     }
 
     fn chrome_event(&mut self, name: &str, ph: &str, ts: f64, dur: Option<f64>, args: Json) {
@@ -439,6 +502,19 @@ pub fn export(
     match files.error {
         Some(e) => Err(e),
         None => Ok(files.chrome_events),
+    }
+}
+
+fn json_str(s: &str) -> String {
+    Json::String(s.to_string()).to_string()
+}
+
+/// A JSON number (µs are finite; anything else is written as 0).
+fn num(x: f64) -> String {
+    if x.is_finite() {
+        Json::from(x).to_string()
+    } else {
+        "0".into()
     }
 }
 
