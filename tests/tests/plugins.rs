@@ -95,7 +95,13 @@ trees:
       - CCompare: {value: "{echo}", threshold: 5.5}
 "#;
     let mut l = compile(&s, yaml).unwrap();
-    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success);
+    let log = logged(|| assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Success));
+    // The C node's typed event (host->event) arrives with its fields typed.
+    assert!(
+        log.lines()
+            .any(|l| l.contains(" cping ") && l.contains(r#"event_fields={"count":1,"id":"c"}"#)),
+        "{log}"
+    );
     let bb = l.tree.blackboard();
     assert_eq!(
         bb.get_by_name("n").unwrap().as_int(),
