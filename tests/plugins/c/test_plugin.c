@@ -112,8 +112,8 @@ static tines_status cping_tick(void *p, tines_ctx *ctx) {
     host->log(TINES_LEVEL_INFO, TARGET, msg, fld);
     /* The same as a typed event: the run record keeps `count` an int, `id` a string. */
     tines_field event_fields[2] = {
-        { tines_str_from("count"), { .type = TINES_TYPE_INT, .as.i = self->count } },
-        { tines_str_from("id"), { .type = TINES_TYPE_STRING, .as.s = id_s } },
+        { .key = tines_str_from("count"), .value = { .type = TINES_TYPE_INT, .as.i = self->count } },
+        { .key = tines_str_from("id"), .value = { .type = TINES_TYPE_STRING, .as.s = id_s } },
     };
     host->event(TINES_LEVEL_INFO, TARGET, tines_str_from("cping"), event_fields, 2);
     return TINES_SUCCESS;

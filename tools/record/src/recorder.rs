@@ -5,7 +5,8 @@
 //! subscriber (plugin events and `Log` lines). Both append to one buffer; the end of
 //! each tick writes the buffer to the file in one `write` of whole lines, so the file
 //! is valid up to its last complete line whenever the process dies (kill -9 included),
-//! and a live view gets the same chunk through a channel that never blocks the tick.
+//! and a live view gets the same chunk through a channel that never blocks the tick;
+//! the trace files' writer ([`crate::traces`]) gets it too, through a bounded channel.
 
 use std::fmt::Write as _;
 use std::fs::File;
