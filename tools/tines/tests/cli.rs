@@ -177,6 +177,44 @@ fn ctrl_c_halts_running_nodes_before_exit() {
     );
 }
 
+/// A plugin's typed event (`ctx.event(..).field(..).emit()`) lands in the run record
+/// with its fields typed and the node that sent it.
+#[test]
+fn typed_plugin_events_keep_their_field_types_in_the_run_record() {
+    // The isolated path (`isolate: process`) is tested in core/host/tests/isolate.rs.
+    let f = write("typed.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");
+    let rec = f.with_extension("record.jsonl");
+    let (code, stdout, stderr) = out(tines()
+        .arg("run")
+        .arg(&f)
+        .arg("--plugin-path")
+        .arg(plugin_dir())
+        .arg("--run-record")
+        .arg(&rec)
+        .arg("--simulated-time"));
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&rec)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let nodes = lines.iter().find(|v| v["k"] == "tree").unwrap()["nodes"].clone();
+    let ev = lines
+        .iter()
+        .find(|v| v["k"] == "event" && v["message"] == "traced")
+        .unwrap_or_else(|| panic!("no typed event in {lines:?}"));
+    let fields = &ev["fields"];
+    assert_eq!(fields["label"], "world", "{ev}");
+    assert_eq!(fields["answer"], 42);
+    assert_eq!(fields["ratio"], 0.5);
+    assert_eq!(fields["ok"], true);
+    assert_eq!(fields["point"], serde_json::json!([1.0, 2.0]));
+    assert_eq!(ev["plugin"], true);
+    let node = ev["node"].as_u64().expect("sent by a node") as usize;
+    assert_eq!(nodes[node]["type"], "Traced", "{ev}");
+    assert_eq!(ev["target"], "t/Sequence[0]/Traced");
+}
+
 #[test]
 fn plugin_events_land_in_the_json_trace_under_their_node_span() {
     let f = write("traced.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");
@@ -232,16 +270,39 @@ fn plugin_events_land_in_the_json_trace_under_their_node_span() {
             && l.contains("Ping")),
         "{text}"
     );
-    // The Chrome trace is valid JSON with begin/end events per node tick.
+    // The Chrome trace is valid JSON with a complete event per node activation, laid
+    // out on the wall clock: the Sequence's span holds its children's.
     let c: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&chrome).unwrap()).unwrap();
     let evs = c["traceEvents"].as_array().unwrap();
-    assert!(evs
+    let span = |path: &str| {
+        evs.iter()
+            .find(|e| e["ph"] == "X" && e["name"] == path)
+            .unwrap_or_else(|| panic!("no span of {path}: {evs:?}"))
+    };
+    let (seq, traced) = (span("t/Sequence"), span("t/Sequence[0]/Traced"));
+    assert_eq!(traced["args"]["status"], "SUCCESS");
+    let (s0, s1) = (seq["ts"].as_f64().unwrap(), seq["dur"].as_f64().unwrap());
+    let (t0, t1) = (
+        traced["ts"].as_f64().unwrap(),
+        traced["dur"].as_f64().unwrap(),
+    );
+    assert!(
+        s0 <= t0 && t0 + t1 <= s0 + s1 + 1e-3,
+        "{seq} holds {traced}"
+    );
+    // The plugin's event is an instant inside the node's span.
+    let ev = evs
         .iter()
-        .any(|e| e["ph"] == "B" && e["name"] == "t/Sequence[0]/Traced"));
-    assert!(evs
-        .iter()
-        .any(|e| e["ph"] == "E" && e["args"]["status"] == "SUCCESS"));
+        .find(|e| {
+            e["ph"] == "i"
+                && e["name"]
+                    .as_str()
+                    .is_some_and(|m| m.contains("plugin says world"))
+        })
+        .expect("the plugin event");
+    let at = ev["ts"].as_f64().unwrap();
+    assert!(t0 <= at && at <= t0 + t1 + 1e-3, "{ev} inside {traced}");
 }
 
 #[test]
