@@ -67,12 +67,13 @@
 #
 #   Broccoli.  Sec. 4.1: broccoli "may yield low contact readings if the fork comes in
 #   contact at the head instead of the stem"; Sec. 5 (plate 4): Haptic misreads the head as
-#   angled, "leading to frequent failures to pierce". Raw florets: a 9 mm soft layer
-#   (0.3 N/mm) over an 8 N/mm core, the layer thinning towards the stem; probed where the
-#   skewering point lands (the mask centroid, a few mm into the head) about half read
-#   above 3 N (core reached inside the window) and half read 1-2 N like soft food. Boiled
-#   florets are soft throughout (0.8-1.6 N) and only a little brighter and glossier (see
-#   plate 4 below).
+#   angled, "leading to frequent failures to pierce". Raw florets: a 9 mm crown layer
+#   (0.8 N/mm: springy florets, softer than the stem) over an 8 N/mm core, the layer
+#   thinning towards the stem; probed where the skewering point lands (the mask centroid,
+#   a few mm into the head) about a quarter read above 3 N (core reached inside the
+#   window) and the rest 1.7-3 N, where mozzarella, kiwi and boiled squash read. Boiled
+#   florets are mushy throughout (0.12 N/mm crown over a 0.5 N/mm stem: 0.7-1.5 N), so a
+#   raw crown reads firmer than a boiled one, but like soft food (see plate 4 below).
 #
 #   Look-alikes.  Sec. 1: "visual similarity but textural contrast (raw vs. boiled carrots
 #   ...)"; Sec. 5 (plate 3): "Vis ... achieves lowest performance on Plate 3". Raw and
@@ -99,11 +100,12 @@
 #   Why vision alone fails on plate 4.  Table 1 marks plate 4 (broccoli florets) visually
 #   "Similar", and Sec. 1 names within-class look-alikes as vision's weakness. Raw florets
 #   vary in colour with variety and freshness (colour sd 20, from dark blue-green to the
-#   bright green of blanched florets) and boiled ones are only a little brighter and
-#   glossier (sheen 0.2 vs 0.1), so a good share of raw florets look cooked in the image
-#   and vision alone calls them angled; their haptics resolve them (a raw head reads
-#   1.5-4 N, a boiled floret 0.8-1.6 N, and the image says "a floret"), while the image
-#   resolves what the force alone misreads (a head's 1.5-2 N is where soft fruit reads).
+#   bright green of blanched florets); boiled ones are the same shape, on average only a
+#   shade brighter (6 units, colour sd 18) and a little glossier (sheen 0.14 vs 0.1), so
+#   the image alone is near chance between a raw and a boiled floret, and the training set
+#   holds both (train_a, train_b). Their haptics resolve them: a raw head reads 1.7-3.6 N,
+#   a boiled floret 0.7-1.5 N, once the image says "a floret"; while the image resolves
+#   what the force alone misreads (a raw head's 1.7-3 N is where soft food reads).
 #
 #   A wrong primitive.  Sec. 3.2: a soft item "favors an angled fork approach to prevent
 #   slip, while a raw carrot favors a vertical approach for piercing"; Sec. 1: a boiled
@@ -159,7 +161,7 @@ foods:
     size_mm: {x: [40, 5], y: [28, 3], z: [24, 3]}
     colour: {rgb: [60, 120, 42], variation: 20}
     texture: {pattern: florets, scale_mm: 1.7, contrast: 0.65, sheen: 0.1, accent: [150, 186, 98]}
-    stiffness: {surface: 0.3, core: 8.0, layer_mm: 9}
+    stiffness: {surface: 0.8, core: 8.0, layer_mm: 9}
     pierce_force_n: 12
     fragility: 0.1
     slipperiness: 0.1
@@ -307,10 +309,10 @@ foods:
   - name: boiled_broccoli
     set: train_soft
     shape: floret
-    size_mm: {x: [40, 5], y: [28, 3], z: [22, 3]}
-    colour: {rgb: [76, 136, 46], variation: 10}
-    texture: {pattern: florets, scale_mm: 1.7, contrast: 0.65, sheen: 0.2, accent: [156, 188, 100]}
-    stiffness: {surface: 0.2, core: 0.8, layer_mm: 9}
+    size_mm: {x: [40, 5], y: [28, 3], z: [23, 3]}
+    colour: {rgb: [66, 126, 44], variation: 18}
+    texture: {pattern: florets, scale_mm: 1.7, contrast: 0.65, sheen: 0.14, accent: [152, 187, 99]}
+    stiffness: {surface: 0.12, core: 0.5, layer_mm: 9}
     pierce_force_n: 1.5
     fragility: 0.5
     slipperiness: 0.2

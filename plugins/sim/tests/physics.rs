@@ -97,10 +97,52 @@ fn broccoli_head_reads_soft_stem_reads_hard() {
         let u_stem = -b;
         let z = top_at(&w, u_stem);
         let stem = paper_probe_rolled(&mut w, item_point(&it, u_stem, 0.0), roll, z);
-        assert!(peak(&head) < 2.5, "seed {seed}: head {head:.2?}");
+        assert!(peak(&head) < 3.2, "seed {seed}: head {head:.2?}");
         assert!(peak(&stem) > 4.0, "seed {seed}: stem {stem:.2?}");
-        assert!(peak(&stem) > 2.0 * peak(&head));
+        assert!(peak(&stem) > 1.4 * peak(&head));
     }
+}
+
+#[test]
+fn a_raw_crown_reads_firmer_than_a_boiled_one_and_softer_than_a_stem() {
+    // Raw florets are springy, boiled ones mushy (plate 4's haptic cue for the fusion):
+    // probed at the crown's far end, every raw head of these seeds reads above the firmest
+    // boiled head, yet below 3.2 N, where soft foods and grapes overlap.
+    let head_peak = |food: &str, seed: u64| {
+        let mut w = world_with(food, seed);
+        let it = w.annotator().items()[0].clone();
+        let (a, b) = (it.size_m[0] / 2.0, it.size_m[1] / 2.0);
+        let u = a - 0.35 * b;
+        let z = w.config().plate_surface_z + floret_top(&it, u).expect("on the floret");
+        let roll = (it.yaw + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+        // Pressed 10 mm deep, as `probe_stats` does: a mushy crown may take more than
+        // the paper probe's 6 mm to reach the contact threshold.
+        let trace = descend_rolled(
+            &mut w,
+            item_point(&it, u, 0.0),
+            roll,
+            z,
+            z - 0.010,
+            PROBE_SPEED,
+            Some(ForceGuard { max_force_n: 10.0 }),
+        );
+        let m: Vec<f64> = trace.iter().map(|s| s.1).collect();
+        let onset = m.windows(2).position(|p| p[0] > 0.25 && p[1] > 0.25);
+        onset.map_or(0.0, |o| peak(&m[o..(o + 26).min(m.len())]))
+    };
+    let seeds = 1..9;
+    let raw: Vec<f64> = seeds
+        .clone()
+        .map(|s| head_peak("raw_broccoli", s))
+        .collect();
+    let boiled: Vec<f64> = seeds.map(|s| head_peak("boiled_broccoli", s)).collect();
+    let softest_raw = raw.iter().cloned().fold(f64::MAX, f64::min);
+    let firmest_boiled = peak(&boiled);
+    assert!(
+        softest_raw > firmest_boiled + 0.2,
+        "raw heads {raw:.2?}, boiled heads {boiled:.2?}"
+    );
+    assert!(peak(&raw) < 3.2, "raw heads {raw:.2?}");
 }
 
 #[test]
