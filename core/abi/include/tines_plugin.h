@@ -41,7 +41,14 @@ typedef struct tines_str {
     size_t len;
 } tines_str;
 
-typedef enum tines_status { TINES_SUCCESS = 0, TINES_FAILURE = 1, TINES_RUNNING = 2 } tines_status;
+/* SKIPPED ("did not run") is set by preconditions and decorators; a leaf that returns it
+ * fails with a reason saying so, as built-in leaves do. */
+typedef enum tines_status {
+    TINES_SUCCESS = 0,
+    TINES_FAILURE = 1,
+    TINES_RUNNING = 2,
+    TINES_SKIPPED = 3
+} tines_status;
 
 typedef enum tines_type {
     TINES_TYPE_BOOL = 0,

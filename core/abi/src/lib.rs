@@ -79,6 +79,8 @@ pub type tines_status = u32;
 pub const TINES_SUCCESS: tines_status = 0;
 pub const TINES_FAILURE: tines_status = 1;
 pub const TINES_RUNNING: tines_status = 2;
+/// Set by preconditions and decorators; a leaf returning it fails with a reason.
+pub const TINES_SKIPPED: tines_status = 3;
 
 pub type tines_type = u32;
 pub const TINES_TYPE_BOOL: tines_type = 0;
@@ -652,6 +654,7 @@ pub fn constant_table() -> Vec<(&'static str, i64)> {
         ("TINES_SUCCESS", i64::from(TINES_SUCCESS)),
         ("TINES_FAILURE", i64::from(TINES_FAILURE)),
         ("TINES_RUNNING", i64::from(TINES_RUNNING)),
+        ("TINES_SKIPPED", i64::from(TINES_SKIPPED)),
         ("TINES_TYPE_BOOL", i64::from(TINES_TYPE_BOOL)),
         ("TINES_TYPE_INT", i64::from(TINES_TYPE_INT)),
         ("TINES_TYPE_FLOAT", i64::from(TINES_TYPE_FLOAT)),

@@ -15,7 +15,7 @@ struct PluginNode {
     tick: unsafe extern "C" fn(*mut c_void, *mut abi::tines_ctx) -> abi::tines_status,
     this: *mut c_void,
     /// Arrays behind list inputs handed to the plugin; kept until the next call.
-    scratch: Vec<Box<[abi::tines_value]>>,
+    scratch: tines_value::c::Scratch,
     /// Direction and name of each port, for the host API's checks.
     ports: Arc<[(PortDir, String)]>,
     _lib: Arc<LoadedLibrary>,
@@ -40,13 +40,11 @@ impl Node for PluginNode {
         // checked by the loader (every function non-NULL); `this` is the instance its `create`
         // returned, used by one thread at a time and destroyed once, and `hc` lives for the call.
         let s = unsafe { (self.tick)(self.this, (&mut hc as *mut HostCtx).cast()) };
-        match s {
-            abi::TINES_SUCCESS => Status::Success,
-            abi::TINES_RUNNING => Status::Running,
-            abi::TINES_FAILURE => Status::Failure,
-            other => hc
+        match Status::from_c(s) {
+            Some(s) => s,
+            None => hc
                 .tick
-                .fail(format!("plugin returned an invalid status code {other}")),
+                .fail(format!("plugin returned an invalid status code {s}")),
         }
     }
 

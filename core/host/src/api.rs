@@ -9,15 +9,15 @@ use std::sync::Arc;
 
 use tines_abi as abi;
 use tines_engine::{NodeInit, PortDir, TickCtx};
+use tines_value::c::{self as convert, Scratch};
 
-use crate::convert::{value_from_abi, value_to_abi};
 use crate::services::ServiceTable;
 use crate::trace_bridge;
 
 /// Behind a `tines_ctx*`: one node's tick or halt.
 pub(crate) struct HostCtx<'a, 'b> {
     pub tick: &'a mut TickCtx<'b>,
-    pub scratch: &'a mut Vec<Box<[abi::tines_value]>>,
+    pub scratch: &'a mut Scratch,
     /// The node type's ports, by index: what `get_input` and `set_output` may touch.
     pub ports: &'a [(PortDir, String)],
 }
@@ -29,7 +29,7 @@ pub(crate) struct HostInit {
     pub config_json: String,
     pub base_dir: String,
     pub error: Option<String>,
-    pub scratch: Vec<Box<[abi::tines_value]>>,
+    pub scratch: Scratch,
 }
 
 thread_local! {
@@ -125,7 +125,7 @@ unsafe extern "C" fn get_input(
         let Some(v) = c.tick.input(port as usize) else {
             return false;
         };
-        let v = value_to_abi(v, c.scratch);
+        let v = convert::to_c(v, c.scratch);
         *out = v;
         true
     }
@@ -154,7 +154,7 @@ unsafe extern "C" fn set_output(
                 Err(format!("`{name}` is an input port and cannot be written"))
             }
             (_, None) => Err("value is NULL".to_string()),
-            (Some((_, name)), Some(v)) => value_from_abi(v)
+            (Some((_, name)), Some(v)) => convert::from_c(v)
                 .and_then(|v| c.tick.set(port as usize, v))
                 .map_err(|e| format!("`{name}`: {e}")),
         };
@@ -212,7 +212,7 @@ unsafe extern "C" fn init_literal(
         let Some(v) = (*node).literal(port as usize) else {
             return false;
         };
-        *out = value_to_abi(v, &mut i.scratch);
+        *out = convert::to_c(v, &mut i.scratch);
         true
     }
 }

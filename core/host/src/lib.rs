@@ -13,7 +13,6 @@
 mod adapter;
 mod api;
 pub mod config;
-mod convert;
 pub mod discovery;
 mod elf;
 pub mod isolate;

@@ -14,8 +14,6 @@ use libloading::Library;
 use tines_abi as abi;
 use tines_engine::{NodeKind, NodeSpec, PortDir, PortSpec, Value, ValueType};
 
-use crate::convert::value_from_abi;
-
 /// A loaded plugin library. Everything it created holds an `Arc` of it, so it stays
 /// loaded while any of its nodes or services lives.
 pub struct Plugin {
@@ -446,17 +444,7 @@ unsafe fn null_fn<F>(field: *const F) -> bool {
 }
 
 pub(crate) fn value_type(t: abi::tines_type) -> Result<ValueType, String> {
-    Ok(match t {
-        abi::TINES_TYPE_BOOL => ValueType::Bool,
-        abi::TINES_TYPE_INT => ValueType::Int,
-        abi::TINES_TYPE_FLOAT => ValueType::Float,
-        abi::TINES_TYPE_STRING => ValueType::String,
-        abi::TINES_TYPE_POSE => ValueType::Pose,
-        abi::TINES_TYPE_TENSOR => ValueType::Tensor,
-        abi::TINES_TYPE_LIST => ValueType::List,
-        abi::TINES_TYPE_ANY => ValueType::Any,
-        other => return Err(format!("unknown port type code {other}")),
-    })
+    ValueType::from_c(t).ok_or_else(|| format!("unknown port type code {t}"))
 }
 
 unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<NodeSpec, String> {
@@ -533,7 +521,8 @@ unsafe fn node_spec(raw: *const abi::tines_node_type, index: usize) -> Result<No
                 }
                 Some(v) => {
                     probe_value(v, 0).map_err(|e| format!("default of {here}: {e}"))?;
-                    let v = value_from_abi(v).map_err(|e| format!("default of {here}: {e}"))?;
+                    let v =
+                        tines_value::c::from_c(v).map_err(|e| format!("default of {here}: {e}"))?;
                     if !v.ty().fits(ty) {
                         return Err(format!(
                             "default of {here} is {}, but the port is {}",

@@ -21,7 +21,10 @@ impl Ctx {
     /// valid for this call.
     pub fn get<P: Readable>(&self, port: P) -> Result<P::Out<'_>, NodeError> {
         let id = port.id();
-        P::finish(id, self.input(id.index))
+        let v = self
+            .input(id.index)
+            .map_err(|e| NodeError::new(format!("input `{}`: {e}", id.name)))?;
+        P::finish(id, v)
     }
 
     /// Writes an output by its handle: `ctx.set(self.p.pose, target)?`; the host copies
@@ -37,13 +40,14 @@ impl Ctx {
     }
 
     /// The value feeding port `i`, borrowed for this call; `None` if unbound or empty.
-    fn input(&self, i: u32) -> Option<ValueRef<'_>> {
+    fn input(&self, i: u32) -> Result<Option<ValueRef<'_>>, String> {
         let mut v = abi::tines_value::zeroed();
         // SAFETY: raw is the live context of this call; the view lives as long.
         unsafe {
-            (self.host.get_input)(self.raw, i, &mut v)
-                .then(|| view(&v))
-                .flatten()
+            if !(self.host.get_input)(self.raw, i, &mut v) {
+                return Ok(None);
+            }
+            view(&v).map(Some)
         }
     }
 
@@ -111,9 +115,8 @@ impl Init {
         };
         // SAFETY: the host's literal stays valid for the creation call, which `&self`
         // outlives.
-        let Some(v) = (unsafe { view(&raw) }) else {
-            return Ok(None);
-        };
+        let v = unsafe { view(&raw) }
+            .map_err(|e| NodeError::new(format!("port `{}`: {e}", id.name)))?;
         let ty = v.type_name();
         P::Value::view(v).map(Some).ok_or_else(|| {
             NodeError::new(format!(

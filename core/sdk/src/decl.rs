@@ -248,7 +248,7 @@ impl Descriptor {
                     };
                     abi::tines_port_spec {
                         name: abi::tines_str::from_static(p.name),
-                        ty: p.ty.to_abi(),
+                        ty: p.ty.to_c(),
                         dir: p.dir,
                         default_value,
                         optional: p.optional,
@@ -398,7 +398,7 @@ unsafe extern "C" fn tick_v2<T: Node>(
     let (host, node) = (b.host, &mut b.node);
     let mut c = Ctx { host, raw: ctx };
     let reason = match catch_unwind(AssertUnwindSafe(|| node.tick(&mut c))) {
-        Ok(Ok(s)) => return s.to_abi(),
+        Ok(Ok(s)) => return s.to_c(),
         Ok(Err(e)) => String::from(e),
         Err(p) => format!("panicked: {}", panic_message(&*p)),
     };

@@ -75,7 +75,7 @@ pub use error::{Context, NodeError};
 pub use ports::{Declare, InOut, Input, OptionalInput, Output, Pose};
 pub use task::Poll;
 pub use task::{CancelToken, Task};
-pub use value::{OwnedValue, Status, TensorView, Type};
+pub use value::{OwnedValue, Status, TensorView, Type, Value, ValueRef};
 
 #[doc(hidden)]
 pub use tines_abi as abi;

@@ -27,20 +27,20 @@ use std::marker::PhantomData;
 use nalgebra::Isometry3;
 
 use crate::decl::PortDecl;
-use crate::value::{pose_from_abi, OwnedValue, TensorView, Type, ValueRef};
+use crate::value::{TensorView, Type, Value, ValueRef};
 
 /// A rigid transform (position in metres, rotation): the `pose` port type.
 pub type Pose = Isometry3<f64>;
 
-/// Marker of a tensor port: reads give a zero-copy [`TensorView`], writes take an
-/// [`OwnedValue::TensorF32`] or [`OwnedValue::TensorU8`].
-pub enum Tensor {}
+/// The tensor port type: reads give a zero-copy [`TensorView`], writes take a `Tensor`
+/// (`Tensor::f32(shape, data)?`, `Tensor::u8(..)?`, which check the shape).
+pub use tines_value::Tensor;
 
 /// Marker of a list port of any items: reads give the items as [`ValueRef`]s, writes
-/// take an [`OwnedValue::List`]. Lists of numbers are better declared as `Vec<f64>`.
+/// take a [`Value::List`]. Lists of numbers are better declared as `Vec<f64>`.
 pub enum List {}
 
-/// Marker of a port of any type: reads give a [`ValueRef`], writes take an [`OwnedValue`].
+/// Marker of a port of any type: reads give a [`ValueRef`], writes take a [`Value`].
 pub enum Any {}
 
 /// A type a port can carry: what reading it gives and what writing (or a default) takes.
@@ -53,7 +53,7 @@ pub trait PortType: 'static {
     type View<'a>;
     /// The value as this type; `None` when it holds another type.
     fn view(v: ValueRef<'_>) -> Option<Self::View<'_>>;
-    fn to_value(v: Self::Owned) -> OwnedValue;
+    fn to_value(v: Self::Owned) -> Value;
 }
 
 impl PortType for f64 {
@@ -63,8 +63,8 @@ impl PortType for f64 {
     fn view(v: ValueRef<'_>) -> Option<f64> {
         v.as_f64()
     }
-    fn to_value(v: f64) -> OwnedValue {
-        OwnedValue::Float(v)
+    fn to_value(v: f64) -> Value {
+        Value::Float(v)
     }
 }
 
@@ -78,8 +78,8 @@ impl PortType for i64 {
             _ => None,
         }
     }
-    fn to_value(v: i64) -> OwnedValue {
-        OwnedValue::Int(v)
+    fn to_value(v: i64) -> Value {
+        Value::Int(v)
     }
 }
 
@@ -93,8 +93,8 @@ impl PortType for bool {
             _ => None,
         }
     }
-    fn to_value(v: bool) -> OwnedValue {
-        OwnedValue::Bool(v)
+    fn to_value(v: bool) -> Value {
+        Value::Bool(v)
     }
 }
 
@@ -108,8 +108,8 @@ impl PortType for String {
             _ => None,
         }
     }
-    fn to_value(v: String) -> OwnedValue {
-        OwnedValue::String(v)
+    fn to_value(v: String) -> Value {
+        Value::from(v)
     }
 }
 
@@ -119,18 +119,18 @@ impl PortType for Pose {
     type View<'a> = Pose;
     fn view(v: ValueRef<'_>) -> Option<Pose> {
         match v {
-            ValueRef::Pose(p) => Some(pose_from_abi(&p)),
+            ValueRef::Pose(p) => Some(p),
             _ => None,
         }
     }
-    fn to_value(v: Pose) -> OwnedValue {
-        OwnedValue::Pose(v)
+    fn to_value(v: Pose) -> Value {
+        Value::Pose(v)
     }
 }
 
 impl PortType for Tensor {
     const TYPE: Type = Type::Tensor;
-    type Owned = OwnedValue;
+    type Owned = Tensor;
     type View<'a> = TensorView<'a>;
     fn view(v: ValueRef<'_>) -> Option<TensorView<'_>> {
         match v {
@@ -138,8 +138,8 @@ impl PortType for Tensor {
             _ => None,
         }
     }
-    fn to_value(v: OwnedValue) -> OwnedValue {
-        v
+    fn to_value(v: Tensor) -> Value {
+        Value::from(v)
     }
 }
 
@@ -150,12 +150,12 @@ impl PortType for Vec<f64> {
     type View<'a> = Vec<f64>;
     fn view(v: ValueRef<'_>) -> Option<Vec<f64>> {
         match v {
-            ValueRef::List(_) => v.list_items().iter().map(ValueRef::as_f64).collect(),
+            ValueRef::List(_) => v.list_items()?.iter().map(ValueRef::as_f64).collect(),
             _ => None,
         }
     }
-    fn to_value(v: Vec<f64>) -> OwnedValue {
-        OwnedValue::floats(&v)
+    fn to_value(v: Vec<f64>) -> Value {
+        Value::floats(&v)
     }
 }
 
@@ -167,41 +167,38 @@ impl PortType for Vec<Vec<f64>> {
     fn view(v: ValueRef<'_>) -> Option<Vec<Vec<f64>>> {
         match v {
             ValueRef::List(_) => v
-                .list_items()
+                .list_items()?
                 .into_iter()
                 .map(<Vec<f64> as PortType>::view)
                 .collect(),
             _ => None,
         }
     }
-    fn to_value(v: Vec<Vec<f64>>) -> OwnedValue {
-        OwnedValue::List(v.iter().map(|r| OwnedValue::floats(r)).collect())
+    fn to_value(v: Vec<Vec<f64>>) -> Value {
+        Value::from(v.iter().map(|r| Value::floats(r)).collect::<Vec<_>>())
     }
 }
 
 impl PortType for List {
     const TYPE: Type = Type::List;
-    type Owned = OwnedValue;
+    type Owned = Value;
     type View<'a> = Vec<ValueRef<'a>>;
     fn view(v: ValueRef<'_>) -> Option<Vec<ValueRef<'_>>> {
-        match v {
-            ValueRef::List(_) => Some(v.list_items()),
-            _ => None,
-        }
+        v.list_items()
     }
-    fn to_value(v: OwnedValue) -> OwnedValue {
+    fn to_value(v: Value) -> Value {
         v
     }
 }
 
 impl PortType for Any {
     const TYPE: Type = Type::Any;
-    type Owned = OwnedValue;
+    type Owned = Value;
     type View<'a> = ValueRef<'a>;
     fn view(v: ValueRef<'_>) -> Option<ValueRef<'_>> {
         Some(v)
     }
-    fn to_value(v: OwnedValue) -> OwnedValue {
+    fn to_value(v: Value) -> Value {
         v
     }
 }

@@ -294,7 +294,7 @@ fn loaded(p: &Plugin, shm: &Shm) -> Result<Out, String> {
             .u32(s.ports.len() as u32);
         for port in &s.ports {
             o.str(&port.name)
-                .u32(super::type_code(port.ty))
+                .u32(port.ty.to_c())
                 .u8(match port.dir {
                     PortDir::Input => 0,
                     PortDir::Output => 1,
@@ -308,7 +308,7 @@ fn loaded(p: &Plugin, shm: &Shm) -> Result<Out, String> {
                 }
                 Some(v) => {
                     let mut scratch = Vec::new();
-                    let view = crate::convert::value_to_abi(v, &mut scratch);
+                    let view = tines_value::c::to_c(v, &mut scratch);
                     // SAFETY: a view of a value we own, alive for the call.
                     unsafe { o.value(&view, shm, &mut cursor) }?;
                 }

@@ -47,12 +47,11 @@ use std::time::{Duration, Instant};
 use tines_abi as abi;
 use tines_engine::{
     Node, NodeFactory, NodeInit, NodeKind, NodeSpec, PortDir, PortSpec, Status, TickCtx, Value,
-    ValueType,
 };
 
-use crate::convert::{value_from_abi, value_to_abi};
 use crate::loader::{Plugin, PluginNodeType, PluginServiceType};
 use shm::Shm;
+use tines_value::c as convert;
 use wire::{Arena, In, Out};
 
 pub use child::main as child_main;
@@ -81,19 +80,6 @@ impl Default for Isolation {
             timeout: DEFAULT_TIMEOUT,
             load_timeout: SLOW_CALL_TIMEOUT,
         }
-    }
-}
-
-pub(crate) fn type_code(t: ValueType) -> u32 {
-    match t {
-        ValueType::Bool => abi::TINES_TYPE_BOOL,
-        ValueType::Int => abi::TINES_TYPE_INT,
-        ValueType::Float => abi::TINES_TYPE_FLOAT,
-        ValueType::String => abi::TINES_TYPE_STRING,
-        ValueType::Pose => abi::TINES_TYPE_POSE,
-        ValueType::Tensor => abi::TINES_TYPE_TENSOR,
-        ValueType::List => abi::TINES_TYPE_LIST,
-        ValueType::Any => abi::TINES_TYPE_ANY,
     }
 }
 
@@ -673,7 +659,7 @@ fn parse_loaded(body: &[u8], shm: &Shm) -> Result<Loaded, String> {
             let mut arena = Arena::default();
             let default = match r.value(shm, &mut arena)? {
                 // SAFETY: a view decoded just now into `arena` and `shm`.
-                Some(v) => Some(unsafe { value_from_abi(&v) }?),
+                Some(v) => Some(unsafe { convert::from_c(&v) }?),
                 None => None,
             };
             ports.push(PortSpec {
@@ -761,7 +747,7 @@ impl IsolatedNode {
         for l in &self.literals {
             match l {
                 Some(v) => {
-                    let view = value_to_abi(v, &mut scratch);
+                    let view = convert::to_c(v, &mut scratch);
                     // SAFETY: a view of a value we own, alive for the call.
                     unsafe { o.value(&view, &inner.shm, &mut cursor) }.map_err(Fault::Refused)?;
                 }
@@ -807,7 +793,7 @@ impl IsolatedNode {
         for (i, p) in self.ports.iter().enumerate() {
             match (p.dir, ctx.input(i)) {
                 (PortDir::Input | PortDir::InOut, Some(v)) => {
-                    let view = value_to_abi(v, &mut scratch);
+                    let view = convert::to_c(v, &mut scratch);
                     // SAFETY: a view of the engine's value, alive for the call.
                     unsafe { inputs.value(&view, &inner.shm, &mut cursor) }
                         .map_err(|e| format!("input `{}`: {e}", p.name))?;
@@ -841,7 +827,7 @@ impl IsolatedNode {
                 let name = self.ports.get(port).map(|p| p.name.as_str()).unwrap_or("?");
                 // SAFETY: a view decoded just now into `arena` and the shared region.
                 let v =
-                    unsafe { value_from_abi(&v) }.map_err(|e| format!("output `{name}`: {e}"))?;
+                    unsafe { convert::from_c(&v) }.map_err(|e| format!("output `{name}`: {e}"))?;
                 ctx.set(port, v)
                     .map_err(|e| format!("output `{name}`: {e}"))?;
             }
@@ -849,16 +835,15 @@ impl IsolatedNode {
         })();
         drop(inner);
         let (status, failure) = parsed?;
-        let s = match status {
-            abi::TINES_SUCCESS => Status::Success,
-            abi::TINES_RUNNING => Status::Running,
-            abi::TINES_FAILURE => {
+        let s = match Status::from_c(status) {
+            Some(Status::Failure) => {
                 if let Some(f) = failure {
                     return Err(f);
                 }
                 Status::Failure
             }
-            other => return Err(format!("plugin returned an invalid status code {other}")),
+            Some(s) => s,
+            None => return Err(format!("plugin returned an invalid status code {status}")),
         };
         Ok(s)
     }

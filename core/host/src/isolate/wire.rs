@@ -23,6 +23,7 @@
 use std::io::{Read, Write};
 
 use tines_abi as abi;
+use tines_value::c::{self as convert, ValueRef};
 
 use super::shm::Shm;
 
@@ -120,87 +121,64 @@ impl Out {
     /// A value; tensor data is copied into `shm` at `*cursor`, which moves past it.
     ///
     /// # Safety
-    /// `v` must be a valid value whose pointers are readable (checked for NULL here).
+    /// As [`convert::view`]: `v` and what it points at must be readable for the call (it
+    /// is checked as the host checks any plugin's value).
     pub unsafe fn value(
         &mut self,
         v: &abi::tines_value,
         shm: &Shm,
         cursor: &mut usize,
     ) -> Result<(), String> {
-        // SAFETY: the caller's contract: `v` is a valid value, so `ty` names the union field
-        // that is set, and each pointer read below was checked for NULL against its length
-        // just before; tensor bytes go to `[offset, offset + bytes)` of `shm`, which
-        // `ensure` grew to hold them.
-        unsafe {
-            match v.ty {
-                abi::TINES_TYPE_BOOL => {
-                    let b = std::ptr::addr_of!(v.as_).cast::<u8>().read() != 0;
-                    self.u8(1).u8(b as u8);
+        // SAFETY: the caller's contract, passed on.
+        let v = unsafe { convert::view(v) }?;
+        self.value_ref(v, shm, cursor)
+    }
+
+    fn value_ref(&mut self, v: ValueRef<'_>, shm: &Shm, cursor: &mut usize) -> Result<(), String> {
+        match v {
+            ValueRef::Bool(b) => {
+                self.u8(1).u8(b as u8);
+            }
+            ValueRef::Int(i) => {
+                self.u8(2).u64(i as u64);
+            }
+            ValueRef::Float(f) => {
+                self.u8(3).f64(f);
+            }
+            ValueRef::Str(s) => {
+                self.u8(4).str(s);
+            }
+            ValueRef::Pose(p) => {
+                let p = convert::pose_to_c(&p);
+                self.u8(5);
+                for x in p.position.iter().chain(p.orientation.iter()) {
+                    self.f64(*x);
                 }
-                abi::TINES_TYPE_INT => {
-                    self.u8(2).u64(v.as_.i as u64);
-                }
-                abi::TINES_TYPE_FLOAT => {
-                    self.u8(3).f64(v.as_.f);
-                }
-                abi::TINES_TYPE_STRING => {
-                    let s = v.as_.s;
-                    if s.ptr.is_null() && s.len > 0 {
-                        return Err(format!("string is NULL with length {}", s.len));
-                    }
-                    self.u8(4).bytes(s.as_bytes());
-                }
-                abi::TINES_TYPE_POSE => {
-                    let p = v.as_.pose;
-                    self.u8(5);
-                    for x in p.position.iter().chain(p.orientation.iter()) {
-                        self.f64(*x);
-                    }
-                }
-                abi::TINES_TYPE_TENSOR => {
-                    let t = v.as_.tensor;
-                    let elem = match t.dtype {
-                        abi::TINES_DTYPE_F32 => 4,
-                        abi::TINES_DTYPE_U8 => 1,
-                        other => return Err(format!("unknown tensor dtype code {other}")),
+            }
+            ValueRef::Tensor(t) => {
+                let bytes = t.as_bytes();
+                let offset = cursor.div_ceil(ALIGN) * ALIGN;
+                shm.ensure(offset + bytes.len())?;
+                if !bytes.is_empty() {
+                    // SAFETY: `ensure` grew the region to hold `[offset, offset + len)`, and
+                    // the tensor's bytes, a view of the plugin's memory, do not overlap it.
+                    unsafe {
+                        std::ptr::copy_nonoverlapping(bytes.as_ptr(), shm.ptr(offset), bytes.len())
                     };
-                    if t.ndim > 0 && t.shape.is_null() {
-                        return Err(format!("tensor shape is NULL with {} dimensions", t.ndim));
-                    }
-                    if t.len > 0 && t.data.is_null() {
-                        return Err("tensor data is NULL".into());
-                    }
-                    let bytes = t.len.checked_mul(elem).ok_or("tensor length overflows")?;
-                    let offset = cursor.div_ceil(ALIGN) * ALIGN;
-                    shm.ensure(offset + bytes)?;
-                    if bytes > 0 {
-                        std::ptr::copy_nonoverlapping(t.data.cast::<u8>(), shm.ptr(offset), bytes);
-                    }
-                    *cursor = offset + bytes;
-                    self.u8(6).u32(t.dtype).u32(t.ndim as u32);
-                    let shape: &[usize] = if t.ndim == 0 {
-                        &[]
-                    } else {
-                        std::slice::from_raw_parts(t.shape, t.ndim)
-                    };
-                    for d in shape {
-                        self.u64(*d as u64);
-                    }
-                    self.u64(offset as u64).u64(t.len as u64);
                 }
-                abi::TINES_TYPE_LIST => {
-                    let l = v.as_.list;
-                    if l.len > 0 && l.items.is_null() {
-                        return Err(format!("list items are NULL with length {}", l.len));
-                    }
-                    self.u8(7).u32(l.len as u32);
-                    if l.len > 0 {
-                        for item in std::slice::from_raw_parts(l.items, l.len) {
-                            self.value(item, shm, cursor)?;
-                        }
-                    }
+                *cursor = offset + bytes.len();
+                let raw = t.raw();
+                self.u8(6).u32(raw.dtype).u32(t.shape().len() as u32);
+                for d in t.shape() {
+                    self.u64(*d as u64);
                 }
-                other => return Err(format!("unknown value type code {other}")),
+                self.u64(offset as u64).u64(t.len() as u64);
+            }
+            ValueRef::List(l) => {
+                self.u8(7).u32(l.len() as u32);
+                for item in l.iter() {
+                    self.value_ref(item?, shm, cursor)?;
+                }
             }
         }
         Ok(())

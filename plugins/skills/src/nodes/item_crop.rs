@@ -93,7 +93,7 @@ impl Node for ItemCrop {
         let data = crop_rgb(&shot.rgb, shot.w, shot.h, sq, self.size);
         let shape = vec![self.size, self.size, 3];
         let now = ctx.now();
-        ctx.set(self.p.image, OwnedValue::TensorU8 { shape, data })?;
+        ctx.set(self.p.image, Tensor::u8(shape, data)?)?;
         ctx.set(self.p.time, now)?;
         Ok(Status::Success)
     }

@@ -225,20 +225,8 @@ impl Probe {
         );
         self.halt(ctx)?;
         let shape = vec![w.forces.len()];
-        ctx.set(
-            p.force_window,
-            OwnedValue::TensorF32 {
-                shape,
-                data: w.forces,
-            },
-        )?;
-        ctx.set(
-            p.image,
-            OwnedValue::TensorU8 {
-                shape: vec![200, 200, 3],
-                data: image,
-            },
-        )?;
+        ctx.set(p.force_window, Tensor::f32(shape, w.forces)?)?;
+        ctx.set(p.image, Tensor::u8(vec![200, 200, 3], image)?)?;
         ctx.set(p.contact_z, contact_z)?;
         ctx.set(p.peak_force, w.peak)?;
         Ok(Status::Success)

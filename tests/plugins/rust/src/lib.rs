@@ -15,7 +15,6 @@ use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 use tines_sdk::services::{robot_service, Motion};
 use tines_sdk::task::Poll;
-use tines_sdk::value::OwnedValue;
 
 /// A node that keeps nothing but its port handles.
 macro_rules! ports_only {
@@ -170,10 +169,7 @@ impl Node for MakeTensor {
         let Ok(n) = usize::try_from(n) else {
             fail!("`n` must not be negative, got {n}");
         };
-        let t = OwnedValue::TensorF32 {
-            shape: vec![n],
-            data: vec![fill as f32; n],
-        };
+        let t = Tensor::f32(vec![n], vec![fill as f32; n])?;
         ctx.set(self.p.tensor, t)?;
         Ok(Status::Success)
     }
