@@ -230,6 +230,39 @@ fn reads_of_bad_ports_find_nothing() {
     assert!(ok, "the well-behaved write works: {error}");
 }
 
+#[test]
+fn broken_values_from_a_c_plugin_are_refused_with_the_reason() {
+    for (mode, want) in [
+        ("utf8", "string is not UTF-8"),
+        (
+            "shape",
+            "tensor shape [2, 3] holds 6 elements but 5 were given",
+        ),
+        ("aligned", "not aligned"),
+        ("loop", "lists nested more than 64 deep"),
+    ] {
+        let (ok, error, x) = write_with(mode);
+        assert!(!ok, "{mode}: set_output returns false");
+        assert!(
+            error.contains("`dst`") && error.contains(want),
+            "{mode}: {error}"
+        );
+        assert_eq!(x, 7.0, "{mode}: nothing else changed");
+    }
+}
+
+#[test]
+fn a_c_leaf_that_returns_skipped_fails() {
+    let p = faulty(&[], "libfaulty.so");
+    let s = open(&p).unwrap();
+    let yaml = "trees:\n  t:\n    Writer: {src: 1.0, mode: skip}\n";
+    let tree = write_files("tree", &[("tree.yaml", yaml.as_bytes())]);
+    let mut l = s
+        .compile(TreeSource::read(&tree))
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Failure);
+}
+
 /// A copy of a real plugin cut at `len` bytes.
 fn truncated_copy(len_of: impl Fn(u64) -> u64, name: &str) -> PathBuf {
     let good = faulty(&[], "libfaulty.so");

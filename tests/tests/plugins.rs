@@ -215,6 +215,18 @@ fn a_node_error_fails_the_node_with_its_message() {
 }
 
 #[test]
+fn a_plugin_leaf_that_returns_skipped_fails_with_the_reason() {
+    let r = rust_plugin();
+    let s = session_with(&[&r], "").unwrap();
+    let mut l = compile(&s, "trees:\n  t:\n    PluginSkipped: {}\n").unwrap();
+    let log = logged(|| assert_eq!(s.tick(&mut l.tree, Duration::ZERO), Status::Failure));
+    assert!(
+        log.contains("returned SKIPPED, which a leaf cannot"),
+        "{log}"
+    );
+}
+
+#[test]
 fn reading_an_empty_entry_fails_naming_the_port() {
     let r = rust_plugin();
     let s = session_with(&[&r], "").unwrap();

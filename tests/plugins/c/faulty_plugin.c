@@ -9,7 +9,10 @@
  *
  * Writer (action) misuses the host API at run time, as its `mode` input says:
  *   "input"  writes its input port `src`;        "range"  writes port #99;
- *   "read"   reads port #99 and its output port; "good"   writes `dst` = src.
+ *   "read"   reads port #99 and its output port; "good"   writes `dst` = src;
+ *   "utf8", "shape", "aligned", "loop" write a broken value (a string that is not UTF-8,
+ *   a tensor whose shape does not hold its data, f32 data off its alignment, a list that
+ *   holds itself); "skip" returns TINES_SKIPPED, which a leaf may not.
  * Garbage pointers (-DFAULT_GARBAGE_NODES, _NODE_NAME, _DEFAULT) point at addresses
  * nothing is mapped at; -DFAULT_HUGE_COUNT claims 2^40 node types. -DFAULT_CRASH_ON_LOAD
  * segfaults in a constructor (inside dlopen), -DFAULT_CRASH_IN_ENTRY aborts in
@@ -54,6 +57,31 @@ static tines_status writer_tick(void *self, tines_ctx *ctx) {
         tines_value r;
         ok = HOST->get_input(ctx, 99, &r) || HOST->get_input(ctx, W_DST, &r);
         error = tines_str_from("read");
+    } else if (mode.as.s.len == 4 && memcmp(mode.as.s.ptr, "utf8", 4) == 0) {
+        static const char bad[] = { (char)0xff, (char)0xfe };
+        tines_value b = { .type = TINES_TYPE_STRING, .as.s = { bad, 2 } };
+        ok = HOST->set_output(ctx, W_DST, &b, &error);
+    } else if (mode.as.s.len == 5 && memcmp(mode.as.s.ptr, "shape", 5) == 0) {
+        static const size_t shape[] = { 2, 3 };
+        static const uint8_t data[5] = { 0 };
+        tines_value t = { .type = TINES_TYPE_TENSOR,
+                          .as.tensor = { .dtype = TINES_DTYPE_U8, .shape = shape, .ndim = 2, .data = data, .len = 5 } };
+        ok = HOST->set_output(ctx, W_DST, &t, &error);
+    } else if (mode.as.s.len == 7 && memcmp(mode.as.s.ptr, "aligned", 7) == 0) {
+        static const size_t shape[] = { 2 };
+        static const float data[3] = { 0 };
+        tines_value t = { .type = TINES_TYPE_TENSOR,
+                          .as.tensor = { .dtype = TINES_DTYPE_F32, .shape = shape, .ndim = 1,
+                                         .data = (const char *)data + 1, .len = 2 } };
+        ok = HOST->set_output(ctx, W_DST, &t, &error);
+    } else if (mode.as.s.len == 4 && memcmp(mode.as.s.ptr, "loop", 4) == 0) {
+        static tines_value self_list;
+        self_list.type = TINES_TYPE_LIST;
+        self_list.as.list.items = &self_list;
+        self_list.as.list.len = 1;
+        ok = HOST->set_output(ctx, W_DST, &self_list, &error);
+    } else if (mode.as.s.len == 4 && memcmp(mode.as.s.ptr, "skip", 4) == 0) {
+        return TINES_SKIPPED;
     } else {
         tines_value src;
         if (!HOST->get_input(ctx, W_SRC, &src)) return TINES_FAILURE;

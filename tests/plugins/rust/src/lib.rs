@@ -624,7 +624,7 @@ impl Node for ReadForce {
     }
 }
 
-/// Returns a fixed status: the benchmark's plugin leaves.
+/// Returns a fixed status: the benchmark's plugin leaves (and SKIPPED, which a leaf may not).
 pub struct Fixed<const S: u8>;
 
 impl<const S: u8> Node for Fixed<S> {
@@ -639,7 +639,8 @@ impl<const S: u8> Node for Fixed<S> {
         Ok(match S {
             0 => Status::Success,
             1 => Status::Failure,
-            _ => Status::Running,
+            2 => Status::Running,
+            _ => Status::Skipped,
         })
     }
 }
@@ -664,6 +665,7 @@ tines_sdk::export_plugin! {
         NodeDecl::of::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
         NodeDecl::of::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
         NodeDecl::of::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
+        NodeDecl::of::<Fixed<3>>("PluginSkipped", Kind::Action, "Returns SKIPPED, which a leaf may not: the host fails it with the reason."),
         NodeDecl::of::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x."),
         NodeDecl::of::<Scale>("Scale", Kind::Action, "out = value * gain (docs/plugins.md)."),
         NodeDecl::of::<Wait>("Wait", Kind::Action, "Waits `steps` × 5 ms on a task (docs/plugins.md)."),
