@@ -785,3 +785,45 @@ fn a_scan_survives_plugins_that_crash_while_loading() {
         .unwrap();
     assert!(e.contains("libonload.so") && e.contains("SIGSEGV"), "{e}");
 }
+
+#[test]
+fn broken_values_from_an_isolated_plugin_are_refused_as_in_process() {
+    let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
+    let s = session(&[isolated(&faulty, None)], "").unwrap();
+    for (mode, want) in [
+        ("utf8", "string is not UTF-8"),
+        (
+            "shape",
+            "tensor shape [2, 3] holds 6 elements but 5 were given",
+        ),
+        ("aligned", "not aligned"),
+        ("loop", "lists nested more than 64 deep"),
+    ] {
+        let mut l = compile(
+            &s,
+            &format!(
+                "trees:\n  t:\n    Writer: {{src: 7.0, mode: {mode}, ok: \"{{ok}}\", error: \"{{err}}\"}}\n"
+            ),
+        );
+        let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+        assert_eq!(st, Status::Success, "{mode}: {log}");
+        let bb = l.tree.blackboard();
+        assert_eq!(
+            bb.get_by_name("ok").unwrap().as_bool(),
+            Some(false),
+            "{mode}"
+        );
+        let error = bb.get_by_name("err").unwrap().as_str().unwrap().to_string();
+        assert!(
+            error.contains("`dst`") && error.contains(want),
+            "{mode}: {error}"
+        );
+    }
+    let mut l = compile(&s, "trees:\n  t:\n    Writer: {src: 1.0, mode: skip}\n");
+    let (st, log) = logged(|| s.tick(&mut l.tree, Duration::ZERO));
+    assert_eq!(st, Status::Failure, "{log}");
+    assert!(
+        log.contains("returned SKIPPED, which a leaf cannot"),
+        "{log}"
+    );
+}

@@ -525,23 +525,26 @@ unsafe extern "C" fn set_output(
             Err(format!("`{name}` is an input port and cannot be written"))
         }
         (_, None) => Err("value is NULL".to_string()),
-        (Some((_, want, name)), Some(v)) => match loader::value_type(v.ty) {
-            Ok(ValueType::Any) | Err(_) => {
-                Err(format!("`{name}`: unknown value type code {}", v.ty))
-            }
-            Ok(got) if !got.fits(*want) => Err(format!("`{name}` is {want}, not {got}")),
-            Ok(_) => {
+        // Checked all through as the host checks a value in process (`tines_value::c`), list
+        // items included, then typed.
+        // SAFETY: the plugin's value, valid for this call; `view` checks its pointers.
+        (Some((_, want, name)), Some(v)) => match unsafe { tines_value::c::view(v) } {
+            Err(e) => Err(format!("`{name}`: {e}")),
+            Ok(v) => {
                 let mut one = Out { buf: Vec::new() };
                 one.u32(port);
-                // SAFETY: the plugin's value, valid for this call; `Out::value` checks its
-                // pointers for NULL.
-                match unsafe { one.value(v, c.shm, &mut c.cursor) } {
+                let cursor = c.cursor;
+                match one.value_ref(v, c.shm, &mut c.cursor) {
+                    Err(e) => Err(format!("`{name}`: {e}")),
+                    Ok(()) if !v.ty().fits(*want) => {
+                        c.cursor = cursor;
+                        Err(format!("`{name}` is {want}, not {}", v.ty()))
+                    }
                     Ok(()) => {
                         c.outputs.buf.extend_from_slice(&one.buf);
                         c.n_outputs += 1;
                         Ok(())
                     }
-                    Err(e) => Err(format!("`{name}`: {e}")),
                 }
             }
         },

@@ -134,7 +134,13 @@ impl Out {
         self.value_ref(v, shm, cursor)
     }
 
-    fn value_ref(&mut self, v: ValueRef<'_>, shm: &Shm, cursor: &mut usize) -> Result<(), String> {
+    /// A value already viewed (and so checked); tensor data goes to `shm` as for [`Out::value`].
+    pub fn value_ref(
+        &mut self,
+        v: ValueRef<'_>,
+        shm: &Shm,
+        cursor: &mut usize,
+    ) -> Result<(), String> {
         match v {
             ValueRef::Bool(b) => {
                 self.u8(1).u8(b as u8);
