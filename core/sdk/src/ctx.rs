@@ -5,7 +5,7 @@ use tines_abi as abi;
 use crate::error::NodeError;
 use crate::ports::{Input, InputPort, PortType, Readable, Writable};
 use crate::services::Service;
-use crate::value::{to_abi, view, OwnedValue, ValueRef};
+use crate::value::{to_abi, view, Value, ValueRef};
 
 /// A node's tick or halt: its ports by handle, the clock.
 pub struct Ctx {
@@ -51,7 +51,7 @@ impl Ctx {
         }
     }
 
-    fn set_at(&mut self, i: u32, v: impl Into<OwnedValue>) -> Result<(), String> {
+    fn set_at(&mut self, i: u32, v: impl Into<Value>) -> Result<(), String> {
         let owned = v.into();
         let mut keep = Vec::new();
         let raw = to_abi(&owned, &mut keep);

@@ -12,7 +12,7 @@ use tines_abi as abi;
 use crate::ctx::{Ctx, Init};
 use crate::error::NodeError;
 use crate::ports::Declare;
-use crate::value::{to_abi, OwnedValue, Status, Type};
+use crate::value::{to_abi, Status, Type, Value};
 
 /// The kind a node type declares.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,7 +70,7 @@ pub(crate) struct PortDecl {
     pub(crate) name: &'static str,
     ty: Type,
     dir: u32,
-    pub(crate) default: Option<OwnedValue>,
+    pub(crate) default: Option<Value>,
     pub(crate) optional: bool,
     pub(crate) doc: &'static str,
 }
@@ -191,7 +191,7 @@ pub struct Descriptor {
     _nodes: Vec<abi::tines_node_type>,
     _ports: Vec<Vec<abi::tines_port_spec>>,
     _defaults: Vec<abi::tines_value>,
-    _owned: Vec<OwnedValue>,
+    _owned: Vec<Value>,
     _keep: Vec<Box<[abi::tines_value]>>,
     _services: Vec<abi::tines_service_type>,
 }
@@ -221,7 +221,7 @@ impl Descriptor {
         services: Vec<ServiceDecl>,
     ) -> Self {
         let _ = HOOKS.set(hooks);
-        let mut owned: Vec<OwnedValue> = Vec::new();
+        let mut owned: Vec<Value> = Vec::new();
         for n in &nodes {
             for p in &n.ports {
                 if let Some(d) = &p.default {
