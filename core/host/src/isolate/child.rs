@@ -294,7 +294,7 @@ fn loaded(p: &Plugin, shm: &Shm) -> Result<Out, String> {
             .u32(s.ports.len() as u32);
         for port in &s.ports {
             o.str(&port.name)
-                .u32(super::type_code(port.ty))
+                .u32(port.ty.to_c())
                 .u8(match port.dir {
                     PortDir::Input => 0,
                     PortDir::Output => 1,
@@ -308,7 +308,7 @@ fn loaded(p: &Plugin, shm: &Shm) -> Result<Out, String> {
                 }
                 Some(v) => {
                     let mut scratch = Vec::new();
-                    let view = crate::convert::value_to_abi(v, &mut scratch);
+                    let view = tines_value::c::to_c(v, &mut scratch);
                     // SAFETY: a view of a value we own, alive for the call.
                     unsafe { o.value(&view, shm, &mut cursor) }?;
                 }
@@ -525,23 +525,26 @@ unsafe extern "C" fn set_output(
             Err(format!("`{name}` is an input port and cannot be written"))
         }
         (_, None) => Err("value is NULL".to_string()),
-        (Some((_, want, name)), Some(v)) => match loader::value_type(v.ty) {
-            Ok(ValueType::Any) | Err(_) => {
-                Err(format!("`{name}`: unknown value type code {}", v.ty))
-            }
-            Ok(got) if !got.fits(*want) => Err(format!("`{name}` is {want}, not {got}")),
-            Ok(_) => {
+        // Checked all through as the host checks a value in process (`tines_value::c`), list
+        // items included, then typed.
+        // SAFETY: the plugin's value, valid for this call; `view` checks its pointers.
+        (Some((_, want, name)), Some(v)) => match unsafe { tines_value::c::view(v) } {
+            Err(e) => Err(format!("`{name}`: {e}")),
+            Ok(v) => {
                 let mut one = Out { buf: Vec::new() };
                 one.u32(port);
-                // SAFETY: the plugin's value, valid for this call; `Out::value` checks its
-                // pointers for NULL.
-                match unsafe { one.value(v, c.shm, &mut c.cursor) } {
+                let cursor = c.cursor;
+                match one.value_ref(v, c.shm, &mut c.cursor) {
+                    Err(e) => Err(format!("`{name}`: {e}")),
+                    Ok(()) if !v.ty().fits(*want) => {
+                        c.cursor = cursor;
+                        Err(format!("`{name}` is {want}, not {}", v.ty()))
+                    }
                     Ok(()) => {
                         c.outputs.buf.extend_from_slice(&one.buf);
                         c.n_outputs += 1;
                         Ok(())
                     }
-                    Err(e) => Err(format!("`{name}`: {e}")),
                 }
             }
         },

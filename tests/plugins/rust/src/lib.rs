@@ -15,7 +15,6 @@ use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 use tines_sdk::services::{robot_service, Motion};
 use tines_sdk::task::Poll;
-use tines_sdk::value::OwnedValue;
 
 /// A node that keeps nothing but its port handles.
 macro_rules! ports_only {
@@ -170,10 +169,7 @@ impl Node for MakeTensor {
         let Ok(n) = usize::try_from(n) else {
             fail!("`n` must not be negative, got {n}");
         };
-        let t = OwnedValue::TensorF32 {
-            shape: vec![n],
-            data: vec![fill as f32; n],
-        };
+        let t = Tensor::f32(vec![n], vec![fill as f32; n])?;
         ctx.set(self.p.tensor, t)?;
         Ok(Status::Success)
     }
@@ -636,7 +632,7 @@ impl Node for ReadForce {
     }
 }
 
-/// Returns a fixed status: the benchmark's plugin leaves.
+/// Returns a fixed status: the benchmark's plugin leaves (and SKIPPED, which a leaf may not).
 pub struct Fixed<const S: u8>;
 
 impl<const S: u8> Node for Fixed<S> {
@@ -651,7 +647,8 @@ impl<const S: u8> Node for Fixed<S> {
         Ok(match S {
             0 => Status::Success,
             1 => Status::Failure,
-            _ => Status::Running,
+            2 => Status::Running,
+            _ => Status::Skipped,
         })
     }
 }
@@ -676,6 +673,7 @@ tines_sdk::export_plugin! {
         NodeDecl::of::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
         NodeDecl::of::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
         NodeDecl::of::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
+        NodeDecl::of::<Fixed<3>>("PluginSkipped", Kind::Action, "Returns SKIPPED, which a leaf may not: the host fails it with the reason."),
         NodeDecl::of::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x."),
         NodeDecl::of::<Scale>("Scale", Kind::Action, "out = value * gain (docs/plugins.md)."),
         NodeDecl::of::<Wait>("Wait", Kind::Action, "Waits `steps` × 5 ms on a task (docs/plugins.md)."),
