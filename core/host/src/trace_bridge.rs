@@ -90,13 +90,8 @@ pub(crate) unsafe fn fields_json(fields: *const abi::tines_field, n: usize) -> S
     let fields = unsafe { std::slice::from_raw_parts(fields, n) };
     for f in fields {
         // SAFETY: each field's key is a view valid for the call and its value a valid value
-        // (the caller's contract); `value_from_abi` checks the value's own pointers.
-        let (key, value) = unsafe {
-            (
-                f.key.to_string_lossy(),
-                crate::convert::value_from_abi(&f.value),
-            )
-        };
+        // (the caller's contract); `from_c` checks the value's own pointers.
+        let (key, value) = unsafe { (f.key.to_string_lossy(), tines_value::c::from_c(&f.value)) };
         let v = match value {
             Ok(v) => tines_record::format::value_json(&v, false),
             Err(e) => format!("unreadable value: {e}").into(),

@@ -226,12 +226,12 @@ pub struct Event {
     host: &'static abi::tines_host_api,
     target: String,
     name: String,
-    fields: Vec<(String, OwnedValue)>,
+    fields: Vec<(String, Value)>,
 }
 
 impl Event {
-    /// Adds a field: a number, bool, string, pose, list or tensor ([`OwnedValue`]).
-    pub fn field(mut self, key: &str, value: impl Into<OwnedValue>) -> Self {
+    /// Adds a field: a number, bool, string, pose, list or tensor ([`Value`]).
+    pub fn field(mut self, key: &str, value: impl Into<Value>) -> Self {
         self.fields.push((key.to_string(), value.into()));
         self
     }
@@ -246,10 +246,10 @@ impl Event {
                 .fields
                 .iter()
                 .map(|(k, v)| match v {
-                    OwnedValue::Bool(b) => format!("{k}={b}"),
-                    OwnedValue::Int(i) => format!("{k}={i}"),
-                    OwnedValue::Float(x) => format!("{k}={x}"),
-                    OwnedValue::String(s) => format!("{k}={s}"),
+                    Value::Bool(b) => format!("{k}={b}"),
+                    Value::Int(i) => format!("{k}={i}"),
+                    Value::Float(x) => format!("{k}={x}"),
+                    Value::String(s) => format!("{k}={s}"),
                     other => format!("{k}={other:?}"),
                 })
                 .collect();
