@@ -157,7 +157,8 @@ fn the_guide_s_rust_examples_are_the_ones_compiled() {
             let block = &block[..block.find("```").unwrap()];
             let names_a_guide_node = ["Scale", "Wait", "ReadX", "Lift"]
                 .iter()
-                .any(|n| block.contains(&format!("impl Node for {n} ")));
+                .any(|n| block.contains(&format!("impl Node for {n} ")))
+                || block.contains("impl RobotService for MyRobot ");
             if !names_a_guide_node {
                 continue;
             }
@@ -186,7 +187,7 @@ fn the_guide_s_rust_examples_are_the_ones_compiled() {
         }
     }
     assert_eq!(
-        found, 4,
-        "Scale, Wait and ReadX in the guide, Lift in the README"
+        found, 5,
+        "Scale, Wait, ReadX and MyRobot in the guide, Lift in the README"
     );
 }

@@ -116,6 +116,20 @@ fn null_functions_are_refused() {
 }
 
 #[test]
+fn a_robot_built_for_robot_version_1_is_refused_saying_what_changed() {
+    refused(
+        "FAULT_ROBOT_V1",
+        &[
+            "service type `FaultyRobot`",
+            "implements Robot version 1",
+            "this tines has Robot version 2",
+            "Cartesian tool pose and a twist",
+            "Moving from Robot version 1",
+        ],
+    );
+}
+
+#[test]
 fn bad_names_are_refused() {
     refused(
         "FAULT_NULL_NODE_NAME",

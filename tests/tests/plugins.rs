@@ -414,7 +414,7 @@ fn services_are_configured_by_name_and_used_by_any_plugin() {
         .err()
         .expect("expected an error");
     assert!(
-        e.contains("service `arm` (type FakeRobot) implements Robot version 1")
+        e.contains("service `arm` (type FakeRobot) implements Robot version 2")
             && e.contains("built for version 99"),
         "{e}"
     );

@@ -120,7 +120,7 @@ typedef struct tines_interface {
     uint32_t vtable_size;
 } tines_interface;
 
-#define TINES_ROBOT_VERSION 1u
+#define TINES_ROBOT_VERSION 2u /* 2: Cartesian tool pose and twist (1: fork roll/pitch) */
 #define TINES_CAMERA_VERSION 1u
 #define TINES_FT_VERSION 1u
 
@@ -213,13 +213,18 @@ typedef struct tines_service_type {
     void (*destroy)(void *self);
 } tines_service_type;
 
-/* Robot: Cartesian control of the fork tip. Angles in radians, speeds in m/s and rad/s.
+/* Robot: Cartesian control of a tool frame (the robot's tool centre point), in the robot
+ * frame (z up). Poses are tines_pose (position in metres, unit quaternion x, y, z, w);
+ * speeds in m/s and rad/s. What the tool frame's axes mean is the application's
+ * convention, not the core's (feeding: plugins/feeding-api's `fork` module).
  * Calls return false and fill `error` (valid until the next call) on failure. */
-typedef struct tines_fork_pose {
-    double position[3]; /* fork tip, robot frame, z up */
-    double roll;        /* gamma: about the vertical */
-    double pitch;       /* beta: tilt of the tines from vertical */
-} tines_fork_pose;
+
+/* A velocity of the tool frame, both parts in the robot frame: `linear` is the tool
+ * origin's velocity (m/s), `angular` the angular velocity vector (rad/s, axis times rate). */
+typedef struct tines_twist {
+    double linear[3];
+    double angular[3];
+} tines_twist;
 
 typedef enum tines_motion {
     TINES_MOTION_IDLE = 0,
@@ -232,8 +237,8 @@ typedef enum tines_motion {
 
 typedef struct tines_robot_state {
     double stamp; /* engine clock, seconds */
-    tines_fork_pose pose;
-    double linear_velocity[3];
+    tines_pose pose;      /* the tool frame in the robot frame */
+    tines_twist velocity; /* the tool frame's current twist */
     tines_motion motion;
     double guard_force; /* force that tripped the guard, N (when GUARD_TRIPPED) */
     double workspace_min[3];
@@ -248,10 +253,11 @@ typedef struct tines_robot_vtable {
     /* Moves to `target`; stops within one control period when the sensed force exceeds
      * force_limit (N, <= 0: no guard). Returns at once; watch `state`. A guarded move is
      * refused (false, error naming the sensor) while the guard's force reading is stale,
-     * and a guarded motion stops with TINES_MOTION_FAULT once it goes stale. */
-    bool (*move_to)(void *self, const tines_fork_pose *target, double max_speed, double max_angular_speed, double force_limit, tines_str *error);
-    /* Velocity command held for `duration` seconds, guarded likewise. */
-    bool (*move_velocity)(void *self, const double linear[3], double roll_rate, double pitch_rate, double duration, double force_limit, tines_str *error);
+     * and a guarded motion stops with TINES_MOTION_FAULT once it goes stale. The target's
+     * orientation must be a unit quaternion (within 1e-6); a driver refuses others. */
+    bool (*move_to)(void *self, const tines_pose *target, double max_speed, double max_angular_speed, double force_limit, tines_str *error);
+    /* Twist command held for `duration` seconds, guarded likewise. */
+    bool (*move_velocity)(void *self, const tines_twist *twist, double duration, double force_limit, tines_str *error);
     /* Stops immediately. */
     bool (*stop)(void *self, tines_str *error);
 } tines_robot_vtable;

@@ -274,7 +274,8 @@ pub struct tines_interface {
     pub vtable_size: u32,
 }
 
-pub const TINES_ROBOT_VERSION: u32 = 1;
+/// 2: the Robot takes a Cartesian tool pose and a twist (1 had the fork's roll and pitch).
+pub const TINES_ROBOT_VERSION: u32 = 2;
 pub const TINES_CAMERA_VERSION: u32 = 1;
 pub const TINES_FT_VERSION: u32 = 1;
 
@@ -294,12 +295,12 @@ pub struct tines_service_type {
 // addresses.
 unsafe impl Sync for tines_service_type {}
 
+/// A tool frame's velocity in the robot frame: linear m/s, angular velocity vector rad/s.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct tines_fork_pose {
-    pub position: [f64; 3],
-    pub roll: f64,
-    pub pitch: f64,
+pub struct tines_twist {
+    pub linear: [f64; 3],
+    pub angular: [f64; 3],
 }
 
 pub type tines_motion = u32;
@@ -314,8 +315,8 @@ pub const TINES_MOTION_FAULT: tines_motion = 5;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct tines_robot_state {
     pub stamp: f64,
-    pub pose: tines_fork_pose,
-    pub linear_velocity: [f64; 3],
+    pub pose: tines_pose,
+    pub velocity: tines_twist,
     pub motion: tines_motion,
     pub guard_force: f64,
     pub workspace_min: [f64; 3],
@@ -329,23 +330,10 @@ pub struct tines_robot_state {
 pub struct tines_robot_vtable {
     pub struct_size: u32,
     pub state: unsafe extern "C" fn(*mut c_void, *mut tines_robot_state, *mut tines_str) -> bool,
-    pub move_to: unsafe extern "C" fn(
-        *mut c_void,
-        *const tines_fork_pose,
-        f64,
-        f64,
-        f64,
-        *mut tines_str,
-    ) -> bool,
-    pub move_velocity: unsafe extern "C" fn(
-        *mut c_void,
-        *const [f64; 3],
-        f64,
-        f64,
-        f64,
-        f64,
-        *mut tines_str,
-    ) -> bool,
+    pub move_to:
+        unsafe extern "C" fn(*mut c_void, *const tines_pose, f64, f64, f64, *mut tines_str) -> bool,
+    pub move_velocity:
+        unsafe extern "C" fn(*mut c_void, *const tines_twist, f64, f64, *mut tines_str) -> bool,
     pub stop: unsafe extern "C" fn(*mut c_void, *mut tines_str) -> bool,
 }
 
@@ -554,15 +542,11 @@ pub fn layout_table() -> Vec<StructLayout> {
             vtable,
             destroy
         }),
-        layout!(tines_fork_pose {
-            position,
-            roll,
-            pitch
-        }),
+        layout!(tines_twist { linear, angular }),
         layout!(tines_robot_state {
             stamp,
             pose,
-            linear_velocity,
+            velocity,
             motion,
             guard_force,
             workspace_min,

@@ -589,7 +589,13 @@ unsafe fn service_type(
         let (version, vtable_size) = (s.interface.version, s.interface.vtable_size);
         if let Some((want_version, want_size)) = standard_interface(&interface) {
             if (version, vtable_size) != (want_version, want_size) {
-                return Err(format!("{here}: implements {interface} version {version} with a {vtable_size}-byte table; this tines has {interface} version {want_version} ({want_size} bytes): rebuild the plugin against this tines"));
+                // Robot version 1 moved a fork by roll and pitch; say what replaced it.
+                let why = if interface == "Robot" && version == 1 {
+                    " (Robot version 2 takes a Cartesian tool pose and a twist instead of the fork's roll and pitch; docs/plugins.md, \"Moving from Robot version 1\")"
+                } else {
+                    ""
+                };
+                return Err(format!("{here}: implements {interface} version {version} with a {vtable_size}-byte table; this tines has {interface} version {want_version} ({want_size} bytes): rebuild the plugin against this tines{why}"));
             }
         } else if vtable_size == 0 {
             return Err(format!(

@@ -374,7 +374,7 @@ mod unstarted {
     }
     unsafe extern "C" fn move_to(
         _: *mut c_void,
-        _: *const abi::tines_fork_pose,
+        _: *const abi::tines_pose,
         _: f64,
         _: f64,
         _: f64,
@@ -389,9 +389,7 @@ mod unstarted {
     }
     unsafe extern "C" fn move_velocity(
         _: *mut c_void,
-        _: *const [f64; 3],
-        _: f64,
-        _: f64,
+        _: *const abi::tines_twist,
         _: f64,
         _: f64,
         e: *mut abi::tines_str,

@@ -1,6 +1,6 @@
 //! Camera geometry: from a pixel and its depth to a point in the robot frame.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3};
 
 use crate::services::Intrinsics;
 
@@ -38,32 +38,6 @@ pub fn project(
             c.z,
         )
     })
-}
-
-/// A pose at `p` whose rotation is a roll γ about the vertical: how nodes pass a fork
-/// target (position plus tine-row direction) through a pose port.
-pub fn pose_with_roll(p: [f64; 3], roll: f64) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p[0], p[1], p[2]),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll),
-    )
-}
-
-/// The roll γ a pose encodes: its rotation about the vertical.
-pub fn roll_of(p: &Isometry3<f64>) -> f64 {
-    p.rotation.euler_angles().2
-}
-
-/// Wraps an angle into (−π/2, π/2]: a fork roll and roll + π are the same tine row.
-pub fn wrap_half_turn(a: f64) -> f64 {
-    let pi = std::f64::consts::PI;
-    let mut a = a % pi;
-    if a <= -pi / 2.0 {
-        a += pi;
-    } else if a > pi / 2.0 {
-        a -= pi;
-    }
-    a
 }
 
 #[cfg(test)]
@@ -106,21 +80,6 @@ mod tests {
         );
         let (u, v, z) = project(&k, &t, &p).unwrap();
         assert!((u - 380.0).abs() < 1e-9 && (v - 240.0).abs() < 1e-9 && (z - 0.4).abs() < 1e-12);
-    }
-
-    #[test]
-    fn roll_round_trips_and_wraps() {
-        let p = pose_with_roll([0.1, 0.2, 0.3], 0.4);
-        assert!((roll_of(&p) - 0.4).abs() < 1e-12);
-        assert!(wrap_half_turn(std::f64::consts::PI).abs() < 1e-12);
-        assert!(
-            (wrap_half_turn(0.75 * std::f64::consts::PI) + 0.25 * std::f64::consts::PI).abs()
-                < 1e-12
-        );
-        assert!(
-            (wrap_half_turn(-0.75 * std::f64::consts::PI) - 0.25 * std::f64::consts::PI).abs()
-                < 1e-12
-        );
     }
 
     #[test]

@@ -83,8 +83,8 @@ pub use tines_abi as abi;
 pub mod prelude {
     pub use crate::ports::{Declare, InOut, Input, OptionalInput, Output, Pose};
     pub use crate::services::{
-        Camera, CameraService, ForceTorque, ForceTorqueService, ForkPose, Frame, FtHealth,
-        FtSample, Motion, Robot, RobotService, RobotState,
+        Camera, CameraService, ForceTorque, ForceTorqueService, Frame, FtHealth, FtSample, Motion,
+        Robot, RobotService, RobotState, ToolPose, Twist,
     };
     pub use crate::{fail, Context, Node, NodeError};
     pub use crate::{

@@ -16,7 +16,13 @@ use crate::ctx::Init;
 use crate::decl::{destroy_box, guarded_create, panic_message, ServiceDecl};
 use crate::value::{pose_from_abi, pose_to_abi, TensorView};
 
-pub type ForkPose = abi::tines_fork_pose;
+/// A tool frame's pose as the Robot interface carries it: position (m) and unit quaternion
+/// `[x, y, z, w]`, robot frame. [`crate::value::pose_from_abi`] turns it into an
+/// `Isometry3`; an application's own convention (the fork's roll and pitch) lives in its
+/// interface crate.
+pub type ToolPose = abi::tines_pose;
+/// A tool frame's velocity: linear (m/s) and angular velocity vector (rad/s), robot frame.
+pub type Twist = abi::tines_twist;
 pub type FtSample = abi::tines_ft_sample;
 pub type Intrinsics = abi::tines_intrinsics;
 
@@ -187,7 +193,27 @@ impl Motion {
 
 pub type RobotState = abi::tines_robot_state;
 
-/// Implemented by robot drivers.
+/// Checks a commanded tool pose: finite numbers and a unit quaternion (norm within 1e-6).
+/// The SDK runs it before a Rust driver's `move_to`; C drivers check the same themselves.
+pub fn check_tool_pose(p: &ToolPose) -> Result<(), String> {
+    if p.position
+        .iter()
+        .chain(&p.orientation)
+        .any(|x| !x.is_finite())
+    {
+        return Err(format!("target pose has a non-finite number: {p:?}"));
+    }
+    let norm = p.orientation.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > 1e-6 {
+        return Err(format!(
+            "target orientation {:?} is not a unit quaternion (norm {norm})",
+            p.orientation
+        ));
+    }
+    Ok(())
+}
+
+/// Implemented by robot drivers: Cartesian control of the tool frame.
 pub trait RobotService: Send + Sync + Sized + 'static {
     fn create(init: &Init) -> Result<Self, String>;
     fn state(&self) -> Result<RobotState, String>;
@@ -196,18 +222,18 @@ pub trait RobotService: Send + Sync + Sized + 'static {
     /// only as good as its force reading: a driver refuses a guarded move (Err, naming the
     /// sensor) while that reading is stale, and stops a guarded motion in progress with
     /// [`Motion::Fault`] once it goes stale. Unguarded moves do not depend on the sensor.
+    /// `target` has passed [`check_tool_pose`].
     fn move_to(
         &self,
-        target: &ForkPose,
+        target: &ToolPose,
         max_speed: f64,
         max_angular_speed: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String>;
+    /// Holds `twist` for `duration` seconds, guarded like `move_to`.
     fn move_velocity(
         &self,
-        linear: [f64; 3],
-        roll_rate: f64,
-        pitch_rate: f64,
+        twist: &Twist,
         duration: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String>;
@@ -244,7 +270,7 @@ impl<T: RobotService> RobotVt<T> {
 
     unsafe extern "C" fn move_to(
         h: *mut c_void,
-        target: *const abi::tines_fork_pose,
+        target: *const abi::tines_pose,
         v: f64,
         w: f64,
         f: f64,
@@ -255,15 +281,17 @@ impl<T: RobotService> RobotVt<T> {
         // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
-            guard_bool(err, || s.move_to(&*target, v, w, (f > 0.0).then_some(f)))
+            let target = &*target;
+            guard_bool(err, || {
+                check_tool_pose(target)?;
+                s.move_to(target, v, w, (f > 0.0).then_some(f))
+            })
         }
     }
 
     unsafe extern "C" fn move_velocity(
         h: *mut c_void,
-        lin: *const [f64; 3],
-        rr: f64,
-        pr: f64,
+        twist: *const abi::tines_twist,
         d: f64,
         f: f64,
         err: *mut abi::tines_str,
@@ -273,9 +301,7 @@ impl<T: RobotService> RobotVt<T> {
         // valid and writable for the call, as tines_plugin.h documents.
         unsafe {
             let s = &*(h as *const T);
-            guard_bool(err, || {
-                s.move_velocity(*lin, rr, pr, d, (f > 0.0).then_some(f))
-            })
+            guard_bool(err, || s.move_velocity(&*twist, d, (f > 0.0).then_some(f)))
         }
     }
 
@@ -358,7 +384,7 @@ impl Robot {
 
     pub fn move_to(
         &self,
-        target: &ForkPose,
+        target: &ToolPose,
         max_speed: f64,
         max_angular_speed: f64,
         force_limit: Option<f64>,
@@ -386,9 +412,7 @@ impl Robot {
 
     pub fn move_velocity(
         &self,
-        linear: [f64; 3],
-        roll_rate: f64,
-        pitch_rate: f64,
+        twist: &Twist,
         duration: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String> {
@@ -398,15 +422,7 @@ impl Robot {
         // that use them and are thread-safe by the ABI's contract), and every out-parameter is a
         // local valid for the call.
         if unsafe {
-            (self.vt.move_velocity)(
-                self.h,
-                &linear,
-                roll_rate,
-                pitch_rate,
-                duration,
-                force_limit.unwrap_or(0.0),
-                &mut e,
-            )
+            (self.vt.move_velocity)(self.h, twist, duration, force_limit.unwrap_or(0.0), &mut e)
         } {
             Ok(())
         } else {

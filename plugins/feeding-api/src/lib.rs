@@ -7,6 +7,8 @@
 //!   fork, and removes an item from the plate after 3 failed attempts.
 //! - **Annotator** gives the label a person would give the item at a point (hard →
 //!   `vertical`, soft → `angled`), for recording datasets.
+//! - **[`fork`]**: the fork's pose convention (roll γ about the vertical, pitch β of the
+//!   tines) on the core's Cartesian Robot, for skills and fork robots alike.
 //!
 //! A simulator serves them from its world; on hardware a small driver can ask a person
 //! at a console. They cross plugin boundaries as C vtables like the core's interfaces.
@@ -14,6 +16,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![warn(clippy::undocumented_unsafe_blocks)]
 
+pub mod fork;
 pub mod servo;
 
 use std::ffi::c_void;

@@ -6,7 +6,7 @@
 /// A frame copied out of the camera (the SDK's [`Snapshot`](tines_sdk::services::Snapshot)).
 pub use tines_sdk::services::Snapshot as Shot;
 // One definition of the pose and list encodings for every plugin, in the SDK.
-pub use tines_sdk::geometry::{pose_with_roll, roll_of, wrap_half_turn};
+pub use tines_feeding::fork::{pose_with_roll, roll_of, wrap_half_turn};
 
 /// A square region of an image, in source pixels: left, top, side (may extend past the
 /// image; what lies outside reads as black).

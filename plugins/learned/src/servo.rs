@@ -262,11 +262,11 @@ impl ServoNet {
             ServoStep::Failed(why) => return Err(why.into()),
             ServoStep::Move(mx, my) => (mx, my),
         };
+        // The correction is a translation: the tool keeps its orientation.
         let q = st.pose.position;
-        let target = ForkPose {
+        let target = ToolPose {
             position: [q[0] + mx, q[1] + my, q[2]],
-            roll: st.pose.roll,
-            pitch: st.pose.pitch,
+            ..st.pose
         };
         let guard = (limit > 0.0).then_some(limit);
         self.robot

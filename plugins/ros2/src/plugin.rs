@@ -13,6 +13,7 @@
 use std::time::Duration;
 
 use crossbeam_channel::RecvTimeoutError;
+use tines_feeding::fork::{ForkPose, ForkRates};
 use tines_sdk::prelude::*;
 use tines_sdk::services::{
     camera_service, force_torque_service, robot_service, Intrinsics, OwnedFrame,
@@ -148,14 +149,6 @@ pub struct Ros2Robot {
     driver: ArmDriver,
 }
 
-fn fork(p: &ForkPose) -> crate::pose::ForkPose {
-    crate::pose::ForkPose {
-        position: p.position,
-        roll: p.roll,
-        pitch: p.pitch,
-    }
-}
-
 impl RobotService for Ros2Robot {
     fn create(init: &Init) -> Result<Self, String> {
         let cfg: RobotConfig = init.config()?;
@@ -188,12 +181,15 @@ impl RobotService for Ros2Robot {
         };
         Ok(RobotState {
             stamp: engine_stamp(s.received.elapsed().as_secs_f64()),
-            pose: ForkPose {
-                position: s.pose.position,
-                roll: s.pose.roll,
-                pitch: s.pose.pitch,
+            pose: s.pose.to_tool(),
+            velocity: Twist {
+                linear: s.velocity.linear,
+                angular: ForkRates {
+                    roll_rate: s.velocity.roll_rate,
+                    pitch_rate: s.velocity.pitch_rate,
+                }
+                .angular(s.pose.roll),
             },
-            linear_velocity: s.velocity.linear,
             motion: motion.to_abi(),
             guard_force,
             workspace_min: cfg.workspace_min,
@@ -205,28 +201,40 @@ impl RobotService for Ros2Robot {
 
     fn move_to(
         &self,
-        target: &ForkPose,
+        target: &ToolPose,
         max_speed: f64,
         max_angular_speed: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String> {
+        // The driver turns the roll the short way itself.
         self.driver
-            .move_to(fork(target), max_speed, max_angular_speed, force_limit)
+            .move_to(
+                ForkPose::from_tool(target),
+                max_speed,
+                max_angular_speed,
+                force_limit,
+            )
             .map_err(|e| e.to_string())
     }
 
     fn move_velocity(
         &self,
-        linear: [f64; 3],
-        roll_rate: f64,
-        pitch_rate: f64,
+        twist: &Twist,
         duration: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String> {
+        // A fork turns about the vertical and its tine row, at the roll it has now.
+        let roll = self.driver.state().map_err(|e| e.to_string())?.pose.roll;
+        let w = twist.angular;
+        let across = w[0] * roll.cos() + w[1] * roll.sin();
+        if across.abs() > 1e-9 {
+            return Err(format!("a fork turns only about the vertical and its tine row; this twist turns it at {across} rad/s about the axis across the tines"));
+        }
+        let rates = ForkRates::from_angular(w, roll);
         let vel = crate::ForkVelocity {
-            linear,
-            roll_rate,
-            pitch_rate,
+            linear: twist.linear,
+            roll_rate: rates.roll_rate,
+            pitch_rate: rates.pitch_rate,
         };
         self.driver
             .move_velocity(vel, duration, force_limit)

@@ -1,16 +1,11 @@
 //! The fork pose (tine-tip position, roll γ about the vertical, pitch β from vertical) as
 //! a ROS pose: orientation q = Rz(γ)·Ry(β), so the tool's z axis is the fork's axis,
-//! tilted by β in the plane set by γ. Positions are metres in the configured frame.
+//! tilted by β in the plane set by γ: the feeding convention of `tines_feeding::fork`,
+//! which the core's tool pose carries too. Positions are metres in the configured frame.
 
 use crate::msgs::{Pose, Quaternion, Vector3};
 
-/// Tine-tip midpoint (m), roll (rad), pitch (rad).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ForkPose {
-    pub position: [f64; 3],
-    pub roll: f64,
-    pub pitch: f64,
-}
+pub use tines_feeding::fork::ForkPose;
 
 pub fn to_ros(p: &ForkPose) -> Pose {
     let (sg, cg) = (p.roll * 0.5).sin_cos();

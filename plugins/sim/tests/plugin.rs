@@ -13,7 +13,7 @@ use tines_feeding::{Annotator, Operator};
 use tines_host::{Session, SessionOptions};
 use tines_sdk::abi;
 use tines_sdk::services::{
-    Camera, ForceTorque, ForkPose, FtHealth, FtSample, Motion, Robot, Service,
+    Camera, ForceTorque, FtHealth, FtSample, Motion, Robot, Service, ToolPose, Twist,
 };
 use tines_sim::{Catalog, ItemTruth, Plate, SimConfig, World};
 
@@ -305,10 +305,9 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
     let [x, y, _] = item.position;
     sim.robot
         .move_to(
-            &ForkPose {
+            &ToolPose {
                 position: [x, y, top + 0.01],
-                roll: 0.0,
-                pitch: 0.0,
+                orientation: [0.0, 0.0, 0.0, 1.0],
             },
             0.2,
             1.0,
@@ -323,10 +322,9 @@ fn probe(sim: &mut Sim, item: &ItemTruth) -> (Probe, Vec<FtSample>) {
     sim.read_ft(&mut junk);
     sim.robot
         .move_to(
-            &ForkPose {
+            &ToolPose {
                 position: [x, y, sim.surface_z - 0.005],
-                roll: 0.0,
-                pitch: 0.0,
+                orientation: [0.0, 0.0, 0.0, 1.0],
             },
             0.01,
             1.0,
@@ -368,10 +366,9 @@ fn skewer_and_lift(sim: &mut Sim, item: &ItemTruth) -> Vec<FtSample> {
     let mut samples = Vec::new();
     sim.robot
         .move_to(
-            &ForkPose {
+            &ToolPose {
                 position: [x, y, sim.surface_z + 0.001],
-                roll: 0.0,
-                pitch: 0.0,
+                orientation: [0.0, 0.0, 0.0, 1.0],
             },
             0.017,
             1.0,
@@ -381,10 +378,9 @@ fn skewer_and_lift(sim: &mut Sim, item: &ItemTruth) -> Vec<FtSample> {
     sim.wait_motion(&mut samples, 10.0);
     sim.robot
         .move_to(
-            &ForkPose {
+            &ToolPose {
                 position: [x, y, sim.surface_z + 0.06],
-                roll: 0.0,
-                pitch: 0.0,
+                orientation: [0.0, 0.0, 0.0, 1.0],
             },
             0.05,
             1.0,
@@ -573,7 +569,7 @@ fn a_stalled_stream_reads_stale() {
 /// A slow guarded move sideways from where the fork starts: 4 s at 1 cm/s.
 fn slow_guarded_move(sim: &Sim, force_limit: Option<f64>) -> Result<(), String> {
     let p = sim.robot.state().unwrap().pose;
-    let target = ForkPose {
+    let target = ToolPose {
         position: [p.position[0] - 0.04, p.position[1], p.position[2]],
         ..p
     };
@@ -615,7 +611,14 @@ fn a_stalled_stream_stops_the_force_guarded_robot_and_refuses_guarded_moves() {
     );
     let e = sim
         .robot
-        .move_velocity([0.0, 0.0, -0.01], 0.0, 0.0, 1.0, Some(5.0))
+        .move_velocity(
+            &Twist {
+                linear: [0.0, 0.0, -0.01],
+                angular: [0.0; 3],
+            },
+            1.0,
+            Some(5.0),
+        )
         .unwrap_err();
     assert!(e.contains("force sensor is stale"), "{e}");
     // An unguarded move does not depend on the sensor.
@@ -796,10 +799,9 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         let mut junk = Vec::new();
         sim.robot
             .move_to(
-                &ForkPose {
+                &ToolPose {
                     position: [x, y, top + 0.01],
-                    roll: 0.0,
-                    pitch: 0.0,
+                    orientation: [0.0, 0.0, 0.0, 1.0],
                 },
                 0.2,
                 1.0,
@@ -811,10 +813,9 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         sim.ft.tare().unwrap();
         sim.robot
             .move_to(
-                &ForkPose {
+                &ToolPose {
                     position: [x, y, sim.surface_z - 0.005],
-                    roll: 0.0,
-                    pitch: 0.0,
+                    orientation: [0.0, 0.0, 0.0, 1.0],
                 },
                 0.01,
                 1.0,
@@ -839,10 +840,9 @@ fn the_record_is_written_line_by_line_as_attempts_happen() {
         }
         sim.robot
             .move_to(
-                &ForkPose {
+                &ToolPose {
                     position: [x, y, sim.surface_z + 0.1],
-                    roll: 0.0,
-                    pitch: 0.0,
+                    orientation: [0.0, 0.0, 0.0, 1.0],
                 },
                 0.2,
                 1.0,
@@ -967,4 +967,75 @@ fn skills_and_learned_do_not_depend_on_tines_sim() {
             }
         }
     }
+}
+
+/// The Robot interface is Cartesian; the sim robot reads its tool pose as a fork
+/// (`tines_feeding::fork`): roll and pitch go through the quaternion and come back.
+#[test]
+fn the_sim_robot_takes_tool_poses_in_the_fork_convention_and_refuses_others() {
+    use tines_feeding::fork::{ForkPose, ForkRates, ForkRobot};
+    let mut sim = Sim::open(&Opts::new(4));
+    sim.at(0.0);
+    let start = sim.robot.fork_state().unwrap().pose;
+    assert!(
+        start.roll.abs() < 1e-12 && start.pitch.abs() < 1e-12,
+        "{start:?}"
+    );
+    let target = ForkPose::new([0.0, 0.0, start.position[2] + 0.01], 0.7, 0.3);
+    sim.robot.move_fork(&target, 0.2, 2.0, None).unwrap();
+    let mut junk = Vec::new();
+    let s = sim.wait_motion(&mut junk, 10.0);
+    assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
+    let got = ForkPose::from_tool(&s.pose);
+    assert!(
+        (got.roll - 0.7).abs() < 1e-9 && (got.pitch - 0.3).abs() < 1e-9,
+        "{got:?}"
+    );
+    let q = s.pose.orientation;
+    assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
+    // A pitch rate turns the tines about their row, at the roll of the moment.
+    let rates = ForkRates {
+        roll_rate: 0.0,
+        pitch_rate: 0.2,
+    };
+    sim.robot
+        .move_fork_velocity([0.0; 3], rates, 0.5, None)
+        .unwrap();
+    let s = sim.wait_motion(&mut junk, 2.0);
+    let after = ForkPose::from_tool(&s.pose);
+    assert!((after.roll - 0.7).abs() < 1e-9, "{after:?}");
+    assert!((after.pitch - 0.4).abs() < 0.02, "{after:?}");
+    // Not a unit quaternion: refused before it reaches the world.
+    let bad = ToolPose {
+        position: s.pose.position,
+        orientation: [0.0, 0.0, 0.0, 2.0],
+    };
+    let e = sim.robot.move_to(&bad, 0.1, 1.0, None).unwrap_err();
+    assert!(e.contains("not a unit quaternion"), "{e}");
+    let e = sim
+        .robot
+        .move_to(
+            &ToolPose {
+                orientation: [f64::NAN, 0.0, 0.0, 1.0],
+                ..bad
+            },
+            0.1,
+            1.0,
+            None,
+        )
+        .unwrap_err();
+    assert!(e.contains("non-finite"), "{e}");
+    // A turn about the axis across the tines is no fork motion.
+    let e = sim
+        .robot
+        .move_velocity(
+            &Twist {
+                linear: [0.0; 3],
+                angular: [0.7f64.cos() * 0.1, 0.7f64.sin() * 0.1, 0.0],
+            },
+            0.5,
+            None,
+        )
+        .unwrap_err();
+    assert!(e.contains("about the axis across the tines"), "{e}");
 }

@@ -117,6 +117,7 @@ pub mod motion;
 pub mod nodes;
 pub mod perception;
 pub mod primitives;
+pub mod probing;
 pub mod trials;
 pub mod vision;
 pub mod wrist;
@@ -132,8 +133,8 @@ tines_sdk::export_plugin! {
         move_to::decl(),
         servo::decl(),
         probe::decl(),
-        skewer::vertical_decl(),
-        skewer::angled_decl(),
+        fixed_skewer::vertical_decl(),
+        fixed_skewer::angled_decl(),
         skewer::decl(),
         scoop::decl(),
         spanet_choose::decl(),

@@ -4,6 +4,7 @@
 //! so the robot itself stops within one control period when the tared force exceeds it;
 //! every later tick polls `Robot::state()`. A node that is halted calls [`Guarded::stop`].
 
+use tines_feeding::fork::{ForkPose, ForkRobot, ForkState};
 use tines_sdk::prelude::*;
 
 /// One degree, rad: ports give angles in degrees.
@@ -53,7 +54,7 @@ impl Guarded {
     ) -> Result<(), String> {
         let limit = (force_limit > 0.0).then_some(force_limit);
         self.robot
-            .move_to(&target, speed, angular_speed, limit)
+            .move_fork(&target, speed, angular_speed, limit)
             .map_err(|e| format!("robot refused the move: {e}"))?;
         self.started = Some(now);
         self.limit = limit;
@@ -122,18 +123,15 @@ impl Guarded {
         }
     }
 
-    pub fn state(&self) -> Result<RobotState, String> {
-        self.robot.state()
+    /// The robot's state, its pose read as a fork.
+    pub fn state(&self) -> Result<ForkState, String> {
+        self.robot.fork_state()
     }
 }
 
 pub fn fork_pose(p: [f64; 3], roll: f64, pitch: f64) -> ForkPose {
-    ForkPose {
-        position: p,
-        roll,
-        pitch,
-    }
+    ForkPose::new(p, roll, pitch)
 }
 
-// The pose encoding is the SDK's, shared with the learned plugin.
-pub use tines_sdk::geometry::{pose_with_roll, roll_of, wrap_half_turn};
+// The fork's pose convention is the feeding interface's, shared with the learned plugin.
+pub use tines_feeding::fork::{pose_with_roll, roll_of, wrap_half_turn};

@@ -239,7 +239,7 @@ static tines_status move_x_tick(void *p, tines_ctx *ctx) {
     robot_x *self = p;
     tines_value x;
     if (!HOST->get_input(ctx, 1, &x) || x.type != TINES_TYPE_FLOAT) return TINES_FAILURE;
-    tines_fork_pose target = { .position = { x.as.f, 0, 0.1 } };
+    tines_pose target = { .position = { x.as.f, 0, 0.1 }, .orientation = { 0, 0, 0, 1 } };
     tines_str err = { NULL, 0 };
     if (!self->vt->move_to(self->handle, &target, 0.1, 1.0, 0, &err)) {
         HOST->set_failure(ctx, err);
@@ -337,6 +337,7 @@ static bool arm_state(void *p, tines_robot_state *out, tines_str *error) {
     memset(out, 0, sizeof *out);
     out->pose.position[0] = self->x;
     out->pose.position[2] = 0.1;
+    out->pose.orientation[3] = 1;
     out->motion = self->motion;
     for (int i = 0; i < 3; i++) {
         out->workspace_min[i] = -1;
@@ -347,7 +348,7 @@ static bool arm_state(void *p, tines_robot_state *out, tines_str *error) {
     return true;
 }
 
-static bool arm_move_to(void *p, const tines_fork_pose *target, double v, double w, double f, tines_str *error) {
+static bool arm_move_to(void *p, const tines_pose *target, double v, double w, double f, tines_str *error) {
     (void)v; (void)w; (void)f; (void)error;
     arm *self = p;
     if (target->position[0] == -1) {
@@ -366,8 +367,8 @@ static bool arm_move_to(void *p, const tines_fork_pose *target, double v, double
     return true;
 }
 
-static bool arm_move_velocity(void *p, const double linear[3], double r, double pr, double d, double f, tines_str *error) {
-    (void)p; (void)linear; (void)r; (void)pr; (void)d; (void)f;
+static bool arm_move_velocity(void *p, const tines_twist *twist, double d, double f, tines_str *error) {
+    (void)p; (void)twist; (void)d; (void)f;
     *error = tines_str_from("CrashyArm moves only to targets");
     return false;
 }

@@ -154,11 +154,11 @@ static const tines_node_type nodes[] = {
 
 /* A robot whose functions do nothing; the loader only checks the table. */
 static bool r_state(void *s, tines_robot_state *o, tines_str *e) { (void)s; (void)e; memset(o, 0, sizeof *o); return true; }
-static bool r_move(void *s, const tines_fork_pose *t, double a, double b, double c, tines_str *e) {
+static bool r_move(void *s, const tines_pose *t, double a, double b, double c, tines_str *e) {
     (void)s; (void)t; (void)a; (void)b; (void)c; (void)e; return true;
 }
-static bool r_vel(void *s, const double l[3], double a, double b, double c, double d, tines_str *e) {
-    (void)s; (void)l; (void)a; (void)b; (void)c; (void)d; (void)e; return true;
+static bool r_vel(void *s, const tines_twist *t, double a, double b, tines_str *e) {
+    (void)s; (void)t; (void)a; (void)b; (void)e; return true;
 }
 static bool r_stop(void *s, tines_str *e) { (void)s; (void)e; return true; }
 
@@ -228,6 +228,10 @@ static const tines_service_type services[] = {
 #ifdef FAULT_NULL_VTABLE
     { .name = LIT("FaultyRobot"), .interface = TINES_ROBOT_INTERFACE, .doc = LIT("no table"), .create = svc_create,
       .vtable = NULL, .destroy = destroy },
+#elif defined(FAULT_ROBOT_V1)
+    /* Built against Robot version 1 (the fork's roll and pitch): same table size, old version. */
+    { .name = LIT("FaultyRobot"), .interface = { LIT("Robot"), 1, (uint32_t)sizeof(tines_robot_vtable) },
+      .doc = LIT("old robot"), .create = svc_create, .vtable = &robot_vtable, .destroy = destroy },
 #else
     { .name = LIT("FaultyRobot"), .interface = TINES_ROBOT_INTERFACE, .doc = LIT("does nothing"), .create = svc_create,
       .vtable = &robot_vtable, .destroy = destroy },

@@ -203,9 +203,9 @@ fn answer(
                         ok_or_error(&mut o, ok, error);
                     }
                     ROBOT_MOVE_VELOCITY => {
-                        let lin = [r.f64()?, r.f64()?, r.f64()?];
-                        let (rr, pr, d, f) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
-                        let ok = (vt.move_velocity)(sref.handle, &lin, rr, pr, d, f, &mut error);
+                        let twist = get_twist(&mut r)?;
+                        let (d, f) = (r.f64()?, r.f64()?);
+                        let ok = (vt.move_velocity)(sref.handle, &twist, d, f, &mut error);
                         ok_or_error(&mut o, ok, error);
                     }
                     _ => {
@@ -284,27 +284,36 @@ unsafe fn put_frame(
     }
 }
 
-fn put_pose(o: &mut Out, p: &abi::tines_fork_pose) {
-    for x in p.position {
-        o.f64(x);
+fn put_pose(o: &mut Out, p: &abi::tines_pose) {
+    for x in p.position.iter().chain(&p.orientation) {
+        o.f64(*x);
     }
-    o.f64(p.roll).f64(p.pitch);
 }
 
-fn get_pose(r: &mut In<'_>) -> Result<abi::tines_fork_pose, String> {
-    Ok(abi::tines_fork_pose {
+fn get_pose(r: &mut In<'_>) -> Result<abi::tines_pose, String> {
+    Ok(abi::tines_pose {
         position: [r.f64()?, r.f64()?, r.f64()?],
-        roll: r.f64()?,
-        pitch: r.f64()?,
+        orientation: [r.f64()?, r.f64()?, r.f64()?, r.f64()?],
+    })
+}
+
+fn put_twist(o: &mut Out, t: &abi::tines_twist) {
+    for x in t.linear.iter().chain(&t.angular) {
+        o.f64(*x);
+    }
+}
+
+fn get_twist(r: &mut In<'_>) -> Result<abi::tines_twist, String> {
+    Ok(abi::tines_twist {
+        linear: [r.f64()?, r.f64()?, r.f64()?],
+        angular: [r.f64()?, r.f64()?, r.f64()?],
     })
 }
 
 fn put_state(o: &mut Out, s: &abi::tines_robot_state) {
     o.f64(s.stamp);
     put_pose(o, &s.pose);
-    for x in s.linear_velocity {
-        o.f64(x);
-    }
+    put_twist(o, &s.velocity);
     o.u32(s.motion).f64(s.guard_force);
     for x in s.workspace_min.iter().chain(s.workspace_max.iter()) {
         o.f64(*x);
@@ -315,7 +324,7 @@ fn put_state(o: &mut Out, s: &abi::tines_robot_state) {
 fn get_state(r: &mut In<'_>) -> Result<abi::tines_robot_state, String> {
     let stamp = r.f64()?;
     let pose = get_pose(r)?;
-    let linear_velocity = [r.f64()?, r.f64()?, r.f64()?];
+    let velocity = get_twist(r)?;
     let motion = r.u32()?;
     let guard_force = r.f64()?;
     let workspace_min = [r.f64()?, r.f64()?, r.f64()?];
@@ -323,7 +332,7 @@ fn get_state(r: &mut In<'_>) -> Result<abi::tines_robot_state, String> {
     Ok(abi::tines_robot_state {
         stamp,
         pose,
-        linear_velocity,
+        velocity,
         motion,
         guard_force,
         workspace_min,
@@ -523,7 +532,7 @@ unsafe extern "C" fn robot_state(
 
 unsafe extern "C" fn robot_move_to(
     h: *mut c_void,
-    target: *const abi::tines_fork_pose,
+    target: *const abi::tines_pose,
     max_speed: f64,
     max_angular_speed: f64,
     force_limit: f64,
@@ -546,9 +555,7 @@ unsafe extern "C" fn robot_move_to(
 
 unsafe extern "C" fn robot_move_velocity(
     h: *mut c_void,
-    linear: *const [f64; 3],
-    roll_rate: f64,
-    pitch_rate: f64,
+    twist: *const abi::tines_twist,
     duration: f64,
     force_limit: f64,
     error: *mut abi::tines_str,
@@ -557,18 +564,13 @@ unsafe extern "C" fn robot_move_velocity(
     // (freed only by `destroy_proxy`); the pointer arguments are the caller's, valid for
     // this call or NULL, and each is checked for NULL before it is used.
     unsafe {
-        let Some(linear) = linear.as_ref() else {
-            return done(Err("linear is NULL".into()), error).is_some();
+        let Some(twist) = twist.as_ref() else {
+            return done(Err("twist is NULL".into()), error).is_some();
         };
         let mut o = Out::new(ROBOT_MOVE_VELOCITY);
         o.str(proxy_name(h));
-        for x in linear {
-            o.f64(*x);
-        }
-        o.f64(roll_rate)
-            .f64(pitch_rate)
-            .f64(duration)
-            .f64(force_limit);
+        put_twist(&mut o, twist);
+        o.f64(duration).f64(force_limit);
         done(call(h, &o), error).is_some()
     }
 }

@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
+use tines_feeding::fork::{self, ForkRates};
 use tines_sdk::prelude::*;
 use tines_sdk::services::{Intrinsics, OwnedFrame};
 
@@ -55,6 +56,33 @@ fn guard(force_limit: Option<f64>) -> Option<ForceGuard> {
         .map(|max_force_n| ForceGuard { max_force_n })
 }
 
+/// The world's fork pose as the Robot interface's tool pose (the feeding convention).
+fn tool_of(p: &crate::ForkPose) -> ToolPose {
+    fork::ForkPose::new(p.position, p.roll, p.pitch).to_tool()
+}
+
+/// Angles this close to the current ones are the current ones: a target that holds an
+/// angle comes back through the quaternion with round-off, which would otherwise drift.
+const HOLD_RAD: f64 = 1e-9;
+
+/// The world's fork pose for a commanded tool pose, from the current pose `now`: the roll
+/// turns the short way, and angles held (within [`HOLD_RAD`]) keep their exact value.
+fn fork_of(target: &ToolPose, now: &crate::ForkPose) -> crate::ForkPose {
+    let f = fork::ForkPose::from_tool_near(target, now.roll);
+    let held = |a: f64, current: f64| {
+        if (a - current).abs() <= HOLD_RAD {
+            current
+        } else {
+            a
+        }
+    };
+    crate::ForkPose {
+        position: target.position,
+        roll: held(f.roll, now.roll),
+        pitch: held(f.pitch, now.pitch),
+    }
+}
+
 /// A guard reads the F/T stream: a guarded motion is refused while the stream is stale,
 /// since the robot could not stop at the limit.
 fn check_guard_sensor(world: &crate::World, guard: Option<ForceGuard>) -> Result<(), String> {
@@ -90,12 +118,15 @@ impl RobotService for SimRobot {
         };
         Ok(RobotState {
             stamp: now,
-            pose: ForkPose {
-                position: s.pose.position,
-                roll: s.pose.roll,
-                pitch: s.pose.pitch,
+            pose: tool_of(&s.pose),
+            velocity: Twist {
+                linear: s.velocity.linear,
+                angular: ForkRates {
+                    roll_rate: s.velocity.roll_rate,
+                    pitch_rate: s.velocity.pitch_rate,
+                }
+                .angular(s.pose.roll),
             },
-            linear_velocity: s.velocity.linear,
             motion: motion.to_abi(),
             guard_force,
             workspace_min: s.limits.workspace_min,
@@ -107,21 +138,12 @@ impl RobotService for SimRobot {
 
     fn move_to(
         &self,
-        target: &ForkPose,
+        target: &ToolPose,
         max_speed: f64,
         max_angular_speed: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String> {
-        check_finite(
-            "move_to target",
-            &[
-                target.position[0],
-                target.position[1],
-                target.position[2],
-                target.roll,
-                target.pitch,
-            ],
-        )?;
+        // The SDK has checked that `target` is finite with a unit quaternion.
         check_finite("move_to speeds", &[max_speed, max_angular_speed])?;
         if max_speed <= 0.0 || max_angular_speed <= 0.0 {
             return Err(format!("move_to needs positive speed limits, got {max_speed} m/s and {max_angular_speed} rad/s"));
@@ -129,28 +151,21 @@ impl RobotService for SimRobot {
         let (mut g, _) = advance(&self.world);
         let guard = guard(force_limit);
         check_guard_sensor(&g.world, guard)?;
-        let pose = crate::ForkPose {
-            position: target.position,
-            roll: target.roll,
-            pitch: target.pitch,
-        };
+        let pose = fork_of(target, &g.world.robot_state().pose);
         g.world.move_to(pose, max_speed, max_angular_speed, guard);
         Ok(())
     }
 
     fn move_velocity(
         &self,
-        linear: [f64; 3],
-        roll_rate: f64,
-        pitch_rate: f64,
+        twist: &Twist,
         duration: f64,
         force_limit: Option<f64>,
     ) -> Result<(), String> {
+        let (l, w) = (twist.linear, twist.angular);
         check_finite(
             "move_velocity",
-            &[
-                linear[0], linear[1], linear[2], roll_rate, pitch_rate, duration,
-            ],
+            &[l[0], l[1], l[2], w[0], w[1], w[2], duration],
         )?;
         if duration < 0.0 {
             return Err(format!(
@@ -160,11 +175,19 @@ impl RobotService for SimRobot {
         let (mut g, _) = advance(&self.world);
         let guard = guard(force_limit);
         check_guard_sensor(&g.world, guard)?;
+        // The fork turns about the vertical and its tine row; the rates are taken at the
+        // roll the command starts from.
+        let roll = g.world.robot_state().pose.roll;
+        let across = w[0] * roll.cos() + w[1] * roll.sin();
+        if across.abs() > 1e-9 {
+            return Err(format!("the simulated fork turns only about the vertical and its tine row; this twist turns it at {across} rad/s about the axis across the tines"));
+        }
+        let rates = ForkRates::from_angular(w, roll);
         g.world.move_velocity(
             ForkVelocity {
-                linear,
-                roll_rate,
-                pitch_rate,
+                linear: l,
+                roll_rate: rates.roll_rate,
+                pitch_rate: rates.pitch_rate,
             },
             Duration::from_secs_f64(duration),
             guard,

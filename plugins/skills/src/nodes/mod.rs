@@ -7,6 +7,7 @@
 
 pub mod detect;
 pub mod explore_primitive;
+pub mod fixed_skewer;
 pub mod item_crop;
 pub mod move_to;
 pub mod on_fork;
@@ -19,6 +20,7 @@ pub mod scoop;
 pub mod sensor;
 pub mod servo;
 pub mod skewer;
+pub mod skewer_ports;
 pub mod skewering_pose;
 pub mod spanet_choose;
 

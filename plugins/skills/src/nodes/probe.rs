@@ -1,13 +1,14 @@
 //! `Probe`: the contact probe (see the crate docs): approach, tare, press while the force
-//! window fills, then the post-contact wrist image, the fork still in contact.
+//! window fills ([`crate::probing`]), then the post-contact wrist image, the fork still in
+//! contact.
 
 use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
 
 use super::{force_limit_port, robot, robot_port};
-use crate::contact::{window, FtStream, Window};
-use crate::motion::{fork_pose, roll_of, Guarded, Step};
+use crate::contact::FtStream;
 use crate::perception::ShotViews;
+use crate::probing::{Contact, ProbeParams, ProbeRun};
 use crate::vision;
 
 #[derive(Clone, Copy)]
@@ -35,25 +36,10 @@ pub struct ProbePorts {
     press_limit: Input<f64>,
 }
 
-#[derive(Clone, Copy, PartialEq, Debug)]
-enum Phase {
-    Idle,
-    Approach,
-    Descend,
-    /// The press ended (press limit or full travel) after contact; the fork holds still,
-    /// in contact, until the window's samples are in.
-    Hold,
-}
-
 pub struct Probe {
     p: ProbePorts,
-    m: Guarded,
-    stream: FtStream,
+    run: ProbeRun,
     cam: Camera,
-    phase: Phase,
-    target_z: f64,
-    /// Where and when (engine time) the descent started, for the contact height.
-    descent_start: (f64, f64),
 }
 
 pub fn decl() -> NodeDecl {
@@ -90,140 +76,72 @@ impl Node for Probe {
     }
 
     fn create(init: &Init, p: ProbePorts) -> Result<Self, NodeError> {
+        let stream = FtStream::new(init.service_from::<ForceTorque>(p.sensor)?);
+        let cam = init.service_from::<Camera>(p.camera)?;
         Ok(Probe {
-            m: robot(init, p.robot)?,
-            stream: FtStream::new(init.service_from::<ForceTorque>(p.sensor)?),
-            cam: init.service_from::<Camera>(p.camera)?,
+            run: ProbeRun::new(robot(init, p.robot)?, stream),
+            cam,
             p,
-            phase: Phase::Idle,
-            target_z: 0.0,
-            descent_start: (0.0, 0.0),
         })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
-        let r = self.step(ctx);
-        if r.is_err() {
-            self.halt(ctx)?;
-        }
-        r
+        let (p, params) = (self.p, self.params(ctx)?);
+        let Some(contact) = self.run.step(ctx.now(), &ctx.get(p.pose)?, &params)? else {
+            return Ok(Status::Running);
+        };
+        let image = self.post_contact_image(ctx)?;
+        self.write(ctx, contact, image)?;
+        Ok(Status::Success)
     }
 
     fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
-        self.m.stop();
-        self.phase = Phase::Idle;
-        self.stream.reset();
+        self.run.stop();
         Ok(())
     }
 }
 
 impl Probe {
-    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
-        let (now, p) = (ctx.now(), self.p);
-        let (limit, stale) = (ctx.get(p.force_limit)?, ctx.get(p.stale_after)?);
-        let pose = ctx.get(p.pose)?;
-        let z_item = pose.translation.vector.z;
-        let st = self.m.state()?;
-        let q = st.pose.position;
-        match self.phase {
-            Phase::Idle => {
-                self.stream.healthy()?;
-                let z = z_item + ctx.get(p.approach_height)?;
-                let start = fork_pose([q[0], q[1], z], roll_of(&pose), 0.0);
-                self.m
-                    .start(now, start, ctx.get(p.approach_speed)?, 1.0, limit, 20.0)?;
-                self.phase = Phase::Approach;
-            }
-            Phase::Approach => {
-                // The stream is watched on the way down too: a stall during the approach is
-                // noticed within `stale_after`, not at the tare that follows it.
-                let fresh = self.stream.read(now, stale);
-                self.stream.clear();
-                fresh?;
-                if !self.m.poll_reached(now, "the probe's approach", limit)? {
-                    return Ok(Status::Running);
-                }
-                if ctx.get(p.tare)? {
-                    self.stream.ft.tare().context("tare failed")?;
-                }
-                self.stream.clear();
-                self.stream.read(now, stale)?;
-                self.stream.clear();
-                self.target_z = z_item - ctx.get(p.press_depth)?;
-                self.descent_start = (q[2], now);
-                let target = fork_pose([q[0], q[1], self.target_z], st.pose.roll, st.pose.pitch);
-                let press = ctx.get(p.press_limit)?;
-                let guard = if limit > 0.0 { press.min(limit) } else { press };
-                self.m
-                    .start(now, target, ctx.get(p.speed)?, 1.0, guard, 10.0)?;
-                self.phase = Phase::Descend;
-            }
-            Phase::Descend | Phase::Hold => {
-                self.stream.read(now, stale)?;
-                let n = ctx.get(p.samples)?.max(1) as usize;
-                match window(&self.stream.samples, ctx.get(p.contact_threshold)?, n) {
-                    (_, Some(w)) => return self.finish(ctx, w, limit),
-                    (onset, None) => self.press(ctx, onset.is_some(), limit)?,
-                }
-            }
-        }
-        Ok(Status::Running)
-    }
-
-    /// The press goes on until the window is in; it may end early after contact (at the
-    /// press limit or full travel), then the fork holds still.
-    fn press(&mut self, ctx: &Ctx, contact: bool, limit: f64) -> Result<(), NodeError> {
-        if self.phase == Phase::Hold {
-            return Ok(());
-        }
-        match self.m.poll(ctx.now()) {
-            Step::Running => {}
-            Step::Reached if contact => self.phase = Phase::Hold,
-            Step::GuardTripped(f) if contact && (limit <= 0.0 || f <= limit) => {
-                self.phase = Phase::Hold
-            }
-            Step::Reached => fail!(
-                "no contact within travel (down to z = {:.3} m)",
-                self.target_z
-            ),
-            Step::GuardTripped(f) => {
-                let press = ctx.get(self.p.press_limit)?;
-                return Err(self.m.guard_reason("the probe's press", f, press).into());
-            }
-            Step::Failed(e) => return Err(e.into()),
-        }
-        Ok(())
-    }
-
-    /// The window is in: hold still, in contact, and write the outputs.
-    fn finish(&mut self, ctx: &mut Ctx, w: Window, limit: f64) -> Result<Status, NodeError> {
+    /// What the probe does, from the ports.
+    fn params(&self, ctx: &Ctx) -> Result<ProbeParams, NodeError> {
         let p = self.p;
-        self.m.robot.stop().context("robot stop failed")?;
-        let st = self.m.robot.state()?;
-        // The press limit ends the press; only the safety limit is a failure.
-        let tripped = Motion::from_abi(st.motion) == Motion::GuardTripped;
-        if tripped && limit > 0.0 && st.guard_force > limit {
-            return Err(self.m.guard_reason("Probe", st.guard_force, limit).into());
-        }
-        self.m = Guarded::new(self.m.robot);
-        // Constant-speed descent from its start: where the tips were at onset.
-        let (z0, t0) = self.descent_start;
-        let fall = ctx.get(p.speed)? * (w.onset_stamp - t0).max(0.0);
-        let contact_z = (z0 - fall).clamp(self.target_z.min(z0), z0);
+        Ok(ProbeParams {
+            approach_height: ctx.get(p.approach_height)?,
+            approach_speed: ctx.get(p.approach_speed)?,
+            speed: ctx.get(p.speed)?,
+            press_depth: ctx.get(p.press_depth)?,
+            contact_threshold: ctx.get(p.contact_threshold)?,
+            samples: ctx.get(p.samples)?.max(1) as usize,
+            stale_after: ctx.get(p.stale_after)?,
+            tare: ctx.get(p.tare)?,
+            force_limit: ctx.get(p.force_limit)?,
+            press_limit: ctx.get(p.press_limit)?,
+        })
+    }
+
+    /// The wrist image with the fork in contact: the ports' crop, resized to 200 × 200.
+    fn post_contact_image(&self, ctx: &Ctx) -> Result<Vec<u8>, NodeError> {
+        let p = self.p;
         let shot = self.cam.snapshot()?;
-        let (cx, cy) = (
-            ctx.get(p.crop_x)?.max(0) as usize,
-            ctx.get(p.crop_y)?.max(0) as usize,
-        );
-        let cs = ctx.get(p.crop_size)?.max(1) as usize;
-        let image = vision::crop_resize(&shot.img(), cx, cy, cs, 200);
+        let (x, y) = (ctx.get(p.crop_x)?.max(0), ctx.get(p.crop_y)?.max(0));
+        let side = ctx.get(p.crop_size)?.max(1);
+        Ok(vision::crop_resize(
+            &shot.img(),
+            x as usize,
+            y as usize,
+            side as usize,
+            200,
+        ))
+    }
+
+    fn write(&self, ctx: &mut Ctx, c: Contact, image: Vec<u8>) -> Result<(), NodeError> {
+        let (p, w) = (self.p, c.window);
         tracing::info!(
             peak_force = w.peak,
-            contact_z,
+            contact_z = c.contact_z,
             onset_stamp = w.onset_stamp,
             "probe contact"
         );
-        self.halt(ctx)?;
         let shape = vec![w.forces.len()];
         ctx.set(
             p.force_window,
@@ -232,15 +150,9 @@ impl Probe {
                 data: w.forces,
             },
         )?;
-        ctx.set(
-            p.image,
-            OwnedValue::TensorU8 {
-                shape: vec![200, 200, 3],
-                data: image,
-            },
-        )?;
-        ctx.set(p.contact_z, contact_z)?;
-        ctx.set(p.peak_force, w.peak)?;
-        Ok(Status::Success)
+        let shape = vec![200, 200, 3];
+        ctx.set(p.image, OwnedValue::TensorU8 { shape, data: image })?;
+        ctx.set(p.contact_z, c.contact_z)?;
+        ctx.set(p.peak_force, w.peak)
     }
 }

@@ -164,3 +164,49 @@ impl Node for Lift {
         Ok(Status::Running)
     }
 }
+
+// The guide's Rust service (docs/plugins.md, "A Rust service"), exported as `MyRobot`.
+#[derive(Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Config {
+    x: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config { x: 0.25 }
+    }
+}
+
+struct MyRobot {
+    state: Mutex<RobotState>,
+}
+
+impl RobotService for MyRobot {
+    fn create(init: &Init) -> Result<Self, String> {
+        // The configuration is JSON `null` when the config file gives none: read an Option.
+        let cfg = init.config::<Option<Config>>()?.unwrap_or_default();
+        let pose = ToolPose { position: [cfg.x, 0.0, 0.1], orientation: [0.0, 0.0, 0.0, 1.0] };
+        let s = RobotState { pose, ..RobotState::default() };
+        Ok(MyRobot { state: Mutex::new(s) })
+    }
+    fn state(&self) -> Result<RobotState, String> {
+        Ok(*self.state.lock().unwrap())
+    }
+    // `target` has passed `check_tool_pose` (finite, unit quaternion) before it gets here.
+    fn move_to(&self, target: &ToolPose, _v: f64, _w: f64, _force_limit: Option<f64>) -> Result<(), String> {
+        let mut s = self.state.lock().unwrap();
+        s.pose = *target;
+        s.motion = Motion::Reached.to_abi();
+        Ok(())
+    }
+    fn move_velocity(&self, _twist: &Twist, _duration: f64, _f: Option<f64>) -> Result<(), String> {
+        Err("MyRobot moves only to targets".into())
+    }
+    fn stop(&self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+// in export_plugin!:
+//     services: [ tines_sdk::services::robot_service::<MyRobot>("MyRobot", "a robot") ],

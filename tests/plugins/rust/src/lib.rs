@@ -501,10 +501,9 @@ impl RobotService for FakeRobot {
             .config::<Option<FakeRobotConfig>>()?
             .unwrap_or_default();
         let state = RobotState {
-            pose: ForkPose {
+            pose: ToolPose {
                 position: [cfg.x, 0.0, 0.1],
-                roll: 0.0,
-                pitch: 0.0,
+                orientation: [0.0, 0.0, 0.0, 1.0],
             },
             motion: Motion::Idle.to_abi(),
             workspace_min: [-1.0, -1.0, 0.0],
@@ -526,33 +525,35 @@ impl RobotService for FakeRobot {
 
     fn move_to(
         &self,
-        target: &ForkPose,
+        target: &ToolPose,
         _max_speed: f64,
         _max_angular_speed: f64,
         _force_limit: Option<f64>,
     ) -> Result<(), String> {
         let mut s = self.lock();
         s.pose = *target;
-        s.linear_velocity = [0.0; 3];
+        s.velocity = Twist::default();
         s.motion = Motion::Reached.to_abi();
         Ok(())
     }
 
     fn move_velocity(
         &self,
-        linear: [f64; 3],
-        roll_rate: f64,
-        pitch_rate: f64,
+        twist: &Twist,
         duration: f64,
         _force_limit: Option<f64>,
     ) -> Result<(), String> {
+        use tines_sdk::value::{pose_from_abi, pose_to_abi};
         let mut s = self.lock();
-        for (p, v) in s.pose.position.iter_mut().zip(linear) {
-            *p += v * duration;
-        }
-        s.pose.roll += roll_rate * duration;
-        s.pose.pitch += pitch_rate * duration;
-        s.linear_velocity = [0.0; 3];
+        // The whole twist at once: a translation, and a turn by angular × duration about
+        // the robot frame's axes.
+        let mut pose = pose_from_abi(&s.pose);
+        let w: [f64; 3] = twist.angular.map(|w| w * duration);
+        let turn = nalgebra::UnitQuaternion::from_scaled_axis(nalgebra::Vector3::from(w));
+        pose.rotation = turn * pose.rotation;
+        pose.translation.vector += nalgebra::Vector3::from(twist.linear) * duration;
+        s.pose = pose_to_abi(&pose);
+        s.velocity = Twist::default();
         s.motion = Motion::Reached.to_abi();
         Ok(())
     }
@@ -561,7 +562,7 @@ impl RobotService for FakeRobot {
         // Said on stderr so the command-line tests can see that a stop reached the robot.
         eprintln!("FakeRobot: stop");
         let mut s = self.lock();
-        s.linear_velocity = [0.0; 3];
+        s.velocity = Twist::default();
         s.motion = Motion::Stopped.to_abi();
         Ok(())
     }
@@ -668,15 +669,16 @@ tines_sdk::export_plugin! {
         NodeDecl::of::<Fixed<0>>("PluginSuccess", Kind::Action, "Returns SUCCESS (for benchmarks)."),
         NodeDecl::of::<Fixed<1>>("PluginFailure", Kind::Condition, "Returns FAILURE (for benchmarks)."),
         NodeDecl::of::<Fixed<2>>("PluginRunning", Kind::Action, "Returns RUNNING (for benchmarks)."),
-        NodeDecl::of::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the fork tip's x."),
+        NodeDecl::of::<NeedsRobot>("NeedsRobot", Kind::Action, "Needs a Robot service; writes the tool's x."),
         NodeDecl::of::<Scale>("Scale", Kind::Action, "out = value * gain (docs/plugins.md)."),
         NodeDecl::of::<Wait>("Wait", Kind::Action, "Waits `steps` × 5 ms on a task (docs/plugins.md)."),
-        NodeDecl::of::<ReadX>("ReadX", Kind::Action, "Writes the fork tip's x (docs/plugins.md)."),
+        NodeDecl::of::<ReadX>("ReadX", Kind::Action, "Writes the tool's x (docs/plugins.md)."),
         NodeDecl::of::<Lift>("Lift", Kind::Action, "Waits until the fork is `height` higher (README)."),
         NodeDecl::of::<NeedsRobotV99>("NeedsRobotV99", Kind::Action, "Looks up a Robot of interface version 99 (which does not exist) when created."),
     ],
     services: [
         robot_service::<FakeRobot>("FakeRobot", "A robot that is wherever it was last sent; config: {x: initial x in m, default 0.25}."),
+        robot_service::<MyRobot>("MyRobot", "The guide's robot (docs/plugins.md): reaches any target at once; config: {x}."),
     ],
 }
 
