@@ -113,7 +113,7 @@ impl Node for ReadX {
     fn declare(d: &mut Declare) -> ReadXPorts {
         ReadXPorts {
             robot: d.input::<String>("robot").default("robot").doc("robot service"),
-            x: d.output::<f64>("x").doc("fork tip x, m"),
+            x: d.output::<f64>("x").doc("tool x, m"),
         }
     }
     fn create(init: &Init, p: ReadXPorts) -> Result<Self, NodeError> {
