@@ -832,3 +832,50 @@ static CAMERA_PROXY: abi::tines_camera_vtable = abi::tines_camera_vtable {
     capture: camera_capture,
     release_frame: camera_release,
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_robot_state_crosses_the_wire_whole() {
+        let s = abi::tines_robot_state {
+            stamp: 1.5,
+            pose: abi::tines_pose {
+                position: [0.1, -0.2, 0.3],
+                orientation: [0.1, 0.2, 0.3, (1.0f64 - 0.14).sqrt()],
+            },
+            velocity: abi::tines_twist {
+                linear: [0.01, 0.02, -0.03],
+                angular: [0.4, -0.5, 0.6],
+            },
+            motion: abi::TINES_MOTION_GUARD_TRIPPED,
+            guard_force: 12.5,
+            workspace_min: [-1.0, -2.0, 0.0],
+            workspace_max: [1.0, 2.0, 3.0],
+            max_speed: 0.25,
+            max_angular_speed: 1.25,
+        };
+        let mut o = Out::new(ROBOT_STATE);
+        put_state(&mut o, &s);
+        let mut r = In::new(&o.buf[1..]);
+        let back = get_state(&mut r).unwrap();
+        assert_eq!(r.at(), o.buf.len() - 1, "every byte read");
+        assert_eq!(back.pose, s.pose);
+        assert_eq!(back.velocity, s.velocity);
+        assert_eq!(
+            (back.stamp, back.motion, back.guard_force),
+            (s.stamp, s.motion, s.guard_force)
+        );
+        assert_eq!(
+            (back.workspace_min, back.workspace_max),
+            (s.workspace_min, s.workspace_max)
+        );
+        assert_eq!(
+            (back.max_speed, back.max_angular_speed),
+            (s.max_speed, s.max_angular_speed)
+        );
+        // A truncated state is an error, not a guess.
+        assert!(get_state(&mut In::new(&o.buf[1..o.buf.len() - 1])).is_err());
+    }
+}
