@@ -13,7 +13,7 @@ use tines_feeding::{Annotator, Operator};
 use tines_host::{Session, SessionOptions};
 use tines_sdk::abi;
 use tines_sdk::services::{
-    Camera, ForceTorque, ForkPose, FtHealth, FtSample, Motion, Robot, Service,
+    Camera, ForceTorque, FtHealth, FtSample, Motion, Robot, Service, ToolPose, Twist,
 };
 use tines_sim::{Catalog, ItemTruth, Plate, SimConfig, World};
 
@@ -230,10 +230,9 @@ impl Sim {
     ) -> tines_sdk::services::RobotState {
         self.robot
             .move_to(
-                &ForkPose {
+                &ToolPose {
                     position,
-                    roll: 0.0,
-                    pitch: 0.0,
+                    orientation: [0.0, 0.0, 0.0, 1.0],
                 },
                 speed,
                 1.0,
@@ -559,7 +558,7 @@ fn a_stalled_stream_reads_stale() {
 /// A slow guarded move sideways from where the fork starts: 4 s at 1 cm/s.
 fn slow_guarded_move(sim: &Sim, force_limit: Option<f64>) -> Result<(), String> {
     let p = sim.robot.state().unwrap().pose;
-    let target = ForkPose {
+    let target = ToolPose {
         position: [p.position[0] - 0.04, p.position[1], p.position[2]],
         ..p
     };
@@ -601,7 +600,14 @@ fn a_stalled_stream_stops_the_force_guarded_robot_and_refuses_guarded_moves() {
     );
     let e = sim
         .robot
-        .move_velocity([0.0, 0.0, -0.01], 0.0, 0.0, 1.0, Some(5.0))
+        .move_velocity(
+            &Twist {
+                linear: [0.0, 0.0, -0.01],
+                angular: [0.0; 3],
+            },
+            1.0,
+            Some(5.0),
+        )
         .unwrap_err();
     assert!(e.contains("force sensor is stale"), "{e}");
     // An unguarded move does not depend on the sensor.
@@ -922,4 +928,75 @@ fn skills_and_learned_do_not_depend_on_tines_sim() {
             }
         }
     }
+}
+
+/// The Robot interface is Cartesian; the sim robot reads its tool pose as a fork
+/// (`tines_feeding::fork`): roll and pitch go through the quaternion and come back.
+#[test]
+fn the_sim_robot_takes_tool_poses_in_the_fork_convention_and_refuses_others() {
+    use tines_feeding::fork::{ForkPose, ForkRates, ForkRobot};
+    let mut sim = Sim::open(&Opts::new(4));
+    sim.at(0.0);
+    let start = sim.robot.fork_state().unwrap().pose;
+    assert!(
+        start.roll.abs() < 1e-12 && start.pitch.abs() < 1e-12,
+        "{start:?}"
+    );
+    let target = ForkPose::new([0.0, 0.0, start.position[2] + 0.01], 0.7, 0.3);
+    sim.robot.move_fork(&target, 0.2, 2.0, None).unwrap();
+    let mut junk = Vec::new();
+    let s = sim.wait_motion(&mut junk, 10.0);
+    assert_eq!(Motion::from_abi(s.motion), Motion::Reached);
+    let got = ForkPose::from_tool(&s.pose);
+    assert!(
+        (got.roll - 0.7).abs() < 1e-9 && (got.pitch - 0.3).abs() < 1e-9,
+        "{got:?}"
+    );
+    let q = s.pose.orientation;
+    assert!((q.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
+    // A pitch rate turns the tines about their row, at the roll of the moment.
+    let rates = ForkRates {
+        roll_rate: 0.0,
+        pitch_rate: 0.2,
+    };
+    sim.robot
+        .move_fork_velocity([0.0; 3], rates, 0.5, None)
+        .unwrap();
+    let s = sim.wait_motion(&mut junk, 2.0);
+    let after = ForkPose::from_tool(&s.pose);
+    assert!((after.roll - 0.7).abs() < 1e-9, "{after:?}");
+    assert!((after.pitch - 0.4).abs() < 0.02, "{after:?}");
+    // Not a unit quaternion: refused before it reaches the world.
+    let bad = ToolPose {
+        position: s.pose.position,
+        orientation: [0.0, 0.0, 0.0, 2.0],
+    };
+    let e = sim.robot.move_to(&bad, 0.1, 1.0, None).unwrap_err();
+    assert!(e.contains("not a unit quaternion"), "{e}");
+    let e = sim
+        .robot
+        .move_to(
+            &ToolPose {
+                orientation: [f64::NAN, 0.0, 0.0, 1.0],
+                ..bad
+            },
+            0.1,
+            1.0,
+            None,
+        )
+        .unwrap_err();
+    assert!(e.contains("non-finite"), "{e}");
+    // A turn about the axis across the tines is no fork motion.
+    let e = sim
+        .robot
+        .move_velocity(
+            &Twist {
+                linear: [0.0; 3],
+                angular: [0.7f64.cos() * 0.1, 0.7f64.sin() * 0.1, 0.0],
+            },
+            0.5,
+            None,
+        )
+        .unwrap_err();
+    assert!(e.contains("about the axis across the tines"), "{e}");
 }
