@@ -13,6 +13,7 @@ pub mod move_to;
 pub mod on_fork;
 pub mod operator;
 pub mod probe;
+pub mod probe_ports;
 pub mod record_sample;
 pub mod record_trial;
 pub mod recording_done;
