@@ -1,6 +1,6 @@
 //! The probe's motion (see the crate docs' Probe section): a guarded approach to a point
 //! above the item, a tare, a press while the force window fills, then the fork held still
-//! in contact. No port code: `nodes/probe.rs` reads the ports into [`ProbeParams`].
+//! in contact. No port code: `nodes/probe_ports.rs` reads the ports into [`ProbeParams`].
 
 use nalgebra::Isometry3;
 use tines_sdk::prelude::*;
