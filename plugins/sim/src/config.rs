@@ -94,6 +94,11 @@ pub struct SimConfig {
     pub fork_drift_mm: f64,
     /// The shift saturates at this radius, mm (default 4).
     pub fork_drift_max_mm: f64,
+    /// A skewer that touches no item but reaches the plate with its tines' midpoint within
+    /// this distance of an item's outline is the experimenter's miss of that item (a thin
+    /// pod or slice the fork came down beside), mm (default 6); farther out it is a miss of
+    /// no item.
+    pub miss_attribution_mm: f64,
     /// Robot workspace box for the tine tip, robot frame, m.
     pub workspace_min: [f64; 3],
     pub workspace_max: [f64; 3],
@@ -138,6 +143,7 @@ impl Default for SimConfig {
             lighting_variation: 0.15,
             fork_drift_mm: 0.8,
             fork_drift_max_mm: 4.0,
+            miss_attribution_mm: 6.0,
             workspace_min: [0.25, -0.3, 0.0],
             workspace_max: [0.8, 0.3, 0.6],
             max_speed_m_s: 0.5,

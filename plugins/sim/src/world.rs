@@ -85,6 +85,8 @@ struct Episode {
     /// Item-frame (u, v) of the tine midpoint at the episode's first item contact.
     first_contact_uv: Option<(f64, f64)>,
     lateral_error: Option<(f64, f64)>,
+    /// Where the tines' midpoint was (x, y) when they first reached the plate.
+    plate_hit_at: Option<[f64; 2]>,
 }
 
 /// A deterministic simulated feeding cell.
@@ -711,6 +713,9 @@ impl World {
             }
         }
         ep.plate_hit |= plate_hit;
+        if plate_hit && ep.plate_hit_at.is_none() {
+            ep.plate_hit_at = Some([mid.x, mid.y]);
+        }
         ep.min_z = Some(
             ep.min_z
                 .map_or(pose.position[2], |z| z.min(pose.position[2])),
@@ -789,6 +794,11 @@ impl World {
             pressed,
             extra_slip: self.modifier.as_ref().map(|m| m.1.slip_rate).unwrap_or(0.0),
         };
+        // Draws no random number: every other outcome of a seed stays as it was.
+        let missed_beside = match (ep.item, ep.plate_hit_at) {
+            (None, Some(at)) => self.item_beside(at),
+            _ => None,
+        };
         let (outcome, food_name, label, attempts_on_item) = match ep.item {
             Some(i) => {
                 let food = &self.foods[self.items[i].food];
@@ -840,8 +850,24 @@ impl World {
                 }
                 (o, name, Some(label), it.attempts)
             }
-            None => (Outcome::Failure(FailureMode::Miss), String::new(), None, 0),
+            None => match missed_beside {
+                Some(i) => {
+                    let it = &mut self.items[i];
+                    it.attempts += 1;
+                    it.failed += 1;
+                    let food = &self.foods[it.food];
+                    let (name, label) = (food.name.clone(), Some(food.label));
+                    (
+                        Outcome::Failure(FailureMode::Miss),
+                        name,
+                        label,
+                        it.attempts,
+                    )
+                }
+                None => (Outcome::Failure(FailureMode::Miss), String::new(), None, 0),
+            },
         };
+        let attempted = ep.item.or(missed_beside);
         let failure = match outcome {
             Outcome::Success => None,
             Outcome::Failure(m) => Some(m),
@@ -849,7 +875,7 @@ impl World {
         self.record.attempts.push(AttemptRecord {
             index: self.record.attempts.len(),
             t_s,
-            item: ep.item.map(|i| self.items[i].id),
+            item: attempted.map(|i| self.items[i].id),
             food: food_name,
             primitive,
             label,
@@ -861,7 +887,7 @@ impl World {
             lateral_error_mm: ep.lateral_error.map(|e| e.1 * 1e3).unwrap_or(f64::NAN),
             scooped,
             peak_force_n: ep.peak_force,
-            item_thickness_mm: ep.item.map_or(f64::NAN, |i| self.items[i].geom.h * 1e3),
+            item_thickness_mm: attempted.map_or(f64::NAN, |i| self.items[i].geom.h * 1e3),
             contact_region: ep.item.and_then(|i| {
                 let g = &self.items[i].geom;
                 let (u, v) = ep.first_contact_uv?;
@@ -886,6 +912,23 @@ impl World {
         }
         self.episode = None;
         self.await_clear = true;
+    }
+
+    /// The item on the plate nearest `at` (x, y), if `at` is within `miss_attribution_mm`
+    /// of its outline (its bounding radius).
+    fn item_beside(&self, at: [f64; 2]) -> Option<usize> {
+        let reach = self.cfg.miss_attribution_mm * 1e-3;
+        self.items
+            .iter()
+            .enumerate()
+            .filter(|(_, it)| it.state == ItemState::OnPlate)
+            .map(|(i, it)| {
+                let d = (at[0] - it.place.x).hypot(at[1] - it.place.y);
+                (i, d - it.geom.bound_radius())
+            })
+            .filter(|&(_, gap)| gap <= reach)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
     }
 
     fn drop_due_items(&mut self) {

@@ -1,7 +1,9 @@
 mod common;
 use common::*;
 use std::time::Duration;
-use tines_sim::{Catalog, ForceGuard, ForkPose, Plate, Primitive, SimConfig, World};
+use tines_sim::{
+    Catalog, FailureMode, ForceGuard, ForkPose, Outcome, Plate, Primitive, SimConfig, World,
+};
 
 /// Probe, skewer with `prim`, scoop to 80 deg, lift, hold 5 s. Returns the probe trace.
 fn skewer(w: &mut World, xy: [f64; 2], top: f64, prim: Primitive) -> Vec<f64> {
@@ -103,6 +105,39 @@ fn skewer_attempts_are_judged_and_recorded() {
     let a = &w.experimenter_record().attempts[0];
     assert_eq!(a.primitive, Primitive::Angled);
     assert_eq!(a.label, Some(Primitive::Angled));
+}
+
+/// A skewer that comes down on the plate just beside an item (a thin pod the fork slid
+/// past) is the experimenter's miss of that item; well away from every item it is a miss
+/// of no item, and the item keeps 0 attempts.
+#[test]
+fn a_plate_hit_beside_an_item_is_a_miss_of_that_item() {
+    let gap_of = |gap_m: f64| {
+        let mut w = world_with("grape", 2);
+        let it = w.annotator().items()[0].clone();
+        let radius = it.size_m[0].max(it.size_m[1]) / 2.0;
+        let xy = [it.position[0] + radius + gap_m, it.position[1]];
+        let top = w.config().plate_surface_z + it.height_m;
+        skewer(&mut w, xy, top, Primitive::Vertical);
+        let rec = w.experimenter_record().clone();
+        assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
+        let a = rec.attempts[0].clone();
+        assert_eq!(a.outcome, Outcome::Failure(FailureMode::Miss), "{a:?}");
+        assert_eq!(a.tines_inserted, 0, "the tines touched the grape: {a:?}");
+        (a, it.id, w.annotator().items()[0].attempts)
+    };
+    let reach = SimConfig::default().miss_attribution_mm * 1e-3;
+    let (beside, id, attempts) = gap_of(reach / 2.0);
+    assert_eq!(beside.item, Some(id), "{beside:?}");
+    assert_eq!(beside.food, "grape");
+    assert_eq!(beside.label, Some(Primitive::Vertical));
+    assert_eq!((beside.attempts_on_item, attempts), (1, 1));
+    let (away, _, attempts) = gap_of(reach * 3.0);
+    assert_eq!(away.item, None, "{away:?}");
+    assert_eq!(
+        (away.food.as_str(), away.attempts_on_item, attempts),
+        ("", 0, 0)
+    );
 }
 
 #[test]

@@ -328,6 +328,7 @@ pub fn check_world_config(cfg: &WorldConfig) -> Result<(), String> {
             ("ft_drift_n_per_sqrt_s", s.ft_drift_n_per_sqrt_s),
             ("fork_drift_mm", s.fork_drift_mm),
             ("fork_drift_max_mm", s.fork_drift_max_mm),
+            ("miss_attribution_mm", s.miss_attribution_mm),
             ("tool_mass_kg", s.tool_mass_kg),
         ] {
             range(&k(name), v, 0.0, 1e6, "");
