@@ -175,3 +175,32 @@ fn corrupt_lines_and_foreign_files_are_refused_with_their_line() {
     assert!(RunRecord::parse(&newer, "h").unwrap_err().contains("newer"));
     assert!(RunRecord::parse("", "e").unwrap_err().contains("empty"));
 }
+
+/// Floats written to a record read back bit for bit (serde_json's default parser may be
+/// one unit in the last place off; eval compares values read from records with values
+/// from the run itself).
+#[test]
+fn floats_read_back_from_a_record_are_the_same_bits() {
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut values = vec![0.9909750178501001, 0.019428216831994635, 5.4030000000000005];
+    for _ in 0..20_000 {
+        // xorshift64: doubles of every exponent and mantissa (the finite ones).
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let v = f64::from_bits(x);
+        if v.is_finite() {
+            values.push(v);
+        }
+    }
+    for v in values {
+        let text =
+            tines_record::format::value_json(&tines_engine::Value::Float(v), false).to_string();
+        let back: f64 = serde_json::from_str(&text).unwrap();
+        assert_eq!(
+            back.to_bits(),
+            v.to_bits(),
+            "{v:?} written as {text} read back as {back:?}"
+        );
+    }
+}
