@@ -57,9 +57,13 @@ impl Operator<'_> {
         Some(food)
     }
 
-    /// Removes the item on the plate under robot-frame point (x, y) by hand.
+    /// Removes the item on the plate under robot-frame point (x, y) by hand. Where items
+    /// overlap there, the person takes the one they saw fail most (the one a tree asks
+    /// them to remove after its failed attempts), then the topmost.
     pub fn remove_item_at(&mut self, point: [f64; 3]) -> Option<String> {
-        let i = item_under(self.world, point)?;
+        let i = items_under(self.world, point)
+            .max_by(|a, b| (a.2, a.1).partial_cmp(&(b.2, b.1)).expect("finite heights"))?
+            .0;
         Some(self.remove(i))
     }
 
@@ -98,22 +102,26 @@ impl Operator<'_> {
     }
 }
 
+/// The topmost item on the plate under `point`.
 fn item_under(w: &World, point: [f64; 3]) -> Option<usize> {
-    let mut best: Option<(usize, f64)> = None;
-    for (i, it) in w.items.iter().enumerate() {
+    items_under(w, point)
+        .max_by(|a, b| a.1.partial_cmp(&b.1).expect("finite heights"))
+        .map(|(i, ..)| i)
+}
+
+/// Every item on the plate whose footprint holds `point`: (index, height there, failed
+/// attempts).
+fn items_under(w: &World, point: [f64; 3]) -> impl Iterator<Item = (usize, f64, u32)> + '_ {
+    w.items.iter().enumerate().filter_map(move |(i, it)| {
         if it.state != ItemState::OnPlate {
-            continue;
+            return None;
         }
         let dx = point[0] - it.place.x;
         let dy = point[1] - it.place.y;
         let (s, c) = it.place.yaw.sin_cos();
-        if let Some(h) = it.geom.top(c * dx + s * dy, -s * dx + c * dy) {
-            if best.is_none_or(|b| h > b.1) {
-                best = Some((i, h));
-            }
-        }
-    }
-    best.map(|b| b.0)
+        let h = it.geom.top(c * dx + s * dy, -s * dx + c * dy)?;
+        Some((i, h, it.failed))
+    })
 }
 
 /// The person who labels data (vertical for hard, angled for soft) and knows where things are.
@@ -171,5 +179,38 @@ impl Annotator<'_> {
             attempts: it.attempts,
             failed_attempts: it.failed,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Catalog, Plate, SimConfig, World};
+
+    /// Two items overlapping under the removal point: the person removes the one that
+    /// failed, though the other lies on top.
+    #[test]
+    fn where_items_overlap_the_operator_removes_the_one_that_failed() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+        let cat = Catalog::load(format!("{root}/config/foods.yaml")).unwrap();
+        let text = "name: t\nitems: 2\nfoods:\n  - {food: banana, count: 1}\n  - {food: raw_carrot, count: 1}\n";
+        let plate = Plate::from_yaml_str(text, "t.yaml", &cat).unwrap();
+        let mut w = World::new(&cat, &plate, 0, SimConfig::default());
+        let (banana, carrot) = (0, 1);
+        assert_eq!(cat.foods[w.items[banana].food].name, "banana");
+        w.items[carrot].place = w.items[banana].place;
+        w.items[banana].geom.h *= 0.3;
+        w.items[banana].failed = 3;
+        let at = [w.items[banana].place.x, w.items[banana].place.y, 0.0];
+        assert_eq!(
+            w.annotator().item_at(at).unwrap().food,
+            "raw_carrot",
+            "the carrot is on top"
+        );
+        assert_eq!(w.operator().remove_item_at(at).as_deref(), Some("banana"));
+        assert_eq!(
+            w.operator().remove_item_at(at).as_deref(),
+            Some("raw_carrot")
+        );
+        assert_eq!(w.operator().remove_item_at(at), None);
     }
 }
