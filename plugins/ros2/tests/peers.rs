@@ -252,6 +252,12 @@ fn arm_reaches_targets_stops_and_holds_on_shutdown() {
     let arm = ArmDriver::start(robot_config(d, "")).unwrap();
     let start = arm.wait_for_pose(Duration::from_secs(20)).unwrap();
     assert!((start.position[2] - 0.3).abs() < 1e-9);
+    // A guarded move is refused until the guard has a wrench (a loaded machine may take a
+    // while to start the peer's stream).
+    assert!(
+        arm.wait_for_wrench(Duration::from_secs(20)),
+        "no wrench from the peer"
+    );
     // Beyond the workspace in x: clamped to 0.5, as the simulated robot does.
     let target = ForkPose {
         position: [0.9, 0.1, 0.3],
@@ -352,7 +358,10 @@ fn force_guard_trips_and_refuses_a_stale_sensor() {
             "20",
         ],
     );
-    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        arm.wait_for_wrench(Duration::from_secs(20)),
+        "no wrench from the peer"
+    );
     arm.move_to(down, 0.01, 1.0, Some(5.0)).unwrap();
     let m = wait_motion(&arm, Duration::from_secs(20));
     match m {
