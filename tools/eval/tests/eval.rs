@@ -219,9 +219,11 @@ fn timeline(text: &str) -> String {
         .join("\n")
 }
 
-/// Copies `trees/` to `dir/trees` with every `message:` of every `Log` replaced, and
-/// links `dir/models` to the models (the trees name them relative to themselves).
-fn trees_with_other_log_messages(dir: &Path) -> usize {
+/// Copies the shipped trees (`trees/`, `trees/common/`) to `dir/trees`, each file's text
+/// through `rewrite` (which returns the new text and how many places it changed), and
+/// links `dir/models` to the models (the trees name them relative to themselves). Returns
+/// the changes counted over all files.
+fn copy_trees(dir: &Path, mut rewrite: impl FnMut(String) -> (String, usize)) -> usize {
     let src = root().join("trees");
     let mut changed = 0;
     for sub in ["", "common"] {
@@ -231,26 +233,52 @@ fn trees_with_other_log_messages(dir: &Path) -> usize {
             if p.extension().is_none_or(|x| x != "yaml") {
                 continue;
             }
-            let text = std::fs::read_to_string(&p).unwrap();
-            let mut out = String::new();
-            for (i, piece) in text.split("message: \"").enumerate() {
-                if i == 0 {
-                    out.push_str(piece);
-                    continue;
-                }
-                let (_, rest) = piece.split_once('"').unwrap();
-                changed += 1;
-                out.push_str(&format!("message: \"renamed log line {changed}\"{rest}"));
-            }
+            let (text, n) = rewrite(std::fs::read_to_string(&p).unwrap());
+            changed += n;
             std::fs::write(
                 dir.join("trees").join(sub).join(p.file_name().unwrap()),
-                out,
+                text,
             )
             .unwrap();
         }
     }
     std::os::unix::fs::symlink(root().join("models"), dir.join("models")).unwrap();
     changed
+}
+
+/// Copies the trees with every `message:` of every `Log` replaced (see [`copy_trees`]).
+fn trees_with_other_log_messages(dir: &Path) -> usize {
+    let mut changed = 0;
+    copy_trees(dir, |text| {
+        let mut out = String::new();
+        let mut n = 0;
+        for (i, piece) in text.split("message: \"").enumerate() {
+            if i == 0 {
+                out.push_str(piece);
+                continue;
+            }
+            let (_, rest) = piece.split_once('"').unwrap();
+            changed += 1;
+            n += 1;
+            out.push_str(&format!("message: \"renamed log line {changed}\"{rest}"));
+        }
+        (out, n)
+    })
+}
+
+/// The same jobs, counts and tables, the tree paths aside (the two runs read their trees
+/// from different folders).
+fn assert_same_results_but_tree(got: &[JobResult], want: &[JobResult]) {
+    let same_tree = |v: Vec<JobResult>| -> Vec<JobResult> {
+        v.into_iter()
+            .map(|r| JobResult {
+                tree: String::new(),
+                ..r
+            })
+            .collect()
+    };
+    assert_eq!(same_tree(comparable(got)), same_tree(comparable(want)));
+    assert_eq!(Tables::of(got).render(), Tables::of(want).render());
 }
 
 #[test]
@@ -272,16 +300,7 @@ fn renaming_every_log_message_changes_no_table_report_or_timeline() {
     .unwrap();
     assert!(rep.errors.is_empty(), "{:?}", rep.errors);
     let rs2 = results::read(&out);
-    let same_tree = |v: Vec<JobResult>| -> Vec<JobResult> {
-        v.into_iter()
-            .map(|r| JobResult {
-                tree: String::new(),
-                ..r
-            })
-            .collect()
-    };
-    assert_eq!(same_tree(comparable(&rs2)), same_tree(comparable(rs)));
-    assert_eq!(Tables::of(&rs2).render(), Tables::of(rs).render());
+    assert_same_results_but_tree(&rs2, rs);
     let (d1, d2) = (
         tines_eval::report::collect(dir, rs),
         tines_eval::report::collect(&out, &rs2),
@@ -379,33 +398,19 @@ fn default_trace_has_no_node_lines_and_the_same_timeline() {
 fn renamed_anchors_read_with_anchor_flags_give_the_same_tables_locally_and_on_slurm() {
     let (dir, rs) = baseline();
     let renamed = scratch("renamed-anchors");
-    let src = root().join("trees");
     let renames = [
         ("name: attempt_begins", "name: begins_here"),
         ("name: attempt_acquired", "name: got_it"),
         ("name: attempt_failed", "name: missed_it"),
     ];
-    let mut changed = 0;
-    for sub in ["", "common"] {
-        std::fs::create_dir_all(renamed.join("trees").join(sub)).unwrap();
-        for e in std::fs::read_dir(src.join(sub)).unwrap() {
-            let p = e.unwrap().path();
-            if p.extension().is_none_or(|x| x != "yaml") {
-                continue;
-            }
-            let mut text = std::fs::read_to_string(&p).unwrap();
-            for (from, to) in renames {
-                changed += text.matches(from).count();
-                text = text.replace(from, to);
-            }
-            std::fs::write(
-                renamed.join("trees").join(sub).join(p.file_name().unwrap()),
-                text,
-            )
-            .unwrap();
+    let changed = copy_trees(&renamed, |mut text| {
+        let mut n = 0;
+        for (from, to) in renames {
+            n += text.matches(from).count();
+            text = text.replace(from, to);
         }
-    }
-    std::os::unix::fs::symlink(root().join("models"), renamed.join("models")).unwrap();
+        (text, n)
+    });
     assert!(changed >= 3, "only {changed} names renamed");
     let mut anchors = tines_eval::trace::Anchors::default();
     for kv in ["attempt=begins_here", "acquired=got_it", "failed=missed_it"] {
@@ -445,16 +450,7 @@ fn renamed_anchors_read_with_anchor_flags_give_the_same_tables_locally_and_on_sl
     let rep = eval::run(&o).unwrap();
     assert!(rep.errors.is_empty(), "{:?}", rep.errors);
     let rs2 = results::read(&out);
-    let same_tree = |v: Vec<JobResult>| -> Vec<JobResult> {
-        v.into_iter()
-            .map(|r| JobResult {
-                tree: String::new(),
-                ..r
-            })
-            .collect()
-    };
-    assert_eq!(same_tree(comparable(&rs2)), same_tree(comparable(rs)));
-    assert_eq!(Tables::of(&rs2).render(), Tables::of(rs).render());
+    assert_same_results_but_tree(&rs2, rs);
     for r in rs {
         let rec = tines_record::read(&out.join(&r.dir).join(eval::RUN_RECORD)).unwrap();
         let with_defaults = tines_eval::trace::from_record(&rec, &Default::default());
