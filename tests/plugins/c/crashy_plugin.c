@@ -132,18 +132,29 @@ typedef struct robot_x {
     void *handle;
 } robot_x;
 
-static void *robot_x_create(const tines_host_api *host, tines_init *init) {
-    HOST = host;
+/* Looks up the service named by the node's first port, a literal (`port` names it in the
+ * error), of interface `iface` (`what` names it); false with the init error set. */
+static bool named_service(const tines_host_api *host, tines_init *init, const char *port, const char *what,
+                          const tines_interface *iface, tines_service_ref *ref) {
+    char msg[128];
     tines_value name;
     if (!host->init_literal(init, 0, &name) || name.type != TINES_TYPE_STRING) {
-        host->init_error(init, tines_str_from("`robot` must be a literal name"));
-        return NULL;
+        snprintf(msg, sizeof msg, "`%s` must be a literal name", port);
+        host->init_error(init, tines_str_from(msg));
+        return false;
     }
+    if (!host->get_service(name.as.s, iface, ref, NULL)) {
+        snprintf(msg, sizeof msg, "no %s service by that name", what);
+        host->init_error(init, tines_str_from(msg));
+        return false;
+    }
+    return true;
+}
+
+static void *robot_x_create(const tines_host_api *host, tines_init *init) {
+    HOST = host;
     tines_service_ref ref;
-    if (!host->get_service(name.as.s, &ROBOT, &ref, NULL)) {
-        host->init_error(init, tines_str_from("no Robot service by that name"));
-        return NULL;
-    }
+    if (!named_service(host, init, "robot", "Robot", &ROBOT, &ref)) return NULL;
     const tines_robot_vtable *vt = ref.vtable;
     if (vt->struct_size != sizeof(tines_robot_vtable)) {
         host->init_error(init, tines_str_from("Robot table of another size"));
@@ -403,17 +414,9 @@ typedef struct count {
 
 static void *count_create(const tines_host_api *host, tines_init *init) {
     HOST = host;
-    tines_value name;
-    if (!host->init_literal(init, 0, &name) || name.type != TINES_TYPE_STRING) {
-        host->init_error(init, tines_str_from("`counter` must be a literal name"));
-        return NULL;
-    }
-    tines_service_ref ref;
     static const tines_interface counter = { LIT("crashy/Counter"), 1, sizeof(counter_vtable) };
-    if (!host->get_service(name.as.s, &counter, &ref, NULL)) {
-        host->init_error(init, tines_str_from("no crashy/Counter service by that name"));
-        return NULL;
-    }
+    tines_service_ref ref;
+    if (!named_service(host, init, "counter", "crashy/Counter", &counter, &ref)) return NULL;
     count *self = malloc(sizeof *self);
     if (!self) return NULL;
     self->vt = ref.vtable;
