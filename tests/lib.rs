@@ -6,7 +6,6 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -114,15 +113,9 @@ pub fn registry(script: &Arc<Script>) -> Registry {
     r
 }
 
-static COUNTER: AtomicUsize = AtomicUsize::new(0);
-
 /// A fresh directory under the target dir for one test's files.
 pub fn scratch_dir(tag: &str) -> PathBuf {
-    let n = COUNTER.fetch_add(1, Ordering::SeqCst);
-    let d = std::env::temp_dir().join(format!("tines-test-{}-{tag}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tines_scratch::unique(tag)
 }
 
 /// Writes `files` (name, text) to a scratch directory; returns the path of the first.

@@ -32,8 +32,7 @@ fn c_view() -> HashMap<String, i64> {
         ));
     }
     c.push_str("    return 0;\n}\n");
-    let dir = std::env::temp_dir().join(format!("tines-abi-layout-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tines_scratch::fresh("layout");
     let src = dir.join("layout.c");
     let exe = dir.join("layout");
     std::fs::write(&src, c).unwrap();

@@ -7,10 +7,7 @@ use std::process::Command;
 use tines_skills::dataset::{DatasetWriter, Record, Sample};
 
 fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-dsview-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tines_scratch::fresh(tag)
 }
 
 fn record(split: &str, label: &str) -> Record {

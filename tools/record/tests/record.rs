@@ -7,9 +7,7 @@ use tines_engine::{Registry, TreeSource};
 use tines_record::{Record, RecordOptions, Recorder, RunRecord};
 
 fn scratch(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-record-unit-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    tines_scratch::folder("record").join(name)
 }
 
 const TREE: &str = r#"main: t

@@ -12,9 +12,7 @@ fn root() -> PathBuf {
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let p = d.join(name);
+    let p = tines_scratch::folder("cli").join(name);
     std::fs::write(&p, text).unwrap();
     p
 }
@@ -218,11 +216,8 @@ fn typed_plugin_events_keep_their_field_types_in_the_run_record() {
 #[test]
 fn plugin_events_land_in_the_json_trace_under_their_node_span() {
     let f = write("traced.yaml", "plugins: [test_plugin]\ntrees:\n  t:\n    Sequence:\n      - Traced: {label: world}\n      - Ping: {}\n");
-    let trace = std::env::temp_dir().join(format!("tines-cli-{}/trace.jsonl", std::process::id()));
-    let chrome = std::env::temp_dir().join(format!(
-        "tines-cli-{}/trace.chrome.json",
-        std::process::id()
-    ));
+    let trace = tines_scratch::folder("cli").join("trace.jsonl");
+    let chrome = tines_scratch::folder("cli").join("trace.chrome.json");
     let (code, stdout, stderr) = out(tines()
         .arg("run")
         .arg(&f)
@@ -425,7 +420,7 @@ fn tines_without_tines_eval_says_what_runs_eval_and_how_to_build_it() {
 #[test]
 fn an_external_command_replaces_the_tines_process() {
     common::tines_eval_beside();
-    let fifo = std::env::temp_dir().join(format!("tines-cli-fifo-{}", std::process::id()));
+    let fifo = tines_scratch::path("cli-fifo");
     let _ = std::fs::remove_file(&fifo);
     let (code, _, err) = out(Command::new("mkfifo").arg(&fifo));
     assert_eq!(code, 0, "{err}");

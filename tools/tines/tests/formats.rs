@@ -6,9 +6,7 @@ mod common;
 use common::{out, tines};
 
 fn scratch(name: &str, text: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-formats-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    let p = d.join(name);
+    let p = tines_scratch::folder("formats").join(name);
     std::fs::write(&p, text).unwrap();
     p
 }

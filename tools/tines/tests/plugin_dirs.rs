@@ -7,9 +7,7 @@ use std::process::Command;
 
 /// A fresh folder holding a copy of the test plugin and a tree that names it.
 fn folder(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-plugdirs-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+    let d = tines_scratch::fresh(tag);
     let exe = PathBuf::from(env!("CARGO_BIN_EXE_tines"));
     let name = "libtines_test_plugin.so";
     let built = [

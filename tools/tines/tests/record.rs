@@ -17,12 +17,7 @@ fn tines() -> Command {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("tines-record-test-{}", std::process::id()))
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tines_scratch::fresh(name)
 }
 
 /// A tree with a SubTree, names, a counter on the blackboard and a sleep per cycle;

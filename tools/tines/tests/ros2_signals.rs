@@ -18,8 +18,7 @@ fn sigint_and_sigterm_leave_the_ros2_arm_stopped() {
     let Some(py) = python() else { return };
     let d = domain(9);
     let root = ros2_peers::repo_root();
-    let dir = std::env::temp_dir().join(format!("tines-ros2-signals-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tines_scratch::fresh("ros2-signals");
     // A slow move across the workspace: 0.3 m at 2 cm/s, guarded (the default 20 N).
     let tree = dir.join("slow.yaml");
     std::fs::write(

@@ -19,10 +19,7 @@ fn root() -> PathBuf {
 static ONE_CLUSTER: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-slurm-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tines_scratch::fresh(tag)
 }
 
 fn plugin_dir() -> PathBuf {

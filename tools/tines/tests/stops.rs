@@ -16,9 +16,7 @@ fn tines() -> Command {
 }
 
 fn dir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tines-stops-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tines_scratch::folder("stops")
 }
 
 fn write(name: &str, text: &str) -> PathBuf {
