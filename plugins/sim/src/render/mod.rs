@@ -39,6 +39,8 @@
 
 pub mod mesh;
 pub mod raster;
+#[cfg(test)]
+mod reference;
 pub mod shade;
 pub(crate) mod texture;
 
@@ -179,8 +181,17 @@ impl Ctx<'_> {
     /// Shades the pixels of `r` into `rgb` / `depth`. With `analytic`, every pixel is
     /// resolved (plate disc, table, background, or the G-buffer's surface); without, only
     /// pixels `t` covers are written.
+    ///
+    /// A row is shaded in runs of [`RUN`] pixels: the rays, view vectors, plane hits,
+    /// normalisation and lighting are loops over the run's lanes (the compiler makes them
+    /// SIMD), and only what each pixel shows and its lookups (texture, shadow, table grain)
+    /// are decided pixel by pixel. Each lane does the f32 operations of the per-pixel
+    /// shader in the same order, so the frames are the same bit for bit.
     fn shade_rect(&self, t: &Target, r: Rect, rgb: &mut [u8], depth: &mut [f32], analytic: bool) {
-        let up = [0.0f32, 0.0, 1.0];
+        #[cfg(test)]
+        if reference::USE.with(|u| u.get()) {
+            return self.shade_rect_reference(t, r, rgb, depth, analytic);
+        }
         for py in r.y0..r.y1 {
             let yf = py as f32;
             let rowd = [
@@ -188,92 +199,187 @@ impl Ctx<'_> {
                 self.r0[1] + yf * self.ry[1],
                 self.r0[2] + yf * self.ry[2],
             ];
-            for px in r.x0..r.x1 {
-                let i = py * self.w + px;
-                let m = t.mat[i];
-                if !analytic && m == MAT_NONE as u16 {
-                    continue;
+            let mut x0 = r.x0;
+            while x0 < r.x1 {
+                let n = RUN.min(r.x1 - x0);
+                let i0 = py * self.w + x0;
+                // Without `analytic` only covered pixels are shaded: skip empty runs whole.
+                if analytic || t.mat[i0..i0 + n].iter().any(|&m| m != MAT_NONE as u16) {
+                    self.shade_run(t, rowd, x0, i0, n, rgb, depth, analytic);
                 }
-                let xf = px as f32;
-                let d = [
-                    rowd[0] + xf * self.rx[0],
-                    rowd[1] + xf * self.rx[1],
-                    rowd[2] + xf * self.rx[2],
-                ];
-                let dr = t.depth[i];
-                let il = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                let view = [-d[0] * il, -d[1] * il, -d[2] * il];
-                let (px_rgb, z) = 'px: {
-                    if analytic && d[2] < 0.0 {
-                        let inv = 1.0 / d[2];
-                        let sp = (self.zp - self.cam[2]) * inv;
-                        let (hx, hy) = (self.cam[0] + sp * d[0], self.cam[1] + sp * d[1]);
-                        let (ex, ey) = (hx - self.plate_c[0], hy - self.plate_c[1]);
-                        if ex * ex + ey * ey < self.plate_r2 && sp < dr - 1e-5 {
-                            break 'px (
-                                self.lf
-                                    .shade(PLATE_ALBEDO, up, view, 0.35, self.shadow_at(hx, hy)),
-                                sp,
-                            );
-                        }
-                        if m == MAT_NONE as u16 {
-                            let st = (self.zt - self.cam[2]) * inv;
-                            if st <= 0.0 {
-                                break 'px (BACKGROUND, 0.0);
-                            }
-                            let (wx, wy) = (self.cam[0] + st * d[0], self.cam[1] + st * d[1]);
-                            let g = self.table.at(wx, wy);
-                            let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
-                            break 'px (
-                                self.lf.shade(a, up, view, 0.05, self.shadow_at(wx, wy)),
-                                st,
-                            );
-                        }
-                    }
-                    if m == MAT_NONE as u16 {
-                        break 'px (BACKGROUND, 0.0);
-                    }
-                    let nn = t.nrm[i];
-                    let inn = 1.0
-                        / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2])
-                            .max(1e-18)
-                            .sqrt();
-                    let n = [nn[0] * inn, nn[1] * inn, nn[2] * inn];
-                    let c = match m {
-                        MAT_PLATE_U16 => {
-                            let (wx, wy) = (self.cam[0] + dr * d[0], self.cam[1] + dr * d[1]);
-                            self.lf
-                                .shade(PLATE_ALBEDO, n, view, 0.35, self.shadow_at(wx, wy))
-                        }
-                        MAT_METAL_U16 => self.lf.shade(METAL_ALBEDO, n, view, 1.2, 1.0),
-                        MAT_MOUNT => self.lf.shade(MOUNT_ALBEDO, n, view, 0.3, 1.0),
-                        _ => match self
-                            .items
-                            .get((m - MAT_ITEM0 as u16) as usize)
-                            .copied()
-                            .flatten()
-                        {
-                            Some((tex, sheen, glaze)) => {
-                                let uv = t.uv[i];
-                                self.lf.shade_glazed(
-                                    tex.sample(uv[0], uv[1]),
-                                    n,
-                                    view,
-                                    sheen,
-                                    glaze,
-                                    1.0,
-                                )
-                            }
-                            None => BACKGROUND,
-                        },
-                    };
-                    (c, dr)
-                };
-                rgb[i * 3..i * 3 + 3].copy_from_slice(&px_rgb);
-                depth[i] = z;
+                x0 += n;
             }
         }
     }
+
+    /// Shades pixels `x0 .. x0 + n` (`n <= RUN`) of the row whose ray offset is `rowd`;
+    /// `i0` is the first pixel's index. Lanes past `n` are computed and not written.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn shade_run(
+        &self,
+        t: &Target,
+        rowd: [f32; 3],
+        x0: usize,
+        i0: usize,
+        n: usize,
+        rgb: &mut [u8],
+        depth: &mut [f32],
+        analytic: bool,
+    ) {
+        // Rays and view vectors; the plate- and table-plane hits of downward rays (used
+        // only where the ray points down). Exact: pixel numbers are far below 2^24.
+        let xf0 = x0 as f32;
+        let mut d = [[0f32; RUN]; 3];
+        let mut view = [[0f32; RUN]; 3];
+        let (mut sp, mut st) = ([0f32; RUN], [0f32; RUN]);
+        let (mut plate_hit, mut table_hit) = ([[0f32; RUN]; 2], [[0f32; RUN]; 2]);
+        let mut in_disc = [false; RUN];
+        for l in 0..RUN {
+            let xf = xf0 + LANE[l];
+            let dl = [
+                rowd[0] + xf * self.rx[0],
+                rowd[1] + xf * self.rx[1],
+                rowd[2] + xf * self.rx[2],
+            ];
+            let il = 1.0 / (dl[0] * dl[0] + dl[1] * dl[1] + dl[2] * dl[2]).sqrt();
+            for k in 0..3 {
+                d[k][l] = dl[k];
+                view[k][l] = -dl[k] * il;
+            }
+            let inv = 1.0 / dl[2];
+            let s = (self.zp - self.cam[2]) * inv;
+            let (hx, hy) = (self.cam[0] + s * dl[0], self.cam[1] + s * dl[1]);
+            let (ex, ey) = (hx - self.plate_c[0], hy - self.plate_c[1]);
+            in_disc[l] = ex * ex + ey * ey < self.plate_r2;
+            sp[l] = s;
+            plate_hit[0][l] = hx;
+            plate_hit[1][l] = hy;
+            let s = (self.zt - self.cam[2]) * inv;
+            st[l] = s;
+            table_hit[0][l] = self.cam[0] + s * dl[0];
+            table_hit[1][l] = self.cam[1] + s * dl[1];
+        }
+        // What each pixel shows: its albedo, normal (not yet unit), sheen, glaze, shadow
+        // and depth. Flat surfaces get the normal (0, 0, 1), which normalises to itself.
+        let mut shown = [Shown::Skip; RUN];
+        let mut albedo = [[0f32; RUN]; 3];
+        let mut nrm = [[0f32; RUN], [0f32; RUN], [1f32; RUN]];
+        let (mut sheen, mut glaze) = ([0f32; RUN], [0f32; RUN]);
+        let (mut shade, mut z) = ([1f32; RUN], [0f32; RUN]);
+        for l in 0..n {
+            let i = i0 + l;
+            let m = t.mat[i];
+            if !analytic && m == MAT_NONE as u16 {
+                continue;
+            }
+            let dr = t.depth[i];
+            shown[l] = Shown::Lit;
+            let mut flat = |l: usize, a: [f32; 3], s: f32, sh: f32, zz: f32| {
+                for k in 0..3 {
+                    albedo[k][l] = a[k];
+                }
+                sheen[l] = s;
+                shade[l] = sh;
+                z[l] = zz;
+            };
+            if analytic && d[2][l] < 0.0 {
+                if in_disc[l] && sp[l] < dr - 1e-5 {
+                    let sh = self.shadow_at(plate_hit[0][l], plate_hit[1][l]);
+                    flat(l, PLATE_ALBEDO, 0.35, sh, sp[l]);
+                    continue;
+                }
+                if m == MAT_NONE as u16 {
+                    if st[l] <= 0.0 {
+                        shown[l] = Shown::Background;
+                        continue;
+                    }
+                    let (wx, wy) = (table_hit[0][l], table_hit[1][l]);
+                    let g = self.table.at(wx, wy);
+                    let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
+                    flat(l, a, 0.05, self.shadow_at(wx, wy), st[l]);
+                    continue;
+                }
+            }
+            if m == MAT_NONE as u16 {
+                shown[l] = Shown::Background;
+                continue;
+            }
+            let nn = t.nrm[i];
+            for k in 0..3 {
+                nrm[k][l] = nn[k];
+            }
+            let (a, s, g, sh) = match m {
+                MAT_PLATE_U16 => {
+                    let (wx, wy) = (self.cam[0] + dr * d[0][l], self.cam[1] + dr * d[1][l]);
+                    (PLATE_ALBEDO, 0.35, 0.0, self.shadow_at(wx, wy))
+                }
+                MAT_METAL_U16 => (METAL_ALBEDO, 1.2, 0.0, 1.0),
+                MAT_MOUNT => (MOUNT_ALBEDO, 0.3, 0.0, 1.0),
+                _ => match self
+                    .items
+                    .get((m - MAT_ITEM0 as u16) as usize)
+                    .copied()
+                    .flatten()
+                {
+                    Some((tex, sheen, glaze)) => {
+                        let uv = t.uv[i];
+                        (tex.sample(uv[0], uv[1]), sheen, glaze, 1.0)
+                    }
+                    None => {
+                        shown[l] = Shown::Background;
+                        z[l] = dr;
+                        continue;
+                    }
+                },
+            };
+            for k in 0..3 {
+                albedo[k][l] = a[k];
+            }
+            (sheen[l], glaze[l], shade[l], z[l]) = (s, g, sh, dr);
+        }
+        // Unit normals and lighting, lane by lane.
+        let mut out = [[0u8; 3]; RUN];
+        for l in 0..RUN {
+            let nn = [nrm[0][l], nrm[1][l], nrm[2][l]];
+            let inn = 1.0
+                / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2])
+                    .max(1e-18)
+                    .sqrt();
+            out[l] = self.lf.shade_glazed(
+                [albedo[0][l], albedo[1][l], albedo[2][l]],
+                [nn[0] * inn, nn[1] * inn, nn[2] * inn],
+                [view[0][l], view[1][l], view[2][l]],
+                sheen[l],
+                glaze[l],
+                shade[l],
+            );
+        }
+        for l in 0..n {
+            let i = i0 + l;
+            let c = match shown[l] {
+                Shown::Skip => continue,
+                Shown::Background => BACKGROUND,
+                Shown::Lit => out[l],
+            };
+            rgb[i * 3..i * 3 + 3].copy_from_slice(&c);
+            depth[i] = z[l];
+        }
+    }
+}
+
+/// Pixels of a row shaded together by [`Ctx::shade_rect`].
+const RUN: usize = 8;
+/// Lane offsets within a run, as f32.
+const LANE: [f32; RUN] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+/// What a pixel of a run shows.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shown {
+    /// Not written (a pass without `analytic` over a pixel nothing covers).
+    Skip,
+    Background,
+    Lit,
 }
 
 const MAT_PLATE_U16: u16 = MAT_PLATE as u16;

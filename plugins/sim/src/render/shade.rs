@@ -225,22 +225,14 @@ impl LightF {
         }
     }
 
-    /// [`light`] in f32 for a unit normal `n` and unit view vector `view`.
-    #[inline(always)]
-    pub fn shade(
-        &self,
-        albedo: [f32; 3],
-        n: [f32; 3],
-        view: [f32; 3],
-        sheen: f32,
-        shade: f32,
-    ) -> [u8; 3] {
-        self.shade_glazed(albedo, n, view, sheen, 0.0, shade)
-    }
-
-    /// As [`LightF::shade`], plus a glaze (sauce or oil film): a sharp highlight lobe
-    /// (exponent 256) of strength `glaze`. A film is smooth, so its sheen shows as small
-    /// bright spots on curved surfaces rather than a broad wash that bleaches the tint.
+    /// [`light`] in f32 for a unit normal `n` and unit view vector `view`, plus a glaze
+    /// (sauce or oil film): a sharp highlight lobe (exponent 256) of strength `glaze`. A
+    /// film is smooth, so its sheen shows as small bright spots on curved surfaces rather
+    /// than a broad wash that bleaches the tint.
+    ///
+    /// Without branches (both lobes computed, then chosen), so that a loop of it over a
+    /// run of pixels vectorises; the operations and their order are those of the per-pixel
+    /// form it replaced, so the colours are the same bit for bit.
     #[inline(always)]
     pub fn shade_glazed(
         &self,
@@ -254,27 +246,28 @@ impl LightF {
         let l = self.dir;
         let ndl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
         let diffuse = self.ambient + self.intensity * ndl * shade;
-        let mut spec = 0.0;
-        if sheen > 0.0 || glaze > 0.0 {
-            let h = [l[0] + view[0], l[1] + view[1], l[2] + view[2]];
-            let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
-            let ndh = (n[0] * h[0] + n[1] * h[1] + n[2] * h[2]).max(0.0) / hh.max(1e-18).sqrt();
-            let p = ndh * ndh;
-            let p = p * p;
-            let p = p * p;
-            let p = p * p;
-            let p32 = p * p;
-            let mut lobes = sheen * p32;
-            // Only a plate modifier glazes; without one `glaze * p256` is +0 and adding
-            // it changes no bit, so the three extra squarings are skipped.
-            if glaze > 0.0 {
-                let p256 = p32 * p32;
-                let p256 = p256 * p256;
-                let p256 = p256 * p256;
-                lobes += glaze * p256;
-            }
-            spec = lobes * 200.0 * shade;
-        }
+        let h = [l[0] + view[0], l[1] + view[1], l[2] + view[2]];
+        let hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+        let ndh = (n[0] * h[0] + n[1] * h[1] + n[2] * h[2]).max(0.0) / hh.max(1e-18).sqrt();
+        let p = ndh * ndh;
+        let p = p * p;
+        let p = p * p;
+        let p = p * p;
+        let p32 = p * p;
+        let p256 = p32 * p32;
+        let p256 = p256 * p256;
+        let p256 = p256 * p256;
+        // Only a plate modifier glazes; without one the lobe is left out, not added as +0.
+        let lobes = if glaze > 0.0 {
+            sheen * p32 + glaze * p256
+        } else {
+            sheen * p32
+        };
+        let spec = if sheen > 0.0 || glaze > 0.0 {
+            lobes * 200.0 * shade
+        } else {
+            0.0
+        };
         // `as u8` saturates, so this is round-half-up clamped to 0..=255.
         [
             (albedo[0] * diffuse * self.tint[0] + spec + 0.5) as u8,
