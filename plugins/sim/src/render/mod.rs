@@ -42,6 +42,7 @@ pub mod raster;
 #[cfg(test)]
 mod reference;
 pub mod shade;
+mod static_layer;
 pub(crate) mod texture;
 
 pub use shade::Lighting;
@@ -49,10 +50,11 @@ pub use shade::Lighting;
 use crate::image::{DepthImage, RgbImage};
 use crate::world::{ItemState, World};
 use mesh::Mesh;
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use raster::{Pinhole, Rect, Target, MAT_ITEM0, MAT_METAL, MAT_NONE, MAT_PLATE};
 use serde::{Deserialize, Serialize};
 use shade::{Blob, LightF};
+use static_layer::{blob_reach, ground_rect, Drawn, StaticLayer};
 use std::collections::BTreeMap;
 use std::time::Duration;
 use texture::{ItemTexture, ShadowMap, TableNoise};
@@ -87,7 +89,7 @@ pub struct CameraFrame {
 }
 
 /// The table top lies this far below the plate's eating surface, m.
-const TABLE_BELOW: f64 = 0.012;
+pub(crate) const TABLE_BELOW: f64 = 0.012;
 /// Material code of the fork's handle (dark mount plastic); internal to the renderer.
 const MAT_MOUNT: u16 = 4;
 const PLATE_ALBEDO: [f32; 3] = [236.0, 235.0, 229.0];
@@ -100,14 +102,6 @@ struct ItemVis {
     key: [u64; 5],
     mesh: Mesh,
     tex: ItemTexture,
-}
-
-/// The overhead camera's shaded static layer and its G-buffer.
-struct StaticLayer {
-    key: Vec<u64>,
-    target: Target,
-    rgb: Vec<u8>,
-    depth: Vec<f32>,
 }
 
 #[derive(Default)]
@@ -445,24 +439,28 @@ impl World {
 
     /// What the static layer depends on: the items resting on the plate.
     fn static_key(&self) -> Vec<u64> {
-        let mut k = Vec::with_capacity(self.items.len() * 8);
-        for it in &self.items {
-            if it.state == ItemState::OnPlate {
-                k.extend([
+        self.resting_keys().flat_map(|(_, k)| k).collect()
+    }
+
+    /// Per item resting on the plate: its index and its part of the static key.
+    fn resting_keys(&self) -> impl Iterator<Item = (usize, [u64; 8])> + '_ {
+        self.items
+            .iter()
+            .enumerate()
+            .filter(|(_, it)| it.state == ItemState::OnPlate)
+            .map(|(i, it)| {
+                let key = [
                     it.id as u64,
                     it.place.x.to_bits(),
                     it.place.y.to_bits(),
                     it.place.yaw.to_bits(),
-                ]);
-                k.extend([
                     it.geom.a.to_bits(),
                     it.geom.b.to_bits(),
                     it.geom.h.to_bits(),
                     it.damaged as u64,
-                ]);
-            }
-        }
-        k
+                ];
+                (i, key)
+            })
     }
 
     /// `static_key` plus the fork, the camera mount and what is carried.
@@ -486,22 +484,24 @@ impl World {
         k
     }
 
-    fn item_blobs(&self) -> Vec<Blob> {
+    /// The resting items' shadow blobs, each with its item's index.
+    fn item_blobs(&self) -> Vec<(usize, Blob)> {
         let lt = &self.lighting;
         let (ox, oy) = (-lt.dir[0] / lt.dir[2], -lt.dir[1] / lt.dir[2]);
         let mut blobs = Vec::new();
-        for it in &self.items {
+        for (i, it) in self.items.iter().enumerate() {
             if it.state != ItemState::OnPlate {
                 continue;
             }
             let r = it.geom.a.min(it.geom.b) * 0.6 + it.geom.bound_radius() * 0.4;
             let hh = it.geom.h * 0.6;
-            blobs.push(Blob {
+            let blob = Blob {
                 x: it.place.x + ox * hh,
                 y: it.place.y + oy * hh,
                 inv_r2: 1.0 / (r * r),
                 strength: 0.45,
-            });
+            };
+            blobs.push((i, blob));
         }
         blobs
     }
@@ -603,7 +603,8 @@ impl World {
             }
         }
         if cache.shadow.as_ref().is_none_or(|s| s.0 != stat_key) {
-            cache.shadow = Some((stat_key.to_vec(), ShadowMap::bake(&self.item_blobs())));
+            let blobs: Vec<Blob> = self.item_blobs().into_iter().map(|b| b.1).collect();
+            cache.shadow = Some((stat_key.to_vec(), ShadowMap::bake(&blobs)));
         }
         let MeshCache {
             items: vis,
@@ -671,16 +672,16 @@ impl World {
             .fork_blob()
             .map(|b| [b.x as f32, b.y as f32, b.inv_r2 as f32, b.strength as f32]);
         let ident = Isometry3::identity();
-        let draw_static = |t: &mut Target| {
-            t.clear(t.full(), None);
-            let full = t.full();
-            raster::draw_fast(t, full, plate_rim, &ident, &view, k, MAT_PLATE as u16);
+        // Draws the static layer inside `r` (the same pixels as drawing it whole).
+        let draw_static = |t: &mut Target, r: Rect| {
+            t.clear(r, None);
+            raster::draw_fast(t, r, plate_rim, &ident, &view, k, MAT_PLATE as u16);
             for (i, it) in self.items.iter().enumerate() {
                 if it.state == ItemState::OnPlate {
                     let m = &vis[&it.id].mesh;
                     raster::draw_fast(
                         t,
-                        full,
+                        r,
                         m,
                         &self.item_iso(it),
                         &view,
@@ -692,25 +693,71 @@ impl World {
         };
         let (mut rgb, mut depth);
         if cam_id == 0 {
-            // Fixed camera: keep the shaded static layer (without the fork's shadow).
-            if overhead
+            // Fixed camera: keep the shaded static layer (without the fork's shadow); when
+            // the plate changes, draw and shade again only where it changed.
+            let stale = overhead
                 .as_ref()
-                .is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h)
-            {
-                // The old layer's buffers are reused (as the moving camera's are):
-                // `draw_static` clears what the shader reads.
-                let mut t = match overhead.take() {
-                    Some(l) if l.target.w == w && l.target.h == h => l.target,
-                    _ => Target::new(w, h),
+                .is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h);
+            if stale {
+                let full = Rect {
+                    x0: 0,
+                    y0: 0,
+                    x1: w,
+                    y1: h,
                 };
-                draw_static(&mut t);
-                let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
-                ctx.shade_rect(&t, t.full(), &mut srgb, &mut sdepth, true);
+                let items: Vec<Drawn> = self
+                    .resting_keys()
+                    .map(|(index, key)| {
+                        let it = &self.items[index];
+                        let m = &vis[&it.id].mesh;
+                        let rect = raster::screen_bounds(w, h, m, &self.item_iso(it), &view, k)
+                            .unwrap_or(full);
+                        Drawn { index, key, rect }
+                    })
+                    .collect();
+                let blobs = self.item_blobs();
+                let grid = shadow.grid();
+                let blob_rect = |b: &Blob| ground_rect(&view, k, w, h, b.x, b.y, blob_reach(b), zp);
+                let old = overhead
+                    .take()
+                    .filter(|l| l.target.w == w && l.target.h == h);
+                let dirty = old
+                    .as_ref()
+                    .and_then(|l| l.dirty_rects(&items, &blobs, grid, blob_rect));
+                #[cfg(test)]
+                let dirty = dirty.filter(|_| !reference::USE.with(|u| u.get()));
+                let layer = match (old, dirty) {
+                    (Some(mut l), Some(rects)) => {
+                        for r in rects {
+                            draw_static(&mut l.target, r);
+                            ctx.shade_rect(&l.target, r, &mut l.rgb, &mut l.depth, true);
+                        }
+                        l
+                    }
+                    (old, _) => {
+                        // The old layer's buffers are reused (as the moving camera's are):
+                        // `draw_static` clears what the shader reads.
+                        let mut t = old.map(|l| l.target).unwrap_or_else(|| Target::new(w, h));
+                        draw_static(&mut t, full);
+                        let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
+                        ctx.shade_rect(&t, full, &mut srgb, &mut sdepth, true);
+                        StaticLayer {
+                            key: Vec::new(),
+                            target: t,
+                            rgb: srgb,
+                            depth: sdepth,
+                            items: Vec::new(),
+                            blobs: Vec::new(),
+                            grid,
+                        }
+                    }
+                };
                 *overhead = Some(StaticLayer {
                     key: stat_key.to_vec(),
-                    target: t,
-                    rgb: srgb,
-                    depth: sdepth,
+                    items,
+                    blobs,
+                    grid,
+                    ..layer
                 });
             }
             let layer = overhead.as_ref().expect("static layer");
@@ -721,45 +768,13 @@ impl World {
             if let Some(b) = fork_blob {
                 // Re-shade the static pixels the fork's shadow can reach (it is 1 outside).
                 let rr = 2.0 / (b[2] as f64).sqrt();
-                let (bx, by) = (b[0] as f64, b[1] as f64);
-                let mut lo = [f64::INFINITY; 2];
-                let mut hi = [f64::NEG_INFINITY; 2];
-                let mut behind = false;
-                for (dx, dy, z) in [
-                    (-1.0, -1.0, 0.0),
-                    (1.0, -1.0, 0.0),
-                    (-1.0, 1.0, 0.0),
-                    (1.0, 1.0, 0.0),
-                    (-1.0, -1.0, 1.0),
-                    (1.0, -1.0, 1.0),
-                    (-1.0, 1.0, 1.0),
-                    (1.0, 1.0, 1.0),
-                ] {
-                    let pz = if z > 0.0 {
-                        zp + 0.012
-                    } else {
-                        zp - TABLE_BELOW - 0.001
-                    };
-                    let c = view * Point3::new(bx + dx * rr, by + dy * rr, pz);
-                    if c.z <= 1e-3 {
-                        behind = true;
-                        break;
-                    }
-                    let (sx, sy) = (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy);
-                    lo = [lo[0].min(sx), lo[1].min(sy)];
-                    hi = [hi[0].max(sx), hi[1].max(sy)];
-                }
-                let rect = if behind {
-                    stat.full()
-                } else {
-                    raster::clip_rect(w, h, lo, hi)
-                };
+                let rect = ground_rect(&view, k, w, h, b[0] as f64, b[1] as f64, rr, zp);
                 ctx.shade_rect(stat, rect, &mut rgb, &mut depth, true);
             }
         } else {
             // Moving camera: the whole static layer, with the fork's shadow, every frame.
             let t = target(&mut targets[1], w, h);
-            draw_static(t);
+            draw_static(t, t.full());
             rgb = vec![0u8; w * h * 3];
             depth = vec![0f32; w * h];
             ctx.fork_blob = fork_blob;

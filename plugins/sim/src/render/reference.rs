@@ -6,7 +6,8 @@ use super::*;
 use std::cell::Cell;
 
 thread_local! {
-    /// Set by a test: frames of this thread are shaded by the reference shader.
+    /// Set by a test: frames of this thread are made as before, by the reference shader
+    /// and with the overhead camera's static layer drawn and shaded whole on any change.
     pub(super) static USE: Cell<bool> = const { Cell::new(false) };
 }
 
@@ -221,10 +222,11 @@ mod tests {
         c
     }
 
-    /// Every frame of a pierce-and-lift over an item, on plates with and without a sauce
-    /// (the glaze lobe), comes out of the run shader exactly as the per-pixel one shades it:
-    /// the static layer, the fork's shadow over it, the wrist camera's full frames and the
-    /// dynamic layer, before and after the item leaves the plate.
+    /// Every frame of a pierce-and-lift over an item and of items taken away by hand, on
+    /// plates with and without a sauce (the glaze lobe), comes out of the run shader and
+    /// the partly re-shaded static layer exactly as the per-pixel shader made them with
+    /// whole re-renders: the static layer, the fork's shadow over it, the wrist camera's
+    /// full frames and the dynamic layer, before and after items leave the plate.
     #[test]
     fn run_shader_equals_the_per_pixel_shader() {
         let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -244,31 +246,51 @@ mod tests {
                 &frames(&b, true),
                 &format!("{name}: home"),
             );
-            let it = a.annotator().items()[0].clone();
-            let top = a.config().plate_surface_z + it.height_m;
-            let pose = |z: f64, roll: f64| ForkPose {
-                position: [it.position[0], it.position[1], z],
-                roll,
-                pitch: 0.1,
-            };
-            for (k, (z, roll, speed, steps)) in [
-                (top + 0.03, 0.3, 0.3, 4),
-                (top - 0.01, 0.3, 0.05, 4),
-                (top + 0.05, 0.0, 0.2, 4),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                for w in [&mut a, &mut b] {
-                    w.move_to(pose(z, roll), speed, 2.0, None);
-                }
-                for s in 0..steps {
+            let items = a.annotator().items();
+            for (n, it) in items.iter().take(3).enumerate() {
+                let top = a.config().plate_surface_z + it.height_m;
+                let pose = |z: f64, roll: f64| ForkPose {
+                    position: [it.position[0], it.position[1], z],
+                    roll,
+                    pitch: 0.1,
+                };
+                for (k, (z, roll, speed, steps)) in [
+                    (top + 0.03, 0.3, 0.3, 3),
+                    (top - 0.01, 0.3, 0.05, 3),
+                    (top + 0.05, 0.0, 0.2, 3),
+                ]
+                .into_iter()
+                .enumerate()
+                {
                     for w in [&mut a, &mut b] {
-                        w.step_for(Duration::from_millis(150));
+                        w.move_to(pose(z, roll), speed, 2.0, None);
                     }
-                    let what = format!("{name} seed {seed}: move {k}, step {s}");
-                    assert_same(&frames(&a, false), &frames(&b, true), &what);
+                    for s in 0..steps {
+                        for w in [&mut a, &mut b] {
+                            w.step_for(Duration::from_millis(150));
+                        }
+                        let what = format!("{name} seed {seed}: item {n}, move {k}, step {s}");
+                        assert_same(&frames(&a, false), &frames(&b, true), &what);
+                    }
                 }
+                // What the pierce left: off the fork, or (every other item) off the plate
+                // by hand.
+                for w in [&mut a, &mut b] {
+                    w.operator().remove_from_fork();
+                    if n % 2 == 1 {
+                        w.operator().remove_item_at(it.position);
+                    }
+                }
+                let what = format!("{name} seed {seed}: item {n} removed");
+                assert_same(&frames(&a, false), &frames(&b, true), &what);
+            }
+            // The rest taken away one by one (the shadow map's extent shrinks on the way).
+            for (n, it) in items.iter().enumerate().skip(3) {
+                for w in [&mut a, &mut b] {
+                    w.operator().remove_item_at(it.position);
+                }
+                let what = format!("{name} seed {seed}: item {n} removed by hand");
+                assert_same(&frames(&a, false), &frames(&b, true), &what);
             }
         }
     }

@@ -36,7 +36,7 @@ impl Lighting {
 }
 
 /// A soft elliptical darkening on the plate and table beneath an object.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Blob {
     pub x: f64,
     pub y: f64,

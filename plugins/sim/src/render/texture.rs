@@ -95,6 +95,17 @@ impl ItemTexture {
     }
 }
 
+/// Where a shadow map's texels lie: two maps on one grid sample alike where their texels
+/// are equal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowGrid {
+    x0: f32,
+    y0: f32,
+    inv: f32,
+    w: usize,
+    h: usize,
+}
+
 /// Product of blob shadows sampled on a grid over the blobs' combined extent; 1 outside.
 pub struct ShadowMap {
     x0: f32,
@@ -150,6 +161,16 @@ impl ShadowMap {
             w,
             h,
             data,
+        }
+    }
+
+    pub fn grid(&self) -> ShadowGrid {
+        ShadowGrid {
+            x0: self.x0,
+            y0: self.y0,
+            inv: self.inv,
+            w: self.w,
+            h: self.h,
         }
     }
 
