@@ -26,7 +26,9 @@ use crate::value::Value;
 pub(crate) struct Child(pub u32);
 
 impl Child {
-    #[inline]
+    /// Inlined into every composite's loop: a leaf's tick is a handful of loads and
+    /// stores around its own call, less than a call of its own.
+    #[inline(always)]
     pub(crate) fn tick(&mut self, core: &mut Core) -> Status {
         core.tick_node(self.0)
     }
@@ -157,7 +159,7 @@ pub(crate) struct Core {
 }
 
 impl Core {
-    #[inline]
+    #[inline(always)]
     pub(crate) fn tick_node(&mut self, id: u32) -> Status {
         if self.trace {
             self.tick_node_traced(id)
@@ -185,28 +187,41 @@ impl Core {
         s
     }
 
-    #[inline]
+    #[inline(always)]
     fn tick_node_inner(&mut self, id: u32) -> Status {
-        let n = &mut self.nodes[id as usize];
-        let mut s = if let Body::Leaf(node) = &mut n.body {
-            self.current.store(id, Ordering::Relaxed);
-            let mut ctx = TickCtx {
-                info: &n.info,
-                env: &mut self.env,
-            };
-            node.tick(&mut ctx)
-        } else {
+        // Borrowed field by field, so the node is looked up once for its tick and flags.
+        let Core {
+            nodes,
+            env,
+            current,
+            ..
+        } = self;
+        let n = &mut nodes[id as usize];
+        let Body::Leaf(node) = &mut n.body else {
             return self.tick_control(id);
         };
+        current.store(id, Ordering::Relaxed);
+        let s = node.tick(&mut TickCtx { info: &n.info, env });
         if s == Status::Skipped {
-            s = self.leaf_skipped();
+            return self.leaf_skipped_at(id);
         }
-        let n = &mut self.nodes[id as usize];
         n.running = s == Status::Running;
         n.stats.count(s);
-        if s == Status::Failure && self.env.failure.is_some() {
+        if s == Status::Failure && env.failure.is_some() {
             self.report_failure(id);
         }
+        s
+    }
+
+    /// [`Core::leaf_skipped`] for leaf `id`, counted and reported as its failure.
+    #[cold]
+    #[inline(never)]
+    fn leaf_skipped_at(&mut self, id: u32) -> Status {
+        let s = self.leaf_skipped();
+        let n = &mut self.nodes[id as usize];
+        n.running = false;
+        n.stats.count(s);
+        self.report_failure(id);
         s
     }
 
