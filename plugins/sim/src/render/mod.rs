@@ -10,13 +10,16 @@
 //! - **Static layer**: the plate, the items resting on it, the table and the items' blob
 //!   shadows. The table and the plate's flat disc are intersected analytically per pixel;
 //!   only the plate rim and the items are rasterised. For the fixed overhead camera the
-//!   shaded layer is kept and reused until an item on the plate moves, changes or goes.
+//!   shaded layer is kept and reused until an item on the plate moves, changes or goes;
+//!   then only the rectangles of what changed (the item, its shadow) are drawn and
+//!   shaded again (`static_layer`), with the same bits as a whole re-render.
 //! - **Dynamic layer**: the fork, anything on it and the fork's own blob shadow, drawn over
 //!   the static layer inside their screen rectangle only. The result is the same as
 //!   drawing everything at once, so a cached and an uncached frame are bit-identical.
 //! - **Frame cache**: a camera asked again with nothing changed (same poses, same items)
 //!   gets the previous frame back with the new timestamp.
-//! - **Shading** is f32 with precomputed lookups: each item's procedural albedo is baked
+//! - **Shading** is f32, a row in runs of 8 pixels whose arithmetic is vectorised, with
+//!   precomputed lookups: each item's procedural albedo is baked
 //!   once into a texture in its own (u, v) plane (0.25 mm texels, bilinear), the resting
 //!   items' shadows into a 1 mm shadow map over the plate (bilinear), and the table's
 //!   wood-grain noise lattice is tabulated once per process.
