@@ -10,13 +10,16 @@
 //! - **Static layer**: the plate, the items resting on it, the table and the items' blob
 //!   shadows. The table and the plate's flat disc are intersected analytically per pixel;
 //!   only the plate rim and the items are rasterised. For the fixed overhead camera the
-//!   shaded layer is kept and reused until an item on the plate moves, changes or goes.
+//!   shaded layer is kept and reused until an item on the plate moves, changes or goes;
+//!   then only the rectangles of what changed (the item, its shadow) are drawn and
+//!   shaded again (`static_layer`), with the same bits as a whole re-render.
 //! - **Dynamic layer**: the fork, anything on it and the fork's own blob shadow, drawn over
 //!   the static layer inside their screen rectangle only. The result is the same as
 //!   drawing everything at once, so a cached and an uncached frame are bit-identical.
 //! - **Frame cache**: a camera asked again with nothing changed (same poses, same items)
 //!   gets the previous frame back with the new timestamp.
-//! - **Shading** is f32 with precomputed lookups: each item's procedural albedo is baked
+//! - **Shading** is f32, a row in runs of 8 pixels whose arithmetic is vectorised, with
+//!   precomputed lookups: each item's procedural albedo is baked
 //!   once into a texture in its own (u, v) plane (0.25 mm texels, bilinear), the resting
 //!   items' shadows into a 1 mm shadow map over the plate (bilinear), and the table's
 //!   wood-grain noise lattice is tabulated once per process.
@@ -39,7 +42,10 @@
 
 pub mod mesh;
 pub mod raster;
+#[cfg(test)]
+mod reference;
 pub mod shade;
+mod static_layer;
 pub(crate) mod texture;
 
 pub use shade::Lighting;
@@ -47,10 +53,11 @@ pub use shade::Lighting;
 use crate::image::{DepthImage, RgbImage};
 use crate::world::{ItemState, World};
 use mesh::Mesh;
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use raster::{Pinhole, Rect, Target, MAT_ITEM0, MAT_METAL, MAT_NONE, MAT_PLATE};
 use serde::{Deserialize, Serialize};
 use shade::{Blob, LightF};
+use static_layer::{blob_reach, ground_rect, Drawn, StaticLayer};
 use std::collections::BTreeMap;
 use std::time::Duration;
 use texture::{ItemTexture, ShadowMap, TableNoise};
@@ -85,7 +92,7 @@ pub struct CameraFrame {
 }
 
 /// The table top lies this far below the plate's eating surface, m.
-const TABLE_BELOW: f64 = 0.012;
+pub(crate) const TABLE_BELOW: f64 = 0.012;
 /// Material code of the fork's handle (dark mount plastic); internal to the renderer.
 const MAT_MOUNT: u16 = 4;
 const PLATE_ALBEDO: [f32; 3] = [236.0, 235.0, 229.0];
@@ -98,14 +105,6 @@ struct ItemVis {
     key: [u64; 5],
     mesh: Mesh,
     tex: ItemTexture,
-}
-
-/// The overhead camera's shaded static layer and its G-buffer.
-struct StaticLayer {
-    key: Vec<u64>,
-    target: Target,
-    rgb: Vec<u8>,
-    depth: Vec<f32>,
 }
 
 #[derive(Default)]
@@ -179,8 +178,17 @@ impl Ctx<'_> {
     /// Shades the pixels of `r` into `rgb` / `depth`. With `analytic`, every pixel is
     /// resolved (plate disc, table, background, or the G-buffer's surface); without, only
     /// pixels `t` covers are written.
+    ///
+    /// A row is shaded in runs of [`RUN`] pixels: the rays, view vectors, plane hits,
+    /// normalisation and lighting are loops over the run's lanes (the compiler makes them
+    /// SIMD), and only what each pixel shows and its lookups (texture, shadow, table grain)
+    /// are decided pixel by pixel. Each lane does the f32 operations of the per-pixel
+    /// shader in the same order, so the frames are the same bit for bit.
     fn shade_rect(&self, t: &Target, r: Rect, rgb: &mut [u8], depth: &mut [f32], analytic: bool) {
-        let up = [0.0f32, 0.0, 1.0];
+        #[cfg(test)]
+        if reference::USE.with(|u| u.get()) {
+            return self.shade_rect_reference(t, r, rgb, depth, analytic);
+        }
         for py in r.y0..r.y1 {
             let yf = py as f32;
             let rowd = [
@@ -188,92 +196,187 @@ impl Ctx<'_> {
                 self.r0[1] + yf * self.ry[1],
                 self.r0[2] + yf * self.ry[2],
             ];
-            for px in r.x0..r.x1 {
-                let i = py * self.w + px;
-                let m = t.mat[i];
-                if !analytic && m == MAT_NONE as u16 {
-                    continue;
+            let mut x0 = r.x0;
+            while x0 < r.x1 {
+                let n = RUN.min(r.x1 - x0);
+                let i0 = py * self.w + x0;
+                // Without `analytic` only covered pixels are shaded: skip empty runs whole.
+                if analytic || t.mat[i0..i0 + n].iter().any(|&m| m != MAT_NONE as u16) {
+                    self.shade_run(t, rowd, x0, i0, n, rgb, depth, analytic);
                 }
-                let xf = px as f32;
-                let d = [
-                    rowd[0] + xf * self.rx[0],
-                    rowd[1] + xf * self.rx[1],
-                    rowd[2] + xf * self.rx[2],
-                ];
-                let dr = t.depth[i];
-                let il = 1.0 / (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                let view = [-d[0] * il, -d[1] * il, -d[2] * il];
-                let (px_rgb, z) = 'px: {
-                    if analytic && d[2] < 0.0 {
-                        let inv = 1.0 / d[2];
-                        let sp = (self.zp - self.cam[2]) * inv;
-                        let (hx, hy) = (self.cam[0] + sp * d[0], self.cam[1] + sp * d[1]);
-                        let (ex, ey) = (hx - self.plate_c[0], hy - self.plate_c[1]);
-                        if ex * ex + ey * ey < self.plate_r2 && sp < dr - 1e-5 {
-                            break 'px (
-                                self.lf
-                                    .shade(PLATE_ALBEDO, up, view, 0.35, self.shadow_at(hx, hy)),
-                                sp,
-                            );
-                        }
-                        if m == MAT_NONE as u16 {
-                            let st = (self.zt - self.cam[2]) * inv;
-                            if st <= 0.0 {
-                                break 'px (BACKGROUND, 0.0);
-                            }
-                            let (wx, wy) = (self.cam[0] + st * d[0], self.cam[1] + st * d[1]);
-                            let g = self.table.at(wx, wy);
-                            let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
-                            break 'px (
-                                self.lf.shade(a, up, view, 0.05, self.shadow_at(wx, wy)),
-                                st,
-                            );
-                        }
-                    }
-                    if m == MAT_NONE as u16 {
-                        break 'px (BACKGROUND, 0.0);
-                    }
-                    let nn = t.nrm[i];
-                    let inn = 1.0
-                        / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2])
-                            .max(1e-18)
-                            .sqrt();
-                    let n = [nn[0] * inn, nn[1] * inn, nn[2] * inn];
-                    let c = match m {
-                        MAT_PLATE_U16 => {
-                            let (wx, wy) = (self.cam[0] + dr * d[0], self.cam[1] + dr * d[1]);
-                            self.lf
-                                .shade(PLATE_ALBEDO, n, view, 0.35, self.shadow_at(wx, wy))
-                        }
-                        MAT_METAL_U16 => self.lf.shade(METAL_ALBEDO, n, view, 1.2, 1.0),
-                        MAT_MOUNT => self.lf.shade(MOUNT_ALBEDO, n, view, 0.3, 1.0),
-                        _ => match self
-                            .items
-                            .get((m - MAT_ITEM0 as u16) as usize)
-                            .copied()
-                            .flatten()
-                        {
-                            Some((tex, sheen, glaze)) => {
-                                let uv = t.uv[i];
-                                self.lf.shade_glazed(
-                                    tex.sample(uv[0], uv[1]),
-                                    n,
-                                    view,
-                                    sheen,
-                                    glaze,
-                                    1.0,
-                                )
-                            }
-                            None => BACKGROUND,
-                        },
-                    };
-                    (c, dr)
-                };
-                rgb[i * 3..i * 3 + 3].copy_from_slice(&px_rgb);
-                depth[i] = z;
+                x0 += n;
             }
         }
     }
+
+    /// Shades pixels `x0 .. x0 + n` (`n <= RUN`) of the row whose ray offset is `rowd`;
+    /// `i0` is the first pixel's index. Lanes past `n` are computed and not written.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn shade_run(
+        &self,
+        t: &Target,
+        rowd: [f32; 3],
+        x0: usize,
+        i0: usize,
+        n: usize,
+        rgb: &mut [u8],
+        depth: &mut [f32],
+        analytic: bool,
+    ) {
+        // Rays and view vectors; the plate- and table-plane hits of downward rays (used
+        // only where the ray points down). Exact: pixel numbers are far below 2^24.
+        let xf0 = x0 as f32;
+        let mut d = [[0f32; RUN]; 3];
+        let mut view = [[0f32; RUN]; 3];
+        let (mut sp, mut st) = ([0f32; RUN], [0f32; RUN]);
+        let (mut plate_hit, mut table_hit) = ([[0f32; RUN]; 2], [[0f32; RUN]; 2]);
+        let mut in_disc = [false; RUN];
+        for l in 0..RUN {
+            let xf = xf0 + LANE[l];
+            let dl = [
+                rowd[0] + xf * self.rx[0],
+                rowd[1] + xf * self.rx[1],
+                rowd[2] + xf * self.rx[2],
+            ];
+            let il = 1.0 / (dl[0] * dl[0] + dl[1] * dl[1] + dl[2] * dl[2]).sqrt();
+            for k in 0..3 {
+                d[k][l] = dl[k];
+                view[k][l] = -dl[k] * il;
+            }
+            let inv = 1.0 / dl[2];
+            let s = (self.zp - self.cam[2]) * inv;
+            let (hx, hy) = (self.cam[0] + s * dl[0], self.cam[1] + s * dl[1]);
+            let (ex, ey) = (hx - self.plate_c[0], hy - self.plate_c[1]);
+            in_disc[l] = ex * ex + ey * ey < self.plate_r2;
+            sp[l] = s;
+            plate_hit[0][l] = hx;
+            plate_hit[1][l] = hy;
+            let s = (self.zt - self.cam[2]) * inv;
+            st[l] = s;
+            table_hit[0][l] = self.cam[0] + s * dl[0];
+            table_hit[1][l] = self.cam[1] + s * dl[1];
+        }
+        // What each pixel shows: its albedo, normal (not yet unit), sheen, glaze, shadow
+        // and depth. Flat surfaces get the normal (0, 0, 1), which normalises to itself.
+        let mut shown = [Shown::Skip; RUN];
+        let mut albedo = [[0f32; RUN]; 3];
+        let mut nrm = [[0f32; RUN], [0f32; RUN], [1f32; RUN]];
+        let (mut sheen, mut glaze) = ([0f32; RUN], [0f32; RUN]);
+        let (mut shade, mut z) = ([1f32; RUN], [0f32; RUN]);
+        for l in 0..n {
+            let i = i0 + l;
+            let m = t.mat[i];
+            if !analytic && m == MAT_NONE as u16 {
+                continue;
+            }
+            let dr = t.depth[i];
+            shown[l] = Shown::Lit;
+            let mut flat = |l: usize, a: [f32; 3], s: f32, sh: f32, zz: f32| {
+                for k in 0..3 {
+                    albedo[k][l] = a[k];
+                }
+                sheen[l] = s;
+                shade[l] = sh;
+                z[l] = zz;
+            };
+            if analytic && d[2][l] < 0.0 {
+                if in_disc[l] && sp[l] < dr - 1e-5 {
+                    let sh = self.shadow_at(plate_hit[0][l], plate_hit[1][l]);
+                    flat(l, PLATE_ALBEDO, 0.35, sh, sp[l]);
+                    continue;
+                }
+                if m == MAT_NONE as u16 {
+                    if st[l] <= 0.0 {
+                        shown[l] = Shown::Background;
+                        continue;
+                    }
+                    let (wx, wy) = (table_hit[0][l], table_hit[1][l]);
+                    let g = self.table.at(wx, wy);
+                    let a = [120.0 + 14.0 * g, 92.0 + 10.0 * g, 66.0 + 8.0 * g];
+                    flat(l, a, 0.05, self.shadow_at(wx, wy), st[l]);
+                    continue;
+                }
+            }
+            if m == MAT_NONE as u16 {
+                shown[l] = Shown::Background;
+                continue;
+            }
+            let nn = t.nrm[i];
+            for k in 0..3 {
+                nrm[k][l] = nn[k];
+            }
+            let (a, s, g, sh) = match m {
+                MAT_PLATE_U16 => {
+                    let (wx, wy) = (self.cam[0] + dr * d[0][l], self.cam[1] + dr * d[1][l]);
+                    (PLATE_ALBEDO, 0.35, 0.0, self.shadow_at(wx, wy))
+                }
+                MAT_METAL_U16 => (METAL_ALBEDO, 1.2, 0.0, 1.0),
+                MAT_MOUNT => (MOUNT_ALBEDO, 0.3, 0.0, 1.0),
+                _ => match self
+                    .items
+                    .get((m - MAT_ITEM0 as u16) as usize)
+                    .copied()
+                    .flatten()
+                {
+                    Some((tex, sheen, glaze)) => {
+                        let uv = t.uv[i];
+                        (tex.sample(uv[0], uv[1]), sheen, glaze, 1.0)
+                    }
+                    None => {
+                        shown[l] = Shown::Background;
+                        z[l] = dr;
+                        continue;
+                    }
+                },
+            };
+            for k in 0..3 {
+                albedo[k][l] = a[k];
+            }
+            (sheen[l], glaze[l], shade[l], z[l]) = (s, g, sh, dr);
+        }
+        // Unit normals and lighting, lane by lane.
+        let mut out = [[0u8; 3]; RUN];
+        for l in 0..RUN {
+            let nn = [nrm[0][l], nrm[1][l], nrm[2][l]];
+            let inn = 1.0
+                / (nn[0] * nn[0] + nn[1] * nn[1] + nn[2] * nn[2])
+                    .max(1e-18)
+                    .sqrt();
+            out[l] = self.lf.shade_glazed(
+                [albedo[0][l], albedo[1][l], albedo[2][l]],
+                [nn[0] * inn, nn[1] * inn, nn[2] * inn],
+                [view[0][l], view[1][l], view[2][l]],
+                sheen[l],
+                glaze[l],
+                shade[l],
+            );
+        }
+        for l in 0..n {
+            let i = i0 + l;
+            let c = match shown[l] {
+                Shown::Skip => continue,
+                Shown::Background => BACKGROUND,
+                Shown::Lit => out[l],
+            };
+            rgb[i * 3..i * 3 + 3].copy_from_slice(&c);
+            depth[i] = z[l];
+        }
+    }
+}
+
+/// Pixels of a row shaded together by [`Ctx::shade_rect`].
+const RUN: usize = 8;
+/// Lane offsets within a run, as f32.
+const LANE: [f32; RUN] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+
+/// What a pixel of a run shows.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Shown {
+    /// Not written (a pass without `analytic` over a pixel nothing covers).
+    Skip,
+    Background,
+    Lit,
 }
 
 const MAT_PLATE_U16: u16 = MAT_PLATE as u16;
@@ -339,24 +442,28 @@ impl World {
 
     /// What the static layer depends on: the items resting on the plate.
     fn static_key(&self) -> Vec<u64> {
-        let mut k = Vec::with_capacity(self.items.len() * 8);
-        for it in &self.items {
-            if it.state == ItemState::OnPlate {
-                k.extend([
+        self.resting_keys().flat_map(|(_, k)| k).collect()
+    }
+
+    /// Per item resting on the plate: its index and its part of the static key.
+    fn resting_keys(&self) -> impl Iterator<Item = (usize, [u64; 8])> + '_ {
+        self.items
+            .iter()
+            .enumerate()
+            .filter(|(_, it)| it.state == ItemState::OnPlate)
+            .map(|(i, it)| {
+                let key = [
                     it.id as u64,
                     it.place.x.to_bits(),
                     it.place.y.to_bits(),
                     it.place.yaw.to_bits(),
-                ]);
-                k.extend([
                     it.geom.a.to_bits(),
                     it.geom.b.to_bits(),
                     it.geom.h.to_bits(),
                     it.damaged as u64,
-                ]);
-            }
-        }
-        k
+                ];
+                (i, key)
+            })
     }
 
     /// `static_key` plus the fork, the camera mount and what is carried.
@@ -380,22 +487,24 @@ impl World {
         k
     }
 
-    fn item_blobs(&self) -> Vec<Blob> {
+    /// The resting items' shadow blobs, each with its item's index.
+    fn item_blobs(&self) -> Vec<(usize, Blob)> {
         let lt = &self.lighting;
         let (ox, oy) = (-lt.dir[0] / lt.dir[2], -lt.dir[1] / lt.dir[2]);
         let mut blobs = Vec::new();
-        for it in &self.items {
+        for (i, it) in self.items.iter().enumerate() {
             if it.state != ItemState::OnPlate {
                 continue;
             }
             let r = it.geom.a.min(it.geom.b) * 0.6 + it.geom.bound_radius() * 0.4;
             let hh = it.geom.h * 0.6;
-            blobs.push(Blob {
+            let blob = Blob {
                 x: it.place.x + ox * hh,
                 y: it.place.y + oy * hh,
                 inv_r2: 1.0 / (r * r),
                 strength: 0.45,
-            });
+            };
+            blobs.push((i, blob));
         }
         blobs
     }
@@ -497,7 +606,8 @@ impl World {
             }
         }
         if cache.shadow.as_ref().is_none_or(|s| s.0 != stat_key) {
-            cache.shadow = Some((stat_key.to_vec(), ShadowMap::bake(&self.item_blobs())));
+            let blobs: Vec<Blob> = self.item_blobs().into_iter().map(|b| b.1).collect();
+            cache.shadow = Some((stat_key.to_vec(), ShadowMap::bake(&blobs)));
         }
         let MeshCache {
             items: vis,
@@ -565,16 +675,16 @@ impl World {
             .fork_blob()
             .map(|b| [b.x as f32, b.y as f32, b.inv_r2 as f32, b.strength as f32]);
         let ident = Isometry3::identity();
-        let draw_static = |t: &mut Target| {
-            t.clear(t.full(), None);
-            let full = t.full();
-            raster::draw_fast(t, full, plate_rim, &ident, &view, k, MAT_PLATE as u16);
+        // Draws the static layer inside `r` (the same pixels as drawing it whole).
+        let draw_static = |t: &mut Target, r: Rect| {
+            t.clear(r, None);
+            raster::draw_fast(t, r, plate_rim, &ident, &view, k, MAT_PLATE as u16);
             for (i, it) in self.items.iter().enumerate() {
                 if it.state == ItemState::OnPlate {
                     let m = &vis[&it.id].mesh;
                     raster::draw_fast(
                         t,
-                        full,
+                        r,
                         m,
                         &self.item_iso(it),
                         &view,
@@ -586,25 +696,71 @@ impl World {
         };
         let (mut rgb, mut depth);
         if cam_id == 0 {
-            // Fixed camera: keep the shaded static layer (without the fork's shadow).
-            if overhead
+            // Fixed camera: keep the shaded static layer (without the fork's shadow); when
+            // the plate changes, draw and shade again only where it changed.
+            let stale = overhead
                 .as_ref()
-                .is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h)
-            {
-                // The old layer's buffers are reused (as the moving camera's are):
-                // `draw_static` clears what the shader reads.
-                let mut t = match overhead.take() {
-                    Some(l) if l.target.w == w && l.target.h == h => l.target,
-                    _ => Target::new(w, h),
+                .is_none_or(|l| l.key != stat_key || l.target.w != w || l.target.h != h);
+            if stale {
+                let full = Rect {
+                    x0: 0,
+                    y0: 0,
+                    x1: w,
+                    y1: h,
                 };
-                draw_static(&mut t);
-                let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
-                ctx.shade_rect(&t, t.full(), &mut srgb, &mut sdepth, true);
+                let items: Vec<Drawn> = self
+                    .resting_keys()
+                    .map(|(index, key)| {
+                        let it = &self.items[index];
+                        let m = &vis[&it.id].mesh;
+                        let rect = raster::screen_bounds(w, h, m, &self.item_iso(it), &view, k)
+                            .unwrap_or(full);
+                        Drawn { index, key, rect }
+                    })
+                    .collect();
+                let blobs = self.item_blobs();
+                let grid = shadow.grid();
+                let blob_rect = |b: &Blob| ground_rect(&view, k, w, h, b.x, b.y, blob_reach(b), zp);
+                let old = overhead
+                    .take()
+                    .filter(|l| l.target.w == w && l.target.h == h);
+                let dirty = old
+                    .as_ref()
+                    .and_then(|l| l.dirty_rects(&items, &blobs, grid, blob_rect));
+                #[cfg(test)]
+                let dirty = dirty.filter(|_| !reference::USE.with(|u| u.get()));
+                let layer = match (old, dirty) {
+                    (Some(mut l), Some(rects)) => {
+                        for r in rects {
+                            draw_static(&mut l.target, r);
+                            ctx.shade_rect(&l.target, r, &mut l.rgb, &mut l.depth, true);
+                        }
+                        l
+                    }
+                    (old, _) => {
+                        // The old layer's buffers are reused (as the moving camera's are):
+                        // `draw_static` clears what the shader reads.
+                        let mut t = old.map(|l| l.target).unwrap_or_else(|| Target::new(w, h));
+                        draw_static(&mut t, full);
+                        let (mut srgb, mut sdepth) = (vec![0u8; w * h * 3], vec![0f32; w * h]);
+                        ctx.shade_rect(&t, full, &mut srgb, &mut sdepth, true);
+                        StaticLayer {
+                            key: Vec::new(),
+                            target: t,
+                            rgb: srgb,
+                            depth: sdepth,
+                            items: Vec::new(),
+                            blobs: Vec::new(),
+                            grid,
+                        }
+                    }
+                };
                 *overhead = Some(StaticLayer {
                     key: stat_key.to_vec(),
-                    target: t,
-                    rgb: srgb,
-                    depth: sdepth,
+                    items,
+                    blobs,
+                    grid,
+                    ..layer
                 });
             }
             let layer = overhead.as_ref().expect("static layer");
@@ -615,45 +771,13 @@ impl World {
             if let Some(b) = fork_blob {
                 // Re-shade the static pixels the fork's shadow can reach (it is 1 outside).
                 let rr = 2.0 / (b[2] as f64).sqrt();
-                let (bx, by) = (b[0] as f64, b[1] as f64);
-                let mut lo = [f64::INFINITY; 2];
-                let mut hi = [f64::NEG_INFINITY; 2];
-                let mut behind = false;
-                for (dx, dy, z) in [
-                    (-1.0, -1.0, 0.0),
-                    (1.0, -1.0, 0.0),
-                    (-1.0, 1.0, 0.0),
-                    (1.0, 1.0, 0.0),
-                    (-1.0, -1.0, 1.0),
-                    (1.0, -1.0, 1.0),
-                    (-1.0, 1.0, 1.0),
-                    (1.0, 1.0, 1.0),
-                ] {
-                    let pz = if z > 0.0 {
-                        zp + 0.012
-                    } else {
-                        zp - TABLE_BELOW - 0.001
-                    };
-                    let c = view * Point3::new(bx + dx * rr, by + dy * rr, pz);
-                    if c.z <= 1e-3 {
-                        behind = true;
-                        break;
-                    }
-                    let (sx, sy) = (k.fx * c.x / c.z + k.cx, k.fy * c.y / c.z + k.cy);
-                    lo = [lo[0].min(sx), lo[1].min(sy)];
-                    hi = [hi[0].max(sx), hi[1].max(sy)];
-                }
-                let rect = if behind {
-                    stat.full()
-                } else {
-                    raster::clip_rect(w, h, lo, hi)
-                };
+                let rect = ground_rect(&view, k, w, h, b[0] as f64, b[1] as f64, rr, zp);
                 ctx.shade_rect(stat, rect, &mut rgb, &mut depth, true);
             }
         } else {
             // Moving camera: the whole static layer, with the fork's shadow, every frame.
             let t = target(&mut targets[1], w, h);
-            draw_static(t);
+            draw_static(t, t.full());
             rgb = vec![0u8; w * h * 3];
             depth = vec![0f32; w * h];
             ctx.fork_blob = fork_blob;
