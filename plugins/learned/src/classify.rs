@@ -2,7 +2,14 @@
 //!
 //! From the probe's post-contact image and its first 26 ms of contact force, choose the
 //! skewering primitive: class 0 `vertical`, class 1 `angled`.
+//!
+//! A split model (`image_model`: the image encoder, `model`: the head; tools/train/split.py
+//! cuts both out of one exported network) lets the image branch run as soon as the image
+//! is there. Ticked beside a `Probe` that takes its image at contact (`image_at: contact`)
+//! the encoder runs while the 26 force samples arrive, and only the haptic branch and the
+//! head are left after the window (trees/hapticvis_w64.yaml).
 
+use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -13,7 +20,7 @@ use tines_sdk::prelude::*;
 use crate::inference::{
     inline_below_port, literal, literal_string, literal_threads, threads_port, Inference, Progress,
 };
-use crate::model::{Dim, Expect, Model};
+use crate::model::{show_shape, Dim, Expect, Model};
 
 pub const SIDE: usize = 200;
 pub const HAPTIC_LEN: usize = 26;
@@ -164,7 +171,31 @@ pub struct Outcome {
     pub latency_ms: f64,
 }
 
-/// Runs the model on prepared inputs; `started` is when preprocessing began.
+/// The image features between a split model's two graphs: `features` float32 [N, F].
+pub const FEATURES: Expect = Expect {
+    name: "features",
+    dims: &[Dim::N, Dim::Any("F")],
+};
+
+/// Softmax of one example's logits, as an [`Outcome`]; `started` is where its latency
+/// counts from.
+fn outcome(model: &Model, logits: Vec<f32>, started: Instant) -> Result<Outcome, String> {
+    let [a, b] = logits[..] else {
+        return Err(format!(
+            "model {}: `logits` held {} values for one example; expected 2",
+            model.path.display(),
+            logits.len()
+        ));
+    };
+    let (p_vertical, p_angled) = softmax2([a, b]);
+    Ok(Outcome {
+        p_vertical,
+        p_angled,
+        latency_ms: started.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// Runs the whole model on prepared inputs; `started` is when preprocessing began.
 fn infer(
     model: &Model,
     image: Option<Vec<f32>>,
@@ -183,33 +214,138 @@ fn infer(
         feeds.push((HAPTIC.name, haptic.unwrap_or_else(|| vec![0.0; HAPTIC_LEN])));
     }
     let logits = model.run(feeds, LOGITS.name, options)?;
-    let [a, b] = logits[..] else {
-        return Err(format!(
-            "model {}: `logits` held {} values for one example; expected 2",
-            model.path.display(),
-            logits.len()
-        ));
-    };
-    let (p_vertical, p_angled) = softmax2([a, b]);
-    Ok(Outcome {
-        p_vertical,
-        p_angled,
-        latency_ms: started.elapsed().as_secs_f64() * 1e3,
-    })
+    outcome(model, logits, started)
 }
 
-/// Preprocessed `(image, haptic)` inputs; `None` for one the node does not use.
-type Prepared = (Option<Vec<f32>>, Option<Vec<f32>>);
+/// A split model's image encoder on one preprocessed image: its `features`.
+fn encode(model: &Model, image: Vec<f32>, options: &RunOptions) -> Result<Vec<f32>, String> {
+    let shape = vec![1, 3, SIDE, SIDE];
+    let mut out = model.run_shaped(vec![(IMAGE.name, shape, image)], &[FEATURES.name], options)?;
+    Ok(out.pop().map(|(_, d)| d).unwrap_or_default())
+}
+
+/// A split model's head on the force window and the image's features.
+fn infer_head(
+    model: &Model,
+    haptic: Vec<f32>,
+    features: Vec<f32>,
+    options: &RunOptions,
+    started: Instant,
+) -> Result<Outcome, String> {
+    let f = features.len();
+    let feeds = vec![
+        (HAPTIC.name, vec![1, 1, HAPTIC_LEN], haptic),
+        (FEATURES.name, vec![1, f], features),
+    ];
+    let mut out = model.run_shaped(feeds, &[LOGITS.name], options)?;
+    let logits = out.pop().map(|(_, d)| d).unwrap_or_default();
+    outcome(model, logits, started)
+}
+
+/// Warms a model up (the first run allocates) and times a second run: whether its runs
+/// go inside the tick. A check-only process (tines validate) has no session and runs
+/// nothing.
+fn warm_inline(
+    model: &Model,
+    inline_below_ms: f64,
+    run: impl Fn(&RunOptions) -> Result<(), String>,
+) -> Result<bool, String> {
+    if model.unbuilt() {
+        return Ok(true);
+    }
+    let options = RunOptions::new().map_err(|e| e.to_string())?;
+    run(&options)?;
+    let started = Instant::now();
+    run(&options)?;
+    Ok(started.elapsed().as_secs_f64() * 1e3 < inline_below_ms)
+}
+
+/// The image half of a split model (`image_model`): image → features, run as soon as the
+/// image is there, while the force window may still be arriving.
+struct Encoder {
+    model: Arc<Model>,
+    run: Inference<Vec<f32>>,
+    /// This classification's features, once the encoder has run.
+    features: Option<Vec<f32>>,
+}
+
+impl Encoder {
+    /// Loads `path` and checks it against the head's `features` input ([N, F], F fixed).
+    fn load(path: &Path, threads: usize, head: &Model) -> Result<(Encoder, usize), String> {
+        let model = Model::load(path, threads, &[IMAGE], &["image"], "", &[FEATURES])?;
+        let f = match head.input_shape(FEATURES.name) {
+            Some(&[_, f]) if f > 0 => f,
+            other => {
+                return Err(format!(
+                "model {}: input `features` is {}; a split model's head needs a fixed F in [N, F]",
+                head.path.display(),
+                other.map(show_shape).unwrap_or_default()
+            ))
+            }
+        };
+        let out = &model.output_shapes[0];
+        if out[1] != f {
+            return Err(format!(
+                "model {}: output `features` is {}, but the head {} takes [N, {f}]: the two files are not halves of one model (tools/train/split.py writes both)",
+                path.display(),
+                show_shape(out),
+                head.path.display()
+            ));
+        }
+        let encoder = Encoder {
+            model: Arc::new(model),
+            run: Inference::new(true),
+            features: None,
+        };
+        Ok((encoder, f as usize))
+    }
+
+    /// Starts the encoder on `image` (inline: done at once), unless it ran or runs
+    /// already; then collects its features once they are in.
+    fn advance(
+        &mut self,
+        image: impl FnOnce() -> Result<Option<Vec<f32>>, NodeError>,
+    ) -> Result<(), NodeError> {
+        if self.features.is_some() {
+            return Ok(());
+        }
+        let progress = if self.run.busy() {
+            self.run.poll()
+        } else if let Some(image) = image()? {
+            let model = self.model.clone();
+            self.run
+                .start("classify-image", move |o| encode(&model, image, o))
+        } else {
+            return Ok(());
+        };
+        if let Progress::Done(r) = progress {
+            self.features = Some(r?);
+        }
+        Ok(())
+    }
+
+    /// Whether this classification's image has been taken (encoded or being encoded).
+    fn has_image(&self) -> bool {
+        self.features.is_some() || self.run.busy()
+    }
+
+    fn reset(&mut self) {
+        self.run.halt();
+        self.features = None;
+    }
+}
 
 #[derive(Clone, Copy)]
 pub struct ClassifyPorts {
     image: OptionalInput<Tensor>,
     haptic: OptionalInput<Tensor>,
     model: Input<String>,
+    image_model: Input<String>,
     inputs: Input<String>,
     channel_order: Input<String>,
     threads: Input<i64>,
     inline_below_ms: Input<f64>,
+    wait_s: Input<f64>,
     p_vertical: Output<f64>,
     p_angled: Output<f64>,
     primitive: Output<String>,
@@ -218,16 +354,24 @@ pub struct ClassifyPorts {
 
 pub struct Classify {
     p: ClassifyPorts,
+    /// The whole model, or a split model's head (`image_model` set).
     model: Arc<Model>,
+    /// A split model's image encoder.
+    encoder: Option<Encoder>,
     inputs: Inputs,
     order: ChannelOrder,
+    wait_s: f64,
     /// Inline or on a worker, as the warm-up run decided.
     run: Inference<Outcome>,
+    /// Engine time of this classification's first tick, for `wait_s`.
+    since: Option<f64>,
+    /// When the tick that found every input began: `latency_ms` counts from there.
+    ready_at: Option<Instant>,
 }
 
 impl Classify {
     pub fn decl() -> NodeDecl {
-        NodeDecl::of::<Classify>("Classify", Kind::Action, "HapticVisualNet: classifies the probe's post-contact image and force window into the vertical or angled skewer (ONNX model, checked when the tree loads).")
+        NodeDecl::of::<Classify>("Classify", Kind::Action, "HapticVisualNet: classifies the probe's post-contact image and force window into the vertical or angled skewer (ONNX model, checked when the tree loads). With `image_model` (a split model) the image branch runs as soon as the image is there, so it can overlap the force window.")
     }
 
     fn finish(&mut self, ctx: &mut Ctx, o: Outcome) -> Result<Status, NodeError> {
@@ -251,26 +395,99 @@ impl Classify {
         Ok(Status::Success)
     }
 
-    /// Reads and converts the inputs this node uses; they are copied, so a worker can
-    /// use them after the tick.
-    fn read_inputs(&self, ctx: &Ctx) -> Result<Prepared, NodeError> {
-        let image = if self.inputs != Inputs::Haptic {
-            let t = ctx
-                .get(self.p.image)?
-                .context("no `image` yet (the input is unbound or its entry is empty)")?;
-            Some(image_to_chw(image_of(&t)?, self.order))
-        } else {
-            None
+    /// The image, converted (copied, so a worker can use it after the tick); `None`
+    /// while its entry is empty.
+    fn image(&self, ctx: &Ctx) -> Result<Option<Vec<f32>>, NodeError> {
+        match ctx.get(self.p.image)? {
+            Some(t) => Ok(Some(image_to_chw(image_of(&t)?, self.order))),
+            None => Ok(None),
+        }
+    }
+
+    /// The force window, checked and copied; `None` while its entry is empty.
+    fn haptic(&self, ctx: &Ctx) -> Result<Option<Vec<f32>>, NodeError> {
+        match ctx.get(self.p.haptic)? {
+            Some(t) => Ok(Some(haptic_of(&t)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// One tick of a classification: wait for the inputs (at most `wait_s`), encode the
+    /// image as soon as it is there (split model), run the rest once all are in.
+    fn step(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let tick_began = Instant::now();
+        if self.run.busy() {
+            return match self.run.poll() {
+                Progress::Running => Ok(Status::Running),
+                Progress::Done(r) => self.finish(ctx, r?),
+            };
+        }
+        let now = ctx.now();
+        let since = *self.since.get_or_insert(now);
+        let mut image = None;
+        let image_in = match self.encoder.as_mut() {
+            Some(enc) => {
+                let (p, order) = (self.p, self.order);
+                enc.advance(|| {
+                    Ok(match ctx.get(p.image)? {
+                        Some(t) => Some(image_to_chw(image_of(&t)?, order)),
+                        None => None,
+                    })
+                })?;
+                enc.has_image()
+            }
+            None if self.inputs != Inputs::Haptic => {
+                image = self.image(ctx)?;
+                image.is_some()
+            }
+            None => true,
         };
-        let haptic = if self.inputs != Inputs::Vision {
-            let t = ctx
-                .get(self.p.haptic)?
-                .context("no `haptic` yet (the input is unbound or its entry is empty)")?;
-            Some(haptic_of(&t)?)
-        } else {
-            None
+        let haptic = match self.inputs {
+            Inputs::Vision => None,
+            _ => self.haptic(ctx)?,
         };
-        Ok((image, haptic))
+        let haptic_in = self.inputs == Inputs::Vision || haptic.is_some();
+        if !(image_in && haptic_in) {
+            if self.wait_s > 0.0 && now - since < self.wait_s {
+                return Ok(Status::Running);
+            }
+            let missing = if image_in { "haptic" } else { "image" };
+            if self.wait_s > 0.0 {
+                fail!("no `{missing}` within wait_s = {} s (the input is unbound or its entry stayed empty)", self.wait_s);
+            }
+            fail!("no `{missing}` yet (the input is unbound or its entry is empty)");
+        }
+        let started = *self.ready_at.get_or_insert(tick_began);
+        let model = self.model.clone();
+        let progress = match self.encoder.as_mut() {
+            Some(enc) => {
+                // The window is in; the image's features may still be on their way.
+                let Some(features) = enc.features.take() else {
+                    return Ok(Status::Running);
+                };
+                let haptic = haptic.unwrap_or_default();
+                self.run.start("classify", move |o| {
+                    infer_head(&model, haptic, features, o, started)
+                })
+            }
+            None => self.run.start("classify", move |o| {
+                infer(&model, image, haptic, o, started)
+            }),
+        };
+        match progress {
+            Progress::Running => Ok(Status::Running),
+            Progress::Done(r) => self.finish(ctx, r?),
+        }
+    }
+
+    /// Forgets the classification under way (after its result, a failure or a halt).
+    fn reset(&mut self) {
+        self.run.halt();
+        if let Some(enc) = self.encoder.as_mut() {
+            enc.reset();
+        }
+        self.since = None;
+        self.ready_at = None;
     }
 }
 
@@ -281,76 +498,101 @@ impl Node for Classify {
         ClassifyPorts {
             image: d.input::<Tensor>("image").optional().doc("post-contact wrist-camera crop, u8 [200,200,3] H×W×C RGB (f32 in [0,1] also accepted); not read with inputs: haptic"),
             haptic: d.input::<Tensor>("haptic").optional().doc("first 26 ms of contact: f32 [26] force magnitudes in N; not read with inputs: vision"),
-            model: d.input::<String>("model").doc("ONNX model file (image [N,3,200,200], haptic [N,1,26] → logits [N,2]), relative to the tree file"),
+            model: d.input::<String>("model").doc("ONNX model file (image [N,3,200,200], haptic [N,1,26] → logits [N,2]), relative to the tree file; with image_model, the split model's head (haptic [N,1,26], features [N,F] → logits [N,2])"),
+            image_model: d.input::<String>("image_model").default("").doc("a split model's image encoder (image [N,3,200,200] → features [N,F]; tools/train/split.py writes both halves), relative to the tree file: it runs as soon as `image` is there, so ticked beside Probe (a Parallel, with wait_s) it overlaps the force window and only the head runs after it; needs inputs: both. Empty: `model` is the whole network"),
             inputs: d.input::<String>("inputs").default("both").doc("both | haptic | vision: which inputs carry data; a model input not used is fed zeros"),
             channel_order: d.input::<String>("channel_order").default("bgr").doc("channel order the model was trained on: bgr (the public code reads images with OpenCV) or rgb; the image port is always RGB"),
             threads: threads_port(d),
             inline_below_ms: inline_below_port(d),
+            wait_s: d.input::<f64>("wait_s").default(0.0).doc("how long (engine time, s) the node waits, RUNNING, for an empty `image` or `haptic` entry before it fails; 0: an empty entry fails at once"),
             p_vertical: d.output::<f64>("p_vertical").doc("softmax probability of class 0, vertical skewer"),
             p_angled: d.output::<f64>("p_angled").doc("softmax probability of class 1, angled skewer"),
             primitive: d.output::<String>("primitive").doc("the more likely: \"vertical\" or \"angled\""),
-            latency_ms: d.output::<f64>("latency_ms").doc("preprocessing + inference time, ms"),
+            latency_ms: d.output::<f64>("latency_ms").doc("from the tick that found every input to the result, ms: preprocessing + inference (with image_model: the head, and whatever of the image encoder was still running)"),
         }
     }
 
     fn create(init: &Init, p: ClassifyPorts) -> Result<Self, NodeError> {
         let model = literal_string(init, p.model)?;
+        let image_model = literal_string(init, p.image_model)?;
         let inputs = Inputs::parse(&literal_string(init, p.inputs)?)?;
         let order = ChannelOrder::parse(&literal_string(init, p.channel_order)?)?;
         let threads = literal_threads(init, p.threads)?;
+        let wait_s = literal(init, p.wait_s)?;
+        if !(wait_s.is_finite() && wait_s >= 0.0) {
+            fail!("port `wait_s` is {wait_s}; expected 0 or more seconds");
+        }
+        let inline_below = literal(init, p.inline_below_ms)?;
         let path = init.resolve_path(&model);
-        let (required, hint): (&[&str], &str) = match inputs {
-            Inputs::Both => (&["image", "haptic"], "; `inputs: both` needs both `image` and `haptic`: set `inputs: haptic` or `inputs: vision` for a one-input model"),
-            Inputs::Haptic => (&["haptic"], "; `inputs: haptic` needs the `haptic` input"),
-            Inputs::Vision => (&["image"], "; `inputs: vision` needs the `image` input"),
+        let split = !image_model.is_empty();
+        if split && inputs != Inputs::Both {
+            fail!("`image_model` (a split model) needs `inputs: both`; for a one-input model leave image_model out");
+        }
+        let (allowed, required, hint): (&[Expect], &[&str], &str) = match inputs {
+            _ if split => (&[HAPTIC, FEATURES], &["haptic", "features"], "; with `image_model`, `model` is the split model's head (haptic, features → logits): tools/train/split.py writes it beside the image encoder"),
+            Inputs::Both => (&[IMAGE, HAPTIC], &["image", "haptic"], "; `inputs: both` needs both `image` and `haptic`: set `inputs: haptic` or `inputs: vision` for a one-input model"),
+            Inputs::Haptic => (&[IMAGE, HAPTIC], &["haptic"], "; `inputs: haptic` needs the `haptic` input"),
+            Inputs::Vision => (&[IMAGE, HAPTIC], &["image"], "; `inputs: vision` needs the `image` input"),
         };
         let model = Arc::new(Model::load(
             &path,
             threads,
-            &[IMAGE, HAPTIC],
+            allowed,
             required,
             hint,
             &[LOGITS],
         )?);
-        // Warm up (the first run allocates) and time a second run to choose where
-        // inference runs; both also prove the model really runs on this contract.
-        // A check-only process (tines validate) has no session and runs nothing.
-        let inline_below = literal(init, p.inline_below_ms)?;
-        let inline = model.unbuilt() || {
-            let options = RunOptions::new().map_err(|e| e.to_string())?;
-            infer(&model, None, None, &options, Instant::now())?;
-            let warm = infer(&model, None, None, &options, Instant::now())?;
-            warm.latency_ms < inline_below
+        // Warm-up runs (the first allocates) also prove each model runs on its contract,
+        // and a second, timed, chooses where its runs go.
+        let (inline, encoder) = if split {
+            let image_path = init.resolve_path(&image_model);
+            let (mut enc, f) = Encoder::load(&image_path, threads, &model)?;
+            let enc_inline = warm_inline(&enc.model, inline_below, |o| {
+                encode(&enc.model, vec![0.0; 3 * SIDE * SIDE], o).map(drop)
+            })?;
+            enc.run = Inference::new(enc_inline);
+            let inline = warm_inline(&model, inline_below, |o| {
+                infer_head(
+                    &model,
+                    vec![0.0; HAPTIC_LEN],
+                    vec![0.0; f],
+                    o,
+                    Instant::now(),
+                )
+                .map(drop)
+            })?;
+            tracing::info!(model = %path.display(), image_model = %image_path.display(), inline, image_inline = enc_inline, "Classify split model loaded");
+            (inline, Some(enc))
+        } else {
+            let inline = warm_inline(&model, inline_below, |o| {
+                infer(&model, None, None, o, Instant::now()).map(drop)
+            })?;
+            tracing::info!(model = %path.display(), inline, "Classify model loaded");
+            (inline, None)
         };
-        tracing::info!(model = %path.display(), inline, "Classify model loaded");
         Ok(Classify {
             p,
             model,
+            encoder,
             inputs,
             order,
+            wait_s,
             run: Inference::new(inline),
+            since: None,
+            ready_at: None,
         })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
-        let progress = if self.run.busy() {
-            self.run.poll()
-        } else {
-            let started = Instant::now();
-            let (image, haptic) = self.read_inputs(ctx)?;
-            let model = self.model.clone();
-            self.run.start("classify", move |options| {
-                infer(&model, image, haptic, options, started)
-            })
-        };
-        match progress {
-            Progress::Running => Ok(Status::Running),
-            Progress::Done(r) => self.finish(ctx, r?),
+        let r = self.step(ctx);
+        if !matches!(r, Ok(Status::Running)) {
+            self.reset();
         }
+        r
     }
 
     fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
-        self.run.halt();
+        self.reset();
         Ok(())
     }
 }

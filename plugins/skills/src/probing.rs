@@ -49,6 +49,8 @@ pub struct ProbeRun {
     target_z: f64,
     /// Where and when (engine time) the descent started, for the contact height.
     descent_start: (f64, f64),
+    /// Contact onset seen; the window is still filling.
+    touched: bool,
 }
 
 impl ProbeRun {
@@ -59,7 +61,14 @@ impl ProbeRun {
             phase: Phase::Idle,
             target_z: 0.0,
             descent_start: (0.0, 0.0),
+            touched: false,
         }
+    }
+
+    /// Whether this probe has seen contact onset (the window's first sample); true until
+    /// the probe ends.
+    pub fn touched(&self) -> bool {
+        self.touched
     }
 
     /// Advances the probe at engine time `now` toward `item` (its z the item top, its
@@ -82,6 +91,7 @@ impl ProbeRun {
     pub fn stop(&mut self) {
         self.m.stop();
         self.phase = Phase::Idle;
+        self.touched = false;
         self.stream.reset();
     }
 
@@ -133,7 +143,10 @@ impl ProbeRun {
                 self.stream.read(now, stale)?;
                 match window(&self.stream.samples, p.contact_threshold, p.samples.max(1)) {
                     (_, Some(w)) => return self.finish(w, p).map(Some),
-                    (onset, None) => self.press(now, onset.is_some(), p)?,
+                    (onset, None) => {
+                        self.touched |= onset.is_some();
+                        self.press(now, onset.is_some(), p)?
+                    }
                 }
             }
         }

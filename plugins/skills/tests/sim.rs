@@ -752,3 +752,48 @@ fn thin_items_are_attempted() {
         "every thin item was attempted (a judged skewer)"
     );
 }
+
+#[test]
+fn probe_image_at_contact_is_written_while_the_window_fills() {
+    let Some(s) = session("probe_image_at_contact_is_written_while_the_window_fills") else {
+        return;
+    };
+    // Ticks every millisecond of engine time: the tick at which each entry first appears.
+    let first_ticks = |image_at: &str| {
+        let item = detections(&s)[0].clone();
+        let yaml = format!(
+            "plugins: [skills]\ntrees:\n  t:\n    Sequence:\n      - SkeweringPose: {{ item: {}, pose: \"{{pose}}\" }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.05 }}\n      - Probe: {{ pose: \"{{pose}}\", force_window: \"{{w}}\", image: \"{{img}}\", image_at: {image_at} }}\n      - MoveTo: {{ pose: \"{{pose}}\", height: 0.08 }}\n",
+            list(&item)
+        );
+        let mut r = Run::new(&s, "image_at", &yaml);
+        let (mut img, mut window) = (None, None);
+        let mut st = Status::Running;
+        for n in 0..20_000 {
+            st = s.tick(&mut r.loaded.tree, r.t);
+            r.t += Duration::from_millis(1);
+            CLOCK.with(|c| c.set(r.t));
+            let bb = r.loaded.tree.blackboard();
+            if img.is_none() && bb.get_by_name("img").is_some() {
+                img = Some(n);
+            }
+            if window.is_none() && bb.get_by_name("w").is_some() {
+                window = Some(n);
+            }
+            if st != Status::Running {
+                break;
+            }
+        }
+        (st, img, window)
+    };
+    let (st, img, window) = first_ticks("contact");
+    assert_eq!(st, Status::Success);
+    let (img, window) = (img.unwrap(), window.unwrap());
+    assert!(
+        img < window && window - img <= 30,
+        "image at contact: tick {img}, window in at tick {window}"
+    );
+    let (st, img, window) = first_ticks("window_end");
+    assert_eq!(st, Status::Success);
+    assert_eq!(img, window, "the paper's image comes with the window");
+    assert_eq!(first_ticks("never").0, Status::Failure);
+}

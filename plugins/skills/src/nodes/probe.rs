@@ -1,6 +1,7 @@
 //! `Probe`: the contact probe (see the crate docs): approach, tare, press while the force
 //! window fills ([`crate::probing`]), then the post-contact wrist image, the fork still in
-//! contact.
+//! contact (or, with `image_at: contact`, the image at the window's first sample, written
+//! while the window fills).
 
 use tines_sdk::ports::Tensor;
 use tines_sdk::prelude::*;
@@ -16,6 +17,8 @@ pub struct Probe {
     p: ProbePorts,
     run: ProbeRun,
     cam: Camera,
+    /// `image_at: contact`: this probe's image is written already.
+    image_taken: bool,
 }
 
 pub fn decl() -> NodeDecl {
@@ -36,26 +39,48 @@ impl Node for Probe {
             run: ProbeRun::new(robot(init, p.robot)?, stream),
             cam,
             p,
+            image_taken: false,
         })
     }
 
     fn tick(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
-        let (p, params) = (self.p, self.p.params(ctx)?);
-        let Some(contact) = self.run.step(ctx.now(), &ctx.get(p.pose)?, &params)? else {
-            return Ok(Status::Running);
-        };
-        let image = self.post_contact_image(ctx)?;
-        self.write(ctx, contact, image)?;
-        Ok(Status::Success)
+        let r = self.advance(ctx);
+        if !matches!(r, Ok(Status::Running)) {
+            self.image_taken = false;
+        }
+        r
     }
 
     fn halt(&mut self, _ctx: &mut Ctx) -> Result<(), NodeError> {
         self.run.stop();
+        self.image_taken = false;
         Ok(())
     }
 }
 
 impl Probe {
+    fn advance(&mut self, ctx: &mut Ctx) -> Result<Status, NodeError> {
+        let (p, params) = (self.p, self.p.params(ctx)?);
+        let at_contact = p.image_at_contact(ctx)?;
+        let step = self.run.step(ctx.now(), &ctx.get(p.pose)?, &params)?;
+        // At the window's first sample (or, if the whole window came in one tick, now).
+        if at_contact && !self.image_taken && (self.run.touched() || step.is_some()) {
+            let image = self.post_contact_image(ctx)?;
+            ctx.set(p.image, Tensor::u8(vec![200, 200, 3], image)?)?;
+            self.image_taken = true;
+        }
+        let Some(contact) = step else {
+            return Ok(Status::Running);
+        };
+        let image = if self.image_taken {
+            None
+        } else {
+            Some(self.post_contact_image(ctx)?)
+        };
+        self.write(ctx, contact, image)?;
+        Ok(Status::Success)
+    }
+
     /// The wrist image with the fork in contact: the ports' crop, resized to 200 × 200.
     fn post_contact_image(&self, ctx: &Ctx) -> Result<Vec<u8>, NodeError> {
         let p = self.p;
@@ -71,7 +96,8 @@ impl Probe {
         ))
     }
 
-    fn write(&self, ctx: &mut Ctx, c: Contact, image: Vec<u8>) -> Result<(), NodeError> {
+    /// The probe's outputs; `image` is `None` when it was written at contact.
+    fn write(&self, ctx: &mut Ctx, c: Contact, image: Option<Vec<u8>>) -> Result<(), NodeError> {
         let (p, w) = (self.p, c.window);
         // Typed: eval reads these fields from the run record as numbers.
         ctx.event("probe_contact")
@@ -81,7 +107,9 @@ impl Probe {
             .emit();
         let shape = vec![w.forces.len()];
         ctx.set(p.force_window, Tensor::f32(shape, w.forces)?)?;
-        ctx.set(p.image, Tensor::u8(vec![200, 200, 3], image)?)?;
+        if let Some(image) = image {
+            ctx.set(p.image, Tensor::u8(vec![200, 200, 3], image)?)?;
+        }
         ctx.set(p.contact_z, c.contact_z)?;
         ctx.set(p.peak_force, w.peak)
     }

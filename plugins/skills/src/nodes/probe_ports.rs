@@ -31,6 +31,7 @@ pub struct ProbePorts {
     pub(super) contact_z: Output<f64>,
     pub(super) peak_force: Output<f64>,
     pub(super) press_limit: Input<f64>,
+    pub(super) image_at: Input<String>,
 }
 
 impl ProbePorts {
@@ -56,7 +57,17 @@ impl ProbePorts {
             image: d.output::<Tensor>("image").doc("u8 [200, 200, 3] post-contact wrist crop, RGB"),
             contact_z: d.output::<f64>("contact_z").doc("tine-tip height at contact onset, m"),
             peak_force: d.output::<f64>("peak_force").doc("largest force magnitude in the window, N"),
+            image_at: d.input::<String>("image_at").default("window_end").doc("when the post-contact image is taken: window_end (the paper's: once the 26 samples are in) or contact (at the window's first sample, written at once while the probe still runs, so a classifier ticked beside it can start on the image during the window)"),
             press_limit: d.input::<f64>("press_limit").default(10.0).doc("the press stops when the tared force exceeds this, N; after contact that ends the press normally (≤ force_limit)"),
+        }
+    }
+
+    /// Whether the image is taken at contact onset (`image_at: contact`).
+    pub(super) fn image_at_contact(&self, ctx: &Ctx) -> Result<bool, NodeError> {
+        match ctx.get(self.image_at)? {
+            "window_end" => Ok(false),
+            "contact" => Ok(true),
+            other => fail!("port `image_at` is `{other}`; expected `window_end` or `contact`"),
         }
     }
 
