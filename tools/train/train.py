@@ -51,6 +51,7 @@ def parse(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--init", help="start from this checkpoint's weights (same mode and width; a fresh optimiser): continues a run stopped early")
     p.add_argument("--quiet", action="store_true")
     return p.parse_args(argv)
 
@@ -115,6 +116,8 @@ def train(args, train_items=None, test_items=None, on_improve=None):
         raise SystemExit(f"no training records in {args.data}")
     train_items, val_items = split_validation(train_items, args.val_fraction, args.seed)
     net = M.HapticVisualNet(args.mode, args.width).to(args.device)
+    if args.init:
+        net.load_state_dict(torch.load(args.init, map_location="cpu", weights_only=False)["state_dict"])
     data = ds.TorchDataset(train_items, copies=max(1, args.aug), augment=args.aug > 1, seed=args.seed)
     g = torch.Generator().manual_seed(args.seed)
     loader = torch.utils.data.DataLoader(data, batch_size=args.batch, shuffle=True, generator=g, num_workers=0)
@@ -123,7 +126,7 @@ def train(args, train_items=None, test_items=None, on_improve=None):
     counts = [sum(1 for x in train_items if x[2] == c) for c in range(2)]
     if not args.quiet:
         print(f"{args.mode} width {args.width}: {len(train_items)} training records (vertical {counts[0]}, angled {counts[1]}) x{data.copies}, {len(val_items)} validation, {len(test_items)} test; {M.size_mb(net):.1f} MB", flush=True)
-    meta = {"mode": args.mode, "width": args.width, "epochs": args.epochs, "aug": args.aug, "fraction": args.fraction, "seed": args.seed, "train_records": len(train_items), "val_records": len(val_items), "val_fraction": args.val_fraction, "data": os.path.abspath(args.data)}
+    meta = {"mode": args.mode, "width": args.width, "epochs": args.epochs, "aug": args.aug, "fraction": args.fraction, "seed": args.seed, "train_records": len(train_items), "val_records": len(val_items), "val_fraction": args.val_fraction, "data": os.path.abspath(args.data), "init": args.init}
     best_acc, best_state, val_history = None, None, []
     for epoch in range(args.epochs):
         data.epoch = epoch

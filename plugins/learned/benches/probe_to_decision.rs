@@ -142,6 +142,8 @@ fn main() {
     // (label, whole model, its split pair's directory and stem)
     let models = root.join("models");
     let local = root.join(".tines/models");
+    // (label, whole model, threads); a split pair `<stem>_image.onnx`, `<stem>_head.onnx`
+    // is looked for in models/, then in .tines/models.
     let families: [(&str, PathBuf, &[i64]); 3] = [
         (
             "width 16 (shipped), float32",
@@ -154,22 +156,21 @@ fn main() {
             &[1, 2],
         ),
         (
-            "width 64, static int8 (shipped)",
-            models.join("hapticvisualnet_w64_int8.onnx"),
+            "width 64, static int8 (pair shipped)",
+            local.join("hapticvisualnet_w64_int8.onnx"),
             &[1, 2],
         ),
     ];
     let mut cases = Vec::new();
     for (label, whole, threads) in families {
         let stem = whole.file_stem().unwrap().to_string_lossy().to_string();
-        // A split pair beside the whole model, else under .tines/models.
         let pair = |dir: &Path| {
             (
                 dir.join(format!("{stem}_image.onnx")),
                 dir.join(format!("{stem}_head.onnx")),
             )
         };
-        let (image, head) = [whole.parent().unwrap(), local.as_path()]
+        let (image, head) = [models.as_path(), local.as_path()]
             .into_iter()
             .map(pair)
             .find(|(i, h)| i.is_file() && h.is_file())
