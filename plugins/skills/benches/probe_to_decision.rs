@@ -15,7 +15,11 @@
 //! Sequence: TareSensor → Detect → SkeweringPose → MoveTo (2 cm above) → Probe → Classify → Skewer
 //! ```
 //!
-//! with Classify on models/test/hapticvis_tiny.onnx and, if it exists,
+//! with Classify on models/test/hapticvis_tiny.onnx, the shipped width-16 model, the
+//! shipped full-width int8 pair (`w64i8`: both halves after the window; `w64i8p`:
+//! pipelined, Probe `image_at: contact` and Classify beside it in a Parallel, its image
+//! encoder on a worker; `w64i8pi`: the same with the encoder inside the contact tick, as
+//! trees/hapticvis_w64.yaml runs it) and, if it exists,
 //! .tines/models/hapticvisualnet_full.onnx (`make_test_models.py --full`; it runs on
 //! Classify's worker thread; `full/2t` is the same with `threads: 2`). A tracing layer installed here timestamps, on the wall
 //! clock, the Probe's `probe contact` event (fired on the tick the 26-sample window is
@@ -78,14 +82,15 @@ impl Visit for Text {
     fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
         match field.name() {
             "message" => self.message = format!("{value:?}"),
-            "fields" => self.fields = format!("{value:?}"),
+            // Typed events (`ctx.event`) carry their fields as JSON in `event_fields`.
+            "fields" | "event_fields" => self.fields = format!("{value:?}"),
             _ => {}
         }
     }
     fn record_str(&mut self, field: &Field, value: &str) {
         match field.name() {
             "message" => self.message = value.to_string(),
-            "fields" => self.fields = value.to_string(),
+            "fields" | "event_fields" => self.fields = value.to_string(),
             _ => {}
         }
     }
@@ -109,11 +114,16 @@ impl<S: tracing::Subscriber> Layer<S> for Stamp {
                     .as_ref()
                     .map(|c| c.load(Ordering::Acquire) as f64 * 1e-9)
                     .unwrap_or(f64::NAN);
-                let onset = t
-                    .fields
-                    .split_whitespace()
-                    .find_map(|kv| kv.strip_prefix("onset_stamp="))
-                    .and_then(|v| v.parse::<f64>().ok())
+                // `onset_stamp=1.2` (text fields) or `"onset_stamp":1.2` (JSON).
+                let onset = ["onset_stamp=", "\"onset_stamp\":"]
+                    .iter()
+                    .find_map(|key| {
+                        let rest = &t.fields[t.fields.find(key)? + key.len()..];
+                        let end = rest
+                            .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+                            .unwrap_or(rest.len());
+                        rest[..end].parse::<f64>().ok()
+                    })
                     .unwrap_or(f64::NAN);
                 SHARED.marks.lock().unwrap().contact = Some((now, engine, onset));
             }
@@ -170,7 +180,7 @@ struct Rep {
     classify_ms: f64,
 }
 
-fn one(model: &Path, extra: &str, seed: u64, dir: &Path) -> Result<Rep, String> {
+fn one(model: &Path, extra: &str, pipelined: bool, seed: u64, dir: &Path) -> Result<Rep, String> {
     let opts = SessionOptions {
         config: Some(repo().join("config/sim.yaml")),
         plugin_path: vec![lib("tines_sim").parent().unwrap().to_path_buf()],
@@ -189,6 +199,18 @@ fn one(model: &Path, extra: &str, seed: u64, dir: &Path) -> Result<Rep, String> 
     };
     let s = Session::open(&opts, None).map_err(|e| e.to_string())?;
     let tree = dir.join("probe_to_decision.yaml");
+    let classify = format!(
+        "Classify: {{ image: \"{{image}}\", haptic: \"{{force_window}}\", model: {:?}{extra}, primitive: \"{{primitive}}\", latency_ms: \"{{classify_ms}}\" }}",
+        model.display().to_string()
+    );
+    let probe = "Probe: { pose: \"{pose}\", force_window: \"{force_window}\", image: \"{image}\"";
+    // Pipelined: the image at contact, Classify ticked beside the probe (its image
+    // encoder runs during the window), as trees/hapticvis_w64.yaml does.
+    let probe_and_classify = if pipelined {
+        format!("      - Parallel:\n          children:\n            - {probe}, image_at: contact }}\n            - {classify}")
+    } else {
+        format!("      - {probe} }}\n      - {classify}")
+    };
     std::fs::write(
         &tree,
         format!(
@@ -199,11 +221,9 @@ fn one(model: &Path, extra: &str, seed: u64, dir: &Path) -> Result<Rep, String> 
       - Detect: {{ first: \"{{item}}\" }}
       - SkeweringPose: {{ item: \"{{item}}\", pose: \"{{pose}}\", plate_z: \"{{plate_z}}\" }}
       - MoveTo: {{ pose: \"{{pose}}\", height: 0.02, speed: 0.2 }}
-      - Probe: {{ pose: \"{{pose}}\", force_window: \"{{force_window}}\", image: \"{{image}}\" }}
-      - Classify: {{ image: \"{{image}}\", haptic: \"{{force_window}}\", model: {:?}{extra}, primitive: \"{{primitive}}\", latency_ms: \"{{classify_ms}}\" }}
+{probe_and_classify}
       - Skewer: {{ pose: \"{{pose}}\", plate_z: \"{{plate_z}}\", primitive: \"{{primitive}}\" }}
-",
-            model.display().to_string()
+"
         ),
     )
     .unwrap();
@@ -266,17 +286,51 @@ fn main() {
     let dir = std::env::temp_dir().join(format!("tines-probe-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let mut models = vec![
-        ("tiny", repo().join("models/test/hapticvis_tiny.onnx"), ""),
+        (
+            "tiny",
+            repo().join("models/test/hapticvis_tiny.onnx"),
+            String::new(),
+            false,
+        ),
         (
             "shipped",
             repo().join("models/hapticvisualnet.onnx"),
-            ", inline_below_ms: 1000",
+            ", inline_below_ms: 1000".to_string(),
+            false,
         ),
     ];
+    // The shipped full-width int8 pair: both halves after the window, then pipelined.
+    let wide = repo().join("models/hapticvisualnet_w64_int8_head.onnx");
+    let wide_image = format!(
+        ", image_model: {:?}",
+        repo()
+            .join("models/hapticvisualnet_w64_int8_image.onnx")
+            .display()
+            .to_string()
+    );
+    models.push((
+        "w64i8",
+        wide.clone(),
+        format!("{wide_image}, inline_below_ms: 1000"),
+        false,
+    ));
+    models.push((
+        "w64i8p",
+        wide.clone(),
+        format!("{wide_image}, wait_s: 5.0"),
+        true,
+    ));
+    // Pipelined with the encoder inside the contact tick (the loop's own thread).
+    models.push((
+        "w64i8pi",
+        wide,
+        format!("{wide_image}, wait_s: 5.0, inline_below_ms: 1000"),
+        true,
+    ));
     let full = repo().join(".tines/models/hapticvisualnet_full.onnx");
     if full.is_file() {
-        models.push(("full", full.clone(), ""));
-        models.push(("full/2t", full, ", threads: 2"));
+        models.push(("full", full.clone(), String::new(), false));
+        models.push(("full/2t", full, ", threads: 2".to_string(), false));
     } else {
         println!(
             "(no {}: run make_test_models.py --full for the full-size model)",
@@ -293,11 +347,11 @@ fn main() {
         "contact lag p50/p95",
         "Classify ms p50/p95"
     );
-    for (label, model, extra) in &models {
+    for (label, model, extra, pipelined) in &models {
         let mut v = Vec::new();
         let mut failed = Vec::new();
         for seed in 0..reps {
-            match one(model, extra, seed, &dir) {
+            match one(model, extra, *pipelined, seed, &dir) {
                 Ok(r) => v.push(r),
                 Err(e) => failed.push(format!("seed {seed}: {e}")),
             }
