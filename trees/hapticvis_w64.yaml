@@ -32,9 +32,10 @@ trees:
                 # The probe's approach and window take well under this.
                 wait_s: 10.0
                 # Inference inside the tick: a simulated-time run stays reproducible (a
-                # worker's wall-clock time would decide how many ticks it spans). On a
-                # robot use the default (2 ms): the encoder then runs on a worker during
-                # the window.
+                # worker's wall-clock time would decide how many ticks it spans), and in
+                # real time the encoder then runs in the contact tick, on the loop's own
+                # core, still inside the window (measured fastest on 2 shared cores:
+                # README, Performance). 2.0 (the default) puts it on a worker instead.
                 inline_below_ms: 1000.0
                 primitive: "{primitive}"
                 p_vertical: "{p_vertical}"
