@@ -26,21 +26,30 @@ SPLITS = ("train", "test")
 CLASSES = ("vertical", "angled")
 
 
+def manifest(root, split):
+    """{index: manifest line} of the complete records of `split` (for a repeated index the
+    last line wins, as the Rust reader does); None without a manifest."""
+    man = os.path.join(root, "manifest.jsonl")
+    if not os.path.exists(man):
+        return None
+    lines = {}
+    with open(man, "rb") as f:
+        data = f.read()
+    for line in data[: data.rfind(b"\n") + 1].splitlines():
+        try:
+            r = json.loads(line)
+        except ValueError:
+            continue
+        if r.get("split") == split:
+            lines[int(r["index"])] = r
+    return lines
+
+
 def records(root, split):
     """Indices of the complete records of `split`, sorted."""
-    man = os.path.join(root, "manifest.jsonl")
-    if os.path.exists(man):
-        idx = set()
-        with open(man, "rb") as f:
-            data = f.read()
-        for line in data[: data.rfind(b"\n") + 1].splitlines():
-            try:
-                r = json.loads(line)
-            except ValueError:
-                continue
-            if r.get("split") == split:
-                idx.add(int(r["index"]))
-        return sorted(idx)
+    lines = manifest(root, split)
+    if lines is not None:
+        return sorted(lines)
     d = os.path.join(root, split, "images")
     if not os.path.isdir(d):
         return []
@@ -62,10 +71,14 @@ def load_image_bgr(path):
     return np.ascontiguousarray(rgb[:, :, ::-1].transpose(2, 0, 1))
 
 
-def load_split(root, split, fraction=1.0, seed=0):
+def load_split(root, split, fraction=1.0, seed=0, with_meta=False):
     """Lists of (image [3,200,200], haptic [1,26], class) for a split. `fraction` keeps a
-    class-stratified random subset (the sample-efficiency study)."""
+    class-stratified random subset (the sample-efficiency study). `with_meta` appends each
+    record's manifest line (a dict; {} without a manifest) as a 4th element: the
+    annotator's `food` and `item_height_mm` where the dataset has them (evaluation only;
+    training never reads them)."""
     out = []
+    lines = manifest(root, split) if with_meta else None
     for i in records(root, split):
         name = f"{i:05d}"
         force = fix_window(np.load(os.path.join(root, split, "force", name + ".npy")))
@@ -73,7 +86,8 @@ def load_split(root, split, fraction=1.0, seed=0):
             continue
         label = int(np.asarray(np.load(os.path.join(root, split, "labels", name + ".npy"))).reshape(-1)[0]) - 1
         img = load_image_bgr(os.path.join(root, split, "images", name + ".jpg"))
-        out.append((img, force.reshape(1, -1), label))
+        item = (img, force.reshape(1, -1), label)
+        out.append(item + ((lines or {}).get(i, {}),) if with_meta else item)
     if fraction < 1.0:
         rng = random.Random(seed)
         kept = []
@@ -127,13 +141,16 @@ def augment_image(img, rng, torch_mod):
 
 class TorchDataset:
     """A torch-style dataset over load_split's items; with `copies` > 1 each record appears
-    that many times per epoch, augmented (the public code's 8x augmentation)."""
+    that many times per epoch, augmented (the public code's 8x augmentation).
+    `augment_images=False` leaves images as they are (a haptic-only model never reads them,
+    and their augmentation was most of its training time)."""
 
-    def __init__(self, items, copies=1, augment=False, seed=0):
+    def __init__(self, items, copies=1, augment=False, seed=0, augment_images=True):
         import torch
 
         self.torch = torch
         self.items, self.copies, self.augment = items, copies, augment
+        self.augment_images = augment_images
         self.seed = seed
         self.epoch = 0
 
@@ -144,6 +161,7 @@ class TorchDataset:
         img, f, y = self.items[k % len(self.items)]
         if self.augment and (self.copies == 1 or k >= len(self.items)):
             rng = random.Random(hash((self.seed, self.epoch, k)) & 0xFFFFFFFF)
-            img = augment_image(img, rng, self.torch)
+            if self.augment_images:
+                img = augment_image(img, rng, self.torch)
             f = augment_haptic(f, rng)
         return self.torch.from_numpy(np.ascontiguousarray(img)), self.torch.from_numpy(np.ascontiguousarray(f)), y

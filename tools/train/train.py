@@ -8,7 +8,9 @@ cross-entropy, each training record augmented 8x (image affine + colour, haptic 
 scaling and shifting; the original is kept as one of the 8). `--seed` fixes the result
 (data order, augmentation, initialisation; single-threaded CPU is bit-reproducible,
 `--threads` > 1 may differ in the last bits). `--fraction` trains on a class-stratified
-share of the training split (the paper's sample-efficiency table).
+share of the training split (the paper's sample-efficiency table). `--init CKPT` continues
+from a checkpoint's weights (same mode and width) instead of a fresh initialisation; the
+checkpoint's metadata names it.
 
 Model selection: `--val-fraction` (default 0.15) holds a class-stratified share of the
 training split out as a validation set; the epoch with the best validation accuracy is kept
@@ -48,6 +50,7 @@ def parse(argv=None):
     p.add_argument("--aug", type=int, default=8, help="copies per record per epoch (1 = no augmentation)")
     p.add_argument("--fraction", type=float, default=1.0, help="share of the training split used")
     p.add_argument("--val-fraction", type=float, default=0.15, help="share of the training split held out to choose the best epoch (0: keep the last epoch)")
+    p.add_argument("--init", help="start from this checkpoint's weights (same mode and width), e.g. a model of a near-identical world, instead of a fresh initialisation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     p.add_argument("--device", default="cpu")
@@ -115,7 +118,13 @@ def train(args, train_items=None, test_items=None, on_improve=None):
         raise SystemExit(f"no training records in {args.data}")
     train_items, val_items = split_validation(train_items, args.val_fraction, args.seed)
     net = M.HapticVisualNet(args.mode, args.width).to(args.device)
-    data = ds.TorchDataset(train_items, copies=max(1, args.aug), augment=args.aug > 1, seed=args.seed)
+    if getattr(args, "init", None):
+        ck = torch.load(args.init, map_location="cpu")
+        m = ck.get("meta", {})
+        if (m.get("mode"), int(m.get("width", -1))) != (args.mode, args.width):
+            raise SystemExit(f"--init {args.init} is mode {m.get('mode')} width {m.get('width')}; this run is mode {args.mode} width {args.width}")
+        net.load_state_dict(ck["state_dict"])
+    data = ds.TorchDataset(train_items, copies=max(1, args.aug), augment=args.aug > 1, seed=args.seed, augment_images=args.mode != "haptic")
     g = torch.Generator().manual_seed(args.seed)
     loader = torch.utils.data.DataLoader(data, batch_size=args.batch, shuffle=True, generator=g, num_workers=0)
     opt = torch.optim.Adam(net.parameters(), lr=args.lr, weight_decay=args.weight_decay)
@@ -123,7 +132,7 @@ def train(args, train_items=None, test_items=None, on_improve=None):
     counts = [sum(1 for x in train_items if x[2] == c) for c in range(2)]
     if not args.quiet:
         print(f"{args.mode} width {args.width}: {len(train_items)} training records (vertical {counts[0]}, angled {counts[1]}) x{data.copies}, {len(val_items)} validation, {len(test_items)} test; {M.size_mb(net):.1f} MB", flush=True)
-    meta = {"mode": args.mode, "width": args.width, "epochs": args.epochs, "aug": args.aug, "fraction": args.fraction, "seed": args.seed, "train_records": len(train_items), "val_records": len(val_items), "val_fraction": args.val_fraction, "data": os.path.abspath(args.data)}
+    meta = {"mode": args.mode, "width": args.width, "epochs": args.epochs, "aug": args.aug, "fraction": args.fraction, "seed": args.seed, "train_records": len(train_items), "val_records": len(val_items), "val_fraction": args.val_fraction, "data": os.path.abspath(args.data), "init": os.path.abspath(args.init) if getattr(args, "init", None) else None}
     best_acc, best_state, val_history = None, None, []
     for epoch in range(args.epochs):
         data.epoch = epoch

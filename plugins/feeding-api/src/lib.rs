@@ -6,7 +6,8 @@
 //! - **Operator** does what the human does in the paper: takes an acquired bite off the
 //!   fork, and removes an item from the plate after 3 failed attempts.
 //! - **Annotator** gives the label a person would give the item at a point (hard →
-//!   `vertical`, soft → `angled`), for recording datasets.
+//!   `vertical`, soft → `angled`), and, when it knows them, the item's food and height:
+//!   metadata of a recorded dataset (per-food held-out accuracy), read by no node or model.
 //! - **[`fork`]**: the fork's pose convention (roll γ about the vertical, pitch β of the
 //!   tines) on the core's Cartesian Robot, for skills and fork robots alike.
 //!
@@ -63,6 +64,24 @@ pub struct AnnotatorVtable {
         *mut abi::tines_str,
         *mut abi::tines_str,
     ) -> bool,
+    /// Names the food of the item under `point` and writes its height above the plate (m);
+    /// an empty name (height NaN) when the annotator does not know; false with a message if
+    /// there is no item.
+    pub item_at: unsafe extern "C" fn(
+        *mut c_void,
+        *const [f64; 3],
+        *mut abi::tines_str,
+        *mut f64,
+        *mut abi::tines_str,
+    ) -> bool,
+}
+
+/// What an annotator knows of an item besides its label (dataset metadata only).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ItemAnnotation {
+    pub food: String,
+    /// Highest point above the plate, m.
+    pub height_m: f64,
 }
 
 /// Implemented by whoever plays the operator.
@@ -74,6 +93,12 @@ pub trait OperatorService: Send + Sync + Sized + 'static {
 /// Implemented by whoever plays the annotator.
 pub trait AnnotatorService: Send + Sync + Sized + 'static {
     fn label_at(&self, point: [f64; 3]) -> Result<String, String>;
+    /// The food and height of the item under `point`; `Ok(None)` when this annotator does
+    /// not know them (a person asked only for hard or soft).
+    fn item_at(&self, point: [f64; 3]) -> Result<Option<ItemAnnotation>, String> {
+        let _ = point;
+        Ok(None)
+    }
 }
 
 pub struct OperatorVt<T>(std::marker::PhantomData<T>);
@@ -116,6 +141,7 @@ impl<T: AnnotatorService> AnnotatorVt<T> {
     pub const VTABLE: AnnotatorVtable = AnnotatorVtable {
         struct_size: std::mem::size_of::<AnnotatorVtable>() as u32,
         label_at: Self::label_at,
+        item_at: Self::item_at,
     };
 
     unsafe extern "C" fn label_at(
@@ -136,6 +162,32 @@ impl<T: AnnotatorService> AnnotatorVt<T> {
             });
             if ok {
                 put_error(out, label);
+            }
+            ok
+        }
+    }
+
+    unsafe extern "C" fn item_at(
+        h: *mut c_void,
+        p: *const [f64; 3],
+        food: *mut abi::tines_str,
+        height: *mut f64,
+        err: *mut abi::tines_str,
+    ) -> bool {
+        // SAFETY: the host calls an interface's table with a handle that this type's `create`
+        // returned (a live `T`, shared between threads as `T: Sync` allows) and out-parameters
+        // valid and writable for the call, as tines_plugin.h documents.
+        unsafe {
+            let s = &*(h as *const T);
+            let mut found = None;
+            let ok = guard_bool(err, || {
+                found = s.item_at(*p)?;
+                Ok(())
+            });
+            if ok {
+                let (name, h_m) = found.map_or((String::new(), f64::NAN), |a| (a.food, a.height_m));
+                put_error(food, name);
+                *height = h_m;
             }
             ok
         }
@@ -230,7 +282,8 @@ unsafe impl Sync for Annotator {}
 
 impl Service for Annotator {
     const INTERFACE: &'static str = ANNOTATOR;
-    const VERSION: u32 = 1;
+    /// 2: `item_at` added.
+    const VERSION: u32 = 2;
     type Vtable = AnnotatorVtable;
     unsafe fn from_ref(r: abi::tines_service_ref) -> Result<Self, String> {
         // SAFETY: the host found `r` for this interface, version and table size.
@@ -253,6 +306,27 @@ impl Annotator {
             // the interface's contract: the service traits are `Send + Sync`), and every
             // out-parameter is a local valid for the call.
             Ok(unsafe { out.to_string_lossy() })
+        } else {
+            Err(take_error(e))
+        }
+    }
+
+    /// The food and height of the item under `point`, if the annotator knows them.
+    pub fn item_at(&self, point: [f64; 3]) -> Result<Option<ItemAnnotation>, String> {
+        let mut e = abi::tines_str::EMPTY;
+        let mut food = abi::tines_str::EMPTY;
+        let mut height = f64::NAN;
+        // SAFETY: `vt` is a function table the host handed out for this interface after checking
+        // its name, version and size, `h` that service's live handle (thread-safe by the
+        // interface's contract: the service traits are `Send + Sync`), and every out-parameter is a
+        // local valid for the call.
+        if unsafe { (self.vt.item_at)(self.h, &point, &mut food, &mut height, &mut e) } {
+            // SAFETY: as above; the view the provider wrote is valid until our next call.
+            let food = unsafe { food.to_string_lossy() };
+            Ok((!food.is_empty()).then_some(ItemAnnotation {
+                food,
+                height_m: height,
+            }))
         } else {
             Err(take_error(e))
         }

@@ -23,10 +23,13 @@
 //! - **Labels** are saved 1-based, as the public code saves them (its loader subtracts 1):
 //!   `1` = vertical skewer (class 0), `2` = angled skewer (class 1). int64, shape `(1,)`.
 //! - **Manifest** lines: `{"index", "split", "label", "class", "plate", "seed", "pose"
-//!   [x,y,z,qx,qy,qz,qw], "point" [x,y,z], "peak_force", "time", "food"}`; `plate`, `seed`
-//!   and `food` appear only when given. The robot never knows the food (the Annotator gives
-//!   only a label), so `food` is recorded only if a tree passes it, e.g. from a human
-//!   operator's console; the sim's trees do not.
+//!   [x,y,z,qx,qy,qz,qw], "point" [x,y,z], "peak_force", "time", "food",
+//!   "item_height_mm"}`; `plate`, `seed`, `food` and `item_height_mm` appear only when
+//!   known. The food and the item's height are the annotator's, like the label, written at
+//!   data-creation time (the sim's world names them; a person asked only "hard or soft"
+//!   may not; a tree's `food` port overrides): they let `tools/train/evaluate.py` report
+//!   held-out accuracy per food. No node or model reads them; the robot never knows the
+//!   food. Datasets recorded before they existed read as before (both absent).
 //!
 //! ## Crash safety
 //!
@@ -102,6 +105,9 @@ pub struct Record {
     pub time: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub food: Option<String>,
+    /// The annotated item's highest point above the plate, mm (thin banana slices).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub item_height_mm: Option<f64>,
 }
 
 /// What one record holds besides its manifest metadata.

@@ -53,6 +53,7 @@ fn run_record(split: &str, label: &str, plate: &str, seed: &str) -> Record {
         peak_force: None,
         time: None,
         food: None,
+        item_height_mm: None,
     }
 }
 
@@ -348,6 +349,7 @@ fn collect_tree_records_every_item_of_a_small_plate() {
         "collection clears the plate"
     );
     let r = DatasetReader::open(&ds).unwrap();
+    let plate = fs::read_to_string(repo().join("config/plates/train_hard_soft.yaml")).unwrap();
     let runs = finished_runs(&ds);
     assert_eq!(runs.len(), 1, "the run is marked finished");
     assert_eq!(
@@ -370,6 +372,17 @@ fn collect_tree_records_every_item_of_a_small_plate() {
         assert!(["vertical", "angled"].contains(&rec.label.as_str()));
         assert_eq!(l.label_file, rec.class as i64 + 1);
         assert_eq!(rec.pose.len(), 7);
+        // The world's annotation names the food and its height (metadata, like the label).
+        let food = rec
+            .food
+            .as_deref()
+            .expect("the sim's annotator names the food");
+        assert!(
+            plate.contains(&format!("{{food: {food},")),
+            "{food} is on the plate"
+        );
+        let h = rec.item_height_mm.expect("and the item's height");
+        assert!((1.0..80.0).contains(&h), "{food} {h} mm high");
     }
 }
 

@@ -175,3 +175,49 @@ def test_keeps_the_best_epoch_not_the_last(tmp_path, monkeypatch):
     for k, v in saved.items():
         assert torch.equal(v, snapshots[1][k]), k
     assert any(not torch.equal(snapshots[1][k], snapshots[3][k]) for k in saved), "the last epoch differs"
+
+
+def test_per_food_accuracy_from_the_annotated_manifest(tmp_path):
+    root = write_dataset(str(tmp_path / "ds"))
+    # Old datasets name no food: the per-food table is skipped, nothing else changes.
+    items = ds.load_split(root, "test", with_meta=True)
+    assert len(items) == 6 and all(it[3].get("food") is None for it in items)
+    assert evaluate.per_food(items, ["full"], [np.zeros(6, int)], {}) is None
+    # The annotator's food and height, as RecordSample writes them since they exist.
+    man = os.path.join(root, "manifest.jsonl")
+    lines = [json.loads(line) for line in open(man).read().splitlines()[:-1]]
+    for r in lines:
+        r["food"] = "carrot" if r["class"] == 0 else "banana"
+        r["item_height_mm"] = 3.0 + r["index"]
+    with open(man, "w") as fh:
+        fh.write("".join(json.dumps(r) + "\n" for r in lines))
+    items = ds.load_split(root, "test", with_meta=True)
+    y = np.asarray([it[2] for it in items])
+    right, wrong_on_bananas = y.copy(), np.zeros_like(y)
+    table = evaluate.per_food(items, ["full", "haptic-only"], [right, wrong_on_bananas], {"banana": 5.0})
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in table.splitlines()[2:]}
+    # test indices 0..5: bananas are 1, 3, 5 -> heights 4, 6, 8 mm.
+    assert set(rows) == {"carrot", "banana < 5 mm", "banana >= 5 mm", "all"}
+    assert "100.0% [43.8, 100.0] 3/3" in rows["carrot"] and rows["carrot"].count("3/3") == 2
+    assert rows["banana >= 5 mm"].endswith("0.0% [0.0, 65.8] 0/2 |")
+    assert "6/6" in rows["all"] and "3/6" in rows["all"]
+    assert evaluate.paired(items, ["full", "haptic-only"], [right, wrong_on_bananas]) == [
+        "full vs haptic-only: right only by full 3, only by haptic-only 0 (exact sign test p = 0.25)"
+    ]
+    # Training reads the same records as before (no metadata element).
+    assert all(len(it) == 3 for it in ds.load_split(root, "test"))
+
+
+def test_init_refuses_a_checkpoint_of_another_mode(tmp_path):
+    root = write_dataset(str(tmp_path / "ds"))
+    base = ["--data", root, "--width", "4", "--epochs", "1", "--aug", "1", "--quiet", "--threads", "1"]
+    a = train.parse(base + ["--out", str(tmp_path / "h.pth"), "--mode", "haptic"])
+    net, meta = train.train(a)
+    train.save(net, meta, a.out)
+    b = train.parse(base + ["--out", str(tmp_path / "b.pth"), "--mode", "haptic", "--init", a.out, "--epochs", "0"])
+    net2, meta2 = train.train(b)
+    for x, z in zip(net.state_dict().values(), net2.state_dict().values()):
+        assert torch.equal(x, z), "--init starts from the checkpoint's weights"
+    assert meta2["init"] == os.path.abspath(a.out)
+    with pytest.raises(SystemExit, match="mode haptic"):
+        train.train(train.parse(base + ["--out", str(tmp_path / "v.pth"), "--mode", "vision", "--init", a.out]))

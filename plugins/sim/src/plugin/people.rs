@@ -8,7 +8,7 @@
 
 use std::sync::{Arc, Mutex};
 
-use tines_feeding::{AnnotatorService, OperatorService};
+use tines_feeding::{AnnotatorService, ItemAnnotation, OperatorService};
 use tines_sdk::services::CustomService;
 use tines_sdk::Init;
 
@@ -83,6 +83,25 @@ impl AnnotatorService for SimAnnotator {
         match g.world.annotator().annotate_at(point) {
             Some(Primitive::Vertical) => Ok("vertical".into()),
             Some(Primitive::Angled) => Ok("angled".into()),
+            None => Err(format!(
+                "no item on the plate at ({:.3}, {:.3})",
+                point[0], point[1]
+            )),
+        }
+    }
+
+    /// The world's truth about the item under `point`: dataset metadata written at
+    /// data-creation time, like the label (no node or model reads it).
+    fn item_at(&self, point: [f64; 3]) -> Result<Option<ItemAnnotation>, String> {
+        if !point.iter().all(|v| v.is_finite()) {
+            return Err(format!("item_at needs a finite point, got {point:?}"));
+        }
+        let (g, _) = advance(&self.world);
+        match g.world.annotator().item_at(point) {
+            Some(t) => Ok(Some(ItemAnnotation {
+                food: t.food,
+                height_m: t.height_m,
+            })),
             None => Err(format!(
                 "no item on the plate at ({:.3}, {:.3})",
                 point[0], point[1]

@@ -63,7 +63,7 @@ pub struct RecordSample {
 }
 
 pub fn decl() -> NodeDecl {
-    NodeDecl::of::<RecordSample>("RecordSample", Kind::Action, "Asks the Annotator for the label at `pose` and appends (image, force window, label) to a dataset in the public HapticVisualNet layout ({train,test}/{images,force,labels}/%05d, manifest.jsonl); crash-safe, resumes numbering.")
+    NodeDecl::of::<RecordSample>("RecordSample", Kind::Action, "Asks the Annotator for the label (and, as metadata, the food and height) at `pose` and appends (image, force window, label) to a dataset in the public HapticVisualNet layout ({train,test}/{images,force,labels}/%05d, manifest.jsonl); crash-safe, resumes numbering.")
 }
 
 impl Node for RecordSample {
@@ -110,7 +110,7 @@ impl Node for RecordSample {
             food: d
                 .input::<String>("food")
                 .optional()
-                .doc("manifest metadata: the food, if someone knows it (or $VAR)"),
+                .doc("manifest metadata: the food (or $VAR); unset: the annotator's, if it knows"),
             peak_force: d
                 .input::<f64>("peak_force")
                 .optional()
@@ -179,6 +179,10 @@ impl Node for RecordSample {
             .annotator
             .label_at(point)
             .context(format!("annotator gave no label at {point:?}"))?;
+        // Metadata only (per-food held-out accuracy): written beside the label, read by no node.
+        let item = self.annotator.item_at(point).context(format!(
+            "annotator could not describe the item at {point:?}"
+        ))?;
         let split = match &self.split {
             Some(s) => s.clone(),
             None => {
@@ -204,7 +208,11 @@ impl Node for RecordSample {
             pose: vec![t.x, t.y, t.z, q[0], q[1], q[2], q[3]],
             peak_force: Some(peak),
             time: Some(ctx.now()),
-            food: self.food.clone(),
+            food: self
+                .food
+                .clone()
+                .or_else(|| item.as_ref().map(|a| a.food.clone())),
+            item_height_mm: item.map(|a| a.height_m * 1e3).filter(|h| h.is_finite()),
         };
         let sample = Sample {
             rgb: &rgb,
