@@ -11,7 +11,7 @@ cosine schedule, batch 32; every trial appears `--aug` times per epoch, each tim
 fresh augmentation (turns, mirrors and small affine moves preserve the label, since the
 primitives' roll is relative to the item's axis; `--no-augment` turns it off).
 `--seed` fixes the result (single-threaded CPU is bit-reproducible). `--fraction` trains on
-a share of the training runs.
+a share of the training runs. `--init CKPT` continues from a SPANet checkpoint's weights.
 """
 import argparse
 import json
@@ -40,6 +40,7 @@ def parse(argv=None):
     p.add_argument("--aug", type=int, default=1, help="copies of each trial per epoch")
     p.add_argument("--no-augment", action="store_true", help="train on the images as recorded")
     p.add_argument("--fraction", type=float, default=1.0, help="share of the training runs used")
+    p.add_argument("--init", help="start from this SPANet checkpoint's weights (same width and hidden) instead of a fresh initialisation")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     p.add_argument("--quiet", action="store_true")
@@ -91,6 +92,12 @@ def train(args, train_items=None, test_items=None):
     if not train_items:
         raise SystemExit(f"no labelled training trials in {args.data} (finished runs with an experimenter record)")
     net = SM.SPANet(args.width, args.hidden)
+    if getattr(args, "init", None):
+        ck = torch.load(args.init, map_location="cpu")
+        m = ck.get("meta", {})
+        if m.get("model") != "spanet" or (int(m.get("width", -1)), int(m.get("hidden", -1))) != (args.width, args.hidden):
+            raise SystemExit(f"--init {args.init} is not a SPANet of width {args.width}, hidden {args.hidden} (its metadata: {m.get('model')}, {m.get('width')}, {m.get('hidden')})")
+        net.load_state_dict(ck["state_dict"])
     data = sd.TorchDataset(train_items, copies=max(1, args.aug), augment_images=not args.no_augment, seed=args.seed)
     g = torch.Generator().manual_seed(args.seed)
     loader = torch.utils.data.DataLoader(data, batch_size=args.batch, shuffle=True, generator=g, num_workers=0)
@@ -113,7 +120,7 @@ def train(args, train_items=None, test_items=None):
             n += len(y)
         if not args.quiet:
             print(f"epoch {epoch + 1:2d}/{args.epochs}: loss {total / n:.4f}, held-out log loss {held_out_loss(net, test_items):.4f} ({time.time() - t0:.0f} s)", flush=True)
-    meta = {"model": "spanet", "width": args.width, "hidden": args.hidden, "epochs": args.epochs, "aug": args.aug, "lr": args.lr, "fraction": args.fraction, "seed": args.seed, "train_trials": len(train_items), "data": os.path.abspath(args.data), "primitives": list(sd.PRIMITIVES)}
+    meta = {"model": "spanet", "width": args.width, "hidden": args.hidden, "epochs": args.epochs, "aug": args.aug, "lr": args.lr, "fraction": args.fraction, "seed": args.seed, "train_trials": len(train_items), "data": os.path.abspath(args.data), "primitives": list(sd.PRIMITIVES), "init": os.path.abspath(args.init) if getattr(args, "init", None) else None}
     return net, meta
 
 

@@ -146,3 +146,19 @@ def test_wilson_and_auc():
     assert ev.auc([0, 0, 1, 1], [0.1, 0.2, 0.8, 0.9]) == 1.0
     assert ev.auc([0, 1], [0.5, 0.5]) == 0.5
     assert np.isnan(ev.auc([1, 1], [0.1, 0.2]))
+
+
+def test_init_continues_from_a_spanet_checkpoint_only(tmp_path):
+    root = write_dataset(str(tmp_path / "ds"), runs=4)
+    out = str(tmp_path / "sp.pth")
+    base = ["--data", root, "--width", "4", "--hidden", "8", "--quiet", "--threads", "1"]
+    net, meta = train_spanet.train(train_spanet.parse(base + ["--out", out, "--epochs", "1"]))
+    train_spanet.save(net, meta, out)
+    net2, meta2 = train_spanet.train(train_spanet.parse(base + ["--out", out + "2", "--epochs", "0", "--init", out]))
+    for a, b in zip(net.state_dict().values(), net2.state_dict().values()):
+        assert torch.equal(a, b)
+    assert meta2["init"] == os.path.abspath(out)
+    hvn = str(tmp_path / "hvn.pth")
+    torch.save({"state_dict": {}, "meta": {"mode": "both", "width": 4}}, hvn)
+    with pytest.raises(SystemExit, match="not a SPANet"):
+        train_spanet.train(train_spanet.parse(base + ["--out", out + "3", "--init", hvn]))
