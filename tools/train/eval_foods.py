@@ -2,7 +2,7 @@
 often an attempt succeeded, from the experimenter records (`jobs/**/record.jsonl`) of one
 or more eval folders. The world's records name the food and its label; no tree read them.
 
-    python tools/train/eval_foods.py /tmp/ev/six50 [--plate plate2] [--thin banana:5] [--markdown]
+    python tools/train/eval_foods.py /tmp/ev/six50 [--plate plate2] [--thin banana:5] [--first]
 
 Rows: food (split by item thickness for `--thin` foods), label; cells: wrong / attempts
 (success %, 95% Wilson interval of success).
@@ -46,11 +46,14 @@ def main(argv=None):
     p.add_argument("dirs", nargs="+", help="tines eval output folders")
     p.add_argument("--plate", help="only this plate's attempts")
     p.add_argument("--thin", action="append", default=None, help="FOOD:MM (default banana:5)")
+    p.add_argument("--first", action="store_true", help="first attempts on each item only (retries repeat a wrong choice, so per-attempt counts weigh it more)")
     a = p.parse_args(argv)
     thin = {f: float(mm) for f, _, mm in (s.partition(":") for s in (a.thin or ["banana:5"]))}
     cells, methods = {}, []
     for root in a.dirs:
         for m, _, v in attempts(root, a.plate):
+            if a.first and v.get("attempts_on_item", 1) != 1:
+                continue
             if m not in methods:
                 methods.append(m)
             c = cells.setdefault((row_of(v, thin), m), [0, 0, 0])

@@ -54,6 +54,7 @@ def parse(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--keep-epochs", action="store_true", help="also write every epoch's weights to OUT.epochN.pth (validation curves on other data)")
     p.add_argument("--quiet", action="store_true")
     return p.parse_args(argv)
 
@@ -164,6 +165,8 @@ def train(args, train_items=None, test_items=None, on_improve=None):
             print(f"{line} ({time.time() - t0:.0f} s)", flush=True)
         if on_improve is not None and meta["best_epoch"] == epoch + 1:
             on_improve(net, meta)
+        if getattr(args, "keep_epochs", False):
+            save(net, dict(meta, kept_epoch=epoch + 1), f"{os.path.splitext(args.out)[0]}.epoch{epoch + 1}.pth")
     if best_state is not None:
         net.load_state_dict(best_state)
     return net, meta

@@ -211,9 +211,10 @@ def test_per_food_accuracy_from_the_annotated_manifest(tmp_path):
 def test_init_refuses_a_checkpoint_of_another_mode(tmp_path):
     root = write_dataset(str(tmp_path / "ds"))
     base = ["--data", root, "--width", "4", "--epochs", "1", "--aug", "1", "--quiet", "--threads", "1"]
-    a = train.parse(base + ["--out", str(tmp_path / "h.pth"), "--mode", "haptic"])
+    a = train.parse(base + ["--out", str(tmp_path / "h.pth"), "--mode", "haptic", "--keep-epochs"])
     net, meta = train.train(a)
     train.save(net, meta, a.out)
+    assert json.load(open(str(tmp_path / "h.epoch1.pth.json")))["kept_epoch"] == 1
     b = train.parse(base + ["--out", str(tmp_path / "b.pth"), "--mode", "haptic", "--init", a.out, "--epochs", "0"])
     net2, meta2 = train.train(b)
     for x, z in zip(net.state_dict().values(), net2.state_dict().values()):
