@@ -1,17 +1,18 @@
 #!/usr/bin/env bash
 # Re-records both datasets in the sim and retrains every shipped model, as the README's
 # Learning section reports them:
-#   tools/train/retrain_all.sh [HVN_LAST_SEED] [SPANET_LAST_SEED]     (defaults 59, 79)
-# 1. HapticVisualNet probes: trees/collect.yaml on train_a/train_b, seeds 0..HVN_LAST
-#    → .tines/datasets/sim_train (collect.sh).
-# 2. SPANet trials: trees/collect_spanet.yaml on train_a/train_b, seeds 0..SPANET_LAST
-#    → .tines/datasets/sim_spanet (collect_spanet.sh).
-# 3. Trains HapticVisualNet, vision-only and haptic-only (width 16, 6 epochs, x2
-#    augmentation, best epoch on a 15% validation share of the training split; the shipped
-#    image models were stopped after epochs 2 and 3, keeping their best epoch so far, see
-#    the README) side by side once (1) is done, and SPANet (width 16, 8 epochs) once (2) is, niced, one
-#    thread each; exports each to models/ with the ONNX-PyTorch parity check; evaluates on
-#    the held-out splits.
+#   tools/train/retrain_all.sh [HVN_LAST_SEED] [SPANET_LAST_SEED]     (defaults 159, 179)
+# 1. HapticVisualNet probes: trees/collect.yaml on train_a/train_b, seeds FIRST..HVN_LAST
+#    (FIRST=100 unless HVN_FIRST is set) → .tines/datasets/sim_train (collect.sh).
+# 2. SPANet trials: trees/collect_spanet.yaml on train_a/train_b, seeds SPANET_FIRST (100)
+#    ..SPANET_LAST → .tines/datasets/sim_spanet (collect_spanet.sh).
+# 3. Trains HapticVisualNet, vision-only and haptic-only (width 16, x2 augmentation, best
+#    epoch on a 15% validation share of the training split) side by side once (1) is done,
+#    and SPANet once (2) is, niced, one thread each; exports each to models/ with the
+#    ONNX-PyTorch parity check; evaluates on the held-out splits (per food too).
+#    Budget: from scratch 6 epochs (the measured plateau, README), or with INIT_DIR=DIR
+#    (DIR/hvn_{both,haptic,vision}.pth, DIR/spanet.pth: models of a near-identical world)
+#    FINETUNE_EPOCHS (default 3) epochs from those weights, as the shipped models were.
 # Both datasets must not exist yet (move old ones away): recordings of different worlds
 # must not mix. PYTHON: the training interpreter (default .tines/venv/bin/python); the
 # release build of tines, tines-eval (which runs `tines collect`) and the plugins must be
@@ -19,8 +20,10 @@
 # -p tines-learned).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-hvn_last=${1:-59}
-spanet_last=${2:-79}
+hvn_first=${HVN_FIRST:-100}
+spanet_first=${SPANET_FIRST:-100}
+hvn_last=${1:-159}
+spanet_last=${2:-179}
 py=${PYTHON:-.tines/venv/bin/python}
 for d in .tines/datasets/sim_train .tines/datasets/sim_spanet; do
   if [ -s "$d/manifest.jsonl" ]; then
@@ -32,16 +35,22 @@ done
 mkdir -p .tines/train/logs
 common="--data .tines/datasets/sim_train --width 16 --seed 0 --threads 1"
 declare -A budget=([both]="--epochs 6 --aug 2" [vision]="--epochs 6 --aug 2" [haptic]="--epochs 6 --aug 2")
+spanet_budget="--epochs 8"
+if [ -n "${INIT_DIR:-}" ]; then
+  ft=${FINETUNE_EPOCHS:-3}
+  for mode in both haptic vision; do budget[$mode]="--epochs $ft --aug 2 --init $INIT_DIR/hvn_$mode.pth"; done
+  spanet_budget="--epochs $ft --init $INIT_DIR/spanet.pth"
+fi
 hvn() {
-  TINES_BIN=target/release/tines nice tools/train/collect.sh 0 "$hvn_last" > .tines/train/logs/collect_hvn.log 2>&1
+  TINES_BIN=target/release/tines nice tools/train/collect.sh "$hvn_first" "$hvn_last" > .tines/train/logs/collect_hvn.log 2>&1
   for mode in both haptic vision; do
     nice "$py" tools/train/train.py $common ${budget[$mode]} --mode "$mode" --out ".tines/train/hvn_$mode.pth" > ".tines/train/logs/train_$mode.log" 2>&1 &
   done
   wait
 }
 spanet() {
-  nice tools/train/collect_spanet.sh 0 "$spanet_last" > .tines/train/logs/collect_spanet.log 2>&1
-  nice "$py" tools/train/train_spanet.py --data .tines/datasets/sim_spanet --width 16 --epochs 8 --seed 0 --threads 1 --out .tines/train/spanet.pth > .tines/train/logs/train_spanet.log 2>&1
+  nice tools/train/collect_spanet.sh "$spanet_first" "$spanet_last" > .tines/train/logs/collect_spanet.log 2>&1
+  nice "$py" tools/train/train_spanet.py --data .tines/datasets/sim_spanet --width 16 $spanet_budget --seed 0 --threads 1 --out .tines/train/spanet.pth > .tines/train/logs/train_spanet.log 2>&1
 }
 # Each model trains as soon as its dataset is recorded.
 hvn &
