@@ -94,10 +94,11 @@ pub struct SimConfig {
     pub fork_drift_mm: f64,
     /// The shift saturates at this radius, mm (default 4).
     pub fork_drift_max_mm: f64,
-    /// A skewer that touches no item but reaches the plate with its tines' midpoint within
-    /// this distance of an item's outline is the experimenter's miss of that item (a thin
-    /// pod or slice the fork came down beside), mm (default 6); farther out it is a miss of
-    /// no item.
+    /// A fork that touches no item but comes down below an item's top with its tines'
+    /// midpoint within this distance of the item's outline is the experimenter's miss of
+    /// that item (a skewer that stopped at its clearance beside a thin pod, or reached the
+    /// plate beside a slice), mm (default 6); farther from every item it is a miss of no
+    /// item when it reaches the plate, and no attempt when it does not.
     pub miss_attribution_mm: f64,
     /// Robot workspace box for the tine tip, robot frame, m.
     pub workspace_min: [f64; 3],

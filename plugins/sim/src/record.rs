@@ -16,8 +16,9 @@ pub struct AttemptRecord {
     pub index: usize,
     /// Simulated time at which the attempt was judged (scoop or lift), seconds.
     pub t_s: f64,
-    /// Item id on the plate: the item skewered, or the one the tines came down beside
-    /// (within `miss_attribution_mm`); None when the fork hit bare plate away from all.
+    /// Item id on the plate: the item skewered, or the one the tines came down beside,
+    /// below its top (within `miss_attribution_mm`); None when the fork hit bare plate
+    /// away from all.
     pub item: Option<u32>,
     /// Catalog name of the food ("" when no item).
     pub food: String,

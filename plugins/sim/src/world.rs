@@ -85,8 +85,9 @@ struct Episode {
     /// Item-frame (u, v) of the tine midpoint at the episode's first item contact.
     first_contact_uv: Option<(f64, f64)>,
     lateral_error: Option<(f64, f64)>,
-    /// Where the tines' midpoint was (x, y) when they first reached the plate.
-    plate_hit_at: Option<[f64; 2]>,
+    /// The item the tines came down beside without touching it (below its top, within
+    /// `miss_attribution_mm` of its outline), with the smallest gap seen, m.
+    beside: Option<(usize, f64)>,
 }
 
 /// A deterministic simulated feeding cell.
@@ -663,11 +664,17 @@ impl World {
             }
         }
 
+        let lowest_tip = tips
+            .iter()
+            .map(|q| q.z + lift.z)
+            .fold(f64::INFINITY, f64::min);
+        let low = self.item_below_top(mid, lowest_tip);
         self.track_episode(
             &per_item_force,
             f_world.norm(),
             plate_hit,
             any_item_contact,
+            low,
             mid,
         );
         self.drop_due_items();
@@ -679,11 +686,16 @@ impl World {
         total: f64,
         plate_hit: bool,
         any_contact: bool,
+        low: Option<(usize, f64)>,
         mid: Point3<f64>,
     ) {
         let pose = self.robot.pose;
         let tip_z = mid.z;
-        let clear = !any_contact && !plate_hit && tip_z > self.cfg.plate_surface_z + 0.003;
+        let vz = self.robot.velocity.linear[2];
+        // Clear of the plate and of every item's level: a fork that stopped beside an item
+        // below its top is still down there.
+        let clear =
+            !any_contact && !plate_hit && tip_z > self.cfg.plate_surface_z + 0.003 && low.is_none();
         if self.await_clear {
             if clear {
                 self.await_clear = false;
@@ -691,12 +703,15 @@ impl World {
             return;
         }
         if self.episode.is_none() {
-            if !(any_contact || plate_hit) {
+            // An attempt begins at contact, at the plate, or where the fork comes down
+            // beside an item below its top (a skewer that stops at its clearance above the
+            // plate beside a thin pod touches nothing, but the experimenter sees it try).
+            let descending_beside = low.is_some() && vz < -1e-4;
+            if !(any_contact || plate_hit || descending_beside) {
                 return;
             }
             self.episode = Some(Episode::default());
         }
-        let vz = self.robot.velocity.linear[2];
         let mut ep = self.episode.take().expect("episode");
         if ep.item.is_none() {
             ep.item = per_item
@@ -713,8 +728,10 @@ impl World {
             }
         }
         ep.plate_hit |= plate_hit;
-        if plate_hit && ep.plate_hit_at.is_none() {
-            ep.plate_hit_at = Some([mid.x, mid.y]);
+        if let Some((i, gap)) = low {
+            if ep.beside.is_none_or(|(_, g)| gap < g) {
+                ep.beside = Some((i, gap));
+            }
         }
         ep.min_z = Some(
             ep.min_z
@@ -763,7 +780,9 @@ impl World {
                 || ep
                     .item
                     .is_some_and(|i| ep.peak_item_force >= 0.8 * self.items[i].phys.pierce_n);
-            if ep.pierced_max >= 1 || pressed {
+            // A fork that came down to an item's level beside it, or grazed it, and went
+            // up again missed it.
+            if ep.pierced_max >= 1 || pressed || ep.beside.is_some() {
                 self.finalize(ep, false);
             }
             return;
@@ -794,12 +813,18 @@ impl World {
             pressed,
             extra_slip: self.modifier.as_ref().map(|m| m.1.slip_rate).unwrap_or(0.0),
         };
-        // Draws no random number: every other outcome of a seed stays as it was.
-        let missed_beside = match (ep.item, ep.plate_hit_at) {
-            (None, Some(at)) => self.item_beside(at),
-            _ => None,
+        // A fork that came down beside an item without touching it, or grazed it without
+        // pressing or piercing, missed it. Judged without a random number: every other
+        // outcome of a seed stays as it was.
+        let missed_beside = match ep.item {
+            None => ep.beside.map(|(i, _)| i),
+            Some(i) if ep.pierced_max == 0 && !pressed => Some(i),
+            Some(_) => None,
         };
-        let (outcome, food_name, label, attempts_on_item) = match ep.item {
+        let (outcome, food_name, label, attempts_on_item) = match ep
+            .item
+            .filter(|_| missed_beside.is_none())
+        {
             Some(i) => {
                 let food = &self.foods[self.items[i].food];
                 let o = sample_outcome(food, &features, &mut self.rng_outcome);
@@ -852,17 +877,22 @@ impl World {
             }
             None => match missed_beside {
                 Some(i) => {
+                    // Tines that pushed on it (a quarter of its skin's strength) and came
+                    // up without breaking it failed to pierce it (paper, Sec. 5: snow
+                    // peas "difficult to pierce"); beside it, or barely touching, missed.
+                    let pushed = ep.item == Some(i)
+                        && ep.peak_item_force >= 0.25 * self.items[i].phys.pierce_n;
+                    let mode = if pushed {
+                        FailureMode::FailToPierce
+                    } else {
+                        FailureMode::Miss
+                    };
                     let it = &mut self.items[i];
                     it.attempts += 1;
                     it.failed += 1;
                     let food = &self.foods[it.food];
                     let (name, label) = (food.name.clone(), Some(food.label));
-                    (
-                        Outcome::Failure(FailureMode::Miss),
-                        name,
-                        label,
-                        it.attempts,
-                    )
+                    (Outcome::Failure(mode), name, label, it.attempts)
                 }
                 None => (Outcome::Failure(FailureMode::Miss), String::new(), None, 0),
             },
@@ -914,21 +944,32 @@ impl World {
         self.await_clear = true;
     }
 
-    /// The item on the plate nearest `at` (x, y), if `at` is within `miss_attribution_mm`
-    /// of its outline (its bounding radius).
-    fn item_beside(&self, at: [f64; 2]) -> Option<usize> {
-        let reach = self.cfg.miss_attribution_mm * 1e-3;
-        self.items
-            .iter()
-            .enumerate()
-            .filter(|(_, it)| it.state == ItemState::OnPlate)
-            .map(|(i, it)| {
-                let d = (at[0] - it.place.x).hypot(at[1] - it.place.y);
-                (i, d - it.geom.bound_radius())
-            })
-            .filter(|&(_, gap)| gap <= reach)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map(|(i, _)| i)
+    /// The item the fork is down beside: of the items on the plate whose top is above the
+    /// lowest tine, the one whose outline is nearest the tines' midpoint `mid`, if that is
+    /// within `miss_attribution_mm` (inside the footprint counts as a negative gap), with
+    /// that gap, m. Items the tines are still inside after a judged attempt are left out.
+    fn item_below_top(&self, mid: Point3<f64>, lowest_tip: f64) -> Option<(usize, f64)> {
+        let reach = self.cfg.miss_attribution_mm.max(0.0) * 1e-3;
+        let plate_z = self.cfg.plate_surface_z;
+        let mut best: Option<(usize, f64)> = None;
+        for (i, it) in self.items.iter().enumerate() {
+            if it.state != ItemState::OnPlate || it.ghost || lowest_tip >= plate_z + it.geom.h {
+                continue;
+            }
+            let (dx, dy) = (mid.x - it.place.x, mid.y - it.place.y);
+            let e = dx.hypot(dy);
+            // The footprint lies within 1.35 bounding radii (`ItemGeom::boundary`).
+            if e > it.geom.bound_radius() * 1.35 + reach {
+                continue;
+            }
+            let (s, c) = it.place.yaw.sin_cos();
+            let ang = (-s * dx + c * dy).atan2(c * dx + s * dy);
+            let gap = e - it.geom.boundary(ang);
+            if gap <= reach && best.is_none_or(|(_, g)| gap < g) {
+                best = Some((i, gap));
+            }
+        }
+        best
     }
 
     fn drop_due_items(&mut self) {

@@ -140,6 +140,139 @@ fn a_plate_hit_beside_an_item_is_a_miss_of_that_item() {
     );
 }
 
+/// SPANet's open-loop skewer without a probe: from 5 cm above `xy`, the fork rolled by
+/// `roll`, straight down at 0.17 m/s to `floor`, held there about a second, then back up.
+fn skewer_down_to(w: &mut World, xy: [f64; 2], roll: f64, floor: f64) {
+    let above = ForkPose {
+        position: [xy[0], xy[1], floor + 0.05],
+        roll,
+        pitch: 0.0,
+    };
+    w.move_to(above, 0.3, 2.0, None);
+    w.step_for(Duration::from_secs(2));
+    let down = ForkPose {
+        position: [xy[0], xy[1], floor],
+        ..above
+    };
+    w.move_to(down, 0.17, 2.0, Some(ForceGuard { max_force_n: 30.0 }));
+    w.step_for(Duration::from_millis(1300));
+    w.move_to(above, 0.1, 2.0, None);
+    w.step_for(Duration::from_secs(1));
+}
+
+/// A skewer that stops at its clearance above the plate (2 mm, as the skills' skewers
+/// do) beside a 5 mm snow pea, its tines along the pod, touches neither the pod nor the
+/// plate, yet the fork came down beside the pod below its top: the experimenter's miss of
+/// the pod, judged once. Across the pod the outer tines graze its edge without pressing
+/// it: a miss of the pod too. The same descent well away from every item, or one that
+/// stops above the pod's top, is no attempt at all.
+#[test]
+fn a_skewer_that_comes_down_beside_a_pod_is_a_miss_of_the_pod() {
+    let reach = SimConfig::default().miss_attribution_mm * 1e-3;
+    let attempt_beside = |gap_m: f64, along: bool, floor_above_plate: f64| {
+        let mut w = world_with("snow_pea", 4);
+        let it = w.annotator().items()[0].clone();
+        // Beside the pod's long side: its half-width plus the gap, across its axis; the
+        // fork's tines (its y axis) along the pod or across it.
+        let xy = item_point(&it, 0.0, it.size_m[1] / 2.0 + gap_m);
+        let roll = if along {
+            it.yaw - std::f64::consts::FRAC_PI_2
+        } else {
+            it.yaw
+        };
+        let plate_z = w.config().plate_surface_z;
+        skewer_down_to(&mut w, xy, roll, plate_z + floor_above_plate);
+        let rec = w.experimenter_record().clone();
+        (rec.attempts, it.id, w.annotator().items()[0].attempts)
+    };
+    let (beside, id, attempts) = attempt_beside(reach / 2.0, true, 0.002);
+    assert_eq!(beside.len(), 1, "judged once: {beside:?}");
+    let a = &beside[0];
+    assert_eq!(a.item, Some(id), "{a:?}");
+    assert_eq!(a.outcome, Outcome::Failure(FailureMode::Miss), "{a:?}");
+    assert_eq!(
+        (a.food.as_str(), a.tines_inserted),
+        ("snow_pea", 0),
+        "{a:?}"
+    );
+    assert_eq!((a.attempts_on_item, attempts), (1, 1));
+    assert!(a.peak_force_n < 1e-9, "touched something: {a:?}");
+
+    let (grazed, _, attempts) = attempt_beside(reach / 2.0, false, 0.002);
+    assert_eq!(grazed.len(), 1, "judged once: {grazed:?}");
+    assert_eq!((grazed[0].item, attempts), (Some(id), 1), "{grazed:?}");
+    let g = &grazed[0];
+    assert!(
+        g.peak_force_n > 0.0,
+        "the tines across touched the pod: {g:?}"
+    );
+    assert!(
+        matches!(
+            g.outcome,
+            Outcome::Failure(FailureMode::Miss | FailureMode::FailToPierce)
+        ),
+        "{g:?}"
+    );
+
+    let (away, _, attempts) = attempt_beside(reach * 3.0, true, 0.002);
+    assert!(away.is_empty(), "no item near, no plate: {away:?}");
+    assert_eq!(attempts, 0);
+    let (high, _, attempts) = attempt_beside(reach / 2.0, true, 0.009);
+    assert!(high.is_empty(), "stopped above the pod's top: {high:?}");
+    assert_eq!(attempts, 0);
+}
+
+/// A skewer straight down on a thin pod that stops at its 2 mm clearance pushes on the
+/// pod through the compliant fork but never reaches the force that breaks its skin: a
+/// failure to pierce the pod (the paper's snow peas, "difficult to pierce"), not a
+/// graze, and the pod stays on the plate.
+#[test]
+fn a_skewer_that_stops_on_a_thin_pod_fails_to_pierce_it() {
+    let mut w = world_with("snow_pea", 4);
+    let it = w.annotator().items()[0].clone();
+    assert!(it.height_m < 0.0065, "a thin pod: {it:?}");
+    let xy = item_point(&it, 0.0, 0.0);
+    let plate_z = w.config().plate_surface_z;
+    skewer_down_to(&mut w, xy, it.yaw, plate_z + 0.002);
+    let rec = w.experimenter_record();
+    assert_eq!(rec.attempts.len(), 1, "{:?}", rec.attempts);
+    let a = &rec.attempts[0];
+    assert_eq!(a.item, Some(it.id), "{a:?}");
+    assert_eq!(a.tines_inserted, 0, "{a:?}");
+    assert_eq!(
+        a.outcome,
+        Outcome::Failure(FailureMode::FailToPierce),
+        "{a:?}"
+    );
+    assert!(!w.annotator().items()[0].on_fork);
+}
+
+/// A fork hovering below a tall item's top beside it (the probe's start 1 cm above a low
+/// neighbour) and moving off sideways never came down: no attempt.
+#[test]
+fn a_fork_that_hovers_beside_an_item_makes_no_attempt() {
+    let mut w = world_with("ice_cream_mochi", 1);
+    let it = w.annotator().items()[0].clone();
+    let plate_z = w.config().plate_surface_z;
+    let xy = item_point(&it, 0.0, it.size_m[1] / 2.0 + 0.002);
+    let z = plate_z + it.height_m * 0.6;
+    // Far off to the side first, then sideways in at that height, and away again.
+    let side = [xy[0], xy[1] + 0.06];
+    let at = |p: [f64; 2]| ForkPose {
+        position: [p[0], p[1], z],
+        roll: 0.0,
+        pitch: 0.0,
+    };
+    w.move_to(at(side), 0.3, 2.0, None);
+    w.step_for(Duration::from_secs(1));
+    w.move_to(at(xy), 0.05, 2.0, None);
+    w.step_for(Duration::from_secs(2));
+    w.move_to(at(side), 0.05, 2.0, None);
+    w.step_for(Duration::from_secs(2));
+    let rec = w.experimenter_record();
+    assert!(rec.attempts.is_empty(), "{:?}", rec.attempts);
+}
+
 #[test]
 fn failed_items_stay_and_operator_removes_after_three() {
     let cat = catalog();
