@@ -61,9 +61,19 @@
 #
 #   Thin banana.  Sec. 4.1: "the fork can easily penetrate a thin banana slice and touch the
 #   plate during probing, yielding high contact readings when an angled skewer is still
-#   preferable". Slices are 5.5 +- 1.5 mm thick: those under about 5 mm bottom out on the
-#   plate inside the window (peak 4-10 N, 40% of slices above 3 N), thicker ones read
-#   0.3-0.6 N. Nothing in the world knows "banana": the plate's stiffness does it.
+#   preferable". Slices are 5.5 +- 1.5 mm thick. Soft flesh is nearly incompressible, and
+#   a layer thinner than a tine's tip is wide cannot flow aside: once a tip is within that
+#   width of the plate (SimConfig tine_confinement_mm, 2 mm) the flesh trapped under it
+#   stiffens towards the plate (contact::trapped_flesh, the thin-layer effect of
+#   indentation on a rigid base), so the plate is felt a tip's width early. A slice under
+#   about 3.6 mm reads from onset as a raw carrot does (past 1 N within 2-4 samples; without
+#   the trapped flesh 6-13 samples of a soft plateau first, a shape a learned haptic model
+#   tells from a hard item, which the temporal shifts of training, -3..3 samples, do not
+#   hide); 4-5 mm slices plateau 3-8 samples, then rise to 4-10 N; slices thicker than the
+#   6 mm press plus 2 mm read 0.3-0.6 N. Window peaks (`probe_stats 30`, its press 10 mm
+#   deep): banana p10/p50/p90 2.3/6.1/10.1 N, 80% above 3 N (without: 0.6/2.5/9.3, 40%);
+#   thin kiwi, boiled zucchini and snow peas read a little higher at p90 too. Nothing in
+#   the world knows "banana": thickness, softness and the plate do it.
 #
 #   Broccoli.  Sec. 4.1: broccoli "may yield low contact readings if the fork comes in
 #   contact at the head instead of the stem"; Sec. 5 (plate 4): Haptic misreads the head as

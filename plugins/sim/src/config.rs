@@ -78,6 +78,10 @@ pub struct SimConfig {
     /// contact, N/mm (default 4; 0 = rigid): the tines lag the commanded pose by the
     /// force over this, so no contact reads steeper than the fork.
     pub fork_stiffness_n_per_mm: f64,
+    /// Width of a tine's tip, mm (default 2): flesh thinner than this between a pierced
+    /// tine's tip and the plate is trapped and stiffens towards the plate
+    /// (`contact::trapped_flesh`; 0 = the plate is felt only when a tip reaches it).
+    pub tine_confinement_mm: f64,
     /// SD of each tine tip's height about the fork's nominal tip line, mm (default 0.25;
     /// drawn per world): real tines are not coplanar, so contact onset is staggered.
     pub tine_height_sd_mm: f64,
@@ -128,6 +132,7 @@ impl Default for SimConfig {
             plate_stiffness_n_per_mm: 20.0,
             fork_stiffness_n_per_mm: 4.0,
             tine_height_sd_mm: 0.25,
+            tine_confinement_mm: 2.0,
             overhead: CameraConfig::default(),
             wrist: CameraConfig {
                 width: 320,

@@ -126,28 +126,44 @@ pub struct TineContact {
     pub layer_mm: f64,
 }
 
+/// Extra force (N, one tine) of the flesh trapped between a tine's tip and the plate once
+/// the tip is within `confine_mm` of it, pierced or not: soft tissue is nearly incompressible, and a layer
+/// thinner than the tip is wide cannot flow aside, so it stiffens towards the plate's own
+/// stiffness as it thins (the thin-layer effect of indentation on a rigid substrate). It
+/// grows as the square of how far the tip is inside that zone, reaching half the zone
+/// depth times the plate's per-tine stiffness at the plate, and stays there below it
+/// (where the plate itself takes over); non-decreasing in `d_mm`. This is why the fork
+/// "can easily penetrate a thin banana slice and touch the plate during probing, yielding
+/// high contact readings" (paper, Sec. 4.1): the plate is felt a tip's width early.
+pub fn trapped_flesh(h_mm: f64, d_mm: f64, plate_k: f64, confine_mm: f64) -> f64 {
+    if confine_mm <= 0.0 {
+        return 0.0;
+    }
+    let inside = (d_mm - (h_mm - confine_mm)).clamp(0.0, confine_mm);
+    plate_k * SHARE * inside * inside / (2.0 * confine_mm)
+}
+
 /// Force on one tine (N, pushing the fork up) at food-side depth `d_mm`, given the skin
 /// state, without changing it. Non-decreasing in `d_mm`, so the deflection solve is
-/// well posed.
+/// well posed. `confine_mm`: see [`trapped_flesh`].
 pub fn tine_force_at(
     phys: &ItemPhysics,
     layer_mm: f64,
     h_mm: f64,
     d_mm: f64,
     plate_k: f64,
+    confine_mm: f64,
     st: &TineState,
 ) -> f64 {
     if d_mm <= 0.0 {
         return 0.0;
     }
     if !st.pierced {
-        let mut f = elastic_force(phys, layer_mm, d_mm) * SHARE;
-        // An unpierced item squashed towards the plate stiffens sharply.
-        let squash = d_mm - 0.85 * h_mm;
-        if squash > 0.0 {
-            f += plate_k * SHARE * squash;
-        }
-        f
+        let f = elastic_force(phys, layer_mm, d_mm) * SHARE;
+        // An unpierced item squashed towards the plate stiffens sharply, and the flesh
+        // under the tip is trapped against it.
+        let squash = plate_k * SHARE * (d_mm - 0.85 * h_mm).max(0.0);
+        f + squash.max(trapped_flesh(h_mm, d_mm, plate_k, confine_mm))
     } else {
         let cut = 0.4 * phys.pierce_n * SHARE;
         let past = (d_mm - st.pierce_depth_mm).max(0.0);
@@ -156,7 +172,10 @@ pub fn tine_force_at(
         // a function of how far the tine has already gone, so it never pulls the fork in.
         let gone = (st.max_depth_mm - st.pierce_depth_mm).max(0.0);
         let fading = (st.pierce_force - cut).max(0.0) * (-gone / 0.6).exp();
-        cut + friction + fading + core_resistance(phys, layer_mm, d_mm)
+        cut + friction
+            + fading
+            + core_resistance(phys, layer_mm, d_mm)
+            + trapped_flesh(h_mm, d_mm, plate_k, confine_mm)
     }
 }
 
@@ -167,6 +186,7 @@ pub fn tine_force(
     c: &TineContact,
     d_mm: f64,
     plate_k: f64,
+    confine_mm: f64,
     st: &mut TineState,
 ) -> f64 {
     if d_mm <= 0.0 {
@@ -175,7 +195,7 @@ pub fn tine_force(
         }
         return 0.0;
     }
-    let f = tine_force_at(phys, c.layer_mm, c.h_mm, d_mm, plate_k, st);
+    let f = tine_force_at(phys, c.layer_mm, c.h_mm, d_mm, plate_k, confine_mm, st);
     st.max_depth_mm = st.max_depth_mm.max(d_mm);
     if !st.pierced && f > phys.pierce_n * SHARE {
         st.pierced = true;
@@ -259,6 +279,44 @@ mod tests {
         };
         assert_eq!(core_resistance(&homogeneous, 3.0, 8.0), 0.0);
         assert_eq!(core_resistance(&phys, 0.0, 8.0), 0.0);
+    }
+
+    #[test]
+    fn trapped_flesh_rises_smoothly_to_the_plate_and_holds() {
+        // 20 N/mm plate, 2 mm zone, 3 mm slice: nothing above 1 mm deep, then a square
+        // rise to half the zone times the per-tine plate stiffness at the plate.
+        let f = |d: f64| trapped_flesh(3.0, d, 20.0, 2.0);
+        assert_eq!(f(0.5), 0.0);
+        assert_eq!(f(1.0), 0.0);
+        assert!((f(2.0) - 20.0 * SHARE * 0.25).abs() < 1e-12, "{}", f(2.0));
+        assert!((f(3.0) - 20.0 * SHARE).abs() < 1e-12, "{}", f(3.0));
+        assert_eq!(f(3.0), f(4.0));
+        let mut last = 0.0;
+        for i in 0..400 {
+            let v = f(i as f64 * 0.01);
+            assert!(v >= last);
+            last = v;
+        }
+        assert_eq!(trapped_flesh(3.0, 2.9, 20.0, 0.0), 0.0);
+        // Unpierced or pierced, a tine near the plate feels it.
+        let phys = ItemPhysics {
+            k_surface: 0.25,
+            k_core: 0.25,
+            layer_mm: 0.0,
+            pierce_n: 0.6,
+        };
+        let pierced = TineState {
+            pierced: true,
+            pierce_depth_mm: 1.0,
+            pierce_force: 0.15,
+            max_depth_mm: 2.5,
+        };
+        let (free, near) = (TineState::default(), 2.5);
+        for st in [free, pierced] {
+            let with = tine_force_at(&phys, 0.0, 3.0, near, 20.0, 2.0, &st);
+            let without = tine_force_at(&phys, 0.0, 3.0, near, 20.0, 0.0, &st);
+            assert!(with > without + 1.0, "{st:?}: {with} vs {without}");
+        }
     }
 
     #[test]

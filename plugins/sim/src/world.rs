@@ -461,6 +461,7 @@ impl World {
         let sensor = nominal * Point3::new(0.0, 0.0, self.cfg.sensor_to_tip_m);
         let plate_z = self.cfg.plate_surface_z;
         let plate_k = self.cfg.plate_stiffness_n_per_mm;
+        let confine_mm = self.cfg.tine_confinement_mm;
         // Commanded tine tips: the physical fork (mount shift included) with each tine's
         // own height; the fork's deflection is applied below.
         let tips: Vec<Point3<f64>> = TINE_OFFSETS
@@ -536,6 +537,7 @@ impl World {
                                 c.h_mm,
                                 c.d_cmd_mm - d,
                                 plate_k,
+                                confine_mm,
                                 &it.tines[c.tine],
                             )
                         })
@@ -566,7 +568,14 @@ impl World {
             let it = &mut self.items[c.item];
             let j = c.tine;
             let q = tips[j] + lift;
-            let mut fm = tine_force(&it.phys, c, c.d_cmd_mm - delta, plate_k, &mut it.tines[j]);
+            let mut fm = tine_force(
+                &it.phys,
+                c,
+                c.d_cmd_mm - delta,
+                plate_k,
+                confine_mm,
+                &mut it.tines[j],
+            );
             if fm <= 0.0 {
                 continue;
             }

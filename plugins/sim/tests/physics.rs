@@ -2,7 +2,7 @@ mod common;
 use common::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::time::Duration;
-use tines_sim::{ForceGuard, ForkPose, MotionStatus, World};
+use tines_sim::{ForceGuard, ForkPose, MotionStatus, SimConfig, World};
 
 fn centre_probe(food: &str, seed: u64) -> Vec<f64> {
     let mut w = world_with(food, seed);
@@ -47,12 +47,15 @@ fn compliant_fork_bounds_the_slope_of_the_stiffest_contact() {
 fn the_probe_bottoms_out_on_a_thin_banana_slice_within_the_window() {
     // Thin slices read hard: the tines go through and meet the plate inside the 26 ms
     // window (paper Sec. 4.1); thick slices of the same banana read soft.
+    // Thick: the probe's 6 mm press stops above the zone where the flesh under the tips
+    // is trapped against the plate (tine_confinement_mm).
+    let thick_from = 0.006 + SimConfig::default().tine_confinement_mm * 1e-3;
     let (mut thin, mut thick) = (0, 0);
-    for seed in 0..60 {
+    for seed in 0..150 {
         let mut w = world_with("banana", seed);
         let it = w.annotator().items()[0].clone();
         let h = it.height_m;
-        if (0.0045..0.007).contains(&h) {
+        if (0.0045..thick_from).contains(&h) {
             continue;
         }
         let top = w.config().plate_surface_z + h;
@@ -73,7 +76,60 @@ fn the_probe_bottoms_out_on_a_thin_banana_slice_within_the_window() {
             );
         }
     }
-    assert!(thin >= 4 && thick >= 3, "thin {thin}, thick {thick}");
+    assert!(thin >= 4 && thick >= 2, "thin {thin}, thick {thick}");
+}
+
+/// Samples from onset until the window first reads above `f` N (26 if never).
+fn samples_to(win: &[f64], f: f64) -> usize {
+    win.iter().position(|&x| x > f).unwrap_or(26)
+}
+
+#[test]
+fn a_thin_slice_reads_like_a_hard_item_from_the_start_of_the_window() {
+    // Paper Sec. 4.1: the fork "can easily penetrate a thin banana slice and touch the
+    // plate during probing, yielding high contact readings". The flesh trapped under the
+    // tine tips stiffens towards the plate a tip's width (tine_confinement_mm) before the
+    // tips reach it, so a slice thinner than about 3.6 mm reads from onset as a raw carrot
+    // does (past 1 N within a few samples), not as a soft plateau followed by the plate;
+    // without that zone the same slices read soft for several samples longer. Nothing
+    // here knows "banana": the slice's thickness, its softness and the plate do it.
+    let cat = catalog();
+    let plate = single_food_plate("banana", &cat, 1);
+    let probe = |seed: u64, confine_mm: f64| {
+        let cfg = SimConfig {
+            tine_confinement_mm: confine_mm,
+            ..SimConfig::default()
+        };
+        let mut w = World::new(&cat, &plate, seed, cfg);
+        let it = w.annotator().items()[0].clone();
+        let top = w.config().plate_surface_z + it.height_m;
+        let win = paper_probe(&mut w, [it.position[0], it.position[1]], top);
+        (it.height_m, win)
+    };
+    let carrot_slowest = (1..6)
+        .map(|seed| samples_to(&centre_probe("raw_carrot", seed), 1.0))
+        .max()
+        .expect("carrots");
+    let mut thin = 0;
+    for seed in 0..80 {
+        let (h, win) = probe(seed, SimConfig::default().tine_confinement_mm);
+        if h >= 0.0036 {
+            continue;
+        }
+        thin += 1;
+        let (_, plain) = probe(seed, 0.0);
+        let (now, before) = (samples_to(&win, 1.0), samples_to(&plain, 1.0));
+        assert!(
+            now <= carrot_slowest.max(4),
+            "seed {seed}: {:.1} mm slice past 1 N after {now} samples (raw carrot {carrot_slowest}): {win:.2?}",
+            h * 1e3
+        );
+        assert!(
+            before >= now + 3,
+            "seed {seed}: without the trapped flesh {before} samples (with {now}): {plain:.2?}",
+        );
+    }
+    assert!(thin >= 4, "thin slices drawn: {thin}");
 }
 
 #[test]
