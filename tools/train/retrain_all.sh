@@ -11,8 +11,9 @@
 #    and SPANet once (2) is, niced, one thread each; exports each to models/ with the
 #    ONNX-PyTorch parity check; evaluates on the held-out splits (per food too).
 #    Budget: from scratch 6 epochs (the measured plateau, README), or with INIT_DIR=DIR
-#    (DIR/hvn_{both,haptic,vision}.pth, DIR/spanet.pth: models of a near-identical world)
-#    FINETUNE_EPOCHS (default 3) epochs from those weights, as the shipped models were.
+#    (DIR/hvn_{both,haptic,vision}.pth: models of a near-identical world) FINETUNE_EPOCHS
+#    (default 3) epochs from those weights, as the shipped classifiers were. SPANet: 8
+#    epochs from scratch (INIT_DIR/spanet.pth is used only with SPANET_FROM_INIT=1).
 # Both datasets must not exist yet (move old ones away): recordings of different worlds
 # must not mix. PYTHON: the training interpreter (default .tines/venv/bin/python); the
 # release build of tines, tines-eval (which runs `tines collect`) and the plugins must be
@@ -39,7 +40,7 @@ spanet_budget="--epochs 8"
 if [ -n "${INIT_DIR:-}" ]; then
   ft=${FINETUNE_EPOCHS:-3}
   for mode in both haptic vision; do budget[$mode]="--epochs $ft --aug 2 --init $INIT_DIR/hvn_$mode.pth"; done
-  spanet_budget="--epochs $ft --init $INIT_DIR/spanet.pth"
+  if [ "${SPANET_FROM_INIT:-0}" = 1 ]; then spanet_budget="--epochs $ft --init $INIT_DIR/spanet.pth"; fi
 fi
 hvn() {
   TINES_BIN=target/release/tines nice tools/train/collect.sh "$hvn_first" "$hvn_last" > .tines/train/logs/collect_hvn.log 2>&1
