@@ -837,6 +837,18 @@ fn operator_and_annotator_work_through_the_feeding_interfaces() {
     }
     let e = sim.annotator.label_at([0.9, 0.9, 0.0]).unwrap_err();
     assert!(e.contains("no item"), "{e}");
+    // The food and height: dataset metadata from the world's truth, through the C table.
+    for it in &sim.truth {
+        let a = sim
+            .annotator
+            .item_at(it.position)
+            .unwrap()
+            .expect("the world knows");
+        assert_eq!(a.food, it.food);
+        assert!((a.height_m - it.height_m).abs() < 1e-9, "{}", it.food);
+    }
+    let e = sim.annotator.item_at([0.9, 0.9, 0.0]).unwrap_err();
+    assert!(e.contains("no item"), "{e}");
     let e = sim.operator.remove_from_fork().unwrap_err();
     assert!(e.contains("nothing on the fork"), "{e}");
     // Acquire item 0 (every outcome is a success in this catalog), then hand it over.
