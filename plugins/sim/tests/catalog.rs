@@ -118,11 +118,28 @@ fn catalog_covers_required_foods_with_paper_labels() {
 fn every_plate_file_loads_with_ten_items_by_default() {
     let cat = catalog();
     let dir = root().join("config/plates");
-    let mut names: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
+    // The shipped plates and those in subfolders (the fresh plates of config/plates/fresh).
+    let yaml_in = |d: &std::path::Path| -> Vec<std::path::PathBuf> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "yaml"))
+            .collect()
+    };
+    let mut names = yaml_in(&dir);
+    for sub in std::fs::read_dir(&dir).unwrap() {
+        let sub = sub.unwrap().path();
+        if sub.is_dir() {
+            names.extend(yaml_in(&sub));
+        }
+    }
     names.sort();
+    assert!(
+        names
+            .iter()
+            .any(|p| p.file_stem().unwrap() == "fresh_thin_banana"),
+        "fresh plates: {names:?}"
+    );
     let expected = [
         "plate1",
         "plate2",
