@@ -241,10 +241,16 @@ mod tests {
         let catalog = Catalog::load(root.join("foods.yaml")).unwrap();
         let dir = std::env::temp_dir().join(format!("tines-sim-plates-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(root.join("plates"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
+        // The shipped plates and the fresh ones in config/plates/fresh.
+        let mut files: Vec<std::path::PathBuf> = Vec::new();
+        for d in [root.join("plates"), root.join("plates/fresh")] {
+            files.extend(
+                std::fs::read_dir(d)
+                    .unwrap()
+                    .map(|e| e.unwrap().path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "yaml")),
+            );
+        }
         let food = catalog.foods[0].name.clone();
         for (i, text) in [
             format!("name: a\nitems: 3\nfoods: [{{food: {food}, count: 5}}]\n"),
