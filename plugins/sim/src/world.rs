@@ -955,8 +955,8 @@ impl World {
 
     /// The item the fork is down beside: of the items on the plate whose top is above the
     /// lowest tine, the one whose outline is nearest the tines' midpoint `mid`, if that is
-    /// within `miss_attribution_mm` (inside the footprint counts as a negative gap), with
-    /// that gap, m. Items the tines are still inside after a judged attempt are left out.
+    /// within `miss_attribution_mm` (inside a footprint counts as a gap below every gap
+    /// outside), with that gap, m. Items the tines are still inside after a judged attempt are left out.
     fn item_below_top(&self, mid: Point3<f64>, lowest_tip: f64) -> Option<(usize, f64)> {
         let reach = self.cfg.miss_attribution_mm.max(0.0) * 1e-3;
         let plate_z = self.cfg.plate_surface_z;
@@ -972,8 +972,14 @@ impl World {
                 continue;
             }
             let (s, c) = it.place.yaw.sin_cos();
-            let ang = (-s * dx + c * dy).atan2(c * dx + s * dy);
-            let gap = e - it.geom.boundary(ang);
+            let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+            // Inside the footprint (the common case, in contact): no boundary search, a
+            // gap below that of any item beside.
+            let gap = if it.geom.top(u, v).is_some() {
+                e - it.geom.bound_radius() * 1.35
+            } else {
+                e - it.geom.boundary(v.atan2(u))
+            };
             if gap <= reach && best.is_none_or(|(_, g)| gap < g) {
                 best = Some((i, gap));
             }
