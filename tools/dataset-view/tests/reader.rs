@@ -25,6 +25,7 @@ fn record(split: &str, label: &str) -> Record {
         peak_force: None,
         time: None,
         food: None,
+        item_height_mm: None,
     }
 }
 
