@@ -78,6 +78,10 @@ pub struct SimConfig {
     /// contact, N/mm (default 4; 0 = rigid): the tines lag the commanded pose by the
     /// force over this, so no contact reads steeper than the fork.
     pub fork_stiffness_n_per_mm: f64,
+    /// Width of a tine's tip, mm (default 2): flesh thinner than this between a pierced
+    /// tine's tip and the plate is trapped and stiffens towards the plate
+    /// (`contact::trapped_flesh`; 0 = the plate is felt only when a tip reaches it).
+    pub tine_confinement_mm: f64,
     /// SD of each tine tip's height about the fork's nominal tip line, mm (default 0.25;
     /// drawn per world): real tines are not coplanar, so contact onset is staggered.
     pub tine_height_sd_mm: f64,
@@ -94,10 +98,11 @@ pub struct SimConfig {
     pub fork_drift_mm: f64,
     /// The shift saturates at this radius, mm (default 4).
     pub fork_drift_max_mm: f64,
-    /// A skewer that touches no item but reaches the plate with its tines' midpoint within
-    /// this distance of an item's outline is the experimenter's miss of that item (a thin
-    /// pod or slice the fork came down beside), mm (default 6); farther out it is a miss of
-    /// no item.
+    /// A fork that touches no item but comes down below an item's top with its tines'
+    /// midpoint within this distance of the item's outline is the experimenter's miss of
+    /// that item (a skewer that stopped at its clearance beside a thin pod, or reached the
+    /// plate beside a slice), mm (default 6); farther from every item it is a miss of no
+    /// item when it reaches the plate, and no attempt when it does not.
     pub miss_attribution_mm: f64,
     /// Robot workspace box for the tine tip, robot frame, m.
     pub workspace_min: [f64; 3],
@@ -127,6 +132,7 @@ impl Default for SimConfig {
             plate_stiffness_n_per_mm: 20.0,
             fork_stiffness_n_per_mm: 4.0,
             tine_height_sd_mm: 0.25,
+            tine_confinement_mm: 2.0,
             overhead: CameraConfig::default(),
             wrist: CameraConfig {
                 width: 320,
