@@ -448,8 +448,7 @@ mod tests {
         let s = |m: &Model| m.session.get().unwrap().clone();
         assert!(Arc::ptr_eq(&s(&a), &s(&b)));
         assert!(!Arc::ptr_eq(&s(&a), &s(&c)));
-        let dir = std::env::temp_dir().join(format!("tines-session-cache-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = tines_scratch::fresh("session-cache");
         let copy = dir.join("model.onnx");
         std::fs::copy(&hv, &copy).unwrap();
         let d = load(&copy, 1);

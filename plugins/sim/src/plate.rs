@@ -239,8 +239,7 @@ mod tests {
     fn item_count_of_file_is_what_draw_foods_places() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
         let catalog = Catalog::load(root.join("foods.yaml")).unwrap();
-        let dir = std::env::temp_dir().join(format!("tines-sim-plates-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = tines_scratch::fresh("plates");
         // The shipped plates and the fresh ones in config/plates/fresh.
         let mut files: Vec<std::path::PathBuf> = Vec::new();
         for d in [root.join("plates"), root.join("plates/fresh")] {

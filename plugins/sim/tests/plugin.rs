@@ -5,7 +5,7 @@
 //! The engine clock is set as a run loop sets it; each service call steps the world to it.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use tines_engine::TreeSource;
@@ -47,15 +47,7 @@ fn sim_plugin() -> PathBuf {
 }
 
 fn scratch(tag: &str) -> PathBuf {
-    static N: AtomicU32 = AtomicU32::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "tines-sim-plugin-{}-{tag}-{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    tines_scratch::unique(tag)
 }
 
 /// What a test session is made of.

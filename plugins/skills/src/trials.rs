@@ -335,8 +335,7 @@ mod tests {
 
     #[test]
     fn trial_writer_round_trips_and_resumes_after_a_torn_line() {
-        let root = std::env::temp_dir().join(format!("tines-trials-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&root);
+        let root = tines_scratch::path("trials");
         let rec = |split: &str, prim: &str| TrialRecord {
             index: 99,
             split: split.into(),

@@ -14,9 +14,8 @@ use tines_skills::dataset::{
 };
 
 fn tmp(name: &str) -> PathBuf {
-    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let d = std::env::temp_dir().join(format!("tines-dataset-{}-{k}-{name}", std::process::id()));
+    // Not created: the writer creates its dataset folder.
+    let d = tines_scratch::unique(name);
     let _ = fs::remove_dir_all(&d);
     d
 }

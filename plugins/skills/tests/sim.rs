@@ -80,11 +80,7 @@ fn session_on(test: &str, plate: &Path, seed: u64, extra: &[(&str, &str)]) -> Op
 }
 
 fn tree_file(name: &str, yaml: &str) -> PathBuf {
-    static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let k = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("tines-skills-{}-{k}-{name}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join("tree.yaml");
+    let p = tines_scratch::unique(name).join("tree.yaml");
     std::fs::write(&p, yaml).unwrap();
     p
 }
@@ -585,8 +581,7 @@ fn the_probe_bottoms_out_on_a_thin_banana_slice_inside_its_window() {
     // The paper's probe (Sec. 4.1): the tines go through a thin banana slice and meet the
     // plate while the 26 samples are recorded, so it reads hard; a thick slice reads soft.
     // The slice's thickness is what the overhead depth says (skewering point over plate).
-    let dir = std::env::temp_dir().join(format!("tines-skills-banana-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tines_scratch::fresh("banana");
     let plate = dir.join("banana.yaml");
     std::fs::write(
         &plate,
@@ -709,8 +704,7 @@ fn a_removal_that_finds_nothing_fails_clear_plate() {
 #[test]
 fn thin_items_are_attempted() {
     // Banana slices (4 mm) and snow peas (5 mm): detected, posed, servoed and probed.
-    let dir = std::env::temp_dir().join(format!("tines-skills-thin-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = tines_scratch::fresh("thin");
     let plate = dir.join("thin.yaml");
     std::fs::write(
         &plate,

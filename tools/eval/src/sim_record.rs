@@ -348,8 +348,7 @@ mod tests {
 
     #[test]
     fn items_left_and_removed_come_from_the_operator_and_end_lines() {
-        let d = std::env::temp_dir().join(format!("tines-eval-plate-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
+        let d = tines_scratch::fresh("plate");
         let p = d.join("r.jsonl");
         // What the sim writes with record_plate: an attempt, the operator's removals (one
         // of an item never attempted), a bite taken off the fork, and the end line.
@@ -403,8 +402,7 @@ mod tests {
 
     #[test]
     fn record_lines_parse() {
-        let d = std::env::temp_dir().join(format!("tines-eval-rec-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
+        let d = tines_scratch::fresh("rec");
         let p = d.join("r.jsonl");
         std::fs::write(&p, concat!(
             r#"{"plate":"plate1","seed":0,"index":0,"t_s":6.5,"item":1,"food":"raw_broccoli","primitive":"angled","label":"vertical","outcome":"success","failure":null,"success":true,"attempts_on_item":1}"#, "\n",

@@ -15,9 +15,5 @@ pub fn root() -> PathBuf {
 /// The folder is under target/ with a fixed name per test binary, so the next run replaces
 /// it and nothing piles up in /tmp (an eval run leaves about 120 MB).
 pub fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(concat!("eval-tests-", env!("CARGO_CRATE_NAME")))
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    tines_scratch::path(name)
 }
