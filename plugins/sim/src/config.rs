@@ -104,6 +104,12 @@ pub struct SimConfig {
     /// plate beside a slice), mm (default 6); farther from every item it is a miss of no
     /// item when it reaches the plate, and no attempt when it does not.
     pub miss_attribution_mm: f64,
+    /// The person asked to remove an item at a point after failed attempts takes, of the
+    /// items whose outline is within this distance of the point, the one they saw fail
+    /// most (the robot's point can lie on a neighbour of the item it failed on: a damaged
+    /// item that detection no longer outlines apart), mm (default 50, half the plate's
+    /// radius); with none failed there, the topmost item under the point.
+    pub operator_reach_mm: f64,
     /// Robot workspace box for the tine tip, robot frame, m.
     pub workspace_min: [f64; 3],
     pub workspace_max: [f64; 3],
@@ -150,6 +156,7 @@ impl Default for SimConfig {
             fork_drift_mm: 0.8,
             fork_drift_max_mm: 4.0,
             miss_attribution_mm: 6.0,
+            operator_reach_mm: 50.0,
             workspace_min: [0.25, -0.3, 0.0],
             workspace_max: [0.8, 0.3, 0.6],
             max_speed_m_s: 0.5,

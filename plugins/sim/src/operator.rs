@@ -57,13 +57,18 @@ impl Operator<'_> {
         Some(food)
     }
 
-    /// Removes the item on the plate under robot-frame point (x, y) by hand. Where items
-    /// overlap there, the person takes the one they saw fail most (the one a tree asks
-    /// them to remove after its failed attempts), then the topmost.
+    /// Removes by hand the item a tree asks to remove at robot-frame point (x, y): of the
+    /// items within `operator_reach_mm` of the point, the one the person saw fail most
+    /// (the one the tree's failed attempts were on; nearest the point on a tie), else the
+    /// topmost under the point. A damaged item can lie beside or under the neighbour the
+    /// robot's point falls on; the person removes the food that failed, not the neighbour.
     pub fn remove_item_at(&mut self, point: [f64; 3]) -> Option<String> {
-        let i = items_under(self.world, point)
-            .max_by(|a, b| (a.2, a.1).partial_cmp(&(b.2, b.1)).expect("finite heights"))?
-            .0;
+        let reach = self.world.cfg.operator_reach_mm.max(0.0) * 1e-3;
+        let failed = items_near(self.world, point, reach)
+            .filter(|&(_, _, failed)| failed > 0)
+            .max_by(|a, b| (a.2, -a.1).partial_cmp(&(b.2, -b.1)).expect("finite gaps"))
+            .map(|(i, ..)| i);
+        let i = failed.or_else(|| item_under(self.world, point))?;
         Some(self.remove(i))
     }
 
@@ -109,9 +114,32 @@ fn item_under(w: &World, point: [f64; 3]) -> Option<usize> {
         .map(|(i, ..)| i)
 }
 
-/// Every item on the plate whose footprint holds `point`: (index, height there, failed
-/// attempts).
-fn items_under(w: &World, point: [f64; 3]) -> impl Iterator<Item = (usize, f64, u32)> + '_ {
+/// Every item on the plate whose outline is within `reach` of `point`: (index, gap to
+/// its outline, 0 inside it, m, failed attempts).
+fn items_near(
+    w: &World,
+    point: [f64; 3],
+    reach: f64,
+) -> impl Iterator<Item = (usize, f64, u32)> + '_ {
+    w.items.iter().enumerate().filter_map(move |(i, it)| {
+        if it.state != ItemState::OnPlate {
+            return None;
+        }
+        let dx = point[0] - it.place.x;
+        let dy = point[1] - it.place.y;
+        let (s, c) = it.place.yaw.sin_cos();
+        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+        let gap = if it.geom.top(u, v).is_some() {
+            0.0
+        } else {
+            (dx.hypot(dy) - it.geom.boundary(v.atan2(u))).max(0.0)
+        };
+        (gap <= reach).then_some((i, gap, it.failed))
+    })
+}
+
+/// Every item on the plate whose footprint holds `point`: (index, height there).
+fn items_under(w: &World, point: [f64; 3]) -> impl Iterator<Item = (usize, f64)> + '_ {
     w.items.iter().enumerate().filter_map(move |(i, it)| {
         if it.state != ItemState::OnPlate {
             return None;
@@ -120,7 +148,7 @@ fn items_under(w: &World, point: [f64; 3]) -> impl Iterator<Item = (usize, f64, 
         let dy = point[1] - it.place.y;
         let (s, c) = it.place.yaw.sin_cos();
         let h = it.geom.top(c * dx + s * dy, -s * dx + c * dy)?;
-        Some((i, h, it.failed))
+        Some((i, h))
     })
 }
 
@@ -212,5 +240,46 @@ mod tests {
             Some("raw_carrot")
         );
         assert_eq!(w.operator().remove_item_at(at), None);
+    }
+
+    /// The robot's point falls on a carrot never attempted; the banana it failed on three
+    /// times lies beside it: the person removes the banana, not the carrot (one run in
+    /// 1200 of a 50-seed sweep ended SUCCESS with a damaged banana left, haptic, plate 1,
+    /// seed 23). Beyond `operator_reach_mm`, or with no failures, the item under the point.
+    #[test]
+    fn the_operator_removes_the_failed_item_beside_the_point_not_the_neighbour_under_it() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+        let cat = Catalog::load(format!("{root}/config/foods.yaml")).unwrap();
+        let text = "name: t\nitems: 2\nfoods:\n  - {food: banana, count: 1}\n  - {food: raw_carrot, count: 1}\n";
+        let plate = Plate::from_yaml_str(text, "t.yaml", &cat).unwrap();
+        let (banana, carrot) = (0, 1);
+        let world = |gap_mm: f64, failed: u32| {
+            let mut w = World::new(&cat, &plate, 0, SimConfig::default());
+            // The banana's outline `gap_mm` from the carrot's centre, along x.
+            let mut place = w.items[carrot].place;
+            place.yaw = 0.0;
+            place.x += w.items[banana].geom.boundary(std::f64::consts::PI) + gap_mm * 1e-3;
+            w.items[banana].place = place;
+            w.items[banana].failed = failed;
+            w
+        };
+        let on_carrot = |w: &World| [w.items[carrot].place.x, w.items[carrot].place.y, 0.0];
+        let mut w = world(5.0, 3);
+        let at = on_carrot(&w);
+        assert_eq!(w.annotator().item_at(at).unwrap().food, "raw_carrot");
+        assert_eq!(w.operator().remove_item_at(at).as_deref(), Some("banana"));
+        let mut w = world(5.0, 0);
+        let at = on_carrot(&w);
+        assert_eq!(
+            w.operator().remove_item_at(at).as_deref(),
+            Some("raw_carrot")
+        );
+        let reach = SimConfig::default().operator_reach_mm;
+        let mut w = world(reach + 60.0, 3);
+        let at = on_carrot(&w);
+        assert_eq!(
+            w.operator().remove_item_at(at).as_deref(),
+            Some("raw_carrot")
+        );
     }
 }

@@ -329,6 +329,7 @@ pub fn check_world_config(cfg: &WorldConfig) -> Result<(), String> {
             ("fork_drift_mm", s.fork_drift_mm),
             ("fork_drift_max_mm", s.fork_drift_max_mm),
             ("miss_attribution_mm", s.miss_attribution_mm),
+            ("operator_reach_mm", s.operator_reach_mm),
             ("tine_confinement_mm", s.tine_confinement_mm),
             ("tool_mass_kg", s.tool_mass_kg),
         ] {
