@@ -324,7 +324,10 @@ fn on_a_worker_it_runs_until_done_and_halts() {
 
 #[test]
 fn the_library_search_finds_the_install_dir_above_and_explains_a_miss() {
-    let root = scratch("search");
+    // Outside any checkout: the search walks up from `nested`, and the scratch folders
+    // under target/ have the repository's own .tines/onnxruntime above them.
+    let root = std::env::temp_dir().join(format!("tines-ort-search-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
     let nested = root.join("a/b/c");
     std::fs::create_dir_all(&nested).unwrap();
     let e = runtime::find_library(None, std::slice::from_ref(&nested))
@@ -353,6 +356,7 @@ fn the_library_search_finds_the_install_dir_above_and_explains_a_miss() {
             && e.contains("tools/setup-onnxruntime"),
         "{e}"
     );
+    let _ = std::fs::remove_dir_all(&root);
 }
 
 /// Run in a child process by the test below, with ORT_DYLIB_PATH pointing nowhere.
