@@ -18,7 +18,6 @@ Every held-out trial tried one primitive, chosen uniformly and independently of 
   primitive and of the model's choice, and what the model chooses most.
 """
 import argparse
-import math
 import os
 import sys
 from collections import Counter, defaultdict
@@ -27,16 +26,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import spanet_dataset as sd  # noqa: E402
-
-
-def wilson(k, n, z=1.96):
-    if n == 0:
-        return (float("nan"), float("nan"))
-    p = k / n
-    d = 1 + z * z / n
-    c = (p + z * z / (2 * n)) / d
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return (c - h, c + h)
+from evaluate import wilson  # noqa: E402
 
 
 def auc(y, s):
