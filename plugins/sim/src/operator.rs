@@ -8,7 +8,7 @@
 
 use crate::catalog::Primitive;
 use crate::record::OperatorEvent;
-use crate::world::{ItemState, World};
+use crate::world::{Item, ItemState, World};
 use serde::{Deserialize, Serialize};
 
 /// Ground truth about one item (annotator / experimenter use only).
@@ -121,18 +121,11 @@ fn items_near(
     point: [f64; 3],
     reach: f64,
 ) -> impl Iterator<Item = (usize, f64, u32)> + '_ {
-    w.items.iter().enumerate().filter_map(move |(i, it)| {
-        if it.state != ItemState::OnPlate {
-            return None;
-        }
-        let dx = point[0] - it.place.x;
-        let dy = point[1] - it.place.y;
-        let (s, c) = it.place.yaw.sin_cos();
-        let (u, v) = (c * dx + s * dy, -s * dx + c * dy);
+    on_plate_in_item_frame(w, point).filter_map(move |(i, it, u, v)| {
         let gap = if it.geom.top(u, v).is_some() {
             0.0
         } else {
-            (dx.hypot(dy) - it.geom.boundary(v.atan2(u))).max(0.0)
+            (u.hypot(v) - it.geom.boundary(v.atan2(u))).max(0.0)
         };
         (gap <= reach).then_some((i, gap, it.failed))
     })
@@ -140,6 +133,14 @@ fn items_near(
 
 /// Every item on the plate whose footprint holds `point`: (index, height there).
 fn items_under(w: &World, point: [f64; 3]) -> impl Iterator<Item = (usize, f64)> + '_ {
+    on_plate_in_item_frame(w, point).filter_map(|(i, it, u, v)| Some((i, it.geom.top(u, v)?)))
+}
+
+/// Every item on the plate with `point` in its own frame: (index, item, u, v), m.
+fn on_plate_in_item_frame(
+    w: &World,
+    point: [f64; 3],
+) -> impl Iterator<Item = (usize, &Item, f64, f64)> + '_ {
     w.items.iter().enumerate().filter_map(move |(i, it)| {
         if it.state != ItemState::OnPlate {
             return None;
@@ -147,8 +148,7 @@ fn items_under(w: &World, point: [f64; 3]) -> impl Iterator<Item = (usize, f64)>
         let dx = point[0] - it.place.x;
         let dy = point[1] - it.place.y;
         let (s, c) = it.place.yaw.sin_cos();
-        let h = it.geom.top(c * dx + s * dy, -s * dx + c * dy)?;
-        Some((i, h))
+        Some((i, it, c * dx + s * dy, -s * dx + c * dy))
     })
 }
 
