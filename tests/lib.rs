@@ -113,6 +113,18 @@ pub fn registry(script: &Arc<Script>) -> Registry {
     r
 }
 
+/// The faulty C plugin's broken-value modes (`Writer`'s `mode`) with the reason the host
+/// refuses each, the same in process and isolated.
+pub const BROKEN_VALUES: [(&str, &str); 4] = [
+    ("utf8", "string is not UTF-8"),
+    (
+        "shape",
+        "tensor shape [2, 3] holds 6 elements but 5 were given",
+    ),
+    ("aligned", "not aligned"),
+    ("loop", "lists nested more than 64 deep"),
+];
+
 /// A fresh directory under the target dir for one test's files.
 pub fn scratch_dir(tag: &str) -> PathBuf {
     tines_scratch::unique(tag)

@@ -218,15 +218,7 @@ fn reads_of_bad_ports_find_nothing() {
 
 #[test]
 fn broken_values_from_a_c_plugin_are_refused_with_the_reason() {
-    for (mode, want) in [
-        ("utf8", "string is not UTF-8"),
-        (
-            "shape",
-            "tensor shape [2, 3] holds 6 elements but 5 were given",
-        ),
-        ("aligned", "not aligned"),
-        ("loop", "lists nested more than 64 deep"),
-    ] {
+    for (mode, want) in tines_tests::BROKEN_VALUES {
         let (ok, error, x) = write_with(mode);
         assert!(!ok, "{mode}: set_output returns false");
         assert!(

@@ -734,15 +734,7 @@ fn a_scan_survives_plugins_that_crash_while_loading() {
 fn broken_values_from_an_isolated_plugin_are_refused_as_in_process() {
     let faulty = c_plugin("faulty_plugin.c", &[], "libfaulty.so");
     let s = session(&[isolated(&faulty, None)], "").unwrap();
-    for (mode, want) in [
-        ("utf8", "string is not UTF-8"),
-        (
-            "shape",
-            "tensor shape [2, 3] holds 6 elements but 5 were given",
-        ),
-        ("aligned", "not aligned"),
-        ("loop", "lists nested more than 64 deep"),
-    ] {
+    for (mode, want) in workspace::BROKEN_VALUES {
         let mut l = compile(
             &s,
             &format!(
