@@ -18,8 +18,13 @@ fn root() -> PathBuf {
 /// One cluster at a time: the tests of this file take turns.
 static ONE_CLUSTER: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// In the system's temporary folder, not under target/: the cluster's daemons run as
+/// other users (munge, slurm), who cannot reach a checkout inside a private folder.
 fn scratch(tag: &str) -> PathBuf {
-    tines_scratch::fresh(tag)
+    let d = std::env::temp_dir().join(format!("tines-slurm-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
 }
 
 fn plugin_dir() -> PathBuf {
