@@ -1,8 +1,10 @@
 //! Scratch folders for tests and benches.
 //!
-//! Each test binary keeps its files in one folder under the build's target directory,
-//! `target/tmp/scratch/<binary>/`, emptied the first time the binary asks for it. So a run
-//! starts clean, the next run of the same binary replaces what the last one left, and
+//! Each test process keeps its files in one folder under the build's target directory,
+//! `target/tmp/scratch/<binary>/<pid>/`, made the first time the process asks for it; the
+//! folders of processes that are gone are removed then. So a run starts clean, the next
+//! run of the same binary removes what the last one left, a child process of a test
+//! binary does not touch its parent's files, and
 //! nothing piles up in `/tmp` (before this, a run of the workspace's tests left about 800
 //! folders there, never removed).
 
@@ -26,7 +28,23 @@ fn root() -> &'static Path {
             // A binary run from elsewhere: the system's temporary folder, still one per binary.
             None => std::env::temp_dir().join("tines-scratch"),
         };
-        let root = base.join(name);
+        // One folder per process: a test binary that runs itself as a child (to test a
+        // crash or a missing library) must not empty its parent's folder. Folders of
+        // processes that are gone are removed, so nothing piles up across runs.
+        let binary = base.join(name);
+        if Path::new("/proc/self").exists() {
+            for e in std::fs::read_dir(&binary).into_iter().flatten().flatten() {
+                let gone = e
+                    .file_name()
+                    .to_str()
+                    .and_then(|pid| pid.parse::<u32>().ok())
+                    .is_some_and(|pid| !Path::new("/proc").join(pid.to_string()).exists());
+                if gone {
+                    let _ = std::fs::remove_dir_all(e.path());
+                }
+            }
+        }
+        let root = binary.join(std::process::id().to_string());
         let _ = std::fs::remove_dir_all(&root);
         std::fs::create_dir_all(&root).expect("create the scratch root");
         root
